@@ -1,0 +1,49 @@
+"""The ``kitchenact`` command line (Typer)."""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+import typer
+
+from kitchenact_cli import __version__
+from kitchenact_cli.cli import info
+from kitchenact_cli.cli.common import out, set_debug, setup_logging
+
+app = typer.Typer(
+    name="kitchenact",
+    help="Analyse recorded kitchen-counter sessions: objects, actions, breakfast activities.",
+    no_args_is_help=True,
+    pretty_exceptions_enable=False,
+    rich_markup_mode="rich",
+    context_settings={"help_option_names": ["-h", "--help"]},
+)
+
+
+def _version(value: bool) -> None:
+    if value:
+        out.print(f"kitchenact {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _root(
+    version: Annotated[
+        bool,
+        typer.Option("--version", callback=_version, is_eager=True, help="Print the version."),
+    ] = False,
+    verbose: Annotated[bool, typer.Option("--verbose", "-v", help="Log more.")] = False,
+    debug: Annotated[
+        bool, typer.Option("--debug", help="Show the traceback of an input error.")
+    ] = False,
+) -> None:
+    setup_logging(verbose)
+    set_debug(debug)
+
+
+app.command(name="info")(info.info)
+
+
+def main() -> None:
+    """Entry point of the ``kitchenact`` console script."""
+    app()

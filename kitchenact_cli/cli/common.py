@@ -1,0 +1,60 @@
+"""What every command shares: consoles, error reporting, logging set-up."""
+
+from __future__ import annotations
+
+import functools
+import logging
+from collections.abc import Callable
+from typing import ParamSpec, TypeVar
+
+import typer
+from rich.console import Console
+from rich.logging import RichHandler
+
+from kitchenact_cli.errors import KitchenactError
+
+# Results go to stdout; progress, warnings and errors to stderr, so stdout can be piped.
+out = Console()
+err = Console(stderr=True)
+
+P = ParamSpec("P")
+R = TypeVar("R")
+
+_state = {"debug": False}
+
+
+def set_debug(debug: bool) -> None:
+    """Let errors keep their traceback (``--debug``)."""
+    _state["debug"] = debug
+
+
+def setup_logging(verbose: bool) -> None:
+    """Send the ``kitchenact`` logger to stderr through Rich."""
+    logger = logging.getLogger("kitchenact")
+    logger.handlers.clear()
+    handler = RichHandler(console=err, show_time=False, show_path=False, markup=False)
+    handler.setFormatter(logging.Formatter("%(message)s"))
+    logger.addHandler(handler)
+    logger.setLevel(logging.DEBUG if verbose else logging.INFO)
+    logger.propagate = True
+
+
+def fail(message: str, code: int = 2) -> typer.Exit:
+    """Print one error line to stderr and return the exit to raise."""
+    err.print(f"[bold red]error:[/] {message}", highlight=False, soft_wrap=True)
+    return typer.Exit(code=code)
+
+
+def reports_errors(command: Callable[P, R]) -> Callable[P, R]:
+    """Turn a :class:`KitchenactError` into one stderr line and exit code 2."""
+
+    @functools.wraps(command)
+    def wrapper(*args: P.args, **kwargs: P.kwargs) -> R:
+        try:
+            return command(*args, **kwargs)
+        except KitchenactError as exc:
+            if _state["debug"]:
+                raise
+            raise fail(str(exc)) from None
+
+    return wrapper

@@ -1,0 +1,207 @@
+"""Analysis settings: one frozen dataclass per stage, nested in :class:`AnalysisConfig`.
+
+This module is the only place defaults live. ``load_config(path)`` reads a YAML file that
+may set any subset of the fields (``kitchenact config show`` prints them all with their
+meaning); unknown keys and values of the wrong type or out of range raise
+:class:`~kitchenact_cli.errors.ConfigError` naming the key.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import types
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, TypeVar
+
+import yaml
+
+from kitchenact_cli.errors import ConfigError
+
+T = TypeVar("T")
+
+
+def _range(low: float | None = None, high: float | None = None, doc: str = "") -> Any:
+    """Field metadata: allowed range and meaning, used for checks and ``config show``."""
+    return {"low": low, "high": high, "doc": doc}
+
+
+def setting(default: Any, doc: str, low: float | None = None, high: float | None = None) -> Any:
+    """A config field with its meaning and allowed range."""
+    return field(default=default, metadata=_range(low, high, doc))
+
+
+@dataclass(frozen=True, slots=True)
+class MotionConfig:
+    """Moving/static detection on a reduced frame (MOG2)."""
+
+    width: int = setting(160, "width (px) of the reduced frame the detector works on", 16, 4096)
+    history: int = setting(300, "MOG2 history (frames)", 1, 100000)
+    var_threshold: float = setting(25.0, "MOG2 variance threshold", 1.0, 1000.0)
+    moving_fraction: float = setting(
+        0.004, "share of the reduced frame that must change for a frame to be moving", 0.0, 1.0
+    )
+    static_window: int = setting(
+        16, "frames t-2 ... t-N the scene must match to be static again", 2, 1000
+    )
+
+
+@dataclass(frozen=True, slots=True)
+class HistogramConfig:
+    """rg-chromaticity histogram of a region."""
+
+    bins: int = setting(10, "bins per chromaticity axis (r and g)", 2, 64)
+    black_level: int = setting(
+        40, "pixels with R+G+B below 3x this are counted in the black cell", 0, 255
+    )
+    white_level: int = setting(
+        215, "pixels with every channel above this are counted in the white cell", 0, 255
+    )
+
+
+@dataclass(frozen=True, slots=True)
+class ActionConfig:
+    """Object actions between consecutive static states."""
+
+    move_mm: float = setting(5.0, "displacement (mm) above which a matched object MOVEd", 0.0)
+
+
+@dataclass(frozen=True, slots=True)
+class ActivityConfig:
+    """The seed's activity scores."""
+
+    a: float = setting(0.5, "weight of a recipe's ingredients in Lv", 0.0, 1.0)
+    b: float = setting(0.3, "weight of a recipe's utensils in Lv", 0.0, 1.0)
+    c: float = setting(0.2, "weight of a recipe's substitutes in Lv", 0.0, 1.0)
+    min_cont: float = setting(0.1, "minimum contribution of unchanged objects (gamma)", 0.0, 1.0)
+    average_time: float = setting(
+        60.0, "average duration (s) of an activity, used where a recipe sets none", 0.001
+    )
+    episode_gap: float = setting(
+        20.0, "seconds without movement that end an episode", 0.0
+    )
+
+
+@dataclass(frozen=True, slots=True)
+class FunctionalConfig:
+    """Hand-object interaction states."""
+
+    d1: float = setting(0.30, "distance (m) below which a hand approaches or leaves", 0.0)
+    d2: float = setting(0.08, "distance (m) below which a hand is close to an object", 0.0)
+
+
+@dataclass(frozen=True, slots=True)
+class AnalysisConfig:
+    """Every setting of the analysis."""
+
+    motion: MotionConfig = field(default_factory=MotionConfig)
+    histogram: HistogramConfig = field(default_factory=HistogramConfig)
+    actions: ActionConfig = field(default_factory=ActionConfig)
+    activity: ActivityConfig = field(default_factory=ActivityConfig)
+    functional: FunctionalConfig = field(default_factory=FunctionalConfig)
+
+
+def _check_value(name: str, value: Any, kind: Any, meta: typing.Mapping[str, Any]) -> Any:
+    origin = typing.get_origin(kind)
+    if origin in (typing.Union, types.UnionType):
+        options = typing.get_args(kind)
+        if value is None and type(None) in options:
+            return None
+        kind = next(k for k in options if k is not type(None))
+    if kind is bool:
+        if not isinstance(value, bool):
+            raise ConfigError(f"config {name}: expected true or false, got {value!r}")
+        return value
+    if kind is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(f"config {name}: expected an integer, got {value!r}")
+    elif kind is float:
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise ConfigError(f"config {name}: expected a number, got {value!r}")
+        value = float(value)
+    elif kind is str:
+        if not isinstance(value, str):
+            raise ConfigError(f"config {name}: expected text, got {value!r}")
+        return value
+    else:
+        return value
+    low, high = meta.get("low"), meta.get("high")
+    if (low is not None and value < low) or (high is not None and value > high):
+        bounds = f"[{low if low is not None else '-inf'}, {high if high is not None else 'inf'}]"
+        raise ConfigError(f"config {name}: {value!r} is out of range, allowed {bounds}")
+    return value
+
+
+def from_mapping(cls: type[T], data: Any, prefix: str = "") -> T:
+    """Build a config dataclass from plain YAML data, checking every key and value.
+
+    Raises:
+        ConfigError: an unknown key, a value of the wrong type, or one out of range.
+    """
+    if data is None:
+        data = {}
+    if not isinstance(data, dict):
+        raise ConfigError(f"config {prefix or 'file'}: expected a mapping, got {data!r}")
+    hints = typing.get_type_hints(cls)
+    fields = {f.name: f for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
+    unknown = sorted(set(data) - set(fields))
+    if unknown:
+        where = f" in {prefix.rstrip('.')}" if prefix else ""
+        raise ConfigError(
+            f"config: unknown key {prefix}{unknown[0]}{where}; known keys: {', '.join(fields)}"
+        )
+    values: dict[str, Any] = {}
+    for name, value in data.items():
+        kind = hints[name]
+        if dataclasses.is_dataclass(kind):
+            values[name] = from_mapping(kind, value, f"{prefix}{name}.")  # type: ignore[arg-type]
+        else:
+            values[name] = _check_value(f"{prefix}{name}", value, kind, fields[name].metadata)
+    return cls(**values)
+
+
+def load_config(path: Path | str | None) -> AnalysisConfig:
+    """Read a YAML config; ``None`` gives the defaults.
+
+    Raises:
+        ConfigError: the file is missing, not YAML, or has a bad key or value.
+    """
+    if path is None:
+        return AnalysisConfig()
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read config ({exc.strerror})") from exc
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" line {mark.line + 1}" if mark is not None else ""
+        raise ConfigError(f"{path}{where}: not valid YAML") from exc
+    try:
+        return from_mapping(AnalysisConfig, data)
+    except ConfigError as exc:
+        raise ConfigError(f"{path}: {exc}") from exc
+
+
+def describe(config: AnalysisConfig) -> list[tuple[str, Any, str]]:
+    """Every setting as ``(dotted name, value, meaning)``, for ``config show``."""
+    rows: list[tuple[str, Any, str]] = []
+
+    def walk(obj: Any, prefix: str) -> None:
+        for f in dataclasses.fields(obj):
+            value = getattr(obj, f.name)
+            if dataclasses.is_dataclass(value):
+                walk(value, f"{prefix}{f.name}.")
+            else:
+                rows.append((f"{prefix}{f.name}", value, f.metadata.get("doc", "")))
+
+    walk(config, "")
+    return rows
+
+
+def to_mapping(config: Any) -> dict[str, Any]:
+    """The config as plain data, ready for ``yaml.safe_dump``."""
+    return dataclasses.asdict(config)

@@ -1,0 +1,68 @@
+"""The frame-source interface every recording reader implements."""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Protocol, runtime_checkable
+
+from kitchenact_cli.records import Frame, SourceInfo
+
+log = logging.getLogger("kitchenact")
+
+
+@dataclass(frozen=True, slots=True)
+class SourceOptions:
+    """How to read a recording.
+
+    Attributes:
+        topic: colour image topic to use (auto-detected when ``None``).
+        depth_topic: depth topic to use (auto-detected when ``None``; ``""`` for none).
+        fps: frame rate for sources without one (image folders).
+        start: first second to deliver, from the session start (``None``: from the start).
+        end: last second to deliver (``None``: to the end).
+        sync_tolerance: largest stamp difference (s) at which depth and hands still count
+            as belonging to a colour frame.
+    """
+
+    topic: str | None = None
+    depth_topic: str | None = None
+    fps: float | None = None
+    start: float | None = None
+    end: float | None = None
+    sync_tolerance: float = 0.1
+
+    def __post_init__(self) -> None:
+        if self.fps is not None and not self.fps > 0:
+            raise ValueError(f"fps must be > 0, got {self.fps}")
+        if self.start is not None and self.end is not None and self.end < self.start:
+            raise ValueError(f"end ({self.end}) is before start ({self.start})")
+
+    def in_range(self, t: float) -> bool:
+        """Whether a frame at ``t`` seconds from the session start is selected."""
+        if self.start is not None and t < self.start:
+            return False
+        return not (self.end is not None and t > self.end)
+
+
+@runtime_checkable
+class FrameSource(Protocol):
+    """A recording read as a stream of :class:`Frame` in time order.
+
+    Opening a source reads only what it needs to answer :meth:`info` cheaply; frames are
+    decoded one at a time by :meth:`frames`, so an hour of recording runs in bounded
+    memory. Damage part-way through a recording ends :meth:`frames` early with a warning
+    on the ``kitchenact`` logger; it does not raise.
+    """
+
+    path: Path
+
+    def info(self) -> SourceInfo:
+        """Describe the recording (topics, frames, fps, size)."""
+        ...
+
+    def frames(self) -> Iterator[Frame]:
+        """Yield the selected colour frames in time order."""
+        ...

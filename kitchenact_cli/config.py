@@ -48,6 +48,38 @@ class MotionConfig:
 
 
 @dataclass(frozen=True, slots=True)
+class SegmentConfig:
+    """Objects of a static snapshot against the empty-counter reference."""
+
+    chroma_threshold: float = setting(
+        0.035, "rg-chromaticity distance above which a pixel differs from the counter", 0.0, 2.0
+    )
+    dark_ratio: float = setting(
+        0.55, "intensity ratio (snapshot/reference) below which a pixel is no shadow", 0.0, 1.0
+    )
+    bright_ratio: float = setting(
+        1.25, "intensity ratio above which a pixel is brighter than the counter can get", 1.0
+    )
+    texture_ncc: float = setting(
+        0.5, "local correlation with the counter's texture above which a dark pixel is shadow",
+        -1.0, 1.0,
+    )
+    min_area_mm2: float = setting(
+        600.0, "smallest object footprint (mm^2) kept; px area used without calibration", 0.0
+    )
+    min_area_px: int = setting(150, "smallest region (px) kept when there is no calibration", 1)
+    split_solidity: float = setting(
+        0.95, "regions less convex than this are split at distance-transform ridges", 0.0, 1.0
+    )
+    reference_frames: int = setting(
+        5, "first static frames averaged into the empty-counter reference", 1, 1000
+    )
+    reference_update: float = setting(
+        0.1, "share of a static snapshot blended into the reference where no object is", 0.0, 1.0
+    )
+
+
+@dataclass(frozen=True, slots=True)
 class HistogramConfig:
     """rg-chromaticity histogram of a region."""
 
@@ -81,6 +113,14 @@ class ActivityConfig:
     episode_gap: float = setting(
         20.0, "seconds without movement that end an episode", 0.0
     )
+    # The seed fixes alpha = beta = dec_time/2 and gamma = (1 - dec_time) + min_cont; these
+    # scales (1 = the seed) are what `kitchenact tune` learns on top of a, b, c and min_cont.
+    moved_scale: float = setting(1.0, "factor on alpha (weight of moved objects)", 0.0)
+    added_scale: float = setting(1.0, "factor on beta (weight of added objects)", 0.0)
+    unchanged_scale: float = setting(1.0, "factor on gamma (weight of unchanged objects)", 0.0)
+    time_scale: float = setting(
+        1.0, "factor on every recipe's average time (how slowly dec_time grows)", 0.001
+    )
 
 
 @dataclass(frozen=True, slots=True)
@@ -96,6 +136,7 @@ class AnalysisConfig:
     """Every setting of the analysis."""
 
     motion: MotionConfig = field(default_factory=MotionConfig)
+    segment: SegmentConfig = field(default_factory=SegmentConfig)
     histogram: HistogramConfig = field(default_factory=HistogramConfig)
     actions: ActionConfig = field(default_factory=ActionConfig)
     activity: ActivityConfig = field(default_factory=ActivityConfig)

@@ -1,0 +1,185 @@
+"""Object actions: the object list of a static state against the previous one.
+
+REMOVE: at t-1, not at t. ADD: at t, not at t-1. MOVE: matched and displaced more than
+``move_mm``, or lifted during the movement and put back. UNCHANGED: matched and still.
+Objects of the first analysed state have no previous state: they are UNDETERMINED.
+Objects keep an id (``cup#1``, ``cup#2``) for the whole session; same-label objects are
+told apart by position (optimal assignment).
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from collections.abc import Collection, Sequence
+from dataclasses import dataclass, field
+from enum import Enum
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+from kitchenact_cli.config import ActionConfig
+
+# An unmatched old object and an unmatched new one this close (mm) are one object whose
+# recognised label flickered, not a REMOVE plus an ADD.
+SAME_PLACE_MM = 25.0
+# Farther than this (mm), a same-label object is a different instance.
+MAX_MATCH_MM = 600.0
+
+
+class ActionKind(str, Enum):
+    """What happened to an object since the previous static state."""
+
+    ADD = "ADD"
+    REMOVE = "REMOVE"
+    MOVE = "MOVE"
+    UNCHANGED = "UNCHANGED"
+    UNDETERMINED = "UNDETERMINED"
+
+
+@dataclass(frozen=True, slots=True)
+class Detection:
+    """A recognised object region of one static state.
+
+    Attributes:
+        label: recognised object name, or ``unknown``.
+        distance: Bhattacharyya distance to the nearest enrolled view (0..1).
+        x_mm, y_mm: footprint centre on the counter (mm, world frame).
+        bbox: ``(x, y, w, h)`` in image px.
+    """
+
+    label: str
+    distance: float
+    x_mm: float
+    y_mm: float
+    bbox: tuple[int, int, int, int]
+
+
+@dataclass(frozen=True, slots=True)
+class ObjectState:
+    """An object of a static state with its id and action (an ``events.jsonl`` entry)."""
+
+    id: str
+    label: str
+    distance: float
+    x_mm: float
+    y_mm: float
+    bbox: tuple[int, int, int, int]
+    action: ActionKind
+
+    def to_json(self) -> dict[str, object]:
+        """The ``events.jsonl`` object record."""
+        return {
+            "id": self.id,
+            "label": self.label,
+            "distance": round(self.distance, 4),
+            "x_mm": round(self.x_mm, 1),
+            "y_mm": round(self.y_mm, 1),
+            "bbox": list(self.bbox),
+            "action": self.action.value,
+        }
+
+
+@dataclass(slots=True)
+class _Track:
+    id: str
+    detection: Detection
+    votes: Counter[str] = field(default_factory=Counter)
+
+    @property
+    def label(self) -> str:
+        known = [(n, lab) for lab, n in self.votes.items() if lab != "unknown"]
+        return max(known)[1] if known else self.detection.label
+
+
+class ObjectTracker:
+    """Assigns ids and actions to the objects of successive static states."""
+
+    def __init__(self, config: ActionConfig | None = None) -> None:
+        self.config = config or ActionConfig()
+        self._tracks: list[_Track] = []
+        self._next_number: Counter[str] = Counter()
+        self._first = True
+        self._last: list[ObjectState] = []
+
+    @property
+    def objects(self) -> list[ObjectState]:
+        """The objects on the counter after the last update (action as last reported)."""
+        return list(self._last)
+
+    def positions(self) -> dict[str, tuple[float, float, tuple[int, int, int, int]]]:
+        """Current objects by id: ``(x_mm, y_mm, bbox)``."""
+        return {t.id: (t.detection.x_mm, t.detection.y_mm, t.detection.bbox) for t in self._tracks}
+
+    def _new_id(self, label: str) -> str:
+        self._next_number[label] += 1
+        return f"{label}#{self._next_number[label]}"
+
+    def update(
+        self, detections: Sequence[Detection], lifted: Collection[str] = ()
+    ) -> list[ObjectState]:
+        """The object list of a new static state.
+
+        Args:
+            detections: the recognised regions of the state.
+            lifted: ids of objects the motion stage saw lifted off the counter during the
+                movement that just ended (counter visible where they stood).
+
+        Returns:
+            Every object now on the counter with its action, then the removed ones (at their
+            last position) with REMOVE.
+        """
+        old = self._tracks
+        pairs = self._match(old, detections)
+        matched_old = {i for i, _ in pairs}
+        matched_new = {j for _, j in pairs}
+        states: list[ObjectState] = []
+        tracks: list[_Track] = []
+        for i, j in pairs:
+            track, detection = old[i], detections[j]
+            shift = float(
+                np.hypot(detection.x_mm - track.detection.x_mm,
+                         detection.y_mm - track.detection.y_mm)
+            )
+            moved = shift > self.config.move_mm or track.id in lifted
+            track.detection = detection
+            track.votes[detection.label] += 1
+            action = ActionKind.MOVE if moved else ActionKind.UNCHANGED
+            if self._first:
+                action = ActionKind.UNDETERMINED
+            tracks.append(track)
+            states.append(self._state(track, action))
+        for j, detection in enumerate(detections):
+            if j in matched_new:
+                continue
+            track = _Track(self._new_id(detection.label), detection)
+            track.votes[detection.label] += 1
+            tracks.append(track)
+            action = ActionKind.UNDETERMINED if self._first else ActionKind.ADD
+            states.append(self._state(track, action))
+        for i, track in enumerate(old):
+            if i not in matched_old:
+                states.append(self._state(track, ActionKind.REMOVE))
+        self._tracks = tracks
+        self._first = False
+        self._last = states
+        return states
+
+    @staticmethod
+    def _state(track: _Track, action: ActionKind) -> ObjectState:
+        d = track.detection
+        return ObjectState(track.id, track.label, d.distance, d.x_mm, d.y_mm, d.bbox, action)
+
+    def _match(
+        self, old: Sequence[_Track], new: Sequence[Detection]
+    ) -> list[tuple[int, int]]:
+        if not old or not new:
+            return []
+        old_xy = np.array([[t.detection.x_mm, t.detection.y_mm] for t in old])
+        new_xy = np.array([[d.x_mm, d.y_mm] for d in new])
+        distance = np.linalg.norm(old_xy[:, None, :] - new_xy[None, :, :], axis=2)
+        same_label = np.array([[t.label == d.label for d in new] for t in old])
+        # same label within reach first; otherwise only an object in the same place
+        allowed = (same_label & (distance < MAX_MATCH_MM)) | (distance < SAME_PLACE_MM)
+        cost = np.where(allowed, distance + np.where(same_label, 0.0, SAME_PLACE_MM), 1e9)
+        rows, cols = linear_sum_assignment(cost)
+        return [(int(i), int(j)) for i, j in zip(rows, cols, strict=True) if allowed[i, j]]

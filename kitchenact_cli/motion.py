@@ -1,0 +1,123 @@
+"""Moving/static detection: only static snapshots of the counter are analysed.
+
+The seed's rule on a reduced frame: a frame is *moving* when the changed area against t-1
+or t-2 exceeds a threshold; the scene is *static* again when t against every one of
+t-2 ... t-N stays below it. MOG2 runs on the same reduced frames and its foreground, summed
+over a moving period, tells which part of the counter the person covered (the object
+actions use it to tell a picked-up-and-put-back object from one left alone).
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+import numpy.typing as npt
+
+from kitchenact_cli.config import MotionConfig
+
+# A reduced-frame pixel counts as changed past this grey-level difference, after the
+# global brightness offset between the two frames is removed (slow exposure drift).
+PIXEL_THRESHOLD = 18
+
+
+@dataclass(frozen=True, slots=True)
+class MotionUpdate:
+    """What the detector says about one frame.
+
+    Attributes:
+        moving: the scene is moving at this frame.
+        became_static: this frame ends a moving period (or is the first static frame of the
+            session): a new static state to analyse.
+        changed: share of the reduced frame changed against t-1 (0..1).
+    """
+
+    moving: bool
+    became_static: bool
+    changed: float
+
+
+class MotionDetector:
+    """Moving/static state of a stream of frames.
+
+    Args:
+        config: thresholds and the reduced frame width.
+    """
+
+    def __init__(self, config: MotionConfig | None = None) -> None:
+        self.config = config or MotionConfig()
+        # holds t-N ... t-1
+        self._history: deque[npt.NDArray[np.int16]] = deque(maxlen=self.config.static_window)
+        self._mog = cv2.createBackgroundSubtractorMOG2(
+            history=self.config.history,
+            varThreshold=self.config.var_threshold,
+            detectShadows=True,
+        )
+        self._moving = False
+        self._seen_static = False
+        self._covered: npt.NDArray[np.uint16] | None = None
+        self._scale = 1.0
+
+    @property
+    def moving(self) -> bool:
+        """Whether the last frame was moving."""
+        return self._moving
+
+    def reduce(self, bgr: npt.NDArray[np.uint8]) -> npt.NDArray[np.uint8]:
+        """The reduced, smoothed frame the detector works on."""
+        height, width = bgr.shape[:2]
+        self._scale = self.config.width / width
+        small = cv2.resize(
+            bgr, (self.config.width, max(1, round(height * self._scale))),
+            interpolation=cv2.INTER_AREA,
+        )
+        return cv2.GaussianBlur(small, (3, 3), 0)
+
+    def _changed(self, a: npt.NDArray[np.int16], b: npt.NDArray[np.int16]) -> float:
+        diff = a - b
+        diff -= np.int16(np.median(diff))
+        return float(np.count_nonzero(np.abs(diff) > PIXEL_THRESHOLD)) / diff.size
+
+    def update(self, bgr: npt.NDArray[np.uint8]) -> MotionUpdate:
+        """Feed the next frame (BGR, full size) and get its motion state."""
+        small = self.reduce(bgr)
+        grey = cv2.cvtColor(small, cv2.COLOR_BGR2GRAY).astype(np.int16)
+        foreground = self._mog.apply(small)
+        history = self._history
+        threshold = self.config.moving_fraction
+        changed = self._changed(grey, history[-1]) if history else 0.0
+        became_static = False
+        if not self._moving:
+            recent = [changed]
+            if len(history) >= 2:
+                recent.append(self._changed(grey, history[-2]))
+            if max(recent) > threshold:
+                self._moving = True
+                self._covered = np.zeros(grey.shape, np.uint16)
+        else:
+            window = list(history)[:-1]  # t-2 ... t-N
+            if len(window) >= self.config.static_window - 1 and all(
+                self._changed(grey, old) <= threshold for old in window
+            ):
+                self._moving = False
+                became_static = True
+        if not self._moving and not self._seen_static and len(history) >= 2:
+            # the first static frame of the session is a state to analyse as well
+            self._seen_static = True
+            became_static = True
+        if self._moving and self._covered is not None:
+            self._covered += foreground == 255  # shadows (127) do not count as covered
+        history.append(grey)
+        return MotionUpdate(moving=self._moving, became_static=became_static, changed=changed)
+
+    def covered_mask(self, shape: tuple[int, int]) -> npt.NDArray[np.bool_]:
+        """Pixels (full size ``shape`` = (h, w)) foreground at least once while moving.
+
+        Call it when the scene becomes static; it covers the moving period just ended.
+        """
+        if self._covered is None:
+            return np.zeros(shape, bool)
+        covered = (self._covered > 0).astype(np.uint8)
+        return cv2.resize(covered, (shape[1], shape[0]), interpolation=cv2.INTER_NEAREST) > 0

@@ -1,0 +1,270 @@
+"""Object regions of a static snapshot against the empty-counter reference.
+
+A pixel belongs to an object when its colour differs from the counter's: either its
+rg-chromaticity moved, or its intensity changed more than a shadow can explain. A darker
+pixel of unchanged chromaticity whose local texture still correlates with the counter's is
+a shadow. Before comparing, the reference is rescaled per channel to the snapshot (exposure
+and white-balance drift), using the median ratio over the whole frame, which objects
+covering a minority of the counter do not move.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+import numpy.typing as npt
+
+from kitchenact_cli.config import SegmentConfig
+
+# px -> counter mm for (n, 2) arrays; None where there is no calibration
+PixelsToCounter = Callable[[npt.NDArray[np.float64]], npt.NDArray[np.float64]]
+
+
+@dataclass(frozen=True, slots=True)
+class Region:
+    """One object hypothesis in a snapshot.
+
+    Attributes:
+        mask: ``bool`` (h, w) full-image mask of the region.
+        bbox: ``(x, y, w, h)`` in image px.
+        area_px: pixels in the mask.
+        area_mm2: area of the mask's outline on the counter plane (mm^2), 0 without calibration.
+        centroid_px: ``(x, y)`` centroid of the mask in (distorted) image px.
+        touches_border: the region is cut by the image border.
+    """
+
+    mask: npt.NDArray[np.bool_]
+    bbox: tuple[int, int, int, int]
+    area_px: int
+    area_mm2: float
+    centroid_px: tuple[float, float]
+    touches_border: bool
+
+
+def match_exposure(
+    snapshot: npt.NDArray[np.uint8], reference: npt.NDArray[np.float32]
+) -> npt.NDArray[np.float32]:
+    """The reference rescaled per channel to the snapshot's exposure and white balance."""
+    snap = snapshot.astype(np.float32)
+    # subsample: the median of a quarter of the pixels is as good and 4x cheaper
+    ratio = (snap[::2, ::2] + 1.0) / (reference[::2, ::2] + 1.0)
+    gains = np.median(ratio.reshape(-1, 3), axis=0)
+    return reference * gains.astype(np.float32)
+
+
+def _local_ncc(a: npt.NDArray[np.float32], b: npt.NDArray[np.float32], size: int = 11):
+    """Normalised cross-correlation of a and b over size x size windows."""
+    box = (size, size)
+    mean_a = cv2.boxFilter(a, -1, box)
+    mean_b = cv2.boxFilter(b, -1, box)
+    cov = cv2.boxFilter(a * b, -1, box) - mean_a * mean_b
+    var_a = cv2.boxFilter(a * a, -1, box) - mean_a * mean_a
+    var_b = cv2.boxFilter(b * b, -1, box) - mean_b * mean_b
+    return cov / np.sqrt(np.maximum(var_a * var_b, 1e-3))
+
+
+def foreground_mask(
+    snapshot: npt.NDArray[np.uint8],
+    reference: npt.NDArray[np.float32],
+    config: SegmentConfig,
+) -> npt.NDArray[np.bool_]:
+    """Pixels of the snapshot that are not counter (nor shadow on it).
+
+    Args:
+        snapshot: BGR ``uint8`` (h, w, 3).
+        reference: the empty counter, BGR ``float32`` (h, w, 3).
+        config: thresholds.
+
+    Returns:
+        ``bool`` (h, w), cleaned by a small opening and closing.
+    """
+    ref = match_exposure(snapshot, reference)
+    # smoothing first: chromaticity of dark pixels is noisy, sensor noise decorrelates texture
+    snap = cv2.GaussianBlur(snapshot.astype(np.float32), (5, 5), 0)
+    ref = cv2.GaussianBlur(ref, (5, 5), 0)
+    sum_snap = snap.sum(axis=2) + 1.0
+    sum_ref = ref.sum(axis=2) + 1.0
+    chroma = np.abs(snap[..., 2] / sum_snap - ref[..., 2] / sum_ref) + np.abs(
+        snap[..., 1] / sum_snap - ref[..., 1] / sum_ref
+    )
+    ratio = sum_snap / sum_ref
+    colour_changed = chroma > config.chroma_threshold
+    too_dark = ratio < config.dark_ratio
+    too_bright = ratio > config.bright_ratio
+    darker = (ratio < 0.93) & ~too_dark
+    # a darker pixel whose texture no longer follows the counter's is an object
+    ncc = _local_ncc(sum_snap.astype(np.float32), sum_ref.astype(np.float32))
+    dark_object = darker & (ncc < config.texture_ncc)
+    mask = (colour_changed | too_dark | too_bright | dark_object).astype(np.uint8)
+    kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5))
+    mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, kernel)
+    mask = cv2.morphologyEx(mask, cv2.MORPH_CLOSE, kernel, iterations=2)
+    return fill_holes(mask > 0)
+
+
+def fill_holes(mask: npt.NDArray[np.bool_]) -> npt.NDArray[np.bool_]:
+    """The mask with every hole (background not connected to the border) filled."""
+    padded = np.pad(mask.astype(np.uint8), 1)
+    flood = padded.copy()
+    cv2.floodFill(flood, None, (0, 0), 1)
+    holes = flood == 0
+    return (padded.astype(bool) | holes)[1:-1, 1:-1]
+
+
+def split_touching(
+    component: npt.NDArray[np.uint8], solidity_threshold: float
+) -> list[npt.NDArray[np.bool_]]:
+    """Split one connected component at its distance-transform ridges (watershed).
+
+    Only components less convex than ``solidity_threshold`` are split; two round objects
+    touching make a waist, one box does not.
+    """
+    contours, _ = cv2.findContours(component, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+    if not contours:
+        return []
+    contour = max(contours, key=cv2.contourArea)
+    hull_area = cv2.contourArea(cv2.convexHull(contour))
+    if hull_area <= 0 or cv2.contourArea(contour) / hull_area >= solidity_threshold:
+        return [component > 0]
+    distance = cv2.distanceTransform(component, cv2.DIST_L2, 5)
+    peak = float(distance.max())
+    seeds = (distance > 0.6 * peak).astype(np.uint8)
+    count, markers = cv2.connectedComponents(seeds)
+    if count <= 2:  # one seed: nothing to split
+        return [component > 0]
+    markers = markers.astype(np.int32)  # seeds 1..count-1, 0 = to flood
+    markers[component == 0] = count  # the outside is a label of its own
+    image = cv2.cvtColor((distance / peak * 255).astype(np.uint8), cv2.COLOR_GRAY2BGR)
+    markers = cv2.watershed(255 - image, markers)
+    return [markers == label for label in range(1, count) if np.any(markers == label)]
+
+
+def _area_mm2(mask: npt.NDArray[np.bool_], to_counter: PixelsToCounter | None) -> float:
+    if to_counter is None:
+        return 0.0
+    contours, _ = cv2.findContours(
+        mask.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE
+    )
+    if not contours:
+        return 0.0
+    contour = max(contours, key=cv2.contourArea).reshape(-1, 2).astype(np.float64)
+    if len(contour) < 3:
+        return 0.0
+    mm = to_counter(contour).astype(np.float32)
+    return float(abs(cv2.contourArea(mm)))
+
+
+def regions_of(
+    mask: npt.NDArray[np.bool_],
+    config: SegmentConfig,
+    to_counter: PixelsToCounter | None = None,
+) -> list[Region]:
+    """Connected regions of a foreground mask above the minimum area, touching ones split.
+
+    Args:
+        mask: ``bool`` (h, w) foreground.
+        config: minimum areas and the split threshold.
+        to_counter: px -> counter mm, to measure areas in mm^2 (px areas are used without).
+    """
+    height, width = mask.shape
+    count, labels, stats, _ = cv2.connectedComponentsWithStats(mask.astype(np.uint8), 8)
+    regions: list[Region] = []
+    for label in range(1, count):
+        if stats[label, cv2.CC_STAT_AREA] < config.min_area_px:
+            continue
+        x, y, w, h = (int(v) for v in stats[label, :4])
+        crop = (labels[y : y + h, x : x + w] == label).astype(np.uint8)
+        for part in split_touching(np.pad(crop, 1), config.split_solidity):
+            part_mask = np.zeros((height, width), bool)
+            part_mask[y : y + h, x : x + w] = part[1:-1, 1:-1]
+            region = _region(part_mask, to_counter)
+            small = (
+                region.area_mm2 < config.min_area_mm2
+                if to_counter is not None
+                else region.area_px < config.min_area_px
+            )
+            if not small:
+                regions.append(region)
+    return regions
+
+
+def _region(mask: npt.NDArray[np.bool_], to_counter: PixelsToCounter | None) -> Region:
+    ys, xs = np.nonzero(mask)
+    x0, x1, y0, y1 = int(xs.min()), int(xs.max()), int(ys.min()), int(ys.max())
+    height, width = mask.shape
+    return Region(
+        mask=mask,
+        bbox=(x0, y0, x1 - x0 + 1, y1 - y0 + 1),
+        area_px=int(xs.size),
+        area_mm2=_area_mm2(mask, to_counter),
+        centroid_px=(float(xs.mean()), float(ys.mean())),
+        touches_border=x0 == 0 or y0 == 0 or x1 == width - 1 or y1 == height - 1,
+    )
+
+
+class Segmenter:
+    """Regions of static snapshots against an empty-counter reference kept up to date.
+
+    Args:
+        config: thresholds.
+        to_counter: px -> counter mm, for areas in mm^2.
+        background: the empty counter (BGR ``uint8``); without it the first
+            ``config.reference_frames`` snapshots given to :meth:`learn` make it.
+    """
+
+    def __init__(
+        self,
+        config: SegmentConfig | None = None,
+        to_counter: PixelsToCounter | None = None,
+        background: npt.NDArray[np.uint8] | None = None,
+    ) -> None:
+        self.config = config or SegmentConfig()
+        self.to_counter = to_counter
+        self._reference = None if background is None else background.astype(np.float32)
+        self._learned = 0 if background is None else self.config.reference_frames
+
+    @property
+    def ready(self) -> bool:
+        """Whether the reference of the empty counter exists."""
+        return self._reference is not None and self._learned >= self.config.reference_frames
+
+    @property
+    def reference(self) -> npt.NDArray[np.float32] | None:
+        """The empty-counter reference, BGR ``float32`` (h, w, 3)."""
+        return self._reference
+
+    def learn(self, frame: npt.NDArray[np.uint8]) -> None:
+        """Average one more frame into the reference (session start)."""
+        image = frame.astype(np.float32)
+        if self._reference is None:
+            self._reference = image
+            self._learned = 1
+            return
+        self._learned += 1
+        self._reference += (image - self._reference) / self._learned
+
+    def segment(self, snapshot: npt.NDArray[np.uint8]) -> list[Region]:
+        """Object regions of a static snapshot; the reference follows the counter elsewhere."""
+        if self._reference is None:
+            raise ValueError("Segmenter.segment before any reference frame")
+        if snapshot.shape != self._reference.shape:
+            raise ValueError(
+                f"snapshot {snapshot.shape} and reference {self._reference.shape} differ"
+            )
+        mask = foreground_mask(snapshot, self._reference, self.config)
+        regions = regions_of(mask, self.config, self.to_counter)
+        self._update_reference(snapshot, mask)
+        return regions
+
+    def _update_reference(
+        self, snapshot: npt.NDArray[np.uint8], foreground: npt.NDArray[np.bool_]
+    ) -> None:
+        # Grow the object mask so no object edge leaks into the counter's reference.
+        keep = cv2.dilate(foreground.astype(np.uint8), np.ones((15, 15), np.uint8)) > 0
+        rate = self.config.reference_update
+        assert self._reference is not None
+        blended = self._reference * (1 - rate) + snapshot.astype(np.float32) * rate
+        self._reference = np.where(keep[..., None], self._reference, blended)

@@ -1,0 +1,66 @@
+from kitchenact_cli.actions import ActionKind, Detection, ObjectTracker
+
+
+def det(label, x, y, distance=0.1):
+    return Detection(label, distance, x, y, (int(x), int(y), 10, 10))
+
+
+def actions(states):
+    return {s.id: s.action for s in states}
+
+
+def test_first_state_undetermined_then_add_move_unchanged_remove() -> None:
+    tracker = ObjectTracker()
+    first = tracker.update([det("cup", 0, 0), det("milk", 100, 0)])
+    assert actions(first) == {"cup#1": ActionKind.UNDETERMINED, "milk#1": ActionKind.UNDETERMINED}
+    second = tracker.update([det("cup", 3, 0), det("milk", 150, 20), det("spoon", 300, 0)])
+    assert actions(second) == {
+        "cup#1": ActionKind.UNCHANGED,  # 3 mm is within the 5 mm tolerance
+        "milk#1": ActionKind.MOVE,
+        "spoon#1": ActionKind.ADD,
+    }
+    third = tracker.update([det("spoon", 300, 0)])
+    assert actions(third) == {
+        "spoon#1": ActionKind.UNCHANGED,
+        "cup#1": ActionKind.REMOVE,
+        "milk#1": ActionKind.REMOVE,
+    }
+    removed = [s for s in third if s.id == "milk#1"][0]
+    assert (removed.x_mm, removed.y_mm) == (150, 20)  # last position
+
+
+def test_lifted_and_put_back_is_move() -> None:
+    tracker = ObjectTracker()
+    tracker.update([det("cup", 0, 0)])
+    again = tracker.update([det("cup", 1, 1)], lifted={"cup#1"})
+    assert again[0].action is ActionKind.MOVE
+
+
+def test_same_label_instances_keep_ids_by_position() -> None:
+    tracker = ObjectTracker()
+    tracker.update([det("cup", 0, 0), det("cup", 200, 0)])
+    swapped_order = tracker.update([det("cup", 201, 0), det("cup", 0, 40)])
+    by_id = {s.id: s for s in swapped_order}
+    assert by_id["cup#2"].action is ActionKind.UNCHANGED
+    assert by_id["cup#1"].action is ActionKind.MOVE
+    assert by_id["cup#1"].y_mm == 40
+    # a third cup gets a fresh number, never a reused one
+    tracker.update([det("cup", 0, 40)])
+    later = tracker.update([det("cup", 0, 40), det("cup", 500, 500)])
+    assert {s.id for s in later} == {"cup#1", "cup#3"}
+
+
+def test_label_flicker_in_place_is_one_object() -> None:
+    tracker = ObjectTracker()
+    tracker.update([det("milk", 0, 0)])
+    tracker.update([det("milk", 0, 0)])
+    flicker = tracker.update([det("sugar", 2, 0)])
+    assert [(s.id, s.label, s.action) for s in flicker] == [
+        ("milk#1", "milk", ActionKind.UNCHANGED)
+    ]
+
+
+def test_empty_states() -> None:
+    tracker = ObjectTracker()
+    assert tracker.update([]) == []
+    assert actions(tracker.update([det("bowl", 0, 0)])) == {"bowl#1": ActionKind.ADD}

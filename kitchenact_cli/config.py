@@ -93,6 +93,43 @@ class HistogramConfig:
 
 
 @dataclass(frozen=True, slots=True)
+class RecognitionConfig:
+    """Nearest-enrolled-view recognition and the enrollment checks."""
+
+    method: str = setting(
+        "colour+", "colour (the seed's rg histogram alone) or colour+ (with extra cues)"
+    )
+    unknown_distance: float | None = setting(
+        None, "distance beyond which a region is unknown; null: the model file's default", 0.0
+    )
+    unknown_factor: float = setting(
+        1.5, "default unknown distance = this x the largest enrolled view-to-own-object gap",
+        1.0, 100.0,
+    )
+    lightness_bins: int = setting(8, "bins of the relative lightness histogram (colour+)", 1, 64)
+    core_share: float = setting(
+        0.5, "share of a region's pixels, farthest from its border, forming its core", 0.05, 0.95
+    )
+    weight_colour: float = setting(0.5, "colour+: weight of the rg histogram distance", 0.0)
+    weight_lightness: float = setting(0.2, "colour+: weight of the lightness distance", 0.0)
+    weight_layout: float = setting(0.3, "colour+: weight of the core/rim colour distance", 0.0)
+    weight_area: float = setting(0.3, "colour+: weight of the area disagreement", 0.0)
+    area_tolerance_larger: float = setting(
+        0.25, "colour+: |log area ratio| a region may exceed a view's area by, free", 0.0
+    )
+    area_tolerance_smaller: float = setting(
+        0.7, "colour+: |log area ratio| a region may fall short of a view's (occlusion)", 0.0
+    )
+    close_ratio: float = setting(
+        1.5, "enroll warns when two objects' nearest views are closer than this x their "
+        "own spread", 0.0,
+    )
+    min_view_area_px: int = setting(
+        200, "enroll: smallest object mask (px) accepted in a view", 1
+    )
+
+
+@dataclass(frozen=True, slots=True)
 class ActionConfig:
     """Object actions between consecutive static states."""
 
@@ -138,6 +175,7 @@ class AnalysisConfig:
     motion: MotionConfig = field(default_factory=MotionConfig)
     segment: SegmentConfig = field(default_factory=SegmentConfig)
     histogram: HistogramConfig = field(default_factory=HistogramConfig)
+    recognition: RecognitionConfig = field(default_factory=RecognitionConfig)
     actions: ActionConfig = field(default_factory=ActionConfig)
     activity: ActivityConfig = field(default_factory=ActivityConfig)
     functional: FunctionalConfig = field(default_factory=FunctionalConfig)

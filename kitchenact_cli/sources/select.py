@@ -1,0 +1,548 @@
+"""What MCAP files and ROS bags share: topic choice, time ranges, sync, ``info``.
+
+A recording reader (``mcap.py``, ``rosbag.py``) only has to list its topics, give the
+first and last message of a topic and stream decoded messages of some topics in log-time
+order (:class:`MessageReader`). :class:`RecordingSource` builds on that:
+
+- topic choice (:func:`choose_topics`): the colour topic is the best-scoring image topic,
+  colour encodings (raw ``rgb8``/``bgr8``..., or JPEG/PNG compressed) before Bayer raw
+  before mono, a name with ``color``/``rgb`` first; depth is a ``16UC1``/``32FC1``/
+  ``compressedDepth`` topic (or an image topic named ``depth``), registered depth first;
+  every tf topic is read (``/tf_static`` as static). ``SourceOptions.topic`` /
+  ``depth_topic`` override, an unknown name raises :class:`SourceError` listing the
+  topics.
+- time: a message's stamp is ``header.stamp`` (Foxglove ``timestamp``), else its log
+  time; ``t`` counts from the first colour message's stamp.
+- sync (:func:`assemble`): depth and hands are matched to each colour frame by nearest
+  stamp within ``sync_tolerance``. A colour frame waits in a small look-ahead buffer
+  until depth and tf have moved past its stamp plus the tolerance, or until the log time
+  has moved ``LATENCY_NS`` past it, so memory stays bounded by about a second of frames.
+"""
+
+from __future__ import annotations
+
+import bisect
+import itertools
+from collections.abc import Iterable, Iterator, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, NamedTuple, Protocol
+
+from kitchenact_cli.errors import SourceError
+from kitchenact_cli.records import Frame, SourceInfo, TopicInfo
+from kitchenact_cli.sources import decode
+from kitchenact_cli.sources.base import SourceOptions, log
+from kitchenact_cli.sources.tf import TransformBuffer, transforms_in
+
+RAW_IMAGE_SCHEMAS = frozenset(
+    {
+        "sensor_msgs/Image",
+        "sensor_msgs/msg/Image",
+        "foxglove.RawImage",
+        "foxglove_msgs/RawImage",
+        "foxglove_msgs/msg/RawImage",
+    }
+)
+COMPRESSED_IMAGE_SCHEMAS = frozenset(
+    {
+        "sensor_msgs/CompressedImage",
+        "sensor_msgs/msg/CompressedImage",
+        "foxglove.CompressedImage",
+        "foxglove_msgs/CompressedImage",
+        "foxglove_msgs/msg/CompressedImage",
+    }
+)
+TF_SCHEMAS = frozenset(
+    {
+        "tf/tfMessage",
+        "tf/msg/tfMessage",
+        "tf2_msgs/TFMessage",
+        "tf2_msgs/msg/TFMessage",
+        "foxglove.FrameTransform",
+        "foxglove.FrameTransforms",
+        "foxglove_msgs/FrameTransform",
+        "foxglove_msgs/msg/FrameTransform",
+        "foxglove_msgs/FrameTransforms",
+        "foxglove_msgs/msg/FrameTransforms",
+    }
+)
+
+# How far (ns) the log time may run ahead of a waiting colour frame before it is
+# delivered with whatever depth and hands have arrived: covers the usual transport lag
+# between topics without holding more than about a second of frames.
+LATENCY_NS = 1_000_000_000
+# Extra margin (ns) on the log-time window of a --start/--end selection: header stamps
+# and log times differ by the transport lag.
+WINDOW_SLACK_NS = 2_000_000_000
+
+_COLOUR_ENCODINGS = frozenset(
+    {"rgb8", "bgr8", "rgba8", "bgra8", "8UC3", "8UC4", "yuv422", "uyvy", "yuyv", "yuv422_yuy2"}
+)
+_MONO_ENCODINGS = frozenset({"mono8", "8UC1", "mono16"})
+
+
+def schema_kind(schema: str) -> str:
+    """``raw``, ``compressed`` or ``tf`` for the schemas kitchenact reads, else ``""``."""
+    if schema in RAW_IMAGE_SCHEMAS:
+        return "raw"
+    if schema in COMPRESSED_IMAGE_SCHEMAS:
+        return "compressed"
+    if schema in TF_SCHEMAS:
+        return "tf"
+    return ""
+
+
+@dataclass(frozen=True, slots=True)
+class TopicMeta:
+    """A topic as a reader sees it before decoding anything.
+
+    Attributes:
+        name: topic name.
+        schema: schema (message type) name.
+        encoding: message encoding (``ros1``, ``cdr``, ``protobuf``, ``json``).
+        count: messages on the topic.
+        readable: whether a decoder exists for it (unreadable ones were warned about).
+
+    """
+
+    name: str
+    schema: str
+    encoding: str
+    count: int
+    readable: bool = True
+
+    @property
+    def kind(self) -> str:
+        """See :func:`schema_kind`."""
+        return schema_kind(self.schema)
+
+
+class RawMessage(NamedTuple):
+    """A decoded message with its topic and log time (ns)."""
+
+    topic: str
+    log_ns: int
+    message: Any
+
+
+class MessageReader(Protocol):
+    """What a recording format provides to :class:`RecordingSource`.
+
+    ``messages`` ends early, without raising, when the recording is damaged, and then
+    sets ``damage`` to a description of what went wrong.
+    """
+
+    kind: str
+    damage: str
+
+    def topics(self) -> list[TopicMeta]:
+        """Every topic with its schema and count."""
+        ...
+
+    def first(self, topic: str) -> RawMessage | None:
+        """The topic's first message (log time order)."""
+        ...
+
+    def last(self, topic: str) -> RawMessage | None:
+        """The topic's last message (log time order)."""
+        ...
+
+    def messages(
+        self, topics: Sequence[str], start_ns: int | None, end_ns: int | None
+    ) -> Iterator[RawMessage]:
+        """Decoded messages of ``topics`` logged in ``[start_ns, end_ns)``."""
+        ...
+
+
+@dataclass(frozen=True, slots=True)
+class Selection:
+    """The topics a run reads: colour, depth ("" for none), tf (static ones apart)."""
+
+    image: str
+    depth: str = ""
+    tf: tuple[str, ...] = ()
+    tf_static: tuple[str, ...] = ()
+
+
+def message_stamp(item: RawMessage) -> int:
+    """The message's own stamp (ns), else its log time."""
+    return decode.stamp_ns(item.message) or item.log_ns
+
+
+def _is_depth_topic(meta: TopicMeta, first: Any) -> bool:
+    if first is not None and decode.is_depth_message(first):
+        return True
+    if "depth" not in meta.name.lower():
+        return False
+    if first is None:
+        return True
+    # a colourised depth view (rgb8 on a depth topic) is no depth
+    return decode.is_compressed(first) or decode.message_encoding(first) == "mono16"
+
+
+def colour_score(meta: TopicMeta, first: Any) -> tuple[float, int, str]:
+    """Sort key of a colour topic candidate: highest first."""
+    name = meta.name.lower()
+    score = 0.0
+    if first is not None:
+        encoding = decode.message_encoding(first)
+        if decode.is_compressed(first):
+            score = 3.0
+        elif encoding in _COLOUR_ENCODINGS:
+            score = 3.1  # raw colour: lossless and cheapest to decode
+        elif encoding.startswith("bayer_"):
+            score = 2.0
+        elif encoding in _MONO_ENCODINGS:
+            score = 1.0
+    if any(mark in name for mark in ("color", "colour", "rgb")):
+        score += 0.5
+    if "rect" in name:
+        score += 0.2
+    if any(mark in name for mark in ("mono", "/ir", "infra")):
+        score -= 0.5
+    return (score, meta.count, meta.name)
+
+
+def depth_score(meta: TopicMeta, first: Any) -> tuple[float, int, str]:
+    """Sort key of a depth topic candidate: highest first."""
+    name = meta.name.lower()
+    score = 1.0 if meta.kind == "raw" else 0.5
+    if "registered" in name:
+        score += 0.5  # aligned with the colour camera
+    if first is not None and not decode.is_depth_message(first):
+        score -= 0.2
+    return (score, meta.count, meta.name)
+
+
+def _topic_list(topics: Iterable[TopicMeta]) -> str:
+    return ", ".join(f"{t.name} ({t.schema})" for t in topics) or "none"
+
+
+def choose_topics(
+    path: Path,
+    topics: Sequence[TopicMeta],
+    firsts: Mapping[str, Any],
+    options: SourceOptions,
+) -> Selection:
+    """Pick the colour, depth and tf topics of a recording.
+
+    Args:
+        path: the recording, named in errors.
+        topics: every topic.
+        firsts: the first decoded message of each image topic (by name).
+        options: ``topic`` / ``depth_topic`` overrides.
+
+    Raises:
+        SourceError: an override names no image topic of the file, or there is no colour
+            image topic.
+
+    """
+    by_name = {t.name: t for t in topics}
+    images = [t for t in topics if t.kind in ("raw", "compressed") and t.readable]
+    for wanted, what in ((options.topic, "--topic"), (options.depth_topic, "--depth-topic")):
+        if wanted and wanted not in by_name:
+            raise SourceError(
+                f"{path}: {what} {wanted} is not in this recording; "
+                f"its topics: {_topic_list(topics)}"
+            )
+        if wanted and by_name[wanted] not in images:
+            raise SourceError(
+                f"{path}: {what} {wanted} is a {by_name[wanted].schema}, not a readable "
+                f"image topic; image topics: {_topic_list(images)}"
+            )
+    depth_like = [t for t in images if _is_depth_topic(t, firsts.get(t.name))]
+    if options.topic:
+        image = options.topic
+    else:
+        colour = [t for t in images if t not in depth_like and t.count > 0]
+        if not colour:
+            raise SourceError(
+                f"{path}: no colour image topic (sensor_msgs Image/CompressedImage, "
+                f"foxglove RawImage/CompressedImage); its topics: {_topic_list(topics)}"
+            )
+        image = max(colour, key=lambda t: colour_score(t, firsts.get(t.name))).name
+    if options.depth_topic is not None:
+        depth = options.depth_topic
+    else:
+        candidates = [t for t in depth_like if t.name != image and t.count > 0]
+        depth = (
+            max(candidates, key=lambda t: depth_score(t, firsts.get(t.name))).name
+            if candidates
+            else ""
+        )
+    tf = [t.name for t in topics if t.kind == "tf" and t.readable and t.count > 0]
+    static = tuple(n for n in tf if "static" in n.lower())
+    return Selection(
+        image=image,
+        depth=depth,
+        tf=tuple(n for n in tf if n not in static),
+        tf_static=static,
+    )
+
+
+def _nearest(stamps: list[int], at: int, tolerance: int) -> int | None:
+    i = bisect.bisect_left(stamps, at)
+    near = [j for j in (i - 1, i) if 0 <= j < len(stamps)]
+    if not near:
+        return None
+    best = min(near, key=lambda j: abs(stamps[j] - at))
+    return best if abs(stamps[best] - at) <= tolerance else None
+
+
+class _Pending(NamedTuple):
+    stamp: int
+    order: int
+    log_ns: int
+    message: Any
+
+
+def assemble(
+    items: Iterable[RawMessage],
+    selection: Selection,
+    t0_ns: int,
+    options: SourceOptions,
+) -> Iterator[Frame]:
+    """Turn a log-time ordered message stream into synchronised frames.
+
+    Args:
+        items: decoded messages of the selected topics in log-time order.
+        selection: which topic is colour, depth, tf.
+        t0_ns: the stamp (ns) that is ``t = 0``.
+        options: time range and sync tolerance.
+
+    Yields:
+        frames in stamp order, indexed from 0, with the nearest depth and hands within
+        ``options.sync_tolerance``.
+
+    """
+    tolerance = round(options.sync_tolerance * 1e9)
+    tf_topics = set(selection.tf) | set(selection.tf_static)
+    pending: list[_Pending] = []
+    depth_stamps: list[int] = []
+    depth_messages: list[Any] = []
+    buffer = TransformBuffer()
+    depth_latest = tf_latest = -(2**63)
+    order = itertools.count()
+    decoded_depth: tuple[int, Any] | None = None  # (id of message, metres) of the last one
+
+    def ready(frame: _Pending, log_now: int) -> bool:
+        if log_now - frame.log_ns > tolerance + LATENCY_NS:
+            return True
+        depth_done = not selection.depth or depth_latest > frame.stamp + tolerance
+        tf_done = not selection.tf or tf_latest > frame.stamp + tolerance
+        return depth_done and tf_done
+
+    def emit(frame: _Pending, number: int) -> Frame | None:
+        nonlocal decoded_depth
+        try:
+            bgr = decode.to_bgr(frame.message, selection.image)
+        except SourceError as exc:
+            if number == 0:
+                raise  # the topic cannot be read at all: say so
+            log.warning("%s; frame skipped", exc)
+            return None
+        depth = None
+        at = _nearest(depth_stamps, frame.stamp, tolerance)
+        if at is not None:
+            message = depth_messages[at]
+            if decoded_depth is None or decoded_depth[0] != id(message):
+                decoded_depth = (id(message), decode.to_depth(message, selection.depth))
+            depth = decoded_depth[1]
+        hands = (
+            buffer.hands(frame.stamp, decode.frame_id(frame.message), tolerance)
+            if tf_topics
+            else ()
+        )
+        return Frame(
+            index=number,
+            t=(frame.stamp - t0_ns) / 1e9,
+            stamp_ns=frame.stamp,
+            bgr=bgr,
+            depth=depth,
+            hands=hands,
+        )
+
+    def forget_before(stamp: int) -> None:
+        cut = bisect.bisect_left(depth_stamps, stamp - tolerance)
+        if cut > 1:
+            del depth_stamps[: cut - 1]
+            del depth_messages[: cut - 1]
+        buffer.prune(stamp - tolerance)
+
+    delivered = 0
+    for item in items:
+        stamp = message_stamp(item)
+        if item.topic == selection.image:
+            if options.in_range((stamp - t0_ns) / 1e9):
+                bisect.insort(pending, _Pending(stamp, next(order), item.log_ns, item.message))
+        elif item.topic == selection.depth:
+            at = bisect.bisect_right(depth_stamps, stamp)
+            depth_stamps.insert(at, stamp)
+            depth_messages.insert(at, item.message)
+            depth_latest = max(depth_latest, stamp)
+        elif item.topic in tf_topics:
+            static = item.topic in selection.tf_static
+            for transform in transforms_in(item.message, item.log_ns):
+                buffer.add(transform, static=static)
+                if not static:
+                    tf_latest = max(tf_latest, transform.stamp_ns)
+        while pending and ready(pending[0], item.log_ns):
+            frame = emit(pending.pop(0), delivered)
+            if frame is not None:
+                delivered += 1
+                yield frame
+        # keep what later frames may still need: from the oldest waiting frame on, or
+        # (nothing waiting) from a latency before the newest stamp seen
+        forget_before(pending[0].stamp if pending else stamp - LATENCY_NS)
+    for waiting in pending:
+        frame = emit(waiting, delivered)
+        if frame is not None:
+            delivered += 1
+            yield frame
+
+
+class RecordingSource:
+    """A :class:`~kitchenact_cli.sources.base.FrameSource` over a :class:`MessageReader`.
+
+    Subclasses set up the reader (MCAP, rosbags); everything else is here.
+    """
+
+    def __init__(self, path: Path, options: SourceOptions, reader: MessageReader) -> None:
+        self.path = Path(path)
+        self.options = options
+        self._reader = reader
+        self._topics = reader.topics()
+        self._firsts: dict[str, RawMessage] = {}
+        for meta in self._topics:
+            if meta.kind in ("raw", "compressed") and meta.readable and meta.count > 0:
+                first = reader.first(meta.name)
+                if first is not None:
+                    self._firsts[meta.name] = first
+        self.selection = choose_topics(
+            self.path,
+            self._topics,
+            {name: item.message for name, item in self._firsts.items()},
+            options,
+        )
+        start = self._firsts.get(self.selection.image)
+        if start is None:
+            raise SourceError(f"{self.path}: topic {self.selection.image} has no messages")
+        self._t0_ns = message_stamp(start)
+        # log time minus stamp of the first frame: maps a stamp window to a log window
+        self._log_offset = start.log_ns - self._t0_ns
+
+    def _log_window(self) -> tuple[int | None, int | None]:
+        margin = round(self.options.sync_tolerance * 1e9) + WINDOW_SLACK_NS
+        lo = hi = None
+        if self.options.start is not None:
+            lo = self._t0_ns + round(self.options.start * 1e9) + self._log_offset - margin
+        if self.options.end is not None:
+            hi = self._t0_ns + round(self.options.end * 1e9) + self._log_offset + margin
+        return lo, hi
+
+    def _read_topics(self) -> list[str]:
+        selection = self.selection
+        topics = [selection.image, *selection.tf, *selection.tf_static]
+        if selection.depth:
+            topics.append(selection.depth)
+        return topics
+
+    def frames(self) -> Iterator[Frame]:
+        """Yield the selected colour frames in stamp order, with depth and hands.
+
+        Damage part-way through ends the stream after the frames before it, with the
+        warning ``truncated after N frames``.
+        """
+        lo, hi = self._log_window()
+        # static transforms are published once at the start: read them whatever the range
+        items: Iterable[RawMessage] = self._reader.messages(self._read_topics(), lo, hi)
+        if lo is not None and self.selection.tf_static:
+            statics = list(self._reader.messages(list(self.selection.tf_static), None, lo))
+            items = itertools.chain(statics, items)
+        delivered = 0
+        for frame in assemble(items, self.selection, self._t0_ns, self.options):
+            delivered += 1
+            yield frame
+        if self._reader.damage:
+            log.warning(
+                "%s: the recording is damaged (%s); truncated after %d frames",
+                self.path,
+                self._reader.damage,
+                delivered,
+            )
+
+    def _count_in_range(self) -> tuple[int, int, int]:
+        """Frames in the time range, with their first and last stamps (a scan)."""
+        lo, hi = self._log_window()
+        count, first, last = 0, 0, 0
+        for item in self._reader.messages([self.selection.image], lo, hi):
+            stamp = message_stamp(item)
+            if self.options.in_range((stamp - self._t0_ns) / 1e9):
+                count += 1
+                first = stamp if count == 1 else min(first, stamp)
+                last = max(last, stamp)
+        return count, first, last
+
+    def _topic_info(self, meta: TopicMeta) -> TopicInfo:
+        selection = self.selection
+        role = ""
+        if meta.name == selection.image:
+            role = "image"
+        elif meta.name == selection.depth:
+            role = "depth"
+        elif meta.name in selection.tf or meta.name in selection.tf_static:
+            role = "tf"
+        encoding, width, height = "", 0, 0
+        first = self._firsts.get(meta.name)
+        if first is not None:
+            encoding = decode.message_encoding(first.message)
+            if role == "image":
+                height, width = decode.to_bgr(first.message, meta.name).shape[:2]
+            elif role == "depth":
+                height, width = decode.to_depth(first.message, meta.name).shape[:2]
+            elif not decode.is_compressed(first.message):
+                fields = decode.image_fields(first.message)
+                width, height = fields.width, fields.height
+        return TopicInfo(
+            name=meta.name,
+            schema=meta.schema,
+            encoding=meta.encoding,
+            count=meta.count,
+            role=role,
+            image_encoding=encoding,
+            width=width,
+            height=height,
+        )
+
+    def info(self) -> SourceInfo:
+        """Describe the recording: topics, counts, image size, fps and duration.
+
+        Raises:
+            SourceError: the chosen colour or depth topic has an unsupported encoding.
+
+        """
+        topics = tuple(self._topic_info(meta) for meta in self._topics)
+        image = next(t for t in topics if t.role == "image")
+        if self.options.start is None and self.options.end is None:
+            frames = image.count
+            first = self._t0_ns
+            last_item = self._reader.last(self.selection.image)
+            last = message_stamp(last_item) if last_item is not None else first
+        else:
+            frames, first, last = self._count_in_range()
+        span = max(last - first, 0) / 1e9
+        fps = (frames - 1) / span if frames > 1 and span > 0 else 0.0
+        duration = span + (1.0 / fps if fps > 0 else 0.0)
+        return SourceInfo(
+            path=self.path,
+            kind=self._reader.kind,
+            frames=frames,
+            fps=fps,
+            duration=duration,
+            width=image.width,
+            height=image.height,
+            image_topic=self.selection.image,
+            depth_topic=self.selection.depth,
+            tf_topic=", ".join((*self.selection.tf, *self.selection.tf_static)),
+            topics=topics,
+        )

@@ -7,7 +7,7 @@ from typing import Annotated
 import typer
 
 from kitchenact_cli import __version__
-from kitchenact_cli.cli import info
+from kitchenact_cli.cli import enroll, info, run
 from kitchenact_cli.cli.common import out, set_debug, setup_logging
 
 app = typer.Typer(
@@ -42,6 +42,8 @@ def _root(
 
 
 app.command(name="info")(info.info)
+app.command(name="run")(run.run)
+app.command(name="enroll")(enroll.enroll)
 
 
 def main() -> None:

@@ -1,0 +1,142 @@
+"""``kitchenact run``: sessions through the whole pipeline."""
+
+from __future__ import annotations
+
+import logging
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+from rich.table import Table
+
+from kitchenact_cli.cli.common import err, fail, out, reports_errors
+from kitchenact_cli.errors import KitchenactError
+from kitchenact_cli.session import RunOptions, load_resources, run_session, session_dirs
+
+log = logging.getLogger("kitchenact")
+
+
+@dataclass(frozen=True, slots=True)
+class _Outcome:
+    path: Path
+    summary: dict[str, object] | None
+    error: str | None
+
+
+def _worker(path: Path, out_dir: Path, options: RunOptions) -> _Outcome:
+    try:
+        resources = load_resources(options)
+        return _Outcome(path, run_session(path, out_dir, resources, options), None)
+    except KitchenactError as exc:
+        return _Outcome(path, None, str(exc))
+
+
+def _summary_table(outcomes: list[_Outcome]) -> Table:
+    table = Table(title="kitchenact run", title_justify="left")
+    for column in ("session", "frames", "fps", "states", "episodes", "activities", "objects",
+                   "speed"):
+        table.add_column(column, justify="left" if column in ("session", "activities") else "right")
+    for outcome in outcomes:
+        if outcome.summary is None:
+            table.add_row(str(outcome.path.name), "", "", "", "", f"[red]failed[/]", "", "")
+            continue
+        s = outcome.summary
+        table.add_row(
+            str(s["session"]), str(s["frames"]), f"{s['fps']:.1f}", str(s["states"]),
+            str(s["episodes"]), ", ".join(s["activities"]) or "-",  # type: ignore[arg-type]
+            str(s["objects"]), f"{s['speed']:.0f} fps",
+        )
+    return table
+
+
+@reports_errors
+def run(
+    sessions: Annotated[
+        list[Path], typer.Argument(help="Recordings: video, MCAP, .bag, ROS 2 bag folder.")
+    ],
+    calib: Annotated[
+        Path | None, typer.Option(help="Calibration YAML (default: calib/camera.yaml).")
+    ] = None,
+    models: Annotated[
+        Path | None, typer.Option(help="Object models (default: models/objects.yaml).")
+    ] = None,
+    recipes: Annotated[
+        Path | None, typer.Option(help="Recipe folder (default: recipes/).")
+    ] = None,
+    config: Annotated[Path | None, typer.Option(help="Config YAML (see `config show`).")] = None,
+    out_dir: Annotated[Path, typer.Option("--out", help="Results folder.")] = Path("results"),
+    topic: Annotated[str | None, typer.Option(help="Colour image topic.")] = None,
+    depth_topic: Annotated[str | None, typer.Option(help="Depth topic.")] = None,
+    fps: Annotated[float | None, typer.Option(help="Frame rate of an image folder.")] = None,
+    start: Annotated[float | None, typer.Option(help="First second to analyse.")] = None,
+    end: Annotated[float | None, typer.Option(help="Last second to analyse.")] = None,
+    background: Annotated[
+        Path | None, typer.Option(help="Image of the empty counter (default: first frames).")
+    ] = None,
+    method: Annotated[
+        str | None, typer.Option(help="Recognition method: colour (the seed's) or colour+.")
+    ] = None,
+    truth: Annotated[
+        Path | None, typer.Option(help="Truth YAML (or folder) to draw true segments in the plot.")
+    ] = None,
+    jobs: Annotated[int, typer.Option(help="Sessions analysed in parallel.", min=1)] = 1,
+) -> None:
+    """Analyse sessions: per-frame and per-episode activity, object events, a plot.
+
+    Each session gets a folder in --out named after its file: frames.jsonl, events.jsonl,
+    activities.json, activity.png.
+
+    Examples:
+
+        kitchenact run sample_videos/sessions/coffee.mcap
+
+        kitchenact run a.mcap b.mp4 --out results --jobs 2
+
+        kitchenact run session.mcap --calib calib/camera.yaml --models models/objects.yaml
+    """
+    options = RunOptions(
+        calib=calib, models=models, recipes=recipes, config=config, topic=topic,
+        depth_topic=depth_topic, fps=fps, start=start, end=end, background=background,
+        method=method, truth=truth,
+    )
+    load_resources(options)  # bad models, calibration or recipes: fail before any session
+    targets = session_dirs(sessions, out_dir)
+    outcomes: list[_Outcome] = []
+    with Progress(
+        TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
+        TimeElapsedColumn(), console=err, transient=False,
+    ) as progress:
+        if jobs == 1 or len(targets) == 1:
+            resources = load_resources(options)
+            for path, target in targets:
+                task = progress.add_task(path.name, total=None)
+                try:
+                    summary = run_session(
+                        path, target, resources, options,
+                        progress=lambda done, total, task=task: progress.update(
+                            task, completed=done, total=total),
+                    )
+                    outcomes.append(_Outcome(path, summary, None))
+                except KitchenactError as exc:
+                    outcomes.append(_Outcome(path, None, str(exc)))
+                progress.update(task, total=1, completed=1)
+        else:
+            task = progress.add_task("sessions", total=len(targets))
+            with ProcessPoolExecutor(max_workers=jobs) as pool:
+                futures = [pool.submit(_worker, p, t, options) for p, t in targets]
+                for future in as_completed(futures):
+                    outcomes.append(future.result())
+                    progress.advance(task)
+    order = {path: i for i, (path, _) in enumerate(targets)}
+    outcomes.sort(key=lambda o: order[o.path])
+    out.print(_summary_table(outcomes))
+    failed = [o for o in outcomes if o.error is not None]
+    for outcome in failed:
+        err.print(f"[bold red]error:[/] {outcome.error}", highlight=False, soft_wrap=True)
+    if failed:
+        if len(failed) == len(outcomes) and len(outcomes) == 1:
+            raise typer.Exit(code=2)
+        raise fail(f"{len(failed)} of {len(outcomes)} sessions failed", code=1)

@@ -1,0 +1,281 @@
+"""The whole analysis of one session: frames in, per-frame and per-episode results out.
+
+Per frame: motion. On each new static state: segment -> recognise -> position -> object
+actions. Per frame again: activity scores. Results are written as they are produced
+(``frames.jsonl`` and ``events.jsonl`` line by line, the rest atomically at the end), so an
+interrupted run keeps what it finished.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections import defaultdict
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import cv2
+import numpy as np
+import numpy.typing as npt
+
+from kitchenact_cli.actions import Detection, ObjectState, ObjectTracker
+from kitchenact_cli.activity import ActivityScorer, Episode
+from kitchenact_cli.config import AnalysisConfig
+from kitchenact_cli.errors import SourceError
+from kitchenact_cli.motion import MotionDetector
+from kitchenact_cli.calibration import CameraCalibration
+from kitchenact_cli.position import footprint_at_height, footprint_from_depth
+from kitchenact_cli.recipes import Recipe
+from kitchenact_cli.recognise import HistogramRecogniser
+from kitchenact_cli.records import Frame
+from kitchenact_cli.results import JsonlWriter, write_json_atomic
+from kitchenact_cli.segment import Region, Segmenter, foreground_mask
+from kitchenact_cli.sources.base import FrameSource
+
+log = logging.getLogger("kitchenact")
+
+STAGES = ("read", "motion", "segment", "recognise", "position", "actions", "activity")
+
+# A tracked object counts as lifted when this share of its last region shows the counter
+# in some frame of the movement (the counter is visible where it stood).
+LIFTED_SHARE = 0.6
+
+
+@dataclass(frozen=True, slots=True)
+class Resources:
+    """What a session is analysed with, loaded once for a batch.
+
+    Attributes:
+        config: every setting.
+        recogniser: the enrolled object models.
+        recipes: the activities to score.
+        calibration: the camera and the counter (positions in mm).
+        heights_mm: object heights for the footprint estimate, by label.
+        background: the empty counter, BGR, instead of the session's first frames.
+    """
+
+    config: AnalysisConfig
+    recogniser: HistogramRecogniser
+    recipes: Sequence[Recipe]
+    calibration: CameraCalibration
+    heights_mm: dict[str, float] = field(default_factory=dict)
+    background: npt.NDArray[np.uint8] | None = None
+
+
+@dataclass(frozen=True, slots=True)
+class SessionReport:
+    """What a finished session produced."""
+
+    session: str
+    out_dir: Path
+    fps: float
+    frames: int
+    states: int
+    episodes: tuple[Episode, ...]
+    objects: tuple[ObjectState, ...]
+    timing_ms: dict[str, float]
+    truncated: bool = False
+
+
+class _Timer:
+    def __init__(self) -> None:
+        self.total: dict[str, float] = defaultdict(float)
+        self.count: dict[str, int] = defaultdict(int)
+
+    def add(self, stage: str, seconds: float) -> None:
+        self.total[stage] += seconds
+        self.count[stage] += 1
+
+    def means_ms(self) -> dict[str, float]:
+        return {
+            stage: round(1000.0 * self.total[stage] / self.count[stage], 3)
+            for stage in STAGES
+            if self.count[stage]
+        }
+
+
+class SessionAnalyser:
+    """The stages of one session, fed frame by frame (bounded memory)."""
+
+    def __init__(self, resources: Resources, fps: float) -> None:
+        self.resources = resources
+        cfg = resources.config
+        self.motion = MotionDetector(cfg.motion)
+        self.segmenter = Segmenter(
+            cfg.segment, resources.calibration.pixels_to_counter, resources.background
+        )
+        self.tracker = ObjectTracker(cfg.actions)
+        self.scorer = ActivityScorer(resources.recipes, cfg.activity, fps)
+        self.timer = _Timer()
+        self.states = 0
+        self._lifted: set[str] = set()
+        self._last_masks: dict[str, tuple[tuple[int, int, int, int], npt.NDArray[np.bool_]]] = {}
+        self._pending_first = resources.background is None
+
+    def feed(self, frame: Frame) -> tuple[dict[str, object], dict[str, object] | None]:
+        """Analyse one frame: its ``frames.jsonl`` record and, at a new static state, its
+        ``events.jsonl`` record."""
+        clock = time.perf_counter()
+        update = self.motion.update(frame.bgr)
+        self.timer.add("motion", time.perf_counter() - clock)
+        event = None
+        analyse = update.became_static
+        if self._pending_first:
+            # the reference of the empty counter: the first static frames of the session
+            if not update.moving and not self.segmenter.ready:
+                self.segmenter.learn(frame.bgr)
+                analyse = self.segmenter.ready
+            else:
+                analyse = analyse and self.segmenter.ready
+            if self.segmenter.ready:
+                self._pending_first = False
+        if update.moving and self._last_masks and frame.index % 2 == 0:
+            self._check_lifted(frame.bgr)
+        if analyse and self.segmenter.ready and not update.moving:
+            event = self._analyse_state(frame)
+        clock = time.perf_counter()
+        score = self.scorer.update(frame.index, frame.t, update.moving, event)
+        self.timer.add("activity", time.perf_counter() - clock)
+        return score.to_record(), event
+
+    def _check_lifted(self, bgr: npt.NDArray[np.uint8]) -> None:
+        reference = self.segmenter.reference
+        assert reference is not None
+        for object_id, ((x, y, w, h), mask) in self._last_masks.items():
+            if object_id in self._lifted:
+                continue
+            crop = foreground_mask(
+                bgr[y : y + h, x : x + w], reference[y : y + h, x : x + w],
+                self.resources.config.segment,
+            )
+            counter_share = 1.0 - crop[mask].mean() if mask.any() else 0.0
+            if counter_share >= LIFTED_SHARE:
+                self._lifted.add(object_id)
+
+    def _analyse_state(self, frame: Frame) -> dict[str, object]:
+        timer = self.timer
+        clock = time.perf_counter()
+        regions = self.segmenter.segment(frame.bgr)
+        timer.add("segment", time.perf_counter() - clock)
+
+        clock = time.perf_counter()
+        recognitions = self.resources.recogniser.recognise_in_frame(
+            frame.bgr,
+            [r.mask for r in regions],
+            [r.bbox for r in regions],
+            [r.area_mm2 for r in regions],
+        )
+        timer.add("recognise", time.perf_counter() - clock)
+
+        clock = time.perf_counter()
+        detections = [
+            Detection(rec.label, rec.distance, *self._position(region, rec.label, frame),
+                      region.bbox)
+            for region, rec in zip(regions, recognitions, strict=True)
+        ]
+        timer.add("position", time.perf_counter() - clock)
+
+        clock = time.perf_counter()
+        states = self.tracker.update(detections, self._lifted)
+        self._lifted = set()
+        self._last_masks = {}
+        by_bbox = {r.bbox: r for r in regions}
+        for state in states:
+            region = by_bbox.get(state.bbox)
+            if region is not None and state.action.value != "REMOVE":
+                x, y, w, h = region.bbox
+                self._last_masks[state.id] = (region.bbox, region.mask[y : y + h, x : x + w])
+        timer.add("actions", time.perf_counter() - clock)
+        self.states += 1
+        return {
+            "frame": frame.index,
+            "t": round(frame.t, 4),
+            "objects": [s.to_json() for s in states],
+        }
+
+    def _position(self, region: Region, label: str, frame: Frame) -> tuple[float, float]:
+        calibration = self.resources.calibration
+        if frame.depth is not None:
+            xy = footprint_from_depth(calibration, region.mask, frame.depth)
+            if xy is not None:
+                return xy
+        return footprint_at_height(
+            calibration, region.centroid_px, self.resources.heights_mm.get(label, 0.0)
+        )
+
+    def finish(self) -> tuple[Episode, ...]:
+        """Close the last episode."""
+        return self.scorer.finish()
+
+
+def analyse(
+    source: FrameSource,
+    resources: Resources,
+    out_dir: Path,
+    progress: Callable[[int], None] | None = None,
+) -> SessionReport:
+    """Run one session through the pipeline and write its results into ``out_dir``.
+
+    Args:
+        source: the opened recording.
+        resources: models, recipes, calibration, config.
+        out_dir: the session's result folder (created).
+        progress: called with the number of frames done, now and then.
+
+    Raises:
+        SourceError: the recording holds no frame at all.
+    """
+    info = source.info()
+    out_dir.mkdir(parents=True, exist_ok=True)
+    analyser = SessionAnalyser(resources, info.fps)
+    frames = 0
+    read_clock = time.perf_counter()
+    with JsonlWriter(out_dir / "frames.jsonl") as frame_lines, JsonlWriter(
+        out_dir / "events.jsonl"
+    ) as event_lines:
+        for frame in source.frames():
+            analyser.timer.add("read", time.perf_counter() - read_clock)
+            record, event = analyser.feed(frame)
+            frame_lines.write(record)
+            if event is not None:
+                event_lines.write(event)
+            frames += 1
+            if progress is not None and frames % 10 == 0:
+                progress(frames)
+            read_clock = time.perf_counter()
+    if frames == 0:
+        raise SourceError(f"{source.path}: the recording holds no colour frame")
+    episodes = analyser.finish()
+    timing = analyser.timer.means_ms()
+    report = SessionReport(
+        session=out_dir.name,
+        out_dir=out_dir,
+        fps=info.fps,
+        frames=frames,
+        states=analyser.states,
+        episodes=episodes,
+        objects=tuple(analyser.tracker.objects),
+        timing_ms=timing,
+        truncated=frames < info.frames,
+    )
+    write_json_atomic(
+        out_dir / "activities.json",
+        {
+            "session": report.session,
+            "fps": report.fps,
+            "frames": report.frames,
+            "episodes": [e.to_record() for e in episodes],
+            "timing_ms": timing,
+        },
+    )
+    return report
+
+
+def draw_static_state(bgr: npt.NDArray[np.uint8], event: dict[str, object]) -> None:
+    """Outline and label the objects of an events record on a frame (in place)."""
+    for obj in event["objects"]:  # type: ignore[attr-defined]
+        x, y, w, h = obj["bbox"]
+        cv2.rectangle(bgr, (x, y), (x + w, y + h), (0, 255, 255), 1)
+        cv2.putText(bgr, f"{obj['id']} {obj['action']}", (x, max(10, y - 3)),
+                    cv2.FONT_HERSHEY_SIMPLEX, 0.4, (0, 255, 255), 1)

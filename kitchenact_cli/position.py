@@ -1,0 +1,67 @@
+"""Where an object stands on the counter, in mm.
+
+The homography assumes a flat object: for a tall box seen by a tilted camera, the visible
+centroid lies tens of mm from where the box stands. Estimates, best first:
+
+1. depth: the region's 3-D points; the highest quarter of them (the top face, straight
+   above the footprint) projected down onto the counter;
+2. the object's height from its model: the centroid's viewing ray met with the plane at
+   half the object's height, where the centre of the visible surface lies;
+3. the seed's plain centroid through the homography (flat objects, or no counter pose).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import numpy.typing as npt
+
+from kitchenact_cli.calibration import CameraCalibration
+
+# Fewer valid depth readings than this in a region: fall back to the height estimate.
+MIN_DEPTH_POINTS = 20
+
+
+def footprint_from_depth(
+    calibration: CameraCalibration,
+    mask: npt.NDArray[np.bool_],
+    depth_m: npt.NDArray[np.float32],
+    top_share: float = 0.25,
+) -> tuple[float, float] | None:
+    """Footprint centre (counter mm) from the region's depth, or ``None`` without readings.
+
+    Args:
+        calibration: camera and counter pose.
+        mask: ``bool`` (h, w) region in the colour image.
+        depth_m: depth registered to the colour image (m), ``float32`` (h, w), NaN = none.
+        top_share: the share of the highest points taken as the top face.
+    """
+    if depth_m.shape != mask.shape or calibration.rvec is None:
+        return None
+    ys, xs = np.nonzero(mask)
+    z = depth_m[ys, xs].astype(np.float64)
+    valid = np.isfinite(z) & (z > 0)
+    if valid.sum() < MIN_DEPTH_POINTS:
+        return None
+    rays = calibration.rays(np.column_stack([xs[valid], ys[valid]]))
+    points = rays / rays[:, 2:3] * z[valid, None]  # depth is along the optical axis
+    counter = calibration.camera_to_counter(points)
+    cut = np.quantile(counter[:, 2], 1.0 - top_share)
+    top = counter[counter[:, 2] >= cut]
+    return float(np.median(top[:, 0])), float(np.median(top[:, 1]))
+
+
+def footprint_at_height(
+    calibration: CameraCalibration, centroid_px: tuple[float, float], height_mm: float
+) -> tuple[float, float]:
+    """Counter mm where the centroid's ray meets the plane at half the object's height."""
+    if calibration.rvec is None or height_mm <= 0:
+        xy = calibration.pixels_to_counter([centroid_px])[0]
+        return float(xy[0]), float(xy[1])
+    level = height_mm / 2.0
+    origin = calibration.counter_to_camera([[0.0, 0.0]], level)[0]
+    normal = calibration.counter_to_camera([[0.0, 0.0]], level + 1.0)[0] - origin
+    normal /= np.linalg.norm(normal)
+    ray = calibration.rays([centroid_px])[0]
+    point = ray * (float(normal @ origin) / float(ray @ normal))
+    xy = calibration.camera_to_counter(point[None, :])[0]
+    return float(xy[0]), float(xy[1])

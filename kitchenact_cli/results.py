@@ -1,0 +1,180 @@
+"""Writers and readers of the result files (``frames.jsonl``, ``events.jsonl``, ``*.json``).
+
+Everything here writes so that an interrupted run keeps what it finished: whole files go
+to a temporary file in the same folder and are moved into place with ``os.replace``
+(atomic on one file system); JSON Lines files are written in place and flushed line by
+line, so a crash leaves complete lines and at most one truncated last line, which
+:func:`read_jsonl` skips.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+import os
+import tempfile
+from collections.abc import Iterator, Mapping
+from pathlib import Path
+from types import TracebackType
+from typing import IO, Any
+
+from kitchenact_cli.errors import SourceError
+
+log = logging.getLogger("kitchenact")
+
+
+def _default(value: Any) -> Any:
+    """JSON for values ``json`` does not know (numpy scalars and arrays, paths, enums)."""
+    if hasattr(value, "tolist"):
+        return value.tolist()
+    if isinstance(value, Path):
+        return str(value)
+    if hasattr(value, "value") and hasattr(value, "name"):
+        return value.value
+    raise TypeError(f"cannot write {type(value).__name__} as JSON")
+
+
+def dumps(obj: Any) -> str:
+    """One compact JSON line; NaN and infinities become ``null`` (JSON has none)."""
+    return json.dumps(_finite(obj), default=_default, separators=(",", ":"), allow_nan=False)
+
+
+def _finite(obj: Any) -> Any:
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    if isinstance(obj, Mapping):
+        return {k: _finite(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_finite(v) for v in obj]
+    return obj
+
+
+def write_bytes_atomic(path: Path | str, data: bytes) -> Path:
+    """Write a file atomically (temp file in the same folder, then ``os.replace``)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as handle:
+            handle.write(data)
+            handle.flush()
+            os.fsync(handle.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def write_text_atomic(path: Path | str, text: str) -> Path:
+    """Write a UTF-8 text file atomically."""
+    return write_bytes_atomic(path, text.encode("utf-8"))
+
+
+def write_json_atomic(path: Path | str, obj: Any, indent: int | None = 2) -> Path:
+    """Write ``obj`` as a JSON file atomically."""
+    text = json.dumps(_finite(obj), default=_default, indent=indent, allow_nan=False)
+    return write_text_atomic(path, text + "\n")
+
+
+class JsonlWriter:
+    """A JSON Lines file written line by line, each line flushed as it is written.
+
+    Unlike whole files, a JSONL file is written in place: a reader (or ``tail -f``) sees
+    every finished line at once, and a run that is killed keeps every complete line,
+    with at most a truncated last one, which :func:`read_jsonl` skips. Opening truncates
+    a file left by an earlier run.
+
+    Example::
+
+        with JsonlWriter(out / "frames.jsonl") as frames:
+            for record in records:
+                frames.write(record)
+    """
+
+    def __init__(self, path: Path | str) -> None:
+        self.path = Path(path)
+        self.count = 0
+        self._handle: IO[str] | None = None
+
+    def __enter__(self) -> JsonlWriter:
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._handle = self.path.open("w", encoding="utf-8")
+        return self
+
+    def write(self, record: Any) -> None:
+        """Append one record as a line and flush it."""
+        if self._handle is None:
+            raise ValueError("JsonlWriter.write outside its 'with' block")
+        self._handle.write(dumps(record) + "\n")
+        self._handle.flush()
+        self.count += 1
+
+    def close(self) -> None:
+        """Close the file."""
+        if self._handle is not None:
+            self._handle.close()
+            self._handle = None
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        self.close()
+
+
+def read_jsonl(path: Path | str) -> Iterator[dict[str, Any]]:
+    """The records of a JSON Lines file, streamed.
+
+    A last line without its newline that does not parse is what an interrupted writer
+    leaves: it is skipped with a warning. A bad line elsewhere is an error.
+
+    Raises:
+        SourceError: the file cannot be read, or a line before the last is not JSON.
+    """
+    path = Path(path)
+    try:
+        handle = path.open(encoding="utf-8")
+    except OSError as exc:
+        raise SourceError(f"{path}: cannot read ({exc.strerror})") from exc
+    with handle:
+        number = 0
+        pending: str | None = None
+        for line in handle:
+            number += 1
+            if pending is not None:
+                raise SourceError(f"{path} line {number - 1}: not a JSON line; file damaged")
+            if not line.strip():
+                continue
+            try:
+                record = json.loads(line)
+            except json.JSONDecodeError:
+                if line.endswith("\n"):
+                    raise SourceError(
+                        f"{path} line {number}: not a JSON line; file damaged"
+                    ) from None
+                pending = line
+                continue
+            if not isinstance(record, dict):
+                raise SourceError(f"{path} line {number}: expected a JSON object per line")
+            yield record
+        if pending is not None:
+            log.warning("%s: last line is truncated (interrupted write?); skipped", path)
+
+
+def read_json(path: Path | str) -> Any:
+    """A JSON file.
+
+    Raises:
+        SourceError: the file cannot be read or is not JSON.
+    """
+    path = Path(path)
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise SourceError(f"{path}: cannot read ({exc.strerror})") from exc
+    except json.JSONDecodeError as exc:
+        raise SourceError(f"{path} line {exc.lineno}: not valid JSON") from exc

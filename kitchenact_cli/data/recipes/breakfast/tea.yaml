@@ -1,0 +1,6 @@
+# Breakfast Actions: tea
+name: tea
+ingredients: [teabag, water]
+utensils: [cup, kettle, spoon]
+substitutes: [glass]
+average_time: 60

@@ -1,0 +1,4 @@
+name: cereal
+ingredients: [cereal, milk]
+utensils: [bowl, spoon]
+substitutes: [plate]

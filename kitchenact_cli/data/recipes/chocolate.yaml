@@ -1,0 +1,4 @@
+name: chocolate
+ingredients: [chocolate, milk, sugar]
+utensils: [glass, spoon]
+substitutes: [cup]

@@ -1,0 +1,4 @@
+name: juice
+ingredients: [juice]
+utensils: [glass]
+substitutes: [cup]

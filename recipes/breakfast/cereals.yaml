@@ -1,0 +1,6 @@
+# Breakfast Actions: cereals
+name: cereals
+ingredients: [cereal, milk]
+utensils: [bowl, spoon]
+substitutes: [plate]
+average_time: 60

@@ -1,0 +1,6 @@
+# Breakfast Actions: coffee
+name: coffee
+ingredients: [coffee, milk, sugar]
+utensils: [cup, spoon]
+substitutes: [glass]
+average_time: 60

@@ -1,0 +1,4 @@
+name: coffee
+ingredients: [coffee, milk, sugar]
+utensils: [cup, spoon]
+substitutes: [glass]

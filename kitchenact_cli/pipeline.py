@@ -30,7 +30,7 @@ from kitchenact_cli.recipes import Recipe
 from kitchenact_cli.recognise import HistogramRecogniser
 from kitchenact_cli.records import Frame
 from kitchenact_cli.results import JsonlWriter, write_json_atomic
-from kitchenact_cli.segment import Region, Segmenter, foreground_mask
+from kitchenact_cli.segment import Region, Segmenter, exposure_gains, foreground_mask
 from kitchenact_cli.sources.base import FrameSource
 
 log = logging.getLogger("kitchenact")
@@ -142,12 +142,15 @@ class SessionAnalyser:
     def _check_lifted(self, bgr: npt.NDArray[np.uint8]) -> None:
         reference = self.segmenter.reference
         assert reference is not None
+        if all(object_id in self._lifted for object_id in self._last_masks):
+            return
+        gains = exposure_gains(bgr, reference, stride=4)
         for object_id, ((x, y, w, h), mask) in self._last_masks.items():
             if object_id in self._lifted:
                 continue
             crop = foreground_mask(
                 bgr[y : y + h, x : x + w], reference[y : y + h, x : x + w],
-                self.resources.config.segment,
+                self.resources.config.segment, gains,
             )
             counter_share = 1.0 - crop[mask].mean() if mask.any() else 0.0
             if counter_share >= LIFTED_SHARE:
@@ -162,7 +165,7 @@ class SessionAnalyser:
         clock = time.perf_counter()
         recognitions = self.resources.recogniser.recognise_in_frame(
             frame.bgr,
-            [r.mask for r in regions],
+            [_inner(r.mask, r.bbox) for r in regions],
             [r.bbox for r in regions],
             [r.area_mm2 for r in regions],
         )
@@ -270,6 +273,17 @@ def analyse(
         },
     )
     return report
+
+
+def _inner(mask: npt.NDArray[np.bool_], bbox: tuple[int, int, int, int]) -> npt.NDArray[np.bool_]:
+    """The mask without its 2 px rim, where video chroma subsampling mixes in the counter."""
+    x, y, w, h = bbox
+    inner = np.zeros_like(mask)
+    crop = cv2.erode(mask[y : y + h, x : x + w].astype(np.uint8), np.ones((5, 5), np.uint8))
+    if crop.sum() < 0.3 * mask[y : y + h, x : x + w].sum():
+        return mask  # thin objects (a spoon) keep their whole mask
+    inner[y : y + h, x : x + w] = crop > 0
+    return inner
 
 
 def draw_static_state(bgr: npt.NDArray[np.uint8], event: dict[str, object]) -> None:

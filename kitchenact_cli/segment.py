@@ -44,15 +44,25 @@ class Region:
     touches_border: bool
 
 
-def match_exposure(
-    snapshot: npt.NDArray[np.uint8], reference: npt.NDArray[np.float32]
+def exposure_gains(
+    snapshot: npt.NDArray[np.uint8], reference: npt.NDArray[np.float32], stride: int = 2
 ) -> npt.NDArray[np.float32]:
-    """The reference rescaled per channel to the snapshot's exposure and white balance."""
-    snap = snapshot.astype(np.float32)
-    # subsample: the median of a quarter of the pixels is as good and 4x cheaper
-    ratio = (snap[::2, ::2] + 1.0) / (reference[::2, ::2] + 1.0)
-    gains = np.median(ratio.reshape(-1, 3), axis=0)
-    return reference * gains.astype(np.float32)
+    """Per-channel gains (3,) that bring the reference to the snapshot's exposure and white
+    balance: the median ratio over the frame (every ``stride``-th pixel is plenty)."""
+    snap = snapshot[::stride, ::stride].astype(np.float32)
+    ratio = (snap + 1.0) / (reference[::stride, ::stride] + 1.0)
+    return np.median(ratio.reshape(-1, 3), axis=0).astype(np.float32)
+
+
+def match_exposure(
+    snapshot: npt.NDArray[np.uint8],
+    reference: npt.NDArray[np.float32],
+    gains: npt.NDArray[np.float32] | None = None,
+) -> npt.NDArray[np.float32]:
+    """The reference rescaled per channel to the snapshot (gains from the whole frame)."""
+    if gains is None:
+        gains = exposure_gains(snapshot, reference)
+    return reference * gains
 
 
 def _local_ncc(a: npt.NDArray[np.float32], b: npt.NDArray[np.float32], size: int = 11):
@@ -70,6 +80,7 @@ def foreground_mask(
     snapshot: npt.NDArray[np.uint8],
     reference: npt.NDArray[np.float32],
     config: SegmentConfig,
+    gains: npt.NDArray[np.float32] | None = None,
 ) -> npt.NDArray[np.bool_]:
     """Pixels of the snapshot that are not counter (nor shadow on it).
 
@@ -77,11 +88,13 @@ def foreground_mask(
         snapshot: BGR ``uint8`` (h, w, 3).
         reference: the empty counter, BGR ``float32`` (h, w, 3).
         config: thresholds.
+        gains: exposure gains of the whole frame; give them when the snapshot is a crop
+            (a crop full of object would otherwise be rescaled to look like counter).
 
     Returns:
         ``bool`` (h, w), cleaned by a small opening and closing.
     """
-    ref = match_exposure(snapshot, reference)
+    ref = match_exposure(snapshot, reference, gains)
     # smoothing first: chromaticity of dark pixels is noisy, sensor noise decorrelates texture
     snap = cv2.GaussianBlur(snapshot.astype(np.float32), (5, 5), 0)
     ref = cv2.GaussianBlur(ref, (5, 5), 0)

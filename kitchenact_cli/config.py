@@ -110,6 +110,9 @@ class RecognitionConfig:
     core_share: float = setting(
         0.5, "share of a region's pixels, farthest from its border, forming its core", 0.05, 0.95
     )
+    edge_px: int = setting(
+        1, "pixels of a region's edge left out of its histograms (they mix in the counter)", 0, 10
+    )
     weight_colour: float = setting(0.5, "colour+: weight of the rg histogram distance", 0.0)
     weight_lightness: float = setting(0.2, "colour+: weight of the lightness distance", 0.0)
     weight_layout: float = setting(0.3, "colour+: weight of the core/rim colour distance", 0.0)

@@ -1,0 +1,203 @@
+"""``kitchenact enroll``: object models from views of each object on the empty counter."""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import replace
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
+from rich.table import Table
+
+from kitchenact_cli.cli.common import err, out, reports_errors
+from kitchenact_cli.config import AnalysisConfig, load_config
+from kitchenact_cli.enroll import (
+    IMAGE_SUFFIXES,
+    EnrollResult,
+    preview_image,
+    scan_folder,
+    write_png,
+)
+from kitchenact_cli.enroll import enroll as run_enroll
+from kitchenact_cli.errors import ConfigError, ModelError
+from kitchenact_cli.recognise import METHODS, DescriptorParams, load_models, save_models
+from kitchenact_cli.segment import PixelsToCounter
+
+log = logging.getLogger("kitchenact")
+
+
+def _counter_mapping(calib: Path) -> PixelsToCounter:
+    """Px -> counter mm from a calibration file (``kitchenact calibrate``)."""
+    try:
+        from kitchenact_cli import calibration
+    except ImportError as exc:  # the calibration stage is optional for enrollment
+        raise ConfigError(
+            f"--calib {calib}: this kitchenact has no calibration module; enroll without it"
+        ) from exc
+    loaded = calibration.load_calibration(calib)
+    return loaded.pixels_to_counter  # type: ignore[no-any-return]
+
+
+def _view_count(folder: Path, add: list[Path]) -> int:
+    if add:
+        return sum(
+            len([p for p in a.iterdir() if p.suffix.lower() in IMAGE_SUFFIXES])
+            for a in add
+            if a.is_dir()
+        )
+    try:
+        return sum(len(v) for v in scan_folder(folder).objects.values())
+    except ModelError:
+        return 0  # enroll() reports the problem itself
+
+
+def _resolve_add(folder: Path, add: list[Path]) -> list[Path]:
+    resolved = []
+    for item in add:
+        path = item if item.is_dir() else folder / item
+        if not path.is_dir():
+            raise ModelError(f"--add {item}: no such object folder (nor {folder / item})")
+        resolved.append(path)
+    return resolved
+
+
+def _table(result: EnrollResult) -> Table:
+    models = result.models
+    table = Table(title="leave-one-view-out check", title_justify="left")
+    table.add_column("object")
+    table.add_column("views", justify="right")
+    table.add_column("area px", justify="right")
+    with_mm2 = any(obj.area_mm2 > 0 for obj in models.objects.values())
+    if with_mm2:
+        table.add_column("area mm²", justify="right")
+    table.add_column("lightness", justify="right")
+    for method in METHODS:
+        table.add_column(f"{method} ok", justify="right")
+        table.add_column(f"{method} confused with")
+    checks = {m: {o.label: o for o in result.checks[m].objects} for m in METHODS}
+    for label, obj in models.objects.items():
+        row = [label, str(len(obj.views)), f"{obj.area_px:.0f}"]
+        if with_mm2:
+            row.append(f"{obj.area_mm2:.0f}")
+        row.append(f"{obj.mean_lightness:.0f}")
+        for method in METHODS:
+            check = checks[method][label]
+            confused = ", ".join(f"{k} x{v}" for k, v in check.confused.items())
+            style = "" if check.correct == check.total else "[yellow]"
+            row += [f"{style}{check.correct}/{check.total}", confused or "-"]
+        table.add_row(*row)
+    caption = []
+    for method in METHODS:
+        check = result.checks[method]
+        caption.append(
+            f"{method}: {check.correct}/{check.total} = {100 * check.rate:.1f}%, unknown beyond "
+            f"{models.unknown_distance[method]:.3f}"
+        )
+    table.caption = "; ".join(caption)
+    return table
+
+
+@reports_errors
+def enroll(
+    folder: Annotated[
+        Path,
+        typer.Argument(
+            help="Enrollment folder: background.* (the empty counter) and one folder of "
+            "views per object, named after it."
+        ),
+    ],
+    out_path: Annotated[
+        Path, typer.Option("--out", "-o", help="Model file to write (YAML).")
+    ] = Path("models/objects.yaml"),
+    add: Annotated[
+        list[Path] | None,
+        typer.Option(
+            "--add",
+            help="Only (re-)enroll this object folder (a path, or a name inside FOLDER) and "
+            "merge it into the existing --out file; repeatable.",
+        ),
+    ] = None,
+    preview: Annotated[
+        Path | None, typer.Option(help="Write a PNG grid of every view with its mask.")
+    ] = None,
+    calib: Annotated[
+        Path | None,
+        typer.Option(help="Calibration file (kitchenact calibrate): areas in mm² too."),
+    ] = None,
+    config: Annotated[
+        Path | None, typer.Option("--config", help="YAML config (histogram, segment, ...).")
+    ] = None,
+    bins: Annotated[
+        int | None, typer.Option(help="Histogram bins per axis (default: config, 10).", min=2)
+    ] = None,
+) -> None:
+    """Build object models from views of each object, and check them leave-one-view-out.
+
+    Each view is compared with background.*; the object's mask is the largest changed
+    region (shadows and noise ignored, holes filled), and its rg-chromaticity histogram
+    (plus the colour+ cues) goes into the model file. The table shows, per object, how
+    many of its views are recognised from the other views, under the seed's colour-only
+    method and under colour+; pairs of objects too close to tell apart are warned about.
+
+    Examples:
+        kitchenact enroll sample_videos/enroll --out models/objects.yaml
+
+        kitchenact enroll sample_videos/enroll --out models/objects.yaml --add milk
+
+        kitchenact enroll DIR --out objects.yaml --preview masks.png --calib calib/camera.yaml
+
+    """
+    cfg: AnalysisConfig = load_config(config)
+    if bins is not None:
+        cfg = replace(cfg, histogram=replace(cfg.histogram, bins=bins))
+    to_counter = _counter_mapping(calib) if calib is not None else None
+    only = _resolve_add(folder, add) if add else None
+    base = None
+    if only is not None:
+        if not out_path.is_file():
+            raise ModelError(
+                f"--add: {out_path} does not exist yet; enroll the whole folder first "
+                f"(kitchenact enroll {folder} --out {out_path})"
+            )
+        expected = DescriptorParams.from_config(cfg.histogram, cfg.recognition)
+        base = load_models(out_path, expected)
+
+    total = _view_count(folder, only or [])
+    with Progress(
+        TextColumn("enrolling"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TextColumn("{task.description}"),
+        console=err,
+        transient=True,
+    ) as bar:
+        task = bar.add_task("", total=total or None)
+        result = run_enroll(
+            folder,
+            cfg,
+            to_counter=to_counter,
+            calibration=str(calib) if calib is not None else None,
+            only=only,
+            base=base,
+            progress=lambda name: bar.update(task, advance=1, description=name),
+        )
+    save_models(out_path, result.models)
+    if preview is not None:
+        write_png(preview, preview_image(result.views))
+    out.print(_table(result))
+    for method in METHODS:
+        for pair in result.checks[method].close_pairs:
+            log.warning(
+                "%s: %s and %s are hard to tell apart (nearest views %.3f apart, own views "
+                "up to %.3f)",
+                method,
+                pair.a,
+                pair.b,
+                pair.between,
+                pair.spread,
+            )
+    out.print(f"wrote {out_path} ({len(result.models.objects)} objects)")
+    if preview is not None:
+        out.print(f"wrote {preview}")

@@ -1,0 +1,526 @@
+"""Enrollment: object models from views of each object on the empty counter.
+
+An enrollment folder holds ``background.*`` (the empty counter) and one folder per
+object, named after it, with its views (the seed prescribes five, from different sides)::
+
+    DIR/background.png
+    DIR/milk/view_1.png ... view_5.png
+    DIR/cup/...
+
+Each view is compared with the background by :func:`kitchenact_cli.segment.foreground_mask`
+(chromaticity change, or an intensity change a shadow cannot explain, exposure drift
+compensated, texture-checked shadows, opened and closed); the object's mask is the largest
+connected region with its holes filled, and its descriptor (rg histogram and the
+``colour+`` cues) is computed on it.
+
+Then a leave-one-view-out check: every view is recognised against all other views; per
+object, how often it is right and what it is confused with. Pairs of objects whose views
+are closer to each other than to their own object's other views are reported as too close.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections import Counter
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import cv2
+import numpy as np
+import numpy.typing as npt
+
+from kitchenact_cli.config import AnalysisConfig
+from kitchenact_cli.errors import ModelError
+from kitchenact_cli.recognise import (
+    METHODS,
+    DescriptorParams,
+    MethodStats,
+    ModelSet,
+    ObjectModel,
+    ViewModel,
+    ViewTable,
+    default_unknown_distance,
+    describe,
+    distance_matrix,
+    write_text_atomic,
+)
+from kitchenact_cli.segment import (
+    PixelsToCounter,
+    _area_mm2,
+    fill_holes,
+    foreground_mask,
+    match_exposure,
+)
+
+log = logging.getLogger("kitchenact")
+
+IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff")
+
+
+@dataclass(frozen=True, slots=True)
+class EnrollmentFolder:
+    """What an enrollment folder holds.
+
+    Attributes:
+        root: the folder.
+        background: the empty-counter image.
+        objects: object label -> its view images, in name order.
+
+    """
+
+    root: Path
+    background: Path
+    objects: dict[str, tuple[Path, ...]]
+
+
+@dataclass(frozen=True, slots=True)
+class EnrolledView:
+    """One view after segmentation.
+
+    Attributes:
+        label: the object.
+        path: the view image.
+        bgr: the view, ``uint8`` ``(h, w, 3)``.
+        mask: the object's mask, ``bool`` ``(h, w)``, image px.
+        model: the view's model (descriptor).
+
+    """
+
+    label: str
+    path: Path
+    bgr: npt.NDArray[np.uint8]
+    mask: npt.NDArray[np.bool_]
+    model: ViewModel
+
+
+@dataclass(frozen=True, slots=True)
+class ObjectCheck:
+    """Leave-one-view-out result of one object under one method."""
+
+    label: str
+    correct: int
+    total: int
+    confused: dict[str, int]
+
+    @property
+    def rate(self) -> float:
+        """Share of the object's views recognised (0..1)."""
+        return self.correct / self.total if self.total else 0.0
+
+
+@dataclass(frozen=True, slots=True)
+class ClosePair:
+    """Two objects whose models are hard to tell apart.
+
+    Attributes:
+        a, b: the objects.
+        between: smallest distance between a view of ``a`` and a view of ``b``.
+        spread: largest distance from a view of ``a`` or ``b`` to its own object's nearest
+            other view.
+
+    """
+
+    a: str
+    b: str
+    between: float
+    spread: float
+
+    @property
+    def ratio(self) -> float:
+        """``between / spread``: below 1 some view is nearer the other object."""
+        return self.between / self.spread if self.spread > 0 else float("inf")
+
+
+@dataclass(frozen=True, slots=True)
+class LeaveOneOut:
+    """Leave-one-view-out check of a model set under one method."""
+
+    method: str
+    objects: tuple[ObjectCheck, ...]
+    stats: MethodStats
+    close_pairs: tuple[ClosePair, ...]
+
+    @property
+    def correct(self) -> int:
+        """Views recognised."""
+        return sum(o.correct for o in self.objects)
+
+    @property
+    def total(self) -> int:
+        """Views checked."""
+        return sum(o.total for o in self.objects)
+
+    @property
+    def rate(self) -> float:
+        """Share of views recognised (0..1)."""
+        return self.correct / self.total if self.total else 0.0
+
+
+@dataclass(frozen=True, slots=True)
+class EnrollResult:
+    """What :func:`enroll` produced: the models, each view's mask, and the checks."""
+
+    models: ModelSet
+    views: tuple[EnrolledView, ...]
+    checks: dict[str, LeaveOneOut] = field(default_factory=dict)
+
+
+# --------------------------------------------------------------------------- folders
+
+
+def _images(folder: Path) -> list[Path]:
+    return sorted(p for p in folder.iterdir() if p.is_file() and p.suffix.lower() in IMAGE_SUFFIXES)
+
+
+def find_background(root: Path) -> Path:
+    """The ``background.*`` image of an enrollment folder.
+
+    Raises:
+        ModelError: the folder is missing or has no background image.
+
+    """
+    if not root.is_dir():
+        raise ModelError(f"{root}: no such enrollment folder")
+    found = [p for p in _images(root) if p.stem.lower() == "background"]
+    if not found:
+        raise ModelError(
+            f"{root}: no background.png (or .jpg) of the empty counter; add one next to the "
+            "object folders"
+        )
+    return found[0]
+
+
+def object_views(folder: Path) -> tuple[Path, ...]:
+    """The view images of one object folder.
+
+    Raises:
+        ModelError: the folder is missing or holds no image.
+
+    """
+    if not folder.is_dir():
+        raise ModelError(f"{folder}: no such object folder")
+    views = tuple(_images(folder))
+    if not views:
+        raise ModelError(
+            f"{folder}: no view images (png, jpg, ...) of object {folder.name!r}; add its "
+            "views (five, from different sides) or remove the folder"
+        )
+    return views
+
+
+def scan_folder(root: Path | str) -> EnrollmentFolder:
+    """Find the background and every object's views in an enrollment folder.
+
+    Raises:
+        ModelError: no background, no object folder, or an object folder without views.
+
+    """
+    root = Path(root)
+    background = find_background(root)
+    objects = {
+        p.name: object_views(p)
+        for p in sorted(root.iterdir())
+        if p.is_dir() and not p.name.startswith(".")
+    }
+    if not objects:
+        raise ModelError(f"{root}: no object folders (one folder of views per object)")
+    return EnrollmentFolder(root, background, objects)
+
+
+def read_image(path: Path) -> npt.NDArray[np.uint8]:
+    """A colour image as BGR ``uint8`` ``(h, w, 3)``.
+
+    Raises:
+        ModelError: the file cannot be read as an image.
+
+    """
+    data = np.fromfile(path, np.uint8) if path.is_file() else np.zeros(0, np.uint8)
+    image = cv2.imdecode(data, cv2.IMREAD_COLOR) if data.size else None
+    if image is None:
+        raise ModelError(f"{path}: cannot read this image")
+    return image  # type: ignore[return-value]
+
+
+# --------------------------------------------------------------------------- masks
+
+
+def object_mask(
+    view: npt.NDArray[np.uint8],
+    background: npt.NDArray[np.uint8],
+    config: AnalysisConfig,
+) -> npt.NDArray[np.bool_]:
+    """The object's mask in a view: the largest changed region, holes filled.
+
+    Args:
+        view: the view, BGR ``uint8`` ``(h, w, 3)``.
+        background: the empty counter, same shape.
+        config: the segmentation thresholds.
+
+    Returns:
+        ``bool`` ``(h, w)``; all False when nothing differs from the background.
+
+    """
+    reference = background.astype(np.float32)
+    changed = foreground_mask(view, reference, config.segment)
+    changed &= ~_untextured_shadow(view, reference, config)
+    count, labels, stats, _ = cv2.connectedComponentsWithStats(changed.astype(np.uint8), 8)
+    if count <= 1:
+        return np.zeros(view.shape[:2], bool)
+    largest = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
+    return fill_holes(labels == largest)
+
+
+def _untextured_shadow(
+    view: npt.NDArray[np.uint8], reference: npt.NDArray[np.float32], config: AnalysisConfig
+) -> npt.NDArray[np.bool_]:
+    """Shadow-like pixels (darker, same chromaticity) where the counter has no texture.
+
+    ``foreground_mask`` keeps a darker pixel whose local texture no longer correlates with
+    the counter's; where the counter is smooth compared with the sensor noise that
+    correlation is noise too, and a cast shadow would join the object. A view holds one
+    object on an empty counter, so such pixels are taken as shadow.
+    """
+    seg = config.segment
+    ref = match_exposure(view, reference)
+    snap = cv2.GaussianBlur(view, (3, 3), 0).astype(np.float32)
+    ref = cv2.GaussianBlur(ref, (3, 3), 0)
+    sum_snap = snap.sum(axis=2) + 1.0
+    sum_ref = ref.sum(axis=2) + 1.0
+    chroma = np.abs(snap[..., 2] / sum_snap - ref[..., 2] / sum_ref) + np.abs(
+        snap[..., 1] / sum_snap - ref[..., 1] / sum_ref
+    )
+    ratio = sum_snap / sum_ref
+    shadow_like = (chroma <= seg.chroma_threshold) & (ratio >= seg.dark_ratio) & (ratio < 1.0)
+    # texture of the counter vs noise of the view (robust: median absolute difference)
+    mean = cv2.blur(sum_ref, (7, 7))
+    texture = np.sqrt(np.maximum(cv2.blur(sum_ref * sum_ref, (7, 7)) - mean * mean, 0.0))
+    noise = 1.4826 * float(np.median(np.abs(view.astype(np.float32).sum(axis=2) + 1.0 - sum_ref)))
+    return shadow_like & (texture < 3.0 * max(noise, 1.0))  # type: ignore[no-any-return]
+
+
+def enroll_view(
+    label: str,
+    path: Path,
+    background: npt.NDArray[np.uint8],
+    config: AnalysisConfig,
+    to_counter: PixelsToCounter | None = None,
+) -> EnrolledView:
+    """Segment and describe one view.
+
+    Raises:
+        ModelError: unreadable image, size differs from the background's, or nothing (or
+            too little) differs from the background.
+
+    """
+    view = read_image(path)
+    if view.shape != background.shape:
+        raise ModelError(
+            f"{path}: {view.shape[1]}x{view.shape[0]} px, the background is "
+            f"{background.shape[1]}x{background.shape[0]}; views must come from the same "
+            "camera set-up as background.*"
+        )
+    mask = object_mask(view, background, config)
+    area = int(mask.sum())
+    minimum = config.recognition.min_view_area_px
+    if area < minimum:
+        raise ModelError(
+            f"{path}: nothing differs from the background (largest changed region {area} px, "
+            f"need {minimum}); is the object in this view, and background.* the same counter?"
+        )
+    params = DescriptorParams.from_config(config.histogram, config.recognition)
+    descriptor = describe(view, mask, params, area_mm2=_area_mm2(mask, to_counter))
+    return EnrolledView(label, path, view, mask, ViewModel(path.name, descriptor))
+
+
+# --------------------------------------------------------------------------- checks
+
+
+def leave_one_view_out(models: ModelSet, config: AnalysisConfig, method: str) -> LeaveOneOut:
+    """Recognise every view against all the other views.
+
+    Args:
+        models: the model set.
+        config: weights of ``colour+`` and the close-pair ratio.
+        method: ``colour`` or ``colour+``.
+
+    """
+    table = ViewTable(models, extended=method != "colour")
+    pairs = models.views()
+    dist = distance_matrix([v.descriptor for _, v in pairs], table, method, config.recognition)
+    np.fill_diagonal(dist, np.inf)
+    labels = np.array([label for label, _ in pairs], dtype=object)
+    predicted = labels[dist.argmin(axis=1)]
+    same = labels[:, None] == labels[None, :]
+    own = np.where(same, dist, np.inf).min(axis=1)
+    other = np.where(~same, dist, np.inf).min(axis=1)
+
+    checks = []
+    for label in models.labels:
+        rows = labels == label
+        confused = Counter(str(p) for p in predicted[rows] if p != label)
+        checks.append(
+            ObjectCheck(
+                label,
+                int(np.sum(predicted[rows] == label)),
+                int(rows.sum()),
+                dict(confused.most_common()),
+            )
+        )
+    finite_own = own[np.isfinite(own)]
+    stats = MethodStats(
+        own_max=float(finite_own.max()) if finite_own.size else 0.0,
+        own_median=float(np.median(finite_own)) if finite_own.size else 0.0,
+        other_min=float(other.min()) if other.size else float("inf"),
+    )
+    spread = {
+        label: float(np.max(np.where(np.isfinite(own[labels == label]), own[labels == label], 0.0)))
+        for label in models.labels
+    }
+    close = []
+    names = models.labels
+    ratio_limit = config.recognition.close_ratio
+    for i, a in enumerate(names):
+        for b in names[i + 1 :]:
+            between = float(dist[np.ix_(labels == a, labels == b)].min())
+            pair = ClosePair(a, b, between, max(spread[a], spread[b]))
+            if pair.ratio < ratio_limit:
+                close.append(pair)
+    close.sort(key=lambda p: p.ratio)
+    return LeaveOneOut(method, tuple(checks), stats, tuple(close))
+
+
+def with_checks(
+    models: ModelSet, config: AnalysisConfig
+) -> tuple[ModelSet, dict[str, LeaveOneOut]]:
+    """Run the leave-one-view-out check for every method; store its stats and thresholds."""
+    checks = {m: leave_one_view_out(models, config, m) for m in METHODS}
+    stats = {m: c.stats for m, c in checks.items()}
+    unknown = {m: default_unknown_distance(s, config.recognition) for m, s in stats.items()}
+    return replace(models, stats=stats, unknown_distance=unknown), checks
+
+
+# --------------------------------------------------------------------------- enroll
+
+
+def enroll(
+    root: Path | str,
+    config: AnalysisConfig | None = None,
+    *,
+    to_counter: PixelsToCounter | None = None,
+    calibration: str | None = None,
+    only: Sequence[Path] | None = None,
+    base: ModelSet | None = None,
+    progress: Callable[[str], None] | None = None,
+) -> EnrollResult:
+    """Build object models from an enrollment folder.
+
+    Args:
+        root: the folder with ``background.*`` and one folder of views per object.
+        config: thresholds and histogram parameters (defaults when None).
+        to_counter: pixel -> counter mm mapping, for areas in mm^2 (optional).
+        calibration: the calibration file's path, recorded in the model file.
+        only: enroll just these object folders (``--add``) and merge them into ``base``.
+        base: existing models to add to or replace objects in (with ``only``).
+        progress: called with each view's name after it is done.
+
+    Raises:
+        ModelError: a missing background or views, unreadable images, a view where nothing
+            differs from the background, or ``base`` built with other parameters.
+
+    """
+    config = config or AnalysisConfig()
+    root = Path(root)
+    if only is None:
+        folder = scan_folder(root)
+        background_path, todo = folder.background, folder.objects
+    else:
+        background_path = find_background(root)
+        todo = {p.name: object_views(p) for p in only}
+    background = read_image(background_path)
+    params = DescriptorParams.from_config(config.histogram, config.recognition)
+
+    enrolled: list[EnrolledView] = []
+    objects: dict[str, ObjectModel] = {}
+    if base is not None:
+        from kitchenact_cli.recognise import check_params
+
+        check_params(base.params, params, "existing model file")
+        objects.update(base.objects)
+    for label, paths in todo.items():
+        views = []
+        for path in paths:
+            view = enroll_view(label, path, background, config, to_counter)
+            views.append(view)
+            if progress is not None:
+                progress(f"{label}/{path.name}")
+        enrolled.extend(views)
+        objects[label] = ObjectModel(label, tuple(v.model for v in views))
+    models = ModelSet(params=params, objects=objects, calibration=calibration)
+    models, checks = with_checks(models, config)
+    return EnrollResult(models, tuple(enrolled), checks)
+
+
+# --------------------------------------------------------------------------- preview
+
+
+def preview_image(views: Iterable[EnrolledView], tile_width: int = 220) -> npt.NDArray[np.uint8]:
+    """A grid of every view with its mask: one row per object, one column per view.
+
+    The mask's outside is darkened and its outline drawn in green, the object and file
+    name written on each tile. Returns BGR ``uint8``.
+    """
+    rows: dict[str, list[EnrolledView]] = {}
+    for view in views:
+        rows.setdefault(view.label, []).append(view)
+    if not rows:
+        raise ValueError("no views to preview")
+    first = next(iter(rows.values()))[0]
+    height, width = first.mask.shape
+    tile_height = max(1, round(tile_width * height / width))
+    columns = max(len(r) for r in rows.values())
+    canvas = np.full((tile_height * len(rows), tile_width * columns, 3), 32, np.uint8)
+    for r, row in enumerate(rows.values()):
+        for c, view in enumerate(row):
+            shown = view.bgr.copy()
+            shown[~view.mask] = (shown[~view.mask] * 0.35).astype(np.uint8)
+            contours, _ = cv2.findContours(
+                view.mask.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE
+            )
+            thickness = max(1, round(2 * width / tile_width))
+            cv2.drawContours(shown, contours, -1, (0, 255, 0), thickness)
+            tile = cv2.resize(shown, (tile_width, tile_height), interpolation=cv2.INTER_AREA)
+            text = f"{view.label} {view.path.stem} {int(view.mask.sum())} px"
+            cv2.putText(tile, text, (4, 14), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (0, 0, 0), 3)
+            cv2.putText(tile, text, (4, 14), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (255, 255, 255), 1)
+            y, x = r * tile_height, c * tile_width
+            canvas[y : y + tile_height, x : x + tile_width] = tile
+    return canvas
+
+
+def write_png(path: Path | str, image: npt.NDArray[np.uint8]) -> None:
+    """Write a PNG atomically."""
+    path = Path(path)
+    ok, data = cv2.imencode(".png", image)
+    if not ok:
+        raise ModelError(f"{path}: cannot encode the preview")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_bytes(data.tobytes())
+    tmp.replace(path)
+
+
+__all__ = [
+    "ClosePair",
+    "EnrollResult",
+    "EnrolledView",
+    "LeaveOneOut",
+    "ObjectCheck",
+    "enroll",
+    "leave_one_view_out",
+    "object_mask",
+    "preview_image",
+    "scan_folder",
+    "write_png",
+    "write_text_atomic",
+]

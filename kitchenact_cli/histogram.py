@@ -1,0 +1,180 @@
+"""Colour descriptors of an image region: the rg-chromaticity histogram and its companions.
+
+The seed's histogram: every pixel of the region with ``R + G + B < 3 * black_level`` counts
+in one *black* cell, every pixel with all three channels above ``white_level`` in one
+*white* cell (their chromaticity is noise or clipping), and every other pixel in the cell
+of its chromaticity ``r = R / (R + G + B)``, ``g = G / (R + G + B)`` on a ``bins x bins``
+grid over ``[0, 1]``. The result is L1-normalised (sums to 1), ``float32`` so it can go
+straight to :func:`cv2.compareHist`.
+
+Cell layout of the returned vector, length ``bins * bins + 2``: cell ``r_bin * bins + g_bin``
+for chromatic pixels (``r_bin = floor(r * bins)``, clipped to ``bins - 1``), then cell
+``bins * bins`` (black), then ``bins * bins + 1`` (white). Because ``r + g <= 1`` about half
+of the grid is always empty; keeping the full grid keeps the seed's layout.
+
+Regions are given as a BGR image and a mask of the same height and width (nonzero =
+inside), both in image pixels; a crop around the region is as good as the whole frame and
+much faster.
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+import numpy.typing as npt
+
+from kitchenact_cli.config import HistogramConfig
+
+#: Version of the descriptor definitions; stored in model files so an old model is refused.
+DESCRIPTOR_VERSION = 1
+
+
+def histogram_length(bins: int) -> int:
+    """Cells of an rg histogram with ``bins`` bins per axis (grid + black + white)."""
+    return bins * bins + 2
+
+
+def region_pixels(
+    bgr: npt.NDArray[np.uint8], mask: npt.NDArray[np.generic]
+) -> npt.NDArray[np.int32]:
+    """The region's pixels as ``int32`` of shape ``(n, 3)`` in BGR order.
+
+    Args:
+        bgr: ``uint8`` image, shape ``(h, w, 3)``, BGR.
+        mask: shape ``(h, w)``, nonzero (or True) inside the region.
+
+    Raises:
+        ValueError: the shapes disagree.
+
+    """
+    if bgr.ndim != 3 or bgr.shape[2] != 3:
+        raise ValueError(f"bgr must have shape (h, w, 3), got {bgr.shape}")
+    if mask.shape != bgr.shape[:2]:
+        raise ValueError(f"mask shape {mask.shape} differs from image shape {bgr.shape[:2]}")
+    return bgr[mask.astype(bool, copy=False)].astype(np.int32)
+
+
+def cell_indices(pixels: npt.NDArray[np.int32], cfg: HistogramConfig) -> npt.NDArray[np.intp]:
+    """The histogram cell of every pixel, shape ``(n,)``, values in ``[0, bins*bins + 1]``.
+
+    Args:
+        pixels: ``int32`` of shape ``(n, 3)``, BGR order, values 0..255.
+        cfg: bins and the black and white levels.
+
+    """
+    bins = cfg.bins
+    b, g, r = pixels[:, 0], pixels[:, 1], pixels[:, 2]
+    total = b + g + r
+    # Integer arithmetic: floor(bins * R / S) without a float division per pixel.
+    safe = np.maximum(total, 1)
+    r_bin = np.minimum((r * bins) // safe, bins - 1)
+    g_bin = np.minimum((g * bins) // safe, bins - 1)
+    cells = r_bin * bins + g_bin
+    black = (total < 3 * cfg.black_level) | (total == 0)
+    white = (np.minimum(np.minimum(b, g), r) > cfg.white_level) & ~black
+    cells[black] = bins * bins
+    cells[white] = bins * bins + 1
+    return cells.astype(np.intp, copy=False)
+
+
+def rg_histogram_of_pixels(
+    pixels: npt.NDArray[np.int32], cfg: HistogramConfig
+) -> npt.NDArray[np.float32]:
+    """The normalised rg histogram of a set of pixels (see the module docstring).
+
+    Args:
+        pixels: ``int32`` of shape ``(n, 3)``, BGR order, ``n > 0``.
+        cfg: bins and the black and white levels.
+
+    Returns:
+        ``float32`` of shape ``(bins * bins + 2,)``, summing to 1.
+
+    Raises:
+        ValueError: no pixels.
+
+    """
+    if len(pixels) == 0:
+        raise ValueError("cannot build the histogram of an empty region")
+    counts = np.bincount(cell_indices(pixels, cfg), minlength=histogram_length(cfg.bins))
+    return (counts / len(pixels)).astype(np.float32)
+
+
+def rg_histogram(
+    bgr: npt.NDArray[np.uint8],
+    mask: npt.NDArray[np.generic],
+    cfg: HistogramConfig | None = None,
+) -> npt.NDArray[np.float32]:
+    """The seed's rg-chromaticity histogram of a region.
+
+    Args:
+        bgr: ``uint8`` image, shape ``(h, w, 3)``, BGR.
+        mask: shape ``(h, w)``, nonzero inside the region.
+        cfg: bins and black/white levels (defaults: 10 bins, 40, 215).
+
+    Returns:
+        ``float32`` of shape ``(bins * bins + 2,)``, L1-normalised; layout in the module
+        docstring.
+
+    Raises:
+        ValueError: the mask is empty or its shape differs from the image's.
+
+    """
+    cfg = cfg or HistogramConfig()
+    return rg_histogram_of_pixels(region_pixels(bgr, mask), cfg)
+
+
+def lightness_histogram(
+    pixels: npt.NDArray[np.int32], bins: int, *, relative: bool = True
+) -> npt.NDArray[np.float32]:
+    """Histogram of pixel lightness ``(R + G + B) / 3``, L1-normalised.
+
+    Args:
+        pixels: ``int32`` of shape ``(n, 3)``, ``n > 0``.
+        bins: number of equal bins.
+        relative: divide lightness by the region's 90th percentile first, over ``[0, 1.25]``,
+            so a global change of exposure leaves the histogram alone (what remains is how
+            light and dark parts of the object compare); else absolute over ``[0, 255]``.
+
+    Returns:
+        ``float32`` of shape ``(bins,)``.
+
+    """
+    if len(pixels) == 0:
+        raise ValueError("cannot build the histogram of an empty region")
+    light = pixels.sum(axis=1).astype(np.float32) / 3.0
+    if relative:
+        scale = max(float(np.percentile(light, 90)), 1.0)
+        index = (light * (bins / (1.25 * scale))).astype(np.intp)
+    else:
+        index = (light * (bins / 256.0)).astype(np.intp)
+    counts = np.bincount(np.minimum(index, bins - 1), minlength=bins)
+    return (counts / len(pixels)).astype(np.float32)
+
+
+def core_rim_split(mask: npt.NDArray[np.generic], core_share: float = 0.5) -> npt.NDArray[np.bool_]:
+    """Which pixels of a region belong to its core, by distance from the region's border.
+
+    A rotation-invariant way to describe where colours sit on an object (a box's label in
+    the middle of its top, a rim of another colour): the core is the inner ``core_share`` of
+    the region's pixels, ranked by distance to the border.
+
+    Args:
+        mask: shape ``(h, w)``, nonzero inside the region.
+        core_share: share of the region's pixels (0..1) that form the core.
+
+    Returns:
+        ``bool`` of shape ``(n,)`` over the region's pixels in row-major order (the order of
+        ``bgr[mask]``): True in the core.
+
+    """
+    inside = mask.astype(np.uint8, copy=False)
+    if inside.max(initial=0) > 1:
+        inside = (inside > 0).astype(np.uint8)
+    # Pad so the image border counts as the region's border.
+    padded = cv2.copyMakeBorder(inside, 1, 1, 1, 1, cv2.BORDER_CONSTANT, value=0)
+    dist = cv2.distanceTransform(padded, cv2.DIST_L2, 3)[1:-1, 1:-1]
+    values = dist[inside.astype(bool)]
+    if len(values) == 0:
+        return np.zeros(0, bool)
+    cut = np.quantile(values, 1.0 - core_share)
+    return values > cut  # type: ignore[no-any-return]

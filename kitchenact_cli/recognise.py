@@ -1,0 +1,808 @@
+"""Object recognition: enrolled view models, the model file, and the 1-NN recogniser.
+
+A region is described by a :class:`Descriptor` (the seed's rg-chromaticity histogram plus
+the extra cues of ``colour+``) and given the label of the nearest enrolled view; farther
+than the unknown threshold from every view it is ``unknown``.
+
+Methods (``RecognitionConfig.method``):
+
+- ``colour``: the seed's baseline, Bhattacharyya distance between rg histograms
+  (exactly ``cv2.compareHist(..., cv2.HISTCMP_BHATTACHARYYA)``).
+- ``colour+``: a weighted sum of Bhattacharyya distances of the rg histogram, a lightness
+  histogram (relative to the region's own highlights, so exposure drift leaves it alone)
+  and rg histograms of the region's core and rim (where colours sit on the object), plus
+  a penalty when the region's area is far from the view's (mm^2 when both are calibrated,
+  else px). Objects of one colour (white milk, sugar, plate; brown coffee, chocolate) differ
+  in these.
+
+Model file (YAML, readable, written atomically; see :func:`save_models`)::
+
+    format: kitchenact-object-models
+    version: 1
+    descriptor: {kind: rg-chromaticity, version, bins, black_level, white_level,
+                 lightness_bins, core_share, edge_px}
+    unknown_distance: {colour: float, colour+: float}   # defaults from enrollment
+    stats: {method: {own_max, own_median, other_min}}   # leave-one-view-out distances
+    calibration: path or null                           # used for area_mm2
+    objects:
+      <label>:
+        area_px: mean view mask area (px)
+        area_mm2: mean area on the counter (mm^2) or null without calibration
+        mean_lightness: mean (R+G+B)/3 of the views' pixels (0..255)
+        views:
+          - {file, area_px, area_mm2, mean_lightness,
+             colour: [bins*bins+2 floats], lightness: [lightness_bins floats],
+             core: [...], rim: [...]}
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import tempfile
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+import numpy.typing as npt
+import yaml
+
+from kitchenact_cli.config import HistogramConfig, RecognitionConfig
+from kitchenact_cli.errors import ConfigError, ModelError
+from kitchenact_cli.histogram import (
+    DESCRIPTOR_VERSION,
+    core_rim_split,
+    histogram_length,
+    lightness_histogram,
+    region_pixels,
+    rg_histogram_of_pixels,
+)
+
+# libyaml's safe loader and dumper when present (same safety as yaml.safe_load, ~30x faster
+# on a model file of a few thousand numbers)
+_YAML_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+_YAML_DUMPER = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
+
+METHODS = ("colour", "colour+")
+UNKNOWN = "unknown"
+FORMAT = "kitchenact-object-models"
+FORMAT_VERSION = 1
+CUES = ("colour", "lightness", "core", "rim")
+
+
+@dataclass(frozen=True, slots=True)
+class DescriptorParams:
+    """What a descriptor depends on; a model file must match these to be used."""
+
+    bins: int = 10
+    black_level: int = 40
+    white_level: int = 215
+    lightness_bins: int = 8
+    core_share: float = 0.5
+    edge_px: int = 1
+
+    @classmethod
+    def from_config(
+        cls, histogram: HistogramConfig, recognition: RecognitionConfig | None = None
+    ) -> DescriptorParams:
+        """The parameters of a config."""
+        recognition = recognition or RecognitionConfig()
+        return cls(
+            bins=histogram.bins,
+            black_level=histogram.black_level,
+            white_level=histogram.white_level,
+            lightness_bins=recognition.lightness_bins,
+            core_share=recognition.core_share,
+            edge_px=recognition.edge_px,
+        )
+
+    @property
+    def histogram(self) -> HistogramConfig:
+        """The histogram part as a :class:`HistogramConfig`."""
+        return HistogramConfig(
+            bins=self.bins, black_level=self.black_level, white_level=self.white_level
+        )
+
+    def lengths(self) -> dict[str, int]:
+        """Length of each cue's vector."""
+        n = histogram_length(self.bins)
+        return {"colour": n, "lightness": self.lightness_bins, "core": n, "rim": n}
+
+
+@dataclass(frozen=True, slots=True)
+class Descriptor:
+    """What the recogniser compares, for one region or enrolled view.
+
+    Attributes:
+        colour: rg histogram, ``float32`` ``(bins*bins + 2,)``, sums to 1.
+        lightness: relative lightness histogram, ``float32`` ``(lightness_bins,)``; empty
+            ``(0,)`` when only the colour was computed.
+        core: rg histogram of the inner pixels, like ``colour`` (or empty).
+        rim: rg histogram of the outer pixels, like ``colour`` (or empty).
+        area_px: pixels in the region.
+        area_mm2: area on the counter plane (mm^2), 0 when unknown.
+        mean_lightness: mean ``(R + G + B) / 3`` of the region's pixels (0..255).
+
+    """
+
+    colour: npt.NDArray[np.float32]
+    lightness: npt.NDArray[np.float32] = field(default_factory=lambda: np.zeros(0, np.float32))
+    core: npt.NDArray[np.float32] = field(default_factory=lambda: np.zeros(0, np.float32))
+    rim: npt.NDArray[np.float32] = field(default_factory=lambda: np.zeros(0, np.float32))
+    area_px: float = 0.0
+    area_mm2: float = 0.0
+    mean_lightness: float = 0.0
+
+    @property
+    def extended(self) -> bool:
+        """Whether the ``colour+`` cues are present."""
+        return self.lightness.size > 0
+
+
+def inner_mask(mask: npt.NDArray[np.generic], edge_px: int) -> npt.NDArray[np.uint8]:
+    """The mask without its outer ``edge_px`` pixels, ``uint8`` 0/1 of the same shape.
+
+    Edge pixels mix the object's colour with the counter's (blur, a segmentation a pixel
+    too wide), so histograms leave them out. A region too thin to keep a third of its
+    pixels is used whole.
+    """
+    inside = mask.astype(np.uint8, copy=False)
+    if edge_px <= 0:
+        return inside
+    size = 2 * edge_px + 1
+    padded = cv2.copyMakeBorder(inside, 1, 1, 1, 1, cv2.BORDER_CONSTANT, value=0)
+    eroded = cv2.erode(padded, np.ones((size, size), np.uint8))[1:-1, 1:-1]
+    if 3 * int(np.count_nonzero(eroded)) < int(np.count_nonzero(inside)):
+        return inside
+    return eroded  # type: ignore[no-any-return]
+
+
+def describe(
+    bgr: npt.NDArray[np.uint8],
+    mask: npt.NDArray[np.generic],
+    params: DescriptorParams | None = None,
+    *,
+    extended: bool = True,
+    area_mm2: float = 0.0,
+) -> Descriptor:
+    """The descriptor of one region.
+
+    Args:
+        bgr: ``uint8`` image (or a crop around the region), ``(h, w, 3)``, BGR.
+        mask: ``(h, w)``, nonzero inside the region.
+        params: histogram parameters (defaults: the config's defaults).
+        extended: also compute the ``colour+`` cues (lightness, core, rim).
+        area_mm2: the region's area on the counter (mm^2) when known, else 0.
+
+    Raises:
+        ValueError: empty mask, or mask and image shapes differ.
+
+    """
+    params = params or DescriptorParams()
+    area_px = float(np.count_nonzero(mask))
+    mask = inner_mask(mask, params.edge_px)
+    pixels = region_pixels(bgr, mask)
+    hist_cfg = params.histogram
+    colour = rg_histogram_of_pixels(pixels, hist_cfg)
+    mean_light = float(pixels.sum()) / (3.0 * len(pixels))
+    if not extended:
+        return Descriptor(colour, area_px=area_px, area_mm2=area_mm2, mean_lightness=mean_light)
+    core_sel = core_rim_split(mask, params.core_share)
+    core_px, rim_px = pixels[core_sel], pixels[~core_sel]
+    # a region too thin to have a core: both halves fall back to the whole
+    core = rg_histogram_of_pixels(core_px, hist_cfg) if len(core_px) else colour
+    rim = rg_histogram_of_pixels(rim_px, hist_cfg) if len(rim_px) else colour
+    return Descriptor(
+        colour=colour,
+        lightness=lightness_histogram(pixels, params.lightness_bins),
+        core=core,
+        rim=rim,
+        area_px=area_px,
+        area_mm2=area_mm2,
+        mean_lightness=mean_light,
+    )
+
+
+@dataclass(frozen=True, slots=True)
+class ViewModel:
+    """One enrolled view of an object: where it came from and its descriptor."""
+
+    file: str
+    descriptor: Descriptor
+
+
+@dataclass(frozen=True, slots=True)
+class ObjectModel:
+    """An object's enrolled views (the seed: five, from different sides)."""
+
+    label: str
+    views: tuple[ViewModel, ...]
+
+    def __post_init__(self) -> None:
+        if not self.views:
+            raise ValueError(f"object {self.label!r} has no views")
+
+    @property
+    def area_px(self) -> float:
+        """Mean mask area of the views (px)."""
+        return float(np.mean([v.descriptor.area_px for v in self.views]))
+
+    @property
+    def area_mm2(self) -> float:
+        """Mean area of the views on the counter (mm^2), 0 without calibration."""
+        return float(np.mean([v.descriptor.area_mm2 for v in self.views]))
+
+    @property
+    def mean_lightness(self) -> float:
+        """Mean lightness (0..255) of the views."""
+        return float(np.mean([v.descriptor.mean_lightness for v in self.views]))
+
+
+@dataclass(frozen=True, slots=True)
+class MethodStats:
+    """Leave-one-view-out distances of one method over an enrollment.
+
+    Attributes:
+        own_max: largest distance from a view to the nearest other view of its object.
+        own_median: median of those distances.
+        other_min: smallest distance between views of different objects (inf for one object).
+
+    """
+
+    own_max: float
+    own_median: float
+    other_min: float
+
+
+@dataclass(frozen=True, slots=True)
+class ModelSet:
+    """Every enrolled object with the parameters the descriptors were computed with."""
+
+    params: DescriptorParams
+    objects: dict[str, ObjectModel]
+    unknown_distance: dict[str, float] = field(default_factory=dict)
+    stats: dict[str, MethodStats] = field(default_factory=dict)
+    calibration: str | None = None
+
+    @property
+    def labels(self) -> list[str]:
+        """Object labels in file order."""
+        return list(self.objects)
+
+    def views(self) -> list[tuple[str, ViewModel]]:
+        """``(label, view)`` of every view, objects in order."""
+        return [(label, view) for label, obj in self.objects.items() for view in obj.views]
+
+
+# --------------------------------------------------------------------------- distances
+
+
+def bhattacharyya_matrix(
+    queries: npt.NDArray[np.floating], views: npt.NDArray[np.floating]
+) -> npt.NDArray[np.float64]:
+    """Bhattacharyya distances between every query and every view histogram.
+
+    Equal to ``cv2.compareHist(q, v, cv2.HISTCMP_BHATTACHARYYA)`` for every pair:
+    ``sqrt(max(0, 1 - sum(sqrt(q * v)) / sqrt(sum(q) * sum(v))))``, computed for all pairs
+    with one matrix product.
+
+    Args:
+        queries: ``(m, d)`` non-negative histograms.
+        views: ``(n, d)`` non-negative histograms.
+
+    Returns:
+        ``float64`` ``(m, n)``, values in ``[0, 1]``.
+
+    """
+    q = np.asarray(queries, np.float64)
+    v = np.asarray(views, np.float64)
+    return _bhattacharyya_sqrt(np.sqrt(q), q.sum(axis=1), np.sqrt(v), v.sum(axis=1))
+
+
+def _bhattacharyya_sqrt(
+    sqrt_q: npt.NDArray[np.float64],
+    sum_q: npt.NDArray[np.float64],
+    sqrt_v: npt.NDArray[np.float64],
+    sum_v: npt.NDArray[np.float64],
+) -> npt.NDArray[np.float64]:
+    coefficient = sqrt_q @ sqrt_v.T
+    scale = np.sqrt(np.outer(sum_q, sum_v))
+    # OpenCV divides by sqrt(sum1 * sum2) without a guard; an all-zero histogram is
+    # infinitely far (distance 1) here instead of NaN
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.where(scale > 0, coefficient / scale, 0.0)
+    return np.sqrt(np.maximum(1.0 - ratio, 0.0))  # type: ignore[no-any-return]
+
+
+def area_penalty(
+    query: npt.NDArray[np.float64], views: npt.NDArray[np.float64], cfg: RecognitionConfig
+) -> npt.NDArray[np.float64]:
+    """How much the query areas disagree with the views' areas, ``(m, n)``, >= 0.
+
+    ``|log(query / view)|`` beyond a tolerance; smaller regions are tolerated more than
+    larger ones because partial occlusion only ever removes pixels.
+
+    Args:
+        query: ``(m,)`` areas (mm^2 or px; 0 = unknown: no penalty).
+        views: ``(n,)`` areas in the same unit (0 = unknown: no penalty).
+        cfg: the tolerances.
+
+    """
+    q = np.asarray(query, np.float64)[:, None]
+    v = np.asarray(views, np.float64)[None, :]
+    known = (q > 0) & (v > 0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        log_ratio = np.where(known, np.log(np.where(known, q / np.where(v > 0, v, 1), 1)), 0.0)
+    larger = np.maximum(log_ratio - cfg.area_tolerance_larger, 0.0)
+    smaller = np.maximum(-log_ratio - cfg.area_tolerance_smaller, 0.0)
+    return larger + smaller  # type: ignore[no-any-return]
+
+
+class ViewTable:
+    """Every enrolled view's cues stacked for vectorised distances (sqrt precomputed)."""
+
+    def __init__(self, models: ModelSet, extended: bool) -> None:
+        pairs = models.views()
+        self.labels = np.array([label for label, _ in pairs], dtype=object)
+        self.label_names = models.labels
+        self.label_index = np.array([self.label_names.index(lb) for lb, _ in pairs], np.intp)
+        cues = CUES if extended else ("colour",)
+        self.sqrt: dict[str, npt.NDArray[np.float64]] = {}
+        self.sums: dict[str, npt.NDArray[np.float64]] = {}
+        for cue in cues:
+            stack = np.stack([getattr(v.descriptor, cue) for _, v in pairs]).astype(np.float64)
+            self.sqrt[cue] = np.sqrt(stack)
+            self.sums[cue] = stack.sum(axis=1)
+        self.area_px = np.array([v.descriptor.area_px for _, v in pairs], np.float64)
+        self.area_mm2 = np.array([v.descriptor.area_mm2 for _, v in pairs], np.float64)
+
+    def __len__(self) -> int:
+        return len(self.labels)
+
+
+def _stack_cue(descriptors: Sequence[Descriptor], cue: str) -> npt.NDArray[np.float64]:
+    return np.stack([getattr(d, cue) for d in descriptors]).astype(np.float64)
+
+
+def distance_matrix(
+    descriptors: Sequence[Descriptor],
+    table: ViewTable,
+    method: str,
+    cfg: RecognitionConfig,
+) -> npt.NDArray[np.float64]:
+    """Distances ``(m, n)`` from every descriptor to every enrolled view under a method."""
+    if method not in METHODS:
+        raise ValueError(f"unknown recognition method {method!r}; known: {', '.join(METHODS)}")
+
+    def bhat(cue: str) -> npt.NDArray[np.float64]:
+        q = _stack_cue(descriptors, cue)
+        return _bhattacharyya_sqrt(np.sqrt(q), q.sum(axis=1), table.sqrt[cue], table.sums[cue])
+
+    if method == "colour":
+        return bhat("colour")
+    weights = (cfg.weight_colour, cfg.weight_lightness, cfg.weight_layout)
+    total = sum(weights) or 1.0
+    distance = (
+        weights[0] * bhat("colour")
+        + weights[1] * bhat("lightness")
+        + weights[2] * 0.5 * (bhat("core") + bhat("rim"))
+    ) / total
+    if cfg.weight_area > 0:
+        q_mm2 = np.array([d.area_mm2 for d in descriptors], np.float64)
+        use_mm2 = bool(np.all(table.area_mm2 > 0)) and bool(np.all(q_mm2 > 0))
+        if use_mm2:
+            penalty = area_penalty(q_mm2, table.area_mm2, cfg)
+        else:
+            q_px = np.array([d.area_px for d in descriptors], np.float64)
+            penalty = area_penalty(q_px, table.area_px, cfg)
+        distance = distance + cfg.weight_area * penalty
+    return distance
+
+
+# --------------------------------------------------------------------------- recogniser
+
+
+@dataclass(frozen=True, slots=True)
+class Recognition:
+    """The recogniser's answer for one region.
+
+    Attributes:
+        label: the nearest enrolled object, or ``unknown`` beyond the threshold.
+        distance: distance to the nearest enrolled view (method's unit, 0 = identical).
+        nearest: the nearest enrolled object even when ``label`` is ``unknown``.
+        view: file name of the nearest view.
+
+    """
+
+    label: str
+    distance: float
+    nearest: str
+    view: str
+
+
+class HistogramRecogniser:
+    """Nearest enrolled view by histogram distance; models are loaded once.
+
+    Args:
+        models: a :class:`ModelSet`, or the path of a model file.
+        config: method, weights and the unknown threshold (``unknown_distance``; ``None``
+            takes the model file's default for the method).
+        histogram: the histogram parameters the caller expects; a model file built with
+            others is refused.
+
+    Raises:
+        ModelError: the model file is missing, corrupt, or built with other parameters.
+
+    """
+
+    def __init__(
+        self,
+        models: ModelSet | Path | str,
+        config: RecognitionConfig | None = None,
+        histogram: HistogramConfig | None = None,
+    ) -> None:
+        self.config = config or RecognitionConfig()
+        if self.config.method not in METHODS:
+            raise ConfigError(
+                f"recognition method {self.config.method!r} is unknown; use one of "
+                f"{', '.join(METHODS)}"
+            )
+        expected = DescriptorParams.from_config(histogram or HistogramConfig(), self.config)
+        if isinstance(models, str | Path):
+            models = load_models(models, expected)
+        else:
+            check_params(models.params, expected, "models")
+        if not models.objects:
+            raise ModelError("the model set has no objects; run kitchenact enroll first")
+        self.models = models
+        self.method = self.config.method
+        self.extended = self.method != "colour"
+        self._table = ViewTable(models, self.extended)
+        self._files = [view.file for _, view in models.views()]
+        self.threshold = self._threshold()
+
+    def _threshold(self) -> float:
+        if self.config.unknown_distance is not None:
+            return float(self.config.unknown_distance)
+        stored = self.models.unknown_distance.get(self.method)
+        if stored is not None:
+            return float(stored)
+        stats = self.models.stats.get(self.method)
+        if stats is not None:
+            return default_unknown_distance(stats, self.config)
+        return math.inf
+
+    @property
+    def labels(self) -> list[str]:
+        """Enrolled object labels."""
+        return self.models.labels
+
+    def describe(
+        self, bgr: npt.NDArray[np.uint8], mask: npt.NDArray[np.generic], area_mm2: float = 0.0
+    ) -> Descriptor:
+        """The descriptor this recogniser's method needs for one region."""
+        return describe(bgr, mask, self.models.params, extended=self.extended, area_mm2=area_mm2)
+
+    def distances(self, descriptors: Sequence[Descriptor]) -> npt.NDArray[np.float64]:
+        """Distances ``(m, n_views)`` from each descriptor to every enrolled view."""
+        return distance_matrix(descriptors, self._table, self.method, self.config)
+
+    def object_distances(self, descriptors: Sequence[Descriptor]) -> npt.NDArray[np.float64]:
+        """Distance ``(m, n_objects)`` from each descriptor to each object's nearest view."""
+        views = self.distances(descriptors)
+        out = np.full((len(descriptors), len(self.labels)), np.inf)
+        np.minimum.at(out.T, self._table.label_index, views.T)
+        return out
+
+    def classify(self, descriptors: Sequence[Descriptor]) -> list[Recognition]:
+        """Recognise already described regions (all at once)."""
+        if not descriptors:
+            return []
+        dist = self.distances(descriptors)
+        best = dist.argmin(axis=1)
+        results = []
+        for row, column in enumerate(best):
+            d = float(dist[row, column])
+            nearest = str(self._table.labels[column])
+            label = nearest if d <= self.threshold else UNKNOWN
+            results.append(Recognition(label, d, nearest, self._files[column]))
+        return results
+
+    def recognise(
+        self, bgr: npt.NDArray[np.uint8], mask: npt.NDArray[np.generic], area_mm2: float = 0.0
+    ) -> Recognition:
+        """Label one region: a BGR image (or crop) and its mask of the same size."""
+        return self.classify([self.describe(bgr, mask, area_mm2)])[0]
+
+    def recognise_many(
+        self,
+        regions: Iterable[
+            tuple[npt.NDArray[np.uint8], npt.NDArray[np.generic]]
+            | tuple[npt.NDArray[np.uint8], npt.NDArray[np.generic], float]
+        ],
+    ) -> list[Recognition]:
+        """Label several regions, each ``(bgr, mask)`` or ``(bgr, mask, area_mm2)``."""
+        descriptors = [self.describe(*region) for region in regions]
+        return self.classify(descriptors)
+
+    def recognise_in_frame(
+        self,
+        bgr: npt.NDArray[np.uint8],
+        masks: Sequence[npt.NDArray[np.bool_]],
+        bboxes: Sequence[tuple[int, int, int, int]],
+        areas_mm2: Sequence[float] | None = None,
+    ) -> list[Recognition]:
+        """Label regions of one frame given full-frame masks and their ``(x, y, w, h)`` boxes.
+
+        Only the box of each region is read, so this is as fast as on crops (what
+        ``segment.Region`` carries: ``mask``, ``bbox``, ``area_mm2``).
+        """
+        areas = list(areas_mm2) if areas_mm2 is not None else [0.0] * len(masks)
+        regions = []
+        for mask, (x, y, w, h), area in zip(masks, bboxes, areas, strict=True):
+            regions.append((bgr[y : y + h, x : x + w], mask[y : y + h, x : x + w], area))
+        return self.recognise_many(regions)
+
+
+def default_unknown_distance(stats: MethodStats, cfg: RecognitionConfig) -> float:
+    """The unknown threshold an enrollment suggests for a method.
+
+    ``unknown_factor`` times the largest distance from an enrolled view to its object's
+    nearest other view, and at least halfway to the nearest other object's view: session
+    frames (video compression, exposure drift) sit farther from the enrolled views than
+    the views sit from each other, but a region past the midpoint between objects looks
+    less like any enrolled object than enrolled objects look like each other.
+    """
+    midpoint = 0.5 * (stats.own_max + stats.other_min)
+    return float(max(cfg.unknown_factor * stats.own_max, midpoint))
+
+
+# --------------------------------------------------------------------------- model file
+
+
+def check_params(found: DescriptorParams, expected: DescriptorParams, where: str) -> None:
+    """Refuse a model built with other descriptor parameters.
+
+    Raises:
+        ModelError: naming the first parameter that differs.
+
+    """
+    for name in ("bins", "black_level", "white_level", "lightness_bins", "core_share", "edge_px"):
+        have, want = getattr(found, name), getattr(expected, name)
+        if have != want:
+            raise ModelError(
+                f"{where}: built with {name} = {have}, but the config asks for {want}; "
+                f"re-run kitchenact enroll with these settings (or set {name}: {have})"
+            )
+
+
+def _floats(values: npt.NDArray[np.floating]) -> list[float]:
+    return [round(float(x), 7) for x in values]
+
+
+def _view_to_yaml(view: ViewModel) -> dict[str, Any]:
+    d = view.descriptor
+    return {
+        "file": view.file,
+        "area_px": round(d.area_px, 1),
+        "area_mm2": round(d.area_mm2, 1) if d.area_mm2 > 0 else None,
+        "mean_lightness": round(d.mean_lightness, 2),
+        **{cue: _floats(getattr(d, cue)) for cue in CUES},
+    }
+
+
+def models_to_yaml(models: ModelSet) -> dict[str, Any]:
+    """The model set as plain data (what :func:`save_models` writes)."""
+    p = models.params
+    objects = {}
+    for label, obj in models.objects.items():
+        objects[label] = {
+            "area_px": round(obj.area_px, 1),
+            "area_mm2": round(obj.area_mm2, 1) if obj.area_mm2 > 0 else None,
+            "mean_lightness": round(obj.mean_lightness, 2),
+            "views": [_view_to_yaml(v) for v in obj.views],
+        }
+    return {
+        "format": FORMAT,
+        "version": FORMAT_VERSION,
+        "descriptor": {
+            "kind": "rg-chromaticity",
+            "version": DESCRIPTOR_VERSION,
+            "bins": p.bins,
+            "black_level": p.black_level,
+            "white_level": p.white_level,
+            "lightness_bins": p.lightness_bins,
+            "core_share": p.core_share,
+            "edge_px": p.edge_px,
+        },
+        "unknown_distance": {m: round(v, 5) for m, v in models.unknown_distance.items()},
+        "stats": {
+            m: {
+                "own_max": round(s.own_max, 5),
+                "own_median": round(s.own_median, 5),
+                "other_min": round(s.other_min, 5) if math.isfinite(s.other_min) else None,
+            }
+            for m, s in models.stats.items()
+        },
+        "calibration": models.calibration,
+        "objects": objects,
+    }
+
+
+def write_text_atomic(path: Path, text: str) -> None:
+    """Write ``text`` to ``path`` through a temporary file in the same folder."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as handle:
+            handle.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def save_models(path: Path | str, models: ModelSet) -> None:
+    """Write the model file (YAML, atomically)."""
+    header = (
+        "# kitchenact object models: rg-chromaticity view histograms per object.\n"
+        "# Written by `kitchenact enroll`; format in kitchenact_cli/recognise.py.\n"
+    )
+    body = yaml.dump(
+        models_to_yaml(models),
+        Dumper=_YAML_DUMPER,
+        sort_keys=False,
+        default_flow_style=None,
+        width=100,
+    )
+    write_text_atomic(Path(path), header + body)
+
+
+def _need(mapping: Any, key: str, kind: type | tuple[type, ...], where: str) -> Any:
+    if not isinstance(mapping, dict) or key not in mapping:
+        raise ModelError(f"{where}: missing {key!r}; re-run kitchenact enroll")
+    value = mapping[key]
+    if not isinstance(value, kind) or isinstance(value, bool) and kind is not bool:
+        raise ModelError(f"{where}: {key!r} has the wrong type ({type(value).__name__})")
+    return value
+
+
+def _vector(data: Any, key: str, length: int, where: str) -> npt.NDArray[np.float32]:
+    values = _need(data, key, list, where)
+    try:
+        array = np.asarray(values, np.float32)
+    except (TypeError, ValueError) as exc:
+        raise ModelError(f"{where}: {key} holds something other than numbers") from exc
+    if array.shape != (length,):
+        raise ModelError(
+            f"{where}: {key} has {array.size} cells, expected {length}; the file is damaged "
+            "or from another version, re-run kitchenact enroll"
+        )
+    if not np.all(np.isfinite(array)) or np.any(array < 0) or array.sum() <= 0:
+        raise ModelError(f"{where}: {key} is not a histogram (negative, NaN or all zero)")
+    return array
+
+
+def _area(value: Any, where: str) -> float:
+    if value is None:
+        return 0.0
+    if isinstance(value, bool) or not isinstance(value, int | float) or value < 0:
+        raise ModelError(f"{where}: an area must be a non-negative number, got {value!r}")
+    return float(value)
+
+
+def models_from_yaml(data: Any, where: str, expected: DescriptorParams | None = None) -> ModelSet:
+    """Check and convert plain model-file data.
+
+    Args:
+        data: what ``yaml.safe_load`` returned.
+        where: the file, for messages.
+        expected: refuse a model with other descriptor parameters (None: accept any).
+
+    Raises:
+        ModelError: anything missing, mistyped, damaged or built with other parameters.
+
+    """
+    if not isinstance(data, dict) or data.get("format") != FORMAT:
+        raise ModelError(f"{where}: not a kitchenact object-model file (no 'format: {FORMAT}')")
+    version = data.get("version")
+    if version != FORMAT_VERSION:
+        raise ModelError(
+            f"{where}: model file version {version!r}, this kitchenact reads {FORMAT_VERSION}; "
+            "re-run kitchenact enroll"
+        )
+    desc = _need(data, "descriptor", dict, where)
+    if desc.get("kind") != "rg-chromaticity" or desc.get("version") != DESCRIPTOR_VERSION:
+        raise ModelError(
+            f"{where}: descriptor {desc.get('kind')!r} version {desc.get('version')!r}, "
+            f"expected rg-chromaticity version {DESCRIPTOR_VERSION}; re-run kitchenact enroll"
+        )
+    params = DescriptorParams(
+        bins=_need(desc, "bins", int, where),
+        black_level=_need(desc, "black_level", int, where),
+        white_level=_need(desc, "white_level", int, where),
+        lightness_bins=_need(desc, "lightness_bins", int, where),
+        core_share=float(_need(desc, "core_share", (int, float), where)),
+        edge_px=_need(desc, "edge_px", int, where),
+    )
+    if params.bins < 1 or params.lightness_bins < 1:
+        raise ModelError(f"{where}: bins must be positive")
+    if expected is not None:
+        check_params(params, expected, where)
+    lengths = params.lengths()
+    objects_data = _need(data, "objects", dict, where)
+    objects: dict[str, ObjectModel] = {}
+    for label, obj in objects_data.items():
+        at = f"{where}: object {label}"
+        views_data = _need(obj, "views", list, at)
+        if not views_data:
+            raise ModelError(f"{at}: no views; re-run kitchenact enroll")
+        views = []
+        for i, view in enumerate(views_data):
+            vat = f"{at} view {i + 1}"
+            if not isinstance(view, dict):
+                raise ModelError(f"{vat}: expected a mapping")
+            descriptor = Descriptor(
+                **{cue: _vector(view, cue, lengths[cue], vat) for cue in CUES},
+                area_px=_area(view.get("area_px", 0), vat),
+                area_mm2=_area(view.get("area_mm2"), vat),
+                mean_lightness=_area(view.get("mean_lightness", 0), vat),
+            )
+            views.append(ViewModel(str(view.get("file", f"view_{i + 1}")), descriptor))
+        objects[str(label)] = ObjectModel(str(label), tuple(views))
+    unknown = data.get("unknown_distance") or {}
+    if not isinstance(unknown, dict) or not all(
+        isinstance(v, int | float) and not isinstance(v, bool) for v in unknown.values()
+    ):
+        raise ModelError(f"{where}: unknown_distance must map methods to numbers")
+    stats: dict[str, MethodStats] = {}
+    for method, s in (data.get("stats") or {}).items():
+        if not isinstance(s, dict):
+            raise ModelError(f"{where}: stats of {method} must be a mapping")
+        other = s.get("other_min")
+        stats[str(method)] = MethodStats(
+            own_max=float(_need(s, "own_max", (int, float), where)),
+            own_median=float(_need(s, "own_median", (int, float), where)),
+            other_min=math.inf if other is None else float(other),
+        )
+    calibration = data.get("calibration")
+    return ModelSet(
+        params=params,
+        objects=objects,
+        unknown_distance={str(m): float(v) for m, v in unknown.items()},
+        stats=stats,
+        calibration=str(calibration) if calibration is not None else None,
+    )
+
+
+def load_models(path: Path | str, expected: DescriptorParams | None = None) -> ModelSet:
+    """Read and check a model file.
+
+    Args:
+        path: the YAML model file.
+        expected: the descriptor parameters the caller uses; a model built with others is
+            refused (None: accept what the file says).
+
+    Raises:
+        ModelError: the file is missing, not YAML, damaged, or built with other parameters.
+
+    """
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError as exc:
+        raise ModelError(
+            f"{path}: no such model file; build one with kitchenact enroll DIR --out {path}"
+        ) from exc
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ModelError(f"{path}: cannot read the model file ({exc})") from exc
+    try:
+        data = yaml.load(text, Loader=_YAML_LOADER)  # noqa: S506 (a safe loader)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        line = f" line {mark.line + 1}" if mark is not None else ""
+        raise ModelError(f"{path}{line}: the model file is not valid YAML") from exc
+    return models_from_yaml(data, str(path), expected)

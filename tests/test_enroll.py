@@ -1,0 +1,251 @@
+"""Enrollment on generated views: coloured shapes with shadows on a textured counter."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+import yaml
+
+from kitchenact_cli.cli import app
+from kitchenact_cli.config import AnalysisConfig
+from kitchenact_cli.enroll import enroll, object_mask, preview_image, scan_folder
+from kitchenact_cli.errors import ModelError
+from kitchenact_cli.recognise import HistogramRecogniser, load_models
+
+SIZE = (240, 180)  # width, height (px)
+
+# label -> (shape, body BGR, label-patch BGR or None, size (px))
+OBJECTS = {
+    "milk": ("box", (235, 235, 240), (200, 120, 40), (46, 30)),
+    "sugar": ("box", (238, 240, 242), None, (36, 26)),
+    "plate": ("disc", (245, 245, 245), None, (62, 62)),
+    "coffee": ("box", (40, 60, 95), (30, 160, 220), (40, 28)),
+    "chocolate": ("box", (45, 70, 110), (60, 40, 150), (40, 28)),
+    "cup": ("disc", (60, 60, 200), None, (34, 34)),
+    "juice": ("box", (20, 140, 240), (40, 190, 60), (40, 26)),
+}
+
+
+def counter(rng: np.random.Generator, size: tuple[int, int] = SIZE) -> np.ndarray:
+    """A textured wooden-ish counter, BGR uint8."""
+    width, height = size
+    coarse = cv2.resize(rng.normal(0, 1, (height // 12, width // 12)), (width, height))
+    stripes = np.sin(np.linspace(0, 40, width))[None, :] * 0.5
+    light = 1 + 0.06 * coarse + 0.03 * stripes + rng.normal(0, 0.02, (height, width))
+    base = np.array([110, 145, 175], np.float64)
+    return np.clip(base[None, None, :] * light[..., None], 0, 255).astype(np.uint8)
+
+
+def draw_object(
+    image: np.ndarray, label: str, centre: tuple[float, float], angle: float, scale: float
+) -> np.ndarray:
+    """Draw an object with its shadow onto image (in place); returns its truth mask."""
+    shape, body, patch, (w, h) = OBJECTS[label]
+    w, h = w * scale, h * scale
+    mask = np.zeros(image.shape[:2], np.uint8)
+    if shape == "box":
+        box = cv2.boxPoints(((centre[0], centre[1]), (w, h), angle)).astype(np.int32)
+        shadow = box + np.array([6, 5])
+        cv2.fillConvexPoly(mask, shadow, 2)
+        cv2.fillConvexPoly(mask, box, 1)
+    else:
+        c = (round(centre[0]), round(centre[1]))
+        cv2.circle(mask, (c[0] + 6, c[1] + 5), round(w / 2), 2, -1)
+        cv2.circle(mask, c, round(w / 2), 1, -1)
+    shaded = image.astype(np.float32)
+    shaded[mask == 2] *= 0.72  # a soft cast shadow: darker, same chromaticity
+    shaded[mask == 1] = body
+    if patch is not None:
+        inner = np.zeros_like(mask)
+        box = cv2.boxPoints(((centre[0], centre[1]), (w * 0.5, h * 0.5), angle)).astype(np.int32)
+        cv2.fillConvexPoly(inner, box, 1)
+        shaded[inner == 1] = patch
+    # shading across the object: lit from the left
+    xs = np.arange(image.shape[1], dtype=np.float32)[None, :]
+    gradient = 1.0 - 0.12 * (xs - centre[0]) / max(w, 1)
+    shaded[mask == 1] *= np.clip(gradient, 0.8, 1.1)[..., None].repeat(image.shape[0], 0)[mask == 1]
+    image[:] = np.clip(shaded, 0, 255).astype(np.uint8)
+    return mask == 1
+
+
+def render_view(background: np.ndarray, label: str, rng: np.random.Generator):
+    """One view of an object on the counter, with exposure drift and noise."""
+    height, width = background.shape[:2]
+    image = background.copy()
+    centre = (width * rng.uniform(0.35, 0.65), height * rng.uniform(0.35, 0.65))
+    mask = draw_object(image, label, centre, rng.uniform(0, 180), rng.uniform(0.9, 1.1))
+    gain = rng.uniform(0.95, 1.05)
+    noisy = image.astype(np.float32) * gain + rng.normal(0, 2.0, image.shape)
+    return np.clip(noisy, 0, 255).astype(np.uint8), mask
+
+
+def write_enrollment(
+    root: Path, labels=tuple(OBJECTS), views: int = 5, seed: int = 0
+) -> dict[str, list[np.ndarray]]:
+    """An enrollment folder: background.png and labels' views; returns the truth masks."""
+    rng = np.random.default_rng(seed)
+    root.mkdir(parents=True, exist_ok=True)
+    background = counter(rng)
+    cv2.imwrite(str(root / "background.png"), background)
+    truth: dict[str, list[np.ndarray]] = {}
+    for label in labels:
+        (root / label).mkdir(exist_ok=True)
+        for i in range(views):
+            image, mask = render_view(background, label, rng)
+            cv2.imwrite(str(root / label / f"view_{i + 1}.png"), image)
+            truth.setdefault(label, []).append(mask)
+    return truth
+
+
+@pytest.fixture(scope="module")
+def enrollment(tmp_path_factory) -> tuple[Path, dict[str, list[np.ndarray]]]:
+    root = tmp_path_factory.mktemp("enroll")
+    return root, write_enrollment(root)
+
+
+def test_masks_match_truth_despite_shadow_and_texture(enrollment) -> None:
+    root, truth = enrollment
+    background = cv2.imread(str(root / "background.png"))
+    for label in ("milk", "coffee", "plate"):
+        view = cv2.imread(str(root / label / "view_1.png"))
+        mask = object_mask(view, background, AnalysisConfig())
+        expected = truth[label][0]
+        iou = (mask & expected).sum() / (mask | expected).sum()
+        assert iou > 0.85, (label, iou)
+
+
+def test_enroll_leave_one_out_and_recogniser(enrollment, tmp_path: Path) -> None:
+    root, _ = enrollment
+    result = enroll(root)
+    assert set(result.models.labels) == set(OBJECTS)
+    assert len(result.views) == 5 * len(OBJECTS)
+    plus = result.checks["colour+"]
+    assert plus.rate >= 0.95, [(o.label, o.correct, o.confused) for o in plus.objects]
+    for method in ("colour", "colour+"):
+        assert result.models.unknown_distance[method] > 0
+    # a fresh view of each object is recognised by the models just built
+    rng = np.random.default_rng(99)
+    background = cv2.imread(str(root / "background.png"))
+    recogniser = HistogramRecogniser(result.models)
+    for label in OBJECTS:
+        image, mask = render_view(background, label, rng)
+        assert recogniser.recognise(image, mask).label == label
+
+
+def test_close_pair_warning_for_identical_objects(tmp_path: Path) -> None:
+    # two names for the same object: every view is as near the other object as its own
+    root = tmp_path / "twins"
+    write_enrollment(root, labels=("sugar", "cup"), views=4, seed=3)
+    (root / "sugar2").mkdir()
+    for view in (root / "sugar").iterdir():
+        (root / "sugar2" / view.name).write_bytes(view.read_bytes())
+    result = enroll(root)
+    for method in ("colour", "colour+"):
+        pairs = {(p.a, p.b) for p in result.checks[method].close_pairs}
+        assert ("sugar", "sugar2") in pairs
+        assert ("cup", "sugar") not in pairs
+
+
+def test_cli_enroll_writes_models_preview_and_table(enrollment, runner, tmp_path: Path) -> None:
+    root, _ = enrollment
+    out = tmp_path / "models" / "objects.yaml"
+    preview = tmp_path / "preview.png"
+    result = runner.invoke(app, ["enroll", str(root), "--out", str(out), "--preview", str(preview)])
+    assert result.exit_code == 0, result.output
+    assert "leave-one-view-out" in result.output
+    assert "milk" in result.output
+    models = load_models(out)
+    assert set(models.labels) == set(OBJECTS)
+    data = yaml.safe_load(out.read_text())
+    assert data["descriptor"]["bins"] == 10
+    assert len(data["objects"]["milk"]["views"]) == 5
+    image = cv2.imread(str(preview))
+    assert image.shape[0] > 100 and image.shape[1] > 5 * 100
+
+
+def test_cli_add_replaces_one_object(enrollment, runner, tmp_path: Path) -> None:
+    root, _ = enrollment
+    out = tmp_path / "objects.yaml"
+    assert runner.invoke(app, ["enroll", str(root), "--out", str(out)]).exit_code == 0
+    before = load_models(out)
+    # a new object "bowl" (same drawing as cup, other colour is not needed for the test)
+    extra = tmp_path / "extra"
+    write_enrollment(extra, labels=("cup",), views=3, seed=7)
+    (extra / "cup").rename(extra / "bowl")
+    bowl_root = root / "bowl"
+    bowl_root.mkdir()
+    for view in (extra / "bowl").iterdir():
+        (bowl_root / view.name).write_bytes(view.read_bytes())
+    try:
+        result = runner.invoke(app, ["enroll", str(root), "--out", str(out), "--add", "bowl"])
+    finally:
+        for view in bowl_root.iterdir():
+            view.unlink()
+        bowl_root.rmdir()
+    assert result.exit_code == 0, result.output
+    after = load_models(out)
+    assert after.labels == before.labels + ["bowl"]
+    assert len(after.objects["bowl"].views) == 3
+    np.testing.assert_array_equal(
+        after.objects["milk"].views[0].descriptor.colour,
+        before.objects["milk"].views[0].descriptor.colour,
+    )
+
+
+def test_add_without_existing_model_file_is_exit_2(enrollment, runner, tmp_path: Path) -> None:
+    root, _ = enrollment
+    result = runner.invoke(
+        app, ["enroll", str(root), "--out", str(tmp_path / "none.yaml"), "--add", "milk"]
+    )
+    assert result.exit_code == 2
+    assert "Traceback" not in result.output
+
+
+def test_folder_without_background_is_exit_2_one_line(runner, tmp_path: Path) -> None:
+    (tmp_path / "milk").mkdir()
+    cv2.imwrite(str(tmp_path / "milk" / "view_1.png"), np.zeros((10, 10, 3), np.uint8))
+    result = runner.invoke(app, ["enroll", str(tmp_path), "--out", str(tmp_path / "m.yaml")])
+    assert result.exit_code == 2
+    assert "background" in result.output
+    assert len(result.output.strip().splitlines()) == 1
+    assert not (tmp_path / "m.yaml").exists()
+
+
+def test_object_without_views_is_exit_2_one_line(runner, tmp_path: Path) -> None:
+    write_enrollment(tmp_path, labels=("cup",), views=2)
+    (tmp_path / "milk").mkdir()
+    result = runner.invoke(app, ["enroll", str(tmp_path), "--out", str(tmp_path / "m.yaml")])
+    assert result.exit_code == 2
+    assert "milk" in result.output and "no view images" in result.output
+    assert len(result.output.strip().splitlines()) == 1
+    with pytest.raises(ModelError, match="no view images"):
+        scan_folder(tmp_path)
+
+
+def test_view_identical_to_background_is_a_clear_error(tmp_path: Path) -> None:
+    write_enrollment(tmp_path, labels=("cup",), views=2)
+    background = cv2.imread(str(tmp_path / "background.png"))
+    rng = np.random.default_rng(5)
+    noisy = np.clip(background + rng.normal(0, 2, background.shape), 0, 255).astype(np.uint8)
+    cv2.imwrite(str(tmp_path / "cup" / "view_3.png"), noisy)
+    with pytest.raises(ModelError, match=r"view_3\.png: nothing differs from the background"):
+        enroll(tmp_path)
+
+
+def test_view_of_other_size_is_refused(tmp_path: Path) -> None:
+    write_enrollment(tmp_path, labels=("cup",), views=1)
+    cv2.imwrite(str(tmp_path / "cup" / "view_2.png"), np.zeros((20, 30, 3), np.uint8))
+    with pytest.raises(ModelError, match="30x20 px"):
+        enroll(tmp_path)
+
+
+def test_preview_grid_shape(enrollment) -> None:
+    root, _ = enrollment
+    result = enroll(root)
+    grid = preview_image(result.views, tile_width=100)
+    rows, columns = len(OBJECTS), 5
+    assert grid.shape[1] == 100 * columns
+    assert grid.shape[0] == rows * round(100 * SIZE[1] / SIZE[0])

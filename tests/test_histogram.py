@@ -1,0 +1,115 @@
+from __future__ import annotations
+
+import cv2
+import numpy as np
+import pytest
+
+from kitchenact_cli.config import HistogramConfig
+from kitchenact_cli.histogram import (
+    core_rim_split,
+    histogram_length,
+    lightness_histogram,
+    region_pixels,
+    rg_histogram,
+)
+
+
+def random_region(seed: int, size: int = 40):
+    rng = np.random.default_rng(seed)
+    image = rng.integers(0, 256, (size, size, 3), dtype=np.uint8)
+    mask = rng.random((size, size)) < 0.6
+    return image, mask
+
+
+@pytest.mark.parametrize("bins", [2, 5, 10, 16])
+def test_sums_to_one_and_has_grid_plus_two_cells(bins: int) -> None:
+    image, mask = random_region(bins)
+    hist = rg_histogram(image, mask, HistogramConfig(bins=bins))
+    assert hist.dtype == np.float32
+    assert hist.shape == (histogram_length(bins),) == (bins * bins + 2,)
+    assert hist.sum() == pytest.approx(1.0, abs=1e-6)
+    assert np.all(hist >= 0)
+
+
+def test_black_and_white_cells() -> None:
+    cfg = HistogramConfig(bins=10, black_level=40, white_level=215)
+    image = np.zeros((1, 6, 3), np.uint8)
+    image[0, 0] = (10, 20, 30)  # sum 60 < 120: black
+    image[0, 1] = (39, 40, 40)  # sum 119 < 120: black
+    image[0, 2] = (40, 40, 40)  # sum 120: grey, chromatic cell (1/3, 1/3)
+    image[0, 3] = (216, 230, 250)  # all > 215: white
+    image[0, 4] = (215, 250, 250)  # blue not above 215: chromatic
+    image[0, 5] = (0, 0, 200)  # pure red: r = 1 -> last r bin, g = 0
+    hist = rg_histogram(image, np.ones((1, 6), bool), cfg)
+    black, white = 100, 101
+    assert hist[black] == pytest.approx(2 / 6)
+    assert hist[white] == pytest.approx(1 / 6)
+    # grey (r = g = 1/3) and (215, 250, 250) (r = g = 250/715 = 0.35): both bins (3, 3)
+    assert hist[3 * 10 + 3] == pytest.approx(2 / 6)
+    assert hist[9 * 10 + 0] == pytest.approx(1 / 6)  # r = 1 is clipped into the last bin
+    assert hist.sum() == pytest.approx(1.0)
+
+
+def test_matches_a_float_reference_implementation() -> None:
+    image, mask = random_region(7, 60)
+    cfg = HistogramConfig(bins=10, black_level=30, white_level=200)
+    px = image[mask].astype(np.float64)
+    total = px.sum(axis=1)
+    expected = np.zeros(102)
+    for (b, g, r), s in zip(px, total, strict=True):
+        if s < 90:
+            expected[100] += 1
+        elif min(b, g, r) > 200:
+            expected[101] += 1
+        else:
+            rb = min(int(np.floor(r / s * 10)), 9)
+            gb = min(int(np.floor(g / s * 10)), 9)
+            expected[rb * 10 + gb] += 1
+    np.testing.assert_allclose(rg_histogram(image, mask, cfg), expected / len(px), atol=1e-7)
+
+
+def test_unchanged_by_exposure_for_mid_tones() -> None:
+    rng = np.random.default_rng(3)
+    image = rng.integers(60, 160, (30, 30, 3), dtype=np.uint8)
+    mask = np.ones((30, 30), bool)
+    brighter = np.clip(image.astype(np.float64) * 1.25, 0, 255).astype(np.uint8)
+    a = rg_histogram(image, mask)
+    b = rg_histogram(brighter, mask)
+    assert cv2.compareHist(a, b, cv2.HISTCMP_BHATTACHARYYA) < 0.08
+
+
+def test_empty_or_misshaped_mask_is_refused() -> None:
+    image = np.zeros((5, 5, 3), np.uint8)
+    with pytest.raises(ValueError, match="empty region"):
+        rg_histogram(image, np.zeros((5, 5), bool))
+    with pytest.raises(ValueError, match="differs"):
+        region_pixels(image, np.ones((4, 5), bool))
+
+
+def test_mask_values_other_than_one_count_as_inside() -> None:
+    image, mask = random_region(11)
+    np.testing.assert_array_equal(
+        rg_histogram(image, mask), rg_histogram(image, mask.astype(np.uint8) * 255)
+    )
+
+
+def test_relative_lightness_ignores_gain() -> None:
+    rng = np.random.default_rng(5)
+    pixels = rng.integers(20, 180, (500, 3)).astype(np.int32)
+    a = lightness_histogram(pixels, 8)
+    b = lightness_histogram((pixels * 1.3).astype(np.int32), 8)
+    assert a.sum() == pytest.approx(1.0)
+    assert cv2.compareHist(a, b, cv2.HISTCMP_BHATTACHARYYA) < 0.1
+    absolute = lightness_histogram(pixels, 8, relative=False)
+    assert absolute[7] == 0 and absolute[:6].sum() > 0.9
+
+
+def test_core_is_the_inner_share() -> None:
+    mask = np.zeros((41, 41), np.uint8)
+    cv2.circle(mask, (20, 20), 15, 1, -1)
+    core = core_rim_split(mask, 0.5)
+    assert core.shape == (int(mask.sum()),)
+    assert 0.4 < core.mean() < 0.6
+    ys, xs = np.nonzero(mask)
+    radius = np.hypot(xs - 20, ys - 20)
+    assert radius[core].max() < radius[~core].min() + 1.5

@@ -1,0 +1,244 @@
+from __future__ import annotations
+
+import copy
+from dataclasses import replace
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+import yaml
+
+from kitchenact_cli.config import HistogramConfig, RecognitionConfig
+from kitchenact_cli.errors import ConfigError, ModelError
+from kitchenact_cli.recognise import (
+    UNKNOWN,
+    Descriptor,
+    DescriptorParams,
+    HistogramRecogniser,
+    MethodStats,
+    ModelSet,
+    ObjectModel,
+    ViewModel,
+    area_penalty,
+    bhattacharyya_matrix,
+    describe,
+    load_models,
+    models_to_yaml,
+    save_models,
+)
+from tests.test_enroll import OBJECTS, counter, render_view
+
+
+def random_histograms(rng: np.random.Generator, n: int, d: int = 102) -> np.ndarray:
+    h = rng.random((n, d)) ** 3  # sparse-ish, like real histograms
+    h[rng.random((n, d)) < 0.4] = 0
+    return (h / h.sum(axis=1, keepdims=True)).astype(np.float32)
+
+
+def test_bhattacharyya_matrix_equals_cv2_compare_hist() -> None:
+    rng = np.random.default_rng(0)
+    queries, views = random_histograms(rng, 6), random_histograms(rng, 9)
+    views[3] = queries[2]  # identical pair: distance 0
+    unnormalised = queries * 3.5  # OpenCV normalises by the sums itself
+    ours = bhattacharyya_matrix(queries, views)
+    ours_scaled = bhattacharyya_matrix(unnormalised, views)
+    for i in range(len(queries)):
+        for j in range(len(views)):
+            expected = cv2.compareHist(queries[i], views[j], cv2.HISTCMP_BHATTACHARYYA)
+            assert ours[i, j] == pytest.approx(expected, abs=1e-6)
+            scaled = cv2.compareHist(unnormalised[i], views[j], cv2.HISTCMP_BHATTACHARYYA)
+            assert ours_scaled[i, j] == pytest.approx(scaled, abs=1e-6)
+    assert ours[2, 3] == pytest.approx(0.0, abs=1e-6)
+
+
+def _models(seed: int = 0, labels=tuple(OBJECTS), views: int = 5):
+    """Models from rendered views with their truth masks (no segmentation involved)."""
+    rng = np.random.default_rng(seed)
+    background = counter(rng)
+    objects = {}
+    for label in labels:
+        vs = []
+        for i in range(views):
+            image, mask = render_view(background, label, rng)
+            vs.append(ViewModel(f"view_{i + 1}.png", describe(image, mask)))
+        objects[label] = ObjectModel(label, tuple(vs))
+    stats = {m: MethodStats(0.1, 0.05, 0.3) for m in ("colour", "colour+")}
+    return ModelSet(DescriptorParams(), objects, {}, stats), background, rng
+
+
+@pytest.fixture(scope="module")
+def models():
+    return _models()
+
+
+def test_recognises_new_views_with_both_methods(models) -> None:
+    model_set, background, _ = models
+    rng = np.random.default_rng(42)
+    for method in ("colour", "colour+"):
+        recogniser = HistogramRecogniser(
+            model_set, RecognitionConfig(method=method, unknown_distance=1.0)
+        )
+        right = 0
+        for label in OBJECTS:
+            for _ in range(3):
+                image, mask = render_view(background, label, rng)
+                right += recogniser.recognise(image, mask).label == label
+        total = 3 * len(OBJECTS)
+        if method == "colour+":
+            assert right == total
+        else:  # plain white sugar and plate have the same colour histogram
+            assert right >= total - 6
+
+
+def test_colour_plus_separates_same_colour_objects(models) -> None:
+    model_set, background, _ = models
+    rng = np.random.default_rng(8)
+    colour = HistogramRecogniser(model_set, RecognitionConfig(method="colour"))
+    plus = HistogramRecogniser(model_set, RecognitionConfig(method="colour+"))
+    image, mask = render_view(background, "sugar", rng)
+    d_colour = colour.object_distances([colour.describe(image, mask)])[0]
+    d_plus = plus.object_distances([plus.describe(image, mask)])[0]
+    sugar, plate = colour.labels.index("sugar"), colour.labels.index("plate")
+    assert abs(d_colour[sugar] - d_colour[plate]) < 0.05  # colour cannot tell them apart
+    assert d_plus[plate] - d_plus[sugar] > 0.04  # the area tells them apart
+
+
+def test_unknown_threshold_from_stats_and_settable(models) -> None:
+    model_set, background, rng = models
+    # a green object nobody enrolled
+    image = background.copy()
+    mask = np.zeros(image.shape[:2], np.uint8)
+    cv2.circle(mask, (100, 90), 20, 1, -1)
+    image[mask == 1] = (40, 200, 40)
+    default = HistogramRecogniser(model_set, RecognitionConfig(method="colour"))
+    # stats own_max 0.1, other_min 0.3: max(1.5 x 0.1, halfway 0.2)
+    assert default.threshold == pytest.approx(0.2)
+    result = default.recognise(image, mask)
+    assert result.label == UNKNOWN
+    assert result.nearest in OBJECTS and result.distance > 0.2
+    permissive = HistogramRecogniser(
+        model_set, RecognitionConfig(method="colour", unknown_distance=result.distance + 0.01)
+    )
+    assert permissive.recognise(image, mask).label == result.nearest
+    # a stored threshold in the model file wins over the stats
+    stored = replace(model_set, unknown_distance={"colour": 0.5})
+    assert HistogramRecogniser(stored, RecognitionConfig(method="colour")).threshold == 0.5
+
+
+def test_recognise_many_equals_one_by_one_and_in_frame(models) -> None:
+    model_set, background, _ = models
+    rng = np.random.default_rng(4)
+    recogniser = HistogramRecogniser(model_set)
+    regions = [render_view(background, label, rng) for label in ("milk", "cup", "juice")]
+    many = recogniser.recognise_many(regions)
+    assert [r.label for r in many] == ["milk", "cup", "juice"]
+    for batch, alone in zip(many, [recogniser.recognise(*r) for r in regions], strict=True):
+        assert (batch.label, batch.view) == (alone.label, alone.view)
+        assert batch.distance == pytest.approx(alone.distance, abs=1e-9)
+    # full-frame masks with boxes give the same answers as crops
+    image, mask = regions[1]
+    x, y, w, h = cv2.boundingRect(mask.astype(np.uint8))
+    [framed] = recogniser.recognise_in_frame(image, [mask], [(x, y, w, h)])
+    assert framed.label == "cup"
+    assert framed.distance == pytest.approx(many[1].distance, abs=1e-9)
+
+
+def test_model_file_round_trip(models, tmp_path: Path) -> None:
+    model_set, background, _ = models
+    model_set = replace(model_set, unknown_distance={"colour": 0.2, "colour+": 0.3})
+    path = tmp_path / "objects.yaml"
+    save_models(path, model_set)
+    loaded = load_models(path, DescriptorParams())
+    assert loaded.labels == model_set.labels
+    assert loaded.unknown_distance == {"colour": 0.2, "colour+": 0.3}
+    assert loaded.stats["colour"].own_max == pytest.approx(0.1)
+    for label in model_set.labels:
+        for a, b in zip(model_set.objects[label].views, loaded.objects[label].views, strict=True):
+            assert a.file == b.file
+            for cue in ("colour", "lightness", "core", "rim"):
+                np.testing.assert_allclose(
+                    getattr(a.descriptor, cue), getattr(b.descriptor, cue), atol=1e-6
+                )
+            assert b.descriptor.area_px == pytest.approx(a.descriptor.area_px, abs=0.1)
+    # same answers from the file as from memory
+    rng = np.random.default_rng(12)
+    image, mask = render_view(background, "coffee", rng)
+    mem = HistogramRecogniser(model_set).recognise(image, mask)
+    disk = HistogramRecogniser(path).recognise(image, mask)
+    assert mem.label == disk.label == "coffee"
+    assert disk.distance == pytest.approx(mem.distance, abs=1e-5)
+    assert "!!python" not in path.read_text()  # plain YAML, nothing to unpickle
+
+
+def test_model_with_other_bins_is_refused(models, tmp_path: Path) -> None:
+    model_set, _, _ = models
+    path = tmp_path / "objects.yaml"
+    save_models(path, model_set)
+    with pytest.raises(ModelError, match="built with bins = 10, but the config asks for 8"):
+        HistogramRecogniser(path, histogram=HistogramConfig(bins=8))
+    with pytest.raises(ModelError, match="white_level"):
+        HistogramRecogniser(path, histogram=HistogramConfig(white_level=200))
+
+
+def _write(path: Path, data) -> Path:
+    path.write_text(yaml.dump(data, Dumper=getattr(yaml, "CSafeDumper", yaml.SafeDumper)))
+    return path
+
+
+def test_corrupt_model_files_raise_model_error(models, tmp_path: Path) -> None:
+    model_set, _, _ = models
+    good = models_to_yaml(model_set)
+    (tmp_path / "bad.yaml").write_text("objects: [unclosed\n")
+    with pytest.raises(ModelError, match="not valid YAML"):
+        load_models(tmp_path / "bad.yaml")
+    with pytest.raises(ModelError, match="no such model file"):
+        load_models(tmp_path / "absent.yaml")
+    with pytest.raises(ModelError, match="not a kitchenact object-model file"):
+        load_models(_write(tmp_path / "other.yaml", {"camera_matrix": [1, 2]}))
+    short = copy.deepcopy(good)
+    short["objects"]["milk"]["views"][0]["colour"] = [0.5, 0.5]
+    with pytest.raises(ModelError, match="has 2 cells, expected 102"):
+        load_models(_write(tmp_path / "short.yaml", short))
+    negative = copy.deepcopy(good)
+    negative["objects"]["cup"]["views"][1]["lightness"][0] = -1.0
+    with pytest.raises(ModelError, match="not a histogram"):
+        load_models(_write(tmp_path / "neg.yaml", negative))
+    words = copy.deepcopy(good)
+    words["objects"]["cup"]["views"][1]["rim"][3] = "lots"
+    with pytest.raises(ModelError, match="other than numbers"):
+        load_models(_write(tmp_path / "words.yaml", words))
+    missing = copy.deepcopy(good)
+    del missing["descriptor"]["bins"]
+    with pytest.raises(ModelError, match="missing 'bins'"):
+        load_models(_write(tmp_path / "nobins.yaml", missing))
+    newer = dict(good, version=99)
+    with pytest.raises(ModelError, match="version 99"):
+        load_models(_write(tmp_path / "newer.yaml", newer))
+    (tmp_path / "binary.yaml").write_bytes(b"\xff\xfe\x00garbage")
+    with pytest.raises(ModelError):
+        load_models(tmp_path / "binary.yaml")
+
+
+def test_unknown_method_is_a_config_error(models) -> None:
+    with pytest.raises(ConfigError, match="colour, colour\\+"):
+        HistogramRecogniser(models[0], RecognitionConfig(method="shape"))
+
+
+def test_area_penalty_tolerates_occlusion_more_than_growth() -> None:
+    cfg = RecognitionConfig(area_tolerance_larger=0.2, area_tolerance_smaller=0.7)
+    views = np.array([1000.0])
+    p = area_penalty(np.array([1000.0, 600.0, 1300.0, 3000.0, 0.0]), views, cfg)[:, 0]
+    assert p[0] == 0 and p[1] == 0  # same size, 40% occluded: free
+    assert p[2] == pytest.approx(np.log(1.3) - 0.2)
+    assert p[3] > 0.8
+    assert p[4] == 0  # unknown area: no penalty
+
+
+def test_descriptor_of_thin_region_keeps_its_pixels() -> None:
+    image = np.full((20, 20, 3), (30, 30, 200), np.uint8)
+    mask = np.zeros((20, 20), bool)
+    mask[10, 2:18] = True  # one pixel thick: eroding would remove it all
+    d: Descriptor = describe(image, mask)
+    assert d.area_px == 16
+    assert d.colour.sum() == pytest.approx(1.0)

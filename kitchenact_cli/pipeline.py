@@ -21,6 +21,7 @@ import numpy.typing as npt
 
 from kitchenact_cli.actions import Detection, ObjectState, ObjectTracker
 from kitchenact_cli.activity import ActivityScorer, Episode
+from kitchenact_cli.annotate import Annotator
 from kitchenact_cli.config import AnalysisConfig
 from kitchenact_cli.errors import SourceError
 from kitchenact_cli.motion import MotionDetector
@@ -112,6 +113,7 @@ class SessionAnalyser:
         self._lifted: set[str] = set()
         self._last_masks: dict[str, tuple[tuple[int, int, int, int], npt.NDArray[np.bool_]]] = {}
         self._pending_first = resources.background is None
+        self._full_masks: dict[str, npt.NDArray[np.bool_]] = {}
 
     def feed(self, frame: Frame) -> tuple[dict[str, object], dict[str, object] | None]:
         """Analyse one frame: its ``frames.jsonl`` record and, at a new static state, its
@@ -183,12 +185,14 @@ class SessionAnalyser:
         states = self.tracker.update(detections, self._lifted)
         self._lifted = set()
         self._last_masks = {}
+        self._full_masks = {}
         by_bbox = {r.bbox: r for r in regions}
         for state in states:
             region = by_bbox.get(state.bbox)
             if region is not None and state.action.value != "REMOVE":
                 x, y, w, h = region.bbox
                 self._last_masks[state.id] = (region.bbox, region.mask[y : y + h, x : x + w])
+                self._full_masks[state.id] = region.mask
         timer.add("actions", time.perf_counter() - clock)
         self.states += 1
         return {
@@ -207,6 +211,10 @@ class SessionAnalyser:
             calibration, region.centroid_px, self.resources.heights_mm.get(label, 0.0)
         )
 
+    def last_masks(self) -> dict[str, npt.NDArray[np.bool_]]:
+        """Full-frame masks of the last analysed state's objects, by id."""
+        return self._full_masks
+
     def finish(self) -> tuple[Episode, ...]:
         """Close the last episode."""
         return self.scorer.finish()
@@ -217,6 +225,7 @@ def analyse(
     resources: Resources,
     out_dir: Path,
     progress: Callable[[int], None] | None = None,
+    video: bool = False,
 ) -> SessionReport:
     """Run one session through the pipeline and write its results into ``out_dir``.
 
@@ -225,6 +234,7 @@ def analyse(
         resources: models, recipes, calibration, config.
         out_dir: the session's result folder (created).
         progress: called with the number of frames done, now and then.
+        video: also write ``annotated.mp4`` (objects and scores drawn on every frame).
 
     Raises:
         SourceError: the recording holds no frame at all.
@@ -232,6 +242,11 @@ def analyse(
     info = source.info()
     out_dir.mkdir(parents=True, exist_ok=True)
     analyser = SessionAnalyser(resources, info.fps)
+    annotator = (
+        Annotator(out_dir / "annotated.mp4", info.fps, (info.width, info.height),
+                  [r.name for r in resources.recipes])
+        if video else None
+    )
     frames = 0
     read_clock = time.perf_counter()
     with JsonlWriter(out_dir / "frames.jsonl") as frame_lines, JsonlWriter(
@@ -243,10 +258,16 @@ def analyse(
             frame_lines.write(record)
             if event is not None:
                 event_lines.write(event)
+            if annotator is not None:
+                if event is not None:
+                    annotator.state(event, analyser.last_masks())
+                annotator.frame(frame.bgr, record)
             frames += 1
             if progress is not None and frames % 10 == 0:
                 progress(frames)
             read_clock = time.perf_counter()
+    if annotator is not None:
+        annotator.close()
     if frames == 0:
         raise SourceError(f"{source.path}: the recording holds no colour frame")
     episodes = analyser.finish()
@@ -284,12 +305,3 @@ def _inner(mask: npt.NDArray[np.bool_], bbox: tuple[int, int, int, int]) -> npt.
         return mask  # thin objects (a spoon) keep their whole mask
     inner[y : y + h, x : x + w] = crop > 0
     return inner
-
-
-def draw_static_state(bgr: npt.NDArray[np.uint8], event: dict[str, object]) -> None:
-    """Outline and label the objects of an events record on a frame (in place)."""
-    for obj in event["objects"]:  # type: ignore[attr-defined]
-        x, y, w, h = obj["bbox"]
-        cv2.rectangle(bgr, (x, y), (x + w, y + h), (0, 255, 255), 1)
-        cv2.putText(bgr, f"{obj['id']} {obj['action']}", (x, max(10, y - 3)),
-                    cv2.FONT_HERSHEY_SIMPLEX, 0.4, (0, 255, 255), 1)

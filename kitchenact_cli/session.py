@@ -41,6 +41,7 @@ class RunOptions:
     background: Path | None = None
     method: str | None = None
     truth: Path | None = None
+    video: bool = False
 
     def source_options(self) -> SourceOptions:
         """The reading options of each session."""
@@ -136,6 +137,7 @@ def run_session(
     report = analyse(
         source, resources, out_dir,
         progress=None if progress is None else (lambda done: progress(done, info.frames)),
+        video=options.video,
     )
     truth_segments = _truth_segments(options.truth, path)
     plot_activity(

@@ -128,7 +128,7 @@ def results(scene) -> Path:
     assert done.exit_code == 0, done.output
     out = scene["root"] / "results"
     done = runner.invoke(app, [
-        "run", str(scene["session"]), "--calib", str(scene["calib"]), "--models", str(models),
+        "run", str(scene["session"]), "--video", "--calib", str(scene["calib"]), "--models", str(models),
         "--recipes", str(scene["recipes"]), "--out", str(out),
     ])
     assert done.exit_code == 0, done.output
@@ -162,3 +162,13 @@ def test_frames_and_episode_name_the_activity(results: Path) -> None:
     assert activities["episodes"][0]["activity"] == "redblue"
     assert set(activities["timing_ms"]) >= {"motion", "segment", "recognise", "actions"}
     assert (results / "activity.png").stat().st_size > 5000
+
+
+def test_annotated_video_has_every_frame_and_the_panel(results: Path) -> None:
+    capture = cv2.VideoCapture(str(results / "annotated.mp4"))
+    count = int(capture.get(cv2.CAP_PROP_FRAME_COUNT))
+    ok, image = capture.read()
+    capture.release()
+    frames = sum(1 for _ in read_jsonl(results / "frames.jsonl"))
+    assert ok and count == frames
+    assert image.shape[1] > W  # the score panel beside the frame

@@ -83,6 +83,9 @@ def run(
         Path | None, typer.Option(help="Truth YAML (or folder) to draw true segments in the plot.")
     ] = None,
     jobs: Annotated[int, typer.Option(help="Sessions analysed in parallel.", min=1)] = 1,
+    video: Annotated[
+        bool, typer.Option("--video", help="Also write annotated.mp4 (objects and scores drawn).")
+    ] = False,
 ) -> None:
     """Analyse sessions: per-frame and per-episode activity, object events, a plot.
 
@@ -100,7 +103,7 @@ def run(
     options = RunOptions(
         calib=calib, models=models, recipes=recipes, config=config, topic=topic,
         depth_topic=depth_topic, fps=fps, start=start, end=end, background=background,
-        method=method, truth=truth,
+        method=method, truth=truth, video=video,
     )
     load_resources(options)  # bad models, calibration or recipes: fail before any session
     targets = session_dirs(sessions, out_dir)

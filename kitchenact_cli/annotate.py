@@ -1,0 +1,111 @@
+"""``run --video``: the session with what the analyser saw drawn over it.
+
+Like the seed's two interfaces in one picture: each object of the last analysed state
+(outline, label, id, distance, action) and the activity scores (instantaneous and
+accumulated bars, the episode's activity).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+import numpy.typing as npt
+
+from kitchenact_cli.errors import SourceError
+
+ACTION_COLOURS = {  # BGR
+    "ADD": (80, 220, 80),
+    "REMOVE": (80, 80, 230),
+    "MOVE": (0, 200, 255),
+    "UNCHANGED": (220, 220, 220),
+    "UNDETERMINED": (200, 160, 120),
+}
+FONT = cv2.FONT_HERSHEY_SIMPLEX
+PANEL_WIDTH = 220
+
+
+class Annotator:
+    """Writes the annotated video of one session, frame by frame.
+
+    Args:
+        path: the video to write (mp4).
+        fps: the session's frame rate.
+        size: ``(width, height)`` of the session's frames.
+        activities: the recipe names, in the order the bars are drawn.
+    """
+
+    def __init__(self, path: Path, fps: float, size: tuple[int, int],
+                 activities: Sequence[str]) -> None:
+        self.path = path
+        self.activities = list(activities)
+        width, height = size
+        self._size = (width + PANEL_WIDTH, height)
+        self._tmp = path.with_name(f".{path.stem}.tmp{path.suffix}")
+        self._writer = cv2.VideoWriter(
+            str(self._tmp), cv2.VideoWriter_fourcc(*"mp4v"), fps, self._size
+        )
+        if not self._writer.isOpened():
+            raise SourceError(f"{path}: OpenCV cannot write a video here")
+        self._outlines: list[tuple[npt.NDArray[np.int32], dict[str, Any]]] = []
+
+    def state(self, event: dict[str, Any], masks: dict[str, npt.NDArray[np.bool_]]) -> None:
+        """A new analysed state: its objects and their full-frame masks by id."""
+        self._outlines = []
+        for obj in event["objects"]:
+            mask = masks.get(obj["id"])
+            contour = np.zeros((0, 1, 2), np.int32)
+            if mask is not None:
+                found, _ = cv2.findContours(
+                    mask.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE
+                )
+                if found:
+                    contour = max(found, key=cv2.contourArea)
+            self._outlines.append((contour, obj))
+
+    def frame(self, bgr: npt.NDArray[np.uint8], record: dict[str, Any]) -> None:
+        """Draw and write one frame with its ``frames.jsonl`` record."""
+        canvas = np.zeros((self._size[1], self._size[0], 3), np.uint8)
+        image = canvas[:, : bgr.shape[1]]
+        image[:] = bgr
+        for contour, obj in self._outlines:
+            colour = ACTION_COLOURS.get(obj["action"], (255, 255, 255))
+            x, y, w, h = obj["bbox"]
+            if len(contour):
+                cv2.drawContours(image, [contour], -1, colour, 2)
+            else:
+                cv2.rectangle(image, (x, y), (x + w, y + h), colour, 2)
+            text = f"{obj['id']} {obj['distance']:.2f} {obj['action']}"
+            cv2.putText(image, text, (x, max(12, y - 4)), FONT, 0.4, (0, 0, 0), 3)
+            cv2.putText(image, text, (x, max(12, y - 4)), FONT, 0.4, colour, 1)
+        cv2.putText(image, f"t {record['t']:.1f}s {record['motion']}", (8, 18), FONT, 0.5,
+                    (255, 255, 255), 1)
+        self._panel(canvas[:, bgr.shape[1]:], record)
+        self._writer.write(canvas)
+
+    def _panel(self, panel: npt.NDArray[np.uint8], record: dict[str, Any]) -> None:
+        panel[:] = 30
+        y = 22
+        episode = record.get("episode")
+        title = f"episode {episode}: {record.get('activity') or '-'}" if episode is not None \
+            else "no episode"
+        cv2.putText(panel, title, (8, y), FONT, 0.45, (255, 255, 255), 1)
+        accumulated = record["accumulated"]
+        top = max(accumulated.values(), default=0.0) or 1.0
+        for name in self.activities:
+            y += 34
+            instant = float(record["instant"].get(name, 0.0))
+            acc = float(accumulated.get(name, 0.0)) / top
+            cv2.putText(panel, name, (8, y - 12), FONT, 0.4, (230, 230, 230), 1)
+            cv2.rectangle(panel, (8, y - 8), (8 + int(200 * instant), y - 2), (0, 200, 255), -1)
+            cv2.rectangle(panel, (8, y), (8 + int(200 * acc), y + 6), (80, 220, 80), -1)
+        cv2.putText(panel, "orange: instant, green: accumulated", (8, panel.shape[0] - 10),
+                    FONT, 0.33, (180, 180, 180), 1)
+
+    def close(self) -> None:
+        """Finish the file and move it into place."""
+        self._writer.release()
+        self._tmp.replace(self.path)

@@ -1,0 +1,222 @@
+"""Results of ``run`` against ground truth: recognition, actions, positions, activities.
+
+Truth states are matched to analysed states by time (the first analysed state at or after
+the truth state's first static frame, within ``MAX_STATE_DELAY_S``); objects within a state
+by position (optimal assignment, gated at ``MAX_MATCH_MM``). Recognition is scored per
+object in the seed's Table 4.1 layout (TP, FN, FP, TN over every matched or missed
+object), actions by their confusion, positions by their error in mm, activities per
+episode (the true segment's label against the analysed episode overlapping it most) and
+per frame.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+MAX_STATE_DELAY_S = 3.0
+MAX_MATCH_MM = 80.0
+MISSED = "(missed)"
+SPURIOUS = "(none)"
+
+
+@dataclass(frozen=True, slots=True)
+class TruthObject:
+    """One object of a true static state."""
+
+    label: str
+    id: str
+    x_mm: float
+    y_mm: float
+    action: str
+
+
+@dataclass(frozen=True, slots=True)
+class TruthState:
+    """A true static state: its first static frame's time and the objects then."""
+
+    t: float
+    objects: tuple[TruthObject, ...]
+
+
+@dataclass(frozen=True, slots=True)
+class TruthSegment:
+    """A true activity segment (s)."""
+
+    start_t: float
+    end_t: float
+    label: str
+
+
+@dataclass(slots=True)
+class Scores:
+    """Counts gathered over one or many sessions."""
+
+    labels: Counter[tuple[str, str]] = field(default_factory=Counter)  # (true, predicted)
+    actions: Counter[tuple[str, str]] = field(default_factory=Counter)
+    errors_mm: list[float] = field(default_factory=list)
+    states_matched: int = 0
+    states_total: int = 0
+    episodes: list[tuple[str, str | None]] = field(default_factory=list)  # (true, found)
+    frames_right: int = 0
+    frames_total: int = 0
+
+    def merge(self, other: Scores) -> None:
+        """Add another session's counts."""
+        self.labels.update(other.labels)
+        self.actions.update(other.actions)
+        self.errors_mm.extend(other.errors_mm)
+        self.states_matched += other.states_matched
+        self.states_total += other.states_total
+        self.episodes.extend(other.episodes)
+        self.frames_right += other.frames_right
+        self.frames_total += other.frames_total
+
+    def per_object(self) -> list[dict[str, Any]]:
+        """The seed's Table 4.1: per object TP, FN, FP, TN, precision, recall, specificity,
+        accuracy (over every truth object and every spurious detection)."""
+        names = sorted({t for t, _ in self.labels if t != SPURIOUS})
+        total = sum(self.labels.values())
+        rows = []
+        for name in names:
+            tp = self.labels[(name, name)]
+            fn = sum(n for (t, p), n in self.labels.items() if t == name and p != name)
+            fp = sum(n for (t, p), n in self.labels.items() if p == name and t != name)
+            tn = total - tp - fn - fp
+            rows.append({
+                "object": name, "TP": tp, "FN": fn, "FP": fp, "TN": tn,
+                "precision": _ratio(tp, tp + fp), "recall": _ratio(tp, tp + fn),
+                "specificity": _ratio(tn, tn + fp), "accuracy": _ratio(tp + tn, total),
+            })
+        return rows
+
+    def recognition_rate(self) -> float:
+        """Share of truth objects found and given their label."""
+        truth = [(t, p) for (t, p), n in self.labels.items() for _ in range(n) if t != SPURIOUS]
+        return _ratio(sum(t == p for t, p in truth), len(truth))
+
+    def action_accuracy(self) -> float:
+        """Share of truth objects' actions found (missed objects count as wrong)."""
+        return _ratio(sum(n for (t, p), n in self.actions.items() if t == p),
+                      sum(self.actions.values()))
+
+    def summary(self) -> dict[str, Any]:
+        """Every figure as plain data (``--json``)."""
+        errors = np.array(self.errors_mm) if self.errors_mm else np.zeros(0)
+        return {
+            "recognition": {"rate": self.recognition_rate(), "per_object": self.per_object()},
+            "actions": {
+                "accuracy": self.action_accuracy(),
+                "confusion": [
+                    {"true": t, "found": p, "count": n}
+                    for (t, p), n in sorted(self.actions.items())
+                ],
+            },
+            "localisation_mm": {
+                "median": float(np.median(errors)) if errors.size else None,
+                "p95": float(np.percentile(errors, 95)) if errors.size else None,
+                "count": int(errors.size),
+            },
+            "states": {"matched": self.states_matched, "total": self.states_total},
+            "episodes": {
+                "accuracy": _ratio(sum(t == f for t, f in self.episodes), len(self.episodes)),
+                "count": len(self.episodes),
+                "pairs": [{"true": t, "found": f} for t, f in self.episodes],
+            },
+            "frames": {"accuracy": _ratio(self.frames_right, self.frames_total),
+                       "count": self.frames_total},
+        }
+
+
+def _ratio(a: float, b: float) -> float:
+    return float(a) / b if b else float("nan")
+
+
+def base(label: str) -> str:
+    """``cup#2`` -> ``cup``."""
+    return label.split("#", 1)[0]
+
+
+def _assign(
+    truth: Sequence[TruthObject], found: Sequence[dict[str, Any]]
+) -> list[tuple[int, int]]:
+    if not truth or not found:
+        return []
+    t_xy = np.array([[o.x_mm, o.y_mm] for o in truth])
+    f_xy = np.array([[o["x_mm"], o["y_mm"]] for o in found], np.float64)
+    distance = np.linalg.norm(t_xy[:, None] - f_xy[None], axis=2)
+    same = np.array([[base(o.label) == base(f["label"]) for f in found] for o in truth])
+    # prefer the same label among objects in reach, so two neighbours do not swap
+    cost = np.where(distance < MAX_MATCH_MM, distance - 40.0 * same, 1e6)
+    rows, cols = linear_sum_assignment(cost)
+    return [(int(r), int(c)) for r, c in zip(rows, cols, strict=True) if cost[r, c] < 1e5]
+
+
+def score_states(truth: Sequence[TruthState], events: Sequence[dict[str, Any]]) -> Scores:
+    """Recognition, action and position scores of one session's analysed states."""
+    scores = Scores()
+    times = np.array([e["t"] for e in events]) if events else np.zeros(0)
+    for state in truth:
+        scores.states_total += 1
+        later = np.nonzero((times >= state.t - 0.5) & (times <= state.t + MAX_STATE_DELAY_S))[0]
+        if later.size == 0:
+            for obj in state.objects:
+                scores.labels[(base(obj.label), MISSED)] += obj.action != "REMOVE"
+                scores.actions[(obj.action, MISSED)] += 1
+            continue
+        scores.states_matched += 1
+        event = events[int(later[0])]
+        present_truth = [o for o in state.objects if o.action != "REMOVE"]
+        present_found = [o for o in event["objects"] if o["action"] != "REMOVE"]
+        pairs = _assign(present_truth, present_found)
+        matched_truth = {i for i, _ in pairs}
+        matched_found = {j for _, j in pairs}
+        for i, j in pairs:
+            t, f = present_truth[i], present_found[j]
+            scores.labels[(base(t.label), base(f["label"]))] += 1
+            scores.actions[(t.action, f["action"])] += 1
+            scores.errors_mm.append(float(np.hypot(t.x_mm - f["x_mm"], t.y_mm - f["y_mm"])))
+        for i, t in enumerate(present_truth):
+            if i not in matched_truth:
+                scores.labels[(base(t.label), MISSED)] += 1
+                scores.actions[(t.action, MISSED)] += 1
+        for j, f in enumerate(present_found):
+            if j not in matched_found:
+                scores.labels[(SPURIOUS, base(f["label"]))] += 1
+        removed_truth = [o for o in state.objects if o.action == "REMOVE"]
+        removed_found = [o for o in event["objects"] if o["action"] == "REMOVE"]
+        removed_pairs = _assign(removed_truth, removed_found)
+        for i, t in enumerate(removed_truth):
+            found = any(i == a for a, _ in removed_pairs)
+            scores.actions[("REMOVE", "REMOVE" if found else MISSED)] += 1
+    return scores
+
+
+def score_activities(
+    segments: Sequence[TruthSegment],
+    episodes: Sequence[dict[str, Any]],
+    frames: Iterable[dict[str, Any]],
+) -> Scores:
+    """Episode accuracy (each true segment against the episode overlapping it most) and
+    frame-wise accuracy (frames inside true segments)."""
+    scores = Scores()
+    for segment in segments:
+        best, overlap = None, 0.0
+        for episode in episodes:
+            shared = min(segment.end_t, episode["end_t"]) - max(segment.start_t, episode["start_t"])
+            if shared > overlap:
+                best, overlap = episode, shared
+        scores.episodes.append((segment.label, None if best is None else best["activity"]))
+    for record in frames:
+        t = record["t"]
+        truth = next((s.label for s in segments if s.start_t <= t <= s.end_t), None)
+        if truth is None:
+            continue
+        scores.frames_total += 1
+        scores.frames_right += record.get("activity") == truth
+    return scores

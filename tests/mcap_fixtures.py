@@ -457,8 +457,19 @@ def write_foxglove_mcap(path: Path, items: Iterable[Item]) -> Path:
     return path
 
 
-def write_foxglove_json_mcap(path: Path, items: Iterable[Item]) -> Path:
-    """Foxglove JSON MCAP through ``mcap.writer.Writer`` (``jsonschema`` schemas)."""
+def write_foxglove_json_mcap(
+    path: Path,
+    items: Iterable[Item],
+    extra_channels: Sequence[tuple[str, str, str, str, bytes]] = (),
+) -> Path:
+    """Foxglove JSON MCAP through ``mcap.writer.Writer`` (``jsonschema`` schemas).
+
+    Args:
+        path: the file.
+        items: the session's messages.
+        extra_channels: further channels, one message each at the start:
+            (topic, schema name, schema encoding, message encoding, message bytes).
+    """
     from mcap.writer import Writer
 
     ids: dict[str, int] = {}
@@ -466,6 +477,12 @@ def write_foxglove_json_mcap(path: Path, items: Iterable[Item]) -> Path:
         writer = Writer(stream)
         writer.start(profile="", library="kitchenact tests")
         schemas: dict[str, int] = {}
+        for topic, name, schema_encoding, message_encoding, payload in extra_channels:
+            sid = writer.register_schema(name=name, encoding=schema_encoding, data=b"table X {}")
+            cid = writer.register_channel(
+                topic=topic, message_encoding=message_encoding, schema_id=sid
+            )
+            writer.add_message(cid, log_time=START_NS, publish_time=START_NS, data=payload)
         for topic, log_ns, msg in items:
             t = (
                 {"sec": msg.stamp_ns // 10**9, "nsec": msg.stamp_ns % 10**9}

@@ -114,8 +114,9 @@ class McapMessages:
             try:
                 summary = reader.get_summary()
             except DAMAGE_ERRORS as exc:
+                # a recording cut short has no footer: read it front to back instead
+                log.debug("%s: no readable summary (%s)", self.path, _describe(exc))
                 summary = None
-                self.damage = f"no readable summary ({_describe(exc)})"
         if summary is not None:
             self._channels: dict[int, Channel] = dict(summary.channels)
             self._schemas: dict[int, Schema] = dict(summary.schemas)
@@ -145,7 +146,7 @@ class McapMessages:
                         if last is None or record.log_time >= last.log_time:
                             self._lasts[cid] = record
             except DAMAGE_ERRORS as exc:
-                self.damage = self.damage or f"damaged data ({_describe(exc)})"
+                self.damage = _describe(exc)
         if not self._channels and self.damage:
             raise SourceError(
                 f"{self.path}: no readable MCAP records ({self.damage}); "
@@ -264,6 +265,7 @@ class McapMessages:
         reverse: bool,
     ) -> Iterator[RawMessage]:
         wanted = [t for t in topics if t]
+        self.damage = ""
         with self._file() as stream:
             reader: McapReader
             if self._seekable:
@@ -285,7 +287,7 @@ class McapMessages:
                     if decoded is not None:
                         yield RawMessage(channel.topic, message.log_time, decoded)
             except DAMAGE_ERRORS as exc:
-                self.damage = self.damage or f"damaged data ({_describe(exc)})"
+                self.damage = _describe(exc)
 
 
 class McapSource(RecordingSource):

@@ -8,6 +8,7 @@ Topic choice, sync, time range and ``info`` are shared with the MCAP reader
 
 from __future__ import annotations
 
+import functools
 import sqlite3
 import struct
 from collections.abc import Iterator, Sequence
@@ -21,6 +22,7 @@ from rosbags.rosbag1 import ReaderError as Rosbag1Error
 from rosbags.rosbag2 import ReaderError as Rosbag2Error
 from rosbags.serde import SerdeError
 from rosbags.typesys import Stores, get_typestore
+from rosbags.typesys.store import Typestore
 
 from kitchenact_cli.errors import SourceError
 from kitchenact_cli.sources.base import SourceOptions, log
@@ -38,6 +40,14 @@ DAMAGE_ERRORS: tuple[type[BaseException], ...] = (
     ValueError,
     RuntimeError,  # lz4 on a damaged chunk
 )
+
+
+@functools.cache
+def _default_typestore() -> Typestore:
+    """Types for ROS 2 bags that carry no definitions (built once: it takes a while)."""
+    return get_typestore(Stores.ROS2_HUMBLE)
+
+
 # How far back from the end the search for a topic's last message starts (ns).
 _LAST_WINDOW_NS = 5_000_000_000
 
@@ -79,7 +89,7 @@ class RosbagMessages:
     @contextmanager
     def _open(self) -> Iterator[AnyReader]:
         try:
-            reader = AnyReader([self.path], default_typestore=get_typestore(Stores.ROS2_HUMBLE))
+            reader = AnyReader([self.path], default_typestore=_default_typestore())
             reader.open()
         except (*DAMAGE_ERRORS, KeyError) as exc:
             hint = (
@@ -115,6 +125,7 @@ class RosbagMessages:
     def _iterate(
         self, topics: Sequence[str], start_ns: int | None, end_ns: int | None
     ) -> Iterator[RawMessage]:
+        self.damage = ""
         with self._open() as reader:
             wanted = [c for c in reader.connections if c.topic in set(topics)]
             if not wanted:
@@ -127,7 +138,7 @@ class RosbagMessages:
                     if message is not None:
                         yield RawMessage(connection.topic, log_ns, message)
             except DAMAGE_ERRORS as exc:
-                self.damage = self.damage or f"{type(exc).__name__}: {exc}"
+                self.damage = f"{type(exc).__name__}: {exc}"
 
     def first(self, topic: str) -> RawMessage | None:
         """The topic's first message."""

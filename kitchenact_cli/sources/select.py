@@ -465,7 +465,7 @@ class RecordingSource:
             yield frame
         if self._reader.damage:
             log.warning(
-                "%s: the recording is damaged (%s); truncated after %d frames",
+                "%s: the recording is cut short or damaged (%s); truncated after %d frames",
                 self.path,
                 self._reader.damage,
                 delivered,
@@ -521,6 +521,13 @@ class RecordingSource:
             SourceError: the chosen colour or depth topic has an unsupported encoding.
 
         """
+        if self._reader.damage:
+            log.warning(
+                "%s: the recording is cut short or damaged (%s); counts cover what comes "
+                "before the damage",
+                self.path,
+                self._reader.damage,
+            )
         topics = tuple(self._topic_info(meta) for meta in self._topics)
         image = next(t for t in topics if t.role == "image")
         if self.options.start is None and self.options.end is None:

@@ -55,17 +55,20 @@ class SegmentConfig:
         0.035, "rg-chromaticity distance above which a pixel differs from the counter", 0.0, 2.0
     )
     dark_ratio: float = setting(
-        0.55, "intensity ratio (snapshot/reference) below which a pixel is no shadow", 0.0, 1.0
+        0.3, "intensity ratio (snapshot/reference) below which a pixel is no shadow", 0.0, 1.0
+    )
+    shadow_ratio: float = setting(
+        0.8, "intensity ratio up to which a pixel of the counter's colour is shadow", 0.0, 1.0
     )
     bright_ratio: float = setting(
         1.25, "intensity ratio above which a pixel is brighter than the counter can get", 1.0
     )
     texture_ncc: float = setting(
-        0.5, "local correlation with the counter's texture above which a dark pixel is shadow",
+        0.3, "local correlation with the counter's texture above which a dim pixel is counter",
         -1.0, 1.0,
     )
     min_area_mm2: float = setting(
-        600.0, "smallest object footprint (mm^2) kept; px area used without calibration", 0.0
+        300.0, "smallest object footprint (mm^2) kept; px area used without calibration", 0.0
     )
     min_area_px: int = setting(150, "smallest region (px) kept when there is no calibration", 1)
     split_solidity: float = setting(

@@ -65,7 +65,7 @@ def match_exposure(
     return reference * gains
 
 
-def _local_ncc(a: npt.NDArray[np.float32], b: npt.NDArray[np.float32], size: int = 11):
+def _local_ncc(a: npt.NDArray[np.float32], b: npt.NDArray[np.float32], size: int):
     """Normalised cross-correlation of a and b over size x size windows."""
     box = (size, size)
     mean_a = cv2.boxFilter(a, -1, box)
@@ -74,6 +74,14 @@ def _local_ncc(a: npt.NDArray[np.float32], b: npt.NDArray[np.float32], size: int
     var_a = cv2.boxFilter(a * a, -1, box) - mean_a * mean_a
     var_b = cv2.boxFilter(b * b, -1, box) - mean_b * mean_b
     return cov / np.sqrt(np.maximum(var_a * var_b, 1e-3))
+
+
+_DISC_7 = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (7, 7))
+
+
+def _high_pass(image: npt.NDArray[np.float32]) -> npt.NDArray[np.float32]:
+    """The image's fine texture: itself minus its blur (sigma 2 px)."""
+    return image - cv2.GaussianBlur(image, (0, 0), 2)
 
 
 def foreground_mask(
@@ -95,23 +103,31 @@ def foreground_mask(
         ``bool`` (h, w), cleaned by a small opening and closing.
     """
     ref = match_exposure(snapshot, reference, gains)
-    # smoothing first: chromaticity of dark pixels is noisy, sensor noise decorrelates texture
+    # smoothing first: chromaticity of dark pixels is noisy
     snap = cv2.GaussianBlur(snapshot.astype(np.float32), (5, 5), 0)
-    ref = cv2.GaussianBlur(ref, (5, 5), 0)
+    smooth_ref = cv2.GaussianBlur(ref, (5, 5), 0)
     sum_snap = snap.sum(axis=2) + 1.0
-    sum_ref = ref.sum(axis=2) + 1.0
-    chroma = np.abs(snap[..., 2] / sum_snap - ref[..., 2] / sum_ref) + np.abs(
-        snap[..., 1] / sum_snap - ref[..., 1] / sum_ref
+    sum_ref = smooth_ref.sum(axis=2) + 1.0
+    chroma = np.abs(snap[..., 2] / sum_snap - smooth_ref[..., 2] / sum_ref) + np.abs(
+        snap[..., 1] / sum_snap - smooth_ref[..., 1] / sum_ref
     )
     ratio = sum_snap / sum_ref
     colour_changed = chroma > config.chroma_threshold
     too_dark = ratio < config.dark_ratio
     too_bright = ratio > config.bright_ratio
-    darker = (ratio < 0.93) & ~too_dark
-    # a darker pixel whose texture no longer follows the counter's is an object
-    ncc = _local_ncc(sum_snap.astype(np.float32), sum_ref.astype(np.float32))
-    dark_object = darker & (ncc < config.texture_ncc)
-    mask = (colour_changed | too_dark | too_bright | dark_object).astype(np.uint8)
+    # Of the counter's colour and dimmer: deep enough it is cast shadow; only slightly dimmer
+    # (penumbra, or the shaded side of a grey object) it is counter only where the counter's
+    # fine texture is still there.
+    dim = (ratio >= config.shadow_ratio) & (ratio < 0.93)
+    texture = _local_ncc(_high_pass(snapshot.astype(np.float32).sum(axis=2)),
+                         _high_pass(ref.sum(axis=2)), 15)
+    dim_object = dim & (texture < config.texture_ncc)
+    # Shadows are broad; a thin dark structure of the counter's colour (a spoon's handle)
+    # is an object.
+    shadow = ((ratio >= config.dark_ratio) & (ratio < config.shadow_ratio)).astype(np.uint8)
+    broad = cv2.morphologyEx(shadow, cv2.MORPH_OPEN, _DISC_7) > 0
+    thin_dark = (shadow > 0) & ~broad
+    mask = (colour_changed | too_dark | too_bright | dim_object | thin_dark).astype(np.uint8)
     kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5))
     mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, kernel)
     mask = cv2.morphologyEx(mask, cv2.MORPH_CLOSE, kernel, iterations=2)

@@ -9,8 +9,8 @@ training strings and classes, the support indices, the dual coefficients and int
 of the one-against-one machines. :class:`FunctionalModel` predicts by recomputing the
 kernel between new strings and the stored support strings and voting as libsvm does
 (pair ``(i, j)`` votes ``i`` when its decision value is positive; the most votes win, the
-first class in sorted order on a tie), so a loaded model gives the same classes as the
-scikit-learn estimator it came from.
+first class in sorted order on a tie; two classes: the sign decides), so a loaded model
+gives the same classes as the scikit-learn estimator it came from.
 """
 
 from __future__ import annotations
@@ -130,9 +130,9 @@ class FunctionalModel:
     def decision(self, strings: Sequence[str]) -> npt.NDArray[np.float64]:
         """One-against-one decision values, shape ``(len(strings), pairs)``.
 
-        Positive means the first class of the pair (libsvm's convention, which
-        scikit-learn exposes for more than two classes; for two classes its public
-        ``dual_coef_``/``intercept_`` are negated, and this undoes that).
+        The values of scikit-learn's ``decision_function`` (``ovo``): for more than two
+        classes, positive means the first class of the pair; for two classes (whose
+        public coefficients scikit-learn negates) positive means the second.
         """
         if len(self.classes) < 2:
             return np.zeros((len(strings), 0))
@@ -143,7 +143,6 @@ class FunctionalModel:
         starts = np.concatenate(([0], np.cumsum(self.n_support)))
         out = []
         p = 0
-        sign = -1.0 if len(self.classes) == 2 else 1.0
         for i in range(len(self.classes)):
             for j in range(i + 1, len(self.classes)):
                 si = slice(starts[i], starts[i + 1])
@@ -153,7 +152,7 @@ class FunctionalModel:
                     + k[:, sj] @ self.dual_coef[i, sj]
                     + self.intercept[p]
                 )
-                out.append(sign * value)
+                out.append(value)
                 p += 1
         return np.stack(out, axis=1)
 
@@ -163,6 +162,8 @@ class FunctionalModel:
             return [self.classes[0]] * len(strings)
         dec = self.decision(strings)
         n = len(self.classes)
+        if n == 2:
+            return [self.classes[int(v > 0)] for v in dec[:, 0]]
         votes = np.zeros((len(strings), n), dtype=np.int64)
         p = 0
         for i in range(n):
@@ -218,7 +219,7 @@ class FunctionalModel:
                 support=np.asarray(data["support"], dtype=np.int64),
                 n_support=np.asarray(data["n_support"], dtype=np.int64),
                 dual_coef=np.asarray(data["dual_coef"], dtype=np.float64).reshape(
-                    max(len(data["classes"]) - 1, 0), -1
+                    max(len(data["classes"]) - 1, 0), len(data["support"])
                 ),
                 intercept=np.asarray(data["intercept"], dtype=np.float64),
             )

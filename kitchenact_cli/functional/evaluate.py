@@ -81,7 +81,7 @@ class KernelResult:
 
     Attributes:
         kernel: the kernel's display name.
-        accuracies: per split, float64 ``(splits,)``.
+        accuracies: per split, float64 ``(splits,)``; NaN for a split with no test string.
         confusion: summed over splits, int64 ``(classes, classes)``, rows true class,
             columns predicted.
         classes: row/column order of ``confusion``.
@@ -98,12 +98,14 @@ class KernelResult:
     @property
     def mean(self) -> float:
         """Mean accuracy."""
-        return float(self.accuracies.mean()) if self.accuracies.size else float("nan")
+        done = self.accuracies[np.isfinite(self.accuracies)]
+        return float(done.mean()) if done.size else float("nan")
 
     @property
     def std(self) -> float:
         """Standard deviation of the accuracy over splits."""
-        return float(self.accuracies.std()) if self.accuracies.size else float("nan")
+        done = self.accuracies[np.isfinite(self.accuracies)]
+        return float(done.std()) if done.size else float("nan")
 
     def to_dict(self) -> dict[str, object]:
         """Plain data for ``--json``."""
@@ -148,10 +150,13 @@ def evaluate_kernel(
     accuracies = np.zeros(len(splits))
     chosen = np.zeros(len(splits))
     for s, (train, test) in enumerate(splits):
+        if test.size == 0:  # every class has a single group: nothing to test on
+            accuracies[s] = chosen[s] = np.nan
+            continue
         sub = gram[np.ix_(train, train)]
         c = select_c(sub, y[train], g[train], grid)
         predicted = _fit_predict(sub, y[train], gram[np.ix_(test, train)], c)
-        accuracies[s] = np.mean(predicted == y[test]) if test.size else np.nan
+        accuracies[s] = np.mean(predicted == y[test])
         np.add.at(confusion, ([index[t] for t in y[test]], [index[p] for p in predicted]), 1)
         chosen[s] = c
         if progress is not None:

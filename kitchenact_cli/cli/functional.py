@@ -1,0 +1,355 @@
+"""``kitchenact functional``: interaction strings, string-kernel SVMs, their evaluation."""
+
+from __future__ import annotations
+
+import functools
+import json
+from collections import Counter
+from enum import StrEnum
+from pathlib import Path
+from typing import Annotated, Any
+
+import numpy as np
+import typer
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+from rich.table import Table
+
+from kitchenact_cli.cli.common import err, out, reports_errors
+from kitchenact_cli.errors import ConfigError, SourceError
+from kitchenact_cli.functional.cad120 import Cad120Options, cad120_records
+from kitchenact_cli.functional.classify import FunctionalModel, train
+from kitchenact_cli.functional.evaluate import (
+    KernelResult,
+    evaluate_kernel,
+    leave_one_out_splits,
+    random_splits,
+)
+from kitchenact_cli.functional.kernel import StringKernel
+from kitchenact_cli.functional.states import StringOptions
+from kitchenact_cli.functional.strings import (
+    Record,
+    load_class_table,
+    read_strings,
+    run_records,
+    write_strings,
+)
+
+app = typer.Typer(
+    name="functional",
+    help="Functional object classes from hand-object interaction strings (string kernel SVM).",
+    no_args_is_help=True,
+    rich_markup_mode="rich",
+)
+
+
+class From(StrEnum):
+    """Where ``strings`` reads from."""
+
+    run = "run"
+    cad120 = "cad120"
+
+
+class KernelName(StrEnum):
+    """The kernels ``train`` offers."""
+
+    ssk = "ssk"
+    hist = "hist"
+
+
+class By(StrEnum):
+    """What a random split never divides."""
+
+    instance = "instance"
+    subject = "subject"
+
+
+Flicker = Annotated[
+    int, typer.Option(min=0, help="Flicker filter: runs shorter than this (frames) are absorbed.")
+]
+Compress = Annotated[
+    bool, typer.Option("--compress/--no-compress", help="Run-length compression after the filter.")
+]
+RunUnit = Annotated[
+    int, typer.Option(min=0, help="With --compress: frames per kept symbol (0: one per run).")
+]
+Label = Annotated[str, typer.Option(help="Record key holding the class (e.g. affordance).")]
+
+
+def _options(flicker: int, compress: bool, run_unit: int) -> StringOptions:
+    return StringOptions(flicker=flicker, compress=compress, run_unit=run_unit)
+
+
+def _labelled(records: list[Record], label: str, path: Path) -> list[Record]:
+    """Keep the records whose ``label`` key is a class (say how many are left out)."""
+    if records and all(label not in r for r in records):
+        raise ConfigError(f"{path}: no record has the key {label!r} (--label)")
+    kept = [r for r in records if isinstance(r.get(label), str)]
+    if len(kept) < len(records):
+        err.print(f"{len(records) - len(kept)} strings without a {label!r} are left out")
+    if not kept:
+        raise SourceError(f"{path}: no string has a {label!r}; nothing to train or evaluate")
+    return kept
+
+
+@app.command("strings")
+@reports_errors
+def strings(
+    sources: Annotated[
+        list[Path], typer.Argument(help="run --out folders / objects.json, or CAD-120 qsr files.")
+    ],
+    out_path: Annotated[Path, typer.Option("--out", help="Strings file to write (.jsonl).")],
+    source_kind: Annotated[From, typer.Option("--from", help="Kind of SOURCE.")] = From.run,
+    labels: Annotated[
+        Path | None,
+        typer.Option(help="CAD-120 Segmentation_labeling.txt: adds the affordance label."),
+    ] = None,
+    classes: Annotated[
+        Path | None, typer.Option(help="YAML object label -> class, over the built-in table.")
+    ] = None,
+    hand: Annotated[str, typer.Option(help="CAD-120: closest, right or left hand.")] = "closest",
+    margin: Annotated[
+        int, typer.Option(min=0, help="CAD-120: frames around a touch searched for movement.")
+    ] = Cad120Options().margin,
+) -> None:
+    """Write a strings file from run results or from the CAD-120 relations.
+
+    Examples:
+
+        kitchenact functional strings results/ --out strings.jsonl
+
+        kitchenact functional strings --from cad120 ../shared/data/cad120/qsr
+        --labels ../shared/data/cad120/labels/Segmentation_labeling.txt --out cad.jsonl
+    """
+    if source_kind is From.cad120:
+        try:
+            options = Cad120Options(hand=hand, margin=margin)
+        except ValueError as exc:
+            raise ConfigError(f"--hand/--margin: {exc}") from exc
+        records = cad120_records(sources, labels, options)
+    else:
+        records = run_records(sources, load_class_table(classes))
+    write_strings(out_path, records)
+    table = Table(title=f"{out_path}: {len(records)} strings", title_justify="left")
+    for column in ("class", "strings", "objects", "mean length"):
+        table.add_column(column, justify="left" if column == "class" else "right")
+    by_class: dict[str, list[Record]] = {}
+    for r in records:
+        by_class.setdefault(str(r["class"]), []).append(r)
+    for name, group in sorted(by_class.items()):
+        ids = {r["id"] for r in group}
+        mean = np.mean([len(r["string"]) for r in group])
+        table.add_row(name, str(len(group)), str(len(ids)), f"{mean:.0f}")
+    out.print(table)
+
+
+@app.command("train")
+@reports_errors
+def train_command(
+    strings_file: Annotated[Path, typer.Argument(help="Strings file (.jsonl) with classes.")],
+    out_path: Annotated[Path, typer.Option("--out", help="Model file to write (JSON).")],
+    kernel: Annotated[KernelName, typer.Option(help="ssk or hist.")] = KernelName.ssk,
+    k: Annotated[int, typer.Option(min=1, max=9, help="SSK subsequence length K.")] = 3,
+    lam: Annotated[float, typer.Option(min=1e-9, max=1.0, help="SSK gap decay lambda.")] = 0.9,
+    flicker: Flicker = 0,
+    compress: Compress = False,
+    run_unit: RunUnit = 0,
+    label: Label = "class",
+) -> None:
+    """Train an SVM on a precomputed string kernel (C by inner cross-validation).
+
+    Examples:
+
+        kitchenact functional train strings.jsonl --kernel ssk --k 3 --lam 0.9 --out m.json
+
+        kitchenact functional train cad.jsonl --flicker 6 --compress --out cad.json
+    """
+    records = _labelled(read_strings(strings_file), label, strings_file)
+    kern = StringKernel(kernel.value, k, lam)
+    model, _ = train(
+        [r["string"] for r in records],
+        [r[label] for r in records],
+        [r["id"] for r in records],
+        kern,
+        _options(flicker, compress, run_unit),
+        label=label,
+    )
+    model.save(out_path)
+    predicted = model.predict([r["string"] for r in records])
+    correct = np.mean([p == r[label] for p, r in zip(predicted, records, strict=True)])
+    table = Table(title=f"{out_path}: {kern.label}, lambda {lam}", title_justify="left")
+    table.add_column("class")
+    table.add_column("strings", justify="right")
+    table.add_column("support", justify="right")
+    counts = Counter(r[label] for r in records)
+    for i, name in enumerate(model.classes):
+        support = str(model.n_support[i]) if model.n_support.size else "-"
+        table.add_row(name, str(counts[name]), support)
+    table.caption = f"C = {model.c:g}; accuracy on the training strings {correct:.1%}"
+    out.print(table)
+
+
+@app.command("classify")
+@reports_errors
+def classify_command(
+    strings_file: Annotated[Path, typer.Argument(help="Strings file (.jsonl).")],
+    model_path: Annotated[Path, typer.Option("--model", help="Model file from train.")],
+    out_path: Annotated[Path, typer.Option("--out", help="Strings file with 'predicted'.")],
+) -> None:
+    """Add the predicted class to every string.
+
+    Examples:
+
+        kitchenact functional classify new.jsonl --model m.json --out predicted.jsonl
+    """
+    model = FunctionalModel.load(model_path)
+    records = read_strings(strings_file)
+    predicted = model.predict([r["string"] for r in records])
+    for record, name in zip(records, predicted, strict=True):
+        record["predicted"] = name
+    write_strings(out_path, records)
+    table = Table(title=f"{out_path}: {len(records)} strings", title_justify="left")
+    table.add_column("predicted")
+    table.add_column("strings", justify="right")
+    table.add_column(f"of which {model.label} agrees", justify="right")
+    known = [r for r in records if isinstance(r.get(model.label), str)]
+    for name, count in sorted(Counter(predicted).items()):
+        agree = sum(1 for r in known if r["predicted"] == name and r[model.label] == name)
+        table.add_row(name, str(count), str(agree) if known else "-")
+    if known:
+        acc = np.mean([r["predicted"] == r[model.label] for r in known])
+        table.caption = f"accuracy {acc:.1%} on the {len(known)} strings with a {model.label}"
+    out.print(table)
+
+
+def _result_tables(title: str, results: list[KernelResult], loso: list[KernelResult]) -> None:
+    table = Table(title=title, title_justify="left")
+    for column in ("kernel", "splits", "accuracy", "std", "min", "max", "leave-one-subject-out"):
+        table.add_column(column, justify="left" if column == "kernel" else "right")
+    loso_by = {r.kernel: r for r in loso}
+    for r in results:
+        lo = loso_by.get(r.kernel)
+        lo_text = "-"
+        if lo is not None:
+            lo_text = f"{lo.mean:.1%} (" + ", ".join(f"{a:.0%}" for a in lo.accuracies) + ")"
+        table.add_row(
+            r.kernel,
+            str(r.accuracies.size),
+            f"{r.mean:.1%}",
+            f"{r.std:.1%}",
+            f"{np.nanmin(r.accuracies):.1%}",
+            f"{np.nanmax(r.accuracies):.1%}",
+            lo_text,
+        )
+    out.print(table)
+    for r in results:
+        confusion = Table(title=f"{r.kernel}: confusion over all splits (rows: true)",
+                          title_justify="left")  # fmt: skip
+        confusion.add_column("true \\ predicted")
+        for name in r.classes:
+            confusion.add_column(name, justify="right")
+        totals = r.confusion.sum(axis=1, keepdims=True)
+        shares = r.confusion / np.maximum(totals, 1)
+        for name, row in zip(r.classes, shares, strict=True):
+            confusion.add_row(name, *(f"{v:.0%}" for v in row))
+        out.print(confusion)
+
+
+@app.command("evaluate")
+@reports_errors
+def evaluate_command(
+    strings_file: Annotated[Path, typer.Argument(help="Strings file (.jsonl) with classes.")],
+    splits: Annotated[int, typer.Option(min=1, help="Random half/half splits.")] = 500,
+    by: Annotated[By, typer.Option(help="What no split divides.")] = By.instance,
+    seed: Annotated[int, typer.Option(help="Seed of the random splits.")] = 0,
+    ks: Annotated[str, typer.Option("--k", help="Comma-separated SSK lengths K.")] = "2,3,5,7",
+    lam: Annotated[float, typer.Option(min=1e-9, max=1.0, help="SSK gap decay lambda.")] = 0.9,
+    flicker: Flicker = 0,
+    compress: Compress = False,
+    run_unit: RunUnit = 0,
+    label: Label = "class",
+    as_json: Annotated[bool, typer.Option("--json", help="Print JSON instead of tables.")] = False,
+) -> None:
+    """Accuracy of SSK (every K) and the histogram baseline over the same random splits.
+
+    Each split puts half of every class's instances (or, with --by subject, subjects) in
+    training, never one on both sides; C is chosen inside the training half. Also
+    leave-one-subject-out when the strings have subjects.
+
+    Examples:
+
+        kitchenact functional evaluate strings.jsonl
+
+        kitchenact functional evaluate cad.jsonl --flicker 6 --compress --by subject --json
+    """
+    try:
+        k_values = [int(v) for v in ks.split(",") if v.strip()]
+    except ValueError as exc:
+        raise ConfigError(f"--k {ks!r}: expected comma-separated integers") from exc
+    if not k_values or min(k_values) < 1:
+        raise ConfigError(f"--k {ks!r}: every K must be >= 1")
+    records = _labelled(read_strings(strings_file), label, strings_file)
+    options = _options(flicker, compress, run_unit)
+    texts = [options.apply(r["string"]) for r in records]
+    y = [r[label] for r in records]
+    ids = [r["id"] for r in records]
+    subjects = [r["subject"] for r in records]
+    has_subjects = all(isinstance(s, str) for s in subjects)
+    if by is By.subject and not has_subjects:
+        raise ConfigError(f"{strings_file}: --by subject needs a subject on every string")
+    split_groups = subjects if by is By.subject else ids
+    chosen = random_splits(y, split_groups, splits, seed)
+    if all(test.size == 0 for _, test in chosen):
+        raise SourceError(
+            f"{strings_file}: every class has a single {by.value}, so no split can test "
+            f"anything; strings of several {by.value}s per class are needed"
+        )
+    loso = leave_one_out_splits(subjects) if has_subjects and len(set(subjects)) > 1 else []
+    kernels = [StringKernel("ssk", k, lam) for k in k_values] + [StringKernel("hist")]
+    results: list[KernelResult] = []
+    loso_results: list[KernelResult] = []
+    with Progress(
+        TextColumn("{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+        console=err,
+        transient=True,
+        disable=as_json,
+    ) as progress:
+        for kern in kernels:
+            task = progress.add_task(kern.label, total=len(chosen) + len(loso))
+            gram = kern.gram(texts)  # once per kernel, sliced per split
+            step = functools.partial(progress.advance, task)
+            results.append(
+                evaluate_kernel(gram, y, split_groups, chosen, kern.label, progress=step)
+            )
+            if loso:
+                loso_splits = [s for _, s in loso]
+                loso_results.append(
+                    evaluate_kernel(gram, y, ids, loso_splits, kern.label, progress=step)
+                )
+    majority = Counter(y).most_common(1)[0]
+    if as_json:
+        report: dict[str, Any] = {
+            "strings": len(records),
+            "label": label,
+            "by": by.value,
+            "seed": seed,
+            "lambda": lam,
+            "options": options.to_dict(),
+            "majority": {"class": majority[0], "share": majority[1] / len(y)},
+            "random_splits": [r.to_dict() for r in results],
+            "leave_one_subject_out": [
+                {**r.to_dict(), "subjects": [name for name, _ in loso]} for r in loso_results
+            ],
+        }
+        out.print_json(json.dumps(report))
+        return
+    title = (
+        f"{strings_file}: {len(records)} strings, {len(set(ids))} instances, {label!r}; "
+        f"{splits} splits by {by.value}; lambda {lam}; always {majority[0]!r}: "
+        f"{majority[1] / len(y):.1%}"
+    )
+    _result_tables(title, results, loso_results)
+    if loso:
+        out.print("leave-one-subject-out order: " + ", ".join(name for name, _ in loso))

@@ -7,7 +7,7 @@ from typing import Annotated
 import typer
 
 from kitchenact_cli import __version__
-from kitchenact_cli.cli import enroll, info, run
+from kitchenact_cli.cli import calibrate, enroll, info, run
 from kitchenact_cli.cli import functional as functional_cli
 from kitchenact_cli.cli import synth as synth_cli
 from kitchenact_cli.cli.common import out, set_debug, setup_logging
@@ -46,6 +46,7 @@ def _root(
 app.command(name="info")(info.info)
 app.command(name="run")(run.run)
 app.command(name="enroll")(enroll.enroll)
+app.command(name="calibrate")(calibrate.calibrate)
 app.add_typer(synth_cli.app, name="synth")
 app.add_typer(functional_cli.app, name="functional")
 

@@ -1,0 +1,1360 @@
+"""Camera calibration: intrinsics from chessboard views, the counter plane, pixels <-> mm.
+
+Frames and units used throughout:
+
+- *pixels*: raw (distorted) image pixels, x right, y down, of an image of ``size``.
+- *undistorted pixels*: the same camera with the lens distortion removed, camera matrix
+  ``K`` kept (``cv2.undistortPoints(..., P=K)``).
+- *board frame*: the chessboard lying on the counter, in mm. Origin at the board's first
+  inner corner, x along the first board dimension (the 9 of ``9x6``), y along the second,
+  z = x cross y pointing up, out of the counter towards the camera (so a z is a height).
+  Of the four corners of the inner grid, the first is the one whose diagonal neighbour
+  square outside the grid is black, with the corner order chosen so that z points up (see
+  :func:`find_board`); the origin does not depend on which OpenCV detector found it.
+- *counter frame*: the board frame moved by ``world_transform`` (a 4x4 rigid transform,
+  ``p_counter = world_transform @ p_board``, identity by default). ``pixels_to_counter``
+  returns x, y in this frame.
+- *camera frame*: OpenCV's optical frame (x right, y down, z forward), in metres, as the
+  records module uses for hands.
+
+The file is a ROS camera_info YAML (camera_calibration_parsers' layout) plus a
+``calibration:`` and a ``table:`` section; :func:`load_calibration` and
+:func:`save_calibration` read and write it.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+import numpy.typing as npt
+import yaml
+
+from kitchenact_cli.errors import CalibrationError, SourceError
+from kitchenact_cli.results import write_bytes_atomic, write_text_atomic
+from kitchenact_cli.sources import open_source
+from kitchenact_cli.sources.images import IMAGE_SUFFIXES, image_files
+
+__all__ = [
+    "MIN_VIEWS",
+    "BoardSpec",
+    "CameraCalibration",
+    "IntrinsicsFit",
+    "TableFit",
+    "View",
+    "board_pose",
+    "calibrate_intrinsics",
+    "collect_views",
+    "draw_preview",
+    "find_board",
+    "fit_points",
+    "fit_table",
+    "load_calibration",
+    "load_points",
+    "parse_world_origin",
+    "save_calibration",
+    "subpix_window",
+    "write_png",
+    "world_transform_from_origin",
+]
+
+FloatArray = npt.NDArray[np.float64]
+
+#: fewest views with a board that calibrateCamera is asked to work from (Zhang's method
+#: needs three views of a plane for the five intrinsic parameters)
+MIN_VIEWS = 3
+
+#: a view is an outlier when its reprojection error exceeds both this many times the
+#: median of all views and ``OUTLIER_MIN_PX``
+OUTLIER_FACTOR = 3.0
+OUTLIER_MIN_PX = 0.5
+
+# cv2.undistortPoints runs a fixed 5 iterations by default, which leaves up to a few
+# thousandths of a pixel near the corners of a strongly distorted image; iterate to
+# convergence so that pixel -> mm -> pixel round-trips exactly.
+_UNDISTORT_CRITERIA = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 50, 1e-10)
+# cornerSubPix as OpenCV's calibration sample ran it for its published result on the
+# opencv_left views (half-window 11 px, stop after 30 iterations or a step below 0.1 px):
+# these settings reproduce that result to four digits. The half-window is capped at 0.4
+# of the median corner spacing, so that on a small or distant board (13 px squares) it
+# does not reach into the neighbouring corners (which costs several px there).
+SUBPIX_WINDOW_MAX = 11
+SUBPIX_WINDOW_SHARE = 0.4
+_SUBPIX_CRITERIA = (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 30, 0.1)
+_CLASSIC_FLAGS = (
+    cv2.CALIB_CB_ADAPTIVE_THRESH | cv2.CALIB_CB_NORMALIZE_IMAGE | cv2.CALIB_CB_FAST_CHECK
+)
+_SB_FLAGS = cv2.CALIB_CB_NORMALIZE_IMAGE | cv2.CALIB_CB_EXHAUSTIVE | cv2.CALIB_CB_ACCURACY
+
+_FLAG_NAMES = {
+    cv2.CALIB_FIX_ASPECT_RATIO: "CALIB_FIX_ASPECT_RATIO",
+    cv2.CALIB_FIX_PRINCIPAL_POINT: "CALIB_FIX_PRINCIPAL_POINT",
+    cv2.CALIB_ZERO_TANGENT_DIST: "CALIB_ZERO_TANGENT_DIST",
+    cv2.CALIB_FIX_K3: "CALIB_FIX_K3",
+}
+
+DETECTORS = ("auto", "classic", "sb")
+
+
+# --------------------------------------------------------------------------- board
+
+
+@dataclass(frozen=True, slots=True)
+class BoardSpec:
+    """A chessboard: inner corners per row and per column, and the square size.
+
+    Attributes:
+        cols: inner corners along the first board dimension (9 of ``9x6``).
+        rows: inner corners along the second board dimension (6 of ``9x6``).
+        square_mm: side of one square (mm).
+
+    """
+
+    cols: int
+    rows: int
+    square_mm: float
+
+    def __post_init__(self) -> None:
+        if self.cols < 2 or self.rows < 2:
+            raise ValueError(f"a board needs at least 2x2 inner corners, got {self.text}")
+        if not self.square_mm > 0:
+            raise ValueError(f"square size must be > 0 mm, got {self.square_mm}")
+
+    @classmethod
+    def parse(cls, text: str, square_mm: float) -> BoardSpec:
+        """Make a board from ``"9x6"`` (inner corners) and the square size in mm.
+
+        Raises:
+            CalibrationError: the text is not ``COLSxROWS`` with both at least 2.
+
+        """
+        match = re.fullmatch(r"\s*(\d+)\s*[xX*]\s*(\d+)\s*", text)
+        if not match or min(int(match[1]), int(match[2])) < 2:
+            raise CalibrationError(
+                f"--board {text!r}: expected inner corners as COLSxROWS, e.g. 9x6"
+            )
+        if not square_mm > 0:
+            raise CalibrationError(f"--square-mm {square_mm}: must be > 0")
+        return cls(int(match[1]), int(match[2]), float(square_mm))
+
+    @property
+    def text(self) -> str:
+        """``"9x6"``."""
+        return f"{self.cols}x{self.rows}"
+
+    @property
+    def count(self) -> int:
+        """Number of inner corners."""
+        return self.cols * self.rows
+
+    def object_points(self) -> npt.NDArray[np.float32]:
+        """Inner corners in the board frame (mm), ``float32 (n, 3)``, z = 0, row by row."""
+        grid = np.mgrid[0 : self.cols, 0 : self.rows].T.reshape(-1, 2)
+        points = np.zeros((self.count, 3), np.float32)
+        points[:, :2] = grid * self.square_mm
+        return points
+
+
+def _gray(image: npt.NDArray[np.uint8]) -> npt.NDArray[np.uint8]:
+    return (
+        image if image.ndim == 2 else np.asarray(cv2.cvtColor(image, cv2.COLOR_BGR2GRAY), np.uint8)
+    )
+
+
+def _shoelace(quad: FloatArray) -> float:
+    return 0.5 * float(
+        np.sum(quad[:, 0] * np.roll(quad[:, 1], -1) - np.roll(quad[:, 0], -1) * quad[:, 1])
+    )
+
+
+def _canonical_order(
+    corners: FloatArray, board: BoardSpec, gray: npt.NDArray[np.uint8]
+) -> FloatArray:
+    """Order corners row by row, z up, the first next to a black corner square.
+
+    OpenCV's detectors report the board with z = x cross y pointing away from the camera
+    (into the counter), and the classic and the sector-based detector may start at
+    opposite ends. Flipping the rows makes z point up, towards the camera. Of the two
+    orders left (the board turned by 180 degrees), on a board of an odd and an even number
+    of squares exactly one has a dark square between corners (0, 0) and (1, 1); comparing
+    the mean grey of the inner squares of the two colours picks it.
+    """
+    grid = corners.reshape(board.rows, board.cols, 2)
+    quad = np.array([grid[0, 0], grid[0, -1], grid[-1, -1], grid[-1, 0]])
+    if _shoelace(quad) > 0:
+        # image orientation preserved (y down): z would point away from the camera
+        grid = grid[::-1]
+    ideal = np.mgrid[0 : board.cols, 0 : board.rows].T.reshape(-1, 2).astype(np.float64)
+    to_image, _ = cv2.findHomography(ideal, grid.reshape(-1, 2), 0)
+    if to_image is None:
+        return grid.reshape(-1, 2)
+    # sample 3x3 points in the middle of every inner square, by colour parity
+    offsets = np.array([(a, b) for a in (0.35, 0.5, 0.65) for b in (0.35, 0.5, 0.65)])
+    squares = np.mgrid[0 : board.cols - 1, 0 : board.rows - 1].T.reshape(-1, 2)
+    samples = (squares[:, None, :] + offsets[None, :, :]).reshape(-1, 2)
+    parity = np.repeat(squares.sum(axis=1) % 2, len(offsets))
+    pixels = cv2.perspectiveTransform(samples.reshape(-1, 1, 2), to_image).reshape(-1, 2)
+    h, w = gray.shape
+    xs = np.clip(np.rint(pixels[:, 0]).astype(int), 0, w - 1)
+    ys = np.clip(np.rint(pixels[:, 1]).astype(int), 0, h - 1)
+    values = gray[ys, xs].astype(np.float64)
+    even, odd = values[parity == 0].mean(), values[parity == 1].mean()
+    ordered = grid.reshape(-1, 2)
+    return ordered if even <= odd else ordered[::-1].copy()
+
+
+def subpix_window(corners: FloatArray, board: BoardSpec) -> int:
+    """CornerSubPix half-window (px) for a board: 0.4 of the median corner spacing, 2 to 11."""
+    grid = corners.reshape(board.rows, board.cols, 2)
+    spacing = np.concatenate(
+        [
+            np.linalg.norm(np.diff(grid, axis=1), axis=2).ravel(),
+            np.linalg.norm(np.diff(grid, axis=0), axis=2).ravel(),
+        ]
+    )
+    share = SUBPIX_WINDOW_SHARE * float(np.median(spacing))
+    return int(np.clip(np.floor(share), 2, SUBPIX_WINDOW_MAX))
+
+
+def find_board(
+    image: npt.NDArray[np.uint8],
+    board: BoardSpec,
+    detector: str = "auto",
+    *,
+    window: int | None = None,
+) -> tuple[FloatArray | None, str]:
+    """Find the chessboard's inner corners in one image.
+
+    ``classic`` is findChessboardCorners refined by cornerSubPix (as OpenCV's calibration
+    sample does it); ``sb`` is the sector-based findChessboardCornersSB, accurate by
+    itself; ``auto`` tries classic first and falls back to ``sb`` where classic finds no
+    board.
+
+    Args:
+        image: BGR ``uint8 (h, w, 3)`` or grey ``uint8 (h, w)``.
+        board: the board to look for.
+        detector: ``auto``, ``classic`` or ``sb``.
+        window: cornerSubPix half-window (px) for the classic detector; ``None`` picks
+            it by :func:`subpix_window` (11, as OpenCV's sample, unless the board's
+            squares are small).
+
+    Returns:
+        ``(corners, detector used)``; corners are pixels, ``float64 (n, 2)`` in board
+        order (row by row, first inner corner first, see :func:`_canonical_order`), or
+        ``None`` (and ``""``) when no board is found.
+
+    """
+    if detector not in DETECTORS:
+        raise ValueError(f"detector must be one of {DETECTORS}, got {detector!r}")
+    gray = _gray(image)
+    pattern = (board.cols, board.rows)
+    if detector in ("auto", "classic"):
+        found, corners = cv2.findChessboardCorners(gray, pattern, flags=_CLASSIC_FLAGS)
+        if found:
+            win = window or subpix_window(corners.reshape(-1, 2).astype(np.float64), board)
+            corners = cv2.cornerSubPix(gray, corners, (win, win), (-1, -1), _SUBPIX_CRITERIA)
+            points = corners.reshape(-1, 2).astype(np.float64)
+            return _canonical_order(points, board, gray), "classic"
+    if detector in ("auto", "sb"):
+        found, corners = cv2.findChessboardCornersSB(gray, pattern, flags=_SB_FLAGS)
+        if found:
+            points = corners.reshape(-1, 2).astype(np.float64)
+            return _canonical_order(points, board, gray), "sb"
+    return None, ""
+
+
+@dataclass(frozen=True, slots=True)
+class View:
+    """One image the board was looked for in.
+
+    Attributes:
+        name: where it came from (a file, or ``video.mp4#120`` for frame 120 of a video).
+        size: ``(width, height)`` in pixels.
+        corners: inner corners in pixels, ``float64 (n, 2)`` in board order, or ``None``
+            when no board was found.
+        detector: ``classic`` or ``sb`` (``""`` when no board was found).
+
+    """
+
+    name: str
+    size: tuple[int, int]
+    corners: FloatArray | None
+    detector: str = ""
+
+
+def _read_image(path: Path) -> npt.NDArray[np.uint8]:
+    image = cv2.imread(str(path), cv2.IMREAD_COLOR)
+    if image is None:
+        raise SourceError(f"{path}: OpenCV cannot read this image")
+    return np.asarray(image, np.uint8)
+
+
+def collect_views(
+    paths: Sequence[Path | str],
+    board: BoardSpec,
+    *,
+    every: int = 10,
+    detector: str = "auto",
+    window: int | None = None,
+    exclude: Sequence[Path | str] = (),
+    progress: Callable[[str], None] | None = None,
+) -> list[View]:
+    """Look for the board in images, folders of images, videos or recordings.
+
+    A folder of images (or a single image) gives one view per image; a video, an MCAP
+    or a bag gives every ``every``-th frame as a view (read through
+    :func:`kitchenact_cli.sources.open_source`, one frame at a time).
+
+    Args:
+        paths: image files, folders of images, or recordings.
+        board: the board to look for.
+        every: take every n-th frame of a recording.
+        detector: see :func:`find_board`.
+        window: see :func:`find_board`.
+        exclude: image files to skip inside folders (the table image).
+        progress: called with each view's name after it was looked at.
+
+    Raises:
+        SourceError: a path is missing or unreadable.
+
+    """
+    if every < 1:
+        raise ValueError(f"every must be >= 1, got {every}")
+    views: list[View] = []
+
+    def look(name: str, image: npt.NDArray[np.uint8]) -> None:
+        corners, used = find_board(image, board, detector, window=window)
+        views.append(View(name, (image.shape[1], image.shape[0]), corners, used))
+        if progress is not None:
+            progress(name)
+
+    for item in map(Path, paths):
+        if not item.exists():
+            raise SourceError(f"{item}: no such file or folder")
+        if item.is_file() and item.suffix.lower() in IMAGE_SUFFIXES:
+            look(str(item), _read_image(item))
+        elif item.is_dir() and not (item / "metadata.yaml").is_file():
+            skip = {Path(p).resolve() for p in exclude}
+            files = [f for f in image_files(item) if f.resolve() not in skip]
+            if not files:
+                raise SourceError(f"{item}: no images ({', '.join(IMAGE_SUFFIXES)}) in this folder")
+            for file in files:
+                look(str(file), _read_image(file))
+        else:
+            source = open_source(item)
+            for frame in source.frames():
+                if frame.index % every == 0:
+                    look(f"{item}#{frame.index}", frame.bgr)
+    return views
+
+
+# --------------------------------------------------------------------------- intrinsics
+
+
+@dataclass(frozen=True, slots=True)
+class IntrinsicsFit:
+    """What calibrateCamera made of the views.
+
+    Attributes:
+        K: camera matrix, ``float64 (3, 3)``, pixels.
+        dist: plumb-bob distortion ``(k1, k2, p1, p2, k3)``, ``float64 (5,)``.
+        size: ``(width, height)`` of the views (px).
+        rms: RMS reprojection error over all corners (px), as calibrateCamera returns it.
+        per_view: RMS reprojection error of each used view (px), ``float64 (m,)``.
+        used: names of the views used, in the order of ``per_view``.
+        no_board: names of the views where no board was found.
+        outliers: names of used views whose error is an outlier (see ``OUTLIER_FACTOR``).
+        dropped: names of outlier views left out of this fit (``drop_outliers``).
+        flags: the calibrateCamera flags.
+        board: the board.
+        detectors: detector that found the board in each used view.
+
+    """
+
+    K: FloatArray
+    dist: FloatArray
+    size: tuple[int, int]
+    rms: float
+    per_view: FloatArray
+    used: tuple[str, ...]
+    no_board: tuple[str, ...]
+    outliers: tuple[str, ...]
+    dropped: tuple[str, ...]
+    flags: int
+    board: BoardSpec
+    detectors: tuple[str, ...] = ()
+
+    def summary(self) -> dict[str, Any]:
+        """Build the ``calibration:`` section of the calibration file (plain YAML data)."""
+        names = [name for bit, name in _FLAG_NAMES.items() if self.flags & bit]
+        return {
+            "rms": float(self.rms),
+            "per_view": [
+                {"view": name, "error": float(e), "detector": d}
+                for name, e, d in zip(
+                    self.used,
+                    self.per_view,
+                    self.detectors or [""] * len(self.used),
+                    strict=True,
+                )
+            ],
+            "flags": int(self.flags),
+            "flag_names": names,
+            "board": self.board.text,
+            "square_mm": float(self.board.square_mm),
+            "views_used": len(self.used),
+            "views_rejected": [
+                *({"view": n, "reason": "no board found"} for n in self.no_board),
+                *({"view": n, "reason": "outlier, dropped"} for n in self.dropped),
+            ],
+            "outliers": list(self.outliers),
+        }
+
+
+def _outliers(errors: FloatArray) -> npt.NDArray[np.bool_]:
+    median = float(np.median(errors))
+    return errors > max(OUTLIER_FACTOR * median, OUTLIER_MIN_PX)
+
+
+def calibrate_intrinsics(
+    views: Sequence[View],
+    board: BoardSpec,
+    *,
+    fix_aspect: bool = False,
+    drop_outliers: bool = False,
+) -> IntrinsicsFit:
+    """Intrinsics and distortion from the views with a board (cv2.calibrateCamera).
+
+    Args:
+        views: every view looked at, with or without a board.
+        board: the board in them.
+        fix_aspect: keep fx = fy (``CALIB_FIX_ASPECT_RATIO`` with aspect ratio 1).
+        drop_outliers: calibrate again without the outlier views.
+
+    Raises:
+        CalibrationError: no board in any view, fewer than ``MIN_VIEWS`` views with a
+            board, or views of different sizes.
+
+    """
+    if not views:
+        raise CalibrationError("no calibration images given")
+    sizes = {v.size for v in views}
+    if len(sizes) > 1:
+        first = views[0]
+        other = next(v for v in views if v.size != first.size)
+        raise CalibrationError(
+            f"images of different sizes: {first.name} is {first.size[0]}x{first.size[1]}, "
+            f"{other.name} is {other.size[0]}x{other.size[1]}; calibrate one camera "
+            "resolution at a time"
+        )
+    size = views[0].size
+    found = [v for v in views if v.corners is not None]
+    no_board = tuple(v.name for v in views if v.corners is None)
+    if not found:
+        raise CalibrationError(
+            f"no {board.text} chessboard found in any of the {len(views)} images; "
+            "check --board (inner corners, e.g. 9x6 for a board of 10x7 squares)"
+        )
+    if len(found) < MIN_VIEWS:
+        raise CalibrationError(
+            f"a {board.text} board was found in only {len(found)} of {len(views)} images; "
+            f"calibration needs at least {MIN_VIEWS} views at different angles"
+        )
+    flags = cv2.CALIB_FIX_ASPECT_RATIO if fix_aspect else 0
+
+    def run(selected: list[View]) -> tuple[float, FloatArray, FloatArray, FloatArray]:
+        objects = [board.object_points()] * len(selected)
+        images = [v.corners.astype(np.float32).reshape(-1, 1, 2) for v in selected]  # type: ignore[union-attr]
+        # with CALIB_FIX_ASPECT_RATIO only the ratio fx/fy of this guess is used (1)
+        guess = np.eye(3)
+        rms, K, dist, _r, _t, _si, _se, per_view = cv2.calibrateCameraExtended(
+            objects, images, size, guess, np.zeros(5), flags=flags
+        )
+        return (
+            float(rms),
+            np.asarray(K, np.float64),
+            np.asarray(dist, np.float64).reshape(-1)[:5],
+            np.asarray(per_view, np.float64).reshape(-1),
+        )
+
+    try:
+        rms, K, dist, per_view = run(found)
+    except cv2.error as exc:
+        raise CalibrationError(
+            f"calibrateCamera failed on {len(found)} views ({exc.err}); "
+            "use more views with the board tilted at different angles"
+        ) from exc
+    outlier_mask = _outliers(per_view)
+    outliers = tuple(v.name for v, bad in zip(found, outlier_mask, strict=True) if bad)
+    dropped: tuple[str, ...] = ()
+    used = found
+    if drop_outliers and outliers and len(found) - len(outliers) >= MIN_VIEWS:
+        used = [v for v, bad in zip(found, outlier_mask, strict=True) if not bad]
+        dropped = outliers
+        rms, K, dist, per_view = run(used)
+    _check_intrinsics(K, dist, "calibrateCamera")
+    return IntrinsicsFit(
+        K=K,
+        dist=dist,
+        size=size,
+        rms=rms,
+        per_view=per_view,
+        used=tuple(v.name for v in used),
+        no_board=no_board,
+        outliers=outliers,
+        dropped=dropped,
+        flags=flags,
+        board=board,
+        detectors=tuple(v.detector for v in used),
+    )
+
+
+def _check_intrinsics(K: FloatArray, dist: FloatArray, where: str) -> None:
+    if not (np.all(np.isfinite(K)) and np.all(np.isfinite(dist))):
+        raise CalibrationError(f"{where}: the camera matrix or distortion is not finite")
+    if not (K[0, 0] > 0 and K[1, 1] > 0) or abs(K[2, 2] - 1) > 1e-9 or np.any(K[2, :2] != 0):
+        raise CalibrationError(
+            f"{where}: not a camera matrix (fx, fy must be > 0, last row 0 0 1): {K.tolist()}"
+        )
+
+
+# --------------------------------------------------------------------------- planes
+
+
+def _rotation(rvec: FloatArray) -> FloatArray:
+    R, _ = cv2.Rodrigues(np.asarray(rvec, np.float64).reshape(3))
+    return np.asarray(R, np.float64)
+
+
+def _normalise_homography(H: npt.ArrayLike, reference_px: FloatArray, where: str) -> FloatArray:
+    """Scale H so that w = 1 at ``reference_px`` (a pixel seeing the counter)."""
+    H = np.asarray(H, np.float64)
+    if not np.all(np.isfinite(H)):
+        raise CalibrationError(f"{where}: the homography is not finite")
+    w = float(H[2] @ np.array([reference_px[0], reference_px[1], 1.0]))
+    singular = np.linalg.svd(H / np.abs(H).max(), compute_uv=False)
+    if abs(w) < 1e-12 or singular[-1] < 1e-10 * singular[0]:
+        raise CalibrationError(
+            f"{where}: the homography is degenerate (singular); the points or the board "
+            "view do not span the counter plane"
+        )
+    return H / w
+
+
+def homography_from_pose(K: FloatArray, rvec: FloatArray, tvec: FloatArray) -> FloatArray:
+    """Homography from undistorted pixels to the board plane (mm), ``float64 (3, 3)``.
+
+    A board point (X, Y, 0) projects to the undistorted pixel ``K [r1 r2 t] (X, Y, 1)``;
+    the inverse of that matrix maps pixels back to the plane. Scaled so that w = 1 at the
+    pixel of the board origin.
+    """
+    R = _rotation(rvec)
+    forward = K @ np.column_stack([R[:, 0], R[:, 1], np.asarray(tvec, np.float64).reshape(3)])
+    try:
+        H = np.linalg.inv(forward)
+    except np.linalg.LinAlgError as exc:
+        raise CalibrationError(
+            "the board pose gives a singular homography: the camera looks along the counter"
+        ) from exc
+    origin = forward @ np.array([0.0, 0.0, 1.0])
+    return _normalise_homography(H, origin[:2] / origin[2], "board pose")
+
+
+@dataclass(frozen=True, slots=True)
+class TableFit:
+    """The counter plane: from a board lying on it, or from pixel/mm pairs.
+
+    Attributes:
+        source: ``board`` or ``points``.
+        rvec, tvec: board (counter) frame -> camera frame: Rodrigues vector ``(3,)`` and
+            translation ``(3,)`` in mm, as solvePnP returns them.
+        homography: undistorted pixels -> board plane (mm), ``float64 (3, 3)``.
+        rms_px: RMS reprojection error of the pose (px).
+        residuals_mm: per point, distance (mm) between the known position and the pixel
+            mapped through the homography, ``float64 (n,)``.
+        inliers: per point, whether RANSAC kept it (all True for a board), ``bool (n,)``.
+        corners: the board corners (px, ``(n, 2)``) for a board, else the given pixels.
+
+    """
+
+    source: str
+    rvec: FloatArray
+    tvec: FloatArray
+    homography: FloatArray
+    rms_px: float
+    residuals_mm: FloatArray
+    inliers: npt.NDArray[np.bool_]
+    corners: FloatArray
+
+    @property
+    def rms_mm(self) -> float:
+        """RMS of the inlier residuals (mm)."""
+        r = self.residuals_mm[self.inliers]
+        return float(np.sqrt(np.mean(r**2))) if len(r) else float("nan")
+
+    def summary(self) -> dict[str, Any]:
+        """Extra keys of the ``table:`` section (plain YAML data)."""
+        return {
+            "source": self.source,
+            "rms": float(self.rms_px),
+            "rms_mm": self.rms_mm,
+            "max_mm": float(self.residuals_mm.max()),
+            "points": int(len(self.residuals_mm)),
+            "inliers": int(self.inliers.sum()),
+        }
+
+
+def _undistort(points_px: FloatArray, K: FloatArray, dist: FloatArray) -> FloatArray:
+    if len(points_px) == 0:
+        return np.zeros((0, 2))
+    src = np.ascontiguousarray(points_px, np.float64).reshape(-1, 1, 2)
+    out = cv2.undistortPoints(src, K, dist, P=K, criteria=_UNDISTORT_CRITERIA)
+    return np.asarray(out, np.float64).reshape(-1, 2)
+
+
+def _apply_h(H: npt.ArrayLike, points: FloatArray) -> tuple[FloatArray, FloatArray]:
+    homog = np.column_stack([points, np.ones(len(points))]) @ np.asarray(H, np.float64).T
+    return homog[:, :2] / homog[:, 2:3], homog[:, 2]
+
+
+def board_pose(
+    corners: FloatArray, board: BoardSpec, K: FloatArray, dist: FloatArray
+) -> tuple[FloatArray, FloatArray, float]:
+    """Pose of the board from its corners (solvePnP IPPE, refined by Levenberg-Marquardt).
+
+    Returns:
+        ``(rvec (3,), tvec (3,) mm, rms reprojection error px)``.
+
+    """
+    objects = board.object_points().astype(np.float64)
+    image = corners.reshape(-1, 1, 2).astype(np.float64)
+    ok, rvec, tvec = cv2.solvePnP(objects, image, K, dist, flags=cv2.SOLVEPNP_IPPE)
+    if not ok:
+        raise CalibrationError("solvePnP found no pose for the table board")
+    rvec, tvec = cv2.solvePnPRefineLM(objects, image, K, dist, rvec, tvec)
+    projected, _ = cv2.projectPoints(objects, rvec, tvec, K, dist)
+    rms = float(np.sqrt(np.mean(np.sum((projected.reshape(-1, 2) - corners) ** 2, axis=1))))
+    return np.asarray(rvec, np.float64).reshape(3), np.asarray(tvec, np.float64).reshape(3), rms
+
+
+def fit_table(corners: FloatArray, board: BoardSpec, K: FloatArray, dist: FloatArray) -> TableFit:
+    """Find the counter plane from a board lying flat on it (its corners in the table image)."""
+    rvec, tvec, rms = board_pose(corners, board, K, dist)
+    H = homography_from_pose(K, rvec, tvec)
+    mm, _ = _apply_h(H, _undistort(corners, K, dist))
+    residuals = np.linalg.norm(mm - board.object_points()[:, :2], axis=1)
+    return TableFit(
+        source="board",
+        rvec=rvec,
+        tvec=tvec,
+        homography=H,
+        rms_px=rms,
+        residuals_mm=residuals,
+        inliers=np.ones(len(corners), bool),
+        corners=corners,
+    )
+
+
+def _check_spread(points: FloatArray, what: str, where: str) -> None:
+    centred = points - points.mean(axis=0)
+    singular = np.linalg.svd(centred, compute_uv=False)
+    if singular[0] == 0 or singular[1] < 1e-3 * singular[0]:
+        raise CalibrationError(
+            f"{where}: the {what} are collinear (or all the same); a homography needs four "
+            "or more points spread over the counter, no three on one line"
+        )
+
+
+def fit_points(
+    pixels_px: FloatArray,
+    counter_mm: FloatArray,
+    K: FloatArray,
+    dist: FloatArray,
+    *,
+    ransac_mm: float = 5.0,
+    where: str = "points",
+) -> TableFit:
+    """Find the counter plane from four or more pixel/mm pairs (findHomography, RANSAC).
+
+    Args:
+        pixels_px: raw image pixels of the points, ``(n, 2)``.
+        counter_mm: the same points on the counter (mm), ``(n, 2)``.
+        K: camera matrix ``(3, 3)``, to undistort the pixels.
+        dist: distortion ``(5,)``.
+        ransac_mm: RANSAC's inlier threshold (mm on the counter).
+        where: how to name the points in error messages (the file).
+
+    Raises:
+        CalibrationError: fewer than 4 points, non-finite values, collinear points, or a
+            degenerate homography.
+
+    """
+    pixels_px = np.asarray(pixels_px, np.float64).reshape(-1, 2)
+    counter_mm = np.asarray(counter_mm, np.float64).reshape(-1, 2)
+    if len(pixels_px) != len(counter_mm):
+        raise ValueError("pixels_px and counter_mm must have the same length")
+    if len(pixels_px) < 4:
+        raise CalibrationError(
+            f"{where}: {len(pixels_px)} point(s) given; a homography needs at least 4"
+        )
+    if not (np.all(np.isfinite(pixels_px)) and np.all(np.isfinite(counter_mm))):
+        raise CalibrationError(f"{where}: a point has a non-finite (NaN or inf) coordinate")
+    _check_spread(pixels_px, "pixels", where)
+    _check_spread(counter_mm, "counter positions", where)
+    undistorted = _undistort(pixels_px, K, dist)
+    H, mask = cv2.findHomography(undistorted, counter_mm, cv2.RANSAC, ransac_mm)
+    if H is None:
+        raise CalibrationError(
+            f"{where}: findHomography found no homography; check that pixel and mm "
+            "coordinates belong to the same points"
+        )
+    inliers = mask.reshape(-1).astype(bool)
+    _check_spread(counter_mm[inliers], "inlier points", where) if inliers.sum() >= 3 else None
+    if inliers.sum() < 4:
+        raise CalibrationError(f"{where}: only {inliers.sum()} points agree with one plane")
+    H = _normalise_homography(H, undistorted[inliers].mean(axis=0), where)
+    mapped, w = _apply_h(H, undistorted)
+    if np.any(w[inliers] <= 0):
+        raise CalibrationError(f"{where}: the homography puts points behind the camera")
+    residuals = np.linalg.norm(mapped - counter_mm, axis=1)
+    objects = np.column_stack([counter_mm[inliers], np.zeros(int(inliers.sum()))])
+    ok, rvec, tvec = cv2.solvePnP(
+        objects, pixels_px[inliers].reshape(-1, 1, 2), K, dist, flags=cv2.SOLVEPNP_IPPE
+    )
+    if not ok:
+        raise CalibrationError(f"{where}: solvePnP found no camera pose for these points")
+    rvec, tvec = cv2.solvePnPRefineLM(
+        objects, pixels_px[inliers].reshape(-1, 1, 2), K, dist, rvec, tvec
+    )
+    projected, _ = cv2.projectPoints(objects, rvec, tvec, K, dist)
+    rms = float(
+        np.sqrt(np.mean(np.sum((projected.reshape(-1, 2) - pixels_px[inliers]) ** 2, axis=1)))
+    )
+    return TableFit(
+        source="points",
+        rvec=np.asarray(rvec, np.float64).reshape(3),
+        tvec=np.asarray(tvec, np.float64).reshape(3),
+        homography=H,
+        rms_px=rms,
+        residuals_mm=residuals,
+        inliers=inliers,
+        corners=pixels_px,
+    )
+
+
+def load_points(path: Path | str) -> tuple[FloatArray, FloatArray]:
+    """Read pixel/mm pairs from YAML.
+
+    Format (a top-level list is accepted too)::
+
+        points:
+          - {pixel: [412.5, 288.0], mm: [0, 0]}
+          - {pixel: [530.1, 290.2], mm: [200, 0]}
+
+    Returns:
+        ``(pixels (n, 2) px, counter positions (n, 2) mm)``.
+
+    Raises:
+        CalibrationError: unreadable file, missing keys, non-numeric or non-finite values.
+
+    """
+    path = Path(path)
+    data = _read_yaml(path)
+    items = data.get("points") if isinstance(data, dict) else data
+    if not isinstance(items, list):
+        raise CalibrationError(
+            f"{path}: expected a list under 'points:' of {{pixel: [u, v], mm: [x, y]}}"
+        )
+    pixels, mm = [], []
+    for i, item in enumerate(items):
+        if not isinstance(item, dict) or "pixel" not in item or "mm" not in item:
+            raise CalibrationError(f"{path}: point {i} needs the keys 'pixel' and 'mm'")
+        pair = []
+        for key in ("pixel", "mm"):
+            value = item[key]
+            try:
+                xy = np.asarray(value, dtype=np.float64)
+            except (TypeError, ValueError):
+                xy = np.zeros(0)
+            if xy.shape != (2,):
+                raise CalibrationError(f"{path}: point {i} {key}: expected [x, y], got {value!r}")
+            if not np.all(np.isfinite(xy)):
+                raise CalibrationError(f"{path}: point {i} {key} is not finite: {value!r}")
+            pair.append(xy)
+        pixels.append(pair[0])
+        mm.append(pair[1])
+    return np.array(pixels).reshape(-1, 2), np.array(mm).reshape(-1, 2)
+
+
+# --------------------------------------------------------------------------- world
+
+
+def world_transform_from_origin(x_mm: float, y_mm: float, yaw_deg: float) -> FloatArray:
+    """Build the 4x4 transform board frame -> counter frame for a moved and turned origin.
+
+    The counter origin is put at ``(x_mm, y_mm)`` of the board frame and its x axis is
+    turned by ``yaw_deg`` degrees from the board's x towards its y (about the plane
+    normal), so ``p_counter = T @ p_board`` with ``T = [[R^T, -R^T o], [0, 1]]``.
+    """
+    yaw = math.radians(yaw_deg)
+    c, s = math.cos(yaw), math.sin(yaw)
+    R = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    T = np.eye(4)
+    T[:3, :3] = R.T
+    T[:3, 3] = -R.T @ np.array([x_mm, y_mm, 0.0])
+    return T
+
+
+def _check_world(T: FloatArray, where: str) -> FloatArray:
+    T = np.asarray(T, np.float64)
+    if T.shape != (4, 4) or not np.all(np.isfinite(T)):
+        raise CalibrationError(f"{where}: world_transform must be a finite 4x4 matrix")
+    R = T[:3, :3]
+    if (
+        np.abs(T[3] - [0, 0, 0, 1]).max() > 1e-9
+        or np.abs(R @ R.T - np.eye(3)).max() > 1e-6
+        or np.linalg.det(R) < 0
+    ):
+        raise CalibrationError(
+            f"{where}: world_transform must be a rigid transform (rotation and translation, "
+            "last row 0 0 0 1)"
+        )
+    if np.abs(R[2, :2]).max() > 1e-6 or np.abs(R[:2, 2]).max() > 1e-6:
+        raise CalibrationError(
+            f"{where}: world_transform may only turn about the counter's normal (the "
+            "counter must stay the plane z = const)"
+        )
+    return T
+
+
+def parse_world_origin(text: str) -> FloatArray:
+    """``--world-origin``: ``X,Y,YAW`` (mm, mm, degrees) or a YAML file with a 4x4.
+
+    The file holds ``world_transform:`` as a list of 4 rows or as ``{rows, cols, data}``.
+
+    Raises:
+        CalibrationError: neither three numbers nor a readable file with a valid 4x4.
+
+    """
+    parts = text.split(",")
+    if len(parts) == 3:
+        try:
+            x, y, yaw = (float(p) for p in parts)
+        except ValueError:
+            pass
+        else:
+            if all(math.isfinite(v) for v in (x, y, yaw)):
+                return world_transform_from_origin(x, y, yaw)
+    path = Path(text)
+    if not path.is_file():
+        raise CalibrationError(
+            f"--world-origin {text!r}: expected X,Y,YAW (mm, mm, degrees) or a YAML file "
+            "with a 4x4 world_transform"
+        )
+    data = _read_yaml(path)
+    value = data.get("world_transform") if isinstance(data, dict) else None
+    if value is None:
+        raise CalibrationError(f"{path}: no 'world_transform:' key")
+    return _check_world(_matrix_value(value, 4, 4, f"{path}: world_transform"), str(path))
+
+
+# --------------------------------------------------------------------------- camera
+
+
+def _f64(array: Any, shape: tuple[int, ...]) -> FloatArray:
+    out = np.array(array, dtype=np.float64, copy=True).reshape(shape)
+    out.setflags(write=False)
+    return out
+
+
+@dataclass(frozen=True, slots=True)
+class CameraCalibration:
+    """A calibrated camera looking at the counter: everything ``run`` needs.
+
+    Attributes:
+        K: camera matrix, ``float64 (3, 3)``, pixels.
+        dist: plumb-bob distortion ``(k1, k2, p1, p2, k3)``, ``float64 (5,)``.
+        size: image ``(width, height)`` in pixels.
+        homography: undistorted pixels -> board plane (mm), ``float64 (3, 3)``, scaled so
+            that w > 0 for pixels that see the counter; ``None`` without a table section.
+        world_transform: board frame -> counter frame, ``float64 (4, 4)`` rigid, turning
+            only about the plane normal (identity by default).
+        rvec, tvec: board frame -> camera frame, ``(3,)`` Rodrigues vector and ``(3,)``
+            translation in mm; ``None`` without a table section.
+        camera_name: the ROS camera name.
+
+    """
+
+    K: FloatArray
+    dist: FloatArray
+    size: tuple[int, int]
+    homography: FloatArray | None = None
+    world_transform: FloatArray = field(default_factory=lambda: np.eye(4))
+    rvec: FloatArray | None = None
+    tvec: FloatArray | None = None
+    camera_name: str = "camera"
+
+    def __post_init__(self) -> None:
+        # frozen dataclass: store read-only float64 copies so no caller can change them
+        object.__setattr__(self, "K", _f64(self.K, (3, 3)))
+        object.__setattr__(self, "dist", _f64(np.asarray(self.dist).reshape(-1)[:5], (5,)))
+        object.__setattr__(self, "world_transform", _f64(self.world_transform, (4, 4)))
+        object.__setattr__(self, "size", (int(self.size[0]), int(self.size[1])))
+        if self.homography is not None:
+            object.__setattr__(self, "homography", _f64(self.homography, (3, 3)))
+        for name in ("rvec", "tvec"):
+            if getattr(self, name) is not None:
+                object.__setattr__(self, name, _f64(getattr(self, name), (3,)))
+        if (self.rvec is None) != (self.tvec is None):
+            raise ValueError("rvec and tvec go together")
+
+    # -- planar mapping
+
+    @property
+    def planar_world(self) -> FloatArray:
+        """The world transform restricted to the plane, ``float64 (3, 3)`` homogeneous 2-D."""
+        T = self.world_transform
+        return np.array([[T[0, 0], T[0, 1], T[0, 3]], [T[1, 0], T[1, 1], T[1, 3]], [0.0, 0.0, 1.0]])
+
+    def _require_table(self) -> FloatArray:
+        if self.homography is None:
+            raise CalibrationError(
+                "the calibration has no counter plane (table: section); run "
+                "kitchenact calibrate with --table IMG or --points FILE"
+            )
+        return self.homography
+
+    def undistort_pixels(self, points_px: npt.ArrayLike) -> FloatArray:
+        """Raw pixels ``(n, 2)`` -> undistorted pixels ``(n, 2)`` (same K)."""
+        return _undistort(_points(points_px), self.K, self.dist)
+
+    def pixels_to_counter(self, points_px: npt.ArrayLike) -> FloatArray:
+        """Raw image pixels ``(n, 2)`` -> counter positions ``(n, 2)`` in mm.
+
+        Undistorts (cv2.undistortPoints with P=K, iterated to convergence), maps through
+        the homography, then the world transform. A pixel whose ray does not meet the
+        counter in front of the camera (above the horizon) gives a NaN row.
+
+        Raises:
+            CalibrationError: the calibration has no counter plane.
+            ValueError: non-finite input.
+
+        """
+        H = self._require_table()
+        board, w = _apply_h(H, self.undistort_pixels(points_px))
+        board[w <= 0] = np.nan
+        return _apply_h(self.planar_world, board)[0]
+
+    def counter_to_pixels(self, points_mm: npt.ArrayLike) -> FloatArray:
+        """Counter positions ``(n, 2)`` mm -> raw image pixels ``(n, 2)`` (distortion applied).
+
+        A counter point behind the camera gives a NaN row.
+        """
+        H = self._require_table()
+        board, _ = _apply_h(np.linalg.inv(self.planar_world), _points(points_mm))
+        if len(board) == 0:
+            return np.zeros((0, 2))
+        undistorted, w = _apply_h(np.linalg.inv(H), board)
+        normalised = np.linalg.solve(
+            self.K, np.column_stack([undistorted, np.ones(len(board))]).T
+        ).T
+        projected, _ = cv2.projectPoints(normalised, np.zeros(3), np.zeros(3), self.K, self.dist)
+        pixels = np.asarray(projected, np.float64).reshape(-1, 2)
+        pixels[w <= 0] = np.nan
+        return pixels
+
+    # -- 3-D
+
+    def _require_pose(self) -> tuple[FloatArray, FloatArray]:
+        if self.rvec is None or self.tvec is None:
+            raise CalibrationError(
+                "the calibration has no counter pose (table: rvec/tvec); run "
+                "kitchenact calibrate with --table IMG or --points FILE"
+            )
+        return _rotation(self.rvec), self.tvec
+
+    def rays(self, points_px: npt.ArrayLike) -> FloatArray:
+        """Return the unit viewing rays ``(n, 3)`` (camera frame) of raw pixels ``(n, 2)``."""
+        undistorted = self.undistort_pixels(points_px)
+        rays = np.linalg.solve(
+            self.K, np.column_stack([undistorted, np.ones(len(undistorted))]).T
+        ).T
+        return rays / np.linalg.norm(rays, axis=1, keepdims=True)
+
+    def counter_to_camera(
+        self, points_mm: npt.ArrayLike, height_mm: npt.ArrayLike = 0.0
+    ) -> FloatArray:
+        """Counter positions ``(n, 2)`` mm (and heights above it) -> camera frame ``(n, 3)`` m.
+
+        Args:
+            points_mm: x, y in the counter frame (mm), ``(n, 2)``.
+            height_mm: height above the counter, towards the camera (mm), scalar or ``(n,)``.
+
+        """
+        R, t = self._require_pose()
+        xy = _apply_h(np.linalg.inv(self.planar_world), _points(points_mm))[0]
+        board = np.column_stack([xy, np.broadcast_to(np.asarray(height_mm, np.float64), len(xy))])
+        return (board @ R.T + t) / 1000.0
+
+    def camera_to_counter(self, points_m: npt.ArrayLike) -> FloatArray:
+        """Camera-frame points ``(n, 3)`` m -> ``(n, 3)``: counter x, y (mm) and height (mm).
+
+        The height is above the counter plane, positive towards the camera.
+        """
+        R, t = self._require_pose()
+        xyz = np.asarray(points_m, np.float64).reshape(-1, 3) * 1000.0
+        if not np.all(np.isfinite(xyz)):
+            raise ValueError("camera_to_counter: non-finite input")
+        board = (xyz - t) @ R
+        xy = _apply_h(self.planar_world, board[:, :2])[0]
+        return np.column_stack([xy, board[:, 2]])
+
+    def pixels_to_camera(self, points_px: npt.ArrayLike) -> FloatArray:
+        """Raw pixels ``(n, 2)`` -> the counter point they see, camera frame ``(n, 3)`` m."""
+        R, t = self._require_pose()
+        rays = self.rays(points_px)
+        normal = R[:, 2]
+        # the plane is {X : normal . X = normal . t}; intersect each ray with it
+        depth = float(normal @ t) / (rays @ normal)
+        depth[depth <= 0] = np.nan
+        return rays * depth[:, None] / 1000.0
+
+
+def _points(points: npt.ArrayLike) -> FloatArray:
+    array = np.asarray(points, np.float64)
+    if array.size == 0:
+        return np.zeros((0, 2))
+    array = array.reshape(-1, 2)
+    if not np.all(np.isfinite(array)):
+        raise ValueError("points must be finite")
+    return array
+
+
+# --------------------------------------------------------------------------- file
+
+
+def _read_yaml(path: Path) -> Any:
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise CalibrationError(f"{path}: cannot read ({exc.strerror})") from exc
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" line {mark.line + 1}" if mark is not None else ""
+        raise CalibrationError(f"{path}{where}: not valid YAML") from exc
+
+
+def _matrix_value(value: Any, rows: int, cols: int, where: str) -> FloatArray:
+    """Read a matrix from ``{rows, cols, data}`` (ROS layout) or a nested list."""
+    if isinstance(value, dict):
+        missing = [k for k in ("rows", "cols", "data") if k not in value]
+        if missing:
+            raise CalibrationError(f"{where}: missing key {missing[0]!r} (rows, cols, data)")
+        if (value["rows"], value["cols"]) != (rows, cols):
+            raise CalibrationError(
+                f"{where}: expected {rows}x{cols}, the file says {value['rows']}x{value['cols']}"
+            )
+        value = value["data"]
+    try:
+        array = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise CalibrationError(f"{where}: values must be numbers") from exc
+    if array.size != rows * cols:
+        raise CalibrationError(f"{where}: expected {rows * cols} numbers, got {array.size}")
+    array = array.reshape(rows, cols)
+    if not np.all(np.isfinite(array)):
+        raise CalibrationError(f"{where}: contains NaN or infinite values")
+    return array
+
+
+def load_calibration(path: Path | str) -> CameraCalibration:
+    """Read a calibration file (ROS camera_info YAML with an optional ``table:``).
+
+    Raises:
+        CalibrationError: the file is missing or not YAML, a required key is missing, a
+            matrix has the wrong shape or non-finite values, the distortion model is not
+            plumb_bob, or the homography is singular.
+
+    """
+    path = Path(path)
+    data = _read_yaml(path)
+    if not isinstance(data, dict):
+        raise CalibrationError(f"{path}: expected a camera_info mapping")
+    for key in ("image_width", "image_height", "camera_matrix", "distortion_coefficients"):
+        if key not in data:
+            raise CalibrationError(f"{path}: missing key {key!r}; not a camera_info YAML")
+    width, height = data["image_width"], data["image_height"]
+    if not (isinstance(width, int) and isinstance(height, int) and width > 0 and height > 0):
+        raise CalibrationError(f"{path}: image_width/image_height must be positive integers")
+    model = data.get("distortion_model", "plumb_bob")
+    if model != "plumb_bob":
+        raise CalibrationError(f"{path}: distortion_model {model!r}; only plumb_bob is read")
+    K = _matrix_value(data["camera_matrix"], 3, 3, f"{path}: camera_matrix")
+    _check_intrinsics(K, np.zeros(5), f"{path}: camera_matrix")
+    raw_dist = data["distortion_coefficients"]
+    n = raw_dist.get("cols", 5) if isinstance(raw_dist, dict) else len(raw_dist or [])
+    dist = _matrix_value(raw_dist, 1, n, f"{path}: distortion_coefficients").reshape(-1)
+    if len(dist) < 5:
+        dist = np.concatenate([dist, np.zeros(5 - len(dist))])
+    elif len(dist) > 5 and np.any(dist[5:] != 0):
+        raise CalibrationError(f"{path}: distortion_coefficients: only 5 (plumb_bob) are read")
+    table = data.get("table")
+    H = rvec = tvec = None
+    world = np.eye(4)
+    if table is not None:
+        if not isinstance(table, dict) or "homography" not in table:
+            raise CalibrationError(f"{path}: table: needs a 'homography' (3x3)")
+        where = f"{path}: table"
+        H = _matrix_value(table["homography"], 3, 3, f"{where}.homography")
+        # scale-free check: a (near) singular matrix maps the plane to a line
+        singular = np.linalg.svd(H / np.abs(H).max(), compute_uv=False)
+        if singular[-1] < 1e-10 * singular[0]:
+            raise CalibrationError(f"{where}.homography is singular")
+        if "world_transform" in table:
+            world = _check_world(
+                _matrix_value(table["world_transform"], 4, 4, f"{where}.world_transform"),
+                f"{where}.world_transform",
+            )
+        if ("rvec" in table) != ("tvec" in table):
+            raise CalibrationError(f"{where}: rvec and tvec go together")
+        if "rvec" in table:
+            rvec = _matrix_value(table["rvec"], 3, 1, f"{where}.rvec").reshape(3)
+            tvec = _matrix_value(table["tvec"], 3, 1, f"{where}.tvec").reshape(3)
+    return CameraCalibration(
+        K=K,
+        dist=dist,
+        size=(width, height),
+        homography=H,
+        world_transform=world,
+        rvec=rvec,
+        tvec=tvec,
+        camera_name=str(data.get("camera_name", "camera")),
+    )
+
+
+def calibration_section(path: Path | str) -> dict[str, Any]:
+    """Read the ``calibration:`` section of a calibration file (``{}`` if none)."""
+    data = _read_yaml(Path(path))
+    section = data.get("calibration") if isinstance(data, dict) else None
+    return dict(section) if isinstance(section, dict) else {}
+
+
+class _FlowList(list):  # type: ignore[type-arg]
+    """A list written in flow style (``[1, 2, 3]``), as ROS writes matrix data."""
+
+
+class _Dumper(yaml.SafeDumper):
+    """YAML that cv2.FileStorage reads too: indented block lists, quoted number-like text."""
+
+    def increase_indent(self, flow: bool = False, indentless: bool = False) -> None:
+        # FileStorage's YAML parser wants "- item" indented below its key
+        super().increase_indent(flow, False)
+
+
+def _represent_str(dumper: yaml.SafeDumper, value: str) -> yaml.Node:
+    # FileStorage fails on a plain scalar like 9x6 that starts as a number
+    style = "'" if value[:1].isdigit() or value[:1] in "+-." else None
+    return dumper.represent_scalar("tag:yaml.org,2002:str", value, style=style)
+
+
+_Dumper.add_representer(
+    _FlowList, lambda d, v: d.represent_sequence("tag:yaml.org,2002:seq", v, flow_style=True)
+)
+_Dumper.add_representer(str, _represent_str)
+
+
+def _ros_matrix(array: npt.ArrayLike, rows: int, cols: int) -> dict[str, Any]:
+    data = np.asarray(array, np.float64).reshape(rows, cols)
+    return {"rows": rows, "cols": cols, "data": _FlowList(float(v) for v in data.reshape(-1))}
+
+
+def _plain(value: Any) -> Any:
+    """Numpy scalars and tuples -> plain YAML types."""
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    if isinstance(value, list | tuple) and not isinstance(value, _FlowList):
+        return [_plain(v) for v in value]
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
+
+
+def save_calibration(
+    path: Path | str,
+    camera: CameraCalibration,
+    *,
+    calibration: Mapping[str, Any] | None = None,
+    table: Mapping[str, Any] | None = None,
+) -> Path:
+    """Write the calibration file atomically.
+
+    The ROS camera_info keys come first (rectification identity, projection ``[K | 0]``:
+    a monocular camera rectified to its own camera matrix, which is also what
+    :meth:`CameraCalibration.undistort_pixels` maps to). Then ``calibration:`` (e.g.
+    :meth:`IntrinsicsFit.summary`) and, when the camera has a homography, ``table:`` with
+    rvec, tvec, homography, world_transform and the extra keys of ``table`` (e.g.
+    :meth:`TableFit.summary`).
+    """
+    path = Path(path)
+    document: dict[str, Any] = {
+        "image_width": camera.size[0],
+        "image_height": camera.size[1],
+        "camera_name": camera.camera_name,
+        "camera_matrix": _ros_matrix(camera.K, 3, 3),
+        "distortion_model": "plumb_bob",
+        "distortion_coefficients": _ros_matrix(camera.dist, 1, 5),
+        "rectification_matrix": _ros_matrix(np.eye(3), 3, 3),
+        "projection_matrix": _ros_matrix(np.column_stack([camera.K, np.zeros(3)]), 3, 4),
+    }
+    if calibration is not None:
+        document["calibration"] = _plain(dict(calibration))
+    if camera.homography is not None:
+        section: dict[str, Any] = {}
+        if camera.rvec is not None and camera.tvec is not None:
+            section["rvec"] = _ros_matrix(camera.rvec, 3, 1)
+            section["tvec"] = _ros_matrix(camera.tvec, 3, 1)
+        section["homography"] = _ros_matrix(camera.homography, 3, 3)
+        section["world_transform"] = _ros_matrix(camera.world_transform, 4, 4)
+        section.update(_plain(dict(table or {})))
+        document["table"] = section
+    text = yaml.dump(document, Dumper=_Dumper, sort_keys=False, default_flow_style=False)
+    write_text_atomic(path, text)
+    return path
+
+
+def write_png(path: Path | str, image: npt.NDArray[np.uint8]) -> Path:
+    """Write an image as PNG, atomically."""
+    ok, data = cv2.imencode(".png", image)
+    if not ok:
+        raise ValueError("cv2.imencode could not encode the image as PNG")
+    return write_bytes_atomic(path, data.tobytes())
+
+
+# --------------------------------------------------------------------------- preview
+
+
+def visible_counter_box(camera: CameraCalibration, limit_mm: float = 3000.0) -> FloatArray:
+    """Bounding box ``(x0, y0, x1, y1)`` (counter mm) of what the image sees of the counter.
+
+    The image border is mapped to the counter; rays above the horizon are left out and
+    the box is clipped to ``limit_mm`` around the origin.
+    """
+    w, h = camera.size
+    t = np.linspace(0.0, 1.0, 41)
+    border = np.concatenate(
+        [
+            np.column_stack([t * (w - 1), np.zeros_like(t)]),
+            np.column_stack([t * (w - 1), np.full_like(t, h - 1)]),
+            np.column_stack([np.zeros_like(t), t * (h - 1)]),
+            np.column_stack([np.full_like(t, w - 1), t * (h - 1)]),
+        ]
+    )
+    mm = camera.pixels_to_counter(border)
+    mm = mm[np.all(np.isfinite(mm), axis=1)]
+    if len(mm) == 0:
+        raise CalibrationError("the image sees no part of the counter plane")
+    mm = np.clip(mm, -limit_mm, limit_mm)
+    return np.array([*mm.min(axis=0), *mm.max(axis=0)])
+
+
+def draw_preview(
+    image: npt.NDArray[np.uint8],
+    camera: CameraCalibration,
+    *,
+    step_mm: float = 50.0,
+    corners: FloatArray | None = None,
+) -> npt.NDArray[np.uint8]:
+    """Draw the counter's mm grid and axes, projected through the calibration, on an image.
+
+    Grid lines every ``step_mm`` (every fourth one brighter and labelled), the x axis red,
+    the y axis green, both 100 mm long from the origin; lines are sampled densely so that
+    they bend with the lens distortion as the real counter edges do. Detected board
+    corners (``(n, 2)`` px) are drawn as small circles.
+
+    Returns:
+        A BGR ``uint8 (h, w, 3)`` copy of ``image``.
+
+    """
+    canvas = image.copy() if image.ndim == 3 else cv2.cvtColor(image, cv2.COLOR_GRAY2BGR)
+    x0, y0, x1, y1 = visible_counter_box(camera)
+    h, w = canvas.shape[:2]
+    samples = np.linspace(0.0, 1.0, 200)
+
+    def polyline(points_mm: FloatArray, colour: tuple[int, int, int], thickness: int) -> None:
+        px = camera.counter_to_pixels(points_mm)
+        inside = (
+            np.all(np.isfinite(px), axis=1)
+            & (px[:, 0] > -w)
+            & (px[:, 0] < 2 * w)
+            & (px[:, 1] > -h)
+            & (px[:, 1] < 2 * h)
+        )
+        # only the pieces whose counter point is in front of the camera and near the image
+        seen = camera.pixels_to_counter(np.where(inside[:, None], px, 0.0))
+        inside &= np.linalg.norm(seen - points_mm, axis=1) < 1.0
+        for run in np.split(np.arange(len(px)), np.flatnonzero(~inside)):
+            run = run[inside[run]]
+            if len(run) >= 2:
+                pts = np.rint(px[run] * 16).astype(np.int32).reshape(-1, 1, 2)
+                cv2.polylines(canvas, [pts], False, colour, thickness, cv2.LINE_AA, shift=4)
+
+    for k in range(int(np.ceil(x0 / step_mm)), int(np.floor(x1 / step_mm)) + 1):
+        major = k % 4 == 0
+        line = np.column_stack([np.full_like(samples, k * step_mm), y0 + samples * (y1 - y0)])
+        polyline(line, (255, 255, 255) if major else (160, 160, 160), 1)
+    for k in range(int(np.ceil(y0 / step_mm)), int(np.floor(y1 / step_mm)) + 1):
+        major = k % 4 == 0
+        line = np.column_stack([x0 + samples * (x1 - x0), np.full_like(samples, k * step_mm)])
+        polyline(line, (255, 255, 255) if major else (160, 160, 160), 1)
+    for k in range(int(np.ceil(x0 / (4 * step_mm))), int(np.floor(x1 / (4 * step_mm))) + 1):
+        for j in range(int(np.ceil(y0 / (4 * step_mm))), int(np.floor(y1 / (4 * step_mm))) + 1):
+            at = camera.counter_to_pixels([[k * 4 * step_mm, j * 4 * step_mm]])[0]
+            if 0 <= at[0] < w and 0 <= at[1] < h:
+                label = f"{k * 4 * step_mm:.0f},{j * 4 * step_mm:.0f}"
+                cv2.putText(
+                    canvas,
+                    label,
+                    (int(at[0]) + 3, int(at[1]) - 3),
+                    cv2.FONT_HERSHEY_SIMPLEX,
+                    0.35,
+                    (255, 255, 255),
+                    1,
+                    cv2.LINE_AA,
+                )
+    if corners is not None:
+        for u, v in np.asarray(corners).reshape(-1, 2):
+            cv2.circle(
+                canvas,
+                (int(round(u * 16)), int(round(v * 16))),
+                3 * 16,
+                (0, 200, 255),
+                1,
+                cv2.LINE_AA,
+                shift=4,
+            )
+    axis = np.linspace(0.0, 100.0, 50)
+    zeros = np.zeros_like(axis)
+    polyline(np.column_stack([axis, zeros]), (0, 0, 255), 2)
+    polyline(np.column_stack([zeros, axis]), (0, 200, 0), 2)
+    for end, name, colour in (((100.0, 0.0), "x", (0, 0, 255)), ((0.0, 100.0), "y", (0, 200, 0))):
+        at = camera.counter_to_pixels([end])[0]
+        if np.all(np.isfinite(at)):
+            cv2.putText(
+                canvas,
+                name,
+                (int(at[0]) + 4, int(at[1]) + 4),
+                cv2.FONT_HERSHEY_SIMPLEX,
+                0.6,
+                colour,
+                2,
+                cv2.LINE_AA,
+            )
+    return np.asarray(canvas, np.uint8)

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import base64
 import json
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -191,10 +191,10 @@ def static_chain(stamp_ns: int) -> TfMsg:
 
 
 # ---------------------------------------------------------------- sessions
-def session_items(
-    frames_bgr: Sequence[np.ndarray],
-    depths_m: Sequence[np.ndarray] | None = None,
-    hands: Sequence[dict[str, Sequence[float]]] | None = None,
+def iter_session_items(
+    frames_bgr: Iterable[np.ndarray],
+    depths_m: Iterable[np.ndarray] | None = None,
+    hands: Iterable[dict[str, Sequence[float]]] | None = None,
     fps: float = 15.0,
     image: str = "jpeg",
     encoding: str = "bgr8",
@@ -205,8 +205,8 @@ def session_items(
     image_topic: str | None = None,
     depth_topic: str = DEPTH_TOPIC,
     tf_topic: str = "/tf",
-) -> list[Item]:
-    """The messages of a session, log-time ordered.
+) -> Iterator[Item]:
+    """The messages of a session, one frame at a time, log-time ordered.
 
     Args:
         frames_bgr: colour frames, BGR uint8 (h, w, 3).
@@ -216,32 +216,42 @@ def session_items(
         fps: frame rate of the stamps.
         image: ``jpeg``, ``png`` (compressed) or ``raw`` (``encoding``, ``pad``,
             ``bigendian``).
+        encoding, pad, bigendian: raw colour encoding, bytes of padding after each row,
+            byte order of 16-bit and float pixels (colour and depth).
+        depth_encoding: ``16UC1`` (mm) or ``32FC1`` (m).
+        image_topic, depth_topic, tf_topic: where the messages go.
     """
     if image_topic is None:
         image_topic = IMAGE_TOPIC_RAW if image == "raw" else IMAGE_TOPIC_COMPRESSED
-    items: list[Item] = []
     if hands is not None:
-        items.append(("/tf_static", START_NS, static_chain(START_NS)))
+        yield ("/tf_static", START_NS, static_chain(START_NS))
+    depth_iter = iter(depths_m) if depths_m is not None else None
+    hand_iter = iter(hands) if hands is not None else None
     for i, bgr in enumerate(frames_bgr):
         stamp = START_NS + round(i * 1e9 / fps)
         if image == "raw":
             msg = raw_image(stamp, bgr, encoding, pad, bigendian)
         else:
             msg = compressed_image(stamp, bgr, image)
-        items.append((image_topic, stamp + LOG_LAG_NS, msg))
-        if depths_m is not None:
+        items: list[Item] = [(image_topic, stamp + LOG_LAG_NS, msg)]
+        if depth_iter is not None:
             depth_stamp = stamp + depth_offset_ns
-            items.append(
-                (
-                    depth_topic,
-                    depth_stamp + LOG_LAG_NS,
-                    depth_image(depth_stamp, depths_m[i], depth_encoding, pad, bigendian),
-                )
-            )
-        if hands is not None and hands[i]:
-            items.append((tf_topic, stamp + 1_000_000, hand_transforms(stamp, hands[i])))
-    items.sort(key=lambda item: item[1])
-    return items
+            depth = depth_image(depth_stamp, next(depth_iter), depth_encoding, pad, bigendian)
+            items.append((depth_topic, depth_stamp + LOG_LAG_NS, depth))
+        if hand_iter is not None and (frame_hands := next(hand_iter)):
+            items.append((tf_topic, stamp + 1_000_000, hand_transforms(stamp, frame_hands)))
+        # every offset is below a frame period: sorting each frame sorts the session
+        yield from sorted(items, key=lambda item: item[1])
+
+
+def session_items(
+    frames_bgr: Sequence[np.ndarray],
+    depths_m: Sequence[np.ndarray] | None = None,
+    hands: Sequence[dict[str, Sequence[float]]] | None = None,
+    **options: Any,
+) -> list[Item]:
+    """:func:`iter_session_items` as a list (tests edit it before writing)."""
+    return list(iter_session_items(frames_bgr, depths_m, hands, **options))
 
 
 # ---------------------------------------------------------------- ROS 1 MCAP

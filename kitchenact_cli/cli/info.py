@@ -18,7 +18,10 @@ from kitchenact_cli.sources import SourceOptions, open_source
 def _table(info: SourceInfo) -> Table:
     table = Table(title=f"{info.path}  ({info.kind})", title_justify="left")
     for column in ("topic", "schema", "encoding", "messages", "size", "used as"):
-        table.add_column(column, justify="right" if column == "messages" else "left")
+        # long ROS names wrap instead of being cut: the name is what a user copies
+        table.add_column(
+            column, justify="right" if column == "messages" else "left", overflow="fold"
+        )
     for topic in info.topics:
         size = f"{topic.width}x{topic.height}" if topic.width else ""
         table.add_row(
@@ -50,6 +53,10 @@ def info(
     fps: Annotated[
         float | None, typer.Option(help="Frame rate of a folder of images.", min=0.001)
     ] = None,
+    start: Annotated[
+        float | None, typer.Option(help="Count frames from this second on.", min=0.0)
+    ] = None,
+    end: Annotated[float | None, typer.Option(help="Count frames up to this second.")] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON instead of tables.")] = False,
 ) -> None:
     """Show topics, schemas, message counts, image size, fps and duration of recordings.
@@ -60,7 +67,9 @@ def info(
 
         kitchenact info session.mp4 --json
     """
-    options = SourceOptions(topic=topic, depth_topic=depth_topic, fps=fps)
+    if start is not None and end is not None and end < start:
+        raise typer.BadParameter(f"--end {end} is before --start {start}")
+    options = SourceOptions(topic=topic, depth_topic=depth_topic, fps=fps, start=start, end=end)
     infos = [open_source(path, options).info() for path in sessions]
     if as_json:
         records = []

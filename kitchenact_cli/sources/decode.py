@@ -176,7 +176,8 @@ def raw_array(image: ImageFields, topic: str = "") -> npt.NDArray[Any]:
         buf, shape=(image.height, row_bytes), strides=(step, 1), writeable=False
     )
     pixels = np.ascontiguousarray(rows).view(dtype)
-    return pixels.reshape(image.height, image.width, channels).astype(dtype.newbyteorder("="))
+    native = dtype.newbyteorder("=")
+    return pixels.reshape(image.height, image.width, channels).astype(native, copy=False)
 
 
 def raw_to_bgr(image: ImageFields, topic: str = "") -> npt.NDArray[np.uint8]:

@@ -440,7 +440,8 @@ class RecordingSource:
             hi = self._t0_ns + round(self.options.end * 1e9) + self._log_offset + margin
         return lo, hi
 
-    def _read_topics(self) -> list[str]:
+    def used_topics(self) -> list[str]:
+        """The topics :meth:`frames` reads: colour, tf, static tf, depth."""
         selection = self.selection
         topics = [selection.image, *selection.tf, *selection.tf_static]
         if selection.depth:
@@ -455,7 +456,7 @@ class RecordingSource:
         """
         lo, hi = self._log_window()
         # static transforms are published once at the start: read them whatever the range
-        items: Iterable[RawMessage] = self._reader.messages(self._read_topics(), lo, hi)
+        items: Iterable[RawMessage] = self._reader.messages(self.used_topics(), lo, hi)
         if lo is not None and self.selection.tf_static:
             statics = list(self._reader.messages(list(self.selection.tf_static), None, lo))
             items = itertools.chain(statics, items)

@@ -49,9 +49,9 @@ def exposure_gains(
 ) -> npt.NDArray[np.float32]:
     """Per-channel gains (3,) that bring the reference to the snapshot's exposure and white
     balance: the median ratio over the frame (every ``stride``-th pixel is plenty)."""
-    snap = snapshot[::stride, ::stride].astype(np.float32)
-    ratio = (snap + 1.0) / (reference[::stride, ::stride] + 1.0)
-    return np.median(ratio.reshape(-1, 3), axis=0).astype(np.float32)
+    snap = snapshot[::stride, ::stride].reshape(-1, 3).astype(np.float32)
+    ratio = (snap + 1.0) / (reference[::stride, ::stride].reshape(-1, 3) + 1.0)
+    return np.median(ratio, axis=0).astype(np.float32)
 
 
 def match_exposure(
@@ -62,7 +62,7 @@ def match_exposure(
     """The reference rescaled per channel to the snapshot (gains from the whole frame)."""
     if gains is None:
         gains = exposure_gains(snapshot, reference)
-    return reference * gains
+    return cv2.multiply(reference, (float(gains[0]), float(gains[1]), float(gains[2]), 0.0))
 
 
 def _local_ncc(a: npt.NDArray[np.float32], b: npt.NDArray[np.float32], size: int):
@@ -70,18 +70,23 @@ def _local_ncc(a: npt.NDArray[np.float32], b: npt.NDArray[np.float32], size: int
     box = (size, size)
     mean_a = cv2.boxFilter(a, -1, box)
     mean_b = cv2.boxFilter(b, -1, box)
-    cov = cv2.boxFilter(a * b, -1, box) - mean_a * mean_b
-    var_a = cv2.boxFilter(a * a, -1, box) - mean_a * mean_a
-    var_b = cv2.boxFilter(b * b, -1, box) - mean_b * mean_b
-    return cov / np.sqrt(np.maximum(var_a * var_b, 1e-3))
+    cov = cv2.boxFilter(cv2.multiply(a, b), -1, box) - cv2.multiply(mean_a, mean_b)
+    var_a = cv2.boxFilter(cv2.multiply(a, a), -1, box) - cv2.multiply(mean_a, mean_a)
+    var_b = cv2.boxFilter(cv2.multiply(b, b), -1, box) - cv2.multiply(mean_b, mean_b)
+    return cv2.divide(cov, cv2.sqrt(cv2.max(cv2.multiply(var_a, var_b), 1e-3)))
 
 
-_DISC_7 = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (7, 7))
+_DISC_5 = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5))
 
 
 def _high_pass(image: npt.NDArray[np.float32]) -> npt.NDArray[np.float32]:
     """The image's fine texture: itself minus its blur (sigma 2 px)."""
-    return image - cv2.GaussianBlur(image, (0, 0), 2)
+    return cv2.subtract(image, cv2.GaussianBlur(image, (0, 0), 2))
+
+
+def _channel_sum(image: npt.NDArray[np.float32]) -> npt.NDArray[np.float32]:
+    # cv2.transform sums the channels in one pass; numpy's sum over the last axis is slow
+    return cv2.transform(image, np.ones((1, 3), np.float32))
 
 
 def foreground_mask(
@@ -102,35 +107,31 @@ def foreground_mask(
     Returns:
         ``bool`` (h, w), cleaned by a small opening and closing.
     """
-    ref = match_exposure(snapshot, reference, gains)
+    if gains is None:
+        gains = exposure_gains(snapshot, reference)
+    raw = snapshot.astype(np.float32)
+    ref = cv2.multiply(reference, (float(gains[0]), float(gains[1]), float(gains[2]), 0.0))
     # smoothing first: chromaticity of dark pixels is noisy
-    snap = cv2.GaussianBlur(snapshot.astype(np.float32), (5, 5), 0)
-    smooth_ref = cv2.GaussianBlur(ref, (5, 5), 0)
-    sum_snap = snap.sum(axis=2) + 1.0
-    sum_ref = smooth_ref.sum(axis=2) + 1.0
-    chroma = np.abs(snap[..., 2] / sum_snap - smooth_ref[..., 2] / sum_ref) + np.abs(
-        snap[..., 1] / sum_snap - smooth_ref[..., 1] / sum_ref
+    snap_b, snap_g, snap_r = cv2.split(cv2.GaussianBlur(raw, (5, 5), 0))
+    ref_b, ref_g, ref_r = cv2.split(cv2.GaussianBlur(ref, (5, 5), 0))
+    sum_snap = cv2.add(cv2.add(snap_b, snap_g), snap_r) + 1.0
+    sum_ref = cv2.add(cv2.add(ref_b, ref_g), ref_r) + 1.0
+    chroma = cv2.add(
+        cv2.absdiff(cv2.divide(snap_r, sum_snap), cv2.divide(ref_r, sum_ref)),
+        cv2.absdiff(cv2.divide(snap_g, sum_snap), cv2.divide(ref_g, sum_ref)),
     )
-    ratio = sum_snap / sum_ref
+    ratio = cv2.divide(sum_snap, sum_ref)
     colour_changed = chroma > config.chroma_threshold
-    too_dark = ratio < config.dark_ratio
-    too_bright = ratio > config.bright_ratio
     # Of the counter's colour and dimmer: deep enough it is cast shadow; only slightly dimmer
     # (penumbra, or the shaded side of a grey object) it is counter only where the counter's
     # fine texture is still there.
-    dim = (ratio >= config.shadow_ratio) & (ratio < 0.93)
-    texture = _local_ncc(_high_pass(snapshot.astype(np.float32).sum(axis=2)),
-                         _high_pass(ref.sum(axis=2)), 15)
+    dim = cv2.inRange(ratio, config.shadow_ratio, 0.93) > 0
+    texture = _local_ncc(_high_pass(_channel_sum(raw)), _high_pass(_channel_sum(ref)), 15)
     dim_object = dim & (texture < config.texture_ncc)
-    # Shadows are broad; a thin dark structure of the counter's colour (a spoon's handle)
-    # is an object.
-    shadow = ((ratio >= config.dark_ratio) & (ratio < config.shadow_ratio)).astype(np.uint8)
-    broad = cv2.morphologyEx(shadow, cv2.MORPH_OPEN, _DISC_7) > 0
-    thin_dark = (shadow > 0) & ~broad
-    mask = (colour_changed | too_dark | too_bright | dim_object | thin_dark).astype(np.uint8)
-    kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5))
-    mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, kernel)
-    mask = cv2.morphologyEx(mask, cv2.MORPH_CLOSE, kernel, iterations=2)
+    outside = ~(cv2.inRange(ratio, config.dark_ratio, config.bright_ratio) > 0)
+    mask = (colour_changed | outside | dim_object).astype(np.uint8)
+    mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, _DISC_5)
+    mask = cv2.morphologyEx(mask, cv2.MORPH_CLOSE, _DISC_5, iterations=2)
     return fill_holes(mask > 0)
 
 

@@ -131,7 +131,7 @@ class RecognitionConfig:
         "own spread", 0.0,
     )
     min_view_area_px: int = setting(
-        200, "enroll: smallest object mask (px) accepted in a view", 1
+        60, "enroll: smallest object mask (px) accepted in a view", 1
     )
 
 

@@ -50,7 +50,6 @@ from kitchenact_cli.segment import (
     _area_mm2,
     fill_holes,
     foreground_mask,
-    match_exposure,
 )
 
 log = logging.getLogger("kitchenact")
@@ -263,40 +262,11 @@ def object_mask(
     """
     reference = background.astype(np.float32)
     changed = foreground_mask(view, reference, config.segment)
-    changed &= ~_untextured_shadow(view, reference, config)
     count, labels, stats, _ = cv2.connectedComponentsWithStats(changed.astype(np.uint8), 8)
     if count <= 1:
         return np.zeros(view.shape[:2], bool)
     largest = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
     return fill_holes(labels == largest)
-
-
-def _untextured_shadow(
-    view: npt.NDArray[np.uint8], reference: npt.NDArray[np.float32], config: AnalysisConfig
-) -> npt.NDArray[np.bool_]:
-    """Shadow-like pixels (darker, same chromaticity) where the counter has no texture.
-
-    ``foreground_mask`` keeps a darker pixel whose local texture no longer correlates with
-    the counter's; where the counter is smooth compared with the sensor noise that
-    correlation is noise too, and a cast shadow would join the object. A view holds one
-    object on an empty counter, so such pixels are taken as shadow.
-    """
-    seg = config.segment
-    ref = match_exposure(view, reference)
-    snap = cv2.GaussianBlur(view, (3, 3), 0).astype(np.float32)
-    ref = cv2.GaussianBlur(ref, (3, 3), 0)
-    sum_snap = snap.sum(axis=2) + 1.0
-    sum_ref = ref.sum(axis=2) + 1.0
-    chroma = np.abs(snap[..., 2] / sum_snap - ref[..., 2] / sum_ref) + np.abs(
-        snap[..., 1] / sum_snap - ref[..., 1] / sum_ref
-    )
-    ratio = sum_snap / sum_ref
-    shadow_like = (chroma <= seg.chroma_threshold) & (ratio >= seg.dark_ratio) & (ratio < 1.0)
-    # texture of the counter vs noise of the view (robust: median absolute difference)
-    mean = cv2.blur(sum_ref, (7, 7))
-    texture = np.sqrt(np.maximum(cv2.blur(sum_ref * sum_ref, (7, 7)) - mean * mean, 0.0))
-    noise = 1.4826 * float(np.median(np.abs(view.astype(np.float32).sum(axis=2) + 1.0 - sum_ref)))
-    return shadow_like & (texture < 3.0 * max(noise, 1.0))  # type: ignore[no-any-return]
 
 
 def enroll_view(
@@ -464,37 +434,46 @@ def enroll(
 # --------------------------------------------------------------------------- preview
 
 
-def preview_image(views: Iterable[EnrolledView], tile_width: int = 220) -> npt.NDArray[np.uint8]:
+def _square_around(mask: npt.NDArray[np.bool_], scale: float = 1.6, least: int = 48):
+    """A square ``(x0, y0, x1, y1)`` around the mask, ``scale`` x its larger side."""
+    height, width = mask.shape
+    x, y, w, h = cv2.boundingRect(mask.astype(np.uint8))
+    side = min(max(round(scale * max(w, h)), least), height, width)
+    x0 = int(np.clip(x + w // 2 - side // 2, 0, width - side))
+    y0 = int(np.clip(y + h // 2 - side // 2, 0, height - side))
+    return x0, y0, x0 + side, y0 + side
+
+
+def preview_image(views: Iterable[EnrolledView], tile: int = 160) -> npt.NDArray[np.uint8]:
     """A grid of every view with its mask: one row per object, one column per view.
 
-    The mask's outside is darkened and its outline drawn in green, the object and file
-    name written on each tile. Returns BGR ``uint8``.
+    Each tile is a square crop around the object, enlarged to ``tile`` px, the outside of
+    the mask darkened and its outline drawn in green, with the object, file and mask area
+    written on it. Returns BGR ``uint8`` ``(rows * tile, columns * tile, 3)``.
     """
     rows: dict[str, list[EnrolledView]] = {}
     for view in views:
         rows.setdefault(view.label, []).append(view)
     if not rows:
         raise ValueError("no views to preview")
-    first = next(iter(rows.values()))[0]
-    height, width = first.mask.shape
-    tile_height = max(1, round(tile_width * height / width))
     columns = max(len(r) for r in rows.values())
-    canvas = np.full((tile_height * len(rows), tile_width * columns, 3), 32, np.uint8)
+    canvas = np.full((tile * len(rows), tile * columns, 3), 32, np.uint8)
     for r, row in enumerate(rows.values()):
         for c, view in enumerate(row):
-            shown = view.bgr.copy()
-            shown[~view.mask] = (shown[~view.mask] * 0.35).astype(np.uint8)
-            contours, _ = cv2.findContours(
-                view.mask.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE
+            x0, y0, x1, y1 = _square_around(view.mask)
+            crop = cv2.resize(view.bgr[y0:y1, x0:x1], (tile, tile), interpolation=cv2.INTER_LINEAR)
+            inside = cv2.resize(
+                view.mask[y0:y1, x0:x1].astype(np.uint8),
+                (tile, tile),
+                interpolation=cv2.INTER_NEAREST,
             )
-            thickness = max(1, round(2 * width / tile_width))
-            cv2.drawContours(shown, contours, -1, (0, 255, 0), thickness)
-            tile = cv2.resize(shown, (tile_width, tile_height), interpolation=cv2.INTER_AREA)
-            text = f"{view.label} {view.path.stem} {int(view.mask.sum())} px"
-            cv2.putText(tile, text, (4, 14), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (0, 0, 0), 3)
-            cv2.putText(tile, text, (4, 14), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (255, 255, 255), 1)
-            y, x = r * tile_height, c * tile_width
-            canvas[y : y + tile_height, x : x + tile_width] = tile
+            crop[inside == 0] = (crop[inside == 0] * 0.45).astype(np.uint8)
+            contours, _ = cv2.findContours(inside, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+            cv2.drawContours(crop, contours, -1, (0, 255, 0), 1)
+            text = f"{view.label} {view.path.stem} {int(view.mask.sum())}px"
+            for colour, weight in (((0, 0, 0), 3), ((255, 255, 255), 1)):
+                cv2.putText(crop, text, (3, 12), cv2.FONT_HERSHEY_SIMPLEX, 0.35, colour, weight)
+            canvas[r * tile : (r + 1) * tile, c * tile : (c + 1) * tile] = crop
     return canvas
 
 

@@ -30,11 +30,11 @@ OBJECTS = {
 
 
 def counter(rng: np.random.Generator, size: tuple[int, int] = SIZE) -> np.ndarray:
-    """A textured wooden-ish counter, BGR uint8."""
+    """A speckled stone-like counter, BGR uint8 (texture a cast shadow keeps)."""
     width, height = size
     coarse = cv2.resize(rng.normal(0, 1, (height // 12, width // 12)), (width, height))
-    stripes = np.sin(np.linspace(0, 40, width))[None, :] * 0.5
-    light = 1 + 0.06 * coarse + 0.03 * stripes + rng.normal(0, 0.02, (height, width))
+    speckles = rng.normal(0, 1, (height, width)) * (rng.random((height, width)) < 0.25)
+    light = 1 + 0.05 * coarse + 0.12 * speckles + rng.normal(0, 0.02, (height, width))
     base = np.array([110, 145, 175], np.float64)
     return np.clip(base[None, None, :] * light[..., None], 0, 255).astype(np.uint8)
 
@@ -106,15 +106,19 @@ def enrollment(tmp_path_factory) -> tuple[Path, dict[str, list[np.ndarray]]]:
     return root, write_enrollment(root)
 
 
-def test_masks_match_truth_despite_shadow_and_texture(enrollment) -> None:
+def test_masks_cover_the_object_despite_shadow_noise_and_texture(enrollment) -> None:
     root, truth = enrollment
     background = cv2.imread(str(root / "background.png"))
-    for label in ("milk", "coffee", "plate"):
+    for label in ("milk", "coffee", "plate", "cup"):
         view = cv2.imread(str(root / label / "view_1.png"))
         mask = object_mask(view, background, AnalysisConfig())
         expected = truth[label][0]
+        covered = (mask & expected).sum() / expected.sum()
         iou = (mask & expected).sum() / (mask | expected).sum()
-        assert iou > 0.85, (label, iou)
+        # the whole object, one region; part of its cast shadow may join it
+        assert covered > 0.97, (label, covered)
+        assert iou > 0.7, (label, iou)
+        assert cv2.connectedComponents(mask.astype(np.uint8))[0] == 2
 
 
 def test_enroll_leave_one_out_and_recogniser(enrollment, tmp_path: Path) -> None:
@@ -245,7 +249,10 @@ def test_view_of_other_size_is_refused(tmp_path: Path) -> None:
 def test_preview_grid_shape(enrollment) -> None:
     root, _ = enrollment
     result = enroll(root)
-    grid = preview_image(result.views, tile_width=100)
-    rows, columns = len(OBJECTS), 5
-    assert grid.shape[1] == 100 * columns
-    assert grid.shape[0] == rows * round(100 * SIZE[1] / SIZE[0])
+    grid = preview_image(result.views, tile=100)
+    assert grid.shape == (100 * len(OBJECTS), 100 * 5, 3)
+    # the outline is drawn in pure green on every tile
+    green = (grid[..., 1] == 255) & (grid[..., 0] == 0) & (grid[..., 2] == 0)
+    for r in range(len(OBJECTS)):
+        for c in range(5):
+            assert green[100 * r : 100 * (r + 1), 100 * c : 100 * (c + 1)].sum() > 50

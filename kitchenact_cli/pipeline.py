@@ -31,6 +31,7 @@ from kitchenact_cli.recipes import Recipe
 from kitchenact_cli.recognise import HistogramRecogniser
 from kitchenact_cli.records import Frame
 from kitchenact_cli.results import JsonlWriter, write_json_atomic
+from kitchenact_cli.results_mcap import ResultsMcap
 from kitchenact_cli.segment import Region, Segmenter, exposure_gains, foreground_mask
 from kitchenact_cli.sources.base import FrameSource
 
@@ -226,6 +227,7 @@ def analyse(
     out_dir: Path,
     progress: Callable[[int], None] | None = None,
     video: bool = False,
+    mcap: bool = False,
 ) -> SessionReport:
     """Run one session through the pipeline and write its results into ``out_dir``.
 
@@ -235,6 +237,7 @@ def analyse(
         out_dir: the session's result folder (created).
         progress: called with the number of frames done, now and then.
         video: also write ``annotated.mp4`` (objects and scores drawn on every frame).
+        mcap: also write ``results.mcap`` (images, annotations, scores for Foxglove).
 
     Raises:
         SourceError: the recording holds no frame at all.
@@ -246,6 +249,11 @@ def analyse(
         Annotator(out_dir / "annotated.mp4", info.fps, (info.width, info.height),
                   [r.name for r in resources.recipes])
         if video else None
+    )
+    results_mcap = (
+        ResultsMcap(out_dir / "results.mcap", (info.width, info.height), resources.calibration,
+                    [r.name for r in resources.recipes])
+        if mcap else None
     )
     frames = 0
     read_clock = time.perf_counter()
@@ -262,12 +270,17 @@ def analyse(
                 if event is not None:
                     annotator.state(event, analyser.last_masks())
                 annotator.frame(frame.bgr, record)
+            if results_mcap is not None:
+                results_mcap.frame(frame, record, event,
+                                   analyser.last_masks() if event is not None else None)
             frames += 1
             if progress is not None and frames % 10 == 0:
                 progress(frames)
             read_clock = time.perf_counter()
     if annotator is not None:
         annotator.close()
+    if results_mcap is not None:
+        results_mcap.close()
     if frames == 0:
         raise SourceError(f"{source.path}: the recording holds no colour frame")
     episodes = analyser.finish()

@@ -42,6 +42,7 @@ class RunOptions:
     method: str | None = None
     truth: Path | None = None
     video: bool = False
+    mcap: bool = False
 
     def source_options(self) -> SourceOptions:
         """The reading options of each session."""
@@ -138,6 +139,7 @@ def run_session(
         source, resources, out_dir,
         progress=None if progress is None else (lambda done: progress(done, info.frames)),
         video=options.video,
+        mcap=options.mcap,
     )
     truth_segments = _truth_segments(options.truth, path)
     plot_activity(

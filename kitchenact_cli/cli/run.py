@@ -86,6 +86,14 @@ def run(
     video: Annotated[
         bool, typer.Option("--video", help="Also write annotated.mp4 (objects and scores drawn).")
     ] = False,
+    mcap: Annotated[
+        bool, typer.Option("--mcap", help="Also write results.mcap for Foxglove (images, "
+                           "object annotations, scores, counter scene, calibration).")
+    ] = False,
+    scheduler: Annotated[
+        str | None, typer.Option(help="Dask scheduler address (tcp://host:8786): analyse the "
+                                 "sessions on that cluster (pip install 'kitchenact[cluster]').")
+    ] = None,
 ) -> None:
     """Analyse sessions: per-frame and per-episode activity, object events, a plot.
 
@@ -98,12 +106,14 @@ def run(
 
         kitchenact run a.mcap b.mp4 --out results --jobs 2
 
+        kitchenact run sessions/*.mcap --mcap --scheduler tcp://10.0.0.5:8786
+
         kitchenact run session.mcap --calib calib/camera.yaml --models models/objects.yaml
     """
     options = RunOptions(
         calib=calib, models=models, recipes=recipes, config=config, topic=topic,
         depth_topic=depth_topic, fps=fps, start=start, end=end, background=background,
-        method=method, truth=truth, video=video,
+        method=method, truth=truth, video=video, mcap=mcap,
     )
     load_resources(options)  # bad models, calibration or recipes: fail before any session
     targets = session_dirs(sessions, out_dir)
@@ -112,7 +122,14 @@ def run(
         TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
         TimeElapsedColumn(), console=err, transient=False,
     ) as progress:
-        if jobs == 1 or len(targets) == 1:
+        if scheduler is not None:
+            from kitchenact_cli.cluster import run_on_cluster
+
+            task = progress.add_task("sessions", total=len(targets))
+            for path, summary, error in run_on_cluster(scheduler, targets, options):
+                outcomes.append(_Outcome(path, summary, error))
+                progress.advance(task)
+        elif jobs == 1 or len(targets) == 1:
             resources = load_resources(options)
             for path, target in targets:
                 task = progress.add_task(path.name, total=None)

@@ -228,8 +228,24 @@ def _resolve(entries: Sequence[str], last_container: str | None) -> list[str]:
     return objects
 
 
-def session_events(session: BreakfastSession, mapping: ObjectMapping) -> list[dict[str, Any]]:
-    """The events.jsonl records of a session: one after each action.
+EVENT_AT = ("start", "end")
+"""When an action's event is placed: at its first frame, or at the first frame after it."""
+
+
+def session_events(
+    session: BreakfastSession, mapping: ObjectMapping, event_at: str = "start"
+) -> list[dict[str, Any]]:
+    """The events.jsonl records of a session: one per action.
+
+    Each lists the objects on the counter once the action has touched its objects.
+
+    Args:
+        session: the labels.
+        mapping: the verb/object table.
+        event_at: ``start``: the event is at the action's first frame (what a hand tracker
+            or the labels know: the objects are being handled); ``end``: at the first frame
+            after it (when the seed's camera sees the static scene again, which delays
+            everything by one action).
 
     Raises:
         ConfigError: a label the mapping does not list (name the label and the table).
@@ -272,7 +288,7 @@ def session_events(session: BreakfastSession, mapping: ObjectMapping) -> list[di
                     "action": action,
                 }
             )
-        frame = min(segment.end + 1, session.frames - 1)
+        frame = segment.start if event_at == "start" else min(segment.end + 1, session.frames - 1)
         events.append({"frame": frame, "t": frame / session.fps, "objects": objects})
     return events
 
@@ -286,13 +302,20 @@ def session_motion(session: BreakfastSession) -> npt.NDArray[np.bool_]:
     return moving
 
 
-def to_recorded(session: BreakfastSession, mapping: ObjectMapping) -> RecordedSession:
-    """The session as ``rescore`` sees a recorded one (motion per frame and events)."""
+def to_recorded(
+    session: BreakfastSession, mapping: ObjectMapping, event_at: str = "start"
+) -> RecordedSession:
+    """The session as ``rescore`` sees a recorded one (motion per frame and events).
+
+    ``event_at`` as in :func:`session_events`.
+    """
+    if event_at not in EVENT_AT:
+        raise ConfigError(f"event_at must be one of {', '.join(EVENT_AT)}, got {event_at!r}")
     return RecordedSession.from_records(
         name=session.name,
         fps=session.fps,
         moving=session_motion(session),
-        events=session_events(session, mapping),
+        events=session_events(session, mapping, event_at),
         group=session.person,
         truth=session.dish,
     )

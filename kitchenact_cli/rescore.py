@@ -276,3 +276,31 @@ def accuracy(results: Iterable[tuple[str | None, str | None]]) -> float:
     """Share of (truth, predicted) pairs that agree, over those with a truth."""
     pairs = [(t, p) for t, p in results if t is not None]
     return sum(t == p for t, p in pairs) / len(pairs) if pairs else float("nan")
+
+
+def find_event_files(inputs: Sequence[Path]) -> list[Path]:
+    """Every events.jsonl named by the inputs.
+
+    Each input is an events file, a session's results folder (holding events.jsonl), or a
+    results folder of ``kitchenact run`` (sessions in its sub-folders).
+
+    Raises:
+        SourceError: an input that does not exist or holds no events.jsonl.
+    """
+    found: list[Path] = []
+    for item in inputs:
+        path = Path(item)
+        if path.is_file():
+            found.append(path)
+        elif (path / "events.jsonl").is_file():
+            found.append(path / "events.jsonl")
+        elif path.is_dir():
+            inner = sorted(path.glob("*/events.jsonl"))
+            if not inner:
+                raise SourceError(
+                    f"{path}: no events.jsonl in it or its sub-folders (results of kitchenact run)"
+                )
+            found.extend(inner)
+        else:
+            raise SourceError(f"{path}: not found; pass events.jsonl files or results folders")
+    return found

@@ -7,7 +7,8 @@ from typing import Annotated
 import typer
 
 from kitchenact_cli import __version__
-from kitchenact_cli.cli import calibrate, enroll, info, run
+from kitchenact_cli.cli import breakfast as import_cli
+from kitchenact_cli.cli import calibrate, config_cmd, enroll, info, rescore, run, tune
 from kitchenact_cli.cli import functional as functional_cli
 from kitchenact_cli.cli import synth as synth_cli
 from kitchenact_cli.cli.common import out, set_debug, setup_logging
@@ -49,6 +50,10 @@ app.command(name="enroll")(enroll.enroll)
 app.command(name="calibrate")(calibrate.calibrate)
 app.add_typer(synth_cli.app, name="synth")
 app.add_typer(functional_cli.app, name="functional")
+app.command(name="rescore")(rescore.rescore)
+app.command(name="tune")(tune.tune)
+app.add_typer(config_cmd.app, name="config")
+app.add_typer(import_cli.app, name="import")
 
 
 def main() -> None:

@@ -471,6 +471,7 @@ def write_foxglove_json_mcap(
     path: Path,
     items: Iterable[Item],
     extra_channels: Sequence[tuple[str, str, str, str, bytes]] = (),
+    chunked: bool = True,
 ) -> Path:
     """Foxglove JSON MCAP through ``mcap.writer.Writer`` (``jsonschema`` schemas).
 
@@ -479,12 +480,13 @@ def write_foxglove_json_mcap(
         items: the session's messages.
         extra_channels: further channels, one message each at the start:
             (topic, schema name, schema encoding, message encoding, message bytes).
+        chunked: ``False`` writes messages outside chunks (no chunk index to seek by).
     """
     from mcap.writer import Writer
 
     ids: dict[str, int] = {}
     with path.open("wb") as stream:
-        writer = Writer(stream)
+        writer = Writer(stream, use_chunking=chunked)
         writer.start(profile="", library="kitchenact tests")
         schemas: dict[str, int] = {}
         for topic, name, schema_encoding, message_encoding, payload in extra_channels:

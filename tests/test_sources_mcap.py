@@ -342,3 +342,47 @@ def test_cli_not_an_mcap_is_one_line_exit_2(runner, tmp_path: Path) -> None:
     assert "not an MCAP file" in result.output
     assert "Traceback" not in result.output
     assert len(result.output.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize("fmt", ["ros1", "ros2", "foxglove"])
+def test_sessions_of_the_synth_writer_read_back(tmp_path: Path, fmt: str) -> None:
+    writers = pytest.importorskip("kitchenact_cli.synth.writers")
+    rng = np.random.default_rng(5)
+    path = tmp_path / f"synth_{fmt}.mcap"
+    writer = writers.McapSessionWriter(path, fmt)
+    depth_mm = [rng.integers(0, 3000, size=(48, 64)).astype(np.uint16) for _ in range(5)]
+    for i in range(5):
+        stamp = mf.START_NS + i * 66_666_667
+        writer.write_image(stamp, FRAMES[i])
+        writer.write_depth(stamp, depth_mm[i])
+        writer.write_hands(stamp, {"left_hand_1": (0.1 * i, 0.2, 1.0)})
+    writer.close()
+    frames = list(open_source(path).frames())
+    assert len(frames) == 5
+    for frame in frames:
+        original = FRAMES[frame.index]
+        if fmt == "ros2":  # raw rgb8
+            np.testing.assert_array_equal(frame.bgr, original)
+        else:  # JPEG
+            assert np.abs(frame.bgr.astype(int) - original.astype(int)).mean() < 8
+        mm = depth_mm[frame.index]
+        np.testing.assert_array_equal(np.isnan(frame.depth), mm == 0)
+        np.testing.assert_allclose(frame.depth[mm > 0], mm[mm > 0] / 1000.0, rtol=1e-6)
+        (hand,) = frame.hands
+        assert hand.name == "left_hand_1"
+        assert hand.xyz == pytest.approx((0.1 * frame.index, 0.2, 1.0))
+
+
+def test_unchunked_file_is_read_by_a_scan(tmp_path: Path) -> None:
+    items = mf.session_items(FRAMES[:5], DEPTHS[:5], HANDS[:5], image="png")
+    path = mf.write_foxglove_json_mcap(tmp_path / "flat.mcap", items, chunked=False)
+    with path.open("rb") as stream:
+        assert not make_reader(stream).get_summary().chunk_indexes
+    source = open_source(path)
+    info = source.info()
+    assert (info.frames, info.depth_topic) == (5, mf.DEPTH_TOPIC)
+    frames = list(source.frames())
+    assert [f.index for f in frames] == list(range(5))
+    for frame in frames:
+        np.testing.assert_array_equal(frame.bgr, FRAMES[frame.index])
+        assert len(frame.hands) == 2

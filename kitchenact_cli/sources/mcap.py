@@ -117,10 +117,12 @@ class McapMessages:
                 # a recording cut short has no footer: read it front to back instead
                 log.debug("%s: no readable summary (%s)", self.path, _describe(exc))
                 summary = None
-        if summary is not None:
+        # the seeking reader needs chunk indexes; without them (no summary, or an
+        # unchunked file) one scan gives counts and each topic's first and last message
+        if summary is not None and summary.chunk_indexes:
             self._channels: dict[int, Channel] = dict(summary.channels)
             self._schemas: dict[int, Schema] = dict(summary.schemas)
-            self._seekable = bool(summary.chunk_indexes)
+            self._seekable = True
             if summary.statistics is not None:
                 self._counts = dict(summary.statistics.channel_message_counts)
                 return
@@ -128,7 +130,7 @@ class McapMessages:
 
     def _scan(self) -> None:
         """One pass through the file in file order: counts, first and last messages."""
-        self._channels, self._schemas = {}, {}
+        self._channels, self._schemas, self._counts = {}, {}, {}
         with self._file() as stream:
             try:
                 for record in StreamReader(stream, record_size_limit=RECORD_SIZE_LIMIT).records:

@@ -150,3 +150,19 @@ def test_stamps_of_every_flavour() -> None:
         assert decode.stamp_ns(message) == ns
         assert decode.frame_id(message) == "cam"
     assert decode.stamp_ns({"data": ""}) == 0
+
+
+@pytest.mark.parametrize("encoding", ["yuyv", "uyvy"])
+def test_packed_yuv_422(encoding: str) -> None:
+    bgr = np.empty((4, 6, 3), np.uint8)
+    bgr[:] = (40, 160, 200)
+    yuv = cv2.cvtColor(bgr, cv2.COLOR_BGR2YUV)[0, 0].astype(int)  # full-range Y, U, V
+    y, u, v = yuv
+    quad = [y, u, y, v] if encoding == "yuyv" else [u, y, v, y]
+    data = bytes(quad * (4 * 6 // 2))
+    out = decode.raw_to_bgr(fields(encoding, 6, 4, 12, data), "/cam")
+    # OpenCV's 4:2:2 conversions use video-range coefficients: close, not exact (the
+    # other byte order gives about (123, 27, 111))
+    assert out.shape == (4, 6, 3)
+    assert np.abs(out.astype(int) - bgr.astype(int)).max() < 30
+    assert np.ptp(out.reshape(-1, 3), axis=0).max() == 0  # a flat image stays flat

@@ -16,13 +16,15 @@ from __future__ import annotations
 
 import base64
 import struct
-from typing import Any, NamedTuple
+from typing import Any, NamedTuple, cast
 
 import cv2
 import numpy as np
 import numpy.typing as npt
 
 from kitchenact_cli.errors import SourceError
+
+_U8 = npt.NDArray[np.uint8]
 
 # ROS pattern (first two pixels of the first two rows) -> OpenCV's conversion code.
 BAYER_TO_OPENCV: dict[str, int] = {
@@ -198,7 +200,7 @@ def raw_to_bgr(image: ImageFields, topic: str = "") -> npt.NDArray[np.uint8]:
         pixels = (pixels >> 8).astype(np.uint8)  # 16-bit mono/Bayer: keep the high byte
     if encoding.startswith("bayer_"):
         pattern = encoding[len("bayer_") : len("bayer_") + 4]
-        return cv2.cvtColor(pixels[:, :, 0], BAYER_TO_OPENCV[pattern])
+        return cast(_U8, cv2.cvtColor(pixels[:, :, 0], BAYER_TO_OPENCV[pattern]))
     conversion = {
         "rgb8": cv2.COLOR_RGB2BGR,
         "rgba8": cv2.COLOR_RGBA2BGR,
@@ -214,7 +216,7 @@ def raw_to_bgr(image: ImageFields, topic: str = "") -> npt.NDArray[np.uint8]:
     }.get(encoding)
     if conversion is None:  # bgr8, 8UC3
         return np.ascontiguousarray(pixels)
-    return cv2.cvtColor(np.ascontiguousarray(pixels), conversion)
+    return cast(_U8, cv2.cvtColor(np.ascontiguousarray(pixels), conversion))
 
 
 def raw_to_depth(image: ImageFields, topic: str = "") -> npt.NDArray[np.float32]:

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import json
 import struct
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Generator, Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
 from typing import IO, Any
@@ -265,7 +265,7 @@ class McapMessages:
         start_ns: int | None,
         end_ns: int | None,
         reverse: bool,
-    ) -> Iterator[RawMessage]:
+    ) -> Generator[RawMessage, None, None]:
         wanted = [t for t in topics if t]
         self.damage = ""
         with self._file() as stream:

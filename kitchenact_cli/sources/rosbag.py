@@ -11,7 +11,7 @@ from __future__ import annotations
 import functools
 import sqlite3
 import struct
-from collections.abc import Iterator, Sequence
+from collections.abc import Generator, Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
@@ -40,6 +40,9 @@ DAMAGE_ERRORS: tuple[type[BaseException], ...] = (
     ValueError,
     RuntimeError,  # lz4 on a damaged chunk
 )
+
+# rosbags raises KeyError too when a bag names a storage plugin it does not know
+OPEN_ERRORS: tuple[type[BaseException], ...] = (*DAMAGE_ERRORS, KeyError)
 
 
 @functools.cache
@@ -91,7 +94,7 @@ class RosbagMessages:
         try:
             reader = AnyReader([self.path], default_typestore=_default_typestore())
             reader.open()
-        except (*DAMAGE_ERRORS, KeyError) as exc:
+        except OPEN_ERRORS as exc:
             hint = (
                 "a .bag cut short loses its index: run `rosbag reindex` on it"
                 if self.path.suffix == ".bag"
@@ -124,7 +127,7 @@ class RosbagMessages:
 
     def _iterate(
         self, topics: Sequence[str], start_ns: int | None, end_ns: int | None
-    ) -> Iterator[RawMessage]:
+    ) -> Generator[RawMessage, None, None]:
         self.damage = ""
         with self._open() as reader:
             wanted = [c for c in reader.connections if c.topic in set(topics)]

@@ -130,3 +130,39 @@ def test_cli_info_json_on_a_ros2_folder(runner, tmp_path: Path) -> None:
     topics = {t["name"]: t for t in record["topics"]}
     assert topics[mf.DEPTH_TOPIC]["role"] == "depth"
     assert topics[mf.IMAGE_TOPIC_COMPRESSED]["schema"] == "sensor_msgs/msg/CompressedImage"
+
+
+def test_bag_converted_by_rosbags_convert(tmp_path: Path) -> None:
+    """A .bag turned into a ROS 2 bag (mcap storage) the way users do it: rosbags-convert."""
+    from rosbags.convert import convert
+
+    bag = write(tmp_path, "bag", frames_bgr=FRAMES, depths_m=DEPTHS, hands=HANDS, image="jpeg")
+    out = tmp_path / "converted"
+    convert(
+        srcs=[bag],
+        dst=out,
+        dst_storage="mcap",
+        dst_version=9,
+        compress=None,
+        compress_mode="file",
+        default_typestore=None,
+        typestore=None,
+        exclude_topics=[],
+        include_topics=[],
+        exclude_msgtypes=[],
+        include_msgtypes=[],
+    )
+    original = list(open_source(bag).frames())
+    for converted in (
+        list(open_source(out).frames()),
+        list(McapSource(next(out.glob("*.mcap"))).frames()),
+    ):
+        assert len(converted) == len(original) == N
+        for a, b in zip(original, converted, strict=True):
+            np.testing.assert_array_equal(a.bgr, b.bgr)
+            np.testing.assert_array_equal(a.depth, b.depth)
+            assert a.stamp_ns == b.stamp_ns
+            assert [(h.name, h.frame_id) for h in a.hands] == [
+                (h.name, h.frame_id) for h in b.hands
+            ]
+            np.testing.assert_allclose([h.xyz for h in a.hands], [h.xyz for h in b.hands])

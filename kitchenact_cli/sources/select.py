@@ -321,7 +321,7 @@ def assemble(
     depth_stamps: list[int] = []
     depth_messages: list[Any] = []
     buffer = TransformBuffer()
-    depth_latest = tf_latest = -(2**63)
+    colour_latest = depth_latest = tf_latest = -(2**63)
     order = itertools.count()
     decoded_depth: tuple[int, Any] | None = None  # (id of message, metres) of the last one
 
@@ -330,7 +330,10 @@ def assemble(
             return True
         depth_done = not selection.depth or depth_latest > frame.stamp + tolerance
         tf_done = not selection.tf or tf_latest > frame.stamp + tolerance
-        return depth_done and tf_done
+        # a colour frame stamped earlier may still arrive (stamps need not follow log
+        # time): wait until the colour stream itself has moved a tolerance past
+        colour_done = colour_latest > frame.stamp + tolerance
+        return colour_done and depth_done and tf_done
 
     def emit(frame: _Pending, number: int) -> Frame | None:
         nonlocal decoded_depth
@@ -373,6 +376,7 @@ def assemble(
     for item in items:
         stamp = message_stamp(item)
         if item.topic == selection.image:
+            colour_latest = max(colour_latest, stamp)
             if options.in_range((stamp - t0_ns) / 1e9):
                 bisect.insort(pending, _Pending(stamp, next(order), item.log_ns, item.message))
         elif item.topic == selection.depth:

@@ -108,7 +108,7 @@ def test_unknown_topic_and_not_a_bag(tmp_path: Path) -> None:
         open_source(path, SourceOptions(topic="/x"))
     fake = tmp_path / "fake.bag"
     fake.write_text("not a bag at all")
-    with pytest.raises(SourceError, match="cannot read this bag"):
+    with pytest.raises(SourceError, match="cannot read this bag.*not a ROS 1 bag"):
         open_source(fake)
 
 

@@ -95,11 +95,12 @@ class RosbagMessages:
             reader = AnyReader([self.path], default_typestore=_default_typestore())
             reader.open()
         except OPEN_ERRORS as exc:
-            hint = (
-                "a .bag cut short loses its index: run `rosbag reindex` on it"
-                if self.path.suffix == ".bag"
-                else "check it is a complete ROS 2 bag folder (metadata.yaml and storage)"
-            )
+            if self.path.suffix != ".bag":
+                hint = "check it is a complete ROS 2 bag folder (metadata.yaml and storage)"
+            elif "magic" in str(exc).lower():
+                hint = "this is not a ROS 1 bag file"
+            else:
+                hint = "a .bag cut short loses its index: run `rosbag reindex` on it"
             raise SourceError(f"{self.path}: cannot read this bag ({exc}); {hint}") from exc
         try:
             yield reader

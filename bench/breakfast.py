@@ -111,12 +111,16 @@ def main() -> int:
         k: dict(zip(map(str, FRACTIONS), v, strict=True)) for k, v in corrupted_rows.items()
     }
 
-    for title, predicted in (("default", default_pred[1.0]), ("tuned (CV)", tuned_pred[1.0])):
+    for title, predicted in (
+        ("default, 100% seen", default_pred[1.0]),
+        ("tuned (CV), 100% seen", tuned_pred[1.0]),
+        ("tuned (CV), 25% seen", tuned_pred[0.25]),
+    ):
         matrix = np.zeros((len(names), len(names) + 1), dtype=int)
         for true, pred in zip(data.truth, predicted, strict=True):
             matrix[true, pred if pred >= 0 else len(names)] += 1
         confusion = Table(
-            title=f"confusion at 100% seen, {title} (rows: truth)", title_justify="left"
+            title=f"confusion, {title} (rows: truth)", title_justify="left"
         )
         confusion.add_column("truth")
         for name in (*names, "none"):

@@ -24,10 +24,10 @@ from typing import Any
 
 import numpy as np
 import numpy.typing as npt
-import yaml
 
 from kitchenact_cli.errors import ConfigError, SourceError
 from kitchenact_cli.rescore import RecordedSession
+from kitchenact_cli.results import read_yaml
 
 MAPPING_FILE = Path(__file__).resolve().parent / "data" / "breakfast_objects.yaml"
 """The shipped verb/object table."""
@@ -88,14 +88,7 @@ def load_mapping(path: Path | str | None = None) -> ObjectMapping:
         ConfigError: unreadable, not YAML, or entries that are not lists of names.
     """
     path = Path(path) if path is not None else MAPPING_FILE
-    try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise ConfigError(f"{path}: cannot read object mapping ({exc.strerror})") from exc
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" line {mark.line + 1}" if mark is not None else ""
-        raise ConfigError(f"{path}{where}: not valid YAML") from exc
+    data = read_yaml(path, "object mapping")
     if not isinstance(data, dict) or not isinstance(data.get("labels"), dict):
         raise ConfigError(f"{path}: expected a mapping with 'labels' (and 'containers')")
     unknown = sorted(set(data) - {"labels", "containers"})

@@ -29,6 +29,7 @@ from typing import Any
 import yaml
 
 from kitchenact_cli.errors import ConfigError
+from kitchenact_cli.results import read_yaml, write_text_atomic
 
 log = logging.getLogger("kitchenact")
 
@@ -168,16 +169,7 @@ def load_recipe(path: Path) -> Recipe:
     Raises:
         ConfigError: unreadable file, YAML syntax error (with its line), or a bad recipe.
     """
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ConfigError(f"{path}: cannot read recipe ({exc.strerror})") from exc
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" line {mark.line + 1}" if mark is not None else ""
-        raise ConfigError(f"{path}{where}: not valid YAML; fix the recipe's syntax") from exc
+    data = read_yaml(path, "recipe")
     recipe = recipe_from_mapping(data, str(path), default_name=path.stem)
     return Recipe(
         name=recipe.name,
@@ -257,8 +249,6 @@ def with_weights(recipe: Recipe, weights: Mapping[str, float]) -> Recipe:
 
 def write_recipes(recipes: Iterable[Recipe], directory: Path) -> list[Path]:
     """Write recipes as YAML files ``<name>.yaml`` into a folder (atomically each)."""
-    from kitchenact_cli.results import write_text_atomic
-
     directory.mkdir(parents=True, exist_ok=True)
     paths = []
     for recipe in recipes:

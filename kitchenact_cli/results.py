@@ -19,7 +19,9 @@ from pathlib import Path
 from types import TracebackType
 from typing import IO, Any
 
-from kitchenact_cli.errors import SourceError
+import yaml
+
+from kitchenact_cli.errors import ConfigError, SourceError
 
 log = logging.getLogger("kitchenact")
 
@@ -178,3 +180,26 @@ def read_json(path: Path | str) -> Any:
         raise SourceError(f"{path}: cannot read ({exc.strerror})") from exc
     except json.JSONDecodeError as exc:
         raise SourceError(f"{path} line {exc.lineno}: not valid JSON") from exc
+
+
+def read_yaml(path: Path | str, what: str) -> Any:
+    """A YAML file, parsed with ``yaml.safe_load``.
+
+    Args:
+        path: the file.
+        what: what it holds, for messages (``recipe``, ``truth file``...).
+
+    Raises:
+        ConfigError: the file cannot be read or is not YAML (with the line of the error).
+    """
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read {what} ({exc.strerror})") from exc
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" line {mark.line + 1}" if mark is not None else ""
+        raise ConfigError(f"{path}{where}: not valid YAML; fix the {what}'s syntax") from exc

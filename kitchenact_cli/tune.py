@@ -30,13 +30,13 @@ from pathlib import Path
 
 import numpy as np
 import numpy.typing as npt
-import yaml
 
 from kitchenact_cli.activity import EpisodeTracker, ObjectLists
 from kitchenact_cli.config import ActivityConfig
 from kitchenact_cli.errors import ConfigError
 from kitchenact_cli.recipes import ROLES, Recipe, with_weights
 from kitchenact_cli.rescore import RecordedSession
+from kitchenact_cli.results import read_yaml
 
 log = logging.getLogger("kitchenact")
 
@@ -150,6 +150,7 @@ class CompiledSessions:
             [self.names.index(s.truth) if s.truth in self.names else -1 for s in self.sessions]
         )
         self.groups = tuple(s.group for s in self.sessions)
+        self._cache: dict[tuple[float, ...], npt.NDArray[np.float64]] = {}
         rows: list[tuple[int, int, int, int, ObjectLists]] = []
         for number, session in enumerate(self.sessions):
             rows.extend((number, *run) for run in _runs(session, episode_gap))
@@ -207,21 +208,47 @@ class CompiledSessions:
             fraction: share of each session observed (its first ``ceil(fraction*frames)``
                 frames).
         """
-        relevance = self.relevance(params)
+        features = self.features(params, fraction)
+        return np.einsum("sjo,jo->sj", features, self.relevance(params))
+
+    def features(self, params: Params, fraction: float = 1.0) -> npt.NDArray[np.float64]:
+        """``X[s, j, o]``: what object o's relevance is multiplied by in session s's score.
+
+        The scores are linear in ``R[j, o]`` (:meth:`relevance`):
+        ``score[s, j] = sum_o X[s, j, o] * R[j, o]``, with X depending only on the scales,
+        ``min_cont``, ``time_scale`` and the fraction observed, so it is cached: trying
+        another a, b, c or object weight costs one small product.
+
+        Returns:
+            ``float64``, shape ``(sessions, recipes, objects)``.
+        """
+        key = (
+            params.moved_scale,
+            params.added_scale,
+            params.unchanged_scale,
+            params.min_cont,
+            params.time_scale,
+            fraction,
+        )
+        cached = self._cache.get(key)
+        if cached is not None:
+            return cached
         cut = np.ceil(fraction * self.frames - 1e-9)[self.piece_session]
         n = np.clip(cut - self.piece_start, 0.0, self.piece_n)[:, None]
         inc = 1.0 / (self.average[None, :] * params.time_scale * self.fps[self.piece_session, None])
         k0 = self.piece_k0[:, None]
-        dec = dec_sum(k0 + n, inc) - dec_sum(k0, inc)
-        act = (
-            (params.moved_scale / 2.0) * dec * (self.moved @ relevance.T)
-            + (params.added_scale / 2.0) * dec * (self.added @ relevance.T)
-            + params.unchanged_scale
-            * ((n - dec) + params.min_cont * n)
-            * (self.unchanged @ relevance.T)
+        dec = dec_sum(k0 + n, inc) - dec_sum(k0, inc)  # (pieces, recipes)
+        per_piece = (
+            ((params.moved_scale / 2.0) * dec)[:, :, None] * self.moved[:, None, :]
+            + ((params.added_scale / 2.0) * dec)[:, :, None] * self.added[:, None, :]
+            + (params.unchanged_scale * ((n - dec) + params.min_cont * n))[:, :, None]
+            * self.unchanged[:, None, :]
         )
-        out = np.zeros((len(self.sessions), len(self.recipes)))
-        np.add.at(out, self.piece_session, act)
+        out = np.zeros((len(self.sessions), len(self.recipes), len(self.vocabulary)))
+        np.add.at(out, self.piece_session, per_piece)
+        if len(self._cache) > 64:
+            self._cache.clear()
+        self._cache[key] = out
         return out
 
     def predict(self, params: Params, fraction: float = 1.0) -> npt.NDArray[np.int64]:
@@ -239,6 +266,7 @@ class CompiledSessions:
         new.sessions = tuple(self.sessions[i] for i in chosen)
         new.fps, new.frames, new.truth = self.fps[chosen], self.frames[chosen], self.truth[chosen]
         new.groups = tuple(self.groups[i] for i in chosen)
+        new._cache = {}
         new.piece_session = remap[self.piece_session[keep]]
         for name in ("piece_start", "piece_k0", "piece_n", "moved", "added", "unchanged"):
             setattr(new, name, getattr(self, name)[keep])
@@ -515,14 +543,7 @@ def load_truth(path: Path | str, group_pattern: str = r"^([^_]+)_") -> dict[str,
         ConfigError: unreadable, not YAML, or an entry without an activity.
     """
     path = Path(path)
-    try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise ConfigError(f"{path}: cannot read truth file ({exc.strerror})") from exc
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" line {mark.line + 1}" if mark is not None else ""
-        raise ConfigError(f"{path}{where}: not valid YAML") from exc
+    data = read_yaml(path, "truth file")
     if isinstance(data, dict) and isinstance(data.get("sessions"), dict):
         data = data["sessions"]
     if not isinstance(data, dict) or not data:

@@ -6,7 +6,14 @@ import pytest
 
 from kitchenact_cli.cli import app
 from kitchenact_cli.errors import ModelError
-from kitchenact_cli.functional.classify import FunctionalModel, select_c, train
+from kitchenact_cli.functional import classify
+from kitchenact_cli.functional.classify import (
+    FunctionalModel,
+    fit_predict,
+    fit_svc,
+    select_c,
+    train,
+)
 from kitchenact_cli.functional.evaluate import (
     evaluate_kernel,
     leave_one_out_splits,
@@ -108,7 +115,28 @@ def test_model_round_trip_matches_sklearn(tmp_path: Path, n_classes: int) -> Non
     assert loaded.predict(tests) == list(svc.predict(cross))
     svc.decision_function_shape = "ovo"
     reference = svc.decision_function(cross).reshape(len(tests), -1)
+    if n_classes == 2:  # scikit-learn's binary sign is the opposite of libsvm's
+        reference = -reference
     np.testing.assert_allclose(loaded.decision(tests), reference, rtol=1e-9, atol=1e-12)
+
+
+@pytest.mark.parametrize("n_classes", [2, 3])
+def test_direct_libsvm_fit_equals_svc(monkeypatch, n_classes: int) -> None:
+    strings, classes, ids = synthetic_set(5, per_class=12)
+    rng = np.random.default_rng(6)
+    strings = [s if rng.random() < 0.7 else synthetic_string(rng, "tool", 0.4) for s in strings]
+    keep = [i for i, c in enumerate(classes) if c in list(PHASES)[:n_classes]]
+    gram = StringKernel("ssk", 3, 0.9).gram([strings[i] for i in keep])
+    codes = np.unique([classes[i] for i in keep], return_inverse=True)[1]
+    train_idx, test_idx = np.arange(0, len(keep), 2), np.arange(1, len(keep), 2)
+    sub, cross = gram[np.ix_(train_idx, train_idx)], gram[np.ix_(test_idx, train_idx)]
+    for c in (0.1, 1.0, 100.0):
+        fast = fit_predict(sub, codes[train_idx], cross, c)
+        svc = fit_svc(sub, codes[train_idx], c)
+        assert fast.tolist() == svc.predict(cross).tolist()
+        monkeypatch.setitem(classify._FAST, "libsvm", False)
+        assert fit_predict(sub, codes[train_idx], cross, c).tolist() == fast.tolist()
+        monkeypatch.setitem(classify._FAST, "libsvm", True)
 
 
 def test_single_class_and_damaged_model(tmp_path: Path) -> None:
@@ -128,7 +156,7 @@ def test_single_class_and_damaged_model(tmp_path: Path) -> None:
 def test_select_c_prefers_what_generalises() -> None:
     strings, classes, ids = synthetic_set(4)
     gram = StringKernel("ssk", 3, 0.9).gram([StringOptions(3, True).apply(s) for s in strings])
-    y = np.array(classes)
+    y = np.unique(classes, return_inverse=True)[1]
     chosen = select_c(gram, y, np.array(ids), grid=(1e-6, 10.0))
     assert chosen == 10.0  # C = 1e-6 predicts one class for everything
     assert select_c(gram, y, np.array(["one"] * len(y)), grid=(0.5, 10.0)) == 0.5

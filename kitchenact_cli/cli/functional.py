@@ -110,6 +110,12 @@ def strings(
     margin: Annotated[
         int, typer.Option(min=0, help="CAD-120: frames around a touch searched for movement.")
     ] = Cad120Options().margin,
+    plain: Annotated[
+        bool,
+        typer.Option(
+            "--plain", help="CAD-120: every relation change means moved; no head-touch use."
+        ),
+    ] = False,
 ) -> None:
     """Write a strings file from run results or from the CAD-120 relations.
 
@@ -122,7 +128,9 @@ def strings(
     """
     if source_kind is From.cad120:
         try:
-            options = Cad120Options(hand=hand, margin=margin)
+            options = Cad120Options(
+                hand=hand, margin=margin, attribute=not plain, head_use=not plain
+            )
         except ValueError as exc:
             raise ConfigError(f"--hand/--margin: {exc}") from exc
         records = cad120_records(sources, labels, options)
@@ -182,7 +190,7 @@ def train_command(
     table.add_column("support", justify="right")
     counts = Counter(r[label] for r in records)
     for i, name in enumerate(model.classes):
-        support = str(model.n_support[i]) if model.n_support.size else "-"
+        support = "-" if model.machines is None else str(model.machines.n_support[i])
         table.add_row(name, str(counts[name]), support)
     table.caption = f"C = {model.c:g}; accuracy on the training strings {correct:.1%}"
     out.print(table)

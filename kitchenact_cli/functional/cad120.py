@@ -11,12 +11,15 @@ into states (documented with reasons in docs/functional.md):
   ``D2 = 1`` (touch), so far -> I, near -> A or L by the direction of the last change
   (entered from far: A, from touch: L), touch -> C or U
   (:func:`~kitchenact_cli.functional.states.states_from_distances`);
-* moving: a touch frame is U when the object is being moved. An object is moved during a
-  touch episode (a maximal run of touch frames) when one of its relations to the other
-  objects (and, with ``head=True``, to the head) changes inside the episode, extended by
-  ``margin`` frames on both sides because the 6-frame smoothing of the relations delays
-  the change; the whole episode is then U (a carried object is moved all the time it is
-  held, not only at the frame its relation flips).
+* in use: a touch frame is U when the object is being moved or used. Moved: during the
+  touch episode (a maximal run of touch frames), extended by ``margin`` frames on both
+  sides because the 6-frame smoothing of the relations delays changes, one of the object's
+  relations to another object changes while that other object is not held by a hand
+  (within ``margin`` frames; a held one is the one moving: a microwave does not move when
+  a bowl is put into it); the whole episode is then U (a carried object moves all the time
+  it is held, not only at the frame a relation flips). Used: a touch frame where the
+  object also touches the head (drinking from a cup) is U (``head_use``). The plain
+  reading (``attribute=False, head_use=False``) counts every relation change.
 
 Labels: ``class`` from the object name (:data:`NAME_CLASSES`), ``affordance`` the
 object's most frequent non-stationary affordance over the video's segments in
@@ -145,14 +148,19 @@ class Cad120Options:
 
     Attributes:
         hand: ``closest``, ``right`` or ``left``.
-        head: a change of the object-head relation during a touch also means "moved".
-        margin: frames added on both sides of a touch episode when looking for changes.
+        attribute: a change of the relation to another object counts as this object moving
+            only while the other object is not held (``False``: every change counts, the
+            plain reading).
+        head_use: a touch while the object also touches the head is U (drinking).
+        margin: frames added on both sides of a touch episode (and of the other object's
+            holding, for ``attribute``) when looking for changes.
 
     """
 
     hand: str = "closest"
-    head: bool = True
-    margin: int = 6
+    attribute: bool = True
+    head_use: bool = True
+    margin: int = 15
 
     def __post_init__(self) -> None:
         if self.hand not in _HANDS:
@@ -161,23 +169,45 @@ class Cad120Options:
             raise ValueError("margin must be >= 0")
 
 
+def _dilate(mask: npt.NDArray[np.bool_], width: int) -> npt.NDArray[np.bool_]:
+    """``mask`` widened by ``width`` frames on both sides."""
+    if width <= 0 or not mask.any():
+        return mask
+    kernel = np.ones(2 * width + 1)
+    return np.convolve(mask.astype(np.float64), kernel, mode="same") > 0.5
+
+
 def object_states(video: QsrVideo, obj: int, options: Cad120Options) -> str:
-    """Compute the state string of object ``obj`` (index into :attr:`QsrVideo.entities`, >= 3)."""
+    """Compute the state string of object ``obj`` (index into :attr:`QsrVideo.entities`, >= 3).
+
+    The rules of the module docstring; ``docs/functional.md`` gives the reasons.
+    """
+    right, left = video.entities.index("RH"), video.entities.index("LH")
+
+    def held(entity: int) -> npt.NDArray[np.bool_]:
+        return np.minimum(video.pair(right, entity), video.pair(left, entity)) == 0
+
     hands = [video.entities.index(h) for h in _HANDS[options.hand]]
     hand = np.min([video.pair(h, obj) for h in hands], axis=0).astype(np.float64)
-    others = [i for i in range(3, len(video.entities)) if i != obj]
-    if options.head:
-        others.append(0)
     change = np.zeros(video.frames, bool)
-    for other in others:
+    for other in range(3, len(video.entities)):
+        if other == obj:
+            continue
         rel = video.pair(obj, other)
-        change[1:] |= rel[1:] != rel[:-1]
+        flips = np.zeros(video.frames, bool)
+        flips[1:] = rel[1:] != rel[:-1]
+        if options.attribute:
+            # the other object was carried: the change is its movement, not ours
+            flips &= ~_dilate(held(other), options.margin)
+        change |= flips
     touch = hand == 0
     moving = np.zeros(video.frames, bool)
     for start, stop in _true_runs(touch):
         lo, hi = max(0, start - options.margin), min(video.frames, stop + options.margin)
         if change[lo:hi].any():
             moving[start:stop] = True
+    if options.head_use:
+        moving |= touch & (video.pair(0, obj) == 0)
     return states_from_distances(hand, d1=2.0, d2=1.0, moving=moving)
 
 

@@ -29,6 +29,11 @@ import numpy.typing as npt
 from sklearn.model_selection import GroupKFold
 from sklearn.svm import SVC
 
+try:  # the binding SVC.fit calls (see _fit_libsvm)
+    from sklearn.svm import _libsvm
+except ImportError:  # pragma: no cover - another scikit-learn layout
+    _libsvm = None
+
 from kitchenact_cli.errors import ModelError
 from kitchenact_cli.functional.kernel import StringKernel
 from kitchenact_cli.functional.states import StringOptions
@@ -40,9 +45,160 @@ MODEL_FORMAT = "kitchenact-functional-svm"
 MODEL_VERSION = 1
 
 
+@dataclass(frozen=True, slots=True)
+class Machines:
+    """The one-against-one SVMs of a fit, in libsvm's sign convention.
+
+    Attributes:
+        support: indices of the support strings in the training set, grouped by class.
+        n_support: support strings per class, int64 ``(classes,)``.
+        dual_coef: float64 ``(classes - 1, len(support))`` (scikit-learn's layout).
+        intercept: float64 ``(pairs,)``, pairs ``(0, 1), (0, 2), ..., (1, 2), ...``;
+            a positive decision value votes for the first class of the pair.
+
+    """
+
+    support: npt.NDArray[np.int64]
+    n_support: npt.NDArray[np.int64]
+    dual_coef: npt.NDArray[np.float64]
+    intercept: npt.NDArray[np.float64]
+
+    def decision(self, kernel_rows: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+        """Decision values, ``(n, pairs)``, from the kernel ``(n, len(support))``."""
+        n_classes = self.n_support.size
+        starts = np.concatenate(([0], np.cumsum(self.n_support)))
+        out = np.empty((kernel_rows.shape[0], self.intercept.size))
+        p = 0
+        for i in range(n_classes):
+            si = slice(starts[i], starts[i + 1])
+            for j in range(i + 1, n_classes):
+                sj = slice(starts[j], starts[j + 1])
+                out[:, p] = (
+                    kernel_rows[:, si] @ self.dual_coef[j - 1, si]
+                    + kernel_rows[:, sj] @ self.dual_coef[i, sj]
+                    + self.intercept[p]
+                )
+                p += 1
+        return out
+
+    def predict(self, kernel_rows: npt.NDArray[np.float64]) -> npt.NDArray[np.intp]:
+        """Class index per row by libsvm's vote (ties: the lower index)."""
+        n_classes = self.n_support.size
+        dec = self.decision(kernel_rows)
+        votes = np.zeros((kernel_rows.shape[0], n_classes), dtype=np.int64)
+        p = 0
+        for i in range(n_classes):
+            for j in range(i + 1, n_classes):
+                votes[:, i] += dec[:, p] > 0
+                votes[:, j] += dec[:, p] <= 0
+                p += 1
+        return np.argmax(votes, axis=1)
+
+
+def fit_svc(gram: npt.NDArray[np.float64], y: npt.NDArray[Any], c: float) -> SVC:
+    """``SVC(kernel="precomputed", C=c)`` fitted on a Gram matrix ``(n, n)``."""
+    svc = SVC(kernel="precomputed", C=c)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        svc.fit(gram, y)
+    return svc
+
+
+def machines_of(svc: SVC) -> Machines:
+    """Take the machines of a fitted :class:`SVC` (public attributes, binary sign undone)."""
+    sign = -1.0 if len(svc.classes_) == 2 else 1.0  # scikit-learn negates binary models
+    return Machines(
+        support=svc.support_.astype(np.int64),
+        n_support=svc.n_support_.astype(np.int64),
+        dual_coef=sign * np.array(svc.dual_coef_, dtype=np.float64),
+        intercept=sign * np.array(svc.intercept_, dtype=np.float64),
+    )
+
+
+def _fit_libsvm(gram: npt.NDArray[np.float64], codes: npt.NDArray[np.intp], c: float) -> Machines:
+    """Fit like :func:`fit_svc`, straight through scikit-learn's libsvm binding.
+
+    ``SVC.fit`` spends ~80% of a fit on 80 strings checking its inputs; the repeated
+    splits fit thousands of small machines on slices of one checked Gram matrix, so they
+    call the binding ``SVC.fit`` calls, with ``SVC``'s defaults. It is a private module:
+    :func:`fit_machines` falls back on ``SVC`` when it is missing or changed, and
+    tests/test_classify.py checks both give the same predictions.
+    """
+    _libsvm.set_verbosity_wrap(0)  # type: ignore[union-attr]  # as SVC(verbose=False)
+    support, _, n_support, dual_coef, intercept, *_ = _libsvm.fit(  # type: ignore[union-attr]
+        np.ascontiguousarray(gram),
+        codes.astype(np.float64),
+        svm_type=0,
+        kernel="precomputed",
+        C=float(c),
+        sample_weight=np.empty(0),
+        class_weight=np.empty(0),
+        tol=1e-3,
+        cache_size=200.0,
+        max_iter=-1,
+        random_seed=0,
+        shrinking=1,
+        probability=0,
+        degree=3,
+        gamma=0.0,
+        coef0=0.0,
+        epsilon=0.1,
+        nu=0.5,
+    )
+    return Machines(
+        support=np.asarray(support, dtype=np.int64),
+        n_support=np.asarray(n_support, dtype=np.int64),
+        dual_coef=np.asarray(dual_coef, dtype=np.float64),
+        intercept=np.asarray(intercept, dtype=np.float64),
+    )
+
+
+_FAST = {"libsvm": _libsvm is not None}
+
+
+def fit_machines(gram: npt.NDArray[np.float64], codes: npt.NDArray[np.intp], c: float) -> Machines:
+    """Fit an SVM on a Gram matrix ``(n, n)`` and class indices ``codes`` (0..k-1, all used).
+
+    Uses the libsvm binding directly where it works (:func:`_fit_libsvm`), else ``SVC``.
+    """
+    if _FAST["libsvm"]:
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                return _fit_libsvm(gram, codes, c)
+        except (TypeError, ValueError, AttributeError):
+            _FAST["libsvm"] = False  # another scikit-learn: use the public estimator
+    return machines_of(fit_svc(gram, codes, c))
+
+
+def fit_predict(
+    gram: npt.NDArray[np.float64],
+    codes: npt.NDArray[np.intp],
+    cross: npt.NDArray[np.float64],
+    c: float,
+) -> npt.NDArray[np.intp]:
+    """Fit on ``gram``/``codes`` (any class indices) and predict the rows of ``cross``.
+
+    Args:
+        gram: float64 ``(n, n)`` training Gram matrix.
+        codes: class index of each training string, ``(n,)``.
+        cross: float64 ``(m, n)`` kernel between the strings to predict and the training.
+        c: the SVM's ``C``.
+
+    Returns:
+        Predicted class indices (values of ``codes``), ``(m,)``.
+
+    """
+    present, local = np.unique(codes, return_inverse=True)
+    if present.size < 2:
+        return np.full(cross.shape[0], present[0] if present.size else 0, dtype=np.intp)
+    machines = fit_machines(gram, local, c)
+    return present[machines.predict(cross[:, machines.support])]
+
+
 def select_c(
     gram: npt.NDArray[np.float64],
-    y: npt.NDArray[Any],
+    codes: npt.NDArray[np.intp],
     groups: npt.NDArray[Any],
     grid: Sequence[float] = C_GRID,
     folds: int = 3,
@@ -51,7 +207,7 @@ def select_c(
 
     Args:
         gram: training Gram matrix, float64 ``(n, n)``.
-        y: training classes, shape ``(n,)``.
+        codes: training class indices, shape ``(n,)``.
         groups: object instance (or subject) of each string, shape ``(n,)``; an inner fold
             never splits a group.
         grid: the candidate values.
@@ -62,38 +218,16 @@ def select_c(
 
     """
     n_groups = len(np.unique(groups))
-    if n_groups < 2 or len(np.unique(y)) < 2 or len(grid) == 1:
+    if n_groups < 2 or len(np.unique(codes)) < 2 or len(grid) == 1:
         return float(grid[0])
     splitter = GroupKFold(n_splits=min(folds, n_groups))
     scores = np.zeros(len(grid))
-    for fit_idx, val_idx in splitter.split(gram, y, groups):
+    for fit_idx, val_idx in splitter.split(gram, codes, groups):
         sub = gram[np.ix_(fit_idx, fit_idx)]
         cross = gram[np.ix_(val_idx, fit_idx)]
         for i, c in enumerate(grid):
-            scores[i] += np.mean(_fit_predict(sub, y[fit_idx], cross, c) == y[val_idx])
+            scores[i] += np.mean(fit_predict(sub, codes[fit_idx], cross, c) == codes[val_idx])
     return float(grid[int(np.argmax(scores))])  # argmax: first (smallest) of the best
-
-
-def _fit_predict(
-    gram: npt.NDArray[np.float64],
-    y: npt.NDArray[Any],
-    cross: npt.NDArray[np.float64],
-    c: float,
-) -> npt.NDArray[Any]:
-    """Fit on ``gram``/``y`` and predict the rows of ``cross`` (n_test, n_train)."""
-    classes = np.unique(y)
-    if classes.size < 2:
-        return np.full(cross.shape[0], classes[0], dtype=y.dtype)
-    return fit_svc(gram, y, c).predict(cross)
-
-
-def fit_svc(gram: npt.NDArray[np.float64], y: npt.NDArray[Any], c: float) -> SVC:
-    """``SVC(kernel="precomputed", C=c)`` fitted on a Gram matrix ``(n, n)``."""
-    svc = SVC(kernel="precomputed", C=c)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        svc.fit(gram, y)
-    return svc
 
 
 @dataclass(frozen=True)
@@ -108,10 +242,8 @@ class FunctionalModel:
         c: the SVM's ``C``.
         train_strings: the raw training strings.
         train_classes: their classes.
-        support: indices of the support strings in ``train_strings``, grouped by class.
-        n_support: support strings per class, shape ``(len(classes),)``.
-        dual_coef: ``(len(classes) - 1, len(support))`` scikit-learn's ``dual_coef_``.
-        intercept: ``(pairs,)`` scikit-learn's ``intercept_``, pairs ``(0,1), (0,2), ...``.
+        machines: the one-against-one SVMs (libsvm's sign convention); their support
+            indices point into ``train_strings``.
 
     """
 
@@ -122,59 +254,33 @@ class FunctionalModel:
     c: float
     train_strings: tuple[str, ...]
     train_classes: tuple[str, ...]
-    support: npt.NDArray[np.int64] = field(repr=False)
-    n_support: npt.NDArray[np.int64] = field(repr=False)
-    dual_coef: npt.NDArray[np.float64] = field(repr=False)
-    intercept: npt.NDArray[np.float64] = field(repr=False)
+    machines: Machines | None = field(repr=False)
 
     def decision(self, strings: Sequence[str]) -> npt.NDArray[np.float64]:
         """One-against-one decision values, shape ``(len(strings), pairs)``.
 
-        The values of scikit-learn's ``decision_function`` (``ovo``): for more than two
-        classes, positive means the first class of the pair; for two classes (whose
-        public coefficients scikit-learn negates) positive means the second.
+        Positive votes for the first class of the pair: scikit-learn's
+        ``decision_function`` (``ovo``) for more than two classes, its negation for two.
         """
-        if len(self.classes) < 2:
+        if self.machines is None:
             return np.zeros((len(strings), 0))
-        sv_strings = [self.options.apply(self.train_strings[i]) for i in self.support]
-        feats_sv = self.kernel.features(sv_strings)
+        sv_strings = [self.options.apply(self.train_strings[i]) for i in self.machines.support]
         feats = self.kernel.features([self.options.apply(s) for s in strings])
-        k = self.kernel.between(feats, feats_sv)  # (n, n_sv)
-        starts = np.concatenate(([0], np.cumsum(self.n_support)))
-        out = []
-        p = 0
-        for i in range(len(self.classes)):
-            for j in range(i + 1, len(self.classes)):
-                si = slice(starts[i], starts[i + 1])
-                sj = slice(starts[j], starts[j + 1])
-                value = (
-                    k[:, si] @ self.dual_coef[j - 1, si]
-                    + k[:, sj] @ self.dual_coef[i, sj]
-                    + self.intercept[p]
-                )
-                out.append(value)
-                p += 1
-        return np.stack(out, axis=1)
+        rows = self.kernel.between(feats, self.kernel.features(sv_strings))
+        return self.machines.decision(rows)
 
     def predict(self, strings: Sequence[str]) -> list[str]:
         """Predict the class of each string."""
-        if len(self.classes) < 2:
+        if self.machines is None:
             return [self.classes[0]] * len(strings)
-        dec = self.decision(strings)
-        n = len(self.classes)
-        if n == 2:
-            return [self.classes[int(v > 0)] for v in dec[:, 0]]
-        votes = np.zeros((len(strings), n), dtype=np.int64)
-        p = 0
-        for i in range(n):
-            for j in range(i + 1, n):
-                votes[:, i] += dec[:, p] > 0
-                votes[:, j] += dec[:, p] <= 0
-                p += 1
-        return [self.classes[int(v)] for v in np.argmax(votes, axis=1)]
+        sv_strings = [self.options.apply(self.train_strings[i]) for i in self.machines.support]
+        feats = self.kernel.features([self.options.apply(s) for s in strings])
+        rows = self.kernel.between(feats, self.kernel.features(sv_strings))
+        return [self.classes[int(i)] for i in self.machines.predict(rows)]
 
     def to_dict(self) -> dict[str, Any]:
         """Plain data for the JSON model file."""
+        m = self.machines
         return {
             "format": MODEL_FORMAT,
             "version": MODEL_VERSION,
@@ -185,10 +291,11 @@ class FunctionalModel:
             "C": self.c,
             "train_strings": list(self.train_strings),
             "train_classes": list(self.train_classes),
-            "support": self.support.tolist(),
-            "n_support": self.n_support.tolist(),
-            "dual_coef": self.dual_coef.tolist(),
-            "intercept": self.intercept.tolist(),
+            "sign_convention": "libsvm: a positive decision votes the pair's first class",
+            "support": [] if m is None else m.support.tolist(),
+            "n_support": [] if m is None else m.n_support.tolist(),
+            "dual_coef": [] if m is None else m.dual_coef.tolist(),
+            "intercept": [] if m is None else m.intercept.tolist(),
         }
 
     @classmethod
@@ -208,6 +315,18 @@ class FunctionalModel:
             )
         try:
             kern = data["kernel"]
+            n_classes = len(data["classes"])
+            machines = None
+            if n_classes >= 2:
+                support = np.asarray(data["support"], dtype=np.int64)
+                machines = Machines(
+                    support=support,
+                    n_support=np.asarray(data["n_support"], dtype=np.int64),
+                    dual_coef=np.asarray(data["dual_coef"], dtype=np.float64).reshape(
+                        n_classes - 1, support.size
+                    ),
+                    intercept=np.asarray(data["intercept"], dtype=np.float64),
+                )
             model = cls(
                 kernel=StringKernel(str(kern["name"]), int(kern["k"]), float(kern["lam"])),
                 options=StringOptions(**data["options"]),
@@ -216,19 +335,16 @@ class FunctionalModel:
                 c=float(data["C"]),
                 train_strings=tuple(map(str, data["train_strings"])),
                 train_classes=tuple(map(str, data["train_classes"])),
-                support=np.asarray(data["support"], dtype=np.int64),
-                n_support=np.asarray(data["n_support"], dtype=np.int64),
-                dual_coef=np.asarray(data["dual_coef"], dtype=np.float64).reshape(
-                    max(len(data["classes"]) - 1, 0), len(data["support"])
-                ),
-                intercept=np.asarray(data["intercept"], dtype=np.float64),
+                machines=machines,
             )
         except (KeyError, TypeError, ValueError) as exc:
             raise ModelError(f"{source}: damaged functional model ({exc})") from exc
-        if len(model.classes) >= 2 and (
-            model.n_support.sum() != model.support.size
-            or model.dual_coef.shape[1] != model.support.size
-            or model.support.max(initial=0) >= len(model.train_strings)
+        m = model.machines
+        if m is not None and (
+            m.n_support.sum() != m.support.size
+            or m.n_support.size != n_classes
+            or m.intercept.size != n_classes * (n_classes - 1) // 2
+            or m.support.max(initial=0) >= len(model.train_strings)
         ):
             raise ModelError(f"{source}: damaged functional model (support sizes differ)")
         return model
@@ -277,33 +393,18 @@ def train(
     options = options or StringOptions()
     gram = kernel.gram([options.apply(s) for s in strings])
     y = np.asarray(classes, dtype=object).astype(str)
-    c = select_c(gram, y, np.asarray(groups, dtype=object).astype(str), grid)
-    labels = tuple(sorted(set(y.tolist())))
-    common: dict[str, Any] = {
-        "kernel": kernel,
-        "options": options,
-        "label": label,
-        "classes": labels,
-        "c": c,
-        "train_strings": tuple(strings),
-        "train_classes": tuple(y.tolist()),
-    }
-    if len(labels) < 2:
-        empty = np.zeros(0, dtype=np.int64)
-        return FunctionalModel(
-            **common,
-            support=empty,
-            n_support=empty,
-            dual_coef=np.zeros((0, 0)),
-            intercept=np.zeros(0),
-        ), None
-    svc = fit_svc(gram, y, c)
+    labels, codes = np.unique(y, return_inverse=True)
+    c = select_c(gram, codes, np.asarray(groups, dtype=object).astype(str), grid)
+    svc = fit_svc(gram, y, c) if labels.size >= 2 else None
     model = FunctionalModel(
-        **common,
-        support=svc.support_.astype(np.int64),
-        n_support=svc.n_support_.astype(np.int64),
-        dual_coef=np.array(svc.dual_coef_, dtype=np.float64),
-        intercept=np.array(svc.intercept_, dtype=np.float64),
+        kernel=kernel,
+        options=options,
+        label=label,
+        classes=tuple(labels.tolist()),
+        c=c,
+        train_strings=tuple(strings),
+        train_classes=tuple(y.tolist()),
+        machines=None if svc is None else machines_of(svc),
     )
     return model, svc
 

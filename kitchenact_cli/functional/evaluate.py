@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from kitchenact_cli.functional.classify import C_GRID, _fit_predict, select_c
+from kitchenact_cli.functional.classify import C_GRID, fit_predict, select_c
 from kitchenact_cli.functional.kernel import StringKernel
 from kitchenact_cli.functional.states import StringOptions
 
@@ -144,8 +144,8 @@ def evaluate_kernel(
     """
     y = np.asarray(classes, dtype=object).astype(str)
     g = np.asarray(inner_groups, dtype=object).astype(str)
-    labels = tuple(sorted(set(y.tolist())))
-    index = {c: i for i, c in enumerate(labels)}
+    names, codes = np.unique(y, return_inverse=True)
+    labels = tuple(names.tolist())
     confusion = np.zeros((len(labels), len(labels)), dtype=np.int64)
     accuracies = np.zeros(len(splits))
     chosen = np.zeros(len(splits))
@@ -154,10 +154,10 @@ def evaluate_kernel(
             accuracies[s] = chosen[s] = np.nan
             continue
         sub = gram[np.ix_(train, train)]
-        c = select_c(sub, y[train], g[train], grid)
-        predicted = _fit_predict(sub, y[train], gram[np.ix_(test, train)], c)
-        accuracies[s] = np.mean(predicted == y[test])
-        np.add.at(confusion, ([index[t] for t in y[test]], [index[p] for p in predicted]), 1)
+        c = select_c(sub, codes[train], g[train], grid)
+        predicted = fit_predict(sub, codes[train], gram[np.ix_(test, train)], c)
+        accuracies[s] = np.mean(predicted == codes[test])
+        np.add.at(confusion, (codes[test], predicted), 1)
         chosen[s] = c
         if progress is not None:
             progress()

@@ -200,16 +200,23 @@ class CompiledSessions:
             out += share * np.divide(w, total, out=np.zeros_like(w), where=total > 0)
         return out
 
-    def scores(self, params: Params, fraction: float = 1.0) -> npt.NDArray[np.float64]:
+    def scores(
+        self,
+        params: Params,
+        fraction: float = 1.0,
+        relevance: npt.NDArray[np.float64] | None = None,
+    ) -> npt.NDArray[np.float64]:
         """Accumulated scores over every episode, ``(sessions, recipes)``.
 
         Args:
             params: the weights.
             fraction: share of each session observed (its first ``ceil(fraction*frames)``
                 frames).
+            relevance: ``self.relevance(params)`` when the caller has it already.
         """
-        features = self.features(params, fraction)
-        return np.einsum("sjo,jo->sj", features, self.relevance(params))
+        if relevance is None:
+            relevance = self.relevance(params)
+        return np.einsum("sjo,jo->sj", self.features(params, fraction), relevance)
 
     def features(self, params: Params, fraction: float = 1.0) -> npt.NDArray[np.float64]:
         """``X[s, j, o]``: what object o's relevance is multiplied by in session s's score.
@@ -326,8 +333,9 @@ def objective(data: CompiledSessions, params: Params, fractions: Sequence[float]
     """
     rows = np.arange(len(data.truth))
     total = 0.0
+    relevance = data.relevance(params)
     for fraction in fractions:
-        scores = data.scores(params, fraction)
+        scores = data.scores(params, fraction, relevance)
         true = scores[rows, data.truth]
         others = scores.copy()
         others[rows, data.truth] = -np.inf

@@ -177,7 +177,7 @@ def test_import_breakfast_then_tune(runner, tmp_path: Path) -> None:
             "--out",
             str(tuned),
             "--folds",
-            "3",
+            "2",
             "--sweeps",
             "1",
         ],

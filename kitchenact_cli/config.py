@@ -116,6 +116,10 @@ class RecognitionConfig:
     edge_px: int = setting(
         1, "pixels of a region's edge left out of its histograms (they mix in the counter)", 0, 10
     )
+    max_pixels: int = setting(
+        3000, "regions larger than this (px) are sampled on a regular grid for speed; 0: all",
+        0,
+    )
     weight_colour: float = setting(0.5, "colour+: weight of the rg histogram distance", 0.0)
     weight_lightness: float = setting(0.2, "colour+: weight of the lightness distance", 0.0)
     weight_layout: float = setting(0.3, "colour+: weight of the core/rim colour distance", 0.0)

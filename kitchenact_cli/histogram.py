@@ -120,7 +120,82 @@ def rg_histogram(
 
     """
     cfg = cfg or HistogramConfig()
-    return rg_histogram_of_pixels(region_pixels(bgr, mask), cfg)
+    if bgr.ndim != 3 or bgr.shape[2] != 3:
+        raise ValueError(f"bgr must have shape (h, w, 3), got {bgr.shape}")
+    if mask.shape != bgr.shape[:2]:
+        raise ValueError(f"mask shape {mask.shape} differs from image shape {bgr.shape[:2]}")
+    cells, _ = cell_image(bgr, cfg)
+    return histogram_of_cells(cells, mask.astype(bool, copy=False), histogram_length(cfg.bins))
+
+
+def cell_image(
+    bgr: npt.NDArray[np.uint8], cfg: HistogramConfig
+) -> tuple[npt.NDArray[np.uint8], npt.NDArray[np.uint16]]:
+    """The histogram cell of every pixel of an image (or crop), and its ``R + G + B``.
+
+    Same cells as :func:`cell_indices`, computed on the whole crop with ``uint16``
+    arithmetic, which is several times faster than gathering the region's pixels first.
+
+    Args:
+        bgr: ``uint8`` ``(h, w, 3)``, BGR.
+        cfg: bins and the black and white levels.
+
+    Returns:
+        ``cells`` ``(h, w)`` (``uint8`` for ``bins <= 15``, else ``uint16``) and ``total``
+        ``uint16`` ``(h, w)``, the channel sum (0..765).
+
+    """
+    bins = cfg.bins
+    b, g, r = cv2.split(bgr)
+    total = cv2.add(cv2.add(b, g, dtype=cv2.CV_16U), r, dtype=cv2.CV_16U)
+    safe = np.maximum(total, 1)
+    kind = np.uint16 if bins * bins + 2 > 255 else np.uint8
+    r_bin = np.minimum(r.astype(np.uint16) * bins // safe, bins - 1)
+    g_bin = np.minimum(g.astype(np.uint16) * bins // safe, bins - 1)
+    cells = (r_bin * bins + g_bin).astype(kind)
+    black = total < 3 * cfg.black_level
+    if cfg.black_level == 0:
+        black |= total == 0
+    white = (cv2.min(cv2.min(b, g), r) > cfg.white_level) & ~black
+    cells[black] = bins * bins
+    cells[white] = bins * bins + 1
+    return cells, total
+
+
+def histogram_of_cells(
+    cells: npt.NDArray[np.integer], mask: npt.NDArray[np.bool_], length: int
+) -> npt.NDArray[np.float32]:
+    """L1-normalised counts of ``cells`` inside ``mask`` (bool, same shape), ``(length,)``.
+
+    Raises:
+        ValueError: the mask is empty.
+
+    """
+    counts = np.bincount(cells[mask], minlength=length)
+    total = counts.sum()
+    if total == 0:
+        raise ValueError("cannot build the histogram of an empty region")
+    return (counts / total).astype(np.float32)
+
+
+def lightness_of_totals(totals: npt.NDArray[np.integer], bins: int) -> npt.NDArray[np.float32]:
+    """:func:`lightness_histogram` from the pixels' channel sums ``R + G + B`` (0..765).
+
+    Args:
+        totals: the region's channel sums, any shape, non-empty.
+        bins: number of bins over ``[0, 1.25]`` of lightness relative to the region's
+            90th percentile.
+
+    """
+    counts = np.bincount(totals.ravel(), minlength=766)
+    n = int(counts.sum())
+    if n == 0:
+        raise ValueError("cannot build the histogram of an empty region")
+    # the 90th percentile (lower interpolation) from the cumulative counts: no sort
+    p90 = int(np.searchsorted(np.cumsum(counts), int(0.9 * (n - 1)), side="right"))
+    scale = max(p90 / 3.0, 1.0)
+    index = np.minimum((np.arange(766) / 3.0 * (bins / (1.25 * scale))).astype(np.intp), bins - 1)
+    return (np.bincount(index, weights=counts, minlength=bins) / n).astype(np.float32)
 
 
 def lightness_histogram(
@@ -141,40 +216,34 @@ def lightness_histogram(
     """
     if len(pixels) == 0:
         raise ValueError("cannot build the histogram of an empty region")
-    light = pixels.sum(axis=1).astype(np.float32) / 3.0
+    totals = pixels.sum(axis=1)
     if relative:
-        scale = max(float(np.percentile(light, 90)), 1.0)
-        index = (light * (bins / (1.25 * scale))).astype(np.intp)
-    else:
-        index = (light * (bins / 256.0)).astype(np.intp)
-    counts = np.bincount(np.minimum(index, bins - 1), minlength=bins)
-    return (counts / len(pixels)).astype(np.float32)
+        return lightness_of_totals(totals, bins)
+    index = np.minimum(totals * bins // 768, bins - 1)
+    return (np.bincount(index, minlength=bins) / len(pixels)).astype(np.float32)
 
 
-def core_rim_split(mask: npt.NDArray[np.generic], core_share: float = 0.5) -> npt.NDArray[np.bool_]:
-    """Which pixels of a region belong to its core, by distance from the region's border.
+def core_mask(mask: npt.NDArray[np.bool_], core_share: float = 0.5) -> npt.NDArray[np.bool_]:
+    """The core of a region: its ``core_share`` of pixels farthest from the region's border.
 
     A rotation-invariant way to describe where colours sit on an object (a box's label in
-    the middle of its top, a rim of another colour): the core is the inner ``core_share`` of
-    the region's pixels, ranked by distance to the border.
+    the middle of its top, a rim of another colour); the rest of the region is its rim.
 
     Args:
-        mask: shape ``(h, w)``, nonzero inside the region.
+        mask: ``bool`` ``(h, w)``, the region.
         core_share: share of the region's pixels (0..1) that form the core.
 
     Returns:
-        ``bool`` of shape ``(n,)`` over the region's pixels in row-major order (the order of
-        ``bgr[mask]``): True in the core.
+        ``bool`` ``(h, w)``, inside ``mask``; empty when the region has no pixels.
 
     """
-    inside = mask.astype(np.uint8, copy=False)
-    if inside.max(initial=0) > 1:
-        inside = (inside > 0).astype(np.uint8)
+    inside = mask.view(np.uint8) if mask.dtype == bool else (mask > 0).astype(np.uint8)
     # Pad so the image border counts as the region's border.
     padded = cv2.copyMakeBorder(inside, 1, 1, 1, 1, cv2.BORDER_CONSTANT, value=0)
     dist = cv2.distanceTransform(padded, cv2.DIST_L2, 3)[1:-1, 1:-1]
-    values = dist[inside.astype(bool)]
+    values = dist[inside.view(bool)]
     if len(values) == 0:
-        return np.zeros(0, bool)
-    cut = np.quantile(values, 1.0 - core_share)
-    return values > cut  # type: ignore[no-any-return]
+        return np.zeros(mask.shape, bool)
+    k = min(int(len(values) * (1.0 - core_share)), len(values) - 1)
+    cut = np.partition(values, k)[k]  # O(n), unlike a full quantile
+    return dist > cut  # type: ignore[no-any-return]

@@ -20,7 +20,7 @@ Model file (YAML, readable, written atomically; see :func:`save_models`)::
     format: kitchenact-object-models
     version: 1
     descriptor: {kind: rg-chromaticity, version, bins, black_level, white_level,
-                 lightness_bins, core_share, edge_px}
+                 lightness_bins, core_share, edge_px, max_pixels}
     unknown_distance: {colour: float, colour+: float}   # defaults from enrollment
     stats: {method: {own_max, own_median, other_min}}   # leave-one-view-out distances
     calibration: path or null                           # used for area_mm2
@@ -54,11 +54,11 @@ from kitchenact_cli.config import HistogramConfig, RecognitionConfig
 from kitchenact_cli.errors import ConfigError, ModelError
 from kitchenact_cli.histogram import (
     DESCRIPTOR_VERSION,
-    core_rim_split,
+    cell_image,
+    core_mask,
     histogram_length,
-    lightness_histogram,
-    region_pixels,
-    rg_histogram_of_pixels,
+    histogram_of_cells,
+    lightness_of_totals,
 )
 
 # libyaml's safe loader and dumper when present (same safety as yaml.safe_load, ~30x faster
@@ -83,6 +83,7 @@ class DescriptorParams:
     lightness_bins: int = 8
     core_share: float = 0.5
     edge_px: int = 1
+    max_pixels: int = 3000
 
     @classmethod
     def from_config(
@@ -97,6 +98,7 @@ class DescriptorParams:
             lightness_bins=recognition.lightness_bins,
             core_share=recognition.core_share,
             edge_px=recognition.edge_px,
+            max_pixels=recognition.max_pixels,
         )
 
     @property
@@ -149,7 +151,7 @@ def inner_mask(mask: npt.NDArray[np.generic], edge_px: int) -> npt.NDArray[np.ui
     too wide), so histograms leave them out. A region too thin to keep a third of its
     pixels is used whole.
     """
-    inside = mask.astype(np.uint8, copy=False)
+    inside = mask.view(np.uint8) if mask.dtype == bool else (mask != 0).view(np.uint8)
     if edge_px <= 0:
         return inside
     size = 2 * edge_px + 1
@@ -182,24 +184,38 @@ def describe(
 
     """
     params = params or DescriptorParams()
+    if bgr.ndim != 3 or bgr.shape[2] != 3:
+        raise ValueError(f"bgr must have shape (h, w, 3), got {bgr.shape}")
+    if mask.shape != bgr.shape[:2]:
+        raise ValueError(f"mask shape {mask.shape} differs from image shape {bgr.shape[:2]}")
     area_px = float(np.count_nonzero(mask))
-    mask = inner_mask(mask, params.edge_px)
-    pixels = region_pixels(bgr, mask)
+    inner = inner_mask(mask, params.edge_px).view(bool)
+    if params.max_pixels and area_px > params.max_pixels:
+        # a regular grid of the region's pixels estimates the same distributions; every
+        # region over the budget, enrolled or recognised, is sampled the same way
+        step = math.ceil(math.sqrt(area_px / params.max_pixels))
+        bgr = np.ascontiguousarray(bgr[::step, ::step])
+        inner = np.ascontiguousarray(inner[::step, ::step])
+        if not inner.any():
+            inner = inner_mask(mask, 0).view(bool)[::step, ::step].copy()
     hist_cfg = params.histogram
-    colour = rg_histogram_of_pixels(pixels, hist_cfg)
-    mean_light = float(pixels.sum()) / (3.0 * len(pixels))
+    length = histogram_length(params.bins)
+    cells, totals = cell_image(bgr, hist_cfg)
+    colour = histogram_of_cells(cells, inner, length)
+    inner_totals = totals[inner]
+    mean_light = float(inner_totals.mean()) / 3.0
     if not extended:
         return Descriptor(colour, area_px=area_px, area_mm2=area_mm2, mean_lightness=mean_light)
-    core_sel = core_rim_split(mask, params.core_share)
-    core_px, rim_px = pixels[core_sel], pixels[~core_sel]
-    # a region too thin to have a core: both halves fall back to the whole
-    core = rg_histogram_of_pixels(core_px, hist_cfg) if len(core_px) else colour
-    rim = rg_histogram_of_pixels(rim_px, hist_cfg) if len(rim_px) else colour
+    core = core_mask(inner, params.core_share)
+    rim = inner & ~core
+    # a region too thin to have a core (or a rim): both fall back to the whole
+    core_hist = histogram_of_cells(cells, core, length) if core.any() else colour
+    rim_hist = histogram_of_cells(cells, rim, length) if rim.any() else colour
     return Descriptor(
         colour=colour,
-        lightness=lightness_histogram(pixels, params.lightness_bins),
-        core=core,
-        rim=rim,
+        lightness=lightness_of_totals(inner_totals, params.lightness_bins),
+        core=core_hist,
+        rim=rim_hist,
         area_px=area_px,
         area_mm2=area_mm2,
         mean_lightness=mean_light,
@@ -309,12 +325,20 @@ def _bhattacharyya_sqrt(
     sum_v: npt.NDArray[np.float64],
 ) -> npt.NDArray[np.float64]:
     coefficient = sqrt_q @ sqrt_v.T
-    scale = np.sqrt(np.outer(sum_q, sum_v))
-    # OpenCV divides by sqrt(sum1 * sum2) without a guard; an all-zero histogram is
-    # infinitely far (distance 1) here instead of NaN
-    with np.errstate(divide="ignore", invalid="ignore"):
-        ratio = np.where(scale > 0, coefficient / scale, 0.0)
-    return np.sqrt(np.maximum(1.0 - ratio, 0.0))  # type: ignore[no-any-return]
+    return _distance_from_coefficient(coefficient, np.outer(sum_q, sum_v))
+
+
+def _distance_from_coefficient(
+    coefficient: npt.NDArray[np.float64], sum_product: npt.NDArray[np.float64]
+) -> npt.NDArray[np.float64]:
+    """``sqrt(max(0, 1 - BC / sqrt(sum_q * sum_v)))`` elementwise (OpenCV's formula).
+
+    OpenCV divides without a guard; an all-zero histogram has ``BC = 0`` and comes out at
+    distance 1 here instead of NaN.
+    """
+    ratio = coefficient / np.sqrt(np.maximum(sum_product, 1e-300))
+    np.subtract(1.0, ratio, out=ratio)
+    return np.sqrt(np.maximum(ratio, 0.0, out=ratio), out=ratio)  # type: ignore[no-any-return]
 
 
 def area_penalty(
@@ -331,40 +355,80 @@ def area_penalty(
         cfg: the tolerances.
 
     """
-    q = np.asarray(query, np.float64)[:, None]
-    v = np.asarray(views, np.float64)[None, :]
-    known = (q > 0) & (v > 0)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        log_ratio = np.where(known, np.log(np.where(known, q / np.where(v > 0, v, 1), 1)), 0.0)
+    q = np.asarray(query, np.float64)
+    v = np.asarray(views, np.float64)
+    # log areas with unknown (0) ones at NaN-free placeholders, masked out below
+    log_q = np.log(np.maximum(q, 1e-12))[:, None]
+    log_v = np.log(np.maximum(v, 1e-12))[None, :]
+    log_ratio = (log_q - log_v) * ((q > 0)[:, None] & (v > 0)[None, :])
     larger = np.maximum(log_ratio - cfg.area_tolerance_larger, 0.0)
     smaller = np.maximum(-log_ratio - cfg.area_tolerance_smaller, 0.0)
     return larger + smaller  # type: ignore[no-any-return]
 
 
 class ViewTable:
-    """Every enrolled view's cues stacked for vectorised distances (sqrt precomputed)."""
+    """Every enrolled view's cues laid out for one-matrix-product distances.
+
+    Attributes:
+        cues: the cues used, in order.
+        slices: each cue's column range in a stacked descriptor (see :func:`stack_cues`).
+        blocks: ``float64`` ``(d, n_views * n_cues)``: column ``j * n_cues + c`` holds the
+            square root of view ``j``'s cue ``c`` in that cue's rows, zeros elsewhere, so
+            ``sqrt(queries) @ blocks`` gives every query/view/cue Bhattacharyya coefficient.
+        indicator: ``float64`` ``(d, n_cues)``, 1 where a row belongs to a cue (cue sums).
+        sums: ``float64`` ``(n_views, n_cues)``, each view's cue sums.
+
+    """
 
     def __init__(self, models: ModelSet, extended: bool) -> None:
         pairs = models.views()
         self.labels = np.array([label for label, _ in pairs], dtype=object)
         self.label_names = models.labels
         self.label_index = np.array([self.label_names.index(lb) for lb, _ in pairs], np.intp)
-        cues = CUES if extended else ("colour",)
-        self.sqrt: dict[str, npt.NDArray[np.float64]] = {}
-        self.sums: dict[str, npt.NDArray[np.float64]] = {}
-        for cue in cues:
-            stack = np.stack([getattr(v.descriptor, cue) for _, v in pairs]).astype(np.float64)
-            self.sqrt[cue] = np.sqrt(stack)
-            self.sums[cue] = stack.sum(axis=1)
+        self.cues = CUES if extended else ("colour",)
+        self.slices = cue_slices(self.cues, models.params)
+        stack = stack_cues([v.descriptor for _, v in pairs], self.cues)
+        n, d, k = len(pairs), stack.shape[1], len(self.cues)
+        self.indicator = np.zeros((d, k))
+        self.blocks = np.zeros((d, n, k))
+        root = np.sqrt(stack)
+        for c, sl in enumerate(self.slices.values()):
+            self.indicator[sl, c] = 1.0
+            self.blocks[sl, :, c] = root[:, sl].T
+        self.blocks = self.blocks.reshape(d, n * k)
+        self.sums = stack @ self.indicator
         self.area_px = np.array([v.descriptor.area_px for _, v in pairs], np.float64)
         self.area_mm2 = np.array([v.descriptor.area_mm2 for _, v in pairs], np.float64)
 
     def __len__(self) -> int:
         return len(self.labels)
 
+    def cue_distances(self, descriptors: Sequence[Descriptor]) -> npt.NDArray[np.float64]:
+        """Bhattacharyya distance of every query to every view per cue, ``(m, n, n_cues)``."""
+        queries = stack_cues(descriptors, self.cues)
+        m, n, k = len(queries), len(self), len(self.cues)
+        coefficient = (np.sqrt(queries) @ self.blocks).reshape(m, n, k)
+        sums = (queries @ self.indicator)[:, None, :] * self.sums[None, :, :]
+        return _distance_from_coefficient(coefficient, sums)
 
-def _stack_cue(descriptors: Sequence[Descriptor], cue: str) -> npt.NDArray[np.float64]:
-    return np.stack([getattr(d, cue) for d in descriptors]).astype(np.float64)
+
+def cue_slices(cues: Sequence[str], params: DescriptorParams) -> dict[str, slice]:
+    """Column range of each cue in a stacked descriptor matrix."""
+    lengths = params.lengths()
+    slices, start = {}, 0
+    for cue in cues:
+        slices[cue] = slice(start, start + lengths[cue])
+        start += lengths[cue]
+    return slices
+
+
+def stack_cues(descriptors: Sequence[Descriptor], cues: Sequence[str]) -> npt.NDArray[np.float64]:
+    """The descriptors' cues side by side, ``float64`` ``(m, sum of cue lengths)``."""
+    if len(cues) == 1:
+        return np.array([getattr(d, cues[0]) for d in descriptors], np.float64)
+    return np.array(
+        [np.concatenate([getattr(d, cue) for cue in cues]) for d in descriptors], np.float64
+    )
 
 
 def distance_matrix(
@@ -373,23 +437,23 @@ def distance_matrix(
     method: str,
     cfg: RecognitionConfig,
 ) -> npt.NDArray[np.float64]:
-    """Distances ``(m, n)`` from every descriptor to every enrolled view under a method."""
+    """Distances ``(m, n)`` from every descriptor to every enrolled view under a method.
+
+    ``colour``: the Bhattacharyya distance of the rg histograms. ``colour+``: the weighted
+    mean of the cues' Bhattacharyya distances (rg histogram, lightness, core and rim
+    sharing the layout weight) plus ``weight_area`` x :func:`area_penalty`.
+    """
     if method not in METHODS:
         raise ValueError(f"unknown recognition method {method!r}; known: {', '.join(METHODS)}")
-
-    def bhat(cue: str) -> npt.NDArray[np.float64]:
-        q = _stack_cue(descriptors, cue)
-        return _bhattacharyya_sqrt(np.sqrt(q), q.sum(axis=1), table.sqrt[cue], table.sums[cue])
-
+    per_cue = table.cue_distances(descriptors)
     if method == "colour":
-        return bhat("colour")
-    weights = (cfg.weight_colour, cfg.weight_lightness, cfg.weight_layout)
-    total = sum(weights) or 1.0
-    distance = (
-        weights[0] * bhat("colour")
-        + weights[1] * bhat("lightness")
-        + weights[2] * 0.5 * (bhat("core") + bhat("rim"))
-    ) / total
+        return per_cue[:, :, 0]
+    if table.cues != CUES:
+        raise ValueError("colour+ needs a ViewTable built with extended=True")
+    weights = np.array(
+        [cfg.weight_colour, cfg.weight_lightness, cfg.weight_layout / 2, cfg.weight_layout / 2]
+    )
+    distance = per_cue @ (weights / (weights.sum() or 1.0))
     if cfg.weight_area > 0:
         q_mm2 = np.array([d.area_mm2 for d in descriptors], np.float64)
         use_mm2 = bool(np.all(table.area_mm2 > 0)) and bool(np.all(q_mm2 > 0))
@@ -398,8 +462,8 @@ def distance_matrix(
         else:
             q_px = np.array([d.area_px for d in descriptors], np.float64)
             penalty = area_penalty(q_px, table.area_px, cfg)
-        distance = distance + cfg.weight_area * penalty
-    return distance
+        distance += cfg.weight_area * penalty
+    return distance  # type: ignore[no-any-return]
 
 
 # --------------------------------------------------------------------------- recogniser
@@ -570,7 +634,16 @@ def check_params(found: DescriptorParams, expected: DescriptorParams, where: str
         ModelError: naming the first parameter that differs.
 
     """
-    for name in ("bins", "black_level", "white_level", "lightness_bins", "core_share", "edge_px"):
+    names = (
+        "bins",
+        "black_level",
+        "white_level",
+        "lightness_bins",
+        "core_share",
+        "edge_px",
+        "max_pixels",
+    )
+    for name in names:
         have, want = getattr(found, name), getattr(expected, name)
         if have != want:
             raise ModelError(
@@ -617,6 +690,7 @@ def models_to_yaml(models: ModelSet) -> dict[str, Any]:
             "lightness_bins": p.lightness_bins,
             "core_share": p.core_share,
             "edge_px": p.edge_px,
+            "max_pixels": p.max_pixels,
         },
         "unknown_distance": {m: round(v, 5) for m, v in models.unknown_distance.items()},
         "stats": {
@@ -727,6 +801,7 @@ def models_from_yaml(data: Any, where: str, expected: DescriptorParams | None = 
         lightness_bins=_need(desc, "lightness_bins", int, where),
         core_share=float(_need(desc, "core_share", (int, float), where)),
         edge_px=_need(desc, "edge_px", int, where),
+        max_pixels=_need(desc, "max_pixels", int, where),
     )
     if params.bins < 1 or params.lightness_bins < 1:
         raise ModelError(f"{where}: bins must be positive")

@@ -6,11 +6,14 @@ import pytest
 
 from kitchenact_cli.config import HistogramConfig
 from kitchenact_cli.histogram import (
-    core_rim_split,
+    cell_image,
+    cell_indices,
+    core_mask,
     histogram_length,
     lightness_histogram,
     region_pixels,
     rg_histogram,
+    rg_histogram_of_pixels,
 )
 
 
@@ -107,9 +110,28 @@ def test_relative_lightness_ignores_gain() -> None:
 def test_core_is_the_inner_share() -> None:
     mask = np.zeros((41, 41), np.uint8)
     cv2.circle(mask, (20, 20), 15, 1, -1)
-    core = core_rim_split(mask, 0.5)
-    assert core.shape == (int(mask.sum()),)
-    assert 0.4 < core.mean() < 0.6
+    core = core_mask(mask.astype(bool), 0.5)
+    assert not np.any(core & (mask == 0))
+    assert 0.4 < core.sum() / mask.sum() < 0.6
     ys, xs = np.nonzero(mask)
     radius = np.hypot(xs - 20, ys - 20)
-    assert radius[core].max() < radius[~core].min() + 1.5
+    inner = core[ys, xs]
+    assert radius[inner].max() < radius[~inner].min() + 1.5
+
+
+@pytest.mark.parametrize(("bins", "black", "white"), [(10, 40, 215), (16, 0, 255), (3, 90, 100)])
+def test_image_cells_equal_pixel_cells(bins: int, black: int, white: int) -> None:
+    rng = np.random.default_rng(bins)
+    image = rng.integers(0, 256, (37, 23, 3), dtype=np.uint8)
+    image[0, :4] = [(0, 0, 0), (255, 255, 255), (0, 0, 255), (1, 0, 0)]
+    cfg = HistogramConfig(bins=bins, black_level=black, white_level=white)
+    cells, totals = cell_image(image, cfg)
+    pixels = image.reshape(-1, 3).astype(np.int32)
+    np.testing.assert_array_equal(cells.ravel(), cell_indices(pixels, cfg))
+    np.testing.assert_array_equal(totals.ravel(), pixels.sum(axis=1))
+    mask = rng.random(image.shape[:2]) < 0.5
+    np.testing.assert_allclose(
+        rg_histogram(image, mask, cfg),
+        rg_histogram_of_pixels(image[mask].astype(np.int32), cfg),
+        atol=1e-7,
+    )

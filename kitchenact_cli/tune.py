@@ -390,7 +390,7 @@ def fit(
             consider(dataclasses.replace(best, min_cont=value))
         for name in ("moved_scale", "added_scale", "unchanged_scale"):
             for value in _SCALES:
-                consider(dataclasses.replace(best, **{name: value}))
+                consider(dataclasses.replace(best, **{name: value}))  # type: ignore[arg-type]
         for value in _TIME:
             consider(dataclasses.replace(best, time_scale=value))
         if learn_weights:

@@ -126,10 +126,10 @@ def tune(
         recipe_list = load_recipes(recipes)
         sessions = _labelled_sessions(inputs, truth, group_pattern)
     names = {r.name for r in recipe_list}
-    unknown = sorted({s.truth for s in sessions if s.truth not in names})
+    unknown = sorted({str(s.truth) for s in sessions if s.truth not in names})
     if unknown:
         raise ConfigError(
-            f"true activities without a recipe: {', '.join(map(str, unknown))}; "
+            f"true activities without a recipe: {', '.join(unknown)}; "
             "add recipes for them or pass --recipes"
         )
     data = CompiledSessions(

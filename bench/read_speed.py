@@ -10,7 +10,8 @@ moving block) in each kind the readers support, then times, in one run:
   for the mp4.
 
 The ratio ``reader / floor`` (frames/s over frames/s) says what decoding and syncing
-cost on top of reading the bytes. Run from the repository root:
+cost on top of reading the bytes. Each figure is the best of ``--repeat`` timings, the
+reader and its floor taken in turn. Run from the repository root:
 
     python bench/read_speed.py              # 60 s sessions, about 2 GB in a temp folder
     python bench/read_speed.py --seconds 10 # quicker
@@ -115,6 +116,7 @@ def main() -> None:
     parser.add_argument("--fps", type=float, default=15.0)
     parser.add_argument("--width", type=int, default=640)
     parser.add_argument("--height", type=int, default=480)
+    parser.add_argument("--repeat", type=int, default=3, help="timings per kind (best kept)")
     parser.add_argument("--dir", type=Path, default=None, help="keep the sessions here")
     args = parser.parse_args()
     count = round(args.seconds * args.fps)
@@ -161,12 +163,15 @@ def main() -> None:
     for name, write, floor in kinds:
         path = write()
         size = sum(p.stat().st_size for p in ([path] if path.is_file() else path.iterdir()))
-        start = time.perf_counter()
-        delivered, topics, image_topic = read_all(path)
-        seconds = time.perf_counter() - start
-        start = time.perf_counter()
-        floor_count = floor(path, topics, image_topic)
-        floor_seconds = time.perf_counter() - start
+        # best of --repeat, reader and floor taken turn about: the machine is shared
+        seconds = floor_seconds = float("inf")
+        for _ in range(args.repeat):
+            start = time.perf_counter()
+            delivered, topics, image_topic = read_all(path)
+            seconds = min(seconds, time.perf_counter() - start)
+            start = time.perf_counter()
+            floor_count = floor(path, topics, image_topic)
+            floor_seconds = min(floor_seconds, time.perf_counter() - start)
         reader_fps = delivered / seconds
         floor_fps = floor_count / floor_seconds
         print(

@@ -42,8 +42,10 @@ def run_on_worker(path: Path, out_dir: Path, options: RunOptions
 
 
 def absolute_options(options: RunOptions) -> RunOptions:
-    """The options with every path absolute and the defaults resolved here, on the client
-    (``calib/``, ``models/``, ``recipes/`` of this working directory)."""
+    """Make every path of the options absolute, with the defaults resolved on the client.
+
+    The defaults are ``calib/``, ``models/``, ``recipes/`` of this working directory.
+    """
     changes: dict[str, Path] = {}
     for field in fields(options):
         value = getattr(options, field.name)
@@ -90,6 +92,7 @@ def run_on_cluster(address: str, targets: Sequence[tuple[Path, Path]], options: 
 
     Raises:
         ConfigError: dask.distributed is not installed, or the scheduler cannot be reached.
+
     """
     options = absolute_options(options)
     client = _client(address)
@@ -103,7 +106,7 @@ def run_on_cluster(address: str, targets: Sequence[tuple[Path, Path]], options: 
             for path, out_dir in targets
         ]
         paths = {future.key: path for future, (path, _) in zip(futures, targets, strict=True)}
-        for future in as_completed(futures):
+        for future in as_completed(futures, loop=client.loop):
             path = paths[future.key]
             try:
                 summary, error = future.result()

@@ -81,7 +81,7 @@ MARKER_HEIGHT_MM = 20.0
 
 
 def scores_schema(activities: Sequence[str]) -> dict[str, Any]:
-    """The JSON schema of a ``frames.jsonl`` record, one number field per activity."""
+    """Return the JSON schema of a ``frames.jsonl`` record, a number per activity."""
     per_activity = {
         "type": "object",
         "properties": {name: {"type": "number"} for name in activities},
@@ -111,7 +111,7 @@ def _colour(action: str, alpha: float = 1.0) -> Color:
 
 
 def outline(mask: npt.NDArray[np.bool_], tolerance_px: float = 1.5) -> npt.NDArray[np.float64]:
-    """The outer outline of a mask's largest region, simplified.
+    """Trace the outer outline of a mask's largest region, simplified.
 
     Args:
         mask: ``bool (h, w)``, image pixels.
@@ -119,6 +119,7 @@ def outline(mask: npt.NDArray[np.bool_], tolerance_px: float = 1.5) -> npt.NDArr
 
     Returns:
         ``float64 (n, 2)`` pixel points (x, y), ``n = 0`` for an empty mask.
+
     """
     found, _ = cv2.findContours(mask.astype(np.uint8), cv2.RETR_EXTERNAL,
                                 cv2.CHAIN_APPROX_SIMPLE)
@@ -130,8 +131,13 @@ def outline(mask: npt.NDArray[np.bool_], tolerance_px: float = 1.5) -> npt.NDArr
 
 def camera_pose(calibration: CameraCalibration) -> tuple[npt.NDArray[np.float64],
                                                          npt.NDArray[np.float64]] | None:
-    """The camera's pose in the counter frame: translation (m, ``(3,)``) and quaternion
-    ``(x, y, z, w)``; ``None`` when the calibration has no counter pose."""
+    """Return the camera's pose in the counter frame.
+
+    Returns:
+        translation (m, ``(3,)``) and quaternion ``(x, y, z, w)``; ``None`` when the
+        calibration has no counter pose.
+
+    """
     if calibration.rvec is None or calibration.tvec is None:
         return None
     rotation, _ = cv2.Rodrigues(calibration.rvec)
@@ -156,6 +162,7 @@ class ResultsMcap:
         activities: the recipe names (the fields of the scores topic).
         max_width: images wider than this (px) are downscaled to it.
         jpeg_quality: 0-100.
+
     """
 
     def __init__(self, path: Path, size: tuple[int, int], calibration: CameraCalibration,
@@ -215,6 +222,7 @@ class ResultsMcap:
             record: its ``frames.jsonl`` record.
             event: its ``events.jsonl`` record, at a new analysed state.
             masks: the state's full-frame object masks by id (``bool (h, w)``, image px).
+
         """
         stamp = frame.stamp_ns
         if self._first:
@@ -224,7 +232,8 @@ class ResultsMcap:
             self._state(event, masks or {}, stamp)
         image = frame.bgr
         if self.scale < 1.0:
-            image = cv2.resize(image, self.image_size, interpolation=cv2.INTER_AREA)
+            image = np.asarray(cv2.resize(image, self.image_size, interpolation=cv2.INTER_AREA),
+                               np.uint8)
         ok, jpeg = cv2.imencode(".jpg", image, [cv2.IMWRITE_JPEG_QUALITY, self.jpeg_quality])
         if not ok:
             raise ValueError("OpenCV could not encode the frame as JPEG")
@@ -283,7 +292,7 @@ class ResultsMcap:
         self._write("counter", stamp, update.SerializeToString())
 
     def _entity(self, obj: dict[str, Any], stamp: int) -> SceneEntity:
-        """A box for an object on the counter, its footprint from the bbox corners."""
+        """Make a box for an object on the counter, its footprint from the bbox corners."""
         x, y, w, h = obj["bbox"]
         corners = self.calibration.pixels_to_counter(
             [[x, y], [x + w, y], [x + w, y + h], [x, y + h]]

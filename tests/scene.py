@@ -147,22 +147,31 @@ def make_scene(root: Path, seed: int = 7, sessions: Sequence[tuple[str, Sequence
     return paths
 
 
-def enroll_and_run(scene: dict[str, Path], sessions: Sequence[str], out: Path,
-                   *extra: str) -> Path:
-    """``kitchenact enroll`` the scene's views, then ``kitchenact run`` the sessions into
-    ``out`` with extra run arguments; returns ``out``."""
+def enroll(scene: dict[str, Path]) -> Path:
+    """``kitchenact enroll`` the scene's views (once); the models file."""
     from typer.testing import CliRunner
 
     from kitchenact_cli.cli import app
 
-    runner = CliRunner()
     models = scene["root"] / "objects.yaml"
     if not models.is_file():
-        done = runner.invoke(app, ["enroll", str(scene["enroll"]), "--out", str(models)])
+        done = CliRunner().invoke(app, ["enroll", str(scene["enroll"]), "--out", str(models)])
         assert done.exit_code == 0, done.output
-    done = runner.invoke(app, [
+    return models
+
+
+def enroll_and_run(scene: dict[str, Path], sessions: Sequence[str], out: Path,
+                   *extra: str) -> Path:
+    """Enroll the scene's views, then ``kitchenact run`` the sessions into ``out`` with
+    extra run arguments; returns ``out``."""
+    from typer.testing import CliRunner
+
+    from kitchenact_cli.cli import app
+
+    models = enroll(scene)
+    done = CliRunner().invoke(app, [
         "run", *(str(scene[name]) for name in sessions), "--calib", str(scene["calib"]),
         "--models", str(models), "--recipes", str(scene["recipes"]), "--out", str(out), *extra,
     ])
-    assert done.exit_code == 0, done.output
+    assert done.exit_code == 0, (done.output, done.exception)
     return out

@@ -1,0 +1,153 @@
+"""kitchenact report: the HTML page of a batch, checked in headless Chromium."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+from html.parser import HTMLParser
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+from kitchenact_cli.cli import app
+from kitchenact_cli.report import object_histories, pick_key_frames
+from kitchenact_cli.results import read_jsonl
+from tests.scene import SHORT, enroll_and_run, make_scene
+
+CHROMIUM = Path("/usr/bin/chromium")
+
+
+@pytest.fixture(scope="module")
+def batch(tmp_path_factory) -> Path:
+    """Two sessions: one run with --video, one with --mcap, and a third left unfinished."""
+    scene = make_scene(tmp_path_factory.mktemp("report_scene"),
+                       sessions=[("with_video", SHORT), ("with_mcap", SHORT)])
+    out = scene["root"] / "results"
+    enroll_and_run(scene, ["with_video"], out, "--video")
+    enroll_and_run(scene, ["with_mcap"], out, "--mcap")
+    unfinished = out / "unfinished"
+    unfinished.mkdir()
+    (unfinished / "frames.jsonl").write_text(
+        (out / "with_mcap" / "frames.jsonl").read_text().splitlines(keepends=True)[0]
+    )
+    return out
+
+
+@pytest.fixture(scope="module")
+def page(batch: Path) -> Path:
+    done = CliRunner().invoke(app, ["report", str(batch), "--out", str(batch / "batch.html")])
+    assert done.exit_code == 0, (done.output, done.exception)
+    assert "with_video" in done.output and "incomplete" in done.output
+    return batch / "batch.html"
+
+
+class _Texts(HTMLParser):
+    """Text of every h2, of the rows of each table class, and the image-check line."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.h2: list[str] = []
+        self.rows: dict[str, list[list[str]]] = {}
+        self.check: dict[str, str] = {}
+        self.captions: list[str] = []
+        self._where: list[str] = []
+        self._table = ""
+        self._row: list[str] | None = None
+
+    def handle_starttag(self, tag, attrs):
+        attrs = dict(attrs)
+        self._where.append(tag)
+        if tag == "table":
+            self._table = attrs.get("class", "")
+            self.rows.setdefault(self._table, [])
+        elif tag == "tr" and "tbody" in self._where:
+            self._row = []
+        elif tag == "p" and attrs.get("id") == "image-check":
+            self.check = {k: v or "" for k, v in attrs.items()}
+
+    def handle_endtag(self, tag):
+        while self._where and self._where.pop() != tag:
+            pass
+        if tag == "tr" and self._row is not None:
+            self.rows[self._table].append(self._row)
+            self._row = None
+
+    def handle_data(self, data):
+        if not self._where:
+            return
+        if self._where[-1] == "h2":
+            self.h2.append(data)
+        elif self._where[-1] == "td" and self._row is not None:
+            self._row.append(data)
+        elif self._where[-1] == "figcaption":
+            self.captions.append(data)
+        elif self._where[-1] == "p" and "id" in self.check and "text" not in self.check:
+            self.check["text"] = data
+
+
+def _dump_dom(page: Path, profile: Path) -> str:
+    done = subprocess.run(
+        [str(CHROMIUM), "--headless", "--no-sandbox", "--disable-gpu",
+         "--disable-background-networking", "--disable-component-update", "--disable-sync",
+         "--no-first-run", f"--user-data-dir={profile}", "--virtual-time-budget=5000",
+         "--dump-dom", page.as_uri()],
+        capture_output=True, text=True, timeout=90, check=False,
+    )
+    assert done.returncode == 0, done.stderr[-2000:]
+    return done.stdout
+
+
+@pytest.mark.skipif(not CHROMIUM.is_file(),
+                    reason="no /usr/bin/chromium (apt-get install chromium)")
+def test_page_shows_sessions_episodes_and_decoded_images(page: Path, batch: Path,
+                                                        tmp_path: Path) -> None:
+    parsed = _Texts()
+    parsed.feed(_dump_dom(page, tmp_path / "profile"))
+    assert parsed.h2 == ["unfinished", "with_mcap", "with_video"]
+    episodes = sum(len(json.loads((batch / s / "activities.json").read_text())["episodes"])
+                   for s in ("with_mcap", "with_video"))
+    assert episodes >= 2
+    assert len(parsed.rows["episodes"]) == episodes
+    assert all(row[3] == "redblue" for row in parsed.rows["episodes"])
+    # objects: red#1 in both sessions, added then moved
+    objects = parsed.rows["objects"]
+    assert [row[0] for row in objects] == ["red#1", "red#1"]
+    assert all(row[5] == "MOVE" and row[6].startswith("ADD at") for row in objects)
+    # the overview says which session is unfinished
+    overview = {row[0]: row[-1] for row in parsed.rows["overview"]}
+    assert overview == {"unfinished": "incomplete", "with_mcap": "complete",
+                        "with_video": "complete"}
+    # two plots and key frames from the video and from the MCAP, every one decoded
+    key_frames = [c for c in parsed.captions if c.startswith("frame ")]
+    assert len(key_frames) == 4 and all("red#1" in c for c in key_frames)
+    assert parsed.check["data-total"] == str(2 + len(key_frames))
+    assert parsed.check["data-shown"] == parsed.check["data-total"]
+    assert len(parsed.rows["timing"]) >= 4
+
+
+def test_page_is_self_contained(page: Path) -> None:
+    text = page.read_text()
+    assert "src=\"http" not in text and "href=\"http" not in text
+    assert text.count("data:image/png;base64,") == 2
+    assert text.count("data:image/jpeg;base64,") == 4
+
+
+def test_histories_and_key_frame_choice(batch: Path) -> None:
+    events = list(read_jsonl(batch / "with_mcap" / "events.jsonl"))
+    histories = object_histories(events)
+    assert [h["id"] for h in histories] == ["red#1"]
+    assert [a for _, a in histories[0]["changes"]] == ["ADD", "MOVE"]
+    assert histories[0] == {**events[-1]["objects"][0], "changes": histories[0]["changes"]}
+    made = [{"frame": i, "t": i / 10, "objects": [
+        {"id": "a#1", "action": "MOVE" if i % 3 == 0 else "UNCHANGED"}]} for i in range(30)]
+    picked = pick_key_frames(made, 4)
+    assert [e["frame"] for e in picked] == [0, 9, 18, 27]
+    assert pick_key_frames(made[:4], 4) == [made[0], made[3]]
+
+
+def test_report_of_a_folder_without_results_fails_clearly(tmp_path: Path) -> None:
+    done = CliRunner().invoke(app, ["report", str(tmp_path)])
+    assert done.exit_code == 2
+    assert "no session results" in done.output
+

@@ -131,7 +131,7 @@ class RecognitionConfig:
         0.7, "colour+: |log area ratio| a region may fall short of a view's (occlusion)", 0.0
     )
     close_ratio: float = setting(
-        1.5, "enroll warns when two objects' nearest views are closer than this x their "
+        1.25, "enroll warns when two objects' nearest views are closer than this x their "
         "own spread", 0.0,
     )
     min_view_area_px: int = setting(

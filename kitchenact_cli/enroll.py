@@ -43,8 +43,8 @@ from kitchenact_cli.recognise import (
     default_unknown_distance,
     describe,
     distance_matrix,
-    write_text_atomic,
 )
+from kitchenact_cli.results import write_bytes_atomic
 from kitchenact_cli.segment import (
     PixelsToCounter,
     _area_mm2,
@@ -479,14 +479,10 @@ def preview_image(views: Iterable[EnrolledView], tile: int = 160) -> npt.NDArray
 
 def write_png(path: Path | str, image: npt.NDArray[np.uint8]) -> None:
     """Write a PNG atomically."""
-    path = Path(path)
     ok, data = cv2.imencode(".png", image)
     if not ok:
         raise ModelError(f"{path}: cannot encode the preview")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_bytes(data.tobytes())
-    tmp.replace(path)
+    write_bytes_atomic(path, data.tobytes())
 
 
 __all__ = [
@@ -501,5 +497,4 @@ __all__ = [
     "preview_image",
     "scan_folder",
     "write_png",
-    "write_text_atomic",
 ]

@@ -39,7 +39,6 @@ from __future__ import annotations
 
 import math
 import os
-import tempfile
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -60,6 +59,7 @@ from kitchenact_cli.histogram import (
     histogram_of_cells,
     lightness_of_totals,
 )
+from kitchenact_cli.results import write_text_atomic
 
 # libyaml's safe loader and dumper when present (same safety as yaml.safe_load, ~30x faster
 # on a model file of a few thousand numbers)
@@ -706,19 +706,6 @@ def models_to_yaml(models: ModelSet) -> dict[str, Any]:
     }
 
 
-def write_text_atomic(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file in the same folder."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as handle:
-            handle.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
 def save_models(path: Path | str, models: ModelSet) -> None:
     """Write the model file (YAML, atomically)."""
     header = (
@@ -732,7 +719,11 @@ def save_models(path: Path | str, models: ModelSet) -> None:
         default_flow_style=None,
         width=100,
     )
-    write_text_atomic(Path(path), header + body)
+    written = write_text_atomic(path, header + body)
+    # the temporary file was private (mkstemp); a model file is as readable as any other
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(written, 0o666 & ~umask)
 
 
 def _need(mapping: Any, key: str, kind: type | tuple[type, ...], where: str) -> Any:

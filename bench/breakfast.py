@@ -8,12 +8,12 @@ parameters fitted without any session of its person):
 - accuracy when only the first 10, 25, 50, 75, 100% of each session has been seen;
 - the confusion matrix of the ten dishes at 100%;
 - the same accuracies with 10, 20, 30% of the events dropped or given a wrong object
-  (corruption of the held-out sessions only, seeded);
+  (corruption of the held-out sessions only, seeded, mean of --repeats draws);
 - the seed's four shipped recipes on the four dishes they model.
 
 Usage:
     python bench/breakfast.py [--data DIR] [--event-at start|end] [--folds 4]
-        [--sweeps 2] [--json out.json]
+        [--sweeps 2] [--repeats 5] [--json out.json]
 """
 
 from __future__ import annotations
@@ -44,6 +44,7 @@ def main() -> int:
     parser.add_argument("--folds", type=int, default=4)
     parser.add_argument("--sweeps", type=int, default=2)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--repeats", type=int, default=5, help="corruption draws averaged")
     parser.add_argument("--json", type=Path)
     args = parser.parse_args()
     console = Console(width=150)
@@ -79,19 +80,25 @@ def main() -> int:
 
     rng = np.random.default_rng(args.seed)
     corrupted_rows: dict[str, list[float]] = {}
+    spread: dict[str, list[float]] = {}
     for mode in ("drop", "wrong"):
         for rate in (0.1, 0.2, 0.3):
-            noisy = [corrupt(s, rate, mode, rng, data.vocabulary) for s in sessions]
-            noisy_data = CompiledSessions(noisy, recipes, cfg.episode_gap, cfg.average_time)
-            d = {f: noisy_data.predict(default, f) for f in FRACTIONS}
-            t: dict[float, np.ndarray] = {f: np.full(len(noisy), -1) for f in FRACTIONS}
-            for test, params in cv.folds:
-                held = noisy_data.subset(test)
-                for f in FRACTIONS:
-                    t[f][test] = held.predict(params, f)
+            runs_default, runs_tuned = [], []
+            for _ in range(args.repeats):
+                noisy = [corrupt(s, rate, mode, rng, data.vocabulary) for s in sessions]
+                noisy_data = CompiledSessions(noisy, recipes, cfg.episode_gap, cfg.average_time)
+                d = {f: noisy_data.predict(default, f) for f in FRACTIONS}
+                t: dict[float, np.ndarray] = {f: np.full(len(noisy), -1) for f in FRACTIONS}
+                for test, params in cv.folds:
+                    held = noisy_data.subset(test)
+                    for f in FRACTIONS:
+                        t[f][test] = held.predict(params, f)
+                runs_default.append(accuracies(d, data.truth))
+                runs_tuned.append(accuracies(t, data.truth))
             label = f"{mode} {int(rate * 100)}%"
-            corrupted_rows[f"default, {label}"] = accuracies(d, data.truth)
-            corrupted_rows[f"tuned, {label}"] = accuracies(t, data.truth)
+            corrupted_rows[f"default, {label}"] = np.mean(runs_default, axis=0).tolist()
+            corrupted_rows[f"tuned, {label}"] = np.mean(runs_tuned, axis=0).tolist()
+            spread[f"tuned, {label}"] = np.std(runs_tuned, axis=0).tolist()
 
     table = Table(
         title=f"Breakfast: sessions right ({len(sessions)} sessions, 10 dishes, "
@@ -107,6 +114,10 @@ def main() -> int:
     report["accuracy"] = {
         k: dict(zip(map(str, FRACTIONS), v, strict=True)) for k, v in rows.items()
     }
+    report["corrupted_repeats"] = args.repeats
+    report["corrupted_std_tuned"] = {
+        k: dict(zip(map(str, FRACTIONS), v, strict=True)) for k, v in spread.items()
+    }
     report["corrupted"] = {
         k: dict(zip(map(str, FRACTIONS), v, strict=True)) for k, v in corrupted_rows.items()
     }
@@ -119,9 +130,7 @@ def main() -> int:
         matrix = np.zeros((len(names), len(names) + 1), dtype=int)
         for true, pred in zip(data.truth, predicted, strict=True):
             matrix[true, pred if pred >= 0 else len(names)] += 1
-        confusion = Table(
-            title=f"confusion, {title} (rows: truth)", title_justify="left"
-        )
+        confusion = Table(title=f"confusion, {title} (rows: truth)", title_justify="left")
         confusion.add_column("truth")
         for name in (*names, "none"):
             confusion.add_column(name[:6], justify="right")

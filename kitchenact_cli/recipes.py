@@ -20,7 +20,6 @@ working directory, then to the copy shipped inside the package.
 
 from __future__ import annotations
 
-import logging
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -30,8 +29,6 @@ import yaml
 
 from kitchenact_cli.errors import ConfigError
 from kitchenact_cli.results import read_yaml, write_text_atomic
-
-log = logging.getLogger("kitchenact")
 
 PACKAGED_RECIPES = Path(__file__).resolve().parent / "data" / "recipes"
 """The recipes shipped inside the package (the four seed activities, and breakfast/)."""
@@ -259,17 +256,18 @@ def write_recipes(recipes: Iterable[Recipe], directory: Path) -> list[Path]:
 
 
 def unknown_objects(recipes: Iterable[Recipe], known_labels: Iterable[str]) -> dict[str, list[str]]:
-    """Objects each recipe names that no model knows, and warn about each recipe.
+    """Objects each recipe names that no model knows.
 
-    The pipeline calls this with the labels of the enrolled models: such a recipe still
-    scores (those objects are simply never seen), so it is a warning, not an error.
+    The pipeline calls this with the labels of the enrolled models and logs a warning for
+    each recipe returned: such a recipe still scores (those objects are simply never
+    seen), so it is a warning, not an error.
 
     Args:
         recipes: the recipes in use.
         known_labels: labels the object models can produce (``cup#1`` counts as ``cup``).
 
     Returns:
-        ``{recipe name: [unknown objects]}`` for the recipes that have any.
+        ``{recipe name: [unknown objects, sorted]}`` for the recipes that have any.
     """
     known = {base_label(label) for label in known_labels}
     missing: dict[str, list[str]] = {}
@@ -277,9 +275,4 @@ def unknown_objects(recipes: Iterable[Recipe], known_labels: Iterable[str]) -> d
         absent = sorted(recipe.objects - known)
         if absent:
             missing[recipe.name] = absent
-            log.warning(
-                "recipe %s names objects no model knows: %s (they will never be seen)",
-                recipe.name,
-                ", ".join(absent),
-            )
     return missing

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import filecmp
-import logging
 from pathlib import Path
 
 import pytest
@@ -109,13 +108,15 @@ def test_shipped_recipes_are_the_designs_and_packaged_copies_match() -> None:
         assert not compare.diff_files and not compare.left_only and not compare.right_only
 
 
-def test_unknown_objects_warn(caplog: pytest.LogCaptureFixture) -> None:
+def test_unknown_objects_are_listed_per_recipe() -> None:
     recipes = load_recipes(PACKAGED_RECIPES)
-    with caplog.at_level(logging.WARNING, logger="kitchenact"):
-        missing = unknown_objects(recipes, ["cup#1", "milk", "coffee", "spoon", "glass"])
+    missing = unknown_objects(recipes, ["cup#1", "milk", "coffee", "spoon", "glass"])
     assert missing["coffee"] == ["sugar"]
-    assert "juice" in missing["juice"]
-    assert "recipe coffee names objects no model knows: sugar" in caplog.text
+    assert missing["juice"] == ["juice"]
+    assert missing["cereal"] == ["bowl", "cereal", "plate"]
+    assert (
+        unknown_objects(recipes, ["bowl", "cereal", "plate", "milk", "spoon"]).get("cereal") is None
+    )
 
 
 def test_weights_round_trip_through_files(tmp_path: Path) -> None:

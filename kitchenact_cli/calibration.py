@@ -5,12 +5,14 @@ Frames and units used throughout:
 - *pixels*: raw (distorted) image pixels, x right, y down, of an image of ``size``.
 - *undistorted pixels*: the same camera with the lens distortion removed, camera matrix
   ``K`` kept (``cv2.undistortPoints(..., P=K)``).
-- *board frame*: the chessboard lying on the counter, in mm. Origin at the board's first
-  inner corner, x along the first board dimension (the 9 of ``9x6``), y along the second,
-  z = x cross y pointing up, out of the counter towards the camera (so a z is a height).
-  Of the four corners of the inner grid, the first is the one whose diagonal neighbour
-  square outside the grid is black, with the corner order chosen so that z points up (see
-  :func:`find_board`); the origin does not depend on which OpenCV detector found it.
+- *board frame*: the chessboard lying on the counter, in mm, as OpenCV's solvePnP sees
+  it. Origin at the board's first inner corner, x along the first board dimension (the 9
+  of ``9x6``), y along the second, z = x cross y pointing into the counter, away from the
+  camera (a height above the counter is -z; the 3-D helpers take and return heights).
+  The first inner corner is the one next to a black corner square of the board: the
+  corner ``cv2.findChessboardCorners`` starts at, and the sector-based detector's order
+  is turned to match it (see :func:`find_board`), so the origin does not depend on the
+  detector.
 - *counter frame*: the board frame moved by ``world_transform`` (a 4x4 rigid transform,
   ``p_counter = world_transform @ p_board``, identity by default). ``pixels_to_counter``
   returns x, y in this frame.
@@ -53,6 +55,7 @@ __all__ = [
     "collect_views",
     "draw_preview",
     "find_board",
+    "image_coverage",
     "fit_points",
     "fit_table",
     "load_calibration",
@@ -81,16 +84,22 @@ OUTLIER_MIN_PX = 0.5
 _UNDISTORT_CRITERIA = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 50, 1e-10)
 # cornerSubPix as OpenCV's calibration sample ran it for its published result on the
 # opencv_left views (half-window 11 px, stop after 30 iterations or a step below 0.1 px):
-# these settings reproduce that result to four digits. The half-window is capped at 0.4
-# of the median corner spacing, so that on a small or distant board (13 px squares) it
+# these settings reproduce that result to four digits. The half-window is capped at half
+# the median corner spacing, so that on a small or distant board (13 px squares) it
 # does not reach into the neighbouring corners (which costs several px there).
 SUBPIX_WINDOW_MAX = 11
-SUBPIX_WINDOW_SHARE = 0.4
+SUBPIX_WINDOW_SHARE = 0.5
 _SUBPIX_CRITERIA = (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 30, 0.1)
+# Detector flags, tried in turn until one finds the board. First OpenCV's sample's
+# (FAST_CHECK rejects frames without a board in a few ms); histogram equalisation
+# (NORMALIZE_IMAGE) loses boards under vignetting and warm light, so then without it; the
+# sector-based detector last (about 0.4 s on a frame without a board; EXHAUSTIVE would
+# make that 6 s). Every detection is refined by cornerSubPix.
 _CLASSIC_FLAGS = (
-    cv2.CALIB_CB_ADAPTIVE_THRESH | cv2.CALIB_CB_NORMALIZE_IMAGE | cv2.CALIB_CB_FAST_CHECK
+    cv2.CALIB_CB_ADAPTIVE_THRESH | cv2.CALIB_CB_NORMALIZE_IMAGE | cv2.CALIB_CB_FAST_CHECK,
+    cv2.CALIB_CB_ADAPTIVE_THRESH | cv2.CALIB_CB_FAST_CHECK,
 )
-_SB_FLAGS = cv2.CALIB_CB_NORMALIZE_IMAGE | cv2.CALIB_CB_EXHAUSTIVE | cv2.CALIB_CB_ACCURACY
+_SB_FLAGS = (0, cv2.CALIB_CB_NORMALIZE_IMAGE)
 
 _FLAG_NAMES = {
     cv2.CALIB_FIX_ASPECT_RATIO: "CALIB_FIX_ASPECT_RATIO",
@@ -176,19 +185,19 @@ def _shoelace(quad: FloatArray) -> float:
 def _canonical_order(
     corners: FloatArray, board: BoardSpec, gray: npt.NDArray[np.uint8]
 ) -> FloatArray:
-    """Order corners row by row, z up, the first next to a black corner square.
+    """Order corners row by row, z into the counter, the first next to a black square.
 
-    OpenCV's detectors report the board with z = x cross y pointing away from the camera
-    (into the counter), and the classic and the sector-based detector may start at
-    opposite ends. Flipping the rows makes z point up, towards the camera. Of the two
-    orders left (the board turned by 180 degrees), on a board of an odd and an even number
-    of squares exactly one has a dark square between corners (0, 0) and (1, 1); comparing
-    the mean grey of the inner squares of the two colours picks it.
+    OpenCV's detectors report the board with z = x cross y pointing away from the camera;
+    the classic one starts at a corner next to a black corner square, the sector-based
+    one often at the opposite end (the board turned by 180 degrees). On a board of an odd
+    and an even number of squares exactly one of the two orders has a dark square between
+    corners (0, 0) and (1, 1); comparing the mean grey of the inner squares of the two
+    colours picks it.
     """
     grid = corners.reshape(board.rows, board.cols, 2)
     quad = np.array([grid[0, 0], grid[0, -1], grid[-1, -1], grid[-1, 0]])
-    if _shoelace(quad) > 0:
-        # image orientation preserved (y down): z would point away from the camera
+    if _shoelace(quad) < 0:
+        # a mirrored order (z towards the camera): not what OpenCV reports, but be sure
         grid = grid[::-1]
     ideal = np.mgrid[0 : board.cols, 0 : board.rows].T.reshape(-1, 2).astype(np.float64)
     to_image, _ = cv2.findHomography(ideal, grid.reshape(-1, 2), 0)
@@ -210,7 +219,7 @@ def _canonical_order(
 
 
 def subpix_window(corners: FloatArray, board: BoardSpec) -> int:
-    """CornerSubPix half-window (px) for a board: 0.4 of the median corner spacing, 2 to 11."""
+    """Pick the cornerSubPix half-window (px): half the median corner spacing, 2 to 11."""
     grid = corners.reshape(board.rows, board.cols, 2)
     spacing = np.concatenate(
         [
@@ -231,16 +240,16 @@ def find_board(
 ) -> tuple[FloatArray | None, str]:
     """Find the chessboard's inner corners in one image.
 
-    ``classic`` is findChessboardCorners refined by cornerSubPix (as OpenCV's calibration
-    sample does it); ``sb`` is the sector-based findChessboardCornersSB, accurate by
-    itself; ``auto`` tries classic first and falls back to ``sb`` where classic finds no
-    board.
+    ``classic`` is findChessboardCorners (as OpenCV's calibration sample runs it, then
+    without histogram equalisation), ``sb`` the sector-based findChessboardCornersSB,
+    ``auto`` classic first and ``sb`` where classic finds no board. The corners found are
+    refined by cornerSubPix in every case.
 
     Args:
         image: BGR ``uint8 (h, w, 3)`` or grey ``uint8 (h, w)``.
         board: the board to look for.
         detector: ``auto``, ``classic`` or ``sb``.
-        window: cornerSubPix half-window (px) for the classic detector; ``None`` picks
+        window: cornerSubPix half-window (px); ``None`` picks
             it by :func:`subpix_window` (11, as OpenCV's sample, unless the board's
             squares are small).
 
@@ -254,19 +263,25 @@ def find_board(
         raise ValueError(f"detector must be one of {DETECTORS}, got {detector!r}")
     gray = _gray(image)
     pattern = (board.cols, board.rows)
-    if detector in ("auto", "classic"):
-        found, corners = cv2.findChessboardCorners(gray, pattern, flags=_CLASSIC_FLAGS)
+    found, corners, used = False, None, ""
+    attempts = [("classic", flags) for flags in _CLASSIC_FLAGS if detector != "sb"]
+    attempts += [("sb", flags) for flags in _SB_FLAGS if detector != "classic"]
+    for name, flags in attempts:
+        find = cv2.findChessboardCorners if name == "classic" else cv2.findChessboardCornersSB
+        found, corners = find(gray, pattern, flags=flags)
         if found:
-            win = window or subpix_window(corners.reshape(-1, 2).astype(np.float64), board)
-            corners = cv2.cornerSubPix(gray, corners, (win, win), (-1, -1), _SUBPIX_CRITERIA)
-            points = corners.reshape(-1, 2).astype(np.float64)
-            return _canonical_order(points, board, gray), "classic"
-    if detector in ("auto", "sb"):
-        found, corners = cv2.findChessboardCornersSB(gray, pattern, flags=_SB_FLAGS)
-        if found:
-            points = corners.reshape(-1, 2).astype(np.float64)
-            return _canonical_order(points, board, gray), "sb"
-    return None, ""
+            used = name
+            break
+    if not found or corners is None:
+        return None, ""
+    points = _canonical_order(corners.reshape(-1, 2).astype(np.float64), board, gray)
+    # cornerSubPix refines the sector-based corners too (on 8 px squares it halves
+    # their error against the rendered truth)
+    win = window or subpix_window(points, board)
+    refined = cv2.cornerSubPix(
+        gray, points.astype(np.float32).reshape(-1, 1, 2), (win, win), (-1, -1), _SUBPIX_CRITERIA
+    )
+    return np.asarray(refined, np.float64).reshape(-1, 2), used
 
 
 @dataclass(frozen=True, slots=True)
@@ -374,6 +389,8 @@ class IntrinsicsFit:
         flags: the calibrateCamera flags.
         board: the board.
         detectors: detector that found the board in each used view.
+        coverage: share of the image inside the outline of some used view's corners;
+            where no view reached, the lens model is extrapolated.
 
     """
 
@@ -389,6 +406,7 @@ class IntrinsicsFit:
     flags: int
     board: BoardSpec
     detectors: tuple[str, ...] = ()
+    coverage: float = 0.0
 
     def summary(self) -> dict[str, Any]:
         """Build the ``calibration:`` section of the calibration file (plain YAML data)."""
@@ -409,12 +427,25 @@ class IntrinsicsFit:
             "board": self.board.text,
             "square_mm": float(self.board.square_mm),
             "views_used": len(self.used),
+            "coverage": round(float(self.coverage), 4),
             "views_rejected": [
                 *({"view": n, "reason": "no board found"} for n in self.no_board),
                 *({"view": n, "reason": "outlier, dropped"} for n in self.dropped),
             ],
             "outliers": list(self.outliers),
         }
+
+
+def image_coverage(views: Sequence[View], size: tuple[int, int]) -> float:
+    """Measure the share of the image inside the convex outline of some view's corners."""
+    w, h = size
+    scale = 4  # a quarter-resolution mask is plenty for a share
+    mask = np.zeros((max(h // scale, 1), max(w // scale, 1)), np.uint8)
+    for view in views:
+        if view.corners is not None:
+            hull = cv2.convexHull(np.asarray(view.corners / scale, np.float32))
+            cv2.fillConvexPoly(mask, np.rint(hull).astype(np.int32), 1)
+    return float(mask.mean())
 
 
 def _outliers(errors: FloatArray) -> npt.NDArray[np.bool_]:
@@ -512,6 +543,7 @@ def calibrate_intrinsics(
         flags=flags,
         board=board,
         detectors=tuple(v.detector for v in used),
+        coverage=image_coverage(used, size),
     )
 
 
@@ -999,7 +1031,9 @@ class CameraCalibration:
         """
         R, t = self._require_pose()
         xy = _apply_h(np.linalg.inv(self.planar_world), _points(points_mm))[0]
-        board = np.column_stack([xy, np.broadcast_to(np.asarray(height_mm, np.float64), len(xy))])
+        # the board's z points into the counter: a height above it is -z
+        heights = np.broadcast_to(np.asarray(height_mm, np.float64), len(xy))
+        board = np.column_stack([xy, -heights])
         return (board @ R.T + t) / 1000.0
 
     def camera_to_counter(self, points_m: npt.ArrayLike) -> FloatArray:
@@ -1013,7 +1047,7 @@ class CameraCalibration:
             raise ValueError("camera_to_counter: non-finite input")
         board = (xyz - t) @ R
         xy = _apply_h(self.planar_world, board[:, :2])[0]
-        return np.column_stack([xy, board[:, 2]])
+        return np.column_stack([xy, -board[:, 2]])
 
     def pixels_to_camera(self, points_px: npt.ArrayLike) -> FloatArray:
         """Raw pixels ``(n, 2)`` -> the counter point they see, camera frame ``(n, 3)`` m."""
@@ -1265,19 +1299,23 @@ def visible_counter_box(camera: CameraCalibration, limit_mm: float = 3000.0) -> 
     return np.array([*mm.min(axis=0), *mm.max(axis=0)])
 
 
+_NICE_STEPS_MM = (5.0, 10.0, 20.0, 25.0, 50.0, 100.0, 200.0, 250.0, 500.0, 1000.0)
+
+
 def draw_preview(
     image: npt.NDArray[np.uint8],
     camera: CameraCalibration,
     *,
-    step_mm: float = 50.0,
+    step_mm: float | None = None,
     corners: FloatArray | None = None,
 ) -> npt.NDArray[np.uint8]:
     """Draw the counter's mm grid and axes, projected through the calibration, on an image.
 
-    Grid lines every ``step_mm`` (every fourth one brighter and labelled), the x axis red,
-    the y axis green, both 100 mm long from the origin; lines are sampled densely so that
-    they bend with the lens distortion as the real counter edges do. Detected board
-    corners (``(n, 2)`` px) are drawn as small circles.
+    Grid lines every ``step_mm`` (by default a round step giving at most 30 lines over
+    the visible counter), every fifth one brighter with its counter coordinates written at
+    the crossings; the x axis red, the y axis green, from the origin. Lines are sampled
+    densely so that they bend with the lens distortion as the real counter edges do.
+    Detected board corners (``(n, 2)`` px) are drawn as small circles.
 
     Returns:
         A BGR ``uint8 (h, w, 3)`` copy of ``image``.
@@ -1285,6 +1323,9 @@ def draw_preview(
     """
     canvas = image.copy() if image.ndim == 3 else cv2.cvtColor(image, cv2.COLOR_GRAY2BGR)
     x0, y0, x1, y1 = visible_counter_box(camera)
+    if step_mm is None:
+        extent = max(x1 - x0, y1 - y0)
+        step_mm = next((s for s in _NICE_STEPS_MM if extent / s <= 30), _NICE_STEPS_MM[-1])
     h, w = canvas.shape[:2]
     samples = np.linspace(0.0, 1.0, 200)
 
@@ -1306,55 +1347,43 @@ def draw_preview(
                 pts = np.rint(px[run] * 16).astype(np.int32).reshape(-1, 1, 2)
                 cv2.polylines(canvas, [pts], False, colour, thickness, cv2.LINE_AA, shift=4)
 
-    for k in range(int(np.ceil(x0 / step_mm)), int(np.floor(x1 / step_mm)) + 1):
-        major = k % 4 == 0
-        line = np.column_stack([np.full_like(samples, k * step_mm), y0 + samples * (y1 - y0)])
-        polyline(line, (255, 255, 255) if major else (160, 160, 160), 1)
-    for k in range(int(np.ceil(y0 / step_mm)), int(np.floor(y1 / step_mm)) + 1):
-        major = k % 4 == 0
-        line = np.column_stack([x0 + samples * (x1 - x0), np.full_like(samples, k * step_mm)])
-        polyline(line, (255, 255, 255) if major else (160, 160, 160), 1)
-    for k in range(int(np.ceil(x0 / (4 * step_mm))), int(np.floor(x1 / (4 * step_mm))) + 1):
-        for j in range(int(np.ceil(y0 / (4 * step_mm))), int(np.floor(y1 / (4 * step_mm))) + 1):
-            at = camera.counter_to_pixels([[k * 4 * step_mm, j * 4 * step_mm]])[0]
-            if 0 <= at[0] < w and 0 <= at[1] < h:
-                label = f"{k * 4 * step_mm:.0f},{j * 4 * step_mm:.0f}"
-                cv2.putText(
-                    canvas,
-                    label,
-                    (int(at[0]) + 3, int(at[1]) - 3),
-                    cv2.FONT_HERSHEY_SIMPLEX,
-                    0.35,
-                    (255, 255, 255),
-                    1,
-                    cv2.LINE_AA,
-                )
-    if corners is not None:
-        for u, v in np.asarray(corners).reshape(-1, 2):
-            cv2.circle(
-                canvas,
-                (int(round(u * 16)), int(round(v * 16))),
-                3 * 16,
-                (0, 200, 255),
-                1,
-                cv2.LINE_AA,
-                shift=4,
+    def text(at: FloatArray, label: str, colour: tuple[int, int, int], size: float) -> None:
+        if np.all(np.isfinite(at)) and 0 <= at[0] < w and 0 <= at[1] < h:
+            xy = (int(at[0]) + 3, int(at[1]) - 3)
+            # a dark outline keeps the label legible on a light counter
+            cv2.putText(
+                canvas, label, xy, cv2.FONT_HERSHEY_SIMPLEX, size, (0, 0, 0), 3, cv2.LINE_AA
             )
-    axis = np.linspace(0.0, 100.0, 50)
+            cv2.putText(canvas, label, xy, cv2.FONT_HERSHEY_SIMPLEX, size, colour, 1, cv2.LINE_AA)
+
+    kx = range(int(np.ceil(x0 / step_mm)), int(np.floor(x1 / step_mm)) + 1)
+    ky = range(int(np.ceil(y0 / step_mm)), int(np.floor(y1 / step_mm)) + 1)
+    for k in kx:
+        line = np.column_stack([np.full_like(samples, k * step_mm), y0 + samples * (y1 - y0)])
+        polyline(line, (235, 235, 235) if k % 5 == 0 else (140, 140, 140), 1)
+    for k in ky:
+        line = np.column_stack([x0 + samples * (x1 - x0), np.full_like(samples, k * step_mm)])
+        polyline(line, (235, 235, 235) if k % 5 == 0 else (140, 140, 140), 1)
+    for i in (k for k in kx if k % 5 == 0):
+        for j in (k for k in ky if k % 5 == 0):
+            if i == 0 and j == 0:
+                continue
+            at = camera.counter_to_pixels([[i * step_mm, j * step_mm]])[0]
+            text(at, f"{i * step_mm:.0f},{j * step_mm:.0f}", (255, 255, 255), 0.33)
+    if corners is not None:
+        corners = np.asarray(corners, np.float64).reshape(-1, 2)
+        spacing = float(np.median(np.linalg.norm(np.diff(corners, axis=0), axis=1)))
+        radius = int(np.clip(spacing / 4, 1, 3) * 16)
+        for u, v in corners:
+            centre = (int(round(u * 16)), int(round(v * 16)))
+            cv2.circle(canvas, centre, radius, (0, 200, 255), 1, cv2.LINE_AA, shift=4)
+    length = 2 * step_mm
+    axis = np.linspace(0.0, length, 100)
     zeros = np.zeros_like(axis)
     polyline(np.column_stack([axis, zeros]), (0, 0, 255), 2)
     polyline(np.column_stack([zeros, axis]), (0, 200, 0), 2)
-    for end, name, colour in (((100.0, 0.0), "x", (0, 0, 255)), ((0.0, 100.0), "y", (0, 200, 0))):
-        at = camera.counter_to_pixels([end])[0]
-        if np.all(np.isfinite(at)):
-            cv2.putText(
-                canvas,
-                name,
-                (int(at[0]) + 4, int(at[1]) + 4),
-                cv2.FONT_HERSHEY_SIMPLEX,
-                0.6,
-                colour,
-                2,
-                cv2.LINE_AA,
-            )
+    origin = camera.counter_to_pixels([[0.0, 0.0]])[0]
+    text(origin, "0", (255, 255, 255), 0.45)
+    text(camera.counter_to_pixels([[length, 0.0]])[0], f"x {length:.0f} mm", (80, 80, 255), 0.5)
+    text(camera.counter_to_pixels([[0.0, length]])[0], f"y {length:.0f} mm", (80, 255, 80), 0.5)
     return np.asarray(canvas, np.uint8)

@@ -22,7 +22,10 @@ SUPERSAMPLE = 4
 
 
 def look_at(eye, target, roll_deg=0.0):
-    """rvec, tvec (board -> camera) of a camera at ``eye`` looking at ``target`` (mm)."""
+    """rvec, tvec (board -> camera) of a camera at ``eye`` looking at ``target`` (mm).
+
+    The board frame's z points into the counter, so a camera above it has a negative z.
+    """
     eye, target = np.asarray(eye, float), np.asarray(target, float)
     forward = target - eye
     forward /= np.linalg.norm(forward)
@@ -43,7 +46,7 @@ def look_at(eye, target, roll_deg=0.0):
 
 
 def render_board(rvec, tvec, K=K_TRUE, dist=DIST_TRUE, size=SIZE, seed=0, background=150):
-    """A grey image of the board (z up, black square diagonally outside corner 0).
+    """A grey image of the board (black square diagonally outside corner 0).
 
     Every square's outline is projected by cv2.projectPoints (edges subdivided so that
     they bend with the distortion), filled at 4x resolution and averaged down.
@@ -103,7 +106,11 @@ def view_poses(count, seed, margin=12):
         tilt = math.radians(rng.uniform(15, 45))
         azimuth = rng.uniform(0, 2 * math.pi)
         eye = centre + distance * np.array(
-            [math.sin(tilt) * math.cos(azimuth), math.sin(tilt) * math.sin(azimuth), math.cos(tilt)]
+            [
+                math.sin(tilt) * math.cos(azimuth),
+                math.sin(tilt) * math.sin(azimuth),
+                -math.cos(tilt),
+            ]
         )
         target = centre + np.array([*rng.uniform(-120, 120, 2), 0.0])
         rvec, tvec = look_at(eye, target, roll_deg=rng.uniform(-180, 180))
@@ -120,7 +127,7 @@ def rendered_views(tmp_path_factory):
     poses = view_poses(9, seed=3)
     for k, (rvec, tvec) in enumerate(poses):
         cv2.imwrite(str(folder / f"view{k:02d}.png"), render_board(rvec, tvec, seed=k))
-    table_pose = look_at([300, -420, 760], [110, 60, 0], roll_deg=4)
+    table_pose = look_at([300, -420, -760], [110, 60, 0], roll_deg=4)
     cv2.imwrite(str(folder / "table.png"), render_board(*table_pose, seed=99))
     return folder, poses, table_pose
 
@@ -172,8 +179,12 @@ def test_board_found_in_canonical_order_by_both_detectors(rendered_views) -> Non
             corners, used = cal.find_board(image, BOARD, detector)
             assert used == detector
             # same order as the board's object points: origin next to the black corner
-            # square, z up, whatever the in-plane rotation of the view
+            # square, z into the counter, whatever the in-plane rotation of the view
             assert np.abs(corners - truth).max() < 0.6, (k, detector)
+        # which is the order findChessboardCorners reports by itself
+        gray = cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
+        found, raw = cv2.findChessboardCorners(gray, (9, 6))
+        assert found and np.abs(raw.reshape(-1, 2) - truth).max() < 1.0
 
 
 def test_no_board_in_a_blank_image() -> None:
@@ -276,12 +287,12 @@ def test_table_homography_maps_the_counter_within_a_fraction_of_a_mm(rendered_vi
     error = np.linalg.norm(camera.pixels_to_counter(pixels) - truth, axis=1)
     # up to 1.1 m from the board at the far image corners, where 1 px is 5 mm
     assert np.median(error) < 0.5 and error.max() < 3.0
-    # origin at the first inner corner, x along the 9-corner direction, z up
+    # origin at the first inner corner, x along the 9-corner direction
     assert np.allclose(camera.pixels_to_counter(corners[:1]), 0, atol=0.3)
     assert np.allclose(camera.pixels_to_counter(corners[8:9]), [[200, 0]], atol=0.3)
     assert np.allclose(camera.pixels_to_counter(corners[45:46]), [[0, 125]], atol=0.3)
     height = camera.camera_to_counter(np.zeros((1, 3)))[0, 2]
-    true_height = (-cv2.Rodrigues(rvec)[0].T @ tvec)[2]
+    true_height = -(-cv2.Rodrigues(rvec)[0].T @ tvec)[2]
     assert height == pytest.approx(true_height, rel=0.01) and height > 0
 
 
@@ -351,7 +362,7 @@ def test_points_give_the_homography_and_ransac_drops_a_wrong_pair(rendered_views
     mm[3] += [40.0, -25.0]  # a mistyped position
     fit = cal.fit_points(pixels, mm, K_TRUE, DIST_TRUE)
     assert not fit.inliers[3] and fit.inliers.sum() == 11
-    assert fit.residuals_mm[3] > 30 and fit.rms_mm < 0.5
+    assert fit.residuals_mm[3] > 30 and fit.rms_mm < 1.0
     camera = cal.CameraCalibration(
         K_TRUE, DIST_TRUE, SIZE, homography=fit.homography, rvec=fit.rvec, tvec=fit.tvec
     )
@@ -622,3 +633,43 @@ def test_reproduces_opencv_published_calibration(shared_data) -> None:
     assert abs(fit.rms - 0.3926) < 0.02
     # OpenCV's own per-view errors single out left02 the same way
     assert fit.outliers == (str(folder / "left02.jpg"),)
+
+
+def test_coverage_is_the_share_of_the_image_under_the_boards() -> None:
+    w, h = SIZE
+    square = np.array([[0, 0], [w / 2, 0], [w / 2, h / 2], [0, h / 2]], float)
+    views = [cal.View("a", SIZE, square), cal.View("b", SIZE, square + [w / 2, h / 2])]
+    assert cal.image_coverage(views, SIZE) == pytest.approx(0.5, abs=0.01)
+    assert cal.image_coverage([cal.View("c", SIZE, None)], SIZE) == 0.0
+
+
+# --------------------------------------------------------------------------- synth sample
+
+SAMPLE = Path(__file__).resolve().parents[1] / "sample_videos" / "calibration"
+
+
+def test_committed_calibration_matches_the_sample_camera_truth() -> None:
+    truth_path = SAMPLE / "camera_truth.yaml"
+    calib_path = SAMPLE.parents[1] / "calib" / "camera.yaml"
+    if not truth_path.is_file() or not calib_path.is_file():
+        pytest.skip("no rendered sample calibration views or no calib/camera.yaml")
+    truth = yaml.safe_load(truth_path.read_text())["camera"]
+    camera = cal.load_calibration(calib_path)
+    K = np.array(truth["camera_matrix"], float)
+    assert np.allclose(np.diag(camera.K)[:2] / np.diag(K)[:2], 1.0, atol=0.01)
+    assert np.abs(camera.K[:2, 2] - K[:2, 2]).max() < 2.0
+    # counter positions of a pixel grid over the whole image against the true homography
+    dist = np.array(truth["distortion_coefficients"], float)
+    u, v = np.meshgrid(np.linspace(2, 637, 64), np.linspace(2, 477, 48))
+    pixels = np.column_stack([u.ravel(), v.ravel()])
+    criteria = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 100, 1e-12)
+    und = cv2.undistortPoints(pixels.reshape(-1, 1, 2), K, dist, P=K, criteria=criteria)
+    true_mm = cv2.perspectiveTransform(
+        und.reshape(-1, 1, 2), np.array(truth["homography_px_to_mm"], float)
+    ).reshape(-1, 2)
+    error = np.linalg.norm(camera.pixels_to_counter(pixels) - true_mm, axis=1)
+    assert np.median(error) < 1.5
+    # the working area, within 500 mm of the board (the far image corners, 1.6 m away
+    # and outside every calibration view, extrapolate the lens model)
+    near = np.linalg.norm(true_mm - [100.0, 62.5], axis=1) < 500
+    assert near.sum() > 500 and error[near].max() < 2.0

@@ -18,6 +18,9 @@ from kitchenact_cli.errors import CalibrationError, SourceError
 
 log = logging.getLogger("kitchenact")
 
+#: warn when the views' boards cover less of the image than this
+COVERAGE_WARN = 0.5
+
 
 def _views_table(fit: cal.IntrinsicsFit, views: list[cal.View]) -> Table:
     table = Table(title="calibration views", title_justify="left")
@@ -34,7 +37,8 @@ def _views_table(fit: cal.IntrinsicsFit, views: list[cal.View]) -> Table:
             table.add_row(Path(view.name).name, view.detector, "[yellow]dropped (outlier)[/]")
     K, d = fit.K, fit.dist
     table.caption = (
-        f"RMS {fit.rms:.4f} px over {len(fit.used)} views; fx {K[0, 0]:.2f} fy {K[1, 1]:.2f} "
+        f"RMS {fit.rms:.4f} px over {len(fit.used)} views covering {100 * fit.coverage:.0f}% "
+        f"of the image; fx {K[0, 0]:.2f} fy {K[1, 1]:.2f} "
         f"cx {K[0, 2]:.2f} cy {K[1, 2]:.2f}; dist [{', '.join(f'{v:.5f}' for v in d)}]"
     )
     return table
@@ -176,7 +180,7 @@ def calibrate(
         int,
         typer.Option(
             help="cornerSubPix half-window (px); 0: 11 as OpenCV's sample, smaller on "
-            "boards of small squares (0.4 of the corner spacing).",
+            "boards of small squares (half the corner spacing).",
             min=0,
         ),
     ] = 0,
@@ -194,8 +198,9 @@ def calibrate(
     first finds none), intrinsics by calibrateCamera. With --table, the board lying on
     the counter gives the pose (solvePnP) and the homography from undistorted pixels to
     counter mm, origin at the board's first inner corner (next to a black corner square),
-    x along the first board dimension, z up. With --points, pixel/mm pairs give it
-    (findHomography, RANSAC); the intrinsics then come from the images or from --calib.
+    x along the first board dimension, z into the counter (solvePnP's board frame). With
+    --points, pixel/mm pairs give it (findHomography, RANSAC); the intrinsics then come
+    from the images or from --calib.
     The file is a ROS camera_info YAML with calibration: and table: sections.
 
     Examples:
@@ -235,6 +240,12 @@ def calibrate(
                 fit.per_view[list(fit.used).index(name)] if name in fit.used else float("nan"),
                 float(np.median(fit.per_view)),
                 "; left out" if name in fit.dropped else "; --drop-outliers leaves it out",
+            )
+        if fit.coverage < COVERAGE_WARN:
+            log.warning(
+                "the boards cover %.0f%% of the image; towards the uncovered edges and "
+                "corners the lens model is extrapolated (add views with the board there)",
+                100 * fit.coverage,
             )
         if fit.no_board:
             log.warning(

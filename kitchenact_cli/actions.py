@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from collections import Counter
 from collections.abc import Collection, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from enum import Enum
 
 import numpy as np
@@ -24,6 +24,9 @@ from kitchenact_cli.config import ActionConfig
 SAME_PLACE_MM = 25.0
 # Farther than this (mm), a same-label object is a different instance.
 MAX_MATCH_MM = 600.0
+# A region whose centroid moved less than this (px) shows an object that stayed put: depth
+# noise and segmentation jitter move the mm estimate by more than the 5 mm of a MOVE.
+STILL_PX = 1.5
 
 
 class ActionKind(str, Enum):
@@ -45,6 +48,8 @@ class Detection:
         distance: Bhattacharyya distance to the nearest enrolled view (0..1).
         x_mm, y_mm: footprint centre on the counter (mm, world frame).
         bbox: ``(x, y, w, h)`` in image px.
+        centroid_px: the region's centroid in image px; when it moved less than
+            ``STILL_PX`` the object stayed where it was (its mm estimate only jittered).
     """
 
     label: str
@@ -52,6 +57,7 @@ class Detection:
     x_mm: float
     y_mm: float
     bbox: tuple[int, int, int, int]
+    centroid_px: tuple[float, float] | None = None
 
 
 @dataclass(frozen=True, slots=True)
@@ -89,6 +95,14 @@ class _Track:
     def label(self) -> str:
         known = [(n, lab) for lab, n in self.votes.items() if lab != "unknown"]
         return max(known)[1] if known else self.detection.label
+
+
+def _still(before: Detection, after: Detection) -> bool:
+    if before.centroid_px is None or after.centroid_px is None:
+        return False
+    shift = np.hypot(after.centroid_px[0] - before.centroid_px[0],
+                     after.centroid_px[1] - before.centroid_px[1])
+    return bool(shift < STILL_PX)
 
 
 class ObjectTracker:
@@ -136,10 +150,10 @@ class ObjectTracker:
         tracks: list[_Track] = []
         for i, j in pairs:
             track, detection = old[i], detections[j]
-            shift = float(
-                np.hypot(detection.x_mm - track.detection.x_mm,
-                         detection.y_mm - track.detection.y_mm)
-            )
+            before = track.detection
+            if _still(before, detection):
+                detection = replace(detection, x_mm=before.x_mm, y_mm=before.y_mm)
+            shift = float(np.hypot(detection.x_mm - before.x_mm, detection.y_mm - before.y_mm))
             moved = shift > self.config.move_mm or track.id in lifted
             track.detection = detection
             track.votes[detection.label] += 1

@@ -56,6 +56,8 @@ class Annotator:
         """A new analysed state: its objects and their full-frame masks by id."""
         self._outlines = []
         for obj in event["objects"]:
+            if obj["action"] == "REMOVE":
+                continue  # gone: nothing to outline
             mask = masks.get(obj["id"])
             contour = np.zeros((0, 1, 2), np.int32)
             if mask is not None:

@@ -11,13 +11,21 @@ per frame.
 
 from __future__ import annotations
 
+import logging
 from collections import Counter
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
+import yaml
 from scipy.optimize import linear_sum_assignment
+
+from kitchenact_cli.errors import SourceError
+from kitchenact_cli.results import read_json, read_jsonl
+
+log = logging.getLogger("kitchenact")
 
 MAX_STATE_DELAY_S = 3.0
 MAX_MATCH_MM = 80.0
@@ -220,3 +228,102 @@ def score_activities(
         scores.frames_total += 1
         scores.frames_right += record.get("activity") == truth
     return scores
+
+
+def load_truth(path: Path) -> tuple[list[TruthState], list[TruthSegment], dict[str, Any]]:
+    """States and segments of a truth file (the ``synth`` format, docs/truth.md).
+
+    Raises:
+        SourceError: the file is missing, not YAML or not a session truth.
+    """
+    try:
+        data = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise SourceError(f"{path}: cannot read the truth file ({exc.strerror})") from exc
+    except yaml.YAMLError as exc:
+        raise SourceError(f"{path}: the truth file is not valid YAML") from exc
+    if not isinstance(data, dict) or "states" not in data:
+        raise SourceError(f"{path}: not a session truth file (no 'states'); see docs/truth.md")
+    try:
+        states = [
+            TruthState(
+                t=float(state["start_t"]),
+                objects=tuple(
+                    TruthObject(str(o["label"]), str(o["id"]), float(o["x_mm"]),
+                                float(o["y_mm"]), str(o["action"]))
+                    for o in [*state["objects"], *state.get("removed", [])]
+                ),
+            )
+            for state in data["states"]
+        ]
+        segments = [
+            TruthSegment(float(s["start_t"]), float(s["end_t"]), str(s["label"]))
+            for s in data.get("segments", [])
+        ]
+    except (KeyError, TypeError, ValueError) as exc:
+        raise SourceError(f"{path}: truth file incomplete ({exc}); see docs/truth.md") from exc
+    return states, segments, data
+
+
+def evaluate_session(results_dir: Path, truth_file: Path) -> Scores:
+    """Every score of one session's results folder against its truth file.
+
+    Raises:
+        SourceError: a result file is missing, or the truth belongs to another session
+            (its frame count differs from the results').
+    """
+    states, segments, data = load_truth(truth_file)
+    needed = [results_dir / name for name in ("events.jsonl", "frames.jsonl", "activities.json")]
+    missing = [p.name for p in needed if not p.is_file()]
+    if missing:
+        raise SourceError(
+            f"{results_dir}: no {', '.join(missing)}; is this a session folder of kitchenact run?"
+        )
+    activities = read_json(results_dir / "activities.json")
+    frames_truth = data.get("frames")
+    if frames_truth is not None and activities.get("frames") not in (None, frames_truth):
+        log.warning(
+            "%s: %s frames analysed, the truth %s has %s; a time range or a truncated "
+            "recording, or the wrong truth file", results_dir, activities.get("frames"),
+            truth_file, frames_truth,
+        )
+    scores = score_states(states, list(read_jsonl(results_dir / "events.jsonl")))
+    scores.merge(score_activities(segments, activities.get("episodes", []),
+                                  read_jsonl(results_dir / "frames.jsonl")))
+    return scores
+
+
+def pair_results_with_truth(results: Path, truth: Path) -> list[tuple[Path, Path]]:
+    """Session folders of ``results`` with their truth files.
+
+    ``results`` is one session folder or a batch folder of them; ``truth`` is one truth
+    file or a folder of ``<session>.truth.yaml``.
+
+    Raises:
+        SourceError: nothing to pair.
+    """
+    if (results / "events.jsonl").is_file():
+        folders = [results]
+    else:
+        folders = sorted(p for p in results.iterdir() if (p / "events.jsonl").is_file()) \
+            if results.is_dir() else []
+    if not folders:
+        raise SourceError(f"{results}: no session results here (no events.jsonl); "
+                          "pass the --out folder of kitchenact run")
+    pairs = []
+    for folder in folders:
+        if truth.is_file():
+            pairs.append((folder, truth))
+            continue
+        name = folder.name
+        candidates = [truth / f"{name}.truth.yaml"]
+        if "_" in name:  # coffee_mcap: two sessions of one stem in a batch
+            candidates.append(truth / f"{name.rsplit('_', 1)[0]}.truth.yaml")
+        found = next((c for c in candidates if c.is_file()), None)
+        if found is None:
+            log.warning("%s: no truth file %s; skipped", folder, candidates[0])
+            continue
+        pairs.append((folder, found))
+    if not pairs:
+        raise SourceError(f"{truth}: no truth file matches the sessions in {results}")
+    return pairs

@@ -28,7 +28,7 @@ from kitchenact_cli.motion import MotionDetector
 from kitchenact_cli.calibration import CameraCalibration
 from kitchenact_cli.position import footprint_at_height, footprint_from_depth
 from kitchenact_cli.recipes import Recipe
-from kitchenact_cli.recognise import HistogramRecogniser
+from kitchenact_cli.recognise import UNKNOWN, HistogramRecogniser, Recognition
 from kitchenact_cli.records import Frame
 from kitchenact_cli.results import JsonlWriter, write_json_atomic
 from kitchenact_cli.results_mcap import ResultsMcap
@@ -38,6 +38,11 @@ from kitchenact_cli.sources.base import FrameSource
 log = logging.getLogger("kitchenact")
 
 STAGES = ("read", "motion", "segment", "recognise", "position", "actions", "activity")
+
+# An unknown region this large (px) entering from the border is an arm in a long sleeve.
+ARM_AREA_PX = 6000
+# A region from the border with this many skin-coloured pixels is an arm.
+ARM_SKIN_PX = 200
 
 # A tracked object counts as lifted when this share of its last region shows the counter
 # in some frame of the movement (the counter is visible where it stood).
@@ -159,7 +164,30 @@ class SessionAnalyser:
             if counter_share >= LIFTED_SHARE:
                 self._lifted.add(object_id)
 
-    def _analyse_state(self, frame: Frame) -> dict[str, object]:
+    def _arm_in_view(
+        self, frame: Frame, regions: Sequence[Region], recognitions: Sequence[Recognition]
+    ) -> bool:
+        calibration = self.resources.calibration
+        width, height = calibration.size
+        for hand in frame.hands:
+            x, y, z = hand.xyz
+            if z <= 0:
+                continue
+            px, _ = cv2.projectPoints(np.array([[x, y, z]], np.float64), np.zeros(3),
+                                      np.zeros(3), calibration.K, calibration.dist)
+            u, v = px.reshape(2)
+            if 0 <= u < width and 0 <= v < height:
+                return True
+        for region, recognition in zip(regions, recognitions, strict=True):
+            if not region.touches_border:
+                continue
+            if skin_pixels(frame.bgr, region) >= ARM_SKIN_PX:
+                return True
+            if recognition.label == UNKNOWN and region.area_px >= ARM_AREA_PX:
+                return True
+        return False
+
+    def _analyse_state(self, frame: Frame) -> dict[str, object] | None:
         timer = self.timer
         clock = time.perf_counter()
         regions = self.segmenter.segment(frame.bgr)
@@ -174,10 +202,15 @@ class SessionAnalyser:
         )
         timer.add("recognise", time.perf_counter() - clock)
 
+        if self._arm_in_view(frame, regions, recognitions):
+            # a pause with the arm still over the counter is no static state: no object is
+            # analysed while a hand may cover it
+            return None
+
         clock = time.perf_counter()
         detections = [
             Detection(rec.label, rec.distance, *self._position(region, rec.label, frame),
-                      region.bbox)
+                      region.bbox, region.centroid_px)
             for region, rec in zip(regions, recognitions, strict=True)
         ]
         timer.add("position", time.perf_counter() - clock)
@@ -307,6 +340,14 @@ def analyse(
         },
     )
     return report
+
+
+def skin_pixels(bgr: npt.NDArray[np.uint8], region: Region) -> int:
+    """Skin-coloured pixels of a region (YCrCb box of Chai and Ngan, 1999)."""
+    x, y, w, h = region.bbox
+    crop = cv2.cvtColor(bgr[y : y + h, x : x + w], cv2.COLOR_BGR2YCrCb)
+    skin = cv2.inRange(crop, (40, 135, 85), (255, 175, 130)) > 0
+    return int(np.count_nonzero(skin & region.mask[y : y + h, x : x + w]))
 
 
 def _inner(mask: npt.NDArray[np.bool_], bbox: tuple[int, int, int, int]) -> npt.NDArray[np.bool_]:

@@ -14,6 +14,7 @@ import cv2
 from kitchenact_cli.calibration import load_calibration
 from kitchenact_cli.config import AnalysisConfig, load_config
 from kitchenact_cli.defaults import resolve_file
+from kitchenact_cli.evaluate import load_truth
 from kitchenact_cli.errors import CalibrationError, ConfigError, ModelError, SourceError
 from kitchenact_cli.pipeline import Resources, analyse
 from kitchenact_cli.plot import plot_activity
@@ -166,10 +167,9 @@ def run_session(
 def _truth_segments(truth: Path | None, session: Path) -> list[tuple[float, float, str]]:
     if truth is None:
         return []
-    from kitchenact_cli.synth import load_truth  # truth files are the synth format
-
     file = truth / f"{session.stem}.truth.yaml" if truth.is_dir() else truth
     if not file.is_file():
         log.warning("%s: no truth file %s; plotting without true segments", session, file)
         return []
-    return [(s.start_t, s.end_t, s.label) for s in load_truth(file).segments]
+    _, segments, _ = load_truth(file)
+    return [(s.start_t, s.end_t, s.label) for s in segments]

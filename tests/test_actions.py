@@ -64,3 +64,16 @@ def test_empty_states() -> None:
     tracker = ObjectTracker()
     assert tracker.update([]) == []
     assert actions(tracker.update([det("bowl", 0, 0)])) == {"bowl#1": ActionKind.ADD}
+
+
+def test_jittering_estimate_of_a_still_region_is_unchanged() -> None:
+    tracker = ObjectTracker()
+    still = Detection("milk", 0.1, 100.0, 50.0, (10, 10, 20, 20), centroid_px=(20.0, 20.0))
+    tracker.update([still])
+    tracker.update([still])
+    jitter = Detection("milk", 0.1, 108.0, 46.0, (10, 10, 20, 20), centroid_px=(20.6, 19.7))
+    state = tracker.update([jitter])[0]
+    assert state.action is ActionKind.UNCHANGED
+    assert (state.x_mm, state.y_mm) == (100.0, 50.0)
+    moved = Detection("milk", 0.1, 108.0, 46.0, (14, 10, 20, 20), centroid_px=(24.0, 19.0))
+    assert tracker.update([moved])[0].action is ActionKind.MOVE

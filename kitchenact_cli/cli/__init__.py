@@ -8,6 +8,7 @@ import typer
 
 from kitchenact_cli import __version__
 from kitchenact_cli.cli import breakfast as import_cli
+from kitchenact_cli.cli import evaluate as evaluate_cli
 from kitchenact_cli.cli import calibrate, config_cmd, enroll, info, rescore, run, tune
 from kitchenact_cli.cli import functional as functional_cli
 from kitchenact_cli.cli import report as report_cli
@@ -48,6 +49,7 @@ def _root(
 app.command(name="info")(info.info)
 app.command(name="run")(run.run)
 app.command(name="report")(report_cli.report)
+app.command(name="evaluate")(evaluate_cli.evaluate)
 app.command(name="enroll")(enroll.enroll)
 app.command(name="calibrate")(calibrate.calibrate)
 app.add_typer(synth_cli.app, name="synth")

@@ -1,0 +1,94 @@
+"""Time the analysis of one static state with 5 objects, per stage (the seed's Table 5.2).
+
+Builds a snapshot from the committed enrollment views (five objects pasted apart on the
+empty counter), enrolls the models in memory, then times segment, recognise, position and
+actions over many repetitions. The seed reports 252.9 ms for the whole state.
+
+    python bench/bench_state.py [--repeat 50]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from kitchenact_cli.actions import Detection, ObjectTracker
+from kitchenact_cli.calibration import load_calibration
+from kitchenact_cli.config import AnalysisConfig
+from kitchenact_cli.enroll import enroll, object_mask
+from kitchenact_cli.position import footprint_at_height
+from kitchenact_cli.recognise import HistogramRecogniser
+from kitchenact_cli.segment import Segmenter
+
+ROOT = Path(__file__).resolve().parents[1]
+ENROLL = ROOT / "sample_videos" / "enroll"
+OBJECTS = ("cereal", "milk", "coffee", "bowl", "juice")
+OFFSETS = ((-200, -120), (-60, 120), (120, -100), (220, 100), (0, 0))
+
+
+def snapshot(config: AnalysisConfig) -> tuple[np.ndarray, np.ndarray]:
+    background = cv2.imread(str(next(ENROLL.glob("background.*"))))
+    image = background.copy()
+    for label, (dx, dy) in zip(OBJECTS, OFFSETS, strict=True):
+        view = cv2.imread(str(next((ENROLL / label).glob("view_1.*"))))
+        mask = object_mask(view, background, config)
+        ys, xs = np.nonzero(mask)
+        ys2, xs2 = ys + dy, xs + dx
+        inside = (ys2 >= 0) & (ys2 < image.shape[0]) & (xs2 >= 0) & (xs2 < image.shape[1])
+        image[ys2[inside], xs2[inside]] = view[ys[inside], xs[inside]]
+    return background, image
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeat", type=int, default=50)
+    args = parser.parse_args()
+    config = AnalysisConfig()
+    calibration = load_calibration(ROOT / "calib" / "camera.yaml")
+    models = enroll(ENROLL, config, to_counter=calibration.pixels_to_counter).models
+    recogniser = HistogramRecogniser(models, config.recognition, config.histogram)
+    background, image = snapshot(config)
+    segmenter = Segmenter(config.segment, calibration.pixels_to_counter, background)
+    totals = {"segment": 0.0, "recognise": 0.0, "position": 0.0, "actions": 0.0}
+    counts = []
+    baseline = 0.0
+    for _ in range(args.repeat):
+        clock = time.perf_counter()
+        cv2.GaussianBlur(image, (5, 5), 0)
+        baseline += time.perf_counter() - clock
+
+        clock = time.perf_counter()
+        regions = segmenter.segment(image)
+        totals["segment"] += time.perf_counter() - clock
+        clock = time.perf_counter()
+        found = recogniser.recognise_in_frame(
+            image, [r.mask for r in regions], [r.bbox for r in regions],
+            [r.area_mm2 for r in regions],
+        )
+        totals["recognise"] += time.perf_counter() - clock
+        clock = time.perf_counter()
+        places = [footprint_at_height(calibration, r.centroid_px, 100.0) for r in regions]
+        totals["position"] += time.perf_counter() - clock
+        clock = time.perf_counter()
+        tracker = ObjectTracker(config.actions)
+        tracker.update([Detection(f.label, f.distance, x, y, r.bbox)
+                        for f, (x, y), r in zip(found, places, regions, strict=True)])
+        totals["actions"] += time.perf_counter() - clock
+        counts.append(len(regions))
+    n = args.repeat
+    print(f"regions per state: {sorted(set(counts))}; labels: {[f.label for f in found]}")
+    print(f"{'stage':<10} {'mean ms':>8}")
+    for stage, seconds in totals.items():
+        print(f"{stage:<10} {1000 * seconds / n:8.3f}")
+    total = sum(totals.values()) / n
+    print(f"{'total':<10} {1000 * total:8.3f}   (seed: 252.9 ms)")
+    print(f"one 5x5 GaussianBlur of the frame: {1000 * baseline / n:.3f} ms; "
+          f"state analysis = {total / (baseline / n):.1f} blurs")
+
+
+if __name__ == "__main__":
+    main()

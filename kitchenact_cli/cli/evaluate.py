@@ -1,0 +1,87 @@
+"""``kitchenact evaluate``: results of ``run`` against ground truth."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+from rich.table import Table
+
+from kitchenact_cli.cli.common import out, reports_errors
+from kitchenact_cli.evaluate import Scores, evaluate_session, pair_results_with_truth
+
+
+def _pct(value: float | None) -> str:
+    return "-" if value is None or math.isnan(value) else f"{100 * value:.1f}%"
+
+
+def _tables(summary: dict[str, Any], sessions: list[str]) -> list[Table]:
+    recognition = Table(title="Object recognition (seed's Table 4.1)", title_justify="left")
+    for column in ("object", "TP", "FN", "FP", "TN", "precision", "recall", "specificity",
+                   "accuracy"):
+        recognition.add_column(column, justify="left" if column == "object" else "right")
+    for row in summary["recognition"]["per_object"]:
+        recognition.add_row(
+            row["object"], *(str(row[k]) for k in ("TP", "FN", "FP", "TN")),
+            *(_pct(row[k]) for k in ("precision", "recall", "specificity", "accuracy")),
+        )
+    recognition.caption = f"objects recognised: {_pct(summary['recognition']['rate'])}"
+
+    actions = Table(title="Actions (true -> found)", title_justify="left")
+    for column in ("true", "found", "count"):
+        actions.add_column(column, justify="right" if column == "count" else "left")
+    for row in summary["actions"]["confusion"]:
+        actions.add_row(row["true"], row["found"], str(row["count"]))
+    actions.caption = f"actions correct: {_pct(summary['actions']['accuracy'])}"
+
+    overall = Table(title=f"Summary ({len(sessions)} sessions)", title_justify="left")
+    overall.add_column("measure")
+    overall.add_column("value", justify="right")
+    loc = summary["localisation_mm"]
+    rows = [
+        ("objects recognised", _pct(summary["recognition"]["rate"])),
+        ("actions correct", _pct(summary["actions"]["accuracy"])),
+        ("localisation median (mm)", "-" if loc["median"] is None else f"{loc['median']:.1f}"),
+        ("localisation p95 (mm)", "-" if loc["p95"] is None else f"{loc['p95']:.1f}"),
+        ("static states found",
+         f"{summary['states']['matched']} / {summary['states']['total']}"),
+        ("episodes right", f"{_pct(summary['episodes']['accuracy'])} "
+                           f"of {summary['episodes']['count']}"),
+        ("frame-wise activity", _pct(summary["frames"]["accuracy"])),
+    ]
+    for name, value in rows:
+        overall.add_row(name, value)
+    return [recognition, actions, overall]
+
+
+@reports_errors
+def evaluate(
+    results: Annotated[Path, typer.Argument(help="The --out folder of run, or one session's.")],
+    truth: Annotated[Path, typer.Argument(help="A truth YAML, or a folder of NAME.truth.yaml.")],
+    as_json: Annotated[bool, typer.Option("--json", help="Print JSON instead of tables.")] = False,
+) -> None:
+    """Score run results against ground truth: recognition per object (TP, FN, FP, TN,
+    precision, recall, specificity, accuracy), actions, localisation (mm), episodes, frames.
+
+    Examples:
+
+        kitchenact evaluate results sample_videos/sessions
+
+        kitchenact evaluate results/coffee sample_videos/sessions/coffee.truth.yaml --json
+    """
+    pairs = pair_results_with_truth(results, truth)
+    total = Scores()
+    per_session = {}
+    for folder, truth_file in pairs:
+        scores = evaluate_session(folder, truth_file)
+        per_session[folder.name] = scores.summary()
+        total.merge(scores)
+    summary = total.summary()
+    if as_json:
+        out.print_json(json.dumps({"total": summary, "sessions": per_session}))
+        return
+    for table in _tables(summary, list(per_session)):
+        out.print(table)

@@ -247,6 +247,27 @@ def test_views_from_a_video(tmp_path) -> None:
     assert len(every_other) == 6 and all(v.corners is not None for v in every_other)
 
 
+def test_views_from_an_mcap(tmp_path) -> None:
+    from tests.mcap_fixtures import (
+        IMAGE_TOPIC_COMPRESSED,
+        START_NS,
+        compressed_image,
+        write_ros1_mcap,
+    )
+
+    poses = view_poses(4, seed=12)
+    items = []
+    for k, (rvec, tvec) in enumerate(poses):
+        stamp = START_NS + k * 100_000_000
+        image = render_board(rvec, tvec, seed=k)
+        items.append((IMAGE_TOPIC_COMPRESSED, stamp, compressed_image(stamp, image, "png")))
+    path = write_ros1_mcap(tmp_path / "board.mcap", items)
+    views = cal.collect_views([path], BOARD, every=1)
+    assert len(views) == 4 and all(v.corners is not None for v in views)
+    truth = true_corners(*poses[1])
+    assert np.abs(views[1].corners - truth).max() < 0.6
+
+
 @pytest.mark.parametrize(
     ("case", "message"),
     [
@@ -478,6 +499,42 @@ def test_bad_calibration_files(tmp_path, rendered_views, change, message) -> Non
     change(data)
     path.write_text(yaml.safe_dump(data))
     with pytest.raises(CalibrationError, match=message):
+        cal.load_calibration(path)
+
+
+ROS_CAMERA_INFO = """\
+image_width: 640
+image_height: 480
+camera_name: narrow_stereo
+camera_matrix:
+  rows: 3
+  cols: 3
+  data: [414.287922, 0.000000, 382.549277, 0.000000, 414.306025, 230.875011, 0.0, 0.0, 1.0]
+distortion_model: plumb_bob
+distortion_coefficients:
+  rows: 1
+  cols: 5
+  data: [-0.278580, 0.072239, 0.000119, 0.000390, 0.000000]
+rectification_matrix:
+  rows: 3
+  cols: 3
+  data: [1, 0, 0, 0, 1, 0, 0, 0, 1]
+projection_matrix:
+  rows: 3
+  cols: 4
+  data: [297.9, 0.0, 384.3, 0.0, 0.0, 345.1, 227.3, 0.0, 0.0, 0.0, 1.0, 0.0]
+"""
+
+
+def test_reads_a_file_written_by_ros_camera_calibration(tmp_path) -> None:
+    path = tmp_path / "ost.yaml"
+    path.write_text(ROS_CAMERA_INFO)
+    camera = cal.load_calibration(path)
+    assert camera.camera_name == "narrow_stereo" and camera.size == (640, 480)
+    assert camera.K[0, 0] == 414.287922 and camera.dist[0] == -0.278580
+    assert camera.homography is None
+    path.write_text(ROS_CAMERA_INFO.replace("plumb_bob", "rational_polynomial"))
+    with pytest.raises(CalibrationError, match="only plumb_bob"):
         cal.load_calibration(path)
 
 

@@ -141,7 +141,7 @@ def calibrate(
     points: Annotated[
         Path | None,
         typer.Option(
-            help="YAML of 4+ pixel/mm pairs on the counter ({pixel: [u, v], mm: [x, y]}); "
+            help="YAML of 4+ pixel/mm pairs on the counter ({pixel: \\[u, v], mm: \\[x, y]}); "
             "gives the counter plane without a board."
         ),
     ] = None,
@@ -204,13 +204,13 @@ def calibrate(
     The file is a ROS camera_info YAML with calibration: and table: sections.
 
     Examples:
-        kitchenact calibrate sample_videos/calibration --board 9x6 --square-mm 25
-        --table sample_videos/calibration/table.png --preview preview.png --out calib/camera.yaml
+        kitchenact calibrate views/ --table views/table.png --preview preview.png
 
         kitchenact calibrate left*.jpg --fix-aspect --out left.yaml
 
-        kitchenact calibrate --calib calib/camera.yaml --points counter_points.yaml
-        --world-origin 100,50,90 --out calib/camera.yaml
+        kitchenact calibrate session.mp4 --every 15 --table table.png
+
+        kitchenact calibrate --calib calib/camera.yaml --points points.yaml --world-origin 100,50,90
 
     """
     if detector not in cal.DETECTORS:

@@ -386,3 +386,19 @@ def test_unchunked_file_is_read_by_a_scan(tmp_path: Path) -> None:
     for frame in frames:
         np.testing.assert_array_equal(frame.bgr, FRAMES[frame.index])
         assert len(frame.hands) == 2
+
+
+def test_log_times_years_after_the_stamps(tmp_path: Path) -> None:
+    """A re-recorded replay: header stamps from the original session, log times of today."""
+    later = 10 * 365 * 86400 * 10**9
+    items = [
+        (topic, log + later, msg)
+        for topic, log, msg in mf.session_items(FRAMES, DEPTHS, HANDS, image="png")
+    ]
+    path = mf.write_ros1_mcap(tmp_path / "replay.mcap", items)
+    frames = list(open_source(path).frames())
+    assert len(frames) == N and frames[0].stamp_ns == mf.START_NS
+    assert all(f.depth is not None and len(f.hands) == 2 for f in frames)
+    ranged = list(open_source(path, SourceOptions(start=0.3, end=0.5)).frames())
+    assert [round(f.t * 15) for f in ranged] == [5, 6, 7]
+    assert all(f.depth is not None and len(f.hands) == 2 for f in ranged)

@@ -396,8 +396,9 @@ def assemble(
                 delivered += 1
                 yield frame
         # keep what later frames may still need: from the oldest waiting frame on, or
-        # (nothing waiting) from a latency before the newest stamp seen
-        forget_before(pending[0].stamp if pending else stamp - LATENCY_NS)
+        # (nothing waiting) from a latency before the newest colour stamp; colour
+        # stamps, not log times, as header stamps and log times may be years apart
+        forget_before(pending[0].stamp if pending else colour_latest - LATENCY_NS)
     for waiting in pending:
         frame = emit(waiting, delivered)
         if frame is not None:

@@ -332,7 +332,7 @@ def collect_views(
         every: take every n-th frame of a recording.
         detector: see :func:`find_board`.
         window: see :func:`find_board`.
-        exclude: image files to skip inside folders (the table image).
+        exclude: image files to skip, given or inside folders (the table image).
         progress: called with each view's name after it was looked at.
 
     Raises:
@@ -349,13 +349,14 @@ def collect_views(
         if progress is not None:
             progress(name)
 
+    skip = {Path(p).resolve() for p in exclude}
     for item in map(Path, paths):
         if not item.exists():
             raise SourceError(f"{item}: no such file or folder")
         if item.is_file() and item.suffix.lower() in IMAGE_SUFFIXES:
-            look(str(item), _read_image(item))
+            if item.resolve() not in skip:
+                look(str(item), _read_image(item))
         elif item.is_dir() and not (item / "metadata.yaml").is_file():
-            skip = {Path(p).resolve() for p in exclude}
             files = [f for f in image_files(item) if f.resolve() not in skip]
             if not files:
                 raise SourceError(f"{item}: no images ({', '.join(IMAGE_SUFFIXES)}) in this folder")

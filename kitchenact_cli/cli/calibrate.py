@@ -98,6 +98,8 @@ def _intrinsics(
             )
         camera = cal.load_calibration(calib)
         return camera, None, [], {**cal.calibration_section(calib), "intrinsics_from": str(calib)}
+    if calib is not None:
+        log.warning("--calib %s is not used: the intrinsics come from the images given", calib)
     with Progress(
         TextColumn("looking for the board"),
         BarColumn(),

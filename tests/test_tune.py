@@ -147,3 +147,25 @@ def test_corrupt_drops_or_relabels_the_share_asked() -> None:
     assert len(labels) == 10 and sum(label != "cup" for label in labels) == 2
     with pytest.raises(ValueError):
         corrupt(session, 0.2, "shuffle", rng, OBJECTS)
+
+
+def test_load_truth_both_layouts(tmp_path) -> None:
+    from kitchenact_cli.errors import ConfigError
+    from kitchenact_cli.tune import Truth, load_truth
+
+    plain = tmp_path / "plain.yaml"
+    plain.write_text("P16_coffee: coffee\nkitchen2_tea: tea\n")
+    assert load_truth(plain) == {
+        "P16_coffee": Truth("coffee", "P16"),
+        "kitchen2_tea": Truth("tea", "kitchen2"),
+    }
+    nested = tmp_path / "nested.yaml"
+    nested.write_text("sessions:\n  a: {activity: juice, group: anna}\n")
+    assert load_truth(nested) == {"a": Truth("juice", "anna")}
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("sessions:\n  a: {group: anna}\n")
+    with pytest.raises(ConfigError, match="session 'a' has no activity"):
+        load_truth(bad)
+    bad.write_text("a: [\n")
+    with pytest.raises(ConfigError, match="bad.yaml line 2: not valid YAML"):
+        load_truth(bad)

@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import IO, Any
 
 from mcap.decoder import DecoderFactory
-from mcap.exceptions import McapError
+from mcap.exceptions import EndOfFile, InvalidMagic, McapError
 from mcap.reader import McapReader, NonSeekingReader, SeekingReader
 from mcap.records import Channel, Message, Schema
 from mcap.stream_reader import StreamReader
@@ -107,8 +107,14 @@ class McapMessages:
             try:
                 reader = SeekingReader(stream, record_size_limit=RECORD_SIZE_LIMIT)
             except DAMAGE_ERRORS as exc:
+                # too short for the 8 magic bytes (struct.error, EndOfFile) or other bytes
+                reason = (
+                    "it does not start with the MCAP magic bytes"
+                    if isinstance(exc, InvalidMagic | struct.error | EndOfFile)
+                    else _describe(exc)
+                )
                 raise SourceError(
-                    f"{self.path}: not an MCAP file ({_describe(exc)}); "
+                    f"{self.path}: not an MCAP file ({reason}); "
                     "check it is a complete .mcap recording"
                 ) from exc
             try:

@@ -99,9 +99,10 @@ def test_only_hand_frames_and_prune_keeps_newest() -> None:
     for k in range(10):
         buffer.add(link("cam", "/head_1", (0, 0, k), (0, 0, 0, 1), k * S))
         buffer.add(link("cam", "/Left_Hand_1", (k, 0, 0), (0, 0, 0, 1), k * S))
+        buffer.add(link("cam", "drawer_handle", (k, 1, 0), (0, 0, 0, 1), k * S))
     assert [h.name for h in buffer.hands(3 * S, "cam", TOL)] == ["Left_Hand_1"]
     buffer.prune(20 * S)
-    assert len(buffer) == 2
+    assert len(buffer) == 3
     assert buffer.hands(9 * S, "cam", TOL)[0].xyz[0] == 9
 
 

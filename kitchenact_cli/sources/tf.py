@@ -2,11 +2,11 @@
 
 Transforms come from ``tf/tfMessage``, ``tf2_msgs/TFMessage`` (ROS 1 and ROS 2) and
 ``foxglove.FrameTransform(s)``. A hand is any child frame whose name contains ``hand``
-(``left_hand_1``, ``/right_hand_1``; the leading ``/`` of ROS 1 names is dropped). Its
-position at a frame's stamp is composed, link by link, through the tf tree into the
-image's ``frame_id`` when the tree connects the two; otherwise it stays in the hand
-transform's own parent frame, and :class:`~kitchenact_cli.records.HandPosition.frame_id`
-says which. Every link uses its sample nearest to the stamp within a tolerance; static
+(``left_hand_1``, ``/right_hand_1``; the leading ``/`` of ROS 1 names is dropped), except
+as part of ``handle``. Its position at a frame's stamp is composed, link by link, through
+the tf tree into the image's ``frame_id`` when the tree connects the two; otherwise it
+stays in the hand transform's own parent frame, and
+:class:`~kitchenact_cli.records.HandPosition.frame_id` says which. Every link uses its sample nearest to the stamp within a tolerance; static
 transforms (``/tf_static``) hold at every time.
 
 Note: openni_tracker names the joints from the tracker's (mirrored) point of view, so its
@@ -28,6 +28,15 @@ from kitchenact_cli.records import HandPosition
 from kitchenact_cli.sources.decode import field, stamp_ns, time_ns
 
 HAND_MARK = "hand"
+
+
+def is_hand(frame: str) -> bool:
+    """Whether a tf frame is a hand: its name contains ``hand``, not as ``handle``.
+
+    A kitchen's tf tree may well hold a drawer's or a cup's handle.
+    """
+    name = frame.lower()
+    return HAND_MARK in name.replace("handle", "")
 
 
 def _name(frame: str) -> str:
@@ -165,9 +174,9 @@ class TransformBuffer:
             out[current] = to_current
 
     def hand_frames(self) -> list[str]:
-        """Child frames whose name contains ``hand``, sorted."""
+        """Child frames whose name contains ``hand`` (not ``handle``), sorted."""
         children = set(self._stamps) | set(self._static)
-        return sorted(c for c in children if HAND_MARK in c.lower())
+        return sorted(c for c in children if is_hand(c))
 
     def hands(self, at_ns: int, target_frame: str, tolerance_ns: int) -> tuple[HandPosition, ...]:
         """Hand positions (m) at ``at_ns``, in ``target_frame`` where the tree connects.

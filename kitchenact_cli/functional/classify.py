@@ -16,8 +16,6 @@ gives the same classes as the scikit-learn estimator it came from.
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -37,6 +35,7 @@ except ImportError:  # pragma: no cover - another scikit-learn layout
 from kitchenact_cli.errors import ModelError
 from kitchenact_cli.functional.kernel import StringKernel
 from kitchenact_cli.functional.states import StringOptions
+from kitchenact_cli.results import write_text_atomic
 
 C_GRID = (0.1, 1.0, 10.0, 100.0)
 """SVM regularisation values tried by the inner cross-validation."""
@@ -351,7 +350,7 @@ class FunctionalModel:
 
     def save(self, path: Path) -> None:
         """Write the model as JSON, atomically."""
-        write_atomic(path, json.dumps(self.to_dict()) + "\n")
+        write_text_atomic(path, json.dumps(self.to_dict()) + "\n")
 
     @classmethod
     def load(cls, path: Path) -> FunctionalModel:
@@ -407,17 +406,3 @@ def train(
         machines=None if svc is None else machines_of(svc),
     )
     return model, svc
-
-
-def write_atomic(path: Path, text: str) -> None:
-    """Write ``text`` to a temporary file next to ``path``, then rename it over ``path``."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as handle:
-            handle.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise

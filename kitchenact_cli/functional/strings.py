@@ -19,8 +19,8 @@ from typing import Any
 import yaml
 
 from kitchenact_cli.errors import ConfigError, SourceError
-from kitchenact_cli.functional.classify import write_atomic
 from kitchenact_cli.functional.kernel import ALPHABET
+from kitchenact_cli.results import write_text_atomic
 
 Record = dict[str, Any]
 
@@ -96,7 +96,7 @@ def read_strings(path: Path) -> list[Record]:
 def write_strings(path: Path, records: Iterable[Record]) -> int:
     """Write records as a strings file, atomically; returns how many."""
     lines = [json.dumps(r, separators=(",", ":")) for r in records]
-    write_atomic(path, "".join(line + "\n" for line in lines))
+    write_text_atomic(path, "".join(line + "\n" for line in lines))
     return len(lines)
 
 

@@ -6,8 +6,9 @@ Transforms come from ``tf/tfMessage``, ``tf2_msgs/TFMessage`` (ROS 1 and ROS 2) 
 as part of ``handle``. Its position at a frame's stamp is composed, link by link, through
 the tf tree into the image's ``frame_id`` when the tree connects the two; otherwise it
 stays in the hand transform's own parent frame, and
-:class:`~kitchenact_cli.records.HandPosition.frame_id` says which. Every link uses its sample nearest to the stamp within a tolerance; static
-transforms (``/tf_static``) hold at every time.
+:class:`~kitchenact_cli.records.HandPosition.frame_id` says which. Every link uses its
+sample nearest to the stamp within a tolerance; static transforms (``/tf_static``) hold
+at every time.
 
 Note: openni_tracker names the joints from the tracker's (mirrored) point of view, so its
 ``left_hand_1`` is the person's right hand. Names are passed on as recorded, not swapped.

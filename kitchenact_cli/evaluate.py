@@ -13,8 +13,8 @@ from __future__ import annotations
 
 import logging
 from collections import Counter
-from collections.abc import Iterable, Sequence
-from dataclasses import dataclass, field
+from collections.abc import Collection, Iterable, Sequence
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -29,6 +29,7 @@ log = logging.getLogger("kitchenact")
 
 MAX_STATE_DELAY_S = 3.0
 MAX_MATCH_MM = 80.0
+UNKNOWN = "unknown"
 MISSED = "(missed)"
 SPURIOUS = "(none)"
 
@@ -165,8 +166,27 @@ def _assign(
     return [(int(r), int(c)) for r, c in zip(rows, cols, strict=True) if cost[r, c] < 1e5]
 
 
-def score_states(truth: Sequence[TruthState], events: Sequence[dict[str, Any]]) -> Scores:
-    """Recognition, action and position scores of one session's analysed states."""
+def score_states(
+    truth: Sequence[TruthState],
+    events: Sequence[dict[str, Any]],
+    known_labels: Collection[str] | None = None,
+) -> Scores:
+    """Recognition, action and position scores of one session's analysed states.
+
+    Args:
+        truth: the true static states.
+        events: the analysed states (``events.jsonl`` records).
+        known_labels: the enrolled objects; a true object of another label (a distractor)
+            is right when found as ``unknown``. ``None``: every label is expected as it is.
+    """
+    if known_labels is not None:
+        known = set(known_labels)
+        truth = [
+            TruthState(s.t, tuple(
+                o if base(o.label) in known else replace(o, label=UNKNOWN) for o in s.objects
+            ))
+            for s in truth
+        ]
     scores = Scores()
     times = np.array([e["t"] for e in events]) if events else np.zeros(0)
     for state in truth:
@@ -265,8 +285,12 @@ def load_truth(path: Path) -> tuple[list[TruthState], list[TruthSegment], dict[s
     return states, segments, data
 
 
-def evaluate_session(results_dir: Path, truth_file: Path) -> Scores:
+def evaluate_session(
+    results_dir: Path, truth_file: Path, known_labels: Collection[str] | None = None
+) -> Scores:
     """Every score of one session's results folder against its truth file.
+
+    ``known_labels``: the enrolled objects (see :func:`score_states`).
 
     Raises:
         SourceError: a result file is missing, or the truth belongs to another session
@@ -287,7 +311,7 @@ def evaluate_session(results_dir: Path, truth_file: Path) -> Scores:
             "recording, or the wrong truth file", results_dir, activities.get("frames"),
             truth_file, frames_truth,
         )
-    scores = score_states(states, list(read_jsonl(results_dir / "events.jsonl")))
+    scores = score_states(states, list(read_jsonl(results_dir / "events.jsonl")), known_labels)
     scores.merge(score_activities(segments, activities.get("episodes", []),
                                   read_jsonl(results_dir / "frames.jsonl")))
     return scores

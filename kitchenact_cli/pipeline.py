@@ -32,6 +32,7 @@ from kitchenact_cli.recognise import UNKNOWN, HistogramRecogniser, Recognition
 from kitchenact_cli.records import Frame
 from kitchenact_cli.results import JsonlWriter, write_json_atomic
 from kitchenact_cli.results_mcap import ResultsMcap
+from kitchenact_cli.separate import ColourSeparator
 from kitchenact_cli.segment import Region, Segmenter, exposure_gains, foreground_mask
 from kitchenact_cli.sources.base import FrameSource
 
@@ -43,6 +44,10 @@ STAGES = ("read", "motion", "segment", "recognise", "position", "actions", "acti
 ARM_AREA_PX = 6000
 # A region from the border with this many skin-coloured pixels is an arm.
 ARM_SKIN_PX = 200
+
+# Regions farther than this share of the unknown threshold from every model are tried
+# for a split into touching objects.
+SPLIT_ABOVE = 0.4
 
 # A tracked object counts as lifted when this share of its last region shows the counter
 # in some frame of the movement (the counter is visible where it stood).
@@ -113,6 +118,9 @@ class SessionAnalyser:
             cfg.segment, resources.calibration.pixels_to_counter, resources.background
         )
         self.tracker = ObjectTracker(cfg.actions)
+        self.separator = ColourSeparator(
+            resources.recogniser.models, cfg.histogram, cfg.segment.min_area_px
+        )
         self.scorer = ActivityScorer(resources.recipes, cfg.activity, fps)
         self.timer = _Timer()
         self.states = 0
@@ -164,6 +172,38 @@ class SessionAnalyser:
             if counter_share >= LIFTED_SHARE:
                 self._lifted.add(object_id)
 
+    def _recognise(
+        self, bgr: npt.NDArray[np.uint8], regions: list[Region]
+    ) -> tuple[list[Region], list[Recognition]]:
+        """Recognise the regions; one that matches no model well is split by colour where
+        touching objects make it, if its parts match better."""
+        recogniser = self.resources.recogniser
+
+        def recognise(parts: Sequence[Region]) -> list[Recognition]:
+            return recogniser.recognise_in_frame(
+                bgr, [_inner(r.mask, r.bbox) for r in parts], [r.bbox for r in parts],
+                [r.area_mm2 for r in parts],
+            )
+
+        found = recognise(regions)
+        out_regions: list[Region] = []
+        out_found: list[Recognition] = []
+        for region, recognition in zip(regions, found, strict=True):
+            if recognition.distance > SPLIT_ABOVE * recogniser.threshold:
+                parts = self.separator.split(bgr, region, self.segmenter.to_counter)
+                if len(parts) > 1:
+                    part_found = recognise(parts)
+                    labels = {p.label for p in part_found}
+                    if len(labels) == len(parts) and all(
+                        p.distance < recognition.distance for p in part_found
+                    ):
+                        out_regions.extend(parts)
+                        out_found.extend(part_found)
+                        continue
+            out_regions.append(region)
+            out_found.append(recognition)
+        return out_regions, out_found
+
     def _arm_in_view(
         self, frame: Frame, regions: Sequence[Region], recognitions: Sequence[Recognition]
     ) -> bool:
@@ -194,12 +234,7 @@ class SessionAnalyser:
         timer.add("segment", time.perf_counter() - clock)
 
         clock = time.perf_counter()
-        recognitions = self.resources.recogniser.recognise_in_frame(
-            frame.bgr,
-            [_inner(r.mask, r.bbox) for r in regions],
-            [r.bbox for r in regions],
-            [r.area_mm2 for r in regions],
-        )
+        regions, recognitions = self._recognise(frame.bgr, regions)
         timer.add("recognise", time.perf_counter() - clock)
 
         if self._arm_in_view(frame, regions, recognitions):

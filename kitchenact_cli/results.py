@@ -25,6 +25,9 @@ from kitchenact_cli.errors import ConfigError, SourceError
 
 log = logging.getLogger("kitchenact")
 
+_UMASK = os.umask(0)
+os.umask(_UMASK)
+
 
 def _default(value: Any) -> Any:
     """JSON for values ``json`` does not know (numpy scalars and arrays, paths, enums)."""
@@ -58,6 +61,7 @@ def write_bytes_atomic(path: Path | str, data: bytes) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
+        os.fchmod(fd, 0o666 & ~_UMASK)  # mkstemp makes 0600; results are for others to read
         with os.fdopen(fd, "wb") as handle:
             handle.write(data)
             handle.flush()

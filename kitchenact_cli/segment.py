@@ -210,7 +210,7 @@ def regions_of(
         for part in split_touching(np.pad(crop, 1), config.split_solidity):
             part_mask = np.zeros((height, width), bool)
             part_mask[y : y + h, x : x + w] = part[1:-1, 1:-1]
-            region = _region(part_mask, to_counter)
+            region = region_from_mask(part_mask, to_counter)
             small = (
                 region.area_mm2 < config.min_area_mm2
                 if to_counter is not None
@@ -221,7 +221,8 @@ def regions_of(
     return regions
 
 
-def _region(mask: npt.NDArray[np.bool_], to_counter: PixelsToCounter | None) -> Region:
+def region_from_mask(mask: npt.NDArray[np.bool_], to_counter: PixelsToCounter | None) -> Region:
+    """The :class:`Region` of a full-image mask (non-empty)."""
     ys, xs = np.nonzero(mask)
     x0, x1, y0, y1 = int(xs.min()), int(xs.max()), int(ys.min()), int(ys.max())
     height, width = mask.shape

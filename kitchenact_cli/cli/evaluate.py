@@ -11,6 +11,8 @@ import typer
 from rich.table import Table
 
 from kitchenact_cli.cli.common import out, reports_errors
+from kitchenact_cli.defaults import resolve_file
+from kitchenact_cli.recognise import load_models
 from kitchenact_cli.evaluate import Scores, evaluate_session, pair_results_with_truth
 
 
@@ -61,6 +63,11 @@ def _tables(summary: dict[str, Any], sessions: list[str]) -> list[Table]:
 def evaluate(
     results: Annotated[Path, typer.Argument(help="The --out folder of run, or one session's.")],
     truth: Annotated[Path, typer.Argument(help="A truth YAML, or a folder of NAME.truth.yaml.")],
+    models: Annotated[
+        Path | None,
+        typer.Option(help="Object models (default: models/objects.yaml); true objects not "
+                          "enrolled (distractors) are right when found unknown."),
+    ] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON instead of tables.")] = False,
 ) -> None:
     """Score run results against ground truth: recognition per object (TP, FN, FP, TN,
@@ -73,10 +80,12 @@ def evaluate(
         kitchenact evaluate results/coffee sample_videos/sessions/coffee.truth.yaml --json
     """
     pairs = pair_results_with_truth(results, truth)
+    models_path = resolve_file("models", models)
+    known = load_models(models_path).labels if models_path is not None else None
     total = Scores()
     per_session = {}
     for folder, truth_file in pairs:
-        scores = evaluate_session(folder, truth_file)
+        scores = evaluate_session(folder, truth_file, known)
         per_session[folder.name] = scores.summary()
         total.merge(scores)
     summary = total.summary()

@@ -135,8 +135,8 @@ def _dp_batch(
     lengths = np.array([len(c) for c in codes])
     longest = int(lengths[0]) if n else 0
     padded = np.zeros((n, longest), dtype=np.intp)
-    for i, c in enumerate(codes):
-        padded[i, : len(c)] = c
+    for i, code in enumerate(codes):
+        padded[i, : len(code)] = code
     # running[p] = how many strings are longer than p (a prefix, lengths sorted descending)
     running = np.searchsorted(-lengths, -np.arange(longest), side="left")
     # levels[j] holds A_j, shape (n, 5**j); levels[0] = A_0 = the row's current scale
@@ -243,14 +243,14 @@ class StringKernel:
             for i, s in enumerate(strings):
                 if s:
                     rows[i] = np.bincount(encode(s), minlength=N_SYMBOLS) / len(s)
-            short = tuple(s if not s else None for s in strings)
+            short: tuple[str | None, ...] = tuple(s if not s else None for s in strings)
             return KernelFeatures(rows, short)
         psi, _ = ssk_scaled_features(strings, self.k, self.lam)
         norms = np.sqrt(np.einsum("ij,ij->i", psi, psi))
         ok = norms > 0
         psi[ok] /= norms[ok, None]
-        short = tuple(None if len(s) >= self.k else s for s in strings)
-        return KernelFeatures(psi, short)
+        too_short = tuple(None if len(s) >= self.k else s for s in strings)
+        return KernelFeatures(psi, too_short)
 
     def between(self, a: KernelFeatures, b: KernelFeatures) -> npt.NDArray[np.float64]:
         """Kernel matrix, shape ``(len(a), len(b))``, float64, values in ``[0, 1]``."""

@@ -18,6 +18,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+import cv2  # noqa: E402
 from distributed import Client, LocalCluster  # noqa: E402
 
 from kitchenact_cli.cluster import absolute_options, run_on_cluster  # noqa: E402
@@ -29,6 +30,10 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sessions", type=int, default=8)
     parser.add_argument("--workers", type=int, nargs="+", default=[1, 2])
+    parser.add_argument("--repeat", type=int, default=2,
+                        help="rounds, in alternating order (1 2, 2 1, ...) so load drift cancels")
+    parser.add_argument("--cv-threads", type=int, default=None,
+                        help="cv2.setNumThreads on each worker (default: OpenCV's own)")
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         root = Path(tmp)
@@ -37,13 +42,17 @@ def main() -> None:
         options = absolute_options(RunOptions(calib=scene["calib"], models=enroll(scene),
                                               recipes=scene["recipes"]))
         frames_per_session = None
-        rows = []
-        for workers in args.workers:
+        times: dict[int, list[float]] = {w: [] for w in args.workers}
+        frames = 0
+        rounds = [args.workers if r % 2 == 0 else args.workers[::-1] for r in range(args.repeat)]
+        for workers in (w for order in rounds for w in order):
             targets = session_dirs([scene[n] for n in names], root / f"out_{workers}")
             with LocalCluster(n_workers=workers, processes=True, threads_per_worker=1,
                               dashboard_address=None) as cluster:
                 with Client(cluster.scheduler_address) as client:
                     client.run(load_resources, options)  # models loaded before the clock
+                    if args.cv_threads is not None:
+                        client.run(cv2.setNumThreads, args.cv_threads)
                 start = time.perf_counter()
                 results = list(run_on_cluster(cluster.scheduler_address, targets, options))
                 seconds = time.perf_counter() - start
@@ -52,15 +61,19 @@ def main() -> None:
                 raise SystemExit(f"{len(failed)} sessions failed: {failed[0]}")
             frames = sum(int(summary["frames"]) for _, summary, _ in results)
             frames_per_session = frames // len(results)
-            rows.append((workers, seconds, len(results) / seconds, frames / seconds))
+            times[workers].append(seconds)
     print(f"{args.sessions} sessions of {frames_per_session} frames (320x240), "
-          "LocalCluster processes, 1 thread per worker")
-    print(f"{'workers':>8} {'seconds':>8} {'sessions/s':>11} {'frames/s':>9}")
-    for workers, seconds, sessions_s, frames_s in rows:
-        print(f"{workers:>8} {seconds:>8.2f} {sessions_s:>11.3f} {frames_s:>9.1f}")
-    if len(rows) >= 2:
-        print(f"throughput ratio {rows[-1][0]} vs {rows[0][0]} workers: "
-              f"{rows[-1][2] / rows[0][2]:.2f}")
+          f"LocalCluster processes, 1 thread per worker, best of {args.repeat}, "
+          f"OpenCV threads per worker: {args.cv_threads or 'default'}")
+    print(f"{'workers':>8} {'seconds':>8} {'sessions/s':>11} {'frames/s':>9}  all rounds (s)")
+    best = {w: min(ts) for w, ts in times.items()}
+    for workers, seconds in best.items():
+        rounds_s = " ".join(f"{t:.2f}" for t in times[workers])
+        print(f"{workers:>8} {seconds:>8.2f} {args.sessions / seconds:>11.3f} "
+              f"{frames / seconds:>9.1f}  {rounds_s}")
+    if len(best) >= 2:
+        first, last = args.workers[0], args.workers[-1]
+        print(f"throughput ratio {last} vs {first} workers: {best[first] / best[last]:.2f}")
 
 
 if __name__ == "__main__":

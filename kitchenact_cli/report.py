@@ -221,6 +221,10 @@ def _number(value: Any, digits: int = 1) -> str:
     return "-" if value is None else f"{float(value):.{digits}f}"
 
 
+def _count(n: int, noun: str) -> str:
+    return f"{n} {noun}" + ("" if n == 1 else "s")
+
+
 def _top_scores(accumulated: dict[str, float], count: int = 3) -> str:
     best = sorted(accumulated.items(), key=lambda kv: -kv[1])[:count]
     return ", ".join(f"{name} {score:.2f}" for name, score in best)
@@ -247,7 +251,7 @@ def session_section(folder: Path, key_frames: int) -> tuple[str, SessionSummary]
         fps = float(activities["fps"])
         parts.append(
             f'<p class="meta">{frames} frames at {fps:.1f} fps ({frames / fps:.1f} s), '
-            f"{len(events)} analysed states, {len(episodes)} episodes</p>"
+            f"{_count(len(events), 'analysed state')}, {_count(len(episodes), 'episode')}</p>"
         )
     plot = folder / "activity.png"
     if plot.is_file():
@@ -388,7 +392,7 @@ def build_report(results_dir: Path, out: Path | None = None, key_frames: int = 4
     page = (
         "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
         f"<title>{html.escape(title)}</title><style>{STYLE}</style></head><body>"
-        f"<h1>{html.escape(title)}</h1><p>{len(summaries)} sessions from "
+        f"<h1>{html.escape(title)}</h1><p>{_count(len(summaries), 'session')} from "
         f"{html.escape(str(results_dir))}</p>{overview}\n" + "\n".join(sections)
         + '\n<p id="image-check">images not checked yet</p>'
         f"<script>{CHECK_SCRIPT}</script></body></html>\n"

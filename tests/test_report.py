@@ -26,6 +26,8 @@ def batch(tmp_path_factory) -> Path:
     out = scene["root"] / "results"
     enroll_and_run(scene, ["with_video"], out, "--video")
     enroll_and_run(scene, ["with_mcap"], out, "--mcap")
+    (out / "with_video" / "objects.json").write_text(json.dumps({"objects": [
+        {"id": "red#1", "label": "red", "string": "IIAACUUL", "functional_class": "container"}]}))
     unfinished = out / "unfinished"
     unfinished.mkdir()
     (unfinished / "frames.jsonl").write_text(
@@ -114,6 +116,8 @@ def test_page_shows_sessions_episodes_and_decoded_images(page: Path, batch: Path
     objects = parsed.rows["objects"]
     assert [row[0] for row in objects] == ["red#1", "red#1"]
     assert all(row[5] == "MOVE" and row[6].startswith("ADD at") for row in objects)
+    # the functional class where the session has objects.json (with_video only)
+    assert len(objects[0]) == 7 and objects[1][7] == "container"
     # the overview says which session is unfinished
     overview = {row[0]: row[-1] for row in parsed.rows["overview"]}
     assert overview == {"unfinished": "incomplete", "with_mcap": "complete",

@@ -106,7 +106,7 @@ class RecognitionConfig:
         None, "distance beyond which a region is unknown; null: the model file's default", 0.0
     )
     unknown_factor: float = setting(
-        1.5, "default unknown distance = this x the largest enrolled view-to-own-object gap",
+        2.0, "default unknown distance = this x the largest enrolled view-to-own-object gap",
         1.0, 100.0,
     )
     lightness_bins: int = setting(8, "bins of the relative lightness histogram (colour+)", 1, 64)
@@ -120,7 +120,7 @@ class RecognitionConfig:
         3000, "regions larger than this (px) are sampled on a regular grid for speed; 0: all",
         0,
     )
-    weight_colour: float = setting(0.5, "colour+: weight of the rg histogram distance", 0.0)
+    weight_colour: float = setting(0.5, "colour+: weight of the soft rg histogram distance", 0.0)
     weight_lightness: float = setting(0.2, "colour+: weight of the lightness distance", 0.0)
     weight_layout: float = setting(0.3, "colour+: weight of the core/rim colour distance", 0.0)
     weight_area: float = setting(0.3, "colour+: weight of the area disagreement", 0.0)

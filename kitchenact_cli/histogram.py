@@ -26,7 +26,7 @@ import numpy.typing as npt
 from kitchenact_cli.config import HistogramConfig
 
 #: Version of the descriptor definitions; stored in model files so an old model is refused.
-DESCRIPTOR_VERSION = 1
+DESCRIPTOR_VERSION = 2
 
 
 def histogram_length(bins: int) -> int:
@@ -176,6 +176,70 @@ def histogram_of_cells(
     if total == 0:
         raise ValueError("cannot build the histogram of an empty region")
     return (counts / total).astype(np.float32)
+
+
+def soft_votes(
+    pixels: npt.NDArray[np.integer], cfg: HistogramConfig
+) -> tuple[npt.NDArray[np.intp], npt.NDArray[np.float32]]:
+    """Bilinear votes of pixels into the rg grid (``colour+``'s soft histogram).
+
+    Each chromatic pixel spreads its vote over the four cells around its chromaticity, by
+    its distance to their centres, so a small shift of colour (another light, another
+    side of the object lit) moves weight gradually instead of jumping a bin. Only dark
+    pixels keep a cell of their own (their chromaticity is noise); bright and white
+    pixels vote by chromaticity like any other, since what counts as "white" depends on
+    the exposure. The white cell stays empty.
+
+    Args:
+        pixels: ``(n, 3)`` BGR values 0..255.
+        cfg: bins and the black level.
+
+    Returns:
+        ``index`` ``(4, n)`` cells and ``weight`` ``(4, n)`` votes (each column sums to 1).
+    """
+    bins = cfg.bins
+    px = pixels.astype(np.float32)
+    total = px.sum(axis=1)
+    black = (total < 3 * cfg.black_level) | (total == 0)
+    safe = np.maximum(total, 1.0)
+    u = px[:, 2] * (bins / safe) - 0.5
+    v = px[:, 1] * (bins / safe) - 0.5
+    i0 = np.floor(u)
+    j0 = np.floor(v)
+    fu = u - i0
+    fv = v - j0
+    i0 = i0.astype(np.intp)
+    j0 = j0.astype(np.intp)
+    last = bins - 1
+    index = np.empty((4, len(px)), np.intp)
+    weight = np.empty((4, len(px)), np.float32)
+    for k, (di, dj) in enumerate(((0, 0), (1, 0), (0, 1), (1, 1))):
+        ii = np.clip(i0 + di, 0, last)
+        jj = np.clip(j0 + dj, 0, last)
+        index[k] = ii * bins + jj
+        weight[k] = (fu if di else 1 - fu) * (fv if dj else 1 - fv)
+    index[:, black] = bins * bins
+    weight[:, black] = 0.25
+    return index, weight
+
+
+def histogram_of_votes(
+    index: npt.NDArray[np.intp],
+    weight: npt.NDArray[np.float32],
+    length: int,
+    select: npt.NDArray[np.bool_] | None = None,
+) -> npt.NDArray[np.float32]:
+    """L1-normalised histogram of :func:`soft_votes` (of the ``select``-ed pixels only).
+
+    Raises:
+        ValueError: no pixel selected.
+    """
+    if select is not None:
+        index, weight = index[:, select], weight[:, select]
+    if index.shape[1] == 0:
+        raise ValueError("cannot build the histogram of an empty region")
+    counts = np.bincount(index.ravel(), weights=weight.ravel(), minlength=length)
+    return (counts / counts.sum()).astype(np.float32)
 
 
 def lightness_of_totals(totals: npt.NDArray[np.integer], bins: int) -> npt.NDArray[np.float32]:

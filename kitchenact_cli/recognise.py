@@ -8,12 +8,13 @@ Methods (``RecognitionConfig.method``):
 
 - ``colour``: the seed's baseline, Bhattacharyya distance between rg histograms
   (exactly ``cv2.compareHist(..., cv2.HISTCMP_BHATTACHARYYA)``).
-- ``colour+``: a weighted sum of Bhattacharyya distances of the rg histogram, a lightness
-  histogram (relative to the region's own highlights, so exposure drift leaves it alone)
-  and rg histograms of the region's core and rim (where colours sit on the object), plus
-  a penalty when the region's area is far from the view's (mm^2 when both are calibrated,
-  else px). Objects of one colour (white milk, sugar, plate; brown coffee, chocolate) differ
-  in these.
+- ``colour+``: a weighted sum of Bhattacharyya distances of a soft-binned rg histogram
+  (bilinear votes, white pixels by their chromaticity: robust to another light and to
+  exposure), a lightness histogram (relative to the region's own highlights, so exposure
+  drift leaves it alone) and soft rg histograms of the region's core and rim (where
+  colours sit on the object), plus a penalty when the region's area is far from the
+  view's (mm^2 when both are calibrated, else px). Objects of one colour (white milk,
+  sugar, plate; brown coffee, chocolate) differ in these.
 
 Model file (YAML, readable, written atomically; see :func:`save_models`)::
 
@@ -31,8 +32,9 @@ Model file (YAML, readable, written atomically; see :func:`save_models`)::
         mean_lightness: mean (R+G+B)/3 of the views' pixels (0..255)
         views:
           - {file, area_px, area_mm2, mean_lightness,
-             colour: [bins*bins+2 floats], lightness: [lightness_bins floats],
-             core: [...], rim: [...]}
+             colour: [bins*bins+2 floats],      # the seed's histogram
+             soft: [bins*bins+2 floats],        # colour+ cues from here on
+             lightness: [lightness_bins floats], core: [...], rim: [...]}
 """
 
 from __future__ import annotations
@@ -57,7 +59,9 @@ from kitchenact_cli.histogram import (
     core_mask,
     histogram_length,
     histogram_of_cells,
+    histogram_of_votes,
     lightness_of_totals,
+    soft_votes,
 )
 from kitchenact_cli.results import write_text_atomic
 
@@ -70,7 +74,9 @@ METHODS = ("colour", "colour+")
 UNKNOWN = "unknown"
 FORMAT = "kitchenact-object-models"
 FORMAT_VERSION = 1
-CUES = ("colour", "lightness", "core", "rim")
+# every cue a model file stores; colour+ compares the last four
+CUES = ("colour", "soft", "lightness", "core", "rim")
+EXTENDED_CUES = ("soft", "lightness", "core", "rim")
 
 
 @dataclass(frozen=True, slots=True)
@@ -111,7 +117,7 @@ class DescriptorParams:
     def lengths(self) -> dict[str, int]:
         """Length of each cue's vector."""
         n = histogram_length(self.bins)
-        return {"colour": n, "lightness": self.lightness_bins, "core": n, "rim": n}
+        return {"colour": n, "soft": n, "lightness": self.lightness_bins, "core": n, "rim": n}
 
 
 @dataclass(frozen=True, slots=True)
@@ -119,11 +125,14 @@ class Descriptor:
     """What the recogniser compares, for one region or enrolled view.
 
     Attributes:
-        colour: rg histogram, ``float32`` ``(bins*bins + 2,)``, sums to 1.
+        colour: the seed's rg histogram, ``float32`` ``(bins*bins + 2,)``, sums to 1.
+        soft: the bilinear (soft-binned) rg histogram of :func:`~kitchenact_cli.histogram.
+            soft_votes`, same layout (white cell empty); empty when only the colour was
+            computed.
         lightness: relative lightness histogram, ``float32`` ``(lightness_bins,)``; empty
             ``(0,)`` when only the colour was computed.
-        core: rg histogram of the inner pixels, like ``colour`` (or empty).
-        rim: rg histogram of the outer pixels, like ``colour`` (or empty).
+        core: soft rg histogram of the inner pixels, like ``soft`` (or empty).
+        rim: soft rg histogram of the outer pixels, like ``soft`` (or empty).
         area_px: pixels in the region.
         area_mm2: area on the counter plane (mm^2), 0 when unknown.
         mean_lightness: mean ``(R + G + B) / 3`` of the region's pixels (0..255).
@@ -131,6 +140,7 @@ class Descriptor:
     """
 
     colour: npt.NDArray[np.float32]
+    soft: npt.NDArray[np.float32] = field(default_factory=lambda: np.zeros(0, np.float32))
     lightness: npt.NDArray[np.float32] = field(default_factory=lambda: np.zeros(0, np.float32))
     core: npt.NDArray[np.float32] = field(default_factory=lambda: np.zeros(0, np.float32))
     rim: npt.NDArray[np.float32] = field(default_factory=lambda: np.zeros(0, np.float32))
@@ -141,7 +151,7 @@ class Descriptor:
     @property
     def extended(self) -> bool:
         """Whether the ``colour+`` cues are present."""
-        return self.lightness.size > 0
+        return self.soft.size > 0
 
 
 def inner_mask(mask: npt.NDArray[np.generic], edge_px: int) -> npt.NDArray[np.uint8]:
@@ -206,16 +216,19 @@ def describe(
     mean_light = float(inner_totals.mean()) / 3.0
     if not extended:
         return Descriptor(colour, area_px=area_px, area_mm2=area_mm2, mean_lightness=mean_light)
-    core = core_mask(inner, params.core_share)
-    rim = inner & ~core
+    pixels = bgr[inner]
+    index, weight = soft_votes(pixels, hist_cfg)
+    soft = histogram_of_votes(index, weight, length)
+    in_core = core_mask(inner, params.core_share)[inner]
     # a region too thin to have a core (or a rim): both fall back to the whole
-    core_hist = histogram_of_cells(cells, core, length) if core.any() else colour
-    rim_hist = histogram_of_cells(cells, rim, length) if rim.any() else colour
+    core = histogram_of_votes(index, weight, length, in_core) if in_core.any() else soft
+    rim = histogram_of_votes(index, weight, length, ~in_core) if not in_core.all() else soft
     return Descriptor(
         colour=colour,
+        soft=soft,
         lightness=lightness_of_totals(inner_totals, params.lightness_bins),
-        core=core_hist,
-        rim=rim_hist,
+        core=core,
+        rim=rim,
         area_px=area_px,
         area_mm2=area_mm2,
         mean_lightness=mean_light,
@@ -385,7 +398,7 @@ class ViewTable:
         self.labels = np.array([label for label, _ in pairs], dtype=object)
         self.label_names = models.labels
         self.label_index = np.array([self.label_names.index(lb) for lb, _ in pairs], np.intp)
-        self.cues = CUES if extended else ("colour",)
+        self.cues = EXTENDED_CUES if extended else ("colour",)
         self.slices = cue_slices(self.cues, models.params)
         stack = stack_cues([v.descriptor for _, v in pairs], self.cues)
         n, d, k = len(pairs), stack.shape[1], len(self.cues)
@@ -440,7 +453,7 @@ def distance_matrix(
     """Distances ``(m, n)`` from every descriptor to every enrolled view under a method.
 
     ``colour``: the Bhattacharyya distance of the rg histograms. ``colour+``: the weighted
-    mean of the cues' Bhattacharyya distances (rg histogram, lightness, core and rim
+    mean of the cues' Bhattacharyya distances (soft rg histogram, lightness, core and rim
     sharing the layout weight) plus ``weight_area`` x :func:`area_penalty`.
     """
     if method not in METHODS:
@@ -448,7 +461,7 @@ def distance_matrix(
     per_cue = table.cue_distances(descriptors)
     if method == "colour":
         return per_cue[:, :, 0]
-    if table.cues != CUES:
+    if table.cues != EXTENDED_CUES:
         raise ValueError("colour+ needs a ViewTable built with extended=True")
     weights = np.array(
         [cfg.weight_colour, cfg.weight_lightness, cfg.weight_layout / 2, cfg.weight_layout / 2]

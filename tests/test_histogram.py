@@ -10,10 +10,12 @@ from kitchenact_cli.histogram import (
     cell_indices,
     core_mask,
     histogram_length,
+    histogram_of_votes,
     lightness_histogram,
     region_pixels,
     rg_histogram,
     rg_histogram_of_pixels,
+    soft_votes,
 )
 
 
@@ -135,3 +137,39 @@ def test_image_cells_equal_pixel_cells(bins: int, black: int, white: int) -> Non
         rg_histogram_of_pixels(image[mask].astype(np.int32), cfg),
         atol=1e-7,
     )
+
+
+def test_soft_histogram_distance_grows_smoothly_with_a_colour_shift() -> None:
+    # a redder and redder light: the hard histogram's distance jumps as pixels cross bin
+    # edges and stalls in between; the soft one grows steadily
+    cfg = HistogramConfig()
+    rng = np.random.default_rng(2)
+    base = np.array([60, 70, 140]) + rng.normal(0, 3, (400, 3))
+
+    def soft(x):
+        return histogram_of_votes(*soft_votes(np.clip(x, 0, 255).astype(np.int32), cfg), 102)
+
+    reference = soft(base)
+    assert reference.sum() == pytest.approx(1.0, abs=1e-5)
+    assert reference[101] == 0  # no white cell: white votes by its chromaticity
+    distances = [
+        cv2.compareHist(reference, soft(base * np.array([1, 1, k])), cv2.HISTCMP_BHATTACHARYYA)
+        for k in np.linspace(1, 1.3, 31)
+    ]
+    steps = np.diff(distances)
+    assert np.all(steps > -1e-3)  # monotone
+    assert steps.max() < 0.04
+    assert distances[-1] > 0.4
+
+
+def test_soft_votes_of_dark_and_white_pixels() -> None:
+    cfg = HistogramConfig(bins=10, black_level=40)
+    pixels = np.array([[5, 5, 5], [250, 250, 250], [0, 0, 255]], np.int32)
+    index, weight = soft_votes(pixels, cfg)
+    np.testing.assert_allclose(weight.sum(axis=0), 1.0, atol=1e-6)
+    assert set(index[:, 0]) == {100}  # dark: the black cell
+    hist = histogram_of_votes(index, weight, 102)
+    # white: r = g = 1/3 -> 3.33 - 0.5 in bin units, around cells (2..3, 2..3)
+    assert hist[[22, 23, 32, 33]].sum() == pytest.approx(1 / 3, abs=1e-6)
+    # pure red: r = 1 at the grid's edge, all of its vote in cell (9, 0)
+    assert hist[90] == pytest.approx(1 / 3, abs=1e-6)

@@ -111,9 +111,11 @@ def test_unknown_threshold_from_stats_and_settable(models) -> None:
     mask = np.zeros(image.shape[:2], np.uint8)
     cv2.circle(mask, (100, 90), 20, 1, -1)
     image[mask == 1] = (40, 200, 40)
-    default = HistogramRecogniser(model_set, RecognitionConfig(method="colour"))
+    default = HistogramRecogniser(model_set, RecognitionConfig(method="colour", unknown_factor=1.5))
     # stats own_max 0.1, other_min 0.3: max(1.5 x 0.1, halfway 0.2)
     assert default.threshold == pytest.approx(0.2)
+    wide = HistogramRecogniser(model_set, RecognitionConfig(method="colour", unknown_factor=3))
+    assert wide.threshold == pytest.approx(0.3)
     result = default.recognise(image, mask)
     assert result.label == UNKNOWN
     assert result.nearest in OBJECTS and result.distance > 0.2

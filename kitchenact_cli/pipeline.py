@@ -32,7 +32,7 @@ from kitchenact_cli.recognise import UNKNOWN, HistogramRecogniser, Recognition
 from kitchenact_cli.records import Frame
 from kitchenact_cli.results import JsonlWriter, write_json_atomic
 from kitchenact_cli.results_mcap import ResultsMcap
-from kitchenact_cli.separate import ColourSeparator
+from kitchenact_cli.separate import ColourSeparator, split_by_previous
 from kitchenact_cli.segment import Region, Segmenter, exposure_gains, foreground_mask
 from kitchenact_cli.sources.base import FrameSource
 
@@ -128,6 +128,7 @@ class SessionAnalyser:
         self._last_masks: dict[str, tuple[tuple[int, int, int, int], npt.NDArray[np.bool_]]] = {}
         self._pending_first = resources.background is None
         self._full_masks: dict[str, npt.NDArray[np.bool_]] = {}
+        self._previous_bgr: npt.NDArray[np.uint8] | None = None
 
     def feed(self, frame: Frame) -> tuple[dict[str, object], dict[str, object] | None]:
         """Analyse one frame: its ``frames.jsonl`` record and, at a new static state, its
@@ -231,6 +232,11 @@ class SessionAnalyser:
         timer = self.timer
         clock = time.perf_counter()
         regions = self.segmenter.segment(frame.bgr)
+        if self._previous_bgr is not None:
+            regions = split_by_previous(
+                frame.bgr, self._previous_bgr, self._full_masks, regions,
+                self.segmenter.to_counter, self.resources.config.segment.min_area_px,
+            )
         timer.add("segment", time.perf_counter() - clock)
 
         clock = time.perf_counter()
@@ -255,6 +261,7 @@ class SessionAnalyser:
         self._lifted = set()
         self._last_masks = {}
         self._full_masks = {}
+        self._previous_bgr = frame.bgr
         by_bbox = {r.bbox: r for r in regions}
         for state in states:
             region = by_bbox.get(state.bbox)

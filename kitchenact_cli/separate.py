@@ -91,3 +91,64 @@ class ColourSeparator:
             if full.any():
                 parts.append(region_from_mask(full, to_counter))
         return parts
+
+
+# A previous object whose pixels are unchanged to this share is still there, as it was.
+STILL_SHARE = 0.85
+# Grey-level change (after exposure matching) below which a pixel is unchanged.
+UNCHANGED_LEVEL = 12.0
+
+
+def split_by_previous(
+    bgr: npt.NDArray[np.uint8],
+    previous_bgr: npt.NDArray[np.uint8],
+    previous_masks: dict[str, npt.NDArray[np.bool_]],
+    regions: list[Region],
+    to_counter: Callable[[npt.NDArray[np.float64]], npt.NDArray[np.float64]] | None,
+    min_area_px: int,
+) -> list[Region]:
+    """Split regions where an object put down touches one that did not change.
+
+    A region that holds an object of the previous state whose pixels are unchanged since
+    then is cut into that object (its previous mask) and the rest, which is what the person
+    changed: a new object placed against an old one becomes a region of its own.
+
+    Args:
+        bgr: the new static snapshot, BGR ``uint8`` (h, w, 3).
+        previous_bgr: the previous analysed snapshot.
+        previous_masks: the previous state's object masks by id, full-frame ``bool``.
+        regions: the new snapshot's regions.
+        to_counter: px -> counter mm, for the parts' areas.
+        min_area_px: smallest new part (px) kept.
+    """
+    if not previous_masks:
+        return regions
+    grey = cv2.cvtColor(bgr, cv2.COLOR_BGR2GRAY).astype(np.float32)
+    before = cv2.cvtColor(previous_bgr, cv2.COLOR_BGR2GRAY).astype(np.float32)
+    offset = float(np.median(grey[::4, ::4] - before[::4, ::4]))  # exposure drift
+    unchanged = cv2.absdiff(cv2.GaussianBlur(grey, (5, 5), 0) - offset,
+                            cv2.GaussianBlur(before, (5, 5), 0)) < UNCHANGED_LEVEL
+    out: list[Region] = []
+    for region in regions:
+        kept_parts = []
+        rest = region.mask.copy()
+        for mask in previous_masks.values():
+            inside = mask & region.mask
+            if inside.sum() < 0.9 * mask.sum() or inside.sum() == region.area_px:
+                continue
+            if unchanged[mask].mean() >= STILL_SHARE:
+                kept_parts.append(mask & region.mask)
+                rest &= ~mask
+        if not kept_parts:
+            out.append(region)
+            continue
+        rest = cv2.morphologyEx(rest.astype(np.uint8), cv2.MORPH_OPEN,
+                                np.ones((5, 5), np.uint8))
+        count, labels, stats, _ = cv2.connectedComponentsWithStats(rest, 8)
+        new_parts = [labels == k for k in range(1, count)
+                     if stats[k, cv2.CC_STAT_AREA] >= min_area_px]
+        if not new_parts:
+            out.append(region)  # nothing new beside the old objects: leave it whole
+            continue
+        out.extend(region_from_mask(part, to_counter) for part in kept_parts + new_parts)
+    return out

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 import time
 from pathlib import Path
 from typing import Annotated
@@ -53,10 +54,9 @@ def calibration(
     """Chessboard views (9x6 inner corners, 25 mm), table.png and camera_truth.yaml.
 
     Examples:
-
         kitchenact synth calibration out/calibration --seed 1
 
-        kitchenact calibrate out/calibration/view_*.png --board 9x6 --square-mm 25 --table out/calibration/table.png
+        kitchenact calibrate out/calibration/view_*.png --table out/calibration/table.png
     """
     from kitchenact_cli.synth import render_calibration
 
@@ -75,10 +75,9 @@ def enroll(
     seed: SeedOpt = 1,
     image_format: FormatOpt = "png",
 ) -> None:
-    """background image and five views of each of the 11 objects alone on the counter.
+    """Background image and five views of each of the 11 objects alone on the counter.
 
     Examples:
-
         kitchenact synth enroll out/enroll --seed 1
 
         kitchenact enroll out/enroll --out models/objects.yaml
@@ -91,3 +90,133 @@ def enroll(
     _summary(f"enrollment views, seed {seed} ({time.perf_counter() - start:.1f} s)",
              [("objects", ", ".join(RECIPE_OBJECTS)), ("images", str(len(paths))),
               ("truth", str(out_dir / "enroll_truth.yaml"))])
+
+
+ScenarioOpt = Annotated[str, typer.Option(
+    "--scenario", help="coffee, chocolate, juice, cereal, morning (coffee+cereal), breakfast "
+    "(juice+chocolate+cereal), or activities joined by '+'.")]
+DurationOpt = Annotated[float | None, typer.Option(
+    "--duration", "-d", help="Seconds (default: the script's natural length).", min=1.0)]
+McapFormatOpt = Annotated[str, typer.Option(
+    "--format", "-f", help="MCAP flavour: ros1 (CompressedImage JPEG), ros2 (raw rgb8) or "
+    "foxglove (protobuf).")]
+FpsOpt = Annotated[float, typer.Option(help="Colour frames per second.", min=1.0, max=60.0)]
+DepthRateOpt = Annotated[float, typer.Option(
+    "--depth-rate", help="Depth images per second (0: none).", min=0.0, max=60.0)]
+QualityOpt = Annotated[int, typer.Option(
+    "--jpeg-quality", help="JPEG quality of the MCAP colour images.", min=10, max=100)]
+
+
+def _render_sessions(out_dir: Path, jobs: list[tuple[str, str, float | None]], seed: int,
+                     fmt: str, fps: float, depth_rate: float, jpeg_quality: int, mp4: bool,
+                     mcap: bool) -> list[tuple[str, str]]:
+    from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+
+    from kitchenact_cli.synth import load_truth, render_session
+
+    rows = []
+    with Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.completed}/"
+                  "{task.total} frames"), TimeRemainingColumn(), console=err) as bar:
+        for name, scenario, duration in jobs:
+            task = bar.add_task(f"rendering {name}", total=None)
+
+            def progress(done: int, total: int, task=task) -> None:
+                bar.update(task, completed=done, total=total)
+
+            start = time.perf_counter()
+            paths = render_session(out_dir, scenario, seed, duration, fmt, fps=fps,
+                                   depth_rate=depth_rate, jpeg_quality=jpeg_quality, mp4=mp4,
+                                   mcap=mcap, name=name, progress=progress)
+            truth = load_truth(paths["truth"])
+            files = ", ".join(p.name for k, p in paths.items() if k != "truth")
+            rows.append((name, f"{truth.duration_s:.1f} s, {truth.frames} frames, "
+                         f"{len(truth.states)} static states, segments "
+                         f"{', '.join(s.label for s in truth.segments)}; {files} "
+                         f"({time.perf_counter() - start:.1f} s)"))
+    return rows
+
+
+@app.command("session")
+@reports_errors
+def session(
+    out_dir: Annotated[Path, typer.Argument(
+        help="Folder for NAME.mp4, NAME.mcap, NAME.truth.yaml.")],
+    scenario: ScenarioOpt = "coffee",
+    duration: DurationOpt = None,
+    seed: SeedOpt = 1,
+    fmt: McapFormatOpt = "ros1",
+    name: Annotated[str | None, typer.Option(help="File stem (default: the scenario).")] = None,
+    fps: FpsOpt = 15.0,
+    depth_rate: DepthRateOpt = 5.0,
+    jpeg_quality: QualityOpt = 80,
+    no_mp4: Annotated[bool, typer.Option("--no-mp4", help="Write no mp4.")] = False,
+    no_mcap: Annotated[bool, typer.Option("--no-mcap", help="Write no MCAP.")] = False,
+) -> None:
+    """A session (arm, manipulations, pauses) as mp4 + MCAP (RGB, depth, hand tf) + truth.
+
+    Examples:
+        kitchenact synth session out/sessions --scenario coffee --duration 60
+
+        kitchenact synth session out/sessions --scenario juice+cereal --format foxglove
+
+        kitchenact run out/sessions/coffee.mcap
+    """
+    rows = _render_sessions(out_dir, [(name or scenario.replace("+", "_"), scenario, duration)],
+                            seed, fmt, fps, depth_rate, jpeg_quality, not no_mp4, not no_mcap)
+    _summary(f"session, seed {seed}", rows)
+
+
+@app.command("all")
+@reports_errors
+def render_all(
+    out_dir: Annotated[Path, typer.Argument(help="Folder for calibration/, enroll/, sessions/.")],
+    seed: SeedOpt = 1,
+    duration: Annotated[float, typer.Option(help="Seconds per isolated activity.", min=10)] = 45,
+    fmt: McapFormatOpt = "ros1",
+    image_format: FormatOpt = "png",
+    fps: FpsOpt = 15.0,
+    depth_rate: DepthRateOpt = 5.0,
+    jpeg_quality: QualityOpt = 80,
+    mcap_only: Annotated[list[str] | None, typer.Option(
+        "--mcap-for", help="Write MCAP only for these sessions (repeatable; default all).")] = None,
+) -> None:
+    """Everything for one seed: calibration views, enrollment views, five sessions.
+
+    Sessions: coffee, chocolate, juice, cereal (one activity each) and juice_cereal
+    (juice then cereal with an idle gap and distractors, twice --duration or as long as
+    its script needs).
+
+    Examples:
+        kitchenact synth all out --seed 1
+
+        kitchenact synth all samples --image-format jpg --depth-rate 1 --mcap-for coffee
+    """
+    from kitchenact_cli.errors import ConfigError
+    from kitchenact_cli.synth import (
+        kitchen_for,
+        plan_session,
+        render_calibration,
+        render_enrollment,
+    )
+
+    log = logging.getLogger("kitchenact")
+
+    fmt_img = _check_format(image_format)
+    rows = []
+    with err.status("rendering calibration and enrollment views"):
+        cal = render_calibration(out_dir / "calibration", seed, image_format=fmt_img)
+        enr = render_enrollment(out_dir / "enroll", seed, image_format=fmt_img)
+    rows.append(("calibration", f"{len(cal)} images + camera_truth.yaml"))
+    rows.append(("enroll", f"{len(enr)} images + enroll_truth.yaml"))
+    jobs = [(s, s, duration) for s in ("coffee", "chocolate", "juice", "cereal")]
+    jobs.append(("juice_cereal", "juice+cereal", 2 * duration))
+    for name, scenario, length in jobs:
+        want_mcap = mcap_only is None or name in mcap_only
+        try:
+            plan_session(kitchen_for(seed), scenario, seed, length)
+        except ConfigError as exc:
+            log.warning("%s; rendering %s at its natural length", exc, name)
+            length = None
+        rows += _render_sessions(out_dir / "sessions", [(name, scenario, length)], seed, fmt,
+                                 fps, depth_rate, jpeg_quality, True, want_mcap)
+    _summary(f"virtual kitchen, seed {seed}", rows)

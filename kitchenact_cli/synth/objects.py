@@ -401,7 +401,8 @@ def _plate() -> list[Face]:
 
 def _spoon() -> list[Face]:
     steel = (182, 182, 176)
-    faces = _offset(box(110, 13, 5, (40, 40, 45), top_color=(55, 55, 60)), dx=-38)
+    # a teal plastic handle keeps the small spoon apart from grey and white objects
+    faces = _offset(box(110, 13, 5, (110, 140, 20), top_color=(120, 155, 25)), dx=-38)
     faces += _offset(box(35, 6, 3, steel), dx=33)
     faces += _offset(lathe([(0, 0), (14, 2), (15, 6)], steel, n=16, sx=1.45, sy=1.0,
                            top_color=(150, 150, 146), gloss=0.9), dx=68)

@@ -71,7 +71,7 @@ def _smooth_noise(rng: np.random.Generator, shape: tuple[int, int], cell: float,
     h, w = shape
     small = rng.standard_normal((max(int(h / cell), 2) + 2, max(int(w / cell), 2) + 2))
     big = cv2.resize(small.astype(np.float32), (w, h), interpolation=cv2.INTER_CUBIC)
-    return big / (np.abs(big).max() + 1e-6)
+    return big * np.float32(1.0 / (np.abs(big).max() + 1e-6))
 
 
 def wood_texture(rng: np.random.Generator, shape: tuple[int, int]) -> npt.NDArray[np.uint8]:
@@ -91,7 +91,7 @@ def wood_texture(rng: np.random.Generator, shape: tuple[int, int]) -> npt.NDArra
     rows = ((yy + offset) // plank).astype(np.int32)
     shades = rng.uniform(0.9, 1.1, rows.max() + 2).astype(np.float32)
     img *= shades[rows][..., None]
-    seam = np.abs(((yy + offset) % plank)) < 1.3
+    seam = np.abs((yy + offset) % plank) < 1.3
     img[seam] *= 0.55
     for r in range(rows.max() + 1):
         x_joint = rng.uniform(0, w)
@@ -108,10 +108,9 @@ def granite_texture(rng: np.random.Generator, shape: tuple[int, int]) -> npt.NDA
                   + 0.06 * _smooth_noise(rng, shape, 12)[..., None])
     for cell, level, color in ((4.0, 0.45, (40, 40, 46)), (5.0, 0.5, (205, 208, 214)),
                                (6.0, 0.55, (105, 115, 160)), (3.0, 0.5, (70, 72, 80))):
-        n = _smooth_noise(rng, shape, cell)
-        m = n > level
-        img[m] = 0.35 * img[m] + 0.65 * np.array(color, np.float32)
-    img += rng.normal(0, 3, img.shape).astype(np.float32)
+        m = (_smooth_noise(rng, shape, cell) > level)[..., None]
+        img = np.where(m, 0.35 * img + 0.65 * np.array(color, np.float32), img)
+    img += rng.standard_normal(img.shape, dtype=np.float32) * np.float32(3.0)
     return np.clip(img, 0, 255).astype(np.uint8)
 
 
@@ -143,11 +142,11 @@ class Kitchen:
         nrng = np.random.default_rng([seed, 404])
         shape = (self.camera.height, self.camera.width, 3)
         sigma = 2.3
-        self._noise = [
-            (np.clip(nrng.normal(0, sigma, shape), 0, 40).astype(np.uint8),
-             np.clip(-nrng.normal(0, sigma, shape), 0, 40).astype(np.uint8))
-            for _ in range(8)
-        ]
+        self._noise = []
+        for _ in range(6):
+            n = nrng.standard_normal(shape, dtype=np.float32) * np.float32(sigma)
+            self._noise.append((np.clip(n, 0, 40).astype(np.uint8),
+                                np.clip(-n, 0, 40).astype(np.uint8)))
 
     # ------------------------------------------------------------ counter
 
@@ -269,21 +268,26 @@ class Kitchen:
         wb_r = 1 + 0.025 * np.sin(2 * np.pi * t / 67 + ph[3])
         return np.array([g * wb_b, g, g * wb_r])
 
-    def lut(self, t: float) -> npt.NDArray[np.uint8]:
-        """Lookup table ``(256, 1, 3)`` applying the gains of ``t`` with a soft shoulder."""
-        x = np.arange(256, dtype=np.float64)[:, None] * self.exposure(t)[None, :]
-        # a soft knee instead of hard clipping, like a camera's tone curve
-        knee = 225.0
-        over = x > knee
-        x[over] = knee + (255 - knee) * np.tanh((x[over] - knee) / (255 - knee))
-        return np.clip(x + 0.5, 0, 255).astype(np.uint8).reshape(256, 1, 3)
+    def _gain_map(self, t: float) -> npt.NDArray[np.uint8]:
+        """Vignetting times exposure gain as ``uint8`` in units of 1/128, ``(h, w, 3)``.
+
+        The drift is slow, so the map is refreshed once per second of session time.
+        """
+        key = round(t)
+        cached = self.cache.get("gain_map")
+        if cached is not None and cached[0] == key:
+            return cached[1]
+        gain = self.exposure(float(key))
+        vmap = self.vignette.astype(np.float32) * (gain.astype(np.float32) * (128 / 255))
+        gmap = np.clip(vmap + 0.5, 0, 255).astype(np.uint8)
+        self.cache["gain_map"] = (key, gmap)
+        return gmap
 
     def finish(self, canvas_bgr: npt.NDArray[np.uint8], t: float, frame_index: int,
                ) -> npt.NDArray[np.uint8]:
         """Sensor output: distort, vignette, expose, add noise. Returns ``(h, w, 3)`` uint8."""
         img = self.camera.distort(canvas_bgr)
-        img = cv2.multiply(img, self.vignette, scale=1 / 255)
-        img = cv2.LUT(img, self.lut(t))
+        img = cv2.multiply(img, self._gain_map(t), scale=1 / 128)
         k = len(self._noise)
         pos = self._noise[(frame_index * 3) % k][0]
         neg = self._noise[(frame_index * 5 + 1) % k][1]

@@ -14,6 +14,7 @@ from kitchenact_cli.synth.objects import RECIPE_OBJECTS, SPECS, rodrigues
 from kitchenact_cli.synth.render import Face
 from kitchenact_cli.synth.scene import Kitchen, Placement, jpeg_roundtrip
 from kitchenact_cli.synth.truth import camera_record, write_yaml
+from kitchenact_cli.synth.writers import file_mode
 
 BOARD = (9, 6)  # inner corners
 SQUARE_MM = 25.0
@@ -128,12 +129,20 @@ def render_calibration(out: Path | str, seed: int = 1, count: int = 12,
     """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    kitchen = kitchen or Kitchen(seed)
+    kitchen = kitchen or _kitchen(seed)
     rng = np.random.default_rng([seed, 606])
     paths = []
-    for i, (R, t) in enumerate(_held_poses(kitchen, count, rng)):
+    # Like a person calibrating, keep only views in which OpenCV finds the whole board.
+    candidates = _held_poses(kitchen, 3 * count, rng)
+    for R, t in candidates:
+        if len(paths) == count:
+            break
+        i = len(paths)
         layer = kitchen.render_static([], extra=[board_faces(R, t)])
         img = jpeg_roundtrip(kitchen.finish(layer.color, 2.0 * i, i))
+        found, _ = cv2.findChessboardCorners(cv2.cvtColor(img, cv2.COLOR_BGR2GRAY), BOARD)
+        if not found:
+            continue
         path = out / f"view_{i + 1:02d}.{_suffix(image_format)}"
         _imwrite(path, img)
         paths.append(path)
@@ -241,7 +250,7 @@ def render_enrollment(out: Path | str, seed: int = 1, labels: tuple[str, ...] = 
     """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    kitchen = kitchen or Kitchen(seed)
+    kitchen = kitchen or _kitchen(seed)
     paths = []
     empty = kitchen.render_static([])
     ext = _suffix(image_format)
@@ -270,6 +279,12 @@ def render_enrollment(out: Path | str, seed: int = 1, labels: tuple[str, ...] = 
     return paths
 
 
+def _kitchen(seed: int) -> Kitchen:
+    from kitchenact_cli.synth.api import kitchen_for  # api imports this module
+
+    return kitchen_for(seed)
+
+
 def _suffix(image_format: str) -> str:
     fmt = image_format.lower().lstrip(".")
     if fmt in ("jpg", "jpeg"):
@@ -286,3 +301,4 @@ def _imwrite(path: Path, img: npt.NDArray[np.uint8]) -> None:
     if not ok:
         raise ValueError(f"cannot encode {path.suffix} image")
     write_bytes_atomic(path, data.tobytes())
+    path.chmod(file_mode())

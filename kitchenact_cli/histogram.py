@@ -19,6 +19,8 @@ much faster.
 
 from __future__ import annotations
 
+import functools
+
 import cv2
 import numpy as np
 import numpy.typing as npt
@@ -143,23 +145,47 @@ def cell_image(
     Returns:
         ``cells`` ``(h, w)`` (``uint8`` for ``bins <= 15``, else ``uint16``) and ``total``
         ``uint16`` ``(h, w)``, the channel sum (0..765).
+    """
+    cells, total, _ = cell_images(bgr, cfg, fine=False)
+    return cells, total
 
+
+def cell_images(
+    bgr: npt.NDArray[np.uint8], cfg: HistogramConfig, *, fine: bool = True
+) -> tuple[npt.NDArray[np.integer], npt.NDArray[np.uint16], npt.NDArray[np.uint16] | None]:
+    """:func:`cell_image`'s cells and sums, and :func:`fine_cell_image`'s cells, in one pass.
+
+    The fine bins are ``floor(bins * SOFT_FACTOR * R / S)``; the grid's bins follow by
+    integer division by ``SOFT_FACTOR`` (``floor(floor(x) / k) = floor(x / k)``), so both
+    come from one division per channel.
+
+    Returns:
+        ``(cells, total, fine_cells)``, ``fine_cells`` None unless ``fine``.
     """
     bins = cfg.bins
     b, g, r = cv2.split(bgr)
     total = cv2.add(cv2.add(b, g, dtype=cv2.CV_16U), r, dtype=cv2.CV_16U)
     safe = np.maximum(total, 1)
     kind = np.uint16 if bins * bins + 2 > 255 else np.uint8
-    r_bin = np.minimum(r.astype(np.uint16) * bins // safe, bins - 1)
-    g_bin = np.minimum(g.astype(np.uint16) * bins // safe, bins - 1)
-    cells = (r_bin * bins + g_bin).astype(kind)
     black = total < 3 * cfg.black_level
     if cfg.black_level == 0:
         black |= total == 0
+    fine_cells = None
+    if fine:
+        n_fine = bins * SOFT_FACTOR
+        r_fine = np.minimum(r.astype(np.uint16) * n_fine // safe, n_fine - 1)
+        g_fine = np.minimum(g.astype(np.uint16) * n_fine // safe, n_fine - 1)
+        fine_cells = r_fine * n_fine + g_fine
+        fine_cells[black | (total == 0)] = n_fine * n_fine
+        cells = ((r_fine // SOFT_FACTOR) * bins + g_fine // SOFT_FACTOR).astype(kind)
+    else:
+        r_bin = np.minimum(r.astype(np.uint16) * bins // safe, bins - 1)
+        g_bin = np.minimum(g.astype(np.uint16) * bins // safe, bins - 1)
+        cells = (r_bin * bins + g_bin).astype(kind)
     white = (cv2.min(cv2.min(b, g), r) > cfg.white_level) & ~black
     cells[black] = bins * bins
     cells[white] = bins * bins + 1
-    return cells, total
+    return cells, total, fine_cells
 
 
 def histogram_of_cells(
@@ -178,68 +204,96 @@ def histogram_of_cells(
     return (counts / total).astype(np.float32)
 
 
-def soft_votes(
-    pixels: npt.NDArray[np.integer], cfg: HistogramConfig
-) -> tuple[npt.NDArray[np.intp], npt.NDArray[np.float32]]:
-    """Bilinear votes of pixels into the rg grid (``colour+``'s soft histogram).
+#: colour+'s soft histogram quantises chromaticity this many times finer than the grid
+SOFT_FACTOR = 4
 
-    Each chromatic pixel spreads its vote over the four cells around its chromaticity, by
-    its distance to their centres, so a small shift of colour (another light, another
-    side of the object lit) moves weight gradually instead of jumping a bin. Only dark
-    pixels keep a cell of their own (their chromaticity is noise); bright and white
-    pixels vote by chromaticity like any other, since what counts as "white" depends on
-    the exposure. The white cell stays empty.
 
-    Args:
-        pixels: ``(n, 3)`` BGR values 0..255.
-        cfg: bins and the black level.
+def fine_cell_image(bgr: npt.NDArray[np.uint8], cfg: HistogramConfig) -> npt.NDArray[np.uint16]:
+    """Each pixel's cell on a grid ``SOFT_FACTOR`` times finer than ``bins``, ``(h, w)``.
+
+    Cells ``r_fine * fine + g_fine`` (``fine = bins * SOFT_FACTOR``) for every pixel but
+    the dark ones (``R + G + B < 3 * black_level``), which get cell ``fine * fine``. No white
+    cell: what counts as white depends on the exposure, so bright pixels go by their
+    chromaticity like any other.
+    """
+    fine = cell_images(bgr, cfg, fine=True)[2]
+    assert fine is not None
+    return fine
+
+
+@functools.lru_cache(maxsize=8)
+def soft_axis(bins: int) -> npt.NDArray[np.float64]:
+    """Bilinear votes along one chromaticity axis: fine bin -> grid bins.
+
+    A fine bin votes from its centre into the two grid bins around it, by its distance to
+    their centres (clamped at the grid's edges).
 
     Returns:
-        ``index`` ``(4, n)`` cells and ``weight`` ``(4, n)`` votes (each column sums to 1).
+        ``float64`` ``(bins * SOFT_FACTOR, bins)``, each row summing to 1.
     """
-    bins = cfg.bins
-    px = pixels.astype(np.float32)
-    total = px.sum(axis=1)
-    black = (total < 3 * cfg.black_level) | (total == 0)
-    safe = np.maximum(total, 1.0)
-    u = px[:, 2] * (bins / safe) - 0.5
-    v = px[:, 1] * (bins / safe) - 0.5
-    i0 = np.floor(u)
-    j0 = np.floor(v)
-    fu = u - i0
-    fv = v - j0
-    i0 = i0.astype(np.intp)
-    j0 = j0.astype(np.intp)
-    last = bins - 1
-    index = np.empty((4, len(px)), np.intp)
-    weight = np.empty((4, len(px)), np.float32)
-    for k, (di, dj) in enumerate(((0, 0), (1, 0), (0, 1), (1, 1))):
-        ii = np.clip(i0 + di, 0, last)
-        jj = np.clip(j0 + dj, 0, last)
-        index[k] = ii * bins + jj
-        weight[k] = (fu if di else 1 - fu) * (fv if dj else 1 - fv)
-    index[:, black] = bins * bins
-    weight[:, black] = 0.25
-    return index, weight
+    fine = bins * SOFT_FACTOR
+    centres = (np.arange(fine) + 0.5) / SOFT_FACTOR - 0.5  # in grid-cell units
+    low = np.floor(centres)
+    frac = centres - low
+    axis = np.zeros((fine, bins))
+    rows = np.arange(fine)
+    np.add.at(axis, (rows, np.clip(low, 0, bins - 1).astype(int)), 1 - frac)
+    np.add.at(axis, (rows, np.clip(low + 1, 0, bins - 1).astype(int)), frac)
+    axis.setflags(write=False)
+    return axis
 
 
-def histogram_of_votes(
-    index: npt.NDArray[np.intp],
-    weight: npt.NDArray[np.float32],
-    length: int,
-    select: npt.NDArray[np.bool_] | None = None,
+def soft_matrix(bins: int) -> npt.NDArray[np.float64]:
+    """Fine cells -> the soft histogram's cells, ``(fine * fine + 1, bins * bins + 2)``.
+
+    The 2-D bilinear votes (``kron`` of :func:`soft_axis` with itself), the dark cell to
+    the black cell; each row sums to 1. :func:`soft_histograms` applies the same map
+    axis by axis, which is cheaper.
+    """
+    fine = bins * SOFT_FACTOR
+    axis = soft_axis(bins)
+    matrix = np.zeros((fine * fine + 1, bins * bins + 2))
+    matrix[: fine * fine, : bins * bins] = np.kron(axis, axis)
+    matrix[fine * fine, bins * bins] = 1.0
+    return matrix
+
+
+def soft_histograms(
+    fine_cells: npt.NDArray[np.integer],
+    masks: list[npt.NDArray[np.bool_]],
+    bins: int,
 ) -> npt.NDArray[np.float32]:
-    """L1-normalised histogram of :func:`soft_votes` (of the ``select``-ed pixels only).
+    """``colour+``'s soft rg histograms of several masks of one crop at once.
+
+    Every chromatic pixel spreads its vote over the four grid cells around its
+    chromaticity (bilinear, from :func:`fine_cell_image`'s cells), so a small shift of
+    colour (another light, another side of the object lit) moves weight gradually instead
+    of jumping a bin. Layout as :func:`rg_histogram`, the white cell always empty.
+
+    Args:
+        fine_cells: from :func:`fine_cell_image`, ``(h, w)``.
+        masks: ``bool`` ``(h, w)`` each, non-empty.
+        bins: grid bins per axis.
+
+    Returns:
+        ``float32`` ``(len(masks), bins * bins + 2)``, each row summing to 1.
 
     Raises:
-        ValueError: no pixel selected.
+        ValueError: a mask is empty.
     """
-    if select is not None:
-        index, weight = index[:, select], weight[:, select]
-    if index.shape[1] == 0:
+    fine = bins * SOFT_FACTOR
+    counts = np.stack([np.bincount(fine_cells[m], minlength=fine * fine + 1) for m in masks])
+    totals = counts.sum(axis=1, keepdims=True)
+    if np.any(totals == 0):
         raise ValueError("cannot build the histogram of an empty region")
-    counts = np.bincount(index.ravel(), weights=weight.ravel(), minlength=length)
-    return (counts / counts.sum()).astype(np.float32)
+    shares = counts / totals
+    axis = soft_axis(bins)
+    # the bilinear map axis by axis: axis.T @ grid @ axis per mask
+    grid = axis.T @ shares[:, : fine * fine].reshape(-1, fine, fine) @ axis
+    out = np.zeros((len(masks), bins * bins + 2), np.float32)
+    out[:, : bins * bins] = grid.reshape(len(masks), bins * bins)
+    out[:, bins * bins] = shares[:, fine * fine]
+    return out
 
 
 def lightness_of_totals(totals: npt.NDArray[np.integer], bins: int) -> npt.NDArray[np.float32]:

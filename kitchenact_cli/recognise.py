@@ -55,13 +55,12 @@ from kitchenact_cli.config import HistogramConfig, RecognitionConfig
 from kitchenact_cli.errors import ConfigError, ModelError
 from kitchenact_cli.histogram import (
     DESCRIPTOR_VERSION,
-    cell_image,
+    cell_images,
     core_mask,
     histogram_length,
     histogram_of_cells,
-    histogram_of_votes,
     lightness_of_totals,
-    soft_votes,
+    soft_histograms,
 )
 from kitchenact_cli.results import write_text_atomic
 
@@ -126,9 +125,9 @@ class Descriptor:
 
     Attributes:
         colour: the seed's rg histogram, ``float32`` ``(bins*bins + 2,)``, sums to 1.
-        soft: the bilinear (soft-binned) rg histogram of :func:`~kitchenact_cli.histogram.
-            soft_votes`, same layout (white cell empty); empty when only the colour was
-            computed.
+        soft: the bilinear (soft-binned) rg histogram of
+            :func:`~kitchenact_cli.histogram.soft_histograms`, same layout (white cell
+            empty); empty when only the colour was computed.
         lightness: relative lightness histogram, ``float32`` ``(lightness_bins,)``; empty
             ``(0,)`` when only the colour was computed.
         core: soft rg histogram of the inner pixels, like ``soft`` (or empty).
@@ -210,25 +209,24 @@ def describe(
             inner = inner_mask(mask, 0).view(bool)[::step, ::step].copy()
     hist_cfg = params.histogram
     length = histogram_length(params.bins)
-    cells, totals = cell_image(bgr, hist_cfg)
+    cells, totals, fine = cell_images(bgr, hist_cfg, fine=extended)
     colour = histogram_of_cells(cells, inner, length)
     inner_totals = totals[inner]
     mean_light = float(inner_totals.mean()) / 3.0
     if not extended:
         return Descriptor(colour, area_px=area_px, area_mm2=area_mm2, mean_lightness=mean_light)
-    pixels = bgr[inner]
-    index, weight = soft_votes(pixels, hist_cfg)
-    soft = histogram_of_votes(index, weight, length)
-    in_core = core_mask(inner, params.core_share)[inner]
+    assert fine is not None
+    core = core_mask(inner, params.core_share)
+    rim = inner & ~core
     # a region too thin to have a core (or a rim): both fall back to the whole
-    core = histogram_of_votes(index, weight, length, in_core) if in_core.any() else soft
-    rim = histogram_of_votes(index, weight, length, ~in_core) if not in_core.all() else soft
+    masks = [inner, core if core.any() else inner, rim if rim.any() else inner]
+    soft, core_hist, rim_hist = soft_histograms(fine, masks, params.bins)
     return Descriptor(
         colour=colour,
         soft=soft,
         lightness=lightness_of_totals(inner_totals, params.lightness_bins),
-        core=core,
-        rim=rim,
+        core=core_hist,
+        rim=rim_hist,
         area_px=area_px,
         area_mm2=area_mm2,
         mean_lightness=mean_light,

@@ -7,15 +7,17 @@ import pytest
 from kitchenact_cli.config import HistogramConfig
 from kitchenact_cli.histogram import (
     cell_image,
+    cell_images,
     cell_indices,
     core_mask,
+    fine_cell_image,
     histogram_length,
-    histogram_of_votes,
     lightness_histogram,
     region_pixels,
     rg_histogram,
     rg_histogram_of_pixels,
-    soft_votes,
+    soft_histograms,
+    soft_matrix,
 )
 
 
@@ -147,7 +149,8 @@ def test_soft_histogram_distance_grows_smoothly_with_a_colour_shift() -> None:
     base = np.array([60, 70, 140]) + rng.normal(0, 3, (400, 3))
 
     def soft(x):
-        return histogram_of_votes(*soft_votes(np.clip(x, 0, 255).astype(np.int32), cfg), 102)
+        image = np.clip(x, 0, 255).astype(np.uint8).reshape(20, 20, 3)
+        return soft_histograms(fine_cell_image(image, cfg), [np.ones((20, 20), bool)], 10)[0]
 
     reference = soft(base)
     assert reference.sum() == pytest.approx(1.0, abs=1e-5)
@@ -162,14 +165,46 @@ def test_soft_histogram_distance_grows_smoothly_with_a_colour_shift() -> None:
     assert distances[-1] > 0.4
 
 
-def test_soft_votes_of_dark_and_white_pixels() -> None:
+def test_soft_histogram_of_dark_white_and_pure_red_pixels() -> None:
     cfg = HistogramConfig(bins=10, black_level=40)
-    pixels = np.array([[5, 5, 5], [250, 250, 250], [0, 0, 255]], np.int32)
-    index, weight = soft_votes(pixels, cfg)
-    np.testing.assert_allclose(weight.sum(axis=0), 1.0, atol=1e-6)
-    assert set(index[:, 0]) == {100}  # dark: the black cell
-    hist = histogram_of_votes(index, weight, 102)
-    # white: r = g = 1/3 -> 3.33 - 0.5 in bin units, around cells (2..3, 2..3)
+    image = np.array([[[5, 5, 5], [250, 250, 250], [0, 0, 255]]], np.uint8)
+    hist = soft_histograms(fine_cell_image(image, cfg), [np.ones((1, 3), bool)], 10)[0]
+    assert hist.sum() == pytest.approx(1.0, abs=1e-6)
+    assert hist[100] == pytest.approx(1 / 3)  # dark: the black cell
+    assert hist[101] == 0
+    # white: r = g = 1/3, about 2.8 in grid-cell units: around cells (2..3, 2..3)
     assert hist[[22, 23, 32, 33]].sum() == pytest.approx(1 / 3, abs=1e-6)
-    # pure red: r = 1 at the grid's edge, all of its vote in cell (9, 0)
+    assert hist[33] > hist[22]
+    # pure red: r = 1 at the grid's edge, its whole vote in cell (9, 0)
     assert hist[90] == pytest.approx(1 / 3, abs=1e-6)
+
+
+def test_soft_matrix_rows_are_votes() -> None:
+    matrix = soft_matrix(5)
+    assert matrix.shape == (20 * 20 + 1, 27)
+    np.testing.assert_allclose(matrix.sum(axis=1), 1.0)
+    assert np.all(matrix[:, 26] == 0)  # nothing votes white
+
+
+def test_soft_histograms_equal_the_full_bilinear_map() -> None:
+    rng = np.random.default_rng(9)
+    image = rng.integers(0, 256, (30, 30, 3), dtype=np.uint8)
+    cfg = HistogramConfig(bins=6, black_level=50)
+    fine = fine_cell_image(image, cfg)
+    masks = [rng.random((30, 30)) < 0.5, np.ones((30, 30), bool)]
+    fast = soft_histograms(fine, masks, 6)
+    for mask, row in zip(masks, fast, strict=True):
+        counts = np.bincount(fine[mask], minlength=24 * 24 + 1)
+        np.testing.assert_allclose(row, counts / counts.sum() @ soft_matrix(6), atol=1e-6)
+
+
+def test_grid_cells_from_fine_cells_equal_direct_ones() -> None:
+    rng = np.random.default_rng(4)
+    image = rng.integers(0, 256, (40, 40, 3), dtype=np.uint8)
+    for bins in (3, 10, 16):
+        cfg = HistogramConfig(bins=bins)
+        direct, total, _ = cell_images(image, cfg, fine=False)
+        via_fine, total_fine, fine = cell_images(image, cfg, fine=True)
+        np.testing.assert_array_equal(direct, via_fine)
+        np.testing.assert_array_equal(total, total_fine)
+        np.testing.assert_array_equal(fine, fine_cell_image(image, cfg))

@@ -71,7 +71,8 @@ def main() -> None:
         )
         totals["recognise"] += time.perf_counter() - clock
         clock = time.perf_counter()
-        places = [footprint_at_height(calibration, r.centroid_px, 100.0) for r in regions]
+        places = [footprint_at_height(calibration, r.centroid_px, 100.0)
+                  for r in regions]
         totals["position"] += time.perf_counter() - clock
         clock = time.perf_counter()
         tracker = ObjectTracker(config.actions)

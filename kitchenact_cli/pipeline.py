@@ -332,30 +332,33 @@ def analyse(
     )
     frames = 0
     read_clock = time.perf_counter()
-    with JsonlWriter(out_dir / "frames.jsonl") as frame_lines, JsonlWriter(
-        out_dir / "events.jsonl"
-    ) as event_lines:
-        for frame in source.frames():
-            analyser.timer.add("read", time.perf_counter() - read_clock)
-            record, event = analyser.feed(frame)
-            frame_lines.write(record)
-            if event is not None:
-                event_lines.write(event)
-            if annotator is not None:
+    try:
+        with JsonlWriter(out_dir / "frames.jsonl") as frame_lines, JsonlWriter(
+            out_dir / "events.jsonl"
+        ) as event_lines:
+            for frame in source.frames():
+                analyser.timer.add("read", time.perf_counter() - read_clock)
+                record, event = analyser.feed(frame)
+                frame_lines.write(record)
                 if event is not None:
-                    annotator.state(event, analyser.last_masks())
-                annotator.frame(frame.bgr, record)
-            if results_mcap is not None:
-                results_mcap.frame(frame, record, event,
-                                   analyser.last_masks() if event is not None else None)
-            frames += 1
-            if progress is not None and frames % 10 == 0:
-                progress(frames)
-            read_clock = time.perf_counter()
-    if annotator is not None:
-        annotator.close()
-    if results_mcap is not None:
-        results_mcap.close()
+                    event_lines.write(event)
+                if annotator is not None:
+                    if event is not None:
+                        annotator.state(event, analyser.last_masks())
+                    annotator.frame(frame.bgr, record)
+                if results_mcap is not None:
+                    results_mcap.frame(frame, record, event,
+                                       analyser.last_masks() if event is not None else None)
+                frames += 1
+                if progress is not None and frames % 10 == 0:
+                    progress(frames)
+                read_clock = time.perf_counter()
+    finally:
+        # an interrupted run keeps a valid video and MCAP of what it did analyse
+        if annotator is not None:
+            annotator.close()
+        if results_mcap is not None:
+            results_mcap.close()
     if frames == 0:
         raise SourceError(f"{source.path}: the recording holds no colour frame")
     episodes = analyser.finish()

@@ -5,7 +5,7 @@ centroid lies tens of mm from where the box stands. Estimates, best first:
 
 1. depth: the region's 3-D points; the highest quarter of them (the top face, straight
    above the footprint) projected down onto the counter;
-2. the object's height from its model: the centroid's viewing ray met with the plane at
+2. the object's height (heights.yaml): the centroid's viewing ray met with the plane at
    half the object's height, where the centre of the visible surface lies;
 3. the seed's plain centroid through the homography (flat objects, or no counter pose).
 """
@@ -19,6 +19,8 @@ from kitchenact_cli.calibration import CameraCalibration
 
 # Fewer valid depth readings than this in a region: fall back to the height estimate.
 MIN_DEPTH_POINTS = 20
+# Top points lower than this (mm) are the counter seen through a glass, not its top.
+MIN_TOP_MM = 15.0
 
 
 def footprint_from_depth(
@@ -46,22 +48,38 @@ def footprint_from_depth(
     points = rays / rays[:, 2:3] * z[valid, None]  # depth is along the optical axis
     counter = calibration.camera_to_counter(points)
     cut = np.quantile(counter[:, 2], 1.0 - top_share)
+    if cut < MIN_TOP_MM:
+        return None  # depth sees through it (glass) or only the counter around it
     top = counter[counter[:, 2] >= cut]
     return float(np.median(top[:, 0])), float(np.median(top[:, 1]))
+
+
+def at_height(
+    calibration: CameraCalibration, pixels: npt.ArrayLike, height_mm: float
+) -> npt.NDArray[np.float64]:
+    """Counter mm (n, 2) where the rays of raw pixels (n, 2) meet the plane ``height_mm``
+    above the counter."""
+    origin = calibration.counter_to_camera([[0.0, 0.0]], height_mm)[0]
+    normal = calibration.counter_to_camera([[0.0, 0.0]], height_mm + 1.0)[0] - origin
+    normal /= np.linalg.norm(normal)
+    rays = calibration.rays(pixels)
+    points = rays * (float(normal @ origin) / (rays @ normal))[:, None]
+    return calibration.camera_to_counter(points)[:, :2]
 
 
 def footprint_at_height(
     calibration: CameraCalibration, centroid_px: tuple[float, float], height_mm: float
 ) -> tuple[float, float]:
-    """Counter mm where the centroid's ray meets the plane at half the object's height."""
+    """Footprint centre (counter mm) of an upright object of known height.
+
+    The centroid's ray met with the plane at half the object's height, where the centre
+    of the visible surface lies. (Halfway between the outline's nearest base point and
+    farthest top point is exact for a clean cylinder, but a neighbour's pixels in the
+    region throw it off by tens of mm; the centroid is robust to them.) Flat objects, or a
+    calibration without the counter's pose, use the plain centroid.
+    """
     if calibration.rvec is None or height_mm <= 0:
         xy = calibration.pixels_to_counter([centroid_px])[0]
-        return float(xy[0]), float(xy[1])
-    level = height_mm / 2.0
-    origin = calibration.counter_to_camera([[0.0, 0.0]], level)[0]
-    normal = calibration.counter_to_camera([[0.0, 0.0]], level + 1.0)[0] - origin
-    normal /= np.linalg.norm(normal)
-    ray = calibration.rays([centroid_px])[0]
-    point = ray * (float(normal @ origin) / float(ray @ normal))
-    xy = calibration.camera_to_counter(point[None, :])[0]
+    else:
+        xy = at_height(calibration, [centroid_px], height_mm / 2.0)[0]
     return float(xy[0]), float(xy[1])

@@ -20,7 +20,7 @@ from kitchenact_cli.pipeline import Resources, analyse
 from kitchenact_cli.plot import plot_activity
 from kitchenact_cli.recipes import load_recipes, unknown_objects
 from kitchenact_cli.recognise import HistogramRecogniser
-from kitchenact_cli.results import read_jsonl
+from kitchenact_cli.results import read_jsonl, read_yaml
 from kitchenact_cli.sources import SourceOptions, open_source
 
 log = logging.getLogger("kitchenact")
@@ -43,6 +43,7 @@ class RunOptions:
     method: str | None = None
     truth: Path | None = None
     video: bool = False
+    heights: Path | None = None
     mcap: bool = False
 
     def source_options(self) -> SourceOptions:
@@ -92,16 +93,37 @@ def load_resources(options: RunOptions) -> Resources:
         background = cv2.imread(str(options.background), cv2.IMREAD_COLOR)
         if background is None:
             raise ConfigError(f"{options.background}: cannot read this image as --background")
-    heights = {
-        label: float(getattr(model, "height_mm", 0.0) or 0.0)
-        for label, model in recogniser.models.objects.items()
-    }
+    heights = load_heights(options.heights, models_path)
     resources = Resources(
         config=config, recogniser=recogniser, recipes=recipes, calibration=calibration,
         heights_mm=heights, background=background,
     )
     _cache[options] = resources
     return resources
+
+
+def load_heights(given: Path | None, models_path: Path) -> dict[str, float]:
+    """Object heights (mm) by label: ``given``, else ``heights.yaml`` next to the models.
+
+    Raises:
+        ConfigError: the file is not a mapping of labels to non-negative numbers.
+    """
+    path = given if given is not None else models_path.parent / "heights.yaml"
+    if not path.is_file():
+        if given is not None:
+            raise ConfigError(f"{path}: heights file not found")
+        return {}
+    data = read_yaml(path, "heights file")
+    if data is None:
+        return {}
+    bad = [k for k, v in (data.items() if isinstance(data, dict) else [])
+           if isinstance(v, bool) or not isinstance(v, int | float) or v < 0]
+    if not isinstance(data, dict) or bad:
+        raise ConfigError(
+            f"{path}: expected 'label: height in mm' lines with numbers >= 0"
+            + (f"; check {bad[0]!r}" if bad else "")
+        )
+    return {str(k): float(v) for k, v in data.items()}
 
 
 def session_dirs(sessions: Sequence[Path], out_dir: Path) -> list[tuple[Path, Path]]:

@@ -76,6 +76,11 @@ def run(
     background: Annotated[
         Path | None, typer.Option(help="Image of the empty counter (default: first frames).")
     ] = None,
+    heights: Annotated[
+        Path | None,
+        typer.Option(help="Object heights YAML (label: mm; default: heights.yaml beside the "
+                          "models) to place tall objects without depth."),
+    ] = None,
     method: Annotated[
         str | None, typer.Option(help="Recognition method: colour (the seed's) or colour+.")
     ] = None,
@@ -113,7 +118,7 @@ def run(
     options = RunOptions(
         calib=calib, models=models, recipes=recipes, config=config, topic=topic,
         depth_topic=depth_topic, fps=fps, start=start, end=end, background=background,
-        method=method, truth=truth, video=video, mcap=mcap,
+        method=method, truth=truth, video=video, mcap=mcap, heights=heights,
     )
     load_resources(options)  # bad models, calibration or recipes: fail before any session
     targets = session_dirs(sessions, out_dir)

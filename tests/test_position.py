@@ -1,0 +1,84 @@
+import numpy as np
+import pytest
+
+from kitchenact_cli.calibration import CameraCalibration
+from kitchenact_cli.position import at_height, footprint_at_height, footprint_from_depth
+
+
+@pytest.fixture
+def tilted() -> CameraCalibration:
+    return tilted_camera()
+
+
+def tilted_camera() -> CameraCalibration:
+    """A camera 1 m above the counter, tilted 30 degrees, board frame z into the counter."""
+    import cv2
+
+    centre = np.array([0.0, -350.0, -1000.0])  # above the counter: up is -z (board frame)
+    forward = -centre / np.linalg.norm(centre)  # looking at the origin, 19 deg off vertical
+    right = np.cross(forward, [0.0, 0.0, -1.0])
+    right /= np.linalg.norm(right)
+    down = np.cross(forward, right)
+    R = np.vstack([right, down, forward])  # board -> camera
+    rvec = cv2.Rodrigues(R)[0].ravel()
+    tvec = -R @ centre
+    K = np.array([[525.0, 0, 320], [0, 525.0, 240], [0, 0, 1]])
+    H = np.linalg.inv(K @ np.column_stack([R[:, 0], R[:, 1], tvec]))
+    return CameraCalibration(K=K, dist=np.zeros(5), size=(640, 480), homography=H / H[2, 2],
+                             rvec=rvec, tvec=tvec)
+
+
+def project(calibration: CameraCalibration, xyz_up: np.ndarray) -> np.ndarray:
+    import cv2
+
+    board = xyz_up * np.array([1, 1, -1.0])  # height up is -z in the board frame
+    px, _ = cv2.projectPoints(board, calibration.rvec, calibration.tvec, calibration.K,
+                              calibration.dist)
+    return px.reshape(-1, 2)
+
+
+def test_rays_meet_the_plane_at_the_right_height(tilted) -> None:
+    points = np.array([[100.0, 50.0, 0.0], [-80.0, 120.0, 120.0], [10.0, -30.0, 240.0]])
+    for point in points:
+        px = project(tilted, point[None])
+        assert at_height(tilted, px, point[2])[0] == pytest.approx(point[:2], abs=1e-6)
+
+
+def seen(calibration: CameraCalibration) -> tuple[float, float]:
+    """The counter point at the image centre."""
+    x, y = at_height(calibration, [[320.0, 240.0]], 0.0)[0]
+    return float(x), float(y)
+
+
+def test_tall_object_is_placed_where_it_stands_not_where_the_homography_says(tilted) -> None:
+    # the visible surface of a 200 mm box: its centre at mid-height
+    cx, cy = seen(tilted)
+    centroid = tuple(project(tilted, np.array([[cx, cy, 100.0]]))[0])
+    flat = footprint_at_height(tilted, centroid, 0.0)
+    placed = footprint_at_height(tilted, centroid, 200.0)
+    assert np.hypot(flat[0] - cx, flat[1] - cy) > 25  # the seed's plain centroid
+    assert placed == pytest.approx((cx, cy), abs=1e-6)
+
+
+def test_depth_top_face_gives_the_footprint_and_glass_falls_back(tilted) -> None:
+    height, width = 480, 640
+    depth = np.full((height, width), np.nan, np.float32)
+    mask = np.zeros((height, width), bool)
+    # a 200 mm tall box: its top face (60 x 60 mm) seen at known depths
+    cx, cy = seen(tilted)
+    xs, ys = np.meshgrid(np.linspace(cx - 30, cx + 30, 30), np.linspace(cy - 30, cy + 30, 30))
+    top = np.column_stack([xs.ravel(), ys.ravel(), np.full(xs.size, 200.0)])
+    px = np.round(project(tilted, top)).astype(int)
+    assert (px >= 0).all() and (px[:, 0] < width).all() and (px[:, 1] < height).all()
+    camera = (top * np.array([1, 1, -1.0])) @ __import__("cv2").Rodrigues(tilted.rvec)[0].T \
+        + tilted.tvec
+    depth[px[:, 1], px[:, 0]] = camera[:, 2] / 1000.0
+    mask[px[:, 1], px[:, 0]] = True
+    # pixels are whole: each reading sits up to half a pixel (about 1.5 mm) off its ray
+    assert footprint_from_depth(tilted, mask, depth) == pytest.approx((cx, cy), abs=3.0)
+    # a glass: depth sees the counter through it, so no estimate from depth
+    counter = np.column_stack([xs.ravel(), ys.ravel(), np.zeros(xs.size)])
+    cam0 = (counter * np.array([1, 1, -1.0])) @ __import__("cv2").Rodrigues(tilted.rvec)[0].T \
+        + tilted.tvec
+    depth[px[:, 1], px[:, 0]] = cam0[:, 2] / 1000.0
+    assert footprint_from_depth(tilted, mask, depth) is None

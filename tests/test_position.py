@@ -77,8 +77,7 @@ def test_depth_top_face_gives_the_footprint_and_glass_falls_back(tilted) -> None
     # pixels are whole: each reading sits up to half a pixel (about 1.5 mm) off its ray
     assert footprint_from_depth(tilted, mask, depth) == pytest.approx((cx, cy), abs=3.0)
     # a glass: depth sees the counter through it, so no estimate from depth
-    counter = np.column_stack([xs.ravel(), ys.ravel(), np.zeros(xs.size)])
-    cam0 = (counter * np.array([1, 1, -1.0])) @ __import__("cv2").Rodrigues(tilted.rvec)[0].T \
-        + tilted.tvec
-    depth[px[:, 1], px[:, 0]] = cam0[:, 2] / 1000.0
+    behind = at_height(tilted, px.astype(np.float64), 0.0)
+    counter = tilted.counter_to_camera(behind, 0.0)  # m
+    depth[px[:, 1], px[:, 0]] = counter[:, 2]
     assert footprint_from_depth(tilted, mask, depth) is None

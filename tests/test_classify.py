@@ -256,3 +256,14 @@ def test_cli_errors_exit_2(runner, tmp_path: Path) -> None:
     assert result.exit_code == 2 and "subject" in result.output
     result = runner.invoke(app, ["functional", "evaluate", str(good), "--splits", "2"])
     assert result.exit_code == 2 and "single instance" in result.output
+
+
+def test_subject_splits_are_not_stratified() -> None:
+    classes = ["a", "b", "c"] * 6
+    subjects = [f"s{i // 6}" for i in range(18)]  # every subject has every class
+    splits = random_splits(classes, subjects, 40, seed=2)
+    trained = {tuple(sorted({subjects[i] for i in tr})) for tr, _ in splits}
+    assert len(trained) >= 3  # different subjects train, not always the same one
+    for tr, te in splits:
+        assert not {subjects[i] for i in tr} & {subjects[i] for i in te}
+        assert tr.size and te.size

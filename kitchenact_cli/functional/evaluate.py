@@ -1,10 +1,11 @@
 """Repeated random half/half splits and leave-one-subject-out, the same splits for every kernel.
 
 Splits keep every group (an object instance, the strings file's ``id``, or with
-``by="subject"`` a subject) on one side. They are stratified: each group gets the class
-most of its strings have, and the groups of every class are shuffled and dealt to the
-training half until it holds half of that class's strings (at least one group per class
-stays on each side where the class has two groups or more). The Gram matrix of each kernel
+``by="subject"`` a subject) on one side. When every group holds one class (instances),
+they are stratified: the groups of every class are shuffled and dealt to the training half
+until it holds half of that class's strings (the first always trains; where a class has
+several groups, the last always tests). Groups that mix classes (subjects) are shuffled
+and dealt the same way all together. The Gram matrix of each kernel
 is computed once over all strings and sliced per split; ``C`` is chosen inside each
 training half (:func:`~kitchenact_cli.functional.classify.select_c`).
 """
@@ -50,6 +51,9 @@ def random_splits(
     by_class: dict[str, list[int]] = {}
     for k, c in enumerate(group_class):
         by_class.setdefault(str(c), []).append(k)
+    pure = all(len(set(y[inverse == k].astype(str).tolist())) == 1 for k in range(len(names)))
+    if not pure:  # groups mix classes (subjects): stratifying by group makes no sense
+        by_class = {"all": list(range(len(names)))}
     rng = np.random.default_rng(seed)
     splits: list[Split] = []
     for _ in range(n_splits):

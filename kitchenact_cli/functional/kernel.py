@@ -54,7 +54,7 @@ for _i, _ch in enumerate(ALPHABET):
     _CODE[ord(_ch)] = _i
 
 _RESCALE_ABOVE = 1e100  # far from overflow (1e308) even after 32 more positions of growth
-_RESCALE_EVERY = 32  # positions between checks; growth per position is bounded by 1 + len
+_RESCALE_EVERY = 32  # positions between checks; the state at most doubles per position
 _BATCH_BYTES = 64 * 2**20  # DP state memory per batch of strings
 
 KERNELS = ("ssk", "hist")

@@ -21,16 +21,17 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import time
 from collections import Counter
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import cv2
 import numpy as np
 
-from kitchenact_cli.config import RecognitionConfig
+from kitchenact_cli.config import load_config
 from kitchenact_cli.recognise import METHODS, UNKNOWN, HistogramRecogniser
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -146,6 +147,7 @@ def time_five(recogniser: HistogramRecogniser, samples: list[Sample], repeat: in
     ms = 1000 * np.array(times)
     return {
         "median_ms": float(np.median(ms)),
+        "min_ms": float(ms.min()),
         "p95_ms": float(np.percentile(ms, 95)),
         "region_px": [int(np.count_nonzero(s.mask)) for s in samples[:5]],
     }
@@ -255,6 +257,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--repeat", type=int, default=300, help="timing repetitions")
     parser.add_argument("--json", type=Path, help="also write the numbers as JSON")
+    parser.add_argument("--config", type=Path, help="kitchenact config (recognition settings)")
     parser.add_argument(
         "--enroll",
         type=Path,
@@ -275,8 +278,10 @@ def main(argv: list[str] | None = None) -> int:
         + ", ".join(f"{k} {v}" for k, v in sorted(counts.items()))
     )
     results: dict = {"regions": len(samples), "per_label": dict(counts), "methods": {}}
+    cfg = load_config(args.config)
     recognisers = {
-        m: HistogramRecogniser(args.models, RecognitionConfig(method=m)) for m in METHODS
+        m: HistogramRecogniser(args.models, replace(cfg.recognition, method=m), cfg.histogram)
+        for m in METHODS
     }
     labels = recognisers["colour"].labels
     known = set(labels)
@@ -286,11 +291,15 @@ def main(argv: list[str] | None = None) -> int:
             for r in recogniser.recognise_many([(s.bgr, s.mask, s.area_mm2) for s in samples])
         ]
         truth = [s.label for s in samples]
-        top1 = float(np.mean([p == t for p, t in zip(predicted, truth, strict=True)]))
+        # a region of an object nobody enrolled (a distractor) is right when unknown
+        expected = [t if t in known else UNKNOWN for t in truth]
+        top1 = float(np.mean([p == e for p, e in zip(predicted, expected, strict=True)]))
         unknown = sum(p == UNKNOWN for p in predicted)
         rows = table_4_1(truth, predicted, labels)
         print_table_4_1(method, rows, top1)
-        confusions = Counter((t, p) for t, p in zip(truth, predicted, strict=True) if t != p)
+        confusions = Counter(
+            (t, p) for t, p, e in zip(truth, predicted, expected, strict=True) if p != e
+        )
         print(
             "most frequent confusions (truth -> predicted): "
             + ", ".join(f"{t}->{p} x{n}" for (t, p), n in confusions.most_common(8))
@@ -318,9 +327,11 @@ def main(argv: list[str] | None = None) -> int:
         timing = time_five(recogniser, samples, args.repeat)
         results["methods"][method]["five_regions"] = timing
         print(
-            f"{method}: median {timing['median_ms']:.3f} ms, p95 {timing['p95_ms']:.3f} ms "
-            f"(regions of {timing['region_px']} px)"
+            f"{method}: median {timing['median_ms']:.3f} ms, fastest {timing['min_ms']:.3f} ms, "
+            f"p95 {timing['p95_ms']:.3f} ms (regions of {timing['region_px']} px)"
         )
+    load = " / ".join(f"{v:.1f}" for v in os.getloadavg())
+    print(f"(load average while timing: {load} on {os.cpu_count()} cores)")
     if args.json:
         args.json.write_text(json.dumps(results, indent=2))
     return 0

@@ -577,13 +577,23 @@ class HistogramRecogniser:
         if not descriptors:
             return []
         dist = self.distances(descriptors)
+        rows = np.arange(len(dist))
         best = dist.argmin(axis=1)
+        nearest_d = dist[rows, best]
+        unknown = nearest_d > self.threshold
+        ratio = self.config.ambiguity_ratio
+        if self.extended and ratio < 1.0 and len(self.labels) > 1:
+            # a region not much nearer one object than another, and not very near either,
+            # looks like none of them: what a distractor does (colour+ only)
+            index = self._table.label_index
+            same = index[None, :] == index[best][:, None]
+            second = np.where(same, np.inf, dist).min(axis=1)
+            unknown |= (nearest_d > 0.5 * self.threshold) & (nearest_d > ratio * second)
         results = []
         for row, column in enumerate(best):
-            d = float(dist[row, column])
             nearest = str(self._table.labels[column])
-            label = nearest if d <= self.threshold else UNKNOWN
-            results.append(Recognition(label, d, nearest, self._files[column]))
+            label = UNKNOWN if unknown[row] else nearest
+            results.append(Recognition(label, float(nearest_d[row]), nearest, self._files[column]))
         return results
 
     def recognise(

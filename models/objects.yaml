@@ -4,7 +4,7 @@ format: kitchenact-object-models
 version: 1
 descriptor: {kind: rg-chromaticity, version: 2, bins: 10, black_level: 40, white_level: 215, lightness_bins: 8,
   core_share: 0.5, edge_px: 1, max_pixels: 3000}
-unknown_distance: {colour: 0.73937, colour+: 0.37526}
+unknown_distance: {colour: 0.88725, colour+: 0.45032}
 stats:
   colour: {own_max: 0.36969, own_median: 0.03397, other_min: 0.20806}
   colour+: {own_max: 0.18763, own_median: 0.02939, other_min: 0.20904}

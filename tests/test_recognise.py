@@ -244,3 +244,37 @@ def test_descriptor_of_thin_region_keeps_its_pixels() -> None:
     d: Descriptor = describe(image, mask)
     assert d.area_px == 16
     assert d.colour.sum() == pytest.approx(1.0)
+
+
+def test_colour_plus_calls_an_ambiguous_region_unknown(models) -> None:
+    model_set, _, _ = models
+    coffee = model_set.objects["coffee"].views[0].descriptor
+    chocolate = model_set.objects["chocolate"].views[0].descriptor
+    probe = HistogramRecogniser(model_set, RecognitionConfig(unknown_distance=10.0))
+    coffee_i, chocolate_i = probe.labels.index("coffee"), probe.labels.index("chocolate")
+
+    def mix(alpha: float) -> Descriptor:
+        cues = ("soft", "lightness", "core", "rim")
+        return replace(
+            coffee,
+            **{c: (1 - alpha) * getattr(coffee, c) + alpha * getattr(chocolate, c) for c in cues},
+        )
+
+    # the mix between two objects that is as near one as the other
+    def gap(alpha: float) -> float:
+        d = probe.object_distances([mix(alpha)])[0]
+        return abs(d[coffee_i] - d[chocolate_i])
+
+    middle = mix(min(np.linspace(0.3, 0.8, 51), key=gap))
+    d = np.sort(probe.object_distances([middle])[0])
+    assert d[0] > 0.95 * d[1]
+    threshold = 1.5 * d[0]  # near enough to count, were it not ambiguous
+    cfg = RecognitionConfig(method="colour+", unknown_distance=threshold)
+    [ambiguous] = HistogramRecogniser(model_set, cfg).classify([middle])
+    assert ambiguous.label == UNKNOWN
+    assert ambiguous.nearest in ("coffee", "chocolate")
+    [plain] = HistogramRecogniser(model_set, replace(cfg, ambiguity_ratio=1.0)).classify([middle])
+    assert plain.label == ambiguous.nearest
+    # an enrolled view itself is unambiguous
+    [clear] = HistogramRecogniser(model_set, cfg).classify([coffee])
+    assert clear.label == "coffee"

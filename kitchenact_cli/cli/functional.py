@@ -142,7 +142,7 @@ def strings(
         table.add_column(column, justify="left" if column == "class" else "right")
     by_class: dict[str, list[Record]] = {}
     for r in records:
-        by_class.setdefault(str(r["class"]), []).append(r)
+        by_class.setdefault(r["class"] or "(none)", []).append(r)
     for name, group in sorted(by_class.items()):
         ids = {r["id"] for r in group}
         mean = np.mean([len(r["string"]) for r in group])
@@ -169,7 +169,7 @@ def train_command(
 
         kitchenact functional train strings.jsonl --kernel ssk --k 3 --lam 0.9 --out m.json
 
-        kitchenact functional train cad.jsonl --flicker 6 --compress --out cad.json
+        kitchenact functional train cad.jsonl --flicker 10 --compress --k 5 --out cad.json
     """
     records = _labelled(read_strings(strings_file), label, strings_file)
     kern = StringKernel(kernel.value, k, lam)
@@ -287,7 +287,7 @@ def evaluate_command(
 
         kitchenact functional evaluate strings.jsonl
 
-        kitchenact functional evaluate cad.jsonl --flicker 6 --compress --by subject --json
+        kitchenact functional evaluate cad.jsonl --flicker 10 --compress --by subject --json
     """
     try:
         k_values = [int(v) for v in ks.split(",") if v.strip()]

@@ -109,13 +109,13 @@ class RecognitionConfig:
         2.4, "default unknown distance = this x the largest enrolled view-to-own-object gap",
         1.0, 100.0,
     )
-    lightness_bins: int = setting(8, "bins of the relative lightness histogram (colour+)", 1, 64)
-    core_share: float = setting(
-        0.5, "share of a region's pixels, farthest from its border, forming its core", 0.05, 0.95
     ambiguity_ratio: float = setting(
         0.85, "colour+: a region beyond half the unknown distance is unknown when its "
         "nearest object is not nearer than this x the second nearest; 1: off", 0.0, 1.0,
     )
+    lightness_bins: int = setting(8, "bins of the relative lightness histogram (colour+)", 1, 64)
+    core_share: float = setting(
+        0.5, "share of a region's pixels, farthest from its border, forming its core", 0.05, 0.95
     )
     edge_px: int = setting(
         1, "pixels of a region's edge left out of its histograms (they mix in the counter)", 0, 10

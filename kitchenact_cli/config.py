@@ -74,6 +74,10 @@ class SegmentConfig:
     split_solidity: float = setting(
         0.95, "regions less convex than this are split at distance-transform ridges", 0.0, 1.0
     )
+    scale: float = setting(
+        1.0, "compute the foreground mask at this scale of the frame (faster below 1, coarser)",
+        0.1, 1.0,
+    )
     reference_frames: int = setting(
         5, "first static frames averaged into the empty-counter reference", 1, 1000
     )

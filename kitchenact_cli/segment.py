@@ -172,7 +172,12 @@ def split_touching(
     return [markers == label for label in range(1, count) if np.any(markers == label)]
 
 
-def _area_mm2(mask: npt.NDArray[np.bool_], to_counter: PixelsToCounter | None) -> float:
+def _area_mm2(
+    mask: npt.NDArray[np.bool_],
+    to_counter: PixelsToCounter | None,
+    offset: tuple[int, int] = (0, 0),
+) -> float:
+    """Area (mm^2) on the counter of the mask's outline; ``offset``: the mask's top-left."""
     if to_counter is None:
         return 0.0
     contours, _ = cv2.findContours(
@@ -180,7 +185,7 @@ def _area_mm2(mask: npt.NDArray[np.bool_], to_counter: PixelsToCounter | None) -
     )
     if not contours:
         return 0.0
-    contour = max(contours, key=cv2.contourArea).reshape(-1, 2).astype(np.float64)
+    contour = max(contours, key=cv2.contourArea).reshape(-1, 2).astype(np.float64) + offset
     if len(contour) < 3:
         return 0.0
     mm = to_counter(contour).astype(np.float32)
@@ -210,7 +215,7 @@ def regions_of(
         for part in split_touching(np.pad(crop, 1), config.split_solidity):
             part_mask = np.zeros((height, width), bool)
             part_mask[y : y + h, x : x + w] = part[1:-1, 1:-1]
-            region = region_from_mask(part_mask, to_counter)
+            region = region_from_mask(part_mask, to_counter, (x, y, w, h))
             small = (
                 region.area_mm2 < config.min_area_mm2
                 if to_counter is not None
@@ -221,18 +226,32 @@ def regions_of(
     return regions
 
 
-def region_from_mask(mask: npt.NDArray[np.bool_], to_counter: PixelsToCounter | None) -> Region:
-    """The :class:`Region` of a full-image mask (non-empty)."""
-    ys, xs = np.nonzero(mask)
+def region_from_mask(
+    mask: npt.NDArray[np.bool_],
+    to_counter: PixelsToCounter | None,
+    within: tuple[int, int, int, int] | None = None,
+) -> Region:
+    """The :class:`Region` of a full-image mask (non-empty).
+
+    Args:
+        mask: ``bool`` (h, w).
+        to_counter: px -> counter mm, for the area in mm^2.
+        within: a box ``(x, y, w, h)`` known to hold the whole mask (faster on big frames).
+    """
+    x, y, w, h = within if within is not None else (0, 0, mask.shape[1], mask.shape[0])
+    crop = mask[y : y + h, x : x + w]
+    ys, xs = np.nonzero(crop)
     x0, x1, y0, y1 = int(xs.min()), int(xs.max()), int(ys.min()), int(ys.max())
     height, width = mask.shape
+    box = (x + x0, y + y0, x1 - x0 + 1, y1 - y0 + 1)
     return Region(
         mask=mask,
-        bbox=(x0, y0, x1 - x0 + 1, y1 - y0 + 1),
+        bbox=box,
         area_px=int(xs.size),
-        area_mm2=_area_mm2(mask, to_counter),
-        centroid_px=(float(xs.mean()), float(ys.mean())),
-        touches_border=x0 == 0 or y0 == 0 or x1 == width - 1 or y1 == height - 1,
+        area_mm2=_area_mm2(crop[y0 : y1 + 1, x0 : x1 + 1], to_counter, box[:2]),
+        centroid_px=(float(xs.mean()) + x, float(ys.mean()) + y),
+        touches_border=box[0] == 0 or box[1] == 0 or box[0] + box[2] == width
+        or box[1] + box[3] == height,
     )
 
 
@@ -285,17 +304,36 @@ class Segmenter:
             raise ValueError(
                 f"snapshot {snapshot.shape} and reference {self._reference.shape} differ"
             )
-        mask = foreground_mask(snapshot, self._reference, self.config)
+        mask = self._foreground(snapshot)
         regions = regions_of(mask, self.config, self.to_counter)
         self._update_reference(snapshot, mask)
         return regions
+
+    def _foreground(self, snapshot: npt.NDArray[np.uint8]) -> npt.NDArray[np.bool_]:
+        """The foreground mask at ``config.scale``, enlarged to the frame (4x fewer pixels
+        at 0.5; edges come back by interpolating the small mask)."""
+        assert self._reference is not None
+        scale = self.config.scale
+        if scale >= 1.0:
+            return foreground_mask(snapshot, self._reference, self.config)
+        height, width = snapshot.shape[:2]
+        size = (max(1, round(width * scale)), max(1, round(height * scale)))
+        small = foreground_mask(
+            cv2.resize(snapshot, size, interpolation=cv2.INTER_AREA),
+            cv2.resize(self._reference, size, interpolation=cv2.INTER_AREA),
+            self.config,
+        )
+        big = cv2.resize(small.astype(np.float32), (width, height),
+                         interpolation=cv2.INTER_LINEAR)
+        return big >= 0.5
 
     def _update_reference(
         self, snapshot: npt.NDArray[np.uint8], foreground: npt.NDArray[np.bool_]
     ) -> None:
         # Grow the object mask so no object edge leaks into the counter's reference.
-        keep = cv2.dilate(foreground.astype(np.uint8), np.ones((15, 15), np.uint8)) > 0
-        rate = self.config.reference_update
+        keep = cv2.dilate(foreground.astype(np.uint8), np.ones((15, 15), np.uint8))
         assert self._reference is not None
-        blended = self._reference * (1 - rate) + snapshot.astype(np.float32) * rate
-        self._reference = np.where(keep[..., None], self._reference, blended)
+        cv2.accumulateWeighted(
+            snapshot.astype(np.float32), self._reference, self.config.reference_update,
+            mask=(keep == 0).astype(np.uint8),
+        )

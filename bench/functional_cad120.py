@@ -83,7 +83,7 @@ def variant_states(video: QsrVideo, obj: int, rules: dict) -> str:
 
 PLAIN = {"head_changes": True, "margin": 6}
 ATTR = {"attribute": True, "margin": 15}
-VARIANTS = [
+VARIANTS: list[tuple] = [  # (name, rules, clean-up[, lambda])
     ("plain rules incl. head-relation changes, margin 6, raw", PLAIN, StringOptions()),
     ("same, flicker 6 + compression", PLAIN, StringOptions(6, True)),
     ("head-relation changes left out", {"margin": 6}, StringOptions(6, True)),
@@ -109,6 +109,11 @@ VARIANTS = [
     ),  # fmt: skip
     *[(f"alone: attribution, flicker {f}", ATTR, StringOptions(f, True)) for f in (0, 3, 20)],
     *[(f"alone: attribution, run unit {u}", ATTR, StringOptions(6, True, u)) for u in (10, 30)],
+    *[
+        (f"alone: attribution, lambda {lam}", ATTR, StringOptions(6, True), lam)
+        for lam in (0.5, 0.99)
+    ],  # fmt: skip
+    ("alone: attribution, flicker 6, no compression, lambda 1", ATTR, StringOptions(6), 1.0),
 ]
 
 
@@ -139,10 +144,11 @@ def variants(items, splits: int) -> None:
     subjects = [video.subject for video, _, _ in items]
     chosen = random_splits(classes, ids, splits, 0)
     loso = [s for _, s in leave_one_out_splits(subjects)]
-    kernels = default_kernels(0.9, (2, 3, 5))
-    print("| variant | " + " | ".join(k.label for k in kernels) + " |")
-    print("| --- |" + " --- |" * len(kernels))
-    for name, rules, options in VARIANTS:
+    labels = [k.label for k in default_kernels(0.9, (2, 3, 5))]
+    print("| variant | " + " | ".join(labels) + " |")
+    print("| --- |" + " --- |" * len(labels))
+    for name, rules, options, *lam in VARIANTS:
+        kernels = default_kernels(lam[0] if lam else 0.9, (2, 3, 5))
         texts = [options.apply(variant_states(v, o, rules)) for v, o, _ in items]
         cells = []
         for kern in kernels:

@@ -129,7 +129,10 @@ class ObjectTracker:
         return f"{label}#{self._next_number[label]}"
 
     def update(
-        self, detections: Sequence[Detection], lifted: Collection[str] = ()
+        self,
+        detections: Sequence[Detection],
+        lifted: Collection[str] = (),
+        still: Collection[str] = (),
     ) -> list[ObjectState]:
         """The object list of a new static state.
 
@@ -137,6 +140,9 @@ class ObjectTracker:
             detections: the recognised regions of the state.
             lifted: ids of objects the motion stage saw lifted off the counter during the
                 movement that just ended (counter visible where they stood).
+            still: ids of objects whose pixels did not change since the previous state:
+                matched, they are UNCHANGED where they were, whatever a neighbour did to
+                their region.
 
         Returns:
             Every object now on the counter with its action, then the removed ones (at their
@@ -151,7 +157,7 @@ class ObjectTracker:
         for i, j in pairs:
             track, detection = old[i], detections[j]
             before = track.detection
-            if _still(before, detection):
+            if (track.id in still and track.id not in lifted) or _still(before, detection):
                 detection = replace(detection, x_mm=before.x_mm, y_mm=before.y_mm)
             shift = float(np.hypot(detection.x_mm - before.x_mm, detection.y_mm - before.y_mm))
             moved = shift > self.config.move_mm or track.id in lifted

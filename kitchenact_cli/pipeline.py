@@ -32,7 +32,12 @@ from kitchenact_cli.recognise import UNKNOWN, HistogramRecogniser, Recognition
 from kitchenact_cli.records import Frame
 from kitchenact_cli.results import JsonlWriter, write_json_atomic
 from kitchenact_cli.results_mcap import ResultsMcap
-from kitchenact_cli.separate import ColourSeparator, split_by_previous
+from kitchenact_cli.separate import (
+    ColourSeparator,
+    split_by_previous,
+    still_objects,
+    unchanged_pixels,
+)
 from kitchenact_cli.segment import Region, Segmenter, exposure_gains, foreground_mask
 from kitchenact_cli.sources.base import FrameSource
 
@@ -232,9 +237,12 @@ class SessionAnalyser:
         timer = self.timer
         clock = time.perf_counter()
         regions = self.segmenter.segment(frame.bgr)
+        still: set[str] = set()
         if self._previous_bgr is not None:
+            unchanged = unchanged_pixels(frame.bgr, self._previous_bgr)
+            still = still_objects(unchanged, self._full_masks) - self._lifted
             regions = split_by_previous(
-                frame.bgr, self._previous_bgr, self._full_masks, regions,
+                unchanged, self._full_masks, regions,
                 self.segmenter.to_counter, self.resources.config.segment.min_area_px,
             )
         timer.add("segment", time.perf_counter() - clock)
@@ -257,7 +265,7 @@ class SessionAnalyser:
         timer.add("position", time.perf_counter() - clock)
 
         clock = time.perf_counter()
-        states = self.tracker.update(detections, self._lifted)
+        states = self.tracker.update(detections, self._lifted, still)
         self._lifted = set()
         self._last_masks = {}
         self._full_masks = {}

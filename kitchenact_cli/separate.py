@@ -99,9 +99,27 @@ STILL_SHARE = 0.85
 UNCHANGED_LEVEL = 12.0
 
 
+def unchanged_pixels(
+    bgr: npt.NDArray[np.uint8], previous_bgr: npt.NDArray[np.uint8]
+) -> npt.NDArray[np.bool_]:
+    """Pixels (h, w) that look as they did in the previous snapshot (exposure drift aside)."""
+    grey = cv2.cvtColor(bgr, cv2.COLOR_BGR2GRAY).astype(np.float32)
+    before = cv2.cvtColor(previous_bgr, cv2.COLOR_BGR2GRAY).astype(np.float32)
+    offset = float(np.median(grey[::4, ::4] - before[::4, ::4]))
+    return cv2.absdiff(cv2.GaussianBlur(grey, (5, 5), 0) - offset,  # type: ignore[no-any-return]
+                       cv2.GaussianBlur(before, (5, 5), 0)) < UNCHANGED_LEVEL
+
+
+def still_objects(
+    unchanged: npt.NDArray[np.bool_], previous_masks: dict[str, npt.NDArray[np.bool_]]
+) -> set[str]:
+    """Ids of the previous objects whose every pixel (to ``STILL_SHARE``) is unchanged."""
+    return {i for i, mask in previous_masks.items()
+            if mask.any() and unchanged[mask].mean() >= STILL_SHARE}
+
+
 def split_by_previous(
-    bgr: npt.NDArray[np.uint8],
-    previous_bgr: npt.NDArray[np.uint8],
+    unchanged: npt.NDArray[np.bool_],
     previous_masks: dict[str, npt.NDArray[np.bool_]],
     regions: list[Region],
     to_counter: Callable[[npt.NDArray[np.float64]], npt.NDArray[np.float64]] | None,
@@ -114,8 +132,7 @@ def split_by_previous(
     changed: a new object placed against an old one becomes a region of its own.
 
     Args:
-        bgr: the new static snapshot, BGR ``uint8`` (h, w, 3).
-        previous_bgr: the previous analysed snapshot.
+        unchanged: :func:`unchanged_pixels` of the new snapshot against the previous one.
         previous_masks: the previous state's object masks by id, full-frame ``bool``.
         regions: the new snapshot's regions.
         to_counter: px -> counter mm, for the parts' areas.
@@ -123,11 +140,6 @@ def split_by_previous(
     """
     if not previous_masks:
         return regions
-    grey = cv2.cvtColor(bgr, cv2.COLOR_BGR2GRAY).astype(np.float32)
-    before = cv2.cvtColor(previous_bgr, cv2.COLOR_BGR2GRAY).astype(np.float32)
-    offset = float(np.median(grey[::4, ::4] - before[::4, ::4]))  # exposure drift
-    unchanged = cv2.absdiff(cv2.GaussianBlur(grey, (5, 5), 0) - offset,
-                            cv2.GaussianBlur(before, (5, 5), 0)) < UNCHANGED_LEVEL
     out: list[Region] = []
     for region in regions:
         kept_parts = []

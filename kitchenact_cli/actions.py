@@ -124,6 +124,10 @@ class ObjectTracker:
         """Current objects by id: ``(x_mm, y_mm, bbox)``."""
         return {t.id: (t.detection.x_mm, t.detection.y_mm, t.detection.bbox) for t in self._tracks}
 
+    def present(self) -> dict[str, tuple[str, float, float]]:
+        """Objects on the counter after the last update: ``id -> (label, x_mm, y_mm)``."""
+        return {t.id: (t.label, t.detection.x_mm, t.detection.y_mm) for t in self._tracks}
+
     def _new_id(self, label: str) -> str:
         self._next_number[label] += 1
         return f"{label}#{self._next_number[label]}"

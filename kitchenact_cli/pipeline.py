@@ -24,6 +24,8 @@ from kitchenact_cli.activity import ActivityScorer, Episode
 from kitchenact_cli.annotate import Annotator
 from kitchenact_cli.config import AnalysisConfig
 from kitchenact_cli.errors import SourceError
+from kitchenact_cli.functional.classify import FunctionalModel
+from kitchenact_cli.interaction import InteractionRecorder
 from kitchenact_cli.motion import MotionDetector
 from kitchenact_cli.calibration import CameraCalibration
 from kitchenact_cli.position import footprint_at_height, footprint_from_depth
@@ -70,6 +72,7 @@ class Resources:
         calibration: the camera and the counter (positions in mm).
         heights_mm: object heights for the footprint estimate, by label.
         background: the empty counter, BGR, instead of the session's first frames.
+        functional_model: classifies the objects' interaction strings (objects.json).
     """
 
     config: AnalysisConfig
@@ -78,6 +81,7 @@ class Resources:
     calibration: CameraCalibration
     heights_mm: dict[str, float] = field(default_factory=dict)
     background: npt.NDArray[np.uint8] | None = None
+    functional_model: FunctionalModel | None = None
 
 
 @dataclass(frozen=True, slots=True)
@@ -128,6 +132,10 @@ class SessionAnalyser:
         )
         self.scorer = ActivityScorer(resources.recipes, cfg.activity, fps)
         self.timer = _Timer()
+        self.interaction = InteractionRecorder(
+            resources.calibration, resources.heights_mm, cfg.functional
+        )
+        self._present: dict[str, tuple[str, float, float]] = {}
         self.states = 0
         self._lifted: set[str] = set()
         self._last_masks: dict[str, tuple[tuple[int, int, int, int], npt.NDArray[np.bool_]]] = {}
@@ -156,6 +164,11 @@ class SessionAnalyser:
             self._check_lifted(frame.bgr)
         if analyse and self.segmenter.ready and not update.moving:
             event = self._analyse_state(frame)
+        self.interaction.update(
+            frame, self._present, self._lifted if update.moving else ()
+        )
+        if event is not None:
+            self._present = self.tracker.present()
         clock = time.perf_counter()
         score = self.scorer.update(frame.index, frame.t, update.moving, event)
         self.timer.add("activity", time.perf_counter() - clock)
@@ -382,6 +395,9 @@ def analyse(
         timing_ms=timing,
         truncated=frames < info.frames,
     )
+    if analyser.interaction.hands_seen:
+        write_json_atomic(out_dir / "objects.json",
+                          objects_record(analyser.interaction, resources.functional_model))
     write_json_atomic(
         out_dir / "activities.json",
         {
@@ -393,6 +409,21 @@ def analyse(
         },
     )
     return report
+
+
+def objects_record(
+    interaction: InteractionRecorder, model: FunctionalModel | None
+) -> dict[str, object]:
+    """``objects.json``: each object's interaction string and, with a model, its class."""
+    strings = interaction.strings()
+    classes = model.predict([s for _, s in strings.values()]) if model is not None else []
+    objects = []
+    for k, (object_id, (label, string)) in enumerate(strings.items()):
+        objects.append({
+            "id": object_id, "label": label, "string": string,
+            "functional_class": classes[k] if classes else None,
+        })
+    return {"objects": objects}
 
 
 def skin_pixels(bgr: npt.NDArray[np.uint8], region: Region) -> int:

@@ -15,6 +15,7 @@ from kitchenact_cli.calibration import load_calibration
 from kitchenact_cli.config import AnalysisConfig, load_config
 from kitchenact_cli.defaults import resolve_file
 from kitchenact_cli.evaluate import load_truth
+from kitchenact_cli.functional.classify import FunctionalModel
 from kitchenact_cli.errors import CalibrationError, ConfigError, ModelError, SourceError
 from kitchenact_cli.pipeline import Resources, analyse
 from kitchenact_cli.plot import plot_activity
@@ -44,6 +45,7 @@ class RunOptions:
     truth: Path | None = None
     video: bool = False
     heights: Path | None = None
+    functional_model: Path | None = None
     mcap: bool = False
 
     def source_options(self) -> SourceOptions:
@@ -94,9 +96,13 @@ def load_resources(options: RunOptions) -> Resources:
         if background is None:
             raise ConfigError(f"{options.background}: cannot read this image as --background")
     heights = load_heights(options.heights, models_path)
+    functional = (
+        FunctionalModel.load(options.functional_model)
+        if options.functional_model is not None else None
+    )
     resources = Resources(
         config=config, recogniser=recogniser, recipes=recipes, calibration=calibration,
-        heights_mm=heights, background=background,
+        heights_mm=heights, background=background, functional_model=functional,
     )
     _cache[options] = resources
     return resources

@@ -81,6 +81,11 @@ def run(
         typer.Option(help="Object heights YAML (label: mm; default: heights.yaml beside the "
                           "models) to place tall objects without depth."),
     ] = None,
+    functional_model: Annotated[
+        Path | None,
+        typer.Option(help="Functional model (functional train) to classify each object's "
+                          "interaction string in objects.json."),
+    ] = None,
     method: Annotated[
         str | None, typer.Option(help="Recognition method: colour (the seed's) or colour+.")
     ] = None,
@@ -119,6 +124,7 @@ def run(
         calib=calib, models=models, recipes=recipes, config=config, topic=topic,
         depth_topic=depth_topic, fps=fps, start=start, end=end, background=background,
         method=method, truth=truth, video=video, mcap=mcap, heights=heights,
+        functional_model=functional_model,
     )
     load_resources(options)  # bad models, calibration or recipes: fail before any session
     targets = session_dirs(sessions, out_dir)

@@ -1,0 +1,108 @@
+"""Hand-object interaction: each object's distance to the nearest hand, frame by frame.
+
+The second seed describes an object by how the hands treat it: per frame I idle (d >= D1),
+A approaching, L leaving (d < D1, getting closer or farther), C close (d < D2), U in use
+(d < D2 while the object moves). d_t is the 3-D distance from the closest hand (tf, in the
+camera frame) to the object, an upright segment from the counter to its height at its
+counter position. Objects are known from the static states; while one is lifted (the
+motion stage saw the counter where it stood) it is in the hand that carries it, so it
+follows that hand until the next state shows where it was put.
+"""
+
+from __future__ import annotations
+
+from array import array
+from collections.abc import Collection, Mapping
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from kitchenact_cli.calibration import CameraCalibration
+from kitchenact_cli.config import FunctionalConfig
+from kitchenact_cli.functional.states import states_from_distances
+from kitchenact_cli.records import Frame
+
+# Objects are not points: a hand this far (m) from the axis already touches a typical one.
+OBJECT_RADIUS_M = 0.04
+
+
+@dataclass(slots=True)
+class _Trace:
+    label: str
+    first_frame: int
+    distance: array = field(default_factory=lambda: array("f"))  # m, NaN = no hand
+    moving: array = field(default_factory=lambda: array("b"))
+
+
+class InteractionRecorder:
+    """Collects every object's hand distance per frame (compact arrays: an hour is fine).
+
+    Args:
+        calibration: the camera and the counter (object positions to the camera frame).
+        heights_mm: object heights by label (0: flat).
+        config: D1 and D2.
+    """
+
+    def __init__(self, calibration: CameraCalibration, heights_mm: Mapping[str, float],
+                 config: FunctionalConfig) -> None:
+        self.calibration = calibration
+        self.heights_mm = heights_mm
+        self.config = config
+        self._traces: dict[str, _Trace] = {}
+        self.hands_seen = False
+
+    def update(
+        self,
+        frame: Frame,
+        objects: Mapping[str, tuple[str, float, float]],
+        carried: Collection[str],
+    ) -> None:
+        """Record one frame.
+
+        Args:
+            frame: the frame, with its hands (m, camera frame).
+            objects: the objects on the counter now, ``id -> (label, x_mm, y_mm)``.
+            carried: ids of the objects lifted during the current movement.
+        """
+        hands = np.array([h.xyz for h in frame.hands], np.float64).reshape(-1, 3)
+        self.hands_seen |= len(hands) > 0
+        for object_id, (label, x_mm, y_mm) in objects.items():
+            trace = self._traces.get(object_id)
+            if trace is None:
+                trace = self._traces[object_id] = _Trace(label, frame.index)
+            held = object_id in carried
+            if len(hands) == 0:
+                distance = float("nan")
+            elif held:
+                distance = 0.0  # in the hand that carries it
+            else:
+                distance = self._distance(hands, label, x_mm, y_mm)
+            trace.distance.append(distance)
+            trace.moving.append(held)
+
+    def _distance(self, hands: np.ndarray, label: str, x_mm: float, y_mm: float) -> float:
+        height = self.heights_mm.get(label.split("#", 1)[0], 0.0)
+        ends = self.calibration.counter_to_camera([[x_mm, y_mm], [x_mm, y_mm]],
+                                                  np.array([0.0, height]))  # m
+        base, top = ends
+        axis = top - base
+        length = float(axis @ axis)
+        if length > 0:
+            along = np.clip(((hands - base) @ axis) / length, 0.0, 1.0)
+        else:
+            along = np.zeros(len(hands))
+        closest = base + along[:, None] * axis
+        gaps = np.linalg.norm(hands - closest, axis=1) - OBJECT_RADIUS_M
+        return float(max(gaps.min(), 0.0))
+
+    def strings(self) -> dict[str, tuple[str, str]]:
+        """Every object's ``(label, state string)`` over the frames it was on the counter."""
+        cfg = self.config
+        return {
+            object_id: (
+                trace.label,
+                states_from_distances(np.frombuffer(trace.distance, np.float32), cfg.d1,
+                                      cfg.d2, np.frombuffer(trace.moving, np.int8) > 0),
+            )
+            for object_id, trace in self._traces.items()
+        }

@@ -21,14 +21,13 @@ from __future__ import annotations
 
 import functools
 
-import cv2
 import numpy as np
 import numpy.typing as npt
 
 from kitchenact_cli.config import HistogramConfig
 
 #: Version of the descriptor definitions; stored in model files so an old model is refused.
-DESCRIPTOR_VERSION = 2
+DESCRIPTOR_VERSION = 3
 
 
 def histogram_length(bins: int) -> int:
@@ -155,16 +154,41 @@ def cell_images(
 ) -> tuple[npt.NDArray[np.integer], npt.NDArray[np.uint16], npt.NDArray[np.uint16] | None]:
     """:func:`cell_image`'s cells and sums, and :func:`fine_cell_image`'s cells, in one pass.
 
-    The fine bins are ``floor(bins * SOFT_FACTOR * R / S)``; the grid's bins follow by
-    integer division by ``SOFT_FACTOR`` (``floor(floor(x) / k) = floor(x / k)``), so both
-    come from one division per channel.
+    Returns:
+        ``(cells, total, fine_cells)``, each ``(h, w)``; ``fine_cells`` None unless ``fine``.
+    """
+    h, w = bgr.shape[:2]
+    cells, total, fine_cells = pixel_cells(bgr.reshape(h * w, 3), cfg, fine=fine)
+    return (
+        cells.reshape(h, w),
+        total.reshape(h, w),
+        None if fine_cells is None else fine_cells.reshape(h, w),
+    )
+
+
+def pixel_cells(
+    pixels: npt.NDArray[np.uint8], cfg: HistogramConfig, *, fine: bool = True
+) -> tuple[npt.NDArray[np.integer], npt.NDArray[np.uint16], npt.NDArray[np.uint16] | None]:
+    """Grid cells, channel sums and fine cells of a list of pixels, ``uint16`` arithmetic.
+
+    Same cells as :func:`cell_indices`. The fine bins are
+    ``floor(bins * SOFT_FACTOR * R / S)``; the grid's bins follow by integer division by
+    ``SOFT_FACTOR`` (``floor(floor(x) / k) = floor(x / k)``), so both come from one
+    division per channel.
+
+    Args:
+        pixels: ``uint8`` ``(n, 3)``, BGR.
+        cfg: bins and the black and white levels.
+        fine: also the fine cells of :func:`fine_cell_image`.
 
     Returns:
-        ``(cells, total, fine_cells)``, ``fine_cells`` None unless ``fine``.
+        ``(cells, total, fine_cells)``, each ``(n,)``: cells ``uint8`` (``uint16`` for more
+        than 15 bins), ``total = R + G + B`` ``uint16``, fine cells ``uint16`` or None.
     """
     bins = cfg.bins
-    b, g, r = cv2.split(bgr)
-    total = cv2.add(cv2.add(b, g, dtype=cv2.CV_16U), r, dtype=cv2.CV_16U)
+    # one contiguous row per channel: the arithmetic below runs at memory speed
+    b, g, r = np.ascontiguousarray(pixels.T).astype(np.uint16)
+    total = b + g + r
     safe = np.maximum(total, 1)
     kind = np.uint16 if bins * bins + 2 > 255 else np.uint8
     black = total < 3 * cfg.black_level
@@ -173,19 +197,82 @@ def cell_images(
     fine_cells = None
     if fine:
         n_fine = bins * SOFT_FACTOR
-        r_fine = np.minimum(r.astype(np.uint16) * n_fine // safe, n_fine - 1)
-        g_fine = np.minimum(g.astype(np.uint16) * n_fine // safe, n_fine - 1)
+        r_fine = np.minimum(r * n_fine // safe, n_fine - 1)
+        g_fine = np.minimum(g * n_fine // safe, n_fine - 1)
         fine_cells = r_fine * n_fine + g_fine
         fine_cells[black | (total == 0)] = n_fine * n_fine
         cells = ((r_fine // SOFT_FACTOR) * bins + g_fine // SOFT_FACTOR).astype(kind)
     else:
-        r_bin = np.minimum(r.astype(np.uint16) * bins // safe, bins - 1)
-        g_bin = np.minimum(g.astype(np.uint16) * bins // safe, bins - 1)
+        r_bin = np.minimum(r * bins // safe, bins - 1)
+        g_bin = np.minimum(g * bins // safe, bins - 1)
         cells = (r_bin * bins + g_bin).astype(kind)
-    white = (cv2.min(cv2.min(b, g), r) > cfg.white_level) & ~black
+    white = (np.minimum(np.minimum(b, g), r) > cfg.white_level) & ~black
     cells[black] = bins * bins
     cells[white] = bins * bins + 1
     return cells, total, fine_cells
+
+
+def grouped_histograms(
+    cells: npt.NDArray[np.integer], groups: npt.NDArray[np.intp], n_groups: int, length: int
+) -> npt.NDArray[np.float64]:
+    """Counts of ``cells`` per group, ``(n_groups, length)``, each row L1-normalised.
+
+    Args:
+        cells: ``(n,)`` cell of each pixel, in ``[0, length)``.
+        groups: ``(n,)`` group (region, or part of a region) of each pixel.
+        n_groups: number of groups; each must have a pixel.
+        length: cells per histogram.
+
+    Raises:
+        ValueError: a group is empty.
+    """
+    counts = np.bincount(groups * length + cells, minlength=n_groups * length)
+    counts = counts.reshape(n_groups, length).astype(np.float64)
+    totals = counts.sum(axis=1, keepdims=True)
+    if np.any(totals == 0):
+        raise ValueError("cannot build the histogram of an empty region")
+    return counts / totals  # type: ignore[no-any-return]
+
+
+def soft_from_fine(shares: npt.NDArray[np.float64], bins: int) -> npt.NDArray[np.float32]:
+    """Soft rg histograms from fine-cell shares ``(k, fine * fine + 1)``: ``(k, bins*bins+2)``.
+
+    The bilinear map of :func:`soft_matrix`, applied axis by axis.
+    """
+    fine = bins * SOFT_FACTOR
+    axis = soft_axis(bins)
+    grid = axis.T @ shares[:, : fine * fine].reshape(-1, fine, fine) @ axis
+    out = np.zeros((len(shares), bins * bins + 2), np.float32)
+    out[:, : bins * bins] = grid.reshape(len(shares), bins * bins)
+    out[:, bins * bins] = shares[:, fine * fine]
+    return out
+
+
+def grouped_lightness(
+    totals: npt.NDArray[np.integer], groups: npt.NDArray[np.intp], n_groups: int, bins: int
+) -> npt.NDArray[np.float32]:
+    """:func:`lightness_of_totals` for every group at once, ``(n_groups, bins)``.
+
+    Args:
+        totals: ``(n,)`` channel sums ``R + G + B`` of the pixels.
+        groups: ``(n,)`` group of each pixel, sorted (each group's pixels together).
+        n_groups: number of groups, none empty.
+        bins: lightness bins.
+    """
+    sizes = np.bincount(groups, minlength=n_groups)
+    starts = np.concatenate([[0], np.cumsum(sizes)[:-1]])
+    # the 90th percentile of each group (lower interpolation), as a channel sum
+    p90 = np.array(
+        [
+            np.partition(totals[a : a + n], int(0.9 * (n - 1)))[int(0.9 * (n - 1))]
+            for a, n in zip(starts, sizes, strict=True)
+        ]
+    )
+    scale = np.maximum(p90 / 3.0, 1.0)
+    index = (totals / 3.0 * (bins / (1.25 * scale))[groups]).astype(np.intp)
+    index = np.minimum(index, bins - 1)
+    counts = np.bincount(groups * bins + index, minlength=n_groups * bins)
+    return (counts.reshape(n_groups, bins) / sizes[:, None]).astype(np.float32)
 
 
 def histogram_of_cells(
@@ -286,14 +373,7 @@ def soft_histograms(
     totals = counts.sum(axis=1, keepdims=True)
     if np.any(totals == 0):
         raise ValueError("cannot build the histogram of an empty region")
-    shares = counts / totals
-    axis = soft_axis(bins)
-    # the bilinear map axis by axis: axis.T @ grid @ axis per mask
-    grid = axis.T @ shares[:, : fine * fine].reshape(-1, fine, fine) @ axis
-    out = np.zeros((len(masks), bins * bins + 2), np.float32)
-    out[:, : bins * bins] = grid.reshape(len(masks), bins * bins)
-    out[:, bins * bins] = shares[:, fine * fine]
-    return out
+    return soft_from_fine(counts / totals, bins)
 
 
 def lightness_of_totals(totals: npt.NDArray[np.integer], bins: int) -> npt.NDArray[np.float32]:
@@ -339,29 +419,3 @@ def lightness_histogram(
         return lightness_of_totals(totals, bins)
     index = np.minimum(totals * bins // 768, bins - 1)
     return (np.bincount(index, minlength=bins) / len(pixels)).astype(np.float32)
-
-
-def core_mask(mask: npt.NDArray[np.bool_], core_share: float = 0.5) -> npt.NDArray[np.bool_]:
-    """The core of a region: its ``core_share`` of pixels farthest from the region's border.
-
-    A rotation-invariant way to describe where colours sit on an object (a box's label in
-    the middle of its top, a rim of another colour); the rest of the region is its rim.
-
-    Args:
-        mask: ``bool`` ``(h, w)``, the region.
-        core_share: share of the region's pixels (0..1) that form the core.
-
-    Returns:
-        ``bool`` ``(h, w)``, inside ``mask``; empty when the region has no pixels.
-
-    """
-    inside = mask.view(np.uint8) if mask.dtype == bool else (mask > 0).astype(np.uint8)
-    # Pad so the image border counts as the region's border.
-    padded = cv2.copyMakeBorder(inside, 1, 1, 1, 1, cv2.BORDER_CONSTANT, value=0)
-    dist = cv2.distanceTransform(padded, cv2.DIST_L2, 3)[1:-1, 1:-1]
-    values = dist[inside.view(bool)]
-    if len(values) == 0:
-        return np.zeros(mask.shape, bool)
-    k = min(int(len(values) * (1.0 - core_share)), len(values) - 1)
-    cut = np.partition(values, k)[k]  # O(n), unlike a full quantile
-    return dist > cut  # type: ignore[no-any-return]

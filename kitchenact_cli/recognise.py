@@ -55,12 +55,12 @@ from kitchenact_cli.config import HistogramConfig, RecognitionConfig
 from kitchenact_cli.errors import ConfigError, ModelError
 from kitchenact_cli.histogram import (
     DESCRIPTOR_VERSION,
-    cell_images,
-    core_mask,
+    SOFT_FACTOR,
+    grouped_histograms,
+    grouped_lightness,
     histogram_length,
-    histogram_of_cells,
-    lightness_of_totals,
-    soft_histograms,
+    pixel_cells,
+    soft_from_fine,
 )
 from kitchenact_cli.results import write_text_atomic
 
@@ -153,22 +153,32 @@ class Descriptor:
         return self.soft.size > 0
 
 
-def inner_mask(mask: npt.NDArray[np.generic], edge_px: int) -> npt.NDArray[np.uint8]:
-    """The mask without its outer ``edge_px`` pixels, ``uint8`` 0/1 of the same shape.
+def border_distance(mask: npt.NDArray[np.generic]) -> npt.NDArray[np.float32]:
+    """Distance (px) of every pixel of the mask to the nearest pixel outside it.
+
+    OpenCV's 3x3 L2 approximation (a pixel next to the outside is 0.955 away, one touching
+    it diagonally 1.37); the image border counts as outside. ``float32`` ``(h, w)``, 0
+    outside the mask.
+    """
+    inside = mask.view(np.uint8) if mask.dtype == bool else (mask != 0).view(np.uint8)
+    padded = cv2.copyMakeBorder(inside, 1, 1, 1, 1, cv2.BORDER_CONSTANT, value=0)
+    return cv2.distanceTransform(padded, cv2.DIST_L2, 3)[1:-1, 1:-1]  # type: ignore[no-any-return]
+
+
+def inner_mask(mask: npt.NDArray[np.generic], edge_px: int) -> npt.NDArray[np.bool_]:
+    """The mask without its outer ``edge_px`` pixels (:func:`border_distance` > ``edge_px``).
 
     Edge pixels mix the object's colour with the counter's (blur, a segmentation a pixel
     too wide), so histograms leave them out. A region too thin to keep a third of its
-    pixels is used whole.
+    pixels is used whole. ``bool``, same shape.
     """
-    inside = mask.view(np.uint8) if mask.dtype == bool else (mask != 0).view(np.uint8)
+    inside = mask.astype(bool, copy=False)
     if edge_px <= 0:
         return inside
-    size = 2 * edge_px + 1
-    padded = cv2.copyMakeBorder(inside, 1, 1, 1, 1, cv2.BORDER_CONSTANT, value=0)
-    eroded = cv2.erode(padded, np.ones((size, size), np.uint8))[1:-1, 1:-1]
-    if 3 * int(np.count_nonzero(eroded)) < int(np.count_nonzero(inside)):
+    inner = border_distance(mask) > edge_px
+    if 3 * int(np.count_nonzero(inner)) < int(np.count_nonzero(inside)):
         return inside
-    return eroded  # type: ignore[no-any-return]
+    return inner  # type: ignore[no-any-return]
 
 
 def describe(
@@ -179,58 +189,141 @@ def describe(
     extended: bool = True,
     area_mm2: float = 0.0,
 ) -> Descriptor:
-    """The descriptor of one region.
+    """The descriptor of one region (see :func:`describe_many`).
 
     Args:
         bgr: ``uint8`` image (or a crop around the region), ``(h, w, 3)``, BGR.
         mask: ``(h, w)``, nonzero inside the region.
         params: histogram parameters (defaults: the config's defaults).
-        extended: also compute the ``colour+`` cues (lightness, core, rim).
+        extended: also compute the ``colour+`` cues (soft, lightness, core, rim).
         area_mm2: the region's area on the counter (mm^2) when known, else 0.
 
     Raises:
         ValueError: empty mask, or mask and image shapes differ.
-
     """
-    params = params or DescriptorParams()
+    return describe_many([(bgr, mask, area_mm2)], params, extended=extended)[0]
+
+
+def _region_pixels(
+    bgr: npt.NDArray[np.uint8],
+    mask: npt.NDArray[np.generic],
+    params: DescriptorParams,
+    extended: bool,
+) -> tuple[float, npt.NDArray[np.uint8], npt.NDArray[np.bool_] | None]:
+    """A region's area (px), its inner pixels (sampled to the pixel budget) and which of
+    them form its core (None without ``extended``, or when the region has no core or rim).
+
+    One distance transform gives both the inner mask (edge left out) and the core (the
+    ``core_share`` of inner pixels farthest from the border).
+    """
     if bgr.ndim != 3 or bgr.shape[2] != 3:
         raise ValueError(f"bgr must have shape (h, w, 3), got {bgr.shape}")
     if mask.shape != bgr.shape[:2]:
         raise ValueError(f"mask shape {mask.shape} differs from image shape {bgr.shape[:2]}")
     area_px = float(np.count_nonzero(mask))
-    inner = inner_mask(mask, params.edge_px).view(bool)
+    if area_px == 0:
+        raise ValueError("cannot build the histogram of an empty region")
+    dist = border_distance(mask)
+    inner = dist > params.edge_px
+    if 3 * int(np.count_nonzero(inner)) < area_px:
+        inner = dist > 0  # too thin to lose its edge
     if params.max_pixels and area_px > params.max_pixels:
         # a regular grid of the region's pixels estimates the same distributions; every
         # region over the budget, enrolled or recognised, is sampled the same way
         step = math.ceil(math.sqrt(area_px / params.max_pixels))
-        bgr = np.ascontiguousarray(bgr[::step, ::step])
-        inner = np.ascontiguousarray(inner[::step, ::step])
+        bgr, dist, inner = bgr[::step, ::step], dist[::step, ::step], inner[::step, ::step]
         if not inner.any():
-            inner = inner_mask(mask, 0).view(bool)[::step, ::step].copy()
-    hist_cfg = params.histogram
-    length = histogram_length(params.bins)
-    cells, totals, fine = cell_images(bgr, hist_cfg, fine=extended)
-    colour = histogram_of_cells(cells, inner, length)
-    inner_totals = totals[inner]
-    mean_light = float(inner_totals.mean()) / 3.0
+            inner = dist > 0
+    pixels = bgr[inner]
     if not extended:
-        return Descriptor(colour, area_px=area_px, area_mm2=area_mm2, mean_lightness=mean_light)
+        return area_px, pixels, None
+    values = dist[inner]
+    cut_at = min(int(len(values) * (1.0 - params.core_share)), len(values) - 1)
+    core = values > np.partition(values, cut_at)[cut_at]
+    count = int(core.sum())
+    return area_px, pixels, core if 0 < count < len(core) else None
+
+
+def describe_many(
+    regions: Sequence[tuple[npt.NDArray[np.uint8], npt.NDArray[np.generic], float]],
+    params: DescriptorParams | None = None,
+    *,
+    extended: bool = True,
+) -> list[Descriptor]:
+    """The descriptors of several regions, their histograms computed all at once.
+
+    The region's edge (``edge_px``) is left out of its histograms, and regions over the
+    pixel budget (``max_pixels``) are sampled on a regular grid. All regions' pixels are
+    then binned together and counted per region with one ``bincount`` per cue, so the
+    cost per region is little more than finding its pixels.
+
+    Args:
+        regions: ``(bgr, mask, area_mm2)`` each: a BGR ``uint8`` image or crop
+            ``(h, w, 3)``, a mask ``(h, w)`` nonzero inside, the area on the counter
+            (mm^2, 0 when unknown).
+        params: histogram parameters (defaults: the config's defaults).
+        extended: also compute the ``colour+`` cues (soft, lightness, core, rim).
+
+    Raises:
+        ValueError: an empty mask, or a mask and image of different shapes.
+    """
+    params = params or DescriptorParams()
+    if not regions:
+        return []
+    k = len(regions)
+    areas, pixel_lists, in_core = [], [], []
+    for bgr, mask, _ in regions:
+        area_px, pixels, core = _region_pixels(bgr, mask, params, extended)
+        areas.append(area_px)
+        pixel_lists.append(pixels)
+        in_core.append(core)  # None: no core (or rim), both halves are the whole
+    sizes = np.array([len(px) for px in pixel_lists])
+    region_of = np.repeat(np.arange(k), sizes)
+    cells, totals, fine = pixel_cells(np.concatenate(pixel_lists), params.histogram, fine=extended)
+    length = histogram_length(params.bins)
+    colour = grouped_histograms(cells.astype(np.intp), region_of, k, length).astype(np.float32)
+    mean_light = np.bincount(region_of, weights=totals, minlength=k) / (3.0 * sizes)
+    if not extended:
+        return [
+            Descriptor(
+                colour[i],
+                area_px=areas[i],
+                area_mm2=float(regions[i][2]),
+                mean_lightness=float(mean_light[i]),
+            )
+            for i in range(k)
+        ]
     assert fine is not None
-    core = core_mask(inner, params.core_share)
-    rim = inner & ~core
-    # a region too thin to have a core (or a rim): both fall back to the whole
-    masks = [inner, core if core.any() else inner, rim if rim.any() else inner]
-    soft, core_hist, rim_hist = soft_histograms(fine, masks, params.bins)
-    return Descriptor(
-        colour=colour,
-        soft=soft,
-        lightness=lightness_of_totals(inner_totals, params.lightness_bins),
-        core=core_hist,
-        rim=rim_hist,
-        area_px=area_px,
-        area_mm2=area_mm2,
-        mean_lightness=mean_light,
-    )
+    n_fine = (params.bins * SOFT_FACTOR) ** 2 + 1
+    fine = fine.astype(np.intp)
+    whole = grouped_histograms(fine, region_of, k, n_fine)
+    # groups 2i (core) and 2i+1 (rim); a region without both uses its whole for either
+    parts = np.concatenate(
+        [
+            2 * i + (~c if c is not None else np.zeros(n, bool))
+            for i, (c, n) in enumerate(zip(in_core, sizes, strict=True))
+        ]
+    ).astype(np.intp)
+    halves = np.bincount(parts * n_fine + fine, minlength=2 * k * n_fine).reshape(2 * k, n_fine)
+    halves = halves / np.maximum(halves.sum(axis=1, keepdims=True), 1)
+    for i, c in enumerate(in_core):
+        if c is None:
+            halves[2 * i] = halves[2 * i + 1] = whole[i]
+    soft = soft_from_fine(np.concatenate([whole, halves]), params.bins)
+    lightness = grouped_lightness(totals, region_of, k, params.lightness_bins)
+    return [
+        Descriptor(
+            colour=colour[i],
+            soft=soft[i],
+            lightness=lightness[i],
+            core=soft[k + 2 * i],
+            rim=soft[k + 2 * i + 1],
+            area_px=areas[i],
+            area_mm2=float(regions[i][2]),
+            mean_lightness=float(mean_light[i]),
+        )
+        for i in range(k)
+    ]
 
 
 @dataclass(frozen=True, slots=True)
@@ -610,8 +703,8 @@ class HistogramRecogniser:
         ],
     ) -> list[Recognition]:
         """Label several regions, each ``(bgr, mask)`` or ``(bgr, mask, area_mm2)``."""
-        descriptors = [self.describe(*region) for region in regions]
-        return self.classify(descriptors)
+        full = [(r[0], r[1], float(r[2]) if len(r) > 2 else 0.0) for r in regions]
+        return self.classify(describe_many(full, self.models.params, extended=self.extended))
 
     def recognise_in_frame(
         self,

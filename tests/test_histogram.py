@@ -9,7 +9,6 @@ from kitchenact_cli.histogram import (
     cell_image,
     cell_images,
     cell_indices,
-    core_mask,
     fine_cell_image,
     histogram_length,
     lightness_histogram,
@@ -109,18 +108,6 @@ def test_relative_lightness_ignores_gain() -> None:
     assert cv2.compareHist(a, b, cv2.HISTCMP_BHATTACHARYYA) < 0.1
     absolute = lightness_histogram(pixels, 8, relative=False)
     assert absolute[7] == 0 and absolute[:6].sum() > 0.9
-
-
-def test_core_is_the_inner_share() -> None:
-    mask = np.zeros((41, 41), np.uint8)
-    cv2.circle(mask, (20, 20), 15, 1, -1)
-    core = core_mask(mask.astype(bool), 0.5)
-    assert not np.any(core & (mask == 0))
-    assert 0.4 < core.sum() / mask.sum() < 0.6
-    ys, xs = np.nonzero(mask)
-    radius = np.hypot(xs - 20, ys - 20)
-    inner = core[ys, xs]
-    assert radius[inner].max() < radius[~inner].min() + 1.5
 
 
 @pytest.mark.parametrize(("bins", "black", "white"), [(10, 40, 215), (16, 0, 255), (3, 90, 100)])

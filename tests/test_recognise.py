@@ -278,3 +278,56 @@ def test_colour_plus_calls_an_ambiguous_region_unknown(models) -> None:
     # an enrolled view itself is unambiguous
     [clear] = HistogramRecogniser(model_set, cfg).classify([coffee])
     assert clear.label == "coffee"
+
+
+def test_batched_descriptors_equal_region_by_region_histograms(models) -> None:
+    from kitchenact_cli.histogram import (
+        cell_images,
+        lightness_of_totals,
+        rg_histogram,
+        soft_histograms,
+    )
+    from kitchenact_cli.recognise import border_distance, describe_many, inner_mask
+
+    _, background, _ = models
+    rng = np.random.default_rng(31)
+    regions = [render_view(background, label, rng) for label in ("milk", "cup", "juice")]
+    thin = np.zeros(background.shape[:2], bool)
+    thin[50, 20:80] = True  # no core: core and rim fall back to the whole
+    regions.append((background, thin))
+    params = DescriptorParams(max_pixels=0)
+    batch = describe_many([(b, m, 12.5) for b, m in regions], params)
+    cfg = params.histogram
+    for (bgr, mask), d in zip(regions, batch, strict=True):
+        inner = inner_mask(mask, 1)
+        np.testing.assert_allclose(d.colour, rg_histogram(bgr, inner, cfg), atol=1e-6)
+        _, totals, fine = cell_images(bgr, cfg)
+        dist = border_distance(mask)
+        core = inner & (dist > np.median(dist[inner]))  # the inner half farthest from the border
+        rim = inner & ~core
+        parts = [core, rim] if core.any() and rim.any() else [inner, inner]
+        expected = soft_histograms(fine, [inner, *parts], 10)
+        np.testing.assert_allclose(np.stack([d.soft, d.core, d.rim]), expected, atol=1e-6)
+        np.testing.assert_allclose(d.lightness, lightness_of_totals(totals[inner], 8), atol=1e-6)
+        assert d.area_px == mask.sum() and d.area_mm2 == 12.5
+        assert d.mean_lightness == pytest.approx(totals[inner].mean() / 3)
+
+
+def test_inner_mask_and_core_of_a_disc() -> None:
+    from kitchenact_cli.recognise import _region_pixels, border_distance, inner_mask
+
+    mask = np.zeros((41, 41), np.uint8)
+    cv2.circle(mask, (20, 20), 15, 1, -1)
+    inner = inner_mask(mask, 1)
+    # the edge ring is gone, nothing else
+    assert not np.any(inner & (mask == 0))
+    assert 0.85 < inner.sum() / mask.sum() < 0.95
+    assert border_distance(mask)[20, 20] > 14
+    image = np.zeros((41, 41, 3), np.uint8)
+    params = DescriptorParams(max_pixels=0, core_share=0.5)
+    area, pixels, core = _region_pixels(image, mask, params, True)
+    assert area == mask.sum() and len(pixels) == inner.sum()
+    assert 0.4 < core.mean() < 0.6
+    ys, xs = np.nonzero(inner)
+    radius = np.hypot(xs - 20, ys - 20)
+    assert radius[core].max() < radius[~core].min() + 1.5

@@ -210,10 +210,10 @@ def _region_pixels(
     params: DescriptorParams,
     extended: bool,
 ) -> tuple[float, npt.NDArray[np.uint8], npt.NDArray[np.bool_] | None]:
-    """A region's area (px), its inner pixels (sampled to the pixel budget) and which of
-    them form its core (None without ``extended``, or when the region has no core or rim).
+    """A region's area (px), inner pixels (to the pixel budget) and which form its core.
 
-    One distance transform gives both the inner mask (edge left out) and the core (the
+    The core selection is None without ``extended``, or when the region has no core or
+    rim. One distance transform gives both the inner mask (edge left out) and the core (the
     ``core_share`` of inner pixels farthest from the border).
     """
     if bgr.ndim != 3 or bgr.shape[2] != 3:

@@ -130,12 +130,13 @@ def test_enroll_leave_one_out_and_recogniser(enrollment, tmp_path: Path) -> None
     assert plus.rate >= 0.95, [(o.label, o.correct, o.confused) for o in plus.objects]
     for method in ("colour", "colour+"):
         assert result.models.unknown_distance[method] > 0
-    # a fresh view of each object is recognised by the models just built
+    # a fresh view of each object, segmented as enrollment does, is recognised
     rng = np.random.default_rng(99)
     background = cv2.imread(str(root / "background.png"))
     recogniser = HistogramRecogniser(result.models)
     for label in OBJECTS:
-        image, mask = render_view(background, label, rng)
+        image, _ = render_view(background, label, rng)
+        mask = object_mask(image, background, AnalysisConfig())
         assert recogniser.recognise(image, mask).label == label
 
 

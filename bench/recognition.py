@@ -136,8 +136,17 @@ def compare_opencv(
 
 
 def time_five(recogniser: HistogramRecogniser, samples: list[Sample], repeat: int) -> dict:
-    """Median time (ms) to recognise 5 regions, histograms included, and its spread."""
-    five = [(s.bgr, s.mask, s.area_mm2) for s in samples[:5]]
+    """Median time (ms) to recognise 5 regions, histograms included, and its spread.
+
+    The 5 regions are of 5 different objects (as a counter with 5 objects gives), the
+    first region of each enrolled label in session order.
+    """
+    chosen: dict[str, Sample] = {}
+    for sample in samples:
+        if sample.label in recogniser.labels and len(chosen) < 5:
+            chosen.setdefault(sample.label, sample)
+    picked = list(chosen.values()) or samples[:5]
+    five = [(s.bgr, s.mask, s.area_mm2) for s in picked]
     recogniser.recognise_many(five)  # warm-up
     times = []
     for _ in range(repeat):
@@ -149,7 +158,7 @@ def time_five(recogniser: HistogramRecogniser, samples: list[Sample], repeat: in
         "median_ms": float(np.median(ms)),
         "min_ms": float(ms.min()),
         "p95_ms": float(np.percentile(ms, 95)),
-        "region_px": [int(np.count_nonzero(s.mask)) for s in samples[:5]],
+        "regions": {s.label: int(np.count_nonzero(s.mask)) for s in picked},
     }
 
 
@@ -328,7 +337,7 @@ def main(argv: list[str] | None = None) -> int:
         results["methods"][method]["five_regions"] = timing
         print(
             f"{method}: median {timing['median_ms']:.3f} ms, fastest {timing['min_ms']:.3f} ms, "
-            f"p95 {timing['p95_ms']:.3f} ms (regions of {timing['region_px']} px)"
+            f"p95 {timing['p95_ms']:.3f} ms (regions in px: {timing['regions']})"
         )
     load = " / ".join(f"{v:.1f}" for v in os.getloadavg())
     print(f"(load average while timing: {load} on {os.cpu_count()} cores)")

@@ -8,6 +8,7 @@ the whole session with mp4 + MCAP + truth written, against real time.
 from __future__ import annotations
 
 import argparse
+import os
 import tempfile
 import time
 from pathlib import Path
@@ -43,8 +44,10 @@ def main() -> None:
     renderer = SessionRenderer(kitchen, plan, args.fps, args.depth_rate)
     with tempfile.TemporaryDirectory() as tmp:
         t4 = time.perf_counter()
+        c4 = time.process_time()
         paths = write_session(renderer, Path(tmp), "bench")
         t5 = time.perf_counter()
+        c5 = time.process_time()
         sizes = {k: p.stat().st_size / 1e6 for k, p in paths.items()}
     total = (t1 - t0) + (t2 - t1) + (t5 - t4)
     print(f"scenario {args.scenario}, {args.duration:.0f} s at {args.fps:g} fps "
@@ -56,6 +59,9 @@ def main() -> None:
           f"({(t5 - t4) / renderer.frames_total * 1000:.1f} ms/frame)")
     print(f"total wall time:                                   {total:6.2f} s "
           f"= {total / args.duration:.2f} x real time (target: < 30 s for 60 s)")
+    print(f"CPU time of render + write (one core, load-independent): {c5 - c4:6.2f} s "
+          f"({(c5 - c4) / renderer.frames_total * 1000:.1f} ms/frame)")
+    print(f"load average during the run: {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
     print("sizes (MB): " + ", ".join(f"{k} {v:.1f}" for k, v in sizes.items()))
 
 

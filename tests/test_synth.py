@@ -147,9 +147,10 @@ def test_truth_agrees_with_pixels(session: dict[str, Path]) -> None:
             checked += 1
     assert checked >= 3
     labels = {o.label for s in truth.states for o in s.objects}
-    assert {"juice", "glass"} <= labels
+    assert "juice" in labels and labels & {"glass", "cup"}  # the utensil or its substitute
     assert truth.segments[0].label == "juice"
-    assert truth.classes["glass#1"] == "container"
+    container = next(i for i, lab in truth.labels.items() if lab in ("glass", "cup"))
+    assert truth.classes[container] == "container"
 
 
 def test_tf_hand_projects_onto_drawn_hand(kitchen: Kitchen) -> None:

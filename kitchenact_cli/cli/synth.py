@@ -105,11 +105,13 @@ DepthRateOpt = Annotated[float, typer.Option(
     "--depth-rate", help="Depth images per second (0: none).", min=0.0, max=60.0)]
 QualityOpt = Annotated[int, typer.Option(
     "--jpeg-quality", help="JPEG quality of the MCAP colour images.", min=10, max=100)]
+KbpsOpt = Annotated[int | None, typer.Option(
+    "--mp4-kbps", help="mp4 bit rate in kbit/s (default: OpenCV's, about 380).", min=50)]
 
 
 def _render_sessions(out_dir: Path, jobs: list[tuple[str, str, float | None]], seed: int,
                      fmt: str, fps: float, depth_rate: float, jpeg_quality: int, mp4: bool,
-                     mcap: bool) -> list[tuple[str, str]]:
+                     mcap: bool, mp4_kbps: int | None = None) -> list[tuple[str, str]]:
     from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
     from kitchenact_cli.synth import load_truth, render_session
@@ -126,7 +128,8 @@ def _render_sessions(out_dir: Path, jobs: list[tuple[str, str, float | None]], s
             start = time.perf_counter()
             paths = render_session(out_dir, scenario, seed, duration, fmt, fps=fps,
                                    depth_rate=depth_rate, jpeg_quality=jpeg_quality, mp4=mp4,
-                                   mcap=mcap, name=name, progress=progress)
+                                   mcap=mcap, name=name, progress=progress,
+                                   mp4_kbps=mp4_kbps)
             truth = load_truth(paths["truth"])
             files = ", ".join(p.name for k, p in paths.items() if k != "truth")
             rows.append((name, f"{truth.duration_s:.1f} s, {truth.frames} frames, "
@@ -149,6 +152,7 @@ def session(
     fps: FpsOpt = 15.0,
     depth_rate: DepthRateOpt = 5.0,
     jpeg_quality: QualityOpt = 80,
+    mp4_kbps: KbpsOpt = None,
     no_mp4: Annotated[bool, typer.Option("--no-mp4", help="Write no mp4.")] = False,
     no_mcap: Annotated[bool, typer.Option("--no-mcap", help="Write no MCAP.")] = False,
 ) -> None:
@@ -162,7 +166,8 @@ def session(
         kitchenact run out/sessions/coffee.mcap
     """
     rows = _render_sessions(out_dir, [(name or scenario.replace("+", "_"), scenario, duration)],
-                            seed, fmt, fps, depth_rate, jpeg_quality, not no_mp4, not no_mcap)
+                            seed, fmt, fps, depth_rate, jpeg_quality, not no_mp4, not no_mcap,
+                            mp4_kbps)
     _summary(f"session, seed {seed}", rows)
 
 
@@ -177,27 +182,28 @@ def render_all(
     fps: FpsOpt = 15.0,
     depth_rate: DepthRateOpt = 5.0,
     jpeg_quality: QualityOpt = 80,
+    mp4_kbps: KbpsOpt = None,
     mcap_only: Annotated[list[str] | None, typer.Option(
         "--mcap-for", help="Write MCAP only for these sessions (repeatable; default all).")] = None,
 ) -> None:
     """Everything for one seed: calibration views, enrollment views, five sessions.
 
     Sessions: coffee, chocolate, juice, cereal (one activity each) and juice_cereal
-    (juice then cereal with an idle gap and distractors, twice --duration or as long as
-    its script needs).
+    (juice then cereal with an idle gap and distractors, twice --duration); a script that
+    needs longer gets the shortest duration that holds it.
 
     Examples:
         kitchenact synth all out --seed 1
 
-        kitchenact synth all samples --image-format jpg --depth-rate 1 --mcap-for coffee
+        kitchenact synth all samples --image-format jpg --mp4-kbps 250 --mcap-for coffee
     """
-    from kitchenact_cli.errors import ConfigError
     from kitchenact_cli.synth import (
         kitchen_for,
         plan_session,
         render_calibration,
         render_enrollment,
     )
+    from kitchenact_cli.synth.scenario import DurationTooShort
 
     log = logging.getLogger("kitchenact")
 
@@ -214,9 +220,9 @@ def render_all(
         want_mcap = mcap_only is None or name in mcap_only
         try:
             plan_session(kitchen_for(seed), scenario, seed, length)
-        except ConfigError as exc:
-            log.warning("%s; rendering %s at its natural length", exc, name)
-            length = None
+        except DurationTooShort as exc:
+            log.warning("%s; rendering %s with %g s", exc, name, exc.needed)
+            length = exc.needed
         rows += _render_sessions(out_dir / "sessions", [(name, scenario, length)], seed, fmt,
-                                 fps, depth_rate, jpeg_quality, True, want_mcap)
+                                 fps, depth_rate, jpeg_quality, True, want_mcap, mp4_kbps)
     _summary(f"virtual kitchen, seed {seed}", rows)

@@ -27,7 +27,8 @@ def render_session(out: Path | str, scenario: str = "coffee", seed: int = 1,
                    duration: float | None = None, fmt: str = "ros1", *, fps: float = 15.0,
                    depth_rate: float = 5.0, jpeg_quality: int = 80, mp4: bool = True,
                    mcap: bool = True, name: str | None = None,
-                   progress: ProgressFn | None = None) -> dict[str, Path]:
+                   progress: ProgressFn | None = None,
+                   mp4_kbps: int | None = None) -> dict[str, Path]:
     """Render one session: ``NAME.mp4``, ``NAME.mcap`` and ``NAME.truth.yaml`` in ``out``.
 
     Args:
@@ -44,6 +45,7 @@ def render_session(out: Path | str, scenario: str = "coffee", seed: int = 1,
         mcap: write ``NAME.mcap`` (the truth is always written).
         name: file stem; default: the scenario with ``+`` replaced by ``_``.
         progress: called with ``(frames done, frames total)``.
+        mp4_kbps: mp4 target bit rate (kbit/s); ``None``: OpenCV's default.
 
     Returns:
         ``{"mp4": path, "mcap": path, "truth": path}`` for what was written.
@@ -61,4 +63,5 @@ def render_session(out: Path | str, scenario: str = "coffee", seed: int = 1,
     plan = plan_session(kitchen, scenario, seed, duration)
     renderer = SessionRenderer(kitchen, plan, fps, depth_rate)
     stem = name or scenario.replace("+", "_")
-    return write_session(renderer, Path(out), stem, fmt, mp4, mcap, jpeg_quality, progress)
+    return write_session(renderer, Path(out), stem, fmt, mp4, mcap, jpeg_quality, progress,
+                         mp4_kbps)

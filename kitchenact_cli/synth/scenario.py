@@ -40,7 +40,15 @@ SCENARIOS = {
 CONTAINERS = ("cup", "glass", "bowl", "plate")
 SPEED_MM_S = 650.0
 CARRY_Z = 300.0  # hand height (mm) while travelling: above the tallest box
-MIN_GAP_S = 1.0
+MIN_GAP_S = 1.5  # the motion detector needs about 16 frames of stillness
+
+
+class DurationTooShort(ConfigError):
+    """The wanted duration cannot hold the scenario's steps; ``needed`` is the minimum (s)."""
+
+    def __init__(self, message: str, needed: float) -> None:
+        super().__init__(message)
+        self.needed = needed
 
 
 def parse_scenario(name: str) -> list[str]:
@@ -163,10 +171,6 @@ class Counter:
     def __init__(self, kitchen: Kitchen, rng: np.random.Generator) -> None:
         self.kitchen = kitchen
         self.rng = rng
-        cam = kitchen.camera
-        poly = cam.visible_counter_polygon(inset_px=30)
-        self.poly = poly.astype(np.float32)
-        self.lo, self.hi = poly.min(0), poly.max(0)
 
     def fits(self, p: Placement) -> bool:
         """The whole object (base and top) is inside the image with a margin."""
@@ -211,12 +215,15 @@ class Counter:
             yaw = float(self.rng.uniform(-0.6, 0.6) + (np.pi / 2 if label == "spoon" else 0.0))
             if near is not None and attempt < 400:
                 ang = self.rng.uniform(0, 2 * np.pi)
-                dist = SPECS[near.label].radius + spec.radius + self.rng.uniform(20, 80)
+                dist = SPECS[near.label].radius + spec.radius + self.rng.uniform(40, 140)
                 x = near.x + dist * np.cos(ang)
                 y = near.y + dist * np.sin(ang)
             else:
-                x = self.rng.uniform(self.lo[0], self.hi[0])
-                y = self.rng.uniform(self.lo[1], self.hi[1])
+                # uniform in the image, not in mm: the far counter would get most objects
+                cam = self.kitchen.camera
+                u = self.rng.uniform(0.1, 0.9) * cam.width
+                v = self.rng.uniform(0.12, 0.78) * cam.height
+                x, y = cam.pixel_to_counter([[u, v]])[0]
             cand = Placement(instance, label, float(x), float(y), yaw)
             if touching and near is not None and attempt < 400:
                 cand = self._slide_to_touch(cand, near)
@@ -415,7 +422,7 @@ def _steps_for(kitchen: Kitchen, activities: list[str], seed: int, continuous: b
             script.steps[-1].gap_after = float(rng.uniform(3.0, 6.0))
     for s in script.steps:
         if s.gap_after == 2.0:
-            s.gap_after = float(rng.uniform(1.3, 3.0))
+            s.gap_after = float(rng.uniform(1.6, 3.0))
     return script
 
 
@@ -475,8 +482,12 @@ class _Mover:
 
     def motion(self, step: Step, t0: float, on: dict[str, Placement]) -> Motion:
         side = step.hand
-        start, _ = self.entry[side]
+        start, out = self.entry[side]
         start = start + self.rng.normal(0, 25, 3) * [1, 1, 0.3]
+        if step.kind in ("bring", "take") and step.instance is not None:
+            # a carried object reaches further than the hand: start (or end) further out
+            extra = SPECS[self.labels[step.instance]].radius + 60.0
+            start = start + np.append(out * extra, 0.0)
         shoulder = self.shoulder[side] + self.rng.normal(0, 30, 3) * [1, 1, 0.3]
         keys = [Keyframe(t0, start.copy())]
         events: list[tuple[float, str, str, Placement | None]] = []
@@ -615,8 +626,9 @@ def plan_session(kitchen: Kitchen, scenario: str, seed: int, duration: float | N
                 plan = _time(kitchen, script, steps, seed, speed, lead)
             need = plan[-1].end + tail
             if need > duration + 1e-6:
-                raise ConfigError(f"--duration {duration:g} s is too short for scenario "
-                                  f"{scenario!r}; it needs at least {np.ceil(need):.0f} s")
+                raise DurationTooShort(
+                    f"--duration {duration:g} s is too short for scenario {scenario!r}; it "
+                    f"needs at least {np.ceil(need):.0f} s", float(np.ceil(need)))
         else:
             extra = duration - (natural + tail)
             if steps:

@@ -485,7 +485,8 @@ ProgressFn = Callable[[int, int], None]
 
 def write_session(renderer: SessionRenderer, out: Path, name: str, fmt: str = "ros1",
                   mp4: bool = True, mcap: bool = True, jpeg_quality: int = 80,
-                  progress: ProgressFn | None = None) -> dict[str, Path]:
+                  progress: ProgressFn | None = None, mp4_kbps: int | None = None,
+                  ) -> dict[str, Path]:
     """Render every frame into ``NAME.mp4``, ``NAME.mcap`` and ``NAME.truth.yaml``."""
     from kitchenact_cli.synth.truth import write_yaml
     from kitchenact_cli.synth.writers import McapSessionWriter, Mp4Writer
@@ -493,7 +494,8 @@ def write_session(renderer: SessionRenderer, out: Path, name: str, fmt: str = "r
     out.mkdir(parents=True, exist_ok=True)
     cam = renderer.kitchen.camera
     paths: dict[str, Path] = {}
-    video = Mp4Writer(out / f"{name}.mp4", renderer.fps, (cam.width, cam.height)) if mp4 else None
+    video = (Mp4Writer(out / f"{name}.mp4", renderer.fps, (cam.width, cam.height), mp4_kbps)
+             if mp4 else None)
     bag = McapSessionWriter(out / f"{name}.mcap", fmt, jpeg_quality) if mcap else None
     dynamic: list[bool] = []
     hands: list[dict[str, tuple[float, float, float]]] = []

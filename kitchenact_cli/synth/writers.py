@@ -102,12 +102,18 @@ class _Atomic:
 
 
 class Mp4Writer:
-    """BGR frames to an mp4 (``mp4v``) through ``cv2.VideoWriter``."""
+    """BGR frames to an mp4 (``mp4v``) through ``cv2.VideoWriter``.
 
-    def __init__(self, path: Path, fps: float, size: tuple[int, int]) -> None:
+    ``kbps`` sets the encoder's target bit rate (kbit/s); ``None`` keeps OpenCV's default
+    (about 380 kbit/s for these scenes).
+    """
+
+    def __init__(self, path: Path, fps: float, size: tuple[int, int],
+                 kbps: int | None = None) -> None:
         self._file = _Atomic(path)
-        self._writer = cv2.VideoWriter(str(self._file.tmp), cv2.VideoWriter_fourcc(*"mp4v"),
-                                       fps, size)
+        params = [] if kbps is None else [cv2.VIDEOWRITER_PROP_BITRATE, int(kbps * 1000)]
+        self._writer = cv2.VideoWriter(str(self._file.tmp), cv2.CAP_FFMPEG,
+                                       cv2.VideoWriter_fourcc(*"mp4v"), fps, size, params)
         if not self._writer.isOpened():
             self._file.abort()
             raise OSError(f"{path}: OpenCV cannot write mp4v video here")

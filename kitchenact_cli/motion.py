@@ -68,16 +68,23 @@ class MotionDetector:
     def reduce(self, bgr: npt.NDArray[np.uint8]) -> npt.NDArray[np.uint8]:
         """The reduced, smoothed frame the detector works on."""
         height, width = bgr.shape[:2]
+        small = bgr
+        # halving by pyrDown (blur + decimate in one pass) is several times cheaper than
+        # an area resize, and smooths the sensor noise as well
+        while small.shape[1] >= 2 * self.config.width:
+            small = cv2.pyrDown(small)
+        if small.shape[1] != self.config.width:
+            scale = self.config.width / small.shape[1]
+            small = cv2.resize(small, (self.config.width, max(1, round(small.shape[0] * scale))),
+                               interpolation=cv2.INTER_LINEAR)
         self._scale = self.config.width / width
-        small = cv2.resize(
-            bgr, (self.config.width, max(1, round(height * self._scale))),
-            interpolation=cv2.INTER_AREA,
-        )
-        return cv2.GaussianBlur(small, (3, 3), 0)
+        return small
 
     def _changed(self, a: npt.NDArray[np.int16], b: npt.NDArray[np.int16]) -> float:
         diff = a - b
-        diff -= np.int16(np.median(diff))
+        # remove the global brightness step (exposure drift); the mean is as good as the
+        # median while the changed area is small, which is all this test needs to tell
+        diff -= np.int16(round(float(diff.mean())))
         return float(np.count_nonzero(np.abs(diff) > PIXEL_THRESHOLD)) / diff.size
 
     def update(self, bgr: npt.NDArray[np.uint8]) -> MotionUpdate:

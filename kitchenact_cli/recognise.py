@@ -729,13 +729,22 @@ def default_unknown_distance(stats: MethodStats, cfg: RecognitionConfig) -> floa
     """The unknown threshold an enrollment suggests for a method.
 
     ``unknown_factor`` times the largest distance from an enrolled view to its object's
-    nearest other view, and at least halfway to the nearest other object's view: session
-    frames (video compression, exposure drift) sit farther from the enrolled views than
-    the views sit from each other, but a region past the midpoint between objects looks
-    less like any enrolled object than enrolled objects look like each other.
+    nearest other view (session frames, with their compression and exposure drift, sit
+    farther from the enrolled views than the views sit from each other), at least halfway
+    to the nearest other object's view, and at most ``OTHER_LIMIT`` times the distance
+    between the two most alike enrolled objects: one object with views far apart (a
+    spoon seen edge-on) must not open the door to every distractor.
     """
     midpoint = 0.5 * (stats.own_max + stats.other_min)
-    return float(max(cfg.unknown_factor * stats.own_max, midpoint))
+    spread = max(cfg.unknown_factor * stats.own_max, midpoint)
+    if math.isfinite(stats.other_min):
+        spread = min(spread, OTHER_LIMIT * stats.other_min)
+    return float(spread)
+
+
+# On the synth sessions, enrolled objects sit up to about 1.6x the closest two objects'
+# distance from their views, distractors beyond (docs: README "Run").
+OTHER_LIMIT = 1.7
 
 
 # --------------------------------------------------------------------------- model file

@@ -38,7 +38,7 @@ SCENARIOS = {
 }
 
 CONTAINERS = ("cup", "glass", "bowl", "plate")
-SPEED_MM_S = 650.0
+SPEED_MM_S = 800.0
 CARRY_Z = 300.0  # hand height (mm) while travelling: above the tallest box
 MIN_GAP_S = 1.5  # the motion detector needs about 16 frames of stillness
 
@@ -198,7 +198,7 @@ class Counter:
                            * -1.0)
         return float(best)
 
-    def free(self, p: Placement, others: list[Placement], min_gap: float = 25.0) -> bool:
+    def free(self, p: Placement, others: list[Placement], min_gap: float = 40.0) -> bool:
         """``p`` fits in view and keeps ``min_gap`` mm from every other object."""
         if not self.fits(p):
             return False
@@ -211,7 +211,7 @@ class Counter:
         spec = SPECS[label]
         # a crowded counter: accept smaller gaps, then anywhere, before giving up
         for attempt in range(900):
-            min_gap = 25.0 if attempt < 500 else (10.0 if attempt < 750 else 2.0)
+            min_gap = 40.0 if attempt < 500 else (15.0 if attempt < 750 else 2.0)
             yaw = float(self.rng.uniform(-0.6, 0.6) + (np.pi / 2 if label == "spoon" else 0.0))
             if near is not None and attempt < 400:
                 ang = self.rng.uniform(0, 2 * np.pi)
@@ -364,37 +364,45 @@ class _Script:
             self.use(cont, name)
         ingredients = list(recipe["ingredients"])
         rng.shuffle(ingredients)
+        # People put some things down next to the container, others anywhere; at most one
+        # pair per activity is left touching, so the scene is cluttered but not one blob.
+        touched = False
         for ing in ingredients:
             inst = present.get(ing)
-            touching = rng.uniform() < 0.3
+            touching = not touched and rng.uniform() < 0.3
+            touched |= touching
+            near = cont if touching or rng.uniform() < 0.4 else None
             if inst is None:
                 if rng.uniform() < 0.7:
-                    self.bring(ing, name, near=cont, touching=touching, pour_into=cont)
+                    self.bring(ing, name, near=near, touching=touching, pour_into=cont)
                 else:
-                    inst = self.bring(ing, name, near=cont, touching=touching)
-                    self.use(inst, name, pour_into=cont, stay=rng.uniform() < 0.4, near=cont)
+                    inst = self.bring(ing, name, near=near, touching=touching)
+                    self.use(inst, name, pour_into=cont, stay=rng.uniform() < 0.4)
             else:
-                self.use(inst, name, pour_into=cont, near=cont, touching=touching)
+                self.use(inst, name, pour_into=cont, near=near, touching=touching)
             if rng.uniform() < 0.25:
                 self.hover(name)
         if "spoon" in recipe["utensils"]:
             spoon = present.get("spoon")
-            touching = rng.uniform() < 0.5
+            touching = not touched and rng.uniform() < 0.5
+            near = cont if touching or rng.uniform() < 0.5 else None
             if spoon is None:
-                self.bring("spoon", name, near=cont, touching=touching, stir_in=cont)
+                self.bring("spoon", name, near=near, touching=touching, stir_in=cont)
             else:
-                self.use(spoon, name, stir_in=cont, near=cont, touching=touching)
-        # pick something up and put it back where it was
-        if rng.uniform() < 0.6:
-            choices = [i for i in self.on if self.labels[i] in recipe["ingredients"]]
-            if choices:
-                self.use(str(rng.choice(choices)), name, stay=True, hold=1.2, optional=True)
+                self.use(spoon, name, stir_in=cont, near=near, touching=touching)
+        # pick something up and put it back where it was (kept even in short sessions)
+        choices = [i for i in self.on if self.labels[i] in recipe["ingredients"]]
+        if choices and rng.uniform() < 0.7:
+            self.use(str(rng.choice(choices)), name, stay=True, hold=1.0,
+                     optional=rng.uniform() < 0.3)
         if rng.uniform() < 0.5:
             self.use(cont, name, optional=True)
-        # clean up some ingredients
+        # clean up: one ingredient always goes, others sometimes (milk stays for later)
+        taken = False
         for inst in [i for i in list(self.on) if self.labels[i] in recipe["ingredients"]]:
-            if rng.uniform() < 0.45 and self.labels[inst] != "milk":
-                self.take(inst, name, optional=True)
+            if self.labels[inst] != "milk" and (not taken or rng.uniform() < 0.35):
+                self.take(inst, name, optional=taken)
+                taken = True
 
     def distractor(self) -> None:
         present = [i for i in self.on if self.labels[i] in DISTRACTORS]
@@ -557,7 +565,7 @@ class _Mover:
                 angle = np.deg2rad(100 if spec.kind == "box" else 110)
                 go(hand, True, carried, angle, direction, dt=0.9)
                 go(hand + [0, 0, 8], True, carried, angle, direction, dt=float(
-                    self.rng.uniform(1.2, 2.0)))
+                    self.rng.uniform(0.9, 1.5)))
                 go(hand, True, carried, 0.0, direction, dt=0.8)
                 go(lifted(hand), True, carried, dt=0.45)
             else:
@@ -566,7 +574,7 @@ class _Mover:
                 go(lifted(hand), True, carried, np.deg2rad(60), direction)
                 go(hand, True, carried, np.deg2rad(70), direction, dt=0.5)
                 go(hand, True, carried, np.deg2rad(70), direction, stir=14.0,
-                   dt=float(self.rng.uniform(2.5, 3.5)))
+                   dt=float(self.rng.uniform(2.0, 2.8)))
                 go(lifted(hand), True, carried, np.deg2rad(20), direction, dt=0.5)
         if step.kind == "take":
             go(start, True, carried)

@@ -270,3 +270,34 @@ def test_truth_camera_matches_kitchen_projection(kitchen: Kitchen) -> None:
     und = cam.undistort_pixels(px)
     mm = cv2.perspectiveTransform(und.reshape(-1, 1, 2), cam.homography).reshape(-1, 2)
     assert np.allclose(mm, pts[:, :2], atol=0.05)
+
+
+def test_committed_sample_truth_is_consistent() -> None:
+    """The committed seed-1 coffee truth: actions follow from the state sequence."""
+    path = Path(__file__).resolve().parents[1] / "sample_videos" / "sessions" / "coffee.truth.yaml"
+    if not path.is_file():
+        pytest.skip("sample_videos/sessions/coffee.truth.yaml is not in this checkout")
+    truth = load_truth(path)
+    assert truth.states[0].objects == ()
+    seen_actions = set()
+    prev: dict[str, object] = {}
+    for state in truth.states:
+        now = state.by_id()
+        for obj in state.objects:
+            seen_actions.add(obj.action)
+            if state.index == 0:
+                assert obj.action == "UNDETERMINED"
+            elif obj.id not in prev:
+                assert obj.action == "ADD"
+            else:
+                assert obj.action in ("MOVE", "UNCHANGED")
+        assert {r.id for r in state.removed} == set(prev) - set(now)
+        assert state.first_frame <= state.last_frame
+        prev = now
+    assert {"ADD", "MOVE", "UNCHANGED"} <= seen_actions
+    assert any(s.removed for s in truth.states)
+    assert truth.hands_xyz.shape == (truth.frames, 6)
+    kinds = {m.kind for m in truth.manipulations}
+    assert {"bring", "use", "take"} <= kinds
+    assert any(m.pour_into for m in truth.manipulations)
+    assert any(m.stir_in for m in truth.manipulations)

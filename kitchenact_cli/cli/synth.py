@@ -15,7 +15,12 @@ from kitchenact_cli.cli.common import err, out, reports_errors
 app = typer.Typer(
     name="synth",
     help="Render a virtual kitchen with ground truth: calibration views, enrollment views, "
-    "sessions (mp4 + MCAP).",
+    "sessions (mp4 + MCAP with RGB, depth, hand tf). Truth format: docs/truth.md.\n\n"
+    "Examples:\n\n"
+    "  kitchenact synth all out --seed 1\n\n"
+    "  kitchenact synth calibration out/calibration\n\n"
+    "  kitchenact synth enroll out/enroll\n\n"
+    "  kitchenact synth session out/sessions --scenario coffee --duration 60",
     no_args_is_help=True,
     rich_markup_mode="rich",
 )

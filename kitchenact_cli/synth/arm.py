@@ -55,8 +55,36 @@ class ArmPose:
     side: str
 
     def direction(self) -> npt.NDArray[np.float64]:
-        """Unit vector from the shoulder towards the hand, mostly horizontal."""
+        """Unit vector from the shoulder towards the hand, mostly horizontal.
+
+        Held objects hang off the hand along this direction (the planner uses the same).
+        """
         d = self.hand - self.shoulder
+        d[2] *= 0.35
+        return d / max(np.linalg.norm(d), 1e-6)
+
+    def elbow(self) -> npt.NDArray[np.float64]:
+        """Elbow position (mm): the arm bends up and outwards when the hand is near."""
+        upper, lower = 330.0, 390.0  # shoulder-elbow, elbow-palm centre (mm)
+        v = self.hand - self.shoulder
+        dist = float(np.linalg.norm(v))
+        if dist >= upper + lower - 1.0:
+            return self.shoulder + v * (upper / (upper + lower))
+        u = v / max(dist, 1e-6)
+        # distance along v to the foot of the elbow, and the bend height (triangle)
+        a = (dist * dist + upper * upper - lower * lower) / (2 * dist)
+        h = float(np.sqrt(max(upper * upper - a * a, 0.0)))
+        side = np.cross(u, [0.0, 0.0, 1.0])
+        side /= max(np.linalg.norm(side), 1e-6)
+        out = side if self.side == "right" else -side
+        bend = 0.55 * np.array([0.0, 0.0, 1.0]) + 0.85 * out
+        bend -= (bend @ u) * u
+        bend /= max(np.linalg.norm(bend), 1e-6)
+        return self.shoulder + u * a + bend * h
+
+    def forearm(self) -> npt.NDArray[np.float64]:
+        """Unit vector from the elbow towards the hand, mostly horizontal (hand drawing)."""
+        d = self.hand - self.elbow()
         d[2] *= 0.35
         return d / max(np.linalg.norm(d), 1e-6)
 
@@ -119,13 +147,14 @@ class ArmPainter:
 
     def draw(self, img: npt.NDArray[np.uint8], pose: ArmPose) -> ArmDrawing:
         """Draw ``pose`` onto the canvas image ``img`` (in place)."""
-        d = pose.direction()
+        d = pose.forearm()
         side = np.cross(d, [0.0, 0.0, 1.0])
         side /= max(np.linalg.norm(side), 1e-6)
         up = np.cross(side, d)
         hand = pose.hand
         wrist = hand - d * 58
         cuff = wrist - d * 75
+        elbow = pose.elbow()
         polys: list[tuple[npt.NDArray[np.int32], float, str]] = []
         self._axes: list[tuple[npt.NDArray, npt.NDArray, float, float]] = []
         L = self.light.direction
@@ -135,7 +164,8 @@ class ArmPainter:
         shade_top = self.light.shade(np.array([0.0, 0.0, 1.0]))
         sleeve = _shade(self.style.sleeve, shade_top)
         skin = _shade(self.style.skin, shade_top)
-        self._cylinder(pose.shoulder, cuff, 55, 44, sleeve, "sleeve", polys, img, lit_side)
+        self._cylinder(pose.shoulder, elbow, 56, 50, sleeve, "sleeve", polys, img, lit_side)
+        self._cylinder(elbow, cuff, 49, 44, sleeve, "sleeve", polys, img, lit_side)
         self._cylinder(cuff + d * 5, wrist, 30, 27, skin, "skin", polys, img, lit_side)
         # palm: flat ellipse in the plane (d, side), seen from above (back of the hand)
         a = np.linspace(0, 2 * np.pi, 20, endpoint=False)
@@ -192,13 +222,15 @@ class ArmPainter:
 
     def shadow_points(self, pose: ArmPose) -> list[npt.NDArray[np.float64]]:
         """Counter polygons (mm) of the arm's shadow, one per part."""
-        d = pose.direction()
+        d = pose.forearm()
         side = np.cross(d, [0.0, 0.0, 1.0])
         side /= max(np.linalg.norm(side), 1e-6)
         wrist = pose.hand - d * 58
+        elbow = pose.elbow()
         L = self.light.direction
         out = []
-        for a, b, r in ((pose.shoulder, wrist, 48.0), (wrist, pose.hand + d * 75, 42.0)):
+        for a, b, r in ((pose.shoulder, elbow, 50.0), (elbow, wrist, 46.0),
+                        (wrist, pose.hand + d * 75, 42.0)):
             pts = np.array([a + side * r, b + side * r, b - side * r, a - side * r])
             flat = pts[:, :2] - pts[:, 2:3] / L[2] * L[:2]
             out.append(flat)

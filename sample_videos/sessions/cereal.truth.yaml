@@ -117,9 +117,9 @@ states:
     action: ADD
   removed: []
 - index: 2
-  first_frame: 189
+  first_frame: 188
   last_frame: 217
-  start_t: 12.6
+  start_t: 12.5333
   end_t: 14.5333
   objects:
   - id: bowl#1

@@ -63,9 +63,9 @@ states:
   objects: []
   removed: []
 - index: 1
-  first_frame: 79
+  first_frame: 78
   last_frame: 111
-  start_t: 5.2667
+  start_t: 5.2
   end_t: 7.4667
   objects:
   - id: phone#1
@@ -273,9 +273,9 @@ states:
     action: UNCHANGED
   removed: []
 - index: 4
-  first_frame: 364
+  first_frame: 363
   last_frame: 394
-  start_t: 24.2667
+  start_t: 24.2
   end_t: 26.3333
   objects:
   - id: glass#1
@@ -397,9 +397,9 @@ states:
     action: ADD
   removed: []
 - index: 5
-  first_frame: 527
+  first_frame: 526
   last_frame: 557
-  start_t: 35.1333
+  start_t: 35.0667
   end_t: 37.2
   objects:
   - id: glass#1

@@ -63,9 +63,9 @@ states:
   objects: []
   removed: []
 - index: 1
-  first_frame: 72
+  first_frame: 71
   last_frame: 103
-  start_t: 4.8
+  start_t: 4.7333
   end_t: 6.9333
   objects:
   - id: towel#1
@@ -168,9 +168,9 @@ states:
     action: UNCHANGED
   removed: []
 - index: 3
-  first_frame: 274
+  first_frame: 273
   last_frame: 304
-  start_t: 18.2667
+  start_t: 18.2
   end_t: 20.3333
   objects:
   - id: glass#1

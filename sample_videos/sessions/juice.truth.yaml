@@ -361,9 +361,9 @@ states:
     action: ADD
   removed: []
 - index: 4
-  first_frame: 380
+  first_frame: 379
   last_frame: 408
-  start_t: 25.3333
+  start_t: 25.2667
   end_t: 27.2667
   objects:
   - id: apple#1

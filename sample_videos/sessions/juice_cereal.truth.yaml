@@ -97,9 +97,9 @@ states:
     action: ADD
   removed: []
 - index: 2
-  first_frame: 153
+  first_frame: 152
   last_frame: 184
-  start_t: 10.2
+  start_t: 10.1333
   end_t: 12.3333
   objects:
   - id: glass#1
@@ -171,9 +171,9 @@ states:
   removed: []
 - index: 3
   first_frame: 291
-  last_frame: 321
+  last_frame: 322
   start_t: 19.4
-  end_t: 21.4667
+  end_t: 21.5333
   objects:
   - id: glass#1
     label: glass
@@ -294,9 +294,9 @@ states:
     action: UNCHANGED
   removed: []
 - index: 4
-  first_frame: 410
+  first_frame: 409
   last_frame: 440
-  start_t: 27.3333
+  start_t: 27.2667
   end_t: 29.4
   objects:
   - id: glass#1

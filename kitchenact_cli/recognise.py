@@ -631,6 +631,31 @@ class HistogramRecogniser:
         self._table = ViewTable(models, self.extended)
         self._files = [view.file for _, view in models.views()]
         self.threshold = self._threshold()
+        self.thresholds = self._object_thresholds()
+
+    def _object_thresholds(self) -> npt.NDArray[np.float64]:
+        """Each object's unknown distance, ``(n_objects,)``, in label order.
+
+        ``unknown_factor`` times the largest distance from one of the object's views to
+        its nearest other view, and at least :attr:`threshold`: an object whose views
+        differ much (a spoon seen flat and edge-on) is recognised farther from them,
+        without opening that radius to distractors near the other objects. A set
+        ``unknown_distance`` holds for every object.
+        """
+        n = len(self.labels)
+        if self.config.unknown_distance is not None or not math.isfinite(self.threshold):
+            return np.full(n, self.threshold)
+        pairs = self.models.views()
+        dist = distance_matrix(
+            [v.descriptor for _, v in pairs], self._table, self.method, self.config
+        )
+        np.fill_diagonal(dist, np.inf)
+        index = self._table.label_index
+        same = index[:, None] == index[None, :]
+        own = np.where(same, dist, np.inf).min(axis=1)  # inf for a single-view object
+        spread = np.zeros(n)
+        np.maximum.at(spread, index, np.where(np.isfinite(own), own, 0.0))
+        return np.maximum(self.threshold, self.config.unknown_factor * spread)
 
     def _threshold(self) -> float:
         if self.config.unknown_distance is not None:
@@ -673,7 +698,8 @@ class HistogramRecogniser:
         rows = np.arange(len(dist))
         best = dist.argmin(axis=1)
         nearest_d = dist[rows, best]
-        unknown = nearest_d > self.threshold
+        limit = self.thresholds[self._table.label_index[best]]
+        unknown = nearest_d > limit
         ratio = self.config.ambiguity_ratio
         if self.extended and ratio < 1.0 and len(self.labels) > 1:
             # a region not much nearer one object than another, and not very near either,
@@ -681,7 +707,7 @@ class HistogramRecogniser:
             index = self._table.label_index
             same = index[None, :] == index[best][:, None]
             second = np.where(same, np.inf, dist).min(axis=1)
-            unknown |= (nearest_d > 0.5 * self.threshold) & (nearest_d > ratio * second)
+            unknown |= (nearest_d > 0.5 * limit) & (nearest_d > ratio * second)
         results = []
         for row, column in enumerate(best):
             nearest = str(self._table.labels[column])

@@ -331,3 +331,23 @@ def test_inner_mask_and_core_of_a_disc() -> None:
     ys, xs = np.nonzero(inner)
     radius = np.hypot(xs - 20, ys - 20)
     assert radius[core].max() < radius[~core].min() + 1.5
+
+
+def test_an_object_with_spread_views_gets_its_own_wider_threshold(models) -> None:
+    model_set, _, _ = models
+    # "odd": one view like the cup, one like the juice: its views are far apart
+    odd = ObjectModel(
+        "odd", (model_set.objects["cup"].views[0], model_set.objects["juice"].views[0])
+    )
+    wide = replace(model_set, objects={**model_set.objects, "odd": odd})
+    recogniser = HistogramRecogniser(wide, RecognitionConfig(method="colour"))
+    thresholds = dict(zip(recogniser.labels, recogniser.thresholds, strict=True))
+    views = bhattacharyya_matrix(
+        odd.views[0].descriptor.colour[None], odd.views[1].descriptor.colour[None]
+    )[0, 0]
+    assert thresholds["odd"] == pytest.approx(recogniser.config.unknown_factor * views)
+    assert thresholds["odd"] > recogniser.threshold
+    assert thresholds["milk"] == pytest.approx(recogniser.threshold)
+    # a set unknown_distance holds for every object
+    fixed = HistogramRecogniser(wide, RecognitionConfig(method="colour", unknown_distance=0.3))
+    assert np.all(fixed.thresholds == 0.3)

@@ -130,6 +130,9 @@ class Motion:
     keys: list[Keyframe]
     events: list[tuple[float, str, str, Placement | None]] = field(default_factory=list)
     carry_yaw: float = 0.0
+    helper: list[Keyframe] = field(default_factory=list)
+    helper_hand: str = ""
+    helper_shoulder: npt.NDArray[np.float64] | None = None
 
     @property
     def start(self) -> float:
@@ -499,6 +502,7 @@ class _Mover:
         shoulder = self.shoulder[side] + self.rng.normal(0, 30, 3) * [1, 1, 0.3]
         keys = [Keyframe(t0, start.copy())]
         events: list[tuple[float, str, str, Placement | None]] = []
+        helper: tuple[list[Keyframe], str, npt.NDArray[np.float64]] | None = None
         t = t0
         carried = None
         yaw = 0.0
@@ -573,13 +577,16 @@ class _Mover:
                 direction = float(np.arctan2(d[1], d[0]))
                 go(lifted(hand), True, carried, np.deg2rad(60), direction)
                 go(hand, True, carried, np.deg2rad(70), direction, dt=0.5)
+                stir_start = t
                 go(hand, True, carried, np.deg2rad(70), direction, stir=14.0,
                    dt=float(self.rng.uniform(2.0, 2.8)))
+                if self.rng.uniform() < 0.6:
+                    helper = self._steady(cont, side, stir_start, t)
                 go(lifted(hand), True, carried, np.deg2rad(20), direction, dt=0.5)
         if step.kind == "take":
             go(start, True, carried)
             events.append((t, "gone", inst, None))
-            return Motion(step, side, shoulder, keys, events, yaw)
+            return self._with_helper(Motion(step, side, shoulder, keys, events, yaw), helper)
         dest = step.dest
         assert dest is not None
         grip = self.grip_point(dest, shoulder)
@@ -591,7 +598,24 @@ class _Mover:
         keys.append(Keyframe(t, grip.copy(), False, None))
         go(grip + [0, 0, 60], dt=0.35)
         go(start)
-        return Motion(step, side, shoulder, keys, events, yaw)
+        return self._with_helper(Motion(step, side, shoulder, keys, events, yaw), helper)
+
+    @staticmethod
+    def _with_helper(motion: Motion, helper) -> Motion:
+        if helper is not None:
+            motion.helper, motion.helper_hand, motion.helper_shoulder = helper
+        return motion
+
+    def _steady(self, cont: Placement, side: str, t_in: float, t_out: float):
+        """The other hand holds the container still while this one stirs."""
+        other = "left" if side == "right" else "right"
+        start, _ = self.entry[other]
+        shoulder = self.shoulder[other] + self.rng.normal(0, 30, 3) * [1, 1, 0.3]
+        grip = self.grip_point(cont, shoulder)
+        arrive = self.travel(start, grip)
+        keys = [Keyframe(t_in - arrive, start.copy()), Keyframe(t_in, grip.copy(), True),
+                Keyframe(t_out, grip.copy(), True), Keyframe(t_out + arrive, start.copy())]
+        return keys, other, shoulder
 
 
 def _side_reach(label: str) -> float:

@@ -154,12 +154,31 @@ class SessionRenderer:
             mesh = spec.mesh(x, y, yaw, z, (tilt, tilt_dir) if tilt > 1e-4 else None)
         return pose, mesh, m.hand
 
+    def helper_pose(self, t: float) -> ArmPose | None:
+        """The other arm when it steadies a container during stirring, else ``None``."""
+        m = self._motion_at(t)
+        if m is None or not m.helper or m.helper_shoulder is None:
+            return None
+        keys = m.helper
+        if not keys[0].t <= t <= keys[-1].t:
+            return None
+        k = 0
+        while k + 1 < len(keys) and keys[k + 1].t <= t:
+            k += 1
+        a, b = keys[k], keys[min(k + 1, len(keys) - 1)]
+        span = b.t - a.t
+        s = _minjerk((t - a.t) / span) if span > 1e-9 else 1.0
+        hand = a.hand + (b.hand - a.hand) * s
+        return ArmPose(hand, m.helper_shoulder, bool(a.grip and b.grip), m.helper_hand)
+
     def hands(self, t: float, pose: ArmPose | None, side: str | None,
-              ) -> dict[str, tuple[float, float, float]]:
-        """Both hands' palm centres (m, optical frame); the idle one rests out of view."""
+              helper: ArmPose | None = None) -> dict[str, tuple[float, float, float]]:
+        """Both hands' palm centres (m, optical frame); an idle one rests out of view."""
         out = {}
         for name in ("left", "right"):
-            if pose is not None and side == name:
+            if helper is not None and helper.side == name:
+                p = helper.hand
+            elif pose is not None and side == name:
                 p = pose.hand
             else:
                 p = self.plan.rest[name] + np.array(
@@ -243,31 +262,38 @@ class SessionRenderer:
         depth = layer.depth.copy() if with_depth else None
         dynamic = False
         hand_mask = None
-        if pose is not None:
-            polys = self.painter.shadow_points(pose)
+        helper = self.helper_pose(t)
+        arms = [p for p in (helper, pose) if p is not None]  # the stirring arm on top
+        if arms:
+            polys = [q for p in arms for q in self.painter.shadow_points(p)]
             if mesh is not None:
                 sp = self.kitchen.shadow_polygon(mesh)
                 if sp is not None:
                     polys.append(sp)
             sbox = self._shadow(img, polys)
             obox = self._draw_object(img, layer.depth, mesh, depth) if mesh is not None else None
-            drawing = self.painter.draw(img, pose)
-            dynamic = self._in_view(sbox) or self._in_view(obox) or self._in_view(drawing.bbox)
-            if depth is not None:
-                _arm_depth(depth, drawing)
-            if want_mask:
-                m = np.zeros(img.shape[:2], np.uint8)
-                for pts, _, part in drawing.polys:
-                    if part == "hand":
-                        cv2.fillConvexPoly(m, pts, 1)
-                hand_mask = self.kitchen.camera.distort(m, nearest=True) > 0
+            dynamic = self._in_view(sbox) or self._in_view(obox)
+            masks = []
+            for arm in arms:
+                drawing = self.painter.draw(img, arm)
+                dynamic = dynamic or self._in_view(drawing.bbox)
+                if depth is not None:
+                    _arm_depth(depth, drawing)
+                if want_mask and arm is pose:
+                    m = np.zeros(img.shape[:2], np.uint8)
+                    for pts, _, part in drawing.polys:
+                        if part == "hand":
+                            cv2.fillConvexPoly(m, pts, 1)
+                    masks.append(m)
+            if masks:
+                hand_mask = self.kitchen.camera.distort(masks[0], nearest=True) > 0
         bgr = self.kitchen.finish(img, t, index)
         depth_mm = None
         if depth is not None:
             nod = np.isin(layer.ids, [i for i, p in enumerate(layer.instances)
                                       if p.label in NO_DEPTH])
             depth_mm = kinect_depth(self.kitchen, depth, nod, index)
-        hands = self.hands(t, pose, side)
+        hands = self.hands(t, pose, side, helper)
         return RenderedFrame(index, t, bgr, depth_mm, hands, hand_mask, dynamic)
 
     def frames(self, want_mask: bool = False) -> Iterator[RenderedFrame]:

@@ -301,3 +301,31 @@ def test_committed_sample_truth_is_consistent() -> None:
     assert {"bring", "use", "take"} <= kinds
     assert any(m.pour_into for m in truth.manipulations)
     assert any(m.stir_in for m in truth.manipulations)
+
+
+def test_depth_is_registered_to_the_colour_camera(session: dict[str, Path]) -> None:
+    """On the empty counter, depth (mm) matches the counter plane seen by the true camera."""
+    from mcap.reader import make_reader
+    from mcap_ros1.decoder import DecoderFactory
+
+    truth = load_truth(session["truth"])
+    cam = truth.camera.model()
+    with session["mcap"].open("rb") as fh:
+        reader = make_reader(fh, decoder_factories=[DecoderFactory()])
+        msg = next(d for _, ch, _, d in reader.iter_decoded_messages(
+            topics=["/camera/depth_registered/image_raw"]))
+    depth = np.frombuffer(msg.data, "<u2").reshape(msg.height, msg.width).astype(float)
+    assert msg.header.frame_id == "camera_rgb_optical_frame"
+    rng = np.random.default_rng(0)
+    px = np.column_stack([rng.uniform(20, 620, 400), rng.uniform(20, 460, 400)])
+    und = cam.undistort_pixels(px)
+    rays = np.column_stack([(und - cam.K[:2, 2]) / np.diag(cam.K)[:2], np.ones(len(px))])
+    # counter plane z = 0 in the counter frame: n . X_cam = n . t with n = R[:, 2]
+    n = cam.R[:, 2]
+    z_plane = (n @ cam.t) / (rays @ n)
+    measured = depth[px[:, 1].astype(int), px[:, 0].astype(int)]
+    ok = measured > 0
+    assert ok.mean() > 0.8
+    err = np.abs(measured[ok] - z_plane[ok])
+    assert np.median(err) < 6.0  # Kinect quantisation is ~3 mm at 1.2 m
+    assert np.percentile(err, 95) < 25.0

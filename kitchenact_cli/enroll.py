@@ -262,7 +262,9 @@ def object_mask(
     """
     reference = background.astype(np.float32)
     changed = foreground_mask(view, reference, config.segment)
-    count, labels, stats, _ = cv2.connectedComponentsWithStats(changed.astype(np.uint8), 8)
+    count, labels, stats, _ = cv2.connectedComponentsWithStats(
+        changed.astype(np.uint8), connectivity=8
+    )
     if count <= 1:
         return np.zeros(view.shape[:2], bool)
     largest = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))

@@ -131,7 +131,7 @@ def rg_histogram(
 
 def cell_image(
     bgr: npt.NDArray[np.uint8], cfg: HistogramConfig
-) -> tuple[npt.NDArray[np.uint8], npt.NDArray[np.uint16]]:
+) -> tuple[npt.NDArray[np.integer], npt.NDArray[np.uint16]]:
     """The histogram cell of every pixel of an image (or crop), and its ``R + G + B``.
 
     Same cells as :func:`cell_indices`, computed on the whole crop with ``uint16``

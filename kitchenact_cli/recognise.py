@@ -162,7 +162,8 @@ def border_distance(mask: npt.NDArray[np.generic]) -> npt.NDArray[np.float32]:
     """
     inside = mask.view(np.uint8) if mask.dtype == bool else (mask != 0).view(np.uint8)
     padded = cv2.copyMakeBorder(inside, 1, 1, 1, 1, cv2.BORDER_CONSTANT, value=0)
-    return cv2.distanceTransform(padded, cv2.DIST_L2, 3)[1:-1, 1:-1]  # type: ignore[no-any-return]
+    dist = cv2.distanceTransform(padded, cv2.DIST_L2, 3)
+    return np.asarray(dist[1:-1, 1:-1], np.float32)
 
 
 def inner_mask(mask: npt.NDArray[np.generic], edge_px: int) -> npt.NDArray[np.bool_]:
@@ -494,12 +495,12 @@ class ViewTable:
         stack = stack_cues([v.descriptor for _, v in pairs], self.cues)
         n, d, k = len(pairs), stack.shape[1], len(self.cues)
         self.indicator = np.zeros((d, k))
-        self.blocks = np.zeros((d, n, k))
+        blocks = np.zeros((d, n, k))
         root = np.sqrt(stack)
         for c, sl in enumerate(self.slices.values()):
             self.indicator[sl, c] = 1.0
-            self.blocks[sl, :, c] = root[:, sl].T
-        self.blocks = self.blocks.reshape(d, n * k)
+            blocks[sl, :, c] = root[:, sl].T
+        self.blocks: npt.NDArray[np.float64] = blocks.reshape(d, n * k)
         self.sums = stack @ self.indicator
         self.area_px = np.array([v.descriptor.area_px for _, v in pairs], np.float64)
         self.area_mm2 = np.array([v.descriptor.area_mm2 for _, v in pairs], np.float64)

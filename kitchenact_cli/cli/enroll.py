@@ -90,9 +90,9 @@ def _table(result: EnrollResult) -> Table:
         table.add_row(*row)
     caption = []
     for method in METHODS:
-        check = result.checks[method]
+        loo = result.checks[method]
         caption.append(
-            f"{method}: {check.correct}/{check.total} = {100 * check.rate:.1f}%, unknown beyond "
+            f"{method}: {loo.correct}/{loo.total} = {100 * loo.rate:.1f}%, unknown beyond "
             f"{models.unknown_distance[method]:.3f}"
         )
     table.caption = "; ".join(caption)

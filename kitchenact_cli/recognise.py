@@ -224,17 +224,19 @@ def _region_pixels(
     area_px = float(np.count_nonzero(mask))
     if area_px == 0:
         raise ValueError("cannot build the histogram of an empty region")
-    dist = border_distance(mask)
-    inner = dist > params.edge_px
-    if 3 * int(np.count_nonzero(inner)) < area_px:
-        inner = dist > 0  # too thin to lose its edge
     if params.max_pixels and area_px > params.max_pixels:
         # a regular grid of the region's pixels estimates the same distributions; every
-        # region over the budget, enrolled or recognised, is sampled the same way
+        # region over the budget, enrolled or recognised, is sampled the same way (and its
+        # border distances measured on that grid, in full-resolution px)
         step = math.ceil(math.sqrt(area_px / params.max_pixels))
-        bgr, dist, inner = bgr[::step, ::step], dist[::step, ::step], inner[::step, ::step]
-        if not inner.any():
-            inner = dist > 0
+        bgr, mask = bgr[::step, ::step], mask[::step, ::step]
+        dist = border_distance(np.ascontiguousarray(mask)) * step
+    else:
+        dist = border_distance(mask)
+    inside = dist > 0
+    inner = dist > params.edge_px
+    if 3 * int(np.count_nonzero(inner)) < int(np.count_nonzero(inside)):
+        inner = inside  # too thin to lose its edge
     pixels = bgr[inner]
     if not extended:
         return area_px, pixels, None

@@ -20,9 +20,9 @@ SESSIONS = ROOT / "sample_videos" / "sessions"
 ISOLATED = ("coffee", "chocolate", "juice", "cereal")
 
 # measured on the committed samples (README "Run"), minus a margin
-MIN_RECOGNISED = 0.80  # measured 0.888
-MIN_ACTIONS = 0.80  # measured 0.874
-MAX_MEDIAN_MM = 10.0  # measured 6.5
+MIN_RECOGNISED = 0.85  # measured 0.921
+MIN_ACTIONS = 0.82  # measured 0.887
+MAX_MEDIAN_MM = 9.0  # measured 6.5
 MIN_EPISODES = 0.55  # measured 5 of 7
 MIN_ISOLATED_RIGHT = 3  # of 4, measured 3: chocolate's distinctive object comes last
 

@@ -51,6 +51,7 @@ def source_kind(path: Path) -> str:
 
     Raises:
         SourceError: the path does not exist or is of no known kind.
+
     """
     if not path.exists():
         raise SourceError(f"{path}: no such file or folder")
@@ -78,6 +79,7 @@ def open_source(path: Path | str, options: SourceOptions | None = None) -> Frame
 
     Raises:
         SourceError: the path is missing, of no known kind, or not a readable recording.
+
     """
     path = Path(path)
     return SOURCE_KINDS[source_kind(path)](path, options or SourceOptions())

@@ -25,6 +25,7 @@ class SourceOptions:
         end: last second to deliver (``None``: to the end).
         sync_tolerance: largest stamp difference (s) at which depth and hands still count
             as belonging to a colour frame.
+
     """
 
     topic: str | None = None

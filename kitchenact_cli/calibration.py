@@ -39,7 +39,7 @@ import numpy.typing as npt
 import yaml
 
 from kitchenact_cli.errors import CalibrationError, SourceError
-from kitchenact_cli.results import write_bytes_atomic, write_text_atomic
+from kitchenact_cli.results import read_yaml, write_bytes_atomic, write_text_atomic
 from kitchenact_cli.sources import open_source
 from kitchenact_cli.sources.images import IMAGE_SUFFIXES, image_files
 
@@ -798,7 +798,7 @@ def load_points(path: Path | str) -> tuple[FloatArray, FloatArray]:
 
     """
     path = Path(path)
-    data = _read_yaml(path)
+    data = _read_calibration_yaml(path)
     items = data.get("points") if isinstance(data, dict) else data
     if not isinstance(items, list):
         raise CalibrationError(
@@ -890,7 +890,7 @@ def parse_world_origin(text: str) -> FloatArray:
             f"--world-origin {text!r}: expected X,Y,YAW (mm, mm, degrees) or a YAML file "
             "with a 4x4 world_transform"
         )
-    data = _read_yaml(path)
+    data = _read_calibration_yaml(path)
     value = data.get("world_transform") if isinstance(data, dict) else None
     if value is None:
         raise CalibrationError(f"{path}: no 'world_transform:' key")
@@ -1074,17 +1074,8 @@ def _points(points: npt.ArrayLike) -> FloatArray:
 # --------------------------------------------------------------------------- file
 
 
-def _read_yaml(path: Path) -> Any:
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise CalibrationError(f"{path}: cannot read ({exc.strerror})") from exc
-    try:
-        return yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" line {mark.line + 1}" if mark is not None else ""
-        raise CalibrationError(f"{path}{where}: not valid YAML") from exc
+def _read_calibration_yaml(path: Path) -> Any:
+    return read_yaml(path, "calibration", CalibrationError)
 
 
 def _matrix_value(value: Any, rows: int, cols: int, where: str) -> FloatArray:
@@ -1120,7 +1111,7 @@ def load_calibration(path: Path | str) -> CameraCalibration:
 
     """
     path = Path(path)
-    data = _read_yaml(path)
+    data = _read_calibration_yaml(path)
     if not isinstance(data, dict):
         raise CalibrationError(f"{path}: expected a camera_info mapping")
     for key in ("image_width", "image_height", "camera_matrix", "distortion_coefficients"):
@@ -1177,7 +1168,7 @@ def load_calibration(path: Path | str) -> CameraCalibration:
 
 def calibration_section(path: Path | str) -> dict[str, Any]:
     """Read the ``calibration:`` section of a calibration file (``{}`` if none)."""
-    data = _read_yaml(Path(path))
+    data = _read_calibration_yaml(Path(path))
     section = data.get("calibration") if isinstance(data, dict) else None
     return dict(section) if isinstance(section, dict) else {}
 

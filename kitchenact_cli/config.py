@@ -15,9 +15,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TypeVar
 
-import yaml
-
 from kitchenact_cli.errors import ConfigError
+from kitchenact_cli.results import read_yaml
 
 T = TypeVar("T")
 
@@ -268,16 +267,7 @@ def load_config(path: Path | str | None) -> AnalysisConfig:
     if path is None:
         return AnalysisConfig()
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ConfigError(f"{path}: cannot read config ({exc.strerror})") from exc
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" line {mark.line + 1}" if mark is not None else ""
-        raise ConfigError(f"{path}{where}: not valid YAML") from exc
+    data = read_yaml(path, "config")
     try:
         return from_mapping(AnalysisConfig, data)
     except ConfigError as exc:

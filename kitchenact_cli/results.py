@@ -21,7 +21,7 @@ from typing import IO, Any
 
 import yaml
 
-from kitchenact_cli.errors import ConfigError, SourceError
+from kitchenact_cli.errors import ConfigError, KitchenactError, SourceError
 
 log = logging.getLogger("kitchenact")
 
@@ -186,24 +186,28 @@ def read_json(path: Path | str) -> Any:
         raise SourceError(f"{path} line {exc.lineno}: not valid JSON") from exc
 
 
-def read_yaml(path: Path | str, what: str) -> Any:
+def read_yaml(
+    path: Path | str, what: str, error: type[KitchenactError] = ConfigError
+) -> Any:
     """A YAML file, parsed with ``yaml.safe_load``.
 
     Args:
         path: the file.
         what: what it holds, for messages (``recipe``, ``truth file``...).
+        error: the error to raise (the caller's kind: ``CalibrationError``...).
 
     Raises:
-        ConfigError: the file cannot be read or is not YAML (with the line of the error).
+        ConfigError: (or ``error``) the file cannot be read or is not YAML (with the line
+            of the error).
     """
     path = Path(path)
     try:
         text = path.read_text(encoding="utf-8")
     except OSError as exc:
-        raise ConfigError(f"{path}: cannot read {what} ({exc.strerror})") from exc
+        raise error(f"{path}: cannot read {what} ({exc.strerror})") from exc
     try:
         return yaml.safe_load(text)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" line {mark.line + 1}" if mark is not None else ""
-        raise ConfigError(f"{path}{where}: not valid YAML; fix the {what}'s syntax") from exc
+        raise error(f"{path}{where}: not valid YAML; fix the {what}'s syntax") from exc

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+import time
 from collections import Counter
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
@@ -164,6 +165,7 @@ def run_session(
             f"{resources.calibration.size[0]}x{resources.calibration.size[1]}; "
             "calibrate this camera or pass --calib"
         )
+    started = time.perf_counter()
     report = analyse(
         source, resources, out_dir,
         progress=None if progress is None else (lambda done: progress(done, info.frames)),
@@ -178,7 +180,7 @@ def run_session(
         title=path.name,
         truth_segments=truth_segments,
     )
-    seconds = sum(report.timing_ms.values()) * report.frames / 1000.0
+    seconds = time.perf_counter() - started
     return {
         "session": report.session,
         "out_dir": str(out_dir),

@@ -26,3 +26,7 @@ class CalibrationError(KitchenactError):
 
 class ModelError(KitchenactError):
     """An object model file is missing, corrupt or built with other parameters."""
+
+
+class OutputError(KitchenactError):
+    """A result file cannot be written (a full disk, a file where a folder should be)."""

@@ -9,6 +9,7 @@ line, so a crash leaves complete lines and at most one truncated last line, whic
 
 from __future__ import annotations
 
+import errno
 import json
 import logging
 import math
@@ -21,7 +22,7 @@ from typing import IO, Any
 
 import yaml
 
-from kitchenact_cli.errors import ConfigError, KitchenactError, SourceError
+from kitchenact_cli.errors import ConfigError, KitchenactError, OutputError, SourceError
 
 log = logging.getLogger("kitchenact")
 
@@ -55,11 +56,45 @@ def _finite(obj: Any) -> Any:
     return obj
 
 
+def output_error(path: Path, exc: OSError) -> OutputError:
+    """The one line for a result file that cannot be written (full disk named as such)."""
+    if exc.errno in (errno.ENOSPC, errno.EDQUOT):
+        return OutputError(
+            f"{path}: the disk is full; free some space (or pass another --out) and run "
+            "again with --resume: finished sessions are kept"
+        )
+    return OutputError(
+        f"{path}: cannot write ({exc.strerror or exc}); pass --out a folder you can write"
+    )
+
+
+def make_dirs(folder: Path | str) -> Path:
+    """Create a result folder and its parents.
+
+    Raises:
+        OutputError: a file stands where a folder should be, or no permission.
+    """
+    folder = Path(folder)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise output_error(folder, exc) from exc
+    return folder
+
+
 def write_bytes_atomic(path: Path | str, data: bytes) -> Path:
-    """Write a file atomically (temp file in the same folder, then ``os.replace``)."""
+    """Write a file atomically (temp file in the same folder, then ``os.replace``).
+
+    Raises:
+        OutputError: the file cannot be written (full disk...); an earlier file of that
+            name is left as it was.
+    """
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    make_dirs(path.parent)
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    except OSError as exc:
+        raise output_error(path, exc) from exc
     try:
         os.fchmod(fd, 0o666 & ~_UMASK)  # mkstemp makes 0600; results are for others to read
         with os.fdopen(fd, "wb") as handle:
@@ -67,6 +102,9 @@ def write_bytes_atomic(path: Path | str, data: bytes) -> Path:
             handle.flush()
             os.fsync(handle.fileno())
         os.replace(tmp, path)
+    except OSError as exc:
+        Path(tmp).unlink(missing_ok=True)
+        raise output_error(path, exc) from exc
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
@@ -105,23 +143,37 @@ class JsonlWriter:
         self._handle: IO[str] | None = None
 
     def __enter__(self) -> JsonlWriter:
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._handle = self.path.open("w", encoding="utf-8")
+        make_dirs(self.path.parent)
+        try:
+            self._handle = self.path.open("w", encoding="utf-8")
+        except OSError as exc:
+            raise output_error(self.path, exc) from exc
         return self
 
     def write(self, record: Any) -> None:
-        """Append one record as a line and flush it."""
+        """Append one record as a line and flush it.
+
+        Raises:
+            OutputError: the line cannot be written (full disk...); the lines before it
+                stay in the file.
+        """
         if self._handle is None:
             raise ValueError("JsonlWriter.write outside its 'with' block")
-        self._handle.write(dumps(record) + "\n")
-        self._handle.flush()
+        try:
+            self._handle.write(dumps(record) + "\n")
+            self._handle.flush()
+        except OSError as exc:
+            raise output_error(self.path, exc) from exc
         self.count += 1
 
     def close(self) -> None:
-        """Close the file."""
+        """Close the file (a failed flush of a full disk is already reported by write)."""
         if self._handle is not None:
-            self._handle.close()
-            self._handle = None
+            handle, self._handle = self._handle, None
+            try:
+                handle.close()
+            except OSError as exc:
+                raise output_error(self.path, exc) from exc
 
     def __exit__(
         self,

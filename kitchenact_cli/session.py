@@ -22,7 +22,7 @@ from kitchenact_cli.pipeline import Resources, analyse
 from kitchenact_cli.plot import plot_activity
 from kitchenact_cli.recipes import load_recipes, unknown_objects
 from kitchenact_cli.recognise import HistogramRecogniser
-from kitchenact_cli.results import read_jsonl, read_yaml
+from kitchenact_cli.results import make_dirs, read_jsonl, read_yaml
 from kitchenact_cli.sources import SourceOptions, open_source
 
 log = logging.getLogger("kitchenact")
@@ -144,6 +144,20 @@ def session_dirs(sessions: Sequence[Path], out_dir: Path) -> list[tuple[Path, Pa
     return pairs
 
 
+def is_complete(session: Path, out_dir: Path) -> bool:
+    """Whether ``out_dir`` holds the finished results of ``session`` (for ``--resume``).
+
+    ``activities.json`` is written atomically once a session's analysis is done, so its
+    presence, newer than the recording, means an earlier run finished this session; a
+    session cut short leaves none (its JSONL files are redone).
+    """
+    done = out_dir / "activities.json"
+    try:
+        return done.stat().st_mtime >= session.stat().st_mtime
+    except OSError:  # no results yet (or the recording is gone: let the run say so)
+        return False
+
+
 def run_session(
     path: Path,
     out_dir: Path,
@@ -155,6 +169,7 @@ def run_session(
 
     Raises:
         SourceError: the recording cannot be read.
+        OutputError: a result file cannot be written (full disk...).
     """
     source = open_source(path, options.source_options())
     info = source.info()
@@ -165,6 +180,7 @@ def run_session(
             f"{resources.calibration.size[0]}x{resources.calibration.size[1]}; "
             "calibrate this camera or pass --calib"
         )
+    make_dirs(out_dir)
     started = time.perf_counter()
     report = analyse(
         source, resources, out_dir,

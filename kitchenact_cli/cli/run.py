@@ -14,7 +14,14 @@ from rich.table import Table
 
 from kitchenact_cli.cli.common import err, fail, out, reports_errors
 from kitchenact_cli.errors import KitchenactError
-from kitchenact_cli.session import RunOptions, load_resources, run_session, session_dirs
+from kitchenact_cli.results import make_dirs
+from kitchenact_cli.session import (
+    RunOptions,
+    is_complete,
+    load_resources,
+    run_session,
+    session_dirs,
+)
 
 log = logging.getLogger("kitchenact")
 
@@ -24,6 +31,7 @@ class _Outcome:
     path: Path
     summary: dict[str, object] | None
     error: str | None
+    kept: bool = False  # --resume: complete results of an earlier run, not analysed again
 
 
 def _worker(path: Path, out_dir: Path, options: RunOptions) -> _Outcome:
@@ -40,6 +48,10 @@ def _summary_table(outcomes: list[_Outcome]) -> Table:
                    "speed"):
         table.add_column(column, justify="left" if column in ("session", "activities") else "right")
     for outcome in outcomes:
+        if outcome.kept:
+            table.add_row(str(outcome.path.name), "", "", "", "", "[green]kept[/] (--resume)",
+                          "", "")
+            continue
         if outcome.summary is None:
             table.add_row(str(outcome.path.name), "", "", "", "", f"[red]failed[/]", "", "")
             continue
@@ -104,6 +116,11 @@ def run(
         str | None, typer.Option(help="Dask scheduler address (tcp://host:8786): analyse the "
                                  "sessions on that cluster (pip install 'kitchenact[cluster]').")
     ] = None,
+    resume: Annotated[
+        bool, typer.Option("--resume", help="Skip sessions whose results in --out are complete "
+                           "(activities.json newer than the recording): finish a batch that "
+                           "was interrupted.")
+    ] = False,
 ) -> None:
     """Analyse sessions: per-frame and per-episode activity, object events, a plot.
 
@@ -119,6 +136,8 @@ def run(
         kitchenact run sessions/*.mcap --mcap --scheduler tcp://10.0.0.5:8786
 
         kitchenact run session.mcap --calib calib/camera.yaml --models models/objects.yaml
+
+        kitchenact run sessions/*.mcap --out results --resume
     """
     options = RunOptions(
         calib=calib, models=models, recipes=recipes, config=config, topic=topic,
@@ -127,8 +146,49 @@ def run(
         functional_model=functional_model,
     )
     load_resources(options)  # bad models, calibration or recipes: fail before any session
+    make_dirs(out_dir)  # a file in the way or no permission: say so before any work
     targets = session_dirs(sessions, out_dir)
     outcomes: list[_Outcome] = []
+    if resume:
+        outcomes = [_Outcome(p, None, None, kept=True) for p, t in targets if is_complete(p, t)]
+        kept = {o.path for o in outcomes}
+        targets_to_do = [(p, t) for p, t in targets if p not in kept]
+        if kept:
+            log.info("--resume: %d of %d sessions already complete in %s",
+                     len(kept), len(targets), out_dir)
+    else:
+        targets_to_do = list(targets)
+    try:
+        _analyse(targets_to_do, options, jobs, scheduler, outcomes)
+    except KeyboardInterrupt:
+        done = {o.path for o in outcomes}
+        missing = [p.name for p, _ in targets if p not in done]
+        _finish(targets, outcomes)
+        err.print(
+            f"[bold red]interrupted:[/] {len(outcomes)} of {len(targets)} sessions finished "
+            f"and kept in {out_dir}; not done: {', '.join(missing)}; "
+            "run the same command with --resume to finish",
+            highlight=False, soft_wrap=True,
+        )
+        raise typer.Exit(code=130) from None
+    failed = _finish(targets, outcomes)
+    if failed:
+        if len(failed) == len(outcomes) and len(outcomes) == 1:
+            raise typer.Exit(code=2)
+        raise fail(f"{len(failed)} of {len(outcomes)} sessions failed", code=1)
+
+
+def _analyse(
+    targets: list[tuple[Path, Path]],
+    options: RunOptions,
+    jobs: int,
+    scheduler: str | None,
+    outcomes: list[_Outcome],
+) -> None:
+    """Analyse ``targets``, appending each finished session to ``outcomes`` as it ends
+    (so an interrupt leaves the finished ones in the list)."""
+    if not targets:
+        return
     with Progress(
         TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
         TimeElapsedColumn(), console=err, transient=False,
@@ -156,18 +216,23 @@ def run(
                 progress.update(task, total=1, completed=1)
         else:
             task = progress.add_task("sessions", total=len(targets))
-            with ProcessPoolExecutor(max_workers=jobs) as pool:
+            pool = ProcessPoolExecutor(max_workers=jobs)
+            try:
                 futures = [pool.submit(_worker, p, t, options) for p, t in targets]
                 for future in as_completed(futures):
                     outcomes.append(future.result())
                     progress.advance(task)
+            finally:
+                # on Ctrl-C: drop the sessions not started; the running ones get it too
+                pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _finish(targets: list[tuple[Path, Path]], outcomes: list[_Outcome]) -> list[_Outcome]:
+    """Print the summary table and each failed session's error; the failed outcomes."""
     order = {path: i for i, (path, _) in enumerate(targets)}
     outcomes.sort(key=lambda o: order[o.path])
     out.print(_summary_table(outcomes))
     failed = [o for o in outcomes if o.error is not None]
     for outcome in failed:
         err.print(f"[bold red]error:[/] {outcome.error}", highlight=False, soft_wrap=True)
-    if failed:
-        if len(failed) == len(outcomes) and len(outcomes) == 1:
-            raise typer.Exit(code=2)
-        raise fail(f"{len(failed)} of {len(outcomes)} sessions failed", code=1)
+    return failed

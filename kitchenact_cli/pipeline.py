@@ -40,7 +40,13 @@ from kitchenact_cli.separate import (
     still_objects,
     unchanged_pixels,
 )
-from kitchenact_cli.segment import Region, Segmenter, exposure_gains, foreground_mask
+from kitchenact_cli.segment import (
+    Region,
+    Segmenter,
+    exposure_gains,
+    foreground_mask,
+    region_from_mask,
+)
 from kitchenact_cli.sources.base import FrameSource
 
 log = logging.getLogger("kitchenact")
@@ -55,6 +61,9 @@ ARM_SKIN_PX = 200
 # Regions farther than this share of the unknown threshold from every model are tried
 # for a split into touching objects.
 SPLIT_ABOVE = 0.4
+
+# Two unknown pieces this close (px) are tried as one object.
+MERGE_GAP_PX = 8
 
 # A tracked object counts as lifted when this share of its last region shows the counter
 # in some frame of the movement (the counter is visible where it stood).
@@ -221,7 +230,39 @@ class SessionAnalyser:
                         continue
             out_regions.append(region)
             out_found.append(recognition)
-        return out_regions, out_found
+        return self._merge_pieces(out_regions, out_found, recognise)
+
+    def _merge_pieces(
+        self,
+        regions: list[Region],
+        found: list[Recognition],
+        recognise: Callable[[Sequence[Region]], list[Recognition]],
+    ) -> tuple[list[Region], list[Recognition]]:
+        """Join two unknown pieces that nearly touch when together they are an object.
+
+        A thin object (a spoon: a narrow handle and its bowl) falls apart into pieces that
+        match nothing alone.
+        """
+        merged = True
+        while merged:
+            merged = False
+            unknown = [i for i, f in enumerate(found) if f.label == UNKNOWN]
+            for a_index, i in enumerate(unknown):
+                for j in unknown[a_index + 1:]:
+                    if _box_gap(regions[i].bbox, regions[j].bbox) > MERGE_GAP_PX:
+                        continue
+                    union = region_from_mask(regions[i].mask | regions[j].mask,
+                                             self.segmenter.to_counter)
+                    together = recognise([union])[0]
+                    if together.label != UNKNOWN:
+                        keep = [k for k in range(len(regions)) if k not in (i, j)]
+                        regions = [regions[k] for k in keep] + [union]
+                        found = [found[k] for k in keep] + [together]
+                        merged = True
+                        break
+                if merged:
+                    break
+        return regions, found
 
     def _arm_in_view(
         self, frame: Frame, regions: Sequence[Region], recognitions: Sequence[Recognition]
@@ -424,6 +465,13 @@ def objects_record(
             "functional_class": classes[k] if classes else None,
         })
     return {"objects": objects}
+
+
+def _box_gap(a: tuple[int, int, int, int], b: tuple[int, int, int, int]) -> int:
+    """Pixels between two boxes (0 when they overlap or touch)."""
+    dx = max(a[0] - (b[0] + b[2]), b[0] - (a[0] + a[2]), 0)
+    dy = max(a[1] - (b[1] + b[3]), b[1] - (a[1] + a[3]), 0)
+    return max(dx, dy)
 
 
 def skin_pixels(bgr: npt.NDArray[np.uint8], region: Region) -> int:

@@ -762,18 +762,22 @@ def default_unknown_distance(stats: MethodStats, cfg: RecognitionConfig) -> floa
     farther from the enrolled views than the views sit from each other), at least halfway
     to the nearest other object's view, and at most ``OTHER_LIMIT`` times the distance
     between the two most alike enrolled objects: one object with views far apart (a
-    spoon seen edge-on) must not open the door to every distractor.
+    spoon seen edge-on) must not open the door to every distractor. Never below
+    ``MIN_UNKNOWN``: two alike objects (a white bowl and a milk carton) must not close it
+    on the frames of a session, which always sit farther from the views than that.
     """
     midpoint = 0.5 * (stats.own_max + stats.other_min)
     spread = max(cfg.unknown_factor * stats.own_max, midpoint)
     if math.isfinite(stats.other_min):
-        spread = min(spread, OTHER_LIMIT * stats.other_min)
+        spread = min(spread, max(OTHER_LIMIT * stats.other_min, MIN_UNKNOWN))
     return float(spread)
 
 
 # On the synth sessions, enrolled objects sit up to about 1.6x the closest two objects'
 # distance from their views, distractors beyond (docs: README "Run").
 OTHER_LIMIT = 1.7
+# Enrolled objects in the synth sessions sit up to about 0.3 from their views.
+MIN_UNKNOWN = 0.3
 
 
 # --------------------------------------------------------------------------- model file

@@ -28,5 +28,8 @@ class ModelError(KitchenactError):
     """An object model file is missing, corrupt or built with other parameters."""
 
 
-class OutputError(KitchenactError):
-    """A result file cannot be written (a full disk, a file where a folder should be)."""
+class OutputError(KitchenactError, OSError):
+    """A result file cannot be written (a full disk, a file where a folder should be).
+
+    Also an ``OSError``, so code that guarded a write with ``except OSError`` still does.
+    """

@@ -66,6 +66,15 @@ def invoke(args: list[str]):
     return result
 
 
+def said(result, *words: str) -> bool:
+    """Whether the output holds every one of ``words`` (Rich wraps long lines anywhere,
+    so whitespace is ignored on both sides)."""
+    text = "".join(result.output.lower().split())
+    missing = [w for w in words if "".join(w.lower().split()) not in text]
+    assert not missing, (missing, result.output)
+    return True
+
+
 def _calib_text(scene: dict[str, Path], edit: Callable[[dict], None], tmp: Path) -> Path:
     data = yaml.safe_load(scene["calib"].read_text())
     edit(data)
@@ -288,6 +297,217 @@ CASES: list[tuple[str, Callable[..., list[str]], int, tuple[str, ...]]] = [
 def test_bad_input_is_one_clear_line(scene, tmp_path, build, code, words) -> None:
     result = invoke(build(scene, tmp_path))
     assert result.exit_code == code, result.output
-    text = " ".join(result.output.lower().split())
-    for word in words:
-        assert word.lower() in text, (word, result.output)
+    assert said(result, *words)
+
+
+def _lines(path: Path) -> int:
+    return sum(1 for _ in results.read_jsonl(path))
+
+
+def _chunked_mcap(tmp: Path) -> tuple[Path, bytes, list]:
+    """A 40-frame 64x48 ROS 1 MCAP in 20 small chunks; its bytes and chunk indexes."""
+    from mcap.reader import make_reader
+
+    path = mf.write_ros1_mcap(tmp / "chunks.mcap", mf.session_items(mf.make_frames(40, SMALL)),
+                              chunk_size=4000)
+    with path.open("rb") as stream:
+        chunks = make_reader(stream).get_summary().chunk_indexes
+    return path, path.read_bytes(), chunks
+
+
+def test_truncated_mcap_keeps_the_frames_before_the_cut(scene, tmp_path) -> None:
+    _, data, _ = _chunked_mcap(tmp_path)
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(data[: len(data) // 2])
+    result = invoke(run_args(scene, tmp_path / "out", cut, calib=scene["calib_small"]))
+    assert result.exit_code == 0, result.output
+    assert said(result, "cut.mcap", "cut short or damaged")
+    frames = _lines(tmp_path / "out" / "cut" / "frames.jsonl")
+    assert 10 <= frames < 40
+
+
+def test_corrupt_chunk_in_the_middle_reads_on_after_it(scene, tmp_path) -> None:
+    _, data, chunks = _chunked_mcap(tmp_path)
+    bad = bytearray(data)
+    middle = chunks[len(chunks) // 2].chunk_start_offset + 60  # inside the compressed data
+    bad[middle:middle + 40] = b"\xff" * 40
+    path = tmp_path / "chunk.mcap"
+    path.write_bytes(bytes(bad))
+    result = invoke(run_args(scene, tmp_path / "out", path, calib=scene["calib_small"]))
+    assert result.exit_code == 0, result.output
+    assert said(result, "chunk.mcap", "damaged chunk")
+    # one chunk holds two frames: the frames before it and every frame after it are read
+    assert _lines(tmp_path / "out" / "chunk" / "frames.jsonl") == 38
+
+
+def test_video_that_stops_decoding_keeps_the_frames_before(scene, tmp_path) -> None:
+    capture = cv2.VideoCapture(str(scene["short"]))
+    path = tmp_path / "mjpg.avi"
+    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), 15, (320, 240))
+    count = 0
+    while (image := capture.read()[1]) is not None:
+        writer.write(image)
+        count += 1
+    writer.release()
+    data = path.read_bytes()
+    path.write_bytes(data[: len(data) // 2])
+    result = invoke(run_args(scene, tmp_path / "out", path))
+    assert result.exit_code == 0, result.output
+    assert said(result, "mjpg.avi", "stopped decoding at frame")
+    assert 20 < _lines(tmp_path / "out" / "mjpg" / "frames.jsonl") < count
+
+
+def test_batch_with_a_failed_session_exits_1_and_keeps_the_good_one(scene, tmp_path) -> None:
+    result = invoke(run_args(scene, tmp_path / "out", scene["short"], tmp_path / "gone.mp4"))
+    assert result.exit_code == 1, result.output
+    assert said(result, "gone.mp4: no such file", "1 of 2 sessions failed")
+    assert results.read_json(tmp_path / "out" / "short" / "activities.json")["frames"] > 0
+
+
+class _FullDisk:
+    """A text file whose writes fail with ENOSPC after ``room`` lines."""
+
+    def __init__(self, handle, room: int) -> None:
+        self.handle, self.room = handle, room
+
+    def write(self, text: str) -> int:
+        if self.room <= 0:
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+        self.room -= 1
+        return self.handle.write(text)
+
+    def flush(self) -> None:
+        self.handle.flush()
+
+    def close(self) -> None:
+        self.handle.close()
+
+
+def test_disk_full_names_the_file_and_keeps_finished_sessions(scene, tmp_path,
+                                                              monkeypatch) -> None:
+    second = tmp_path / "second.mp4"
+    second.write_bytes(scene["short"].read_bytes())
+    enter = results.JsonlWriter.__enter__
+
+    def filling(self):
+        enter(self)
+        if self.path.parent.name == "second":
+            self._handle = _FullDisk(self._handle, room=30)
+        return self
+
+    monkeypatch.setattr(results.JsonlWriter, "__enter__", filling)
+    result = invoke(run_args(scene, tmp_path / "out", scene["short"], second))
+    assert result.exit_code == 1, result.output
+    assert said(result, "second/frames.jsonl: the disk is full", "--resume")
+    assert results.read_json(tmp_path / "out" / "short" / "activities.json")["frames"] > 0
+    assert _lines(tmp_path / "out" / "second" / "frames.jsonl") == 30  # whole lines kept
+    assert not (tmp_path / "out" / "second" / "activities.json").exists()
+
+
+def test_disk_full_in_an_atomic_write_keeps_the_old_file(tmp_path, monkeypatch) -> None:
+    path = tmp_path / "activities.json"
+    results.write_json_atomic(path, {"old": True})
+    real_fdopen = os.fdopen
+
+    class Full:
+        def __init__(self, handle):
+            self.handle = handle
+
+        def __enter__(self):
+            return self
+
+        def __exit__(self, *exc):
+            self.handle.close()
+
+        def write(self, data):
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+
+    monkeypatch.setattr(results.os, "fdopen", lambda fd, mode: Full(real_fdopen(fd, mode)))
+    with pytest.raises(results.OutputError, match="activities.json: the disk is full"):
+        results.write_json_atomic(path, {"new": True})
+    assert results.read_json(path) == {"old": True}
+    assert [p.name for p in tmp_path.iterdir()] == ["activities.json"]  # no temp file left
+
+
+def test_debug_shows_the_traceback(tmp_path) -> None:
+    import subprocess
+    import sys
+
+    done = subprocess.run(
+        [sys.executable, "-m", "kitchenact_cli", "--debug", "info", str(tmp_path / "no.mcap")],
+        capture_output=True, text=True, timeout=60,
+    )
+    assert done.returncode != 0
+    assert "Traceback" in done.stderr and "SourceError" in done.stderr
+
+
+def test_ctrl_c_keeps_finished_sessions_and_resume_finishes(scene, tmp_path,
+                                                            monkeypatch) -> None:
+    from kitchenact_cli.cli import run as run_cli
+
+    names = ["one", "two", "three"]
+    for name in names:
+        (tmp_path / f"{name}.mp4").write_bytes(scene["short"].read_bytes())
+    real = run_cli.run_session
+
+    def interrupted(path, *args, **kwargs):
+        if path.stem == "two":
+            raise KeyboardInterrupt
+        return real(path, *args, **kwargs)
+
+    monkeypatch.setattr(run_cli, "run_session", interrupted)
+    args = run_args(scene, tmp_path / "out", *(tmp_path / f"{n}.mp4" for n in names))
+    result = invoke(args)
+    assert result.exit_code == 130, result.output
+    assert said(result, "1 of 3 sessions finished", "not done: two.mp4, three.mp4", "--resume")
+    done = tmp_path / "out" / "one" / "activities.json"
+    stamp = done.stat().st_mtime_ns
+    assert results.read_json(done)["frames"] > 0
+
+    monkeypatch.setattr(run_cli, "run_session", real)
+    result = invoke([*args, "--resume"])
+    assert result.exit_code == 0, result.output
+    assert "kept" in result.output
+    assert done.stat().st_mtime_ns == stamp  # not analysed again
+    for name in ("two", "three"):
+        assert (tmp_path / "out" / name / "activities.json").is_file()
+
+
+def test_resume_redoes_a_session_newer_than_its_results(scene, tmp_path) -> None:
+    session = tmp_path / "s.mp4"
+    session.write_bytes(scene["short"].read_bytes())
+    args = [*run_args(scene, tmp_path / "out", session), "--resume"]
+    assert invoke(args).exit_code == 0
+    done = tmp_path / "out" / "s" / "activities.json"
+    os.utime(session, ns=(done.stat().st_mtime_ns + 10**9,) * 2)  # the recording changed
+    stamp = done.stat().st_mtime_ns
+    result = invoke(args)
+    assert result.exit_code == 0 and "kept" not in result.output
+    assert done.stat().st_mtime_ns > stamp
+
+
+def test_paths_with_spaces_and_accents_and_nothing_outside_out(scene, tmp_path,
+                                                              monkeypatch) -> None:
+    folder = tmp_path / "é s"
+    folder.mkdir()
+    session = folder / "x.mp4"
+    session.write_bytes(scene["short"].read_bytes())
+    monkeypatch.chdir(tmp_path)  # a stray relative write would land here
+    before = {p for p in tmp_path.rglob("*")}
+    out = tmp_path / "résultats du jour"
+    result = invoke(run_args(scene, out, session))
+    assert result.exit_code == 0, result.output
+    written = {p for p in tmp_path.rglob("*")} - before
+    assert written and all(p == out or out in p.parents for p in written), written
+    assert {p.name for p in (out / "x").iterdir()} >= {
+        "frames.jsonl", "events.jsonl", "activities.json", "activity.png"}
+
+
+def test_truth_of_another_session_is_named(scene, tmp_path) -> None:
+    out = tmp_path / "out"
+    assert invoke(run_args(scene, out, scene["short"])).exit_code == 0
+    truth = tmp_path / "other.truth.yaml"
+    truth.write_text("frames: 999\nstates: []\nsegments: []\n")
+    result = invoke(["evaluate", str(out / "short"), str(truth)])
+    assert result.exit_code == 0, result.output
+    assert said(result, "126 frames analysed", "other.truth.yaml has 999", "wrong truth file")

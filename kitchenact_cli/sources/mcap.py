@@ -85,6 +85,7 @@ class McapMessages:
         self._decoders: dict[int, Callable[[bytes], Any] | None] = {}
         self._failed: set[int] = set()
         self._seekable = False
+        self._chunks: list[tuple[int, int, frozenset[int]]] = []  # start, end ns, channels
         self._counts: dict[int, int] = {}
         self._firsts: dict[int, Message] = {}
         self._lasts: dict[int, Message] = {}
@@ -129,6 +130,10 @@ class McapMessages:
             self._channels: dict[int, Channel] = dict(summary.channels)
             self._schemas: dict[int, Schema] = dict(summary.schemas)
             self._seekable = True
+            self._chunks = sorted(
+                (c.message_start_time, c.message_end_time, frozenset(c.message_index_offsets))
+                for c in summary.chunk_indexes
+            )
             if summary.statistics is not None:
                 self._counts = dict(summary.statistics.channel_message_counts)
                 return
@@ -283,19 +288,54 @@ class McapMessages:
                 # log_time_order=True would sort the whole file in memory
                 reader = NonSeekingReader(stream, record_size_limit=RECORD_SIZE_LIMIT)
                 ordered = False
-            try:
-                for _, channel, message in reader.iter_messages(
-                    topics=wanted,
-                    log_time_order=ordered,
-                    reverse=reverse and ordered,
-                    starting_at=start_ns,
-                    ending_before=end_ns,
-                ):
-                    decoded = self._decode(channel, message)
-                    if decoded is not None:
-                        yield RawMessage(channel.topic, message.log_time, decoded)
-            except DAMAGE_ERRORS as exc:
-                self.damage = _describe(exc)
+            resume_at, last_ns = start_ns, None
+            while True:
+                try:
+                    for _, channel, message in reader.iter_messages(
+                        topics=wanted,
+                        log_time_order=ordered,
+                        reverse=reverse and ordered,
+                        starting_at=resume_at,
+                        ending_before=end_ns,
+                    ):
+                        if resume_at != start_ns and last_ns is not None \
+                                and message.log_time <= last_ns:
+                            continue  # an overlapping chunk read again after a skip
+                        last_ns = message.log_time
+                        decoded = self._decode(channel, message)
+                        if decoded is not None:
+                            yield RawMessage(channel.topic, message.log_time, decoded)
+                    return
+                except DAMAGE_ERRORS as exc:
+                    after = self._after_damage(wanted, last_ns, resume_at) \
+                        if ordered and not reverse else None
+                    if after is None:
+                        self.damage = _describe(exc)
+                        return
+                    log.warning(
+                        "%s: a damaged chunk (%s) after log time %s ns skipped; reading on "
+                        "from %d ns", self.path, _describe(exc), last_ns, after,
+                    )
+                    resume_at = after
+                    stream.seek(0)
+                    reader = SeekingReader(stream, record_size_limit=RECORD_SIZE_LIMIT)
+
+    def _after_damage(
+        self, topics: Sequence[str], last_ns: int | None, resume_at: int | None
+    ) -> int | None:
+        """Where to read on after a damaged chunk: the start (ns) of the chunk after it.
+
+        The damaged chunk is taken to be the first one (of ``topics``) that ends after the
+        last message read; None when there is no later chunk to go on with.
+        """
+        ids = {cid for topic in topics for cid in self._channel_ids(topic)} if topics else None
+        chunks = [c for c in self._chunks if ids is None or c[2] & ids]
+        done = -1 if last_ns is None else last_ns
+        damaged = next((c for c in chunks if c[1] > done), None)
+        if damaged is None:
+            return None
+        floor = max(damaged[0], -1 if resume_at is None else resume_at)
+        return next((c[0] for c in chunks if c[0] > floor), None)
 
 
 class McapSource(RecordingSource):

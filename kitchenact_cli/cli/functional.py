@@ -16,15 +16,24 @@ from rich.table import Table
 
 from kitchenact_cli.cli.common import err, out, reports_errors
 from kitchenact_cli.errors import ConfigError, SourceError
+from kitchenact_cli.functional.appearance import (
+    FEATURES_FILE,
+    SessionFeatures,
+    Vocabulary,
+    extract_session,
+    intersection_gram,
+)
 from kitchenact_cli.functional.cad120 import Cad120Options, cad120_records
 from kitchenact_cli.functional.classify import FunctionalModel, train
 from kitchenact_cli.functional.evaluate import (
     KernelResult,
+    evaluate_combined,
     evaluate_kernel,
     leave_one_out_splits,
     random_splits,
 )
 from kitchenact_cli.functional.kernel import StringKernel
+from kitchenact_cli.functional.plots import plot_confusion, plot_similarity, slug
 from kitchenact_cli.functional.states import StringOptions
 from kitchenact_cli.functional.strings import (
     Record,
@@ -54,6 +63,13 @@ class KernelName(StrEnum):
 
     ssk = "ssk"
     hist = "hist"
+
+
+class Frames(StrEnum):
+    """Which views of an object make its appearance histogram."""
+
+    one = "one"
+    all = "all"
 
 
 class By(StrEnum):
@@ -116,12 +132,21 @@ def strings(
             "--plain", help="CAD-120: every relation change means moved; no head-touch use."
         ),
     ] = False,
+    vocabulary: Annotated[
+        Path | None,
+        typer.Option(help="run: visual vocabulary (.npz); adds each object's 'appearance'."),
+    ] = None,
+    frames: Annotated[
+        Frames, typer.Option(help="run + --vocabulary: one random view per object, or all.")
+    ] = Frames.one,
+    appearance_seed: Annotated[int, typer.Option(help="Seed of the random view.")] = 0,
 ) -> None:
     """Write a strings file from run results or from the CAD-120 relations.
 
     Examples:
-
         kitchenact functional strings results/ --out strings.jsonl
+
+        kitchenact functional strings results/ --vocabulary vocab.npz --out strings.jsonl
 
         kitchenact functional strings --from cad120 ../shared/data/cad120/qsr
         --labels ../shared/data/cad120/labels/Segmentation_labeling.txt --out cad.jsonl
@@ -135,7 +160,9 @@ def strings(
             raise ConfigError(f"--hand/--margin: {exc}") from exc
         records = cad120_records(sources, labels, options)
     else:
-        records = run_records(sources, load_class_table(classes))
+        vocab = Vocabulary.load(vocabulary) if vocabulary is not None else None
+        records = run_records(sources, load_class_table(classes), vocab, frames.value,
+                              appearance_seed)  # fmt: skip
     write_strings(out_path, records)
     table = Table(title=f"{out_path}: {len(records)} strings", title_justify="left")
     for column in ("class", "strings", "objects", "mean length"):
@@ -147,6 +174,93 @@ def strings(
         ids = {r["id"] for r in group}
         mean = np.mean([len(r["string"]) for r in group])
         table.add_row(name, str(len(group)), str(len(ids)), f"{mean:.0f}")
+    out.print(table)
+
+
+def _completed(progress: Progress, task: Any, frames: int) -> None:
+    progress.update(task, completed=frames)
+
+
+@app.command("appearance")
+@reports_errors
+def appearance_command(
+    sessions: Annotated[list[Path], typer.Argument(help="Recordings that `run` analysed.")],
+    results: Annotated[
+        Path, typer.Option("--results", help="The run --out folder of those recordings.")
+    ] = Path("results"),
+) -> None:
+    """SIFT descriptors of every object at every analysed state, for the appearance kernel.
+
+    Reads each recording again up to its last state in RESULTS/<session>/events.jsonl,
+    takes SIFT features inside each object's mask (its bbox's foreground against the empty
+    counter) and writes RESULTS/<session>/appearance.npz. The folders are named as `run`
+    names them (the same list of recordings gives the same names).
+
+    Examples:
+        kitchenact functional appearance sessions/*.mcap --results results
+
+        kitchenact functional vocabulary results --words 300 --out vocab.npz
+    """
+    from kitchenact_cli.session import session_dirs
+
+    table = Table(title=f"appearance features in {results}", title_justify="left")
+    for column in ("session", "views", "objects", "features", "per view"):
+        table.add_column(column, justify="left" if column == "session" else "right")
+    with Progress(
+        TextColumn("{task.description}"), BarColumn(), TimeElapsedColumn(), console=err,
+        transient=True,
+    ) as progress:
+        for path, out_dir in session_dirs(sessions, results):
+            task = progress.add_task(path.name, total=None)
+            found = extract_session(
+                path, out_dir, progress=functools.partial(_completed, progress, task)
+            )
+            found.save(out_dir / FEATURES_FILE)
+            progress.remove_task(task)
+            views = found.view_ids.size
+            table.add_row(out_dir.name, str(views), str(len(set(found.view_ids.tolist()))),
+                          str(found.descriptors.shape[0]),
+                          f"{found.descriptors.shape[0] / max(views, 1):.0f}")  # fmt: skip
+    out.print(table)
+
+
+@app.command("vocabulary")
+@reports_errors
+def vocabulary_command(
+    sources: Annotated[list[Path], typer.Argument(help="run --out folders with appearance.npz.")],
+    out_path: Annotated[Path, typer.Option("--out", help="Vocabulary file to write (.npz).")],
+    words: Annotated[int, typer.Option(min=2, help="Visual words (k-means centres).")] = 300,
+    sample: Annotated[
+        int, typer.Option(min=2, help="Descriptors drawn at random for k-means.")
+    ] = 20000,
+    seed: Annotated[int, typer.Option(help="Seed of the subset and of k-means.")] = 0,
+) -> None:
+    """Learn a visual vocabulary by k-means on a random subset of the SIFT descriptors.
+
+    Examples:
+        kitchenact functional vocabulary results --words 300 --out vocab.npz
+
+        kitchenact functional strings results --vocabulary vocab.npz --out strings.jsonl
+    """
+    files = sorted({f for s in sources for f in ([s] if s.is_file() else s.rglob(FEATURES_FILE))})
+    if not files:
+        raise SourceError(
+            f"{', '.join(map(str, sources))}: no {FEATURES_FILE}; run "
+            "`kitchenact functional appearance` first"
+        )
+    descriptors = np.concatenate([SessionFeatures.load(f).descriptors for f in files])
+    if descriptors.shape[0] < words:
+        raise SourceError(
+            f"{len(files)} sessions hold {descriptors.shape[0]} SIFT features, fewer than "
+            f"--words {words}; use fewer words or more sessions"
+        )
+    vocab = Vocabulary.learn(descriptors, words, sample, seed, {"sessions": len(files)})
+    vocab.save(out_path)
+    table = Table(title=f"{out_path}: {vocab.words} visual words", title_justify="left")
+    table.add_column("sessions", justify="right")
+    table.add_column("features", justify="right")
+    table.add_column("k-means sample", justify="right")
+    table.add_row(str(len(files)), str(descriptors.shape[0]), str(vocab.meta["sample"]))
     out.print(table)
 
 
@@ -166,7 +280,6 @@ def train_command(
     """Train an SVM on a precomputed string kernel (C by inner cross-validation).
 
     Examples:
-
         kitchenact functional train strings.jsonl --kernel ssk --k 3 --lam 0.9 --out m.json
 
         kitchenact functional train cad.jsonl --flicker 10 --compress --k 5 --out cad.json
@@ -206,7 +319,6 @@ def classify_command(
     """Add the predicted class to every string.
 
     Examples:
-
         kitchenact functional classify new.jsonl --model m.json --out predicted.jsonl
     """
     model = FunctionalModel.load(model_path)
@@ -229,6 +341,26 @@ def classify_command(
     out.print(table)
 
 
+def _write_plots(
+    folder: Path,
+    grams: dict[str, np.ndarray],
+    results: list[KernelResult],
+    classes: list[str],
+    ids: list[str],
+) -> list[Path]:
+    """``similarity_<kernel>.png`` per Gram matrix, ``confusion_<kernel>.png`` per result."""
+    written = [
+        plot_similarity(gram, classes, ids, f"{name}: similarity, ordered by class",
+                        folder / f"similarity_{slug(name)}.png")  # fmt: skip
+        for name, gram in grams.items()
+    ]
+    for r in results:
+        title = f"{r.kernel}: {r.mean:.1%} over {r.accuracies.size} splits"
+        written.append(plot_confusion(r.confusion, r.classes, title,
+                                      folder / f"confusion_{slug(r.kernel)}.png"))  # fmt: skip
+    return written
+
+
 def _result_tables(title: str, results: list[KernelResult], loso: list[KernelResult]) -> None:
     table = Table(title=title, title_justify="left")
     for column in ("kernel", "splits", "accuracy", "std", "min", "max", "leave-one-subject-out"):
@@ -248,6 +380,13 @@ def _result_tables(title: str, results: list[KernelResult], loso: list[KernelRes
             f"{np.nanmax(r.accuracies):.1%}",
             lo_text,
         )
+    for r in results:
+        if r.chosen_weight is not None:
+            w = r.chosen_weight[np.isfinite(r.chosen_weight)]
+            values, counts = np.unique(w, return_counts=True)
+            table.caption = f"{r.kernel}: string weight w chosen per split: " + ", ".join(
+                f"{v:g} in {c}" for v, c in zip(values, counts, strict=True)
+            )
     out.print(table)
     for r in results:
         confusion = Table(title=f"{r.kernel}: confusion over all splits (rows: true)",
@@ -275,17 +414,28 @@ def evaluate_command(
     compress: Compress = False,
     run_unit: RunUnit = 0,
     label: Label = "class",
+    combine_k: Annotated[
+        int, typer.Option(min=1, max=9, help="SSK K of the combined (string + appearance) kernel.")
+    ] = 3,
+    plots: Annotated[
+        Path | None,
+        typer.Option(help="Folder for PNGs: similarity matrices by class, confusion matrices."),
+    ] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON instead of tables.")] = False,
 ) -> None:
     """Accuracy of SSK (every K) and the histogram baseline over the same random splits.
 
     Each split puts half of every class's instances (or, with --by subject, subjects) in
     training, never one on both sides; C is chosen inside the training half. Also
-    leave-one-subject-out when the strings have subjects.
+    leave-one-subject-out when the strings have subjects. When every string has an
+    'appearance' histogram, also the appearance kernel (visual-word histogram
+    intersection) and the combined kernel w * SSK + (1 - w) * appearance, w and C chosen
+    inside the training half.
 
     Examples:
-
         kitchenact functional evaluate strings.jsonl
+
+        kitchenact functional evaluate strings.jsonl --plots figures/
 
         kitchenact functional evaluate cad.jsonl --flicker 10 --compress --by subject --json
     """
@@ -313,6 +463,27 @@ def evaluate_command(
         )
     loso = leave_one_out_splits(subjects) if has_subjects and len(set(subjects)) > 1 else []
     kernels = [StringKernel("ssk", k, lam) for k in k_values] + [StringKernel("hist")]
+    grams = {kern.label: kern.gram(texts) for kern in kernels}  # once, sliced per split
+    with_appearance = all(isinstance(r.get("appearance"), list) for r in records)
+    combined_name = ""
+    string_gram = np.empty(0)
+    if with_appearance:
+        sizes = {len(r["appearance"]) for r in records}
+        if len(sizes) > 1:
+            raise SourceError(
+                f"{strings_file}: appearance histograms of {sorted(sizes)} words; make them "
+                "with one vocabulary"
+            )
+        grams["appearance"] = intersection_gram(
+            np.array([r["appearance"] for r in records], dtype=np.float64)
+        )
+        string_kernel = StringKernel("ssk", combine_k, lam)
+        string_gram = grams.get(string_kernel.label, np.empty(0))
+        if string_gram.size == 0:
+            string_gram = string_kernel.gram(texts)
+        combined_name = f"combined ({string_kernel.label} + appearance)"
+    elif any(isinstance(r.get("appearance"), list) for r in records):
+        err.print("some strings have no 'appearance': appearance and combined kernels left out")
     results: list[KernelResult] = []
     loso_results: list[KernelResult] = []
     with Progress(
@@ -324,18 +495,34 @@ def evaluate_command(
         transient=True,
         disable=as_json,
     ) as progress:
-        for kern in kernels:
-            task = progress.add_task(kern.label, total=len(chosen) + len(loso))
-            gram = kern.gram(texts)  # once per kernel, sliced per split
+        loso_splits = [s for _, s in loso]
+        for name, gram in grams.items():
+            task = progress.add_task(name, total=len(chosen) + len(loso))
             step = functools.partial(progress.advance, task)
-            results.append(
-                evaluate_kernel(gram, y, split_groups, chosen, kern.label, progress=step)
-            )
+            results.append(evaluate_kernel(gram, y, split_groups, chosen, name, progress=step))
             if loso:
-                loso_splits = [s for _, s in loso]
                 loso_results.append(
-                    evaluate_kernel(gram, y, ids, loso_splits, kern.label, progress=step)
+                    evaluate_kernel(gram, y, ids, loso_splits, name, progress=step)
                 )
+        if combined_name:
+            task = progress.add_task(combined_name, total=len(chosen) + len(loso))
+            step = functools.partial(progress.advance, task)
+            results.append(evaluate_combined(string_gram, grams["appearance"], y, split_groups,
+                                             chosen, combined_name, progress=step))  # fmt: skip
+            if loso:
+                loso_results.append(evaluate_combined(string_gram, grams["appearance"], y, ids,
+                                                      loso_splits, combined_name,
+                                                      progress=step))  # fmt: skip
+    if plots is not None:
+        if combined_name:
+            # the combined kernel at the weight chosen most often
+            picked = results[-1].chosen_weight
+            assert picked is not None
+            weights, counts = np.unique(picked[np.isfinite(picked)], return_counts=True)
+            w = float(weights[np.argmax(counts)])
+            grams[f"{combined_name}, w={w:g}"] = w * string_gram + (1 - w) * grams["appearance"]
+        written = _write_plots(plots, grams, results, y, ids)
+        err.print(f"{len(written)} plots written to {plots}")
     majority = Counter(y).most_common(1)[0]
     if as_json:
         report: dict[str, Any] = {

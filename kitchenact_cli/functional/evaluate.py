@@ -8,6 +8,11 @@ several groups, the last always tests). Groups that mix classes (subjects) are s
 and dealt the same way all together. The Gram matrix of each kernel
 is computed once over all strings and sliced per split; ``C`` is chosen inside each
 training half (:func:`~kitchenact_cli.functional.classify.select_c`).
+
+The combined kernel (:func:`evaluate_combined`) is ``w * K_string + (1 - w) * K_appearance``
+of two normalised kernels (both with a unit diagonal); a sum of PSD kernels with
+non-negative weights is PSD. ``w`` is chosen with ``C`` by the same inner cross-validation
+inside each training half (:func:`select_weight_c`), never looking at the test half.
 """
 
 from __future__ import annotations
@@ -17,6 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
+from sklearn.model_selection import GroupKFold
 
 from kitchenact_cli.functional.classify import C_GRID, fit_predict, select_c
 from kitchenact_cli.functional.kernel import StringKernel
@@ -90,6 +96,8 @@ class KernelResult:
             columns predicted.
         classes: row/column order of ``confusion``.
         chosen_c: the ``C`` chosen in each split, ``(splits,)``.
+        chosen_weight: combined kernel only: the string kernel's weight ``w`` chosen in
+            each split, ``(splits,)``; ``None`` for a single kernel.
 
     """
 
@@ -98,6 +106,7 @@ class KernelResult:
     confusion: npt.NDArray[np.int64]
     classes: tuple[str, ...]
     chosen_c: npt.NDArray[np.float64]
+    chosen_weight: npt.NDArray[np.float64] | None = None
 
     @property
     def mean(self) -> float:
@@ -122,6 +131,7 @@ class KernelResult:
             "confusion": self.confusion.tolist(),
             "accuracies": self.accuracies.tolist(),
             "C": self.chosen_c.tolist(),
+            **({} if self.chosen_weight is None else {"weight": self.chosen_weight.tolist()}),
         }
 
 
@@ -146,6 +156,35 @@ def evaluate_kernel(
         progress: called after each split.
 
     """
+
+    def fit(
+        train: npt.NDArray[np.intp], test: npt.NDArray[np.intp], codes: npt.NDArray[np.intp],
+        g: npt.NDArray[np.str_],
+    ) -> tuple[npt.NDArray[np.intp], float, float]:
+        sub = gram[np.ix_(train, train)]
+        c = select_c(sub, codes[train], g[train], grid)
+        return fit_predict(sub, codes[train], gram[np.ix_(test, train)], c), c, np.nan
+
+    return _over_splits(classes, inner_groups, splits, name, fit, progress, weighted=False)
+
+
+Fit = Callable[
+    [npt.NDArray[np.intp], npt.NDArray[np.intp], npt.NDArray[np.intp], npt.NDArray[np.str_]],
+    tuple[npt.NDArray[np.intp], float, float],
+]
+"""``(train, test, class codes, inner groups) -> (predicted test codes, C, weight)``."""
+
+
+def _over_splits(
+    classes: Sequence[str],
+    inner_groups: Sequence[str],
+    splits: Sequence[Split],
+    name: str,
+    fit: Fit,
+    progress: Callable[[], None] | None,
+    weighted: bool,
+) -> KernelResult:
+    """Accuracy, confusion and the choices of ``fit`` on every split."""
     y = np.asarray(classes, dtype=object).astype(str)
     g = np.asarray(inner_groups, dtype=object).astype(str)
     names, codes = np.unique(y, return_inverse=True)
@@ -153,19 +192,113 @@ def evaluate_kernel(
     confusion = np.zeros((len(labels), len(labels)), dtype=np.int64)
     accuracies = np.zeros(len(splits))
     chosen = np.zeros(len(splits))
+    chosen_w = np.zeros(len(splits))
     for s, (train, test) in enumerate(splits):
         if test.size == 0:  # every class has a single group: nothing to test on
-            accuracies[s] = chosen[s] = np.nan
+            accuracies[s] = chosen[s] = chosen_w[s] = np.nan
             continue
-        sub = gram[np.ix_(train, train)]
-        c = select_c(sub, codes[train], g[train], grid)
-        predicted = fit_predict(sub, codes[train], gram[np.ix_(test, train)], c)
+        predicted, chosen[s], chosen_w[s] = fit(train, test, codes, g)
         accuracies[s] = np.mean(predicted == codes[test])
         np.add.at(confusion, (codes[test], predicted), 1)
-        chosen[s] = c
         if progress is not None:
             progress()
-    return KernelResult(name, accuracies, confusion, labels, chosen)
+    return KernelResult(name, accuracies, confusion, labels, chosen,
+                        chosen_w if weighted else None)  # fmt: skip
+
+
+WEIGHTS = (0.0, 0.25, 0.5, 0.75, 1.0)
+"""Weights of the string kernel in the combined kernel tried by the inner cross-validation."""
+
+
+def combine(
+    string_gram: npt.NDArray[np.float64], appearance_gram: npt.NDArray[np.float64], weight: float
+) -> npt.NDArray[np.float64]:
+    """``weight * string + (1 - weight) * appearance`` (both normalised, same shape)."""
+    return weight * string_gram + (1.0 - weight) * appearance_gram
+
+
+def select_weight_c(
+    string_gram: npt.NDArray[np.float64],
+    appearance_gram: npt.NDArray[np.float64],
+    codes: npt.NDArray[np.intp],
+    groups: npt.NDArray[np.str_],
+    weights: Sequence[float] = WEIGHTS,
+    grid: Sequence[float] = C_GRID,
+    folds: int = 3,
+) -> tuple[float, float]:
+    """Choose the combined kernel's weight and ``C`` by inner cross-validation.
+
+    Args:
+        string_gram: the *training* strings' string kernel, float64 ``(n, n)``.
+        appearance_gram: their appearance kernel, float64 ``(n, n)``.
+        codes: training class indices ``(n,)``.
+        groups: instance of each training string ``(n,)``; a fold never splits one.
+        weights: candidate string-kernel weights.
+        grid: candidate ``C`` values.
+        folds: inner folds (fewer when there are fewer groups).
+
+    Returns:
+        ``(weight, C)`` with the best mean accuracy; ties go to the weight closest to 0.5
+        (then the smaller), then the smallest ``C``. With no possible fold: 0.5 (or the
+        candidate closest to it) and the first ``C``.
+    """
+    order = sorted(weights, key=lambda w: (abs(w - 0.5), w))
+    n_groups = len(np.unique(groups))
+    if n_groups < 2 or len(np.unique(codes)) < 2:
+        return float(order[0]), float(grid[0])
+    splitter = GroupKFold(n_splits=min(folds, n_groups))
+    scores = np.zeros((len(order), len(grid)))
+    for fit_idx, val_idx in splitter.split(string_gram, codes, groups):
+        fit_fit, val_fit = np.ix_(fit_idx, fit_idx), np.ix_(val_idx, fit_idx)
+        for i, w in enumerate(order):
+            sub = combine(string_gram[fit_fit], appearance_gram[fit_fit], w)
+            cross = combine(string_gram[val_fit], appearance_gram[val_fit], w)
+            for j, c in enumerate(grid):
+                predicted = fit_predict(sub, codes[fit_idx], cross, c)
+                scores[i, j] += np.mean(predicted == codes[val_idx])
+    best = int(np.argmax(scores))  # row-major: the preferred weight, then the smallest C
+    return float(order[best // len(grid)]), float(grid[best % len(grid)])
+
+
+def evaluate_combined(
+    string_gram: npt.NDArray[np.float64],
+    appearance_gram: npt.NDArray[np.float64],
+    classes: Sequence[str],
+    inner_groups: Sequence[str],
+    splits: Sequence[Split],
+    name: str,
+    weights: Sequence[float] = WEIGHTS,
+    grid: Sequence[float] = C_GRID,
+    progress: Callable[[], None] | None = None,
+) -> KernelResult:
+    """:func:`evaluate_kernel` for the combined kernel, weight and ``C`` chosen per split.
+
+    Args:
+        string_gram: normalised string kernel over all strings, float64 ``(n, n)``.
+        appearance_gram: normalised appearance kernel over the same objects ``(n, n)``.
+        classes: class of each string.
+        inner_groups: groups the inner choice keeps together.
+        splits: ``(train, test)`` index arrays.
+        name: display name.
+        weights: candidate string-kernel weights.
+        grid: candidate ``C`` values.
+        progress: called after each split.
+
+    """
+
+    def fit(
+        train: npt.NDArray[np.intp], test: npt.NDArray[np.intp], codes: npt.NDArray[np.intp],
+        g: npt.NDArray[np.str_],
+    ) -> tuple[npt.NDArray[np.intp], float, float]:
+        tt, xt = np.ix_(train, train), np.ix_(test, train)
+        # looked up at call time, so tests can watch the choice
+        w, c = select_weight_c(string_gram[tt], appearance_gram[tt], codes[train], g[train],
+                               weights, grid)  # fmt: skip
+        predicted = fit_predict(combine(string_gram[tt], appearance_gram[tt], w), codes[train],
+                                combine(string_gram[xt], appearance_gram[xt], w), c)  # fmt: skip
+        return predicted, c, w
+
+    return _over_splits(classes, inner_groups, splits, name, fit, progress, weighted=True)
 
 
 def default_kernels(lam: float = 0.9, ks: Sequence[int] = (2, 3, 5, 7)) -> list[StringKernel]:

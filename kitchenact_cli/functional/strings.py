@@ -7,6 +7,10 @@ random splits keep all strings of one id on the same side; ``group`` is the sess
 video the string comes from. Extra keys are kept (CAD-120 adds ``affordance``,
 ``object``, ``activity``; ``classify`` adds ``predicted``), and ``--label KEY`` lets
 ``train``/``evaluate`` use another key than ``class`` as the class.
+
+Optional key ``appearance``: the object's normalised visual-word histogram (a list of
+numbers summing to 1, or all zeros; :mod:`.appearance`), for the appearance and combined
+kernels of ``evaluate``.
 """
 
 from __future__ import annotations
@@ -16,9 +20,16 @@ from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import yaml
 
 from kitchenact_cli.errors import ConfigError, SourceError
+from kitchenact_cli.functional.appearance import (
+    FEATURES_FILE,
+    SessionFeatures,
+    Vocabulary,
+    object_histograms,
+)
 from kitchenact_cli.functional.kernel import ALPHABET
 from kitchenact_cli.results import write_text_atomic
 
@@ -60,6 +71,16 @@ def check_record(record: Any, where: str) -> Record:
         if not (isinstance(value, str) or (nullable and value is None)):
             kind = "text or null" if nullable else "text"
             raise SourceError(f"{where}: {key!r} must be {kind}, got {value!r}")
+    appearance = record.get("appearance")
+    if appearance is not None and not (
+        isinstance(appearance, list)
+        and appearance
+        and all(isinstance(v, (int, float)) and v >= 0 for v in appearance)
+    ):
+        raise SourceError(
+            f"{where}: 'appearance' must be a list of non-negative numbers (a visual-word "
+            "histogram) or null"
+        )
     bad = set(record["string"]) - set(ALPHABET)
     if bad:
         raise SourceError(
@@ -124,9 +145,14 @@ def load_class_table(path: Path | None) -> dict[str, str]:
     return table
 
 
-def _objects_files(source: Path) -> list[Path]:
+def _objects_files(source: Path) -> list[tuple[Path, str]]:
+    """The ``objects.json`` files of a source, each with its session name.
+
+    The name is the folder's path below ``source`` (``seed2/coffee``), so sessions of the
+    same name in different folders stay apart.
+    """
     if source.is_file():
-        return [source]
+        return [(source, source.parent.name)]
     if not source.is_dir():
         raise SourceError(f"{source}: no such file or folder")
     found = sorted(source.rglob("objects.json"))
@@ -135,27 +161,53 @@ def _objects_files(source: Path) -> list[Path]:
             f"{source}: no objects.json below it; run `kitchenact run` on recordings with "
             "hands (tf or the hand detector) first"
         )
-    return found
+    return [(f, f.parent.relative_to(source).as_posix() if f.parent != source
+             else source.name) for f in found]
 
 
-def run_records(sources: list[Path], classes: dict[str, str]) -> list[Record]:
+def run_records(
+    sources: list[Path],
+    classes: dict[str, str],
+    vocabulary: Vocabulary | None = None,
+    frames: str = "one",
+    seed: int = 0,
+) -> list[Record]:
     """Strings of the objects in ``run`` results (``objects.json`` with ``string``).
 
     Args:
         sources: ``objects.json`` files or folders searched for them (a ``run --out``
             folder holds one per session).
         classes: object label -> functional class; other labels get class ``null``.
+        vocabulary: with it, each object also gets ``appearance``, its visual-word
+            histogram from the session's ``appearance.npz`` (``functional appearance``).
+        frames: ``one`` random view per object or ``all`` views pooled.
+        seed: seed of the random view.
 
     Returns:
-        One record per object with a string: ``id`` the object id, ``group`` the session
-        folder, ``subject`` from the file's ``subject`` key or ``null``, plus ``label``.
+        One record per object with a string: ``id`` is ``session/object`` (objects of
+        different sessions are different instances), ``group`` the session (the folder's
+        path below the source), ``subject`` from the file's ``subject`` key or ``null``,
+        plus ``label`` (and ``appearance``).
 
     Raises:
-        SourceError: a missing path, unreadable JSON, or objects without a string.
+        SourceError: a missing path, unreadable JSON, objects without a string, or (with
+            a vocabulary) a session without ``appearance.npz``.
 
     """
+    rng = np.random.default_rng(seed)
     records: list[Record] = []
-    for path in [f for s in sources for f in _objects_files(s)]:
+    for path, group in [f for s in sources for f in _objects_files(s)]:
+        histograms = None
+        if vocabulary is not None:
+            features_path = path.parent / FEATURES_FILE
+            if not features_path.is_file():
+                raise SourceError(
+                    f"{features_path}: missing; run `kitchenact functional appearance` on "
+                    "the recording first"
+                )
+            histograms = object_histograms(
+                SessionFeatures.load(features_path), vocabulary, frames, rng
+            )
         try:
             data = json.loads(path.read_text(encoding="utf-8"))
             objects = data["objects"]
@@ -163,19 +215,23 @@ def run_records(sources: list[Path], classes: dict[str, str]) -> list[Record]:
             raise SourceError(f"{path}: cannot read ({exc.strerror})") from exc
         except (json.JSONDecodeError, UnicodeDecodeError, KeyError, TypeError) as exc:
             raise SourceError(f"{path}: not a run objects.json ({exc})") from exc
-        group = path.parent.name
         for number, obj in enumerate(objects):
             where = f"{path} object {number}"
             if not isinstance(obj, dict) or not isinstance(obj.get("string"), str):
                 raise SourceError(f"{where}: no 'string' (was the run made without hands?)")
             label = str(obj.get("label", ""))
-            record = {
-                "id": str(obj.get("id", f"{label}#{number + 1}")),
+            record: Record = {
+                "id": f"{group}/{obj.get('id', f'{label}#{number + 1}')}",
                 "class": classes.get(label),
                 "string": obj["string"],
                 "group": group,
                 "subject": data.get("subject") if isinstance(data, dict) else None,
                 "label": label,
             }
+            if histograms is not None:
+                histogram = histograms.get(str(obj.get("id")))
+                record["appearance"] = (
+                    None if histogram is None else [round(float(v), 6) for v in histogram]
+                )
             records.append(check_record(record, where))
     return records

@@ -218,10 +218,9 @@ def score_states(
                 scores.labels[(SPURIOUS, base(f["label"]))] += 1
         removed_truth = [o for o in state.objects if o.action == "REMOVE"]
         removed_found = [o for o in event["objects"] if o["action"] == "REMOVE"]
-        removed_pairs = _assign(removed_truth, removed_found)
-        for i, t in enumerate(removed_truth):
-            found = any(i == a for a, _ in removed_pairs)
-            scores.actions[("REMOVE", "REMOVE" if found else MISSED)] += 1
+        found_removed = {i for i, _ in _assign(removed_truth, removed_found)}
+        for i in range(len(removed_truth)):
+            scores.actions[("REMOVE", "REMOVE" if i in found_removed else MISSED)] += 1
     return scores
 
 

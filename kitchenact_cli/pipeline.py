@@ -22,30 +22,30 @@ import numpy.typing as npt
 from kitchenact_cli.actions import Detection, ObjectState, ObjectTracker
 from kitchenact_cli.activity import ActivityScorer, Episode
 from kitchenact_cli.annotate import Annotator
+from kitchenact_cli.calibration import CameraCalibration
 from kitchenact_cli.config import AnalysisConfig
 from kitchenact_cli.errors import SourceError
 from kitchenact_cli.functional.classify import FunctionalModel
 from kitchenact_cli.interaction import InteractionRecorder
 from kitchenact_cli.motion import MotionDetector
-from kitchenact_cli.calibration import CameraCalibration
 from kitchenact_cli.position import footprint_at_height, footprint_from_depth
 from kitchenact_cli.recipes import Recipe
 from kitchenact_cli.recognise import UNKNOWN, HistogramRecogniser, Recognition
 from kitchenact_cli.records import Frame
 from kitchenact_cli.results import JsonlWriter, write_json_atomic
 from kitchenact_cli.results_mcap import ResultsMcap
-from kitchenact_cli.separate import (
-    ColourSeparator,
-    split_by_previous,
-    still_objects,
-    unchanged_pixels,
-)
 from kitchenact_cli.segment import (
     Region,
     Segmenter,
     exposure_gains,
     foreground_mask,
     region_from_mask,
+)
+from kitchenact_cli.separate import (
+    ColourSeparator,
+    split_by_previous,
+    still_objects,
+    unchanged_pixels,
 )
 from kitchenact_cli.sources.base import FrameSource
 
@@ -422,7 +422,10 @@ def analyse(
         if results_mcap is not None:
             results_mcap.close()
     if frames == 0:
-        raise SourceError(f"{source.path}: the recording holds no colour frame")
+        raise SourceError(
+            f"{source.path}: the recording holds no colour frame (empty, or --start/--end "
+            "outside it); check the file and the time range"
+        )
     episodes = analyser.finish()
     timing = analyser.timer.means_ms()
     report = SessionReport(

@@ -15,9 +15,9 @@ import cv2
 from kitchenact_cli.calibration import load_calibration
 from kitchenact_cli.config import AnalysisConfig, load_config
 from kitchenact_cli.defaults import resolve_file
+from kitchenact_cli.errors import CalibrationError, ConfigError, ModelError, SourceError
 from kitchenact_cli.evaluate import load_truth
 from kitchenact_cli.functional.classify import FunctionalModel
-from kitchenact_cli.errors import CalibrationError, ConfigError, ModelError, SourceError
 from kitchenact_cli.pipeline import Resources, analyse
 from kitchenact_cli.plot import plot_activity
 from kitchenact_cli.recipes import load_recipes, unknown_objects
@@ -85,7 +85,8 @@ def load_resources(options: RunOptions) -> Resources:
     models_path = resolve_file("models", options.models)
     if models_path is None:
         raise ModelError(
-            "no object models: pass --models FILE or make models/objects.yaml with kitchenact enroll"
+            "no object models: pass --models FILE or make models/objects.yaml with "
+            "kitchenact enroll"
         )
     recogniser = HistogramRecogniser(models_path, config.recognition, config.histogram)
     recipes = load_recipes(options.recipes)

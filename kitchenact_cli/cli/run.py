@@ -53,7 +53,7 @@ def _summary_table(outcomes: list[_Outcome]) -> Table:
                           "", "")
             continue
         if outcome.summary is None:
-            table.add_row(str(outcome.path.name), "", "", "", "", f"[red]failed[/]", "", "")
+            table.add_row(str(outcome.path.name), "", "", "", "", "[red]failed[/]", "", "")
             continue
         s = outcome.summary
         table.add_row(

@@ -1097,7 +1097,9 @@ def _matrix_value(value: Any, rows: int, cols: int, where: str) -> FloatArray:
         raise CalibrationError(f"{where}: expected {rows * cols} numbers, got {array.size}")
     array = array.reshape(rows, cols)
     if not np.all(np.isfinite(array)):
-        raise CalibrationError(f"{where}: contains NaN or infinite values")
+        raise CalibrationError(
+            f"{where}: contains NaN or infinite values; re-run kitchenact calibrate"
+        )
     return array
 
 
@@ -1143,7 +1145,10 @@ def load_calibration(path: Path | str) -> CameraCalibration:
         # scale-free check: a (near) singular matrix maps the plane to a line
         singular = np.linalg.svd(H / np.abs(H).max(), compute_uv=False)
         if singular[-1] < 1e-10 * singular[0]:
-            raise CalibrationError(f"{where}.homography is singular")
+            raise CalibrationError(
+                f"{where}.homography is singular (maps the counter to a line); "
+                "re-run kitchenact calibrate --table IMG"
+            )
         if "world_transform" in table:
             world = _check_world(
                 _matrix_value(table["world_transform"], 4, 4, f"{where}.world_transform"),

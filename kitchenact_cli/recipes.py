@@ -129,7 +129,9 @@ def recipe_from_mapping(data: Any, where: str, default_name: str = "") -> Recipe
         raise ConfigError(f"{where}: name must be a non-empty text, got {name!r}")
     roles = {role: _labels(data.get(role), role, where) for role in ROLES}
     if not roles["ingredients"]:
-        raise ConfigError(f"{where}: recipe {name!r} has an empty ingredient list")
+        raise ConfigError(
+            f"{where}: recipe {name!r} has an empty ingredient list; name at least one object"
+        )
     named: list[str] = [o for role in ROLES for o in roles[role]]
     if len(set(named)) != len(named):
         raise ConfigError(f"{where}: an object stands in more than one role of {name!r}")

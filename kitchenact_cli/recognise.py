@@ -1026,5 +1026,8 @@ def load_models(path: Path | str, expected: DescriptorParams | None = None) -> M
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         line = f" line {mark.line + 1}" if mark is not None else ""
-        raise ModelError(f"{path}{line}: the model file is not valid YAML") from exc
+        raise ModelError(
+            f"{path}{line}: the model file is not valid YAML (damaged?); "
+            "re-run kitchenact enroll to rebuild it"
+        ) from exc
     return models_from_yaml(data, str(path), expected)

@@ -256,7 +256,8 @@ def read_yaml(
     try:
         text = path.read_text(encoding="utf-8")
     except OSError as exc:
-        raise error(f"{path}: cannot read {what} ({exc.strerror})") from exc
+        raise error(f"{path}: cannot read {what} ({exc.strerror}); pass the path of a "
+                    f"{what} file") from exc
     try:
         return yaml.safe_load(text)
     except yaml.YAMLError as exc:

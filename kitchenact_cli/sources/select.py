@@ -466,9 +466,12 @@ class RecordingSource:
             statics = list(self._reader.messages(list(self.selection.tf_static), None, lo))
             items = itertools.chain(statics, items)
         delivered = 0
-        for frame in assemble(items, self.selection, self._t0_ns, self.options):
-            delivered += 1
-            yield frame
+        try:
+            for frame in assemble(items, self.selection, self._t0_ns, self.options):
+                delivered += 1
+                yield frame
+        except SourceError as exc:
+            raise self._in_file(exc) from exc
         if self._reader.damage:
             log.warning(
                 "%s: the recording is cut short or damaged (%s); truncated after %d frames",
@@ -476,6 +479,12 @@ class RecordingSource:
                 self._reader.damage,
                 delivered,
             )
+
+    def _in_file(self, exc: SourceError) -> SourceError:
+        """``exc`` naming this recording (the decoders know the topic, not the file)."""
+        if str(exc).startswith(str(self.path)):
+            return exc
+        return SourceError(f"{self.path}: {exc}; choose another topic (--topic, --depth-topic)")
 
     def _count_in_range(self) -> tuple[int, int, int]:
         """Frames in the time range, with their first and last stamps (a scan)."""
@@ -502,13 +511,16 @@ class RecordingSource:
         first = self._firsts.get(meta.name)
         if first is not None:
             encoding = decode.message_encoding(first.message)
-            if role == "image":
-                height, width = decode.to_bgr(first.message, meta.name).shape[:2]
-            elif role == "depth":
-                height, width = decode.to_depth(first.message, meta.name).shape[:2]
-            elif not decode.is_compressed(first.message):
-                fields = decode.image_fields(first.message)
-                width, height = fields.width, fields.height
+            try:
+                if role == "image":
+                    height, width = decode.to_bgr(first.message, meta.name).shape[:2]
+                elif role == "depth":
+                    height, width = decode.to_depth(first.message, meta.name).shape[:2]
+                elif not decode.is_compressed(first.message):
+                    fields = decode.image_fields(first.message)
+                    width, height = fields.width, fields.height
+            except SourceError as exc:
+                raise self._in_file(exc) from exc
         return TopicInfo(
             name=meta.name,
             schema=meta.schema,

@@ -194,7 +194,7 @@ def appearance_command(
     Reads each recording again up to its last state in RESULTS/<session>/events.jsonl,
     takes SIFT features inside each object's mask (its bbox's foreground against the empty
     counter) and writes RESULTS/<session>/appearance.npz. The folders are named as `run`
-    names them (the same list of recordings gives the same names).
+    names them: <stem>, or <stem>_<suffix> when run had two recordings of one stem.
 
     Examples:
         kitchenact functional appearance sessions/*.mcap --results results
@@ -211,6 +211,8 @@ def appearance_command(
         transient=True,
     ) as progress:
         for path, out_dir in session_dirs(sessions, results):
+            if not out_dir.is_dir():  # run was given both coffee.mp4 and coffee.mcap
+                out_dir = results / f"{path.stem}_{path.suffix.lstrip('.')}"
             task = progress.add_task(path.name, total=None)
             found = extract_session(
                 path, out_dir, progress=functools.partial(_completed, progress, task)

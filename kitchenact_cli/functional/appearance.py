@@ -188,7 +188,10 @@ def read_events(path: Path) -> dict[int, list[tuple[str, tuple[int, int, int, in
     try:
         lines = Path(path).read_text(encoding="utf-8").splitlines()
     except OSError as exc:
-        raise SourceError(f"{path}: cannot read events ({exc.strerror})") from exc
+        raise SourceError(
+            f"{path}: cannot read events ({exc.strerror}); give the --results folder where "
+            "`kitchenact run` wrote this recording's results"
+        ) from exc
     states: dict[int, list[tuple[str, tuple[int, int, int, int]]]] = {}
     for number, line in enumerate(lines, start=1):
         if not line.strip():

@@ -242,7 +242,7 @@ def from_mapping(cls: type[T], data: Any, prefix: str = "") -> T:
         raise ConfigError(f"config {prefix or 'file'}: expected a mapping, got {data!r}")
     hints = typing.get_type_hints(cls)
     fields = {f.name: f for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
-    unknown = sorted(set(data) - set(fields))
+    unknown = sorted(str(k) for k in set(data) - set(fields))  # YAML keys may be numbers
     if unknown:
         where = f" in {prefix.rstrip('.')}" if prefix else ""
         raise ConfigError(

@@ -37,9 +37,13 @@ except ImportError:  # pragma: no cover - zstandard is a dependency of mcap
 
 # What the readers really raise on a damaged or cut file: McapError and subclasses
 # (EndOfFile, InvalidMagic, RecordLengthLimitExceeded), struct.error on a short record,
-# CRCValidationError (a ValueError), ZstdError, RuntimeError from lz4, OSError/EOFError.
+# CRCValidationError (a ValueError), ZstdError, RuntimeError from lz4, OSError/EOFError,
+# KeyError from the reader for a message of a channel the file never declared (a damaged
+# channel id), OverflowError for a damaged offset or length beyond what seek/read take.
 DAMAGE_ERRORS: tuple[type[BaseException], ...] = (
     McapError,
+    KeyError,
+    OverflowError,
     struct.error,
     ValueError,
     ZstdError,

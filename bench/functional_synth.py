@@ -68,8 +68,11 @@ def main() -> None:
     vocab = Vocabulary.learn(descriptors, args.words, 20000, 0, {"sessions": len(files)})
     vocab_path = args.out / "vocab.npz"
     vocab.save(vocab_path)
-    print(f"vocabulary: {len(files)} sessions, {descriptors.shape[0]} SIFT features, "
-          f"{time.perf_counter() - clock:.1f} s", file=sys.stderr)
+    print(
+        f"vocabulary: {len(files)} sessions, {descriptors.shape[0]} SIFT features, "
+        f"{time.perf_counter() - clock:.1f} s",
+        file=sys.stderr,
+    )
 
     strings = {}
     for frames in ("one", "all"):
@@ -83,8 +86,11 @@ def main() -> None:
     handled = [r for r in labelled if set(r["string"]) & {"C", "U"}]
     write_strings(args.out / "synth_handled.jsonl", handled)
     strings["handled"] = args.out / "synth_handled.jsonl"
-    print(f"{len(labelled)} labelled strings, {len(handled)} with C or U, "
-          f"{len({r['subject'] for r in labelled})} kitchens", file=sys.stderr)
+    print(
+        f"{len(labelled)} labelled strings, {len(handled)} with C or U, "
+        f"{len({r['subject'] for r in labelled})} kitchens",
+        file=sys.stderr,
+    )
 
     n = str(args.splits)
     variants = [
@@ -92,13 +98,20 @@ def main() -> None:
     ]
     if args.only == "all":
         variants += [
-            ("one view, flicker 10 + compression", strings["one"],
-             ["--splits", n, "--flicker", "10", "--compress"], None),
+            (
+                "one view, flicker 10 + compression",
+                strings["one"],
+                ["--splits", n, "--flicker", "10", "--compress"],
+                None,
+            ),
             ("all views, raw strings", strings["all"], ["--splits", n], None),
-            ("one view, splits by kitchen", strings["one"], ["--splits", n, "--by", "subject"],
-             None),
-            ("handled objects only (C or U), one view", strings["handled"], ["--splits", n],
-             None),
+            (
+                "one view, splits by kitchen",
+                strings["one"],
+                ["--splits", n, "--by", "subject"],
+                None,
+            ),
+            ("handled objects only (C or U), one view", strings["handled"], ["--splits", n], None),
         ]
     header = None
     rows = []
@@ -109,19 +122,28 @@ def main() -> None:
         kernels = [r["kernel"] for r in report["random_splits"]]
         header = header or kernels
         majority = 100 * report["majority"]["share"]
-        rows.append(f"| {name} ({report['strings']} strings; majority {majority:.1f}) | "
-                    + " | ".join(_cell(r) for r in report["random_splits"]) + " |")
+        rows.append(
+            f"| {name} ({report['strings']} strings; majority {majority:.1f}) | "
+            + " | ".join(_cell(r) for r in report["random_splits"])
+            + " |"
+        )
         if report["leave_one_subject_out"] and "by kitchen" not in name:
-            rows.append("| leave-one-kitchen-out | " + " | ".join(
-                f"{100 * r['mean']:.1f}" for r in report["leave_one_subject_out"]) + " |")
+            rows.append(
+                "| leave-one-kitchen-out | "
+                + " | ".join(f"{100 * r['mean']:.1f}" for r in report["leave_one_subject_out"])
+                + " |"
+            )
         combined = report["random_splits"][-1]
         if "weight" in combined:
             w = np.array(combined["weight"], dtype=float)
             w = w[np.isfinite(w)]
             values, counts = np.unique(w, return_counts=True)
-            print(f"{name}: combined weight chosen " + ", ".join(
-                f"{v:g} x{c}" for v, c in zip(values, counts, strict=True))
-                + f"; {took:.0f} s", file=sys.stderr)
+            print(
+                f"{name}: combined weight chosen "
+                + ", ".join(f"{v:g} x{c}" for v, c in zip(values, counts, strict=True))
+                + f"; {took:.0f} s",
+                file=sys.stderr,
+            )
     assert header is not None
     print("| strings, splits | " + " | ".join(header) + " |")
     print("| --- |" + " ---: |" * len(header))

@@ -33,8 +33,12 @@ def _features(rng: np.random.Generator, objects: int = 3, views: int = 4) -> Ses
         owners.append(np.full(n, v, np.int32))
         ids.append(f"obj#{v % objects + 1}")
         frames.append(10 * (v // objects))
-    return SessionFeatures(np.concatenate(chunks), np.concatenate(owners),
-                           np.array(ids, dtype=np.str_), np.array(frames, np.int64))
+    return SessionFeatures(
+        np.concatenate(chunks),
+        np.concatenate(owners),
+        np.array(ids, dtype=np.str_),
+        np.array(frames, np.int64),
+    )
 
 
 def test_vocabulary_round_trip_without_pickle(tmp_path):
@@ -101,8 +105,9 @@ def _textured(rng: np.random.Generator, size: int = 40) -> np.ndarray:
 
 def test_object_descriptors_only_inside_the_mask():
     rng = np.random.default_rng(3)
-    counter = np.full((120, 160, 3), 150, np.uint8) + rng.integers(0, 6, (120, 160, 3),
-                                                                   dtype=np.uint8)
+    counter = np.full((120, 160, 3), 150, np.uint8) + rng.integers(
+        0, 6, (120, 160, 3), dtype=np.uint8
+    )
     reference = counter.astype(np.float32)
     sift = cv2.SIFT_create()
     gains = np.ones(3, np.float32)
@@ -134,8 +139,10 @@ def test_intersection_gram_psd_unit_diagonal():
     np.testing.assert_allclose(np.diag(gram), 1.0)
     assert gram[3, [0, 1, 2, 4]].max() == 0.0
     assert np.linalg.eigvalsh(gram).min() > -1e-10
-    np.testing.assert_allclose(intersection_gram(rows[:4], rows), gram[:4] * (1 - np.eye(4, 9))
-                               + np.eye(4, 9) * (rows[:4].sum(axis=1) > 0)[:, None])
+    np.testing.assert_allclose(
+        intersection_gram(rows[:4], rows),
+        gram[:4] * (1 - np.eye(4, 9)) + np.eye(4, 9) * (rows[:4].sum(axis=1) > 0)[:, None],
+    )
 
 
 def _toy(rng: np.random.Generator, n_per: int = 6):

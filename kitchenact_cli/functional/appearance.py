@@ -147,16 +147,20 @@ class SessionFeatures:
     def views_of(self, object_id: str) -> list[npt.NDArray[np.float32]]:
         """The descriptors of each view of one object, ``[(n_i, 128), ...]``."""
         return [
-            self.descriptors[self.owner == v]
-            for v in np.flatnonzero(self.view_ids == object_id)
+            self.descriptors[self.owner == v] for v in np.flatnonzero(self.view_ids == object_id)
         ]
 
     def save(self, path: Path) -> None:
         """Write as ``.npz`` (no pickle), atomically."""
-        _save_npz_atomic(path, {
-            "descriptors": self.descriptors, "owner": self.owner,
-            "view_ids": self.view_ids, "view_frames": self.view_frames,
-        })
+        _save_npz_atomic(
+            path,
+            {
+                "descriptors": self.descriptors,
+                "owner": self.owner,
+                "view_ids": self.view_ids,
+                "view_frames": self.view_frames,
+            },
+        )
 
     @classmethod
     def load(cls, path: Path) -> SessionFeatures:
@@ -199,9 +203,12 @@ def read_events(path: Path) -> dict[int, list[tuple[str, tuple[int, int, int, in
         try:
             event = json.loads(line)
             objects = [
-                (str(o["id"]), (int(o["bbox"][0]), int(o["bbox"][1]),
-                                int(o["bbox"][2]), int(o["bbox"][3])))
-                for o in event["objects"] if o.get("action") != "REMOVE"
+                (
+                    str(o["id"]),
+                    (int(o["bbox"][0]), int(o["bbox"][1]), int(o["bbox"][2]), int(o["bbox"][3])),
+                )
+                for o in event["objects"]
+                if o.get("action") != "REMOVE"
             ]
             states[int(event["frame"])] = objects
         except (json.JSONDecodeError, KeyError, TypeError, ValueError, IndexError) as exc:
@@ -247,9 +254,11 @@ def extract_session(
             # the empty counter at the session start, as run's reference
             image = frame.bgr.astype(np.float32)
             learned += 1
-            reference = image if reference is None else (
-                reference + (image - reference) / np.float32(learned)
-            ).astype(np.float32)
+            reference = (
+                image
+                if reference is None
+                else (reference + (image - reference) / np.float32(learned)).astype(np.float32)
+            )
         if frame.index in wanted and reference is not None:
             gains = exposure_gains(frame.bgr, reference, stride=4)
             for object_id, bbox in states[frame.index]:
@@ -320,11 +329,18 @@ class Vocabulary:
             raise ValueError(f"{n} descriptors cannot make {words} visual words")
         rng = np.random.default_rng(seed)
         subset = descriptors[rng.choice(n, size=min(sample, n), replace=False)]
-        kmeans = MiniBatchKMeans(n_clusters=words, random_state=seed, n_init=3,
-                                 batch_size=max(1024, 3 * words))
+        kmeans = MiniBatchKMeans(
+            n_clusters=words, random_state=seed, n_init=3, batch_size=max(1024, 3 * words)
+        )
         kmeans.fit(subset.astype(np.float32))
-        info = {"words": words, "sample": int(subset.shape[0]), "features": int(n),
-                "seed": seed, "method": "sklearn MiniBatchKMeans", "descriptor": "OpenCV SIFT"}
+        info = {
+            "words": words,
+            "sample": int(subset.shape[0]),
+            "features": int(n),
+            "seed": seed,
+            "method": "sklearn MiniBatchKMeans",
+            "descriptor": "OpenCV SIFT",
+        }
         info.update(meta or {})
         return cls(kmeans.cluster_centers_.astype(np.float32), info)
 
@@ -346,8 +362,9 @@ class Vocabulary:
     def save(self, path: Path) -> None:
         """Write ``centres`` and the JSON metadata into one ``.npz`` (no pickle), atomically."""
         header = {"format": VOCABULARY_FORMAT, "version": VOCABULARY_VERSION, **self.meta}
-        _save_npz_atomic(path, {"centres": self.centres,
-                                "meta": np.array(json.dumps(header), dtype=np.str_)})
+        _save_npz_atomic(
+            path, {"centres": self.centres, "meta": np.array(json.dumps(header), dtype=np.str_)}
+        )
 
     @classmethod
     def load(cls, path: Path) -> Vocabulary:

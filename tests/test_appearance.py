@@ -267,3 +267,45 @@ def test_strings_without_appearance_file_is_an_error(tmp_path):
     vocab = Vocabulary(rng.random((4, 128), dtype=np.float32) * 40, {})
     with pytest.raises(Exception, match="functional appearance"):
         run_records([tmp_path / "r"], {"cup": "container"}, vocab)
+
+
+def test_appearance_command_reads_the_states_of_run(tmp_path):
+    rng = np.random.default_rng(9)
+    counter = np.full((120, 160, 3), (90, 120, 150), np.uint8)
+    thing = _textured(rng)
+    video = tmp_path / "session.mp4"
+    writer = cv2.VideoWriter(str(video), cv2.VideoWriter_fourcc(*"mp4v"), 15, (160, 120))
+    for i in range(20):
+        image = cv2.add(counter, rng.integers(0, 4, counter.shape, dtype=np.uint8))
+        if i >= 8:
+            image[40:80, 60:100] = thing
+        writer.write(image)
+    writer.release()
+    results = tmp_path / "results" / "session"
+    results.mkdir(parents=True)
+    events = [
+        {"frame": 5, "t": 0.33, "objects": []},
+        {"frame": 12, "t": 0.8, "objects": [
+            {"id": "cup#1", "label": "cup", "bbox": [60, 40, 40, 40], "action": "ADD"}]},
+        {"frame": 16, "t": 1.07, "objects": [
+            {"id": "cup#1", "label": "cup", "bbox": [60, 40, 40, 40], "action": "UNCHANGED"},
+            {"id": "milk#1", "label": "milk", "bbox": [5, 5, 30, 30], "action": "REMOVE"}]},
+    ]  # fmt: skip
+    (results / "events.jsonl").write_text("".join(json.dumps(e) + "\n" for e in events))
+    done = CliRunner().invoke(
+        app, ["functional", "appearance", str(video), "--results", str(tmp_path / "results")]
+    )
+    assert done.exit_code == 0, done.output
+    found = SessionFeatures.load(results / "appearance.npz")
+    assert found.view_ids.tolist() == ["cup#1", "cup#1"]  # the removed milk is left out
+    assert found.view_frames.tolist() == [12, 16]
+    views = found.views_of("cup#1")
+    assert all(v.shape[0] > 5 for v in views)
+    # a state past the recording's end: one line, exit 2
+    events.append({"frame": 99, "t": 6.6, "objects": events[1]["objects"]})
+    (results / "events.jsonl").write_text("".join(json.dumps(e) + "\n" for e in events))
+    done = CliRunner().invoke(
+        app, ["functional", "appearance", str(video), "--results", str(tmp_path / "results")]
+    )
+    assert done.exit_code == 2
+    assert "past the recording's end" in done.output

@@ -981,14 +981,17 @@ def models_from_yaml(data: Any, where: str, expected: DescriptorParams | None = 
     ):
         raise ModelError(f"{where}: unknown_distance must map methods to numbers")
     stats: dict[str, MethodStats] = {}
-    for method, s in (data.get("stats") or {}).items():
+    all_stats = data.get("stats") or {}
+    if not isinstance(all_stats, dict):
+        raise ModelError(f"{where}: stats must map methods to their distances; re-run enroll")
+    for method, s in all_stats.items():
         if not isinstance(s, dict):
             raise ModelError(f"{where}: stats of {method} must be a mapping")
-        other = s.get("other_min")
         stats[str(method)] = MethodStats(
             own_max=float(_need(s, "own_max", (int, float), where)),
             own_median=float(_need(s, "own_median", (int, float), where)),
-            other_min=math.inf if other is None else float(other),
+            other_min=math.inf if s.get("other_min") is None
+            else float(_need(s, "other_min", (int, float), where)),
         )
     calibration = data.get("calibration")
     return ModelSet(

@@ -11,6 +11,7 @@ that runs past :data:`LIMIT_S` (a hang) fails the property.
 from __future__ import annotations
 
 import dataclasses
+import os
 import signal
 import tempfile
 from collections import Counter
@@ -35,8 +36,8 @@ from kitchenact_cli.sources import open_source
 
 # A case taking longer than this (s) counts as a hang.
 LIMIT_S = 10.0
-# Cases per property in the test suite; bench/fuzz.py raises it.
-EXAMPLES = 40
+# Cases per property in the test suite; bench/fuzz.py raises it (KITCHENACT_FUZZ_EXAMPLES).
+EXAMPLES = int(os.environ.get("KITCHENACT_FUZZ_EXAMPLES", "40"))
 
 CASES: Counter[str] = Counter()  # cases tried, by property (bench/fuzz.py prints them)
 T = TypeVar("T")

@@ -10,6 +10,7 @@ delivered, then a warning ``truncated after N frames``.
 
 from __future__ import annotations
 
+import io
 import json
 import struct
 from collections.abc import Callable, Generator, Iterator, Sequence
@@ -72,6 +73,25 @@ def _describe(exc: BaseException) -> str:
     return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
 
 
+class _CappedFile(io.BufferedReader):
+    """A file whose ``read(n)`` asks for at most the file's size.
+
+    The mcap reader reads a record's length field and then ``read(length)``: a damaged
+    length would make Python allocate that many bytes first (a MemoryError, or minutes of
+    paging) before finding the file shorter; capped, the short read is an EndOfFile.
+    """
+
+    def __init__(self, raw: io.FileIO) -> None:
+        super().__init__(raw)
+        self._size = max(1, raw.seek(0, io.SEEK_END))
+        raw.seek(0)
+
+    def read(self, size: int | None = -1) -> bytes:
+        if size is not None and size > self._size:
+            size = self._size
+        return super().read(size)
+
+
 class McapMessages:
     """The :class:`~kitchenact_cli.sources.select.MessageReader` of one MCAP file."""
 
@@ -100,7 +120,7 @@ class McapMessages:
     @contextmanager
     def _file(self) -> Iterator[IO[bytes]]:
         try:
-            stream = self.path.open("rb")
+            stream = _CappedFile(io.FileIO(self.path, "rb"))
         except OSError as exc:
             raise SourceError(f"{self.path}: cannot open ({exc.strerror})") from exc
         with stream:
@@ -317,8 +337,10 @@ class McapMessages:
                         self.damage = _describe(exc)
                         return
                     log.warning(
-                        "%s: a damaged chunk (%s) after log time %s ns skipped; reading on "
-                        "from %d ns", self.path, _describe(exc), last_ns, after,
+                        "%s: a damaged chunk (%s) %s skipped; reading on from log time %d ns",
+                        self.path, _describe(exc),
+                        "at the start" if last_ns is None else f"after log time {last_ns} ns",
+                        after,
                     )
                     resume_at = after
                     stream.seek(0)

@@ -185,8 +185,10 @@ def _analyse(
     scheduler: str | None,
     outcomes: list[_Outcome],
 ) -> None:
-    """Analyse ``targets``, appending each finished session to ``outcomes`` as it ends
-    (so an interrupt leaves the finished ones in the list)."""
+    """Analyse ``targets``, appending each session to ``outcomes`` as it ends.
+
+    An interrupt (Ctrl-C) leaves the finished sessions in ``outcomes``.
+    """
     if not targets:
         return
     with Progress(

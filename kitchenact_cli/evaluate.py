@@ -304,7 +304,13 @@ def evaluate_session(
         )
     activities = read_json(results_dir / "activities.json")
     frames_truth = data.get("frames")
-    if frames_truth is not None and activities.get("frames") not in (None, frames_truth):
+    analysed = activities.get("frames")
+    if isinstance(frames_truth, int) and isinstance(analysed, int) and analysed > frames_truth:
+        raise SourceError(
+            f"{truth_file}: the truth has {frames_truth} frames but {results_dir} analysed "
+            f"{analysed}; it belongs to another session: pass that session's truth file"
+        )
+    if frames_truth is not None and analysed not in (None, frames_truth):
         log.warning(
             "%s: %s frames analysed, the truth %s has %s; a time range or a truncated "
             "recording, or the wrong truth file", results_dir, activities.get("frames"),

@@ -509,5 +509,12 @@ def test_truth_of_another_session_is_named(scene, tmp_path) -> None:
     truth = tmp_path / "other.truth.yaml"
     truth.write_text("frames: 999\nstates: []\nsegments: []\n")
     result = invoke(["evaluate", str(out / "short"), str(truth)])
+    # fewer frames analysed than the truth has: a time range or a cut recording, a warning
     assert result.exit_code == 0, result.output
     assert said(result, "126 frames analysed", "other.truth.yaml has 999", "wrong truth file")
+    # more frames analysed than the truth has: surely another session's truth
+    truth.write_text("frames: 50\nstates: []\nsegments: []\n")
+    result = invoke(["evaluate", str(out / "short"), str(truth)])
+    assert result.exit_code == 2, result.output
+    assert said(result, "the truth has 50 frames", "analysed 126", "belongs to another session")
+    assert "Traceback" not in result.output

@@ -40,7 +40,6 @@ Model file (YAML, readable, written atomically; see :func:`save_models`)::
 from __future__ import annotations
 
 import math
-import os
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -875,11 +874,7 @@ def save_models(path: Path | str, models: ModelSet) -> None:
         default_flow_style=None,
         width=100,
     )
-    written = write_text_atomic(path, header + body)
-    # the temporary file was private (mkstemp); a model file is as readable as any other
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(written, 0o666 & ~umask)
+    write_text_atomic(path, header + body)
 
 
 def _need(mapping: Any, key: str, kind: type | tuple[type, ...], where: str) -> Any:

@@ -8,8 +8,8 @@ import typer
 
 from kitchenact_cli import __version__
 from kitchenact_cli.cli import breakfast as import_cli
-from kitchenact_cli.cli import evaluate as evaluate_cli
 from kitchenact_cli.cli import calibrate, config_cmd, enroll, info, rescore, run, tune
+from kitchenact_cli.cli import evaluate as evaluate_cli
 from kitchenact_cli.cli import functional as functional_cli
 from kitchenact_cli.cli import report as report_cli
 from kitchenact_cli.cli import synth as synth_cli

@@ -9,11 +9,10 @@ from typing import Annotated, Any
 import cv2
 import numpy as np
 import typer
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
 from rich.table import Table
 
 from kitchenact_cli import calibration as cal
-from kitchenact_cli.cli.common import err, out, reports_errors
+from kitchenact_cli.cli.common import out, reports_errors, task_progress
 from kitchenact_cli.errors import CalibrationError, SourceError
 
 log = logging.getLogger("kitchenact")
@@ -100,14 +99,7 @@ def _intrinsics(
         return camera, None, [], {**cal.calibration_section(calib), "intrinsics_from": str(calib)}
     if calib is not None:
         log.warning("--calib %s is not used: the intrinsics come from the images given", calib)
-    with Progress(
-        TextColumn("looking for the board"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TextColumn("{task.description}"),
-        console=err,
-        transient=True,
-    ) as bar:
+    with task_progress("looking for the board") as bar:
         task = bar.add_task("", total=None)
         views = cal.collect_views(
             images,

@@ -10,6 +10,7 @@ from typing import ParamSpec, TypeVar
 import typer
 from rich.console import Console
 from rich.logging import RichHandler
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
 
 from kitchenact_cli.errors import KitchenactError
 
@@ -37,6 +38,14 @@ def setup_logging(verbose: bool) -> None:
     logger.addHandler(handler)
     logger.setLevel(logging.DEBUG if verbose else logging.INFO)
     logger.propagate = True
+
+
+def task_progress(label: str) -> Progress:
+    """A transient stderr bar for one long step: ``label``, bar, done/total, current item."""
+    return Progress(
+        TextColumn(label), BarColumn(), MofNCompleteColumn(), TextColumn("{task.description}"),
+        console=err, transient=True,
+    )
 
 
 def fail(message: str, code: int = 2) -> typer.Exit:

@@ -8,10 +8,9 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
 from rich.table import Table
 
-from kitchenact_cli.cli.common import err, out, reports_errors
+from kitchenact_cli.cli.common import out, reports_errors, task_progress
 from kitchenact_cli.config import AnalysisConfig, load_config
 from kitchenact_cli.enroll import (
     IMAGE_SUFFIXES,
@@ -165,14 +164,7 @@ def enroll(
         base = load_models(out_path, expected)
 
     total = _view_count(folder, only or [])
-    with Progress(
-        TextColumn("enrolling"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TextColumn("{task.description}"),
-        console=err,
-        transient=True,
-    ) as bar:
+    with task_progress("enrolling") as bar:
         task = bar.add_task("", total=total or None)
         result = run_enroll(
             folder,

@@ -27,9 +27,8 @@ seed does); the SVM's splits then keep instances apart as for the strings.
 
 from __future__ import annotations
 
+import io
 import json
-import os
-import tempfile
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -41,6 +40,7 @@ import numpy.typing as npt
 
 from kitchenact_cli.config import SegmentConfig
 from kitchenact_cli.errors import ModelError, SourceError
+from kitchenact_cli.results import write_bytes_atomic
 from kitchenact_cli.segment import exposure_gains, foreground_mask
 
 FEATURES_FILE = "appearance.npz"
@@ -54,17 +54,10 @@ FRAMES = ("one", "all")
 
 
 def _save_npz_atomic(path: Path, arrays: dict[str, npt.NDArray[Any]]) -> None:
-    """``np.savez_compressed`` through a temporary file in the same folder."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".npz")
-    try:
-        with os.fdopen(fd, "wb") as handle:
-            np.savez_compressed(handle, **arrays)  # type: ignore[arg-type]
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    """``np.savez_compressed``, written atomically."""
+    buffer = io.BytesIO()
+    np.savez_compressed(buffer, **arrays)  # type: ignore[arg-type]
+    write_bytes_atomic(path, buffer.getvalue())
 
 
 def _load_npz(path: Path, what: str) -> dict[str, npt.NDArray[Any]]:

@@ -6,9 +6,8 @@ The second seed's Fig. 7 shows the pairwise kernel values of all objects ordered
 
 from __future__ import annotations
 
-import os
+import io
 import re
-import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -20,19 +19,16 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import numpy.typing as npt  # noqa: E402
 
+from kitchenact_cli.results import write_bytes_atomic  # noqa: E402
+
 
 def _save_atomic(figure: plt.Figure, path: Path) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=".png")
-    os.close(fd)
+    buffer = io.BytesIO()
     try:
-        figure.savefig(tmp, dpi=110, format="png")
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+        figure.savefig(buffer, dpi=110, format="png")
     finally:
         plt.close(figure)
+    write_bytes_atomic(path, buffer.getvalue())
 
 
 def slug(name: str) -> str:

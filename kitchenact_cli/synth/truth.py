@@ -7,7 +7,6 @@ returns frozen records.
 
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -17,6 +16,7 @@ import numpy.typing as npt
 import yaml
 
 from kitchenact_cli.errors import SourceError
+from kitchenact_cli.results import read_yaml as results_read_yaml
 from kitchenact_cli.results import write_text_atomic
 from kitchenact_cli.synth.camera import CameraModel
 
@@ -45,18 +45,10 @@ def camera_record(camera: CameraModel) -> dict[str, Any]:
     }
 
 
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
-
-
 def write_yaml(path: Path, data: Any) -> None:
     """Write YAML atomically (temp file in the same folder, then ``os.replace``)."""
-    Path(path).parent.mkdir(parents=True, exist_ok=True)
     write_text_atomic(path, yaml.safe_dump(data, sort_keys=False, default_flow_style=None,
                                            width=100))
-    os.chmod(path, 0o666 & ~_umask())
 
 
 @dataclass(frozen=True, slots=True)
@@ -100,14 +92,8 @@ def parse_camera(data: dict[str, Any]) -> CameraTruth:
 
 
 def read_yaml(path: Path) -> Any:
-    """``yaml.safe_load`` of a file, with input errors as :class:`SourceError`."""
-    path = Path(path)
-    try:
-        return yaml.safe_load(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise SourceError(f"{path}: cannot read truth file ({exc.strerror})") from exc
-    except yaml.YAMLError as exc:
-        raise SourceError(f"{path}: not valid YAML; re-render it with kitchenact synth") from exc
+    """``yaml.safe_load`` of a truth file, with input errors as :class:`SourceError`."""
+    return results_read_yaml(path, "truth file", SourceError)
 
 
 def load_camera_truth(path: Path | str) -> CameraTruth:

@@ -1,13 +1,26 @@
 """What else was tried on CAD-120, and how far the relations go (docs/functional.md).
 
-    python bench/functional_cad120.py [--splits 40] [--only ceiling|variants]
+    python bench/functional_cad120.py [--splits 40]
+        [--only diagnose|ceiling|variants|nested] [--nested-splits 100]
 
 1. Variants of the relation -> state rules and of the clean-up (the importer's rules are
    ``kitchenact_cli.functional.cad120``; the extra ones are written here), each evaluated
    with SSK K = 2, 3, 5 and the histogram on the same random splits by instance (seed 0)
    and leave-one-subject-out, name classes.
 2. The ceiling: a random forest on per-object statistics of the same relations, left one
-   subject out, with the hand statistics alone, + the head, + the object-object relations.
+   subject out, with the hand statistics alone, + the head, + the object-object relations;
+   and the best any description of *what is done with the object* can do: every object
+   labelled by the sequence of its annotated affordances (Segmentation_labeling.txt),
+   with and without the activity, each such description answered by its most frequent
+   name class (an oracle that sees the test labels: an upper bound, not a result).
+3. Diagnosis (``diagnose``): strings per class and subject, the majority baselines, the
+   share of each state per class and how often the U rule fires, the cleaned strings'
+   lengths against K.
+4. Honest choice of the options (``nested``): the importer's rules, the clean-up and
+   lambda are chosen *inside the training subjects* (leave one of them out in turn), per
+   kernel, then tested on the held-out subject; and on ``--nested-splits`` random splits
+   by instance, chosen inside each training half by leave-one-subject-out there. The
+   majority baseline (the training side's largest class) is given on the same splits.
 
 Needs ../shared/data/cad120.
 """
@@ -15,6 +28,7 @@ Needs ../shared/data/cad120.
 from __future__ import annotations
 
 import argparse
+import itertools
 import sys
 from collections import Counter
 from pathlib import Path
@@ -28,9 +42,12 @@ from sklearn.ensemble import RandomForestClassifier  # noqa: E402
 
 from kitchenact_cli.functional.cad120 import (  # noqa: E402
     NAME_CLASSES,
+    Cad120Options,
     QsrVideo,
     _dilate,
     _true_runs,
+    object_states,
+    read_affordances,
     read_qsr,
 )
 from kitchenact_cli.functional.evaluate import (  # noqa: E402
@@ -39,6 +56,7 @@ from kitchenact_cli.functional.evaluate import (  # noqa: E402
     leave_one_out_splits,
     random_splits,
 )
+from kitchenact_cli.functional.kernel import ALPHABET, StringKernel  # noqa: E402
 from kitchenact_cli.functional.states import StringOptions, states_from_distances  # noqa: E402
 
 CAD120 = ROOT.parent / "shared" / "data" / "cad120"
@@ -198,18 +216,186 @@ def ceiling(items) -> None:
         print(f"  {name}: {np.mean(accuracies):.1%} ({', '.join(f'{a:.0%}' for a in accuracies)})")
 
 
+def affordance_oracle(items) -> None:
+    """Upper bound of any description of what is done with each object (module docstring)."""
+    table = read_affordances(CAD120 / "labels" / "Segmentation_labeling.txt")
+    descriptions: dict[str, list[tuple]] = {"affordance sequence": [],
+                                            "activity + affordance sequence": []}  # fmt: skip
+    for video, obj, _ in items:
+        seq = [seg[obj - 3] for seg in table[video.video_id]]
+        runs = tuple(a for i, a in enumerate(seq) if i == 0 or seq[i - 1] != a)
+        descriptions["affordance sequence"].append(runs)
+        descriptions["activity + affordance sequence"].append((video.activity, runs))
+    classes = [NAME_CLASSES[name] for _, _, name in items]
+    for name, keys in descriptions.items():
+        by_key: dict[tuple, Counter] = {}
+        for key, c in zip(keys, classes, strict=True):
+            by_key.setdefault(key, Counter())[c] += 1
+        best = sum(max(c.values()) for c in by_key.values())
+        mixed = sum(1 for c in by_key.values() if len(c) > 1)
+        print(f"  oracle by {name}: {best}/{len(keys)} = {best / len(keys):.1%} "
+              f"({len(by_key)} descriptions, {mixed} shared by several classes)")  # fmt: skip
+    by_key = {}
+    for key, c in zip(descriptions["activity + affordance sequence"], classes, strict=True):
+        by_key.setdefault(key, Counter())[c] += 1
+    for key, c in by_key.items():
+        if len(c) > 1:
+            print(f"    {key[0]}: {' > '.join(key[1])}: {dict(c)}")
+
+
+def diagnose(items, splits: int) -> None:
+    """Strings per class and subject, majority baselines, state shares, U firing, lengths."""
+    classes = [NAME_CLASSES[name] for _, _, name in items]
+    subjects = [video.subject for video, _, _ in items]
+    ids = instance_ids(items)
+    names = sorted(set(classes))
+    print("strings (instances) per class and subject:")
+    for c in names:
+        row = [sum(1 for k, s in zip(classes, subjects, strict=True) if k == c and s == subj)
+               for subj in sorted(set(subjects))]  # fmt: skip
+        inst = len({i for i, k in zip(ids, classes, strict=True) if k == c})
+        print(
+            f"  {c:13s} {sum(row):3d} ({inst:2d})  "
+            + "  ".join(
+                f"{subj} {n:2d}" for subj, n in zip(sorted(set(subjects)), row, strict=True)
+            )
+        )
+    share = Counter(classes).most_common(1)[0]
+    print(f"always {share[0]!r}: {share[1] / len(classes):.1%} of all strings")
+    for title, chosen in (
+        (f"{splits} random splits by instance", random_splits(classes, ids, splits, 0)),
+        ("leave-one-subject-out", [s for _, s in leave_one_out_splits(subjects)]),
+    ):
+        y = np.asarray(classes)
+        acc = [np.mean(y[te] == Counter(y[tr].tolist()).most_common(1)[0][0])
+               for tr, te in chosen]  # fmt: skip
+        print(f"  majority of the training side, {title}: {np.mean(acc):.1%}")
+    raw = [object_states(v, o, Cad120Options()) for v, o, _ in items]
+    cleaned = [StringOptions(10, True).apply(t) for t in raw]
+    print(
+        "state shares per class (default rules; %), U share of the touch frames, median "
+        "cleaned length (flicker 10 + compression), share shorter than K = 3, 5, 7:"
+    )
+    for c in names:
+        texts = [t for t, k in zip(raw, classes, strict=True) if k == c]
+        short = [t for t, k in zip(cleaned, classes, strict=True) if k == c]
+        joined = "".join(texts)
+        shares = " ".join(f"{ch} {100 * joined.count(ch) / len(joined):4.1f}" for ch in ALPHABET)
+        touch = joined.count("C") + joined.count("U")
+        lengths = np.array([len(t) for t in short])
+        print(
+            f"  {c:13s} {shares}  U/touch {joined.count('U') / max(touch, 1):.0%}  "
+            f"median {np.median(lengths):.0f}  <K "
+            + "/".join(f"{np.mean(lengths < k):.0%}" for k in (3, 5, 7))
+        )
+    print("most frequent cleaned strings per object name:")
+    for name in sorted({n for _, _, n in items}):
+        texts = Counter(t for t, (_, _, n) in zip(cleaned, items, strict=True) if n == name)
+        print(f"  {name:11s} " + ", ".join(f"{t} x{n}" for t, n in texts.most_common(6)))
+
+
+RULES = {  # the importer's rules: the options the nested choice picks from
+    "plain": Cad120Options(attribute=False, head_use=False),
+    "default": Cad120Options(),
+    "busy idle": Cad120Options(busy_idle=True),
+    "lookahead": Cad120Options(lookahead=True),
+    "busy idle + lookahead": Cad120Options(busy_idle=True, lookahead=True),
+}
+CLEANUPS = {
+    "flicker 10 + compression": StringOptions(10, True),
+    "raw": StringOptions(),
+    "flicker 6 + compression": StringOptions(6, True),
+    "flicker 20 + compression": StringOptions(20, True),
+    "flicker 10 + run unit 30": StringOptions(10, True, 30),
+}
+
+
+def _inner_loso(gram, classes, ids, subjects, train) -> float:
+    """Mean accuracy leaving each subject of ``train`` out in turn, inside ``train`` only."""
+    accuracies = []
+    for subject in np.unique(subjects[train]):
+        fit, held = train[subjects[train] != subject], train[subjects[train] == subject]
+        if fit.size and held.size:
+            accuracies.append(evaluate_kernel(gram, classes, ids, [(fit, held)], "").mean)
+    return float(np.mean(accuracies)) if accuracies else 0.0
+
+
+def nested(items, n_splits: int, ks=(2, 3, 5, 7)) -> None:
+    """Options chosen inside the training subjects only, per kernel (module docstring)."""
+    classes = [NAME_CLASSES[name] for _, _, name in items]
+    ids = instance_ids(items)
+    subjects = np.array([video.subject for video, _, _ in items])
+    y = np.asarray(classes)
+    loso = [s for _, s in leave_one_out_splits(subjects.tolist())]
+    rand = random_splits(classes, ids, n_splits, 0)
+    for title, chosen in (("leave-one-subject-out", loso), (f"{n_splits} random splits", rand)):
+        acc = [np.mean(y[te] == Counter(y[tr].tolist()).most_common(1)[0][0])
+               for tr, te in chosen]  # fmt: skip
+        print(f"majority of the training side, {title}: {np.mean(acc):.1%}")
+    raw = {rule: [object_states(v, o, opt) for v, o, _ in items] for rule, opt in RULES.items()}
+    print(
+        "| kernel | defaults LOSO | nested LOSO (per subject) | chosen per held-out subject "
+        f"| best on the test subjects | defaults, {n_splits} splits | nested, {n_splits} splits |"
+    )
+    print("| --- | --- | --- | --- | --- | --- | --- |")
+    for k in (*ks, None):
+        configs = []
+        for rule, clean, lam in itertools.product(RULES, CLEANUPS, (0.9, 0.5)):
+            if k is None and lam != 0.9:
+                continue  # the histogram has no lambda
+            kern = StringKernel("hist") if k is None else StringKernel("ssk", k, lam)
+            configs.append(((rule, clean, lam), kern.gram([CLEANUPS[clean].apply(t)
+                                                            for t in raw[rule]])))  # fmt: skip
+        # configs[0] is the importer's defaults: it wins ties
+        outer = np.array([[evaluate_kernel(g, classes, ids, [s], "").mean for s in loso]
+                          for _, g in configs])  # fmt: skip
+        picks, scores = [], []
+        for j, (train, _) in enumerate(loso):
+            inner = [_inner_loso(g, classes, ids, subjects, train) for _, g in configs]
+            best = int(np.argmax(inner))
+            picks.append(configs[best][0])
+            scores.append(outer[best, j])
+        on_test = int(np.argmax(outer.mean(axis=1)))
+        split_scores, default_scores = [], []
+        for train, test in rand:
+            inner = [_inner_loso(g, classes, ids, subjects, train) for _, g in configs]
+            gram = configs[int(np.argmax(inner))][1]
+            split_scores.append(evaluate_kernel(gram, classes, ids, [(train, test)], "").mean)
+            default_scores.append(
+                evaluate_kernel(configs[0][1], classes, ids, [(train, test)], "").mean
+            )
+        label = "hist" if k is None else f"ssk K={k}"
+        shown = "; ".join(f"{r}, {c}" + ("" if k is None else f", lambda {lam}")
+                          for r, c, lam in picks)  # fmt: skip
+        print(
+            f"| {label} | {outer[0].mean():.1%} | {np.mean(scores):.1%} ("
+            + ", ".join(f"{a:.0%}" for a in scores)
+            + f") | {shown} | "
+            f"{outer[on_test].mean():.1%} ({', '.join(map(str, configs[on_test][0]))}) | "
+            f"{np.mean(default_scores):.1%} +- {np.std(default_scores):.1%} | "
+            f"{np.mean(split_scores):.1%} +- {np.std(split_scores):.1%} |",
+            flush=True,
+        )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--splits", type=int, default=40)
-    parser.add_argument("--only", choices=("ceiling", "variants"))
+    parser.add_argument("--only", choices=("diagnose", "ceiling", "variants", "nested"))
+    parser.add_argument("--nested-splits", type=int, default=100)
     args = parser.parse_args()
     if not (CAD120 / "qsr").is_dir():
         sys.exit(f"{CAD120} is absent")
     items = load()
-    if args.only != "variants":
+    if args.only in (None, "diagnose"):
+        diagnose(items, args.splits)
+    if args.only in (None, "ceiling"):
         ceiling(items)
-    if args.only != "ceiling":
+        affordance_oracle(items)
+    if args.only in (None, "variants"):
         variants(items, args.splits)
+    if args.only in (None, "nested"):
+        nested(items, args.nested_splits)
 
 
 if __name__ == "__main__":

@@ -108,6 +108,51 @@ def test_touching_the_head_is_use(tmp_path: Path) -> None:
     )
 
 
+def test_busy_hand_makes_near_idle(tmp_path: Path) -> None:
+    # the right hand stays near the bowl and touches the milk in frames 10-29
+    holds_milk = np.r_[np.full(10, 1), np.full(20, 0), np.full(20, 1)]
+    pairs = {"RH_bowl": np.full(FRAMES, 1), "RH_milk": holds_milk}
+    assert bowl_string(tmp_path, **pairs) == "A" * FRAMES
+    busy = Cad120Options(busy_idle=True)
+    assert bowl_string(tmp_path, busy, **pairs) == "A" * 10 + "I" * 20 + "A" * 20
+    # a free left hand near the bowl keeps it approached
+    free_left = np.r_[np.full(15, 2), np.full(35, 1)]
+    assert bowl_string(tmp_path, busy, **pairs, LH_bowl=free_left) == (
+        "A" * 10 + "I" * 5 + "A" * 35
+    )
+
+
+def test_lookahead_direction_of_near_runs(tmp_path: Path) -> None:
+    twice = np.repeat([1, 0, 1, 0, 1], 10)  # near, touch, near, touch, near
+    assert bowl_string(tmp_path, RH_bowl=twice) == "A" * 10 + "C" * 10 + "L" * 10 + "C" * 10 + (
+        "L" * 10
+    )
+    look = Cad120Options(lookahead=True)
+    # between two touches: leaving, then approaching again; the video's end counts as far
+    assert bowl_string(tmp_path, look, RH_bowl=twice) == (
+        "A" * 10 + "C" * 10 + "L" * 5 + "A" * 5 + "C" * 10 + "L" * 10
+    )
+    passing = np.repeat([2, 1, 2], [10, 11, 29])  # a hand passes by without touching
+    assert bowl_string(tmp_path, RH_bowl=passing) == "I" * 10 + "A" * 11 + "I" * 29
+    assert bowl_string(tmp_path, look, RH_bowl=passing) == "I" * 10 + "A" * 6 + "L" * 5 + "I" * 29
+
+
+def test_cli_rule_flags(tmp_path: Path, runner) -> None:
+    holds_milk = np.r_[np.full(10, 1), np.full(20, 0), np.full(20, 1)]
+    table = relations(RH_bowl=np.full(FRAMES, 1), RH_milk=holds_milk)
+    qsr = write_qsr(tmp_path / "person9" / "making_cereal_5.txt", table)
+    out = tmp_path / "s.jsonl"
+    for flags, bowl in (
+        ([], "A" * FRAMES),
+        (["--busy-idle"], "A" * 10 + "I" * 20 + "A" * 20),
+        (["--busy-idle", "--lookahead"], "A" * 10 + "I" * 20 + "L" * 20),
+    ):
+        result = runner.invoke(app, ["functional", "strings", "--from", "cad120", str(qsr),
+                                     "--out", str(out), *flags])  # fmt: skip
+        assert result.exit_code == 0, result.output
+        assert read_strings(out)[0]["string"] == bowl
+
+
 def test_records_ids_classes_affordances(tmp_path: Path) -> None:
     table = relations(RH_bowl=reach_touch_leave())
     write_qsr(tmp_path / "qsr" / "person2" / "making_cereal_77.txt", table)

@@ -132,6 +132,18 @@ def strings(
             "--plain", help="CAD-120: every relation change means moved; no head-touch use."
         ),
     ] = False,
+    busy_idle: Annotated[
+        bool,
+        typer.Option(
+            "--busy-idle", help="CAD-120: near while every near hand touches another object: I."
+        ),
+    ] = False,
+    lookahead: Annotated[
+        bool,
+        typer.Option(
+            "--lookahead", help="CAD-120: A/L of a near run from both ends (before/after touch)."
+        ),
+    ] = False,
     vocabulary: Annotated[
         Path | None,
         typer.Option(help="run: visual vocabulary (.npz); adds each object's 'appearance'."),
@@ -154,8 +166,9 @@ def strings(
     if source_kind is From.cad120:
         try:
             options = Cad120Options(
-                hand=hand, margin=margin, attribute=not plain, head_use=not plain
-            )
+                hand=hand, margin=margin, attribute=not plain, head_use=not plain,
+                busy_idle=busy_idle, lookahead=lookahead,
+            )  # fmt: skip
         except ValueError as exc:
             raise ConfigError(f"--hand/--margin: {exc}") from exc
         records = cad120_records(sources, labels, options)

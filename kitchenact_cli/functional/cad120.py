@@ -19,7 +19,14 @@ into states (documented with reasons in docs/functional.md):
   a bowl is put into it); the whole episode is then U (a carried object moves all the time
   it is held, not only at the frame a relation flips). Used: a touch frame where the
   object also touches the head (drinking from a cup) is U (``head_use``). The plain
-  reading (``attribute=False, head_use=False``) counts every relation change.
+  reading (``attribute=False, head_use=False``) counts every relation change;
+* two optional rules, off by default (measured in docs/functional.md: neither helps
+  reliably on subjects 1, 3, 4): ``busy_idle``, a near frame is I when every hand near the
+  object is touching another object (the hand works elsewhere; "near" < 0.8 m covers
+  most of a counter, so without it I is about 2% of all frames); ``lookahead``, the
+  direction of a near run read from both of its ends, as the recording is offline: near
+  before a touch is A, after one L, between two touches the first half L and the second
+  A, between far and far (or the video's ends) the first half A and the second L.
 
 Labels: ``class`` from the object name (:data:`NAME_CLASSES`), ``affordance`` the
 object's most frequent non-stationary affordance over the video's segments in
@@ -154,6 +161,11 @@ class Cad120Options:
         head_use: a touch while the object also touches the head is U (drinking).
         margin: frames added on both sides of a touch episode (and of the other object's
             holding, for ``attribute``) when looking for changes.
+        busy_idle: a near frame is I when every hand near this object is touching another
+            object (the hand works elsewhere; ``near`` < 0.8 m covers most of the counter).
+        lookahead: A/L of a near run from both of its ends (the recording is offline):
+            near before a touch is A, after a touch L; between two touches the first half
+            is L and the second A; between far and far the first half A, the second L.
 
     """
 
@@ -161,6 +173,8 @@ class Cad120Options:
     attribute: bool = True
     head_use: bool = True
     margin: int = 15
+    busy_idle: bool = False
+    lookahead: bool = False
 
     def __post_init__(self) -> None:
         if self.hand not in _HANDS:
@@ -208,7 +222,32 @@ def object_states(video: QsrVideo, obj: int, options: Cad120Options) -> str:
             moving[start:stop] = True
     if options.head_use:
         moving |= touch & (video.pair(0, obj) == 0)
-    return states_from_distances(hand, d1=2.0, d2=1.0, moving=moving)
+    states = np.array(list(states_from_distances(hand, d1=2.0, d2=1.0, moving=moving)))
+    near = hand == 1
+    if options.lookahead:
+        for start, stop in _true_runs(near):
+            before = hand[start - 1] if start > 0 else 2.0  # the start of a video: as far
+            after = hand[stop] if stop < video.frames else 2.0
+            mid = (start + stop + 1) // 2
+            if before == 0 and after == 0:
+                states[start:mid], states[mid:stop] = "L", "A"
+            elif before == 0:
+                states[start:stop] = "L"
+            elif after == 0:
+                states[start:stop] = "A"
+            else:
+                states[start:mid], states[mid:stop] = "A", "L"
+    if options.busy_idle:
+        free = np.zeros(video.frames, bool)
+        for h in hands:
+            rel = video.pair(h, obj)
+            busy = np.zeros(video.frames, bool)
+            for other in range(3, len(video.entities)):
+                if other != obj:
+                    busy |= video.pair(h, other) == 0
+            free |= (rel <= 1) & ~busy
+        states[near & ~free] = "I"
+    return "".join(states.tolist())
 
 
 def _true_runs(mask: npt.NDArray[np.bool_]) -> Iterator[tuple[int, int]]:

@@ -16,6 +16,7 @@ from kitchenact_cli.functional.classify import (
 )
 from kitchenact_cli.functional.evaluate import (
     evaluate_kernel,
+    evaluate_majority,
     leave_one_out_splits,
     random_splits,
 )
@@ -234,6 +235,23 @@ def test_cli_strings_train_classify_evaluate(runner, tmp_path: Path) -> None:
     assert [r["kernel"] for r in report["random_splits"]] == ["ssk K=2", "ssk K=3", "hist"]
     assert all(len(r["accuracies"]) == 4 for r in report["random_splits"])
     assert report["leave_one_subject_out"] == []  # run results carry no subject
+    assert len(report["majority"]["random_splits"]["accuracies"]) == 4
+    assert report["majority"]["leave_one_subject_out"] is None
+
+
+def test_majority_baseline_answers_the_training_sides_largest_class() -> None:
+    rng = np.random.default_rng(5)
+    classes = rng.choice(["a", "b", "c"], size=40, p=[0.5, 0.3, 0.2]).tolist()
+    ids = [f"i{k}" for k in range(40)]
+    splits = random_splits(classes, ids, 30, seed=1)
+    result = evaluate_majority(classes, ids, splits)
+    y = np.array(classes)
+    for (tr, te), accuracy in zip(splits, result.accuracies, strict=True):
+        values, counts = np.unique(y[tr], return_counts=True)
+        assert accuracy == pytest.approx(np.mean(y[te] == values[np.argmax(counts)]))
+    # all predictions go to one column per split
+    assert result.confusion.sum() == sum(test.size for _, test in splits)
+    assert result.kernel == "majority (training side)"
 
 
 def test_cli_errors_exit_2(runner, tmp_path: Path) -> None:

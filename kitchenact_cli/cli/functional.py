@@ -29,6 +29,7 @@ from kitchenact_cli.functional.evaluate import (
     KernelResult,
     evaluate_combined,
     evaluate_kernel,
+    evaluate_majority,
     leave_one_out_splits,
     random_splits,
 )
@@ -376,12 +377,20 @@ def _write_plots(
     return written
 
 
-def _result_tables(title: str, results: list[KernelResult], loso: list[KernelResult]) -> None:
+def _result_tables(
+    title: str,
+    results: list[KernelResult],
+    loso: list[KernelResult],
+    baseline: tuple[KernelResult, KernelResult | None],
+) -> None:
+    """The accuracy table (the majority baseline as its last row) and the confusions."""
     table = Table(title=title, title_justify="left")
     for column in ("kernel", "splits", "accuracy", "std", "min", "max", "leave-one-subject-out"):
         table.add_column(column, justify="left" if column == "kernel" else "right")
     loso_by = {r.kernel: r for r in loso}
-    for r in results:
+    if baseline[1] is not None:
+        loso_by[baseline[1].kernel] = baseline[1]
+    for r in [*results, baseline[0]]:
         lo = loso_by.get(r.kernel)
         lo_text = "-"
         if lo is not None:
@@ -539,6 +548,8 @@ def evaluate_command(
         written = _write_plots(plots, grams, results, y, ids)
         err.print(f"{len(written)} plots written to {plots}")
     majority = Counter(y).most_common(1)[0]
+    base = evaluate_majority(y, split_groups, chosen)
+    base_loso = evaluate_majority(y, ids, loso_splits) if loso else None
     if as_json:
         report: dict[str, Any] = {
             "strings": len(records),
@@ -547,7 +558,12 @@ def evaluate_command(
             "seed": seed,
             "lambda": lam,
             "options": options.to_dict(),
-            "majority": {"class": majority[0], "share": majority[1] / len(y)},
+            "majority": {
+                "class": majority[0],
+                "share": majority[1] / len(y),
+                "random_splits": base.to_dict(),
+                "leave_one_subject_out": None if base_loso is None else base_loso.to_dict(),
+            },
             "random_splits": [r.to_dict() for r in results],
             "leave_one_subject_out": [
                 {**r.to_dict(), "subjects": [name for name, _ in loso]} for r in loso_results
@@ -560,6 +576,6 @@ def evaluate_command(
         f"{splits} splits by {by.value}; lambda {lam}; always {majority[0]!r}: "
         f"{majority[1] / len(y):.1%}"
     )
-    _result_tables(title, results, loso_results)
+    _result_tables(title, results, loso_results, (base, base_loso))
     if loso:
         out.print("leave-one-subject-out order: " + ", ".join(name for name, _ in loso))

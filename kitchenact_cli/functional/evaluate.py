@@ -168,6 +168,35 @@ def evaluate_kernel(
     return _over_splits(classes, inner_groups, splits, name, fit, progress, weighted=False)
 
 
+MAJORITY = "majority (training side)"
+"""Display name of the baseline that always answers the training side's largest class."""
+
+
+def evaluate_majority(
+    classes: Sequence[str], inner_groups: Sequence[str], splits: Sequence[Split]
+) -> KernelResult:
+    """Score the majority baseline on the same splits as the kernels.
+
+    Every test string gets the training side's largest class (ties: the first in sorted
+    order). It can be below the largest class's share of all strings: the test side's
+    largest class need not be the training side's.
+
+    Args:
+        classes: class of each string.
+        inner_groups: kept for the same signature as the kernels (not used).
+        splits: ``(train, test)`` index arrays.
+
+    """
+
+    def fit(
+        train: npt.NDArray[np.intp], test: npt.NDArray[np.intp], codes: npt.NDArray[np.intp],
+        g: npt.NDArray[np.str_],
+    ) -> tuple[npt.NDArray[np.intp], float, float]:
+        most = int(np.argmax(np.bincount(codes[train])))
+        return np.full(test.size, most, dtype=np.intp), np.nan, np.nan
+
+    return _over_splits(classes, inner_groups, splits, MAJORITY, fit, None, weighted=False)
+
 Fit = Callable[
     [npt.NDArray[np.intp], npt.NDArray[np.intp], npt.NDArray[np.intp], npt.NDArray[np.str_]],
     tuple[npt.NDArray[np.intp], float, float],

@@ -53,6 +53,7 @@ from kitchenact_cli.functional.cad120 import (  # noqa: E402
 from kitchenact_cli.functional.evaluate import (  # noqa: E402
     default_kernels,
     evaluate_kernel,
+    evaluate_majority,
     leave_one_out_splits,
     random_splits,
 )
@@ -266,10 +267,8 @@ def diagnose(items, splits: int) -> None:
         (f"{splits} random splits by instance", random_splits(classes, ids, splits, 0)),
         ("leave-one-subject-out", [s for _, s in leave_one_out_splits(subjects)]),
     ):
-        y = np.asarray(classes)
-        acc = [np.mean(y[te] == Counter(y[tr].tolist()).most_common(1)[0][0])
-               for tr, te in chosen]  # fmt: skip
-        print(f"  majority of the training side, {title}: {np.mean(acc):.1%}")
+        base = evaluate_majority(classes, ids, chosen)
+        print(f"  majority of the training side, {title}: {base.mean:.1%}")
     raw = [object_states(v, o, Cad120Options()) for v, o, _ in items]
     cleaned = [StringOptions(10, True).apply(t) for t in raw]
     print(
@@ -288,15 +287,23 @@ def diagnose(items, splits: int) -> None:
             f"median {np.median(lengths):.0f}  <K "
             + "/".join(f"{np.mean(lengths < k):.0%}" for k in (3, 5, 7))
         )
+    by_string: dict[str, Counter] = {}
+    for t, c in zip(cleaned, classes, strict=True):
+        by_string.setdefault(t, Counter())[c] += 1
+    best = sum(max(c.values()) for c in by_string.values())
+    print(
+        f"{len(by_string)} distinct cleaned strings; identical strings get one class, so at "
+        f"most {best}/{len(cleaned)} = {best / len(cleaned):.1%} (an oracle on the labels)"
+    )
     print("most frequent cleaned strings per object name:")
     for name in sorted({n for _, _, n in items}):
         texts = Counter(t for t, (_, _, n) in zip(cleaned, items, strict=True) if n == name)
         print(f"  {name:11s} " + ", ".join(f"{t} x{n}" for t, n in texts.most_common(6)))
 
 
-RULES = {  # the importer's rules: the options the nested choice picks from
-    "plain": Cad120Options(attribute=False, head_use=False),
+RULES = {  # the importer's rules: the options the nested choice picks from (defaults first)
     "default": Cad120Options(),
+    "plain": Cad120Options(attribute=False, head_use=False),
     "busy idle": Cad120Options(busy_idle=True),
     "lookahead": Cad120Options(lookahead=True),
     "busy idle + lookahead": Cad120Options(busy_idle=True, lookahead=True),
@@ -325,13 +332,11 @@ def nested(items, n_splits: int, ks=(2, 3, 5, 7)) -> None:
     classes = [NAME_CLASSES[name] for _, _, name in items]
     ids = instance_ids(items)
     subjects = np.array([video.subject for video, _, _ in items])
-    y = np.asarray(classes)
     loso = [s for _, s in leave_one_out_splits(subjects.tolist())]
     rand = random_splits(classes, ids, n_splits, 0)
     for title, chosen in (("leave-one-subject-out", loso), (f"{n_splits} random splits", rand)):
-        acc = [np.mean(y[te] == Counter(y[tr].tolist()).most_common(1)[0][0])
-               for tr, te in chosen]  # fmt: skip
-        print(f"majority of the training side, {title}: {np.mean(acc):.1%}")
+        base = evaluate_majority(classes, ids, chosen)
+        print(f"majority of the training side, {title}: {base.mean:.1%}")
     raw = {rule: [object_states(v, o, opt) for v, o, _ in items] for rule, opt in RULES.items()}
     print(
         "| kernel | defaults LOSO | nested LOSO (per subject) | chosen per held-out subject "

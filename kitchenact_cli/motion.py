@@ -66,19 +66,22 @@ class MotionDetector:
         return self._moving
 
     def reduce(self, bgr: npt.NDArray[np.uint8]) -> npt.NDArray[np.uint8]:
-        """The reduced, smoothed frame the detector works on."""
+        """The reduced grey frame the detector works on, ``uint8`` (h', width)."""
         height, width = bgr.shape[:2]
-        small = bgr
-        # halving by pyrDown (blur + decimate in one pass) is several times cheaper than
-        # an area resize, and smooths the sensor noise as well
-        while small.shape[1] >= 2 * self.config.width:
-            small = cv2.pyrDown(small)
-        if small.shape[1] != self.config.width:
-            scale = self.config.width / small.shape[1]
-            small = cv2.resize(small, (self.config.width, max(1, round(small.shape[0] * scale))),
-                               interpolation=cv2.INTER_LINEAR)
+        # grey first: one SIMD pass over the full frame, then the area average (which also
+        # smooths the sensor noise) touches a third of the data
+        grey = cv2.cvtColor(bgr, cv2.COLOR_BGR2GRAY) if bgr.ndim == 3 else bgr
+        size = (self.config.width, max(1, round(height * self.config.width / width)))
         self._scale = self.config.width / width
-        return small
+        return cv2.resize(grey, size, interpolation=cv2.INTER_AREA)
+
+    def _mog_frame(self, bgr: npt.NDArray[np.uint8]) -> npt.NDArray[np.uint8]:
+        # MOG2 needs colour (on grey every darker object is its "shadow") but not detail:
+        # half the detector's width, sampled (MOG2 models each pixel's noise itself)
+        height, width = bgr.shape[:2]
+        mog_width = max(8, self.config.width // 2)
+        size = (mog_width, max(1, round(height * mog_width / width)))
+        return cv2.resize(bgr, size, interpolation=cv2.INTER_LINEAR)
 
     def _changed(self, a: npt.NDArray[np.int16], b: npt.NDArray[np.int16]) -> float:
         diff = a - b
@@ -90,8 +93,8 @@ class MotionDetector:
     def update(self, bgr: npt.NDArray[np.uint8]) -> MotionUpdate:
         """Feed the next frame (BGR, full size) and get its motion state."""
         small = self.reduce(bgr)
-        grey = cv2.cvtColor(small, cv2.COLOR_BGR2GRAY).astype(np.int16)
-        foreground = self._mog.apply(small)
+        grey = small.astype(np.int16)
+        foreground = self._mog.apply(self._mog_frame(bgr))
         history = self._history
         threshold = self.config.moving_fraction
         changed = self._changed(grey, history[-1]) if history else 0.0
@@ -102,7 +105,7 @@ class MotionDetector:
                 recent.append(self._changed(grey, history[-2]))
             if max(recent) > threshold:
                 self._moving = True
-                self._covered = np.zeros(grey.shape, np.uint16)
+                self._covered = np.zeros(foreground.shape, np.uint16)
         else:
             window = list(history)[:-1]  # t-2 ... t-N
             if len(window) >= self.config.static_window - 1 and all(

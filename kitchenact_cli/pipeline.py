@@ -68,6 +68,12 @@ MERGE_GAP_PX = 8
 # A tracked object counts as lifted when this share of its last region shows the counter
 # in some frame of the movement (the counter is visible where it stood).
 LIFTED_SHARE = 0.6
+# the cheap pre-test of a lifted object: share of its pixels changed by this many levels
+LIFT_CHANGE_LEVEL = 12
+LIFT_CHANGE_SHARE = 0.3
+# ... and share of its pixels within this many levels of the counter's colour
+LIFT_COUNTER_LEVEL = 30
+LIFT_COUNTER_SHARE = 0.45
 
 
 @dataclass(frozen=True, slots=True)
@@ -147,6 +153,7 @@ class SessionAnalyser:
         self._present: dict[str, tuple[str, float, float]] = {}
         self.states = 0
         self._lifted: set[str] = set()
+        self._lift_gains: npt.NDArray[np.float32] | None = None
         self._last_masks: dict[str, tuple[tuple[int, int, int, int], npt.NDArray[np.bool_]]] = {}
         self._pending_first = resources.background is None
         self._full_masks: dict[str, npt.NDArray[np.bool_]] = {}
@@ -186,15 +193,31 @@ class SessionAnalyser:
     def _check_lifted(self, bgr: npt.NDArray[np.uint8]) -> None:
         reference = self.segmenter.reference
         assert reference is not None
-        if all(object_id in self._lifted for object_id in self._last_masks):
-            return
-        gains = exposure_gains(bgr, reference, stride=4)
+        snapshot = self._previous_bgr
+        assert snapshot is not None
         for object_id, ((x, y, w, h), mask) in self._last_masks.items():
             if object_id in self._lifted:
                 continue
+            # Two cheap tests on a sparse grid before the full one: most of a lifted
+            # object's pixels have changed since its snapshot (not so for an object the arm
+            # is nowhere near), and many look like the counter again (not so while the arm
+            # only covers it).
+            step = max(1, min(w, h) // 24)
+            sample = bgr[y : y + h : step, x : x + w : step]
+            inside = mask[::step, ::step]
+            changed = _channel_max(cv2.absdiff(sample, snapshot[y : y + h : step, x : x + w : step]))
+            if np.mean(changed[inside] > LIFT_CHANGE_LEVEL) < LIFT_CHANGE_SHARE:
+                continue
+            if self._lift_gains is None:
+                # exposure hardly drifts within one movement: the gains are found once
+                self._lift_gains = exposure_gains(bgr, reference, stride=8)
+            counter = reference[y : y + h : step, x : x + w : step] * self._lift_gains
+            near = _channel_max(np.abs(sample - counter)) <= LIFT_COUNTER_LEVEL
+            if np.mean(near[inside]) < LIFT_COUNTER_SHARE:
+                continue
             crop = foreground_mask(
                 bgr[y : y + h, x : x + w], reference[y : y + h, x : x + w],
-                self.resources.config.segment, gains,
+                self.resources.config.segment, self._lift_gains,
             )
             counter_share = 1.0 - crop[mask].mean() if mask.any() else 0.0
             if counter_share >= LIFTED_SHARE:
@@ -321,6 +344,7 @@ class SessionAnalyser:
         clock = time.perf_counter()
         states = self.tracker.update(detections, self._lifted, still)
         self._lifted = set()
+        self._lift_gains = None
         self._last_masks = {}
         self._full_masks = {}
         self._previous_bgr = frame.bgr
@@ -468,6 +492,11 @@ def objects_record(
             "functional_class": classes[k] if classes else None,
         })
     return {"objects": objects}
+
+
+def _channel_max(image: npt.NDArray[np.generic]) -> npt.NDArray[np.generic]:
+    # numpy's max over a short last axis is slow; three slices are not
+    return np.maximum(np.maximum(image[..., 0], image[..., 1]), image[..., 2])
 
 
 def _box_gap(a: tuple[int, int, int, int], b: tuple[int, int, int, int]) -> int:

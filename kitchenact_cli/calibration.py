@@ -90,6 +90,10 @@ _UNDISTORT_CRITERIA = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 50, 1e-1
 SUBPIX_WINDOW_MAX = 11
 SUBPIX_WINDOW_SHARE = 0.5
 _SUBPIX_CRITERIA = (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 30, 0.1)
+# Boards whose corners are closer than this (px) are re-located on an upsampled crop
+# (see _refine_small_board); OpenCV's sample views (30+ px squares) are not touched.
+SMALL_SQUARE_PX = 12.0
+SMALL_UPSAMPLE = 2
 # Detector flags, tried in turn until one finds the board. First OpenCV's sample's
 # (FAST_CHECK rejects frames without a board in a few ms); histogram equalisation
 # (NORMALIZE_IMAGE) loses boards under vignetting and warm light, so then without it; the
@@ -218,8 +222,8 @@ def _canonical_order(
     return ordered if even <= odd else ordered[::-1].copy()
 
 
-def subpix_window(corners: FloatArray, board: BoardSpec) -> int:
-    """Pick the cornerSubPix half-window (px): half the median corner spacing, 2 to 11."""
+def _corner_spacing(corners: FloatArray, board: BoardSpec) -> float:
+    """Median distance (px) between neighbouring corners along the rows and columns."""
     grid = corners.reshape(board.rows, board.cols, 2)
     spacing = np.concatenate(
         [
@@ -227,7 +231,12 @@ def subpix_window(corners: FloatArray, board: BoardSpec) -> int:
             np.linalg.norm(np.diff(grid, axis=0), axis=2).ravel(),
         ]
     )
-    share = SUBPIX_WINDOW_SHARE * float(np.median(spacing))
+    return float(np.median(spacing))
+
+
+def subpix_window(corners: FloatArray, board: BoardSpec) -> int:
+    """Pick the cornerSubPix half-window (px): half the median corner spacing, 2 to 11."""
+    share = SUBPIX_WINDOW_SHARE * _corner_spacing(corners, board)
     return int(np.clip(np.floor(share), 2, SUBPIX_WINDOW_MAX))
 
 
@@ -281,7 +290,57 @@ def find_board(
     refined = cv2.cornerSubPix(
         gray, points.astype(np.float32).reshape(-1, 1, 2), (win, win), (-1, -1), _SUBPIX_CRITERIA
     )
-    return np.asarray(refined, np.float64).reshape(-1, 2), used
+    points = np.asarray(refined, np.float64).reshape(-1, 2)
+    if window is None:
+        points = _refine_small_board(gray, points, board)
+    return points, used
+
+
+def _refine_small_board(
+    gray: npt.NDArray[np.uint8], corners: FloatArray, board: BoardSpec
+) -> FloatArray:
+    """Re-locate the corners of a board of small squares on an upsampled crop.
+
+    Below ``SMALL_SQUARE_PX`` of corner spacing cornerSubPix's window holds too few
+    pixels of each edge (a board lying on a counter a metre away: 7 to 12 px squares);
+    the sector-based detector with ``CALIB_CB_ACCURACY`` on the board's crop, upsampled
+    ``SMALL_UPSAMPLE`` times (bicubic), about halves the error against rendered truth.
+    Its corners replace the given ones only where they match them one to one (each within
+    a third of the spacing); otherwise the given corners are returned unchanged.
+
+    Args:
+        gray: the image, ``uint8 (h, w)``.
+        corners: cornerSubPix-refined corners in board order, ``float64 (n, 2)`` px.
+        board: the board.
+
+    Returns:
+        ``float64 (n, 2)`` px, in the order of ``corners``.
+
+    """
+    spacing = _corner_spacing(corners, board)
+    if spacing >= SMALL_SQUARE_PX:
+        return corners
+    h, w = gray.shape
+    pad = 2.5 * spacing + 4
+    x0, y0 = (max(int(v), 0) for v in np.floor(corners.min(axis=0) - pad))
+    x1 = min(int(np.ceil(corners[:, 0].max() + pad)), w - 1)
+    y1 = min(int(np.ceil(corners[:, 1].max() + pad)), h - 1)
+    f = SMALL_UPSAMPLE
+    crop = cv2.resize(
+        gray[y0 : y1 + 1, x0 : x1 + 1], None, fx=f, fy=f, interpolation=cv2.INTER_CUBIC
+    )
+    found, fine = cv2.findChessboardCornersSB(
+        crop, (board.cols, board.rows), flags=cv2.CALIB_CB_ACCURACY
+    )
+    if not found or fine is None:
+        return corners
+    # pixel centre i of the crop is centre f*i + (f-1)/2 of the upsampled image
+    fine = (np.asarray(fine, np.float64).reshape(-1, 2) - (f - 1) / 2) / f + [x0, y0]
+    distance = np.linalg.norm(corners[:, None, :] - fine[None, :, :], axis=2)
+    nearest = distance.argmin(axis=1)
+    if len(set(nearest.tolist())) != len(corners) or distance.min(axis=1).max() > spacing / 3:
+        return corners
+    return fine[nearest]
 
 
 @dataclass(frozen=True, slots=True)
@@ -612,7 +671,9 @@ class TableFit:
         residuals_mm: per point, distance (mm) between the known position and the pixel
             mapped through the homography, ``float64 (n,)``.
         inliers: per point, whether RANSAC kept it (all True for a board), ``bool (n,)``.
-        corners: the board corners (px, ``(n, 2)``) for a board, else the given pixels.
+        corners: the board corners (px, ``(n, 2)``) for a board (of all table images,
+            one after the other), else the given pixels.
+        boards: number of table images the plane was fitted to (0 for points).
 
     """
 
@@ -624,6 +685,7 @@ class TableFit:
     residuals_mm: FloatArray
     inliers: npt.NDArray[np.bool_]
     corners: FloatArray
+    boards: int = 0
 
     @property
     def rms_mm(self) -> float:
@@ -640,6 +702,7 @@ class TableFit:
             "max_mm": float(self.residuals_mm.max()),
             "points": int(len(self.residuals_mm)),
             "inliers": int(self.inliers.sum()),
+            **({"boards": self.boards} if self.boards else {}),
         }
 
 
@@ -676,22 +739,144 @@ def board_pose(
     return np.asarray(rvec, np.float64).reshape(3), np.asarray(tvec, np.float64).reshape(3), rms
 
 
-def fit_table(corners: FloatArray, board: BoardSpec, K: FloatArray, dist: FloatArray) -> TableFit:
-    """Find the counter plane from a board lying flat on it (its corners in the table image)."""
-    rvec, tvec, rms = board_pose(corners, board, K, dist)
+#: an extra table board whose pose leaves the first board's plane by more than this
+#: (mm along the normal, or degrees of tilt) is not lying on the same counter
+TABLE_PLANE_MM = 15.0
+TABLE_PLANE_DEG = 3.0
+
+
+def _in_plane(
+    rvec0: FloatArray, tvec0: FloatArray, rvec: FloatArray, tvec: FloatArray
+) -> tuple[FloatArray, float, float]:
+    """Pose of a board relative to the first one: ``(x, y, yaw)`` and its out-of-plane part.
+
+    Returns:
+        ``(array([x mm, y mm, yaw rad]), distance along the normal mm, tilt degrees)``.
+
+    """
+    R0, R = _rotation(rvec0), _rotation(rvec)
+    R_rel = R0.T @ R
+    t_rel = R0.T @ (np.asarray(tvec, np.float64) - np.asarray(tvec0, np.float64))
+    tilt = math.degrees(math.acos(float(np.clip(R_rel[2, 2], -1.0, 1.0))))
+    yaw = math.atan2(R_rel[1, 0], R_rel[0, 0])
+    return np.array([t_rel[0], t_rel[1], yaw]), float(t_rel[2]), tilt
+
+
+def _placed(board: BoardSpec, xy_yaw: FloatArray) -> FloatArray:
+    """The board's corners turned by yaw and moved by (x, y) in the plane, ``(n, 3)`` mm."""
+    x, y, yaw = xy_yaw
+    c, s = math.cos(yaw), math.sin(yaw)
+    obj = board.object_points().astype(np.float64)
+    out = np.zeros_like(obj)
+    out[:, 0] = c * obj[:, 0] - s * obj[:, 1] + x
+    out[:, 1] = s * obj[:, 0] + c * obj[:, 1] + y
+    return out
+
+
+def fit_table(
+    corners: FloatArray | Sequence[FloatArray],
+    board: BoardSpec,
+    K: FloatArray,
+    dist: FloatArray,
+    *,
+    names: Sequence[str] | None = None,
+) -> TableFit:
+    """Find the counter plane from a board lying flat on it, in one or more table images.
+
+    With one image the plane is the board's pose (:func:`board_pose`). The board covers
+    only a small part of a counter seen from a metre away, so a tenth of a pixel of
+    corner noise tilts the plane enough to move far counter points by several mm; every
+    further image of the board lying elsewhere on the same counter constrains the tilt
+    over a wider base. All boards are then fitted at once (Levenberg-Marquardt over the
+    reprojection error of all corners): the pose of the first board, which keeps
+    defining the counter frame, and for each other board its position and turn in that
+    plane.
+
+    Args:
+        corners: the board corners (px, ``(n, 2)``) of the first table image, or a list
+            of them, one per table image (the first defines the counter frame).
+        board: the board.
+        K: camera matrix ``(3, 3)``.
+        dist: distortion ``(5,)``.
+        names: the table images, for error messages.
+
+    Raises:
+        CalibrationError: a board's pose cannot be found, or a board is not lying on the
+            plane of the first one.
+
+    """
+    sets = (
+        [np.asarray(corners, np.float64).reshape(-1, 2)]
+        if isinstance(corners, np.ndarray)
+        else [np.asarray(c, np.float64).reshape(-1, 2) for c in corners]
+    )
+    if not sets:
+        raise ValueError("fit_table needs the corners of at least one board")
+    labels = (
+        list(names) if names is not None else [f"table board {i + 1}" for i in range(len(sets))]
+    )
+    rvec, tvec, rms = board_pose(sets[0], board, K, dist)
+    placements = [np.zeros(3)]
+    for label, found in zip(labels[1:], sets[1:], strict=True):
+        r, t, _ = board_pose(found, board, K, dist)
+        xy_yaw, off_mm, tilt = _in_plane(rvec, tvec, r, t)
+        if abs(off_mm) > TABLE_PLANE_MM or tilt > TABLE_PLANE_DEG:
+            raise CalibrationError(
+                f"{label}: the board is {off_mm:.0f} mm off and {tilt:.1f} degrees tilted "
+                f"from the plane of the first table board ({labels[0]}); every --table "
+                "image must show the board lying flat on the same counter"
+            )
+        placements.append(xy_yaw)
+    if len(sets) > 1:
+        rvec, tvec, placements, rms = _refine_plane(sets, board, K, dist, rvec, tvec, placements)
     H = homography_from_pose(K, rvec, tvec)
-    mm, _ = _apply_h(H, _undistort(corners, K, dist))
-    residuals = np.linalg.norm(mm - board.object_points()[:, :2], axis=1)
+    residuals = []
+    for found, xy_yaw in zip(sets, placements, strict=True):
+        mm, _ = _apply_h(H, _undistort(found, K, dist))
+        residuals.append(np.linalg.norm(mm - _placed(board, xy_yaw)[:, :2], axis=1))
+    all_corners = np.concatenate(sets)
     return TableFit(
         source="board",
         rvec=rvec,
         tvec=tvec,
         homography=H,
         rms_px=rms,
-        residuals_mm=residuals,
-        inliers=np.ones(len(corners), bool),
-        corners=corners,
+        residuals_mm=np.concatenate(residuals),
+        inliers=np.ones(len(all_corners), bool),
+        corners=all_corners,
+        boards=len(sets),
     )
+
+
+def _refine_plane(
+    sets: list[FloatArray],
+    board: BoardSpec,
+    K: FloatArray,
+    dist: FloatArray,
+    rvec: FloatArray,
+    tvec: FloatArray,
+    placements: list[FloatArray],
+) -> tuple[FloatArray, FloatArray, list[FloatArray], float]:
+    """Fit the plane pose and the boards' in-plane placements to all corners at once."""
+    from scipy.optimize import least_squares  # scipy is slow to import; only needed here
+
+    observed = np.concatenate(sets).reshape(-1)
+
+    def unpack(p: FloatArray) -> tuple[FloatArray, FloatArray, list[FloatArray]]:
+        rest = p[6:].reshape(-1, 3)
+        return p[:3], p[3:6], [np.zeros(3), *rest]
+
+    def residual(p: FloatArray) -> FloatArray:
+        r, t, placed = unpack(p)
+        points = np.concatenate([_placed(board, q) for q in placed])
+        projected, _ = cv2.projectPoints(points, r, t, K, dist)
+        return np.asarray(projected, np.float64).reshape(-1) - observed
+
+    start = np.concatenate([rvec, tvec, *placements[1:]])
+    result = least_squares(residual, start, method="lm", xtol=1e-12, ftol=1e-12)
+    r, t, placed = unpack(result.x)
+    rms = float(np.sqrt(np.mean(result.fun.reshape(-1, 2) ** 2) * 2))
+    return r, t, placed, rms
 
 
 def _check_spread(points: FloatArray, what: str, where: str) -> None:

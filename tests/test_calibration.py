@@ -317,6 +317,67 @@ def test_table_homography_maps_the_counter_within_a_fraction_of_a_mm(rendered_vi
     assert height == pytest.approx(true_height, rel=0.01) and height > 0
 
 
+def _moved_board(rvec, tvec, x, y, yaw_deg):
+    """Pose of the board moved by (x, y) mm and turned by yaw in the plane of (rvec, tvec)."""
+    R0, _ = cv2.Rodrigues(np.asarray(rvec, float))
+    a = math.radians(yaw_deg)
+    turn = np.array([[math.cos(a), -math.sin(a), 0], [math.sin(a), math.cos(a), 0], [0, 0, 1]])
+    return cv2.Rodrigues(R0 @ turn)[0].reshape(3), np.asarray(tvec, float) + R0 @ [x, y, 0.0]
+
+
+def test_table_boards_at_several_places_fit_one_plane(rendered_views) -> None:
+    _, _, (rvec, tvec) = rendered_views
+    placements = [(0, 0, 0), (-380, 260, 25), (420, 240, -20), (60, 520, 170)]
+    poses = [_moved_board(rvec, tvec, *p) for p in placements]
+    exact = [true_corners(*pose) for pose in poses]
+    for corners in exact:
+        assert corners.min() > 5 and np.all(corners.max(axis=0) < np.array(SIZE) - 5)
+    fit = cal.fit_table(exact, BOARD, K_TRUE, DIST_TRUE)
+    assert fit.boards == 4 and len(fit.corners) == 4 * BOARD.count
+    assert fit.rms_px < 1e-3 and fit.residuals_mm.max() < 1e-2
+    # the first board defines the counter frame
+    assert np.allclose(fit.rvec, rvec, atol=1e-6) and np.allclose(fit.tvec, tvec, atol=1e-3)
+    # with corner noise, the far counter comes out better from all boards than from one
+    u, v = np.meshgrid(np.linspace(5, SIZE[0] - 5, 25), np.linspace(5, SIZE[1] - 5, 19))
+    pixels = np.column_stack([u.ravel(), v.ravel()])
+    truth = counter_truth(pixels, rvec, tvec)
+    rng = np.random.default_rng(7)
+    worst = {1: [], 4: []}
+    for _ in range(12):
+        noisy = [c + rng.normal(0, 0.08, c.shape) for c in exact]
+        for n in worst:
+            plane = cal.fit_table(noisy[:n], BOARD, K_TRUE, DIST_TRUE)
+            camera = cal.CameraCalibration(K_TRUE, DIST_TRUE, SIZE, homography=plane.homography)
+            error = np.linalg.norm(camera.pixels_to_counter(pixels) - truth, axis=1)
+            worst[n].append(error.max())
+    assert np.median(worst[4]) < 0.6 * np.median(worst[1])
+
+
+def test_a_table_board_off_the_plane_is_refused(rendered_views) -> None:
+    _, _, (rvec, tvec) = rendered_views
+    R0, _ = cv2.Rodrigues(np.asarray(rvec, float))
+    # the second board lies 60 mm above the counter (on a box, say)
+    lifted = (np.asarray(rvec, float), np.asarray(tvec, float) + R0 @ [200.0, 150.0, -60.0])
+    corners = [true_corners(rvec, tvec), true_corners(*lifted)]
+    with pytest.raises(CalibrationError, match="table_2.png: the board is -60 mm off"):
+        cal.fit_table(corners, BOARD, K_TRUE, DIST_TRUE, names=["table.png", "table_2.png"])
+
+
+def test_small_board_corners_are_relocated_on_an_upsampled_crop() -> None:
+    # a board 2 m away: corners about 6.5 px apart
+    rvec, tvec = look_at([150, -900, -1800], [100, 60, 0], roll_deg=3)
+    image = render_board(rvec, tvec, seed=5)
+    truth = true_corners(rvec, tvec)
+    refined, _ = cal.find_board(image, BOARD)
+    plain, _ = cal.find_board(image, BOARD, window=cal.subpix_window(refined, BOARD))
+    assert refined is not None and plain is not None
+    spacing = np.median(np.linalg.norm(np.diff(truth.reshape(6, 9, 2), axis=1), axis=2))
+    assert spacing < cal.SMALL_SQUARE_PX
+    error = np.linalg.norm(refined - truth, axis=1)
+    plain_error = np.linalg.norm(plain - truth, axis=1)
+    assert error.mean() < 0.8 * plain_error.mean() and error.max() < 0.3
+
+
 def test_pixel_mm_pixel_round_trip_below_a_hundredth_of_a_pixel(rendered_views) -> None:
     _, _, (rvec, tvec) = rendered_views
     world = cal.world_transform_from_origin(40.0, -30.0, 25.0)
@@ -585,6 +646,26 @@ def test_cli_writes_calibration_and_preview(runner, tmp_path, rendered_views) ->
     u, v = np.rint((origin + x_end) / 2).astype(int)
     patch = image[v - 2 : v + 3, u - 2 : u + 3].reshape(-1, 3)
     assert np.any((patch[:, 2] > 200) & (patch[:, 1] < 80))
+
+
+def test_cli_fits_the_counter_to_several_table_images(runner, tmp_path, rendered_views) -> None:
+    folder, _, (rvec, tvec) = rendered_views
+    second = tmp_path / "table_2.png"
+    cv2.imwrite(str(second), render_board(*_moved_board(rvec, tvec, -380, 260, 25), seed=98))
+    out = tmp_path / "camera.yaml"
+    result = runner.invoke(
+        app,
+        ["calibrate", str(folder), "--table", str(folder / "table.png"), "--table", str(second)]
+        + ["--out", str(out)],
+    )
+    assert result.exit_code == 0, result.output
+    assert "table boards fitted together" in result.stdout
+    data = yaml.safe_load(out.read_text())
+    assert data["table"]["boards"] == 2 and data["table"]["points"] == 2 * BOARD.count
+    assert data["table"]["rms_mm"] < 0.2
+    camera = cal.load_calibration(out)
+    # the origin stays at the first image's board
+    assert np.allclose(camera.pixels_to_counter(true_corners(rvec, tvec)[:1]), 0, atol=0.3)
 
 
 def test_cli_points_with_existing_intrinsics(runner, tmp_path, rendered_views) -> None:

@@ -55,6 +55,8 @@ def _table_table(fit: cal.TableFit, camera: cal.CameraCalibration) -> Table:
         f"{fit.rms_mm:.3f} / {fit.residuals_mm[fit.inliers].max():.3f} mm",
     )
     table.add_row("points used", f"{int(fit.inliers.sum())} of {len(fit.inliers)}")
+    if fit.boards > 1:
+        table.add_row("table boards fitted together", str(fit.boards))
     table.add_row("camera to origin", f"{distance:.1f} mm")
     table.add_row("camera height above counter", f"{height:.1f} mm")
     return table
@@ -128,9 +130,14 @@ def calibrate(
         str, typer.Option("--board", help="Inner corners COLSxROWS (a 10x7-square board: 9x6).")
     ] = "9x6",
     square_mm: Annotated[float, typer.Option(help="Side of a square (mm).", min=0.001)] = 25.0,
-    table_image: Annotated[
-        Path | None,
-        typer.Option("--table", help="Image of the board lying flat on the counter."),
+    table_images: Annotated[
+        list[Path] | None,
+        typer.Option(
+            "--table",
+            help="Image of the board lying flat on the counter; repeat with the board at "
+            "other places on the same counter to fit the plane to all of them (the first "
+            "defines the origin and axes).",
+        ),
     ] = None,
     points: Annotated[
         Path | None,
@@ -194,7 +201,10 @@ def calibrate(
     counter mm, origin at the board's first inner corner (next to a black corner square),
     x along the first board dimension, z into the counter (solvePnP's board frame). With
     --points, pixel/mm pairs give it (findHomography, RANSAC); the intrinsics then come
-    from the images or from --calib.
+    from the images or from --calib. Repeat --table with the board lying at other places
+    of the counter (far side included): the plane is then fitted to all of them, which
+    holds far counter points much better than one small board; the first image still
+    defines the origin and axes.
     The file is a ROS camera_info YAML with calibration: and table: sections.
 
     Examples:
@@ -204,12 +214,15 @@ def calibrate(
 
         kitchenact calibrate session.mp4 --every 15 --table table.png
 
+        kitchenact calibrate views/ --table views/table.png --table views/table_2.jpg
+
         kitchenact calibrate --calib calib/camera.yaml --points points.yaml --world-origin 100,50,90
 
     """
     if detector not in cal.DETECTORS:
         raise CalibrationError(f"--detector {detector!r}: choose one of {', '.join(cal.DETECTORS)}")
-    if table_image is not None and points is not None:
+    tables = list(table_images or [])
+    if tables and points is not None:
         raise CalibrationError("--table and --points both give the counter plane; pass one")
     board = cal.BoardSpec.parse(board_text, square_mm)
     camera, fit, views, summary = _intrinsics(
@@ -222,7 +235,7 @@ def calibrate(
         fix_aspect=fix_aspect,
         drop_outliers=drop_outliers,
         # the table image is no calibration view, even inside a folder given as views
-        exclude=(table_image,) if table_image is not None else (),
+        exclude=tuple(tables),
     )
     camera = cal.CameraCalibration(camera.K, camera.dist, camera.size, camera_name=camera_name)
     if fit is not None:
@@ -250,24 +263,30 @@ def calibrate(
 
     table_fit: cal.TableFit | None = None
     table_bgr = None
-    if table_image is not None:
-        read = cv2.imread(str(table_image), cv2.IMREAD_COLOR)
-        if read is None:
-            raise SourceError(f"--table {table_image}: OpenCV cannot read this image")
-        table_bgr = np.asarray(read, np.uint8)
-        size = (table_bgr.shape[1], table_bgr.shape[0])
-        if size != camera.size:
-            raise CalibrationError(
-                f"--table {table_image} is {size[0]}x{size[1]}, the calibration "
-                f"{camera.size[0]}x{camera.size[1]}; use an image from the same camera mode"
-            )
-        corners, _ = cal.find_board(table_bgr, board, detector, window=subpix_window or None)
-        if corners is None:
-            raise CalibrationError(
-                f"--table {table_image}: no {board.text} chessboard found; the whole board "
-                "must be visible, flat on the counter"
-            )
-        table_fit = cal.fit_table(corners, board, camera.K, camera.dist)
+    if tables:
+        found = []
+        for path in tables:
+            read = cv2.imread(str(path), cv2.IMREAD_COLOR)
+            if read is None:
+                raise SourceError(f"--table {path}: OpenCV cannot read this image")
+            image = np.asarray(read, np.uint8)
+            size = (image.shape[1], image.shape[0])
+            if size != camera.size:
+                raise CalibrationError(
+                    f"--table {path} is {size[0]}x{size[1]}, the calibration "
+                    f"{camera.size[0]}x{camera.size[1]}; use an image from the same camera mode"
+                )
+            corners, _ = cal.find_board(image, board, detector, window=subpix_window or None)
+            if corners is None:
+                raise CalibrationError(
+                    f"--table {path}: no {board.text} chessboard found; the whole board "
+                    "must be visible, flat on the counter"
+                )
+            found.append(corners)
+            table_bgr = image if table_bgr is None else table_bgr
+        table_fit = cal.fit_table(
+            found, board, camera.K, camera.dist, names=[f"--table {p}" for p in tables]
+        )
     elif points is not None:
         pixels, mm = cal.load_points(points)
         table_fit = cal.fit_points(
@@ -303,6 +322,7 @@ def calibrate(
             raise CalibrationError("--preview needs --table or --points (a counter plane)")
         if table_bgr is None:
             raise CalibrationError("--preview draws on the table image; pass --table IMG")
-        image = cal.draw_preview(table_bgr, camera, corners=table_fit.corners)
+        # the preview is drawn on the first table image: its own corners only
+        image = cal.draw_preview(table_bgr, camera, corners=table_fit.corners[: board.count])
         cal.write_png(preview, image)
         out.print(f"wrote {preview}")

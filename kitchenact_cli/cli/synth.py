@@ -69,7 +69,8 @@ def calibration(
     with err.status("rendering chessboard views"):
         paths = render_calibration(out_dir, seed, views, image_format=_check_format(image_format))
     _summary(f"calibration views, seed {seed} ({time.perf_counter() - start:.1f} s)",
-             [("views", str(len(paths) - 1)), ("table view", str(out_dir / "table.png")),
+             [("views", str(sum(p.name.startswith("view_") for p in paths))),
+              ("table views", ", ".join(p.name for p in paths if p.name.startswith("table"))),
               ("truth", str(out_dir / "camera_truth.yaml"))])
 
 

@@ -53,9 +53,13 @@ def board_faces(R: npt.NDArray[np.float64], t: npt.NDArray[np.float64],
     """The chessboard (a printed card) with pose ``X = R @ X_board + t`` (mm)."""
     img, x0, y0, x1, y1 = board_texture()
     h, w = img.shape[:2]
+    # uv are texel coordinates with texel centres at integers: the card's edges are the
+    # outer edges of the border texels (-0.5 and w - 0.5), so that every square of the
+    # print lies exactly where board_corners() says (mapping the edges to the centres
+    # 0 and w - 1 made the print 0.09% too large and 0.125 mm off)
     top = Face(np.array([(x0, y0, 0), (x1, y0, 0), (x1, y1, 0), (x0, y1, 0)], np.float64),
-               texture=img, uv=np.array([[0, h - 1], [w - 1, h - 1], [w - 1, 0], [0, 0]],
-                                        np.float64))
+               texture=img, uv=np.array([[-0.5, h - 0.5], [w - 0.5, h - 0.5], [w - 0.5, -0.5],
+                                         [-0.5, -0.5]], np.float64))
     faces = [top]
     if thickness > 0:
         z = -thickness
@@ -76,79 +80,192 @@ def board_corners() -> npt.NDArray[np.float64]:
     return np.array([(i * SQUARE_MM, j * SQUARE_MM, 0.0) for j in range(ny) for i in range(nx)])
 
 
-def _held_poses(kitchen: Kitchen, count: int, rng: np.random.Generator):
-    """Board poses in the counter frame, fully inside the image, varied in tilt and range."""
+#: where held boards are aimed: (-1, 0, 1) per axis is the left/top edge, the middle, the
+#: right/bottom edge of the image; corners and edges first, since that is where a lens
+#: model fitted to boards in the middle only is extrapolated
+HELD_ANCHORS = ((-1, -1), (1, 1), (1, -1), (-1, 1), (0, -1), (0, 1), (-1, 0), (1, 0), (0, 0))
+#: image positions (fractions of width, height) where the extra table boards lie: spread
+#: over the counter, the far side (top of the image) included, so that together with
+#: ``table.png`` they fix the counter plane's tilt over the whole view
+TABLE_ANCHORS = ((0.2, 0.2), (0.8, 0.2), (0.5, 0.12), (0.17, 0.78), (0.83, 0.78))
+
+
+def _squares_outline() -> npt.NDArray[np.float64]:
+    """Outer corners of the black squares in the board frame (mm), ``(4, 3)``."""
+    nx, ny = BOARD
+    x0, y0 = -SQUARE_MM, -SQUARE_MM
+    x1, y1 = nx * SQUARE_MM, ny * SQUARE_MM
+    return np.array([(x0, y0, 0), (x1, y0, 0), (x1, y1, 0), (x0, y1, 0)], np.float64)
+
+
+def _held_pose(kitchen: Kitchen, anchor: tuple[int, int], k: int, rng: np.random.Generator):
+    """One held-board pose pushed against the image edges of ``anchor``, or ``None``.
+
+    The board's squares (not its white margin, which may leave the image) are moved
+    until they touch the anchor's edges a few px inside, at a random range, tilt and roll.
+    Returns ``(R, t)`` (board -> counter frame) or ``None`` when the pose does not fit
+    (board behind the camera or through the counter).
+    """
     cam = kitchen.camera
-    corners = board_corners()
+    squares = _squares_outline()
     _, bx0, by0, bx1, by1 = board_texture()
     outline = np.array([(bx0, by0, 0), (bx1, by0, 0), (bx1, by1, 0), (bx0, by1, 0)])
-    centre = corners.mean(0)
-    poses = []
-    tries = 0
-    while len(poses) < count and tries < 5000:
-        tries += 1
-        k = len(poses)
-        z = rng.uniform(430, 800)
-        # board frame in camera coords: facing the camera, tilted and rolled
-        tilt = rodrigues([rng.uniform(-0.6, 0.6), rng.uniform(-0.6, 0.6), 0])
-        roll = rodrigues([0, 0, rng.uniform(-0.5, 0.5) + (np.pi if k % 3 == 2 else 0)])
-        flip = np.diag([1.0, -1.0, -1.0])  # board z towards the camera
-        Rc = tilt @ flip @ roll
-        half = 0.33 * z
-        pos = np.array([rng.uniform(-half, half), rng.uniform(-half * 0.7, half * 0.7), z])
+    centre = board_corners().mean(0)
+    z = rng.uniform(420, 760)
+    tilt = rodrigues([rng.uniform(-0.6, 0.6), rng.uniform(-0.6, 0.6), 0])
+    roll = rodrigues([0, 0, rng.uniform(-0.5, 0.5) + (np.pi if k % 3 == 2 else 0)])
+    flip = np.diag([1.0, -1.0, -1.0])  # board z towards the camera
+    Rc = tilt @ flip @ roll
+    f = float(cam.K[0, 0])
+    size = np.array([cam.width - 1, cam.height - 1], np.float64)
+    margin = rng.uniform(3, 14, 2)
+    # the middle anchors land anywhere along their edge (or in the middle third)
+    target = size * rng.uniform(0.3, 0.7, 2)
+    pos = np.array([0.0, 0.0, z])
+    for _ in range(6):
         tc = pos - Rc @ centre
-        pts_cam = outline @ Rc.T + tc
-        px = cam.project_camera(pts_cam)
-        if (px[:, 0].min() < 12 or px[:, 1].min() < 12 or px[:, 0].max() > cam.width - 12
-                or px[:, 1].max() > cam.height - 12):
-            continue
-        # counter frame: X_c = R X + t  ->  X = R^T (X_c - t)
-        Rw = cam.R.T @ Rc
-        tw = cam.R.T @ (tc - cam.t)
-        if np.min((outline @ Rw.T + tw)[:, 2]) < 5:
-            continue
-        poses.append((Rw, tw))
-    return poses
+        pts = squares @ Rc.T + tc
+        if np.min(pts[:, 2]) < 100:
+            return None
+        px = cam.project_camera(pts)
+        lo, hi = px.min(0), px.max(0)
+        shift = np.zeros(2)
+        for axis in (0, 1):
+            side = anchor[axis]
+            if side < 0:
+                shift[axis] = margin[axis] - lo[axis]
+            elif side > 0:
+                shift[axis] = size[axis] - margin[axis] - hi[axis]
+            else:
+                shift[axis] = target[axis] - 0.5 * (lo[axis] + hi[axis])
+        pos[:2] += shift * z / f
+        if np.abs(shift).max() < 0.5:
+            break
+    tc = pos - Rc @ centre
+    px = cam.project_camera(squares @ Rc.T + tc)
+    if px.min() < 1 or np.any(px.max(0) > size - 1):
+        return None
+    if np.min((outline @ Rc.T + tc)[:, 2]) < 100:
+        return None
+    # counter frame: X_c = R X + t  ->  X = R^T (X_c - t)
+    Rw = cam.R.T @ Rc
+    tw = cam.R.T @ (tc - cam.t)
+    if np.min((outline @ Rw.T + tw)[:, 2]) < 5:
+        return None
+    return Rw, tw
+
+
+def _table_pose(kitchen: Kitchen, anchor: tuple[float, float], rng: np.random.Generator):
+    """A board lying flat on the counter near an image position, fully in view, or ``None``.
+
+    Returns ``(R, t)`` (board -> counter frame), the board 0.2 mm above the counter as in
+    ``table.png``.
+    """
+    cam = kitchen.camera
+    _, bx0, by0, bx1, by1 = board_texture()
+    outline = np.array([(bx0, by0, 0), (bx1, by0, 0), (bx1, by1, 0), (bx0, by1, 0)])
+    centre = board_corners().mean(0)
+    yaw = rng.uniform(-0.6, 0.6) + (np.pi if rng.uniform() < 0.5 else 0.0)
+    R = rodrigues([0, 0, yaw])
+    frac = np.clip(np.asarray(anchor) + rng.uniform(-0.04, 0.04, 2), 0.05, 0.95)
+    middle = np.array([0.5, 0.5])
+    for _ in range(12):
+        pixel = frac * np.array([cam.width - 1, cam.height - 1])
+        at = cam.pixel_to_counter([pixel])[0]
+        t = np.array([at[0], at[1], 0.0]) - R @ centre + np.array([0.0, 0.0, 0.2])
+        pts = outline @ R.T + t
+        if np.min(cam.to_camera(pts)[:, 2]) > 0:
+            px = cam.project(pts)
+            if (px.min() >= 8 and px[:, 0].max() <= cam.width - 9
+                    and px[:, 1].max() <= cam.height - 9):
+                return R, t
+        frac = middle + 0.9 * (frac - middle)  # pull towards the middle until it fits
+    return None
+
+
+def _found(img: npt.NDArray[np.uint8], sector_based: bool = False) -> bool:
+    """Whether OpenCV finds the whole board (as a person calibrating would check).
+
+    Held views must be found by findChessboardCorners itself; the small boards of the
+    table views may be found by the sector-based detector (``calibrate`` falls back to it).
+    """
+    gray = cv2.cvtColor(img, cv2.COLOR_BGR2GRAY)
+    if cv2.findChessboardCorners(gray, BOARD)[0]:
+        return True
+    return sector_based and bool(cv2.findChessboardCornersSB(gray, BOARD)[0])
 
 
 def render_calibration(out: Path | str, seed: int = 1, count: int = 12,
                        kitchen: Kitchen | None = None, image_format: str = "png",
-                       ) -> list[Path]:
-    """Chessboard views ``view_01.png ...``, ``table.png`` and ``camera_truth.yaml``.
+                       tables: int = 4) -> list[Path]:
+    """Chessboard views ``view_01.png ...``, ``table.png``, ``table_2.png ...``, truth.
+
+    The held boards are aimed at the image corners and edges in turn (then the middle):
+    a lens model is only as good as the part of the image its views cover.
+    ``table.png`` (the board lying flat at the counter origin) defines the counter frame;
+    ``table_2 ...`` show the same board lying elsewhere on the counter, spread over the
+    view, for ``calibrate --table`` to fit the counter plane to all of them.
 
     Args:
         out: folder to write into (created).
         seed: the kitchen (camera, light, counter).
-        count: number of held-board views (10-15 is what calibrate wants).
+        count: number of held-board views (10-20 is what calibrate wants).
         kitchen: a prepared kitchen of the same seed (saves its set-up time).
-        image_format: ``png`` or ``jpg`` (quality 92) for the views; ``table.png`` is
-            always PNG.
+        image_format: ``png`` or ``jpg`` (quality 92) for the views and the extra table
+            views; ``table.png`` is always PNG.
+        tables: number of extra table views (``table_2 ...``), 0 for none.
 
     Returns:
-        the image paths written.
+        the image paths written: the held views, ``table.png``, the extra table views.
     """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     kitchen = kitchen or _kitchen(seed)
     rng = np.random.default_rng([seed, 606])
+    ext = _suffix(image_format)
     paths = []
-    # Like a person calibrating, keep only views in which OpenCV finds the whole board.
-    candidates = _held_poses(kitchen, 3 * count, rng)
-    for R, t in candidates:
-        if len(paths) == count:
-            break
+    # Like a person calibrating, keep only views in which OpenCV finds the whole board;
+    # an anchor where no pose fits or no board is found is left for the next one.
+    attempt = 0
+    while len(paths) < count and attempt < 6 * count:
+        anchor = HELD_ANCHORS[attempt % len(HELD_ANCHORS)]
+        attempt += 1
         i = len(paths)
-        layer = kitchen.render_static([], extra=[board_faces(R, t)])
-        img = jpeg_roundtrip(kitchen.finish(layer.color, 2.0 * i, i))
-        found, _ = cv2.findChessboardCorners(cv2.cvtColor(img, cv2.COLOR_BGR2GRAY), BOARD)
-        if not found:
+        pose = None
+        for _ in range(50):
+            pose = _held_pose(kitchen, anchor, i, rng)
+            if pose is not None:
+                break
+        if pose is None:
             continue
-        path = out / f"view_{i + 1:02d}.{_suffix(image_format)}"
+        layer = kitchen.render_static([], extra=[board_faces(*pose)])
+        img = jpeg_roundtrip(kitchen.finish(layer.color, 2.0 * i, i))
+        if not _found(img):
+            continue
+        path = out / f"view_{i + 1:02d}.{ext}"
         _imwrite(path, img)
         paths.append(path)
     path = out / "table.png"
     _imwrite(path, table_image(kitchen))
     paths.append(path)
+    # a stream of its own: the held views and the extra tables do not shift each other
+    trng = np.random.default_rng([seed, 608])
+    written = 0
+    for anchor in TABLE_ANCHORS:
+        if written == tables:
+            break
+        pose = _table_pose(kitchen, anchor, trng)
+        if pose is None:
+            continue
+        layer = kitchen.render_static(
+            [], extra=[board_faces(*pose, thickness=0.0)])
+        img = jpeg_roundtrip(kitchen.finish(layer.color, 0.0, 99 - written - 1))
+        if not _found(img, sector_based=True):
+            continue
+        written += 1
+        path = out / f"table_{written + 1}.{ext}"
+        _imwrite(path, img)
+        paths.append(path)
     write_yaml(out / "camera_truth.yaml", {
         "truth_version": 1, "seed": seed,
         "board": {"inner_corners": list(BOARD), "square_mm": SQUARE_MM},

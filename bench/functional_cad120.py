@@ -50,6 +50,7 @@ from kitchenact_cli.functional.cad120 import (  # noqa: E402
     read_affordances,
     read_qsr,
 )
+from kitchenact_cli.functional.classify import fit_predict, select_c  # noqa: E402
 from kitchenact_cli.functional.evaluate import (  # noqa: E402
     default_kernels,
     evaluate_kernel,
@@ -299,6 +300,25 @@ def diagnose(items, splits: int) -> None:
     for name in sorted({n for _, _, n in items}):
         texts = Counter(t for t, (_, _, n) in zip(cleaned, items, strict=True) if n == name)
         print(f"  {name:11s} " + ", ".join(f"{t} x{n}" for t, n in texts.most_common(6)))
+    # who is confused with whom: SSK K = 5 on the defaults, left one subject out
+    y, g = np.asarray(classes), np.asarray(ids)
+    labels, codes = np.unique(y, return_inverse=True)
+    gram = StringKernel("ssk", 5, 0.9).gram(cleaned)
+    predicted = np.empty(len(items), dtype=object)
+    for _, (train, test) in leave_one_out_splits(subjects):
+        sub = gram[np.ix_(train, train)]
+        c = select_c(sub, codes[train], g[train])
+        predicted[test] = labels[fit_predict(sub, codes[train], gram[np.ix_(test, train)], c)]
+    print("SSK K=5, flicker 10 + compression, leave-one-subject-out, per object name:")
+    for name in sorted({n for _, _, n in items}):
+        got = Counter(p for p, (_, _, n) in zip(predicted, items, strict=True) if n == name)
+        total = sum(got.values())
+        print(f"  {name:11s} ({NAME_CLASSES[name]}) {got[NAME_CLASSES[name]] / total:4.0%} of "
+              f"{total}: " + ", ".join(f"{k} {v}" for k, v in got.most_common()))  # fmt: skip
+    right: dict[str, list[int]] = {}
+    for p, c, (video, _, _) in zip(predicted, classes, items, strict=True):
+        right.setdefault(video.activity, []).append(int(p == c))
+    print("  per activity: " + ", ".join(f"{a} {sum(v)}/{len(v)}" for a, v in right.items()))
 
 
 RULES = {  # the importer's rules: the options the nested choice picks from (defaults first)

@@ -77,6 +77,10 @@ class SegmentConfig:
         1.0, "compute the foreground mask at this scale of the frame (faster below 1, coarser)",
         0.1, 1.0,
     )
+    roi: bool = setting(
+        True, "test at full resolution only around what a quarter-size pass finds changed "
+        "(same mask, several times faster)",
+    )
     reference_frames: int = setting(
         5, "first static frames averaged into the empty-counter reference", 1, 1000
     )

@@ -203,15 +203,16 @@ class SessionAnalyser:
             # is nowhere near), and many look like the counter again (not so while the arm
             # only covers it).
             step = max(1, min(w, h) // 24)
-            sample = bgr[y : y + h : step, x : x + w : step]
+            grid = (slice(y, y + h, step), slice(x, x + w, step))
+            sample = bgr[grid]
             inside = mask[::step, ::step]
-            changed = _channel_max(cv2.absdiff(sample, snapshot[y : y + h : step, x : x + w : step]))
+            changed = _channel_max(cv2.absdiff(sample, snapshot[grid]))
             if np.mean(changed[inside] > LIFT_CHANGE_LEVEL) < LIFT_CHANGE_SHARE:
                 continue
             if self._lift_gains is None:
                 # exposure hardly drifts within one movement: the gains are found once
                 self._lift_gains = exposure_gains(bgr, reference, stride=8)
-            counter = reference[y : y + h : step, x : x + w : step] * self._lift_gains
+            counter = reference[grid] * self._lift_gains
             near = _channel_max(np.abs(sample - counter)) <= LIFT_COUNTER_LEVEL
             if np.mean(near[inside]) < LIFT_COUNTER_SHARE:
                 continue

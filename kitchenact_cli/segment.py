@@ -49,9 +49,13 @@ def exposure_gains(
 ) -> npt.NDArray[np.float32]:
     """Per-channel gains (3,) that bring the reference to the snapshot's exposure and white
     balance: the median ratio over the frame (every ``stride``-th pixel is plenty)."""
-    snap = snapshot[::stride, ::stride].reshape(-1, 3).astype(np.float32)
-    ratio = (snap + 1.0) / (reference[::stride, ::stride].reshape(-1, 3) + 1.0)
-    return np.median(ratio, axis=0).astype(np.float32)
+    # channels as contiguous rows: a partition per row is several times cheaper than
+    # np.median down the columns of an (n, 3) array
+    snap = snapshot[::stride, ::stride].reshape(-1, 3).T.astype(np.float32)
+    ref = reference[::stride, ::stride].reshape(-1, 3).T.astype(np.float32)
+    ratio = (snap + 1.0) / (ref + 1.0)
+    middle = ratio.shape[1] // 2
+    return np.partition(ratio, middle, axis=1)[:, middle].astype(np.float32)
 
 
 def match_exposure(
@@ -196,6 +200,7 @@ def regions_of(
     mask: npt.NDArray[np.bool_],
     config: SegmentConfig,
     to_counter: PixelsToCounter | None = None,
+    within: tuple[int, int, int, int] | None = None,
 ) -> list[Region]:
     """Connected regions of a foreground mask above the minimum area, touching ones split.
 
@@ -203,15 +208,20 @@ def regions_of(
         mask: ``bool`` (h, w) foreground.
         config: minimum areas and the split threshold.
         to_counter: px -> counter mm, to measure areas in mm^2 (px areas are used without).
+        within: only the regions inside this box ``(x0, y0, x1, y1)`` (the mask is empty
+            around it), found on the box alone.
     """
     height, width = mask.shape
-    count, labels, stats, _ = cv2.connectedComponentsWithStats(mask.astype(np.uint8), 8)
+    x_off, y_off, x_end, y_end = within if within is not None else (0, 0, width, height)
+    box_mask = mask[y_off:y_end, x_off:x_end]
+    count, labels, stats, _ = cv2.connectedComponentsWithStats(box_mask.astype(np.uint8), 8)
     regions: list[Region] = []
     for label in range(1, count):
         if stats[label, cv2.CC_STAT_AREA] < config.min_area_px:
             continue
         x, y, w, h = (int(v) for v in stats[label, :4])
         crop = (labels[y : y + h, x : x + w] == label).astype(np.uint8)
+        x, y = x + x_off, y + y_off
         for part in split_touching(np.pad(crop, 1), config.split_solidity):
             part_mask = np.zeros((height, width), bool)
             part_mask[y : y + h, x : x + w] = part[1:-1, 1:-1]
@@ -255,6 +265,91 @@ def region_from_mask(
     )
 
 
+# Margin (px) around a changed area in which the full test runs. The texture window, the
+# blurs and the morphology together reach about 20 px, so an object at least 12 px inside
+# its box gets the mask of the whole-frame test; only counter pixels near a box edge see
+# the box border, and they are no object either way.
+ROI_MARGIN_PX = 16
+
+# The reference is not updated this close (px, a square) to an object.
+REFERENCE_KEEP_PX = 15
+_KEEP_SQUARE = np.ones((REFERENCE_KEEP_PX, REFERENCE_KEEP_PX), np.uint8)
+
+
+def _quarter(image: npt.NDArray[np.generic]) -> npt.NDArray[np.float32]:
+    """The image at a quarter of its width and height, ``float32``: two linear halvings,
+    each the mean of 2 x 2 pixels (an area average, several times cheaper than one)."""
+    height, width = image.shape[:2]
+    half = cv2.resize(image, (max(1, width // 2), max(1, height // 2)),
+                      interpolation=cv2.INTER_LINEAR)
+    quarter = cv2.resize(half, (max(1, width // 4), max(1, height // 4)),
+                         interpolation=cv2.INTER_LINEAR)
+    return quarter.astype(np.float32)
+
+
+def changed_anywhere(
+    small: npt.NDArray[np.float32],
+    reference_small: npt.NDArray[np.float32],
+    gains: npt.NDArray[np.float32],
+    config: SegmentConfig,
+) -> npt.NDArray[np.bool_]:
+    """Pixels of a reduced snapshot that may be object: the tests of
+    :func:`foreground_mask` with half its thresholds, on area averages (little noise).
+
+    Args:
+        small: the reduced snapshot, BGR ``float32`` (h, w, 3).
+        reference_small: the empty counter at the same size, BGR ``float32``.
+        gains: exposure gains (3,) of the reference to the snapshot.
+        config: the thresholds of the full test.
+
+    Returns:
+        ``bool`` (h, w).
+    """
+    ref = cv2.multiply(reference_small, (float(gains[0]), float(gains[1]), float(gains[2]), 0.0))
+    sum_snap = _channel_sum(small) + 1.0
+    sum_ref = _channel_sum(ref) + 1.0
+    _, snap_g, snap_r = cv2.split(small)
+    _, ref_g, ref_r = cv2.split(ref)
+    chroma = cv2.add(
+        cv2.absdiff(cv2.divide(snap_r, sum_snap), cv2.divide(ref_r, sum_ref)),
+        cv2.absdiff(cv2.divide(snap_g, sum_snap), cv2.divide(ref_g, sum_ref)),
+    )
+    ratio = cv2.divide(sum_snap, sum_ref)
+    # an object is anything of another colour, dimmer than 0.93 (shadows included: the full
+    # test tells them apart) or brighter than the bright limit
+    dimmer = 1.0 - 0.5 * (1.0 - 0.93)
+    brighter = 1.0 + 0.5 * (config.bright_ratio - 1.0)
+    return (chroma > 0.5 * config.chroma_threshold) | (ratio < dimmer) | (ratio > brighter)
+
+
+def change_boxes(
+    changed: npt.NDArray[np.bool_], size: tuple[int, int], margin: int
+) -> list[tuple[int, int, int, int]]:
+    """Boxes ``(x0, y0, x1, y1)`` in full-size px around the changed areas of a
+    quarter-size mask, grown by ``margin`` and clipped to ``size`` = (w, h); overlapping
+    boxes are merged so no pixel is tested twice."""
+    width, height = size
+    count, _, stats, _ = cv2.connectedComponentsWithStats(changed.astype(np.uint8), 8)
+    boxes = []
+    for x, y, w, h in stats[1:count, :4]:
+        boxes.append([max(0, 4 * int(x) - margin), max(0, 4 * int(y) - margin),
+                      min(width, 4 * int(x + w) + margin), min(height, 4 * int(y + h) + margin)])
+    merged = True
+    while merged:
+        merged = False
+        for i in range(len(boxes)):
+            for j in range(i + 1, len(boxes)):
+                a, b = boxes[i], boxes[j]
+                if a[0] <= b[2] and b[0] <= a[2] and a[1] <= b[3] and b[1] <= a[3]:
+                    boxes[i] = [min(a[0], b[0]), min(a[1], b[1]), max(a[2], b[2]), max(a[3], b[3])]
+                    del boxes[j]
+                    merged = True
+                    break
+            if merged:
+                break
+    return [tuple(b) for b in boxes]
+
+
 class Segmenter:
     """Regions of static snapshots against an empty-counter reference kept up to date.
 
@@ -275,6 +370,7 @@ class Segmenter:
         self.to_counter = to_counter
         self._reference = None if background is None else background.astype(np.float32)
         self._learned = 0 if background is None else self.config.reference_frames
+        self._reference_small: npt.NDArray[np.float32] | None = None
 
     @property
     def ready(self) -> bool:
@@ -289,6 +385,7 @@ class Segmenter:
     def learn(self, frame: npt.NDArray[np.uint8]) -> None:
         """Average one more frame into the reference (session start)."""
         image = frame.astype(np.float32)
+        self._reference_small = None
         if self._reference is None:
             self._reference = image
             self._learned = 1
@@ -304,19 +401,26 @@ class Segmenter:
             raise ValueError(
                 f"snapshot {snapshot.shape} and reference {self._reference.shape} differ"
             )
-        mask = self._foreground(snapshot)
-        regions = regions_of(mask, self.config, self.to_counter)
-        self._update_reference(snapshot, mask)
+        mask, boxes = self._foreground(snapshot)
+        regions = [region for box in boxes
+                   for region in regions_of(mask, self.config, self.to_counter, box)]
+        self._update_reference(snapshot, mask, boxes)
         return regions
 
-    def _foreground(self, snapshot: npt.NDArray[np.uint8]) -> npt.NDArray[np.bool_]:
-        """The foreground mask at ``config.scale``, enlarged to the frame (4x fewer pixels
-        at 0.5; edges come back by interpolating the small mask)."""
+    def _foreground(
+        self, snapshot: npt.NDArray[np.uint8]
+    ) -> tuple[npt.NDArray[np.bool_], list[tuple[int, int, int, int]]]:
+        """The foreground mask and the boxes ``(x0, y0, x1, y1)`` outside which it is
+        empty: at full size around the changes (``config.roi``), over the whole frame, or at
+        ``config.scale`` enlarged to the frame."""
         assert self._reference is not None
+        height, width = snapshot.shape[:2]
+        whole = [(0, 0, width, height)]
         scale = self.config.scale
         if scale >= 1.0:
-            return foreground_mask(snapshot, self._reference, self.config)
-        height, width = snapshot.shape[:2]
+            if not self.config.roi:
+                return foreground_mask(snapshot, self._reference, self.config), whole
+            return self._foreground_around_changes(snapshot)
         size = (max(1, round(width * scale)), max(1, round(height * scale)))
         small = foreground_mask(
             cv2.resize(snapshot, size, interpolation=cv2.INTER_AREA),
@@ -325,15 +429,52 @@ class Segmenter:
         )
         big = cv2.resize(small.astype(np.float32), (width, height),
                          interpolation=cv2.INTER_LINEAR)
-        return big >= 0.5
+        return big >= 0.5, whole
+
+    def _small_reference(self) -> npt.NDArray[np.float32]:
+        assert self._reference is not None
+        if self._reference_small is None:
+            self._reference_small = _quarter(self._reference)
+        return self._reference_small
+
+    def _foreground_around_changes(
+        self, snapshot: npt.NDArray[np.uint8]
+    ) -> tuple[npt.NDArray[np.bool_], list[tuple[int, int, int, int]]]:
+        """:func:`foreground_mask` computed only in the boxes where a quarter-size pass
+        finds anything changed; the rest of the frame is counter."""
+        assert self._reference is not None
+        small = _quarter(snapshot)
+        reference_small = self._small_reference()
+        # the gains from the quarter-size frames: the same medians at 1/64 of the cost
+        gains = exposure_gains(small, reference_small, stride=2)
+        changed = changed_anywhere(small, reference_small, gains, self.config)
+        height, width = snapshot.shape[:2]
+        mask = np.zeros((height, width), bool)
+        boxes = change_boxes(changed, (width, height), ROI_MARGIN_PX)
+        for x0, y0, x1, y1 in boxes:
+            mask[y0:y1, x0:x1] = foreground_mask(
+                snapshot[y0:y1, x0:x1], self._reference[y0:y1, x0:x1], self.config, gains
+            )
+        return mask, boxes
 
     def _update_reference(
-        self, snapshot: npt.NDArray[np.uint8], foreground: npt.NDArray[np.bool_]
+        self,
+        snapshot: npt.NDArray[np.uint8],
+        foreground: npt.NDArray[np.bool_],
+        boxes: list[tuple[int, int, int, int]],
     ) -> None:
-        # Grow the object mask so no object edge leaks into the counter's reference.
-        keep = cv2.dilate(foreground.astype(np.uint8), np.ones((15, 15), np.uint8))
+        # Grow the object mask so no object edge leaks into the counter's reference; the
+        # mask is empty outside the boxes, so the growing is done in them alone.
         assert self._reference is not None
-        cv2.accumulateWeighted(
-            snapshot.astype(np.float32), self._reference, self.config.reference_update,
-            mask=(keep == 0).astype(np.uint8),
-        )
+        height, width = foreground.shape
+        reach = REFERENCE_KEEP_PX // 2
+        counter = np.ones((height, width), np.uint8)
+        for x0, y0, x1, y1 in boxes:
+            x0, y0 = max(0, x0 - reach), max(0, y0 - reach)
+            x1, y1 = min(width, x1 + reach), min(height, y1 + reach)
+            grown = cv2.dilate(foreground[y0:y1, x0:x1].astype(np.uint8), _KEEP_SQUARE)
+            counter[y0:y1, x0:x1] &= 1 - grown
+        # uint8 in, float32 accumulator: no float copy of the snapshot
+        cv2.accumulateWeighted(snapshot, self._reference, self.config.reference_update,
+                               mask=counter)
+        self._reference_small = None

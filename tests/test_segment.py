@@ -1,0 +1,97 @@
+"""Segmentation of static snapshots: the region-of-interest path against the whole frame."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+from kitchenact_cli.config import AnalysisConfig
+from kitchenact_cli.enroll import object_mask
+from kitchenact_cli.segment import Segmenter, change_boxes, exposure_gains
+
+ENROLL = Path(__file__).resolve().parents[1] / "sample_videos" / "enroll"
+PLACED = {"cereal": (-200, -120), "milk": (-60, 120), "coffee": (120, -100), "bowl": (220, 100)}
+
+
+def _scene(gain: tuple[float, float, float] = (1.0, 1.0, 1.0)):
+    """The empty counter and a snapshot with four enrolled objects pasted apart, the
+    snapshot's exposure scaled per channel by ``gain``."""
+    config = AnalysisConfig()
+    background = cv2.imread(str(next(ENROLL.glob("background.*"))))
+    image = background.copy()
+    truth = {}
+    for label, (dx, dy) in PLACED.items():
+        view = cv2.imread(str(next((ENROLL / label).glob("view_1.*"))))
+        mask = object_mask(view, background, config)
+        ys, xs = np.nonzero(mask)
+        moved = np.zeros(mask.shape, bool)
+        moved[ys + dy, xs + dx] = True
+        image[ys + dy, xs + dx] = view[ys, xs]
+        truth[label] = moved
+    image = np.clip(image * np.array(gain), 0, 255).astype(np.uint8)
+    return background, image, truth
+
+
+@pytest.fixture(scope="module")
+def scene():
+    if not ENROLL.is_dir():
+        pytest.skip("sample_videos/enroll is not in this checkout")
+    return _scene(gain=(1.06, 1.0, 0.95))
+
+
+def test_roi_mask_is_the_whole_frame_mask(scene) -> None:
+    background, image, truth = scene
+    config = AnalysisConfig().segment
+    whole = Segmenter(replace(config, roi=False), background=background)._foreground(image)[0]
+    roi, boxes = Segmenter(config, background=background)._foreground(image)
+    # the two paths differ only by the gains' sampling: a handful of edge pixels
+    assert np.count_nonzero(whole != roi) <= 0.005 * np.count_nonzero(whole)
+    # every object inside a box, and the boxes cover far less than the frame
+    for mask in truth.values():
+        ys, xs = np.nonzero(mask)
+        assert any(x0 <= xs.min() and xs.max() < x1 and y0 <= ys.min() and ys.max() < y1
+                   for x0, y0, x1, y1 in boxes)
+    area = sum((x1 - x0) * (y1 - y0) for x0, y0, x1, y1 in boxes)
+    assert area < 0.4 * image.shape[0] * image.shape[1]
+
+
+def test_segment_finds_each_object_once_under_exposure_drift(scene) -> None:
+    background, image, truth = scene
+    regions = Segmenter(AnalysisConfig().segment, background=background).segment(image)
+    assert len(regions) == len(truth)
+    for mask in truth.values():
+        overlaps = [np.count_nonzero(r.mask & mask) / np.count_nonzero(mask) for r in regions]
+        assert max(overlaps) > 0.85
+        assert sorted(overlaps)[-2] < 0.05  # and no other region takes part of it
+
+
+def test_empty_counter_gives_no_box_and_no_region(scene) -> None:
+    background, _, _ = scene
+    rng = np.random.default_rng(3)
+    noisy = np.clip(background + rng.normal(0, 2.0, background.shape), 0, 255).astype(np.uint8)
+    segmenter = Segmenter(AnalysisConfig().segment, background=background)
+    mask, boxes = segmenter._foreground(noisy)
+    assert boxes == [] and not mask.any()
+    assert segmenter.segment(noisy) == []
+
+
+def test_exposure_gains_recover_per_channel_scaling(scene) -> None:
+    background, _, _ = scene
+    scaled = np.clip(background * np.array([1.1, 0.9, 1.0]), 0, 255).astype(np.uint8)
+    gains = exposure_gains(scaled, background.astype(np.float32))
+    np.testing.assert_allclose(gains, [1.1, 0.9, 1.0], atol=0.02)
+
+
+def test_change_boxes_grow_clip_and_merge() -> None:
+    changed = np.zeros((30, 40), bool)
+    changed[0:2, 0:2] = True  # at the corner: clipped
+    changed[10:12, 10:12] = True
+    changed[10:12, 15:17] = True  # 12 px (full size) from the one before: merged at margin 8
+    changed[25:27, 35:37] = True
+    boxes = sorted(change_boxes(changed, (160, 120), margin=8))
+    assert boxes == [(0, 0, 16, 16), (32, 32, 76, 56), (132, 92, 156, 116)]
+    assert change_boxes(np.zeros((30, 40), bool), (160, 120), 8) == []

@@ -156,7 +156,7 @@ class SessionAnalyser:
         self._lift_gains: npt.NDArray[np.float32] | None = None
         self._last_masks: dict[str, tuple[tuple[int, int, int, int], npt.NDArray[np.bool_]]] = {}
         self._pending_first = resources.background is None
-        self._full_masks: dict[str, npt.NDArray[np.bool_]] = {}
+        self._previous_regions: dict[str, Region] = {}
         self._previous_bgr: npt.NDArray[np.uint8] | None = None
 
     def feed(self, frame: Frame) -> tuple[dict[str, object], dict[str, object] | None]:
@@ -318,9 +318,9 @@ class SessionAnalyser:
         still: set[str] = set()
         if self._previous_bgr is not None:
             unchanged = unchanged_pixels(frame.bgr, self._previous_bgr)
-            still = still_objects(unchanged, self._full_masks) - self._lifted
+            still = still_objects(unchanged, self._previous_regions) - self._lifted
             regions = split_by_previous(
-                unchanged, self._full_masks, regions,
+                unchanged, self._previous_regions, regions,
                 self.segmenter.to_counter, self.resources.config.segment.min_area_px,
             )
         timer.add("segment", time.perf_counter() - clock)
@@ -347,7 +347,7 @@ class SessionAnalyser:
         self._lifted = set()
         self._lift_gains = None
         self._last_masks = {}
-        self._full_masks = {}
+        self._previous_regions = {}
         self._previous_bgr = frame.bgr
         by_bbox = {r.bbox: r for r in regions}
         for state in states:
@@ -355,7 +355,7 @@ class SessionAnalyser:
             if region is not None and state.action.value != "REMOVE":
                 x, y, w, h = region.bbox
                 self._last_masks[state.id] = (region.bbox, region.mask[y : y + h, x : x + w])
-                self._full_masks[state.id] = region.mask
+                self._previous_regions[state.id] = region
         timer.add("actions", time.perf_counter() - clock)
         self.states += 1
         return {
@@ -376,7 +376,7 @@ class SessionAnalyser:
 
     def last_masks(self) -> dict[str, npt.NDArray[np.bool_]]:
         """Full-frame masks of the last analysed state's objects, by id."""
-        return self._full_masks
+        return {object_id: r.mask for object_id, r in self._previous_regions.items()}
 
     def finish(self) -> tuple[Episode, ...]:
         """Close the last episode."""

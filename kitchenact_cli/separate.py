@@ -110,17 +110,36 @@ def unchanged_pixels(
                        cv2.GaussianBlur(before, (5, 5), 0)) < UNCHANGED_LEVEL
 
 
-def still_objects(
-    unchanged: npt.NDArray[np.bool_], previous_masks: dict[str, npt.NDArray[np.bool_]]
-) -> set[str]:
+def _box_of(region: Region) -> tuple[slice, slice]:
+    x, y, w, h = region.bbox
+    return slice(y, y + h), slice(x, x + w)
+
+
+def still_objects(unchanged: npt.NDArray[np.bool_], previous: dict[str, Region]) -> set[str]:
     """Ids of the previous objects whose every pixel (to ``STILL_SHARE``) is unchanged."""
-    return {i for i, mask in previous_masks.items()
-            if mask.any() and unchanged[mask].mean() >= STILL_SHARE}
+    still = set()
+    for object_id, region in previous.items():
+        box = _box_of(region)
+        inside = region.mask[box]
+        if inside.any() and unchanged[box][inside].mean() >= STILL_SHARE:
+            still.add(object_id)
+    return still
+
+
+def _overlap(a: Region, b: Region) -> int:
+    """Pixels the two regions share (counted in the intersection of their boxes)."""
+    ax, ay, aw, ah = a.bbox
+    bx, by, bw, bh = b.bbox
+    x0, y0 = max(ax, bx), max(ay, by)
+    x1, y1 = min(ax + aw, bx + bw), min(ay + ah, by + bh)
+    if x0 >= x1 or y0 >= y1:
+        return 0
+    return int(np.count_nonzero(a.mask[y0:y1, x0:x1] & b.mask[y0:y1, x0:x1]))
 
 
 def split_by_previous(
     unchanged: npt.NDArray[np.bool_],
-    previous_masks: dict[str, npt.NDArray[np.bool_]],
+    previous: dict[str, Region],
     regions: list[Region],
     to_counter: Callable[[npt.NDArray[np.float64]], npt.NDArray[np.float64]] | None,
     min_area_px: int,
@@ -133,25 +152,26 @@ def split_by_previous(
 
     Args:
         unchanged: :func:`unchanged_pixels` of the new snapshot against the previous one.
-        previous_masks: the previous state's object masks by id, full-frame ``bool``.
+        previous: the previous state's object regions by id.
         regions: the new snapshot's regions.
         to_counter: px -> counter mm, for the parts' areas.
         min_area_px: smallest new part (px) kept.
     """
-    if not previous_masks:
+    if not previous:
         return regions
+    still = still_objects(unchanged, previous)
     out: list[Region] = []
     for region in regions:
         kept_parts = []
-        rest = region.mask.copy()
-        for mask in previous_masks.values():
-            inside = mask & region.mask
-            if inside.sum() < 0.9 * mask.sum() or inside.sum() == region.area_px:
+        rest = None
+        for object_id, old in previous.items():
+            inside = _overlap(old, region)
+            if inside < 0.9 * old.area_px or inside == region.area_px:
                 continue
-            if unchanged[mask].mean() >= STILL_SHARE:
-                kept_parts.append(mask & region.mask)
-                rest &= ~mask
-        if not kept_parts:
+            if object_id in still:
+                kept_parts.append(old.mask & region.mask)
+                rest = (region.mask if rest is None else rest) & ~old.mask
+        if rest is None:
             out.append(region)
             continue
         rest = cv2.morphologyEx(rest.astype(np.uint8), cv2.MORPH_OPEN,

@@ -20,6 +20,7 @@ much faster.
 from __future__ import annotations
 
 import functools
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -168,13 +169,11 @@ def cell_images(
 
 def pixel_cells(
     pixels: npt.NDArray[np.uint8], cfg: HistogramConfig, *, fine: bool = True
-) -> tuple[npt.NDArray[np.integer], npt.NDArray[np.uint16], npt.NDArray[np.uint16] | None]:
-    """Grid cells, channel sums and fine cells of a list of pixels, ``uint16`` arithmetic.
+) -> tuple[npt.NDArray[np.integer], npt.NDArray[np.uint16], npt.NDArray[np.unsignedinteger] | None]:
+    """Grid cells, channel sums and fine cells of a list of pixels (:func:`channel_cells`).
 
-    Same cells as :func:`cell_indices`. The fine bins are
-    ``floor(bins * SOFT_FACTOR * R / S)``; the grid's bins follow by integer division by
-    ``SOFT_FACTOR`` (``floor(floor(x) / k) = floor(x / k)``), so both come from one
-    division per channel.
+    Same cells as :func:`cell_indices`. The grid's bins follow from the fine bins by
+    integer division by ``SOFT_FACTOR`` (``floor(floor(x) / k) = floor(x / k)``).
 
     Args:
         pixels: ``uint8`` ``(n, 3)``, BGR.
@@ -183,96 +182,163 @@ def pixel_cells(
 
     Returns:
         ``(cells, total, fine_cells)``, each ``(n,)``: cells ``uint8`` (``uint16`` for more
-        than 15 bins), ``total = R + G + B`` ``uint16``, fine cells ``uint16`` or None.
+        than 15 bins), ``total = R + G + B`` ``uint16``, fine cells (``uint16``) or None.
     """
-    bins = cfg.bins
-    # one contiguous row per channel: the arithmetic below runs at memory speed
-    b, g, r = np.ascontiguousarray(pixels.T).astype(np.uint16)
-    total = b + g + r
-    safe = np.maximum(total, 1)
-    kind = np.uint16 if bins * bins + 2 > 255 else np.uint8
-    black = total < 3 * cfg.black_level
-    if cfg.black_level == 0:
-        black |= total == 0
-    fine_cells = None
-    if fine:
-        n_fine = bins * SOFT_FACTOR
-        r_fine = np.minimum(r * n_fine // safe, n_fine - 1)
-        g_fine = np.minimum(g * n_fine // safe, n_fine - 1)
-        fine_cells = r_fine * n_fine + g_fine
-        fine_cells[black | (total == 0)] = n_fine * n_fine
-        cells = ((r_fine // SOFT_FACTOR) * bins + g_fine // SOFT_FACTOR).astype(kind)
-    else:
-        r_bin = np.minimum(r * bins // safe, bins - 1)
-        g_bin = np.minimum(g * bins // safe, bins - 1)
-        cells = (r_bin * bins + g_bin).astype(kind)
-    white = (np.minimum(np.minimum(b, g), r) > cfg.white_level) & ~black
-    cells[black] = bins * bins
-    cells[white] = bins * bins + 1
-    return cells, total, fine_cells
+    fine_cells, total, white = channel_cells(pixels[:, 0], pixels[:, 1], pixels[:, 2], cfg)
+    kind = np.uint16 if cfg.bins * cfg.bins + 2 > 255 else np.uint8
+    cells: npt.NDArray[np.integer] = grid_cells(fine_cells, white, cfg.bins).astype(kind)
+    return cells, total, fine_cells if fine else None
 
 
-def grouped_histograms(
-    cells: npt.NDArray[np.integer], groups: npt.NDArray[np.intp], n_groups: int, length: int
-) -> npt.NDArray[np.float64]:
-    """Counts of ``cells`` per group, ``(n_groups, length)``, each row L1-normalised.
+#: largest channel sum ``R + G + B`` of a ``uint8`` pixel
+MAX_TOTAL = 3 * 255
+
+
+@functools.lru_cache(maxsize=8)
+def fine_tables(bins: int, black_level: int) -> tuple[npt.NDArray[np.unsignedinteger], ...]:
+    """Look-up tables of the fine chromaticity bins, indexed by ``S * 256 + channel``.
+
+    ``S = R + G + B``. The r table holds ``min(floor(fine * c / S), fine - 1)``
+    (``fine = bins * SOFT_FACTOR``), except ``fine`` for dark pixels (``S < 3 *
+    black_level`` or ``S = 0``); the g table the same with 0 for dark pixels, so
+    ``r_table * fine + g_table`` is the fine cell, ``fine * fine`` when dark.
+
+    Returns:
+        ``(r_table, g_table)``, read-only, ``((MAX_TOTAL + 1) * 256,)``, ``uint16`` (``uint32``
+        for a fine grid too large for it).
+    """
+    fine = bins * SOFT_FACTOR
+    total = np.arange(MAX_TOTAL + 1)[:, None]
+    value = np.arange(256)[None, :]
+    cells = np.minimum(value * fine // np.maximum(total, 1), fine - 1)
+    dark = (total < 3 * black_level) | (total == 0)
+    kind = np.uint16 if fine * fine < 2**16 - 1 else np.uint32
+    tables: tuple[npt.NDArray[Any], ...] = (
+        np.where(dark, fine, cells).astype(kind).ravel(),
+        np.where(dark, 0, cells).astype(kind).ravel(),
+    )
+    for table in tables:
+        table.setflags(write=False)
+    return tables
+
+
+def channel_cells(
+    b: npt.NDArray[np.uint8],
+    g: npt.NDArray[np.uint8],
+    r: npt.NDArray[np.uint8],
+    cfg: HistogramConfig,
+) -> tuple[npt.NDArray[np.unsignedinteger], npt.NDArray[np.uint16], npt.NDArray[np.bool_]]:
+    """Fine cells, channel sums and white flags of pixels given channel by channel.
+
+    The fine bins ``floor(bins * SOFT_FACTOR * R / S)`` come from :func:`fine_tables`: two
+    look-ups per pixel instead of two integer divisions, exact.
 
     Args:
-        cells: ``(n,)`` cell of each pixel, in ``[0, length)``.
-        groups: ``(n,)`` group (region, or part of a region) of each pixel.
-        n_groups: number of groups; each must have a pixel.
-        length: cells per histogram.
+        b: ``uint8`` ``(n,)`` blue values (a strided view is fine); ``g``, ``r`` alike.
+        g: green values.
+        r: red values.
+        cfg: bins and the black and white levels.
 
-    Raises:
-        ValueError: a group is empty.
+    Returns:
+        ``(fine_cells, total, white)``, each ``(n,)``: the fine cell ``r_fine * fine +
+        g_fine`` (``fine * fine`` for a dark pixel; ``uint16``, see :func:`fine_tables`),
+        ``R + G + B`` (``uint16``) and whether every channel is above ``white_level``
+        (``bool``, never for a dark pixel).
     """
-    counts = np.bincount(groups * length + cells, minlength=n_groups * length)
-    counts = counts.reshape(n_groups, length).astype(np.float64)
-    totals = counts.sum(axis=1, keepdims=True)
-    if np.any(totals == 0):
-        raise ValueError("cannot build the histogram of an empty region")
-    return counts / totals  # type: ignore[no-any-return]
+    r_table, g_table = fine_tables(cfg.bins, cfg.black_level)
+    total = np.add(b, g, dtype=np.uint16)
+    total += r
+    row = np.multiply(total, 256, dtype=np.intp)
+    fine_cells = np.take(r_table, row + r)
+    fine_cells *= cfg.bins * SOFT_FACTOR
+    fine_cells += np.take(g_table, row + g)
+    white = np.minimum(np.minimum(b, g), r) > cfg.white_level
+    if cfg.white_level + 1 < cfg.black_level:  # otherwise no white pixel can be dark
+        white &= total >= 3 * cfg.black_level
+    return fine_cells, total, white
+
+
+@functools.lru_cache(maxsize=8)
+def grid_table(bins: int) -> npt.NDArray[np.intp]:
+    """Fine cell (plus ``fine * fine + 1`` when white) -> cell of the seed's histogram.
+
+    Returns:
+        ``intp`` ``(2 * (fine * fine + 1),)``, read-only, values in ``[0, bins * bins + 1]``.
+    """
+    fine = bins * SOFT_FACTOR
+    cell = np.arange(fine * fine)
+    chromatic = (cell // fine // SOFT_FACTOR) * bins + (cell % fine) // SOFT_FACTOR
+    table = np.concatenate([chromatic, [bins * bins], np.full(fine * fine + 1, bins * bins + 1)])
+    table = table.astype(np.intp)
+    table.setflags(write=False)
+    return table
+
+
+def grid_cells(
+    fine_cells: npt.NDArray[np.integer], white: npt.NDArray[np.bool_], bins: int
+) -> npt.NDArray[np.intp]:
+    """The seed's histogram cell of pixels from :func:`channel_cells`, ``intp`` ``(n,)``."""
+    fine = bins * SOFT_FACTOR
+    return np.take(grid_table(bins), fine_cells + white * (fine * fine + 1))
+
+
+def soft_counts(counts: npt.NDArray[np.number], bins: int) -> npt.NDArray[np.float64]:
+    """The bilinear map of :func:`soft_matrix` applied to fine-cell counts or shares.
+
+    Args:
+        counts: ``(k, fine * fine + 1)``, per fine cell (the dark one last).
+        bins: grid bins per axis.
+
+    Returns:
+        ``float64`` ``(k, bins * bins + 2)``: votes spread over the grid, the dark count in
+        the black cell, the white cell 0. Linear: counts in, counts out.
+    """
+    fine = bins * SOFT_FACTOR
+    axis = soft_axis(bins)
+    grid = axis.T @ counts[:, : fine * fine].reshape(-1, fine, fine) @ axis
+    out = np.zeros((len(counts), bins * bins + 2))
+    out[:, : bins * bins] = grid.reshape(len(counts), bins * bins)
+    out[:, bins * bins] = counts[:, fine * fine]
+    return out
 
 
 def soft_from_fine(shares: npt.NDArray[np.float64], bins: int) -> npt.NDArray[np.float32]:
     """Soft rg histograms from fine-cell shares ``(k, fine * fine + 1)``: ``(k, bins*bins+2)``.
 
-    The bilinear map of :func:`soft_matrix`, applied axis by axis.
+    :func:`soft_counts` in ``float32``.
     """
-    fine = bins * SOFT_FACTOR
-    axis = soft_axis(bins)
-    grid = axis.T @ shares[:, : fine * fine].reshape(-1, fine, fine) @ axis
-    out = np.zeros((len(shares), bins * bins + 2), np.float32)
-    out[:, : bins * bins] = grid.reshape(len(shares), bins * bins)
-    out[:, bins * bins] = shares[:, fine * fine]
-    return out
+    return soft_counts(shares, bins).astype(np.float32)
 
 
-def grouped_lightness(
-    totals: npt.NDArray[np.integer], groups: npt.NDArray[np.intp], n_groups: int, bins: int
-) -> npt.NDArray[np.float32]:
-    """:func:`lightness_of_totals` for every group at once, ``(n_groups, bins)``.
+_THIRDS = np.arange(MAX_TOTAL + 1) / 3.0  # lightness (R + G + B) / 3 of each channel sum
+
+
+def lightness_of_counts(counts: npt.NDArray[np.integer], bins: int) -> npt.NDArray[np.float32]:
+    """:func:`lightness_of_totals` of several regions from their channel-sum counts.
 
     Args:
-        totals: ``(n,)`` channel sums ``R + G + B`` of the pixels.
-        groups: ``(n,)`` group of each pixel, sorted (each group's pixels together).
-        n_groups: number of groups, none empty.
+        counts: ``(k, MAX_TOTAL + 1)``, pixels of each region per value of ``R + G + B``;
+            no row empty.
         bins: lightness bins.
+
+    Returns:
+        ``float32`` ``(k, bins)``, each row summing to 1.
     """
-    sizes = np.bincount(groups, minlength=n_groups)
-    starts = np.concatenate([[0], np.cumsum(sizes)[:-1]])
-    # the 90th percentile of each group (lower interpolation), as a channel sum
-    p90 = np.array(
-        [
-            np.partition(totals[a : a + n], int(0.9 * (n - 1)))[int(0.9 * (n - 1))]
-            for a, n in zip(starts, sizes, strict=True)
-        ]
-    )
+    k, width = counts.shape
+    cum = np.cumsum(counts.reshape(-1))
+    ends = cum[width - 1 :: width]
+    starts = np.concatenate([[0], ends[:-1]])
+    sizes = ends - starts
+    # the 90th percentile (lower interpolation) of each row, from the running counts: the
+    # rows follow each other, so one search finds them all
+    rank = (0.9 * (sizes - 1)).astype(np.intp)
+    p90 = np.searchsorted(cum, starts + rank, side="right") - np.arange(k) * width
     scale = np.maximum(p90 / 3.0, 1.0)
-    index = (totals / 3.0 * (bins / (1.25 * scale))[groups]).astype(np.intp)
-    index = np.minimum(index, bins - 1)
-    counts = np.bincount(groups * bins + index, minlength=n_groups * bins)
-    return (counts.reshape(n_groups, bins) / sizes[:, None]).astype(np.float32)
+    index = (_THIRDS[:width] * (bins / (1.25 * scale))[:, None]).astype(np.intp)
+    np.minimum(index, bins - 1, out=index)
+    index += (np.arange(k) * bins)[:, None]
+    hist = np.bincount(index.ravel(), weights=counts.ravel(), minlength=k * bins)
+    return (hist.reshape(k, bins) / sizes[:, None]).astype(np.float32)
 
 
 def histogram_of_cells(
@@ -385,15 +451,10 @@ def lightness_of_totals(totals: npt.NDArray[np.integer], bins: int) -> npt.NDArr
             90th percentile.
 
     """
-    counts = np.bincount(totals.ravel(), minlength=766)
-    n = int(counts.sum())
-    if n == 0:
+    if totals.size == 0:
         raise ValueError("cannot build the histogram of an empty region")
-    # the 90th percentile (lower interpolation) from the cumulative counts: no sort
-    p90 = int(np.searchsorted(np.cumsum(counts), int(0.9 * (n - 1)), side="right"))
-    scale = max(p90 / 3.0, 1.0)
-    index = np.minimum((np.arange(766) / 3.0 * (bins / (1.25 * scale))).astype(np.intp), bins - 1)
-    return (np.bincount(index, weights=counts, minlength=bins) / n).astype(np.float32)
+    counts = np.bincount(totals.ravel(), minlength=MAX_TOTAL + 1)
+    return lightness_of_counts(counts[None, :], bins)[0]
 
 
 def lightness_histogram(

@@ -54,12 +54,13 @@ from kitchenact_cli.config import HistogramConfig, RecognitionConfig
 from kitchenact_cli.errors import ConfigError, ModelError
 from kitchenact_cli.histogram import (
     DESCRIPTOR_VERSION,
+    MAX_TOTAL,
     SOFT_FACTOR,
-    grouped_histograms,
-    grouped_lightness,
+    channel_cells,
+    grid_cells,
     histogram_length,
-    pixel_cells,
-    soft_from_fine,
+    lightness_of_counts,
+    soft_counts,
 )
 from kitchenact_cli.results import write_text_atomic
 
@@ -204,46 +205,210 @@ def describe(
     return describe_many([(bgr, mask, area_mm2)], params, extended=extended)[0]
 
 
-def _region_pixels(
-    bgr: npt.NDArray[np.uint8],
-    mask: npt.NDArray[np.generic],
-    params: DescriptorParams,
-    extended: bool,
-) -> tuple[float, npt.NDArray[np.uint8], npt.NDArray[np.bool_] | None]:
-    """A region's area (px), inner pixels (to the pixel budget) and which form its core.
+@dataclass(frozen=True, slots=True)
+class _InnerPixels:
+    """The inner pixels of a batch of regions, one region after the other.
 
-    The core selection is None without ``extended``, or when the region has no core or
-    rim. One distance transform gives both the inner mask (edge left out) and the core (the
-    ``core_share`` of inner pixels farthest from the border).
+    Attributes:
+        areas: each region's area (px), before sampling.
+        bounds: ``intp`` ``(k + 1,)``; region ``i``'s pixels are ``bounds[i]:bounds[i + 1]``.
+        bgra: ``uint8`` ``(n, 4)``, the pixels in BGR order (the 4th byte is padding).
+        dist: ``float32`` ``(n,)``, each pixel's :func:`border_distance` (full-resolution
+            px, also for a sampled region).
+
     """
-    if bgr.ndim != 3 or bgr.shape[2] != 3:
-        raise ValueError(f"bgr must have shape (h, w, 3), got {bgr.shape}")
-    if mask.shape != bgr.shape[:2]:
-        raise ValueError(f"mask shape {mask.shape} differs from image shape {bgr.shape[:2]}")
-    area_px = float(np.count_nonzero(mask))
-    if area_px == 0:
-        raise ValueError("cannot build the histogram of an empty region")
-    if params.max_pixels and area_px > params.max_pixels:
-        # a regular grid of the region's pixels estimates the same distributions; every
-        # region over the budget, enrolled or recognised, is sampled the same way (and its
-        # border distances measured on that grid, in full-resolution px)
-        step = math.ceil(math.sqrt(area_px / params.max_pixels))
-        bgr, mask = bgr[::step, ::step], mask[::step, ::step]
-        dist = border_distance(np.ascontiguousarray(mask)) * step
-    else:
-        dist = border_distance(mask)
-    inside = dist > 0
+
+    areas: list[float]
+    bounds: npt.NDArray[np.intp]
+    bgra: npt.NDArray[np.uint8]
+    dist: npt.NDArray[np.float32]
+
+    @property
+    def sizes(self) -> npt.NDArray[np.intp]:
+        """Pixels of each region, ``(k,)``."""
+        return np.diff(self.bounds)
+
+
+def _inner_pixels(
+    regions: Sequence[tuple[npt.NDArray[np.uint8], npt.NDArray[np.generic], float]],
+    params: DescriptorParams,
+) -> _InnerPixels:
+    """Every region's inner pixels (edge left out, to the pixel budget) and border distances.
+
+    The regions' masks (sampled on a regular grid when over ``max_pixels``) are stacked
+    one below the other, a row of zeros between them, so one distance transform measures
+    them all; one ``flatnonzero`` then lists every region's inner pixels in region order.
+    Each region keeps its column position (its first column 1, as in
+    :func:`border_distance`): OpenCV's distance transform rounds in SIMD lanes along a row,
+    so the distances, and which pixels tie, are those of the region on its own.
+
+    Raises:
+        ValueError: an empty mask, or a mask and image of different shapes.
+    """
+    budget = params.max_pixels
+    areas: list[float] = []
+    inside_counts, steps, crops, masks = [], [], [], []
+    for bgr, mask, _ in regions:
+        if bgr.ndim != 3 or bgr.shape[2] != 3 or bgr.dtype != np.uint8:
+            raise ValueError(f"bgr must be uint8 of shape (h, w, 3), got {bgr.dtype} {bgr.shape}")
+        if mask.shape != bgr.shape[:2]:
+            raise ValueError(f"mask shape {mask.shape} differs from image shape {bgr.shape[:2]}")
+        if mask.dtype != np.bool_:
+            mask = mask != 0
+        area = int(np.count_nonzero(mask))
+        if area == 0:
+            raise ValueError("cannot build the histogram of an empty region")
+        step = 1
+        if budget and area > budget:
+            # a regular grid of the region's pixels estimates the same distributions; every
+            # region over the budget, enrolled or recognised, is sampled the same way (and
+            # its border distances measured on that grid, in full-resolution px)
+            step = math.ceil(math.sqrt(area / budget))
+            mask = mask[::step, ::step]
+        areas.append(float(area))
+        inside_counts.append(area if step == 1 else int(np.count_nonzero(mask)))
+        steps.append(step)
+        crops.append(bgr)
+        masks.append(mask)
+    tops = [1]
+    for mask in masks:
+        tops.append(tops[-1] + mask.shape[0] + 1)
+    width = max(mask.shape[1] for mask in masks) + 2
+    inside = np.zeros((tops[-1], width), np.uint8)
+    # BGRA, 4 bytes a pixel: copied and gathered as uint32, much faster than 3 x uint8
+    pixels = np.empty((tops[-1], width, 4), np.uint8)
+    words = pixels.view(np.uint32)[..., 0]
+    for top, bgr, mask, step in zip(tops, crops, masks, steps, strict=False):
+        h, w = mask.shape
+        inside[top : top + h, 1 : 1 + w] = mask.view(np.uint8)
+        if step == 1:
+            box = pixels[top : top + h, 1 : 1 + w]
+            if cv2.cvtColor(bgr, cv2.COLOR_BGR2BGRA, dst=box) is not box:
+                box[...] = cv2.cvtColor(bgr, cv2.COLOR_BGR2BGRA)  # OpenCV copied instead
+        else:  # every step-th row converted, then every step-th pixel of it copied
+            rows = cv2.cvtColor(bgr[::step], cv2.COLOR_BGR2BGRA)
+            words[top : top + h, 1 : 1 + w] = rows.view(np.uint32)[:, ::step, 0]
+    dist = cv2.distanceTransform(inside, cv2.DIST_L2, 3)
+    for top, mask, step in zip(tops, masks, steps, strict=False):
+        if step > 1:
+            dist[top : top + mask.shape[0]] *= step
     inner = dist > params.edge_px
-    if 3 * int(np.count_nonzero(inner)) < int(np.count_nonzero(inside)):
-        inner = inside  # too thin to lose its edge
-    pixels = bgr[inner]
-    if not extended:
-        return area_px, pixels, None
-    values = dist[inner]
-    cut_at = min(int(len(values) * (1.0 - params.core_share)), len(values) - 1)
-    core = values > np.partition(values, cut_at)[cut_at]
-    count = int(core.sum())
-    return area_px, pixels, core if 0 < count < len(core) else None
+    starts = np.array(tops) * width  # flat index of each region's first row
+    where = np.flatnonzero(inner)
+    bounds = np.searchsorted(where, starts)
+    thin = 3 * np.diff(bounds) < np.array(inside_counts)
+    if thin.any():
+        for i in np.flatnonzero(thin):  # too thin to lose its edge: used whole
+            inner[tops[i] : tops[i + 1]] = inside[tops[i] : tops[i + 1]] != 0
+        where = np.flatnonzero(inner)
+        bounds = np.searchsorted(where, starts)
+    return _InnerPixels(
+        areas,
+        bounds,
+        np.take(words.reshape(-1), where).view(np.uint8).reshape(-1, 4),
+        np.take(dist.reshape(-1), where),
+    )
+
+
+def _rim_pixels(
+    inner: _InnerPixels, core_share: float
+) -> tuple[npt.NDArray[np.bool_], npt.NDArray[np.intp]]:
+    """Which inner pixels form each region's rim, and how many there are per region.
+
+    The core is the ``core_share`` of a region's inner pixels farthest from its border
+    (ties go to the rim), the rim the rest.
+
+    Returns:
+        ``(rim, rim_count)``: ``bool`` ``(n,)`` and ``intp`` ``(k,)``.
+    """
+    sizes = inner.sizes
+    cuts = np.empty(len(sizes), np.float32)
+    for i, (a, n) in enumerate(zip(inner.bounds[:-1].tolist(), sizes.tolist(), strict=True)):
+        cut_at = min(int(n * (1.0 - core_share)), n - 1)
+        cuts[i] = np.partition(inner.dist[a : a + n], cut_at)[cut_at]
+    rim = inner.dist <= np.repeat(cuts, sizes)
+    return rim, np.add.reduceat(rim, inner.bounds[:-1], dtype=np.intp)
+
+
+@dataclass(frozen=True, slots=True)
+class _Cues:
+    """The cues of a batch of ``k`` regions, one row per region (None: not computed).
+
+    Attributes:
+        areas_px: ``(k,)`` areas (px).
+        areas_mm2: ``(k,)`` areas on the counter (mm^2, 0 unknown).
+        colour: ``float32`` ``(k, bins*bins + 2)``, the seed's histograms.
+        mean_lightness: ``float64`` ``(k,)``.
+        soft: ``float32`` ``(3k, bins*bins + 2)``: rows ``0..k-1`` the regions' soft
+            histograms, then core and rim of region ``i`` at ``k + 2i`` and ``k + 2i + 1``.
+        lightness: ``float32`` ``(k, lightness_bins)``.
+
+    """
+
+    areas_px: npt.NDArray[np.float64]
+    areas_mm2: npt.NDArray[np.float64]
+    colour: npt.NDArray[np.float32] | None = None
+    mean_lightness: npt.NDArray[np.float64] | None = None
+    soft: npt.NDArray[np.float32] | None = None
+    lightness: npt.NDArray[np.float32] | None = None
+
+
+def _describe_cues(
+    regions: Sequence[tuple[npt.NDArray[np.uint8], npt.NDArray[np.generic], float]],
+    params: DescriptorParams,
+    *,
+    colour: bool,
+    extended: bool,
+) -> _Cues:
+    """The cues asked for of every region, each counted with one ``bincount``.
+
+    ``colour``: the seed's histogram and the mean lightness; ``extended``: the ``colour+``
+    cues. Every pixel's codes come from :func:`~kitchenact_cli.histogram.channel_cells`; the
+    region (and core or rim) is added to a code so one ``bincount`` counts all regions.
+    """
+    k = len(regions)
+    inner = _inner_pixels(regions, params)
+    sizes = inner.sizes
+    b, g, r = inner.bgra[:, 0], inner.bgra[:, 1], inner.bgra[:, 2]
+    fine_cells, total, white = channel_cells(b, g, r, params.histogram)
+    region = np.repeat(np.arange(k), sizes)
+    cues: dict[str, Any] = {}
+    if colour:
+        n_cells = histogram_length(params.bins)
+        cells = grid_cells(fine_cells, white, params.bins)
+        cells += region * n_cells
+        counts = np.bincount(cells, minlength=k * n_cells).reshape(k, n_cells)
+        cues["colour"] = (counts / sizes[:, None]).astype(np.float32)
+    if colour or extended:
+        width = MAX_TOTAL + 1
+        codes = region * width
+        codes += total
+        light_counts = np.bincount(codes, minlength=k * width).reshape(k, width)
+    if colour:
+        cues["mean_lightness"] = (light_counts @ _TOTALS) / (3.0 * sizes)
+    if extended:
+        rim, rim_count = _rim_pixels(inner, params.core_share)
+        n_fine = (params.bins * SOFT_FACTOR) ** 2 + 1
+        # groups 2i (core) and 2i+1 (rim) of the fine cells; the bilinear spread is linear,
+        # so a region's whole histogram is its core's plus its rim's
+        codes = region * (2 * n_fine)
+        codes += fine_cells
+        codes += rim * n_fine
+        counts = np.bincount(codes, minlength=2 * k * n_fine).reshape(2 * k, n_fine)
+        spread = soft_counts(counts, params.bins).reshape(k, 2, -1)
+        soft = np.empty((3 * k, spread.shape[2]), np.float32)
+        soft[:k] = (spread[:, 0] + spread[:, 1]) / sizes[:, None]
+        halves = spread / np.maximum(np.stack([sizes - rim_count, rim_count], axis=1), 1)[..., None]
+        split = (rim_count > 0) & (rim_count < sizes)
+        if not split.all():  # no core (or no rim): both halves are the whole
+            halves[~split] = soft[:k][~split, None, :]
+        soft[k:] = halves.reshape(2 * k, -1)
+        cues["soft"] = soft
+        cues["lightness"] = lightness_of_counts(light_counts, params.lightness_bins)
+    return _Cues(np.array(inner.areas), np.array([float(region[2]) for region in regions]), **cues)
+
+
+_TOTALS = np.arange(MAX_TOTAL + 1, dtype=np.float64)  # each channel sum R + G + B
 
 
 def describe_many(
@@ -272,60 +437,30 @@ def describe_many(
     params = params or DescriptorParams()
     if not regions:
         return []
+    cues = _describe_cues(regions, params, colour=True, extended=extended)
+    assert cues.colour is not None and cues.mean_lightness is not None
     k = len(regions)
-    areas, pixel_lists, in_core = [], [], []
-    for bgr, mask, _ in regions:
-        area_px, pixels, core = _region_pixels(bgr, mask, params, extended)
-        areas.append(area_px)
-        pixel_lists.append(pixels)
-        in_core.append(core)  # None: no core (or rim), both halves are the whole
-    sizes = np.array([len(px) for px in pixel_lists])
-    region_of = np.repeat(np.arange(k), sizes)
-    cells, totals, fine = pixel_cells(np.concatenate(pixel_lists), params.histogram, fine=extended)
-    length = histogram_length(params.bins)
-    colour = grouped_histograms(cells.astype(np.intp), region_of, k, length).astype(np.float32)
-    mean_light = np.bincount(region_of, weights=totals, minlength=k) / (3.0 * sizes)
-    if not extended:
-        return [
+    out = []
+    for i in range(k):
+        more = {}
+        if extended:
+            assert cues.soft is not None and cues.lightness is not None
+            more = {
+                "soft": cues.soft[i],
+                "lightness": cues.lightness[i],
+                "core": cues.soft[k + 2 * i],
+                "rim": cues.soft[k + 2 * i + 1],
+            }
+        out.append(
             Descriptor(
-                colour[i],
-                area_px=areas[i],
-                area_mm2=float(regions[i][2]),
-                mean_lightness=float(mean_light[i]),
+                cues.colour[i],
+                area_px=float(cues.areas_px[i]),
+                area_mm2=float(cues.areas_mm2[i]),
+                mean_lightness=float(cues.mean_lightness[i]),
+                **more,
             )
-            for i in range(k)
-        ]
-    assert fine is not None
-    n_fine = (params.bins * SOFT_FACTOR) ** 2 + 1
-    fine = fine.astype(np.intp)
-    whole = grouped_histograms(fine, region_of, k, n_fine)
-    # groups 2i (core) and 2i+1 (rim); a region without both uses its whole for either
-    parts = np.concatenate(
-        [
-            2 * i + (~c if c is not None else np.zeros(n, bool))
-            for i, (c, n) in enumerate(zip(in_core, sizes, strict=True))
-        ]
-    ).astype(np.intp)
-    halves = np.bincount(parts * n_fine + fine, minlength=2 * k * n_fine).reshape(2 * k, n_fine)
-    halves = halves / np.maximum(halves.sum(axis=1, keepdims=True), 1)
-    for i, c in enumerate(in_core):
-        if c is None:
-            halves[2 * i] = halves[2 * i + 1] = whole[i]
-    soft = soft_from_fine(np.concatenate([whole, halves]), params.bins)
-    lightness = grouped_lightness(totals, region_of, k, params.lightness_bins)
-    return [
-        Descriptor(
-            colour=colour[i],
-            soft=soft[i],
-            lightness=lightness[i],
-            core=soft[k + 2 * i],
-            rim=soft[k + 2 * i + 1],
-            area_px=areas[i],
-            area_mm2=float(regions[i][2]),
-            mean_lightness=float(mean_light[i]),
         )
-        for i in range(k)
-    ]
+    return out
 
 
 @dataclass(frozen=True, slots=True)
@@ -473,16 +608,18 @@ def area_penalty(
 
 
 class ViewTable:
-    """Every enrolled view's cues laid out for one-matrix-product distances.
+    """Every enrolled view's cues laid out for one batched matrix product.
 
     Attributes:
         cues: the cues used, in order.
-        slices: each cue's column range in a stacked descriptor (see :func:`stack_cues`).
-        blocks: ``float64`` ``(d, n_views * n_cues)``: column ``j * n_cues + c`` holds the
-            square root of view ``j``'s cue ``c`` in that cue's rows, zeros elsewhere, so
-            ``sqrt(queries) @ blocks`` gives every query/view/cue Bhattacharyya coefficient.
-        indicator: ``float64`` ``(d, n_cues)``, 1 where a row belongs to a cue (cue sums).
-        sums: ``float64`` ``(n_views, n_cues)``, each view's cue sums.
+        width: length of the longest cue; shorter ones are padded with zeros.
+        roots: ``float64`` ``(n_cues, width, n_views)``: column ``j`` of ``roots[c]`` holds
+            the square root of view ``j``'s cue ``c``, so ``sqrt(queries) @ roots`` gives
+            every cue/query/view Bhattacharyya coefficient (queries from :meth:`queries`).
+        sums: ``float64`` ``(n_cues, n_views)``, each view's cue sums.
+        area_px: ``float64`` ``(n_views,)``, each view's area (px).
+        area_mm2: ``float64`` ``(n_views,)``, each view's area on the counter (mm^2, 0
+            unknown).
 
     """
 
@@ -492,49 +629,48 @@ class ViewTable:
         self.label_names = models.labels
         self.label_index = np.array([self.label_names.index(lb) for lb, _ in pairs], np.intp)
         self.cues = EXTENDED_CUES if extended else ("colour",)
-        self.slices = cue_slices(self.cues, models.params)
-        stack = stack_cues([v.descriptor for _, v in pairs], self.cues)
-        n, d, k = len(pairs), stack.shape[1], len(self.cues)
-        self.indicator = np.zeros((d, k))
-        blocks = np.zeros((d, n, k))
-        root = np.sqrt(stack)
-        for c, sl in enumerate(self.slices.values()):
-            self.indicator[sl, c] = 1.0
-            blocks[sl, :, c] = root[:, sl].T
-        self.blocks: npt.NDArray[np.float64] = blocks.reshape(d, n * k)
-        self.sums = stack @ self.indicator
+        lengths = models.params.lengths()
+        self.width = max(lengths[cue] for cue in self.cues)
+        queries = self.queries([v.descriptor for _, v in pairs])
+        self.roots: npt.NDArray[np.float64] = np.sqrt(queries).transpose(0, 2, 1).copy()
+        self.sums: npt.NDArray[np.float64] = queries.sum(axis=2)
         self.area_px = np.array([v.descriptor.area_px for _, v in pairs], np.float64)
         self.area_mm2 = np.array([v.descriptor.area_mm2 for _, v in pairs], np.float64)
 
     def __len__(self) -> int:
         return len(self.labels)
 
-    def cue_distances(self, descriptors: Sequence[Descriptor]) -> npt.NDArray[np.float64]:
-        """Bhattacharyya distance of every query to every view per cue, ``(m, n, n_cues)``."""
-        queries = stack_cues(descriptors, self.cues)
-        m, n, k = len(queries), len(self), len(self.cues)
-        coefficient = (np.sqrt(queries) @ self.blocks).reshape(m, n, k)
-        sums = (queries @ self.indicator)[:, None, :] * self.sums[None, :, :]
+    def queries(self, descriptors: Sequence[Descriptor]) -> npt.NDArray[np.float64]:
+        """The descriptors' cues, ``float64`` ``(n_cues, m, width)`` (zero-padded)."""
+        out = np.zeros((len(self.cues), len(descriptors), self.width))
+        for c, cue in enumerate(self.cues):
+            rows = np.array([getattr(d, cue) for d in descriptors], np.float64)
+            out[c, :, : rows.shape[1]] = rows
+        return out
+
+    def queries_of_cues(self, cues: _Cues) -> npt.NDArray[np.float64]:
+        """:meth:`queries` from a batch's cues (see :func:`_describe_cues`)."""
+        if self.cues == ("colour",):
+            assert cues.colour is not None
+            return cues.colour[None].astype(np.float64)
+        assert cues.soft is not None and cues.lightness is not None
+        k = len(cues.areas_px)
+        out = np.zeros((len(self.cues), k, self.width))
+        out[0] = cues.soft[:k]
+        out[1, :, : cues.lightness.shape[1]] = cues.lightness
+        out[2] = cues.soft[k::2]
+        out[3] = cues.soft[k + 1 :: 2]
+        return out
+
+    def distances_by_cue(self, queries: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+        """Bhattacharyya distances of :meth:`queries` to every view, ``(n_cues, m, n)``."""
+        coefficient = np.sqrt(queries) @ self.roots
+        sums = queries.sum(axis=2)[:, :, None] * self.sums[:, None, :]
         return _distance_from_coefficient(coefficient, sums)
 
-
-def cue_slices(cues: Sequence[str], params: DescriptorParams) -> dict[str, slice]:
-    """Column range of each cue in a stacked descriptor matrix."""
-    lengths = params.lengths()
-    slices, start = {}, 0
-    for cue in cues:
-        slices[cue] = slice(start, start + lengths[cue])
-        start += lengths[cue]
-    return slices
-
-
-def stack_cues(descriptors: Sequence[Descriptor], cues: Sequence[str]) -> npt.NDArray[np.float64]:
-    """The descriptors' cues side by side, ``float64`` ``(m, sum of cue lengths)``."""
-    if len(cues) == 1:
-        return np.array([getattr(d, cues[0]) for d in descriptors], np.float64)
-    return np.array(
-        [np.concatenate([getattr(d, cue) for cue in cues]) for d in descriptors], np.float64
-    )
+    def cue_distances(self, descriptors: Sequence[Descriptor]) -> npt.NDArray[np.float64]:
+        """Bhattacharyya distance of every query to every view per cue, ``(m, n, n_cues)``."""
+        return self.distances_by_cue(self.queries(descriptors)).transpose(1, 2, 0)
 
 
 def distance_matrix(
@@ -549,25 +685,42 @@ def distance_matrix(
     mean of the cues' Bhattacharyya distances (soft rg histogram, lightness, core and rim
     sharing the layout weight) plus ``weight_area`` x :func:`area_penalty`.
     """
+    return _method_distances(
+        table.distances_by_cue(table.queries(descriptors)),
+        np.array([d.area_px for d in descriptors], np.float64),
+        np.array([d.area_mm2 for d in descriptors], np.float64),
+        table,
+        method,
+        cfg,
+    )
+
+
+def _method_distances(
+    per_cue: npt.NDArray[np.float64],
+    area_px: npt.NDArray[np.float64],
+    area_mm2: npt.NDArray[np.float64],
+    table: ViewTable,
+    method: str,
+    cfg: RecognitionConfig,
+) -> npt.NDArray[np.float64]:
+    """:func:`distance_matrix` from the per-cue distances ``(n_cues, m, n)`` and areas."""
     if method not in METHODS:
         raise ValueError(f"unknown recognition method {method!r}; known: {', '.join(METHODS)}")
-    per_cue = table.cue_distances(descriptors)
     if method == "colour":
-        return per_cue[:, :, 0]
+        return per_cue[0]
     if table.cues != EXTENDED_CUES:
         raise ValueError("colour+ needs a ViewTable built with extended=True")
     weights = np.array(
         [cfg.weight_colour, cfg.weight_lightness, cfg.weight_layout / 2, cfg.weight_layout / 2]
     )
-    distance = per_cue @ (weights / (weights.sum() or 1.0))
+    n_cues, m, n = per_cue.shape
+    distance = ((weights / (weights.sum() or 1.0)) @ per_cue.reshape(n_cues, m * n)).reshape(m, n)
     if cfg.weight_area > 0:
-        q_mm2 = np.array([d.area_mm2 for d in descriptors], np.float64)
-        use_mm2 = bool(np.all(table.area_mm2 > 0)) and bool(np.all(q_mm2 > 0))
+        use_mm2 = bool(np.all(table.area_mm2 > 0)) and bool(np.all(area_mm2 > 0))
         if use_mm2:
-            penalty = area_penalty(q_mm2, table.area_mm2, cfg)
+            penalty = area_penalty(area_mm2, table.area_mm2, cfg)
         else:
-            q_px = np.array([d.area_px for d in descriptors], np.float64)
-            penalty = area_penalty(q_px, table.area_px, cfg)
+            penalty = area_penalty(area_px, table.area_px, cfg)
         distance += cfg.weight_area * penalty
     return distance  # type: ignore[no-any-return]
 
@@ -696,26 +849,35 @@ class HistogramRecogniser:
         """Recognise already described regions (all at once)."""
         if not descriptors:
             return []
-        dist = self.distances(descriptors)
+        return self._decide(self.distances(descriptors))
+
+    def _decide(self, dist: npt.NDArray[np.float64]) -> list[Recognition]:
+        """Labels from the distances ``(m, n_views)`` of ``m`` regions to every view."""
         rows = np.arange(len(dist))
         best = dist.argmin(axis=1)
         nearest_d = dist[rows, best]
-        limit = self.thresholds[self._table.label_index[best]]
+        best_label = self._table.label_index[best]
+        limit = self.thresholds[best_label]
         unknown = nearest_d > limit
         ratio = self.config.ambiguity_ratio
         if self.extended and ratio < 1.0 and len(self.labels) > 1:
             # a region not much nearer one object than another, and not very near either,
             # looks like none of them: what a distractor does (colour+ only)
-            index = self._table.label_index
-            same = index[None, :] == index[best][:, None]
+            same = self._table.label_index[None, :] == best_label[:, None]
             second = np.where(same, np.inf, dist).min(axis=1)
             unknown |= (nearest_d > 0.5 * limit) & (nearest_d > ratio * second)
-        results = []
-        for row, column in enumerate(best):
-            nearest = str(self._table.labels[column])
-            label = UNKNOWN if unknown[row] else nearest
-            results.append(Recognition(label, float(nearest_d[row]), nearest, self._files[column]))
-        return results
+        labels, files = self._table.labels, self._files
+        return [
+            Recognition(
+                UNKNOWN if is_unknown else str(labels[column]),
+                float(distance),
+                str(labels[column]),
+                files[column],
+            )
+            for column, distance, is_unknown in zip(
+                best.tolist(), nearest_d.tolist(), unknown.tolist(), strict=True
+            )
+        ]
 
     def recognise(
         self, bgr: npt.NDArray[np.uint8], mask: npt.NDArray[np.generic], area_mm2: float = 0.0
@@ -732,7 +894,18 @@ class HistogramRecogniser:
     ) -> list[Recognition]:
         """Label several regions, each ``(bgr, mask)`` or ``(bgr, mask, area_mm2)``."""
         full = [(r[0], r[1], float(r[2]) if len(r) > 2 else 0.0) for r in regions]
-        return self.classify(describe_many(full, self.models.params, extended=self.extended))
+        if not full:
+            return []
+        # only the cues the method compares, straight from the batch's arrays
+        cues = _describe_cues(
+            full, self.models.params, colour=not self.extended, extended=self.extended
+        )
+        per_cue = self._table.distances_by_cue(self._table.queries_of_cues(cues))
+        return self._decide(
+            _method_distances(
+                per_cue, cues.areas_px, cues.areas_mm2, self._table, self.method, self.config
+            )
+        )
 
     def recognise_in_frame(
         self,
@@ -985,7 +1158,8 @@ def models_from_yaml(data: Any, where: str, expected: DescriptorParams | None = 
         stats[str(method)] = MethodStats(
             own_max=float(_need(s, "own_max", (int, float), where)),
             own_median=float(_need(s, "own_median", (int, float), where)),
-            other_min=math.inf if s.get("other_min") is None
+            other_min=math.inf
+            if s.get("other_min") is None
             else float(_need(s, "other_min", (int, float), where)),
         )
     calibration = data.get("calibration")

@@ -9,9 +9,12 @@ from kitchenact_cli.histogram import (
     cell_image,
     cell_images,
     cell_indices,
+    channel_cells,
     fine_cell_image,
     histogram_length,
     lightness_histogram,
+    lightness_of_counts,
+    lightness_of_totals,
     region_pixels,
     rg_histogram,
     rg_histogram_of_pixels,
@@ -195,3 +198,39 @@ def test_grid_cells_from_fine_cells_equal_direct_ones() -> None:
         np.testing.assert_array_equal(direct, via_fine)
         np.testing.assert_array_equal(total, total_fine)
         np.testing.assert_array_equal(fine, fine_cell_image(image, cfg))
+
+
+@pytest.mark.parametrize(
+    ("bins", "black", "white"),
+    [(10, 40, 215), (3, 0, 255), (16, 90, 100), (7, 120, 50), (63, 1, 0)],
+)
+def test_fine_cells_from_tables_equal_integer_division(bins: int, black: int, white: int) -> None:
+    rng = np.random.default_rng(bins)
+    pixels = rng.integers(0, 256, (5000, 3), dtype=np.uint8)
+    pixels[:6] = [(0, 0, 0), (255, 255, 255), (0, 0, 255), (1, 0, 0), (0, 255, 0), (40, 40, 39)]
+    cfg = HistogramConfig(bins=bins, black_level=black, white_level=white)
+    fine_cells, total, white_flags = channel_cells(pixels[:, 0], pixels[:, 1], pixels[:, 2], cfg)
+    b, g, r = pixels.astype(np.int64).T
+    s = b + g + r
+    fine = 4 * bins
+    r_fine = np.minimum(r * fine // np.maximum(s, 1), fine - 1)
+    g_fine = np.minimum(g * fine // np.maximum(s, 1), fine - 1)
+    dark = (s < 3 * black) | (s == 0)
+    np.testing.assert_array_equal(fine_cells, np.where(dark, fine * fine, r_fine * fine + g_fine))
+    np.testing.assert_array_equal(total, s)
+    np.testing.assert_array_equal(white_flags, (np.minimum(np.minimum(b, g), r) > white) & ~dark)
+
+
+def test_lightness_of_counts_equals_a_percentile_reference() -> None:
+    rng = np.random.default_rng(12)
+    regions = [rng.integers(lo, hi, n) for lo, hi, n in [(0, 766, 900), (100, 300, 37), (5, 6, 4)]]
+    counts = np.stack([np.bincount(t, minlength=766) for t in regions])
+    hists = lightness_of_counts(counts, 8)
+    for totals, hist in zip(regions, hists, strict=True):
+        p90 = np.percentile(totals, 90, method="lower")
+        scale = max(p90 / 3.0, 1.0)
+        index = np.minimum((totals / 3.0 * (8 / (1.25 * scale))).astype(int), 7)
+        np.testing.assert_array_equal(
+            hist, (np.bincount(index, minlength=8) / len(totals)).astype(np.float32)
+        )
+        np.testing.assert_array_equal(hist, lightness_of_totals(totals, 8))

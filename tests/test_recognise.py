@@ -314,7 +314,7 @@ def test_batched_descriptors_equal_region_by_region_histograms(models) -> None:
 
 
 def test_inner_mask_and_core_of_a_disc() -> None:
-    from kitchenact_cli.recognise import _region_pixels, border_distance, inner_mask
+    from kitchenact_cli.recognise import _inner_pixels, _rim_pixels, border_distance, inner_mask
 
     mask = np.zeros((41, 41), np.uint8)
     cv2.circle(mask, (20, 20), 15, 1, -1)
@@ -325,12 +325,77 @@ def test_inner_mask_and_core_of_a_disc() -> None:
     assert border_distance(mask)[20, 20] > 14
     image = np.zeros((41, 41, 3), np.uint8)
     params = DescriptorParams(max_pixels=0, core_share=0.5)
-    area, pixels, core = _region_pixels(image, mask, params, True)
-    assert area == mask.sum() and len(pixels) == inner.sum()
+    pixels = _inner_pixels([(image, mask, 0.0)], params)
+    assert pixels.areas == [mask.sum()] and pixels.sizes.tolist() == [inner.sum()]
+    np.testing.assert_array_equal(pixels.dist, border_distance(mask)[inner])
+    rim, rim_count = _rim_pixels(pixels, 0.5)
+    core = ~rim
+    assert rim_count.tolist() == [rim.sum()]
     assert 0.4 < core.mean() < 0.6
-    ys, xs = np.nonzero(inner)
+    ys, xs = np.nonzero(inner)  # the pixels come in row-major order
     radius = np.hypot(xs - 20, ys - 20)
     assert radius[core].max() < radius[~core].min() + 1.5
+
+
+def _odd_regions(seed: int) -> list[tuple[np.ndarray, np.ndarray, float]]:
+    """Regions of every kind a batch mixes: sizes over and under the pixel budget (other
+    sampling steps), a thin line, a single pixel, a uint8 mask, a region at the image edge."""
+    rng = np.random.default_rng(seed)
+    regions = []
+    for i, (h, w) in enumerate([(120, 150), (40, 33), (70, 9), (1, 1), (90, 60), (25, 80)]):
+        image = rng.integers(0, 256, (h, w, 3), dtype=np.uint8)
+        mask = np.zeros((h, w), np.uint8)
+        cv2.ellipse(mask, (w // 2, h // 2), (w // 2, h // 2), 0, 0, 360, 1, -1)
+        if i == 2:
+            mask[:] = 0
+            mask[5:60, 4] = 1  # a line: no inner pixels, used whole
+        if i == 3:
+            mask[:] = 1
+        if i == 4:
+            mask[:, :20] = 1  # touches the image edge
+        regions.append((image, mask * 255 if i == 1 else mask.astype(bool), float(i)))
+    return regions
+
+
+@pytest.mark.parametrize("max_pixels", [3000, 700, 0])
+def test_a_batch_describes_each_region_as_it_would_alone(max_pixels: int) -> None:
+    from kitchenact_cli.recognise import describe_many
+
+    regions = _odd_regions(max_pixels)
+    params = DescriptorParams(max_pixels=max_pixels)
+    for extended in (True, False):
+        batch = describe_many(regions, params, extended=extended)
+        for region, together in zip(regions, batch, strict=True):
+            [alone] = describe_many([region], params, extended=extended)
+            for name in ("colour", "soft", "lightness", "core", "rim"):
+                np.testing.assert_array_equal(getattr(together, name), getattr(alone, name))
+            assert together.area_px == alone.area_px == np.count_nonzero(region[1])
+            assert (together.area_mm2, together.mean_lightness) == (
+                alone.area_mm2,
+                alone.mean_lightness,
+            )
+
+
+@pytest.mark.parametrize("method", ["colour", "colour+"])
+def test_recognise_many_equals_classify_of_the_descriptors(models, method: str) -> None:
+    from kitchenact_cli.recognise import describe_many
+
+    model_set, background, _ = models
+    rng = np.random.default_rng(8)
+    regions = [render_view(background, label, rng) for label in ("milk", "sugar", "cup")]
+    regions = [(image, mask, 0.0) for image, mask in regions]
+    regions += _odd_regions(3)[:2]
+    recogniser = HistogramRecogniser(model_set, RecognitionConfig(method=method))
+    fast = recogniser.recognise_many(regions)
+    slow = recogniser.classify(
+        describe_many(regions, model_set.params, extended=method == "colour+")
+    )
+    assert [(r.label, r.nearest, r.view) for r in fast] == [
+        (r.label, r.nearest, r.view) for r in slow
+    ]
+    np.testing.assert_allclose([r.distance for r in fast], [r.distance for r in slow], atol=1e-12)
+    assert [r.label for r in fast[:3]] == ["milk", "sugar", "cup"]
+    assert recogniser.recognise_many([]) == []
 
 
 def test_an_object_with_spread_views_gets_its_own_wider_threshold(models) -> None:

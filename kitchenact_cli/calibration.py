@@ -93,7 +93,7 @@ _SUBPIX_CRITERIA = (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 30, 0.1)
 # Boards whose corners are closer than this (px) are re-located on an upsampled crop
 # (see _refine_small_board); OpenCV's sample views (30+ px squares) are not touched.
 SMALL_SQUARE_PX = 12.0
-SMALL_UPSAMPLE = 2
+SMALL_UPSAMPLE = 4
 # Detector flags, tried in turn until one finds the board. First OpenCV's sample's
 # (FAST_CHECK rejects frames without a board in a few ms); histogram equalisation
 # (NORMALIZE_IMAGE) loses boards under vignetting and warm light, so then without it; the

@@ -806,8 +806,6 @@ def test_committed_calibration_matches_the_sample_camera_truth() -> None:
         und.reshape(-1, 1, 2), np.array(truth["homography_px_to_mm"], float)
     ).reshape(-1, 2)
     error = np.linalg.norm(camera.pixels_to_counter(pixels) - true_mm, axis=1)
-    assert np.median(error) < 1.5
-    # the working area, within 500 mm of the board (the far image corners, 1.6 m away
-    # and outside every calibration view, extrapolate the lens model)
-    near = np.linalg.norm(true_mm - [100.0, 62.5], axis=1) < 500
-    assert near.sum() > 500 and error[near].max() < 2.0
+    # the whole visible counter, out to the far image corners 1.6 m from the board
+    # (measured 0.16 mm median, 0.77 mm worst: bench/bench_calibration.py)
+    assert np.median(error) < 0.5 and error.max() < 2.0

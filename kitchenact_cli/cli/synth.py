@@ -53,15 +53,19 @@ def _check_format(image_format: str) -> str:
 def calibration(
     out_dir: Annotated[Path, typer.Argument(help="Folder to write the views into.")],
     seed: SeedOpt = 1,
-    views: Annotated[int, typer.Option(help="Held-board views (10-15).", min=3, max=40)] = 12,
+    views: Annotated[
+        int, typer.Option(help="Held-board views (aimed at the corners and edges in turn).",
+                          min=3, max=40)] = 18,
     image_format: FormatOpt = "png",
 ) -> None:
-    """Chessboard views (9x6 inner corners, 25 mm), table.png and camera_truth.yaml.
+    """Chessboard views (9x6 inner corners, 25 mm), table views and camera_truth.yaml.
+
+    table.png: the board at the counter origin; table_2 ...: elsewhere on the counter.
 
     Examples:
-        kitchenact synth calibration out/calibration --seed 1
+        kitchenact synth calibration cal --seed 1
 
-        kitchenact calibrate out/calibration/view_*.png --table out/calibration/table.png
+        kitchenact calibrate cal --table cal/table.png --table cal/table_2.png
     """
     from kitchenact_cli.synth import render_calibration
 

@@ -84,10 +84,12 @@ def board_corners() -> npt.NDArray[np.float64]:
 #: right/bottom edge of the image; corners and edges first, since that is where a lens
 #: model fitted to boards in the middle only is extrapolated
 HELD_ANCHORS = ((-1, -1), (1, 1), (1, -1), (-1, 1), (0, -1), (0, 1), (-1, 0), (1, 0), (0, 0))
+#: largest angle (degrees) between a held board's normal and the ray to its centre
+MAX_OBLIQUE_DEG = 55.0
 #: image positions (fractions of width, height) where the extra table boards lie: spread
 #: over the counter, the far side (top of the image) included, so that together with
 #: ``table.png`` they fix the counter plane's tilt over the whole view
-TABLE_ANCHORS = ((0.2, 0.2), (0.8, 0.2), (0.5, 0.12), (0.17, 0.78), (0.83, 0.78))
+TABLE_ANCHORS = ((0.22, 0.28), (0.78, 0.28), (0.5, 0.2), (0.17, 0.78), (0.83, 0.78))
 
 
 def _squares_outline() -> npt.NDArray[np.float64]:
@@ -111,14 +113,19 @@ def _held_pose(kitchen: Kitchen, anchor: tuple[int, int], k: int, rng: np.random
     _, bx0, by0, bx1, by1 = board_texture()
     outline = np.array([(bx0, by0, 0), (bx1, by0, 0), (bx1, by1, 0), (bx0, by1, 0)])
     centre = board_corners().mean(0)
-    z = rng.uniform(420, 760)
+    corner = bool(anchor[0] and anchor[1])
+    # In a corner the inner corners come within a square (plus the margin) of both
+    # image edges: smaller squares (a board further away) and little roll (a turned
+    # board cannot reach into the corner) bring them closer.
+    z = rng.uniform(480, 800) if corner else rng.uniform(330, 650)
+    spin = 0.15 if corner else 0.5
     tilt = rodrigues([rng.uniform(-0.6, 0.6), rng.uniform(-0.6, 0.6), 0])
-    roll = rodrigues([0, 0, rng.uniform(-0.5, 0.5) + (np.pi if k % 3 == 2 else 0)])
+    roll = rodrigues([0, 0, rng.uniform(-spin, spin) + (np.pi if k % 3 == 2 else 0)])
     flip = np.diag([1.0, -1.0, -1.0])  # board z towards the camera
     Rc = tilt @ flip @ roll
     f = float(cam.K[0, 0])
     size = np.array([cam.width - 1, cam.height - 1], np.float64)
-    margin = rng.uniform(3, 14, 2)
+    margin = rng.uniform(2, 6, 2) if corner else rng.uniform(3, 14, 2)
     # the middle anchors land anywhere along their edge (or in the middle third)
     target = size * rng.uniform(0.3, 0.7, 2)
     pos = np.array([0.0, 0.0, z])
@@ -144,6 +151,10 @@ def _held_pose(kitchen: Kitchen, anchor: tuple[int, int], k: int, rng: np.random
     tc = pos - Rc @ centre
     px = cam.project_camera(squares @ Rc.T + tc)
     if px.min() < 1 or np.any(px.max(0) > size - 1):
+        return None
+    # seen more obliquely than this, OpenCV's corners on the thin squares go astray
+    ray = (Rc @ centre + tc) / np.linalg.norm(Rc @ centre + tc)
+    if abs(float(ray @ Rc[:, 2])) < np.cos(np.deg2rad(MAX_OBLIQUE_DEG)):
         return None
     if np.min((outline @ Rc.T + tc)[:, 2]) < 100:
         return None
@@ -195,7 +206,7 @@ def _found(img: npt.NDArray[np.uint8], sector_based: bool = False) -> bool:
     return sector_based and bool(cv2.findChessboardCornersSB(gray, BOARD)[0])
 
 
-def render_calibration(out: Path | str, seed: int = 1, count: int = 12,
+def render_calibration(out: Path | str, seed: int = 1, count: int = 18,
                        kitchen: Kitchen | None = None, image_format: str = "png",
                        tables: int = 4) -> list[Path]:
     """Chessboard views ``view_01.png ...``, ``table.png``, ``table_2.png ...``, truth.
@@ -209,7 +220,8 @@ def render_calibration(out: Path | str, seed: int = 1, count: int = 12,
     Args:
         out: folder to write into (created).
         seed: the kitchen (camera, light, counter).
-        count: number of held-board views (10-20 is what calibrate wants).
+        count: number of held-board views; 18 reach into all image corners and edges
+            twice (fewer leave corners uncovered, where the lens model is extrapolated).
         kitchen: a prepared kitchen of the same seed (saves its set-up time).
         image_format: ``png`` or ``jpg`` (quality 92) for the views and the extra table
             views; ``table.png`` is always PNG.
@@ -225,26 +237,26 @@ def render_calibration(out: Path | str, seed: int = 1, count: int = 12,
     ext = _suffix(image_format)
     paths = []
     # Like a person calibrating, keep only views in which OpenCV finds the whole board;
-    # an anchor where no pose fits or no board is found is left for the next one.
-    attempt = 0
-    while len(paths) < count and attempt < 6 * count:
-        anchor = HELD_ANCHORS[attempt % len(HELD_ANCHORS)]
-        attempt += 1
+    # an anchor is tried with up to three poses, then left for the next one.
+    slot = tries = 0
+    while len(paths) < count and slot < 6 * count:
+        anchor = HELD_ANCHORS[slot % len(HELD_ANCHORS)]
         i = len(paths)
-        pose = None
+        img = None
         for _ in range(50):
             pose = _held_pose(kitchen, anchor, i, rng)
             if pose is not None:
+                layer = kitchen.render_static([], extra=[board_faces(*pose)])
+                img = jpeg_roundtrip(kitchen.finish(layer.color, 2.0 * i, i))
                 break
-        if pose is None:
+        tries += 1
+        if img is not None and _found(img):
+            path = out / f"view_{i + 1:02d}.{ext}"
+            _imwrite(path, img)
+            paths.append(path)
+        elif tries < 3:
             continue
-        layer = kitchen.render_static([], extra=[board_faces(*pose)])
-        img = jpeg_roundtrip(kitchen.finish(layer.color, 2.0 * i, i))
-        if not _found(img):
-            continue
-        path = out / f"view_{i + 1:02d}.{ext}"
-        _imwrite(path, img)
-        paths.append(path)
+        slot, tries = slot + 1, 0
     path = out / "table.png"
     _imwrite(path, table_image(kitchen))
     paths.append(path)

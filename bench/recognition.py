@@ -11,7 +11,8 @@ method and by colour+. Prints:
 2. the seed's comparison of OpenCV's four histogram comparisons (correlation, chi-square,
    intersection, Bhattacharyya) on the same regions: 1-NN error rate and time per region,
    every pair through ``cv2.compareHist`` as the seed did;
-3. the time to recognise 5 regions (histograms included) with the vectorised recogniser.
+3. the time to recognise 5 regions (histograms included) with the vectorised recogniser,
+   both methods taking turns, and their ratio.
 
     python bench/recognition.py [--models models/objects.yaml] [--sessions sample_videos]
         [--per-state 3] [--min-px 150] [--calib calib/camera.yaml] [--json out.json]
@@ -135,31 +136,41 @@ def compare_opencv(
 # ----------------------------------------------------------------------------- timing
 
 
-def time_five(recogniser: HistogramRecogniser, samples: list[Sample], repeat: int) -> dict:
-    """Median time (ms) to recognise 5 regions, histograms included, and its spread.
+def time_five(
+    recognisers: dict[str, HistogramRecogniser], samples: list[Sample], repeat: int
+) -> dict[str, dict]:
+    """Median time (ms) of each recogniser to recognise 5 regions, histograms included.
 
     The 5 regions are of 5 different objects (as a counter with 5 objects gives), the
-    first region of each enrolled label in session order.
+    first region of each enrolled label in session order. The recognisers take turns on
+    every repetition, so a change of the machine's load hits them alike and their ratio
+    holds even when the absolute times drift.
     """
+    labels = next(iter(recognisers.values())).labels
     chosen: dict[str, Sample] = {}
     for sample in samples:
-        if sample.label in recogniser.labels and len(chosen) < 5:
+        if sample.label in labels and len(chosen) < 5:
             chosen.setdefault(sample.label, sample)
     picked = list(chosen.values()) or samples[:5]
     five = [(s.bgr, s.mask, s.area_mm2) for s in picked]
-    recogniser.recognise_many(five)  # warm-up
-    times = []
+    times: dict[str, list[float]] = {name: [] for name in recognisers}
+    for recogniser in recognisers.values():
+        recogniser.recognise_many(five)  # warm-up
     for _ in range(repeat):
-        start = time.perf_counter()
-        recogniser.recognise_many(five)
-        times.append(time.perf_counter() - start)
-    ms = 1000 * np.array(times)
-    return {
-        "median_ms": float(np.median(ms)),
-        "min_ms": float(ms.min()),
-        "p95_ms": float(np.percentile(ms, 95)),
-        "regions": {s.label: int(np.count_nonzero(s.mask)) for s in picked},
-    }
+        for name, recogniser in recognisers.items():
+            start = time.perf_counter()
+            recogniser.recognise_many(five)
+            times[name].append(time.perf_counter() - start)
+    out = {}
+    for name, measured in times.items():
+        ms = 1000 * np.array(measured)
+        out[name] = {
+            "median_ms": float(np.median(ms)),
+            "min_ms": float(ms.min()),
+            "p95_ms": float(np.percentile(ms, 95)),
+            "regions": {s.label: int(np.count_nonzero(s.mask)) for s in picked},
+        }
+    return out
 
 
 # ----------------------------------------------------------------------------- samples
@@ -332,13 +343,17 @@ def main(argv: list[str] | None = None) -> int:
     results["opencv"] = comparison
 
     print("\n### Time to recognise 5 regions (histograms included, vectorised distances)\n")
-    for method, recogniser in recognisers.items():
-        timing = time_five(recogniser, samples, args.repeat)
+    timings = time_five(recognisers, samples, args.repeat)
+    for method, timing in timings.items():
         results["methods"][method]["five_regions"] = timing
         print(
             f"{method}: median {timing['median_ms']:.3f} ms, fastest {timing['min_ms']:.3f} ms, "
             f"p95 {timing['p95_ms']:.3f} ms (regions in px: {timing['regions']})"
         )
+    if {"colour", "colour+"} <= set(timings):
+        ratio = timings["colour+"]["median_ms"] / timings["colour"]["median_ms"]
+        results["colour_plus_to_colour"] = ratio
+        print(f"colour+ / colour (medians, measured in turns): {ratio:.2f}")
     load = " / ".join(f"{v:.1f}" for v in os.getloadavg())
     print(f"(load average while timing: {load} on {os.cpu_count()} cores)")
     if args.json:

@@ -185,6 +185,7 @@ def pixel_cells(
         than 15 bins), ``total = R + G + B`` ``uint16``, fine cells (``uint16``) or None.
     """
     fine_cells, total, white = channel_cells(pixels[:, 0], pixels[:, 1], pixels[:, 2], cfg)
+    assert white is not None
     kind = np.uint16 if cfg.bins * cfg.bins + 2 > 255 else np.uint8
     cells: npt.NDArray[np.integer] = grid_cells(fine_cells, white, cfg.bins).astype(kind)
     return cells, total, fine_cells if fine else None
@@ -227,7 +228,9 @@ def channel_cells(
     g: npt.NDArray[np.uint8],
     r: npt.NDArray[np.uint8],
     cfg: HistogramConfig,
-) -> tuple[npt.NDArray[np.unsignedinteger], npt.NDArray[np.uint16], npt.NDArray[np.bool_]]:
+    *,
+    white: bool = True,
+) -> tuple[npt.NDArray[np.unsignedinteger], npt.NDArray[np.uint16], npt.NDArray[np.bool_] | None]:
     """Fine cells, channel sums and white flags of pixels given channel by channel.
 
     The fine bins ``floor(bins * SOFT_FACTOR * R / S)`` come from :func:`fine_tables`: two
@@ -238,12 +241,13 @@ def channel_cells(
         g: green values.
         r: red values.
         cfg: bins and the black and white levels.
+        white: also tell the white pixels.
 
     Returns:
         ``(fine_cells, total, white)``, each ``(n,)``: the fine cell ``r_fine * fine +
         g_fine`` (``fine * fine`` for a dark pixel; ``uint16``, see :func:`fine_tables`),
         ``R + G + B`` (``uint16``) and whether every channel is above ``white_level``
-        (``bool``, never for a dark pixel).
+        (``bool``, never for a dark pixel; None unless ``white``).
     """
     r_table, g_table = fine_tables(cfg.bins, cfg.black_level)
     total = np.add(b, g, dtype=np.uint16)
@@ -252,10 +256,12 @@ def channel_cells(
     fine_cells = np.take(r_table, row + r)
     fine_cells *= cfg.bins * SOFT_FACTOR
     fine_cells += np.take(g_table, row + g)
-    white = np.minimum(np.minimum(b, g), r) > cfg.white_level
+    if not white:
+        return fine_cells, total, None
+    flags = np.minimum(np.minimum(b, g), r) > cfg.white_level
     if cfg.white_level + 1 < cfg.black_level:  # otherwise no white pixel can be dark
-        white &= total >= 3 * cfg.black_level
-    return fine_cells, total, white
+        flags &= total >= 3 * cfg.black_level
+    return fine_cells, total, flags
 
 
 @functools.lru_cache(maxsize=8)

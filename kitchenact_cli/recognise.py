@@ -39,6 +39,7 @@ Model file (YAML, readable, written atomically; see :func:`save_models`)::
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
@@ -310,24 +311,18 @@ def _inner_pixels(
     )
 
 
-def _rim_pixels(
-    inner: _InnerPixels, core_share: float
-) -> tuple[npt.NDArray[np.bool_], npt.NDArray[np.intp]]:
-    """Which inner pixels form each region's rim, and how many there are per region.
+def _rim_pixels(inner: _InnerPixels, core_share: float) -> npt.NDArray[np.bool_]:
+    """Which inner pixels form their region's rim, ``bool`` ``(n,)``.
 
     The core is the ``core_share`` of a region's inner pixels farthest from its border
     (ties go to the rim), the rim the rest.
-
-    Returns:
-        ``(rim, rim_count)``: ``bool`` ``(n,)`` and ``intp`` ``(k,)``.
     """
     sizes = inner.sizes
     cuts = np.empty(len(sizes), np.float32)
     for i, (a, n) in enumerate(zip(inner.bounds[:-1].tolist(), sizes.tolist(), strict=True)):
         cut_at = min(int(n * (1.0 - core_share)), n - 1)
         cuts[i] = np.partition(inner.dist[a : a + n], cut_at)[cut_at]
-    rim = inner.dist <= np.repeat(cuts, sizes)
-    return rim, np.add.reduceat(rim, inner.bounds[:-1], dtype=np.intp)
+    return inner.dist <= np.repeat(cuts, sizes)  # type: ignore[no-any-return]
 
 
 @dataclass(frozen=True, slots=True)
@@ -359,35 +354,38 @@ def _describe_cues(
     *,
     colour: bool,
     extended: bool,
+    mean: bool = False,
 ) -> _Cues:
     """The cues asked for of every region, each counted with one ``bincount``.
 
-    ``colour``: the seed's histogram and the mean lightness; ``extended``: the ``colour+``
-    cues. Every pixel's codes come from :func:`~kitchenact_cli.histogram.channel_cells`; the
-    region (and core or rim) is added to a code so one ``bincount`` counts all regions.
+    ``colour``: the seed's histogram; ``extended``: the ``colour+`` cues; ``mean``: the
+    mean lightness. Every pixel's codes come from
+    :func:`~kitchenact_cli.histogram.channel_cells`; the region (and core or rim) is added
+    to a code so one ``bincount`` counts all regions.
     """
     k = len(regions)
     inner = _inner_pixels(regions, params)
     sizes = inner.sizes
     b, g, r = inner.bgra[:, 0], inner.bgra[:, 1], inner.bgra[:, 2]
-    fine_cells, total, white = channel_cells(b, g, r, params.histogram)
+    fine_cells, total, white = channel_cells(b, g, r, params.histogram, white=colour)
     region = np.repeat(np.arange(k), sizes)
     cues: dict[str, Any] = {}
     if colour:
+        assert white is not None
         n_cells = histogram_length(params.bins)
         cells = grid_cells(fine_cells, white, params.bins)
         cells += region * n_cells
         counts = np.bincount(cells, minlength=k * n_cells).reshape(k, n_cells)
         cues["colour"] = (counts / sizes[:, None]).astype(np.float32)
-    if colour or extended:
+    if mean or extended:
         width = MAX_TOTAL + 1
         codes = region * width
         codes += total
         light_counts = np.bincount(codes, minlength=k * width).reshape(k, width)
-    if colour:
+    if mean:
         cues["mean_lightness"] = (light_counts @ _TOTALS) / (3.0 * sizes)
     if extended:
-        rim, rim_count = _rim_pixels(inner, params.core_share)
+        rim = _rim_pixels(inner, params.core_share)
         n_fine = (params.bins * SOFT_FACTOR) ** 2 + 1
         # groups 2i (core) and 2i+1 (rim) of the fine cells; the bilinear spread is linear,
         # so a region's whole histogram is its core's plus its rim's
@@ -395,14 +393,15 @@ def _describe_cues(
         codes += fine_cells
         codes += rim * n_fine
         counts = np.bincount(codes, minlength=2 * k * n_fine).reshape(2 * k, n_fine)
-        spread = soft_counts(counts, params.bins).reshape(k, 2, -1)
-        soft = np.empty((3 * k, spread.shape[2]), np.float32)
-        soft[:k] = (spread[:, 0] + spread[:, 1]) / sizes[:, None]
-        halves = spread / np.maximum(np.stack([sizes - rim_count, rim_count], axis=1), 1)[..., None]
-        split = (rim_count > 0) & (rim_count < sizes)
+        spread = soft_counts(counts, params.bins)
+        part_sizes = counts.sum(axis=1)  # core, rim, core, rim, ...
+        soft = np.empty((3 * k, spread.shape[1]), np.float32)
+        soft[:k] = (spread[0::2] + spread[1::2]) / sizes[:, None]
+        halves = spread / np.maximum(part_sizes, 1)[:, None]
+        split = part_sizes.reshape(k, 2).min(axis=1) > 0
         if not split.all():  # no core (or no rim): both halves are the whole
-            halves[~split] = soft[:k][~split, None, :]
-        soft[k:] = halves.reshape(2 * k, -1)
+            halves.reshape(k, 2, -1)[~split] = soft[:k][~split, None, :]
+        soft[k:] = halves
         cues["soft"] = soft
         cues["lightness"] = lightness_of_counts(light_counts, params.lightness_bins)
     return _Cues(np.array(inner.areas), np.array([float(region[2]) for region in regions]), **cues)
@@ -437,7 +436,7 @@ def describe_many(
     params = params or DescriptorParams()
     if not regions:
         return []
-    cues = _describe_cues(regions, params, colour=True, extended=extended)
+    cues = _describe_cues(regions, params, colour=True, extended=extended, mean=True)
     assert cues.colour is not None and cues.mean_lightness is not None
     k = len(regions)
     out = []
@@ -596,15 +595,36 @@ def area_penalty(
         cfg: the tolerances.
 
     """
-    q = np.asarray(query, np.float64)
-    v = np.asarray(views, np.float64)
-    # log areas with unknown (0) ones at NaN-free placeholders, masked out below
-    log_q = np.log(np.maximum(q, 1e-12))[:, None]
-    log_v = np.log(np.maximum(v, 1e-12))[None, :]
-    log_ratio = (log_q - log_v) * ((q > 0)[:, None] & (v > 0)[None, :])
-    larger = np.maximum(log_ratio - cfg.area_tolerance_larger, 0.0)
-    smaller = np.maximum(-log_ratio - cfg.area_tolerance_smaller, 0.0)
-    return larger + smaller  # type: ignore[no-any-return]
+    return _log_area_penalty(_log_areas(query), _log_areas(views), cfg)
+
+
+def _log_areas(
+    areas: npt.NDArray[np.float64],
+) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.bool_] | None]:
+    """``log`` of areas and which are known (> 0; None: all are)."""
+    a = np.asarray(areas, np.float64)
+    known = a > 0
+    # unknown (0) areas at NaN-free placeholders, masked out by the caller
+    return np.log(np.maximum(a, 1e-12)), None if known.all() else known
+
+
+def _log_area_penalty(
+    query: tuple[npt.NDArray[np.float64], npt.NDArray[np.bool_] | None],
+    views: tuple[npt.NDArray[np.float64], npt.NDArray[np.bool_] | None],
+    cfg: RecognitionConfig,
+) -> npt.NDArray[np.float64]:
+    """:func:`area_penalty` from :func:`_log_areas` of the queries and of the views."""
+    (log_q, q_known), (log_v, v_known) = query, views
+    log_ratio = np.subtract.outer(log_q, log_v)
+    if q_known is not None or v_known is not None:  # no penalty where an area is unknown
+        rows = np.ones(len(log_q), bool) if q_known is None else q_known
+        columns = np.ones(len(log_v), bool) if v_known is None else v_known
+        log_ratio *= np.outer(rows, columns)
+    # tolerances are >= 0, so at most one of the two is positive
+    penalty = np.maximum(
+        log_ratio - cfg.area_tolerance_larger, -log_ratio - cfg.area_tolerance_smaller
+    )
+    return np.maximum(penalty, 0.0, out=penalty)
 
 
 class ViewTable:
@@ -620,6 +640,8 @@ class ViewTable:
         area_px: ``float64`` ``(n_views,)``, each view's area (px).
         area_mm2: ``float64`` ``(n_views,)``, each view's area on the counter (mm^2, 0
             unknown).
+        all_mm2: whether every view's area on the counter is known.
+        log_area_px: :func:`_log_areas` of ``area_px``; ``log_area_mm2`` alike.
 
     """
 
@@ -636,6 +658,9 @@ class ViewTable:
         self.sums: npt.NDArray[np.float64] = queries.sum(axis=2)
         self.area_px = np.array([v.descriptor.area_px for _, v in pairs], np.float64)
         self.area_mm2 = np.array([v.descriptor.area_mm2 for _, v in pairs], np.float64)
+        self.all_mm2 = bool(np.all(self.area_mm2 > 0))
+        self.log_area_px = _log_areas(self.area_px)
+        self.log_area_mm2 = _log_areas(self.area_mm2)
 
     def __len__(self) -> int:
         return len(self.labels)
@@ -710,19 +735,26 @@ def _method_distances(
         return per_cue[0]
     if table.cues != EXTENDED_CUES:
         raise ValueError("colour+ needs a ViewTable built with extended=True")
-    weights = np.array(
-        [cfg.weight_colour, cfg.weight_lightness, cfg.weight_layout / 2, cfg.weight_layout / 2]
-    )
     n_cues, m, n = per_cue.shape
-    distance = ((weights / (weights.sum() or 1.0)) @ per_cue.reshape(n_cues, m * n)).reshape(m, n)
+    weights = _cue_weights(cfg.weight_colour, cfg.weight_lightness, cfg.weight_layout)
+    distance = (weights @ per_cue.reshape(n_cues, m * n)).reshape(m, n)
     if cfg.weight_area > 0:
-        use_mm2 = bool(np.all(table.area_mm2 > 0)) and bool(np.all(area_mm2 > 0))
+        use_mm2 = table.all_mm2 and bool(np.all(area_mm2 > 0))
         if use_mm2:
-            penalty = area_penalty(area_mm2, table.area_mm2, cfg)
+            penalty = _log_area_penalty(_log_areas(area_mm2), table.log_area_mm2, cfg)
         else:
-            penalty = area_penalty(area_px, table.area_px, cfg)
+            penalty = _log_area_penalty(_log_areas(area_px), table.log_area_px, cfg)
         distance += cfg.weight_area * penalty
     return distance  # type: ignore[no-any-return]
+
+
+@functools.lru_cache(maxsize=16)
+def _cue_weights(colour: float, lightness: float, layout: float) -> npt.NDArray[np.float64]:
+    """``colour+``'s weights of the soft, lightness, core and rim distances, summing to 1."""
+    weights = np.array([colour, lightness, layout / 2, layout / 2])
+    weights /= weights.sum() or 1.0
+    weights.setflags(write=False)
+    return weights
 
 
 # --------------------------------------------------------------------------- recogniser

@@ -328,9 +328,7 @@ def test_inner_mask_and_core_of_a_disc() -> None:
     pixels = _inner_pixels([(image, mask, 0.0)], params)
     assert pixels.areas == [mask.sum()] and pixels.sizes.tolist() == [inner.sum()]
     np.testing.assert_array_equal(pixels.dist, border_distance(mask)[inner])
-    rim, rim_count = _rim_pixels(pixels, 0.5)
-    core = ~rim
-    assert rim_count.tolist() == [rim.sum()]
+    core = ~_rim_pixels(pixels, 0.5)
     assert 0.4 < core.mean() < 0.6
     ys, xs = np.nonzero(inner)  # the pixels come in row-major order
     radius = np.hypot(xs - 20, ys - 20)

@@ -24,7 +24,7 @@ from kitchenact_cli.synth import (
     render_session,
     truth_camera,
 )
-from kitchenact_cli.synth.scenario import Counter
+from kitchenact_cli.synth.scenario import EPISODE_BREAK_S, Counter
 from kitchenact_cli.synth.scene import Placement
 
 SEED = 3
@@ -329,3 +329,16 @@ def test_depth_is_registered_to_the_colour_camera(session: dict[str, Path]) -> N
     err = np.abs(measured[ok] - z_plane[ok])
     assert np.median(err) < 6.0  # Kinect quantisation is ~3 mm at 1.2 m
     assert np.percentile(err, 95) < 25.0
+
+
+def test_short_duration_keeps_the_idle_gap_between_activities(kitchen: Kitchen) -> None:
+    # the pause between two activities is what ends an episode: compressing a continuous
+    # session must not bring it under the episode gap (activity.episode_gap, 6 s)
+    plan = plan_session(kitchen, "juice+cereal", SEED, 80)
+    (_, juice_end, first), (cereal_start, _, second) = plan.segments
+    assert (first, second) == ("juice", "cereal")
+    moving = sorted((m.start, m.end) for m in plan.motions)
+    idle = [b[0] - a[1] for a, b in zip(moving, moving[1:], strict=False)
+            if juice_end - 1e-3 <= a[1] and b[0] <= cereal_start + 1e-3]  # truth rounds
+    assert idle and max(idle) >= EPISODE_BREAK_S - 1e-6
+    assert plan.duration == 80

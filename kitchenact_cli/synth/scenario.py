@@ -41,6 +41,9 @@ CONTAINERS = ("cup", "glass", "bowl", "plate")
 SPEED_MM_S = 800.0
 CARRY_Z = 300.0  # hand height (mm) while travelling: above the tallest box
 MIN_GAP_S = 1.5  # the motion detector needs about 16 frames of stillness
+# Idle time between two activities of a continuous session: longer than the idle gap that
+# ends an episode (activity.episode_gap, 6 s) and than any pause inside an activity.
+EPISODE_BREAK_S = 7.0
 
 
 class DurationTooShort(ConfigError):
@@ -84,6 +87,10 @@ class Step:
         hold: seconds the object stays lifted in mid-air (put back in place).
         activity: the activity the step belongs to (``None`` for distractor handling).
         optional: may be dropped when the duration is short.
+        gap_after: idle seconds after the step.
+        ends_activity: the last step of an activity followed by another one: its idle gap
+            is what tells the episodes apart, so a short ``--duration`` never shortens it
+            below :data:`EPISODE_BREAK_S`.
     """
 
     kind: str
@@ -96,6 +103,7 @@ class Step:
     optional: bool = False
     hand: str = "right"
     gap_after: float = 2.0
+    ends_activity: bool = False
 
 
 @dataclass
@@ -427,7 +435,8 @@ def _steps_for(kitchen: Kitchen, activities: list[str], seed: int, continuous: b
         start = len(script.steps)
         script.activity(name)
         if start < len(script.steps):
-            script.steps[-1].gap_after = float(rng.uniform(6.0, 10.0))
+            script.steps[-1].gap_after = float(rng.uniform(EPISODE_BREAK_S, 10.0))
+            script.steps[-1].ends_activity = k < len(activities) - 1
         if continuous and k < len(activities) - 1 and rng.uniform() < 0.7:
             script.distractor()
             script.steps[-1].gap_after = float(rng.uniform(3.0, 6.0))
@@ -649,12 +658,14 @@ def plan_session(kitchen: Kitchen, scenario: str, seed: int, duration: float | N
         if natural + tail > duration:
             steps = [s for s in steps if not s.optional]
             for s in steps:
-                s.gap_after = min(s.gap_after, 2.0 if s.gap_after < 5 else 4.0)
+                s.gap_after = (EPISODE_BREAK_S if s.ends_activity
+                               else min(s.gap_after, 2.0 if s.gap_after < 5 else 4.0))
             plan = _time(kitchen, script, steps, seed, speed, lead)
             if plan[-1].end + tail > duration:
                 speed *= 1.5
                 for s in steps:
-                    s.gap_after = max(MIN_GAP_S, s.gap_after * 0.6)
+                    if not s.ends_activity:
+                        s.gap_after = max(MIN_GAP_S, s.gap_after * 0.6)
                 plan = _time(kitchen, script, steps, seed, speed, lead)
             need = plan[-1].end + tail
             if need > duration + 1e-6:

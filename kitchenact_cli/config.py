@@ -161,9 +161,13 @@ class ActionConfig:
 class ActivityConfig:
     """The seed's activity scores."""
 
-    a: float = setting(0.5, "weight of a recipe's ingredients in Lv", 0.0, 1.0)
+    # c = b/2: a recipe's one substitute weighs as much as one of its two utensils, so a
+    # cup or glass alone cannot tell coffee from chocolate milk (each is the other's
+    # substitute); the ingredients decide (with c > b/2 the recipe whose substitute is
+    # present always led, whatever was made).
+    a: float = setting(0.55, "weight of a recipe's ingredients in Lv", 0.0, 1.0)
     b: float = setting(0.3, "weight of a recipe's utensils in Lv", 0.0, 1.0)
-    c: float = setting(0.2, "weight of a recipe's substitutes in Lv", 0.0, 1.0)
+    c: float = setting(0.15, "weight of a recipe's substitutes in Lv", 0.0, 1.0)
     min_cont: float = setting(0.1, "minimum contribution of unchanged objects (gamma)", 0.0, 1.0)
     average_time: float = setting(
         60.0, "average duration (s) of an activity, used where a recipe sets none", 0.001

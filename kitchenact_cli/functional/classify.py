@@ -15,6 +15,7 @@ gives the same classes as the scikit-learn estimator it came from.
 
 from __future__ import annotations
 
+import itertools
 import json
 import warnings
 from collections.abc import Sequence
@@ -64,33 +65,37 @@ class Machines:
 
     def decision(self, kernel_rows: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
         """Decision values, ``(n, pairs)``, from the kernel ``(n, len(support))``."""
+        return kernel_rows @ self._pair_weights() + self.intercept
+
+    def _pair_weights(self) -> npt.NDArray[np.float64]:
+        """Weights of every support string in every pair's decision, ``(len(support), pairs)``.
+
+        Pair ``(i, j)`` weighs class ``i``'s support strings by their coefficients against
+        ``j`` (row ``j - 1``) and ``j``'s by theirs against ``i`` (row ``i``), so all
+        decision values are one matrix product.
+        """
         n_classes = self.n_support.size
         starts = np.concatenate(([0], np.cumsum(self.n_support)))
-        out = np.empty((kernel_rows.shape[0], self.intercept.size))
+        weights = np.zeros((self.support.size, self.intercept.size))
         p = 0
         for i in range(n_classes):
             si = slice(starts[i], starts[i + 1])
             for j in range(i + 1, n_classes):
                 sj = slice(starts[j], starts[j + 1])
-                out[:, p] = (
-                    kernel_rows[:, si] @ self.dual_coef[j - 1, si]
-                    + kernel_rows[:, sj] @ self.dual_coef[i, sj]
-                    + self.intercept[p]
-                )
+                weights[si, p] = self.dual_coef[j - 1, si]
+                weights[sj, p] = self.dual_coef[i, sj]
                 p += 1
-        return out
+        return weights
 
     def predict(self, kernel_rows: npt.NDArray[np.float64]) -> npt.NDArray[np.intp]:
         """Class index per row by libsvm's vote (ties: the lower index)."""
         n_classes = self.n_support.size
-        dec = self.decision(kernel_rows)
-        votes = np.zeros((kernel_rows.shape[0], n_classes), dtype=np.int64)
-        p = 0
-        for i in range(n_classes):
-            for j in range(i + 1, n_classes):
-                votes[:, i] += dec[:, p] > 0
-                votes[:, j] += dec[:, p] <= 0
-                p += 1
+        to_first = np.zeros((self.intercept.size, n_classes))  # pair -> its first class
+        to_second = np.zeros((self.intercept.size, n_classes))
+        for p, (i, j) in enumerate(itertools.combinations(range(n_classes), 2)):
+            to_first[p, i] = to_second[p, j] = 1.0
+        wins = self.decision(kernel_rows) > 0
+        votes = wins @ to_first + ~wins @ to_second  # whole numbers, exact in float64
         return np.argmax(votes, axis=1)
 
 

@@ -374,6 +374,32 @@ def test_a_batch_describes_each_region_as_it_would_alone(max_pixels: int) -> Non
             )
 
 
+def test_descriptors_do_not_depend_on_the_memory_layout() -> None:
+    from kitchenact_cli.recognise import describe_many
+
+    rng = np.random.default_rng(21)
+    frame = rng.integers(0, 256, (200, 260, 3), dtype=np.uint8)
+    mask = np.zeros((200, 260), bool)
+    cv2.ellipse(mask.view(np.uint8), (130, 100), (70, 50), 0, 0, 360, 1, -1)
+    y, x, h, w = 45, 55, 110, 150
+    crop, crop_mask = frame[y : y + h, x : x + w], mask[y : y + h, x : x + w]
+    layouts = [
+        (np.ascontiguousarray(crop), np.ascontiguousarray(crop_mask)),  # a copied crop
+        (crop, crop_mask),  # a view into the frame, rows apart
+        (crop[:, :, ::-1][:, :, ::-1], crop_mask),  # negative channel strides
+        (np.asfortranarray(crop), crop_mask.astype(np.uint8)),
+    ]
+    for max_pixels in (0, 2000):  # whole, and sampled on a grid
+        params = DescriptorParams(max_pixels=max_pixels)
+        reference = describe_many([(*layouts[0], 0.0)], params)[0]
+        for bgr, m in layouts[1:]:
+            d = describe_many([(bgr, m, 0.0)], params)[0]
+            for name in ("colour", "soft", "lightness", "core", "rim"):
+                np.testing.assert_array_equal(getattr(d, name), getattr(reference, name))
+    with pytest.raises(ValueError, match="uint8"):
+        describe_many([(crop.astype(np.float32), crop_mask, 0.0)], params)
+
+
 @pytest.mark.parametrize("method", ["colour", "colour+"])
 def test_recognise_many_equals_classify_of_the_descriptors(models, method: str) -> None:
     from kitchenact_cli.recognise import describe_many

@@ -253,9 +253,9 @@ def channel_cells(
     total = np.add(b, g, dtype=np.uint16)
     total += r
     row = np.multiply(total, 256, dtype=np.intp)
-    fine_cells = np.take(r_table, row + r)
+    fine_cells = r_table.take(row + r)
     fine_cells *= cfg.bins * SOFT_FACTOR
-    fine_cells += np.take(g_table, row + g)
+    fine_cells += g_table.take(row + g)
     if not white:
         return fine_cells, total, None
     flags = np.minimum(np.minimum(b, g), r) > cfg.white_level
@@ -285,7 +285,7 @@ def grid_cells(
 ) -> npt.NDArray[np.intp]:
     """The seed's histogram cell of pixels from :func:`channel_cells`, ``intp`` ``(n,)``."""
     fine = bins * SOFT_FACTOR
-    return np.take(grid_table(bins), fine_cells + white * (fine * fine + 1))
+    return grid_table(bins).take(fine_cells + white * (fine * fine + 1))  # type: ignore[no-any-return]
 
 
 def soft_counts(counts: npt.NDArray[np.number], bins: int) -> npt.NDArray[np.float64]:
@@ -331,14 +331,14 @@ def lightness_of_counts(counts: npt.NDArray[np.integer], bins: int) -> npt.NDArr
         ``float32`` ``(k, bins)``, each row summing to 1.
     """
     k, width = counts.shape
-    cum = np.cumsum(counts.reshape(-1))
+    cum = counts.reshape(-1).cumsum()
     ends = cum[width - 1 :: width]
     starts = np.concatenate([[0], ends[:-1]])
     sizes = ends - starts
     # the 90th percentile (lower interpolation) of each row, from the running counts: the
     # rows follow each other, so one search finds them all
     rank = (0.9 * (sizes - 1)).astype(np.intp)
-    p90 = np.searchsorted(cum, starts + rank, side="right") - np.arange(k) * width
+    p90 = cum.searchsorted(starts + rank, side="right") - np.arange(k) * width
     scale = np.maximum(p90 / 3.0, 1.0)
     index = (_THIRDS[:width] * (bins / (1.25 * scale))[:, None]).astype(np.intp)
     np.minimum(index, bins - 1, out=index)

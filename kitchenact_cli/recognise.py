@@ -44,7 +44,7 @@ import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import cv2
 import numpy as np
@@ -213,6 +213,7 @@ class _InnerPixels:
     Attributes:
         areas: each region's area (px), before sampling.
         bounds: ``intp`` ``(k + 1,)``; region ``i``'s pixels are ``bounds[i]:bounds[i + 1]``.
+        sizes: ``intp`` ``(k,)``, pixels of each region.
         bgra: ``uint8`` ``(n, 4)``, the pixels in BGR order (the 4th byte is padding).
         dist: ``float32`` ``(n,)``, each pixel's :func:`border_distance` (full-resolution
             px, also for a sampled region).
@@ -221,13 +222,9 @@ class _InnerPixels:
 
     areas: list[float]
     bounds: npt.NDArray[np.intp]
+    sizes: npt.NDArray[np.intp]
     bgra: npt.NDArray[np.uint8]
     dist: npt.NDArray[np.float32]
-
-    @property
-    def sizes(self) -> npt.NDArray[np.intp]:
-        """Pixels of each region, ``(k,)``."""
-        return np.diff(self.bounds)
 
 
 def _inner_pixels(
@@ -295,19 +292,24 @@ def _inner_pixels(
             dist[top : top + mask.shape[0]] *= step
     inner = dist > params.edge_px
     starts = np.array(tops) * width  # flat index of each region's first row
-    where = np.flatnonzero(inner)
-    bounds = np.searchsorted(where, starts)
-    thin = 3 * np.diff(bounds) < np.array(inside_counts)
+    # array methods, not numpy's Python-level wrappers: on arrays this small the wrappers
+    # cost as much as the work
+    where = inner.reshape(-1).nonzero()[0]
+    bounds = where.searchsorted(starts)
+    sizes = bounds[1:] - bounds[:-1]
+    thin = 3 * sizes < np.array(inside_counts)
     if thin.any():
-        for i in np.flatnonzero(thin):  # too thin to lose its edge: used whole
+        for i in thin.nonzero()[0]:  # too thin to lose its edge: used whole
             inner[tops[i] : tops[i + 1]] = inside[tops[i] : tops[i + 1]] != 0
-        where = np.flatnonzero(inner)
-        bounds = np.searchsorted(where, starts)
+        where = inner.reshape(-1).nonzero()[0]
+        bounds = where.searchsorted(starts)
+        sizes = bounds[1:] - bounds[:-1]
     return _InnerPixels(
         areas,
         bounds,
-        np.take(words.reshape(-1), where).view(np.uint8).reshape(-1, 4),
-        np.take(dist.reshape(-1), where),
+        sizes,
+        words.reshape(-1).take(where).view(np.uint8).reshape(-1, 4),
+        cast(npt.NDArray[np.float32], dist.reshape(-1).take(where)),
     )
 
 
@@ -321,8 +323,10 @@ def _rim_pixels(inner: _InnerPixels, core_share: float) -> npt.NDArray[np.bool_]
     cuts = np.empty(len(sizes), np.float32)
     for i, (a, n) in enumerate(zip(inner.bounds[:-1].tolist(), sizes.tolist(), strict=True)):
         cut_at = min(int(n * (1.0 - core_share)), n - 1)
-        cuts[i] = np.partition(inner.dist[a : a + n], cut_at)[cut_at]
-    return inner.dist <= np.repeat(cuts, sizes)  # type: ignore[no-any-return]
+        values = inner.dist[a : a + n].copy()
+        values.partition(cut_at)
+        cuts[i] = values[cut_at]
+    return inner.dist <= cuts.repeat(sizes)  # type: ignore[no-any-return]
 
 
 @dataclass(frozen=True, slots=True)
@@ -368,7 +372,7 @@ def _describe_cues(
     sizes = inner.sizes
     b, g, r = inner.bgra[:, 0], inner.bgra[:, 1], inner.bgra[:, 2]
     fine_cells, total, white = channel_cells(b, g, r, params.histogram, white=colour)
-    region = np.repeat(np.arange(k), sizes)
+    region = np.arange(k).repeat(sizes)
     cues: dict[str, Any] = {}
     if colour:
         assert white is not None
@@ -394,11 +398,11 @@ def _describe_cues(
         codes += rim * n_fine
         counts = np.bincount(codes, minlength=2 * k * n_fine).reshape(2 * k, n_fine)
         spread = soft_counts(counts, params.bins)
-        part_sizes = counts.sum(axis=1)  # core, rim, core, rim, ...
+        part_sizes = np.add.reduce(counts, axis=1)  # core, rim, core, rim, ...
         soft = np.empty((3 * k, spread.shape[1]), np.float32)
         soft[:k] = (spread[0::2] + spread[1::2]) / sizes[:, None]
         halves = spread / np.maximum(part_sizes, 1)[:, None]
-        split = part_sizes.reshape(k, 2).min(axis=1) > 0
+        split = np.minimum.reduce(part_sizes.reshape(k, 2), axis=1) > 0
         if not split.all():  # no core (or no rim): both halves are the whole
             halves.reshape(k, 2, -1)[~split] = soft[:k][~split, None, :]
         soft[k:] = halves
@@ -605,7 +609,7 @@ def _log_areas(
     a = np.asarray(areas, np.float64)
     known = a > 0
     # unknown (0) areas at NaN-free placeholders, masked out by the caller
-    return np.log(np.maximum(a, 1e-12)), None if known.all() else known
+    return np.log(np.maximum(a, 1e-12)), None if np.logical_and.reduce(known) else known
 
 
 def _log_area_penalty(
@@ -690,7 +694,7 @@ class ViewTable:
     def distances_by_cue(self, queries: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
         """Bhattacharyya distances of :meth:`queries` to every view, ``(n_cues, m, n)``."""
         coefficient = np.sqrt(queries) @ self.roots
-        sums = queries.sum(axis=2)[:, :, None] * self.sums[:, None, :]
+        sums = np.add.reduce(queries, axis=2)[:, :, None] * self.sums[:, None, :]
         return _distance_from_coefficient(coefficient, sums)
 
     def cue_distances(self, descriptors: Sequence[Descriptor]) -> npt.NDArray[np.float64]:
@@ -739,7 +743,7 @@ def _method_distances(
     weights = _cue_weights(cfg.weight_colour, cfg.weight_lightness, cfg.weight_layout)
     distance = (weights @ per_cue.reshape(n_cues, m * n)).reshape(m, n)
     if cfg.weight_area > 0:
-        use_mm2 = table.all_mm2 and bool(np.all(area_mm2 > 0))
+        use_mm2 = table.all_mm2 and bool(np.logical_and.reduce(area_mm2 > 0))
         if use_mm2:
             penalty = _log_area_penalty(_log_areas(area_mm2), table.log_area_mm2, cfg)
         else:
@@ -896,7 +900,7 @@ class HistogramRecogniser:
             # a region not much nearer one object than another, and not very near either,
             # looks like none of them: what a distractor does (colour+ only)
             same = self._table.label_index[None, :] == best_label[:, None]
-            second = np.where(same, np.inf, dist).min(axis=1)
+            second = np.minimum.reduce(np.where(same, np.inf, dist), axis=1)
             unknown |= (nearest_d > 0.5 * limit) & (nearest_d > ratio * second)
         labels, files = self._table.labels, self._files
         return [

@@ -120,6 +120,9 @@ def load_heights(given: Path | None, models_path: Path) -> dict[str, float]:
     if not path.is_file():
         if given is not None:
             raise ConfigError(f"{path}: heights file not found")
+        log.warning(
+            "no heights.yaml beside %s: without depth, tall objects are placed where their "
+            "visible top is (tens of mm off); give --heights (label: mm)", models_path)
         return {}
     data = read_yaml(path, "heights file")
     if data is None:

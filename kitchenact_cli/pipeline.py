@@ -35,8 +35,10 @@ from kitchenact_cli.records import Frame
 from kitchenact_cli.results import JsonlWriter, write_json_atomic
 from kitchenact_cli.results_mcap import ResultsMcap
 from kitchenact_cli.segment import (
+    PIECE_GAP_PX,
     Region,
     Segmenter,
+    box_gap,
     exposure_gains,
     foreground_mask,
     region_from_mask,
@@ -62,8 +64,6 @@ ARM_SKIN_PX = 200
 # for a split into touching objects.
 SPLIT_ABOVE = 0.4
 
-# Two unknown pieces this close (px) are tried as one object.
-MERGE_GAP_PX = 8
 
 # A tracked object counts as lifted when this share of its last region shows the counter
 # in some frame of the movement (the counter is visible where it stood).
@@ -273,7 +273,7 @@ class SessionAnalyser:
             unknown = [i for i, f in enumerate(found) if f.label == UNKNOWN]
             for a_index, i in enumerate(unknown):
                 for j in unknown[a_index + 1:]:
-                    if _box_gap(regions[i].bbox, regions[j].bbox) > MERGE_GAP_PX:
+                    if box_gap(regions[i].bbox, regions[j].bbox) > PIECE_GAP_PX:
                         continue
                     union = region_from_mask(regions[i].mask | regions[j].mask,
                                              self.segmenter.to_counter)
@@ -499,12 +499,6 @@ def _channel_max(image: npt.NDArray[np.generic]) -> npt.NDArray[np.generic]:
     # numpy's max over a short last axis is slow; three slices are not
     return np.maximum(np.maximum(image[..., 0], image[..., 1]), image[..., 2])
 
-
-def _box_gap(a: tuple[int, int, int, int], b: tuple[int, int, int, int]) -> int:
-    """Pixels between two boxes (0 when they overlap or touch)."""
-    dx = max(a[0] - (b[0] + b[2]), b[0] - (a[0] + a[2]), 0)
-    dy = max(a[1] - (b[1] + b[3]), b[1] - (a[1] + a[3]), 0)
-    return max(dx, dy)
 
 
 def skin_pixels(bgr: npt.NDArray[np.uint8], region: Region) -> int:

@@ -33,7 +33,8 @@ class Region:
         area_px: pixels in the mask.
         area_mm2: area of the mask's outline on the counter plane (mm^2), 0 without calibration.
         centroid_px: ``(x, y)`` centroid of the mask in (distorted) image px.
-        touches_border: the region is cut by the image border.
+        touches_border: the region is cut by the image border (reaches within
+            :data:`BORDER_PX` of it: the cleaning can eat the last pixels).
     """
 
     mask: npt.NDArray[np.bool_]
@@ -176,6 +177,21 @@ def split_touching(
     return [markers == label for label in range(1, count) if np.any(markers == label)]
 
 
+# A region this close (px) to the image border is taken as cut by it.
+BORDER_PX = 3
+
+# Pieces of one thin object (a spoon's bowl and handle, parted where its neck is thinner
+# than the cleaning) lie at most this far apart (px).
+PIECE_GAP_PX = 8
+
+
+def box_gap(a: tuple[int, int, int, int], b: tuple[int, int, int, int]) -> int:
+    """Pixels between two boxes (0 when they overlap or touch)."""
+    dx = max(a[0] - (b[0] + b[2]), b[0] - (a[0] + a[2]), 0)
+    dy = max(a[1] - (b[1] + b[3]), b[1] - (a[1] + a[3]), 0)
+    return max(dx, dy)
+
+
 def _area_mm2(
     mask: npt.NDArray[np.bool_],
     to_counter: PixelsToCounter | None,
@@ -260,8 +276,8 @@ def region_from_mask(
         area_px=int(xs.size),
         area_mm2=_area_mm2(crop[y0 : y1 + 1, x0 : x1 + 1], to_counter, box[:2]),
         centroid_px=(float(xs.mean()) + x, float(ys.mean()) + y),
-        touches_border=box[0] == 0 or box[1] == 0 or box[0] + box[2] == width
-        or box[1] + box[3] == height,
+        touches_border=min(box[0], box[1], width - box[0] - box[2],
+                           height - box[1] - box[3]) <= BORDER_PX,
     )
 
 
@@ -463,17 +479,19 @@ class Segmenter:
         foreground: npt.NDArray[np.bool_],
         boxes: list[tuple[int, int, int, int]],
     ) -> None:
-        # Grow the object mask so no object edge leaks into the counter's reference; the
-        # mask is empty outside the boxes, so the growing is done in them alone.
         assert self._reference is not None
         height, width = foreground.shape
-        reach = REFERENCE_KEEP_PX // 2
         counter = np.ones((height, width), np.uint8)
-        for x0, y0, x1, y1 in boxes:
-            x0, y0 = max(0, x0 - reach), max(0, y0 - reach)
-            x1, y1 = min(width, x1 + reach), min(height, y1 + reach)
-            grown = cv2.dilate(foreground[y0:y1, x0:x1].astype(np.uint8), _KEEP_SQUARE)
-            counter[y0:y1, x0:x1] &= 1 - grown
+        if self.config.roi and self.config.scale >= 1.0:
+            # Nothing but the counter is outside the change boxes; inside them are objects
+            # and their shadows, which must not darken the reference (once the object is
+            # gone its lit counter would look like a new object).
+            for x0, y0, x1, y1 in boxes:
+                counter[y0:y1, x0:x1] = 0
+        else:
+            # grow the object mask so no object edge leaks into the counter's reference
+            grown = cv2.dilate(foreground.astype(np.uint8), _KEEP_SQUARE)
+            counter &= 1 - grown
         # uint8 in, float32 accumulator: no float copy of the snapshot
         cv2.accumulateWeighted(snapshot, self._reference, self.config.reference_update,
                                mask=counter)

@@ -95,3 +95,20 @@ def test_change_boxes_grow_clip_and_merge() -> None:
     boxes = sorted(change_boxes(changed, (160, 120), margin=8))
     assert boxes == [(0, 0, 16, 16), (32, 32, 76, 56), (132, 92, 156, 116)]
     assert change_boxes(np.zeros((30, 40), bool), (160, 120), 8) == []
+
+
+def test_shadow_left_by_an_object_leaves_no_ghost(scene) -> None:
+    # An object with its shadow stands through many states; once it is gone the counter
+    # where the shadow lay must not look like an object (the reference kept it lit).
+    background, image, truth = scene
+    mask = truth["cereal"]
+    ys, xs = np.nonzero(mask)
+    shadow = np.zeros_like(mask)
+    shadow[ys.min():ys.max(), xs.max() + 2:xs.max() + 40] = True
+    shaded = image.copy()
+    shaded[shadow] = (shaded[shadow] * 0.7).astype(np.uint8)
+    segmenter = Segmenter(AnalysisConfig().segment, background=background)
+    for _ in range(25):
+        regions = segmenter.segment(shaded)
+    assert all(np.count_nonzero(r.mask & shadow) < 0.05 * shadow.sum() for r in regions)
+    assert segmenter.segment(background) == []

@@ -127,8 +127,11 @@ class RecognitionConfig:
     edge_px: int = setting(
         1, "pixels of a region's edge left out of its histograms (they mix in the counter)", 0, 10
     )
+    # 1000 rather than 3000: as accurate on the enrollment views, a little more on the
+    # sessions (a sparser grid weighs an object's large faces less against its rim), and
+    # recognising 5 regions takes about a third less
     max_pixels: int = setting(
-        3000, "regions larger than this (px) are sampled on a regular grid for speed; 0: all",
+        1000, "regions larger than this (px) are sampled on a regular grid for speed; 0: all",
         0,
     )
     weight_colour: float = setting(0.5, "colour+: weight of the soft rg histogram distance", 0.0)

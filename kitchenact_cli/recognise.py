@@ -89,7 +89,7 @@ class DescriptorParams:
     lightness_bins: int = 8
     core_share: float = 0.5
     edge_px: int = 1
-    max_pixels: int = 3000
+    max_pixels: int = 1000
 
     @classmethod
     def from_config(

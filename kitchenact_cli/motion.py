@@ -17,6 +17,7 @@ import numpy as np
 import numpy.typing as npt
 
 from kitchenact_cli.config import MotionConfig
+from kitchenact_cli.reduce import reduce_to_width
 
 # A reduced-frame pixel counts as changed past this grey-level difference, after the
 # global brightness offset between the two frames is removed (slow exposure drift).
@@ -66,22 +67,15 @@ class MotionDetector:
         return self._moving
 
     def reduce(self, bgr: npt.NDArray[np.uint8]) -> npt.NDArray[np.uint8]:
-        """The reduced grey frame the detector works on, ``uint8`` (h', width)."""
-        height, width = bgr.shape[:2]
-        # grey first: one SIMD pass over the full frame, then the area average (which also
-        # smooths the sensor noise) touches a third of the data
-        grey = cv2.cvtColor(bgr, cv2.COLOR_BGR2GRAY) if bgr.ndim == 3 else bgr
-        size = (self.config.width, max(1, round(height * self.config.width / width)))
-        self._scale = self.config.width / width
-        return cv2.resize(grey, size, interpolation=cv2.INTER_AREA)
+        """The reduced colour frame the detector works on, ``uint8`` (h', width, 3)."""
+        self._scale = self.config.width / bgr.shape[1]
+        return reduce_to_width(bgr, self.config.width)
 
-    def _mog_frame(self, bgr: npt.NDArray[np.uint8]) -> npt.NDArray[np.uint8]:
+    def _mog_frame(self, small: npt.NDArray[np.uint8]) -> npt.NDArray[np.uint8]:
         # MOG2 needs colour (on grey every darker object is its "shadow") but not detail:
-        # half the detector's width, sampled (MOG2 models each pixel's noise itself)
-        height, width = bgr.shape[:2]
-        mog_width = max(8, self.config.width // 2)
-        size = (mog_width, max(1, round(height * mog_width / width)))
-        return cv2.resize(bgr, size, interpolation=cv2.INTER_LINEAR)
+        # a quarter of the detector's width, averaged (sampled pixels are noisier, which
+        # makes MOG2 keep more modes and run slower)
+        return reduce_to_width(small, max(8, self.config.width // 4))
 
     def _changed(self, a: npt.NDArray[np.int16], b: npt.NDArray[np.int16]) -> float:
         diff = a - b
@@ -93,8 +87,9 @@ class MotionDetector:
     def update(self, bgr: npt.NDArray[np.uint8]) -> MotionUpdate:
         """Feed the next frame (BGR, full size) and get its motion state."""
         small = self.reduce(bgr)
-        grey = small.astype(np.int16)
-        foreground = self._mog.apply(self._mog_frame(bgr))
+        grey = (cv2.cvtColor(small, cv2.COLOR_BGR2GRAY) if small.ndim == 3 else small).astype(
+            np.int16)
+        foreground = self._mog.apply(self._mog_frame(small))
         history = self._history
         threshold = self.config.moving_fraction
         changed = self._changed(grey, history[-1]) if history else 0.0

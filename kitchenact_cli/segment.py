@@ -18,6 +18,7 @@ import numpy as np
 import numpy.typing as npt
 
 from kitchenact_cli.config import SegmentConfig
+from kitchenact_cli.reduce import reduce_to_width
 
 # px -> counter mm for (n, 2) arrays; None where there is no calibration
 PixelsToCounter = Callable[[npt.NDArray[np.float64]], npt.NDArray[np.float64]]
@@ -293,14 +294,8 @@ _KEEP_SQUARE = np.ones((REFERENCE_KEEP_PX, REFERENCE_KEEP_PX), np.uint8)
 
 
 def _quarter(image: npt.NDArray[np.generic]) -> npt.NDArray[np.float32]:
-    """The image at a quarter of its width and height, ``float32``: two linear halvings,
-    each the mean of 2 x 2 pixels (an area average, several times cheaper than one)."""
-    height, width = image.shape[:2]
-    half = cv2.resize(image, (max(1, width // 2), max(1, height // 2)),
-                      interpolation=cv2.INTER_LINEAR)
-    quarter = cv2.resize(half, (max(1, width // 4), max(1, height // 4)),
-                         interpolation=cv2.INTER_LINEAR)
-    return quarter.astype(np.float32)
+    """The image at a quarter of its width (area average), ``float32``."""
+    return reduce_to_width(image, max(1, image.shape[1] // 4)).astype(np.float32)
 
 
 def changed_anywhere(

@@ -24,6 +24,9 @@ from kitchenact_cli.segment import Region, region_from_mask
 WINDOW = 11
 # A part must hold this share of the region to count as an object of its own.
 MIN_SHARE = 0.12
+# Objects scored per pixel: those whose colours best explain the region as a whole (a
+# part of 12% or more of the region is among them).
+CANDIDATES = 4
 
 
 class ColourSeparator:
@@ -57,7 +60,10 @@ class ColourSeparator:
         mask = region.mask[y : y + h, x : x + w]
         crop = bgr[y : y + h, x : x + w].reshape(-1, 3).astype(np.int32)
         cells = cell_indices(crop, self.histogram).reshape(h, w)
-        scores = self._log_p[:, cells]  # (objects, h, w)
+        # only the objects the region's colours make likeliest can hold a part of it
+        counts = np.bincount(cells[mask], minlength=self._log_p.shape[1])
+        candidates = np.argsort(self._log_p @ counts)[::-1][:CANDIDATES]
+        scores = self._log_p[candidates][:, cells]  # (candidates, h, w)
         weight = mask.astype(np.float32)
         norm = cv2.boxFilter(weight, -1, (WINDOW, WINDOW), normalize=False) + 1e-6
         smoothed = np.stack([
@@ -74,7 +80,7 @@ class ColourSeparator:
             for component in range(1, count):
                 if stats[component, cv2.CC_STAT_AREA] >= minimum:
                     keep.append(components == component)
-                    kept_labels.append(int(label))
+                    kept_labels.append(int(label))  # index into the candidates
         if len(set(kept_labels)) < 2:
             return [region]
         seeds = np.zeros((h, w), np.int32)

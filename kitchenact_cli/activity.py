@@ -23,7 +23,9 @@ recipe in load order; all zero: none).
 
 The lists M, A, U are those of the latest analysed static state and hold until the next.
 When an episode starts nothing has moved yet in it: every object present counts as
-unchanged until the next state. Labels ``cup#2`` count as ``cup``; ``unknown`` counts as
+unchanged until the next state; with ``activity.forget_leftovers`` (the default) that holds
+for the first episode only, and what earlier episodes left stays out of U until handled
+(:class:`ListKeeper`). Labels ``cup#2`` count as ``cup``; ``unknown`` counts as
 nothing. ``activity.moved_scale``, ``added_scale``, ``unchanged_scale`` and ``time_scale``
 (1 = the seed) scale alpha, beta, gamma and the average times; ``kitchenact tune`` learns
 them.
@@ -74,6 +76,42 @@ class ObjectLists:
     def at_episode_start(self) -> ObjectLists:
         """The lists as a new episode sees them: everything present is unchanged."""
         return ObjectLists(unchanged=self.present)
+
+
+class ListKeeper:
+    """The M, A, U lists in force, state after state and episode after episode.
+
+    With ``forget_leftovers`` the objects present when a later episode starts (what the
+    earlier ones left on the counter) are dropped from U until the person moves or adds
+    them again: a finished activity's glass is no evidence for the next one. The first
+    episode keeps the seed's reading (everything present is unchanged).
+    """
+
+    def __init__(self, forget_leftovers: bool) -> None:
+        self.forget_leftovers = forget_leftovers
+        self._raw = ObjectLists()
+        self._leftover: frozenset[str] = frozenset()
+        self._episodes = 0
+
+    def episode_started(self) -> ObjectLists:
+        """A new episode starts: nothing has moved in it yet."""
+        if self.forget_leftovers and self._episodes > 0:
+            self._leftover = self._raw.present
+        self._episodes += 1
+        self._raw = self._raw.at_episode_start()
+        return self.lists
+
+    def state(self, lists: ObjectLists) -> ObjectLists:
+        """A new static state's lists."""
+        self._raw = lists
+        self._leftover = self._leftover - lists.moved - lists.added
+        return self.lists
+
+    @property
+    def lists(self) -> ObjectLists:
+        """The lists as the scores see them."""
+        raw = self._raw
+        return ObjectLists(raw.moved, raw.added, raw.unchanged - self._leftover)
 
 
 def _field(obj: Any, name: str) -> Any:
@@ -318,6 +356,7 @@ class ActivityScorer:
         self._increments = [dec_increment(r, config, self.fps) for r in self.recipes]
         self._tracker = EpisodeTracker(config.episode_gap)
         self._since_reset = 0
+        self._keeper = ListKeeper(config.forget_leftovers)
         self._lists = ObjectLists()
         self._levels: list[tuple[float, float, float]] = []
         self._set_lists(ObjectLists())
@@ -375,11 +414,11 @@ class ActivityScorer:
             self._close()
         if started:
             self._since_reset = 0
-            self._set_lists(self._lists.at_episode_start())
+            self._set_lists(self._keeper.episode_started())
             assert episode is not None
             self._open = _Open(episode, t, frame_index, t, frame_index, dict(self._zeros))
         if event is not None:
-            self._set_lists(object_lists(event))
+            self._set_lists(self._keeper.state(object_lists(event)))
         instant = self.instant()
         self._since_reset += 1
         activity: str | None = None

@@ -175,6 +175,10 @@ class ActivityConfig:
     average_time: float = setting(
         60.0, "average duration (s) of an activity, used where a recipe sets none", 0.001
     )
+    forget_leftovers: bool = setting(
+        True, "objects an earlier episode left on the counter are not unchanged (U) in a later "
+        "one until the person handles them (false: the seed, which counts them)",
+    )
     episode_gap: float = setting(
         6.0, "seconds without movement that end an episode (longer than the pauses inside "
         "an activity: up to 3 s in the synth sessions)", 0.0

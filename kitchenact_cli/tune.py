@@ -31,7 +31,7 @@ from pathlib import Path
 import numpy as np
 import numpy.typing as npt
 
-from kitchenact_cli.activity import EpisodeTracker, ObjectLists
+from kitchenact_cli.activity import EpisodeTracker, ListKeeper, ObjectLists
 from kitchenact_cli.config import ActivityConfig
 from kitchenact_cli.errors import ConfigError
 from kitchenact_cli.recipes import ROLES, Recipe, with_weights
@@ -122,6 +122,8 @@ class CompiledSessions:
         recipes: the recipes scored (their order is the tie order).
         episode_gap: seconds without movement that end an episode.
         average_time: the config's average time for recipes that set none (s).
+        forget_leftovers: ``activity.forget_leftovers`` (see
+            :class:`~kitchenact_cli.activity.ListKeeper`).
     """
 
     def __init__(
@@ -130,6 +132,7 @@ class CompiledSessions:
         recipes: Sequence[Recipe],
         episode_gap: float,
         average_time: float,
+        forget_leftovers: bool = True,
     ) -> None:
         self.sessions = tuple(sessions)
         self.recipes = tuple(recipes)
@@ -153,7 +156,8 @@ class CompiledSessions:
         self._cache: dict[tuple[float, ...], npt.NDArray[np.float64]] = {}
         rows: list[tuple[int, int, int, int, ObjectLists]] = []
         for number, session in enumerate(self.sessions):
-            rows.extend((number, *run) for run in _runs(session, episode_gap))
+            rows.extend((number, *run)
+                        for run in _runs(session, episode_gap, forget_leftovers))
         count = len(rows)
         self.piece_session = np.array([r[0] for r in rows], dtype=np.int64)
         self.piece_start = np.array([r[1] for r in rows], dtype=np.float64)
@@ -280,13 +284,16 @@ class CompiledSessions:
         return new
 
 
-def _runs(session: RecordedSession, gap: float) -> list[tuple[int, int, int, ObjectLists]]:
+def _runs(
+    session: RecordedSession, gap: float, forget_leftovers: bool
+) -> list[tuple[int, int, int, ObjectLists]]:
     """Runs of in-episode frames with the same lists: ``(start, k0, length, lists)``.
 
     ``k0`` is the number of frames since the episode started (``dec_time``'s clock), the
     same bookkeeping as :class:`~kitchenact_cli.activity.ActivityScorer`.
     """
     tracker = EpisodeTracker(gap)
+    keeper = ListKeeper(forget_leftovers)
     events = dict(session.events)
     lists = ObjectLists()
     version = 0
@@ -301,11 +308,11 @@ def _runs(session: RecordedSession, gap: float) -> list[tuple[int, int, int, Obj
         episode, started, _ = tracker.update(times[index], moving[index])
         if started:
             since = 0
-            lists = lists.at_episode_start()
+            lists = keeper.episode_started()
             version += 1
         event = events.get(index)
         if event is not None:
-            lists = event
+            lists = keeper.state(event)
             version += 1
         key = None if episode is None else (episode, version)
         if key != current:

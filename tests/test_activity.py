@@ -83,7 +83,8 @@ def test_gamma_uses_min_cont_and_scales_apply() -> None:
 
 
 def test_reset_at_episode_start_and_lists_become_unchanged() -> None:
-    scorer = ActivityScorer([COFFEE], CFG, fps=2.0)
+    # the seed's reading: what an earlier episode left counts as unchanged in the next
+    scorer = ActivityScorer([COFFEE], dataclasses.replace(CFG, forget_leftovers=False), fps=2.0)
     scorer.update(0, 0.0, True, {"objects": [obj("coffee", "ADD"), obj("cup", "MOVE")]})
     for i in range(1, 8):  # static 3.5 s > gap 1 s: the episode ends
         record = scorer.update(i, i / 2, False, None)
@@ -94,6 +95,31 @@ def test_reset_at_episode_start_and_lists_become_unchanged() -> None:
     # dec_time back to 0, coffee and cup now unchanged: gamma 1.1 * Lv(U) 0.55
     assert again.instant["coffee"] == pytest.approx(1.1 * 0.55)
     assert again.accumulated["coffee"] == pytest.approx(1.1 * 0.55)
+
+
+def test_leftovers_of_an_earlier_episode_count_only_once_handled() -> None:
+    juice = Recipe("juice", ingredients=("juice",), utensils=("glass",))
+    cereal = Recipe("cereal", ingredients=("cereal", "milk"), utensils=("bowl", "spoon"))
+    scorer = ActivityScorer([juice, cereal], CFG, fps=2.0)  # forget_leftovers (default)
+    # present before anything moved: the first episode counts them as unchanged
+    scorer.update(0, 0.0, False, {"objects": [obj("milk", "UNCHANGED")]})
+    first = scorer.update(1, 0.5, True, None)
+    assert first.instant["cereal"] == pytest.approx(1.1 * 0.5 * 0.5)
+    scorer.update(2, 1.0, False, {"objects": [obj("milk", "UNCHANGED"), obj("juice", "ADD"),
+                                              obj("glass", "ADD")]})
+    for i in range(3, 8):  # the juice episode ends
+        scorer.update(i, i / 2, False, None)
+    second = scorer.update(8, 4.0, True, None)
+    assert second.episode == 1
+    assert second.instant == {"juice": 0.0, "cereal": 0.0}  # juice, glass, milk: leftovers
+    left = {"objects": [obj("juice", "UNCHANGED"), obj("glass", "UNCHANGED"),
+                        obj("milk", "MOVE"), obj("bowl", "ADD")]}
+    record = scorer.update(9, 4.5, False, left)
+    assert record.instant["juice"] == 0.0  # still untouched in this episode
+    # handled again (milk moved) it counts, and stays counted once unchanged
+    assert record.instant["cereal"] > 0
+    later = scorer.update(10, 5.0, False, {"objects": [obj("milk", "UNCHANGED")]})
+    assert later.instant["cereal"] > 0 and later.instant["juice"] == 0.0
 
 
 def test_episode_ends_only_after_more_than_the_gap() -> None:

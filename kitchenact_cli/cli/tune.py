@@ -133,7 +133,8 @@ def tune(
             "add recipes for them or pass --recipes"
         )
     data = CompiledSessions(
-        sessions, recipe_list, base.activity.episode_gap, base.activity.average_time
+        sessions, recipe_list, base.activity.episode_gap, base.activity.average_time,
+        base.activity.forget_leftovers,
     )
     start = data.start_params(base.activity)
     with progress_bar() as progress:

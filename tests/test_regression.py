@@ -20,11 +20,11 @@ SESSIONS = ROOT / "sample_videos" / "sessions"
 ISOLATED = ("coffee", "chocolate", "juice", "cereal")
 
 # measured on the committed samples (README "Run"), minus a margin
-MIN_RECOGNISED = 0.85  # measured 0.921
-MIN_ACTIONS = 0.82  # measured 0.887
-MAX_MEDIAN_MM = 9.0  # measured 6.5
-MIN_EPISODES = 0.55  # measured 5 of 7
-MIN_ISOLATED_RIGHT = 3  # of 4, measured 3: chocolate's distinctive object comes last
+MIN_RECOGNISED = 0.93  # measured 0.967
+MIN_ACTIONS = 0.89  # measured 0.931
+MAX_MEDIAN_MM = 9.0  # measured 7.4
+MIN_EPISODES = 0.85  # measured 7 of 7
+MIN_ISOLATED_RIGHT = 4  # of 4, measured 4
 
 
 @pytest.fixture(scope="module")

@@ -141,9 +141,14 @@ def foreground_mask(
     return fill_holes(mask > 0)
 
 
+def _pad1(image: npt.NDArray[np.uint8]) -> npt.NDArray[np.uint8]:
+    # a one-pixel zero frame; several times cheaper than np.pad on small masks
+    return cv2.copyMakeBorder(image, 1, 1, 1, 1, cv2.BORDER_CONSTANT, value=0)
+
+
 def fill_holes(mask: npt.NDArray[np.bool_]) -> npt.NDArray[np.bool_]:
     """The mask with every hole (background not connected to the border) filled."""
-    padded = np.pad(mask.astype(np.uint8), 1)
+    padded = _pad1(mask.astype(np.uint8))
     flood = padded.copy()
     cv2.floodFill(flood, None, (0, 0), 1)
     holes = flood == 0
@@ -239,7 +244,7 @@ def regions_of(
         x, y, w, h = (int(v) for v in stats[label, :4])
         crop = (labels[y : y + h, x : x + w] == label).astype(np.uint8)
         x, y = x + x_off, y + y_off
-        for part in split_touching(np.pad(crop, 1), config.split_solidity):
+        for part in split_touching(_pad1(crop), config.split_solidity):
             part_mask = np.zeros((height, width), bool)
             part_mask[y : y + h, x : x + w] = part[1:-1, 1:-1]
             region = region_from_mask(part_mask, to_counter, (x, y, w, h))

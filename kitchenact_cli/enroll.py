@@ -362,6 +362,61 @@ def leave_one_view_out(models: ModelSet, config: AnalysisConfig, method: str) ->
     return LeaveOneOut(method, tuple(checks), stats, tuple(close))
 
 
+# Perturbed copies of every view: what a session does to an object's look (another
+# exposure and white balance, sensor noise, strong JPEG).
+PERTURBATIONS = 3
+PERTURBED_GAIN = (0.8, 1.15)
+PERTURBED_BALANCE = 0.05
+PERTURBED_NOISE = 3.0
+PERTURBED_JPEG = 40
+
+
+def perturbed_view(
+    bgr: npt.NDArray[np.uint8], rng: np.random.Generator
+) -> npt.NDArray[np.uint8]:
+    """The view under another exposure and white balance, with noise, JPEG-compressed."""
+    gain = rng.uniform(*PERTURBED_GAIN) * rng.uniform(
+        1 - PERTURBED_BALANCE, 1 + PERTURBED_BALANCE, 3)
+    noisy = bgr * gain + rng.normal(0.0, PERTURBED_NOISE, bgr.shape)
+    image = np.clip(noisy, 0, 255).astype(np.uint8)
+    ok, data = cv2.imencode(".jpg", image, [cv2.IMWRITE_JPEG_QUALITY, PERTURBED_JPEG])
+    return cv2.imdecode(data, cv2.IMREAD_COLOR) if ok else image
+
+
+def _without_rim(mask: npt.NDArray[np.bool_]) -> npt.NDArray[np.bool_]:
+    inner = cv2.erode(mask.astype(np.uint8), np.ones((5, 5), np.uint8)) > 0
+    return mask if inner.sum() < 0.3 * mask.sum() else inner
+
+
+def perturbed_distances(
+    model: ObjectModel, views: Sequence[EnrolledView], config: AnalysisConfig
+) -> dict[str, float]:
+    """Per method, the largest distance from a perturbed copy of a view to the object's
+    own views (:func:`perturbed_view`, seeded by the label: the same file every time).
+
+    Some objects' cues move far under such changes (a dark cup's chromaticity, a thin
+    spoon's few pixels), others hardly (a bright printed box); the recogniser lets an
+    object be that much farther from its views before calling a region unknown.
+    """
+    rng = np.random.default_rng([ord(c) for c in model.label])
+    params = DescriptorParams.from_config(config.histogram, config.recognition)
+    single = ModelSet(params=params, objects={model.label: model})
+    copies = [(perturbed_view(v.bgr, rng), v) for v in views for _ in range(PERTURBATIONS)]
+    out = {}
+    for method in METHODS:
+        extended = method != "colour"
+        # described as a session's region is: without its rim (pipeline's _inner)
+        descriptors = [
+            describe(image, _without_rim(view.mask), params, extended=extended,
+                     area_mm2=view.model.descriptor.area_mm2)
+            for image, view in copies
+        ]
+        table = ViewTable(single, extended)
+        dist = distance_matrix(descriptors, table, method, config.recognition)
+        out[method] = float(dist.min(axis=1).max())
+    return out
+
+
 def with_checks(
     models: ModelSet, config: AnalysisConfig
 ) -> tuple[ModelSet, dict[str, LeaveOneOut]]:
@@ -427,7 +482,8 @@ def enroll(
             if progress is not None:
                 progress(f"{label}/{path.name}")
         enrolled.extend(views)
-        objects[label] = ObjectModel(label, tuple(v.model for v in views))
+        own = ObjectModel(label, tuple(v.model for v in views))
+        objects[label] = ObjectModel(label, own.views, perturbed_distances(own, views, config))
     models = ModelSet(params=params, objects=objects, calibration=calibration)
     models, checks = with_checks(models, config)
     return EnrollResult(models, tuple(enrolled), checks)

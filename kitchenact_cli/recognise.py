@@ -30,6 +30,8 @@ Model file (YAML, readable, written atomically; see :func:`save_models`)::
         area_px: mean view mask area (px)
         area_mm2: mean area on the counter (mm^2) or null without calibration
         mean_lightness: mean (R+G+B)/3 of the views' pixels (0..255)
+        perturbed: {method: float}   # largest distance from a view under another
+                                     # exposure, noise and JPEG to the object's own views
         views:
           - {file, area_px, area_mm2, mean_lightness,
              colour: [bins*bins+2 floats],      # the seed's histogram
@@ -480,6 +482,8 @@ class ObjectModel:
 
     label: str
     views: tuple[ViewModel, ...]
+    # method -> largest distance from a perturbed view to the object's own views
+    perturbed: dict[str, float] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         if not self.views:
@@ -830,8 +834,11 @@ class HistogramRecogniser:
         ``unknown_factor`` times the largest distance from one of the object's views to
         its nearest other view, and at least :attr:`threshold`: an object whose views
         differ much (a spoon seen flat and edge-on) is recognised farther from them,
-        without opening that radius to distractors near the other objects. A set
-        ``unknown_distance`` holds for every object.
+        without opening that radius to distractors near the other objects. Likewise at
+        least :data:`PERTURBED_FACTOR` times the object's ``perturbed`` distance from the
+        enrollment (``colour+`` only): a dark or thin object, whose cues move far under another exposure,
+        noise and compression, is recognised farther from its views than a bright box.
+        A set ``unknown_distance`` holds for every object.
         """
         n = len(self.labels)
         if self.config.unknown_distance is not None or not math.isfinite(self.threshold):
@@ -846,7 +853,17 @@ class HistogramRecogniser:
         own = np.where(same, dist, np.inf).min(axis=1)  # inf for a single-view object
         spread = np.zeros(n)
         np.maximum.at(spread, index, np.where(np.isfinite(own), own, 0.0))
-        return np.maximum(self.threshold, self.config.unknown_factor * spread)
+        # colour stays the seed's method; its rg histogram of white objects moves so far
+        # under perturbation (bowl, plate: 0.8) that the rule would accept anything
+        perturbed = np.array([
+            self.models.objects[label].perturbed.get(self.method, 0.0) if self.extended else 0.0
+            for label in self.labels
+        ])
+        return np.maximum.reduce([
+            np.full(n, self.threshold),
+            self.config.unknown_factor * spread,
+            PERTURBED_FACTOR * perturbed,
+        ])
 
     def _threshold(self) -> float:
         if self.config.unknown_distance is not None:
@@ -981,6 +998,10 @@ def default_unknown_distance(stats: MethodStats, cfg: RecognitionConfig) -> floa
     return float(spread)
 
 
+# A session region of an object sits up to about this many times farther from its views
+# than the enrollment's perturbed copies of them (synth seeds 7-16: the dark cup).
+PERTURBED_FACTOR = 1.3
+
 # On the synth sessions, enrolled objects sit up to about 1.6x the closest two objects'
 # distance from their views, distractors beyond (docs: README "Run").
 OTHER_LIMIT = 1.7
@@ -1040,6 +1061,8 @@ def models_to_yaml(models: ModelSet) -> dict[str, Any]:
             "area_px": round(obj.area_px, 1),
             "area_mm2": round(obj.area_mm2, 1) if obj.area_mm2 > 0 else None,
             "mean_lightness": round(obj.mean_lightness, 2),
+            **({"perturbed": {m: round(v, 5) for m, v in obj.perturbed.items()}}
+               if obj.perturbed else {}),
             "views": [_view_to_yaml(v) for v in obj.views],
         }
     return {
@@ -1178,7 +1201,15 @@ def models_from_yaml(data: Any, where: str, expected: DescriptorParams | None = 
                 mean_lightness=_area(view.get("mean_lightness", 0), vat),
             )
             views.append(ViewModel(str(view.get("file", f"view_{i + 1}")), descriptor))
-        objects[str(label)] = ObjectModel(str(label), tuple(views))
+        perturbed = obj.get("perturbed") or {}
+        if not isinstance(perturbed, dict) or not all(
+            isinstance(v, int | float) and not isinstance(v, bool) and v >= 0
+            for v in perturbed.values()
+        ):
+            raise ModelError(f"{at}: perturbed must map methods to distances; re-run enroll")
+        objects[str(label)] = ObjectModel(
+            str(label), tuple(views), {str(m): float(v) for m, v in perturbed.items()}
+        )
     unknown = data.get("unknown_distance") or {}
     if not isinstance(unknown, dict) or not all(
         isinstance(v, int | float) and not isinstance(v, bool) for v in unknown.values()

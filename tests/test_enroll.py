@@ -130,6 +130,13 @@ def test_enroll_leave_one_out_and_recogniser(enrollment, tmp_path: Path) -> None
     assert plus.rate >= 0.95, [(o.label, o.correct, o.confused) for o in plus.objects]
     for method in ("colour", "colour+"):
         assert result.models.unknown_distance[method] > 0
+    # every object's distance under another exposure, noise and JPEG, for both methods,
+    # the same on every run (seeded by the label)
+    again = enroll(root, only=[root / "cup"], base=result.models)
+    for label, obj in result.models.objects.items():
+        assert set(obj.perturbed) == {"colour", "colour+"}
+        assert 0 < obj.perturbed["colour+"] < 1
+    assert again.models.objects["cup"].perturbed == result.models.objects["cup"].perturbed
     # a fresh view of each object, segmented as enrollment does, is recognised
     rng = np.random.default_rng(99)
     background = cv2.imread(str(root / "background.png"))

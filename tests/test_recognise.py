@@ -12,6 +12,7 @@ import yaml
 from kitchenact_cli.config import HistogramConfig, RecognitionConfig
 from kitchenact_cli.errors import ConfigError, ModelError
 from kitchenact_cli.recognise import (
+    PERTURBED_FACTOR,
     UNKNOWN,
     Descriptor,
     DescriptorParams,
@@ -440,3 +441,30 @@ def test_an_object_with_spread_views_gets_its_own_wider_threshold(models) -> Non
     # a set unknown_distance holds for every object
     fixed = HistogramRecogniser(wide, RecognitionConfig(method="colour", unknown_distance=0.3))
     assert np.all(fixed.thresholds == 0.3)
+
+
+def test_an_object_fragile_under_perturbation_gets_a_wider_colour_plus_threshold(
+    models, tmp_path: Path
+) -> None:
+    model_set, _, _ = models
+    cup = model_set.objects["cup"]
+    fragile = replace(model_set, objects={
+        **model_set.objects, "cup": ObjectModel("cup", cup.views, {"colour": 0.9, "colour+": 0.4}),
+    })
+    plus = HistogramRecogniser(fragile, RecognitionConfig(method="colour+"))
+    thresholds = dict(zip(plus.labels, plus.thresholds, strict=True))
+    assert thresholds["cup"] == pytest.approx(max(plus.threshold, PERTURBED_FACTOR * 0.4))
+    assert thresholds["cup"] > plus.threshold
+    assert thresholds["milk"] == pytest.approx(plus.threshold)
+    # the seed's colour method keeps its thresholds
+    colour = HistogramRecogniser(fragile, RecognitionConfig(method="colour"))
+    plain = HistogramRecogniser(model_set, RecognitionConfig(method="colour"))
+    np.testing.assert_allclose(colour.thresholds, plain.thresholds)
+    # the distances travel in the model file; a bad one is refused
+    path = tmp_path / "objects.yaml"
+    save_models(path, fragile)
+    assert load_models(path).objects["cup"].perturbed == {"colour": 0.9, "colour+": 0.4}
+    data = yaml.safe_load(path.read_text())
+    data["objects"]["cup"]["perturbed"] = {"colour+": "far"}
+    with pytest.raises(ModelError, match="perturbed"):
+        load_models(_write(tmp_path / "bad.yaml", data))

@@ -14,6 +14,7 @@ objects:
     area_px: 2702.8
     area_mm2: 20645.7
     mean_lightness: 224.09
+    perturbed: {colour: 0.77184, colour+: 0.24382}
     views:
     - file: view_1.jpg
       area_px: 2811.0
@@ -172,6 +173,7 @@ objects:
     area_px: 6713.4
     area_mm2: 58817.3
     mean_lightness: 97.21
+    perturbed: {colour: 0.32869, colour+: 0.17487}
     views:
     - file: view_1.jpg
       area_px: 6191.0
@@ -342,6 +344,7 @@ objects:
     area_px: 3899.4
     area_mm2: 33038.1
     mean_lightness: 89.82
+    perturbed: {colour: 0.29387, colour+: 0.17176}
     views:
     - file: view_1.jpg
       area_px: 3733.0
@@ -496,6 +499,7 @@ objects:
     area_px: 2422.8
     area_mm2: 19395.7
     mean_lightness: 64.28
+    perturbed: {colour: 0.28891, colour+: 0.18281}
     views:
     - file: view_1.jpg
       area_px: 2410.0
@@ -660,6 +664,7 @@ objects:
     area_px: 1769.8
     area_mm2: 14068.1
     mean_lightness: 53.78
+    perturbed: {colour: 0.30492, colour+: 0.34091}
     views:
     - file: view_1.jpg
       area_px: 1819.0
@@ -820,6 +825,7 @@ objects:
     area_px: 1438.6
     area_mm2: 11125.6
     mean_lightness: 105.52
+    perturbed: {colour: 0.31821, colour+: 0.17651}
     views:
     - file: view_1.jpg
       area_px: 1523.0
@@ -970,6 +976,7 @@ objects:
     area_px: 2564.4
     area_mm2: 21042.3
     mean_lightness: 78.71
+    perturbed: {colour: 0.29296, colour+: 0.21461}
     views:
     - file: view_1.jpg
       area_px: 2589.0
@@ -1143,6 +1150,7 @@ objects:
     area_px: 4129.6
     area_mm2: 35836.5
     mean_lightness: 127.24
+    perturbed: {colour: 0.2859, colour+: 0.2372}
     views:
     - file: view_1.jpg
       area_px: 3645.0
@@ -1304,6 +1312,7 @@ objects:
     area_px: 6339.6
     area_mm2: 49744.4
     mean_lightness: 224.51
+    perturbed: {colour: 0.79802, colour+: 0.28835}
     views:
     - file: view_1.jpg
       area_px: 6297.0
@@ -1454,6 +1463,7 @@ objects:
     area_px: 601.2
     area_mm2: 4177.9
     mean_lightness: 97.73
+    perturbed: {colour: 0.41814, colour+: 0.32384}
     views:
     - file: view_1.jpg
       area_px: 612.0
@@ -1618,6 +1628,7 @@ objects:
     area_px: 3454.0
     area_mm2: 27577.6
     mean_lightness: 138.85
+    perturbed: {colour: 0.37905, colour+: 0.14059}
     views:
     - file: view_1.jpg
       area_px: 3013.0

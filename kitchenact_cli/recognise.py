@@ -836,8 +836,9 @@ class HistogramRecogniser:
         differ much (a spoon seen flat and edge-on) is recognised farther from them,
         without opening that radius to distractors near the other objects. Likewise at
         least :data:`PERTURBED_FACTOR` times the object's ``perturbed`` distance from the
-        enrollment (``colour+`` only): a dark or thin object, whose cues move far under another exposure,
-        noise and compression, is recognised farther from its views than a bright box.
+        enrollment (``colour+`` only): a dark or thin object, whose cues move far under
+        another exposure, noise and compression, is recognised farther from its views
+        than a bright box.
         A set ``unknown_distance`` holds for every object.
         """
         n = len(self.labels)

@@ -133,7 +133,7 @@ def test_enroll_leave_one_out_and_recogniser(enrollment, tmp_path: Path) -> None
     # every object's distance under another exposure, noise and JPEG, for both methods,
     # the same on every run (seeded by the label)
     again = enroll(root, only=[root / "cup"], base=result.models)
-    for label, obj in result.models.objects.items():
+    for obj in result.models.objects.values():
         assert set(obj.perturbed) == {"colour", "colour+"}
         assert 0 < obj.perturbed["colour+"] < 1
     assert again.models.objects["cup"].perturbed == result.models.objects["cup"].perturbed

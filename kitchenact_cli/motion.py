@@ -78,11 +78,12 @@ class MotionDetector:
         return reduce_to_width(small, max(8, self.config.width // 4))
 
     def _changed(self, a: npt.NDArray[np.int16], b: npt.NDArray[np.int16]) -> float:
-        diff = a - b
+        diff = cv2.subtract(a, b)
         # remove the global brightness step (exposure drift); the mean is as good as the
         # median while the changed area is small, which is all this test needs to tell
-        diff -= np.int16(round(float(diff.mean())))
-        return float(np.count_nonzero(np.abs(diff) > PIXEL_THRESHOLD)) / diff.size
+        offset = round(cv2.mean(diff)[0])
+        beyond = cv2.compare(cv2.absdiff(diff, offset), PIXEL_THRESHOLD, cv2.CMP_GT)
+        return cv2.countNonZero(beyond) / diff.size
 
     def update(self, bgr: npt.NDArray[np.uint8]) -> MotionUpdate:
         """Feed the next frame (BGR, full size) and get its motion state."""

@@ -317,7 +317,9 @@ class SessionAnalyser:
         regions = self.segmenter.segment(frame.bgr)
         still: set[str] = set()
         if self._previous_bgr is not None:
-            unchanged = unchanged_pixels(frame.bgr, self._previous_bgr)
+            unchanged = unchanged_pixels(
+                frame.bgr, self._previous_bgr, [r.bbox for r in self._previous_regions.values()]
+            )
             still = still_objects(unchanged, self._previous_regions) - self._lifted
             regions = split_by_previous(
                 unchanged, self._previous_regions, regions,

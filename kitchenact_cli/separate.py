@@ -9,7 +9,7 @@ is split along those parts and each part is recognised on its own.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 import cv2
 import numpy as np
@@ -106,14 +106,34 @@ UNCHANGED_LEVEL = 12.0
 
 
 def unchanged_pixels(
-    bgr: npt.NDArray[np.uint8], previous_bgr: npt.NDArray[np.uint8]
+    bgr: npt.NDArray[np.uint8],
+    previous_bgr: npt.NDArray[np.uint8],
+    boxes: Sequence[tuple[int, int, int, int]] | None = None,
 ) -> npt.NDArray[np.bool_]:
-    """Pixels (h, w) that look as they did in the previous snapshot (exposure drift aside)."""
-    grey = cv2.cvtColor(bgr, cv2.COLOR_BGR2GRAY).astype(np.float32)
-    before = cv2.cvtColor(previous_bgr, cv2.COLOR_BGR2GRAY).astype(np.float32)
-    offset = float(np.median(grey[::4, ::4] - before[::4, ::4]))
-    return cv2.absdiff(cv2.GaussianBlur(grey, (5, 5), 0) - offset,  # type: ignore[no-any-return]
-                       cv2.GaussianBlur(before, (5, 5), 0)) < UNCHANGED_LEVEL
+    """Pixels (h, w) that look as they did in the previous snapshot (exposure drift aside).
+
+    Args:
+        bgr: the new snapshot, BGR ``uint8``.
+        previous_bgr: the previous one.
+        boxes: only these ``(x, y, w, h)`` are compared (the previous objects' boxes, all
+            that is read); the rest comes out False. None: the whole frame.
+    """
+    height, width = bgr.shape[:2]
+    # the exposure step from a sparse grid of the whole frame
+    grey = cv2.cvtColor(np.ascontiguousarray(bgr[::4, ::4]), cv2.COLOR_BGR2GRAY)
+    before = cv2.cvtColor(np.ascontiguousarray(previous_bgr[::4, ::4]), cv2.COLOR_BGR2GRAY)
+    offset = float(np.median(grey.astype(np.float32) - before.astype(np.float32)))
+    out = np.zeros((height, width), bool)
+    reach = 2  # the 5 x 5 blur's
+    for x, y, w, h in boxes if boxes is not None else [(0, 0, width, height)]:
+        x0, y0 = max(0, x - reach), max(0, y - reach)
+        x1, y1 = min(width, x + w + reach), min(height, y + h + reach)
+        now = cv2.cvtColor(bgr[y0:y1, x0:x1], cv2.COLOR_BGR2GRAY).astype(np.float32)
+        then = cv2.cvtColor(previous_bgr[y0:y1, x0:x1], cv2.COLOR_BGR2GRAY).astype(np.float32)
+        same = cv2.absdiff(cv2.GaussianBlur(now, (5, 5), 0) - offset,
+                           cv2.GaussianBlur(then, (5, 5), 0)) < UNCHANGED_LEVEL
+        out[y:y + h, x:x + w] = same[y - y0:y - y0 + h, x - x0:x - x0 + w]
+    return out
 
 
 def _box_of(region: Region) -> tuple[slice, slice]:

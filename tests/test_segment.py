@@ -112,3 +112,20 @@ def test_shadow_left_by_an_object_leaves_no_ghost(scene) -> None:
         regions = segmenter.segment(shaded)
     assert all(np.count_nonzero(r.mask & shadow) < 0.05 * shadow.sum() for r in regions)
     assert segmenter.segment(background) == []
+
+
+def test_unchanged_pixels_in_boxes_equal_the_whole_frame_test() -> None:
+    from kitchenact_cli.separate import unchanged_pixels
+
+    rng = np.random.default_rng(1)
+    before = cv2.GaussianBlur(rng.integers(0, 255, (120, 160, 3), dtype=np.uint8), (9, 9), 3)
+    now = before.copy()
+    now[40:80, 60:100] = (30, 40, 200)  # something changed
+    now = np.clip(now.astype(int) + 6, 0, 255).astype(np.uint8)  # and the exposure
+    whole = unchanged_pixels(now, before)
+    assert not whole[45:75, 65:95].any() and whole[:30, :50].mean() > 0.95
+    boxes = [(0, 0, 30, 20), (50, 30, 60, 60), (140, 100, 20, 20)]
+    part = unchanged_pixels(now, before, boxes)
+    for x, y, w, h in boxes:
+        np.testing.assert_array_equal(part[y:y + h, x:x + w], whole[y:y + h, x:x + w])
+    assert part.sum() == sum(whole[y:y + h, x:x + w].sum() for x, y, w, h in boxes)

@@ -95,7 +95,7 @@ class ColourSeparator:
             full = np.zeros_like(region.mask)
             full[y : y + h, x : x + w] = seeds == index + 1
             if full.any():
-                parts.append(region_from_mask(full, to_counter))
+                parts.append(region_from_mask(full, to_counter, region.bbox))
         return parts
 
 
@@ -200,13 +200,24 @@ def split_by_previous(
         if rest is None:
             out.append(region)
             continue
-        rest = cv2.morphologyEx(rest.astype(np.uint8), cv2.MORPH_OPEN,
-                                np.ones((5, 5), np.uint8))
-        count, labels, stats, _ = cv2.connectedComponentsWithStats(rest, 8)
-        new_parts = [labels == k for k in range(1, count)
-                     if stats[k, cv2.CC_STAT_AREA] >= min_area_px]
+        # everything below lies inside the region's box; 3 px more keep the opening's
+        # erosion what it is on the whole frame (zeros beyond the region)
+        height, width = region.mask.shape
+        x, y, w, h = region.bbox
+        box = (slice(max(0, y - 3), min(height, y + h + 3)),
+               slice(max(0, x - 3), min(width, x + w + 3)))
+        opened = cv2.morphologyEx(rest[box].astype(np.uint8), cv2.MORPH_OPEN,
+                                  np.ones((5, 5), np.uint8))
+        count, labels, stats, _ = cv2.connectedComponentsWithStats(opened, 8)
+        new_parts = []
+        for k in range(1, count):
+            if stats[k, cv2.CC_STAT_AREA] >= min_area_px:
+                part = np.zeros_like(region.mask)
+                part[box] = labels == k
+                new_parts.append(part)
         if not new_parts:
             out.append(region)  # nothing new beside the old objects: leave it whole
             continue
-        out.extend(region_from_mask(part, to_counter) for part in kept_parts + new_parts)
+        out.extend(region_from_mask(part, to_counter, region.bbox)
+                   for part in kept_parts + new_parts)
     return out

@@ -24,6 +24,8 @@ from kitchenact_cli.records import Frame
 
 # Objects are not points: a hand this far (m) from the axis already touches a typical one.
 OBJECT_RADIUS_M = 0.04
+# Object axes remembered at once (positions of the recent states; bounded memory).
+AXES_KEPT = 256
 
 
 @dataclass(slots=True)
@@ -49,6 +51,7 @@ class InteractionRecorder:
         self.heights_mm = heights_mm
         self.config = config
         self._traces: dict[str, _Trace] = {}
+        self._axes: dict[tuple[str, float, float], tuple[np.ndarray, np.ndarray]] = {}
         self.hands_seen = False
 
     def update(
@@ -80,12 +83,21 @@ class InteractionRecorder:
             trace.distance.append(distance)
             trace.moving.append(held)
 
+    def _axis(self, label: str, x_mm: float, y_mm: float) -> tuple[np.ndarray, np.ndarray]:
+        # objects stay put between static states: their axes are worked out once
+        key = (label, x_mm, y_mm)
+        found = self._axes.get(key)
+        if found is None:
+            if len(self._axes) >= AXES_KEPT:
+                self._axes.clear()
+            height = self.heights_mm.get(label.split("#", 1)[0], 0.0)
+            base, top = self.calibration.counter_to_camera(
+                [[x_mm, y_mm], [x_mm, y_mm]], np.array([0.0, height]))  # m
+            found = self._axes[key] = (base, top - base)
+        return found
+
     def _distance(self, hands: np.ndarray, label: str, x_mm: float, y_mm: float) -> float:
-        height = self.heights_mm.get(label.split("#", 1)[0], 0.0)
-        ends = self.calibration.counter_to_camera([[x_mm, y_mm], [x_mm, y_mm]],
-                                                  np.array([0.0, height]))  # m
-        base, top = ends
-        axis = top - base
+        base, axis = self._axis(label, x_mm, y_mm)
         length = float(axis @ axis)
         if length > 0:
             along = np.clip(((hands - base) @ axis) / length, 0.0, 1.0)

@@ -2,8 +2,10 @@
 
 A linear resize to exactly half the size samples between every two pixels, so it is the
 mean of each 2 x 2 block: an area average several times cheaper than ``INTER_AREA``.
-Halvings down to the wanted width, then one area resize for what is left, give the same
-image as one area resize (to rounding) at a fraction of the cost.
+Halvings down to the wanted width, then one area resize for what is left: for a
+power-of-two ratio (640 -> 160 px) the same image as one area resize (to rounding) at a
+fraction of the cost; otherwise the last step's footprints differ a little from one
+area resize's, which smooth images do not show.
 """
 
 from __future__ import annotations

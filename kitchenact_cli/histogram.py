@@ -308,14 +308,6 @@ def soft_counts(counts: npt.NDArray[np.number], bins: int) -> npt.NDArray[np.flo
     return out
 
 
-def soft_from_fine(shares: npt.NDArray[np.float64], bins: int) -> npt.NDArray[np.float32]:
-    """Soft rg histograms from fine-cell shares ``(k, fine * fine + 1)``: ``(k, bins*bins+2)``.
-
-    :func:`soft_counts` in ``float32``.
-    """
-    return soft_counts(shares, bins).astype(np.float32)
-
-
 _THIRDS = np.arange(MAX_TOTAL + 1) / 3.0  # lightness (R + G + B) / 3 of each channel sum
 
 
@@ -445,7 +437,7 @@ def soft_histograms(
     totals = counts.sum(axis=1, keepdims=True)
     if np.any(totals == 0):
         raise ValueError("cannot build the histogram of an empty region")
-    return soft_from_fine(counts / totals, bins)
+    return soft_counts(counts / totals, bins).astype(np.float32)
 
 
 def lightness_of_totals(totals: npt.NDArray[np.integer], bins: int) -> npt.NDArray[np.float32]:

@@ -701,10 +701,6 @@ class ViewTable:
         sums = np.add.reduce(queries, axis=2)[:, :, None] * self.sums[:, None, :]
         return _distance_from_coefficient(coefficient, sums)
 
-    def cue_distances(self, descriptors: Sequence[Descriptor]) -> npt.NDArray[np.float64]:
-        """Bhattacharyya distance of every query to every view per cue, ``(m, n, n_cues)``."""
-        return self.distances_by_cue(self.queries(descriptors)).transpose(1, 2, 0)
-
 
 def distance_matrix(
     descriptors: Sequence[Descriptor],

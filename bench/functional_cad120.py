@@ -218,6 +218,17 @@ def ceiling(items) -> None:
         print(f"  {name}: {np.mean(accuracies):.1%} ({', '.join(f'{a:.0%}' for a in accuracies)})")
 
 
+def _oracle(keys: list, classes: list[str]) -> tuple[dict, int]:
+    """``{key: Counter of classes}``, and how many strings each key's largest class gets right.
+
+    That count is an oracle's (it sees the labels): an upper bound, not a result.
+    """
+    by_key: dict = {}
+    for key, c in zip(keys, classes, strict=True):
+        by_key.setdefault(key, Counter())[c] += 1
+    return by_key, sum(max(c.values()) for c in by_key.values())
+
+
 def affordance_oracle(items) -> None:
     """Upper bound of any description of what is done with each object (module docstring)."""
     table = read_affordances(CAD120 / "labels" / "Segmentation_labeling.txt")
@@ -229,18 +240,12 @@ def affordance_oracle(items) -> None:
         descriptions["affordance sequence"].append(runs)
         descriptions["activity + affordance sequence"].append((video.activity, runs))
     classes = [NAME_CLASSES[name] for _, _, name in items]
-    for name, keys in descriptions.items():
-        by_key: dict[tuple, Counter] = {}
-        for key, c in zip(keys, classes, strict=True):
-            by_key.setdefault(key, Counter())[c] += 1
-        best = sum(max(c.values()) for c in by_key.values())
+    oracles = {name: _oracle(keys, classes) for name, keys in descriptions.items()}
+    for name, (by_key, best) in oracles.items():
         mixed = sum(1 for c in by_key.values() if len(c) > 1)
-        print(f"  oracle by {name}: {best}/{len(keys)} = {best / len(keys):.1%} "
+        print(f"  oracle by {name}: {best}/{len(classes)} = {best / len(classes):.1%} "
               f"({len(by_key)} descriptions, {mixed} shared by several classes)")  # fmt: skip
-    by_key = {}
-    for key, c in zip(descriptions["activity + affordance sequence"], classes, strict=True):
-        by_key.setdefault(key, Counter())[c] += 1
-    for key, c in by_key.items():
+    for key, c in oracles["activity + affordance sequence"][0].items():
         if len(c) > 1:
             print(f"    {key[0]}: {' > '.join(key[1])}: {dict(c)}")
 
@@ -288,10 +293,7 @@ def diagnose(items, splits: int) -> None:
             f"median {np.median(lengths):.0f}  <K "
             + "/".join(f"{np.mean(lengths < k):.0%}" for k in (3, 5, 7))
         )
-    by_string: dict[str, Counter] = {}
-    for t, c in zip(cleaned, classes, strict=True):
-        by_string.setdefault(t, Counter())[c] += 1
-    best = sum(max(c.values()) for c in by_string.values())
+    by_string, best = _oracle(cleaned, classes)
     print(
         f"{len(by_string)} distinct cleaned strings; identical strings get one class, so at "
         f"most {best}/{len(cleaned)} = {best / len(cleaned):.1%} (an oracle on the labels)"

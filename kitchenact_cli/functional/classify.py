@@ -18,7 +18,7 @@ from __future__ import annotations
 import itertools
 import json
 import warnings
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -74,25 +74,24 @@ class Machines:
         ``j`` (row ``j - 1``) and ``j``'s by theirs against ``i`` (row ``i``), so all
         decision values are one matrix product.
         """
-        n_classes = self.n_support.size
         starts = np.concatenate(([0], np.cumsum(self.n_support)))
         weights = np.zeros((self.support.size, self.intercept.size))
-        p = 0
-        for i in range(n_classes):
-            si = slice(starts[i], starts[i + 1])
-            for j in range(i + 1, n_classes):
-                sj = slice(starts[j], starts[j + 1])
-                weights[si, p] = self.dual_coef[j - 1, si]
-                weights[sj, p] = self.dual_coef[i, sj]
-                p += 1
+        for p, (i, j) in enumerate(self._pairs()):
+            si, sj = slice(starts[i], starts[i + 1]), slice(starts[j], starts[j + 1])
+            weights[si, p] = self.dual_coef[j - 1, si]
+            weights[sj, p] = self.dual_coef[i, sj]
         return weights
+
+    def _pairs(self) -> Iterator[tuple[int, int]]:
+        """The class pairs ``(i, j)``, ``i < j``, in the order of :attr:`intercept`."""
+        return itertools.combinations(range(self.n_support.size), 2)
 
     def predict(self, kernel_rows: npt.NDArray[np.float64]) -> npt.NDArray[np.intp]:
         """Class index per row by libsvm's vote (ties: the lower index)."""
         n_classes = self.n_support.size
         to_first = np.zeros((self.intercept.size, n_classes))  # pair -> its first class
         to_second = np.zeros((self.intercept.size, n_classes))
-        for p, (i, j) in enumerate(itertools.combinations(range(n_classes), 2)):
+        for p, (i, j) in enumerate(self._pairs()):
             to_first[p, i] = to_second[p, j] = 1.0
         wins = self.decision(kernel_rows) > 0
         votes = wins @ to_first + ~wins @ to_second  # whole numbers, exact in float64

@@ -50,6 +50,7 @@ from kitchenact_cli.segment import (
     _area_mm2,
     fill_holes,
     foreground_mask,
+    without_rim,
 )
 
 log = logging.getLogger("kitchenact")
@@ -383,11 +384,6 @@ def perturbed_view(
     return cv2.imdecode(data, cv2.IMREAD_COLOR) if ok else image
 
 
-def _without_rim(mask: npt.NDArray[np.bool_]) -> npt.NDArray[np.bool_]:
-    inner = cv2.erode(mask.astype(np.uint8), np.ones((5, 5), np.uint8)) > 0
-    return mask if inner.sum() < 0.3 * mask.sum() else inner
-
-
 def perturbed_distances(
     model: ObjectModel, views: Sequence[EnrolledView], config: AnalysisConfig
 ) -> dict[str, float]:
@@ -405,9 +401,9 @@ def perturbed_distances(
     out = {}
     for method in METHODS:
         extended = method != "colour"
-        # described as a session's region is: without its rim (pipeline's _inner)
+        # described as a session's region is: without its rim
         descriptors = [
-            describe(image, _without_rim(view.mask), params, extended=extended,
+            describe(image, without_rim(view.mask), params, extended=extended,
                      area_mm2=view.model.descriptor.area_mm2)
             for image, view in copies
         ]
@@ -483,7 +479,7 @@ def enroll(
                 progress(f"{label}/{path.name}")
         enrolled.extend(views)
         own = ObjectModel(label, tuple(v.model for v in views))
-        objects[label] = ObjectModel(label, own.views, perturbed_distances(own, views, config))
+        objects[label] = replace(own, perturbed=perturbed_distances(own, views, config))
     models = ModelSet(params=params, objects=objects, calibration=calibration)
     models, checks = with_checks(models, config)
     return EnrollResult(models, tuple(enrolled), checks)

@@ -59,7 +59,6 @@ class MotionDetector:
         self._moving = False
         self._seen_static = False
         self._covered: npt.NDArray[np.uint16] | None = None
-        self._scale = 1.0
 
     @property
     def moving(self) -> bool:
@@ -68,7 +67,6 @@ class MotionDetector:
 
     def reduce(self, bgr: npt.NDArray[np.uint8]) -> npt.NDArray[np.uint8]:
         """The reduced colour frame the detector works on, ``uint8`` (h', width, 3)."""
-        self._scale = self.config.width / bgr.shape[1]
         return reduce_to_width(bgr, self.config.width)
 
     def _mog_frame(self, small: npt.NDArray[np.uint8]) -> npt.NDArray[np.uint8]:
@@ -88,8 +86,7 @@ class MotionDetector:
     def update(self, bgr: npt.NDArray[np.uint8]) -> MotionUpdate:
         """Feed the next frame (BGR, full size) and get its motion state."""
         small = self.reduce(bgr)
-        grey = (cv2.cvtColor(small, cv2.COLOR_BGR2GRAY) if small.ndim == 3 else small).astype(
-            np.int16)
+        grey = cv2.cvtColor(small, cv2.COLOR_BGR2GRAY).astype(np.int16)
         foreground = self._mog.apply(self._mog_frame(small))
         history = self._history
         threshold = self.config.moving_fraction

@@ -42,6 +42,7 @@ from kitchenact_cli.segment import (
     exposure_gains,
     foreground_mask,
     region_from_mask,
+    without_rim,
 )
 from kitchenact_cli.separate import (
     ColourSeparator,
@@ -63,8 +64,6 @@ ARM_SKIN_PX = 200
 # Regions farther than this share of the unknown threshold from every model are tried
 # for a split into touching objects.
 SPLIT_ABOVE = 0.4
-
-
 # A tracked object counts as lifted when this share of its last region shows the counter
 # in some frame of the movement (the counter is visible where it stood).
 LIFTED_SHARE = 0.6
@@ -154,7 +153,6 @@ class SessionAnalyser:
         self.states = 0
         self._lifted: set[str] = set()
         self._lift_gains: npt.NDArray[np.float32] | None = None
-        self._last_masks: dict[str, tuple[tuple[int, int, int, int], npt.NDArray[np.bool_]]] = {}
         self._pending_first = resources.background is None
         self._previous_regions: dict[str, Region] = {}
         self._previous_bgr: npt.NDArray[np.uint8] | None = None
@@ -176,7 +174,7 @@ class SessionAnalyser:
                 analyse = analyse and self.segmenter.ready
             if self.segmenter.ready:
                 self._pending_first = False
-        if update.moving and self._last_masks and frame.index % 2 == 0:
+        if update.moving and self._previous_regions and frame.index % 2 == 0:
             self._check_lifted(frame.bgr)
         if analyse and self.segmenter.ready and not update.moving:
             event = self._analyse_state(frame)
@@ -195,9 +193,11 @@ class SessionAnalyser:
         assert reference is not None
         snapshot = self._previous_bgr
         assert snapshot is not None
-        for object_id, ((x, y, w, h), mask) in self._last_masks.items():
+        for object_id, region in self._previous_regions.items():
             if object_id in self._lifted:
                 continue
+            x, y, w, h = region.bbox
+            mask = region.mask[y : y + h, x : x + w]
             # Two cheap tests on a sparse grid before the full one: most of a lifted
             # object's pixels have changed since its snapshot (not so for an object the arm
             # is nowhere near), and many look like the counter again (not so while the arm
@@ -233,7 +233,7 @@ class SessionAnalyser:
 
         def recognise(parts: Sequence[Region]) -> list[Recognition]:
             return recogniser.recognise_in_frame(
-                bgr, [_inner(r.mask, r.bbox) for r in parts], [r.bbox for r in parts],
+                bgr, [without_rim(r.mask, r.bbox) for r in parts], [r.bbox for r in parts],
                 [r.area_mm2 for r in parts],
             )
 
@@ -320,9 +320,10 @@ class SessionAnalyser:
             unchanged = unchanged_pixels(
                 frame.bgr, self._previous_bgr, [r.bbox for r in self._previous_regions.values()]
             )
-            still = still_objects(unchanged, self._previous_regions) - self._lifted
+            unchanged_ids = still_objects(unchanged, self._previous_regions)
+            still = unchanged_ids - self._lifted
             regions = split_by_previous(
-                unchanged, self._previous_regions, regions,
+                unchanged_ids, self._previous_regions, regions,
                 self.segmenter.to_counter, self.resources.config.segment.min_area_px,
             )
         timer.add("segment", time.perf_counter() - clock)
@@ -348,15 +349,12 @@ class SessionAnalyser:
         states = self.tracker.update(detections, self._lifted, still)
         self._lifted = set()
         self._lift_gains = None
-        self._last_masks = {}
         self._previous_regions = {}
         self._previous_bgr = frame.bgr
         by_bbox = {r.bbox: r for r in regions}
         for state in states:
             region = by_bbox.get(state.bbox)
             if region is not None and state.action.value != "REMOVE":
-                x, y, w, h = region.bbox
-                self._last_masks[state.id] = (region.bbox, region.mask[y : y + h, x : x + w])
                 self._previous_regions[state.id] = region
         timer.add("actions", time.perf_counter() - clock)
         self.states += 1
@@ -502,7 +500,6 @@ def _channel_max(image: npt.NDArray[np.generic]) -> npt.NDArray[np.generic]:
     return np.maximum(np.maximum(image[..., 0], image[..., 1]), image[..., 2])
 
 
-
 def skin_pixels(bgr: npt.NDArray[np.uint8], region: Region) -> int:
     """Skin-coloured pixels of a region (YCrCb box of Chai and Ngan, 1999)."""
     x, y, w, h = region.bbox
@@ -511,12 +508,3 @@ def skin_pixels(bgr: npt.NDArray[np.uint8], region: Region) -> int:
     return int(np.count_nonzero(skin & region.mask[y : y + h, x : x + w]))
 
 
-def _inner(mask: npt.NDArray[np.bool_], bbox: tuple[int, int, int, int]) -> npt.NDArray[np.bool_]:
-    """The mask without its 2 px rim, where video chroma subsampling mixes in the counter."""
-    x, y, w, h = bbox
-    inner = np.zeros_like(mask)
-    crop = cv2.erode(mask[y : y + h, x : x + w].astype(np.uint8), np.ones((5, 5), np.uint8))
-    if crop.sum() < 0.3 * mask[y : y + h, x : x + w].sum():
-        return mask  # thin objects (a spoon) keep their whole mask
-    inner[y : y + h, x : x + w] = crop > 0
-    return inner

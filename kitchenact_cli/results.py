@@ -43,12 +43,13 @@ def _default(value: Any) -> Any:
 
 def dumps(obj: Any) -> str:
     """One compact JSON line; NaN and infinities become ``null`` (JSON has none)."""
+    options: dict[str, Any] = {"default": _default, "separators": (",", ":"),
+                               "allow_nan": False}
     try:
         # most records hold no NaN: one pass, and the copy only when json refuses one
-        return json.dumps(obj, default=_default, separators=(",", ":"), allow_nan=False)
+        return json.dumps(obj, **options)
     except ValueError:
-        return json.dumps(_finite(obj), default=_default, separators=(",", ":"),
-                          allow_nan=False)
+        return json.dumps(_finite(obj), **options)
 
 
 def _finite(obj: Any) -> Any:

@@ -57,7 +57,7 @@ def exposure_gains(
     ref = reference[::stride, ::stride].reshape(-1, 3).T.astype(np.float32)
     ratio = (snap + 1.0) / (ref + 1.0)
     middle = ratio.shape[1] // 2
-    return np.partition(ratio, middle, axis=1)[:, middle].astype(np.float32)
+    return np.partition(ratio, middle, axis=1)[:, middle]
 
 
 def match_exposure(
@@ -95,6 +95,26 @@ def _channel_sum(image: npt.NDArray[np.float32]) -> npt.NDArray[np.float32]:
     return cv2.transform(image, np.ones((1, 3), np.float32))
 
 
+# Of the counter's colour, a pixel this much dimmer (intensity ratio) or more may be shade.
+DIM_RATIO = 0.93
+
+
+def _chroma_and_ratio(
+    snapshot: npt.NDArray[np.float32], reference: npt.NDArray[np.float32]
+) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.float32]]:
+    """Per pixel, the rg-chromaticity distance and the intensity ratio snapshot/reference
+    of two BGR ``float32`` images (h, w, 3)."""
+    snap_b, snap_g, snap_r = cv2.split(snapshot)
+    ref_b, ref_g, ref_r = cv2.split(reference)
+    sum_snap = cv2.add(cv2.add(snap_b, snap_g), snap_r) + 1.0
+    sum_ref = cv2.add(cv2.add(ref_b, ref_g), ref_r) + 1.0
+    chroma = cv2.add(
+        cv2.absdiff(cv2.divide(snap_r, sum_snap), cv2.divide(ref_r, sum_ref)),
+        cv2.absdiff(cv2.divide(snap_g, sum_snap), cv2.divide(ref_g, sum_ref)),
+    )
+    return chroma, cv2.divide(sum_snap, sum_ref)
+
+
 def foreground_mask(
     snapshot: npt.NDArray[np.uint8],
     reference: npt.NDArray[np.float32],
@@ -118,20 +138,13 @@ def foreground_mask(
     raw = snapshot.astype(np.float32)
     ref = cv2.multiply(reference, (float(gains[0]), float(gains[1]), float(gains[2]), 0.0))
     # smoothing first: chromaticity of dark pixels is noisy
-    snap_b, snap_g, snap_r = cv2.split(cv2.GaussianBlur(raw, (5, 5), 0))
-    ref_b, ref_g, ref_r = cv2.split(cv2.GaussianBlur(ref, (5, 5), 0))
-    sum_snap = cv2.add(cv2.add(snap_b, snap_g), snap_r) + 1.0
-    sum_ref = cv2.add(cv2.add(ref_b, ref_g), ref_r) + 1.0
-    chroma = cv2.add(
-        cv2.absdiff(cv2.divide(snap_r, sum_snap), cv2.divide(ref_r, sum_ref)),
-        cv2.absdiff(cv2.divide(snap_g, sum_snap), cv2.divide(ref_g, sum_ref)),
-    )
-    ratio = cv2.divide(sum_snap, sum_ref)
+    chroma, ratio = _chroma_and_ratio(cv2.GaussianBlur(raw, (5, 5), 0),
+                                      cv2.GaussianBlur(ref, (5, 5), 0))
     colour_changed = chroma > config.chroma_threshold
     # Of the counter's colour and dimmer: deep enough it is cast shadow; only slightly dimmer
     # (penumbra, or the shaded side of a grey object) it is counter only where the counter's
     # fine texture is still there.
-    dim = cv2.inRange(ratio, config.shadow_ratio, 0.93) > 0
+    dim = cv2.inRange(ratio, config.shadow_ratio, DIM_RATIO) > 0
     texture = _local_ncc(_high_pass(_channel_sum(raw)), _high_pass(_channel_sum(ref)), 15)
     dim_object = dim & (texture < config.texture_ncc)
     outside = ~(cv2.inRange(ratio, config.dark_ratio, config.bright_ratio) > 0)
@@ -196,6 +209,31 @@ def box_gap(a: tuple[int, int, int, int], b: tuple[int, int, int, int]) -> int:
     dx = max(a[0] - (b[0] + b[2]), b[0] - (a[0] + a[2]), 0)
     dy = max(a[1] - (b[1] + b[3]), b[1] - (a[1] + a[3]), 0)
     return max(dx, dy)
+
+
+def without_rim(
+    mask: npt.NDArray[np.bool_], bbox: tuple[int, int, int, int] | None = None
+) -> npt.NDArray[np.bool_]:
+    """The mask without its 2 px rim, where chroma subsampling (video, JPEG) mixes in the
+    counter; a thin object (a spoon), which would lose most of itself, keeps its mask.
+
+    Args:
+        mask: ``bool`` (h, w).
+        bbox: ``(x, y, w, h)`` holding the whole mask, eroded within it (its edges count
+            as inside, as the image's edges do); None: the whole image.
+    """
+    x, y, w, h = bbox if bbox is not None else (0, 0, mask.shape[1], mask.shape[0])
+    inner = np.zeros_like(mask)
+    crop = cv2.erode(mask[y : y + h, x : x + w].astype(np.uint8), _RIM_SQUARE)
+    if crop.sum() < THIN_SHARE * mask[y : y + h, x : x + w].sum():
+        return mask
+    inner[y : y + h, x : x + w] = crop > 0
+    return inner
+
+
+# what is left of a thin object's mask without its rim
+THIN_SHARE = 0.3
+_RIM_SQUARE = np.ones((5, 5), np.uint8)
 
 
 def _area_mm2(
@@ -321,19 +359,10 @@ def changed_anywhere(
     Returns:
         ``bool`` (h, w).
     """
-    ref = cv2.multiply(reference_small, (float(gains[0]), float(gains[1]), float(gains[2]), 0.0))
-    sum_snap = _channel_sum(small) + 1.0
-    sum_ref = _channel_sum(ref) + 1.0
-    _, snap_g, snap_r = cv2.split(small)
-    _, ref_g, ref_r = cv2.split(ref)
-    chroma = cv2.add(
-        cv2.absdiff(cv2.divide(snap_r, sum_snap), cv2.divide(ref_r, sum_ref)),
-        cv2.absdiff(cv2.divide(snap_g, sum_snap), cv2.divide(ref_g, sum_ref)),
-    )
-    ratio = cv2.divide(sum_snap, sum_ref)
-    # an object is anything of another colour, dimmer than 0.93 (shadows included: the full
-    # test tells them apart) or brighter than the bright limit
-    dimmer = 1.0 - 0.5 * (1.0 - 0.93)
+    chroma, ratio = _chroma_and_ratio(small, match_exposure(small, reference_small, gains))
+    # an object is anything of another colour, dimmer than DIM_RATIO (shadows included:
+    # the full test tells them apart) or brighter than the bright limit
+    dimmer = 1.0 - 0.5 * (1.0 - DIM_RATIO)
     brighter = 1.0 + 0.5 * (config.bright_ratio - 1.0)
     return (chroma > 0.5 * config.chroma_threshold) | (ratio < dimmer) | (ratio > brighter)
 
@@ -342,8 +371,8 @@ def change_boxes(
     changed: npt.NDArray[np.bool_], size: tuple[int, int], margin: int
 ) -> list[tuple[int, int, int, int]]:
     """Boxes ``(x0, y0, x1, y1)`` in full-size px around the changed areas of a
-    quarter-size mask, grown by ``margin`` and clipped to ``size`` = (w, h); overlapping
-    boxes are merged so no pixel is tested twice."""
+    quarter-size mask, grown by ``margin`` and clipped to ``size`` = (w, h); overlapping or
+    touching boxes are merged, so no pixel is tested twice and no region straddles two."""
     width, height = size
     count, _, stats, _ = cv2.connectedComponentsWithStats(changed.astype(np.uint8), 8)
     boxes = []
@@ -432,11 +461,11 @@ class Segmenter:
         assert self._reference is not None
         height, width = snapshot.shape[:2]
         whole = [(0, 0, width, height)]
+        if self._around_changes:
+            return self._foreground_around_changes(snapshot)
         scale = self.config.scale
         if scale >= 1.0:
-            if not self.config.roi:
-                return foreground_mask(snapshot, self._reference, self.config), whole
-            return self._foreground_around_changes(snapshot)
+            return foreground_mask(snapshot, self._reference, self.config), whole
         size = (max(1, round(width * scale)), max(1, round(height * scale)))
         small = foreground_mask(
             cv2.resize(snapshot, size, interpolation=cv2.INTER_AREA),
@@ -446,6 +475,11 @@ class Segmenter:
         big = cv2.resize(small.astype(np.float32), (width, height),
                          interpolation=cv2.INTER_LINEAR)
         return big >= 0.5, whole
+
+    @property
+    def _around_changes(self) -> bool:
+        # the full-size test only in boxes around the changes (config.roi at full scale)
+        return self.config.roi and self.config.scale >= 1.0
 
     def _small_reference(self) -> npt.NDArray[np.float32]:
         assert self._reference is not None
@@ -482,7 +516,7 @@ class Segmenter:
         assert self._reference is not None
         height, width = foreground.shape
         counter = np.ones((height, width), np.uint8)
-        if self.config.roi and self.config.scale >= 1.0:
+        if self._around_changes:
             # Nothing but the counter is outside the change boxes; inside them are objects
             # and their shadows, which must not darken the reference (once the object is
             # gone its lit counter would look like a new object).

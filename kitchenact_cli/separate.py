@@ -164,7 +164,7 @@ def _overlap(a: Region, b: Region) -> int:
 
 
 def split_by_previous(
-    unchanged: npt.NDArray[np.bool_],
+    still: set[str],
     previous: dict[str, Region],
     regions: list[Region],
     to_counter: Callable[[npt.NDArray[np.float64]], npt.NDArray[np.float64]] | None,
@@ -177,7 +177,7 @@ def split_by_previous(
     changed: a new object placed against an old one becomes a region of its own.
 
     Args:
-        unchanged: :func:`unchanged_pixels` of the new snapshot against the previous one.
+        still: ids of the previous objects unchanged since (:func:`still_objects`).
         previous: the previous state's object regions by id.
         regions: the new snapshot's regions.
         to_counter: px -> counter mm, for the parts' areas.
@@ -185,7 +185,6 @@ def split_by_previous(
     """
     if not previous:
         return regions
-    still = still_objects(unchanged, previous)
     out: list[Region] = []
     for region in regions:
         kept_parts = []

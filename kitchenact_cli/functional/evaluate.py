@@ -197,6 +197,7 @@ def evaluate_majority(
 
     return _over_splits(classes, inner_groups, splits, MAJORITY, fit, None, weighted=False)
 
+
 Fit = Callable[
     [npt.NDArray[np.intp], npt.NDArray[np.intp], npt.NDArray[np.intp], npt.NDArray[np.str_]],
     tuple[npt.NDArray[np.intp], float, float],

@@ -22,6 +22,18 @@ BORDER_MM = 18.0
 TEX_PX_PER_MM = 4
 
 
+def _card_extent() -> tuple[float, float, float, float]:
+    """The printed card's ``(x0, y0, x1, y1)`` in the board frame (mm): squares and border."""
+    nx, ny = BOARD
+    return (-SQUARE_MM - BORDER_MM, -SQUARE_MM - BORDER_MM,
+            nx * SQUARE_MM + BORDER_MM, ny * SQUARE_MM + BORDER_MM)
+
+
+def _rectangle(x0: float, y0: float, x1: float, y1: float) -> npt.NDArray[np.float64]:
+    """Corners of an axis-aligned rectangle in the board plane (z = 0), ``(4, 3)`` mm."""
+    return np.array([(x0, y0, 0), (x1, y0, 0), (x1, y1, 0), (x0, y1, 0)], np.float64)
+
+
 def board_texture() -> tuple[npt.NDArray[np.uint8], float, float, float, float]:
     """The printed chessboard and its extent (mm) in the board frame.
 
@@ -30,8 +42,7 @@ def board_texture() -> tuple[npt.NDArray[np.uint8], float, float, float, float]:
     0 at x0.
     """
     nx, ny = BOARD
-    x0, y0 = -SQUARE_MM - BORDER_MM, -SQUARE_MM - BORDER_MM
-    x1, y1 = nx * SQUARE_MM + BORDER_MM, ny * SQUARE_MM + BORDER_MM
+    x0, y0, x1, y1 = _card_extent()
     s = TEX_PX_PER_MM
     w, h = int((x1 - x0) * s), int((y1 - y0) * s)
     img = np.full((h, w, 3), 238, np.uint8)
@@ -57,7 +68,7 @@ def board_faces(R: npt.NDArray[np.float64], t: npt.NDArray[np.float64],
     # outer edges of the border texels (-0.5 and w - 0.5), so that every square of the
     # print lies exactly where board_corners() says (mapping the edges to the centres
     # 0 and w - 1 made the print 0.09% too large and 0.125 mm off)
-    top = Face(np.array([(x0, y0, 0), (x1, y0, 0), (x1, y1, 0), (x0, y1, 0)], np.float64),
+    top = Face(_rectangle(x0, y0, x1, y1),
                texture=img, uv=np.array([[-0.5, h - 0.5], [w - 0.5, h - 0.5], [w - 0.5, -0.5],
                                          [-0.5, -0.5]], np.float64))
     faces = [top]
@@ -95,9 +106,7 @@ TABLE_ANCHORS = ((0.22, 0.28), (0.78, 0.28), (0.5, 0.2), (0.17, 0.78), (0.83, 0.
 def _squares_outline() -> npt.NDArray[np.float64]:
     """Outer corners of the black squares in the board frame (mm), ``(4, 3)``."""
     nx, ny = BOARD
-    x0, y0 = -SQUARE_MM, -SQUARE_MM
-    x1, y1 = nx * SQUARE_MM, ny * SQUARE_MM
-    return np.array([(x0, y0, 0), (x1, y0, 0), (x1, y1, 0), (x0, y1, 0)], np.float64)
+    return _rectangle(-SQUARE_MM, -SQUARE_MM, nx * SQUARE_MM, ny * SQUARE_MM)
 
 
 def _held_pose(kitchen: Kitchen, anchor: tuple[int, int], k: int, rng: np.random.Generator):
@@ -110,8 +119,7 @@ def _held_pose(kitchen: Kitchen, anchor: tuple[int, int], k: int, rng: np.random
     """
     cam = kitchen.camera
     squares = _squares_outline()
-    _, bx0, by0, bx1, by1 = board_texture()
-    outline = np.array([(bx0, by0, 0), (bx1, by0, 0), (bx1, by1, 0), (bx0, by1, 0)])
+    outline = _rectangle(*_card_extent())
     centre = board_corners().mean(0)
     corner = bool(anchor[0] and anchor[1])
     # In a corner the inner corners come within a square (plus the margin) of both
@@ -153,7 +161,8 @@ def _held_pose(kitchen: Kitchen, anchor: tuple[int, int], k: int, rng: np.random
     if px.min() < 1 or np.any(px.max(0) > size - 1):
         return None
     # seen more obliquely than this, OpenCV's corners on the thin squares go astray
-    ray = (Rc @ centre + tc) / np.linalg.norm(Rc @ centre + tc)
+    seen = Rc @ centre + tc  # the board centre in the camera frame
+    ray = seen / np.linalg.norm(seen)
     if abs(float(ray @ Rc[:, 2])) < np.cos(np.deg2rad(MAX_OBLIQUE_DEG)):
         return None
     if np.min((outline @ Rc.T + tc)[:, 2]) < 100:
@@ -173,8 +182,7 @@ def _table_pose(kitchen: Kitchen, anchor: tuple[float, float], rng: np.random.Ge
     ``table.png``.
     """
     cam = kitchen.camera
-    _, bx0, by0, bx1, by1 = board_texture()
-    outline = np.array([(bx0, by0, 0), (bx1, by0, 0), (bx1, by1, 0), (bx0, by1, 0)])
+    outline = _rectangle(*_card_extent())
     centre = board_corners().mean(0)
     yaw = rng.uniform(-0.6, 0.6) + (np.pi if rng.uniform() < 0.5 else 0.0)
     R = rodrigues([0, 0, yaw])

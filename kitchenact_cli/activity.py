@@ -357,7 +357,6 @@ class ActivityScorer:
         self._tracker = EpisodeTracker(config.episode_gap)
         self._since_reset = 0
         self._keeper = ListKeeper(config.forget_leftovers)
-        self._lists = ObjectLists()
         self._levels: list[tuple[float, float, float]] = []
         self._set_lists(ObjectLists())
         self._open: _Open | None = None
@@ -367,7 +366,7 @@ class ActivityScorer:
     @property
     def lists(self) -> ObjectLists:
         """The M, A, U lists in force."""
-        return self._lists
+        return self._keeper.lists
 
     @property
     def episodes(self) -> tuple[Episode, ...]:
@@ -375,7 +374,6 @@ class ActivityScorer:
         return tuple(self._episodes)
 
     def _set_lists(self, lists: ObjectLists) -> None:
-        self._lists = lists
         # Lv only changes with the lists: computed once per state, not once per frame.
         self._levels = [
             (

@@ -410,7 +410,7 @@ def _describe_cues(
         soft[k:] = halves
         cues["soft"] = soft
         cues["lightness"] = lightness_of_counts(light_counts, params.lightness_bins)
-    return _Cues(np.array(inner.areas), np.array([float(region[2]) for region in regions]), **cues)
+    return _Cues(np.array(inner.areas), np.array([float(r[2]) for r in regions]), **cues)
 
 
 _TOTALS = np.arange(MAX_TOTAL + 1, dtype=np.float64)  # each channel sum R + G + B

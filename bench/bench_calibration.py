@@ -36,7 +36,7 @@ def truth_mm(truth: dict, pixels: np.ndarray) -> np.ndarray:
 
 def table_images(folder: Path) -> list[Path]:
     """``table.png`` first, then the extra table views ``table_2 ...`` in order."""
-    extra = sorted(p for p in folder.glob("table_*.*") if p.suffix.lower() in (".png", ".jpg"))
+    extra = [p for p in folder.glob("table_*.*") if p.suffix.lower() in (".png", ".jpg")]
     return [folder / "table.png", *sorted(extra, key=lambda p: int(p.stem.split("_")[1]))]
 
 

@@ -260,7 +260,8 @@ def find_board(
         detector: ``auto``, ``classic`` or ``sb``.
         window: cornerSubPix half-window (px); ``None`` picks
             it by :func:`subpix_window` (11, as OpenCV's sample, unless the board's
-            squares are small).
+            squares are small) and re-locates a board of small squares on an upsampled
+            crop (:func:`_refine_small_board`).
 
     Returns:
         ``(corners, detector used)``; corners are pixels, ``float64 (n, 2)`` in board

@@ -54,14 +54,40 @@ def footprint_from_depth(
     return float(np.median(top[:, 0])), float(np.median(top[:, 1]))
 
 
+# The planes met by at_height, by calibration and height: a state positions each of its
+# objects at one of a few heights, so each plane is worked out once. The entry holds its
+# calibration, so the id in the key cannot be reused while it is kept.
+_PLANES: dict[
+    tuple[int, float],
+    tuple[CameraCalibration, npt.NDArray[np.float64], npt.NDArray[np.float64]],
+] = {}
+_MAX_PLANES = 64
+
+
+def _plane(
+    calibration: CameraCalibration, height_mm: float
+) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+    """A point (camera frame) of the plane ``height_mm`` above the counter, and its unit
+    normal."""
+    key = (id(calibration), float(height_mm))
+    entry = _PLANES.get(key)
+    if entry is not None and entry[0] is calibration:
+        return entry[1], entry[2]
+    origin = calibration.counter_to_camera([[0.0, 0.0]], height_mm)[0]
+    normal = calibration.counter_to_camera([[0.0, 0.0]], height_mm + 1.0)[0] - origin
+    normal /= np.linalg.norm(normal)
+    if len(_PLANES) >= _MAX_PLANES:
+        _PLANES.clear()
+    _PLANES[key] = (calibration, origin, normal)
+    return origin, normal
+
+
 def at_height(
     calibration: CameraCalibration, pixels: npt.ArrayLike, height_mm: float
 ) -> npt.NDArray[np.float64]:
     """Counter mm (n, 2) where the rays of raw pixels (n, 2) meet the plane ``height_mm``
     above the counter."""
-    origin = calibration.counter_to_camera([[0.0, 0.0]], height_mm)[0]
-    normal = calibration.counter_to_camera([[0.0, 0.0]], height_mm + 1.0)[0] - origin
-    normal /= np.linalg.norm(normal)
+    origin, normal = _plane(calibration, height_mm)
     rays = calibration.rays(pixels)
     points = rays * (float(normal @ origin) / (rays @ normal))[:, None]
     return calibration.camera_to_counter(points)[:, :2]

@@ -51,6 +51,7 @@ from kitchenact_cli.separate import (
     unchanged_pixels,
 )
 from kitchenact_cli.sources.base import FrameSource
+from kitchenact_cli.sources.prefetch import prefetched
 
 log = logging.getLogger("kitchenact")
 
@@ -423,7 +424,8 @@ def analyse(
         with JsonlWriter(out_dir / "frames.jsonl") as frame_lines, JsonlWriter(
             out_dir / "events.jsonl"
         ) as event_lines:
-            for frame in source.frames():
+            # decoding the next frames overlaps the analysis of this one
+            for frame in prefetched(source.frames()):
                 analyser.timer.add("read", time.perf_counter() - read_clock)
                 record, event = analyser.feed(frame)
                 frame_lines.write(record)

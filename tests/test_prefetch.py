@@ -1,0 +1,68 @@
+"""The read-ahead thread hands over the source's stream unchanged, in bounded memory."""
+
+from __future__ import annotations
+
+import logging
+import threading
+
+import pytest
+
+from kitchenact_cli.sources.prefetch import prefetched
+
+
+def test_same_items_in_the_same_order() -> None:
+    assert list(prefetched(iter(range(100)), depth=3)) == list(range(100))
+
+
+def test_an_error_comes_after_the_items_before_it() -> None:
+    def damaged():
+        yield from range(5)
+        raise ValueError("chunk 6 is damaged")
+
+    got = []
+    with pytest.raises(ValueError, match="chunk 6"):
+        for item in prefetched(damaged()):
+            got.append(item)
+    assert got == [0, 1, 2, 3, 4]
+
+
+def test_a_warning_of_the_source_is_still_logged(caplog) -> None:
+    log = logging.getLogger("kitchenact")
+
+    def stops_early():
+        yield 1
+        log.warning("video stopped decoding at frame 1")
+
+    with caplog.at_level(logging.WARNING, logger="kitchenact"):
+        assert list(prefetched(stops_early())) == [1]
+    assert "stopped decoding" in caplog.text
+
+
+def test_reads_at_most_depth_ahead_and_closes_the_source_when_the_consumer_stops() -> None:
+    produced = []
+    closed = threading.Event()
+
+    def source():
+        try:
+            for i in range(1000):
+                produced.append(i)
+                yield i
+        finally:
+            closed.set()
+
+    stream = prefetched(source(), depth=2)
+    assert next(stream) == 0
+    # the reader fills the queue (2) and holds one more it cannot put yet
+    for _ in range(200):
+        if len(produced) >= 4:
+            break
+        threading.Event().wait(0.005)
+    assert len(produced) <= 4
+    stream.close()
+    assert closed.wait(2.0)
+    assert len(produced) <= 4
+
+
+def test_depth_below_one_is_refused() -> None:
+    with pytest.raises(ValueError, match="depth"):
+        next(prefetched(iter([1]), depth=0))

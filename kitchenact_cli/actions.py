@@ -4,7 +4,9 @@ REMOVE: at t-1, not at t. ADD: at t, not at t-1. MOVE: matched and displaced mor
 ``move_mm``, or lifted during the movement and put back. UNCHANGED: matched and still.
 Objects of the first analysed state have no previous state: they are UNDETERMINED.
 Objects keep an id (``cup#1``, ``cup#2``) for the whole session; same-label objects are
-told apart by position (optimal assignment).
+told apart by position (optimal assignment). An object that was removed and later comes
+back (an ADD of a label last seen as REMOVE) gets its old id again: the milk carried off to
+pour and put down elsewhere is still ``milk#1``.
 """
 
 from __future__ import annotations
@@ -24,6 +26,8 @@ from kitchenact_cli.config import ActionConfig
 SAME_PLACE_MM = 25.0
 # Farther than this (mm), a same-label object is a different instance.
 MAX_MATCH_MM = 600.0
+# Removed objects remembered for their id when a same-label object comes back (bounded).
+REMOVED_KEPT = 64
 # A region whose centroid moved less than this (px) shows an object that stayed put: depth
 # noise and segmentation jitter move the mm estimate by more than the 5 mm of a MOVE.
 STILL_PX = 1.5
@@ -111,6 +115,7 @@ class ObjectTracker:
     def __init__(self, config: ActionConfig | None = None) -> None:
         self.config = config or ActionConfig()
         self._tracks: list[_Track] = []
+        self._removed: dict[str, _Track] = {}  # id -> track, oldest removal first
         self._next_number: Counter[str] = Counter()
         self._first = True
         self._last: list[ObjectState] = []
@@ -175,7 +180,8 @@ class ObjectTracker:
         for j, detection in enumerate(detections):
             if j in matched_new:
                 continue
-            track = _Track(self._new_id(detection.label), detection)
+            track = self._returning(detection) or _Track(self._new_id(detection.label),
+                                                         detection)
             track.votes[detection.label] += 1
             tracks.append(track)
             action = ActionKind.UNDETERMINED if self._first else ActionKind.ADD
@@ -183,10 +189,26 @@ class ObjectTracker:
         for i, track in enumerate(old):
             if i not in matched_old:
                 states.append(self._state(track, ActionKind.REMOVE))
+                self._removed[track.id] = track
+                if len(self._removed) > REMOVED_KEPT:
+                    del self._removed[next(iter(self._removed))]
         self._tracks = tracks
         self._first = False
         self._last = states
         return states
+
+    def _returning(self, detection: Detection) -> _Track | None:
+        """The removed object of the detection's label nearest to it, back on the counter."""
+        if detection.label == "unknown":
+            return None
+        candidates = [t for t in self._removed.values() if t.label == detection.label]
+        if not candidates:
+            return None
+        track = min(candidates, key=lambda t: np.hypot(t.detection.x_mm - detection.x_mm,
+                                                       t.detection.y_mm - detection.y_mm))
+        del self._removed[track.id]
+        track.detection = detection
+        return track
 
     @staticmethod
     def _state(track: _Track, action: ActionKind) -> ObjectState:

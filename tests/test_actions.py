@@ -44,10 +44,33 @@ def test_same_label_instances_keep_ids_by_position() -> None:
     assert by_id["cup#2"].action is ActionKind.UNCHANGED
     assert by_id["cup#1"].action is ActionKind.MOVE
     assert by_id["cup#1"].y_mm == 40
-    # a third cup gets a fresh number, never a reused one
-    tracker.update([det("cup", 0, 40)])
-    later = tracker.update([det("cup", 0, 40), det("cup", 500, 500)])
-    assert {s.id for s in later} == {"cup#1", "cup#3"}
+    # a third cup while both are on the counter gets a fresh number, never a reused one
+    later = tracker.update([det("cup", 201, 0), det("cup", 0, 40), det("cup", 500, 500)])
+    assert {s.id for s in later} == {"cup#1", "cup#2", "cup#3"}
+
+
+def test_object_carried_away_and_put_back_keeps_its_id() -> None:
+    tracker = ObjectTracker()
+    tracker.update([det("bowl", 0, 0), det("milk", 300, 0), det("sugar", 0, 300)])
+    # held still over the bowl while pouring: a static state sees the milk gone
+    away = tracker.update([det("bowl", 0, 0), det("sugar", 0, 300)])
+    assert actions(away)["milk#1"] is ActionKind.REMOVE
+    # put down far from where it stood (beyond any same-label match)
+    back = tracker.update([det("bowl", 0, 0), det("sugar", 0, 300), det("milk", -700, 200)])
+    assert actions(back) == {
+        "bowl#1": ActionKind.UNCHANGED,
+        "sugar#1": ActionKind.UNCHANGED,
+        "milk#1": ActionKind.ADD,
+    }
+    # two cups gone, two back: each takes the id of the one that stood nearest
+    tracker.update([det("cup", 100, 100), det("cup", 500, 100)])
+    tracker.update([])
+    cups = tracker.update([det("cup", 520, 90), det("cup", 90, 120)])
+    assert {(s.id, s.x_mm) for s in cups} == {("cup#1", 90), ("cup#2", 520)}
+    # an unknown region never takes an id back
+    tracker.update([det("unknown", 0, 0)])
+    tracker.update([])
+    assert [s.id for s in tracker.update([det("unknown", 0, 0)])] == ["unknown#2"]
 
 
 def test_label_flicker_in_place_is_one_object() -> None:

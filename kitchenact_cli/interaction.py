@@ -7,6 +7,18 @@ camera frame) to the object, an upright segment from the counter to its height a
 counter position. Objects are known from the static states; while one is lifted (the
 motion stage saw the counter where it stood) it is in the hand that carries it, so it
 follows that hand until the next state shows where it was put.
+
+Objects also have a past off the counter, filled in from one byte per frame (whether a
+hand is in the camera's view, whether the scene moves), whatever the number of objects:
+
+- an object that leaves the counter for longer (a static state sees it gone, e.g. held
+  still while pouring) and comes back with its id (actions.py) gets the frames it was away
+  once it is back;
+- an object that first appears at a static state was carried in during the movement just
+  before it: its string starts with that movement.
+
+Such frames count as held (d = 0: U while the scene moves, C while it is still) where a
+hand is in view, idle where none is (carried out of view).
 """
 
 from __future__ import annotations
@@ -26,6 +38,8 @@ from kitchenact_cli.records import Frame
 OBJECT_RADIUS_M = 0.04
 # Object axes remembered at once (positions of the recent states; bounded memory).
 AXES_KEPT = 256
+# The per-frame flags an object's time off the counter is filled in from.
+FRAME_MOVING, FRAME_HAND_IN_VIEW = 1, 2
 
 
 @dataclass(slots=True)
@@ -34,6 +48,7 @@ class _Trace:
     first_frame: int
     distance: array = field(default_factory=lambda: array("f"))  # m, NaN = no hand
     moving: array = field(default_factory=lambda: array("b"))
+    last: int = -1  # the recorder's frame count at the trace's last frame
 
 
 class InteractionRecorder:
@@ -52,6 +67,7 @@ class InteractionRecorder:
         self.config = config
         self._traces: dict[str, _Trace] = {}
         self._axes: dict[tuple[str, float, float], tuple[np.ndarray, np.ndarray]] = {}
+        self._flags = array("b")  # per frame: FRAME_MOVING | FRAME_HAND_IN_VIEW
         self.hands_seen = False
 
     def update(
@@ -59,6 +75,7 @@ class InteractionRecorder:
         frame: Frame,
         objects: Mapping[str, tuple[str, float, float]],
         carried: Collection[str],
+        moving: bool = False,
     ) -> None:
         """Record one frame.
 
@@ -66,13 +83,22 @@ class InteractionRecorder:
             frame: the frame, with its hands (m, camera frame).
             objects: the objects on the counter now, ``id -> (label, x_mm, y_mm)``.
             carried: ids of the objects lifted during the current movement.
+            moving: the scene moves in this frame (an object held away is then in use).
         """
         hands = np.array([h.xyz for h in frame.hands], np.float64).reshape(-1, 3)
         self.hands_seen |= len(hands) > 0
+        count = len(self._flags)
+        self._flags.append(FRAME_MOVING * bool(moving)
+                           + FRAME_HAND_IN_VIEW * self._in_view(hands))
         for object_id, (label, x_mm, y_mm) in objects.items():
             trace = self._traces.get(object_id)
             if trace is None:
-                trace = self._traces[object_id] = _Trace(label, frame.index)
+                start = self._last_movement_start(count)
+                trace = self._traces[object_id] = _Trace(label, frame.index - (count - start))
+                self._fill_away(trace, start, count)
+            elif trace.last < count - 1:
+                self._fill_away(trace, trace.last + 1, count)
+            trace.last = count
             held = object_id in carried
             if len(hands) == 0:
                 distance = float("nan")
@@ -82,6 +108,34 @@ class InteractionRecorder:
                 distance = self._distance(hands, label, x_mm, y_mm)
             trace.distance.append(distance)
             trace.moving.append(held)
+
+    def _last_movement_start(self, stop: int) -> int:
+        """The first frame of the last movement before ``stop`` (``stop``: none)."""
+        flags = np.frombuffer(self._flags, np.int8)[:stop]
+        moving = np.flatnonzero(flags & FRAME_MOVING)
+        if len(moving) == 0:
+            return stop
+        end = int(moving[-1])
+        still = np.flatnonzero((flags[:end] & FRAME_MOVING) == 0)
+        return int(still[-1]) + 1 if len(still) else 0
+
+    def _fill_away(self, trace: _Trace, start: int, stop: int) -> None:
+        """Frames ``start:stop`` off the counter: held where a hand is in view."""
+        flags = np.frombuffer(self._flags, np.int8)[start:stop]
+        in_view = (flags & FRAME_HAND_IN_VIEW) > 0
+        distance = np.where(in_view, 0.0, np.nan).astype(np.float32)
+        trace.distance.frombytes(distance.tobytes())
+        trace.moving.frombytes((in_view & ((flags & FRAME_MOVING) > 0)).astype(np.int8).tobytes())
+
+    def _in_view(self, hands: np.ndarray) -> bool:
+        """Some hand projects into the image (in front of the camera, inside its frame)."""
+        ahead = hands[hands[:, 2] > 0]
+        if len(ahead) == 0:
+            return False
+        px = (ahead / ahead[:, 2:3]) @ self.calibration.K.T
+        width, height = self.calibration.size
+        return bool(np.any((px[:, 0] >= 0) & (px[:, 0] < width)
+                           & (px[:, 1] >= 0) & (px[:, 1] < height)))
 
     def _axis(self, label: str, x_mm: float, y_mm: float) -> tuple[np.ndarray, np.ndarray]:
         # objects stay put between static states: their axes are worked out once

@@ -180,7 +180,7 @@ class SessionAnalyser:
         if analyse and self.segmenter.ready and not update.moving:
             event = self._analyse_state(frame)
         self.interaction.update(
-            frame, self._present, self._lifted if update.moving else ()
+            frame, self._present, self._lifted if update.moving else (), update.moving
         )
         if event is not None:
             self._present = self.tracker.present()

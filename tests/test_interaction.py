@@ -27,3 +27,47 @@ def test_hand_approaching_touching_carrying_and_leaving_gives_the_states() -> No
     assert label == "cup"
     assert string == "IIAACUUUCLII"
     assert recorder.hands_seen
+
+
+def test_object_away_from_the_counter_and_back_is_held_while_a_hand_is_in_view() -> None:
+    calibration = tilted_camera()
+    recorder = InteractionRecorder(calibration, {"milk": 200.0},
+                                   FunctionalConfig(d1=0.3, d2=0.08))
+    on_counter = {"milk#1": ("milk", 0.0, 0.0)}
+    in_view = calibration.counter_to_camera([[0.0, 0.0]], 600.0)[0]  # far above the milk
+    out_of_view = calibration.counter_to_camera([[3000.0, 0.0]], 300.0)[0]
+    assert recorder._in_view(in_view[None]) and not recorder._in_view(out_of_view[None])
+    recorder.update(frame(0, in_view), on_counter, carried=())
+    recorder.update(frame(1, in_view), on_counter, carried={"milk#1"}, moving=True)
+    # a static state sees it gone: held while pouring, carried (moving), then out of view
+    recorder.update(frame(2, in_view), {}, carried=(), moving=False)
+    recorder.update(frame(3, in_view), {}, carried=(), moving=False)
+    recorder.update(frame(4, in_view), {}, carried=(), moving=True)
+    recorder.update(frame(5, out_of_view), {}, carried=(), moving=True)
+    recorder.update(frame(6, None), {}, carried=(), moving=False)
+    recorder.update(frame(7, in_view), on_counter, carried=())  # back with its id
+    assert recorder.strings() == {"milk#1": ("milk", "IUCCUIII")}
+
+
+def test_object_that_never_comes_back_ends_where_it_left() -> None:
+    calibration = tilted_camera()
+    recorder = InteractionRecorder(calibration, {}, FunctionalConfig(d1=0.3, d2=0.08))
+    hand = calibration.counter_to_camera([[0.0, 0.0]], 10.0)[0]
+    recorder.update(frame(0, hand), {"cup#1": ("cup", 0.0, 0.0)}, carried=())
+    for i in range(1, 50):
+        recorder.update(frame(i, hand), {}, carried=(), moving=True)
+    assert recorder.strings() == {"cup#1": ("cup", "C")}
+
+
+def test_object_first_seen_after_a_movement_was_carried_in_during_it() -> None:
+    calibration = tilted_camera()
+    recorder = InteractionRecorder(calibration, {}, FunctionalConfig(d1=0.3, d2=0.08))
+    hand = calibration.counter_to_camera([[0.0, 0.0]], 600.0)[0]  # in view, far from the cup
+    cup = {"cup#1": ("cup", 0.0, 0.0)}
+    recorder.update(frame(0, hand), {}, carried=(), moving=True)  # an earlier movement
+    recorder.update(frame(1, hand), {}, carried=(), moving=False)
+    recorder.update(frame(2, None), {}, carried=(), moving=True)  # the cup comes in: from
+    recorder.update(frame(3, hand), {}, carried=(), moving=True)  # out of view, then in it
+    recorder.update(frame(4, hand), {}, carried=(), moving=False)  # the scene settles
+    recorder.update(frame(5, hand), cup, carried=())  # the state that finds it
+    assert recorder.strings() == {"cup#1": ("cup", "IUCI")}

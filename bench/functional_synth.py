@@ -57,22 +57,25 @@ def main() -> None:
     parser.add_argument("--splits", type=int, default=500)
     parser.add_argument("--words", type=int, default=300)
     parser.add_argument("--only", choices=("main", "all"), default="all")
+    parser.add_argument("--strings-only", action="store_true",
+                        help="no appearance (no appearance.npz needed): the string kernels")
     args = parser.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
 
-    clock = time.perf_counter()
-    files = sorted(args.results.rglob(FEATURES_FILE))
     import numpy as np
 
-    descriptors = np.concatenate([SessionFeatures.load(f).descriptors for f in files])
-    vocab = Vocabulary.learn(descriptors, args.words, 20000, 0, {"sessions": len(files)})
-    vocab_path = args.out / "vocab.npz"
-    vocab.save(vocab_path)
-    print(
-        f"vocabulary: {len(files)} sessions, {descriptors.shape[0]} SIFT features, "
-        f"{time.perf_counter() - clock:.1f} s",
-        file=sys.stderr,
-    )
+    vocab = None
+    if not args.strings_only:
+        clock = time.perf_counter()
+        files = sorted(args.results.rglob(FEATURES_FILE))
+        descriptors = np.concatenate([SessionFeatures.load(f).descriptors for f in files])
+        vocab = Vocabulary.learn(descriptors, args.words, 20000, 0, {"sessions": len(files)})
+        vocab.save(args.out / "vocab.npz")
+        print(
+            f"vocabulary: {len(files)} sessions, {descriptors.shape[0]} SIFT features, "
+            f"{time.perf_counter() - clock:.1f} s",
+            file=sys.stderr,
+        )
 
     strings = {}
     for frames in ("one", "all"):

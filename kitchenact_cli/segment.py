@@ -115,6 +115,39 @@ def _chroma_and_ratio(
     return chroma, cv2.divide(sum_snap, sum_ref)
 
 
+# NCC window (px) of the texture test
+TEXTURE_WINDOW = 15
+# Side (px) of the tiles a large image is tested in, and the halo around each: what the
+# per-pixel tests reach, the texture's high pass (a 17-tap blur: 8 px) and window (7 px),
+# and 1 to spare; the colour test's 5 x 5 blur is inside that.
+TILE_PX = 160
+TILE_HALO_PX = 8 + TEXTURE_WINDOW // 2 + 1
+
+
+def _object_pixels(
+    snapshot: npt.NDArray[np.uint8],
+    reference: npt.NDArray[np.float32],
+    config: SegmentConfig,
+    gains: npt.NDArray[np.float32],
+) -> npt.NDArray[np.uint8]:
+    """The per-pixel tests of :func:`foreground_mask`, before cleaning: 1 = object."""
+    raw = snapshot.astype(np.float32)
+    ref = cv2.multiply(reference, (float(gains[0]), float(gains[1]), float(gains[2]), 0.0))
+    # smoothing first: chromaticity of dark pixels is noisy
+    chroma, ratio = _chroma_and_ratio(cv2.GaussianBlur(raw, (5, 5), 0),
+                                      cv2.GaussianBlur(ref, (5, 5), 0))
+    colour_changed = chroma > config.chroma_threshold
+    # Of the counter's colour and dimmer: deep enough it is cast shadow; only slightly dimmer
+    # (penumbra, or the shaded side of a grey object) it is counter only where the counter's
+    # fine texture is still there.
+    dim = cv2.inRange(ratio, config.shadow_ratio, DIM_RATIO) > 0
+    texture = _local_ncc(_high_pass(_channel_sum(raw)), _high_pass(_channel_sum(ref)),
+                         TEXTURE_WINDOW)
+    dim_object = dim & (texture < config.texture_ncc)
+    outside = ~(cv2.inRange(ratio, config.dark_ratio, config.bright_ratio) > 0)
+    return (colour_changed | outside | dim_object).astype(np.uint8)
+
+
 def foreground_mask(
     snapshot: npt.NDArray[np.uint8],
     reference: npt.NDArray[np.float32],
@@ -135,20 +168,23 @@ def foreground_mask(
     """
     if gains is None:
         gains = exposure_gains(snapshot, reference)
-    raw = snapshot.astype(np.float32)
-    ref = cv2.multiply(reference, (float(gains[0]), float(gains[1]), float(gains[2]), 0.0))
-    # smoothing first: chromaticity of dark pixels is noisy
-    chroma, ratio = _chroma_and_ratio(cv2.GaussianBlur(raw, (5, 5), 0),
-                                      cv2.GaussianBlur(ref, (5, 5), 0))
-    colour_changed = chroma > config.chroma_threshold
-    # Of the counter's colour and dimmer: deep enough it is cast shadow; only slightly dimmer
-    # (penumbra, or the shaded side of a grey object) it is counter only where the counter's
-    # fine texture is still there.
-    dim = cv2.inRange(ratio, config.shadow_ratio, DIM_RATIO) > 0
-    texture = _local_ncc(_high_pass(_channel_sum(raw)), _high_pass(_channel_sum(ref)), 15)
-    dim_object = dim & (texture < config.texture_ncc)
-    outside = ~(cv2.inRange(ratio, config.dark_ratio, config.bright_ratio) > 0)
-    mask = (colour_changed | outside | dim_object).astype(np.uint8)
+    height, width = snapshot.shape[:2]
+    if height * width <= 2 * TILE_PX * TILE_PX:
+        mask = _object_pixels(snapshot, reference, config, gains)
+    else:
+        # Large images in tiles, each with the pixels around it the tests reach: the same
+        # pixels (every value comes from the same neighbours) with the temporaries in the
+        # cache, about a third less time than in one piece.
+        mask = np.empty((height, width), np.uint8)
+        for y in range(0, height, TILE_PX):
+            for x in range(0, width, TILE_PX):
+                y0, x0 = max(0, y - TILE_HALO_PX), max(0, x - TILE_HALO_PX)
+                y1 = min(height, y + TILE_PX + TILE_HALO_PX)
+                x1 = min(width, x + TILE_PX + TILE_HALO_PX)
+                part = _object_pixels(snapshot[y0:y1, x0:x1], reference[y0:y1, x0:x1],
+                                      config, gains)
+                y_end, x_end = min(height, y + TILE_PX), min(width, x + TILE_PX)
+                mask[y:y_end, x:x_end] = part[y - y0 : y_end - y0, x - x0 : x_end - x0]
     mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, _DISC_5)
     mask = cv2.morphologyEx(mask, cv2.MORPH_CLOSE, _DISC_5, iterations=2)
     return fill_holes(mask > 0)

@@ -11,7 +11,14 @@ import pytest
 
 from kitchenact_cli.config import AnalysisConfig
 from kitchenact_cli.enroll import object_mask
-from kitchenact_cli.segment import Segmenter, change_boxes, exposure_gains
+from kitchenact_cli.segment import (
+    TILE_PX,
+    Segmenter,
+    _object_pixels,
+    change_boxes,
+    exposure_gains,
+    foreground_mask,
+)
 
 ENROLL = Path(__file__).resolve().parents[1] / "sample_videos" / "enroll"
 PLACED = {"cereal": (-200, -120), "milk": (-60, 120), "coffee": (120, -100), "bowl": (220, 100)}
@@ -129,3 +136,19 @@ def test_unchanged_pixels_in_boxes_equal_the_whole_frame_test() -> None:
     for x, y, w, h in boxes:
         np.testing.assert_array_equal(part[y:y + h, x:x + w], whole[y:y + h, x:x + w])
     assert part.sum() == sum(whole[y:y + h, x:x + w].sum() for x, y, w, h in boxes)
+
+
+def test_a_large_image_tested_in_tiles_gives_the_mask_of_one_piece(scene) -> None:
+    background, image, _ = scene
+    config = AnalysisConfig().segment
+    reference = background.astype(np.float32)
+    assert image.shape[0] * image.shape[1] > 2 * TILE_PX * TILE_PX  # the tiled path
+    gains = exposure_gains(image, reference)
+    tiled = foreground_mask(image, reference, config, gains)
+    one = _object_pixels(image, reference, config, gains)
+    disc = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5))
+    one = cv2.morphologyEx(one, cv2.MORPH_OPEN, disc)
+    one = cv2.morphologyEx(one, cv2.MORPH_CLOSE, disc, iterations=2)
+    one = cv2.floodFill(np.pad(one, 1), None, (0, 0), 2)[1][1:-1, 1:-1] != 2
+    assert tiled.any()
+    assert np.array_equal(tiled, one)

@@ -1,10 +1,14 @@
 """End-to-end speed and memory of ``run`` against reading the same frames.
 
-    python bench/bench_pipeline.py SESSION [--calib F --models F] [--repeat 10]
+    python bench/bench_pipeline.py SESSION [--calib F --models F] [--repeat 10] [--rounds 3]
 
-1. Speed: the time to only read and decode the session's frames, and the time of the whole
-   pipeline on them (motion, states, activity, result files), in one run: the ratio is
-   what the pipeline adds (goal <= 1.5x).
+1. Speed: the time to only read and decode the session's frames (the same reader, on one
+   thread), and the time of the whole pipeline on them (motion, states, activity, result
+   files), in one run: the ratio is what the pipeline adds (goal <= 1.5x). The pipeline is
+   timed twice: decoding on the analysis thread, one frame after the other (sequential),
+   and decoding ahead on a reader thread (as ``run`` does), which overlaps the two on a
+   second core. CPU seconds (all threads) beside: what the analysis costs whatever the
+   machine's load; with a second core free the wall time nears the larger of the two.
 2. Memory: peak traced Python memory (tracemalloc) of the pipeline on the session once and
    on the session played ``--repeat`` times in a row (a longer session): bounded memory
    means the two peaks are close.
@@ -47,10 +51,11 @@ class Repeated:
                 yield replace(frame, index=next(index), t=frame.t + loop * period)
 
 
-def timed(fn) -> float:  # noqa: ANN001
-    start = time.perf_counter()
+def timed(fn) -> tuple[float, float]:  # noqa: ANN001
+    """Wall and CPU seconds (every thread of the process) of one call."""
+    start, cpu = time.perf_counter(), time.process_time()
     fn()
-    return time.perf_counter() - start
+    return time.perf_counter() - start, time.process_time() - cpu
 
 
 def main() -> None:
@@ -59,20 +64,33 @@ def main() -> None:
     parser.add_argument("--calib", type=Path, default=None)
     parser.add_argument("--models", type=Path, default=None)
     parser.add_argument("--repeat", type=int, default=10)
+    parser.add_argument("--rounds", type=int, default=3, help="timed runs of each, the best kept")
     args = parser.parse_args()
     options = RunOptions(calib=args.calib, models=args.models)
     resources = load_resources(options)
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp)
-        read = min(timed(lambda: sum(1 for _ in open_source(args.session).frames()))
-                   for _ in range(2))
-        full = min(timed(lambda: analyse(open_source(args.session), resources, out / "a"))
-                   for _ in range(2))
+        jobs = {
+            "read and decode only": lambda: sum(1 for _ in open_source(args.session).frames()),
+            "pipeline, sequential": lambda: analyse(open_source(args.session), resources,
+                                                    out / "s", read_ahead=False),
+            "pipeline, read ahead": lambda: analyse(open_source(args.session), resources,
+                                                    out / "a"),
+        }
+        # the three in turn, the best of each: the machine's load drifts alike for all
+        times: dict[str, list[tuple[float, float]]] = {name: [] for name in jobs}
+        for _ in range(args.rounds):
+            for name, job in jobs.items():
+                times[name].append(timed(job))
+        best = {name: min(runs) for name, runs in times.items()}
+        read, sequential, full = best.values()
         frames = open_source(args.session).info().frames
         print(f"{args.session}: {frames} frames")
-        print(f"read and decode only : {read:7.2f} s  ({frames / read:6.0f} frames/s)")
-        print(f"whole pipeline       : {full:7.2f} s  ({frames / full:6.0f} frames/s)")
-        print(f"ratio                : {full / read:7.2f}x (goal <= 1.5x)")
+        for name, (wall, cpu) in best.items():
+            print(f"{name:<21}: {wall:7.2f} s  ({frames / wall:6.0f} frames/s)  "
+                  f"{wall / read[0]:5.2f}x  CPU {cpu:6.2f} s  {cpu / read[1]:5.2f}x")
+        print(f"ratio                : {full[0] / read[0]:7.2f}x (goal <= 1.5x; "
+              f"sequential {sequential[0] / read[0]:.2f}x)")
         report = analyse(open_source(args.session), resources, out / "t")
         print("per stage (mean ms):", ", ".join(f"{k} {v:.2f}" for k, v in
                                                 report.timing_ms.items()))

@@ -391,6 +391,7 @@ def analyse(
     progress: Callable[[int], None] | None = None,
     video: bool = False,
     mcap: bool = False,
+    read_ahead: bool = True,
 ) -> SessionReport:
     """Run one session through the pipeline and write its results into ``out_dir``.
 
@@ -401,6 +402,8 @@ def analyse(
         progress: called with the number of frames done, now and then.
         video: also write ``annotated.mp4`` (objects and scores drawn on every frame).
         mcap: also write ``results.mcap`` (images, annotations, scores for Foxglove).
+        read_ahead: decode the next frames on a reader thread while this one is analysed
+            (False: on this thread, one after the other; the same results).
 
     Raises:
         SourceError: the recording holds no frame at all.
@@ -425,7 +428,8 @@ def analyse(
             out_dir / "events.jsonl"
         ) as event_lines:
             # decoding the next frames overlaps the analysis of this one
-            for frame in prefetched(source.frames()):
+            stream = prefetched(source.frames()) if read_ahead else source.frames()
+            for frame in stream:
                 analyser.timer.add("read", time.perf_counter() - read_clock)
                 record, event = analyser.feed(frame)
                 frame_lines.write(record)

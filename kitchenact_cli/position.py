@@ -12,6 +12,7 @@ centroid lies tens of mm from where the box stands. Estimates, best first:
 
 from __future__ import annotations
 
+import cv2
 import numpy as np
 import numpy.typing as npt
 
@@ -39,7 +40,10 @@ def footprint_from_depth(
     """
     if depth_m.shape != mask.shape or calibration.rvec is None:
         return None
-    ys, xs = np.nonzero(mask)
+    # the mask's pixels found in its box: np.nonzero over a whole frame costs far more
+    x0, y0, w, h = cv2.boundingRect(mask.view(np.uint8))
+    ys, xs = np.nonzero(mask[y0 : y0 + h, x0 : x0 + w])
+    ys, xs = ys + y0, xs + x0
     z = depth_m[ys, xs].astype(np.float64)
     valid = np.isfinite(z) & (z > 0)
     if valid.sum() < MIN_DEPTH_POINTS:

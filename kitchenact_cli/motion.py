@@ -40,6 +40,19 @@ class MotionUpdate:
     changed: float
 
 
+@dataclass(frozen=True, slots=True)
+class ReducedFrame:
+    """A frame as the detector reads it (:meth:`MotionDetector.prepare`).
+
+    Attributes:
+        grey: the reduced frame's grey levels, ``int16`` (h', width).
+        mog: MOG2's input, the colour frame at a quarter of that width, ``uint8``.
+    """
+
+    grey: npt.NDArray[np.int16]
+    mog: npt.NDArray[np.uint8]
+
+
 class MotionDetector:
     """Moving/static state of a stream of frames.
 
@@ -83,11 +96,26 @@ class MotionDetector:
         beyond = cv2.compare(cv2.absdiff(diff, offset), PIXEL_THRESHOLD, cv2.CMP_GT)
         return cv2.countNonZero(beyond) / diff.size
 
-    def update(self, bgr: npt.NDArray[np.uint8]) -> MotionUpdate:
-        """Feed the next frame (BGR, full size) and get its motion state."""
+    def prepare(self, bgr: npt.NDArray[np.uint8]) -> ReducedFrame:
+        """The frame's reduced images: most of the per-frame cost, and a function of the frame
+        alone (no state), so the thread that decodes the frames can do it."""
         small = self.reduce(bgr)
-        grey = cv2.cvtColor(small, cv2.COLOR_BGR2GRAY).astype(np.int16)
-        foreground = self._mog.apply(self._mog_frame(small))
+        return ReducedFrame(cv2.cvtColor(small, cv2.COLOR_BGR2GRAY).astype(np.int16),
+                            self._mog_frame(small))
+
+    def update(
+        self, bgr: npt.NDArray[np.uint8], reduced: ReducedFrame | None = None
+    ) -> MotionUpdate:
+        """Feed the next frame (BGR, full size) and get its motion state.
+
+        Args:
+            bgr: the frame.
+            reduced: its :meth:`prepare`, when done already.
+        """
+        if reduced is None:
+            reduced = self.prepare(bgr)
+        grey = reduced.grey
+        foreground = self._mog.apply(reduced.mog)
         history = self._history
         threshold = self.config.moving_fraction
         changed = self._changed(grey, history[-1]) if history else 0.0

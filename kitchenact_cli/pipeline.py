@@ -11,7 +11,7 @@ from __future__ import annotations
 import logging
 import time
 from collections import defaultdict
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -27,7 +27,7 @@ from kitchenact_cli.config import AnalysisConfig
 from kitchenact_cli.errors import SourceError
 from kitchenact_cli.functional.classify import FunctionalModel
 from kitchenact_cli.interaction import InteractionRecorder
-from kitchenact_cli.motion import MotionDetector
+from kitchenact_cli.motion import MotionDetector, ReducedFrame
 from kitchenact_cli.position import footprint_at_height, footprint_from_depth
 from kitchenact_cli.recipes import Recipe
 from kitchenact_cli.recognise import UNKNOWN, HistogramRecogniser, Recognition
@@ -158,11 +158,14 @@ class SessionAnalyser:
         self._previous_regions: dict[str, Region] = {}
         self._previous_bgr: npt.NDArray[np.uint8] | None = None
 
-    def feed(self, frame: Frame) -> tuple[dict[str, object], dict[str, object] | None]:
+    def feed(
+        self, frame: Frame, reduced: ReducedFrame | None = None
+    ) -> tuple[dict[str, object], dict[str, object] | None]:
         """Analyse one frame: its ``frames.jsonl`` record and, at a new static state, its
-        ``events.jsonl`` record."""
+        ``events.jsonl`` record. ``reduced``: the motion detector's
+        :meth:`~MotionDetector.prepare` of the frame, when the reader did it."""
         clock = time.perf_counter()
-        update = self.motion.update(frame.bgr)
+        update = self.motion.update(frame.bgr, reduced)
         self.timer.add("motion", time.perf_counter() - clock)
         event = None
         analyse = update.became_static
@@ -427,11 +430,13 @@ def analyse(
         with JsonlWriter(out_dir / "frames.jsonl") as frame_lines, JsonlWriter(
             out_dir / "events.jsonl"
         ) as event_lines:
-            # decoding the next frames overlaps the analysis of this one
-            stream = prefetched(source.frames()) if read_ahead else source.frames()
-            for frame in stream:
+            # decoding the next frames (and reducing them for the motion test) overlaps the
+            # analysis of this one
+            stream = (prefetched(_with_reduced(source.frames(), analyser.motion))
+                      if read_ahead else ((frame, None) for frame in source.frames()))
+            for frame, reduced in stream:
                 analyser.timer.add("read", time.perf_counter() - read_clock)
-                record, event = analyser.feed(frame)
+                record, event = analyser.feed(frame, reduced)
                 frame_lines.write(record)
                 if event is not None:
                     event_lines.write(event)
@@ -484,6 +489,20 @@ def analyse(
         },
     )
     return report
+
+
+def _with_reduced(
+    frames: Iterator[Frame], motion: MotionDetector
+) -> Iterator[tuple[Frame, ReducedFrame]]:
+    """Each frame with the motion detector's reduced images of it, made where it is read
+    (on the reader thread: they need the frame alone); the source closed at the end."""
+    try:
+        for frame in frames:
+            yield frame, motion.prepare(frame.bgr)
+    finally:
+        close = getattr(frames, "close", None)
+        if close is not None:
+            close()
 
 
 def objects_record(

@@ -47,3 +47,17 @@ def test_slow_exposure_drift_is_not_motion() -> None:
     frames = [scene(rng, gain=1.0 + 0.004 * i) for i in range(60)]  # +24% over 4 s
     updates, _ = run(frames)
     assert not any(u.moving for u in updates)
+
+
+def test_frames_reduced_beforehand_give_the_same_states() -> None:
+    rng = np.random.default_rng(4)
+    frames = [scene(rng) for _ in range(8)]
+    frames += [scene(rng, block_x=5 + 6 * i) for i in range(10)]
+    frames += [scene(rng, block_x=65) for _ in range(24)]
+    direct, _ = run(frames)
+    detector = MotionDetector(MotionConfig(width=80))
+    # prepare needs no state: the reader thread reduces the frames ahead of the updates
+    reduced = [detector.prepare(f) for f in frames]
+    ahead = [detector.update(f, r) for f, r in zip(frames, reduced, strict=True)]
+    assert ahead == direct
+    assert sum(u.became_static for u in ahead) == 2

@@ -51,11 +51,13 @@ class Repeated:
                 yield replace(frame, index=next(index), t=frame.t + loop * period)
 
 
-def timed(fn) -> tuple[float, float]:  # noqa: ANN001
-    """Wall and CPU seconds (every thread of the process) of one call."""
-    start, cpu = time.perf_counter(), time.process_time()
+def timed(fn) -> tuple[float, float, float]:  # noqa: ANN001
+    """Wall seconds, CPU seconds of every thread of the process and of this thread alone,
+    of one call."""
+    start, cpu, own = time.perf_counter(), time.process_time(), time.thread_time()
     fn()
-    return time.perf_counter() - start, time.process_time() - cpu
+    return (time.perf_counter() - start, time.process_time() - cpu,
+            time.thread_time() - own)
 
 
 def main() -> None:
@@ -86,11 +88,17 @@ def main() -> None:
         read, sequential, full = best.values()
         frames = open_source(args.session).info().frames
         print(f"{args.session}: {frames} frames")
-        for name, (wall, cpu) in best.items():
+        for name, (wall, cpu, _) in best.items():
             print(f"{name:<21}: {wall:7.2f} s  ({frames / wall:6.0f} frames/s)  "
                   f"{wall / read[0]:5.2f}x  CPU {cpu:6.2f} s  {cpu / read[1]:5.2f}x")
         print(f"ratio                : {full[0] / read[0]:7.2f}x (goal <= 1.5x; "
               f"sequential {sequential[0] / read[0]:.2f}x)")
+        # what the read-ahead run's wall time nears with a second core free: the busier of
+        # the analysis thread and the rest (the reader, OpenCV's and the decoder's threads)
+        analysis, rest = full[2], full[1] - full[2]
+        print(f"read ahead, CPU by thread: analysis {analysis:.2f} s, reader and the rest "
+              f"{rest:.2f} s; on two free cores about {max(analysis, rest) / read[1]:.2f}x "
+              "the decoding's CPU time")
         report = analyse(open_source(args.session), resources, out / "t")
         print("per stage (mean ms):", ", ".join(f"{k} {v:.2f}" for k, v in
                                                 report.timing_ms.items()))

@@ -349,17 +349,22 @@ def region_from_mask(
         within = cv2.boundingRect(mask.view(np.uint8))
     x, y, w, h = within
     crop = mask[y : y + h, x : x + w]
-    ys, xs = np.nonzero(crop)
-    x0, x1, y0, y1 = int(xs.min()), int(xs.max()), int(ys.min()), int(ys.max())
+    # the box and the pixel sums from OpenCV, several times cheaper than np.nonzero and
+    # the reductions over its indices; the sums are integers, exact in float64, so the
+    # centroid is the mean of the image coordinates to the bit
+    x0, y0, box_w, box_h = cv2.boundingRect(crop.view(np.uint8))
+    sums = cv2.moments(crop.view(np.uint8), binaryImage=True)
+    count = sums["m00"]
+    if count == 0:
+        raise ValueError("region_from_mask: the mask is empty")
     height, width = mask.shape
-    box = (x + x0, y + y0, x1 - x0 + 1, y1 - y0 + 1)
+    box = (x + x0, y + y0, box_w, box_h)
     return Region(
         mask=mask,
         bbox=box,
-        area_px=int(xs.size),
-        area_mm2=_area_mm2(crop[y0 : y1 + 1, x0 : x1 + 1], to_counter, box[:2]),
-        # the mean of image coordinates, whatever the box: the same centroid to the bit
-        centroid_px=(float((xs + x).mean()), float((ys + y).mean())),
+        area_px=int(count),
+        area_mm2=_area_mm2(crop[y0 : y0 + box_h, x0 : x0 + box_w], to_counter, box[:2]),
+        centroid_px=((sums["m10"] + x * count) / count, (sums["m01"] + y * count) / count),
         touches_border=min(box[0], box[1], width - box[0] - box[2],
                            height - box[1] - box[3]) <= BORDER_PX,
     )

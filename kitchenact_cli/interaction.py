@@ -14,8 +14,10 @@ hand is in the camera's view, whether the scene moves), whatever the number of o
 - an object that leaves the counter for longer (a static state sees it gone, e.g. held
   still while pouring) and comes back with its id (actions.py) gets the frames it was away
   once it is back;
-- an object that first appears at a static state was carried in during the movement just
-  before it: its string starts with that movement.
+- an object that first appears at a static state was carried in by the hand visit just
+  before it (the last frames with a hand in view, over at most two movements: a hand
+  held still while pouring or stirring makes a static state in between): its string
+  starts with that visit.
 
 Such frames count as held (d = 0: U while the scene moves, C while it is still) where a
 hand is in view, idle where none is (carried out of view).
@@ -93,7 +95,7 @@ class InteractionRecorder:
         for object_id, (label, x_mm, y_mm) in objects.items():
             trace = self._traces.get(object_id)
             if trace is None:
-                start = self._last_movement_start(count)
+                start = self._carried_in_from(count)
                 trace = self._traces[object_id] = _Trace(label, frame.index - (count - start))
                 self._fill_away(trace, start, count)
             elif trace.last < count - 1:
@@ -109,15 +111,21 @@ class InteractionRecorder:
             trace.distance.append(distance)
             trace.moving.append(held)
 
-    def _last_movement_start(self, stop: int) -> int:
-        """The first frame of the last movement before ``stop`` (``stop``: none)."""
+    def _carried_in_from(self, stop: int) -> int:
+        """The first frame of the hand visit that brought in an object first seen at ``stop``.
+
+        The last run of frames with a hand in view, back to at most the movement before the
+        last one (a hand held still in view, pouring or stirring, splits one visit into two
+        movements); ``stop`` when nothing moved before (the object was there from the start).
+        """
         flags = np.frombuffer(self._flags, np.int8)[:stop]
-        moving = np.flatnonzero(flags & FRAME_MOVING)
-        if len(moving) == 0:
+        moving = (flags & FRAME_MOVING) > 0
+        last_movement = _last_run_start(moving, stop)
+        visit = _last_run_start((flags & FRAME_HAND_IN_VIEW) > 0, stop)
+        if last_movement is None or visit is None:
             return stop
-        end = int(moving[-1])
-        still = np.flatnonzero((flags[:end] & FRAME_MOVING) == 0)
-        return int(still[-1]) + 1 if len(still) else 0
+        before = _last_run_start(moving, last_movement)
+        return max(visit, last_movement if before is None else before)
 
     def _fill_away(self, trace: _Trace, start: int, stop: int) -> None:
         """Frames ``start:stop`` off the counter: held where a hand is in view."""
@@ -172,3 +180,12 @@ class InteractionRecorder:
             )
             for object_id, trace in self._traces.items()
         }
+
+
+def _last_run_start(mask: np.ndarray, stop: int) -> int | None:
+    """Start of the last run of True in ``mask[:stop]``, None when there is none."""
+    true = np.flatnonzero(mask[:stop])
+    if len(true) == 0:
+        return None
+    false = np.flatnonzero(~mask[: true[-1]])
+    return int(false[-1]) + 1 if len(false) else 0

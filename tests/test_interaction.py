@@ -59,15 +59,23 @@ def test_object_that_never_comes_back_ends_where_it_left() -> None:
     assert recorder.strings() == {"cup#1": ("cup", "C")}
 
 
-def test_object_first_seen_after_a_movement_was_carried_in_during_it() -> None:
+def test_object_first_seen_after_a_hand_visit_was_carried_in_during_it() -> None:
     calibration = tilted_camera()
     recorder = InteractionRecorder(calibration, {}, FunctionalConfig(d1=0.3, d2=0.08))
     hand = calibration.counter_to_camera([[0.0, 0.0]], 600.0)[0]  # in view, far from the cup
     cup = {"cup#1": ("cup", 0.0, 0.0)}
-    recorder.update(frame(0, hand), {}, carried=(), moving=True)  # an earlier movement
-    recorder.update(frame(1, hand), {}, carried=(), moving=False)
-    recorder.update(frame(2, None), {}, carried=(), moving=True)  # the cup comes in: from
-    recorder.update(frame(3, hand), {}, carried=(), moving=True)  # out of view, then in it
-    recorder.update(frame(4, hand), {}, carried=(), moving=False)  # the scene settles
-    recorder.update(frame(5, hand), cup, carried=())  # the state that finds it
-    assert recorder.strings() == {"cup#1": ("cup", "IUCI")}
+    visits = [  # (hand in view, scene moving)
+        (True, True), (False, False),  # an earlier visit, then the hand is away
+        (True, True), (True, False), (True, True),  # brings the cup, pours (still) on the way
+        (False, True), (False, False),  # leaves the view, the scene settles
+    ]
+    for i, (in_view, moving) in enumerate(visits):
+        recorder.update(frame(i, hand if in_view else None), {}, carried=(), moving=moving)
+    recorder.update(frame(len(visits), None), cup, carried=())  # the state that finds it
+    assert recorder.strings() == {"cup#1": ("cup", "UCUIII")}
+    # a hand in view all along: the visit counts back over two movements at most
+    recorder = InteractionRecorder(calibration, {}, FunctionalConfig(d1=0.3, d2=0.08))
+    for i, moving in enumerate([True, False, True, False, True, False]):
+        recorder.update(frame(i, hand), {}, carried=(), moving=moving)
+    recorder.update(frame(6, None), cup, carried=())
+    assert recorder.strings() == {"cup#1": ("cup", "UCUCI")}

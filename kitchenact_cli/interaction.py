@@ -20,7 +20,10 @@ hand is in the camera's view, whether the scene moves), whatever the number of o
   starts with that visit.
 
 Such frames count as held (d = 0: U while the scene moves, C while it is still) where a
-hand is in view, idle where none is (carried out of view).
+hand is in view, idle where none is (carried out of view). An object that was not seen
+lifted and is back where it stood was only hidden (an arm over it at a static state): its
+frames away get the hands' distance to where it stood, from the hand positions kept per
+frame (two hands, 24 bytes a frame).
 """
 
 from __future__ import annotations
@@ -42,6 +45,10 @@ OBJECT_RADIUS_M = 0.04
 AXES_KEPT = 256
 # The per-frame flags an object's time off the counter is filled in from.
 FRAME_MOVING, FRAME_HAND_IN_VIEW = 1, 2
+# Hands kept per frame for the distances of a hidden object (the closest ones first).
+HANDS_KEPT = 2
+# Back within this (mm) of where it stood, without having been seen lifted: it was hidden.
+BACK_IN_PLACE_MM = 30.0
 
 
 @dataclass(slots=True)
@@ -51,6 +58,7 @@ class _Trace:
     distance: array = field(default_factory=lambda: array("f"))  # m, NaN = no hand
     moving: array = field(default_factory=lambda: array("b"))
     last: int = -1  # the recorder's frame count at the trace's last frame
+    where: tuple[float, float] = (np.nan, np.nan)  # counter position (mm) at that frame
 
 
 class InteractionRecorder:
@@ -70,6 +78,7 @@ class InteractionRecorder:
         self._traces: dict[str, _Trace] = {}
         self._axes: dict[tuple[str, float, float], tuple[np.ndarray, np.ndarray]] = {}
         self._flags = array("b")  # per frame: FRAME_MOVING | FRAME_HAND_IN_VIEW
+        self._hands = array("f")  # per frame: HANDS_KEPT x (x, y, z) m, NaN when absent
         self.hands_seen = False
 
     def update(
@@ -92,6 +101,9 @@ class InteractionRecorder:
         count = len(self._flags)
         self._flags.append(FRAME_MOVING * bool(moving)
                            + FRAME_HAND_IN_VIEW * self._in_view(hands))
+        kept = np.full((HANDS_KEPT, 3), np.nan, np.float32)
+        kept[: min(len(hands), HANDS_KEPT)] = hands[:HANDS_KEPT]
+        self._hands.frombytes(kept.tobytes())
         for object_id, (label, x_mm, y_mm) in objects.items():
             trace = self._traces.get(object_id)
             if trace is None:
@@ -99,8 +111,14 @@ class InteractionRecorder:
                 trace = self._traces[object_id] = _Trace(label, frame.index - (count - start))
                 self._fill_away(trace, start, count)
             elif trace.last < count - 1:
-                self._fill_away(trace, trace.last + 1, count)
+                hidden = not trace.moving[-1] and bool(np.hypot(
+                    x_mm - trace.where[0], y_mm - trace.where[1]) < BACK_IN_PLACE_MM)
+                if hidden:
+                    self._fill_hidden(trace, trace.last + 1, count)
+                else:
+                    self._fill_away(trace, trace.last + 1, count)
             trace.last = count
+            trace.where = (x_mm, y_mm)
             held = object_id in carried
             if len(hands) == 0:
                 distance = float("nan")
@@ -126,6 +144,19 @@ class InteractionRecorder:
             return stop
         before = _last_run_start(moving, last_movement)
         return max(visit, last_movement if before is None else before)
+
+    def _fill_hidden(self, trace: _Trace, start: int, stop: int) -> None:
+        """Frames ``start:stop`` of an object hidden where it stood: the hands' distance."""
+        hands = np.frombuffer(self._hands, np.float32).reshape(-1, 3)
+        hands = hands[start * HANDS_KEPT : stop * HANDS_KEPT].astype(np.float64)
+        known = np.isfinite(hands[:, 0])
+        gaps = np.full(len(hands), np.inf)
+        if known.any():
+            gaps[known] = self._gaps(hands[known], trace.label, *trace.where)
+        nearest = gaps.reshape(-1, HANDS_KEPT).min(axis=1)
+        distance = np.where(np.isfinite(nearest), nearest, np.nan).astype(np.float32)
+        trace.distance.frombytes(distance.tobytes())
+        trace.moving.frombytes(np.zeros(stop - start, np.int8).tobytes())
 
     def _fill_away(self, trace: _Trace, start: int, stop: int) -> None:
         """Frames ``start:stop`` off the counter: held where a hand is in view."""
@@ -158,7 +189,8 @@ class InteractionRecorder:
             found = self._axes[key] = (base, top - base)
         return found
 
-    def _distance(self, hands: np.ndarray, label: str, x_mm: float, y_mm: float) -> float:
+    def _gaps(self, hands: np.ndarray, label: str, x_mm: float, y_mm: float) -> np.ndarray:
+        """Each hand's distance (m) to the object standing at ``x_mm, y_mm``."""
         base, axis = self._axis(label, x_mm, y_mm)
         length = float(axis @ axis)
         if length > 0:
@@ -166,8 +198,10 @@ class InteractionRecorder:
         else:
             along = np.zeros(len(hands))
         closest = base + along[:, None] * axis
-        gaps = np.linalg.norm(hands - closest, axis=1) - OBJECT_RADIUS_M
-        return float(max(gaps.min(), 0.0))
+        return np.maximum(np.linalg.norm(hands - closest, axis=1) - OBJECT_RADIUS_M, 0.0)
+
+    def _distance(self, hands: np.ndarray, label: str, x_mm: float, y_mm: float) -> float:
+        return float(self._gaps(hands, label, x_mm, y_mm).min())
 
     def strings(self) -> dict[str, tuple[str, str]]:
         """Every object's ``(label, state string)`` over the frames it was on the counter."""

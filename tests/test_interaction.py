@@ -79,3 +79,25 @@ def test_object_first_seen_after_a_hand_visit_was_carried_in_during_it() -> None
         recorder.update(frame(i, hand), {}, carried=(), moving=moving)
     recorder.update(frame(6, None), cup, carried=())
     assert recorder.strings() == {"cup#1": ("cup", "UCUCI")}
+
+
+def test_object_hidden_where_it_stood_gets_the_hands_distance_not_held() -> None:
+    calibration = tilted_camera()
+    recorder = InteractionRecorder(calibration, {"bowl": 60.0}, FunctionalConfig(d1=0.3, d2=0.08))
+    bowl = {"bowl#1": ("bowl", 0.0, 0.0)}
+    top = calibration.counter_to_camera([[0.0, 0.0]], 60.0)[0]
+    up = calibration.counter_to_camera([[0.0, 0.0]], 1000.0)[0] - top
+    up /= np.linalg.norm(up)
+    recorder.update(frame(0, top + up * 0.5), bowl, carried=())
+    # an arm over the bowl at a static state: the state misses it, the hand comes down
+    # close and goes back up; it was never seen lifted
+    for i, gap in enumerate([0.2, 0.05, 0.05, 0.2], start=1):
+        recorder.update(frame(i, top + up * (gap + OBJECT_RADIUS_M)), {}, carried=(),
+                        moving=True)
+    recorder.update(frame(5, top + up * 0.5), {"bowl#1": ("bowl", 10.0, -5.0)}, carried=())
+    assert recorder.strings() == {"bowl#1": ("bowl", "IACCLI")}
+    # put down elsewhere, it was away: held while a hand was in view
+    for i in range(6, 8):
+        recorder.update(frame(i, top + up * 0.5), {}, carried=(), moving=True)
+    recorder.update(frame(8, top + up * 0.5), {"bowl#1": ("bowl", 200.0, 0.0)}, carried=())
+    assert recorder.strings()["bowl#1"][1] == "IACCLIUUI"

@@ -46,6 +46,7 @@ from kitchenact_cli.segment import (
 )
 from kitchenact_cli.separate import (
     ColourSeparator,
+    best_pair_split,
     split_by_previous,
     still_objects,
     unchanged_pixels,
@@ -232,7 +233,8 @@ class SessionAnalyser:
         self, bgr: npt.NDArray[np.uint8], regions: list[Region]
     ) -> tuple[list[Region], list[Recognition]]:
         """Recognise the regions; one that matches no model well is split by colour where
-        touching objects make it, if its parts match better."""
+        touching objects make it, if its parts match better: by all its likeliest objects'
+        colours at once, else in two by the best pair of them."""
         recogniser = self.resources.recogniser
 
         def recognise(parts: Sequence[Region]) -> list[Recognition]:
@@ -242,6 +244,7 @@ class SessionAnalyser:
             )
 
         found = recognise(regions)
+        thresholds = dict(zip(recogniser.labels, recogniser.thresholds.tolist(), strict=True))
         out_regions: list[Region] = []
         out_found: list[Recognition] = []
         for region, recognition in zip(regions, found, strict=True):
@@ -255,6 +258,16 @@ class SessionAnalyser:
                     ):
                         out_regions.extend(parts)
                         out_found.extend(part_found)
+                        continue
+                cuts = self.separator.pair_splits(bgr, region, self.segmenter.to_counter)
+                if cuts:
+                    pair = best_pair_split(
+                        cuts, recognise([part for _, parts in cuts for part in parts]),
+                        recognition, thresholds,
+                    )
+                    if pair is not None:
+                        out_regions.extend(pair[0])
+                        out_found.extend(pair[1])
                         continue
             out_regions.append(region)
             out_found.append(recognition)

@@ -5,11 +5,18 @@ pixel's colour cell is scored by every enrolled object's mean histogram (Swain a
 Ballard's back-projection), the scores smoothed over a small window, and each pixel given
 to the best object; where two or more objects each hold a large connected part, the region
 is split along those parts and each part is recognised on its own.
+
+White boxes standing together (milk and sugar) are explained by several objects almost
+everywhere, so the per-pixel vote of all candidates scatters. For every pair of candidates
+the region is also cut in two by which of the two explains each pixel better; the pair
+whose two parts are both recognised, as those two different objects and each nearer its
+views than the whole region is to any, is the split (:func:`best_pair_split`).
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from itertools import combinations
 
 import cv2
 import numpy as np
@@ -17,7 +24,7 @@ import numpy.typing as npt
 
 from kitchenact_cli.config import HistogramConfig
 from kitchenact_cli.histogram import cell_indices
-from kitchenact_cli.recognise import ModelSet
+from kitchenact_cli.recognise import UNKNOWN, ModelSet, Recognition
 from kitchenact_cli.segment import Region, region_from_mask
 
 # Smoothing window (px) of the per-object scores: colour labels on a box are small.
@@ -49,13 +56,12 @@ class ColourSeparator:
         # log-probability of each cell for each object, floored so no cell is impossible
         self._log_p = np.log(table + 1e-3).astype(np.float32)  # (objects, cells)
 
-    def split(
-        self,
-        bgr: npt.NDArray[np.uint8],
-        region: Region,
-        to_counter: Callable[[npt.NDArray[np.float64]], npt.NDArray[np.float64]] | None,
-    ) -> list[Region]:
-        """The region's objects: itself, or its parts where different objects hold them."""
+    def _scores(
+        self, bgr: npt.NDArray[np.uint8], region: Region
+    ) -> tuple[npt.NDArray[np.intp], npt.NDArray[np.float32]]:
+        """The region's likeliest objects (indices into :attr:`labels`) and their
+        per-pixel log-likelihoods smoothed over a small window, ``(candidates, h, w)`` over
+        the region's box."""
         x, y, w, h = region.bbox
         mask = region.mask[y : y + h, x : x + w]
         crop = bgr[y : y + h, x : x + w].reshape(-1, 3).astype(np.int32)
@@ -70,6 +76,49 @@ class ColourSeparator:
             cv2.boxFilter(score * weight, -1, (WINDOW, WINDOW), normalize=False) / norm
             for score in scores
         ])
+        return candidates, smoothed
+
+    def pair_splits(
+        self,
+        bgr: npt.NDArray[np.uint8],
+        region: Region,
+        to_counter: Callable[[npt.NDArray[np.float64]], npt.NDArray[np.float64]] | None,
+    ) -> list[tuple[tuple[str, str], list[Region]]]:
+        """The region cut in two for every pair of its likeliest objects.
+
+        Each pixel goes to the one of the two whose colours explain it better, and each
+        side keeps its largest connected part. Only cuts whose two parts both hold
+        ``MIN_SHARE`` of the region (and ``min_area_px``) are returned, as
+        ``((label_a, label_b), [part_a, part_b])``.
+        """
+        x, y, w, h = region.bbox
+        mask = region.mask[y : y + h, x : x + w]
+        candidates, smoothed = self._scores(bgr, region)
+        minimum = max(self.min_area_px, MIN_SHARE * region.area_px)
+        cuts = []
+        for a, b in combinations(range(len(candidates)), 2):
+            first = mask & (smoothed[a] > smoothed[b])
+            parts = [_largest(first), _largest(mask & ~first)]
+            if any(part is None or np.count_nonzero(part) < minimum for part in parts):
+                continue
+            regions = []
+            for part in parts:
+                full = np.zeros_like(region.mask)
+                full[y : y + h, x : x + w] = part
+                regions.append(region_from_mask(full, to_counter, region.bbox))
+            cuts.append(((self.labels[candidates[a]], self.labels[candidates[b]]), regions))
+        return cuts
+
+    def split(
+        self,
+        bgr: npt.NDArray[np.uint8],
+        region: Region,
+        to_counter: Callable[[npt.NDArray[np.float64]], npt.NDArray[np.float64]] | None,
+    ) -> list[Region]:
+        """The region's objects: itself, or its parts where different objects hold them."""
+        x, y, w, h = region.bbox
+        mask = region.mask[y : y + h, x : x + w]
+        _, smoothed = self._scores(bgr, region)
         best = np.argmax(smoothed, axis=0)
         keep: list[npt.NDArray[np.bool_]] = []
         kept_labels: list[int] = []
@@ -97,6 +146,44 @@ class ColourSeparator:
             if full.any():
                 parts.append(region_from_mask(full, to_counter, region.bbox))
         return parts
+
+
+def best_pair_split(
+    cuts: Sequence[tuple[tuple[str, str], list[Region]]],
+    found: Sequence[Recognition],
+    whole: Recognition,
+    thresholds: dict[str, float],
+) -> tuple[list[Region], list[Recognition]] | None:
+    """The cut that explains a region as two touching objects, or None.
+
+    Args:
+        cuts: :meth:`ColourSeparator.pair_splits` of the region.
+        found: the recognitions of the cuts' parts, in order (two per cut).
+        whole: the region's own recognition.
+        thresholds: each object's unknown distance.
+
+    A cut counts when both parts are recognised as two different objects; the best is the
+    one whose worse part is nearest its views relative to that object's threshold, and it
+    must be nearer than the whole region is to its nearest object.
+    """
+    best = None
+    best_score = whole.distance / thresholds[whole.nearest]
+    for k, (_, parts) in enumerate(cuts):
+        pair = found[2 * k : 2 * k + 2]
+        if UNKNOWN in (pair[0].label, pair[1].label) or pair[0].label == pair[1].label:
+            continue
+        score = max(r.distance / thresholds[r.label] for r in pair)
+        if score < best_score:
+            best, best_score = (parts, list(pair)), score
+    return best
+
+
+def _largest(mask: npt.NDArray[np.bool_]) -> npt.NDArray[np.bool_] | None:
+    """The largest 8-connected part of a mask (None when it is empty)."""
+    count, labels, stats, _ = cv2.connectedComponentsWithStats(mask.astype(np.uint8), 8)
+    if count <= 1:
+        return None
+    return labels == 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
 
 
 # A previous object whose pixels are unchanged to this share is still there, as it was.

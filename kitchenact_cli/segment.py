@@ -117,9 +117,10 @@ def _chroma_and_ratio(
 
 # NCC window (px) of the texture test
 TEXTURE_WINDOW = 15
-# Side (px) of the tiles a large image is tested in, and the halo around each: what the
-# per-pixel tests reach, the texture's high pass (a 17-tap blur: 8 px) and window (7 px),
-# and 1 to spare; the colour test's 5 x 5 blur is inside that.
+# Side (px) of the tiles a large image is tested in, and the halo around a tile (or around
+# the pixels the texture test decides): what the per-pixel tests reach, the texture's high
+# pass (a 17-tap blur: 8 px) and window (7 px), and 1 to spare; the colour test's 5 x 5
+# blur is inside that.
 TILE_PX = 160
 TILE_HALO_PX = 8 + TEXTURE_WINDOW // 2 + 1
 
@@ -141,11 +142,21 @@ def _object_pixels(
     # (penumbra, or the shaded side of a grey object) it is counter only where the counter's
     # fine texture is still there.
     dim = cv2.inRange(ratio, config.shadow_ratio, DIM_RATIO) > 0
-    texture = _local_ncc(_high_pass(_channel_sum(raw)), _high_pass(_channel_sum(ref)),
-                         TEXTURE_WINDOW)
-    dim_object = dim & (texture < config.texture_ncc)
     outside = ~(cv2.inRange(ratio, config.dark_ratio, config.bright_ratio) > 0)
-    return (colour_changed | outside | dim_object).astype(np.uint8)
+    mask = colour_changed | outside
+    # The texture decides only the dim pixels the other tests leave open (a few percent):
+    # it runs in their box and the pixels its filters reach around it (the same values
+    # there as over the whole image), or not at all.
+    undecided = dim & ~mask
+    if undecided.any():
+        height, width = undecided.shape
+        x, y, w, h = cv2.boundingRect(undecided.view(np.uint8))
+        x0, y0 = max(0, x - TILE_HALO_PX), max(0, y - TILE_HALO_PX)
+        x1, y1 = min(width, x + w + TILE_HALO_PX), min(height, y + h + TILE_HALO_PX)
+        texture = _local_ncc(_high_pass(_channel_sum(raw[y0:y1, x0:x1])),
+                             _high_pass(_channel_sum(ref[y0:y1, x0:x1])), TEXTURE_WINDOW)
+        mask[y0:y1, x0:x1] |= undecided[y0:y1, x0:x1] & (texture < config.texture_ncc)
+    return mask.astype(np.uint8)
 
 
 def foreground_mask(

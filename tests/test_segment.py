@@ -12,8 +12,14 @@ import pytest
 from kitchenact_cli.config import AnalysisConfig
 from kitchenact_cli.enroll import object_mask
 from kitchenact_cli.segment import (
+    DIM_RATIO,
+    TEXTURE_WINDOW,
     TILE_PX,
     Segmenter,
+    _channel_sum,
+    _chroma_and_ratio,
+    _high_pass,
+    _local_ncc,
     _object_pixels,
     change_boxes,
     exposure_gains,
@@ -152,3 +158,24 @@ def test_a_large_image_tested_in_tiles_gives_the_mask_of_one_piece(scene) -> Non
     one = cv2.floodFill(np.pad(one, 1), None, (0, 0), 2)[1][1:-1, 1:-1] != 2
     assert tiled.any()
     assert np.array_equal(tiled, one)
+
+
+def test_the_texture_test_in_the_dim_pixels_box_answers_as_over_the_whole_image(scene) -> None:
+    background, image, _ = scene
+    config = AnalysisConfig().segment
+    reference = background.astype(np.float32)
+    gains = exposure_gains(image, reference)
+    # the tests written out over the whole image, the texture everywhere
+    raw = image.astype(np.float32)
+    ref = cv2.multiply(reference, (float(gains[0]), float(gains[1]), float(gains[2]), 0.0))
+    chroma, ratio = _chroma_and_ratio(cv2.GaussianBlur(raw, (5, 5), 0),
+                                      cv2.GaussianBlur(ref, (5, 5), 0))
+    dim = cv2.inRange(ratio, config.shadow_ratio, DIM_RATIO) > 0
+    texture = _local_ncc(_high_pass(_channel_sum(raw)), _high_pass(_channel_sum(ref)),
+                         TEXTURE_WINDOW)
+    outside = ~(cv2.inRange(ratio, config.dark_ratio, config.bright_ratio) > 0)
+    others = (chroma > config.chroma_threshold) | outside
+    by_texture = dim & ~others & (texture < config.texture_ncc)
+    assert by_texture.any()  # the texture decides some pixels here
+    assert np.array_equal(_object_pixels(image, reference, config, gains) > 0,
+                          others | by_texture)

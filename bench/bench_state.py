@@ -11,6 +11,9 @@ from __future__ import annotations
 
 import argparse
 import time
+from collections import defaultdict
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import cv2
@@ -53,42 +56,49 @@ def main() -> None:
     recogniser = HistogramRecogniser(models, config.recognition, config.histogram)
     background, image = snapshot(config)
     segmenter = Segmenter(config.segment, calibration.pixels_to_counter, background)
-    totals = {"segment": 0.0, "recognise": 0.0, "position": 0.0, "actions": 0.0}
-    counts = []
-    baseline = 0.0
-    for _ in range(args.repeat):
-        clock = time.perf_counter()
-        cv2.GaussianBlur(image, (5, 5), 0)
-        baseline += time.perf_counter() - clock
+    wall: dict[str, float] = defaultdict(float)
+    cpu: dict[str, float] = defaultdict(float)
 
-        clock = time.perf_counter()
-        regions = segmenter.segment(image)
-        totals["segment"] += time.perf_counter() - clock
-        clock = time.perf_counter()
-        found = recogniser.recognise_in_frame(
-            image, [r.mask for r in regions], [r.bbox for r in regions],
-            [r.area_mm2 for r in regions],
-        )
-        totals["recognise"] += time.perf_counter() - clock
-        clock = time.perf_counter()
-        places = [footprint_at_height(calibration, r.centroid_px, 100.0)
-                  for r in regions]
-        totals["position"] += time.perf_counter() - clock
-        clock = time.perf_counter()
-        tracker = ObjectTracker(config.actions)
-        tracker.update([Detection(f.label, f.distance, x, y, r.bbox)
-                        for f, (x, y), r in zip(found, places, regions, strict=True)])
-        totals["actions"] += time.perf_counter() - clock
+    @contextmanager
+    def timed(stage: str) -> Iterator[None]:
+        # CPU time beside the wall time: on shared cores the wall time swings with the
+        # other work, the process's CPU time much less
+        clock, used = time.perf_counter(), time.process_time()
+        yield
+        wall[stage] += time.perf_counter() - clock
+        cpu[stage] += time.process_time() - used
+
+    counts = []
+    for _ in range(args.repeat):
+        with timed("blur"):
+            cv2.GaussianBlur(image, (5, 5), 0)
+        with timed("segment"):
+            regions = segmenter.segment(image)
+        with timed("recognise"):
+            found = recogniser.recognise_in_frame(
+                image, [r.mask for r in regions], [r.bbox for r in regions],
+                [r.area_mm2 for r in regions],
+            )
+        with timed("position"):
+            places = [footprint_at_height(calibration, r.centroid_px, 100.0)
+                      for r in regions]
+        with timed("actions"):
+            tracker = ObjectTracker(config.actions)
+            tracker.update([Detection(f.label, f.distance, x, y, r.bbox)
+                            for f, (x, y), r in zip(found, places, regions, strict=True)])
         counts.append(len(regions))
     n = args.repeat
     print(f"regions per state: {sorted(set(counts))}; labels: {[f.label for f in found]}")
-    print(f"{'stage':<10} {'mean ms':>8}")
-    for stage, seconds in totals.items():
-        print(f"{stage:<10} {1000 * seconds / n:8.3f}")
-    total = sum(totals.values()) / n
-    print(f"{'total':<10} {1000 * total:8.3f}   (seed: 252.9 ms)")
-    print(f"one 5x5 GaussianBlur of the frame: {1000 * baseline / n:.3f} ms; "
-          f"state analysis = {total / (baseline / n):.1f} blurs")
+    print(f"{'stage':<10} {'mean ms':>8} {'CPU ms':>8}")
+    stages = ("segment", "recognise", "position", "actions")
+    for stage in stages:
+        print(f"{stage:<10} {1000 * wall[stage] / n:8.3f} {1000 * cpu[stage] / n:8.3f}")
+    total = sum(wall[s] for s in stages) / n
+    total_cpu = sum(cpu[s] for s in stages) / n
+    print(f"{'total':<10} {1000 * total:8.3f} {1000 * total_cpu:8.3f}   (seed: 252.9 ms)")
+    print(f"one 5x5 GaussianBlur of the frame: {1000 * wall['blur'] / n:.3f} ms "
+          f"(CPU {1000 * cpu['blur'] / n:.3f}); state analysis = "
+          f"{total / (wall['blur'] / n):.1f} blurs (CPU {total_cpu / (cpu['blur'] / n):.1f})")
 
 
 if __name__ == "__main__":

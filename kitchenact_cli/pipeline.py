@@ -443,10 +443,14 @@ def analyse(
         with JsonlWriter(out_dir / "frames.jsonl") as frame_lines, JsonlWriter(
             out_dir / "events.jsonl"
         ) as event_lines:
-            # decoding the next frames (and reducing them for the motion test) overlaps the
-            # analysis of this one
-            stream = (prefetched(_with_reduced(source.frames(), analyser.motion))
-                      if read_ahead else ((frame, None) for frame in source.frames()))
+            # decoding the next frames overlaps the analysis of this one; reducing a frame for
+            # the motion test goes to the reader while it is ahead, else the analysis does it
+            motion = analyser.motion
+            stream = _unreduced(source.frames())
+            if read_ahead:
+                stream = prefetched(
+                    stream, prepare=lambda item: (item[0], motion.prepare(item[0].bgr))
+                )
             for frame, reduced in stream:
                 analyser.timer.add("read", time.perf_counter() - read_clock)
                 record, event = analyser.feed(frame, reduced)
@@ -504,14 +508,12 @@ def analyse(
     return report
 
 
-def _with_reduced(
-    frames: Iterator[Frame], motion: MotionDetector
-) -> Iterator[tuple[Frame, ReducedFrame]]:
-    """Each frame with the motion detector's reduced images of it, made where it is read
-    (on the reader thread: they need the frame alone); the source closed at the end."""
+def _unreduced(frames: Iterator[Frame]) -> Iterator[tuple[Frame, ReducedFrame | None]]:
+    """Each frame, its motion detector's reduced images not made yet; the source closed at
+    the end (also when the consumer stops early)."""
     try:
         for frame in frames:
-            yield frame, motion.prepare(frame.bgr)
+            yield frame, None
     finally:
         close = getattr(frames, "close", None)
         if close is not None:

@@ -66,3 +66,30 @@ def test_reads_at_most_depth_ahead_and_closes_the_source_when_the_consumer_stops
 def test_depth_below_one_is_refused() -> None:
     with pytest.raises(ValueError, match="depth"):
         next(prefetched(iter([1]), depth=0))
+
+
+def test_prepare_goes_to_the_reader_only_while_it_is_ahead() -> None:
+    def prepared(item):
+        return (item[0], "reader")
+
+    def slow_consumer():
+        got = []
+        for item in prefetched(((i, None) for i in range(40)), depth=4, prepare=prepared):
+            got.append(item)
+            threading.Event().wait(0.004)
+        return got
+
+    got = slow_consumer()
+    assert [i for i, _ in got] == list(range(40))
+    # the queue stays full: nearly every item is prepared by the reader
+    assert sum(p == "reader" for _, p in got) >= 30
+
+    def slow_source():
+        for i in range(20):
+            threading.Event().wait(0.004)
+            yield i, None
+
+    got = list(prefetched(slow_source(), depth=4, prepare=prepared))
+    assert [i for i, _ in got] == list(range(20))
+    # the consumer waits for every item: the reader is never ahead, the consumer prepares
+    assert sum(p == "reader" for _, p in got) <= 3

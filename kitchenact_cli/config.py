@@ -144,6 +144,10 @@ class RecognitionConfig:
     area_tolerance_smaller: float = setting(
         0.7, "colour+: |log area ratio| a region may fall short of a view's (occlusion)", 0.0
     )
+    area_tolerance_alone: float = setting(
+        0.25, "colour+: |log area ratio| a region with no other region nor the image border "
+        "beside it (nothing can hide part of it) may fall short of a view's", 0.0,
+    )
     close_ratio: float = setting(
         1.25, "enroll warns when two objects' nearest views are closer than this x their "
         "own spread", 0.0,

@@ -63,6 +63,8 @@ ARM_AREA_PX = 6000
 # A region from the border with this many skin-coloured pixels is an arm.
 ARM_SKIN_PX = 200
 
+# A region whose box is farther than this (px) from every other region's stands alone.
+ALONE_GAP_PX = 6
 # Regions farther than this share of the unknown threshold from every model are tried
 # for a split into touching objects.
 SPLIT_ABOVE = 0.4
@@ -237,13 +239,15 @@ class SessionAnalyser:
         colours at once, else in two by the best pair of them."""
         recogniser = self.resources.recogniser
 
-        def recognise(parts: Sequence[Region]) -> list[Recognition]:
+        def recognise(
+            parts: Sequence[Region], alone: Sequence[bool] | None = None
+        ) -> list[Recognition]:
             return recogniser.recognise_in_frame(
                 bgr, [without_rim(r.mask, r.bbox) for r in parts], [r.bbox for r in parts],
-                [r.area_mm2 for r in parts],
+                [r.area_mm2 for r in parts], alone,
             )
 
-        found = recognise(regions)
+        found = recognise(regions, [_alone(region, regions) for region in regions])
         thresholds = dict(zip(recogniser.labels, recogniser.thresholds.tolist(), strict=True))
         out_regions: list[Region] = []
         out_found: list[Recognition] = []
@@ -533,6 +537,14 @@ def objects_record(
             "functional_class": classes[k] if classes else None,
         })
     return {"objects": objects}
+
+
+def _alone(region: Region, regions: Sequence[Region]) -> bool:
+    """Nothing beside the region could hide part of it: no other region near its box, not
+    cut by the image border."""
+    return not region.touches_border and all(
+        box_gap(region.bbox, other.bbox) > ALONE_GAP_PX for other in regions if other is not region
+    )
 
 
 def _channel_max(image: npt.NDArray[np.generic]) -> npt.NDArray[np.generic]:

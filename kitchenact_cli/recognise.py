@@ -590,7 +590,10 @@ def _distance_from_coefficient(
 
 
 def area_penalty(
-    query: npt.NDArray[np.float64], views: npt.NDArray[np.float64], cfg: RecognitionConfig
+    query: npt.NDArray[np.float64],
+    views: npt.NDArray[np.float64],
+    cfg: RecognitionConfig,
+    alone: npt.NDArray[np.bool_] | None = None,
 ) -> npt.NDArray[np.float64]:
     """How much the query areas disagree with the views' areas, ``(m, n)``, >= 0.
 
@@ -601,9 +604,11 @@ def area_penalty(
         query: ``(m,)`` areas (mm^2 or px; 0 = unknown: no penalty).
         views: ``(n,)`` areas in the same unit (0 = unknown: no penalty).
         cfg: the tolerances.
+        alone: ``(m,)`` the queries nothing beside them could hide part of: they may fall
+            short of a view only by ``area_tolerance_alone``.
 
     """
-    return _log_area_penalty(_log_areas(query), _log_areas(views), cfg)
+    return _log_area_penalty(_log_areas(query), _log_areas(views), cfg, alone)
 
 
 def _log_areas(
@@ -620,8 +625,10 @@ def _log_area_penalty(
     query: tuple[npt.NDArray[np.float64], npt.NDArray[np.bool_] | None],
     views: tuple[npt.NDArray[np.float64], npt.NDArray[np.bool_] | None],
     cfg: RecognitionConfig,
+    alone: npt.NDArray[np.bool_] | None = None,
 ) -> npt.NDArray[np.float64]:
-    """:func:`area_penalty` from :func:`_log_areas` of the queries and of the views."""
+    """:func:`area_penalty` from :func:`_log_areas` of the queries and of the views;
+    ``alone`` marks queries nothing can hide part of (``area_tolerance_alone``)."""
     (log_q, q_known), (log_v, v_known) = query, views
     log_ratio = np.subtract.outer(log_q, log_v)
     if q_known is not None or v_known is not None:  # no penalty where an area is unknown
@@ -629,9 +636,10 @@ def _log_area_penalty(
         columns = np.ones(len(log_v), bool) if v_known is None else v_known
         log_ratio *= np.outer(rows, columns)
     # tolerances are >= 0, so at most one of the two is positive
-    penalty = np.maximum(
-        log_ratio - cfg.area_tolerance_larger, -log_ratio - cfg.area_tolerance_smaller
-    )
+    smaller: float | npt.NDArray[np.float64] = cfg.area_tolerance_smaller
+    if alone is not None and alone.any():
+        smaller = np.where(alone, cfg.area_tolerance_alone, smaller)[:, None]
+    penalty = np.maximum(log_ratio - cfg.area_tolerance_larger, -log_ratio - smaller)
     return np.maximum(penalty, 0.0, out=penalty)
 
 
@@ -731,8 +739,10 @@ def _method_distances(
     table: ViewTable,
     method: str,
     cfg: RecognitionConfig,
+    alone: npt.NDArray[np.bool_] | None = None,
 ) -> npt.NDArray[np.float64]:
-    """:func:`distance_matrix` from the per-cue distances ``(n_cues, m, n)`` and areas."""
+    """:func:`distance_matrix` from the per-cue distances ``(n_cues, m, n)`` and areas
+    (``alone``: the queries nothing can hide part of)."""
     if method not in METHODS:
         raise ValueError(f"unknown recognition method {method!r}; known: {', '.join(METHODS)}")
     if method == "colour":
@@ -745,9 +755,9 @@ def _method_distances(
     if cfg.weight_area > 0:
         use_mm2 = table.all_mm2 and bool(np.logical_and.reduce(area_mm2 > 0))
         if use_mm2:
-            penalty = _log_area_penalty(_log_areas(area_mm2), table.log_area_mm2, cfg)
+            penalty = _log_area_penalty(_log_areas(area_mm2), table.log_area_mm2, cfg, alone)
         else:
-            penalty = _log_area_penalty(_log_areas(area_px), table.log_area_px, cfg)
+            penalty = _log_area_penalty(_log_areas(area_px), table.log_area_px, cfg, alone)
         distance += cfg.weight_area * penalty
     return distance  # type: ignore[no-any-return]
 
@@ -941,8 +951,14 @@ class HistogramRecogniser:
             tuple[npt.NDArray[np.uint8], npt.NDArray[np.generic]]
             | tuple[npt.NDArray[np.uint8], npt.NDArray[np.generic], float]
         ],
+        alone: Sequence[bool] | None = None,
     ) -> list[Recognition]:
-        """Label several regions, each ``(bgr, mask)`` or ``(bgr, mask, area_mm2)``."""
+        """Label several regions, each ``(bgr, mask)`` or ``(bgr, mask, area_mm2)``.
+
+        ``alone`` marks the regions with nothing beside them that could hide part of
+        them: such a region much smaller than an object's views is not that object
+        (``area_tolerance_alone`` instead of ``area_tolerance_smaller``).
+        """
         full = [(r[0], r[1], float(r[2]) if len(r) > 2 else 0.0) for r in regions]
         if not full:
             return []
@@ -953,7 +969,8 @@ class HistogramRecogniser:
         per_cue = self._table.distances_by_cue(self._table.queries_of_cues(cues))
         return self._decide(
             _method_distances(
-                per_cue, cues.areas_px, cues.areas_mm2, self._table, self.method, self.config
+                per_cue, cues.areas_px, cues.areas_mm2, self._table, self.method, self.config,
+                None if alone is None else np.array(alone, bool),
             )
         )
 
@@ -963,17 +980,19 @@ class HistogramRecogniser:
         masks: Sequence[npt.NDArray[np.bool_]],
         bboxes: Sequence[tuple[int, int, int, int]],
         areas_mm2: Sequence[float] | None = None,
+        alone: Sequence[bool] | None = None,
     ) -> list[Recognition]:
         """Label regions of one frame given full-frame masks and their ``(x, y, w, h)`` boxes.
 
         Only the box of each region is read, so this is as fast as on crops (what
-        ``segment.Region`` carries: ``mask``, ``bbox``, ``area_mm2``).
+        ``segment.Region`` carries: ``mask``, ``bbox``, ``area_mm2``); ``alone`` as in
+        :meth:`recognise_many`.
         """
         areas = list(areas_mm2) if areas_mm2 is not None else [0.0] * len(masks)
         regions = []
         for mask, (x, y, w, h), area in zip(masks, bboxes, areas, strict=True):
             regions.append((bgr[y : y + h, x : x + w], mask[y : y + h, x : x + w], area))
-        return self.recognise_many(regions)
+        return self.recognise_many(regions, alone)
 
 
 def default_unknown_distance(stats: MethodStats, cfg: RecognitionConfig) -> float:

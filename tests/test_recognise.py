@@ -238,6 +238,31 @@ def test_area_penalty_tolerates_occlusion_more_than_growth() -> None:
     assert p[4] == 0  # unknown area: no penalty
 
 
+def test_a_region_nothing_can_hide_may_not_be_much_smaller_than_the_views() -> None:
+    cfg = RecognitionConfig(area_tolerance_smaller=0.7, area_tolerance_alone=0.25)
+    views = np.array([1000.0])
+    query = np.array([500.0, 500.0, 900.0])
+    p = area_penalty(query, views, cfg, np.array([False, True, True]))[:, 0]
+    assert p[0] == 0  # half of it may be hidden by a neighbour
+    assert p[1] == pytest.approx(np.log(2) - 0.25)  # alone: half of it is another object
+    assert p[2] == 0  # alone and 10% smaller: perspective, not another object
+
+
+def test_alone_a_half_region_is_penalised_for_its_area(models) -> None:
+    model_set, background, rng = models
+    recogniser = HistogramRecogniser(model_set, RecognitionConfig(method="colour+"))
+    image, mask = render_view(background, "cup", rng)
+    rows = np.nonzero(mask.any(axis=1))[0]
+    half = mask.copy()
+    half[rows[len(rows) // 2] :] = False  # the upper half of the disc
+    beside, alone = recogniser.recognise_many([(image, half)] * 2, alone=[False, True])
+    assert beside.label == "cup"  # a neighbour may hide the other half
+    # alone, a region half the size of every view costs the area beyond the tolerance
+    cfg = recogniser.config
+    assert alone.distance - beside.distance > 0.7 * cfg.weight_area * (
+        np.log(mask.sum() / half.sum()) - cfg.area_tolerance_alone)
+
+
 def test_descriptor_of_thin_region_keeps_its_pixels() -> None:
     image = np.full((20, 20, 3), (30, 30, 200), np.uint8)
     mask = np.zeros((20, 20), bool)

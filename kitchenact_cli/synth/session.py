@@ -25,7 +25,7 @@ from kitchenact_cli.synth.render import Buffers, View, draw_mesh
 from kitchenact_cli.synth.scenario import Motion, SessionPlan, _side_reach
 from kitchenact_cli.synth.scene import Kitchen, Placement, StaticLayer
 from kitchenact_cli.synth.truth import TRUTH_VERSION, camera_record
-from kitchenact_cli.synth.views import truth_camera, truth_frame
+from kitchenact_cli.synth.views import truth_camera, truth_frame, truth_xy
 
 HAND_NAMES = {"left": "left_hand_1", "right": "right_hand_1"}
 STAMP0_NS = 1_765_000_000 * 1_000_000_000  # fixed session start so files are reproducible
@@ -387,11 +387,6 @@ def kinect_depth(kitchen: Kitchen, depth: npt.NDArray[np.float32], no_reading: n
 # ---------------------------------------------------------------- truth
 
 
-def _truth_xy(Q, o, x: float, y: float) -> tuple[float, float]:
-    p = Q @ np.array([x, y, 0.0]) + o
-    return float(p[0]), float(p[1])
-
-
 def state_objects(kitchen: Kitchen, layer: StaticLayer) -> list[dict[str, Any]]:
     """Truth records of the objects of a static layer, in instance order."""
     cam = kitchen.camera
@@ -402,7 +397,7 @@ def state_objects(kitchen: Kitchen, layer: StaticLayer) -> list[dict[str, Any]]:
         spec = SPECS[p.label]
         mask = (ids == idx).astype(np.uint8)
         area = int(mask.sum())
-        x, y = _truth_xy(Q, o, p.x, p.y)
+        x, y = truth_xy(Q, o, p.x, p.y)
         axis = Q @ np.array([math.cos(p.yaw), math.sin(p.yaw), 0.0])
         foot = cam.project(np.column_stack([p.footprint(), np.zeros(len(p.footprint()))]))
         rec: dict[str, Any] = {

@@ -355,6 +355,13 @@ def truth_camera(kitchen: Kitchen) -> CameraModel:
     return CameraModel(cam.K, cam.dist, R, cam.t - R @ o, cam.width, cam.height)
 
 
+def truth_xy(Q: npt.NDArray[np.float64], o: npt.NDArray[np.float64], x: float, y: float,
+             ) -> tuple[float, float]:
+    """An internal counter position (mm) in the truth counter frame (:func:`truth_frame`)."""
+    p = Q @ np.array([x, y, 0.0]) + o
+    return float(p[0]), float(p[1])
+
+
 def enroll_placements(kitchen: Kitchen, label: str, rng: np.random.Generator,
                       ) -> list[Placement]:
     """Five poses of an object near the image centre, turned to show different sides."""
@@ -395,6 +402,7 @@ def render_enrollment(out: Path | str, seed: int = 1, labels: tuple[str, ...] = 
     _imwrite(path, jpeg_roundtrip(kitchen.finish(empty.color, 0.0, 0)))
     paths.append(path)
     poses = []
+    Q, o = truth_frame(kitchen)
     for n, label in enumerate(labels):
         if label not in SPECS:
             raise ValueError(f"unknown object {label!r}")
@@ -406,9 +414,12 @@ def render_enrollment(out: Path | str, seed: int = 1, labels: tuple[str, ...] = 
             path.parent.mkdir(exist_ok=True)
             _imwrite(path, img)
             paths.append(path)
+            counter_x, counter_y = truth_xy(Q, o, placement.x, placement.y)
             poses.append({"image": f"{label}/view_{k + 1}.{ext}", "label": label,
                           "x_mm": round(placement.x, 2), "y_mm": round(placement.y, 2),
-                          "yaw_rad": round(placement.yaw, 4)})
+                          "yaw_rad": round(placement.yaw, 4),
+                          "counter_x_mm": round(counter_x, 2),
+                          "counter_y_mm": round(counter_y, 2)})
     write_yaml(out / "enroll_truth.yaml", {
         "truth_version": 1, "seed": seed, "views": poses,
         "camera": camera_record(kitchen.camera),

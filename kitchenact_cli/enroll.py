@@ -30,8 +30,10 @@ import cv2
 import numpy as np
 import numpy.typing as npt
 
+from kitchenact_cli.calibration import CameraCalibration
 from kitchenact_cli.config import AnalysisConfig
 from kitchenact_cli.errors import ModelError
+from kitchenact_cli.position import centre_height
 from kitchenact_cli.recognise import (
     METHODS,
     DescriptorParams,
@@ -426,6 +428,59 @@ def with_checks(
 # --------------------------------------------------------------------------- enroll
 
 
+def load_positions(path: Path | str) -> dict[str, tuple[float, float]]:
+    """Where the object stood in each view: ``views: [{image: LABEL/FILE, x_mm, y_mm}]``
+    in counter mm; ``counter_x_mm``, ``counter_y_mm`` take precedence when present (what
+    ``kitchenact synth enroll`` writes in ``enroll_truth.yaml``).
+
+    Raises:
+        ModelError: the file is missing or not in that form.
+    """
+    import yaml
+
+    path = Path(path)
+    try:
+        data = yaml.safe_load(path.read_text())
+    except (OSError, yaml.YAMLError) as exc:
+        raise ModelError(f"--positions {path}: cannot read it ({exc})") from exc
+    views = data.get("views") if isinstance(data, dict) else None
+    if not isinstance(views, list):
+        raise ModelError(
+            f"--positions {path}: expected 'views:' with one {{image, x_mm, y_mm}} per view"
+        )
+    out: dict[str, tuple[float, float]] = {}
+    for entry in views:
+        try:
+            x = entry["counter_x_mm"] if "counter_x_mm" in entry else entry["x_mm"]
+            y = entry["counter_y_mm"] if "counter_y_mm" in entry else entry["y_mm"]
+            out[Path(str(entry["image"])).as_posix()] = (float(x), float(y))
+        except (KeyError, TypeError, ValueError) as exc:
+            raise ModelError(
+                f"--positions {path}: every view needs image, x_mm and y_mm ({entry!r})"
+            ) from exc
+    return out
+
+
+def _centre_height(
+    views: Sequence[EnrolledView],
+    root: Path,
+    positions: dict[str, tuple[float, float]],
+    camera: CameraCalibration,
+) -> float | None:
+    """The object's visible-centre height from the views whose positions are known."""
+    centroids, footprints = [], []
+    for view in views:
+        key = view.path.relative_to(root).as_posix() if view.path.is_relative_to(root) else None
+        if key not in positions:
+            continue
+        moments = cv2.moments(view.mask.astype(np.uint8), binaryImage=True)
+        centroids.append((moments["m10"] / moments["m00"], moments["m01"] / moments["m00"]))
+        footprints.append(positions[key])
+    if not centroids:
+        return None
+    return centre_height(camera, centroids, footprints)
+
+
 def enroll(
     root: Path | str,
     config: AnalysisConfig | None = None,
@@ -435,6 +490,8 @@ def enroll(
     only: Sequence[Path] | None = None,
     base: ModelSet | None = None,
     progress: Callable[[str], None] | None = None,
+    positions: dict[str, tuple[float, float]] | None = None,
+    camera: CameraCalibration | None = None,
 ) -> EnrollResult:
     """Build object models from an enrollment folder.
 
@@ -446,6 +503,10 @@ def enroll(
         only: enroll just these object folders (``--add``) and merge them into ``base``.
         base: existing models to add to or replace objects in (with ``only``).
         progress: called with each view's name after it is done.
+        positions: where the object stood in views (``LABEL/FILE`` -> counter mm,
+            :func:`load_positions`); with ``camera`` (the counter's pose), each object's
+            ``centre_height_mm`` is measured from them (:func:`position.centre_height`).
+        camera: the calibration, for ``positions``.
 
     Raises:
         ModelError: a missing background or views, unreadable images, a view where nothing
@@ -479,7 +540,13 @@ def enroll(
                 progress(f"{label}/{path.name}")
         enrolled.extend(views)
         own = ObjectModel(label, tuple(v.model for v in views))
-        objects[label] = replace(own, perturbed=perturbed_distances(own, views, config))
+        centre = (
+            _centre_height(views, root, positions, camera)
+            if positions and camera is not None else None
+        )
+        objects[label] = replace(
+            own, perturbed=perturbed_distances(own, views, config), centre_height_mm=centre
+        )
     models = ModelSet(params=params, objects=objects, calibration=calibration)
     models, checks = with_checks(models, config)
     return EnrollResult(models, tuple(enrolled), checks)

@@ -391,8 +391,10 @@ class SessionAnalyser:
             xy = footprint_from_depth(calibration, region.mask, frame.depth)
             if xy is not None:
                 return xy
+        model = self.resources.recogniser.models.objects.get(label)
         return footprint_at_height(
-            calibration, region.centroid_px, self.resources.heights_mm.get(label, 0.0)
+            calibration, region.centroid_px, self.resources.heights_mm.get(label, 0.0),
+            model.centre_height_mm if model is not None else None,
         )
 
     def last_masks(self) -> dict[str, npt.NDArray[np.bool_]]:

@@ -98,18 +98,49 @@ def at_height(
 
 
 def footprint_at_height(
-    calibration: CameraCalibration, centroid_px: tuple[float, float], height_mm: float
+    calibration: CameraCalibration,
+    centroid_px: tuple[float, float],
+    height_mm: float,
+    centre_height_mm: float | None = None,
 ) -> tuple[float, float]:
     """Footprint centre (counter mm) of an upright object of known height.
 
-    The centroid's ray met with the plane at half the object's height, where the centre
-    of the visible surface lies. (Halfway between the outline's nearest base point and
-    farthest top point is exact for a clean cylinder, but a neighbour's pixels in the
-    region throw it off by tens of mm; the centroid is robust to them.) Flat objects, or a
-    calibration without the counter's pose, use the plain centroid.
+    The centroid's ray met with the plane at the height where the centre of the visible
+    surface lies: the object's measured ``centre_height_mm`` (:func:`centre_height`), else
+    half its height. (Halfway between the outline's nearest base point and farthest top
+    point is exact for a clean cylinder, but a neighbour's pixels in the region throw it
+    off by tens of mm; the centroid is robust to them.) Flat objects, or a calibration
+    without the counter's pose, use the plain centroid.
     """
-    if calibration.rvec is None or height_mm <= 0:
+    if calibration.rvec is None or (height_mm <= 0 and centre_height_mm is None):
         xy = calibration.pixels_to_counter([centroid_px])[0]
     else:
-        xy = at_height(calibration, [centroid_px], height_mm / 2.0)[0]
+        centre = height_mm / 2.0 if centre_height_mm is None else centre_height_mm
+        xy = at_height(calibration, [centroid_px], centre)[0]
     return float(xy[0]), float(xy[1])
+
+
+def centre_height(
+    calibration: CameraCalibration,
+    centroids_px: npt.ArrayLike,
+    footprints_mm: npt.ArrayLike,
+) -> float:
+    """The height (mm) at which the visible centroid's ray passes above the footprint.
+
+    A shape's visible centre is not at half its height: a bowl's lies near its rim, a
+    bottle's below the middle, and perspective lifts a tall box's. From views whose
+    footprint centres are known, each centroid's ray is met, in the least-squares sense,
+    with the vertical line above its footprint; the median of those heights is returned.
+
+    Args:
+        calibration: camera and counter pose.
+        centroids_px: the views' region centroids, raw pixels ``(n, 2)``.
+        footprints_mm: where the object stood in each view, counter mm ``(n, 2)``.
+    """
+    centroids = np.asarray(centroids_px, np.float64).reshape(-1, 2)
+    footprints = np.asarray(footprints_mm, np.float64).reshape(-1, 2)
+    # along one ray the counter position is linear in the height
+    base = at_height(calibration, centroids, 0.0)
+    step = at_height(calibration, centroids, 1.0) - base
+    heights = np.einsum("ij,ij->i", footprints - base, step) / np.einsum("ij,ij->i", step, step)
+    return float(max(np.median(heights), 0.0))

@@ -32,6 +32,9 @@ Model file (YAML, readable, written atomically; see :func:`save_models`)::
         mean_lightness: mean (R+G+B)/3 of the views' pixels (0..255)
         perturbed: {method: float}   # largest distance from a view under another
                                      # exposure, noise and JPEG to the object's own views
+        centre_height_mm: float      # optional: the height (mm) whose plane the region
+                                     # centroid's ray meets above the footprint centre
+                                     # (enroll --positions)
         views:
           - {file, area_px, area_mm2, mean_lightness,
              colour: [bins*bins+2 floats],      # the seed's histogram
@@ -484,6 +487,9 @@ class ObjectModel:
     views: tuple[ViewModel, ...]
     # method -> largest distance from a perturbed view to the object's own views
     perturbed: dict[str, float] = field(default_factory=dict)
+    # the height (mm) at which the visible centroid's ray passes above the footprint's
+    # centre (from views whose positions are known); None: not measured
+    centre_height_mm: float | None = None
 
     def __post_init__(self) -> None:
         if not self.views:
@@ -1079,6 +1085,8 @@ def models_to_yaml(models: ModelSet) -> dict[str, Any]:
             "mean_lightness": round(obj.mean_lightness, 2),
             **({"perturbed": {m: round(v, 5) for m, v in obj.perturbed.items()}}
                if obj.perturbed else {}),
+            **({"centre_height_mm": round(obj.centre_height_mm, 1)}
+               if obj.centre_height_mm is not None else {}),
             "views": [_view_to_yaml(v) for v in obj.views],
         }
     return {
@@ -1223,8 +1231,14 @@ def models_from_yaml(data: Any, where: str, expected: DescriptorParams | None = 
             for v in perturbed.values()
         ):
             raise ModelError(f"{at}: perturbed must map methods to distances; re-run enroll")
+        centre = obj.get("centre_height_mm")
+        if centre is not None and (
+            not isinstance(centre, int | float) or isinstance(centre, bool) or centre < 0
+        ):
+            raise ModelError(f"{at}: centre_height_mm must be a height in mm; re-run enroll")
         objects[str(label)] = ObjectModel(
-            str(label), tuple(views), {str(m): float(v) for m, v in perturbed.items()}
+            str(label), tuple(views), {str(m): float(v) for m, v in perturbed.items()},
+            None if centre is None else float(centre),
         )
     unknown = data.get("unknown_distance") or {}
     if not isinstance(unknown, dict) or not all(

@@ -15,6 +15,7 @@ objects:
     area_mm2: 20645.7
     mean_lightness: 224.09
     perturbed: {colour: 0.77184, colour+: 0.24382}
+    centre_height_mm: 44.2
     views:
     - file: view_1.jpg
       area_px: 2811.0
@@ -174,6 +175,7 @@ objects:
     area_mm2: 58817.3
     mean_lightness: 97.21
     perturbed: {colour: 0.32869, colour+: 0.17487}
+    centre_height_mm: 133.1
     views:
     - file: view_1.jpg
       area_px: 6191.0
@@ -345,6 +347,7 @@ objects:
     area_mm2: 33038.1
     mean_lightness: 89.82
     perturbed: {colour: 0.29387, colour+: 0.17176}
+    centre_height_mm: 88.9
     views:
     - file: view_1.jpg
       area_px: 3733.0
@@ -500,6 +503,7 @@ objects:
     area_mm2: 19395.7
     mean_lightness: 64.28
     perturbed: {colour: 0.28891, colour+: 0.18281}
+    centre_height_mm: 82.7
     views:
     - file: view_1.jpg
       area_px: 2410.0
@@ -665,6 +669,7 @@ objects:
     area_mm2: 14068.1
     mean_lightness: 53.78
     perturbed: {colour: 0.30492, colour+: 0.34091}
+    centre_height_mm: 42.7
     views:
     - file: view_1.jpg
       area_px: 1819.0
@@ -826,6 +831,7 @@ objects:
     area_mm2: 11125.6
     mean_lightness: 105.52
     perturbed: {colour: 0.31821, colour+: 0.17651}
+    centre_height_mm: 57.4
     views:
     - file: view_1.jpg
       area_px: 1523.0
@@ -977,6 +983,7 @@ objects:
     area_mm2: 21042.3
     mean_lightness: 78.71
     perturbed: {colour: 0.29296, colour+: 0.21461}
+    centre_height_mm: 108.4
     views:
     - file: view_1.jpg
       area_px: 2589.0
@@ -1151,6 +1158,7 @@ objects:
     area_mm2: 35836.5
     mean_lightness: 127.24
     perturbed: {colour: 0.2859, colour+: 0.2372}
+    centre_height_mm: 113.4
     views:
     - file: view_1.jpg
       area_px: 3645.0
@@ -1313,6 +1321,7 @@ objects:
     area_mm2: 49744.4
     mean_lightness: 224.51
     perturbed: {colour: 0.79802, colour+: 0.28835}
+    centre_height_mm: 4.1
     views:
     - file: view_1.jpg
       area_px: 6297.0
@@ -1464,6 +1473,7 @@ objects:
     area_mm2: 4177.9
     mean_lightness: 97.73
     perturbed: {colour: 0.41814, colour+: 0.32384}
+    centre_height_mm: 0.0
     views:
     - file: view_1.jpg
       area_px: 612.0
@@ -1629,6 +1639,7 @@ objects:
     area_mm2: 27577.6
     mean_lightness: 138.85
     perturbed: {colour: 0.37905, colour+: 0.14059}
+    centre_height_mm: 86.4
     views:
     - file: view_1.jpg
       area_px: 3013.0

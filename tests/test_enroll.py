@@ -264,3 +264,39 @@ def test_preview_grid_shape(enrollment) -> None:
     for r in range(len(OBJECTS)):
         for c in range(5):
             assert green[100 * r : 100 * (r + 1), 100 * c : 100 * (c + 1)].sum() > 50
+
+
+SAMPLES = Path(__file__).resolve().parents[1] / "sample_videos" / "enroll"
+CALIB = Path(__file__).resolve().parents[1] / "calib" / "camera.yaml"
+
+
+def test_positions_give_each_object_the_height_of_its_visible_centre() -> None:
+    from kitchenact_cli.calibration import load_calibration
+    from kitchenact_cli.enroll import load_positions
+
+    camera = load_calibration(CALIB)
+    result = enroll(
+        SAMPLES, only=[SAMPLES / "bowl", SAMPLES / "juice"],
+        to_counter=camera.pixels_to_counter, camera=camera,
+        positions=load_positions(SAMPLES / "enroll_truth.yaml"),
+    )
+    bowl = result.models.objects["bowl"].centre_height_mm
+    juice = result.models.objects["juice"].centre_height_mm
+    # a bowl is seen mostly by its rim (62 mm high), a bottle narrows towards its top (238)
+    assert bowl is not None and 0.65 * 62 < bowl < 62
+    assert juice is not None and 0.35 * 238 < juice < 0.5 * 238
+
+
+def test_positions_need_a_calibration_and_a_well_formed_file(runner, tmp_path: Path) -> None:
+    out = tmp_path / "m.yaml"
+    result = runner.invoke(app, ["enroll", str(SAMPLES), "--out", str(out), "--positions",
+                                 str(SAMPLES / "enroll_truth.yaml")])
+    assert result.exit_code == 2
+    assert "--calib" in result.output and len(result.output.strip().splitlines()) == 1
+    bad = tmp_path / "positions.yaml"
+    bad.write_text("views:\n- {image: bowl/view_1.jpg}\n")
+    result = runner.invoke(app, ["enroll", str(SAMPLES), "--out", str(out), "--calib",
+                                 str(CALIB), "--positions", str(bad)])
+    assert result.exit_code == 2
+    assert "x_mm" in result.output and len(result.output.strip().splitlines()) == 1
+    assert not out.exists()

@@ -2,7 +2,12 @@ import numpy as np
 import pytest
 
 from kitchenact_cli.calibration import CameraCalibration
-from kitchenact_cli.position import at_height, footprint_at_height, footprint_from_depth
+from kitchenact_cli.position import (
+    at_height,
+    centre_height,
+    footprint_at_height,
+    footprint_from_depth,
+)
 
 
 @pytest.fixture
@@ -58,6 +63,23 @@ def test_tall_object_is_placed_where_it_stands_not_where_the_homography_says(til
     placed = footprint_at_height(tilted, centroid, 200.0)
     assert np.hypot(flat[0] - cx, flat[1] - cy) > 25  # the seed's plain centroid
     assert placed == pytest.approx((cx, cy), abs=1e-6)
+
+
+def test_centre_height_is_where_the_centroids_rays_pass_above_the_footprints(tilted) -> None:
+    # a bowl: its visible centre near the rim, 45 of its 62 mm, seen at five places
+    rng = np.random.default_rng(3)
+    footprints = rng.uniform(-150, 150, (5, 2))
+    centroids = project(tilted, np.column_stack([footprints, np.full(5, 45.0)]))
+    centroids += rng.normal(0, 0.3, centroids.shape)  # the views' centroids are not exact
+    assert centre_height(tilted, centroids, footprints) == pytest.approx(45.0, abs=3.0)
+    # run then places it where it stands; half its height would put it off
+    cx, cy = seen(tilted)
+    centroid = tuple(project(tilted, np.array([[cx, cy, 45.0]]))[0])
+    assert footprint_at_height(tilted, centroid, 62.0, 45.0) == pytest.approx((cx, cy), abs=1e-6)
+    half = footprint_at_height(tilted, centroid, 62.0)
+    assert np.hypot(half[0] - cx, half[1] - cy) > 4
+    # a measured centre height places even an object missing from heights.yaml
+    assert footprint_at_height(tilted, centroid, 0.0, 45.0) == pytest.approx((cx, cy), abs=1e-6)
 
 
 def test_depth_top_face_gives_the_footprint_and_glass_falls_back(tilted) -> None:

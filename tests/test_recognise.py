@@ -174,6 +174,22 @@ def test_model_file_round_trip(models, tmp_path: Path) -> None:
     assert "!!python" not in path.read_text()  # plain YAML, nothing to unpickle
 
 
+def test_centre_height_round_trips_and_a_bad_one_is_refused(models, tmp_path: Path) -> None:
+    model_set, _, _ = models
+    label = model_set.labels[0]
+    objects = dict(model_set.objects)
+    objects[label] = replace(objects[label], centre_height_mm=44.5)
+    path = tmp_path / "objects.yaml"
+    save_models(path, replace(model_set, objects=objects))
+    loaded = load_models(path, DescriptorParams())
+    assert loaded.objects[label].centre_height_mm == pytest.approx(44.5)
+    assert all(loaded.objects[other].centre_height_mm is None
+               for other in model_set.labels[1:])
+    path.write_text(path.read_text().replace("centre_height_mm: 44.5", "centre_height_mm: -3"))
+    with pytest.raises(ModelError, match="centre_height_mm"):
+        load_models(path, DescriptorParams())
+
+
 def test_model_with_other_bins_is_refused(models, tmp_path: Path) -> None:
     model_set, _, _ = models
     path = tmp_path / "objects.yaml"

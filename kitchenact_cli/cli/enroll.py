@@ -10,11 +10,13 @@ from typing import Annotated
 import typer
 from rich.table import Table
 
+from kitchenact_cli.calibration import CameraCalibration, load_calibration
 from kitchenact_cli.cli.common import out, reports_errors, task_progress
 from kitchenact_cli.config import AnalysisConfig, load_config
 from kitchenact_cli.enroll import (
     IMAGE_SUFFIXES,
     EnrollResult,
+    load_positions,
     preview_image,
     scan_folder,
     write_png,
@@ -22,21 +24,13 @@ from kitchenact_cli.enroll import (
 from kitchenact_cli.enroll import enroll as run_enroll
 from kitchenact_cli.errors import ConfigError, ModelError
 from kitchenact_cli.recognise import METHODS, DescriptorParams, load_models, save_models
-from kitchenact_cli.segment import PixelsToCounter
 
 log = logging.getLogger("kitchenact")
 
 
-def _counter_mapping(calib: Path) -> PixelsToCounter:
-    """Px -> counter mm from a calibration file (``kitchenact calibrate``)."""
-    try:
-        from kitchenact_cli import calibration
-    except ImportError as exc:  # the calibration stage is optional for enrollment
-        raise ConfigError(
-            f"--calib {calib}: this kitchenact has no calibration module; enroll without it"
-        ) from exc
-    loaded = calibration.load_calibration(calib)
-    return loaded.pixels_to_counter  # type: ignore[no-any-return]
+def _calibration(calib: Path) -> CameraCalibration:
+    """The calibration file (``kitchenact calibrate``): px -> counter mm, the counter's pose."""
+    return load_calibration(calib)
 
 
 def _view_count(folder: Path, add: list[Path]) -> int:
@@ -131,6 +125,14 @@ def enroll(
     bins: Annotated[
         int | None, typer.Option(help="Histogram bins per axis (default: config, 10).", min=2)
     ] = None,
+    positions: Annotated[
+        Path | None,
+        typer.Option(
+            help="Where each object stood in its views (views: [{image: LABEL/FILE, x_mm, "
+            "y_mm}], counter mm; synth's enroll_truth.yaml): with --calib, each object's "
+            "visible-centre height is measured, which places tall objects in run.",
+        ),
+    ] = None,
 ) -> None:
     """Build object models from views of each object, and check them leave-one-view-out.
 
@@ -147,11 +149,19 @@ def enroll(
 
         kitchenact enroll DIR --out objects.yaml --preview masks.png --calib calib/camera.yaml
 
+        kitchenact enroll DIR --calib calib/camera.yaml --positions DIR/enroll_truth.yaml
+
     """
     cfg: AnalysisConfig = load_config(config)
     if bins is not None:
         cfg = replace(cfg, histogram=replace(cfg.histogram, bins=bins))
-    to_counter = _counter_mapping(calib) if calib is not None else None
+    if positions is not None and calib is None:
+        raise ConfigError(
+            f"--positions {positions}: needs --calib (the counter's pose) to measure heights"
+        )
+    camera = _calibration(calib) if calib is not None else None
+    to_counter = camera.pixels_to_counter if camera is not None else None
+    where = load_positions(positions) if positions is not None else None
     only = _resolve_add(folder, add) if add else None
     base = None
     if only is not None:
@@ -174,6 +184,8 @@ def enroll(
             only=only,
             base=base,
             progress=lambda name: bar.update(task, advance=1, description=name),
+            positions=where,
+            camera=camera,
         )
     save_models(out_path, result.models)
     if preview is not None:

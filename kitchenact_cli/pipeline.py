@@ -31,7 +31,7 @@ from kitchenact_cli.motion import MotionDetector, ReducedFrame
 from kitchenact_cli.position import footprint_at_height, footprint_from_depth
 from kitchenact_cli.recipes import Recipe
 from kitchenact_cli.recognise import UNKNOWN, HistogramRecogniser, Recognition
-from kitchenact_cli.records import Frame
+from kitchenact_cli.records import Frame, HandPosition
 from kitchenact_cli.results import JsonlWriter, write_json_atomic
 from kitchenact_cli.results_mcap import ResultsMcap
 from kitchenact_cli.segment import (
@@ -77,6 +77,12 @@ LIFT_CHANGE_SHARE = 0.3
 # ... and share of its pixels within this many levels of the counter's colour
 LIFT_COUNTER_LEVEL = 30
 LIFT_COUNTER_SHARE = 0.45
+# A hand (its tf palm centre) covers this far (m) around it in the image: what shows there
+# may be the hand, which can look like the counter (skin on a wooden counter)...
+HAND_COVER_M = 0.06
+# ... so the lifted test looks at the rest of the object's place, and waits for a later
+# frame while less than this share of it is out of the hands' cover.
+LIFT_UNCOVERED_SHARE = 0.5
 
 
 @dataclass(frozen=True, slots=True)
@@ -182,7 +188,7 @@ class SessionAnalyser:
             if self.segmenter.ready:
                 self._pending_first = False
         if update.moving and self._previous_regions and frame.index % 2 == 0:
-            self._check_lifted(frame.bgr)
+            self._check_lifted(frame.bgr, frame.hands)
         if analyse and self.segmenter.ready and not update.moving:
             event = self._analyse_state(frame)
         self.interaction.update(
@@ -195,16 +201,23 @@ class SessionAnalyser:
         self.timer.add("activity", time.perf_counter() - clock)
         return score.to_record(), event
 
-    def _check_lifted(self, bgr: npt.NDArray[np.uint8]) -> None:
+    def _check_lifted(
+        self, bgr: npt.NDArray[np.uint8], hands: Sequence[HandPosition] = ()
+    ) -> None:
         reference = self.segmenter.reference
         assert reference is not None
         snapshot = self._previous_bgr
         assert snapshot is not None
+        palms = self._palms_px(hands)
         for object_id, region in self._previous_regions.items():
             if object_id in self._lifted:
                 continue
             x, y, w, h = region.bbox
             mask = region.mask[y : y + h, x : x + w]
+            if len(palms):
+                mask = mask & ~_covered(palms, region.bbox)
+                if mask.sum() < LIFT_UNCOVERED_SHARE * region.area_px:
+                    continue
             # Two cheap tests on a sparse grid before the full one: most of a lifted
             # object's pixels have changed since its snapshot (not so for an object the arm
             # is nowhere near), and many look like the counter again (not so while the arm
@@ -230,6 +243,18 @@ class SessionAnalyser:
             counter_share = 1.0 - crop[mask].mean() if mask.any() else 0.0
             if counter_share >= LIFTED_SHARE:
                 self._lifted.add(object_id)
+
+    def _palms_px(self, hands: Sequence[HandPosition]) -> npt.NDArray[np.float64]:
+        """The hands in the image: ``(n, 3)`` rows of column, row and the radius (px) they
+        cover (:data:`HAND_COVER_M`); the hands in front of the camera only (pinhole, as
+        interaction.py: the cover is coarse anyway)."""
+        xyz = np.array([hand.xyz for hand in hands], np.float64).reshape(-1, 3)
+        xyz = xyz[xyz[:, 2] > 0]
+        if len(xyz) == 0:
+            return np.zeros((0, 3))
+        K = self.resources.calibration.K
+        pixels = (xyz / xyz[:, 2:3]) @ K.T
+        return np.column_stack([pixels[:, :2], K[0, 0] * HAND_COVER_M / xyz[:, 2]])
 
     def _recognise(
         self, bgr: npt.NDArray[np.uint8], regions: list[Region]
@@ -547,6 +572,20 @@ def _alone(region: Region, regions: Sequence[Region]) -> bool:
     return not region.touches_border and all(
         box_gap(region.bbox, other.bbox) > ALONE_GAP_PX for other in regions if other is not region
     )
+
+
+def _covered(palms: npt.NDArray[np.float64], bbox: tuple[int, int, int, int]
+             ) -> npt.NDArray[np.bool_]:
+    """The pixels of the box ``(x, y, w, h)`` that the hands (:meth:`_palms_px`) cover."""
+    x, y, w, h = bbox
+    columns = np.arange(x, x + w, dtype=np.float64)[None, :]
+    rows = np.arange(y, y + h, dtype=np.float64)[:, None]
+    covered = np.zeros((h, w), bool)
+    for u, v, radius in palms:
+        if u + radius < x or u - radius >= x + w or v + radius < y or v - radius >= y + h:
+            continue
+        covered |= (columns - u) ** 2 + (rows - v) ** 2 <= radius * radius
+    return covered
 
 
 def _channel_max(image: npt.NDArray[np.generic]) -> npt.NDArray[np.generic]:

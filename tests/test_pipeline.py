@@ -3,14 +3,20 @@
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 from pathlib import Path
 
 import cv2
+import numpy as np
 import pytest
 
 from kitchenact_cli.cli import app
+from kitchenact_cli.pipeline import SessionAnalyser
+from kitchenact_cli.records import HandPosition
 from kitchenact_cli.results import read_jsonl
-from tests.scene import W, make_scene
+from kitchenact_cli.segment import Region
+from kitchenact_cli.session import RunOptions, load_resources
+from tests.scene import FPS, W, counter, make_scene
 
 
 @pytest.fixture(scope="module")
@@ -72,3 +78,97 @@ def test_annotated_video_has_every_frame_and_the_panel(results: Path) -> None:
     frames = sum(1 for _ in read_jsonl(results / "frames.jsonl"))
     assert ok and count == frames
     assert image.shape[1] > W  # the score panel beside the frame
+
+
+# --- the lifted test: what the motion stage takes for an object lifted off the counter ---
+
+GLASS_AT, GLASS_RADIUS = (120, 110), 20  # px
+HAND_Z_M = 0.8  # a hand 200 mm above the scene's counter (the camera is 1000 mm above it)
+
+
+def _glass(image: np.ndarray, at: tuple[int, int]) -> None:
+    """A transparent glass: a dark rim, the counter seen through it."""
+    cv2.circle(image, at, GLASS_RADIUS, (60, 70, 80), 3)
+
+
+def _cup(image: np.ndarray, at: tuple[int, int]) -> None:
+    """An opaque cup."""
+    cv2.circle(image, at, GLASS_RADIUS, (170, 90, 30), -1)
+
+
+@pytest.fixture(scope="module")
+def lift_scene(scene, results) -> tuple[SessionAnalyser, np.ndarray]:
+    """An analyser of the scene's calibration over a counter, and the counter (float)."""
+    base = counter(np.random.default_rng(3))
+    resources = load_resources(RunOptions(
+        calib=scene["calib"], models=scene["root"] / "objects.yaml", recipes=scene["recipes"]))
+    resources = replace(resources, background=np.clip(base, 0, 255).astype(np.uint8))
+    return SessionAnalyser(resources, FPS), base
+
+
+def _stands(analyser: SessionAnalyser, base: np.ndarray, draw) -> np.ndarray:
+    """Make the object ``draw`` draws at GLASS_AT the last static state's only object,
+    its region the outline filled (as the segmenter makes it); the state's snapshot."""
+    snapshot = np.clip(base, 0, 255).astype(np.uint8)
+    draw(snapshot, GLASS_AT)
+    mask = np.zeros(snapshot.shape[:2], np.uint8)
+    cv2.circle(mask, GLASS_AT, GLASS_RADIUS + 1, 1, -1)
+    x, y, w, h = cv2.boundingRect(mask)
+    analyser._previous_regions = {
+        "it#1": Region(mask > 0, (x, y, w, h), int(mask.sum()), 0.0, GLASS_AT, False)}
+    analyser._previous_bgr = snapshot
+    return snapshot
+
+
+def _hand_at(analyser: SessionAnalyser, u: float, v: float) -> HandPosition:
+    """A tf hand whose palm is seen at pixel (u, v), HAND_Z_M from the camera."""
+    K = analyser.resources.calibration.K
+    x, y = (u - K[0, 2]) / K[0, 0] * HAND_Z_M, (v - K[1, 2]) / K[1, 1] * HAND_Z_M
+    return HandPosition("right_hand_1", (x, y, HAND_Z_M))
+
+
+def _with_hand(image: np.ndarray, base: np.ndarray, at: tuple[int, int]) -> np.ndarray:
+    """A hand of the counter's mean colour (skin on a wooden counter) at ``at``, its
+    sleeve down to the bottom edge."""
+    out = image.copy()
+    cv2.line(out, (at[0], 400), at, (70, 70, 70), 22)
+    cv2.circle(out, at, 28, tuple(float(c) for c in base.reshape(-1, 3).mean(0)), -1)
+    return out
+
+
+def _lifted(analyser: SessionAnalyser, frame: np.ndarray,
+            hands: tuple[HandPosition, ...]) -> bool:
+    analyser._lifted, analyser._lift_gains = set(), None
+    analyser._check_lifted(frame, hands)
+    return "it#1" in analyser._lifted
+
+
+def test_still_glass_beside_a_moving_arm_is_not_lifted(lift_scene) -> None:
+    analyser, base = lift_scene
+    snapshot = _stands(analyser, base, _glass)
+    beside = (GLASS_AT[0] + 70, GLASS_AT[1] + 10)
+    frame = _with_hand(snapshot, base, beside)
+    assert not _lifted(analyser, frame, (_hand_at(analyser, *beside),))
+    assert not _lifted(analyser, frame, ())
+
+
+@pytest.mark.parametrize("draw", [_glass, _cup])
+def test_still_object_under_a_hand_like_the_counter_is_not_lifted(lift_scene, draw) -> None:
+    analyser, base = lift_scene
+    frame = _with_hand(_stands(analyser, base, draw), base, GLASS_AT)
+    # the image alone takes it for lifted: the hand over it looks like the counter
+    assert _lifted(analyser, frame, ())
+    # the tf hand says what covers the object's place: nothing is decided under it
+    assert not _lifted(analyser, frame, (_hand_at(analyser, *GLASS_AT),))
+
+
+@pytest.mark.parametrize("draw", [_cup])
+def test_object_carried_away_is_lifted_with_or_without_hands(lift_scene, draw) -> None:
+    analyser, base = lift_scene
+    _stands(analyser, base, draw)
+    for offset in (50, 80):  # the hand over the place's edge, then clear of it
+        hand = (GLASS_AT[0] + offset, GLASS_AT[1])
+        frame = _with_hand(np.clip(base, 0, 255).astype(np.uint8), base, hand)
+        draw(frame, hand)  # in the hand
+        assert _lifted(analyser, frame, (_hand_at(analyser, *hand),)), offset
+        assert _lifted(analyser, frame, ()), offset

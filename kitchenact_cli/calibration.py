@@ -26,6 +26,7 @@ The file is a ROS camera_info YAML (camera_calibration_parsers' layout) plus a
 
 from __future__ import annotations
 
+import logging
 import math
 import re
 from collections.abc import Callable, Mapping, Sequence
@@ -113,6 +114,8 @@ _FLAG_NAMES = {
 }
 
 DETECTORS = ("auto", "classic", "sb")
+
+log = logging.getLogger("kitchenact")
 
 
 # --------------------------------------------------------------------------- board
@@ -818,16 +821,28 @@ def fit_table(
     )
     rvec, tvec, rms = board_pose(sets[0], board, K, dist)
     placements = [np.zeros(3)]
+    kept = [sets[0]]
     for label, found in zip(labels[1:], sets[1:], strict=True):
         r, t, _ = board_pose(found, board, K, dist)
         xy_yaw, off_mm, tilt = _in_plane(rvec, tvec, r, t)
-        if abs(off_mm) > TABLE_PLANE_MM or tilt > TABLE_PLANE_DEG:
+        if abs(off_mm) > TABLE_PLANE_MM:
             raise CalibrationError(
                 f"{label}: the board is {off_mm:.0f} mm off and {tilt:.1f} degrees tilted "
                 f"from the plane of the first table board ({labels[0]}); every --table "
                 "image must show the board lying flat on the same counter"
             )
+        if tilt > TABLE_PLANE_DEG:
+            # on the counter yet tilted: its own pose is wrong (a board in an image corner
+            # the lens model fits worst), not the board; the others make the plane
+            log.warning(
+                "%s: the board's pose is %.1f degrees off the plane of %s though it lies on "
+                "it (%.0f mm); left out of the counter plane (the lens model may fit that "
+                "part of the image poorly)", label, tilt, labels[0], off_mm,
+            )
+            continue
         placements.append(xy_yaw)
+        kept.append(found)
+    sets = kept
     if len(sets) > 1:
         rvec, tvec, placements, rms = _refine_plane(sets, board, K, dist, rvec, tvec, placements)
     H = homography_from_pose(K, rvec, tvec)

@@ -363,6 +363,27 @@ def test_a_table_board_off_the_plane_is_refused(rendered_views) -> None:
         cal.fit_table(corners, BOARD, K_TRUE, DIST_TRUE, names=["table.png", "table_2.png"])
 
 
+def test_a_table_board_on_the_plane_but_with_a_tilted_pose_is_left_out(rendered_views,
+                                                                       caplog) -> None:
+    _, _, (rvec, tvec) = rendered_views
+    R0, _ = cv2.Rodrigues(np.asarray(rvec, float))
+    second = _moved_board(rvec, tvec, -300, 200, 20)
+    # a third board where the lens model is off: its pose tilted 5 degrees about its centre
+    tilt = cv2.Rodrigues(np.array([math.radians(5.0), 0.0, 0.0]))[0]
+    r3, t3 = _moved_board(rvec, tvec, 350, 220, -15)
+    R3 = cv2.Rodrigues(np.asarray(r3, float))[0]
+    centre = np.array([BOARD.cols - 1, BOARD.rows - 1, 0.0]) * BOARD.square_mm / 2
+    tilted = (cv2.Rodrigues(R3 @ tilt)[0].reshape(3), t3 + R3 @ centre - R3 @ tilt @ centre)
+    corners = [true_corners(rvec, tvec), true_corners(*second), true_corners(*tilted)]
+    with caplog.at_level("WARNING", logger="kitchenact"):
+        fit = cal.fit_table(corners, BOARD, K_TRUE, DIST_TRUE,
+                            names=["table.png", "table_2.png", "table_3.png"])
+    assert fit.boards == 2
+    assert "table_3.png" in caplog.text and "left out" in caplog.text
+    both = cal.fit_table(corners[:2], BOARD, K_TRUE, DIST_TRUE)
+    assert np.allclose(fit.homography, both.homography)
+
+
 def test_small_board_corners_are_relocated_on_an_upsampled_crop() -> None:
     # a board 2 m away: corners about 6.5 px apart
     rvec, tvec = look_at([150, -900, -1800], [100, 60, 0], roll_deg=3)

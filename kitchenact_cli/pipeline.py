@@ -83,6 +83,12 @@ HAND_COVER_M = 0.06
 # ... so the lifted test looks at the rest of the object's place, and waits for a later
 # frame while less than this share of it is out of the hands' cover.
 LIFT_UNCOVERED_SHARE = 0.5
+# Of a see-through object (a glass: less than this share of its place unlike the counter
+# in its snapshot, LIFT_COUNTER_LEVEL), the lifted test looks at those pixels only, its
+# rim and edges: its inside shows the counter whether it stands there or not ...
+SEE_THROUGH_SHARE = 0.5
+# ... unless fewer than this share are (nothing to tell it by: the whole place).
+SEE_THROUGH_MIN_SHARE = 0.1
 
 
 @dataclass(frozen=True, slots=True)
@@ -163,6 +169,8 @@ class SessionAnalyser:
         self.states = 0
         self._lifted: set[str] = set()
         self._lift_gains: npt.NDArray[np.float32] | None = None
+        self._snapshot_gains: npt.NDArray[np.float32] | None = None
+        self._lift_seen: dict[str, npt.NDArray[np.bool_]] = {}
         self._pending_first = resources.background is None
         self._previous_regions: dict[str, Region] = {}
         self._previous_bgr: npt.NDArray[np.uint8] | None = None
@@ -218,6 +226,7 @@ class SessionAnalyser:
                 mask = mask & ~_covered(palms, region.bbox)
                 if mask.sum() < LIFT_UNCOVERED_SHARE * region.area_px:
                     continue
+            mask = mask & self._seen_pixels(object_id, region)
             # Two cheap tests on a sparse grid before the full one: most of a lifted
             # object's pixels have changed since its snapshot (not so for an object the arm
             # is nowhere near), and many look like the counter again (not so while the arm
@@ -226,6 +235,8 @@ class SessionAnalyser:
             grid = (slice(y, y + h, step), slice(x, x + w, step))
             sample = bgr[grid]
             inside = mask[::step, ::step]
+            if not inside.any():
+                continue
             changed = _channel_max(cv2.absdiff(sample, snapshot[grid]))
             if np.mean(changed[inside] > LIFT_CHANGE_LEVEL) < LIFT_CHANGE_SHARE:
                 continue
@@ -243,6 +254,27 @@ class SessionAnalyser:
             counter_share = 1.0 - crop[mask].mean() if mask.any() else 0.0
             if counter_share >= LIFTED_SHARE:
                 self._lifted.add(object_id)
+
+    def _seen_pixels(self, object_id: str, region: Region) -> npt.NDArray[np.bool_]:
+        """The pixels of the region's box the lifted test looks at: of a see-through object
+        those unlike the counter in the snapshot (:data:`SEE_THROUGH_SHARE`), else the
+        whole region; once per object and static state."""
+        seen = self._lift_seen.get(object_id)
+        if seen is not None:
+            return seen
+        reference, snapshot = self.segmenter.reference, self._previous_bgr
+        assert reference is not None and snapshot is not None
+        if self._snapshot_gains is None:
+            self._snapshot_gains = exposure_gains(snapshot, reference, stride=8)
+        x, y, w, h = region.bbox
+        mask = region.mask[y : y + h, x : x + w]
+        counter = reference[y : y + h, x : x + w] * self._snapshot_gains
+        seen = mask & (_channel_max(np.abs(snapshot[y : y + h, x : x + w] - counter))
+                       > LIFT_COUNTER_LEVEL)
+        if not SEE_THROUGH_MIN_SHARE <= seen.sum() / region.area_px < SEE_THROUGH_SHARE:
+            seen = mask
+        self._lift_seen[object_id] = seen
+        return seen
 
     def _palms_px(self, hands: Sequence[HandPosition]) -> npt.NDArray[np.float64]:
         """The hands in the image: ``(n, 3)`` rows of column, row and the radius (px) they
@@ -395,6 +427,8 @@ class SessionAnalyser:
         states = self.tracker.update(detections, self._lifted, still)
         self._lifted = set()
         self._lift_gains = None
+        self._snapshot_gains = None
+        self._lift_seen = {}
         self._previous_regions = {}
         self._previous_bgr = frame.bgr
         by_bbox = {r.bbox: r for r in regions}

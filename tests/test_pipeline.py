@@ -139,6 +139,7 @@ def _with_hand(image: np.ndarray, base: np.ndarray, at: tuple[int, int]) -> np.n
 def _lifted(analyser: SessionAnalyser, frame: np.ndarray,
             hands: tuple[HandPosition, ...]) -> bool:
     analyser._lifted, analyser._lift_gains = set(), None
+    analyser._snapshot_gains, analyser._lift_seen = None, {}
     analyser._check_lifted(frame, hands)
     return "it#1" in analyser._lifted
 
@@ -162,7 +163,7 @@ def test_still_object_under_a_hand_like_the_counter_is_not_lifted(lift_scene, dr
     assert not _lifted(analyser, frame, (_hand_at(analyser, *GLASS_AT),))
 
 
-@pytest.mark.parametrize("draw", [_cup])
+@pytest.mark.parametrize("draw", [_glass, _cup])
 def test_object_carried_away_is_lifted_with_or_without_hands(lift_scene, draw) -> None:
     analyser, base = lift_scene
     _stands(analyser, base, draw)

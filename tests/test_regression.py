@@ -20,9 +20,9 @@ SESSIONS = ROOT / "sample_videos" / "sessions"
 ISOLATED = ("coffee", "chocolate", "juice", "cereal")
 
 # measured on the committed samples (README "Run"), minus a margin
-MIN_RECOGNISED = 0.93  # measured 0.967
-MIN_ACTIONS = 0.89  # measured 0.931
-MAX_MEDIAN_MM = 9.0  # measured 7.4
+MIN_RECOGNISED = 0.95  # measured 0.974
+MIN_ACTIONS = 0.89  # measured 0.912
+MAX_MEDIAN_MM = 4.5  # measured 3.1
 MIN_EPISODES = 0.85  # measured 7 of 7
 MIN_ISOLATED_RIGHT = 4  # of 4, measured 4
 

@@ -170,7 +170,7 @@ class SessionAnalyser:
         self._lifted: set[str] = set()
         self._lift_gains: npt.NDArray[np.float32] | None = None
         self._snapshot_gains: npt.NDArray[np.float32] | None = None
-        self._lift_seen: dict[str, npt.NDArray[np.bool_]] = {}
+        self._lift_seen: dict[str, npt.NDArray[np.bool_] | None] = {}
         self._pending_first = resources.background is None
         self._previous_regions: dict[str, Region] = {}
         self._previous_bgr: npt.NDArray[np.uint8] | None = None
@@ -221,22 +221,25 @@ class SessionAnalyser:
             if object_id in self._lifted:
                 continue
             x, y, w, h = region.bbox
-            mask = region.mask[y : y + h, x : x + w]
-            if len(palms):
-                mask = mask & ~_covered(palms, region.bbox)
-                if mask.sum() < LIFT_UNCOVERED_SHARE * region.area_px:
-                    continue
-            mask = mask & self._seen_pixels(object_id, region)
             # Two cheap tests on a sparse grid before the full one: most of a lifted
             # object's pixels have changed since its snapshot (not so for an object the arm
             # is nowhere near), and many look like the counter again (not so while the arm
-            # only covers it).
+            # only covers it). The hands' cover is tested on the grid too.
             step = max(1, min(w, h) // 24)
             grid = (slice(y, y + h, step), slice(x, x + w, step))
-            sample = bgr[grid]
-            inside = mask[::step, ::step]
+            inside = region.mask[grid]
+            covered = _covered(palms, region.bbox, step)
+            if covered is not None:
+                whole = np.count_nonzero(inside)
+                inside = inside & ~covered
+                if np.count_nonzero(inside) < LIFT_UNCOVERED_SHARE * whole:
+                    continue
+            seen = self._seen_pixels(object_id, region)
+            if seen is not None:
+                inside = inside & seen[::step, ::step]
             if not inside.any():
                 continue
+            sample = bgr[grid]
             changed = _channel_max(cv2.absdiff(sample, snapshot[grid]))
             if np.mean(changed[inside] > LIFT_CHANGE_LEVEL) < LIFT_CHANGE_SHARE:
                 continue
@@ -251,17 +254,22 @@ class SessionAnalyser:
                 bgr[y : y + h, x : x + w], reference[y : y + h, x : x + w],
                 self.resources.config.segment, self._lift_gains,
             )
+            mask = region.mask[y : y + h, x : x + w]
+            covered = _covered(palms, region.bbox) if covered is not None else None
+            if covered is not None:
+                mask = mask & ~covered
+            if seen is not None:
+                mask = mask & seen
             counter_share = 1.0 - crop[mask].mean() if mask.any() else 0.0
             if counter_share >= LIFTED_SHARE:
                 self._lifted.add(object_id)
 
-    def _seen_pixels(self, object_id: str, region: Region) -> npt.NDArray[np.bool_]:
+    def _seen_pixels(self, object_id: str, region: Region) -> npt.NDArray[np.bool_] | None:
         """The pixels of the region's box the lifted test looks at: of a see-through object
-        those unlike the counter in the snapshot (:data:`SEE_THROUGH_SHARE`), else the
-        whole region; once per object and static state."""
-        seen = self._lift_seen.get(object_id)
-        if seen is not None:
-            return seen
+        those unlike the counter in the snapshot (:data:`SEE_THROUGH_SHARE`), else None
+        (the whole region); once per object and static state."""
+        if object_id in self._lift_seen:
+            return self._lift_seen[object_id]
         reference, snapshot = self.segmenter.reference, self._previous_bgr
         assert reference is not None and snapshot is not None
         if self._snapshot_gains is None:
@@ -271,15 +279,17 @@ class SessionAnalyser:
         counter = reference[y : y + h, x : x + w] * self._snapshot_gains
         seen = mask & (_channel_max(np.abs(snapshot[y : y + h, x : x + w] - counter))
                        > LIFT_COUNTER_LEVEL)
-        if not SEE_THROUGH_MIN_SHARE <= seen.sum() / region.area_px < SEE_THROUGH_SHARE:
-            seen = mask
-        self._lift_seen[object_id] = seen
-        return seen
+        share = np.count_nonzero(seen) / max(region.area_px, 1)
+        kept = seen if SEE_THROUGH_MIN_SHARE <= share < SEE_THROUGH_SHARE else None
+        self._lift_seen[object_id] = kept
+        return kept
 
     def _palms_px(self, hands: Sequence[HandPosition]) -> npt.NDArray[np.float64]:
         """The hands in the image: ``(n, 3)`` rows of column, row and the radius (px) they
         cover (:data:`HAND_COVER_M`); the hands in front of the camera only (pinhole, as
         interaction.py: the cover is coarse anyway)."""
+        if not hands:
+            return np.zeros((0, 3))
         xyz = np.array([hand.xyz for hand in hands], np.float64).reshape(-1, 3)
         xyz = xyz[xyz[:, 2] > 0]
         if len(xyz) == 0:
@@ -608,17 +618,19 @@ def _alone(region: Region, regions: Sequence[Region]) -> bool:
     )
 
 
-def _covered(palms: npt.NDArray[np.float64], bbox: tuple[int, int, int, int]
-             ) -> npt.NDArray[np.bool_]:
-    """The pixels of the box ``(x, y, w, h)`` that the hands (:meth:`_palms_px`) cover."""
+def _covered(palms: npt.NDArray[np.float64], bbox: tuple[int, int, int, int], step: int = 1
+             ) -> npt.NDArray[np.bool_] | None:
+    """The pixels of the box ``(x, y, w, h)`` (every ``step``-th) that the hands
+    (:meth:`_palms_px`) cover; None when no hand reaches into it."""
     x, y, w, h = bbox
-    columns = np.arange(x, x + w, dtype=np.float64)[None, :]
-    rows = np.arange(y, y + h, dtype=np.float64)[:, None]
-    covered = np.zeros((h, w), bool)
+    covered = None
     for u, v, radius in palms:
         if u + radius < x or u - radius >= x + w or v + radius < y or v - radius >= y + h:
             continue
-        covered |= (columns - u) ** 2 + (rows - v) ** 2 <= radius * radius
+        columns = np.arange(x, x + w, step, dtype=np.float64)[None, :] - u
+        rows = np.arange(y, y + h, step, dtype=np.float64)[:, None] - v
+        disc = columns * columns + rows * rows <= radius * radius
+        covered = disc if covered is None else covered | disc
     return covered
 
 

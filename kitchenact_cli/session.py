@@ -48,6 +48,8 @@ class RunOptions:
     heights: Path | None = None
     functional_model: Path | None = None
     mcap: bool = False
+    # decode on a reader thread while analysing; off when every core runs a session
+    read_ahead: bool = True
 
     def source_options(self) -> SourceOptions:
         """The reading options of each session."""
@@ -191,6 +193,7 @@ def run_session(
         progress=None if progress is None else (lambda done: progress(done, info.frames)),
         video=options.video,
         mcap=options.mcap,
+        read_ahead=options.read_ahead,
     )
     truth_segments = _truth_segments(options.truth, path)
     plot_activity(

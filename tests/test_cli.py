@@ -35,3 +35,12 @@ def test_python_dash_m() -> None:
     )
     assert done.returncode == 0
     assert __version__ in done.stdout
+
+
+def test_sessions_read_ahead_only_while_a_core_is_left_for_the_reader() -> None:
+    from kitchenact_cli.cli.run import reads_ahead
+
+    assert reads_ahead(jobs=1, sessions=5, cores=2)  # one session at a time: a core free
+    assert reads_ahead(jobs=4, sessions=1, cores=2)  # one session, whatever --jobs says
+    assert not reads_ahead(jobs=2, sessions=5, cores=2)  # every core runs a session
+    assert not reads_ahead(jobs=1, sessions=1, cores=1)

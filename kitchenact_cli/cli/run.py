@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import logging
+import os
 from concurrent.futures import ProcessPoolExecutor, as_completed
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Annotated
 
@@ -148,6 +149,7 @@ def run(
     load_resources(options)  # bad models, calibration or recipes: fail before any session
     make_dirs(out_dir)  # a file in the way or no permission: say so before any work
     targets = session_dirs(sessions, out_dir)
+    options = replace(options, read_ahead=reads_ahead(jobs, len(targets)))
     outcomes: list[_Outcome] = []
     if resume:
         outcomes = [_Outcome(p, None, None, kept=True) for p, t in targets if is_complete(p, t)]
@@ -176,6 +178,13 @@ def run(
         if len(failed) == len(outcomes) and len(outcomes) == 1:
             raise typer.Exit(code=2)
         raise fail(f"{len(failed)} of {len(outcomes)} sessions failed", code=1)
+
+
+def reads_ahead(jobs: int, sessions: int, cores: int | None = None) -> bool:
+    """Whether each session decodes on a reader thread of its own: not when the sessions
+    analysed at once already keep every core busy (the thread would only add switching)."""
+    cores = cores or os.cpu_count() or 1
+    return min(jobs, sessions) < cores
 
 
 def _analyse(

@@ -320,7 +320,8 @@ class SessionAnalyser:
         out_found: list[Recognition] = []
         for region, recognition in zip(regions, found, strict=True):
             if recognition.distance > SPLIT_ABOVE * recogniser.threshold:
-                parts = self.separator.split(bgr, region, self.segmenter.to_counter)
+                scores = self.separator.scores(bgr, region)
+                parts = self.separator.split(region, scores, self.segmenter.to_counter)
                 if len(parts) > 1:
                     part_found = recognise(parts)
                     labels = {p.label for p in part_found}
@@ -330,10 +331,10 @@ class SessionAnalyser:
                         out_regions.extend(parts)
                         out_found.extend(part_found)
                         continue
-                cuts = self.separator.pair_splits(bgr, region, self.segmenter.to_counter)
+                cuts = self.separator.pair_splits(region, scores, self.segmenter.to_counter)
                 if cuts:
                     pair = best_pair_split(
-                        cuts, recognise([part for _, parts in cuts for part in parts]),
+                        cuts, recognise([part for parts in cuts for part in parts]),
                         recognition, thresholds,
                     )
                     if pair is not None:

@@ -56,12 +56,10 @@ class ColourSeparator:
         # log-probability of each cell for each object, floored so no cell is impossible
         self._log_p = np.log(table + 1e-3).astype(np.float32)  # (objects, cells)
 
-    def _scores(
-        self, bgr: npt.NDArray[np.uint8], region: Region
-    ) -> tuple[npt.NDArray[np.intp], npt.NDArray[np.float32]]:
-        """The region's likeliest objects (indices into :attr:`labels`) and their
-        per-pixel log-likelihoods smoothed over a small window, ``(candidates, h, w)`` over
-        the region's box."""
+    def scores(self, bgr: npt.NDArray[np.uint8], region: Region) -> npt.NDArray[np.float32]:
+        """The per-pixel log-likelihoods of the region's likeliest objects, smoothed over a
+        small window, ``(candidates, h, w)`` over the region's box: what both splits cut
+        by (worked out once per region)."""
         x, y, w, h = region.bbox
         mask = region.mask[y : y + h, x : x + w]
         crop = bgr[y : y + h, x : x + w].reshape(-1, 3).astype(np.int32)
@@ -76,27 +74,27 @@ class ColourSeparator:
             cv2.boxFilter(score * weight, -1, (WINDOW, WINDOW), normalize=False) / norm
             for score in scores
         ])
-        return candidates, smoothed
+        return smoothed
 
     def pair_splits(
         self,
-        bgr: npt.NDArray[np.uint8],
         region: Region,
+        smoothed: npt.NDArray[np.float32],
         to_counter: Callable[[npt.NDArray[np.float64]], npt.NDArray[np.float64]] | None,
-    ) -> list[tuple[tuple[str, str], list[Region]]]:
-        """The region cut in two for every pair of its likeliest objects.
+    ) -> list[list[Region]]:
+        """The region cut in two for every pair of its likeliest objects (``smoothed``:
+        :meth:`scores`).
 
         Each pixel goes to the one of the two whose colours explain it better, and each
         side keeps its largest connected part. Only cuts whose two parts both hold
         ``MIN_SHARE`` of the region (and ``min_area_px``) are returned, as
-        ``((label_a, label_b), [part_a, part_b])``.
+        ``[part_a, part_b]``.
         """
         x, y, w, h = region.bbox
         mask = region.mask[y : y + h, x : x + w]
-        candidates, smoothed = self._scores(bgr, region)
         minimum = max(self.min_area_px, MIN_SHARE * region.area_px)
         cuts = []
-        for a, b in combinations(range(len(candidates)), 2):
+        for a, b in combinations(range(len(smoothed)), 2):
             first = mask & (smoothed[a] > smoothed[b])
             parts = [_largest(first), _largest(mask & ~first)]
             if any(part is None or np.count_nonzero(part) < minimum for part in parts):
@@ -106,19 +104,19 @@ class ColourSeparator:
                 full = np.zeros_like(region.mask)
                 full[y : y + h, x : x + w] = part
                 regions.append(region_from_mask(full, to_counter, region.bbox))
-            cuts.append(((self.labels[candidates[a]], self.labels[candidates[b]]), regions))
+            cuts.append(regions)
         return cuts
 
     def split(
         self,
-        bgr: npt.NDArray[np.uint8],
         region: Region,
+        smoothed: npt.NDArray[np.float32],
         to_counter: Callable[[npt.NDArray[np.float64]], npt.NDArray[np.float64]] | None,
     ) -> list[Region]:
-        """The region's objects: itself, or its parts where different objects hold them."""
+        """The region's objects: itself, or its parts where different objects hold them
+        (``smoothed``: :meth:`scores`)."""
         x, y, w, h = region.bbox
         mask = region.mask[y : y + h, x : x + w]
-        _, smoothed = self._scores(bgr, region)
         best = np.argmax(smoothed, axis=0)
         keep: list[npt.NDArray[np.bool_]] = []
         kept_labels: list[int] = []
@@ -149,7 +147,7 @@ class ColourSeparator:
 
 
 def best_pair_split(
-    cuts: Sequence[tuple[tuple[str, str], list[Region]]],
+    cuts: Sequence[list[Region]],
     found: Sequence[Recognition],
     whole: Recognition,
     thresholds: dict[str, float],
@@ -168,7 +166,7 @@ def best_pair_split(
     """
     best = None
     best_score = whole.distance / thresholds[whole.nearest]
-    for k, (_, parts) in enumerate(cuts):
+    for k, parts in enumerate(cuts):
         pair = found[2 * k : 2 * k + 2]
         if UNKNOWN in (pair[0].label, pair[1].label) or pair[0].label == pair[1].label:
             continue

@@ -43,8 +43,8 @@ def _explain(bgr, mask, recogniser: HistogramRecogniser):
     region = region_from_mask(mask, None)
     whole = recogniser.recognise(bgr, without_rim(mask))
     separator = ColourSeparator(recogniser.models, HistogramConfig(), SegmentConfig().min_area_px)
-    cuts = separator.pair_splits(bgr, region, None)
-    parts = [part for _, pair in cuts for part in pair]
+    cuts = separator.pair_splits(region, separator.scores(bgr, region), None)
+    parts = [part for pair in cuts for part in pair]
     found = recogniser.recognise_in_frame(
         bgr, [without_rim(p.mask, p.bbox) for p in parts], [p.bbox for p in parts]
     )

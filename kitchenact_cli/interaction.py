@@ -168,10 +168,7 @@ class InteractionRecorder:
 
     def _in_view(self, hands: np.ndarray) -> bool:
         """Some hand projects into the image (in front of the camera, inside its frame)."""
-        ahead = hands[hands[:, 2] > 0]
-        if len(ahead) == 0:
-            return False
-        px = (ahead / ahead[:, 2:3]) @ self.calibration.K.T
+        px, _ = hands_in_image(self.calibration, hands)
         width, height = self.calibration.size
         return bool(np.any((px[:, 0] >= 0) & (px[:, 0] < width)
                            & (px[:, 1] >= 0) & (px[:, 1] < height)))
@@ -214,6 +211,16 @@ class InteractionRecorder:
             )
             for object_id, trace in self._traces.items()
         }
+
+
+def hands_in_image(
+    calibration: CameraCalibration, hands_m: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """The hands in front of the camera (camera frame, m, ``(n, 3)``) in the image: pixels
+    ``(k, 2)`` through the pinhole (no lens distortion: what they cover is coarse anyway)
+    and their depths ``(k,)``."""
+    ahead = hands_m[hands_m[:, 2] > 0]
+    return (ahead / ahead[:, 2:3]) @ calibration.K.T[:, :2], ahead[:, 2]
 
 
 def _last_run_start(mask: np.ndarray, stop: int) -> int | None:

@@ -26,7 +26,7 @@ from kitchenact_cli.calibration import CameraCalibration
 from kitchenact_cli.config import AnalysisConfig
 from kitchenact_cli.errors import SourceError
 from kitchenact_cli.functional.classify import FunctionalModel
-from kitchenact_cli.interaction import InteractionRecorder
+from kitchenact_cli.interaction import InteractionRecorder, hands_in_image
 from kitchenact_cli.motion import MotionDetector, ReducedFrame
 from kitchenact_cli.position import footprint_at_height, footprint_from_depth
 from kitchenact_cli.recipes import Recipe
@@ -286,17 +286,12 @@ class SessionAnalyser:
 
     def _palms_px(self, hands: Sequence[HandPosition]) -> npt.NDArray[np.float64]:
         """The hands in the image: ``(n, 3)`` rows of column, row and the radius (px) they
-        cover (:data:`HAND_COVER_M`); the hands in front of the camera only (pinhole, as
-        interaction.py: the cover is coarse anyway)."""
-        if not hands:
-            return np.zeros((0, 3))
+        cover (:data:`HAND_COVER_M`); the hands in front of the camera only
+        (:func:`~kitchenact_cli.interaction.hands_in_image`)."""
         xyz = np.array([hand.xyz for hand in hands], np.float64).reshape(-1, 3)
-        xyz = xyz[xyz[:, 2] > 0]
-        if len(xyz) == 0:
-            return np.zeros((0, 3))
-        K = self.resources.calibration.K
-        pixels = (xyz / xyz[:, 2:3]) @ K.T
-        return np.column_stack([pixels[:, :2], K[0, 0] * HAND_COVER_M / xyz[:, 2]])
+        calibration = self.resources.calibration
+        pixels, depth = hands_in_image(calibration, xyz)
+        return np.column_stack([pixels, calibration.K[0, 0] * HAND_COVER_M / depth])
 
     def _recognise(
         self, bgr: npt.NDArray[np.uint8], regions: list[Region]

@@ -46,12 +46,13 @@ from kitchenact_cli.recognise import (
     describe,
     distance_matrix,
 )
-from kitchenact_cli.results import write_bytes_atomic
+from kitchenact_cli.results import read_yaml, write_bytes_atomic
 from kitchenact_cli.segment import (
     PixelsToCounter,
     _area_mm2,
     fill_holes,
     foreground_mask,
+    region_from_mask,
     without_rim,
 )
 
@@ -436,13 +437,8 @@ def load_positions(path: Path | str) -> dict[str, tuple[float, float]]:
     Raises:
         ModelError: the file is missing or not in that form.
     """
-    import yaml
-
     path = Path(path)
-    try:
-        data = yaml.safe_load(path.read_text())
-    except (OSError, yaml.YAMLError) as exc:
-        raise ModelError(f"--positions {path}: cannot read it ({exc})") from exc
+    data = read_yaml(path, "positions", ModelError)
     views = data.get("views") if isinstance(data, dict) else None
     if not isinstance(views, list):
         raise ModelError(
@@ -473,8 +469,7 @@ def _centre_height(
         key = view.path.relative_to(root).as_posix() if view.path.is_relative_to(root) else None
         if key not in positions:
             continue
-        moments = cv2.moments(view.mask.astype(np.uint8), binaryImage=True)
-        centroids.append((moments["m10"] / moments["m00"], moments["m01"] / moments["m00"]))
+        centroids.append(region_from_mask(view.mask, None).centroid_px)
         footprints.append(positions[key])
     if not centroids:
         return None

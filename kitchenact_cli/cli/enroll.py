@@ -10,7 +10,7 @@ from typing import Annotated
 import typer
 from rich.table import Table
 
-from kitchenact_cli.calibration import CameraCalibration, load_calibration
+from kitchenact_cli.calibration import load_calibration
 from kitchenact_cli.cli.common import out, reports_errors, task_progress
 from kitchenact_cli.config import AnalysisConfig, load_config
 from kitchenact_cli.enroll import (
@@ -26,11 +26,6 @@ from kitchenact_cli.errors import ConfigError, ModelError
 from kitchenact_cli.recognise import METHODS, DescriptorParams, load_models, save_models
 
 log = logging.getLogger("kitchenact")
-
-
-def _calibration(calib: Path) -> CameraCalibration:
-    """The calibration file (``kitchenact calibrate``): px -> counter mm, the counter's pose."""
-    return load_calibration(calib)
 
 
 def _view_count(folder: Path, add: list[Path]) -> int:
@@ -159,7 +154,7 @@ def enroll(
         raise ConfigError(
             f"--positions {positions}: needs --calib (the counter's pose) to measure heights"
         )
-    camera = _calibration(calib) if calib is not None else None
+    camera = load_calibration(calib) if calib is not None else None
     to_counter = camera.pixels_to_counter if camera is not None else None
     where = load_positions(positions) if positions is not None else None
     only = _resolve_add(folder, add) if add else None

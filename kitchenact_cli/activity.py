@@ -17,7 +17,9 @@ already on the counter (U) weigh most, later what the person moves and adds.
 
 An episode starts at the first moving frame and ends when no movement has been seen for
 more than ``episode_gap`` seconds (the frames of that pause, where the static states after
-the last movement are analysed, still belong to it). Its accumulated score is the sum of
+the last movement are analysed, still belong to it). The pause is counted from when the
+scene stopped changing: the motion detector reports static only after
+``motion.static_window`` frames of stillness, and those frames are part of the pause. Its accumulated score is the sum of
 the instantaneous scores of its frames; its activity is their argmax (ties: the first
 recipe in load order; all zero: none).
 
@@ -292,26 +294,40 @@ class EpisodeTracker:
     whether an episode starts at this frame, and the index of the episode closed by it
     (the frame itself is then outside it). Shared by :class:`ActivityScorer` and the
     fast evaluator of ``kitchenact tune`` so both cut episodes the same way.
+
+    ``static_confirm`` (s) is how long the motion detector waits for the scene to stay
+    unchanged before it reports static (``motion.static_window`` frames): the pause began
+    that long before the first static frame, and the gap is counted from there.
     """
 
     gap: float
+    static_confirm: float = 0.0
     current: int | None = None
     count: int = 0
     last_move_t: float = -math.inf
+    _moving_since: float = -math.inf
+    _was_moving: bool = False
 
     def update(self, t: float, moving: bool) -> tuple[int | None, bool, int | None]:
         """Advance by one frame at time ``t`` (s)."""
         closed: int | None = None
         started = False
         if moving:
+            if not self._was_moving:
+                self._moving_since = t
             if self.current is None:
                 self.current = self.count
                 self.count += 1
                 started = True
             self.last_move_t = t
-        elif self.current is not None and t - self.last_move_t > self.gap:
-            closed = self.current
-            self.current = None
+        else:
+            if self._was_moving:
+                start = min(self.last_move_t, t - self.static_confirm)
+                self.last_move_t = max(self._moving_since, start)
+            if self.current is not None and t - self.last_move_t > self.gap:
+                closed = self.current
+                self.current = None
+        self._was_moving = moving
         return self.current, started, closed
 
 
@@ -332,6 +348,8 @@ class ActivityScorer:
         recipes: the activities to score, in the order ties are broken.
         config: weights and the episode gap.
         fps: frame rate of the session (frames/s), for ``dec_time``'s growth.
+        static_confirm: seconds of stillness the motion detector waits for before it reports
+            static (:class:`EpisodeTracker`); 0 when the flags mark the pauses exactly.
 
     Raises:
         ConfigError: no recipe, ``a + b + c != 1``, or a frame rate that is not positive.
@@ -344,7 +362,10 @@ class ActivityScorer:
         episodes = scorer.finish()
     """
 
-    def __init__(self, recipes: Sequence[Recipe], config: ActivityConfig, fps: float) -> None:
+    def __init__(
+        self, recipes: Sequence[Recipe], config: ActivityConfig, fps: float,
+        static_confirm: float = 0.0,
+    ) -> None:
         if not recipes:
             raise ConfigError("no recipe to score; pass --recipes DIR with *.yaml recipes")
         if not fps > 0:
@@ -354,7 +375,7 @@ class ActivityScorer:
         self.config = config
         self.fps = float(fps)
         self._increments = [dec_increment(r, config, self.fps) for r in self.recipes]
-        self._tracker = EpisodeTracker(config.episode_gap)
+        self._tracker = EpisodeTracker(config.episode_gap, static_confirm)
         self._since_reset = 0
         self._keeper = ListKeeper(config.forget_leftovers)
         self._levels: list[tuple[float, float, float]] = []

@@ -184,8 +184,9 @@ class ActivityConfig:
         "one until the person handles them (false: the seed, which counts them)",
     )
     episode_gap: float = setting(
-        6.0, "seconds without movement that end an episode (longer than the pauses inside "
-        "an activity: up to 3 s in the synth sessions)", 0.0
+        6.0, "seconds without movement that end an episode, counted from when the scene "
+        "stopped changing (longer than the pauses inside an activity: up to 3 s in the "
+        "synth sessions)", 0.0
     )
     # The seed fixes alpha = beta = dec_time/2 and gamma = (1 - dec_time) + min_cont; these
     # scales (1 = the seed) are what `kitchenact tune` learns on top of a, b, c and min_cont.

@@ -160,7 +160,8 @@ class SessionAnalyser:
         self.separator = ColourSeparator(
             resources.recogniser.models, cfg.histogram, cfg.segment.min_area_px
         )
-        self.scorer = ActivityScorer(resources.recipes, cfg.activity, fps)
+        self.static_confirm = cfg.motion.static_window / fps
+        self.scorer = ActivityScorer(resources.recipes, cfg.activity, fps, self.static_confirm)
         self.timer = _Timer()
         self.interaction = InteractionRecorder(
             resources.calibration, resources.heights_mm, cfg.functional
@@ -574,6 +575,7 @@ def analyse(
             "frames": report.frames,
             "episodes": [e.to_record() for e in episodes],
             "timing_ms": timing,
+            "static_confirm_s": round(analyser.static_confirm, 6),
         },
     )
     return report

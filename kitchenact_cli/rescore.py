@@ -43,6 +43,9 @@ class RecordedSession:
         group: who or what the session belongs to (a person), for cross-validation.
         truth: the true activity when known.
         records: the raw events.jsonl records (written again as they were).
+        static_confirm: seconds of stillness the run's motion detector waited for before it
+            reported static (``static_confirm_s`` of activities.json; 0: the flags mark the
+            pauses exactly), so episodes end as they did in the run.
     """
 
     name: str
@@ -53,6 +56,7 @@ class RecordedSession:
     group: str | None = None
     truth: str | None = None
     records: tuple[dict[str, Any], ...] = field(default=(), compare=False, repr=False)
+    static_confirm: float = 0.0
 
     def __post_init__(self) -> None:
         if self.moving.shape != self.times.shape or self.moving.ndim != 1:
@@ -73,6 +77,7 @@ class RecordedSession:
         times: npt.NDArray[np.float64] | None = None,
         group: str | None = None,
         truth: str | None = None,
+        static_confirm: float = 0.0,
     ) -> RecordedSession:
         """Build from events.jsonl records (``frame`` and ``objects`` are used).
 
@@ -95,6 +100,7 @@ class RecordedSession:
             group=group,
             truth=truth,
             records=tuple(dict(r) for r in events),
+            static_confirm=float(static_confirm),
         )
 
 
@@ -186,7 +192,13 @@ def load_recorded(
         times=times,
         group=group,
         truth=truth,
+        static_confirm=_seconds(summary.get("static_confirm_s")),
     )
+
+
+def _seconds(value: Any) -> float:
+    # results of runs before static_confirm_s was written: the flags taken as exact
+    return float(value) if isinstance(value, (int, float)) and value > 0 else 0.0
 
 
 @dataclass(frozen=True, slots=True)
@@ -221,7 +233,7 @@ def score_session(
         on_frame: called with every frames.jsonl record, in order.
         last_frame: stop after this frame (early recognition); ``None``: the whole session.
     """
-    scorer = ActivityScorer(recipes, config, session.fps)
+    scorer = ActivityScorer(recipes, config, session.fps, session.static_confirm)
     events = dict(session.events)
     end = session.frames if last_frame is None else min(session.frames, last_frame + 1)
     moving = session.moving
@@ -269,6 +281,7 @@ def activities_record(session: RecordedSession, result: RescoreResult) -> dict[s
         "frames": session.frames,
         "episodes": [e.to_record() for e in result.episodes],
         "timing_ms": {},
+        "static_confirm_s": session.static_confirm,
     }
 
 

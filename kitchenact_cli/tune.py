@@ -292,7 +292,7 @@ def _runs(
     ``k0`` is the number of frames since the episode started (``dec_time``'s clock), the
     same bookkeeping as :class:`~kitchenact_cli.activity.ActivityScorer`.
     """
-    tracker = EpisodeTracker(gap)
+    tracker = EpisodeTracker(gap, session.static_confirm)
     keeper = ListKeeper(forget_leftovers)
     events = dict(session.events)
     lists = ObjectLists()

@@ -168,6 +168,24 @@ def test_tracker_counts_episodes() -> None:
     assert [o[2] for o in out] == [None, None, 0, None, None, None]
 
 
+def test_pause_counts_the_frames_the_detector_waited_for() -> None:
+    # frames at 1 Hz; moving 0..2, then static: the detector took 2 s to confirm it, so
+    # the scene has been still since t = 1 (the clamp: not before this movement began)
+    flags = [True, True, True] + [False] * 6
+    plain = EpisodeTracker(gap=3.0)
+    confirmed = EpisodeTracker(gap=3.0, static_confirm=2.0)
+    plain_closed = [i for i, m in enumerate(flags) if plain.update(float(i), m)[2] is not None]
+    confirmed_closed = [
+        i for i, m in enumerate(flags) if confirmed.update(float(i), m)[2] is not None
+    ]
+    assert plain_closed == [6]  # 6 - 2 > 3
+    assert confirmed_closed == [5]  # still since 3 - 2 = 1: 5 - 1 > 3
+    short = EpisodeTracker(gap=1.5, static_confirm=10.0)
+    out = [short.update(float(i), m) for i, m in enumerate([False, True, False, False, False])]
+    # still since the movement began at t = 1, not 10 s before the first static frame
+    assert [o[2] for o in out] == [None, None, None, 0, None]
+
+
 @pytest.mark.parametrize(
     ("changes", "match"),
     [({"a": 0.6}, "a \\+ b \\+ c must be 1"), ({}, "frame rate")],

@@ -89,6 +89,27 @@ def test_rescore_with_frames(runner, tmp_path: Path) -> None:
     assert "morning" in result.stdout and session.is_dir()
 
 
+def test_rescore_counts_the_pause_from_where_the_run_says_it_began(
+    runner, tmp_path: Path
+) -> None:
+    # the last movement is frames 9-13 (t 1.8-2.6); with a detector that waited 1 s to call
+    # the scene static, the pause began at 1.8, so a 2.9 s gap ends the episode 0.8 s sooner
+    session = write_run(tmp_path / "runs" / "morning")
+    summary = read_json(session / "activities.json")
+    ends = {}
+    for confirm in (0.0, 1.0):
+        write_json_atomic(session / "activities.json", {**summary, "static_confirm_s": confirm})
+        out = tmp_path / f"out{confirm}"
+        result = runner.invoke(
+            app, ["rescore", str(session), "--episode-gap", "2.9", "--out", str(out)]
+        )
+        assert result.exit_code == 0, result.output
+        rescored = read_json(out / "morning" / "activities.json")
+        assert rescored["static_confirm_s"] == confirm
+        ends[confirm] = rescored["episodes"][0]["end_t"]
+    assert ends == {0.0: pytest.approx(5.4), 1.0: pytest.approx(4.6)}
+
+
 def test_rescore_without_frames_needs_fps(runner, tmp_path: Path) -> None:
     write_run(tmp_path / "s", with_frames=False)
     result = runner.invoke(

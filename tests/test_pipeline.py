@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from kitchenact_cli.cli import app
+from kitchenact_cli.config import MotionConfig
 from kitchenact_cli.pipeline import SessionAnalyser
 from kitchenact_cli.records import HandPosition
 from kitchenact_cli.results import read_jsonl
@@ -67,7 +68,24 @@ def test_frames_and_episode_name_the_activity(results: Path) -> None:
     assert activities["episodes"], "the movements make an episode"
     assert activities["episodes"][0]["activity"] == "redblue"
     assert set(activities["timing_ms"]) >= {"motion", "segment", "recognise", "actions"}
+    assert activities["static_confirm_s"] == pytest.approx(
+        MotionConfig().static_window / activities["fps"], abs=1e-6
+    )
     assert (results / "activity.png").stat().st_size > 5000
+
+
+def test_rescore_of_a_run_gives_its_episodes(results: Path, scene, tmp_path: Path) -> None:
+    from typer.testing import CliRunner
+
+    out = tmp_path / "rescored"
+    done = CliRunner().invoke(
+        app, ["rescore", str(results), "--recipes", str(scene["recipes"]), "--out", str(out)]
+    )
+    assert done.exit_code == 0, done.output
+    again = json.loads((out / results.name / "activities.json").read_text())
+    assert again["episodes"] == json.loads((results / "activities.json").read_text())["episodes"]
+    episodes = [f["episode"] for f in read_jsonl(results / "frames.jsonl")]
+    assert [f["episode"] for f in read_jsonl(out / results.name / "frames.jsonl")] == episodes
 
 
 def test_annotated_video_has_every_frame_and_the_panel(results: Path) -> None:

@@ -38,7 +38,8 @@ def random_session(rng: np.random.Generator, name: str, fps: float = 5.0) -> Rec
                 ],
             }
         )
-    return RecordedSession.from_records(name, fps, moving, events, group=name[:2], truth="tea")
+    return RecordedSession.from_records(name, fps, moving, events, group=name[:2], truth="tea",
+                                        static_confirm=float(rng.choice([0.0, 0.8, 3.0])))
 
 
 def accumulated(session, recipes, cfg, last_frame=None) -> np.ndarray:

@@ -35,7 +35,6 @@ from kitchenact_cli.records import Frame, HandPosition
 from kitchenact_cli.results import JsonlWriter, write_json_atomic
 from kitchenact_cli.results_mcap import ResultsMcap
 from kitchenact_cli.segment import (
-    PIECE_GAP_PX,
     Region,
     Segmenter,
     box_gap,
@@ -47,6 +46,7 @@ from kitchenact_cli.segment import (
 from kitchenact_cli.separate import (
     ColourSeparator,
     best_pair_split,
+    join_pieces,
     split_by_previous,
     still_objects,
     unchanged_pixels,
@@ -339,39 +339,7 @@ class SessionAnalyser:
                         continue
             out_regions.append(region)
             out_found.append(recognition)
-        return self._merge_pieces(out_regions, out_found, recognise)
-
-    def _merge_pieces(
-        self,
-        regions: list[Region],
-        found: list[Recognition],
-        recognise: Callable[[Sequence[Region]], list[Recognition]],
-    ) -> tuple[list[Region], list[Recognition]]:
-        """Join two unknown pieces that nearly touch when together they are an object.
-
-        A thin object (a spoon: a narrow handle and its bowl) falls apart into pieces that
-        match nothing alone.
-        """
-        merged = True
-        while merged:
-            merged = False
-            unknown = [i for i, f in enumerate(found) if f.label == UNKNOWN]
-            for a_index, i in enumerate(unknown):
-                for j in unknown[a_index + 1:]:
-                    if box_gap(regions[i].bbox, regions[j].bbox) > PIECE_GAP_PX:
-                        continue
-                    union = region_from_mask(regions[i].mask | regions[j].mask,
-                                             self.segmenter.to_counter)
-                    together = recognise([union])[0]
-                    if together.label != UNKNOWN:
-                        keep = [k for k in range(len(regions)) if k not in (i, j)]
-                        regions = [regions[k] for k in keep] + [union]
-                        found = [found[k] for k in keep] + [together]
-                        merged = True
-                        break
-                if merged:
-                    break
-        return regions, found
+        return join_pieces(out_regions, out_found, recognise, self.segmenter.to_counter)
 
     def _arm_in_view(
         self, frame: Frame, regions: Sequence[Region], recognitions: Sequence[Recognition]

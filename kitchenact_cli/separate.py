@@ -11,6 +11,10 @@ everywhere, so the per-pixel vote of all candidates scatters. For every pair of 
 the region is also cut in two by which of the two explains each pixel better; the pair
 whose two parts are both recognised, as those two different objects and each nearer its
 views than the whole region is to any, is the split (:func:`best_pair_split`).
+
+The other way round, a thin object (a spoon: a narrow handle and its bowl) falls apart
+into pieces that match nothing alone; unknown pieces that nearly touch are joined when
+together they are an object (:func:`join_pieces`).
 """
 
 from __future__ import annotations
@@ -25,7 +29,13 @@ import numpy.typing as npt
 from kitchenact_cli.config import HistogramConfig
 from kitchenact_cli.histogram import cell_indices
 from kitchenact_cli.recognise import UNKNOWN, ModelSet, Recognition
-from kitchenact_cli.segment import Region, region_from_mask
+from kitchenact_cli.segment import (
+    PIECE_GAP_PX,
+    PixelsToCounter,
+    Region,
+    box_gap,
+    region_from_mask,
+)
 
 # Smoothing window (px) of the per-object scores: colour labels on a box are small.
 WINDOW = 11
@@ -174,6 +184,84 @@ def best_pair_split(
         if score < best_score:
             best, best_score = (parts, list(pair)), score
     return best
+
+
+def join_pieces(
+    regions: Sequence[Region],
+    found: Sequence[Recognition],
+    recognise: Callable[[Sequence[Region]], list[Recognition]],
+    to_counter: PixelsToCounter | None,
+) -> tuple[list[Region], list[Recognition]]:
+    """Join unknown pieces that nearly touch (:data:`PIECE_GAP_PX`) when together they
+    are an object.
+
+    Two pieces are joined first, a pair at a time. Then each chain of three or more unknown
+    pieces, each near the next (an object cut at more than one neck: no two of its pieces
+    are the object), is tried as a whole.
+
+    Args:
+        regions: the regions of a state; found: their recognitions, alike.
+        recognise: recognitions of the regions given.
+        to_counter: px -> counter mm, for the joined regions' areas.
+
+    Returns:
+        The regions and recognitions, joined pieces replaced by their union (at the end).
+    """
+    regions, found = list(regions), list(found)
+    joined = True
+    while joined:
+        joined = False
+        for i, j in combinations(_unknown(found), 2):
+            if box_gap(regions[i].bbox, regions[j].bbox) > PIECE_GAP_PX:
+                continue
+            union = region_from_mask(regions[i].mask | regions[j].mask, to_counter)
+            together = recognise([union])[0]
+            if together.label != UNKNOWN:
+                regions, found = _replaced(regions, found, [i, j], union, together)
+                joined = True
+                break
+    gone: set[int] = set()
+    unions: list[tuple[Region, Recognition]] = []
+    for chain in _chains(regions, _unknown(found)):
+        union = region_from_mask(np.logical_or.reduce([regions[k].mask for k in chain]),
+                                 to_counter)
+        together = recognise([union])[0]
+        if together.label != UNKNOWN:
+            gone.update(chain)
+            unions.append((union, together))
+    keep = [k for k in range(len(regions)) if k not in gone]
+    return ([regions[k] for k in keep] + [u for u, _ in unions],
+            [found[k] for k in keep] + [t for _, t in unions])
+
+
+def _unknown(found: Sequence[Recognition]) -> list[int]:
+    return [i for i, f in enumerate(found) if f.label == UNKNOWN]
+
+
+def _replaced(
+    regions: list[Region], found: list[Recognition], gone: Sequence[int], region: Region,
+    recognition: Recognition,
+) -> tuple[list[Region], list[Recognition]]:
+    keep = [k for k in range(len(regions)) if k not in gone]
+    return [regions[k] for k in keep] + [region], [found[k] for k in keep] + [recognition]
+
+
+def _chains(regions: Sequence[Region], pieces: Sequence[int]) -> list[list[int]]:
+    """The groups of three or more ``pieces`` (indices) linked by near boxes."""
+    group = {i: i for i in pieces}
+
+    def root(i: int) -> int:
+        while group[i] != i:
+            i = group[i]
+        return i
+
+    for i, j in combinations(pieces, 2):
+        if box_gap(regions[i].bbox, regions[j].bbox) <= PIECE_GAP_PX:
+            group[root(j)] = root(i)
+    members: dict[int, list[int]] = {}
+    for i in pieces:
+        members.setdefault(root(i), []).append(i)
+    return [chain for chain in members.values() if len(chain) >= 3]
 
 
 def _largest(mask: npt.NDArray[np.bool_]) -> npt.NDArray[np.bool_] | None:

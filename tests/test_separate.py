@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from kitchenact_cli.config import HistogramConfig, SegmentConfig
-from kitchenact_cli.recognise import HistogramRecogniser
+from kitchenact_cli.recognise import UNKNOWN, HistogramRecogniser, Recognition
 from kitchenact_cli.segment import region_from_mask, without_rim
-from kitchenact_cli.separate import ColourSeparator, best_pair_split
+from kitchenact_cli.separate import ColourSeparator, best_pair_split, join_pieces
 from kitchenact_cli.synth.scenario import Counter
 from kitchenact_cli.synth.scene import Kitchen, Placement
 
@@ -73,3 +73,44 @@ def test_an_object_alone_is_not_split(kitchen, recogniser, label) -> None:
     whole, best = _explain(bgr, ids == 0, recogniser)
     assert whole.label == label
     assert best is None
+
+
+def _bar_pieces(cuts: list[int]) -> list:
+    """A 12 x 120 px bar cut across at the given columns (2 px gaps), as regions."""
+    edges = [0, *cuts, 120]
+    pieces = []
+    for start, end in zip(edges[:-1], edges[1:], strict=True):
+        mask = np.zeros((60, 200), bool)
+        mask[20:32, 40 + start + (2 if start else 0) : 40 + end] = True
+        pieces.append(region_from_mask(mask, None))
+    return pieces
+
+
+def _spoon_when_whole(parts) -> list[Recognition]:
+    """A stand-in recogniser: a region is the spoon when it holds nearly all of the bar."""
+    return [
+        Recognition("spoon", 0.1, "spoon", "v") if p.area_px > 1300
+        else Recognition(UNKNOWN, 0.9, "spoon", "v")
+        for p in parts
+    ]
+
+
+@pytest.mark.parametrize("cuts", [[60], [40, 80], [30, 60, 90]])
+def test_pieces_of_one_thin_object_are_joined(cuts: list[int]) -> None:
+    pieces = _bar_pieces(cuts)
+    far = np.zeros((60, 200), bool)
+    far[45:58, 180:195] = True  # an unknown piece of something else, out of reach
+    regions = [*pieces, region_from_mask(far, None)]
+    found = _spoon_when_whole(regions)
+    assert all(f.label == UNKNOWN for f in found)
+    joined, labels = join_pieces(regions, found, _spoon_when_whole, None)
+    assert [f.label for f in labels] == [UNKNOWN, "spoon"]
+    assert joined[0].bbox == regions[-1].bbox
+    assert joined[1].area_px == sum(p.area_px for p in pieces)
+
+
+def test_pieces_that_are_nothing_together_stay_apart() -> None:
+    regions = _bar_pieces([40, 80])
+    found = [Recognition(UNKNOWN, 0.9, "spoon", "v")] * 3
+    joined, labels = join_pieces(regions, found, lambda parts: found[:1] * len(parts), None)
+    assert [r.bbox for r in joined] == [r.bbox for r in regions] and labels == found

@@ -104,15 +104,19 @@ def _chroma_and_ratio(
 ) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.float32]]:
     """Per pixel, the rg-chromaticity distance and the intensity ratio snapshot/reference
     of two BGR ``float32`` images (h, w, 3)."""
-    snap_b, snap_g, snap_r = cv2.split(snapshot)
-    ref_b, ref_g, ref_r = cv2.split(reference)
-    sum_snap = cv2.add(cv2.add(snap_b, snap_g), snap_r) + 1.0
-    sum_ref = cv2.add(cv2.add(ref_b, ref_g), ref_r) + 1.0
-    chroma = cv2.add(
-        cv2.absdiff(cv2.divide(snap_r, sum_snap), cv2.divide(ref_r, sum_ref)),
-        cv2.absdiff(cv2.divide(snap_g, sum_snap), cv2.divide(ref_g, sum_ref)),
-    )
-    return chroma, cv2.divide(sum_snap, sum_ref)
+    # cv2.split of a float image costs three times the channel copies; cv2.transform sums
+    # b + g + r in that order, as two adds would
+    sum_snap = _channel_sum(snapshot) + 1.0
+    sum_ref = _channel_sum(reference) + 1.0
+    red = cv2.absdiff(cv2.divide(_channel(snapshot, 2), sum_snap),
+                      cv2.divide(_channel(reference, 2), sum_ref))
+    green = cv2.absdiff(cv2.divide(_channel(snapshot, 1), sum_snap),
+                        cv2.divide(_channel(reference, 1), sum_ref))
+    return cv2.add(red, green), cv2.divide(sum_snap, sum_ref)
+
+
+def _channel(image: npt.NDArray[np.float32], index: int) -> npt.NDArray[np.float32]:
+    return np.ascontiguousarray(image[..., index])
 
 
 # NCC window (px) of the texture test

@@ -2,7 +2,10 @@
 
 Truth states are matched to analysed states by time (the first analysed state at or after
 the truth state's first static frame, within ``MAX_STATE_DELAY_S``); objects within a state
-by position (optimal assignment, gated at ``MAX_MATCH_MM``). Recognition is scored per
+by position (optimal assignment, gated at ``MAX_MATCH_MM``). A true object hidden from the
+camera (fewer visible pixels than the smallest region ``run`` keeps, e.g. behind a tall box)
+is matched like the others, so what is found in its place is not spurious, but it is not
+scored; the summary counts such objects. Recognition is scored per
 object in the seed's Table 4.1 layout (TP, FN, FP, TN over every matched or missed
 object), actions by their confusion, positions by their error in mm, activities per
 episode (the true segment's label against the analysed episode overlapping it most) and
@@ -22,6 +25,7 @@ import numpy as np
 import yaml
 from scipy.optimize import linear_sum_assignment
 
+from kitchenact_cli.config import SegmentConfig
 from kitchenact_cli.errors import SourceError
 from kitchenact_cli.results import read_json, read_jsonl
 
@@ -32,6 +36,8 @@ MAX_MATCH_MM = 80.0
 UNKNOWN = "unknown"
 MISSED = "(missed)"
 SPURIOUS = "(none)"
+# A true object showing fewer pixels than the smallest region run keeps cannot be found.
+HIDDEN_BELOW_PX = SegmentConfig().min_area_px
 
 
 @dataclass(frozen=True, slots=True)
@@ -43,6 +49,12 @@ class TruthObject:
     x_mm: float
     y_mm: float
     action: str
+    visible_px: int | None = None  # None: not given, taken as visible
+
+    @property
+    def hidden(self) -> bool:
+        """Too little of it in view to be a region of its own."""
+        return self.visible_px is not None and self.visible_px < HIDDEN_BELOW_PX
 
 
 @dataclass(frozen=True, slots=True)
@@ -74,6 +86,7 @@ class Scores:
     episodes: list[tuple[str, str | None]] = field(default_factory=list)  # (true, found)
     frames_right: int = 0
     frames_total: int = 0
+    hidden: int = 0  # true objects out of view, not scored
 
     def merge(self, other: Scores) -> None:
         """Add another session's counts."""
@@ -85,6 +98,7 @@ class Scores:
         self.episodes.extend(other.episodes)
         self.frames_right += other.frames_right
         self.frames_total += other.frames_total
+        self.hidden += other.hidden
 
     def per_object(self) -> list[dict[str, Any]]:
         """The seed's Table 4.1: per object TP, FN, FP, TN, precision, recall, specificity,
@@ -132,6 +146,7 @@ class Scores:
                 "count": int(errors.size),
             },
             "states": {"matched": self.states_matched, "total": self.states_total},
+            "hidden_objects": self.hidden,
             "episodes": {
                 "accuracy": _ratio(sum(t == f for t, f in self.episodes), len(self.episodes)),
                 "count": len(self.episodes),
@@ -192,10 +207,12 @@ def score_states(
     for state in truth:
         scores.states_total += 1
         later = np.nonzero((times >= state.t - 0.5) & (times <= state.t + MAX_STATE_DELAY_S))[0]
+        scores.hidden += sum(o.hidden for o in state.objects)
         if later.size == 0:
             for obj in state.objects:
-                scores.labels[(base(obj.label), MISSED)] += obj.action != "REMOVE"
-                scores.actions[(obj.action, MISSED)] += 1
+                if not obj.hidden:
+                    scores.labels[(base(obj.label), MISSED)] += obj.action != "REMOVE"
+                    scores.actions[(obj.action, MISSED)] += 1
             continue
         scores.states_matched += 1
         event = events[int(later[0])]
@@ -206,11 +223,13 @@ def score_states(
         matched_found = {j for _, j in pairs}
         for i, j in pairs:
             t, f = present_truth[i], present_found[j]
+            if t.hidden:
+                continue
             scores.labels[(base(t.label), base(f["label"]))] += 1
             scores.actions[(t.action, f["action"])] += 1
             scores.errors_mm.append(float(np.hypot(t.x_mm - f["x_mm"], t.y_mm - f["y_mm"])))
         for i, t in enumerate(present_truth):
-            if i not in matched_truth:
+            if i not in matched_truth and not t.hidden:
                 scores.labels[(base(t.label), MISSED)] += 1
                 scores.actions[(t.action, MISSED)] += 1
         for j, f in enumerate(present_found):
@@ -269,7 +288,8 @@ def load_truth(path: Path) -> tuple[list[TruthState], list[TruthSegment], dict[s
                 t=float(state["start_t"]),
                 objects=tuple(
                     TruthObject(str(o["label"]), str(o["id"]), float(o["x_mm"]),
-                                float(o["y_mm"]), str(o["action"]))
+                                float(o["y_mm"]), str(o["action"]),
+                                None if o.get("visible_px") is None else int(o["visible_px"]))
                     for o in [*state["objects"], *state.get("removed", [])]
                 ),
             )

@@ -50,6 +50,7 @@ def _tables(summary: dict[str, Any], sessions: list[str]) -> list[Table]:
         ("localisation p95 (mm)", "-" if loc["p95"] is None else f"{loc['p95']:.1f}"),
         ("static states found",
          f"{summary['states']['matched']} / {summary['states']['total']}"),
+        ("true objects hidden, not scored", str(summary["hidden_objects"])),
         ("episodes right", f"{_pct(summary['episodes']['accuracy'])} "
                            f"of {summary['episodes']['count']}"),
         ("frame-wise activity", _pct(summary["frames"]["accuracy"])),

@@ -219,6 +219,29 @@ def fill_holes(mask: npt.NDArray[np.bool_]) -> npt.NDArray[np.bool_]:
     return (padded.astype(bool) | holes)[1:-1, 1:-1]
 
 
+# cv2.connectedComponentsWithStats spends most of its time on the centroids, which nothing
+# here reads: up to this many labels, each one's box and area from its own mask cost less.
+FEW_LABELS = 8
+
+
+def components_with_stats(
+    mask: npt.NDArray[np.uint8],
+) -> tuple[int, npt.NDArray[np.int32], npt.NDArray[np.int32]]:
+    """The 8-connected parts of a ``uint8`` mask as ``cv2.connectedComponentsWithStats``
+    gives them (the same labels and stats): ``(count, labels, stats)``, with
+    ``stats[k] = (x, y, w, h, area)`` of label k >= 1 (row 0, the background's, is not
+    worked out and may be zeros)."""
+    count, labels = cv2.connectedComponents(mask, connectivity=8)
+    if count > FEW_LABELS:
+        return cv2.connectedComponentsWithStats(mask, connectivity=8)[:3]
+    stats = np.zeros((count, 5), np.int32)
+    for label in range(1, count):
+        pixels = cv2.compare(labels, label, cv2.CMP_EQ)
+        stats[label, :4] = cv2.boundingRect(pixels)
+        stats[label, 4] = cv2.countNonZero(pixels)
+    return count, labels, stats
+
+
 def split_touching(
     component: npt.NDArray[np.uint8], solidity_threshold: float
 ) -> list[npt.NDArray[np.bool_]]:
@@ -325,7 +348,7 @@ def regions_of(
     height, width = mask.shape
     x_off, y_off, x_end, y_end = within if within is not None else (0, 0, width, height)
     box_mask = mask[y_off:y_end, x_off:x_end]
-    count, labels, stats, _ = cv2.connectedComponentsWithStats(box_mask.astype(np.uint8), 8)
+    count, labels, stats = components_with_stats(box_mask.astype(np.uint8))
     regions: list[Region] = []
     for label in range(1, count):
         if stats[label, cv2.CC_STAT_AREA] < config.min_area_px:
@@ -434,7 +457,7 @@ def change_boxes(
     quarter-size mask, grown by ``margin`` and clipped to ``size`` = (w, h); overlapping or
     touching boxes are merged, so no pixel is tested twice and no region straddles two."""
     width, height = size
-    count, _, stats, _ = cv2.connectedComponentsWithStats(changed.astype(np.uint8), 8)
+    count, _, stats = components_with_stats(changed.astype(np.uint8))
     boxes = []
     for x, y, w, h in stats[1:count, :4]:
         boxes.append([max(0, 4 * int(x) - margin), max(0, 4 * int(y) - margin),

@@ -250,24 +250,32 @@ def split_touching(
     Only components less convex than ``solidity_threshold`` are split; two round objects
     touching make a waist, one box does not.
     """
+    return _split_touching(component, solidity_threshold)[0]
+
+
+def _split_touching(
+    component: npt.NDArray[np.uint8], solidity_threshold: float
+) -> tuple[list[npt.NDArray[np.bool_]], npt.NDArray[np.int32] | None]:
+    """:func:`split_touching`, and the component's outline (its largest outer contour)
+    when it comes back whole."""
     contours, _ = cv2.findContours(component, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
     if not contours:
-        return []
+        return [], None
     contour = max(contours, key=cv2.contourArea)
     hull_area = cv2.contourArea(cv2.convexHull(contour))
     if hull_area <= 0 or cv2.contourArea(contour) / hull_area >= solidity_threshold:
-        return [component > 0]
+        return [component > 0], contour
     distance = cv2.distanceTransform(component, cv2.DIST_L2, 5)
     peak = float(distance.max())
     seeds = (distance > 0.6 * peak).astype(np.uint8)
     count, markers = cv2.connectedComponents(seeds)
     if count <= 2:  # one seed: nothing to split
-        return [component > 0]
+        return [component > 0], contour
     markers = markers.astype(np.int32)  # seeds 1..count-1, 0 = to flood
     markers[component == 0] = count  # the outside is a label of its own
     image = cv2.cvtColor((distance / peak * 255).astype(np.uint8), cv2.COLOR_GRAY2BGR)
     markers = cv2.watershed(255 - image, markers)
-    return [markers == label for label in range(1, count) if np.any(markers == label)]
+    return [markers == label for label in range(1, count) if np.any(markers == label)], None
 
 
 # A region this close (px) to the image border is taken as cut by it.
@@ -323,10 +331,19 @@ def _area_mm2(
     )
     if not contours:
         return 0.0
-    contour = max(contours, key=cv2.contourArea).reshape(-1, 2).astype(np.float64) + offset
-    if len(contour) < 3:
+    return _outline_area_mm2(max(contours, key=cv2.contourArea), to_counter, offset)
+
+
+def _outline_area_mm2(
+    contour: npt.NDArray[np.int32], to_counter: PixelsToCounter | None, offset: tuple[int, int]
+) -> float:
+    """Area (mm^2) on the counter inside a contour (px, ``offset`` from the image's)."""
+    if to_counter is None:
         return 0.0
-    mm = to_counter(contour).astype(np.float32)
+    points = contour.reshape(-1, 2).astype(np.float64) + offset
+    if len(points) < 3:
+        return 0.0
+    mm = to_counter(points).astype(np.float32)
     return float(abs(cv2.contourArea(mm)))
 
 
@@ -356,10 +373,13 @@ def regions_of(
         x, y, w, h = (int(v) for v in stats[label, :4])
         crop = (labels[y : y + h, x : x + w] == label).astype(np.uint8)
         x, y = x + x_off, y + y_off
-        for part in split_touching(_pad1(crop), config.split_solidity):
+        parts, outline = _split_touching(_pad1(crop), config.split_solidity)
+        for part in parts:
             part_mask = np.zeros((height, width), bool)
             part_mask[y : y + h, x : x + w] = part[1:-1, 1:-1]
-            region = region_from_mask(part_mask, to_counter, (x, y, w, h))
+            # a whole part's outline, traced on the padded crop, is not traced again
+            region = region_from_mask(part_mask, to_counter, (x, y, w, h),
+                                      None if outline is None else outline - 1)
             small = (
                 region.area_mm2 < config.min_area_mm2
                 if to_counter is not None
@@ -374,6 +394,7 @@ def region_from_mask(
     mask: npt.NDArray[np.bool_],
     to_counter: PixelsToCounter | None,
     within: tuple[int, int, int, int] | None = None,
+    outline: npt.NDArray[np.int32] | None = None,
 ) -> Region:
     """The :class:`Region` of a full-image mask (non-empty).
 
@@ -382,6 +403,8 @@ def region_from_mask(
         to_counter: px -> counter mm, for the area in mm^2.
         within: a box ``(x, y, w, h)`` known to hold the whole mask; without it the mask's
             own box is found first (``np.nonzero`` over a whole frame costs 30 times more).
+        outline: the mask's outer contour in ``within``'s coordinates, when ``within`` is
+            the mask's own box and the contour is known: neither is found again.
     """
     if within is None:
         within = cv2.boundingRect(mask.view(np.uint8))
@@ -390,7 +413,10 @@ def region_from_mask(
     # the box and the pixel sums from OpenCV, several times cheaper than np.nonzero and
     # the reductions over its indices; the sums are integers, exact in float64, so the
     # centroid is the mean of the image coordinates to the bit
-    x0, y0, box_w, box_h = cv2.boundingRect(crop.view(np.uint8))
+    if outline is None:
+        x0, y0, box_w, box_h = cv2.boundingRect(crop.view(np.uint8))
+    else:
+        x0, y0, box_w, box_h = 0, 0, w, h
     sums = cv2.moments(crop.view(np.uint8), binaryImage=True)
     count = sums["m00"]
     if count == 0:
@@ -401,7 +427,11 @@ def region_from_mask(
         mask=mask,
         bbox=box,
         area_px=int(count),
-        area_mm2=_area_mm2(crop[y0 : y0 + box_h, x0 : x0 + box_w], to_counter, box[:2]),
+        area_mm2=(
+            _area_mm2(crop[y0 : y0 + box_h, x0 : x0 + box_w], to_counter, box[:2])
+            if outline is None
+            else _outline_area_mm2(outline, to_counter, box[:2])
+        ),
         centroid_px=((sums["m10"] + x * count) / count, (sums["m01"] + y * count) / count),
         touches_border=min(box[0], box[1], width - box[0] - box[2],
                            height - box[1] - box[3]) <= BORDER_PX,

@@ -347,7 +347,9 @@ def split_by_previous(
 
     A region that holds an object of the previous state whose pixels are unchanged since
     then is cut into that object (its previous mask) and the rest, which is what the person
-    changed: a new object placed against an old one becomes a region of its own.
+    changed: a new object placed against an old one becomes a region of its own. Two or
+    more unchanged objects that now make one region (a shadow or a neighbour's edge joins
+    them) stay apart as they were.
 
     Args:
         still: ids of the previous objects unchanged since (:func:`still_objects`).
@@ -387,8 +389,8 @@ def split_by_previous(
                 part = np.zeros_like(region.mask)
                 part[box] = labels == k
                 new_parts.append(part)
-        if not new_parts:
-            out.append(region)  # nothing new beside the old objects: leave it whole
+        if not new_parts and len(kept_parts) < 2:
+            out.append(region)  # nothing new beside the old object: leave it whole
             continue
         out.extend(region_from_mask(part, to_counter, region.bbox)
                    for part in kept_parts + new_parts)

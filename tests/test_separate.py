@@ -10,7 +10,12 @@ import pytest
 from kitchenact_cli.config import HistogramConfig, SegmentConfig
 from kitchenact_cli.recognise import UNKNOWN, HistogramRecogniser, Recognition
 from kitchenact_cli.segment import region_from_mask, without_rim
-from kitchenact_cli.separate import ColourSeparator, best_pair_split, join_pieces
+from kitchenact_cli.separate import (
+    ColourSeparator,
+    best_pair_split,
+    join_pieces,
+    split_by_previous,
+)
 from kitchenact_cli.synth.scenario import Counter
 from kitchenact_cli.synth.scene import Kitchen, Placement
 
@@ -114,3 +119,33 @@ def test_pieces_that_are_nothing_together_stay_apart() -> None:
     found = [Recognition(UNKNOWN, 0.9, "spoon", "v")] * 3
     joined, labels = join_pieces(regions, found, lambda parts: found[:1] * len(parts), None)
     assert [r.bbox for r in joined] == [r.bbox for r in regions] and labels == found
+
+
+def _box_region(shape: tuple[int, int], x0: int, y0: int, x1: int, y1: int):
+    mask = np.zeros(shape, bool)
+    mask[y0:y1, x0:x1] = True
+    return region_from_mask(mask, None)
+
+
+def test_a_new_object_against_a_still_one_is_cut_off() -> None:
+    shape = (100, 200)
+    cup = _box_region(shape, 20, 20, 60, 60)
+    joined = region_from_mask(cup.mask | _box_region(shape, 60, 25, 110, 70).mask, None)
+    parts = split_by_previous({"cup#1"}, {"cup#1": cup}, [joined], None, 150)
+    assert sorted(p.area_px for p in parts) == [cup.area_px, 50 * 45]
+
+
+def test_still_objects_that_now_make_one_region_stay_apart() -> None:
+    # a shadow or a neighbour's edge joins two objects that did not change
+    shape = (100, 200)
+    cup = _box_region(shape, 20, 20, 60, 60)
+    milk = _box_region(shape, 64, 20, 120, 80)
+    bridge = _box_region(shape, 58, 30, 66, 40)  # fewer pixels than an object
+    joined = region_from_mask(cup.mask | milk.mask | bridge.mask, None)
+    parts = split_by_previous({"cup#1", "milk#1"}, {"cup#1": cup, "milk#1": milk}, [joined],
+                              None, 150)
+    assert sorted(p.bbox for p in parts) == sorted([cup.bbox, milk.bbox])
+    # the milk was handled (not still): the cup is cut off and the rest is what changed
+    parts = split_by_previous({"cup#1"}, {"cup#1": cup, "milk#1": milk}, [joined], None, 150)
+    assert len(parts) == 2 and np.array_equal(parts[0].mask, cup.mask)
+    assert parts[1].mask[milk.mask].all() and not (parts[1].mask & cup.mask).any()

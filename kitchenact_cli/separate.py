@@ -325,6 +325,35 @@ def still_objects(unchanged: npt.NDArray[np.bool_], previous: dict[str, Region])
     return still
 
 
+# A part inside a handled object's old place is what that object hid of a still
+# neighbour when it is at most this share of the handled object (a handled object put
+# back fills about all of its old place).
+REVEALED_SHARE = 0.5
+
+
+def _revealed_of(
+    part: npt.NDArray[np.bool_], kept: Sequence[npt.NDArray[np.bool_]], handled: Sequence[Region]
+) -> int | None:
+    """The index of the kept object a new part belongs to, when the part is what a handled
+    object used to hide of it (the glass behind a carton taken away), else ``None``.
+
+    The part must lie inside a handled object's old mask, be a small share of it, and
+    touch the kept object.
+    """
+    area = int(np.count_nonzero(part))
+    hider = next(
+        (old for old in handled
+         if np.count_nonzero(part & old.mask) >= 0.8 * area
+         and area <= REVEALED_SHARE * old.area_px),
+        None,
+    )
+    if hider is None or not kept:
+        return None
+    grown = cv2.dilate(part.view(np.uint8), np.ones((5, 5), np.uint8)) > 0
+    touching = [i for i, mask in enumerate(kept) if (grown & mask).any()]
+    return touching[0] if len(touching) == 1 else None
+
+
 def _overlap(a: Region, b: Region) -> int:
     """Pixels the two regions share (counted in the intersection of their boxes)."""
     ax, ay, aw, ah = a.bbox
@@ -363,9 +392,12 @@ def split_by_previous(
     out: list[Region] = []
     for region in regions:
         kept_parts = []
+        handled: list[Region] = []  # previous objects in the region that changed
         rest = None
         for object_id, old in previous.items():
             inside = _overlap(old, region)
+            if object_id not in still and inside > 0:
+                handled.append(old)
             if inside < 0.9 * old.area_px or inside == region.area_px:
                 continue
             if object_id in still:
@@ -388,7 +420,11 @@ def split_by_previous(
             if stats[k, cv2.CC_STAT_AREA] >= min_area_px:
                 part = np.zeros_like(region.mask)
                 part[box] = labels == k
-                new_parts.append(part)
+                owner = _revealed_of(part, kept_parts, handled)
+                if owner is None:
+                    new_parts.append(part)
+                else:
+                    kept_parts[owner] |= part
         if not new_parts and len(kept_parts) < 2:
             out.append(region)  # nothing new beside the old object: leave it whole
             continue

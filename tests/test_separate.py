@@ -149,3 +149,18 @@ def test_still_objects_that_now_make_one_region_stay_apart() -> None:
     parts = split_by_previous({"cup#1"}, {"cup#1": cup, "milk#1": milk}, [joined], None, 150)
     assert len(parts) == 2 and np.array_equal(parts[0].mask, cup.mask)
     assert parts[1].mask[milk.mask].all() and not (parts[1].mask & cup.mask).any()
+
+
+def test_what_a_handled_object_hid_of_a_still_one_stays_with_it() -> None:
+    shape = (120, 200)
+    glass_seen = _box_region(shape, 20, 40, 60, 80)  # its top was behind the carton
+    carton = _box_region(shape, 15, 5, 90, 45)
+    glass_now = region_from_mask(_box_region(shape, 20, 20, 60, 80).mask, None)
+    previous = {"glass#1": glass_seen, "juice#1": carton}
+    # the carton taken away: the glass's top is seen again, not a new object
+    parts = split_by_previous({"glass#1"}, previous, [glass_now], None, 150)
+    assert len(parts) == 1 and parts[0].area_px == glass_now.area_px
+    # the carton put back where it stood: a new region of its own beside the glass
+    back = region_from_mask(glass_seen.mask | carton.mask, None)
+    parts = split_by_previous({"glass#1"}, previous, [back], None, 150)
+    assert len(parts) == 2 and np.array_equal(parts[0].mask, glass_seen.mask)

@@ -34,6 +34,7 @@ from kitchenact_cli.segment import (
     PixelsToCounter,
     Region,
     box_gap,
+    components_with_stats,
     region_from_mask,
 )
 
@@ -133,7 +134,7 @@ class ColourSeparator:
         minimum = max(self.min_area_px, MIN_SHARE * region.area_px)
         for label in np.unique(best[mask]):
             part = ((best == label) & mask).astype(np.uint8)
-            count, components, stats, _ = cv2.connectedComponentsWithStats(part, 8)
+            count, components, stats = components_with_stats(part)
             for component in range(1, count):
                 if stats[component, cv2.CC_STAT_AREA] >= minimum:
                     keep.append(components == component)
@@ -266,7 +267,7 @@ def _chains(regions: Sequence[Region], pieces: Sequence[int]) -> list[list[int]]
 
 def _largest(mask: npt.NDArray[np.bool_]) -> npt.NDArray[np.bool_] | None:
     """The largest 8-connected part of a mask (None when it is empty)."""
-    count, labels, stats, _ = cv2.connectedComponentsWithStats(mask.astype(np.uint8), 8)
+    count, labels, stats = components_with_stats(mask.astype(np.uint8))
     if count <= 1:
         return None
     return labels == 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
@@ -414,7 +415,7 @@ def split_by_previous(
                slice(max(0, x - 3), min(width, x + w + 3)))
         opened = cv2.morphologyEx(rest[box].astype(np.uint8), cv2.MORPH_OPEN,
                                   np.ones((5, 5), np.uint8))
-        count, labels, stats, _ = cv2.connectedComponentsWithStats(opened, 8)
+        count, labels, stats = components_with_stats(opened)
         new_parts = []
         for k in range(1, count):
             if stats[k, cv2.CC_STAT_AREA] >= min_area_px:

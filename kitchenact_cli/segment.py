@@ -90,9 +90,12 @@ def _high_pass(image: npt.NDArray[np.float32]) -> npt.NDArray[np.float32]:
     return cv2.subtract(image, cv2.GaussianBlur(image, (0, 0), 2))
 
 
+_SUM_OF_CHANNELS = np.ones((1, 3), np.float32)
+
+
 def _channel_sum(image: npt.NDArray[np.float32]) -> npt.NDArray[np.float32]:
     # cv2.transform sums the channels in one pass; numpy's sum over the last axis is slow
-    return cv2.transform(image, np.ones((1, 3), np.float32))
+    return cv2.transform(image, _SUM_OF_CHANNELS)
 
 
 # Of the counter's colour, a pixel this much dimmer (intensity ratio) or more may be shade.

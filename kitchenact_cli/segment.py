@@ -457,6 +457,26 @@ def _quarter(image: npt.NDArray[np.generic]) -> npt.NDArray[np.float32]:
     return reduce_to_width(image, max(1, image.shape[1] // 4)).astype(np.float32)
 
 
+# Pixels of a band of rows reduced at a time (a multiple of 4 rows): a float resize to
+# more than 2^16 pixels runs on OpenCV's thread pool, whose workers then spin on the CPU
+# after it (on a shared machine, CPU taken from the other work), and a band that stays in
+# the cache is reduced faster anyway.
+REDUCE_BAND_PX = 1 << 17
+
+
+def _quarter_in_bands(image: npt.NDArray[np.float32]) -> npt.NDArray[np.float32]:
+    """:func:`_quarter` of a float image, band by band of rows: the same image when both
+    sides divide by 4 (two halvings, each output row from two input rows)."""
+    height, width = image.shape[:2]
+    rows = max(4, REDUCE_BAND_PX // max(1, width) // 4 * 4)
+    if height % 4 or width % 4 or height <= rows:
+        return _quarter(image)
+    small = np.empty((height // 4, width // 4, *image.shape[2:]), np.float32)
+    for y in range(0, height, rows):
+        small[y // 4 : (y + rows) // 4] = _quarter(image[y : y + rows])
+    return small
+
+
 def changed_anywhere(
     small: npt.NDArray[np.float32],
     reference_small: npt.NDArray[np.float32],
@@ -600,7 +620,7 @@ class Segmenter:
     def _small_reference(self) -> npt.NDArray[np.float32]:
         assert self._reference is not None
         if self._reference_small is None:
-            self._reference_small = _quarter(self._reference)
+            self._reference_small = _quarter_in_bands(self._reference)
         return self._reference_small
 
     def _foreground_around_changes(

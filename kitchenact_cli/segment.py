@@ -227,16 +227,25 @@ def fill_holes(mask: npt.NDArray[np.bool_]) -> npt.NDArray[np.bool_]:
 FEW_LABELS = 8
 
 
+def _label_type(mask: npt.NDArray[np.uint8]) -> int:
+    """16-bit labels where they cannot run out: OpenCV labels those on the calling thread,
+    32-bit ones on its thread pool, whose workers then spin on the CPU (the same labels
+    either way). A mask has at most one 8-connected part per 2 x 2 block."""
+    height, width = mask.shape[:2]
+    return cv2.CV_16U if ((height + 1) // 2) * ((width + 1) // 2) < 1 << 16 else cv2.CV_32S
+
+
 def components_with_stats(
     mask: npt.NDArray[np.uint8],
-) -> tuple[int, npt.NDArray[np.int32], npt.NDArray[np.int32]]:
+) -> tuple[int, npt.NDArray[np.integer], npt.NDArray[np.int32]]:
     """The 8-connected parts of a ``uint8`` mask as ``cv2.connectedComponentsWithStats``
-    gives them (the same labels and stats): ``(count, labels, stats)``, with
-    ``stats[k] = (x, y, w, h, area)`` of label k >= 1 (row 0, the background's, is not
-    worked out and may be zeros)."""
-    count, labels = cv2.connectedComponents(mask, connectivity=8)
+    gives them (the same labels, ``uint16`` or ``int32``, and stats):
+    ``(count, labels, stats)``, with ``stats[k] = (x, y, w, h, area)`` of label k >= 1
+    (row 0, the background's, is not worked out and may be zeros)."""
+    label_type = _label_type(mask)
+    count, labels = cv2.connectedComponents(mask, connectivity=8, ltype=label_type)
     if count > FEW_LABELS:
-        return cv2.connectedComponentsWithStats(mask, connectivity=8)[:3]
+        return cv2.connectedComponentsWithStats(mask, connectivity=8, ltype=label_type)[:3]
     stats = np.zeros((count, 5), np.int32)
     for label in range(1, count):
         pixels = cv2.compare(labels, label, cv2.CMP_EQ)
@@ -271,7 +280,7 @@ def _split_touching(
     distance = cv2.distanceTransform(component, cv2.DIST_L2, 5)
     peak = float(distance.max())
     seeds = (distance > 0.6 * peak).astype(np.uint8)
-    count, markers = cv2.connectedComponents(seeds)
+    count, markers = cv2.connectedComponents(seeds, connectivity=8, ltype=_label_type(seeds))
     if count <= 2:  # one seed: nothing to split
         return [component > 0], contour
     markers = markers.astype(np.int32)  # seeds 1..count-1, 0 = to flood

@@ -205,7 +205,7 @@ def foreground_mask(
                 mask[y:y_end, x:x_end] = part[y - y0 : y_end - y0, x - x0 : x_end - x0]
     mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, _DISC_5)
     mask = cv2.morphologyEx(mask, cv2.MORPH_CLOSE, _DISC_5, iterations=2)
-    return fill_holes(mask > 0)
+    return _filled(mask)
 
 
 def _pad1(image: npt.NDArray[np.uint8]) -> npt.NDArray[np.uint8]:
@@ -215,11 +215,15 @@ def _pad1(image: npt.NDArray[np.uint8]) -> npt.NDArray[np.uint8]:
 
 def fill_holes(mask: npt.NDArray[np.bool_]) -> npt.NDArray[np.bool_]:
     """The mask with every hole (background not connected to the border) filled."""
-    padded = _pad1(mask.astype(np.uint8))
-    flood = padded.copy()
-    cv2.floodFill(flood, None, (0, 0), 1)
-    holes = flood == 0
-    return (padded.astype(bool) | holes)[1:-1, 1:-1]
+    return _filled(mask.view(np.uint8))
+
+
+def _filled(mask: npt.NDArray[np.uint8]) -> npt.NDArray[np.bool_]:
+    """:func:`fill_holes` of a ``uint8`` 0/1 mask: the background reached from the border
+    is flooded with 2, and everything else is object or hole."""
+    padded = _pad1(mask)
+    cv2.floodFill(padded, None, (0, 0), 2)
+    return (padded != 2)[1:-1, 1:-1]
 
 
 # cv2.connectedComponentsWithStats spends most of its time on the centroids, which nothing

@@ -37,6 +37,7 @@ Model file (YAML, readable, written atomically; see :func:`save_models`)::
                                      # (enroll --positions)
         views:
           - {file, area_px, area_mm2, mean_lightness,
+             busy: float,                       # optional: busy_share of the view
              colour: [bins*bins+2 floats],      # the seed's histogram
              soft: [bins*bins+2 floats],        # colour+ cues from here on
              lightness: [lightness_bins floats], core: [...], rim: [...]}
@@ -69,6 +70,7 @@ from kitchenact_cli.histogram import (
     soft_counts,
 )
 from kitchenact_cli.results import write_text_atomic
+from kitchenact_cli.segment import fill_holes
 
 # libyaml's safe loader and dumper when present (same safety as yaml.safe_load, ~30x faster
 # on a model file of a few thousand numbers)
@@ -141,6 +143,7 @@ class Descriptor:
         area_px: pixels in the region.
         area_mm2: area on the counter plane (mm^2), 0 when unknown.
         mean_lightness: mean ``(R + G + B) / 3`` of the region's pixels (0..255).
+        busy: :func:`busy_share` of the region (NaN: not measured).
 
     """
 
@@ -152,6 +155,7 @@ class Descriptor:
     area_px: float = 0.0
     area_mm2: float = 0.0
     mean_lightness: float = 0.0
+    busy: float = math.nan
 
     @property
     def extended(self) -> bool:
@@ -186,6 +190,61 @@ def inner_mask(mask: npt.NDArray[np.generic], edge_px: int) -> npt.NDArray[np.bo
     if 3 * int(np.count_nonzero(inner)) < int(np.count_nonzero(inside)):
         return inside
     return inner  # type: ignore[no-any-return]
+
+
+# A pixel is on a sharp change of grey level (a print's edge, a check pattern) when the
+# Laplacian of the lightly blurred grey exceeds this share of the region's mean grey.
+BUSY_LAPLACIAN = 0.2
+# Fewer inner pixels than this say nothing of a region's texture.
+BUSY_MIN_PX = 30
+# A region this much busier (share of pixels) than every view of an object is not that
+# object: on the synth seeds an enrolled object sits at most 0.15 above its busiest view,
+# the checked towel 0.25-0.47 above the milk carton's.
+BUSY_MARGIN = 0.2
+# Added to the distances to such an object's views: beyond any unknown threshold.
+BUSY_PENALTY = 1.0
+# Only a region at least this share of an object's mean view area is held to it: a part
+# of an object (a carton's printed face alone, a third of it) is busier than its views.
+BUSY_WHOLE = 0.5
+
+
+def busy_share(bgr: npt.NDArray[np.uint8], mask: npt.NDArray[np.generic]) -> float:
+    """:func:`texture_of`'s busy share alone."""
+    return texture_of(bgr, mask)[0]
+
+
+def texture_of(
+    bgr: npt.NDArray[np.uint8], mask: npt.NDArray[np.generic]
+) -> tuple[float, float]:
+    """Share of a region's inner pixels on a sharp change of grey level (0..1).
+
+    The region's mask with its holes filled, less 2 px all round (its outline is no
+    texture), the pixels whose
+    ``|Laplacian|`` of the 3 x 3 blurred grey exceeds :data:`BUSY_LAPLACIAN` times the
+    region's mean grey: a checked cloth is busy, a carton's plain faces are not. Colour
+    histograms cannot tell the two apart when they share their colours.
+
+    Returns:
+        The busy share (NaN with fewer than :data:`BUSY_MIN_PX` inner pixels: a spoon's
+        handle), and the region's extent: its pixels with holes filled over its pixels
+        (1 for a region without holes).
+    """
+    # holes filled: a colour split's part of a checked cloth is its white squares, whose
+    # insides alone are plain
+    region = np.asarray(mask, bool)
+    filled = fill_holes(region)
+    extent = float(np.count_nonzero(filled)) / max(1, int(np.count_nonzero(region)))
+    inner = cv2.erode(filled.view(np.uint8), _BUSY_KERNEL) > 0
+    count = int(np.count_nonzero(inner))
+    if count < BUSY_MIN_PX:
+        return math.nan, extent
+    grey = cv2.cvtColor(bgr, cv2.COLOR_BGR2GRAY).astype(np.float32)
+    laplacian = cv2.Laplacian(cv2.GaussianBlur(grey, (3, 3), 0), cv2.CV_32F)
+    limit = BUSY_LAPLACIAN * (float(grey[inner].mean()) + 1.0)
+    return float(np.count_nonzero(np.abs(laplacian[inner]) > limit)) / count, extent
+
+
+_BUSY_KERNEL = np.ones((5, 5), np.uint8)
 
 
 def describe(
@@ -465,6 +524,7 @@ def describe_many(
                 area_px=float(cues.areas_px[i]),
                 area_mm2=float(cues.areas_mm2[i]),
                 mean_lightness=float(cues.mean_lightness[i]),
+                busy=busy_share(regions[i][0], regions[i][1]) if extended else math.nan,
                 **more,
             )
         )
@@ -509,6 +569,12 @@ class ObjectModel:
     def mean_lightness(self) -> float:
         """Mean lightness (0..255) of the views."""
         return float(np.mean([v.descriptor.mean_lightness for v in self.views]))
+
+    @property
+    def busy(self) -> float:
+        """The busiest view's :func:`busy_share` (NaN: none measured)."""
+        shares = [v.descriptor.busy for v in self.views if math.isfinite(v.descriptor.busy)]
+        return max(shares) if shares else math.nan
 
 
 @dataclass(frozen=True, slots=True)
@@ -664,6 +730,9 @@ class ViewTable:
             unknown).
         all_mm2: whether every view's area on the counter is known.
         log_area_px: :func:`_log_areas` of ``area_px``; ``log_area_mm2`` alike.
+        busy: ``float64`` ``(n_views,)``, the :attr:`ObjectModel.busy` of each view's
+            object (NaN: not measured); ``object_area_px``, ``object_area_mm2``: its
+            object's mean view areas alike.
 
     """
 
@@ -683,6 +752,10 @@ class ViewTable:
         self.all_mm2 = bool(np.all(self.area_mm2 > 0))
         self.log_area_px = _log_areas(self.area_px)
         self.log_area_mm2 = _log_areas(self.area_mm2)
+        busiest = {label: obj.busy for label, obj in models.objects.items()}
+        self.busy = np.array([busiest[label] for label, _ in pairs], np.float64)
+        self.object_area_px = np.array([models.objects[lb].area_px for lb, _ in pairs])
+        self.object_area_mm2 = np.array([models.objects[lb].area_mm2 for lb, _ in pairs])
 
     def __len__(self) -> int:
         return len(self.labels)
@@ -915,10 +988,47 @@ class HistogramRecogniser:
         """Recognise already described regions (all at once)."""
         if not descriptors:
             return []
-        return self._decide(self.distances(descriptors))
+        busy = np.array([d.busy for d in descriptors], np.float64)
+        plain = self.distances(descriptors)
+        return self._decide(self._with_busy_penalty(
+            plain, busy,
+            np.array([d.area_px for d in descriptors], np.float64),
+            np.array([d.area_mm2 for d in descriptors], np.float64),
+        ), plain)
 
-    def _decide(self, dist: npt.NDArray[np.float64]) -> list[Recognition]:
-        """Labels from the distances ``(m, n_views)`` of ``m`` regions to every view."""
+    def _with_busy_penalty(
+        self,
+        dist: npt.NDArray[np.float64],
+        busy: npt.NDArray[np.float64],
+        area_px: npt.NDArray[np.float64],
+        area_mm2: npt.NDArray[np.float64],
+    ) -> npt.NDArray[np.float64]:
+        """``colour+``: the distances to the views of objects the regions are much busier
+        than (:data:`BUSY_MARGIN`) raised by :data:`BUSY_PENALTY`, for regions at least
+        half as large as the object's views (:data:`BUSY_WHOLE`)."""
+        if not self.extended:
+            return dist
+        table = self._table
+        with np.errstate(invalid="ignore"):  # NaN (not measured) is never beyond
+            beyond = np.subtract.outer(busy, table.busy) > BUSY_MARGIN
+        if not beyond.any():
+            return dist
+        if table.all_mm2 and bool(np.all(area_mm2 > 0)):
+            whole = np.outer(area_mm2, 1.0 / table.object_area_mm2) >= BUSY_WHOLE
+        else:
+            whole = np.outer(area_px, 1.0 / np.maximum(table.object_area_px, 1.0)) >= BUSY_WHOLE
+        return dist + BUSY_PENALTY * (beyond & whole)
+
+    def _decide(
+        self, dist: npt.NDArray[np.float64], plain: npt.NDArray[np.float64] | None = None
+    ) -> list[Recognition]:
+        """Labels from the distances ``(m, n_views)`` of ``m`` regions to every view.
+
+        ``plain``: the distances before the texture test (:meth:`_with_busy_penalty`); a
+        region it leaves unknown is reported with its nearest view by those, so that what
+        is done with an unknown region (split it, join its pieces) weighs its colours as
+        before.
+        """
         rows = np.arange(len(dist))
         best = dist.argmin(axis=1)
         nearest_d = dist[rows, best]
@@ -932,6 +1042,10 @@ class HistogramRecogniser:
             same = self._table.label_index[None, :] == best_label[:, None]
             second = np.minimum.reduce(np.where(same, np.inf, dist), axis=1)
             unknown |= (nearest_d > 0.5 * limit) & (nearest_d > ratio * second)
+        if plain is not None and plain is not dist:
+            by_colour = plain.argmin(axis=1)
+            best = np.where(unknown, by_colour, best)
+            nearest_d = np.where(unknown, plain[rows, by_colour], nearest_d)
         labels, files = self._table.labels, self._files
         return [
             Recognition(
@@ -973,12 +1087,18 @@ class HistogramRecogniser:
             full, self.models.params, colour=not self.extended, extended=self.extended
         )
         per_cue = self._table.distances_by_cue(self._table.queries_of_cues(cues))
-        return self._decide(
-            _method_distances(
-                per_cue, cues.areas_px, cues.areas_mm2, self._table, self.method, self.config,
-                None if alone is None else np.array(alone, bool),
-            )
+        dist = _method_distances(
+            per_cue, cues.areas_px, cues.areas_mm2, self._table, self.method, self.config,
+            None if alone is None else np.array(alone, bool),
         )
+        if self.extended:
+            busy, extent = np.array([texture_of(bgr, mask) for bgr, mask, _ in full],
+                                    np.float64).reshape(-1, 2).T
+            # a region is held to a view by its extent, holes included
+            return self._decide(self._with_busy_penalty(
+                dist, busy, cues.areas_px * extent, cues.areas_mm2 * extent
+            ), dist)
+        return self._decide(dist)
 
     def recognise_in_frame(
         self,
@@ -1070,6 +1190,7 @@ def _view_to_yaml(view: ViewModel) -> dict[str, Any]:
         "area_px": round(d.area_px, 1),
         "area_mm2": round(d.area_mm2, 1) if d.area_mm2 > 0 else None,
         "mean_lightness": round(d.mean_lightness, 2),
+        **({"busy": round(d.busy, 4)} if math.isfinite(d.busy) else {}),
         **{cue: _floats(getattr(d, cue)) for cue in CUES},
     }
 
@@ -1166,6 +1287,14 @@ def _area(value: Any, where: str) -> float:
     return float(value)
 
 
+def _share(value: Any, where: str) -> float:
+    if value is None:
+        return math.nan  # enrolled before busy_share was measured
+    if isinstance(value, bool) or not isinstance(value, int | float) or not 0 <= value <= 1:
+        raise ModelError(f"{where}: busy must be a share from 0 to 1, got {value!r}")
+    return float(value)
+
+
 def models_from_yaml(data: Any, where: str, expected: DescriptorParams | None = None) -> ModelSet:
     """Check and convert plain model-file data.
 
@@ -1223,6 +1352,7 @@ def models_from_yaml(data: Any, where: str, expected: DescriptorParams | None = 
                 area_px=_area(view.get("area_px", 0), vat),
                 area_mm2=_area(view.get("area_mm2"), vat),
                 mean_lightness=_area(view.get("mean_lightness", 0), vat),
+                busy=_share(view.get("busy"), vat),
             )
             views.append(ViewModel(str(view.get("file", f"view_{i + 1}")), descriptor))
         perturbed = obj.get("perturbed") or {}

@@ -23,12 +23,18 @@ from kitchenact_cli.recognise import (
     ViewModel,
     area_penalty,
     bhattacharyya_matrix,
+    busy_share,
     describe,
     load_models,
     models_to_yaml,
     save_models,
 )
+from kitchenact_cli.calibration import load_calibration
+from kitchenact_cli.segment import region_from_mask, without_rim
+from kitchenact_cli.synth.scene import Kitchen, Placement
 from tests.test_enroll import OBJECTS, counter, render_view
+
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def random_histograms(rng: np.random.Generator, n: int, d: int = 102) -> np.ndarray:
@@ -509,3 +515,72 @@ def test_an_object_fragile_under_perturbation_gets_a_wider_colour_plus_threshold
     data["objects"]["cup"]["perturbed"] = {"colour+": "far"}
     with pytest.raises(ModelError, match="perturbed"):
         load_models(_write(tmp_path / "bad.yaml", data))
+
+
+def _check_pattern(size: int = 60, square: int = 6) -> np.ndarray:
+    yy, xx = np.mgrid[:size, :size]
+    white = ((yy // square + xx // square) % 2 == 0)[..., None]
+    return np.where(white, np.uint8(235), np.array([180, 60, 40], np.uint8)).astype(np.uint8)
+
+
+def test_busy_share_tells_a_checked_cloth_from_a_plain_face() -> None:
+    mask = np.ones((60, 60), bool)
+    checked = _check_pattern()
+    plain = np.full((60, 60, 3), (230, 230, 235), np.uint8)
+    noisy = np.clip(plain + np.random.default_rng(0).normal(0, 2, plain.shape), 0, 255)
+    assert busy_share(checked, mask) > 0.4
+    assert busy_share(noisy.astype(np.uint8), mask) < 0.05
+    # the white squares alone (a colour split's part): holes filled, still busy
+    white_only = np.all(checked == 235, axis=2)
+    white_only[0, :] = white_only[-1, :] = white_only[:, 0] = white_only[:, -1] = True
+    assert busy_share(checked, white_only) > 0.3
+    assert np.isnan(busy_share(checked, np.eye(60, dtype=bool)))  # a line: no inside
+
+
+def test_a_region_much_busier_than_an_object_is_not_it(tmp_path: Path) -> None:
+    kitchen = Kitchen(1)
+    calibration = load_calibration(ROOT / "calib" / "camera.yaml")
+    data = yaml.safe_load((ROOT / "models" / "objects.yaml").read_text())
+    assert all("busy" in view for obj in data["objects"].values() for view in obj["views"])
+    for obj in data["objects"].values():
+        for view in obj["views"]:
+            del view["busy"]
+    plain_path = tmp_path / "objects.yaml"
+    plain_path.write_text(yaml.safe_dump(data))
+    # a threshold wide enough (and no ambiguity test) that the checked towel passes for
+    # the milk carton by colour
+    wide = RecognitionConfig(unknown_distance=0.6, ambiguity_ratio=1.0)
+    with_texture = HistogramRecogniser(ROOT / "models" / "objects.yaml", wide)
+    colour_only = HistogramRecogniser(plain_path, wide)
+    for label in ("towel", "milk"):
+        centre = kitchen.camera.pixel_to_counter([[320, 240]])[0]
+        layer = kitchen.render_static([Placement(f"{label}#1", label, *map(float, centre), 0.3)])
+        bgr = kitchen.finish(layer.color, 0.0, 0)
+        region = region_from_mask(kitchen.camera.distort(layer.ids, nearest=True) >= 0,
+                                  calibration.pixels_to_counter)
+        args = (bgr, [without_rim(region.mask, region.bbox)], [region.bbox],
+                [region.area_mm2])
+        found = with_texture.recognise_in_frame(*args)[0]
+        before = colour_only.recognise_in_frame(*args)[0]
+        assert before.label == "milk"
+        if label == "towel":
+            assert found.label == UNKNOWN
+            # reported by its colours, as before the texture test
+            assert (found.nearest, found.distance) == (before.nearest, before.distance)
+        else:
+            assert found == before
+
+
+def test_busy_is_optional_in_a_model_file_and_checked(models, tmp_path: Path) -> None:
+    model_set, _, _ = models
+    path = tmp_path / "objects.yaml"
+    save_models(path, model_set)
+    loaded = load_models(path, DescriptorParams())
+    for label in model_set.labels:
+        assert loaded.objects[label].busy == pytest.approx(model_set.objects[label].busy,
+                                                           abs=1e-4)
+        assert 0.0 <= loaded.objects[label].busy <= 1.0
+    text = path.read_text()
+    path.write_text(text.replace("busy: ", "busy: 7", 1))
+    with pytest.raises(ModelError, match="busy must be a share"):
+        load_models(path, DescriptorParams())

@@ -215,7 +215,8 @@ def _pad1(image: npt.NDArray[np.uint8]) -> npt.NDArray[np.uint8]:
 
 def fill_holes(mask: npt.NDArray[np.bool_]) -> npt.NDArray[np.bool_]:
     """The mask with every hole (background not connected to the border) filled."""
-    return _filled(mask.view(np.uint8))
+    # nonzero is object, whatever the dtype (a mask of other values than 0/1 included)
+    return _filled((np.asarray(mask) != 0).view(np.uint8))
 
 
 def _filled(mask: npt.NDArray[np.uint8]) -> npt.NDArray[np.bool_]:

@@ -20,9 +20,9 @@ SESSIONS = ROOT / "sample_videos" / "sessions"
 ISOLATED = ("coffee", "chocolate", "juice", "cereal")
 
 # measured on the committed samples (README "Run"), minus a margin
-MIN_RECOGNISED = 0.95  # measured 0.974
-MIN_ACTIONS = 0.89  # measured 0.912
-MAX_MEDIAN_MM = 4.5  # measured 3.1
+MIN_RECOGNISED = 0.96  # measured 0.980
+MIN_ACTIONS = 0.91  # measured 0.929
+MAX_MEDIAN_MM = 4.5  # measured 3.2
 MIN_EPISODES = 0.85  # measured 7 of 7
 MIN_ISOLATED_RIGHT = 4  # of 4, measured 4
 

@@ -19,9 +19,9 @@ An episode starts at the first moving frame and ends when no movement has been s
 more than ``episode_gap`` seconds (the frames of that pause, where the static states after
 the last movement are analysed, still belong to it). The pause is counted from when the
 scene stopped changing: the motion detector reports static only after
-``motion.static_window`` frames of stillness, and those frames are part of the pause. Its accumulated score is the sum of
-the instantaneous scores of its frames; its activity is their argmax (ties: the first
-recipe in load order; all zero: none).
+``motion.static_window`` frames of stillness, and those frames are part of the pause.
+Its accumulated score is the sum of the instantaneous scores of its frames; its activity
+is their argmax (ties: the first recipe in load order; all zero: none).
 
 The lists M, A, U are those of the latest analysed static state and hold until the next.
 When an episode starts nothing has moved yet in it: every object present counts as

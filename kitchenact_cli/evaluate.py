@@ -5,11 +5,10 @@ the truth state's first static frame, within ``MAX_STATE_DELAY_S``); objects wit
 by position (optimal assignment, gated at ``MAX_MATCH_MM``). A true object hidden from the
 camera (fewer visible pixels than the smallest region ``run`` keeps, e.g. behind a tall box)
 is matched like the others, so what is found in its place is not spurious, but it is not
-scored; the summary counts such objects. Recognition is scored per
-object in the seed's Table 4.1 layout (TP, FN, FP, TN over every matched or missed
-object), actions by their confusion, positions by their error in mm, activities per
-episode (the true segment's label against the analysed episode overlapping it most) and
-per frame.
+scored; the summary counts such objects. Recognition is scored per object in the seed's
+Table 4.1 layout (TP, FN, FP, TN over every matched or missed object), actions by their
+confusion, positions by their error in mm, activities per episode (the true segment's
+label against the analysed episode overlapping it most) and per frame.
 """
 
 from __future__ import annotations

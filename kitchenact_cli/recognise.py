@@ -219,10 +219,10 @@ def texture_of(
     """Share of a region's inner pixels on a sharp change of grey level (0..1).
 
     The region's mask with its holes filled, less 2 px all round (its outline is no
-    texture), the pixels whose
-    ``|Laplacian|`` of the 3 x 3 blurred grey exceeds :data:`BUSY_LAPLACIAN` times the
-    region's mean grey: a checked cloth is busy, a carton's plain faces are not. Colour
-    histograms cannot tell the two apart when they share their colours.
+    texture); of those pixels, the ones whose ``|Laplacian|`` of the 3 x 3 blurred grey
+    exceeds :data:`BUSY_LAPLACIAN` times the region's mean grey. A checked cloth is busy,
+    a carton's plain faces are not; colour histograms cannot tell the two apart when they
+    share their colours.
 
     Returns:
         The busy share (NaN with fewer than :data:`BUSY_MIN_PX` inner pixels: a spoon's

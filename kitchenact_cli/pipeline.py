@@ -299,15 +299,19 @@ class SessionAnalyser:
     ) -> tuple[list[Region], list[Recognition]]:
         """Recognise the regions; one that matches no model well is split by colour where
         touching objects make it, if its parts match better: by all its likeliest objects'
-        colours at once, else in two by the best pair of them."""
+        colours at once, else in two by the best pair of them. A part is not what the texture
+        test refused the whole region as, whatever its size."""
         recogniser = self.resources.recogniser
 
         def recognise(
-            parts: Sequence[Region], alone: Sequence[bool] | None = None
+            parts: Sequence[Region],
+            alone: Sequence[bool] | None = None,
+            refused: frozenset[str] | None = None,
         ) -> list[Recognition]:
             return recogniser.recognise_in_frame(
                 bgr, [without_rim(r.mask, r.bbox) for r in parts], [r.bbox for r in parts],
                 [r.area_mm2 for r in parts], alone,
+                None if not refused else [refused] * len(parts),
             )
 
         found = recognise(regions, [_alone(region, regions) for region in regions])
@@ -319,7 +323,7 @@ class SessionAnalyser:
                 scores = self.separator.scores(bgr, region)
                 parts = self.separator.split(region, scores, self.segmenter.to_counter)
                 if len(parts) > 1:
-                    part_found = recognise(parts)
+                    part_found = recognise(parts, refused=recognition.refused)
                     labels = {p.label for p in part_found}
                     if len(labels) == len(parts) and all(
                         p.distance < recognition.distance for p in part_found
@@ -330,7 +334,8 @@ class SessionAnalyser:
                 cuts = self.separator.pair_splits(region, scores, self.segmenter.to_counter)
                 if cuts:
                     pair = best_pair_split(
-                        cuts, recognise([part for parts in cuts for part in parts]),
+                        cuts, recognise([part for parts in cuts for part in parts],
+                                        refused=recognition.refused),
                         recognition, thresholds,
                     )
                     if pair is not None:

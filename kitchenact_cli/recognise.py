@@ -47,7 +47,7 @@ from __future__ import annotations
 
 import functools
 import math
-from collections.abc import Iterable, Sequence
+from collections.abc import Collection, Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, cast
@@ -862,6 +862,7 @@ class Recognition:
         distance: distance to the nearest enrolled view (method's unit, 0 = identical).
         nearest: the nearest enrolled object even when ``label`` is ``unknown``.
         view: file name of the nearest view.
+        refused: the objects the texture test refused the region as (``colour+``).
 
     """
 
@@ -869,6 +870,7 @@ class Recognition:
     distance: float
     nearest: str
     view: str
+    refused: frozenset[str] = frozenset()
 
 
 class HistogramRecogniser:
@@ -990,44 +992,48 @@ class HistogramRecogniser:
             return []
         busy = np.array([d.busy for d in descriptors], np.float64)
         plain = self.distances(descriptors)
-        return self._decide(self._with_busy_penalty(
-            plain, busy,
+        raised = self._texture_refused(
+            busy,
             np.array([d.area_px for d in descriptors], np.float64),
             np.array([d.area_mm2 for d in descriptors], np.float64),
-        ), plain)
+        )
+        return self._decide(plain + BUSY_PENALTY * raised, plain, raised)
 
-    def _with_busy_penalty(
+    def _texture_refused(
         self,
-        dist: npt.NDArray[np.float64],
         busy: npt.NDArray[np.float64],
         area_px: npt.NDArray[np.float64],
         area_mm2: npt.NDArray[np.float64],
-    ) -> npt.NDArray[np.float64]:
-        """``colour+``: the distances to the views of objects the regions are much busier
-        than (:data:`BUSY_MARGIN`) raised by :data:`BUSY_PENALTY`, for regions at least
-        half as large as the object's views (:data:`BUSY_WHOLE`)."""
-        if not self.extended:
-            return dist
+        held: npt.NDArray[np.bool_] | None = None,
+    ) -> npt.NDArray[np.bool_]:
+        """``colour+``: ``(m, n_views)``, the views of objects the regions are much busier
+        than (:data:`BUSY_MARGIN`), for regions at least half as large as the object's
+        views (:data:`BUSY_WHOLE`) or ``held`` to them whatever their size."""
         table = self._table
         with np.errstate(invalid="ignore"):  # NaN (not measured) is never beyond
             beyond = np.subtract.outer(busy, table.busy) > BUSY_MARGIN
-        if not beyond.any():
-            return dist
+        if not self.extended or not beyond.any():
+            return np.zeros(beyond.shape, bool)
         if table.all_mm2 and bool(np.all(area_mm2 > 0)):
             whole = np.outer(area_mm2, 1.0 / table.object_area_mm2) >= BUSY_WHOLE
         else:
             whole = np.outer(area_px, 1.0 / np.maximum(table.object_area_px, 1.0)) >= BUSY_WHOLE
-        return dist + BUSY_PENALTY * (beyond & whole)
+        if held is not None:
+            whole |= held
+        return beyond & whole  # type: ignore[no-any-return]
 
     def _decide(
-        self, dist: npt.NDArray[np.float64], plain: npt.NDArray[np.float64] | None = None
+        self,
+        dist: npt.NDArray[np.float64],
+        plain: npt.NDArray[np.float64] | None = None,
+        refused: npt.NDArray[np.bool_] | None = None,
     ) -> list[Recognition]:
         """Labels from the distances ``(m, n_views)`` of ``m`` regions to every view.
 
-        ``plain``: the distances before the texture test (:meth:`_with_busy_penalty`); a
-        region it leaves unknown is reported with its nearest view by those, so that what
-        is done with an unknown region (split it, join its pieces) weighs its colours as
-        before.
+        ``plain``: the distances before the texture test (:meth:`_texture_refused`, the
+        views it ``refused``); a region it leaves unknown is reported with its nearest
+        view by those, so that what is done with an unknown region (split it, join its
+        pieces) weighs its colours as before.
         """
         rows = np.arange(len(dist))
         best = dist.argmin(axis=1)
@@ -1047,15 +1053,21 @@ class HistogramRecogniser:
             best = np.where(unknown, by_colour, best)
             nearest_d = np.where(unknown, plain[rows, by_colour], nearest_d)
         labels, files = self._table.labels, self._files
+        no_refusal: frozenset[str] = frozenset()
+        refusals = (
+            [frozenset(labels[row].tolist()) if row.any() else no_refusal for row in refused]
+            if refused is not None and refused.any() else [no_refusal] * len(dist)
+        )
         return [
             Recognition(
                 UNKNOWN if is_unknown else str(labels[column]),
                 float(distance),
                 str(labels[column]),
                 files[column],
+                refusal,
             )
-            for column, distance, is_unknown in zip(
-                best.tolist(), nearest_d.tolist(), unknown.tolist(), strict=True
+            for column, distance, is_unknown, refusal in zip(
+                best.tolist(), nearest_d.tolist(), unknown.tolist(), refusals, strict=True
             )
         ]
 
@@ -1072,12 +1084,15 @@ class HistogramRecogniser:
             | tuple[npt.NDArray[np.uint8], npt.NDArray[np.generic], float]
         ],
         alone: Sequence[bool] | None = None,
+        held_to: Sequence[Collection[str]] | None = None,
     ) -> list[Recognition]:
         """Label several regions, each ``(bgr, mask)`` or ``(bgr, mask, area_mm2)``.
 
         ``alone`` marks the regions with nothing beside them that could hide part of
         them: such a region much smaller than an object's views is not that object
-        (``area_tolerance_alone`` instead of ``area_tolerance_smaller``).
+        (``area_tolerance_alone`` instead of ``area_tolerance_smaller``). ``held_to``: per
+        region, objects whose texture test it meets whatever its size (the parts of a
+        region refused as them: a checked towel's white squares are no milk carton).
         """
         full = [(r[0], r[1], float(r[2]) if len(r) > 2 else 0.0) for r in regions]
         if not full:
@@ -1094,10 +1109,16 @@ class HistogramRecogniser:
         if self.extended:
             busy, extent = np.array([texture_of(bgr, mask) for bgr, mask, _ in full],
                                     np.float64).reshape(-1, 2).T
+            held = None
+            if held_to is not None:
+                labels = self._table.labels
+                held = np.array([[label in names for label in labels] for names in held_to],
+                                bool).reshape(len(full), len(labels))
             # a region is held to a view by its extent, holes included
-            return self._decide(self._with_busy_penalty(
-                dist, busy, cues.areas_px * extent, cues.areas_mm2 * extent
-            ), dist)
+            raised = self._texture_refused(
+                busy, cues.areas_px * extent, cues.areas_mm2 * extent, held
+            )
+            return self._decide(dist + BUSY_PENALTY * raised, dist, raised)
         return self._decide(dist)
 
     def recognise_in_frame(
@@ -1107,18 +1128,19 @@ class HistogramRecogniser:
         bboxes: Sequence[tuple[int, int, int, int]],
         areas_mm2: Sequence[float] | None = None,
         alone: Sequence[bool] | None = None,
+        held_to: Sequence[Collection[str]] | None = None,
     ) -> list[Recognition]:
         """Label regions of one frame given full-frame masks and their ``(x, y, w, h)`` boxes.
 
         Only the box of each region is read, so this is as fast as on crops (what
-        ``segment.Region`` carries: ``mask``, ``bbox``, ``area_mm2``); ``alone`` as in
-        :meth:`recognise_many`.
+        ``segment.Region`` carries: ``mask``, ``bbox``, ``area_mm2``); ``alone`` and
+        ``held_to`` as in :meth:`recognise_many`.
         """
         areas = list(areas_mm2) if areas_mm2 is not None else [0.0] * len(masks)
         regions = []
         for mask, (x, y, w, h), area in zip(masks, bboxes, areas, strict=True):
             regions.append((bgr[y : y + h, x : x + w], mask[y : y + h, x : x + w], area))
-        return self.recognise_many(regions, alone)
+        return self.recognise_many(regions, alone, held_to)
 
 
 def default_unknown_distance(stats: MethodStats, cfg: RecognitionConfig) -> float:

@@ -584,3 +584,31 @@ def test_busy_is_optional_in_a_model_file_and_checked(models, tmp_path: Path) ->
     path.write_text(text.replace("busy: ", "busy: 7", 1))
     with pytest.raises(ModelError, match="busy must be a share"):
         load_models(path, DescriptorParams())
+
+
+def test_a_part_of_a_region_refused_for_texture_is_held_to_it_whatever_its_size() -> None:
+    kitchen = Kitchen(1)
+    calibration = load_calibration(ROOT / "calib" / "camera.yaml")
+    wide = RecognitionConfig(unknown_distance=0.6, ambiguity_ratio=1.0)
+    recogniser = HistogramRecogniser(ROOT / "models" / "objects.yaml", wide)
+    centre = kitchen.camera.pixel_to_counter([[320, 240]])[0]
+    layer = kitchen.render_static([Placement("towel#1", "towel", *map(float, centre), 0.3)])
+    bgr = kitchen.finish(layer.color, 0.0, 0)
+    mask = kitchen.camera.distort(layer.ids, nearest=True) >= 0
+    whole = region_from_mask(mask, calibration.pixels_to_counter)
+
+    def recognise(region, held_to=None):
+        return recogniser.recognise_in_frame(
+            bgr, [without_rim(region.mask, region.bbox)], [region.bbox], [region.area_mm2],
+            held_to=held_to,
+        )[0]
+
+    assert "milk" in recognise(whole).refused
+    # a third of the towel: too small a part of the carton's size to be held to its texture
+    x, _, w, _ = whole.bbox
+    third = mask.copy()
+    third[:, x + int(0.3 * w):] = False
+    part = region_from_mask(third, calibration.pixels_to_counter)
+    assert recognise(part).label == "milk"
+    held = recognise(part, held_to=[recognise(whole).refused])
+    assert held.label != "milk" and "milk" in held.refused

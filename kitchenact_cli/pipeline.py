@@ -40,7 +40,6 @@ from kitchenact_cli.segment import (
     box_gap,
     exposure_gains,
     foreground_mask,
-    region_from_mask,
     without_rim,
 )
 from kitchenact_cli.separate import (

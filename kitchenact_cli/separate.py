@@ -342,13 +342,12 @@ def _revealed_of(
     touch the kept object.
     """
     area = int(np.count_nonzero(part))
-    hider = next(
-        (old for old in handled
-         if np.count_nonzero(part & old.mask) >= 0.8 * area
-         and area <= REVEALED_SHARE * old.area_px),
-        None,
+    hidden = any(
+        np.count_nonzero(part & old.mask) >= 0.8 * area  # inside, up to its ragged edge
+        and area <= REVEALED_SHARE * old.area_px
+        for old in handled
     )
-    if hider is None or not kept:
+    if not hidden or not kept:
         return None
     grown = cv2.dilate(part.view(np.uint8), np.ones((5, 5), np.uint8)) > 0
     touching = [i for i, mask in enumerate(kept) if (grown & mask).any()]
@@ -379,7 +378,8 @@ def split_by_previous(
     then is cut into that object (its previous mask) and the rest, which is what the person
     changed: a new object placed against an old one becomes a region of its own. Two or
     more unchanged objects that now make one region (a shadow or a neighbour's edge joins
-    them) stay apart as they were.
+    them) stay apart as they were. What an object the person handled used to hide of an
+    unchanged one goes to the unchanged one (:func:`_revealed_of`).
 
     Args:
         still: ids of the previous objects unchanged since (:func:`still_objects`).

@@ -192,11 +192,11 @@ def load_recorded(
         times=times,
         group=group,
         truth=truth,
-        static_confirm=_seconds(summary.get("static_confirm_s")),
+        static_confirm=_static_confirm_of(summary.get("static_confirm_s")),
     )
 
 
-def _seconds(value: Any) -> float:
+def _static_confirm_of(value: Any) -> float:
     # results of runs before static_confirm_s was written: the flags taken as exact
     return float(value) if isinstance(value, (int, float)) and value > 0 else 0.0
 

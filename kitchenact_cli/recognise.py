@@ -732,7 +732,8 @@ class ViewTable:
         log_area_px: :func:`_log_areas` of ``area_px``; ``log_area_mm2`` alike.
         busy: ``float64`` ``(n_views,)``, the :attr:`ObjectModel.busy` of each view's
             object (NaN: not measured); ``object_area_px``, ``object_area_mm2``: its
-            object's mean view areas alike.
+            object's mean view areas alike. any_busy: whether any object has a busy share
+            (models enrolled before it have none, and skip the texture test).
 
     """
 
@@ -754,6 +755,7 @@ class ViewTable:
         self.log_area_mm2 = _log_areas(self.area_mm2)
         busiest = {label: obj.busy for label, obj in models.objects.items()}
         self.busy = np.array([busiest[label] for label, _ in pairs], np.float64)
+        self.any_busy = bool(np.isfinite(self.busy).any())
         self.object_area_px = np.array([models.objects[lb].area_px for lb, _ in pairs])
         self.object_area_mm2 = np.array([models.objects[lb].area_mm2 for lb, _ in pairs])
 
@@ -1106,7 +1108,7 @@ class HistogramRecogniser:
             per_cue, cues.areas_px, cues.areas_mm2, self._table, self.method, self.config,
             None if alone is None else np.array(alone, bool),
         )
-        if self.extended:
+        if self.extended and self._table.any_busy:
             busy, extent = np.array([texture_of(bgr, mask) for bgr, mask, _ in full],
                                     np.float64).reshape(-1, 2).T
             held = None

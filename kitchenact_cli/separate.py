@@ -91,7 +91,7 @@ class ColourSeparator:
         self,
         region: Region,
         smoothed: npt.NDArray[np.float32],
-        to_counter: Callable[[npt.NDArray[np.float64]], npt.NDArray[np.float64]] | None,
+        to_counter: PixelsToCounter | None,
     ) -> list[list[Region]]:
         """The region cut in two for every pair of its likeliest objects (``smoothed``:
         :meth:`scores`).
@@ -122,7 +122,7 @@ class ColourSeparator:
         self,
         region: Region,
         smoothed: npt.NDArray[np.float32],
-        to_counter: Callable[[npt.NDArray[np.float64]], npt.NDArray[np.float64]] | None,
+        to_counter: PixelsToCounter | None,
     ) -> list[Region]:
         """The region's objects: itself, or its parts where different objects hold them
         (``smoothed``: :meth:`scores`)."""
@@ -369,7 +369,7 @@ def split_by_previous(
     still: set[str],
     previous: dict[str, Region],
     regions: list[Region],
-    to_counter: Callable[[npt.NDArray[np.float64]], npt.NDArray[np.float64]] | None,
+    to_counter: PixelsToCounter | None,
     min_area_px: int,
 ) -> list[Region]:
     """Split regions where an object put down touches one that did not change.

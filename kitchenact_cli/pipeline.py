@@ -345,9 +345,8 @@ class SessionAnalyser:
             out_found.append(recognition)
         return join_pieces(out_regions, out_found, recognise, self.segmenter.to_counter)
 
-    def _arm_in_view(
-        self, frame: Frame, regions: Sequence[Region], recognitions: Sequence[Recognition]
-    ) -> bool:
+    def _hand_in_view(self, frame: Frame) -> bool:
+        """Some hand of the frame projects into the image."""
         calibration = self.resources.calibration
         width, height = calibration.size
         for hand in frame.hands:
@@ -358,13 +357,6 @@ class SessionAnalyser:
                                       np.zeros(3), calibration.K, calibration.dist)
             u, v = px.reshape(2)
             if 0 <= u < width and 0 <= v < height:
-                return True
-        for region, recognition in zip(regions, recognitions, strict=True):
-            if not region.touches_border:
-                continue
-            if skin_pixels(frame.bgr, region) >= ARM_SKIN_PX:
-                return True
-            if recognition.label == UNKNOWN and region.area_px >= ARM_AREA_PX:
                 return True
         return False
 
@@ -385,13 +377,15 @@ class SessionAnalyser:
             )
         timer.add("segment", time.perf_counter() - clock)
 
+        # a pause with the arm still over the counter is no static state: no object is
+        # analysed while a hand may cover it. The tests that need no recognition come
+        # first, so a state they dismiss costs none.
+        if self._hand_in_view(frame) or _skin_from_border(frame.bgr, regions):
+            return None
         clock = time.perf_counter()
         regions, recognitions = self._recognise(frame.bgr, regions)
         timer.add("recognise", time.perf_counter() - clock)
-
-        if self._arm_in_view(frame, regions, recognitions):
-            # a pause with the arm still over the counter is no static state: no object is
-            # analysed while a hand may cover it
+        if _skin_from_border(frame.bgr, regions) or _sleeve_from_border(regions, recognitions):
             return None
 
         clock = time.perf_counter()
@@ -607,6 +601,20 @@ def _covered(palms: npt.NDArray[np.float64], bbox: tuple[int, int, int, int], st
 def _channel_max(image: npt.NDArray[np.generic]) -> npt.NDArray[np.generic]:
     # numpy's max over a short last axis is slow; three slices are not
     return np.maximum(np.maximum(image[..., 0], image[..., 1]), image[..., 2])
+
+
+def _skin_from_border(bgr: npt.NDArray[np.uint8], regions: Sequence[Region]) -> bool:
+    """A region from the image border shows an arm's skin (:data:`ARM_SKIN_PX`)."""
+    return any(region.touches_border and skin_pixels(bgr, region) >= ARM_SKIN_PX
+               for region in regions)
+
+
+def _sleeve_from_border(regions: Sequence[Region], recognitions: Sequence[Recognition]) -> bool:
+    """A large unknown region from the image border: an arm in a long sleeve."""
+    return any(
+        region.touches_border and recognition.label == UNKNOWN and region.area_px >= ARM_AREA_PX
+        for region, recognition in zip(regions, recognitions, strict=True)
+    )
 
 
 def skin_pixels(bgr: npt.NDArray[np.uint8], region: Region) -> int:

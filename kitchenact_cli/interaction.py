@@ -99,8 +99,8 @@ class InteractionRecorder:
         hands = np.array([h.xyz for h in frame.hands], np.float64).reshape(-1, 3)
         self.hands_seen |= len(hands) > 0
         count = len(self._flags)
-        self._flags.append(FRAME_MOVING * bool(moving)
-                           + FRAME_HAND_IN_VIEW * self._in_view(hands))
+        in_view = len(hands) > 0 and self._in_view(hands)  # most recordings carry no hands
+        self._flags.append(FRAME_MOVING * bool(moving) + FRAME_HAND_IN_VIEW * in_view)
         kept = np.full((HANDS_KEPT, 3), np.nan, np.float32)
         kept[: min(len(hands), HANDS_KEPT)] = hands[:HANDS_KEPT]
         self._hands.frombytes(kept.tobytes())

@@ -11,7 +11,7 @@ from __future__ import annotations
 import logging
 import time
 from collections import defaultdict
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Collection, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -46,6 +46,7 @@ from kitchenact_cli.separate import (
     ColourSeparator,
     best_pair_split,
     join_pieces,
+    settled_regions,
     split_by_previous,
     still_objects,
     unchanged_pixels,
@@ -294,12 +295,13 @@ class SessionAnalyser:
         return np.column_stack([pixels, calibration.K[0, 0] * HAND_COVER_M / depth])
 
     def _recognise(
-        self, bgr: npt.NDArray[np.uint8], regions: list[Region]
+        self, bgr: npt.NDArray[np.uint8], regions: list[Region], settled: Collection[int] = ()
     ) -> tuple[list[Region], list[Recognition]]:
         """Recognise the regions; one that matches no model well is split by colour where
         touching objects make it, if its parts match better: by all its likeliest objects'
         colours at once, else in two by the best pair of them. A part is not what the texture
-        test refused the whole region as, whatever its size."""
+        test refused the whole region as, whatever its size. The ``settled`` regions (indices:
+        still objects where they stood) are not split."""
         recogniser = self.resources.recogniser
 
         def recognise(
@@ -317,8 +319,9 @@ class SessionAnalyser:
         thresholds = dict(zip(recogniser.labels, recogniser.thresholds.tolist(), strict=True))
         out_regions: list[Region] = []
         out_found: list[Recognition] = []
-        for region, recognition in zip(regions, found, strict=True):
-            if recognition.distance > SPLIT_ABOVE * recogniser.threshold:
+        for index, (region, recognition) in enumerate(zip(regions, found, strict=True)):
+            if (index not in settled
+                    and recognition.distance > SPLIT_ABOVE * recogniser.threshold):
                 scores = self.separator.scores(bgr, region)
                 parts = self.separator.split(region, scores, self.segmenter.to_counter)
                 if len(parts) > 1:
@@ -365,6 +368,7 @@ class SessionAnalyser:
         clock = time.perf_counter()
         regions = self.segmenter.segment(frame.bgr)
         still: set[str] = set()
+        settled: set[int] = set()
         if self._previous_bgr is not None:
             unchanged = unchanged_pixels(
                 frame.bgr, self._previous_bgr, [r.bbox for r in self._previous_regions.values()]
@@ -375,6 +379,7 @@ class SessionAnalyser:
                 unchanged_ids, self._previous_regions, regions,
                 self.segmenter.to_counter, self.resources.config.segment.min_area_px,
             )
+            settled = settled_regions(still, self._previous_regions, regions)
         timer.add("segment", time.perf_counter() - clock)
 
         # a pause with the arm still over the counter is no static state: no object is
@@ -383,7 +388,7 @@ class SessionAnalyser:
         if self._hand_in_view(frame) or _skin_from_border(frame.bgr, regions):
             return None
         clock = time.perf_counter()
-        regions, recognitions = self._recognise(frame.bgr, regions)
+        regions, recognitions = self._recognise(frame.bgr, regions, settled)
         timer.add("recognise", time.perf_counter() - clock)
         if _skin_from_border(frame.bgr, regions) or _sleeve_from_border(regions, recognitions):
             return None

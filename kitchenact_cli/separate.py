@@ -326,6 +326,26 @@ def still_objects(unchanged: npt.NDArray[np.bool_], previous: dict[str, Region])
     return still
 
 
+# A region that covers a still object's previous region to this IoU is that object where it
+# stood.
+SETTLED_IOU = 0.9
+
+
+def settled_regions(still: set[str], previous: dict[str, Region], regions: Sequence[Region]
+                    ) -> set[int]:
+    """Indices of the regions that are a still object where it stood (:data:`SETTLED_IOU`):
+    whatever splitting made of it at the previous state holds now, so it is not tried again."""
+    settled = set()
+    for index, region in enumerate(regions):
+        for object_id in still:
+            old = previous[object_id]
+            shared = _overlap(old, region)
+            if shared >= SETTLED_IOU * (old.area_px + region.area_px - shared):
+                settled.add(index)
+                break
+    return settled
+
+
 # A part inside a handled object's old place is what that object hid of a still
 # neighbour when it is at most this share of the handled object (a handled object put
 # back fills about all of its old place).

@@ -14,6 +14,7 @@ from kitchenact_cli.separate import (
     ColourSeparator,
     best_pair_split,
     join_pieces,
+    settled_regions,
     split_by_previous,
 )
 from kitchenact_cli.synth.scenario import Counter
@@ -164,3 +165,16 @@ def test_what_a_handled_object_hid_of_a_still_one_stays_with_it() -> None:
     back = region_from_mask(glass_seen.mask | carton.mask, None)
     parts = split_by_previous({"glass#1"}, previous, [back], None, 150)
     assert len(parts) == 2 and np.array_equal(parts[0].mask, glass_seen.mask)
+
+
+def test_a_still_object_where_it_stood_is_settled() -> None:
+    shape = (100, 200)
+    towel = _box_region(shape, 20, 20, 80, 80)
+    cup = _box_region(shape, 120, 20, 160, 60)
+    previous = {"towel#1": towel, "cup#1": cup}
+    frayed = _box_region(shape, 21, 20, 80, 80)  # a pixel column less: the same place
+    moved = _box_region(shape, 126, 20, 166, 60)  # 6 px on: IoU 0.74
+    regions = [frayed, moved]
+    assert settled_regions({"towel#1", "cup#1"}, previous, regions) == {0}
+    # an object handled in between is not settled, even where it stood
+    assert settled_regions({"cup#1"}, previous, regions) == set()

@@ -142,6 +142,7 @@ class ObjectTracker:
         detections: Sequence[Detection],
         lifted: Collection[str] = (),
         still: Collection[str] = (),
+        hidden: Collection[str] = (),
     ) -> list[ObjectState]:
         """The object list of a new static state.
 
@@ -152,6 +153,9 @@ class ObjectTracker:
             still: ids of objects whose pixels did not change since the previous state:
                 matched, they are UNCHANGED where they were, whatever a neighbour did to
                 their region.
+            hidden: ids of objects not lifted whose last place the state's regions now
+                cover (another object stands in front of them): unmatched, they stay,
+                UNCHANGED where they were, rather than REMOVE.
 
         Returns:
             Every object now on the counter with its action, then the removed ones (at their
@@ -186,12 +190,19 @@ class ObjectTracker:
             tracks.append(track)
             action = ActionKind.UNDETERMINED if self._first else ActionKind.ADD
             states.append(self._state(track, action))
+        removed: list[ObjectState] = []
         for i, track in enumerate(old):
-            if i not in matched_old:
-                states.append(self._state(track, ActionKind.REMOVE))
-                self._removed[track.id] = track
-                if len(self._removed) > REMOVED_KEPT:
-                    del self._removed[next(iter(self._removed))]
+            if i in matched_old:
+                continue
+            if track.id in hidden and track.id not in lifted:
+                tracks.append(track)
+                states.append(self._state(track, ActionKind.UNCHANGED))
+                continue
+            removed.append(self._state(track, ActionKind.REMOVE))
+            self._removed[track.id] = track
+            if len(self._removed) > REMOVED_KEPT:
+                del self._removed[next(iter(self._removed))]
+        states.extend(removed)
         self._tracks = tracks
         self._first = False
         self._last = states

@@ -46,6 +46,7 @@ from kitchenact_cli.separate import (
     ColourSeparator,
     best_pair_split,
     join_pieces,
+    overlap,
     settled_regions,
     split_by_previous,
     still_objects,
@@ -63,6 +64,9 @@ ARM_AREA_PX = 6000
 # A region from the border with this many skin-coloured pixels is an arm.
 ARM_SKIN_PX = 200
 
+# An object counts as hidden behind others when their regions cover this share of its last
+# seen region.
+HIDDEN_COVER_SHARE = 0.9
 # A region whose box is farther than this (px) from every other region's stands alone.
 ALONE_GAP_PX = 6
 # Regions farther than this share of the unknown threshold from every model are tried
@@ -174,6 +178,8 @@ class SessionAnalyser:
         self._lift_seen: dict[str, npt.NDArray[np.bool_] | None] = {}
         self._pending_first = resources.background is None
         self._previous_regions: dict[str, Region] = {}
+        # objects kept behind what stands in front of them: their last seen region
+        self._hidden_regions: dict[str, Region] = {}
         self._previous_bgr: npt.NDArray[np.uint8] | None = None
 
     def feed(
@@ -402,18 +408,25 @@ class SessionAnalyser:
         timer.add("position", time.perf_counter() - clock)
 
         clock = time.perf_counter()
-        states = self.tracker.update(detections, self._lifted, still)
+        last_seen = {**self._hidden_regions, **self._previous_regions}
+        hidden = covered_objects(last_seen, regions, recognitions)
+        states = self.tracker.update(detections, self._lifted, still, hidden)
         self._lifted = set()
         self._lift_gains = None
         self._snapshot_gains = None
         self._lift_seen = {}
         self._previous_regions = {}
+        self._hidden_regions = {}
         self._previous_bgr = frame.bgr
         by_bbox = {r.bbox: r for r in regions}
         for state in states:
+            if state.action.value == "REMOVE":
+                continue
             region = by_bbox.get(state.bbox)
-            if region is not None and state.action.value != "REMOVE":
+            if region is not None:
                 self._previous_regions[state.id] = region
+            elif state.id in hidden:
+                self._hidden_regions[state.id] = last_seen[state.id]
         timer.add("actions", time.perf_counter() - clock)
         self.states += 1
         return {
@@ -606,6 +619,20 @@ def _covered(palms: npt.NDArray[np.float64], bbox: tuple[int, int, int, int], st
 def _channel_max(image: npt.NDArray[np.generic]) -> npt.NDArray[np.generic]:
     # numpy's max over a short last axis is slow; three slices are not
     return np.maximum(np.maximum(image[..., 0], image[..., 1]), image[..., 2])
+
+
+def covered_objects(
+    last_seen: dict[str, Region], regions: Sequence[Region], recognitions: Sequence[Recognition]
+) -> set[str]:
+    """Ids of the objects whose last seen region the new regions of recognised objects cover
+    (:data:`HIDDEN_COVER_SHARE`): something now stands in front of them (the cereal box put
+    down before the bowl), so they may still be there."""
+    known = [region for region, found in zip(regions, recognitions, strict=True)
+             if found.label != UNKNOWN]
+    return {
+        object_id for object_id, old in last_seen.items()
+        if sum(overlap(old, region) for region in known) >= HIDDEN_COVER_SHARE * old.area_px
+    }
 
 
 def _skin_from_border(bgr: npt.NDArray[np.uint8], regions: Sequence[Region]) -> bool:

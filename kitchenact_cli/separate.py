@@ -339,7 +339,7 @@ def settled_regions(still: set[str], previous: dict[str, Region], regions: Seque
     for index, region in enumerate(regions):
         for object_id in still:
             old = previous[object_id]
-            shared = _overlap(old, region)
+            shared = overlap(old, region)
             if shared >= SETTLED_IOU * (old.area_px + region.area_px - shared):
                 settled.add(index)
                 break
@@ -374,7 +374,7 @@ def _revealed_of(
     return touching[0] if len(touching) == 1 else None
 
 
-def _overlap(a: Region, b: Region) -> int:
+def overlap(a: Region, b: Region) -> int:
     """Pixels the two regions share (counted in the intersection of their boxes)."""
     ax, ay, aw, ah = a.bbox
     bx, by, bw, bh = b.bbox
@@ -416,7 +416,7 @@ def split_by_previous(
         handled: list[Region] = []  # previous objects in the region that changed
         rest = None
         for object_id, old in previous.items():
-            inside = _overlap(old, region)
+            inside = overlap(old, region)
             if object_id not in still and inside > 0:
                 handled.append(old)
             if inside < 0.9 * old.area_px or inside == region.area_px:

@@ -100,3 +100,26 @@ def test_jittering_estimate_of_a_still_region_is_unchanged() -> None:
     assert (state.x_mm, state.y_mm) == (100.0, 50.0)
     moved = Detection("milk", 0.1, 108.0, 46.0, (14, 10, 20, 20), centroid_px=(24.0, 19.0))
     assert tracker.update([moved])[0].action is ActionKind.MOVE
+
+
+def test_an_object_hidden_behind_another_stays_where_it_stood() -> None:
+    tracker = ObjectTracker()
+    tracker.update([det("bowl", 0, 0), det("milk", 300, 0)])
+    # the cereal box put down in front of the bowl: no region of the bowl's own
+    behind = tracker.update([det("milk", 300, 0), det("cereal", 0, -80)], hidden={"bowl#1"})
+    assert actions(behind) == {
+        "bowl#1": ActionKind.UNCHANGED, "milk#1": ActionKind.UNCHANGED, "cereal#1": ActionKind.ADD,
+    }
+    kept = [s for s in behind if s.id == "bowl#1"][0]
+    assert (kept.x_mm, kept.y_mm) == (0, 0)
+    # seen again once the box is taken away: the same object, not a new one
+    again = tracker.update([det("bowl", 2, 0), det("milk", 300, 0)])
+    assert actions(again) == {
+        "bowl#1": ActionKind.UNCHANGED,
+        "milk#1": ActionKind.UNCHANGED,
+        "cereal#1": ActionKind.REMOVE,
+    }
+    # lifted during the movement, it was taken, whatever stands there now
+    taken = tracker.update([det("milk", 300, 0), det("cereal", 0, -80)],
+                           lifted={"bowl#1"}, hidden={"bowl#1"})
+    assert actions(taken)["bowl#1"] is ActionKind.REMOVE

@@ -12,10 +12,11 @@ import pytest
 
 from kitchenact_cli.cli import app
 from kitchenact_cli.config import MotionConfig
-from kitchenact_cli.pipeline import SessionAnalyser
+from kitchenact_cli.pipeline import SessionAnalyser, covered_objects
+from kitchenact_cli.recognise import UNKNOWN, Recognition
 from kitchenact_cli.records import HandPosition
 from kitchenact_cli.results import read_jsonl
-from kitchenact_cli.segment import Region
+from kitchenact_cli.segment import Region, region_from_mask
 from kitchenact_cli.session import RunOptions, load_resources
 from tests.scene import FPS, W, counter, make_scene
 
@@ -191,3 +192,23 @@ def test_object_carried_away_is_lifted_with_or_without_hands(lift_scene, draw) -
         draw(frame, hand)  # in the hand
         assert _lifted(analyser, frame, (_hand_at(analyser, *hand),)), offset
         assert _lifted(analyser, frame, ()), offset
+
+
+def test_an_object_behind_a_recognised_one_counts_as_hidden() -> None:
+    def box(x0: int, y0: int, x1: int, y1: int) -> Region:
+        mask = np.zeros((120, 200), bool)
+        mask[y0:y1, x0:x1] = True
+        return region_from_mask(mask, None)
+
+    bowl, milk = box(20, 20, 60, 60), box(120, 20, 160, 60)
+    # the cereal box now stands over the bowl's place; the milk was taken away
+    cereal = box(15, 30, 70, 100)
+    overlapping_top = box(20, 20, 60, 30)  # the bowl's rim still seen, joined to the box
+    front = region_from_mask(cereal.mask | overlapping_top.mask, None)
+    found = [Recognition("cereal", 0.1, "cereal", "view_1")]
+    assert covered_objects({"bowl#1": bowl, "milk#1": milk}, [front], found) == {"bowl#1"}
+    # an unknown region in front says nothing of what stands behind it
+    unknown = [Recognition(UNKNOWN, 0.6, "cereal", "view_1")]
+    assert covered_objects({"bowl#1": bowl, "milk#1": milk}, [front], unknown) == set()
+    # half covered: the bowl is not behind the box
+    assert covered_objects({"bowl#1": bowl}, [box(40, 20, 80, 60)], found) == set()

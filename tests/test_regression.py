@@ -20,8 +20,8 @@ SESSIONS = ROOT / "sample_videos" / "sessions"
 ISOLATED = ("coffee", "chocolate", "juice", "cereal")
 
 # measured on the committed samples (README "Run"), minus a margin
-MIN_RECOGNISED = 0.96  # measured 0.980
-MIN_ACTIONS = 0.91  # measured 0.929
+MIN_RECOGNISED = 0.97  # measured 0.993
+MIN_ACTIONS = 0.93  # measured 0.948
 MAX_MEDIAN_MM = 4.5  # measured 3.2
 MIN_EPISODES = 0.85  # measured 7 of 7
 MIN_ISOLATED_RIGHT = 4  # of 4, measured 4

@@ -367,22 +367,28 @@ def leave_one_view_out(models: ModelSet, config: AnalysisConfig, method: str) ->
 
 
 # Perturbed copies of every view: what a session does to an object's look (another
-# exposure and white balance, sensor noise, strong JPEG).
+# exposure and white balance, sensor noise, a video's smoothed chroma, strong JPEG).
 PERTURBATIONS = 3
 PERTURBED_GAIN = (0.8, 1.15)
 PERTURBED_BALANCE = 0.05
 PERTURBED_NOISE = 3.0
+# Gaussian sigma (px) of the chroma blur: a low bit-rate video (H.264 at 170 kbit/s) smears
+# a thin object's colour into the counter beside it, which 4:2:0 JPEG alone does not
+PERTURBED_CHROMA_SIGMA = 2.0
 PERTURBED_JPEG = 40
 
 
 def perturbed_view(
     bgr: npt.NDArray[np.uint8], rng: np.random.Generator
 ) -> npt.NDArray[np.uint8]:
-    """The view under another exposure and white balance, with noise, JPEG-compressed."""
+    """The view under another exposure and white balance, with noise, its chroma blurred,
+    JPEG-compressed."""
     gain = rng.uniform(*PERTURBED_GAIN) * rng.uniform(
         1 - PERTURBED_BALANCE, 1 + PERTURBED_BALANCE, 3)
     noisy = bgr * gain + rng.normal(0.0, PERTURBED_NOISE, bgr.shape)
-    image = np.clip(noisy, 0, 255).astype(np.uint8)
+    ycrcb = cv2.cvtColor(np.clip(noisy, 0, 255).astype(np.uint8), cv2.COLOR_BGR2YCrCb)
+    ycrcb[..., 1:] = cv2.GaussianBlur(ycrcb[..., 1:], (0, 0), PERTURBED_CHROMA_SIGMA)
+    image = cv2.cvtColor(ycrcb, cv2.COLOR_YCrCb2BGR)
     ok, data = cv2.imencode(".jpg", image, [cv2.IMWRITE_JPEG_QUALITY, PERTURBED_JPEG])
     return cv2.imdecode(data, cv2.IMREAD_COLOR) if ok else image
 

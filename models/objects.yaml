@@ -14,7 +14,7 @@ objects:
     area_px: 2702.8
     area_mm2: 20645.7
     mean_lightness: 224.09
-    perturbed: {colour: 0.77184, colour+: 0.24382}
+    perturbed: {colour: 0.77334, colour+: 0.24277}
     centre_height_mm: 44.2
     views:
     - file: view_1.jpg
@@ -179,7 +179,7 @@ objects:
     area_px: 6713.4
     area_mm2: 58817.3
     mean_lightness: 97.21
-    perturbed: {colour: 0.32869, colour+: 0.17487}
+    perturbed: {colour: 0.3565, colour+: 0.17644}
     centre_height_mm: 133.1
     views:
     - file: view_1.jpg
@@ -356,7 +356,7 @@ objects:
     area_px: 3899.4
     area_mm2: 33038.1
     mean_lightness: 89.82
-    perturbed: {colour: 0.29387, colour+: 0.17176}
+    perturbed: {colour: 0.32191, colour+: 0.162}
     centre_height_mm: 88.9
     views:
     - file: view_1.jpg
@@ -517,7 +517,7 @@ objects:
     area_px: 2422.8
     area_mm2: 19395.7
     mean_lightness: 64.28
-    perturbed: {colour: 0.28891, colour+: 0.18281}
+    perturbed: {colour: 0.28207, colour+: 0.16666}
     centre_height_mm: 82.7
     views:
     - file: view_1.jpg
@@ -688,7 +688,7 @@ objects:
     area_px: 1769.8
     area_mm2: 14068.1
     mean_lightness: 53.78
-    perturbed: {colour: 0.30492, colour+: 0.34091}
+    perturbed: {colour: 0.30371, colour+: 0.31203}
     centre_height_mm: 42.7
     views:
     - file: view_1.jpg
@@ -855,7 +855,7 @@ objects:
     area_px: 1438.6
     area_mm2: 11125.6
     mean_lightness: 105.52
-    perturbed: {colour: 0.31821, colour+: 0.17651}
+    perturbed: {colour: 0.27962, colour+: 0.17651}
     centre_height_mm: 57.4
     views:
     - file: view_1.jpg
@@ -1012,7 +1012,7 @@ objects:
     area_px: 2564.4
     area_mm2: 21042.3
     mean_lightness: 78.71
-    perturbed: {colour: 0.29296, colour+: 0.21461}
+    perturbed: {colour: 0.23935, colour+: 0.19245}
     centre_height_mm: 108.4
     views:
     - file: view_1.jpg
@@ -1192,7 +1192,7 @@ objects:
     area_px: 4129.6
     area_mm2: 35836.5
     mean_lightness: 127.24
-    perturbed: {colour: 0.2859, colour+: 0.2372}
+    perturbed: {colour: 0.29296, colour+: 0.2369}
     centre_height_mm: 113.4
     views:
     - file: view_1.jpg
@@ -1360,7 +1360,7 @@ objects:
     area_px: 6339.6
     area_mm2: 49744.4
     mean_lightness: 224.51
-    perturbed: {colour: 0.79802, colour+: 0.28835}
+    perturbed: {colour: 0.78146, colour+: 0.27901}
     centre_height_mm: 4.1
     views:
     - file: view_1.jpg
@@ -1517,7 +1517,7 @@ objects:
     area_px: 601.2
     area_mm2: 4177.9
     mean_lightness: 97.73
-    perturbed: {colour: 0.41814, colour+: 0.32384}
+    perturbed: {colour: 0.55177, colour+: 0.41938}
     centre_height_mm: 0.0
     views:
     - file: view_1.jpg
@@ -1688,7 +1688,7 @@ objects:
     area_px: 3454.0
     area_mm2: 27577.6
     mean_lightness: 138.85
-    perturbed: {colour: 0.37905, colour+: 0.14059}
+    perturbed: {colour: 0.37572, colour+: 0.15962}
     centre_height_mm: 86.4
     views:
     - file: view_1.jpg

@@ -20,10 +20,15 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from kitchenact_cli.config import ActionConfig
+from kitchenact_cli.recognise import UNKNOWN
 
 # An unmatched old object and an unmatched new one this close (mm) are one object whose
 # recognised label flickered, not a REMOVE plus an ADD.
 SAME_PLACE_MM = 25.0
+# A recognised object and an unknown region whose centroids are this close (px) are one
+# object gone unknown in place (a bowl filled with cereal): the mm estimate of an unknown
+# region, placed at the counter's height, lies far from the object's.
+SAME_PLACE_PX = 8.0
 # Farther than this (mm), a same-label object is a different instance.
 MAX_MATCH_MM = 600.0
 # Removed objects remembered for their id when a same-label object comes back (bounded).
@@ -97,7 +102,7 @@ class _Track:
 
     @property
     def label(self) -> str:
-        known = [(n, lab) for lab, n in self.votes.items() if lab != "unknown"]
+        known = [(n, lab) for lab, n in self.votes.items() if lab != UNKNOWN]
         return max(known)[1] if known else self.detection.label
 
 
@@ -170,7 +175,9 @@ class ObjectTracker:
         for i, j in pairs:
             track, detection = old[i], detections[j]
             before = track.detection
-            if (track.id in still and track.id not in lifted) or _still(before, detection):
+            gone_unknown = detection.label == UNKNOWN and track.label != UNKNOWN
+            if ((track.id in still and track.id not in lifted) or _still(before, detection)
+                    or (gone_unknown and track.id not in lifted)):
                 detection = replace(detection, x_mm=before.x_mm, y_mm=before.y_mm)
             shift = float(np.hypot(detection.x_mm - before.x_mm, detection.y_mm - before.y_mm))
             moved = shift > self.config.move_mm or track.id in lifted
@@ -210,7 +217,7 @@ class ObjectTracker:
 
     def _returning(self, detection: Detection) -> _Track | None:
         """The removed object of the detection's label nearest to it, back on the counter."""
-        if detection.label == "unknown":
+        if detection.label == UNKNOWN:
             return None
         candidates = [t for t in self._removed.values() if t.label == detection.label]
         if not candidates:
@@ -235,8 +242,16 @@ class ObjectTracker:
         new_xy = np.array([[d.x_mm, d.y_mm] for d in new])
         distance = np.linalg.norm(old_xy[:, None, :] - new_xy[None, :, :], axis=2)
         same_label = np.array([[t.label == d.label for d in new] for t in old])
+        same_place = distance < SAME_PLACE_MM
+        gone_unknown = np.array([[t.label != UNKNOWN and d.label == UNKNOWN for d in new]
+                                 for t in old])
+        if gone_unknown.any():
+            old_px = np.array([t.detection.centroid_px or (np.nan, np.nan) for t in old], float)
+            new_px = np.array([d.centroid_px or (np.nan, np.nan) for d in new], float)
+            px = np.linalg.norm(old_px[:, None, :] - new_px[None, :, :], axis=2)
+            same_place |= gone_unknown & (px < SAME_PLACE_PX)
         # same label within reach first; otherwise only an object in the same place
-        allowed = (same_label & (distance < MAX_MATCH_MM)) | (distance < SAME_PLACE_MM)
+        allowed = (same_label & (distance < MAX_MATCH_MM)) | same_place
         cost = np.where(allowed, distance + np.where(same_label, 0.0, SAME_PLACE_MM), 1e9)
         rows, cols = linear_sum_assignment(cost)
         return [(int(i), int(j)) for i, j in zip(rows, cols, strict=True) if allowed[i, j]]

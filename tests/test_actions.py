@@ -83,6 +83,23 @@ def test_label_flicker_in_place_is_one_object() -> None:
     ]
 
 
+def test_an_object_gone_unknown_in_place_keeps_its_id_label_and_place() -> None:
+    tracker = ObjectTracker()
+    bowl = Detection("bowl", 0.2, 60.0, 0.0, (10, 10, 30, 30), (25.0, 25.0))
+    tracker.update([bowl])
+    # filled with cereal: unknown, and placed at the counter's height, 60 mm off
+    filled = Detection("unknown", 0.4, 0.0, 0.0, (10, 10, 30, 31), (25.4, 27.0))
+    state = tracker.update([filled])
+    assert [(s.id, s.label, s.action) for s in state] == [("bowl#1", "bowl", ActionKind.UNCHANGED)]
+    assert (state[0].x_mm, state[0].y_mm) == (60.0, 0.0)
+    # an unknown region recognised later is not matched by the image: a distractor
+    # (a towel) that passes once for an object does not become it
+    tracker = ObjectTracker()
+    tracker.update([Detection("unknown", 0.5, 0.0, 0.0, (10, 10, 40, 30), (30.0, 25.0))])
+    once = tracker.update([Detection("milk", 0.3, 60.0, 0.0, (10, 10, 40, 30), (30.2, 25.0))])
+    assert actions(once) == {"unknown#1": ActionKind.REMOVE, "milk#1": ActionKind.ADD}
+
+
 def test_empty_states() -> None:
     tracker = ObjectTracker()
     assert tracker.update([]) == []

@@ -33,6 +33,8 @@ SAME_PLACE_PX = 8.0
 MAX_MATCH_MM = 600.0
 # Removed objects remembered for their id when a same-label object comes back (bounded).
 REMOVED_KEPT = 64
+# A region whose box holds its previous box to this margin (px) grew in place.
+GROWN_MARGIN_PX = 2
 # A region whose centroid moved less than this (px) shows an object that stayed put: depth
 # noise and segmentation jitter move the mm estimate by more than the 5 mm of a MOVE.
 STILL_PX = 1.5
@@ -104,6 +106,15 @@ class _Track:
     def label(self) -> str:
         known = [(n, lab) for lab, n in self.votes.items() if lab != UNKNOWN]
         return max(known)[1] if known else self.detection.label
+
+
+def _holds(outer: tuple[int, int, int, int], inner: tuple[int, int, int, int], margin: int
+           ) -> bool:
+    """Box ``outer`` holds box ``inner`` (``(x, y, w, h)``) to ``margin`` px."""
+    ox, oy, ow, oh = outer
+    ix, iy, iw, ih = inner
+    return (ix >= ox - margin and iy >= oy - margin
+            and ix + iw <= ox + ow + margin and iy + ih <= oy + oh + margin)
 
 
 def _still(before: Detection, after: Detection) -> bool:
@@ -180,7 +191,9 @@ class ObjectTracker:
                     or (gone_unknown and track.id not in lifted)):
                 detection = replace(detection, x_mm=before.x_mm, y_mm=before.y_mm)
             shift = float(np.hypot(detection.x_mm - before.x_mm, detection.y_mm - before.y_mm))
-            moved = shift > self.config.move_mm or track.id in lifted
+            # a region grown around its old box is the object filled or uncovered in place
+            grown = _holds(detection.bbox, before.bbox, GROWN_MARGIN_PX)
+            moved = (shift > self.config.move_mm and not grown) or track.id in lifted
             track.detection = detection
             track.votes[detection.label] += 1
             action = ActionKind.MOVE if moved else ActionKind.UNCHANGED

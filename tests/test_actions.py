@@ -100,6 +100,18 @@ def test_an_object_gone_unknown_in_place_keeps_its_id_label_and_place() -> None:
     assert actions(once) == {"unknown#1": ActionKind.REMOVE, "milk#1": ActionKind.ADD}
 
 
+def test_a_region_grown_around_its_old_box_has_not_moved() -> None:
+    tracker = ObjectTracker()
+    tracker.update([Detection("glass", 0.2, 0.0, 0.0, (20, 20, 30, 40), (35.0, 40.0))])
+    # juice poured in: the glass shows more of itself, its centroid and estimate move
+    filled = Detection("glass", 0.2, 9.0, 0.0, (19, 20, 32, 44), (35.0, 44.0))
+    assert tracker.update([filled])[0].action is ActionKind.UNCHANGED
+    # the same growth after it was lifted is a MOVE; a box moved over is one too
+    assert tracker.update([filled], lifted={"glass#1"})[0].action is ActionKind.MOVE
+    pushed = Detection("glass", 0.2, 18.0, 0.0, (25, 20, 32, 44), (40.0, 44.0))
+    assert tracker.update([pushed])[0].action is ActionKind.MOVE
+
+
 def test_empty_states() -> None:
     tracker = ObjectTracker()
     assert tracker.update([]) == []

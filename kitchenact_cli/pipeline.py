@@ -396,6 +396,7 @@ class SessionAnalyser:
         clock = time.perf_counter()
         regions, recognitions = self._recognise(frame.bgr, regions, settled)
         timer.add("recognise", time.perf_counter() - clock)
+        # the skin test once more: pieces recognition joined can show more skin together
         if _skin_from_border(frame.bgr, regions) or _sleeve_from_border(regions, recognitions):
             return None
 

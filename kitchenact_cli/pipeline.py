@@ -81,6 +81,11 @@ LIFT_CHANGE_SHARE = 0.3
 # ... and share of its pixels within this many levels of the counter's colour
 LIFT_COUNTER_LEVEL = 30
 LIFT_COUNTER_SHARE = 0.45
+# The lifted test looks at the object's whole last region, and at this share of it nearest
+# its base on the counter.
+BASE_SHARE = 0.35
+# ... which counts as lifted when this share of it shows the counter
+LIFTED_BASE_SHARE = 0.85
 # A hand (its tf palm centre) covers this far (m) around it in the image: what shows there
 # may be the hand, which can look like the counter (skin on a wooden counter)...
 HAND_COVER_M = 0.06
@@ -176,6 +181,7 @@ class SessionAnalyser:
         self._lift_gains: npt.NDArray[np.float32] | None = None
         self._snapshot_gains: npt.NDArray[np.float32] | None = None
         self._lift_seen: dict[str, npt.NDArray[np.bool_] | None] = {}
+        self._lift_base: dict[str, npt.NDArray[np.bool_]] = {}
         self._pending_first = resources.background is None
         self._previous_regions: dict[str, Region] = {}
         # objects kept behind what stands in front of them: their last seen region
@@ -255,7 +261,11 @@ class SessionAnalyser:
                 self._lift_gains = exposure_gains(bgr, reference, stride=8)
             counter = reference[grid] * self._lift_gains
             near = _channel_max(np.abs(sample - counter)) <= LIFT_COUNTER_LEVEL
-            if np.mean(near[inside]) < LIFT_COUNTER_SHARE:
+            base = self._base_pixels(object_id, region)
+            base_inside = inside & base[::step, ::step]
+            if (np.mean(near[inside]) < LIFT_COUNTER_SHARE
+                    and not (base_inside.any()
+                             and np.mean(near[base_inside]) >= LIFT_COUNTER_SHARE)):
                 continue
             crop = foreground_mask(
                 bgr[y : y + h, x : x + w], reference[y : y + h, x : x + w],
@@ -268,8 +278,36 @@ class SessionAnalyser:
             if seen is not None:
                 mask = mask & seen
             counter_share = 1.0 - crop[mask].mean() if mask.any() else 0.0
-            if counter_share >= LIFTED_SHARE:
+            # lifted a hand's breadth, an object still covers most of its old image, but
+            # not where it stood: the counter shows at its base
+            base &= mask
+            base_share = 1.0 - crop[base].mean() if base.any() else 0.0
+            if counter_share >= LIFTED_SHARE or base_share >= LIFTED_BASE_SHARE:
                 self._lifted.add(object_id)
+
+    def _base_pixels(self, object_id: str, region: Region) -> npt.NDArray[np.bool_]:
+        """The pixels of the region's box (its mask) nearest where the object stands on the
+        counter: the :data:`BASE_SHARE` of them farthest along the image direction from its
+        top down to its base (the camera sees a standing object from above and aside);
+        once per object and static state."""
+        found = self._lift_base.get(object_id)
+        if found is not None:
+            return found
+        x, y, w, h = region.bbox
+        mask = region.mask[y : y + h, x : x + w]
+        where = self.tracker.positions().get(object_id)
+        calibration = self.resources.calibration
+        base = np.zeros_like(mask)
+        if where is not None and mask.any():
+            ends = calibration.counter_to_camera([where[:2], where[:2]], np.array([0.0, 100.0]))
+            if np.all(ends[:, 2] > 0):
+                ends_px = (ends / ends[:, 2:3]) @ calibration.K.T[:, :2]
+                down = ends_px[0] - ends_px[1]
+                rows, cols = np.nonzero(mask)
+                along = cols * down[0] + rows * down[1]
+                base[rows, cols] = along >= np.quantile(along, 1.0 - BASE_SHARE)
+        self._lift_base[object_id] = base
+        return base
 
     def _seen_pixels(self, object_id: str, region: Region) -> npt.NDArray[np.bool_] | None:
         """The pixels of the region's box the lifted test looks at: of a see-through object
@@ -416,6 +454,7 @@ class SessionAnalyser:
         self._lift_gains = None
         self._snapshot_gains = None
         self._lift_seen = {}
+        self._lift_base = {}
         self._previous_regions = {}
         self._hidden_regions = {}
         self._previous_bgr = frame.bgr

@@ -10,6 +10,7 @@ import cv2
 import numpy as np
 import pytest
 
+from kitchenact_cli.actions import Detection, ObjectTracker
 from kitchenact_cli.cli import app
 from kitchenact_cli.config import MotionConfig
 from kitchenact_cli.pipeline import SessionAnalyser, covered_objects
@@ -212,3 +213,26 @@ def test_an_object_behind_a_recognised_one_counts_as_hidden() -> None:
     assert covered_objects({"bowl#1": bowl, "milk#1": milk}, [front], unknown) == set()
     # half covered: the bowl is not behind the box
     assert covered_objects({"bowl#1": bowl}, [box(40, 20, 80, 60)], found) == set()
+
+
+def test_object_lifted_a_little_is_lifted_by_its_base(lift_scene, monkeypatch) -> None:
+    analyser, base = lift_scene
+    calibration = analyser.resources.calibration
+    _stands(analyser, base, _cup)
+    where = calibration.pixels_to_counter(np.array([GLASS_AT], float))[0]
+    region = analyser._previous_regions["it#1"]
+    monkeypatch.setattr(analyser, "tracker", ObjectTracker())  # the module's analyser kept
+    analyser.tracker.update([Detection("it", 0.1, *where, region.bbox, GLASS_AT)])  # it#1
+    # the image direction in which a point moves as it rises off the counter there
+    ends = calibration.counter_to_camera([where, where], np.array([0.0, 100.0]))
+    ends_px = (ends / ends[:, 2:3]) @ calibration.K.T[:, :2]
+    up = (ends_px[1] - ends_px[0]) / np.linalg.norm(ends_px[1] - ends_px[0])
+    # raised by 0.6 of its radius in the image: most of its old place is still covered
+    at = tuple(int(round(c)) for c in np.array(GLASS_AT) + 0.6 * GLASS_RADIUS * up)
+    frame = np.clip(base, 0, 255).astype(np.uint8)
+    _cup(frame, at)
+    analyser._lift_base = {}
+    assert _lifted(analyser, frame, ())
+    monkeypatch.setattr("kitchenact_cli.pipeline.LIFTED_BASE_SHARE", 1.01)  # whole place only
+    analyser._lift_base = {}
+    assert not _lifted(analyser, frame, ())

@@ -280,7 +280,7 @@ class SessionAnalyser:
             counter_share = 1.0 - crop[mask].mean() if mask.any() else 0.0
             # lifted a hand's breadth, an object still covers most of its old image, but
             # not where it stood: the counter shows at its base
-            base &= mask
+            base = base & mask  # not in place: the base is kept for the next frames
             base_share = 1.0 - crop[base].mean() if base.any() else 0.0
             if counter_share >= LIFTED_SHARE or base_share >= LIFTED_BASE_SHARE:
                 self._lifted.add(object_id)

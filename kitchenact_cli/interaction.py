@@ -168,7 +168,7 @@ class InteractionRecorder:
 
     def _in_view(self, hands: np.ndarray) -> bool:
         """Some hand projects into the image (in front of the camera, inside its frame)."""
-        px, _ = hands_in_image(self.calibration, hands)
+        px, _ = points_in_image(self.calibration, hands)
         width, height = self.calibration.size
         return bool(np.any((px[:, 0] >= 0) & (px[:, 0] < width)
                            & (px[:, 1] >= 0) & (px[:, 1] < height)))
@@ -213,13 +213,13 @@ class InteractionRecorder:
         }
 
 
-def hands_in_image(
-    calibration: CameraCalibration, hands_m: np.ndarray
+def points_in_image(
+    calibration: CameraCalibration, points_m: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
-    """The hands in front of the camera (camera frame, m, ``(n, 3)``) in the image: pixels
-    ``(k, 2)`` through the pinhole (no lens distortion: what they cover is coarse anyway)
-    and their depths ``(k,)``."""
-    ahead = hands_m[hands_m[:, 2] > 0]
+    """The points in front of the camera (camera frame, m, ``(n, 3)``: hands, an object's
+    ends) in the image: pixels ``(k, 2)`` through the pinhole (no lens distortion: what
+    they are used for is coarse) and their depths ``(k,)``."""
+    ahead = points_m[points_m[:, 2] > 0]
     return (ahead / ahead[:, 2:3]) @ calibration.K.T[:, :2], ahead[:, 2]
 
 

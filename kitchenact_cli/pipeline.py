@@ -26,7 +26,7 @@ from kitchenact_cli.calibration import CameraCalibration
 from kitchenact_cli.config import AnalysisConfig
 from kitchenact_cli.errors import SourceError
 from kitchenact_cli.functional.classify import FunctionalModel
-from kitchenact_cli.interaction import InteractionRecorder, hands_in_image
+from kitchenact_cli.interaction import InteractionRecorder, points_in_image
 from kitchenact_cli.motion import MotionDetector, ReducedFrame
 from kitchenact_cli.position import footprint_at_height, footprint_from_depth
 from kitchenact_cli.recipes import Recipe
@@ -262,11 +262,10 @@ class SessionAnalyser:
             counter = reference[grid] * self._lift_gains
             near = _channel_max(np.abs(sample - counter)) <= LIFT_COUNTER_LEVEL
             base = self._base_pixels(object_id, region)
-            base_inside = inside & base[::step, ::step]
-            if (np.mean(near[inside]) < LIFT_COUNTER_SHARE
-                    and not (base_inside.any()
-                             and np.mean(near[base_inside]) >= LIFT_COUNTER_SHARE)):
-                continue
+            if np.mean(near[inside]) < LIFT_COUNTER_SHARE:
+                base_inside = inside & base[::step, ::step]
+                if not base_inside.any() or np.mean(near[base_inside]) < LIFT_COUNTER_SHARE:
+                    continue
             crop = foreground_mask(
                 bgr[y : y + h, x : x + w], reference[y : y + h, x : x + w],
                 self.resources.config.segment, self._lift_gains,
@@ -300,8 +299,8 @@ class SessionAnalyser:
         base = np.zeros_like(mask)
         if where is not None and mask.any():
             ends = calibration.counter_to_camera([where[:2], where[:2]], np.array([0.0, 100.0]))
-            if np.all(ends[:, 2] > 0):
-                ends_px = (ends / ends[:, 2:3]) @ calibration.K.T[:, :2]
+            ends_px, _ = points_in_image(calibration, ends)
+            if len(ends_px) == 2:
                 down = ends_px[0] - ends_px[1]
                 rows, cols = np.nonzero(mask)
                 along = cols * down[0] + rows * down[1]
@@ -332,10 +331,10 @@ class SessionAnalyser:
     def _palms_px(self, hands: Sequence[HandPosition]) -> npt.NDArray[np.float64]:
         """The hands in the image: ``(n, 3)`` rows of column, row and the radius (px) they
         cover (:data:`HAND_COVER_M`); the hands in front of the camera only
-        (:func:`~kitchenact_cli.interaction.hands_in_image`)."""
+        (:func:`~kitchenact_cli.interaction.points_in_image`)."""
         xyz = np.array([hand.xyz for hand in hands], np.float64).reshape(-1, 3)
         calibration = self.resources.calibration
-        pixels, depth = hands_in_image(calibration, xyz)
+        pixels, depth = points_in_image(calibration, xyz)
         return np.column_stack([pixels, calibration.K[0, 0] * HAND_COVER_M / depth])
 
     def _recognise(
@@ -431,11 +430,14 @@ class SessionAnalyser:
         # first, so a state they dismiss costs none.
         if self._hand_in_view(frame) or _skin_from_border(frame.bgr, regions):
             return None
+        tested = {id(region) for region in regions}
         clock = time.perf_counter()
         regions, recognitions = self._recognise(frame.bgr, regions, settled)
         timer.add("recognise", time.perf_counter() - clock)
-        # the skin test once more: pieces recognition joined can show more skin together
-        if _skin_from_border(frame.bgr, regions) or _sleeve_from_border(regions, recognitions):
+        # the skin test on the regions recognition made: pieces it joined can show more
+        # skin together
+        made = [region for region in regions if id(region) not in tested]
+        if _skin_from_border(frame.bgr, made) or _sleeve_from_border(regions, recognitions):
             return None
 
         clock = time.perf_counter()

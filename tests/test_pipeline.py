@@ -13,6 +13,7 @@ import pytest
 from kitchenact_cli.actions import Detection, ObjectTracker
 from kitchenact_cli.cli import app
 from kitchenact_cli.config import MotionConfig
+from kitchenact_cli.interaction import points_in_image
 from kitchenact_cli.pipeline import SessionAnalyser, covered_objects
 from kitchenact_cli.recognise import UNKNOWN, Recognition
 from kitchenact_cli.records import HandPosition
@@ -225,7 +226,7 @@ def test_object_lifted_a_little_is_lifted_by_its_base(lift_scene, monkeypatch) -
     analyser.tracker.update([Detection("it", 0.1, *where, region.bbox, GLASS_AT)])  # it#1
     # the image direction in which a point moves as it rises off the counter there
     ends = calibration.counter_to_camera([where, where], np.array([0.0, 100.0]))
-    ends_px = (ends / ends[:, 2:3]) @ calibration.K.T[:, :2]
+    ends_px, _ = points_in_image(calibration, ends)
     up = (ends_px[1] - ends_px[0]) / np.linalg.norm(ends_px[1] - ends_px[0])
     # raised by 0.6 of its radius in the image: most of its old place is still covered
     at = tuple(int(round(c)) for c in np.array(GLASS_AT) + 0.6 * GLASS_RADIUS * up)

@@ -117,6 +117,12 @@ def _holds(outer: tuple[int, int, int, int], inner: tuple[int, int, int, int], m
             and ix + iw <= ox + ow + margin and iy + ih <= oy + oh + margin)
 
 
+def _gone_unknown(track: _Track, detection: Detection) -> bool:
+    """A recognised object's detection that is unknown (the object gone unknown, if in
+    place: :data:`SAME_PLACE_PX`)."""
+    return track.label != UNKNOWN and detection.label == UNKNOWN
+
+
 def _still(before: Detection, after: Detection) -> bool:
     if before.centroid_px is None or after.centroid_px is None:
         return False
@@ -186,9 +192,8 @@ class ObjectTracker:
         for i, j in pairs:
             track, detection = old[i], detections[j]
             before = track.detection
-            gone_unknown = detection.label == UNKNOWN and track.label != UNKNOWN
             if ((track.id in still and track.id not in lifted) or _still(before, detection)
-                    or (gone_unknown and track.id not in lifted)):
+                    or (_gone_unknown(track, detection) and track.id not in lifted)):
                 detection = replace(detection, x_mm=before.x_mm, y_mm=before.y_mm)
             shift = float(np.hypot(detection.x_mm - before.x_mm, detection.y_mm - before.y_mm))
             # a region grown around its old box is the object filled or uncovered in place
@@ -256,8 +261,7 @@ class ObjectTracker:
         distance = np.linalg.norm(old_xy[:, None, :] - new_xy[None, :, :], axis=2)
         same_label = np.array([[t.label == d.label for d in new] for t in old])
         same_place = distance < SAME_PLACE_MM
-        gone_unknown = np.array([[t.label != UNKNOWN and d.label == UNKNOWN for d in new]
-                                 for t in old])
+        gone_unknown = np.array([[_gone_unknown(t, d) for d in new] for t in old])
         if gone_unknown.any():
             old_px = np.array([t.detection.centroid_px or (np.nan, np.nan) for t in old], float)
             new_px = np.array([d.centroid_px or (np.nan, np.nan) for d in new], float)

@@ -719,7 +719,8 @@ def _undistort(points_px: FloatArray, K: FloatArray, dist: FloatArray) -> FloatA
 
 
 def _apply_h(H: npt.ArrayLike, points: FloatArray) -> tuple[FloatArray, FloatArray]:
-    homog = np.column_stack([points, np.ones(len(points))]) @ np.asarray(H, np.float64).T
+    H = np.asarray(H, np.float64)
+    homog = np.asarray(points, np.float64).reshape(-1, 2) @ H[:, :2].T + H[:, 2]
     return homog[:, :2] / homog[:, 2:3], homog[:, 2]
 
 
@@ -1133,6 +1134,13 @@ class CameraCalibration:
     rvec: FloatArray | None = None
     tvec: FloatArray | None = None
     camera_name: str = "camera"
+    # derived once: a state maps a few points at a time, where building these matrices
+    # again cost more than the mapping
+    _planar: FloatArray = field(init=False, repr=False, compare=False)
+    _planar_inverse: FloatArray = field(init=False, repr=False, compare=False)
+    _pixels_to_counter_h: FloatArray | None = field(init=False, repr=False, compare=False)
+    _K_inverse: FloatArray = field(init=False, repr=False, compare=False)
+    _R: FloatArray | None = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         # frozen dataclass: store read-only float64 copies so no caller can change them
@@ -1147,14 +1155,28 @@ class CameraCalibration:
                 object.__setattr__(self, name, _f64(getattr(self, name), (3,)))
         if (self.rvec is None) != (self.tvec is None):
             raise ValueError("rvec and tvec go together")
+        T = self.world_transform
+        planar = _f64([[T[0, 0], T[0, 1], T[0, 3]], [T[1, 0], T[1, 1], T[1, 3]],
+                       [0.0, 0.0, 1.0]], (3, 3))
+        derived = {
+            "_planar": planar,
+            "_planar_inverse": _f64(np.linalg.inv(planar), (3, 3)),
+            # the board's homography and then the world transform, as one matrix: its w is
+            # the homography's (the world transform's last row is 0, 0, 1)
+            "_pixels_to_counter_h": (None if self.homography is None
+                                     else _f64(planar @ self.homography, (3, 3))),
+            "_K_inverse": _f64(np.linalg.inv(self.K), (3, 3)),
+            "_R": None if self.rvec is None else _f64(_rotation(self.rvec), (3, 3)),
+        }
+        for name, value in derived.items():
+            object.__setattr__(self, name, value)
 
     # -- planar mapping
 
     @property
     def planar_world(self) -> FloatArray:
         """The world transform restricted to the plane, ``float64 (3, 3)`` homogeneous 2-D."""
-        T = self.world_transform
-        return np.array([[T[0, 0], T[0, 1], T[0, 3]], [T[1, 0], T[1, 1], T[1, 3]], [0.0, 0.0, 1.0]])
+        return self._planar.copy()
 
     def _require_table(self) -> FloatArray:
         if self.homography is None:
@@ -1180,10 +1202,10 @@ class CameraCalibration:
             ValueError: non-finite input.
 
         """
-        H = self._require_table()
-        board, w = _apply_h(H, self.undistort_pixels(points_px))
-        board[w <= 0] = np.nan
-        return _apply_h(self.planar_world, board)[0]
+        self._require_table()
+        counter, w = _apply_h(self._pixels_to_counter_h, self.undistort_pixels(points_px))
+        counter[w <= 0] = np.nan
+        return counter
 
     def counter_to_pixels(self, points_mm: npt.ArrayLike) -> FloatArray:
         """Counter positions ``(n, 2)`` mm -> raw image pixels ``(n, 2)`` (distortion applied).
@@ -1191,7 +1213,7 @@ class CameraCalibration:
         A counter point behind the camera gives a NaN row.
         """
         H = self._require_table()
-        board, _ = _apply_h(np.linalg.inv(self.planar_world), _points(points_mm))
+        board, _ = _apply_h(self._planar_inverse, _points(points_mm))
         if len(board) == 0:
             return np.zeros((0, 2))
         undistorted, w = _apply_h(np.linalg.inv(H), board)
@@ -1211,15 +1233,14 @@ class CameraCalibration:
                 "the calibration has no counter pose (table: rvec/tvec); run "
                 "kitchenact calibrate with --table IMG or --points FILE"
             )
-        return _rotation(self.rvec), self.tvec
+        return self._R, self.tvec
 
     def rays(self, points_px: npt.ArrayLike) -> FloatArray:
         """Return the unit viewing rays ``(n, 3)`` (camera frame) of raw pixels ``(n, 2)``."""
         undistorted = self.undistort_pixels(points_px)
-        rays = np.linalg.solve(
-            self.K, np.column_stack([undistorted, np.ones(len(undistorted))]).T
-        ).T
-        return rays / np.linalg.norm(rays, axis=1, keepdims=True)
+        K_inverse = self._K_inverse
+        rays = undistorted @ K_inverse[:, :2].T + K_inverse[:, 2]
+        return rays / np.sqrt(np.einsum("ij,ij->i", rays, rays))[:, None]
 
     def counter_to_camera(
         self, points_mm: npt.ArrayLike, height_mm: npt.ArrayLike = 0.0
@@ -1232,7 +1253,7 @@ class CameraCalibration:
 
         """
         R, t = self._require_pose()
-        xy = _apply_h(np.linalg.inv(self.planar_world), _points(points_mm))[0]
+        xy = _apply_h(self._planar_inverse, _points(points_mm))[0]
         # the board's z points into the counter: a height above it is -z
         heights = np.broadcast_to(np.asarray(height_mm, np.float64), len(xy))
         board = np.column_stack([xy, -heights])
@@ -1248,7 +1269,7 @@ class CameraCalibration:
         if not np.all(np.isfinite(xyz)):
             raise ValueError("camera_to_counter: non-finite input")
         board = (xyz - t) @ R
-        xy = _apply_h(self.planar_world, board[:, :2])[0]
+        xy = _apply_h(self._planar, board[:, :2])[0]
         return np.column_stack([xy, -board[:, 2]])
 
     def pixels_to_camera(self, points_px: npt.ArrayLike) -> FloatArray:

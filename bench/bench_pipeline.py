@@ -11,13 +11,21 @@
    machine's load; with a second core free the wall time nears the larger of the two.
 2. Memory: peak traced Python memory (tracemalloc) of the pipeline on the session once and
    on the session played ``--repeat`` times in a row (a longer session): bounded memory
-   means the two peaks are close.
+   means the two peaks are close. Measured with decoding on the analysis thread: ahead,
+   how many decoded frames wait in the queue when the peak comes depends on the timing
+   (up to ``prefetch.DEPTH`` of them and the two in hand, printed as a bound beside).
+   Beside it, the peak resident memory of the whole process (``run`` as a user starts it,
+   reading ahead, in a process of its own) for the two lengths.
 """
 
 from __future__ import annotations
 
 import argparse
 import itertools
+import json
+import resource
+import subprocess
+import sys
 import tempfile
 import time
 import tracemalloc
@@ -29,6 +37,7 @@ from kitchenact_cli.pipeline import analyse
 from kitchenact_cli.records import Frame
 from kitchenact_cli.session import RunOptions, load_resources
 from kitchenact_cli.sources import open_source
+from kitchenact_cli.sources.prefetch import DEPTH
 
 
 class Repeated:
@@ -60,6 +69,17 @@ def timed(fn) -> tuple[float, float, float]:  # noqa: ANN001
             time.thread_time() - own)
 
 
+def peak_resident_mib(args: argparse.Namespace, times: int) -> float:
+    """Peak resident memory (MiB) of a process of its own that runs the pipeline on the
+    session played ``times`` times, reading ahead."""
+    command = [sys.executable, __file__, str(args.session), "--resident-only", str(times)]
+    for name in ("calib", "models"):
+        if getattr(args, name) is not None:
+            command += [f"--{name}", str(getattr(args, name))]
+    output = subprocess.run(command, check=True, capture_output=True, text=True).stdout
+    return float(json.loads(output.splitlines()[-1])["peak_resident_mib"])
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("session", type=Path)
@@ -67,9 +87,18 @@ def main() -> None:
     parser.add_argument("--models", type=Path, default=None)
     parser.add_argument("--repeat", type=int, default=10)
     parser.add_argument("--rounds", type=int, default=3, help="timed runs of each, the best kept")
+    parser.add_argument("--resident-only", type=int, default=None, metavar="TIMES",
+                        help=argparse.SUPPRESS)
     args = parser.parse_args()
     options = RunOptions(calib=args.calib, models=args.models)
     resources = load_resources(options)
+    if args.resident_only is not None:
+        with tempfile.TemporaryDirectory() as tmp:
+            analyse(Repeated(args.session, args.resident_only), resources, Path(tmp) / "r")
+        # ru_maxrss is in KiB on Linux
+        peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+        print(json.dumps({"peak_resident_mib": peak}))
+        return
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp)
         jobs = {
@@ -105,11 +134,19 @@ def main() -> None:
         peaks = {}
         for times in (1, args.repeat):
             tracemalloc.start()
-            analyse(Repeated(args.session, times), resources, out / f"m{times}")
+            analyse(Repeated(args.session, times), resources, out / f"m{times}",
+                    read_ahead=False)
             peaks[times] = tracemalloc.get_traced_memory()[1] / 2**20
             tracemalloc.stop()
+        frame = next(open_source(args.session).frames())
+        queue_mib = (DEPTH + 2) * frame.bgr.nbytes / 2**20
         print(f"peak traced memory: {peaks[1]:.1f} MiB for 1x, {peaks[args.repeat]:.1f} MiB "
-              f"for {args.repeat}x the session ({peaks[args.repeat] / peaks[1]:.2f}x)")
+              f"for {args.repeat}x the session ({peaks[args.repeat] / peaks[1]:.2f}x); "
+              f"reading ahead adds up to {queue_mib:.1f} MiB of decoded frames")
+    resident = {times: peak_resident_mib(args, times) for times in (1, args.repeat)}
+    print(f"peak resident memory of the process: {resident[1]:.0f} MiB for 1x, "
+          f"{resident[args.repeat]:.0f} MiB for {args.repeat}x "
+          f"({resident[args.repeat] / resident[1]:.2f}x)")
 
 
 if __name__ == "__main__":

@@ -566,7 +566,6 @@ class Segmenter:
         self._reference = None if background is None else background.astype(np.float32)
         self._learned = 0 if background is None else self.config.reference_frames
         self._reference_small: npt.NDArray[np.float32] | None = None
-        self._snapshot_small: npt.NDArray[np.float32] | None = None
 
     @property
     def ready(self) -> bool:
@@ -645,7 +644,6 @@ class Segmenter:
         finds anything changed; the rest of the frame is counter."""
         assert self._reference is not None
         small = _quarter(snapshot)
-        self._snapshot_small = small
         reference_small = self._small_reference()
         # the gains from the quarter-size frames: the same medians at 1/64 of the cost
         gains = exposure_gains(small, reference_small, stride=2)
@@ -681,15 +679,4 @@ class Segmenter:
         # uint8 in, float32 accumulator: no float copy of the snapshot
         cv2.accumulateWeighted(snapshot, self._reference, self.config.reference_update,
                                mask=counter)
-        small = self._snapshot_small
-        self._snapshot_small = None
-        if (self._around_changes and self._reference_small is not None and small is not None
-                and height % 4 == 0 and width % 4 == 0 and ROI_MARGIN_PX % 4 == 0):
-            # The boxes' sides lie on the quarter grid, so each 4 x 4 block was blended
-            # whole or not at all: blending the quarter-size snapshot into the quarter-size
-            # reference gives its new quarter (to the snapshot's rounding to uint8 levels)
-            # without reducing the whole reference again.
-            cv2.accumulateWeighted(small, self._reference_small, self.config.reference_update,
-                                   mask=counter[::4, ::4])
-        else:
-            self._reference_small = None
+        self._reference_small = None

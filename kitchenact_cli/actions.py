@@ -29,7 +29,10 @@ SAME_PLACE_MM = 25.0
 # object gone unknown in place (a bowl filled with cereal): the mm estimate of an unknown
 # region, placed at the counter's height, lies far from the object's.
 SAME_PLACE_PX = 8.0
-# Farther than this (mm), a same-label object is a different instance.
+# Farther than this (mm), an unknown region, or an object whose pixels did not change, is
+# not the one seen before. Any other recognised object matches its label at any distance:
+# carried across the counter to pour (the milk put down 700 mm away) it is the same object
+# moved.
 MAX_MATCH_MM = 600.0
 # Removed objects remembered for their id when a same-label object comes back (bounded).
 REMOVED_KEPT = 64
@@ -184,7 +187,7 @@ class ObjectTracker:
             last position) with REMOVE.
         """
         old = self._tracks
-        pairs = self._match(old, detections)
+        pairs = self._match(old, detections, still)
         matched_old = {i for i, _ in pairs}
         matched_new = {j for _, j in pairs}
         states: list[ObjectState] = []
@@ -252,7 +255,7 @@ class ObjectTracker:
         return ObjectState(track.id, track.label, d.distance, d.x_mm, d.y_mm, d.bbox, action)
 
     def _match(
-        self, old: Sequence[_Track], new: Sequence[Detection]
+        self, old: Sequence[_Track], new: Sequence[Detection], still: Collection[str] = ()
     ) -> list[tuple[int, int]]:
         if not old or not new:
             return []
@@ -267,8 +270,10 @@ class ObjectTracker:
             new_px = np.array([d.centroid_px or (np.nan, np.nan) for d in new], float)
             px = np.linalg.norm(old_px[:, None, :] - new_px[None, :, :], axis=2)
             same_place |= gone_unknown & (px < SAME_PLACE_PX)
-        # same label within reach first; otherwise only an object in the same place
-        allowed = (same_label & (distance < MAX_MATCH_MM)) | same_place
+        # same label first (an unknown region within reach); otherwise only an object in
+        # the same place
+        anywhere = np.array([t.label != UNKNOWN and t.id not in still for t in old])[:, None]
+        allowed = (same_label & (anywhere | (distance < MAX_MATCH_MM))) | same_place
         cost = np.where(allowed, distance + np.where(same_label, 0.0, SAME_PLACE_MM), 1e9)
         rows, cols = linear_sum_assignment(cost)
         return [(int(i), int(j)) for i, j in zip(rows, cols, strict=True) if allowed[i, j]]

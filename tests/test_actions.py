@@ -36,6 +36,28 @@ def test_lifted_and_put_back_is_move() -> None:
     assert again[0].action is ActionKind.MOVE
 
 
+def test_an_object_carried_across_the_counter_is_moved_not_replaced() -> None:
+    tracker = ObjectTracker()
+    tracker.update([det("milk", -280, 280), det("unknown", 0, 0), det("cup", 300, 0)])
+    # the milk put down 700 mm away after pouring; an unknown region as far is another one
+    after = tracker.update([det("milk", 180, -240), det("unknown", 700, 0), det("cup", 300, 0)])
+    assert actions(after) == {
+        "milk#1": ActionKind.MOVE,
+        "unknown#1": ActionKind.REMOVE,
+        "unknown#2": ActionKind.ADD,
+        "cup#1": ActionKind.UNCHANGED,
+    }
+
+
+def test_an_object_whose_pixels_did_not_change_is_not_matched_far_away() -> None:
+    tracker = ObjectTracker()
+    tracker.update([det("spoon", 0, 0)])
+    # its pixels unchanged where it stood, yet it is gone from there: the spoon seen 700 mm
+    # away is another one, not this one kept in its old place
+    after = tracker.update([det("spoon", 700, 0)], still={"spoon#1"})
+    assert actions(after) == {"spoon#2": ActionKind.ADD, "spoon#1": ActionKind.REMOVE}
+
+
 def test_same_label_instances_keep_ids_by_position() -> None:
     tracker = ObjectTracker()
     tracker.update([det("cup", 0, 0), det("cup", 200, 0)])

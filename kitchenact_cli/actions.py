@@ -199,9 +199,12 @@ class ObjectTracker:
                     or (_gone_unknown(track, detection) and track.id not in lifted)):
                 detection = replace(detection, x_mm=before.x_mm, y_mm=before.y_mm)
             shift = float(np.hypot(detection.x_mm - before.x_mm, detection.y_mm - before.y_mm))
-            # a region grown around its old box is the object filled or uncovered in place
-            grown = _holds(detection.bbox, before.bbox, GROWN_MARGIN_PX)
-            moved = (shift > self.config.move_mm and not grown) or track.id in lifted
+            # a region grown around its old box is the object filled or uncovered in place;
+            # one shrunk inside it, the object partly hidden, or no longer joined by a
+            # neighbour's pixels, in place
+            in_place = (_holds(detection.bbox, before.bbox, GROWN_MARGIN_PX)
+                        or _holds(before.bbox, detection.bbox, GROWN_MARGIN_PX))
+            moved = (shift > self.config.move_mm and not in_place) or track.id in lifted
             track.detection = detection
             track.votes[detection.label] += 1
             action = ActionKind.MOVE if moved else ActionKind.UNCHANGED

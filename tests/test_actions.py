@@ -134,6 +134,18 @@ def test_a_region_grown_around_its_old_box_has_not_moved() -> None:
     assert tracker.update([pushed])[0].action is ActionKind.MOVE
 
 
+def test_a_region_shrunk_inside_its_old_box_has_not_moved() -> None:
+    tracker = ObjectTracker()
+    # a cup whose region held a neighbour's pixels too, or that something now hides in part
+    tracker.update([Detection("cup", 0.2, 0.0, 0.0, (329, 79, 43, 49), (350.0, 103.0))])
+    alone = Detection("cup", 0.2, 0.0, 30.0, (329, 79, 40, 32), (349.0, 95.0))
+    assert tracker.update([alone])[0].action is ActionKind.UNCHANGED
+    assert tracker.update([alone], lifted={"cup#1"})[0].action is ActionKind.MOVE
+    # a smaller region that leaves the old box is a move
+    slid = Detection("cup", 0.2, 0.0, 50.0, (300, 79, 40, 32), (320.0, 95.0))
+    assert tracker.update([slid])[0].action is ActionKind.MOVE
+
+
 def test_empty_states() -> None:
     tracker = ObjectTracker()
     assert tracker.update([]) == []

@@ -1203,7 +1203,9 @@ class CameraCalibration:
 
         """
         self._require_table()
-        counter, w = _apply_h(self._pixels_to_counter_h, self.undistort_pixels(points_px))
+        to_counter = self._pixels_to_counter_h
+        assert to_counter is not None  # set with the homography
+        counter, w = _apply_h(to_counter, self.undistort_pixels(points_px))
         counter[w <= 0] = np.nan
         return counter
 
@@ -1233,6 +1235,7 @@ class CameraCalibration:
                 "the calibration has no counter pose (table: rvec/tvec); run "
                 "kitchenact calibrate with --table IMG or --points FILE"
             )
+        assert self._R is not None  # set with rvec
         return self._R, self.tvec
 
     def rays(self, points_px: npt.ArrayLike) -> FloatArray:

@@ -86,6 +86,8 @@ LIFT_COUNTER_SHARE = 0.45
 BASE_SHARE = 0.35
 # ... which counts as lifted when this share of it shows the counter
 LIFTED_BASE_SHARE = 0.85
+# ... in this many tested frames in a row (the test runs on every other moving frame)
+LIFT_FRAMES = 2
 # A hand (its tf palm centre) covers this far (m) around it in the image: what shows there
 # may be the hand, which can look like the counter (skin on a wooden counter)...
 HAND_COVER_M = 0.06
@@ -182,6 +184,8 @@ class SessionAnalyser:
         self._snapshot_gains: npt.NDArray[np.float32] | None = None
         self._lift_seen: dict[str, npt.NDArray[np.bool_] | None] = {}
         self._lift_base: dict[str, npt.NDArray[np.bool_]] = {}
+        # tested frames in a row that showed the counter at each object's place
+        self._lift_streak: dict[str, int] = {}
         self._pending_first = resources.background is None
         self._previous_regions: dict[str, Region] = {}
         # objects kept behind what stands in front of them: their last seen region
@@ -242,10 +246,12 @@ class SessionAnalyser:
             grid = (slice(y, y + h, step), slice(x, x + w, step))
             inside = region.mask[grid]
             covered = _covered(palms, region.bbox, step)
+            streak = self._lift_streak.pop(object_id, 0)
             if covered is not None:
                 whole = np.count_nonzero(inside)
                 inside = inside & ~covered
                 if np.count_nonzero(inside) < LIFT_UNCOVERED_SHARE * whole:
+                    self._lift_streak[object_id] = streak  # not seen: no evidence either way
                     continue
             seen = self._seen_pixels(object_id, region)
             if seen is not None:
@@ -282,7 +288,12 @@ class SessionAnalyser:
             base = base & mask  # not in place: the base is kept for the next frames
             base_share = 1.0 - crop[base].mean() if base.any() else 0.0
             if counter_share >= LIFTED_SHARE or base_share >= LIFTED_BASE_SHARE:
-                self._lifted.add(object_id)
+                # a hand passing over can look like the counter for a frame (skin on
+                # wood); a lifted object leaves its place bare for longer
+                if streak + 1 >= LIFT_FRAMES:
+                    self._lifted.add(object_id)
+                else:
+                    self._lift_streak[object_id] = streak + 1
 
     def _base_pixels(self, object_id: str, region: Region) -> npt.NDArray[np.bool_]:
         """The pixels of the region's box (its mask) nearest where the object stands on the
@@ -457,6 +468,7 @@ class SessionAnalyser:
         self._snapshot_gains = None
         self._lift_seen = {}
         self._lift_base = {}
+        self._lift_streak = {}
         self._previous_regions = {}
         self._hidden_regions = {}
         self._previous_bgr = frame.bgr

@@ -14,7 +14,7 @@ from kitchenact_cli.actions import Detection, ObjectTracker
 from kitchenact_cli.cli import app
 from kitchenact_cli.config import MotionConfig
 from kitchenact_cli.interaction import points_in_image
-from kitchenact_cli.pipeline import SessionAnalyser, covered_objects
+from kitchenact_cli.pipeline import LIFT_FRAMES, SessionAnalyser, covered_objects
 from kitchenact_cli.recognise import UNKNOWN, Recognition
 from kitchenact_cli.records import HandPosition
 from kitchenact_cli.results import read_jsonl
@@ -158,10 +158,13 @@ def _with_hand(image: np.ndarray, base: np.ndarray, at: tuple[int, int]) -> np.n
 
 
 def _lifted(analyser: SessionAnalyser, frame: np.ndarray,
-            hands: tuple[HandPosition, ...]) -> bool:
+            hands: tuple[HandPosition, ...], frames: int = LIFT_FRAMES) -> bool:
+    """Whether ``frames`` tested frames in a row, each ``frame``, find it#1 lifted."""
     analyser._lifted, analyser._lift_gains = set(), None
     analyser._snapshot_gains, analyser._lift_seen = None, {}
-    analyser._check_lifted(frame, hands)
+    analyser._lift_streak = {}
+    for _ in range(frames):
+        analyser._check_lifted(frame, hands)
     return "it#1" in analyser._lifted
 
 
@@ -182,6 +185,20 @@ def test_still_object_under_a_hand_like_the_counter_is_not_lifted(lift_scene, dr
     assert _lifted(analyser, frame, ())
     # the tf hand says what covers the object's place: nothing is decided under it
     assert not _lifted(analyser, frame, (_hand_at(analyser, *GLASS_AT),))
+
+
+def test_one_frame_showing_the_counter_is_no_lift(lift_scene) -> None:
+    analyser, base = lift_scene
+    snapshot = _stands(analyser, base, _cup)
+    frame = _with_hand(snapshot, base, GLASS_AT)
+    # a hand passing over looks like the counter for a frame: not yet a lift
+    assert not _lifted(analyser, frame, (), frames=LIFT_FRAMES - 1)
+    assert _lifted(analyser, frame, ())
+    # a frame between that shows the cup where it stood starts the count again
+    analyser._lifted, analyser._lift_streak = set(), {}
+    for shown in [True] * (LIFT_FRAMES - 1) + [False] + [True] * (LIFT_FRAMES - 1):
+        analyser._check_lifted(frame if shown else snapshot, ())
+    assert "it#1" not in analyser._lifted
 
 
 @pytest.mark.parametrize("draw", [_glass, _cup])

@@ -1135,7 +1135,8 @@ class CameraCalibration:
     tvec: FloatArray | None = None
     camera_name: str = "camera"
     # derived once: a state maps a few points at a time, where building these matrices
-    # again cost more than the mapping
+    # again cost more than the mapping; _planar is the world transform restricted to the
+    # plane (homogeneous 2-D)
     _planar: FloatArray = field(init=False, repr=False, compare=False)
     _planar_inverse: FloatArray = field(init=False, repr=False, compare=False)
     _pixels_to_counter_h: FloatArray | None = field(init=False, repr=False, compare=False)
@@ -1172,11 +1173,6 @@ class CameraCalibration:
             object.__setattr__(self, name, value)
 
     # -- planar mapping
-
-    @property
-    def planar_world(self) -> FloatArray:
-        """The world transform restricted to the plane, ``float64 (3, 3)`` homogeneous 2-D."""
-        return self._planar.copy()
 
     def _require_table(self) -> FloatArray:
         if self.homography is None:

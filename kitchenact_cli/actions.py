@@ -168,6 +168,7 @@ class ObjectTracker:
         lifted: Collection[str] = (),
         still: Collection[str] = (),
         hidden: Collection[str] = (),
+        standing: Collection[int] = (),
     ) -> list[ObjectState]:
         """The object list of a new static state.
 
@@ -181,6 +182,9 @@ class ObjectTracker:
             hidden: ids of objects not lifted whose last place the state's regions now
                 cover (another object stands in front of them): unmatched, they stay,
                 UNCHANGED where they were, rather than REMOVE.
+            standing: indices of detections whose pixels did not change since the previous
+                state: unmatched, they were there unseen (part of another region, or
+                missed), so they are UNCHANGED, not ADD.
 
         Returns:
             Every object now on the counter with its action, then the removed ones (at their
@@ -219,7 +223,10 @@ class ObjectTracker:
                                                          detection)
             track.votes[detection.label] += 1
             tracks.append(track)
-            action = ActionKind.UNDETERMINED if self._first else ActionKind.ADD
+            if self._first:
+                action = ActionKind.UNDETERMINED
+            else:
+                action = ActionKind.UNCHANGED if j in standing else ActionKind.ADD
             states.append(self._state(track, action))
         removed: list[ObjectState] = []
         for i, track in enumerate(old):

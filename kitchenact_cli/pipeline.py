@@ -45,6 +45,7 @@ from kitchenact_cli.segment import (
 from kitchenact_cli.separate import (
     ColourSeparator,
     best_pair_split,
+    is_unchanged,
     join_pieces,
     overlap,
     settled_regions,
@@ -423,10 +424,12 @@ class SessionAnalyser:
         regions = self.segmenter.segment(frame.bgr)
         still: set[str] = set()
         settled: set[int] = set()
+        unchanged = None
         if self._previous_bgr is not None:
-            unchanged = unchanged_pixels(
-                frame.bgr, self._previous_bgr, [r.bbox for r in self._previous_regions.values()]
-            )
+            # the new regions' boxes too: an object found now where nothing changed was
+            # there before
+            boxes = [r.bbox for r in self._previous_regions.values()] + [r.bbox for r in regions]
+            unchanged = unchanged_pixels(frame.bgr, self._previous_bgr, boxes)
             unchanged_ids = still_objects(unchanged, self._previous_regions)
             still = unchanged_ids - self._lifted
             regions = split_by_previous(
@@ -462,7 +465,9 @@ class SessionAnalyser:
         clock = time.perf_counter()
         last_seen = {**self._hidden_regions, **self._previous_regions}
         hidden = covered_objects(last_seen, regions, recognitions)
-        states = self.tracker.update(detections, self._lifted, still, hidden)
+        standing = (set() if unchanged is None else
+                    {j for j, region in enumerate(regions) if is_unchanged(unchanged, region)})
+        states = self.tracker.update(detections, self._lifted, still, hidden, standing)
         self._lifted = set()
         self._lift_gains = None
         self._snapshot_gains = None

@@ -315,15 +315,17 @@ def _box_of(region: Region) -> tuple[slice, slice]:
     return slice(y, y + h), slice(x, x + w)
 
 
+def is_unchanged(unchanged: npt.NDArray[np.bool_], region: Region) -> bool:
+    """Whether every pixel of ``region`` (to ``STILL_SHARE``) is unchanged."""
+    box = _box_of(region)
+    inside = region.mask[box]
+    return bool(inside.any() and unchanged[box][inside].mean() >= STILL_SHARE)
+
+
 def still_objects(unchanged: npt.NDArray[np.bool_], previous: dict[str, Region]) -> set[str]:
     """Ids of the previous objects whose every pixel (to ``STILL_SHARE``) is unchanged."""
-    still = set()
-    for object_id, region in previous.items():
-        box = _box_of(region)
-        inside = region.mask[box]
-        if inside.any() and unchanged[box][inside].mean() >= STILL_SHARE:
-            still.add(object_id)
-    return still
+    return {object_id for object_id, region in previous.items()
+            if is_unchanged(unchanged, region)}
 
 
 # A region that covers a still object's previous region to this IoU is that object where it

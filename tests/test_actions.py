@@ -146,6 +146,21 @@ def test_a_region_shrunk_inside_its_old_box_has_not_moved() -> None:
     assert tracker.update([slid])[0].action is ActionKind.MOVE
 
 
+def test_an_object_found_where_nothing_changed_was_there_unseen() -> None:
+    tracker = ObjectTracker()
+    tracker.update([det("milk", 0, 0)])
+    # the cup was part of the milk's region, or missed: its pixels did not change
+    states = tracker.update([det("milk", 0, 0), det("cup", 90, 0)], standing={1})
+    assert actions(states) == {"milk#1": ActionKind.UNCHANGED, "cup#1": ActionKind.UNCHANGED}
+    # one put down is new
+    states = tracker.update([det("milk", 0, 0), det("cup", 90, 0), det("bowl", 200, 0)])
+    assert actions(states)["bowl#1"] is ActionKind.ADD
+    # matched objects are untouched by it: standing or not, one carried off is a move
+    states = tracker.update([det("milk", 0, 0), det("cup", 90, 0), det("bowl", 300, 0)],
+                            standing={2})
+    assert actions(states)["bowl#1"] is ActionKind.MOVE
+
+
 def test_empty_states() -> None:
     tracker = ObjectTracker()
     assert tracker.update([]) == []

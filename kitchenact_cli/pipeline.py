@@ -401,7 +401,10 @@ class SessionAnalyser:
                         continue
             out_regions.append(region)
             out_found.append(recognition)
-        return join_pieces(out_regions, out_found, recognise, self.segmenter.to_counter)
+        return join_pieces(
+            out_regions, out_found, recognise, self.segmenter.to_counter,
+            fits_one=lambda union, label: recogniser.holds_one(
+                union.area_px, union.area_mm2, label))
 
     def _hand_in_view(self, frame: Frame) -> bool:
         """Some hand of the frame projects into the image."""

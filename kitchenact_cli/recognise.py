@@ -565,6 +565,14 @@ class ObjectModel:
         """Mean area of the views on the counter (mm^2), 0 without calibration."""
         return float(np.mean([v.descriptor.area_mm2 for v in self.views]))
 
+    def holds_one(self, area_px: float, area_mm2: float, tolerance: float) -> bool:
+        """A region of these areas is no larger than one of this object: at most
+        ``exp(tolerance)`` times its largest view (mm^2 when both are known, else px)."""
+        largest_mm2 = max(v.descriptor.area_mm2 for v in self.views)
+        if area_mm2 > 0 and largest_mm2 > 0:
+            return area_mm2 <= largest_mm2 * math.exp(tolerance)
+        return area_px <= max(v.descriptor.area_px for v in self.views) * math.exp(tolerance)
+
     @property
     def mean_lightness(self) -> float:
         """Mean lightness (0..255) of the views."""
@@ -970,6 +978,12 @@ class HistogramRecogniser:
     def labels(self) -> list[str]:
         """Enrolled object labels."""
         return self.models.labels
+
+    def holds_one(self, area_px: float, area_mm2: float, label: str) -> bool:
+        """A region of these areas can be one ``label`` object: it exceeds none of its
+        views by more than ``area_tolerance_larger`` (:meth:`ObjectModel.holds_one`)."""
+        return self.models.objects[label].holds_one(
+            area_px, area_mm2, self.config.area_tolerance_larger)
 
     def describe(
         self, bgr: npt.NDArray[np.uint8], mask: npt.NDArray[np.generic], area_mm2: float = 0.0

@@ -19,7 +19,7 @@ together they are an object (:func:`join_pieces`).
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from itertools import combinations
 
 import cv2
@@ -192,35 +192,41 @@ def join_pieces(
     found: Sequence[Recognition],
     recognise: Callable[[Sequence[Region]], list[Recognition]],
     to_counter: PixelsToCounter | None,
+    fits_one: Callable[[Region, str], bool] | None = None,
 ) -> tuple[list[Region], list[Recognition]]:
-    """Join unknown pieces that nearly touch (:data:`PIECE_GAP_PX`) when together they
-    are an object.
+    """Join pieces that nearly touch (:data:`PIECE_GAP_PX`) when together they are an
+    object.
 
-    Two pieces are joined first, a pair at a time. Then each chain of three or more unknown
-    pieces, each near the next (an object cut at more than one neck: no two of its pieces
-    are the object), is tried as a whole.
+    Two unknown pieces are joined first, a pair at a time, when their union is recognised.
+    Then two pieces recognised as the same object (an object cut in two by a shadow or a
+    highlight, a carton's top off its side) are joined when their union is that object and
+    nearer its views than either piece, and ``fits_one(union, label)`` (no larger than one
+    such object): two such objects side by side stay apart. Then each chain of three or more unknown pieces,
+    each near the next (an object cut at more than one neck: no two of its pieces are the
+    object), is tried as a whole.
 
     Args:
         regions: the regions of a state; found: their recognitions, alike.
         recognise: recognitions of the regions given.
         to_counter: px -> counter mm, for the joined regions' areas.
+        fits_one: whether a region is small enough to be one object of a label (None: any
+            region is).
 
     Returns:
         The regions and recognitions, joined pieces replaced by their union (at the end).
     """
-    regions, found = list(regions), list(found)
-    joined = True
-    while joined:
-        joined = False
-        for i, j in combinations(_unknown(found), 2):
-            if box_gap(regions[i].bbox, regions[j].bbox) > PIECE_GAP_PX:
-                continue
-            union = region_from_mask(regions[i].mask | regions[j].mask, to_counter)
-            together = recognise([union])[0]
-            if together.label != UNKNOWN:
-                regions, found = _replaced(regions, found, [i, j], union, together)
-                joined = True
-                break
+    regions, found = _joined_pairs(
+        list(regions), list(found), recognise, to_counter,
+        pairs=lambda f: combinations(_unknown(f), 2),
+        accept=lambda union, together, first, second: together.label != UNKNOWN)
+    regions, found = _joined_pairs(
+        regions, found, recognise, to_counter,
+        pairs=lambda f: ((i, j) for i, j in combinations(range(len(f)), 2)
+                         if f[i].label != UNKNOWN and f[i].label == f[j].label),
+        accept=lambda union, together, first, second: (
+            together.label == first.label
+            and together.distance < min(first.distance, second.distance)
+            and (fits_one is None or fits_one(union, together.label))))
     gone: set[int] = set()
     unions: list[tuple[Region, Recognition]] = []
     for chain in _chains(regions, _unknown(found)):
@@ -233,6 +239,31 @@ def join_pieces(
     keep = [k for k in range(len(regions)) if k not in gone]
     return ([regions[k] for k in keep] + [u for u, _ in unions],
             [found[k] for k in keep] + [t for _, t in unions])
+
+
+def _joined_pairs(
+    regions: list[Region],
+    found: list[Recognition],
+    recognise: Callable[[Sequence[Region]], list[Recognition]],
+    to_counter: PixelsToCounter | None,
+    pairs: Callable[[list[Recognition]], Iterable[tuple[int, int]]],
+    accept: Callable[[Region, Recognition, Recognition, Recognition], bool],
+) -> tuple[list[Region], list[Recognition]]:
+    """Join, a pair at a time until none is left, the ``pairs`` of nearly touching regions
+    whose union ``accept(union, its recognition, first's, second's)`` takes."""
+    joined = True
+    while joined:
+        joined = False
+        for i, j in pairs(found):
+            if box_gap(regions[i].bbox, regions[j].bbox) > PIECE_GAP_PX:
+                continue
+            union = region_from_mask(regions[i].mask | regions[j].mask, to_counter)
+            together = recognise([union])[0]
+            if accept(union, together, found[i], found[j]):
+                regions, found = _replaced(regions, found, [i, j], union, together)
+                joined = True
+                break
+    return regions, found
 
 
 def _unknown(found: Sequence[Recognition]) -> list[int]:

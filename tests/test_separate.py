@@ -122,6 +122,50 @@ def test_pieces_that_are_nothing_together_stay_apart() -> None:
     assert [r.bbox for r in joined] == [r.bbox for r in regions] and labels == found
 
 
+
+def _recognise_in(bgr, recogniser: HistogramRecogniser):
+    return lambda regions: recogniser.recognise_in_frame(
+        bgr, [without_rim(r.mask, r.bbox) for r in regions], [r.bbox for r in regions])
+
+
+def _fits_one(recogniser: HistogramRecogniser):
+    return lambda region, label: recogniser.holds_one(region.area_px, region.area_mm2, label)
+
+
+@pytest.mark.parametrize("label", ["cereal", "sugar"])
+def test_an_object_cut_in_two_recognised_pieces_is_joined(kitchen, recogniser, label) -> None:
+    bgr, ids = _still(kitchen, [label], 1)
+    whole = ids == 0
+    middle = int(np.median(np.nonzero(whole)[0]))
+    top, bottom = whole.copy(), whole.copy()
+    top[middle - 1 :] = False  # a 2 px line across, as a highlight or a shadow cuts it
+    bottom[: middle + 1] = False
+    regions = [region_from_mask(top, None), region_from_mask(bottom, None)]
+    recognise = _recognise_in(bgr, recogniser)
+    found = recognise(regions)
+    assert [f.label for f in found] == [label, label]
+    joined, labels = join_pieces(regions, found, recognise, None, _fits_one(recogniser))
+    assert [f.label for f in labels] == [label]
+    assert labels[0].distance < min(f.distance for f in found)
+    assert joined[0].area_px == regions[0].area_px + regions[1].area_px
+
+
+@pytest.mark.parametrize("label", ["cup", "cereal", "sugar"])
+def test_two_like_objects_side_by_side_stay_two(kitchen, recogniser, label) -> None:
+    bgr, ids = _still(kitchen, [label, label], 1)
+    regions = [region_from_mask(ids == 0, None), region_from_mask(ids == 1, None)]
+    recognise = _recognise_in(bgr, recogniser)
+    found = recognise(regions)
+    assert [f.label for f in found] == [label, label]
+    joined, labels = join_pieces(regions, found, recognise, None, _fits_one(recogniser))
+    assert [r.bbox for r in joined] == [r.bbox for r in regions]
+    assert labels == found
+    if label == "cup":  # their union looks more like the cup's views than either: only
+        # its size says it is two
+        assert not _fits_one(recogniser)(region_from_mask(ids >= 0, None), label)
+        assert len(join_pieces(regions, found, recognise, None)[0]) == 1
+
+
 def _box_region(shape: tuple[int, int], x0: int, y0: int, x1: int, y1: int):
     mask = np.zeros(shape, bool)
     mask[y0:y1, x0:x1] = True

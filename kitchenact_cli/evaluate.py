@@ -80,6 +80,7 @@ class Scores:
     labels: Counter[tuple[str, str]] = field(default_factory=Counter)  # (true, predicted)
     actions: Counter[tuple[str, str]] = field(default_factory=Counter)
     errors_mm: list[float] = field(default_factory=list)
+    errors_mm_by_object: dict[str, list[float]] = field(default_factory=dict)  # true label
     states_matched: int = 0
     states_total: int = 0
     episodes: list[tuple[str, str | None]] = field(default_factory=list)  # (true, found)
@@ -92,6 +93,8 @@ class Scores:
         self.labels.update(other.labels)
         self.actions.update(other.actions)
         self.errors_mm.extend(other.errors_mm)
+        for label, errors in other.errors_mm_by_object.items():
+            self.errors_mm_by_object.setdefault(label, []).extend(errors)
         self.states_matched += other.states_matched
         self.states_total += other.states_total
         self.episodes.extend(other.episodes)
@@ -101,7 +104,8 @@ class Scores:
 
     def per_object(self) -> list[dict[str, Any]]:
         """The seed's Table 4.1: per object TP, FN, FP, TN, precision, recall, specificity,
-        accuracy (over every truth object and every spurious detection)."""
+        accuracy (over every truth object and every spurious detection), and the
+        localisation error (mm) of the object wherever it was found."""
         names = sorted({t for t, _ in self.labels if t != SPURIOUS})
         total = sum(self.labels.values())
         rows = []
@@ -114,6 +118,7 @@ class Scores:
                 "object": name, "TP": tp, "FN": fn, "FP": fp, "TN": tn,
                 "precision": _ratio(tp, tp + fp), "recall": _ratio(tp, tp + fn),
                 "specificity": _ratio(tn, tn + fp), "accuracy": _ratio(tp + tn, total),
+                "localisation_mm": _median_p95(self.errors_mm_by_object.get(name, [])),
             })
         return rows
 
@@ -129,7 +134,6 @@ class Scores:
 
     def summary(self) -> dict[str, Any]:
         """Every figure as plain data (``--json``)."""
-        errors = np.array(self.errors_mm) if self.errors_mm else np.zeros(0)
         return {
             "recognition": {"rate": self.recognition_rate(), "per_object": self.per_object()},
             "actions": {
@@ -139,11 +143,7 @@ class Scores:
                     for (t, p), n in sorted(self.actions.items())
                 ],
             },
-            "localisation_mm": {
-                "median": float(np.median(errors)) if errors.size else None,
-                "p95": float(np.percentile(errors, 95)) if errors.size else None,
-                "count": int(errors.size),
-            },
+            "localisation_mm": _median_p95(self.errors_mm),
             "states": {"matched": self.states_matched, "total": self.states_total},
             "hidden_objects": self.hidden,
             "episodes": {
@@ -154,6 +154,14 @@ class Scores:
             "frames": {"accuracy": _ratio(self.frames_right, self.frames_total),
                        "count": self.frames_total},
         }
+
+
+def _median_p95(errors: Sequence[float]) -> dict[str, Any]:
+    """Median and 95th percentile of errors (None without any) and their count."""
+    if not errors:
+        return {"median": None, "p95": None, "count": 0}
+    return {"median": float(np.median(errors)), "p95": float(np.percentile(errors, 95)),
+            "count": len(errors)}
 
 
 def _ratio(a: float, b: float) -> float:
@@ -226,7 +234,9 @@ def score_states(
                 continue
             scores.labels[(base(t.label), base(f["label"]))] += 1
             scores.actions[(t.action, f["action"])] += 1
-            scores.errors_mm.append(float(np.hypot(t.x_mm - f["x_mm"], t.y_mm - f["y_mm"])))
+            error = float(np.hypot(t.x_mm - f["x_mm"], t.y_mm - f["y_mm"]))
+            scores.errors_mm.append(error)
+            scores.errors_mm_by_object.setdefault(base(t.label), []).append(error)
         for i, t in enumerate(present_truth):
             if i not in matched_truth and not t.hidden:
                 scores.labels[(base(t.label), MISSED)] += 1

@@ -33,6 +33,11 @@ def test_objects_are_matched_by_position_and_scored() -> None:
     assert scores.recognition_rate() == pytest.approx(1 / 3)
     assert scores.errors_mm == pytest.approx([5.0, 2.0])
     assert scores.actions[("UNCHANGED", MISSED)] == 1 and scores.hidden == 0
+    # each error under the true object's label, whatever it was taken for
+    rows = {row["object"]: row["localisation_mm"] for row in scores.per_object()}
+    assert rows["cup"] == {"median": pytest.approx(5.0), "p95": pytest.approx(5.0), "count": 1}
+    assert rows["milk"]["median"] == pytest.approx(2.0)
+    assert rows["sugar"] == {"median": None, "p95": None, "count": 0}
 
 
 def test_a_hidden_object_is_not_scored_and_what_is_found_there_is_not_spurious() -> None:

@@ -20,6 +20,10 @@ def _pct(value: float | None) -> str:
     return "-" if value is None or math.isnan(value) else f"{100 * value:.1f}%"
 
 
+def _mm(value: float | None) -> str:
+    return "-" if value is None else f"{value:.1f}"
+
+
 def _tables(summary: dict[str, Any], sessions: list[str]) -> list[Table]:
     recognition = Table(title="Object recognition (seed's Table 4.1)", title_justify="left")
     for column in ("object", "TP", "FN", "FP", "TN", "precision", "recall", "specificity",
@@ -31,6 +35,13 @@ def _tables(summary: dict[str, Any], sessions: list[str]) -> list[Table]:
             *(_pct(row[k]) for k in ("precision", "recall", "specificity", "accuracy")),
         )
     recognition.caption = f"objects recognised: {_pct(summary['recognition']['rate'])}"
+
+    placed = Table(title="Localisation per true object (mm)", title_justify="left")
+    for column in ("object", "count", "median", "p95"):
+        placed.add_column(column, justify="left" if column == "object" else "right")
+    for row in summary["recognition"]["per_object"]:
+        loc = row["localisation_mm"]
+        placed.add_row(row["object"], str(loc["count"]), _mm(loc["median"]), _mm(loc["p95"]))
 
     actions = Table(title="Actions (true -> found)", title_justify="left")
     for column in ("true", "found", "count"):
@@ -46,8 +57,8 @@ def _tables(summary: dict[str, Any], sessions: list[str]) -> list[Table]:
     rows = [
         ("objects recognised", _pct(summary["recognition"]["rate"])),
         ("actions correct", _pct(summary["actions"]["accuracy"])),
-        ("localisation median (mm)", "-" if loc["median"] is None else f"{loc['median']:.1f}"),
-        ("localisation p95 (mm)", "-" if loc["p95"] is None else f"{loc['p95']:.1f}"),
+        ("localisation median (mm)", _mm(loc["median"])),
+        ("localisation p95 (mm)", _mm(loc["p95"])),
         ("static states found",
          f"{summary['states']['matched']} / {summary['states']['total']}"),
         ("true objects hidden, not scored", str(summary["hidden_objects"])),
@@ -57,7 +68,7 @@ def _tables(summary: dict[str, Any], sessions: list[str]) -> list[Table]:
     ]
     for name, value in rows:
         overall.add_row(name, value)
-    return [recognition, actions, overall]
+    return [recognition, placed, actions, overall]
 
 
 @reports_errors

@@ -404,7 +404,9 @@ class SessionAnalyser:
         return join_pieces(
             out_regions, out_found, recognise, self.segmenter.to_counter,
             fits_one=lambda union, label: recogniser.holds_one(
-                union.area_px, union.area_mm2, label))
+                union.area_px, union.area_mm2, label),
+            size_gap=lambda region, label: recogniser.size_gap(
+                region.area_px, region.area_mm2, label))
 
     def _hand_in_view(self, frame: Frame) -> bool:
         """Some hand of the frame projects into the image."""

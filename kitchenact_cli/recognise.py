@@ -573,6 +573,13 @@ class ObjectModel:
             return area_mm2 <= largest_mm2 * math.exp(tolerance)
         return area_px <= max(v.descriptor.area_px for v in self.views) * math.exp(tolerance)
 
+    def size_gap(self, area_px: float, area_mm2: float) -> float:
+        """|log| of a region's area over the views' mean (mm^2 when both are known, else
+        px): how far it is in size from one of this object."""
+        if area_mm2 > 0 and self.area_mm2 > 0:
+            return abs(math.log(area_mm2 / self.area_mm2))
+        return abs(math.log(max(area_px, 1.0) / self.area_px))
+
     @property
     def mean_lightness(self) -> float:
         """Mean lightness (0..255) of the views."""
@@ -984,6 +991,11 @@ class HistogramRecogniser:
         views by more than ``area_tolerance_larger`` (:meth:`ObjectModel.holds_one`)."""
         return self.models.objects[label].holds_one(
             area_px, area_mm2, self.config.area_tolerance_larger)
+
+    def size_gap(self, area_px: float, area_mm2: float, label: str) -> float:
+        """How far a region of these areas is in size from one ``label`` object
+        (:meth:`ObjectModel.size_gap`)."""
+        return self.models.objects[label].size_gap(area_px, area_mm2)
 
     def describe(
         self, bgr: npt.NDArray[np.uint8], mask: npt.NDArray[np.generic], area_mm2: float = 0.0

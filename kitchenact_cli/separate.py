@@ -193,6 +193,7 @@ def join_pieces(
     recognise: Callable[[Sequence[Region]], list[Recognition]],
     to_counter: PixelsToCounter | None,
     fits_one: Callable[[Region, str], bool] | None = None,
+    size_gap: Callable[[Region, str], float] | None = None,
 ) -> tuple[list[Region], list[Recognition]]:
     """Join pieces that nearly touch (:data:`PIECE_GAP_PX`) when together they are an
     object.
@@ -201,9 +202,16 @@ def join_pieces(
     Then two pieces recognised as the same object (an object cut in two by a shadow or a
     highlight, a carton's top off its side) are joined when their union is that object and
     nearer its views than either piece, and ``fits_one(union, label)`` (no larger than one
-    such object): two such objects side by side stay apart. Then each chain of three or more unknown pieces,
-    each near the next (an object cut at more than one neck: no two of its pieces are the
-    object), is tried as a whole.
+    such object): two such objects side by side stay apart. Then each chain of three or
+    more unknown pieces, each near the next (an object cut at more than one neck: no two
+    of its pieces are the object), is tried as a whole. Last, an unknown piece and a
+    recognised one farther apart (:data:`FAR_PIECE_GAP_PX`: a white carton's top and its
+    labelled side, the grey side between lost to a grey counter) are joined, as the filled
+    convex hull of both, when that is the recognised object, nearer its views and no
+    larger than one, nearer one in size than the recognised piece (``size_gap``: an object
+    seen whole does not take in a thing beside it), and the two lie apart
+    (:data:`APART_PX`: pieces cut from one region by a split stay as the split left
+    them).
 
     Args:
         regions: the regions of a state; found: their recognitions, alike.
@@ -211,24 +219,55 @@ def join_pieces(
         to_counter: px -> counter mm, for the joined regions' areas.
         fits_one: whether a region is small enough to be one object of a label (None: any
             region is).
+        size_gap: how far a region is in size from one object of a label (None: the
+            farther pieces are not joined).
 
     Returns:
         The regions and recognitions, joined pieces replaced by their union (at the end).
     """
     regions, found = _joined_pairs(
         list(regions), list(found), recognise, to_counter,
-        pairs=lambda f: combinations(_unknown(f), 2),
+        pairs=lambda f: combinations(_unknown([r for _, r in f]), 2),
         accept=lambda union, together, first, second: together.label != UNKNOWN)
     regions, found = _joined_pairs(
         regions, found, recognise, to_counter,
         pairs=lambda f: ((i, j) for i, j in combinations(range(len(f)), 2)
-                         if f[i].label != UNKNOWN and f[i].label == f[j].label),
+                         if f[i][1].label != UNKNOWN and f[i][1].label == f[j][1].label),
         accept=lambda union, together, first, second: (
-            together.label == first.label
-            and together.distance < min(first.distance, second.distance)
+            together.label == first[1].label
+            and together.distance < min(first[1].distance, second[1].distance)
             and (fits_one is None or fits_one(union, together.label))))
+    regions, found = _joined_chains(regions, found, recognise, to_counter)
+    if size_gap is None:
+        return regions, found
+
+    def rest_of_known(union: Region, together: Recognition, first: _Piece,
+                      second: _Piece) -> bool:
+        region, known = second if first[1].label == UNKNOWN else first
+        return (together.label == known.label and together.distance < known.distance
+                and (fits_one is None or fits_one(union, known.label))
+                and size_gap(union, known.label) < size_gap(region, known.label))
+
+    return _joined_pairs(
+        regions, found, recognise, to_counter,
+        pairs=lambda f: ((i, j) for i, j in combinations(range(len(f)), 2)
+                         if (f[i][1].label == UNKNOWN) != (f[j][1].label == UNKNOWN)
+                         and box_gap(f[i][0].bbox, f[j][0].bbox) <= FAR_PIECE_GAP_PX
+                         and _apart(f[i][0], f[j][0], APART_PX)),
+        accept=rest_of_known, gap_px=FAR_PIECE_GAP_PX, hull=True)
+
+
+_Piece = tuple[Region, Recognition]
+
+
+def _joined_chains(
+    regions: list[Region],
+    found: list[Recognition],
+    recognise: Callable[[Sequence[Region]], list[Recognition]],
+    to_counter: PixelsToCounter | None,
+) -> tuple[list[Region], list[Recognition]]:
     gone: set[int] = set()
-    unions: list[tuple[Region, Recognition]] = []
+    unions: list[_Piece] = []
     for chain in _chains(regions, _unknown(found)):
         union = region_from_mask(np.logical_or.reduce([regions[k].mask for k in chain]),
                                  to_counter)
@@ -246,24 +285,57 @@ def _joined_pairs(
     found: list[Recognition],
     recognise: Callable[[Sequence[Region]], list[Recognition]],
     to_counter: PixelsToCounter | None,
-    pairs: Callable[[list[Recognition]], Iterable[tuple[int, int]]],
-    accept: Callable[[Region, Recognition, Recognition, Recognition], bool],
+    pairs: Callable[[list[_Piece]], Iterable[tuple[int, int]]],
+    accept: Callable[[Region, Recognition, _Piece, _Piece], bool],
+    gap_px: int = PIECE_GAP_PX,
+    hull: bool = False,
 ) -> tuple[list[Region], list[Recognition]]:
-    """Join, a pair at a time until none is left, the ``pairs`` of nearly touching regions
-    whose union ``accept(union, its recognition, first's, second's)`` takes."""
+    """Join, a pair at a time until none is left, the ``pairs`` of pieces (region and
+    recognition) within ``gap_px`` whose union (or its filled convex hull: ``hull``)
+    ``accept(union, its recognition, first, second)`` takes."""
     joined = True
     while joined:
         joined = False
-        for i, j in pairs(found):
-            if box_gap(regions[i].bbox, regions[j].bbox) > PIECE_GAP_PX:
+        pieces = list(zip(regions, found, strict=True))
+        for i, j in pairs(pieces):
+            if box_gap(regions[i].bbox, regions[j].bbox) > gap_px:
                 continue
-            union = region_from_mask(regions[i].mask | regions[j].mask, to_counter)
+            mask = regions[i].mask | regions[j].mask
+            if hull:
+                mask = _filled_hull(mask)
+            union = region_from_mask(mask, to_counter)
             together = recognise([union])[0]
-            if accept(union, together, found[i], found[j]):
+            if accept(union, together, pieces[i], pieces[j]):
                 regions, found = _replaced(regions, found, [i, j], union, together)
                 joined = True
                 break
     return regions, found
+
+
+# Box gap (px) up to which an unknown piece may be the rest of a recognised object.
+FAR_PIECE_GAP_PX = 20
+
+
+# Pieces nearer than this (px) were cut from one region, not parted by lost pixels.
+APART_PX = 3
+
+
+def _apart(a: Region, b: Region, gap_px: int) -> bool:
+    """No pixel of ``a`` lies within ``gap_px`` (chessboard distance) of one of ``b``."""
+    x0 = max(min(a.bbox[0], b.bbox[0]) - gap_px, 0)
+    y0 = max(min(a.bbox[1], b.bbox[1]) - gap_px, 0)
+    x1 = max(a.bbox[0] + a.bbox[2], b.bbox[0] + b.bbox[2]) + gap_px
+    y1 = max(a.bbox[1] + a.bbox[3], b.bbox[1] + b.bbox[3]) + gap_px
+    grown = cv2.dilate(a.mask[y0:y1, x0:x1].astype(np.uint8),
+                       np.ones((2 * gap_px + 1, 2 * gap_px + 1), np.uint8))
+    return not bool(np.any(grown.astype(bool) & b.mask[y0:y1, x0:x1]))
+
+
+def _filled_hull(mask: npt.NDArray[np.bool_]) -> npt.NDArray[np.bool_]:
+    points = cv2.findNonZero(mask.astype(np.uint8))
+    out = np.zeros(mask.shape, np.uint8)
+    cv2.fillConvexPoly(out, cv2.convexHull(points), 1)
+    return out.astype(bool) | mask
 
 
 def _unknown(found: Sequence[Recognition]) -> list[int]:

@@ -12,6 +12,7 @@ from kitchenact_cli.recognise import UNKNOWN, HistogramRecogniser, Recognition
 from kitchenact_cli.segment import region_from_mask, without_rim
 from kitchenact_cli.separate import (
     ColourSeparator,
+    _filled_hull,
     best_pair_split,
     join_pieces,
     settled_regions,
@@ -132,6 +133,10 @@ def _fits_one(recogniser: HistogramRecogniser):
     return lambda region, label: recogniser.holds_one(region.area_px, region.area_mm2, label)
 
 
+def _size_gap(recogniser: HistogramRecogniser):
+    return lambda region, label: recogniser.size_gap(region.area_px, region.area_mm2, label)
+
+
 @pytest.mark.parametrize("label", ["cereal", "sugar"])
 def test_an_object_cut_in_two_recognised_pieces_is_joined(kitchen, recogniser, label) -> None:
     bgr, ids = _still(kitchen, [label], 1)
@@ -164,6 +169,63 @@ def test_two_like_objects_side_by_side_stay_two(kitchen, recogniser, label) -> N
         # its size says it is two
         assert not _fits_one(recogniser)(region_from_mask(ids >= 0, None), label)
         assert len(join_pieces(regions, found, recognise, None)[0]) == 1
+
+
+def test_a_carton_top_cut_off_by_its_unseen_side_joins_the_carton(kitchen, recogniser) -> None:
+    bgr, ids = _still(kitchen, ["milk"], 1)
+    whole = ids == 0
+    rows = np.nonzero(whole.any(axis=1))[0]
+    cut = int(rows[0] + 0.3 * (rows[-1] - rows[0]))
+    top, rest = whole.copy(), whole.copy()
+    top[cut - 6 :] = False  # a 12 px band lost to the counter, as a grey side is
+    rest[: cut + 6] = False
+    regions = [region_from_mask(top, None), region_from_mask(rest, None)]
+    recognise = _recognise_in(bgr, recogniser)
+    found = recognise(regions)
+    assert [f.label for f in found] == [UNKNOWN, "milk"]
+    joined, labels = join_pieces(regions, found, recognise, None, _fits_one(recogniser),
+                                  _size_gap(recogniser))
+    assert [f.label for f in labels] == ["milk"]
+    assert labels[0].distance < found[1].distance
+    assert np.mean(whole[joined[0].mask]) > 0.9  # the band between, not the counter around
+    assert joined[0].mask[top].all() and joined[0].mask[rest].all()
+
+
+@pytest.mark.parametrize("bar_is_whole", [False, True])
+def test_a_far_piece_joins_an_object_only_when_it_is_short_of_one(bar_is_whole: bool) -> None:
+    bar = np.zeros((60, 200), bool)
+    bar[20:32, 40:140] = True
+    rest = np.zeros((60, 200), bool)
+    rest[20:32, 152:180] = True  # in line with the bar, 12 px on: a band lost between
+    regions = [region_from_mask(bar, None), region_from_mask(rest, None)]
+    found = [Recognition("spoon", 0.3, "spoon", "v"), Recognition(UNKNOWN, 0.9, "spoon", "v")]
+    nearer = [Recognition("spoon", 0.1, "spoon", "v")]
+    one_spoon_px = regions[0].area_px if bar_is_whole else 12 * 140
+
+    def size_gap(region, label: str) -> float:
+        return abs(np.log(region.area_px / one_spoon_px))
+
+    joined, labels = join_pieces(regions, found, lambda parts: nearer * len(parts), None,
+                                 size_gap=size_gap)
+    if bar_is_whole:  # the union looks more like it, but one whole is there already
+        assert [r.bbox for r in joined] == [r.bbox for r in regions] and labels == found
+    else:
+        assert labels == nearer and joined[0].mask[20:32, 40:180].all()  # band filled
+
+
+def test_a_thing_a_split_cut_off_an_object_stays_apart(kitchen, recogniser) -> None:
+    bgr, ids = _still(kitchen, ["plate", "spoon"], 1)
+    regions = [region_from_mask(ids == 0, None), region_from_mask(ids == 1, None)]
+    recognise = _recognise_in(bgr, recogniser)
+    found = [recognise(regions[:1])[0], Recognition(UNKNOWN, 0.9, "spoon", "v")]
+    hull = recognise([region_from_mask(_filled_hull(ids >= 0), None)])[0]
+    # the plate with the spoon beside it looks more like the plate than the plate alone,
+    # and the size test here takes any larger region: only that the two touch (a split
+    # parted them) keeps them apart
+    assert found[0].label == hull.label == "plate" and hull.distance < found[0].distance
+    joined, labels = join_pieces(regions, found, recognise, None, _fits_one(recogniser),
+                                  lambda region, label: -region.area_px)
+    assert [r.bbox for r in joined] == [r.bbox for r in regions] and labels == found
 
 
 def _box_region(shape: tuple[int, int], x0: int, y0: int, x1: int, y1: int):

@@ -211,7 +211,8 @@ def join_pieces(
     larger than one, nearer one in size than the recognised piece (``size_gap``: an object
     seen whole does not take in a thing beside it), and the two lie apart
     (:data:`APART_PX`: pieces cut from one region by a split stay as the split left
-    them).
+    them). What took in a far piece is tried again with its other same-object pieces (a
+    spoon's bowl and the top of its handle, then the handle's end).
 
     Args:
         regions: the regions of a state; found: their recognitions, alike.
@@ -229,14 +230,19 @@ def join_pieces(
         list(regions), list(found), recognise, to_counter,
         pairs=lambda f: combinations(_unknown([r for _, r in f]), 2),
         accept=lambda union, together, first, second: together.label != UNKNOWN)
-    regions, found = _joined_pairs(
-        regions, found, recognise, to_counter,
-        pairs=lambda f: ((i, j) for i, j in combinations(range(len(f)), 2)
-                         if f[i][1].label != UNKNOWN and f[i][1].label == f[j][1].label),
-        accept=lambda union, together, first, second: (
-            together.label == first[1].label
-            and together.distance < min(first[1].distance, second[1].distance)
-            and (fits_one is None or fits_one(union, together.label))))
+
+    def same_object(regions: list[Region], found: list[Recognition]
+                    ) -> tuple[list[Region], list[Recognition]]:
+        return _joined_pairs(
+            regions, found, recognise, to_counter,
+            pairs=lambda f: ((i, j) for i, j in combinations(range(len(f)), 2)
+                             if f[i][1].label != UNKNOWN and f[i][1].label == f[j][1].label),
+            accept=lambda union, together, first, second: (
+                together.label == first[1].label
+                and together.distance < min(first[1].distance, second[1].distance)
+                and (fits_one is None or fits_one(union, together.label))))
+
+    regions, found = same_object(regions, found)
     regions, found = _joined_chains(regions, found, recognise, to_counter)
     if size_gap is None:
         return regions, found
@@ -248,13 +254,17 @@ def join_pieces(
                 and (fits_one is None or fits_one(union, known.label))
                 and size_gap(union, known.label) < size_gap(region, known.label))
 
-    return _joined_pairs(
+    count = len(regions)
+    regions, found = _joined_pairs(
         regions, found, recognise, to_counter,
         pairs=lambda f: ((i, j) for i, j in combinations(range(len(f)), 2)
                          if (f[i][1].label == UNKNOWN) != (f[j][1].label == UNKNOWN)
                          and box_gap(f[i][0].bbox, f[j][0].bbox) <= FAR_PIECE_GAP_PX
                          and _apart(f[i][0], f[j][0], APART_PX)),
         accept=rest_of_known, gap_px=FAR_PIECE_GAP_PX, hull=True)
+    if len(regions) < count:  # what took in its far piece may now be whole with another
+        regions, found = same_object(regions, found)
+    return regions, found
 
 
 _Piece = tuple[Region, Recognition]

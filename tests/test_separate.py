@@ -213,6 +213,36 @@ def test_a_far_piece_joins_an_object_only_when_it_is_short_of_one(bar_is_whole: 
         assert labels == nearer and joined[0].mask[20:32, 40:180].all()  # band filled
 
 
+def test_an_object_whole_with_its_far_piece_then_joins_its_other_piece() -> None:
+    # a spoon's bowl (unknown alone), 12 px of lost neck, then its handle in two pieces
+    # that look less like a spoon together than apart: only bowl and handle make one
+    masks = []
+    for start, end in ((0, 30), (42, 80), (82, 120)):
+        mask = np.zeros((60, 200), bool)
+        mask[20:32, 40 + start : 40 + end] = True
+        masks.append(mask)
+    regions = [region_from_mask(m, None) for m in masks]
+
+    def spoon_like(parts) -> list[Recognition]:
+        out = []
+        for part in parts:
+            holds = [bool(part.mask[m].all()) for m in masks]
+            distance = {(True, True, True): 0.1, (True, True, False): 0.4,
+                        (False, True, True): 0.6}.get(tuple(holds), 0.5)
+            out.append(Recognition(UNKNOWN, 0.9, "spoon", "v") if holds == [True, False, False]
+                       else Recognition("spoon", distance, "spoon", "v"))
+        return out
+
+    found = spoon_like(regions)
+    assert [f.label for f in found] == [UNKNOWN, "spoon", "spoon"]
+    joined, labels = join_pieces(
+        regions, found, spoon_like, None,
+        size_gap=lambda region, label: abs(np.log(region.area_px / (12 * 120))))
+    assert [(f.label, f.distance) for f in labels] == [("spoon", 0.1)]
+    assert all(joined[0].mask[m].all() for m in masks)
+    assert joined[0].mask[20:32, 70:82].all()  # the lost neck filled
+
+
 def test_a_thing_a_split_cut_off_an_object_stays_apart(kitchen, recogniser) -> None:
     bgr, ids = _still(kitchen, ["plate", "spoon"], 1)
     regions = [region_from_mask(ids == 0, None), region_from_mask(ids == 1, None)]

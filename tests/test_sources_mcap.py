@@ -1,10 +1,12 @@
 import json
 import logging
+import struct
 from pathlib import Path
 
 import cv2
 import numpy as np
 import pytest
+import zstandard
 from mcap.exceptions import DecoderNotFoundError
 from mcap.reader import make_reader
 from mcap_ros1.decoder import DecoderFactory as Ros1DecoderFactory
@@ -213,6 +215,55 @@ def test_truncated_file_delivers_frames_before_the_cut(tmp_path: Path, caplog) -
         np.testing.assert_array_equal(frame.bgr, FRAMES[frame.index])
     assert f"truncated after {len(frames)} frames" in caplog.text
     assert source.info().frames in (len(frames), len(frames) + 1)
+
+
+def _chunk_sized_past_memory(data: bytes) -> bytes | None:
+    """The recording with its first chunk after the first that allows it recompressed
+    without zstd's content size (a skippable frame keeps every offset) and its uncompressed
+    size damaged to 1 TiB, which the reader's zstd then allocates up front."""
+    out = bytearray(data)
+    position, chunks = 8, []
+    while position + 9 <= len(out) and out[position] != 0x0F:  # records up to the footer
+        length = struct.unpack_from("<Q", out, position + 1)[0]
+        if out[position] == 0x06:
+            chunks.append(position + 9)
+        position += 9 + length
+    for body in chunks[1:]:
+        name_length = struct.unpack_from("<I", out, body + 28)[0]
+        records_at = body + 32 + name_length + 8
+        size = struct.unpack_from("<Q", out, records_at - 8)[0]
+        frame = bytes(out[records_at : records_at + size])
+        plain = zstandard.ZstdDecompressor().decompress(frame)
+        for level in range(1, 23):
+            smaller = zstandard.ZstdCompressor(level=level, write_content_size=False
+                                               ).compress(plain)
+            pad = len(frame) - len(smaller) - 8
+            if pad >= 0:
+                out[records_at : records_at + size] = (
+                    smaller + struct.pack("<II", 0x184D2A50, pad) + bytes(pad))
+                struct.pack_into("<Q", out, body + 16, 1 << 40)  # the uncompressed size
+                struct.pack_into("<I", out, body + 24, 0)  # CRC 0: not checked
+                return bytes(out)
+    return None
+
+
+def test_a_chunk_sized_past_memory_is_damage(tmp_path: Path, caplog) -> None:
+    frames_in = mf.make_frames(12, (32, 24))
+    full = mf.write_ros1_mcap(
+        tmp_path / "full.mcap",
+        mf.session_items(frames_in, mf.make_depths(12, (32, 24))),
+        chunk_size=2000,
+    )
+    damaged_bytes = _chunk_sized_past_memory(full.read_bytes())
+    assert damaged_bytes is not None
+    damaged = tmp_path / "damaged.mcap"
+    damaged.write_bytes(damaged_bytes)
+    source = open_source(damaged)
+    with caplog.at_level(logging.WARNING, logger="kitchenact"):
+        frames = list(source.frames())
+    assert 1 <= len(frames) < 12
+    assert [f.index for f in frames] == list(range(len(frames)))
+    assert "more memory than there is" in caplog.text
 
 
 def test_unknown_schema_channels_skipped_with_one_warning_each(tmp_path: Path, caplog) -> None:

@@ -40,9 +40,12 @@ except ImportError:  # pragma: no cover - zstandard is a dependency of mcap
 # (EndOfFile, InvalidMagic, RecordLengthLimitExceeded), struct.error on a short record,
 # CRCValidationError (a ValueError), ZstdError, RuntimeError from lz4, OSError/EOFError,
 # KeyError from the reader for a message of a channel the file never declared (a damaged
-# channel id), OverflowError for a damaged offset or length beyond what seek/read take.
+# channel id), OverflowError for a damaged offset or length beyond what seek/read take,
+# MemoryError for a chunk whose damaged uncompressed size zstd allocates up front (a
+# frame without its content size).
 DAMAGE_ERRORS: tuple[type[BaseException], ...] = (
     McapError,
+    MemoryError,
     KeyError,
     OverflowError,
     struct.error,
@@ -69,6 +72,8 @@ class JsonDecoderFactory(DecoderFactory):
 
 
 def _describe(exc: BaseException) -> str:
+    if isinstance(exc, MemoryError):
+        return "a damaged size asks for more memory than there is"
     text = str(exc).strip()
     return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
 

@@ -19,7 +19,7 @@ together they are an object (:func:`join_pieces`).
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Sequence
 from itertools import combinations
 
 import cv2
@@ -228,15 +228,15 @@ def join_pieces(
     """
     regions, found = _joined_pairs(
         list(regions), list(found), recognise, to_counter,
-        pairs=lambda f: combinations(_unknown([r for _, r in f]), 2),
+        joinable=lambda first, second: first[1].label == second[1].label == UNKNOWN,
         accept=lambda union, together, first, second: together.label != UNKNOWN)
 
     def same_object(regions: list[Region], found: list[Recognition]
                     ) -> tuple[list[Region], list[Recognition]]:
         return _joined_pairs(
             regions, found, recognise, to_counter,
-            pairs=lambda f: ((i, j) for i, j in combinations(range(len(f)), 2)
-                             if f[i][1].label != UNKNOWN and f[i][1].label == f[j][1].label),
+            joinable=lambda first, second: (
+                first[1].label != UNKNOWN and first[1].label == second[1].label),
             accept=lambda union, together, first, second: (
                 together.label == first[1].label
                 and together.distance < min(first[1].distance, second[1].distance)
@@ -257,10 +257,9 @@ def join_pieces(
     count = len(regions)
     regions, found = _joined_pairs(
         regions, found, recognise, to_counter,
-        pairs=lambda f: ((i, j) for i, j in combinations(range(len(f)), 2)
-                         if (f[i][1].label == UNKNOWN) != (f[j][1].label == UNKNOWN)
-                         and box_gap(f[i][0].bbox, f[j][0].bbox) <= FAR_PIECE_GAP_PX
-                         and _apart(f[i][0], f[j][0], APART_PX)),
+        joinable=lambda first, second: (
+            (first[1].label == UNKNOWN) != (second[1].label == UNKNOWN)
+            and _apart(first[0], second[0], APART_PX)),
         accept=rest_of_known, gap_px=FAR_PIECE_GAP_PX, hull=True)
     if len(regions) < count:  # what took in its far piece may now be whole with another
         regions, found = same_object(regions, found)
@@ -295,20 +294,21 @@ def _joined_pairs(
     found: list[Recognition],
     recognise: Callable[[Sequence[Region]], list[Recognition]],
     to_counter: PixelsToCounter | None,
-    pairs: Callable[[list[_Piece]], Iterable[tuple[int, int]]],
+    joinable: Callable[[_Piece, _Piece], bool],
     accept: Callable[[Region, Recognition, _Piece, _Piece], bool],
     gap_px: int = PIECE_GAP_PX,
     hull: bool = False,
 ) -> tuple[list[Region], list[Recognition]]:
-    """Join, a pair at a time until none is left, the ``pairs`` of pieces (region and
-    recognition) within ``gap_px`` whose union (or its filled convex hull: ``hull``)
-    ``accept(union, its recognition, first, second)`` takes."""
+    """Join, a pair at a time until none is left, the pieces (region and recognition)
+    within ``gap_px`` of each other that are ``joinable`` and whose union (or its filled
+    convex hull: ``hull``) ``accept(union, its recognition, first, second)`` takes."""
     joined = True
     while joined:
         joined = False
         pieces = list(zip(regions, found, strict=True))
-        for i, j in pairs(pieces):
-            if box_gap(regions[i].bbox, regions[j].bbox) > gap_px:
+        for i, j in combinations(range(len(pieces)), 2):
+            if (box_gap(regions[i].bbox, regions[j].bbox) > gap_px
+                    or not joinable(pieces[i], pieces[j])):
                 continue
             mask = regions[i].mask | regions[j].mask
             if hull:

@@ -1,4 +1,6 @@
 import json
+import logging
+import struct
 from pathlib import Path
 
 import numpy as np
@@ -166,3 +168,43 @@ def test_bag_converted_by_rosbags_convert(tmp_path: Path) -> None:
                 (h.name, h.frame_id) for h in b.hands
             ]
             np.testing.assert_allclose([h.xyz for h in a.hands], [h.xyz for h in b.hands])
+
+
+def _last_chunk_sized_past_memory(mcap: Path) -> None:
+    """Set the compressed size in the file's last chunk index record to 1 TiB."""
+    data = bytearray(mcap.read_bytes())
+    at, last = 8, None  # after the magic: top-level records, opcode u8 and length u64
+    while at + 9 <= len(data) - 8:
+        opcode, length = data[at], struct.unpack_from("<Q", data, at + 1)[0]
+        if opcode == 0x08:
+            last = at + 9
+        at += 9 + length
+    assert last is not None
+    # chunk index: 4 u64, the message index offsets map (u32 length), u64, the compression
+    # string (u32 length), then the compressed size
+    at = last + 32
+    at += 4 + struct.unpack_from("<I", data, at)[0] + 8
+    at += 4 + struct.unpack_from("<I", data, at)[0]
+    struct.pack_into("<Q", data, at, 1 << 40)
+    mcap.write_bytes(bytes(data))
+
+
+def test_a_ros2_chunk_sized_past_memory_is_damage(tmp_path: Path, caplog) -> None:
+    # raw frames of this size fill rosbags' 1 MiB chunks every few frames
+    frames_in = mf.make_frames(12, (320, 240), seed=3)
+    path = write(tmp_path, "rosbag2", "mcap", frames_bgr=frames_in, image="raw")
+    _last_chunk_sized_past_memory(next(path.glob("*.mcap")))
+    source = open_source(path)
+    with caplog.at_level(logging.WARNING, logger="kitchenact"):
+        frames = list(source.frames())
+    assert 1 <= len(frames) < 12
+    for frame in frames:
+        np.testing.assert_array_equal(frame.bgr, frames_in[frame.index])
+    assert "more memory than there is" in caplog.text
+
+
+def test_a_bag_damaged_before_its_first_frame_says_so(tmp_path: Path) -> None:
+    path = write(tmp_path, "rosbag2", "mcap", frames_bgr=FRAMES, image="raw")
+    _last_chunk_sized_past_memory(next(path.glob("*.mcap")))  # the bag's one chunk
+    with pytest.raises(SourceError, match="damaged before its first frame"):
+        open_source(path)

@@ -13,6 +13,15 @@ from kitchenact_cli.records import Frame, SourceInfo
 log = logging.getLogger("kitchenact")
 
 
+def describe_damage(exc: BaseException) -> str:
+    """What a reader's error on damaged data says, in one line."""
+    if isinstance(exc, MemoryError):
+        # a damaged size field the reader (or its decompressor) allocates up front
+        return "a damaged size asks for more memory than there is"
+    text = str(exc).strip()
+    return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
+
+
 @dataclass(frozen=True, slots=True)
 class SourceOptions:
     """How to read a recording.

@@ -28,7 +28,7 @@ from mcap_ros1.decoder import DecoderFactory as Ros1DecoderFactory
 from mcap_ros2.decoder import DecoderFactory as Ros2DecoderFactory
 
 from kitchenact_cli.errors import SourceError
-from kitchenact_cli.sources.base import SourceOptions, log
+from kitchenact_cli.sources.base import SourceOptions, describe_damage, log
 from kitchenact_cli.sources.select import RawMessage, RecordingSource, TopicMeta
 
 try:  # the compressions the mcap reader uses raise their own errors on damaged chunks
@@ -69,13 +69,6 @@ class JsonDecoderFactory(DecoderFactory):
         if message_encoding != "json":
             return None
         return json.loads
-
-
-def _describe(exc: BaseException) -> str:
-    if isinstance(exc, MemoryError):
-        return "a damaged size asks for more memory than there is"
-    text = str(exc).strip()
-    return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
 
 
 class _CappedFile(io.BufferedReader):
@@ -141,7 +134,7 @@ class McapMessages:
                 reason = (
                     "it does not start with the MCAP magic bytes"
                     if isinstance(exc, InvalidMagic | struct.error | EndOfFile)
-                    else _describe(exc)
+                    else describe_damage(exc)
                 )
                 raise SourceError(
                     f"{self.path}: not an MCAP file ({reason}); "
@@ -151,7 +144,7 @@ class McapMessages:
                 summary = reader.get_summary()
             except DAMAGE_ERRORS as exc:
                 # a recording cut short has no footer: read it front to back instead
-                log.debug("%s: no readable summary (%s)", self.path, _describe(exc))
+                log.debug("%s: no readable summary (%s)", self.path, describe_damage(exc))
                 summary = None
         # the seeking reader needs chunk indexes; without them (no summary, or an
         # unchunked file) one scan gives counts and each topic's first and last message
@@ -188,7 +181,7 @@ class McapMessages:
                         if last is None or record.log_time >= last.log_time:
                             self._lasts[cid] = record
             except DAMAGE_ERRORS as exc:
-                self.damage = _describe(exc)
+                self.damage = describe_damage(exc)
         if not self._channels and self.damage:
             raise SourceError(
                 f"{self.path}: no readable MCAP records ({self.damage}); "
@@ -209,7 +202,7 @@ class McapMessages:
             # schema text comes from the file: its parsers raise assorted errors on
             # definitions they cannot read; the channel is skipped, not the file
             except Exception as exc:  # noqa: BLE001
-                reason = f"its schema cannot be parsed ({_describe(exc)})"
+                reason = f"its schema cannot be parsed ({describe_damage(exc)})"
                 decoder = None
             if decoder is not None:
                 break
@@ -237,7 +230,7 @@ class McapMessages:
                 "%s: skipping topic %s: a message does not decode (%s)",
                 self.path,
                 channel.topic,
-                _describe(exc),
+                describe_damage(exc),
             )
             return None
 
@@ -339,11 +332,11 @@ class McapMessages:
                     after = self._after_damage(wanted, last_ns, resume_at) \
                         if ordered and not reverse else None
                     if after is None:
-                        self.damage = _describe(exc)
+                        self.damage = describe_damage(exc)
                         return
                     log.warning(
                         "%s: a damaged chunk (%s) %s skipped; reading on from log time %d ns",
-                        self.path, _describe(exc),
+                        self.path, describe_damage(exc),
                         "at the start" if last_ns is None else f"after log time {last_ns} ns",
                         after,
                     )

@@ -25,12 +25,16 @@ from rosbags.typesys import Stores, get_typestore
 from rosbags.typesys.store import Typestore
 
 from kitchenact_cli.errors import SourceError
-from kitchenact_cli.sources.base import SourceOptions, log
+from kitchenact_cli.sources.base import SourceOptions, describe_damage, log
 from kitchenact_cli.sources.select import RawMessage, RecordingSource, TopicMeta
 
-# What rosbags and its storage layers raise on damaged data part-way through a bag.
+# What rosbags and its storage layers raise on damaged data part-way through a bag:
+# MemoryError and OverflowError when a damaged chunk size in a ROS 2 bag's MCAP index is
+# read(size) at once.
 DAMAGE_ERRORS: tuple[type[BaseException], ...] = (
     AnyReaderError,
+    MemoryError,
+    OverflowError,
     Rosbag1Error,
     Rosbag2Error,
     sqlite3.Error,
@@ -101,7 +105,9 @@ class RosbagMessages:
                 hint = "this is not a ROS 1 bag file"
             else:
                 hint = "a .bag cut short loses its index: run `rosbag reindex` on it"
-            raise SourceError(f"{self.path}: cannot read this bag ({exc}); {hint}") from exc
+            raise SourceError(
+                f"{self.path}: cannot read this bag ({describe_damage(exc)}); {hint}"
+            ) from exc
         try:
             yield reader
         finally:
@@ -142,7 +148,7 @@ class RosbagMessages:
                     if message is not None:
                         yield RawMessage(connection.topic, log_ns, message)
             except DAMAGE_ERRORS as exc:
-                self.damage = f"{type(exc).__name__}: {exc}"
+                self.damage = describe_damage(exc)
 
     def first(self, topic: str) -> RawMessage | None:
         """The topic's first message."""

@@ -431,6 +431,12 @@ class RecordingSource:
         )
         start = self._firsts.get(self.selection.image)
         if start is None:
+            # read again: ``damage`` tells of the last read, which may be another topic's
+            if reader.first(self.selection.image) is None and reader.damage:
+                raise SourceError(
+                    f"{self.path}: no message of topic {self.selection.image} can be read "
+                    f"({reader.damage}); the recording is damaged before its first frame"
+                )
             raise SourceError(f"{self.path}: topic {self.selection.image} has no messages")
         self._t0_ns = message_stamp(start)
         # log time minus stamp of the first frame: maps a stamp window to a log window

@@ -35,9 +35,11 @@ from kitchenact_cli.records import Frame, HandPosition
 from kitchenact_cli.results import JsonlWriter, write_json_atomic
 from kitchenact_cli.results_mcap import ResultsMcap
 from kitchenact_cli.segment import (
+    TILE_HALO_PX,
     Region,
     Segmenter,
     box_gap,
+    counter_texture,
     exposure_gains,
     foreground_mask,
     without_rim,
@@ -89,6 +91,14 @@ BASE_SHARE = 0.35
 LIFTED_BASE_SHARE = 0.85
 # ... in this many tested frames in a row (the test runs on every other moving frame)
 LIFT_FRAMES = 2
+# Where the empty counter has a strong fine texture (LIFT_TEXTURE_LEVEL, see
+# segment.counter_texture), a lifted object's place shows it again: when at least
+# LIFT_TEXTURE_MIN_PX such pixels look like the counter but fewer than LIFT_TEXTURE_SHARE
+# of them match its texture, what is there only has the counter's colour (a hand, an
+# arm's shadow on a glass): no sign of a lift (the count of frames starts again).
+LIFT_TEXTURE_LEVEL = 5.0
+LIFT_TEXTURE_MIN_PX = 150
+LIFT_TEXTURE_SHARE = 0.05
 # A hand (its tf palm centre) covers this far (m) around it in the image: what shows there
 # may be the hand, which can look like the counter (skin on a wooden counter)...
 HAND_COVER_M = 0.06
@@ -289,12 +299,38 @@ class SessionAnalyser:
             base = base & mask  # not in place: the base is kept for the next frames
             base_share = 1.0 - crop[base].mean() if base.any() else 0.0
             if counter_share >= LIFTED_SHARE or base_share >= LIFTED_BASE_SHARE:
+                if not self._counter_texture_shows(bgr, region.bbox, mask & ~crop):
+                    continue
                 # a hand passing over can look like the counter for a frame (skin on
                 # wood); a lifted object leaves its place bare for longer
                 if streak + 1 >= LIFT_FRAMES:
                     self._lifted.add(object_id)
                 else:
                     self._lift_streak[object_id] = streak + 1
+
+    def _counter_texture_shows(
+        self, bgr: npt.NDArray[np.uint8], bbox: tuple[int, int, int, int],
+        counter_like: npt.NDArray[np.bool_],
+    ) -> bool:
+        """Whether the pixels of the box that look like the counter (``counter_like``, in
+        the box) show its texture where the empty counter has a strong one: skin or a
+        carton on a wooden counter can pass the colour tests, not its grain. True when
+        too few such pixels tell (a plain counter, a small object)."""
+        x, y, w, h = bbox
+        height, width = bgr.shape[:2]
+        halo = TILE_HALO_PX
+        x0, y0 = max(0, x - halo), max(0, y - halo)
+        x1, y1 = min(width, x + w + halo), min(height, y + h + halo)
+        reference = self.segmenter.reference
+        assert reference is not None and self._lift_gains is not None
+        ncc, strength = counter_texture(bgr[y0:y1, x0:x1], reference[y0:y1, x0:x1],
+                                        self._lift_gains)
+        inner = (slice(y - y0, y - y0 + h), slice(x - x0, x - x0 + w))
+        telling = counter_like & (strength[inner] >= LIFT_TEXTURE_LEVEL)
+        if np.count_nonzero(telling) < LIFT_TEXTURE_MIN_PX:
+            return True
+        agree = ncc[inner][telling] >= self.resources.config.segment.texture_ncc
+        return bool(np.mean(agree) >= LIFT_TEXTURE_SHARE)
 
     def _base_pixels(self, object_id: str, region: Region) -> npt.NDArray[np.bool_]:
         """The pixels of the region's box (its mask) nearest where the object stands on the

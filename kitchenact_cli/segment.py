@@ -166,6 +166,31 @@ def _object_pixels(
     return mask.astype(np.uint8)
 
 
+def counter_texture(
+    snapshot: npt.NDArray[np.uint8],
+    reference: npt.NDArray[np.float32],
+    gains: npt.NDArray[np.float32],
+) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.float32]]:
+    """How far a snapshot shows the empty counter's fine texture, per pixel.
+
+    Args:
+        snapshot: BGR ``uint8`` (h, w, 3), a crop with :data:`TILE_HALO_PX` around what is
+            looked at (the filters reach that far).
+        reference: the empty counter there, BGR ``float32``.
+        gains: the frame's exposure gains.
+
+    Returns:
+        The local correlation of the two textures (:data:`TEXTURE_WINDOW`) and the
+        reference's texture strength (its high pass's magnitude, smoothed; sum of the
+        channels' grey levels), ``float32`` (h, w) each.
+    """
+    ref = cv2.multiply(reference, (float(gains[0]), float(gains[1]), float(gains[2]), 0.0))
+    texture_ref = _high_pass(_channel_sum(ref))
+    ncc = _local_ncc(_high_pass(_channel_sum(snapshot.astype(np.float32))), texture_ref,
+                     TEXTURE_WINDOW)
+    return ncc, cv2.GaussianBlur(cv2.absdiff(texture_ref, 0.0), (0, 0), 4)
+
+
 def foreground_mask(
     snapshot: npt.NDArray[np.uint8],
     reference: npt.NDArray[np.float32],

@@ -148,12 +148,19 @@ def _hand_at(analyser: SessionAnalyser, u: float, v: float) -> HandPosition:
     return HandPosition("right_hand_1", (x, y, HAND_Z_M))
 
 
-def _with_hand(image: np.ndarray, base: np.ndarray, at: tuple[int, int]) -> np.ndarray:
+def _with_hand(image: np.ndarray, base: np.ndarray, at: tuple[int, int],
+               grain: bool = False) -> np.ndarray:
     """A hand of the counter's mean colour (skin on a wooden counter) at ``at``, its
-    sleeve down to the bottom edge."""
+    sleeve down to the bottom edge; ``grain``: with the counter's grain too (what the
+    image cannot tell from the counter at all)."""
     out = image.copy()
     cv2.line(out, (at[0], 400), at, (70, 70, 70), 22)
-    cv2.circle(out, at, 28, tuple(float(c) for c in base.reshape(-1, 3).mean(0)), -1)
+    disc = np.zeros(out.shape[:2], np.uint8)
+    cv2.circle(disc, at, 28, 1, -1)
+    if grain:
+        out[disc > 0] = np.clip(base, 0, 255).astype(np.uint8)[disc > 0]
+    else:
+        out[disc > 0] = base.reshape(-1, 3).mean(0).astype(np.uint8)
     return out
 
 
@@ -180,17 +187,31 @@ def test_still_glass_beside_a_moving_arm_is_not_lifted(lift_scene) -> None:
 @pytest.mark.parametrize("draw", [_glass, _cup])
 def test_still_object_under_a_hand_like_the_counter_is_not_lifted(lift_scene, draw) -> None:
     analyser, base = lift_scene
-    frame = _with_hand(_stands(analyser, base, draw), base, GLASS_AT)
+    frame = _with_hand(_stands(analyser, base, draw), base, GLASS_AT, grain=True)
     # the image alone takes it for lifted: the hand over it looks like the counter
     assert _lifted(analyser, frame, ())
     # the tf hand says what covers the object's place: nothing is decided under it
     assert not _lifted(analyser, frame, (_hand_at(analyser, *GLASS_AT),))
 
 
+@pytest.mark.parametrize("draw", [_glass, _cup])
+def test_a_hand_of_the_counters_colour_without_its_grain_is_no_lift(lift_scene, draw) -> None:
+    analyser, base = lift_scene
+    frame = _with_hand(_stands(analyser, base, draw), base, GLASS_AT)
+    # its colour passes for the counter's, but the counter's grain is not there
+    assert not _lifted(analyser, frame, ())
+    # on a counter of no grain the colour is all there is to go by
+    plain = np.full_like(base, base.reshape(-1, 3).mean(0))
+    plain_analyser = SessionAnalyser(replace(analyser.resources, background=np.clip(
+        plain, 0, 255).astype(np.uint8)), FPS)
+    frame = _with_hand(_stands(plain_analyser, plain, draw), plain, GLASS_AT)
+    assert _lifted(plain_analyser, frame, ())
+
+
 def test_one_frame_showing_the_counter_is_no_lift(lift_scene) -> None:
     analyser, base = lift_scene
     snapshot = _stands(analyser, base, _cup)
-    frame = _with_hand(snapshot, base, GLASS_AT)
+    frame = _with_hand(snapshot, base, GLASS_AT, grain=True)
     # a hand passing over looks like the counter for a frame: not yet a lift
     assert not _lifted(analyser, frame, (), frames=LIFT_FRAMES - 1)
     assert _lifted(analyser, frame, ())

@@ -312,10 +312,12 @@ class SessionAnalyser:
         self, bgr: npt.NDArray[np.uint8], bbox: tuple[int, int, int, int],
         counter_like: npt.NDArray[np.bool_],
     ) -> bool:
-        """Whether the pixels of the box that look like the counter (``counter_like``, in
-        the box) show its texture where the empty counter has a strong one: skin or a
-        carton on a wooden counter can pass the colour tests, not its grain. True when
-        too few such pixels tell (a plain counter, a small object)."""
+        """Whether what looks like the counter in the box shows its grain, where it has one.
+
+        ``counter_like``: the box's pixels that pass the colour tests; skin or a carton on
+        a wooden counter can, not the grain. True when too few of them lie where the
+        empty counter has a strong texture (a plain counter, a small object).
+        """
         x, y, w, h = bbox
         height, width = bgr.shape[:2]
         halo = TILE_HALO_PX

@@ -87,8 +87,9 @@ LIFT_COUNTER_SHARE = 0.45
 # The lifted test looks at the object's whole last region, and at this share of it nearest
 # its base on the counter.
 BASE_SHARE = 0.35
-# ... which counts as lifted when this share of it shows the counter
-LIFTED_BASE_SHARE = 0.85
+# ... which counts as lifted when this share of it shows the counter (0.85 before the
+# texture test below kept a hand of the counter's colour from passing for it)
+LIFTED_BASE_SHARE = 0.7
 # ... in this many tested frames in a row (the test runs on every other moving frame)
 LIFT_FRAMES = 2
 # Where the empty counter has a strong fine texture (LIFT_TEXTURE_LEVEL, see

@@ -124,6 +124,13 @@ def _channel(image: npt.NDArray[np.float32], index: int) -> npt.NDArray[np.float
 
 # NCC window (px) of the texture test
 TEXTURE_WINDOW = 15
+
+
+def _texture_ncc(
+    texture: npt.NDArray[np.float32], reference_texture: npt.NDArray[np.float32]
+) -> npt.NDArray[np.float32]:
+    """Per pixel, how alike two fine textures (:func:`_high_pass`) are around it."""
+    return _local_ncc(texture, reference_texture, TEXTURE_WINDOW)
 # Side (px) of the tiles a large image is tested in, and the halo around a tile (or around
 # the pixels the texture test decides): what the per-pixel tests reach, the texture's high
 # pass (a 17-tap blur: 8 px) and window (7 px), and 1 to spare; the colour test's 5 x 5
@@ -160,8 +167,8 @@ def _object_pixels(
         x, y, w, h = cv2.boundingRect(undecided.view(np.uint8))
         x0, y0 = max(0, x - TILE_HALO_PX), max(0, y - TILE_HALO_PX)
         x1, y1 = min(width, x + w + TILE_HALO_PX), min(height, y + h + TILE_HALO_PX)
-        texture = _local_ncc(_high_pass(_channel_sum(raw[y0:y1, x0:x1])),
-                             _high_pass(_channel_sum(ref[y0:y1, x0:x1])), TEXTURE_WINDOW)
+        texture = _texture_ncc(_high_pass(_channel_sum(raw[y0:y1, x0:x1])),
+                               _high_pass(_channel_sum(ref[y0:y1, x0:x1])))
         mask[y0:y1, x0:x1] |= undecided[y0:y1, x0:x1] & (texture < config.texture_ncc)
     return mask.astype(np.uint8)
 
@@ -186,8 +193,7 @@ def counter_texture(
     """
     ref = cv2.multiply(reference, (float(gains[0]), float(gains[1]), float(gains[2]), 0.0))
     texture_ref = _high_pass(_channel_sum(ref))
-    ncc = _local_ncc(_high_pass(_channel_sum(snapshot.astype(np.float32))), texture_ref,
-                     TEXTURE_WINDOW)
+    ncc = _texture_ncc(_high_pass(_channel_sum(snapshot.astype(np.float32))), texture_ref)
     return ncc, cv2.GaussianBlur(cv2.absdiff(texture_ref, 0.0), (0, 0), 4)
 
 

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import base64
 import json
+import struct
 from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -661,6 +662,17 @@ def write_ros1_session(
 
 
 # ---------------------------------------------------------------- content
+def record_bodies(data: bytes, opcode: int) -> list[int]:
+    """Offsets of the bodies of an MCAP file's top-level records with ``opcode``, in file
+    order: the data section's and the summary's, up to the footer (opcode 0x02)."""
+    position, bodies = 8, []  # after the magic: opcode u8, length u64, body
+    while position + 9 <= len(data) and data[position] != 0x02:
+        if data[position] == opcode:
+            bodies.append(position + 9)
+        position += 9 + struct.unpack_from("<Q", data, position + 1)[0]
+    return bodies
+
+
 def make_frames(count: int, size: tuple[int, int] = (64, 48), seed: int = 0) -> list[np.ndarray]:
     """Smooth random colour frames (JPEG-friendly), BGR uint8 (h, w, 3)."""
     rng = np.random.default_rng(seed)

@@ -222,13 +222,7 @@ def _chunk_sized_past_memory(data: bytes) -> bytes | None:
     without zstd's content size (a skippable frame keeps every offset) and its uncompressed
     size damaged to 1 TiB, which the reader's zstd then allocates up front."""
     out = bytearray(data)
-    position, chunks = 8, []
-    while position + 9 <= len(out) and out[position] != 0x0F:  # records up to the footer
-        length = struct.unpack_from("<Q", out, position + 1)[0]
-        if out[position] == 0x06:
-            chunks.append(position + 9)
-        position += 9 + length
-    for body in chunks[1:]:
+    for body in mf.record_bodies(data, 0x06)[1:]:  # the chunks
         name_length = struct.unpack_from("<I", out, body + 28)[0]
         records_at = body + 32 + name_length + 8
         size = struct.unpack_from("<Q", out, records_at - 8)[0]

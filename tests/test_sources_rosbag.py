@@ -173,13 +173,7 @@ def test_bag_converted_by_rosbags_convert(tmp_path: Path) -> None:
 def _last_chunk_sized_past_memory(mcap: Path) -> None:
     """Set the compressed size in the file's last chunk index record to 1 TiB."""
     data = bytearray(mcap.read_bytes())
-    at, last = 8, None  # after the magic: top-level records, opcode u8 and length u64
-    while at + 9 <= len(data) - 8:
-        opcode, length = data[at], struct.unpack_from("<Q", data, at + 1)[0]
-        if opcode == 0x08:
-            last = at + 9
-        at += 9 + length
-    assert last is not None
+    last = mf.record_bodies(data, 0x08)[-1]  # the chunk indexes
     # chunk index: 4 u64, the message index offsets map (u32 length), u64, the compression
     # string (u32 length), then the compressed size
     at = last + 32

@@ -60,7 +60,8 @@ from kitchenact_cli.sources.prefetch import prefetched
 
 log = logging.getLogger("kitchenact")
 
-STAGES = ("read", "motion", "segment", "recognise", "position", "actions", "activity")
+# per frame, per moving frame tested for lifted objects (every other), per analysed state
+STAGES = ("read", "motion", "lifted", "segment", "recognise", "position", "actions", "activity")
 
 # An unknown region this large (px) entering from the border is an arm in a long sleeve.
 ARM_AREA_PX = 6000
@@ -169,6 +170,34 @@ class _Timer:
         }
 
 
+@dataclass(frozen=True, slots=True)
+class _LiftGrid:
+    """Every ``step``-th pixel of each object's last region (``step``: a 24th of its box's
+    shorter side), the points the lifted test's cheap pre-tests read, all objects in one
+    array: one gather from each frame tests them all.
+
+    Attributes:
+        ids: the objects, in the order of :attr:`SessionAnalyser._previous_regions`.
+        owner: each point's object (index into ``ids``).
+        rows, cols: the points in the image.
+        seen: the points the test looks at (of a see-through object, not its inside).
+        base: the points nearest where the object stands (``_base_pixels``).
+        whole: the points of each object.
+        snapshot: the state's frame at the points, ``uint8`` (n, 3).
+        reference: the empty counter at the points, ``float32`` (n, 3).
+    """
+
+    ids: tuple[str, ...]
+    owner: npt.NDArray[np.intp]
+    rows: npt.NDArray[np.intp]
+    cols: npt.NDArray[np.intp]
+    seen: npt.NDArray[np.bool_]
+    base: npt.NDArray[np.bool_]
+    whole: npt.NDArray[np.intp]
+    snapshot: npt.NDArray[np.uint8]
+    reference: npt.NDArray[np.float32]
+
+
 class SessionAnalyser:
     """The stages of one session, fed frame by frame (bounded memory)."""
 
@@ -196,6 +225,7 @@ class SessionAnalyser:
         self._snapshot_gains: npt.NDArray[np.float32] | None = None
         self._lift_seen: dict[str, npt.NDArray[np.bool_] | None] = {}
         self._lift_base: dict[str, npt.NDArray[np.bool_]] = {}
+        self._lift_grid_cached: _LiftGrid | None = None
         # tested frames in a row that showed the counter at each object's place
         self._lift_streak: dict[str, int] = {}
         self._pending_first = resources.background is None
@@ -225,7 +255,9 @@ class SessionAnalyser:
             if self.segmenter.ready:
                 self._pending_first = False
         if update.moving and self._previous_regions and frame.index % 2 == 0:
+            clock = time.perf_counter()
             self._check_lifted(frame.bgr, frame.hands)
+            self.timer.add("lifted", time.perf_counter() - clock)
         if analyse and self.segmenter.ready and not update.moving:
             event = self._analyse_state(frame)
         self.interaction.update(
@@ -243,61 +275,68 @@ class SessionAnalyser:
     ) -> None:
         reference = self.segmenter.reference
         assert reference is not None
-        snapshot = self._previous_bgr
-        assert snapshot is not None
+        grid = self._lift_grid()
         palms = self._palms_px(hands)
-        for object_id, region in self._previous_regions.items():
+        # Two cheap tests on a sparse grid of every object's place before the full one, all
+        # objects in one go: most of a lifted object's pixels have changed since its
+        # snapshot (not so for an object the arm is nowhere near), and many look like the
+        # counter again (not so while the arm only covers it). The hands' cover is tested
+        # on the grid too.
+        covered = np.zeros(len(grid.owner), bool)
+        for u, v, radius in palms:
+            columns, rows = grid.cols - u, grid.rows - v
+            covered |= columns * columns + rows * rows <= radius * radius
+        count = len(grid.ids)
+
+        def per_object(points: npt.NDArray[np.bool_]) -> npt.NDArray[np.intp]:
+            return np.bincount(grid.owner[points], minlength=count)
+
+        uncovered = per_object(~covered) if len(palms) else grid.whole
+        inside = grid.seen & ~covered
+        sample = bgr[grid.rows, grid.cols]
+        changed = _channel_max(cv2.absdiff(sample, grid.snapshot)) > LIFT_CHANGE_LEVEL
+        inside_count, changed_count = per_object(inside), per_object(inside & changed)
+        near_count = base_count = base_near_count = None
+        for index, object_id in enumerate(grid.ids):
             if object_id in self._lifted:
                 continue
-            x, y, w, h = region.bbox
-            # Two cheap tests on a sparse grid before the full one: most of a lifted
-            # object's pixels have changed since its snapshot (not so for an object the arm
-            # is nowhere near), and many look like the counter again (not so while the arm
-            # only covers it). The hands' cover is tested on the grid too.
-            step = max(1, min(w, h) // 24)
-            grid = (slice(y, y + h, step), slice(x, x + w, step))
-            inside = region.mask[grid]
-            covered = _covered(palms, region.bbox, step)
             streak = self._lift_streak.pop(object_id, 0)
-            if covered is not None:
-                whole = np.count_nonzero(inside)
-                inside = inside & ~covered
-                if np.count_nonzero(inside) < LIFT_UNCOVERED_SHARE * whole:
-                    self._lift_streak[object_id] = streak  # not seen: no evidence either way
-                    continue
-            seen = self._seen_pixels(object_id, region)
-            if seen is not None:
-                inside = inside & seen[::step, ::step]
-            if not inside.any():
+            if uncovered[index] < LIFT_UNCOVERED_SHARE * grid.whole[index]:
+                self._lift_streak[object_id] = streak  # not seen: no evidence either way
                 continue
-            sample = bgr[grid]
-            changed = _channel_max(cv2.absdiff(sample, snapshot[grid]))
-            if np.mean(changed[inside] > LIFT_CHANGE_LEVEL) < LIFT_CHANGE_SHARE:
+            if not inside_count[index] or (
+                    changed_count[index] / inside_count[index] < LIFT_CHANGE_SHARE):
                 continue
             if self._lift_gains is None:
                 # exposure hardly drifts within one movement: the gains are found once
                 self._lift_gains = exposure_gains(bgr, reference, stride=8)
-            counter = reference[grid] * self._lift_gains
-            near = _channel_max(np.abs(sample - counter)) <= LIFT_COUNTER_LEVEL
-            base = self._base_pixels(object_id, region)
-            if np.mean(near[inside]) < LIFT_COUNTER_SHARE:
-                base_inside = inside & base[::step, ::step]
-                if not base_inside.any() or np.mean(near[base_inside]) < LIFT_COUNTER_SHARE:
-                    continue
+            if near_count is None:
+                counter = grid.reference * self._lift_gains
+                near = _channel_max(np.abs(sample - counter)) <= LIFT_COUNTER_LEVEL
+                base_inside = inside & grid.base
+                near_count = per_object(inside & near)
+                base_count, base_near_count = per_object(base_inside), per_object(base_inside & near)
+            if near_count[index] / inside_count[index] < LIFT_COUNTER_SHARE and (
+                    not base_count[index]
+                    or base_near_count[index] / base_count[index] < LIFT_COUNTER_SHARE):
+                continue
+            region = self._previous_regions[object_id]
+            x, y, w, h = region.bbox
             crop = foreground_mask(
                 bgr[y : y + h, x : x + w], reference[y : y + h, x : x + w],
                 self.resources.config.segment, self._lift_gains,
             )
             mask = region.mask[y : y + h, x : x + w]
-            covered = _covered(palms, region.bbox) if covered is not None else None
-            if covered is not None:
-                mask = mask & ~covered
+            in_hand = _covered(palms, region.bbox)
+            if in_hand is not None:
+                mask = mask & ~in_hand
+            seen = self._seen_pixels(object_id, region)
             if seen is not None:
                 mask = mask & seen
             counter_share = 1.0 - crop[mask].mean() if mask.any() else 0.0
             # lifted a hand's breadth, an object still covers most of its old image, but
             # not where it stood: the counter shows at its base
-            base = base & mask  # not in place: the base is kept for the next frames
+            base = self._base_pixels(object_id, region) & mask
             base_share = 1.0 - crop[base].mean() if base.any() else 0.0
             if counter_share >= LIFTED_SHARE or base_share >= LIFTED_BASE_SHARE:
                 if not self._counter_texture_shows(bgr, region.bbox, mask & ~crop):
@@ -308,6 +347,34 @@ class SessionAnalyser:
                     self._lifted.add(object_id)
                 else:
                     self._lift_streak[object_id] = streak + 1
+
+    def _lift_grid(self) -> _LiftGrid:
+        """The lifted test's sparse grid of the last state's objects (:class:`_LiftGrid`,
+        some objects); once per static state."""
+        if self._lift_grid_cached is not None:
+            return self._lift_grid_cached
+        reference, snapshot = self.segmenter.reference, self._previous_bgr
+        assert reference is not None and snapshot is not None
+        parts: list[tuple[npt.NDArray[np.intp], ...]] = []
+        for object_id, region in self._previous_regions.items():
+            x, y, w, h = region.bbox
+            step = max(1, min(w, h) // 24)
+            on_grid = (slice(None, None, step), slice(None, None, step))
+            rows, cols = np.nonzero(region.mask[y : y + h : step, x : x + w : step])
+            seen = self._seen_pixels(object_id, region)
+            parts.append((
+                rows * step + y, cols * step + x,
+                np.ones(len(rows), bool) if seen is None else seen[on_grid][rows, cols],
+                self._base_pixels(object_id, region)[on_grid][rows, cols],
+            ))
+        rows, cols, seen, base = (np.concatenate(column) for column in zip(*parts, strict=True))
+        owner = np.repeat(np.arange(len(parts)), [len(part[0]) for part in parts])
+        self._lift_grid_cached = _LiftGrid(
+            ids=tuple(self._previous_regions), owner=owner, rows=rows, cols=cols,
+            seen=seen, base=base, whole=np.bincount(owner, minlength=len(parts)),
+            snapshot=snapshot[rows, cols], reference=reference[rows, cols],
+        )
+        return self._lift_grid_cached
 
     def _counter_texture_shows(
         self, bgr: npt.NDArray[np.uint8], bbox: tuple[int, int, int, int],
@@ -383,6 +450,8 @@ class SessionAnalyser:
         """The hands in the image: ``(n, 3)`` rows of column, row and the radius (px) they
         cover (:data:`HAND_COVER_M`); the hands in front of the camera only
         (:func:`~kitchenact_cli.interaction.points_in_image`)."""
+        if not hands:
+            return np.zeros((0, 3))  # most recordings carry no hands
         xyz = np.array([hand.xyz for hand in hands], np.float64).reshape(-1, 3)
         calibration = self.resources.calibration
         pixels, depth = points_in_image(calibration, xyz)
@@ -517,6 +586,7 @@ class SessionAnalyser:
         self._snapshot_gains = None
         self._lift_seen = {}
         self._lift_base = {}
+        self._lift_grid_cached = None
         self._lift_streak = {}
         self._previous_regions = {}
         self._hidden_regions = {}
@@ -703,17 +773,17 @@ def _alone(region: Region, regions: Sequence[Region]) -> bool:
     )
 
 
-def _covered(palms: npt.NDArray[np.float64], bbox: tuple[int, int, int, int], step: int = 1
+def _covered(palms: npt.NDArray[np.float64], bbox: tuple[int, int, int, int]
              ) -> npt.NDArray[np.bool_] | None:
-    """The pixels of the box ``(x, y, w, h)`` (every ``step``-th) that the hands
-    (:meth:`_palms_px`) cover; None when no hand reaches into it."""
+    """The pixels of the box ``(x, y, w, h)`` that the hands (:meth:`_palms_px`) cover;
+    None when no hand reaches into it."""
     x, y, w, h = bbox
     covered = None
     for u, v, radius in palms:
         if u + radius < x or u - radius >= x + w or v + radius < y or v - radius >= y + h:
             continue
-        columns = np.arange(x, x + w, step, dtype=np.float64)[None, :] - u
-        rows = np.arange(y, y + h, step, dtype=np.float64)[:, None] - v
+        columns = np.arange(x, x + w, dtype=np.float64)[None, :] - u
+        rows = np.arange(y, y + h, dtype=np.float64)[:, None] - v
         disc = columns * columns + rows * rows <= radius * radius
         covered = disc if covered is None else covered | disc
     return covered

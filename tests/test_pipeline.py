@@ -70,7 +70,8 @@ def test_frames_and_episode_name_the_activity(results: Path) -> None:
     assert activities["frames"] == len(frames)
     assert activities["episodes"], "the movements make an episode"
     assert activities["episodes"][0]["activity"] == "redblue"
-    assert set(activities["timing_ms"]) >= {"motion", "segment", "recognise", "actions"}
+    # the red block moves while it is on the counter: the lifted test ran
+    assert set(activities["timing_ms"]) >= {"motion", "lifted", "segment", "recognise", "actions"}
     assert activities["static_confirm_s"] == pytest.approx(
         MotionConfig().static_window / activities["fps"], abs=1e-6
     )

@@ -320,10 +320,20 @@ def _split_touching(
     if count <= 2:  # one seed: nothing to split
         return [component > 0], contour
     markers = markers.astype(np.int32)  # seeds 1..count-1, 0 = to flood
-    markers[component == 0] = count  # the outside is a label of its own
+    outside = component == 0
+    markers[outside] = count  # the outside is a label of its own
     image = cv2.cvtColor((distance / peak * 255).astype(np.uint8), cv2.COLOR_GRAY2BGR)
     markers = cv2.watershed(255 - image, markers)
-    return [markers == label for label in range(1, count) if np.any(markers == label)], None
+    # The outside's label also takes the component's thin parts (an arm's sleeve, a cup's
+    # handle), which the distance map gives no seed a way into: a second flood gives them
+    # to the part they hang on. On a flat image with a step at the component's edge, the
+    # parts take the whole component (nearest through it) before any flood crosses the edge.
+    markers[outside | (markers == count)] = 0
+    edge = cv2.cvtColor(outside.astype(np.uint8) * 255, cv2.COLOR_GRAY2BGR)
+    markers = cv2.watershed(edge, markers)
+    inside = ~outside
+    parts = [(markers == label) & inside for label in range(1, count)]
+    return [part for part in parts if part.any()], None
 
 
 # A region this close (px) to the image border is taken as cut by it.

@@ -201,8 +201,9 @@ def join_pieces(
     Two unknown pieces are joined first, a pair at a time, when their union is recognised.
     Then two pieces recognised as the same object (an object cut in two by a shadow or a
     highlight, a carton's top off its side) are joined when their union is that object and
-    nearer its views than either piece, and ``fits_one(union, label)`` (no larger than one
-    such object): two such objects side by side stay apart. Then each chain of three or
+    nearer its views than the farther piece (a spoon's bowl alone can be nearer them than
+    the whole spoon), and ``fits_one(union, label)`` (no larger than one such object): two
+    such objects side by side stay apart. Then each chain of three or
     more unknown pieces, each near the next (an object cut at more than one neck: no two
     of its pieces are the object), is tried as a whole. Last, an unknown piece and a
     recognised one farther apart (:data:`FAR_PIECE_GAP_PX`: a white carton's top and its
@@ -239,7 +240,7 @@ def join_pieces(
                 first[1].label != UNKNOWN and first[1].label == second[1].label),
             accept=lambda union, together, first, second: (
                 together.label == first[1].label
-                and together.distance < min(first[1].distance, second[1].distance)
+                and together.distance < max(first[1].distance, second[1].distance)
                 and (fits_one is None or fits_one(union, together.label))))
 
     regions, found = same_object(regions, found)

@@ -21,8 +21,8 @@ ISOLATED = ("coffee", "chocolate", "juice", "cereal")
 
 # measured on the committed samples (README "Run"), minus a margin
 MIN_RECOGNISED = 0.98  # measured 1.000
-MIN_ACTIONS = 0.95  # measured 0.981
-MAX_MEDIAN_MM = 4.5  # measured 3.2
+MIN_ACTIONS = 0.95  # measured 0.987
+MAX_MEDIAN_MM = 4.5  # measured 4.3
 MIN_EPISODES = 0.85  # measured 7 of 7
 MIN_ISOLATED_RIGHT = 4  # of 4, measured 4
 

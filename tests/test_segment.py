@@ -24,6 +24,7 @@ from kitchenact_cli.segment import (
     change_boxes,
     exposure_gains,
     foreground_mask,
+    split_touching,
 )
 
 ENROLL = Path(__file__).resolve().parents[1] / "sample_videos" / "enroll"
@@ -179,3 +180,20 @@ def test_the_texture_test_in_the_dim_pixels_box_answers_as_over_the_whole_image(
     assert by_texture.any()  # the texture decides some pixels here
     assert np.array_equal(_object_pixels(image, reference, config, gains) > 0,
                           others | by_texture)
+
+
+def test_a_split_keeps_the_thin_parts_of_the_component() -> None:
+    """Two touching discs, one with a strip (an arm's sleeve, a handle) reaching down: the
+    split gives both discs, and the strip goes with its disc instead of being lost."""
+    mask = np.zeros((220, 240), np.uint8)
+    cv2.circle(mask, (70, 70), 40, 1, -1)
+    cv2.circle(mask, (140, 70), 40, 1, -1)
+    cv2.rectangle(mask, (135, 100), (145, 210), 1, -1)
+    parts = split_touching(mask, 0.95)
+    assert len(parts) == 2
+    assert not (parts[0] & parts[1]).any()
+    assert not (parts[0] | parts[1])[mask == 0].any()
+    # all but the watershed's one-pixel line between the parts
+    assert np.count_nonzero(parts[0] | parts[1]) >= 0.98 * np.count_nonzero(mask)
+    with_strip = [part for part in parts if part[210, 140]]
+    assert len(with_strip) == 1 and with_strip[0][70, 140] and not with_strip[0][70, 70]

@@ -116,6 +116,17 @@ def test_pieces_of_one_thin_object_are_joined(cuts: list[int]) -> None:
     assert joined[1].area_px == sum(p.area_px for p in pieces)
 
 
+def test_a_piece_nearer_the_views_alone_still_joins_the_rest() -> None:
+    """A spoon cut in two whose bowl alone is nearer the spoon's views than the whole:
+    the whole is nearer them than the handle, and is one spoon."""
+    regions = _bar_pieces([60])
+    found = [Recognition("spoon", 0.2, "spoon", "v"), Recognition("spoon", 0.6, "spoon", "v")]
+    whole = Recognition("spoon", 0.35, "spoon", "v")
+    joined, labels = join_pieces(regions, found, lambda parts: [whole] * len(parts), None)
+    assert labels == [whole]
+    assert joined[0].area_px == sum(r.area_px for r in regions)
+
+
 def test_pieces_that_are_nothing_together_stay_apart() -> None:
     regions = _bar_pieces([40, 80])
     found = [Recognition(UNKNOWN, 0.9, "spoon", "v")] * 3

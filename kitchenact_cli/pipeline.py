@@ -296,7 +296,9 @@ class SessionAnalyser:
         sample = bgr[grid.rows, grid.cols]
         changed = _channel_max(cv2.absdiff(sample, grid.snapshot)) > LIFT_CHANGE_LEVEL
         inside_count, changed_count = per_object(inside), per_object(inside & changed)
-        near_count = base_count = base_near_count = None
+        # of the inside points near the counter's colour, at the base, at the base and near;
+        # once some object passed the change test
+        counts: tuple[npt.NDArray[np.intp], ...] | None = None
         for index, object_id in enumerate(grid.ids):
             if object_id in self._lifted:
                 continue
@@ -310,12 +312,13 @@ class SessionAnalyser:
             if self._lift_gains is None:
                 # exposure hardly drifts within one movement: the gains are found once
                 self._lift_gains = exposure_gains(bgr, reference, stride=8)
-            if near_count is None:
+            if counts is None:
                 counter = grid.reference * self._lift_gains
                 near = _channel_max(np.abs(sample - counter)) <= LIFT_COUNTER_LEVEL
                 base_inside = inside & grid.base
-                near_count = per_object(inside & near)
-                base_count, base_near_count = per_object(base_inside), per_object(base_inside & near)
+                counts = (per_object(inside & near), per_object(base_inside),
+                          per_object(base_inside & near))
+            near_count, base_count, base_near_count = counts
             if near_count[index] / inside_count[index] < LIFT_COUNTER_SHARE and (
                     not base_count[index]
                     or base_near_count[index] / base_count[index] < LIFT_COUNTER_SHARE):
@@ -349,13 +352,13 @@ class SessionAnalyser:
                     self._lift_streak[object_id] = streak + 1
 
     def _lift_grid(self) -> _LiftGrid:
-        """The lifted test's sparse grid of the last state's objects (:class:`_LiftGrid`,
-        some objects); once per static state."""
+        """The lifted test's sparse grid (:class:`_LiftGrid`) of the last state's objects
+        (one at least); built once per static state."""
         if self._lift_grid_cached is not None:
             return self._lift_grid_cached
         reference, snapshot = self.segmenter.reference, self._previous_bgr
         assert reference is not None and snapshot is not None
-        parts: list[tuple[npt.NDArray[np.intp], ...]] = []
+        parts: list[tuple[np.ndarray, ...]] = []  # rows, cols, seen, base
         for object_id, region in self._previous_regions.items():
             x, y, w, h = region.bbox
             step = max(1, min(w, h) // 24)

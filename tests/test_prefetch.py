@@ -69,27 +69,48 @@ def test_depth_below_one_is_refused() -> None:
 
 
 def test_prepare_goes_to_the_reader_only_while_it_is_ahead() -> None:
+    """The interleaving is forced with events (no timing): a consumer that takes an item
+    only while the reader waits on a full queue, then a source that gives an item only
+    once the consumer took the one before."""
+    depth = 4
+
     def prepared(item):
         return (item[0], "reader")
 
-    def slow_consumer():
-        got = []
-        for item in prefetched(((i, None) for i in range(40)), depth=4, prepare=prepared):
-            got.append(item)
-            threading.Event().wait(0.004)
-        return got
+    produced: list[int] = []
 
-    got = slow_consumer()
-    assert [i for i, _ in got] == list(range(40))
-    # the queue stays full: nearly every item is prepared by the reader
-    assert sum(p == "reader" for _, p in got) >= 30
-
-    def slow_source():
-        for i in range(20):
-            threading.Event().wait(0.004)
+    def source(count):
+        for i in range(count):
+            produced.append(i)
             yield i, None
 
-    got = list(prefetched(slow_source(), depth=4, prepare=prepared))
+    got = []
+    for item in prefetched(source(40), depth=depth, prepare=prepared):
+        # the reader holds the next item it read and waits: the queue is full
+        for _ in range(1000):
+            if len(produced) >= min(40, len(got) + depth + 1):
+                break
+            threading.Event().wait(0.005)
+        got.append(item)
+    assert [i for i, _ in got] == list(range(40))
+    # the first item is read with the queue empty; from the depth-th on, the reader reads
+    # each with the queue holding depth - 1 or more (whether it had item 2 ready depends on
+    # when the consumer took item 0)
+    assert got[0][1] is None
+    assert all(p == "reader" for i, p in got if i >= depth)
+
+    taken = threading.Semaphore(0)
+
+    def waiting_source():
+        for i in range(20):
+            if i:
+                assert taken.acquire(timeout=5)
+            yield i, None
+
+    got = []
+    for item in prefetched(waiting_source(), depth=depth, prepare=prepared):
+        got.append(item)
+        taken.release()
     assert [i for i, _ in got] == list(range(20))
-    # the consumer waits for every item: the reader is never ahead, the consumer prepares
-    assert sum(p == "reader" for _, p in got) <= 3
+    # the reader read every item with the queue empty: the consumer prepares them all
+    assert not any(p == "reader" for _, p in got)

@@ -185,6 +185,9 @@ class _LiftGrid:
         whole: the points of each object.
         snapshot: the state's frame at the points, ``uint8`` (n, 3).
         reference: the empty counter at the points, ``float32`` (n, 3).
+        box_seen: per object, the pixels of its box the full test looks at
+            (``_seen_pixels``; None: its whole region).
+        box_base: per object, the pixels of its box nearest where it stands.
     """
 
     ids: tuple[str, ...]
@@ -196,6 +199,8 @@ class _LiftGrid:
     whole: npt.NDArray[np.intp]
     snapshot: npt.NDArray[np.uint8]
     reference: npt.NDArray[np.float32]
+    box_seen: tuple[npt.NDArray[np.bool_] | None, ...]
+    box_base: tuple[npt.NDArray[np.bool_], ...]
 
 
 class SessionAnalyser:
@@ -222,9 +227,6 @@ class SessionAnalyser:
         self.states = 0
         self._lifted: set[str] = set()
         self._lift_gains: npt.NDArray[np.float32] | None = None
-        self._snapshot_gains: npt.NDArray[np.float32] | None = None
-        self._lift_seen: dict[str, npt.NDArray[np.bool_] | None] = {}
-        self._lift_base: dict[str, npt.NDArray[np.bool_]] = {}
         self._lift_grid_cached: _LiftGrid | None = None
         # tested frames in a row that showed the counter at each object's place
         self._lift_streak: dict[str, int] = {}
@@ -282,17 +284,18 @@ class SessionAnalyser:
         # snapshot (not so for an object the arm is nowhere near), and many look like the
         # counter again (not so while the arm only covers it). The hands' cover is tested
         # on the grid too.
-        covered = np.zeros(len(grid.owner), bool)
-        for u, v, radius in palms:
-            columns, rows = grid.cols - u, grid.rows - v
-            covered |= columns * columns + rows * rows <= radius * radius
         count = len(grid.ids)
 
         def per_object(points: npt.NDArray[np.bool_]) -> npt.NDArray[np.intp]:
             return np.bincount(grid.owner[points], minlength=count)
 
-        uncovered = per_object(~covered) if len(palms) else grid.whole
-        inside = grid.seen & ~covered
+        uncovered, inside = grid.whole, grid.seen
+        if len(palms):
+            covered = np.zeros(len(grid.owner), bool)
+            for u, v, radius in palms:
+                columns, rows = grid.cols - u, grid.rows - v
+                covered |= columns * columns + rows * rows <= radius * radius
+            uncovered, inside = per_object(~covered), grid.seen & ~covered
         sample = bgr[grid.rows, grid.cols]
         changed = _channel_max(cv2.absdiff(sample, grid.snapshot)) > LIFT_CHANGE_LEVEL
         inside_count, changed_count = per_object(inside), per_object(inside & changed)
@@ -333,13 +336,13 @@ class SessionAnalyser:
             in_hand = _covered(palms, region.bbox)
             if in_hand is not None:
                 mask = mask & ~in_hand
-            seen = self._seen_pixels(object_id, region)
+            seen = grid.box_seen[index]
             if seen is not None:
                 mask = mask & seen
             counter_share = 1.0 - crop[mask].mean() if mask.any() else 0.0
             # lifted a hand's breadth, an object still covers most of its old image, but
             # not where it stood: the counter shows at its base
-            base = self._base_pixels(object_id, region) & mask
+            base = grid.box_base[index] & mask
             base_share = 1.0 - crop[base].mean() if base.any() else 0.0
             if counter_share >= LIFTED_SHARE or base_share >= LIFTED_BASE_SHARE:
                 if not self._counter_texture_shows(bgr, region.bbox, mask & ~crop):
@@ -358,17 +361,21 @@ class SessionAnalyser:
             return self._lift_grid_cached
         reference, snapshot = self.segmenter.reference, self._previous_bgr
         assert reference is not None and snapshot is not None
+        gains = exposure_gains(snapshot, reference, stride=8)
+        box_seen = [self._seen_pixels(region, gains) for region in self._previous_regions.values()]
+        box_base = [self._base_pixels(object_id, region)
+                    for object_id, region in self._previous_regions.items()]
         parts: list[tuple[np.ndarray, ...]] = []  # rows, cols, seen, base
-        for object_id, region in self._previous_regions.items():
+        for region, seen, base in zip(self._previous_regions.values(), box_seen, box_base,
+                                      strict=True):
             x, y, w, h = region.bbox
             step = max(1, min(w, h) // 24)
             on_grid = (slice(None, None, step), slice(None, None, step))
             rows, cols = np.nonzero(region.mask[y : y + h : step, x : x + w : step])
-            seen = self._seen_pixels(object_id, region)
             parts.append((
                 rows * step + y, cols * step + x,
                 np.ones(len(rows), bool) if seen is None else seen[on_grid][rows, cols],
-                self._base_pixels(object_id, region)[on_grid][rows, cols],
+                base[on_grid][rows, cols],
             ))
         rows, cols, seen, base = (np.concatenate(column) for column in zip(*parts, strict=True))
         owner = np.repeat(np.arange(len(parts)), [len(part[0]) for part in parts])
@@ -376,6 +383,7 @@ class SessionAnalyser:
             ids=tuple(self._previous_regions), owner=owner, rows=rows, cols=cols,
             seen=seen, base=base, whole=np.bincount(owner, minlength=len(parts)),
             snapshot=snapshot[rows, cols], reference=reference[rows, cols],
+            box_seen=tuple(box_seen), box_base=tuple(box_base),
         )
         return self._lift_grid_cached
 
@@ -408,11 +416,7 @@ class SessionAnalyser:
     def _base_pixels(self, object_id: str, region: Region) -> npt.NDArray[np.bool_]:
         """The pixels of the region's box (its mask) nearest where the object stands on the
         counter: the :data:`BASE_SHARE` of them farthest along the image direction from its
-        top down to its base (the camera sees a standing object from above and aside);
-        once per object and static state."""
-        found = self._lift_base.get(object_id)
-        if found is not None:
-            return found
+        top down to its base (the camera sees a standing object from above and aside)."""
         x, y, w, h = region.bbox
         mask = region.mask[y : y + h, x : x + w]
         where = self.tracker.positions().get(object_id)
@@ -426,28 +430,23 @@ class SessionAnalyser:
                 rows, cols = np.nonzero(mask)
                 along = cols * down[0] + rows * down[1]
                 base[rows, cols] = along >= np.quantile(along, 1.0 - BASE_SHARE)
-        self._lift_base[object_id] = base
         return base
 
-    def _seen_pixels(self, object_id: str, region: Region) -> npt.NDArray[np.bool_] | None:
+    def _seen_pixels(
+        self, region: Region, gains: npt.NDArray[np.float32]
+    ) -> npt.NDArray[np.bool_] | None:
         """The pixels of the region's box the lifted test looks at: of a see-through object
-        those unlike the counter in the snapshot (:data:`SEE_THROUGH_SHARE`), else None
-        (the whole region); once per object and static state."""
-        if object_id in self._lift_seen:
-            return self._lift_seen[object_id]
+        those unlike the counter in the snapshot (:data:`SEE_THROUGH_SHARE`; ``gains``:
+        the snapshot's exposure gains), else None (the whole region)."""
         reference, snapshot = self.segmenter.reference, self._previous_bgr
         assert reference is not None and snapshot is not None
-        if self._snapshot_gains is None:
-            self._snapshot_gains = exposure_gains(snapshot, reference, stride=8)
         x, y, w, h = region.bbox
         mask = region.mask[y : y + h, x : x + w]
-        counter = reference[y : y + h, x : x + w] * self._snapshot_gains
+        counter = reference[y : y + h, x : x + w] * gains
         seen = mask & (_channel_max(np.abs(snapshot[y : y + h, x : x + w] - counter))
                        > LIFT_COUNTER_LEVEL)
         share = np.count_nonzero(seen) / max(region.area_px, 1)
-        kept = seen if SEE_THROUGH_MIN_SHARE <= share < SEE_THROUGH_SHARE else None
-        self._lift_seen[object_id] = kept
-        return kept
+        return seen if SEE_THROUGH_MIN_SHARE <= share < SEE_THROUGH_SHARE else None
 
     def _palms_px(self, hands: Sequence[HandPosition]) -> npt.NDArray[np.float64]:
         """The hands in the image: ``(n, 3)`` rows of column, row and the radius (px) they
@@ -586,9 +585,6 @@ class SessionAnalyser:
         states = self.tracker.update(detections, self._lifted, still, hidden, standing)
         self._lifted = set()
         self._lift_gains = None
-        self._snapshot_gains = None
-        self._lift_seen = {}
-        self._lift_base = {}
         self._lift_grid_cached = None
         self._lift_streak = {}
         self._previous_regions = {}

@@ -32,9 +32,12 @@ log = logging.getLogger("kitchenact")
 
 KEY_FRAME_WIDTH = 480  # px: small enough that a page of many sessions stays light
 CHANGES = ("ADD", "REMOVE", "MOVE")
-PER_STATE_STAGES = ("segment", "recognise", "position", "actions")
-# the lifted-object test runs on every other moving frame
-PER_TESTED_FRAME_STAGES = ("lifted",)
+# what a stage's mean time is per, where not per frame (the lifted-object test runs on
+# every other moving frame)
+STAGE_UNITS = {
+    "lifted": "tested moving frame", "segment": "analysed state", "recognise": "analysed state",
+    "position": "analysed state", "actions": "analysed state",
+}
 
 
 @dataclass(frozen=True, slots=True)
@@ -302,8 +305,7 @@ def session_section(folder: Path, key_frames: int) -> tuple[str, SessionSummary]
         parts.append("<h3>Timing</h3>")
         parts.append(_table(
             ["stage", "mean (ms)", "per"],
-            ([stage, f"{ms:.2f}", "analysed state" if stage in PER_STATE_STAGES
-              else "tested moving frame" if stage in PER_TESTED_FRAME_STAGES else "frame"]
+            ([stage, f"{ms:.2f}", STAGE_UNITS.get(stage, "frame")]
              for stage, ms in timing.items()),
             "timing",
         ))

@@ -203,9 +203,9 @@ def join_pieces(
     highlight, a carton's top off its side) are joined when their union is that object and
     nearer its views than the farther piece (a spoon's bowl alone can be nearer them than
     the whole spoon), and ``fits_one(union, label)`` (no larger than one such object): two
-    such objects side by side stay apart. Then each chain of three or
-    more unknown pieces, each near the next (an object cut at more than one neck: no two
-    of its pieces are the object), is tried as a whole. Last, an unknown piece and a
+    such objects side by side stay apart. Then each chain of three or more unknown pieces,
+    each near the next (an object cut at more than one neck: no two of its pieces are the
+    object), is tried as a whole. Last, an unknown piece and a
     recognised one farther apart (:data:`FAR_PIECE_GAP_PX`: a white carton's top and its
     labelled side, the grey side between lost to a grey counter) are joined, as the filled
     convex hull of both, when that is the recognised object, nearer its views and no

@@ -169,7 +169,7 @@ def _lifted(analyser: SessionAnalyser, frame: np.ndarray,
             hands: tuple[HandPosition, ...], frames: int = LIFT_FRAMES) -> bool:
     """Whether ``frames`` tested frames in a row, each ``frame``, find it#1 lifted."""
     analyser._lifted, analyser._lift_gains = set(), None
-    analyser._snapshot_gains, analyser._lift_seen = None, {}
+    analyser._lift_grid_cached = None
     analyser._lift_streak = {}
     for _ in range(frames):
         analyser._check_lifted(frame, hands)
@@ -271,8 +271,8 @@ def test_object_lifted_a_little_is_lifted_by_its_base(lift_scene, monkeypatch) -
     at = tuple(int(round(c)) for c in np.array(GLASS_AT) + 0.6 * GLASS_RADIUS * up)
     frame = np.clip(base, 0, 255).astype(np.uint8)
     _cup(frame, at)
-    analyser._lift_base = {}
+    analyser._lift_grid_cached = None
     assert _lifted(analyser, frame, ())
     monkeypatch.setattr("kitchenact_cli.pipeline.LIFTED_BASE_SHARE", 1.01)  # whole place only
-    analyser._lift_base = {}
+    analyser._lift_grid_cached = None
     assert not _lifted(analyser, frame, ())

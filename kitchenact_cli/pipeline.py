@@ -481,6 +481,9 @@ class SessionAnalyser:
             )
 
         found = recognise(regions, [_alone(region, regions) for region in regions])
+        if _sleeve_from_border(regions, found):
+            # an arm in a sleeve dismisses the state whatever splits would make of the rest
+            return regions, found
         thresholds = dict(zip(recogniser.labels, recogniser.thresholds.tolist(), strict=True))
         out_regions: list[Region] = []
         out_found: list[Recognition] = []

@@ -14,13 +14,13 @@ from kitchenact_cli.actions import Detection, ObjectTracker
 from kitchenact_cli.cli import app
 from kitchenact_cli.config import MotionConfig
 from kitchenact_cli.interaction import points_in_image
-from kitchenact_cli.pipeline import LIFT_FRAMES, SessionAnalyser, covered_objects
+from kitchenact_cli.pipeline import ARM_AREA_PX, LIFT_FRAMES, SessionAnalyser, covered_objects
 from kitchenact_cli.recognise import UNKNOWN, Recognition
 from kitchenact_cli.records import HandPosition
 from kitchenact_cli.results import read_jsonl
 from kitchenact_cli.segment import Region, region_from_mask
 from kitchenact_cli.session import RunOptions, load_resources
-from tests.scene import FPS, W, counter, make_scene
+from tests.scene import COLOURS, FPS, W, counter, make_scene
 
 
 @pytest.fixture(scope="module")
@@ -276,3 +276,33 @@ def test_object_lifted_a_little_is_lifted_by_its_base(lift_scene, monkeypatch) -
     monkeypatch.setattr("kitchenact_cli.pipeline.LIFTED_BASE_SHARE", 1.01)  # whole place only
     analyser._lift_grid_cached = None
     assert not _lifted(analyser, frame, ())
+
+
+def test_a_state_with_a_sleeve_from_the_border_tries_no_split(lift_scene, monkeypatch) -> None:
+    analyser, base = lift_scene
+    frame = np.clip(base, 0, 255).astype(np.uint8)
+    # two blocks touching: their region is far from both models, so it is tried for a split
+    cv2.rectangle(frame, (20, 20), (59, 49), COLOURS["red"], -1)
+    cv2.rectangle(frame, (60, 20), (99, 49), COLOURS["blue"], -1)
+    # a grey long sleeve from the bottom edge, larger than ARM_AREA_PX
+    cv2.rectangle(frame, (150, 120), (239, 239), (70, 70, 70), -1)
+
+    def region(x0: int, y0: int, x1: int, y1: int) -> Region:
+        mask = np.zeros(frame.shape[:2], bool)
+        mask[y0:y1, x0:x1] = True
+        return region_from_mask(mask, analyser.segmenter.to_counter)
+
+    pair, sleeve = region(20, 20, 100, 50), region(150, 120, 240, 240)
+    assert sleeve.touches_border and sleeve.area_px >= ARM_AREA_PX
+    tried: list[tuple[int, int, int, int]] = []
+    scores = analyser.separator.scores
+    monkeypatch.setattr(analyser.separator, "scores",
+                        lambda bgr, part: tried.append(part.bbox) or scores(bgr, part))
+    regions, _ = analyser._recognise(frame, [pair])
+    assert tried == [pair.bbox]
+    assert {r.bbox for r in regions} == {(20, 20, 40, 30), (60, 20, 40, 30)}
+    tried.clear()
+    # with the arm in view the state is dismissed: nothing is split or joined
+    regions, found = analyser._recognise(frame, [pair, sleeve])
+    assert tried == []
+    assert regions == [pair, sleeve] and found[1].label == UNKNOWN

@@ -180,6 +180,8 @@ class _LiftGrid:
         ids: the objects, in the order of :attr:`SessionAnalyser._previous_regions`.
         owner: each point's object (index into ``ids``).
         rows, cols: the points in the image.
+        flat: the points as indices of the frame's pixels in row order (``np.take`` on them
+            gathers several times faster than indexing by rows and columns).
         seen: the points the test looks at (of a see-through object, not its inside).
         base: the points nearest where the object stands (``_base_pixels``).
         whole: the points of each object.
@@ -194,6 +196,7 @@ class _LiftGrid:
     owner: npt.NDArray[np.intp]
     rows: npt.NDArray[np.intp]
     cols: npt.NDArray[np.intp]
+    flat: npt.NDArray[np.intp]
     seen: npt.NDArray[np.bool_]
     base: npt.NDArray[np.bool_]
     whole: npt.NDArray[np.intp]
@@ -296,7 +299,7 @@ class SessionAnalyser:
                 columns, rows = grid.cols - u, grid.rows - v
                 covered |= columns * columns + rows * rows <= radius * radius
             uncovered, inside = per_object(~covered), grid.seen & ~covered
-        sample = bgr[grid.rows, grid.cols]
+        sample = np.take(bgr.reshape(-1, 3), grid.flat, axis=0)
         changed = _channel_max(cv2.absdiff(sample, grid.snapshot)) > LIFT_CHANGE_LEVEL
         inside_count, changed_count = per_object(inside), per_object(inside & changed)
         # of the inside points near the counter's colour, at the base, at the base and near;
@@ -381,7 +384,7 @@ class SessionAnalyser:
         owner = np.repeat(np.arange(len(parts)), [len(part[0]) for part in parts])
         self._lift_grid_cached = _LiftGrid(
             ids=tuple(self._previous_regions), owner=owner, rows=rows, cols=cols,
-            seen=seen, base=base, whole=np.bincount(owner, minlength=len(parts)),
+            flat=rows * snapshot.shape[1] + cols, seen=seen, base=base, whole=np.bincount(owner, minlength=len(parts)),
             snapshot=snapshot[rows, cols], reference=reference[rows, cols],
             box_seen=tuple(box_seen), box_base=tuple(box_base),
         )

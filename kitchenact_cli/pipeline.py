@@ -384,7 +384,8 @@ class SessionAnalyser:
         owner = np.repeat(np.arange(len(parts)), [len(part[0]) for part in parts])
         self._lift_grid_cached = _LiftGrid(
             ids=tuple(self._previous_regions), owner=owner, rows=rows, cols=cols,
-            flat=rows * snapshot.shape[1] + cols, seen=seen, base=base, whole=np.bincount(owner, minlength=len(parts)),
+            flat=rows * snapshot.shape[1] + cols, seen=seen, base=base,
+            whole=np.bincount(owner, minlength=len(parts)),
             snapshot=snapshot[rows, cols], reference=reference[rows, cols],
             box_seen=tuple(box_seen), box_base=tuple(box_base),
         )

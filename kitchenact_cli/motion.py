@@ -18,6 +18,7 @@ import numpy.typing as npt
 
 from kitchenact_cli.config import MotionConfig
 from kitchenact_cli.reduce import reduce_to_width
+from kitchenact_cli.segment import border_sides
 
 # A reduced-frame pixel counts as changed past this grey-level difference, after the
 # global brightness offset between the two frames is removed (slow exposure drift).
@@ -142,6 +143,15 @@ class MotionDetector:
             self._covered += foreground == 255  # shadows (127) do not count as covered
         history.append(grey)
         return MotionUpdate(moving=self._moving, became_static=became_static, changed=changed)
+
+    def covered_sides(self) -> frozenset[str]:
+        """The sides of the frame (``segment.SIDES``) the movement just ended covered.
+
+        That is where the arm came in from. Call it when the scene becomes static.
+        """
+        if self._covered is None:
+            return frozenset()
+        return border_sides(self._covered > 0)
 
     def covered_mask(self, shape: tuple[int, int]) -> npt.NDArray[np.bool_]:
         """Pixels (full size ``shape`` = (h, w)) foreground at least once while moving.

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import logging
 import time
-from collections import defaultdict
+from collections import Counter, defaultdict
 from collections.abc import Callable, Collection, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -67,6 +67,9 @@ STAGES = ("read", "motion", "lifted", "segment", "recognise", "position", "actio
 ARM_AREA_PX = 6000
 # A region from the border with this many skin-coloured pixels is an arm.
 ARM_SKIN_PX = 200
+# A hand cut off its sleeve is mostly skin: of the synth seeds' hands 0.43-0.79 of their
+# regions, of skin-coloured prints and shades on objects 0.19-0.29.
+HAND_SKIN_SHARE = 0.35
 
 # An object counts as hidden behind others when their regions cover this share of its last
 # seen region.
@@ -238,6 +241,8 @@ class SessionAnalyser:
         # objects kept behind what stands in front of them: their last seen region
         self._hidden_regions: dict[str, Region] = {}
         self._previous_bgr: npt.NDArray[np.uint8] | None = None
+        # how many of the movements so far covered each side of the frame
+        self._arm_sides: Counter[str] = Counter()
 
     def feed(
         self, frame: Frame, reduced: ReducedFrame | None = None
@@ -250,6 +255,8 @@ class SessionAnalyser:
         self.timer.add("motion", time.perf_counter() - clock)
         event = None
         analyse = update.became_static
+        if update.became_static:
+            self._arm_sides.update(self.motion.covered_sides())
         if self._pending_first:
             # the reference of the empty counter: the first static frames of the session
             if not update.moving and not self.segmenter.ready:
@@ -485,7 +492,7 @@ class SessionAnalyser:
             )
 
         found = recognise(regions, [_alone(region, regions) for region in regions])
-        if _sleeve_from_border(regions, found):
+        if self._arm_in_view(bgr, regions, found):
             # an arm in a sleeve dismisses the state whatever splits would make of the rest
             return regions, found
         thresholds = dict(zip(recogniser.labels, recogniser.thresholds.tolist(), strict=True))
@@ -573,7 +580,8 @@ class SessionAnalyser:
         # the skin test on the regions recognition made: pieces it joined can show more
         # skin together
         made = [region for region in regions if id(region) not in tested]
-        if _skin_from_border(frame.bgr, made) or _sleeve_from_border(regions, recognitions):
+        if _skin_from_border(frame.bgr, made) or self._arm_in_view(frame.bgr, regions,
+                                                                    recognitions):
             return None
 
         clock = time.perf_counter()
@@ -613,6 +621,32 @@ class SessionAnalyser:
             "t": round(frame.t, 4),
             "objects": [s.to_json() for s in states],
         }
+
+    def _arm_in_view(
+        self, bgr: npt.NDArray[np.uint8], regions: Sequence[Region],
+        recognitions: Sequence[Recognition],
+    ) -> bool:
+        """Whether an unknown region is an arm, so the state is none.
+
+        A large unknown region from the image border is an arm in a long sleeve. So is an
+        unknown hand, mostly skin, whose changed area (shadows included) reaches the
+        border where the session's arms come in (the side its movements covered most
+        often): its sleeve has the counter's colour, and the segmentation took it for
+        shadow.
+        """
+        most = max(self._arm_sides.values(), default=0)
+        entry = {side for side, count in self._arm_sides.items() if count == most}
+        for region, recognition in zip(regions, recognitions, strict=True):
+            if recognition.label != UNKNOWN:
+                continue
+            if region.touches_border and region.area_px >= ARM_AREA_PX:
+                return True
+            if entry and not region.touches_border:
+                skin = skin_pixels(bgr, region)
+                if (skin >= ARM_SKIN_PX and skin >= HAND_SKIN_SHARE * region.area_px
+                        and entry & self.segmenter.sides_reached(region)):
+                    return True
+        return False
 
     def _position(self, region: Region, label: str, frame: Frame) -> tuple[float, float]:
         calibration = self.resources.calibration
@@ -818,14 +852,6 @@ def _skin_from_border(bgr: npt.NDArray[np.uint8], regions: Sequence[Region]) -> 
     """A region from the image border shows an arm's skin (:data:`ARM_SKIN_PX`)."""
     return any(region.touches_border and skin_pixels(bgr, region) >= ARM_SKIN_PX
                for region in regions)
-
-
-def _sleeve_from_border(regions: Sequence[Region], recognitions: Sequence[Recognition]) -> bool:
-    """A large unknown region from the image border: an arm in a long sleeve."""
-    return any(
-        region.touches_border and recognition.label == UNKNOWN and region.area_px >= ARM_AREA_PX
-        for region, recognition in zip(regions, recognitions, strict=True)
-    )
 
 
 def skin_pixels(bgr: npt.NDArray[np.uint8], region: Region) -> int:

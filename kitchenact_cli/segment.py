@@ -336,6 +336,15 @@ def _split_touching(
     return [part for part in parts if part.any()], None
 
 
+SIDES = ("top", "bottom", "left", "right")
+
+
+def border_sides(mask: npt.NDArray[np.bool_]) -> frozenset[str]:
+    """The sides of the image (:data:`SIDES`) that ``mask`` (h, w) reaches."""
+    return frozenset(side for side, edge in zip(
+        SIDES, (mask[0], mask[-1], mask[:, 0], mask[:, -1]), strict=True) if edge.any())
+
+
 # A region this close (px) to the image border is taken as cut by it.
 BORDER_PX = 3
 
@@ -607,6 +616,10 @@ class Segmenter:
         self._reference = None if background is None else background.astype(np.float32)
         self._learned = 0 if background is None else self.config.reference_frames
         self._reference_small: npt.NDArray[np.float32] | None = None
+        # the last snapshot's quarter-size changed pixels (shadows included), labelled in
+        # connected parts when first asked
+        self._changed_small: npt.NDArray[np.bool_] | None = None
+        self._changed_parts: npt.NDArray[np.int32] | None = None
 
     @property
     def ready(self) -> bool:
@@ -689,6 +702,7 @@ class Segmenter:
         # the gains from the quarter-size frames: the same medians at 1/64 of the cost
         gains = exposure_gains(small, reference_small, stride=2)
         changed = changed_anywhere(small, reference_small, gains, self.config)
+        self._changed_small, self._changed_parts = changed, None
         height, width = snapshot.shape[:2]
         mask = np.zeros((height, width), bool)
         boxes = change_boxes(changed, (width, height), ROI_MARGIN_PX)
@@ -697,6 +711,31 @@ class Segmenter:
                 snapshot[y0:y1, x0:x1], self._reference[y0:y1, x0:x1], self.config, gains
             )
         return mask, boxes
+
+    def sides_reached(self, region: Region) -> frozenset[str]:
+        """The sides of the image (:data:`SIDES`) that the changed area around a region reaches.
+
+        The changed area is the last snapshot's quarter-size pass, shadows included: an
+        arm whose sleeve has the counter's colour is found only as its hand, joined to the
+        border by the sleeve's dimmer pixels. Empty without the quarter-size pass.
+        """
+        if self._changed_small is None:
+            return frozenset()
+        if self._changed_parts is None:
+            changed = self._changed_small.view(np.uint8)
+            self._changed_parts = cv2.connectedComponents(
+                changed, connectivity=8, ltype=cv2.CV_32S)[1]
+        parts = self._changed_parts
+        x, y, w, h = region.bbox
+        ys, xs = np.nonzero(region.mask[y : y + h, x : x + w])
+        # a pixel lies in the 4 x 4 block the quarter-size frame averages it into
+        rows = np.minimum((ys + y) // 4, parts.shape[0] - 1)
+        cols = np.minimum((xs + x) // 4, parts.shape[1] - 1)
+        labels = np.unique(parts[rows, cols])
+        labels = labels[labels > 0]
+        if not labels.size:
+            return frozenset()
+        return border_sides(np.isin(parts, labels))
 
     def _update_reference(
         self,

@@ -61,3 +61,19 @@ def test_frames_reduced_beforehand_give_the_same_states() -> None:
     ahead = [detector.update(f, r) for f, r in zip(frames, reduced, strict=True)]
     assert ahead == direct
     assert sum(u.became_static for u in ahead) == 2
+
+
+def test_the_sides_a_movement_covered_are_where_the_arm_came_in() -> None:
+    rng = np.random.default_rng(5)
+
+    def arm(reach: int) -> np.ndarray:  # an arm in from the bottom edge up to row `reach`
+        image = scene(rng)
+        image[reach:, 60:100] = (40, 40, 40)
+        return image
+
+    frames = [scene(rng) for _ in range(10)]
+    frames += [arm(108 - 12 * i) for i in range(6)] + [arm(48 + 12 * i) for i in range(7)]
+    frames += [scene(rng) for _ in range(30)]
+    detector = MotionDetector(MotionConfig(width=80))
+    sides = [detector.covered_sides() for frame in frames if detector.update(frame).became_static]
+    assert sides == [frozenset(), frozenset({"bottom"})]

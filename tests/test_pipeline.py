@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from collections import Counter
 from dataclasses import replace
 from pathlib import Path
 
@@ -16,7 +17,7 @@ from kitchenact_cli.config import MotionConfig
 from kitchenact_cli.interaction import points_in_image
 from kitchenact_cli.pipeline import ARM_AREA_PX, LIFT_FRAMES, SessionAnalyser, covered_objects
 from kitchenact_cli.recognise import UNKNOWN, Recognition
-from kitchenact_cli.records import HandPosition
+from kitchenact_cli.records import Frame, HandPosition
 from kitchenact_cli.results import read_jsonl
 from kitchenact_cli.segment import Region, region_from_mask
 from kitchenact_cli.session import RunOptions, load_resources
@@ -306,3 +307,30 @@ def test_a_state_with_a_sleeve_from_the_border_tries_no_split(lift_scene, monkey
     regions, found = analyser._recognise(frame, [pair, sleeve])
     assert tried == []
     assert regions == [pair, sleeve] and found[1].label == UNKNOWN
+
+
+def test_a_hand_on_a_sleeve_of_the_counters_colour_is_no_static_state(scene, results) -> None:
+    base = counter(np.random.default_rng(3))
+    resources = load_resources(RunOptions(
+        calib=scene["calib"], models=scene["root"] / "objects.yaml", recipes=scene["recipes"]))
+    resources = replace(resources, background=np.clip(base, 0, 255).astype(np.uint8))
+    image = np.clip(base, 0, 255).astype(np.uint8)
+    cv2.rectangle(image, (200, 60), (239, 89), COLOURS["red"], -1)
+    # the sleeve only darkens the counter, as a shadow would; the hand is skin
+    sleeve = np.zeros(image.shape[:2], np.uint8)
+    cv2.line(sleeve, (120, 239), (120, 110), 1, 24)
+    image[sleeve > 0] = (image[sleeve > 0] * 0.55).astype(np.uint8)
+    cv2.circle(image, (120, 100), 15, (90, 130, 210), -1)
+
+    def state(arms_from: Counter[str]) -> dict[str, object] | None:
+        analyser = SessionAnalyser(resources, FPS)
+        analyser._arm_sides = arms_from
+        return analyser._analyse_state(Frame(0, 0.0, 0, image))
+
+    # the session's movements came in from the bottom, where the sleeve reaches
+    assert state(Counter({"bottom": 3, "left": 1})) is None
+    # from elsewhere, or not yet known: the hand is an unknown object like any other
+    for arms_from in (Counter({"top": 3}), Counter()):
+        found = state(arms_from)
+        assert found is not None
+        assert sorted(o["label"] for o in found["objects"]) == ["red", UNKNOWN]

@@ -26,6 +26,7 @@ from kitchenact_cli.segment import (
     foreground_mask,
     split_touching,
 )
+from tests.scene import counter
 
 ENROLL = Path(__file__).resolve().parents[1] / "sample_videos" / "enroll"
 PLACED = {"cereal": (-200, -120), "milk": (-60, 120), "coffee": (120, -100), "bowl": (220, 100)}
@@ -197,3 +198,25 @@ def test_a_split_keeps_the_thin_parts_of_the_component() -> None:
     assert np.count_nonzero(parts[0] | parts[1]) >= 0.98 * np.count_nonzero(mask)
     with_strip = [part for part in parts if part[210, 140]]
     assert len(with_strip) == 1 and with_strip[0][70, 140] and not with_strip[0][70, 70]
+
+
+def test_a_hand_whose_sleeve_looks_like_a_shadow_reaches_the_border_through_it() -> None:
+    background = np.clip(counter(np.random.default_rng(5)), 0, 255).astype(np.uint8)
+    image = background.copy()
+    # a sleeve of the counter's colour, only darker (a shadow to the colour test), from the
+    # bottom edge to a hand; a block alone on the counter with its own shadow
+    sleeve = np.zeros(image.shape[:2], np.uint8)
+    cv2.line(sleeve, (120, 239), (120, 110), 1, 24)
+    image[sleeve > 0] = (image[sleeve > 0] * 0.55).astype(np.uint8)
+    cv2.circle(image, (120, 100), 15, (90, 130, 210), -1)
+    shadow = np.zeros(image.shape[:2], np.uint8)
+    cv2.rectangle(shadow, (236, 46), (266, 76), 1, -1)
+    image[shadow > 0] = (image[shadow > 0] * 0.55).astype(np.uint8)
+    cv2.rectangle(image, (230, 40), (260, 70), (40, 50, 190), -1)
+    segmenter = Segmenter(AnalysisConfig().segment, background=background)
+    regions = segmenter.segment(image)
+    hand = next(r for r in regions if r.mask[100, 120])
+    block = next(r for r in regions if r.mask[55, 245])
+    assert not hand.mask[200, 120]  # the sleeve is no object: the hand is cut off it
+    assert not hand.touches_border and segmenter.sides_reached(hand) == {"bottom"}
+    assert segmenter.sides_reached(block) == frozenset()

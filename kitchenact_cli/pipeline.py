@@ -68,7 +68,8 @@ ARM_AREA_PX = 6000
 # A region from the border with this many skin-coloured pixels is an arm.
 ARM_SKIN_PX = 200
 # A hand cut off its sleeve is mostly skin: of the synth seeds' hands 0.43-0.79 of their
-# regions, of skin-coloured prints and shades on objects 0.19-0.29.
+# regions, of the unknown regions of skin-coloured objects 0.19-0.41 (those above 0.35
+# reach another side of the border than the arms').
 HAND_SKIN_SHARE = 0.35
 
 # An object counts as hidden behind others when their regions cover this share of its last
@@ -493,7 +494,7 @@ class SessionAnalyser:
 
         found = recognise(regions, [_alone(region, regions) for region in regions])
         if self._arm_in_view(bgr, regions, found):
-            # an arm in a sleeve dismisses the state whatever splits would make of the rest
+            # an arm dismisses the state whatever splits would make of the rest
             return regions, found
         thresholds = dict(zip(recogniser.labels, recogniser.thresholds.tolist(), strict=True))
         out_regions: list[Region] = []

@@ -65,7 +65,8 @@ STAGES = ("read", "motion", "lifted", "segment", "recognise", "position", "actio
 
 # An unknown region this large (px) entering from the border is an arm in a long sleeve.
 ARM_AREA_PX = 6000
-# A region from the border with this many skin-coloured pixels is an arm.
+# A region from the border with this many skin-coloured pixels is an arm (and a hand has
+# at least this many).
 ARM_SKIN_PX = 200
 # A hand cut off its sleeve is mostly skin: of the synth seeds' hands 0.43-0.79 of their
 # regions, of the unknown regions of skin-coloured objects 0.19-0.41 (those above 0.35
@@ -579,7 +580,8 @@ class SessionAnalyser:
         regions, recognitions = self._recognise(frame.bgr, regions, settled)
         timer.add("recognise", time.perf_counter() - clock)
         # the skin test on the regions recognition made: pieces it joined can show more
-        # skin together
+        # skin together; the arm's test on all of them (recognition returns the regions as
+        # they were when its own test found an arm, and splits can leave a hand unknown)
         made = [region for region in regions if id(region) not in tested]
         if _skin_from_border(frame.bgr, made) or self._arm_in_view(frame.bgr, regions,
                                                                     recognitions):
@@ -627,7 +629,7 @@ class SessionAnalyser:
         self, bgr: npt.NDArray[np.uint8], regions: Sequence[Region],
         recognitions: Sequence[Recognition],
     ) -> bool:
-        """Whether an unknown region is an arm, so the state is none.
+        """Whether an unknown region is an arm (then the state is no static state).
 
         A large unknown region from the image border is an arm in a long sleeve. So is an
         unknown hand, mostly skin, whose changed area (shadows included) reaches the

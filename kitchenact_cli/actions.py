@@ -1,7 +1,8 @@
 """Object actions: the object list of a static state against the previous one.
 
 REMOVE: at t-1, not at t. ADD: at t, not at t-1. MOVE: matched and displaced more than
-``move_mm``, or lifted during the movement and put back. UNCHANGED: matched and still.
+``move_mm``, or lifted during the movement and put back. UNCHANGED: matched and still,
+reported where it was put (its estimate when added or moved).
 Objects of the first analysed state have no previous state: they are UNDETERMINED.
 Objects keep an id (``cup#1``, ``cup#2``) for the whole session; same-label objects are
 told apart by position (optimal assignment). An object that was removed and later comes
@@ -104,6 +105,8 @@ class _Track:
     id: str
     detection: Detection
     votes: Counter[str] = field(default_factory=Counter)
+    # where the object was put (its estimate when added or moved): reported while it stays
+    placed: tuple[float, float] | None = None
 
     @property
     def label(self) -> str:
@@ -214,6 +217,8 @@ class ObjectTracker:
             action = ActionKind.MOVE if moved else ActionKind.UNCHANGED
             if self._first:
                 action = ActionKind.UNDETERMINED
+            if action != ActionKind.UNCHANGED:
+                track.placed = None
             tracks.append(track)
             states.append(self._state(track, action))
         for j, detection in enumerate(detections):
@@ -222,6 +227,7 @@ class ObjectTracker:
             track = self._returning(detection) or _Track(self._new_id(detection.label),
                                                          detection)
             track.votes[detection.label] += 1
+            track.placed = None
             tracks.append(track)
             if self._first:
                 action = ActionKind.UNDETERMINED
@@ -261,8 +267,14 @@ class ObjectTracker:
 
     @staticmethod
     def _state(track: _Track, action: ActionKind) -> ObjectState:
+        # An object that stayed is reported where it was put: its later estimates move only
+        # with what stands around it (a neighbour hiding part of it or joined to its
+        # region). Matching goes on with each state's own estimate.
         d = track.detection
-        return ObjectState(track.id, track.label, d.distance, d.x_mm, d.y_mm, d.bbox, action)
+        if track.placed is None:
+            track.placed = (d.x_mm, d.y_mm)
+        x_mm, y_mm = track.placed
+        return ObjectState(track.id, track.label, d.distance, x_mm, y_mm, d.bbox, action)
 
     def _match(
         self, old: Sequence[_Track], new: Sequence[Detection], still: Collection[str] = ()

@@ -201,3 +201,25 @@ def test_an_object_hidden_behind_another_stays_where_it_stood() -> None:
     taken = tracker.update([det("milk", 300, 0), det("cereal", 0, -80)],
                            lifted={"bowl#1"}, hidden={"bowl#1"})
     assert actions(taken)["bowl#1"] is ActionKind.REMOVE
+
+
+def test_an_object_that_stayed_is_reported_where_it_was_put() -> None:
+    tracker = ObjectTracker()
+    tracker.update([Detection("cup", 0.2, 0.0, 0.0, (329, 79, 43, 49), (350.0, 103.0))])
+    # the bottle put down in front hides part of it: its estimate moves 30 mm, it does not
+    hidden = Detection("cup", 0.2, 0.0, 30.0, (329, 79, 40, 32), (349.0, 95.0))
+    state = tracker.update([hidden])[0]
+    assert state.action is ActionKind.UNCHANGED
+    assert (state.x_mm, state.y_mm) == (0.0, 0.0)
+    # the next state is weighed against that estimate (3 mm on: still), not the place
+    again = tracker.update([Detection("cup", 0.2, 0.0, 33.0, (329, 79, 40, 32), (349.0, 95.5))])[0]
+    assert again.action is ActionKind.UNCHANGED
+    assert (again.x_mm, again.y_mm) == (0.0, 0.0)
+    moved = tracker.update([Detection("cup", 0.2, 200.0, 0.0, (529, 79, 43, 49), (550.0, 103.0))])[0]
+    assert moved.action is ActionKind.MOVE
+    assert (moved.x_mm, moved.y_mm) == (200.0, 0.0)
+    stays = tracker.update([Detection("cup", 0.2, 203.0, 1.0, (529, 79, 43, 49), (551.0, 103.0))])
+    assert (stays[0].x_mm, stays[0].y_mm) == (200.0, 0.0)
+    removed = tracker.update([])[0]
+    assert removed.action is ActionKind.REMOVE
+    assert (removed.x_mm, removed.y_mm) == (200.0, 0.0)

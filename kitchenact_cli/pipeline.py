@@ -28,7 +28,7 @@ from kitchenact_cli.errors import SourceError
 from kitchenact_cli.functional.classify import FunctionalModel
 from kitchenact_cli.interaction import InteractionRecorder, points_in_image
 from kitchenact_cli.motion import MotionDetector, ReducedFrame
-from kitchenact_cli.position import footprint_at_height, footprint_from_depth
+from kitchenact_cli.position import footprint
 from kitchenact_cli.recipes import Recipe
 from kitchenact_cli.recognise import UNKNOWN, HistogramRecogniser, Recognition
 from kitchenact_cli.records import Frame, HandPosition
@@ -652,15 +652,14 @@ class SessionAnalyser:
         return False
 
     def _position(self, region: Region, label: str, frame: Frame) -> tuple[float, float]:
-        calibration = self.resources.calibration
-        if frame.depth is not None:
-            xy = footprint_from_depth(calibration, region.mask, frame.depth)
-            if xy is not None:
-                return xy
         model = self.resources.recogniser.models.objects.get(label)
-        return footprint_at_height(
-            calibration, region.centroid_px, self.resources.heights_mm.get(label, 0.0),
-            model.centre_height_mm if model is not None else None,
+        return footprint(
+            self.resources.calibration, region.mask, region.centroid_px,
+            self.resources.heights_mm.get(label, 0.0),
+            centre_height_mm=model.centre_height_mm if model is not None else None,
+            depth_m=frame.depth,
+            shown_share=(region.area_mm2 / model.area_mm2
+                         if model is not None and model.area_mm2 > 0 else None),
         )
 
     def last_masks(self) -> dict[str, npt.NDArray[np.bool_]]:

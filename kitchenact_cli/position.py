@@ -1,13 +1,17 @@
 """Where an object stands on the counter, in mm.
 
 The homography assumes a flat object: for a tall box seen by a tilted camera, the visible
-centroid lies tens of mm from where the box stands. Estimates, best first:
+centroid lies tens of mm from where the box stands. Estimates:
 
 1. depth: the region's 3-D points; the highest quarter of them (the top face, straight
    above the footprint) projected down onto the counter;
-2. the object's height (heights.yaml): the centroid's viewing ray met with the plane at
-   half the object's height, where the centre of the visible surface lies;
+2. the object's height: the centroid's viewing ray met with the plane at the height where
+   the centre of its visible surface lies, measured at enrollment (``centre_height_mm``),
+   else half the object's height (heights.yaml);
 3. the seed's plain centroid through the homography (flat objects, or no counter pose).
+
+:func:`footprint` takes 2 with a measured centre height for a region that shows the whole
+object, else 1 where there is depth, else 2 or 3.
 """
 
 from __future__ import annotations
@@ -22,6 +26,45 @@ from kitchenact_cli.calibration import CameraCalibration
 MIN_DEPTH_POINTS = 20
 # Top points lower than this (mm) are the counter seen through a glass, not its top.
 MIN_TOP_MM = 15.0
+# A region of at least this share of its object's area in the enrolled views (both on the
+# counter) shows the whole object.
+WHOLE_SHARE = 0.6
+
+
+def footprint(
+    calibration: CameraCalibration,
+    mask: npt.NDArray[np.bool_],
+    centroid_px: tuple[float, float],
+    height_mm: float,
+    centre_height_mm: float | None = None,
+    depth_m: npt.NDArray[np.float32] | None = None,
+    shown_share: float | None = None,
+) -> tuple[float, float]:
+    """Footprint centre (counter mm) of a region, by the best estimate it has.
+
+    The measured centre height places a region that shows the whole object within a few
+    mm, depth's top points 5-12 mm off (a Kinect's readings drop out unevenly along a near
+    surface's edges, and the top quarter takes in the upper band of the side facing the
+    camera); a piece of the object (a white carton found in part) moves the centroid, not
+    its 3-D points.
+
+    Args:
+        calibration: camera and counter pose.
+        mask: ``bool`` (h, w) region.
+        centroid_px: the region's centroid, raw px.
+        height_mm: the object's height (0: flat or not known).
+        centre_height_mm: the height of its visible centre, measured at enrollment.
+        depth_m: registered depth (m) of the frame, or ``None``.
+        shown_share: the region's area over the object's in its enrolled views
+            (:data:`WHOLE_SHARE`), ``None`` when not known.
+    """
+    whole = (centre_height_mm is not None and shown_share is not None
+             and shown_share >= WHOLE_SHARE)
+    if depth_m is not None and not whole:
+        xy = footprint_from_depth(calibration, mask, depth_m)
+        if xy is not None:
+            return xy
+    return footprint_at_height(calibration, centroid_px, height_mm, centre_height_mm)
 
 
 def footprint_from_depth(

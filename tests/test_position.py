@@ -5,6 +5,7 @@ from kitchenact_cli.calibration import CameraCalibration
 from kitchenact_cli.position import (
     at_height,
     centre_height,
+    footprint,
     footprint_at_height,
     footprint_from_depth,
 )
@@ -103,3 +104,36 @@ def test_depth_top_face_gives_the_footprint_and_glass_falls_back(tilted) -> None
     counter = tilted.counter_to_camera(behind, 0.0)  # m
     depth[px[:, 1], px[:, 0]] = counter[:, 2]
     assert footprint_from_depth(tilted, mask, depth) is None
+
+
+def test_a_whole_region_is_placed_by_its_centre_height_a_piece_by_depth(tilted) -> None:
+    height, width = 480, 640
+    cx, cy = seen(tilted)
+    # a 200 mm box whose depth readings of its top face (60 x 60 mm) lie 8 mm to one side,
+    # as a Kinect's do where they drop out along the face's edges
+    xs, ys = np.meshgrid(np.linspace(cx - 22, cx + 38, 30), np.linspace(cy - 30, cy + 30, 30))
+    top = np.column_stack([xs.ravel(), ys.ravel(), np.full(xs.size, 200.0)])
+    px = np.round(project(tilted, top)).astype(int)
+    camera = (top * np.array([1, 1, -1.0])) @ __import__("cv2").Rodrigues(tilted.rvec)[0].T \
+        + tilted.tvec
+    depth = np.full((height, width), np.nan, np.float32)
+    depth[px[:, 1], px[:, 0]] = camera[:, 2] / 1000.0
+    mask = np.zeros((height, width), bool)
+    mask[px[:, 1], px[:, 0]] = True
+    by_depth = footprint_from_depth(tilted, mask, depth)
+    assert by_depth is not None and by_depth[0] - cx == pytest.approx(8.0, abs=3.0)
+    # the whole box in view: its centroid lies on the ray through its visible centre
+    centroid = tuple(project(tilted, np.array([[cx, cy, 110.0]]))[0])
+    whole = footprint(tilted, mask, centroid, 200.0, centre_height_mm=110.0, depth_m=depth,
+                      shown_share=0.9)
+    assert whole == pytest.approx((cx, cy), abs=1e-6)
+    # a piece of it (a third of its area): the centroid is not the box's, depth places it
+    piece = footprint(tilted, mask, centroid, 200.0, centre_height_mm=110.0, depth_m=depth,
+                      shown_share=0.35)
+    assert piece == pytest.approx(by_depth)
+    # no measured centre height: depth, which beats half the height
+    assert footprint(tilted, mask, centroid, 200.0, depth_m=depth, shown_share=0.9) == \
+        pytest.approx(by_depth)
+    # without depth the height model, whatever the share
+    assert footprint(tilted, mask, centroid, 200.0, centre_height_mm=110.0,
+                     shown_share=0.35) == pytest.approx((cx, cy), abs=1e-6)

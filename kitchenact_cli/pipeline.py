@@ -11,7 +11,7 @@ from __future__ import annotations
 import logging
 import time
 from collections import Counter, defaultdict
-from collections.abc import Callable, Collection, Iterator, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -240,6 +240,8 @@ class SessionAnalyser:
         self._lift_streak: dict[str, int] = {}
         self._pending_first = resources.background is None
         self._previous_regions: dict[str, Region] = {}
+        # those of them that stood alone (:func:`_alone`)
+        self._previous_alone: set[str] = set()
         # objects kept behind what stands in front of them: their last seen region
         self._hidden_regions: dict[str, Region] = {}
         self._previous_bgr: npt.NDArray[np.uint8] | None = None
@@ -473,13 +475,17 @@ class SessionAnalyser:
         return np.column_stack([pixels, calibration.K[0, 0] * HAND_COVER_M / depth])
 
     def _recognise(
-        self, bgr: npt.NDArray[np.uint8], regions: list[Region], settled: Collection[int] = ()
+        self, bgr: npt.NDArray[np.uint8], regions: list[Region],
+        settled: Mapping[int, str] | None = None,
     ) -> tuple[list[Region], list[Recognition]]:
         """Recognise the regions; one that matches no model well is split by colour where
         touching objects make it, if its parts match better: by all its likeliest objects'
         colours at once, else in two by the best pair of them. A part is not what the texture
         test refused the whole region as, whatever its size. The ``settled`` regions (indices:
-        still objects where they stood) are not split."""
+        still objects where they stood, with their ids) are not split, and one that stood
+        alone at the previous state counts as alone still: it was seen whole then, and
+        its pixels have not changed."""
+        settled = settled or {}
         recogniser = self.resources.recogniser
 
         def recognise(
@@ -493,7 +499,9 @@ class SessionAnalyser:
                 None if not refused else [refused] * len(parts),
             )
 
-        found = recognise(regions, [_alone(region, regions) for region in regions])
+        found = recognise(regions, [
+            _alone(region, regions) or settled.get(index) in self._previous_alone
+            for index, region in enumerate(regions)])
         if self._arm_in_view(bgr, regions, found):
             # an arm dismisses the state whatever splits would make of the rest
             return regions, found
@@ -554,7 +562,7 @@ class SessionAnalyser:
         clock = time.perf_counter()
         regions = self.segmenter.segment(frame.bgr)
         still: set[str] = set()
-        settled: set[int] = set()
+        settled: dict[int, str] = {}
         unchanged = None
         if self._previous_bgr is not None:
             # the new regions' boxes too: an object found now where nothing changed was
@@ -606,6 +614,7 @@ class SessionAnalyser:
         self._lift_grid_cached = None
         self._lift_streak = {}
         self._previous_regions = {}
+        self._previous_alone = set()
         self._hidden_regions = {}
         self._previous_bgr = frame.bgr
         by_bbox = {r.bbox: r for r in regions}
@@ -615,6 +624,8 @@ class SessionAnalyser:
             region = by_bbox.get(state.bbox)
             if region is not None:
                 self._previous_regions[state.id] = region
+                if _alone(region, regions):
+                    self._previous_alone.add(state.id)
             elif state.id in hidden:
                 self._hidden_regions[state.id] = last_seen[state.id]
         timer.add("actions", time.perf_counter() - clock)

@@ -448,16 +448,17 @@ SETTLED_IOU = 0.9
 
 
 def settled_regions(still: set[str], previous: dict[str, Region], regions: Sequence[Region]
-                    ) -> set[int]:
-    """Indices of the regions that are a still object where it stood (:data:`SETTLED_IOU`):
-    whatever splitting made of it at the previous state holds now, so it is not tried again."""
-    settled = set()
+                    ) -> dict[int, str]:
+    """The regions that are a still object where it stood (:data:`SETTLED_IOU`), by index,
+    with that object's id: whatever splitting made of it at the previous state holds now,
+    so it is not tried again."""
+    settled = {}
     for index, region in enumerate(regions):
-        for object_id in still:
+        for object_id in sorted(still):
             old = previous[object_id]
             shared = overlap(old, region)
             if shared >= SETTLED_IOU * (old.area_px + region.area_px - shared):
-                settled.add(index)
+                settled[index] = object_id
                 break
     return settled
 

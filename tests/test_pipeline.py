@@ -334,3 +334,28 @@ def test_a_hand_on_a_sleeve_of_the_counters_colour_is_no_static_state(scene, res
         found = state(arms_from)
         assert found is not None
         assert sorted(o["label"] for o in found["objects"]) == ["red", UNKNOWN]
+
+
+def test_a_still_object_seen_alone_before_is_judged_alone_beside_a_newcomer(lift_scene) -> None:
+    analyser, base = lift_scene
+    frame = np.clip(base, 0, 255).astype(np.uint8)
+    # a small red thing, too small for the red block unless something may hide part of it
+    cv2.rectangle(frame, (20, 20), (35, 49), COLOURS["red"], -1)
+    cv2.rectangle(frame, (40, 20), (79, 49), COLOURS["blue"], -1)  # put down beside it
+
+    def region(x0: int, x1: int) -> Region:
+        mask = np.zeros(frame.shape[:2], bool)
+        mask[20:50, x0:x1] = True
+        return region_from_mask(mask, analyser.segmenter.to_counter)
+
+    small, newcomer = region(20, 36), region(40, 80)
+    analyser._previous_alone = set()
+    assert analyser._recognise(frame, [small])[1][0].label == UNKNOWN  # alone: all of it
+    assert analyser._recognise(frame, [small, newcomer])[1][0].label == "red"
+    # it stood alone at the last state and its pixels did not change: still all of it
+    analyser._previous_alone = {"it#1"}
+    regions, found = analyser._recognise(frame, [small, newcomer], {0: "it#1"})
+    assert found[0].label == UNKNOWN and found[1].label == "blue"
+    # one that stood beside something then may be partly hidden, as before
+    analyser._previous_alone = set()
+    assert analyser._recognise(frame, [small, newcomer], {0: "it#1"})[1][0].label == "red"

@@ -322,6 +322,6 @@ def test_a_still_object_where_it_stood_is_settled() -> None:
     frayed = _box_region(shape, 21, 20, 80, 80)  # a pixel column less: the same place
     moved = _box_region(shape, 126, 20, 166, 60)  # 6 px on: IoU 0.74
     regions = [frayed, moved]
-    assert settled_regions({"towel#1", "cup#1"}, previous, regions) == {0}
+    assert settled_regions({"towel#1", "cup#1"}, previous, regions) == {0: "towel#1"}
     # an object handled in between is not settled, even where it stood
-    assert settled_regions({"cup#1"}, previous, regions) == set()
+    assert settled_regions({"cup#1"}, previous, regions) == {}

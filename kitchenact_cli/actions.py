@@ -106,7 +106,14 @@ class _Track:
     detection: Detection
     votes: Counter[str] = field(default_factory=Counter)
     # where the object was put (its estimate when added or moved): reported while it stays
-    placed: tuple[float, float] | None = None
+    placed: tuple[float, float] = (0.0, 0.0)
+
+    def __post_init__(self) -> None:
+        self.put(self.detection)
+
+    def put(self, detection: Detection) -> None:
+        """The object is (again) where ``detection`` places it."""
+        self.placed = (detection.x_mm, detection.y_mm)
 
     @property
     def label(self) -> str:
@@ -218,7 +225,7 @@ class ObjectTracker:
             if self._first:
                 action = ActionKind.UNDETERMINED
             if action != ActionKind.UNCHANGED:
-                track.placed = None
+                track.put(detection)
             tracks.append(track)
             states.append(self._state(track, action))
         for j, detection in enumerate(detections):
@@ -227,7 +234,7 @@ class ObjectTracker:
             track = self._returning(detection) or _Track(self._new_id(detection.label),
                                                          detection)
             track.votes[detection.label] += 1
-            track.placed = None
+            track.put(detection)
             tracks.append(track)
             if self._first:
                 action = ActionKind.UNDETERMINED
@@ -271,8 +278,6 @@ class ObjectTracker:
         # with what stands around it (a neighbour hiding part of it or joined to its
         # region). Matching goes on with each state's own estimate.
         d = track.detection
-        if track.placed is None:
-            track.placed = (d.x_mm, d.y_mm)
         x_mm, y_mm = track.placed
         return ObjectState(track.id, track.label, d.distance, x_mm, y_mm, d.bbox, action)
 

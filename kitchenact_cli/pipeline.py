@@ -240,8 +240,6 @@ class SessionAnalyser:
         self._lift_streak: dict[str, int] = {}
         self._pending_first = resources.background is None
         self._previous_regions: dict[str, Region] = {}
-        # those of them that stood alone (:func:`_alone`)
-        self._previous_alone: set[str] = set()
         # objects kept behind what stands in front of them: their last seen region
         self._hidden_regions: dict[str, Region] = {}
         self._previous_bgr: npt.NDArray[np.uint8] | None = None
@@ -486,6 +484,7 @@ class SessionAnalyser:
         alone at the previous state counts as alone still: it was seen whole then, and
         its pixels have not changed."""
         settled = settled or {}
+        previous = list(self._previous_regions.values())
         recogniser = self.resources.recogniser
 
         def recognise(
@@ -500,7 +499,8 @@ class SessionAnalyser:
             )
 
         found = recognise(regions, [
-            _alone(region, regions) or settled.get(index) in self._previous_alone
+            _alone(region, regions) or (
+                index in settled and _alone(self._previous_regions[settled[index]], previous))
             for index, region in enumerate(regions)])
         if self._arm_in_view(bgr, regions, found):
             # an arm dismisses the state whatever splits would make of the rest
@@ -614,7 +614,6 @@ class SessionAnalyser:
         self._lift_grid_cached = None
         self._lift_streak = {}
         self._previous_regions = {}
-        self._previous_alone = set()
         self._hidden_regions = {}
         self._previous_bgr = frame.bgr
         by_bbox = {r.bbox: r for r in regions}
@@ -624,8 +623,6 @@ class SessionAnalyser:
             region = by_bbox.get(state.bbox)
             if region is not None:
                 self._previous_regions[state.id] = region
-                if _alone(region, regions):
-                    self._previous_alone.add(state.id)
             elif state.id in hidden:
                 self._hidden_regions[state.id] = last_seen[state.id]
         timer.add("actions", time.perf_counter() - clock)

@@ -349,13 +349,14 @@ def test_a_still_object_seen_alone_before_is_judged_alone_beside_a_newcomer(lift
         return region_from_mask(mask, analyser.segmenter.to_counter)
 
     small, newcomer = region(20, 36), region(40, 80)
-    analyser._previous_alone = set()
+    analyser._previous_regions = {}
     assert analyser._recognise(frame, [small])[1][0].label == UNKNOWN  # alone: all of it
     assert analyser._recognise(frame, [small, newcomer])[1][0].label == "red"
     # it stood alone at the last state and its pixels did not change: still all of it
-    analyser._previous_alone = {"it#1"}
+    analyser._previous_regions = {"it#1": small}
     regions, found = analyser._recognise(frame, [small, newcomer], {0: "it#1"})
     assert found[0].label == UNKNOWN and found[1].label == "blue"
     # one that stood beside something then may be partly hidden, as before
-    analyser._previous_alone = set()
+    analyser._previous_regions = {"it#1": small, "box#1": newcomer}
     assert analyser._recognise(frame, [small, newcomer], {0: "it#1"})[1][0].label == "red"
+    analyser._previous_regions = {}

@@ -212,8 +212,14 @@ def join_pieces(
     larger than one, nearer one in size than the recognised piece (``size_gap``: an object
     seen whole does not take in a thing beside it), and the two lie apart
     (:data:`APART_PX`: pieces cut from one region by a split stay as the split left
-    them). What took in a far piece is tried again with its other same-object pieces (a
-    spoon's bowl and the top of its handle, then the handle's end).
+    them). Such a pair that is not joined so, and is thin together
+    (:data:`THIN_ASPECT`), is joined by a straight neck between the nearest points
+    (:data:`NECK_PX`: a spoon's bowl off its handle, the steel neck lost to the cleaning)
+    when that is the recognised object, no larger than one and no farther from its views
+    than the recognised piece by more than :data:`THIN_DISTANCE_SLACK` (the small piece
+    adds little to the colours), whatever its size (a thin object's region is its shadow
+    as much as itself). What took in a far piece is tried again with its other same-object
+    pieces (a spoon's bowl and the top of its handle, then the handle's end).
 
     Args:
         regions: the regions of a state; found: their recognitions, alike.
@@ -255,13 +261,26 @@ def join_pieces(
                 and (fits_one is None or fits_one(union, known.label))
                 and size_gap(union, known.label) < size_gap(region, known.label))
 
+    def rest_of_thin(union: Region, together: Recognition, first: _Piece,
+                     second: _Piece) -> bool:
+        known = second[1] if first[1].label == UNKNOWN else first[1]
+        return (together.label == known.label
+                and together.distance < known.distance * (1.0 + THIN_DISTANCE_SLACK)
+                and (fits_one is None or fits_one(union, known.label)))
+
+    def one_known_apart(first: _Piece, second: _Piece) -> bool:
+        return ((first[1].label == UNKNOWN) != (second[1].label == UNKNOWN)
+                and _apart(first[0], second[0], APART_PX))
+
     count = len(regions)
     regions, found = _joined_pairs(
+        regions, found, recognise, to_counter, joinable=one_known_apart,
+        accept=rest_of_known, gap_px=FAR_PIECE_GAP_PX, joined_mask=_hull_of)
+    regions, found = _joined_pairs(
         regions, found, recognise, to_counter,
-        joinable=lambda first, second: (
-            (first[1].label == UNKNOWN) != (second[1].label == UNKNOWN)
-            and _apart(first[0], second[0], APART_PX)),
-        accept=rest_of_known, gap_px=FAR_PIECE_GAP_PX, hull=True)
+        joinable=lambda first, second: (one_known_apart(first, second)
+                                        and _elongated(first[0].mask | second[0].mask)),
+        accept=rest_of_thin, gap_px=FAR_PIECE_GAP_PX, joined_mask=_bridged)
     if len(regions) < count:  # what took in its far piece may now be whole with another
         regions, found = same_object(regions, found)
     return regions, found
@@ -298,11 +317,12 @@ def _joined_pairs(
     joinable: Callable[[_Piece, _Piece], bool],
     accept: Callable[[Region, Recognition, _Piece, _Piece], bool],
     gap_px: int = PIECE_GAP_PX,
-    hull: bool = False,
+    joined_mask: Callable[[Region, Region], npt.NDArray[np.bool_]] | None = None,
 ) -> tuple[list[Region], list[Recognition]]:
     """Join, a pair at a time until none is left, the pieces (region and recognition)
-    within ``gap_px`` of each other that are ``joinable`` and whose union (or its filled
-    convex hull: ``hull``) ``accept(union, its recognition, first, second)`` takes."""
+    within ``gap_px`` of each other that are ``joinable`` and whose union (or what
+    ``joined_mask`` makes of the two) ``accept(union, its recognition, first, second)``
+    takes."""
     joined = True
     while joined:
         joined = False
@@ -311,9 +331,8 @@ def _joined_pairs(
             if (box_gap(regions[i].bbox, regions[j].bbox) > gap_px
                     or not joinable(pieces[i], pieces[j])):
                 continue
-            mask = regions[i].mask | regions[j].mask
-            if hull:
-                mask = _filled_hull(mask)
+            mask = (regions[i].mask | regions[j].mask if joined_mask is None
+                    else joined_mask(regions[i], regions[j]))
             union = region_from_mask(mask, to_counter)
             together = recognise([union])[0]
             if accept(union, together, pieces[i], pieces[j]):
@@ -340,6 +359,46 @@ def _apart(a: Region, b: Region, gap_px: int) -> bool:
     grown = cv2.dilate(a.mask[y0:y1, x0:x1].astype(np.uint8),
                        np.ones((2 * gap_px + 1, 2 * gap_px + 1), np.uint8))
     return not bool(np.any(grown.astype(bool) & b.mask[y0:y1, x0:x1]))
+
+
+# A thin object's pieces (a spoon's bowl off its handle, the neck between lost to the
+# cleaning) are joined by a neck this wide (px; a spoon's is 2-3 px) when their union is
+# this many times longer than wide, and at most this much farther (relative) from its
+# views than the recognised piece alone.
+NECK_PX = 3
+THIN_ASPECT = 3.0
+THIN_DISTANCE_SLACK = 0.05
+
+
+def _elongated(mask: npt.NDArray[np.bool_]) -> bool:
+    """Whether the mask's smallest enclosing rectangle is :data:`THIN_ASPECT` times longer
+    than wide."""
+    (_, (width, height), _) = cv2.minAreaRect(cv2.findNonZero(mask.view(np.uint8)))
+    return max(width, height) >= THIN_ASPECT * max(min(width, height), 1.0)
+
+
+def _outline(region: Region) -> npt.NDArray[np.intp]:
+    """The region's outline points, full-frame px (n, 2)."""
+    x, y, w, h = region.bbox
+    contours, _ = cv2.findContours(region.mask[y : y + h, x : x + w].view(np.uint8),
+                                   cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+    return np.concatenate([c.reshape(-1, 2) for c in contours]) + (x, y)
+
+
+def _bridged(a: Region, b: Region) -> npt.NDArray[np.bool_]:
+    """Two regions and a straight neck (:data:`NECK_PX`) between their nearest points."""
+    outline_a, outline_b = _outline(a), _outline(b)
+    gaps = ((outline_a[:, None, :] - outline_b[None, :, :]) ** 2).sum(axis=2)
+    i, j = np.unravel_index(int(np.argmin(gaps)), gaps.shape)
+    neck = np.zeros(a.mask.shape, np.uint8)
+    cv2.line(neck, (int(outline_a[i][0]), int(outline_a[i][1])),
+             (int(outline_b[j][0]), int(outline_b[j][1])), 1, NECK_PX)
+    return a.mask | b.mask | neck.view(bool)
+
+
+def _hull_of(a: Region, b: Region) -> npt.NDArray[np.bool_]:
+    """The filled convex hull of two regions."""
+    return _filled_hull(a.mask | b.mask)
 
 
 def _filled_hull(mask: npt.NDArray[np.bool_]) -> npt.NDArray[np.bool_]:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import cv2
 import numpy as np
 import pytest
 
@@ -202,26 +203,26 @@ def test_a_carton_top_cut_off_by_its_unseen_side_joins_the_carton(kitchen, recog
     assert joined[0].mask[top].all() and joined[0].mask[rest].all()
 
 
-@pytest.mark.parametrize("bar_is_whole", [False, True])
-def test_a_far_piece_joins_an_object_only_when_it_is_short_of_one(bar_is_whole: bool) -> None:
-    bar = np.zeros((60, 200), bool)
-    bar[20:32, 40:140] = True
-    rest = np.zeros((60, 200), bool)
-    rest[20:32, 152:180] = True  # in line with the bar, 12 px on: a band lost between
-    regions = [region_from_mask(bar, None), region_from_mask(rest, None)]
-    found = [Recognition("spoon", 0.3, "spoon", "v"), Recognition(UNKNOWN, 0.9, "spoon", "v")]
-    nearer = [Recognition("spoon", 0.1, "spoon", "v")]
-    one_spoon_px = regions[0].area_px if bar_is_whole else 12 * 140
+@pytest.mark.parametrize("box_is_whole", [False, True])
+def test_a_far_piece_joins_an_object_only_when_it_is_short_of_one(box_is_whole: bool) -> None:
+    box = np.zeros((80, 200), bool)
+    box[20:60, 40:100] = True
+    rest = np.zeros((80, 200), bool)
+    rest[20:32, 112:130] = True  # 12 px on: a band lost between (its top's edge)
+    regions = [region_from_mask(box, None), region_from_mask(rest, None)]
+    found = [Recognition("sugar", 0.3, "sugar", "v"), Recognition(UNKNOWN, 0.9, "sugar", "v")]
+    nearer = [Recognition("sugar", 0.1, "sugar", "v")]
+    one_box_px = regions[0].area_px if box_is_whole else float(_filled_hull(box | rest).sum())
 
     def size_gap(region, label: str) -> float:
-        return abs(np.log(region.area_px / one_spoon_px))
+        return abs(np.log(region.area_px / one_box_px))
 
     joined, labels = join_pieces(regions, found, lambda parts: nearer * len(parts), None,
                                  size_gap=size_gap)
-    if bar_is_whole:  # the union looks more like it, but one whole is there already
+    if box_is_whole:  # the union looks more like it, but one whole is there already
         assert [r.bbox for r in joined] == [r.bbox for r in regions] and labels == found
     else:
-        assert labels == nearer and joined[0].mask[20:32, 40:180].all()  # band filled
+        assert labels == nearer and joined[0].mask[20:32, 40:130].all()  # band filled
 
 
 def test_an_object_whole_with_its_far_piece_then_joins_its_other_piece() -> None:
@@ -325,3 +326,73 @@ def test_a_still_object_where_it_stood_is_settled() -> None:
     assert settled_regions({"towel#1", "cup#1"}, previous, regions) == {0: "towel#1"}
     # an object handled in between is not settled, even where it stood
     assert settled_regions({"cup#1"}, previous, regions) == {}
+
+
+def _handle_and_bowl(handle_end: tuple[int, int]):
+    """A 6 px wide handle from (20, 100) to ``handle_end`` and a bowl (radius 9) 12 px on
+    along it, its neck lost: the two masks (120 x 160 px)."""
+    start = np.array([20.0, 100.0])
+    end = np.array(handle_end, float)
+    along = (end - start) / np.linalg.norm(end - start)
+    handle = np.zeros((120, 160), np.uint8)
+    cv2.line(handle, (20, 100), handle_end, 1, 6)
+    bowl = np.zeros((120, 160), np.uint8)
+    centre = end + along * (12 + 9)
+    cv2.circle(bowl, (int(round(centre[0])), int(round(centre[1]))), 9, 1, -1)
+    return handle.astype(bool), bowl.astype(bool)
+
+
+def _known_when_holding(pieces, label: str, alone: float, together: float):
+    """A stand-in recogniser: the first piece alone is ``label`` at ``alone``, any region
+    holding all the pieces is it at ``together`` (a little farther), the rest unknown."""
+
+    def recognise(parts) -> list[Recognition]:
+        out = []
+        for part in parts:
+            holds = [bool(part.mask[p].all()) for p in pieces]
+            if all(holds):
+                out.append(Recognition(label, together, label, "v"))
+            elif holds[0] and part.area_px <= pieces[0].sum() + 2:
+                out.append(Recognition(label, alone, label, "v"))
+            else:
+                out.append(Recognition(UNKNOWN, 0.9, label, "v"))
+        return out
+
+    return recognise
+
+
+@pytest.mark.parametrize("handle_end", [(110, 100), (90, 40)])
+def test_a_thin_objects_piece_off_its_end_is_joined_by_a_neck(handle_end) -> None:
+    # a spoon whose steel neck the cleaning lost: its region is as large as one spoon
+    # already (its shadow), and the bowl adds little to its colours
+    handle, bowl = _handle_and_bowl(handle_end)
+    regions = [region_from_mask(handle, None), region_from_mask(bowl, None)]
+    recognise = _known_when_holding([handle, bowl], "spoon", 0.30, 0.31)
+    found = recognise(regions)
+    assert [f.label for f in found] == ["spoon", UNKNOWN]
+    joined, labels = join_pieces(
+        regions, found, recognise, None, fits_one=lambda union, label: True,
+        size_gap=lambda region, label: abs(np.log(region.area_px / handle.sum())))
+    assert [(f.label, f.distance) for f in labels] == [("spoon", 0.31)]
+    mask = joined[0].mask
+    assert mask[handle].all() and mask[bowl].all()
+    neck = mask & ~handle & ~bowl
+    hull = _filled_hull(handle | bowl) & ~handle & ~bowl
+    assert 0 < neck.sum() < 0.5 * hull.sum()  # a narrow neck over the 12 px lost
+    assert cv2.connectedComponents(mask.astype(np.uint8))[0] == 2  # one piece
+
+
+def test_a_compact_objects_piece_beside_it_is_not_joined_by_a_neck() -> None:
+    # a box and a piece of something else beside it (a glass's foot): however alike the
+    # union looks, a neck joins only what a thin object is made of
+    box = np.zeros((120, 160), bool)
+    box[30:90, 40:100] = True
+    piece = np.zeros((120, 160), bool)
+    piece[95:108, 20:40] = True
+    regions = [region_from_mask(box, None), region_from_mask(piece, None)]
+    recognise = _known_when_holding([box, piece], "chocolate", 0.14, 0.14)
+    found = recognise(regions)
+    joined, labels = join_pieces(
+        regions, found, recognise, None, fits_one=lambda union, label: True,
+        size_gap=lambda region, label: abs(np.log(region.area_px / box.sum())))
+    assert [r.bbox for r in joined] == [r.bbox for r in regions] and labels == found

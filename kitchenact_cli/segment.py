@@ -98,8 +98,11 @@ def _channel_sum(image: npt.NDArray[np.float32]) -> npt.NDArray[np.float32]:
     return cv2.transform(image, _SUM_OF_CHANNELS)
 
 
-# Of the counter's colour, a pixel this much dimmer (intensity ratio) or more may be shade.
+# Of the counter's colour, a pixel this much dimmer (intensity ratio) or more may be shade;
+# one this much brighter, up to segment.bright_ratio, a grey object a little lighter than
+# the counter (a spoon's steel bowl) or light on it.
 DIM_RATIO = 0.93
+LIGHT_RATIO = 1.08
 
 
 def _chroma_and_ratio(
@@ -155,7 +158,8 @@ def _object_pixels(
     # Of the counter's colour and dimmer: deep enough it is cast shadow; only slightly dimmer
     # (penumbra, or the shaded side of a grey object) it is counter only where the counter's
     # fine texture is still there.
-    dim = cv2.inRange(ratio, config.shadow_ratio, DIM_RATIO) > 0
+    dim = (cv2.inRange(ratio, config.shadow_ratio, DIM_RATIO) > 0) | (
+        cv2.inRange(ratio, LIGHT_RATIO, config.bright_ratio) > 0)
     outside = ~(cv2.inRange(ratio, config.dark_ratio, config.bright_ratio) > 0)
     mask = colour_changed | outside
     # The texture decides only the dim pixels the other tests leave open (a few percent):

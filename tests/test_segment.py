@@ -13,6 +13,7 @@ from kitchenact_cli.config import AnalysisConfig
 from kitchenact_cli.enroll import object_mask
 from kitchenact_cli.segment import (
     DIM_RATIO,
+    LIGHT_RATIO,
     TEXTURE_WINDOW,
     TILE_PX,
     Segmenter,
@@ -162,7 +163,8 @@ def test_a_large_image_tested_in_tiles_gives_the_mask_of_one_piece(scene) -> Non
     assert np.array_equal(tiled, one)
 
 
-def test_the_texture_test_in_the_dim_pixels_box_answers_as_over_the_whole_image(scene) -> None:
+def test_the_texture_test_in_the_undecided_pixels_box_answers_as_over_the_whole_image(
+        scene) -> None:
     background, image, _ = scene
     config = AnalysisConfig().segment
     reference = background.astype(np.float32)
@@ -172,7 +174,8 @@ def test_the_texture_test_in_the_dim_pixels_box_answers_as_over_the_whole_image(
     ref = cv2.multiply(reference, (float(gains[0]), float(gains[1]), float(gains[2]), 0.0))
     chroma, ratio = _chroma_and_ratio(cv2.GaussianBlur(raw, (5, 5), 0),
                                       cv2.GaussianBlur(ref, (5, 5), 0))
-    dim = cv2.inRange(ratio, config.shadow_ratio, DIM_RATIO) > 0
+    dim = (cv2.inRange(ratio, config.shadow_ratio, DIM_RATIO) > 0) | (
+        cv2.inRange(ratio, LIGHT_RATIO, config.bright_ratio) > 0)
     texture = _local_ncc(_high_pass(_channel_sum(raw)), _high_pass(_channel_sum(ref)),
                          TEXTURE_WINDOW)
     outside = ~(cv2.inRange(ratio, config.dark_ratio, config.bright_ratio) > 0)
@@ -220,3 +223,20 @@ def test_a_hand_whose_sleeve_looks_like_a_shadow_reaches_the_border_through_it()
     assert not hand.mask[200, 120]  # the sleeve is no object: the hand is cut off it
     assert not hand.touches_border and segmenter.sides_reached(hand) == {"bottom"}
     assert segmenter.sides_reached(block) == frozenset()
+
+
+def test_a_plain_grey_a_little_lighter_than_the_counter_is_object_light_on_it_is_not() -> None:
+    # a grained grey counter; on it a smooth grey thing 15% lighter (a spoon's steel bowl,
+    # of the counter's colour and under the bright ratio), and a patch of the counter in
+    # 15% more light, its grain still there
+    rng = np.random.default_rng(3)
+    grain = cv2.GaussianBlur(rng.normal(0.0, 8.0, (120, 200)).astype(np.float32), (0, 0), 1.0)
+    empty = np.repeat((120.0 + grain)[..., None], 3, axis=2)
+    snapshot = empty.copy()
+    snapshot[40:80, 30:70] = 138.0
+    snapshot[40:80, 130:170] *= 1.15
+    config = AnalysisConfig().segment
+    mask = foreground_mask(np.clip(snapshot, 0, 255).astype(np.uint8),
+                           empty.astype(np.float32), config, np.ones(3, np.float32))
+    assert mask[45:75, 35:65].mean() > 0.95
+    assert mask[40:80, 130:170].mean() < 0.05

@@ -23,7 +23,7 @@ from kitchenact_cli.actions import Detection, ObjectTracker
 from kitchenact_cli.calibration import load_calibration
 from kitchenact_cli.config import AnalysisConfig
 from kitchenact_cli.enroll import enroll, object_mask
-from kitchenact_cli.position import footprint_at_height
+from kitchenact_cli.position import Placing, footprints
 from kitchenact_cli.recognise import HistogramRecogniser
 from kitchenact_cli.segment import Segmenter
 
@@ -80,8 +80,9 @@ def main() -> None:
                 [r.area_mm2 for r in regions],
             )
         with timed("position"):
-            places = [footprint_at_height(calibration, r.centroid_px, 100.0)
-                      for r in regions]
+            # the regions of a state in one go, as run places them
+            places = footprints(calibration, [Placing(r.mask, r.centroid_px, 100.0)
+                                              for r in regions])
         with timed("actions"):
             tracker = ObjectTracker(config.actions)
             tracker.update([Detection(f.label, f.distance, x, y, r.bbox)

@@ -28,7 +28,7 @@ from kitchenact_cli.errors import SourceError
 from kitchenact_cli.functional.classify import FunctionalModel
 from kitchenact_cli.interaction import InteractionRecorder, points_in_image
 from kitchenact_cli.motion import MotionDetector, ReducedFrame
-from kitchenact_cli.position import footprint
+from kitchenact_cli.position import Placing, footprints
 from kitchenact_cli.recipes import Recipe
 from kitchenact_cli.recognise import UNKNOWN, HistogramRecogniser, Recognition
 from kitchenact_cli.records import Frame, HandPosition
@@ -596,10 +596,10 @@ class SessionAnalyser:
             return None
 
         clock = time.perf_counter()
+        places = self._positions(regions, recognitions, frame)
         detections = [
-            Detection(rec.label, rec.distance, *self._position(region, rec.label, frame),
-                      region.bbox, region.centroid_px)
-            for region, rec in zip(regions, recognitions, strict=True)
+            Detection(rec.label, rec.distance, *xy, region.bbox, region.centroid_px)
+            for region, rec, xy in zip(regions, recognitions, places, strict=True)
         ]
         timer.add("position", time.perf_counter() - clock)
 
@@ -659,16 +659,20 @@ class SessionAnalyser:
                     return True
         return False
 
-    def _position(self, region: Region, label: str, frame: Frame) -> tuple[float, float]:
-        model = self.resources.recogniser.models.objects.get(label)
-        return footprint(
-            self.resources.calibration, region.mask, region.centroid_px,
-            self.resources.heights_mm.get(label, 0.0),
-            centre_height_mm=model.centre_height_mm if model is not None else None,
-            depth_m=frame.depth,
-            shown_share=(region.area_mm2 / model.area_mm2
-                         if model is not None and model.area_mm2 > 0 else None),
-        )
+    def _positions(
+        self, regions: Sequence[Region], recognitions: Sequence[Recognition], frame: Frame
+    ) -> list[tuple[float, float]]:
+        models = self.resources.recogniser.models.objects
+        placings = []
+        for region, recognition in zip(regions, recognitions, strict=True):
+            model = models.get(recognition.label)
+            placings.append(Placing(
+                region.mask, region.centroid_px,
+                self.resources.heights_mm.get(recognition.label, 0.0),
+                centre_height_mm=model.centre_height_mm if model is not None else None,
+                shown_share=(region.area_mm2 / model.area_mm2
+                             if model is not None and model.area_mm2 > 0 else None)))
+        return footprints(self.resources.calibration, placings, frame.depth)
 
     def last_masks(self) -> dict[str, npt.NDArray[np.bool_]]:
         """Full-frame masks of the last analysed state's objects, by id."""

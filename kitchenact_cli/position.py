@@ -16,6 +16,9 @@ object, else 1 where there is depth, else 2 or 3.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from dataclasses import dataclass
+
 import cv2
 import numpy as np
 import numpy.typing as npt
@@ -58,13 +61,44 @@ def footprint(
         shown_share: the region's area over the object's in its enrolled views
             (:data:`WHOLE_SHARE`), ``None`` when not known.
     """
-    whole = (centre_height_mm is not None and shown_share is not None
-             and shown_share >= WHOLE_SHARE)
-    if depth_m is not None and not whole:
-        xy = footprint_from_depth(calibration, mask, depth_m)
-        if xy is not None:
-            return xy
-    return footprint_at_height(calibration, centroid_px, height_mm, centre_height_mm)
+    return footprints(calibration, [Placing(mask, centroid_px, height_mm, centre_height_mm,
+                                            shown_share)], depth_m)[0]
+
+
+@dataclass(frozen=True, slots=True)
+class Placing:
+    """What :func:`footprints` places one region by (the arguments of :func:`footprint`)."""
+
+    mask: npt.NDArray[np.bool_]
+    centroid_px: tuple[float, float]
+    height_mm: float
+    centre_height_mm: float | None = None
+    shown_share: float | None = None
+
+
+def footprints(
+    calibration: CameraCalibration,
+    placings: Sequence[Placing],
+    depth_m: npt.NDArray[np.float32] | None = None,
+) -> list[tuple[float, float]]:
+    """:func:`footprint` of each of a frame's regions; those placed by their height in one
+    go (the rays' undistortion and the counter transform cost per call, not per point)."""
+    out: list[tuple[float, float] | None] = [None] * len(placings)
+    by_height: list[int] = []
+    for index, placing in enumerate(placings):
+        whole = (placing.centre_height_mm is not None and placing.shown_share is not None
+                 and placing.shown_share >= WHOLE_SHARE)
+        if depth_m is not None and not whole:
+            out[index] = footprint_from_depth(calibration, placing.mask, depth_m)
+        if out[index] is None:
+            by_height.append(index)
+    placed = footprints_at_height(
+        calibration, [placings[i].centroid_px for i in by_height],
+        [placings[i].height_mm for i in by_height],
+        [placings[i].centre_height_mm for i in by_height])
+    for index, xy in zip(by_height, placed, strict=True):
+        out[index] = xy
+    return [xy for xy in out if xy is not None]
 
 
 def footprint_from_depth(
@@ -155,12 +189,38 @@ def footprint_at_height(
     off by tens of mm; the centroid is robust to them.) Flat objects, or a calibration
     without the counter's pose, use the plain centroid.
     """
-    if calibration.rvec is None or (height_mm <= 0 and centre_height_mm is None):
-        xy = calibration.pixels_to_counter([centroid_px])[0]
-    else:
-        centre = height_mm / 2.0 if centre_height_mm is None else centre_height_mm
-        xy = at_height(calibration, [centroid_px], centre)[0]
-    return float(xy[0]), float(xy[1])
+    return footprints_at_height(calibration, [centroid_px], [height_mm], [centre_height_mm])[0]
+
+
+def footprints_at_height(
+    calibration: CameraCalibration,
+    centroids_px: Sequence[tuple[float, float]],
+    heights_mm: Sequence[float],
+    centre_heights_mm: Sequence[float | None],
+) -> list[tuple[float, float]]:
+    """:func:`footprint_at_height` of several regions, each plane's points in one go."""
+    out: list[tuple[float, float]] = [(0.0, 0.0)] * len(centroids_px)
+    flat, raised, planes = [], [], []
+    for index, (height, centre) in enumerate(zip(heights_mm, centre_heights_mm, strict=True)):
+        if calibration.rvec is None or (height <= 0 and centre is None):
+            flat.append(index)
+        else:
+            raised.append(index)
+            planes.append(_plane(calibration, height / 2.0 if centre is None else centre))
+    if flat:
+        xy = calibration.pixels_to_counter([centroids_px[i] for i in flat])
+        for index, (x, y) in zip(flat, xy, strict=True):
+            out[index] = (float(x), float(y))
+    if raised:
+        # every ray met with its own plane: one undistortion and one transform for all
+        origins = np.array([origin for origin, _ in planes])
+        normals = np.array([normal for _, normal in planes])
+        rays = calibration.rays([centroids_px[i] for i in raised])
+        scale = np.einsum("ij,ij->i", normals, origins) / np.einsum("ij,ij->i", rays, normals)
+        xy = calibration.camera_to_counter(rays * scale[:, None])[:, :2]
+        for index, (x, y) in zip(raised, xy, strict=True):
+            out[index] = (float(x), float(y))
+    return out
 
 
 def centre_height(

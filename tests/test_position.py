@@ -3,11 +3,13 @@ import pytest
 
 from kitchenact_cli.calibration import CameraCalibration
 from kitchenact_cli.position import (
+    Placing,
     at_height,
     centre_height,
     footprint,
     footprint_at_height,
     footprint_from_depth,
+    footprints,
 )
 
 
@@ -137,3 +139,22 @@ def test_a_whole_region_is_placed_by_its_centre_height_a_piece_by_depth(tilted) 
     # without depth the height model, whatever the share
     assert footprint(tilted, mask, centroid, 200.0, centre_height_mm=110.0,
                      shown_share=0.35) == pytest.approx((cx, cy), abs=1e-6)
+
+
+def test_a_states_regions_placed_at_once_stand_where_each_stands(tilted) -> None:
+    # objects of different heights (one flat, one with a measured centre height) standing
+    # at known places: placed in one go, each is where it stands
+    rng = np.random.default_rng(5)
+    standing = rng.uniform(-150, 150, (4, 2))
+    heights = [0.0, 62.0, 200.0, 95.0]
+    centres = [None, 45.0, None, 60.0]
+    seen_at = [0.0, 45.0, 100.0, 60.0]  # the flat one at the counter, else the centre
+    centroids = project(tilted, np.column_stack([standing, seen_at]))
+    mask = np.zeros((480, 640), bool)
+    placed = footprints(tilted, [Placing(mask, tuple(c), h, centre_height_mm=m)
+                                 for c, h, m in zip(centroids, heights, centres, strict=True)])
+    assert np.allclose(placed, standing, atol=1e-6)
+    # and as each alone
+    for centroid, height, centre, xy in zip(centroids, heights, centres, placed, strict=True):
+        assert footprint_at_height(tilted, tuple(centroid), height, centre) == \
+            pytest.approx(xy, abs=1e-9)

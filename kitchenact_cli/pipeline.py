@@ -662,6 +662,7 @@ class SessionAnalyser:
     def _positions(
         self, regions: Sequence[Region], recognitions: Sequence[Recognition], frame: Frame
     ) -> list[tuple[float, float]]:
+        """Where each recognised region stands (counter mm), all placed in one go."""
         models = self.resources.recogniser.models.objects
         placings = []
         for region, recognition in zip(regions, recognitions, strict=True):

@@ -99,8 +99,8 @@ def _channel_sum(image: npt.NDArray[np.float32]) -> npt.NDArray[np.float32]:
 
 
 # Of the counter's colour, a pixel this much dimmer (intensity ratio) or more may be shade;
-# one this much brighter, up to segment.bright_ratio, a grey object a little lighter than
-# the counter (a spoon's steel bowl) or light on it.
+# one this much lighter, up to segment.bright_ratio, a grey object a little lighter than
+# the counter (a spoon's steel bowl) or light on it: the texture test tells them apart.
 DIM_RATIO = 0.93
 LIGHT_RATIO = 1.08
 
@@ -156,16 +156,17 @@ def _object_pixels(
                                       cv2.GaussianBlur(ref, (5, 5), 0))
     colour_changed = chroma > config.chroma_threshold
     # Of the counter's colour and dimmer: deep enough it is cast shadow; only slightly dimmer
-    # (penumbra, or the shaded side of a grey object) it is counter only where the counter's
-    # fine texture is still there.
-    dim = (cv2.inRange(ratio, config.shadow_ratio, DIM_RATIO) > 0) | (
+    # (penumbra, or the shaded side of a grey object) or lighter (a grey object a little
+    # lighter than the counter, or light on it) it is counter only where the counter's fine
+    # texture is still there.
+    faint = (cv2.inRange(ratio, config.shadow_ratio, DIM_RATIO) > 0) | (
         cv2.inRange(ratio, LIGHT_RATIO, config.bright_ratio) > 0)
     outside = ~(cv2.inRange(ratio, config.dark_ratio, config.bright_ratio) > 0)
     mask = colour_changed | outside
-    # The texture decides only the dim pixels the other tests leave open (a few percent):
+    # The texture decides only the faint pixels the other tests leave open (a few percent):
     # it runs in their box and the pixels its filters reach around it (the same values
     # there as over the whole image), or not at all.
-    undecided = dim & ~mask
+    undecided = faint & ~mask
     if undecided.any():
         height, width = undecided.shape
         x, y, w, h = cv2.boundingRect(undecided.view(np.uint8))

@@ -174,13 +174,13 @@ def test_the_texture_test_in_the_undecided_pixels_box_answers_as_over_the_whole_
     ref = cv2.multiply(reference, (float(gains[0]), float(gains[1]), float(gains[2]), 0.0))
     chroma, ratio = _chroma_and_ratio(cv2.GaussianBlur(raw, (5, 5), 0),
                                       cv2.GaussianBlur(ref, (5, 5), 0))
-    dim = (cv2.inRange(ratio, config.shadow_ratio, DIM_RATIO) > 0) | (
+    faint = (cv2.inRange(ratio, config.shadow_ratio, DIM_RATIO) > 0) | (
         cv2.inRange(ratio, LIGHT_RATIO, config.bright_ratio) > 0)
     texture = _local_ncc(_high_pass(_channel_sum(raw)), _high_pass(_channel_sum(ref)),
                          TEXTURE_WINDOW)
     outside = ~(cv2.inRange(ratio, config.dark_ratio, config.bright_ratio) > 0)
     others = (chroma > config.chroma_threshold) | outside
-    by_texture = dim & ~others & (texture < config.texture_ncc)
+    by_texture = faint & ~others & (texture < config.texture_ncc)
     assert by_texture.any()  # the texture decides some pixels here
     assert np.array_equal(_object_pixels(image, reference, config, gains) > 0,
                           others | by_texture)

@@ -92,13 +92,11 @@ def footprints(
             out[index] = footprint_from_depth(calibration, placing.mask, depth_m)
         if out[index] is None:
             by_height.append(index)
-    placed = footprints_at_height(
+    placed = iter(footprints_at_height(
         calibration, [placings[i].centroid_px for i in by_height],
         [placings[i].height_mm for i in by_height],
-        [placings[i].centre_height_mm for i in by_height])
-    for index, xy in zip(by_height, placed, strict=True):
-        out[index] = xy
-    return [xy for xy in out if xy is not None]
+        [placings[i].centre_height_mm for i in by_height]))
+    return [next(placed) if xy is None else xy for xy in out]
 
 
 def footprint_from_depth(

@@ -254,33 +254,39 @@ def join_pieces(
     if size_gap is None:
         return regions, found
 
-    def rest_of_known(union: Region, together: Recognition, first: _Piece,
-                      second: _Piece) -> bool:
-        region, known = second if first[1].label == UNKNOWN else first
-        return (together.label == known.label and together.distance < known.distance
-                and (fits_one is None or fits_one(union, known.label))
-                and size_gap(union, known.label) < size_gap(region, known.label))
+    def rest_of_known(slack: float, by_size: bool
+                      ) -> Callable[[Region, Recognition, _Piece, _Piece], bool]:
+        # the recognised object, nearer its views (give or take the slack), no larger
+        # than one, and (by_size) nearer one in size than the recognised piece
+        def accept(union: Region, together: Recognition, first: _Piece,
+                   second: _Piece) -> bool:
+            region, known = second if first[1].label == UNKNOWN else first
+            return (together.label == known.label
+                    and together.distance < known.distance * (1.0 + slack)
+                    and (fits_one is None or fits_one(union, known.label))
+                    and (not by_size
+                         or size_gap(union, known.label) < size_gap(region, known.label)))
+        return accept
 
-    def rest_of_thin(union: Region, together: Recognition, first: _Piece,
-                     second: _Piece) -> bool:
-        known = second[1] if first[1].label == UNKNOWN else first[1]
-        return (together.label == known.label
-                and together.distance < known.distance * (1.0 + THIN_DISTANCE_SLACK)
-                and (fits_one is None or fits_one(union, known.label)))
-
-    def one_known_apart(first: _Piece, second: _Piece) -> bool:
-        return ((first[1].label == UNKNOWN) != (second[1].label == UNKNOWN)
-                and _apart(first[0], second[0], APART_PX))
+    def one_known(first: _Piece, second: _Piece) -> bool:
+        return (first[1].label == UNKNOWN) != (second[1].label == UNKNOWN)
 
     count = len(regions)
     regions, found = _joined_pairs(
-        regions, found, recognise, to_counter, joinable=one_known_apart,
-        accept=rest_of_known, gap_px=FAR_PIECE_GAP_PX, joined_mask=_hull_of)
+        regions, found, recognise, to_counter,
+        joinable=lambda first, second: (one_known(first, second)
+                                        and _apart(first[0], second[0], APART_PX)),
+        accept=rest_of_known(0.0, by_size=True), gap_px=FAR_PIECE_GAP_PX,
+        joined_mask=_hull_of)
+    # a thin object's region is its shadow as much as itself: its size does not tell, and
+    # a small piece adds little to its colours
     regions, found = _joined_pairs(
         regions, found, recognise, to_counter,
-        joinable=lambda first, second: (one_known_apart(first, second)
-                                        and _elongated(first[0].mask | second[0].mask)),
-        accept=rest_of_thin, gap_px=FAR_PIECE_GAP_PX, joined_mask=_bridged)
+        joinable=lambda first, second: (one_known(first, second)
+                                        and _elongated(first[0], second[0])
+                                        and _apart(first[0], second[0], APART_PX)),
+        accept=rest_of_known(THIN_DISTANCE_SLACK, by_size=False), gap_px=FAR_PIECE_GAP_PX,
+        joined_mask=_bridged)
     if len(regions) < count:  # what took in its far piece may now be whole with another
         regions, found = same_object(regions, found)
     return regions, found
@@ -370,10 +376,14 @@ THIN_ASPECT = 3.0
 THIN_DISTANCE_SLACK = 0.05
 
 
-def _elongated(mask: npt.NDArray[np.bool_]) -> bool:
-    """Whether the mask's smallest enclosing rectangle is :data:`THIN_ASPECT` times longer
-    than wide."""
-    (_, (width, height), _) = cv2.minAreaRect(cv2.findNonZero(mask.view(np.uint8)))
+def _elongated(a: Region, b: Region) -> bool:
+    """Whether the smallest rectangle enclosing both regions is :data:`THIN_ASPECT` times
+    longer than wide."""
+    x0, y0 = min(a.bbox[0], b.bbox[0]), min(a.bbox[1], b.bbox[1])
+    x1 = max(a.bbox[0] + a.bbox[2], b.bbox[0] + b.bbox[2])
+    y1 = max(a.bbox[1] + a.bbox[3], b.bbox[1] + b.bbox[3])
+    union = a.mask[y0:y1, x0:x1] | b.mask[y0:y1, x0:x1]
+    (_, (width, height), _) = cv2.minAreaRect(cv2.findNonZero(union.view(np.uint8)))
     return max(width, height) >= THIN_ASPECT * max(min(width, height), 1.0)
 
 

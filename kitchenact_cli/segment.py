@@ -10,8 +10,8 @@ covering a minority of the counter do not move.
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from dataclasses import dataclass
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, replace
 
 import cv2
 import numpy as np
@@ -412,18 +412,14 @@ def _outline_area_mm2(
     """Area (mm^2) on the counter inside a contour (px, ``offset`` from the image's)."""
     if to_counter is None:
         return 0.0
-    points = contour.reshape(-1, 2).astype(np.float64) + offset
-    if len(points) < 3:
-        return 0.0
-    mm = to_counter(points).astype(np.float32)
-    return float(abs(cv2.contourArea(mm)))
+    return _outline_areas_mm2([contour + np.array(offset, np.int32)], to_counter)[0]
 
 
 def regions_of(
     mask: npt.NDArray[np.bool_],
     config: SegmentConfig,
     to_counter: PixelsToCounter | None = None,
-    within: tuple[int, int, int, int] | None = None,
+    boxes: Sequence[tuple[int, int, int, int]] | None = None,
 ) -> list[Region]:
     """Connected regions of a foreground mask above the minimum area, touching ones split.
 
@@ -431,35 +427,60 @@ def regions_of(
         mask: ``bool`` (h, w) foreground.
         config: minimum areas and the split threshold.
         to_counter: px -> counter mm, to measure areas in mm^2 (px areas are used without).
-        within: only the regions inside this box ``(x0, y0, x1, y1)`` (the mask is empty
-            around it), found on the box alone.
+        boxes: only the regions inside these boxes ``(x0, y0, x1, y1)`` (the mask is
+            empty around them), each found on its box alone; None: the whole mask.
     """
     height, width = mask.shape
-    x_off, y_off, x_end, y_end = within if within is not None else (0, 0, width, height)
-    box_mask = mask[y_off:y_end, x_off:x_end]
-    count, labels, stats = components_with_stats(box_mask.astype(np.uint8))
-    regions: list[Region] = []
-    for label in range(1, count):
-        if stats[label, cv2.CC_STAT_AREA] < config.min_area_px:
-            continue
-        x, y, w, h = (int(v) for v in stats[label, :4])
-        crop = (labels[y : y + h, x : x + w] == label).astype(np.uint8)
-        x, y = x + x_off, y + y_off
-        parts, outline = _split_touching(_pad1(crop), config.split_solidity)
-        for part in parts:
-            part_mask = np.zeros((height, width), bool)
-            part_mask[y : y + h, x : x + w] = part[1:-1, 1:-1]
-            # a whole part's outline, traced on the padded crop, is not traced again
-            region = region_from_mask(part_mask, to_counter, (x, y, w, h),
-                                      None if outline is None else outline - 1)
-            small = (
-                region.area_mm2 < config.min_area_mm2
-                if to_counter is not None
-                else region.area_px < config.min_area_px
-            )
-            if not small:
-                regions.append(region)
-    return regions
+    parts: list[tuple[npt.NDArray[np.bool_], tuple[int, int, int, int],
+                      npt.NDArray[np.int32] | None]] = []
+    for x_off, y_off, x_end, y_end in boxes if boxes is not None else [(0, 0, width, height)]:
+        box_mask = mask[y_off:y_end, x_off:x_end]
+        count, labels, stats = components_with_stats(box_mask.astype(np.uint8))
+        for label in range(1, count):
+            if stats[label, cv2.CC_STAT_AREA] < config.min_area_px:
+                continue
+            x, y, w, h = (int(v) for v in stats[label, :4])
+            crop = (labels[y : y + h, x : x + w] == label).astype(np.uint8)
+            x, y = x + x_off, y + y_off
+            split, outline = _split_touching(_pad1(crop), config.split_solidity)
+            for part in split:
+                part_mask = np.zeros((height, width), bool)
+                part_mask[y : y + h, x : x + w] = part[1:-1, 1:-1]
+                # a whole part's outline, traced on the padded crop, is not traced again
+                parts.append((part_mask, (x, y, w, h), None if outline is None else outline - 1))
+    regions = [region_from_mask(part_mask, None, box, outline)
+               for part_mask, box, outline in parts]
+    if to_counter is None:
+        return [region for region in regions if region.area_px >= config.min_area_px]
+    # every outline placed on the counter in one call: the mapping's cost is mostly per call
+    outlines = [_outline_of(region) if outline is None else outline + region.bbox[:2]
+                for region, (_, _, outline) in zip(regions, parts, strict=True)]
+    areas = _outline_areas_mm2(outlines, to_counter)
+    return [replace(region, area_mm2=area) for region, area in zip(regions, areas, strict=True)
+            if not area < config.min_area_mm2]
+
+
+def _outline_of(region: Region) -> npt.NDArray[np.int32]:
+    """The largest outer contour of a region's mask, in image px (empty if none)."""
+    x, y, w, h = region.bbox
+    contours, _ = cv2.findContours(region.mask[y : y + h, x : x + w].astype(np.uint8),
+                                   cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+    if not contours:
+        return np.zeros((0, 1, 2), np.int32)
+    return max(contours, key=cv2.contourArea) + np.array([x, y], np.int32)
+
+
+def _outline_areas_mm2(
+    outlines: Sequence[npt.NDArray[np.int32]], to_counter: PixelsToCounter
+) -> list[float]:
+    """:func:`_outline_area_mm2` of several contours (image px), mapped in one call."""
+    points = [outline.reshape(-1, 2).astype(np.float64) for outline in outlines]
+    if not points:
+        return []
+    counter = to_counter(np.concatenate(points)).astype(np.float32)
+    ends = np.cumsum([len(p) for p in points])
+    return [float(abs(cv2.contourArea(counter[end - len(p) : end]))) if len(p) >= 3 else 0.0
+            for p, end in zip(points, ends, strict=True)]
 
 
 def region_from_mask(
@@ -656,8 +677,7 @@ class Segmenter:
                 f"snapshot {snapshot.shape} and reference {self._reference.shape} differ"
             )
         mask, boxes = self._foreground(snapshot)
-        regions = [region for box in boxes
-                   for region in regions_of(mask, self.config, self.to_counter, box)]
+        regions = regions_of(mask, self.config, self.to_counter, boxes)
         self._update_reference(snapshot, mask, boxes)
         return regions
 
@@ -748,20 +768,21 @@ class Segmenter:
         foreground: npt.NDArray[np.bool_],
         boxes: list[tuple[int, int, int, int]],
     ) -> None:
-        assert self._reference is not None
-        height, width = foreground.shape
-        counter = np.ones((height, width), np.uint8)
+        reference = self._reference
+        assert reference is not None
+        rate = self.config.reference_update
+        # uint8 in, float32 accumulator: no float copy of the snapshot
         if self._around_changes:
             # Nothing but the counter is outside the change boxes; inside them are objects
             # and their shadows, which must not darken the reference (once the object is
-            # gone its lit counter would look like a new object).
-            for x0, y0, x1, y1 in boxes:
-                counter[y0:y1, x0:x1] = 0
+            # gone its lit counter would look like a new object). The boxes are put back
+            # after an update of the whole frame: a third of the masked update's cost.
+            kept = [reference[y0:y1, x0:x1].copy() for x0, y0, x1, y1 in boxes]
+            cv2.accumulateWeighted(snapshot, reference, rate)
+            for (x0, y0, x1, y1), box in zip(boxes, kept, strict=True):
+                reference[y0:y1, x0:x1] = box
         else:
             # grow the object mask so no object edge leaks into the counter's reference
             grown = cv2.dilate(foreground.astype(np.uint8), _KEEP_SQUARE)
-            counter &= 1 - grown
-        # uint8 in, float32 accumulator: no float copy of the snapshot
-        cv2.accumulateWeighted(snapshot, self._reference, self.config.reference_update,
-                               mask=counter)
+            cv2.accumulateWeighted(snapshot, reference, rate, mask=1 - grown)
         self._reference_small = None

@@ -130,6 +130,28 @@ def test_shadow_left_by_an_object_leaves_no_ghost(scene) -> None:
     assert segmenter.segment(background) == []
 
 
+def test_the_reference_follows_the_counter_outside_the_change_boxes_only(scene) -> None:
+    # A snapshot whose counter is lit a little more everywhere: the reference moves
+    # towards it by the update rate outside the boxes around the objects and not at all
+    # inside them (an object's pixels must not leak into the empty counter).
+    background, image, _ = scene
+    config = AnalysisConfig().segment
+    brighter = np.clip(image.astype(np.int16) + 6, 0, 255).astype(np.uint8)
+    segmenter = Segmenter(config, background=background)
+    before = segmenter.reference.copy()
+    segmenter.segment(brighter)
+    boxes = segmenter._foreground(brighter)[1]
+    assert boxes
+    inside = np.zeros(background.shape[:2], bool)
+    for x0, y0, x1, y1 in boxes:
+        inside[y0:y1, x0:x1] = True
+    after = segmenter.reference
+    assert np.array_equal(after[inside], before[inside])
+    expected = before[~inside] + config.reference_update * (brighter[~inside] - before[~inside])
+    np.testing.assert_allclose(after[~inside], expected, atol=1e-3)
+    assert np.abs(after[~inside] - before[~inside]).mean() > 0.1
+
+
 def test_unchanged_pixels_in_boxes_equal_the_whole_frame_test() -> None:
     from kitchenact_cli.separate import unchanged_pixels
 

@@ -15,9 +15,9 @@ hand is in the camera's view, whether the scene moves), whatever the number of o
   still while pouring) and comes back with its id (actions.py) gets the frames it was away
   once it is back;
 - an object that first appears at a static state was carried in by the hand visit just
-  before it (the last frames with a hand in view, over at most two movements: a hand
-  held still while pouring or stirring makes a static state in between): its string
-  starts with that visit.
+  before it (the last frames with a hand in view, a frame or two out of view bridged, over
+  at most two movements: a hand held still while pouring or stirring makes a static state
+  in between): its string starts with that visit.
 
 Such frames count as held (d = 0: U while the scene moves, C while it is still) where a
 hand is in view, idle where none is (carried out of view). An object that was not seen
@@ -49,6 +49,10 @@ FRAME_MOVING, FRAME_HAND_IN_VIEW = 1, 2
 HANDS_KEPT = 2
 # Back within this (mm) of where it stood, without having been seen lifted: it was hidden.
 BACK_IN_PLACE_MM = 30.0
+# A hand out of the camera's view for at most this many frames (0.2 s at 30 Hz) between two
+# frames in view is still on the same visit: one carrying an object in along the image's
+# edge leaves it for a frame or two.
+HAND_GAP_FRAMES = 6
 
 
 @dataclass(slots=True)
@@ -132,14 +136,15 @@ class InteractionRecorder:
     def _carried_in_from(self, stop: int) -> int:
         """The first frame of the hand visit that brought in an object first seen at ``stop``.
 
-        The last run of frames with a hand in view, back to at most the movement before the
+        The last run of frames with a hand in view (out of view for at most
+        :data:`HAND_GAP_FRAMES` counts as in view), back to at most the movement before the
         last one (a hand held still in view, pouring or stirring, splits one visit into two
         movements); ``stop`` when nothing moved before (the object was there from the start).
         """
         flags = np.frombuffer(self._flags, np.int8)[:stop]
         moving = (flags & FRAME_MOVING) > 0
         last_movement = _last_run_start(moving, stop)
-        visit = _last_run_start((flags & FRAME_HAND_IN_VIEW) > 0, stop)
+        visit = _last_run_start(_short_gaps_filled((flags & FRAME_HAND_IN_VIEW) > 0), stop)
         if last_movement is None or visit is None:
             return stop
         before = _last_run_start(moving, last_movement)
@@ -161,7 +166,7 @@ class InteractionRecorder:
     def _fill_away(self, trace: _Trace, start: int, stop: int) -> None:
         """Frames ``start:stop`` off the counter: held where a hand is in view."""
         flags = np.frombuffer(self._flags, np.int8)[start:stop]
-        in_view = (flags & FRAME_HAND_IN_VIEW) > 0
+        in_view = _short_gaps_filled((flags & FRAME_HAND_IN_VIEW) > 0)
         distance = np.where(in_view, 0.0, np.nan).astype(np.float32)
         trace.distance.frombytes(distance.tobytes())
         trace.moving.frombytes((in_view & ((flags & FRAME_MOVING) > 0)).astype(np.int8).tobytes())
@@ -221,6 +226,19 @@ def points_in_image(
     they are used for is coarse) and their depths ``(k,)``."""
     ahead = points_m[points_m[:, 2] > 0]
     return (ahead / ahead[:, 2:3]) @ calibration.K.T[:, :2], ahead[:, 2]
+
+
+def _short_gaps_filled(mask: np.ndarray, gap: int = HAND_GAP_FRAMES) -> np.ndarray:
+    """``mask`` with every run of False of at most ``gap`` between two Trues made True."""
+    true = np.flatnonzero(mask)
+    steps = np.diff(true)
+    short = np.flatnonzero((steps > 1) & (steps <= gap + 1))
+    if len(short) == 0:
+        return mask
+    filled = mask.copy()
+    for k in short:
+        filled[true[k] + 1 : true[k + 1]] = True
+    return filled
 
 
 def _last_run_start(mask: np.ndarray, stop: int) -> int | None:

@@ -1,7 +1,7 @@
 import numpy as np
 
 from kitchenact_cli.config import FunctionalConfig
-from kitchenact_cli.interaction import OBJECT_RADIUS_M, InteractionRecorder
+from kitchenact_cli.interaction import HAND_GAP_FRAMES, OBJECT_RADIUS_M, InteractionRecorder
 from kitchenact_cli.records import Frame, HandPosition
 from tests.test_position import tilted_camera
 
@@ -79,6 +79,27 @@ def test_object_first_seen_after_a_hand_visit_was_carried_in_during_it() -> None
         recorder.update(frame(i, hand), {}, carried=(), moving=moving)
     recorder.update(frame(6, None), cup, carried=())
     assert recorder.strings() == {"cup#1": ("cup", "UCUCI")}
+
+
+def test_a_hand_out_of_view_for_a_frame_or_two_is_still_on_the_visit_that_brings_an_object(
+) -> None:
+    # Carrying a cup in along the image's edge, the hand leaves the view for two frames:
+    # the visit that brought the cup is the whole of it, those two frames held as well.
+    # Out of view for longer, it was another visit.
+    calibration = tilted_camera()
+    hand = calibration.counter_to_camera([[0.0, 0.0]], 600.0)[0]
+    cup = {"cup#1": ("cup", 0.0, 0.0)}
+
+    def carried_in(gap: int) -> str:
+        recorder = InteractionRecorder(calibration, {}, FunctionalConfig(d1=0.3, d2=0.08))
+        in_view = [True] * 5 + [False] * gap + [True] * 4 + [False] * 3
+        for i, seen in enumerate(in_view):
+            recorder.update(frame(i, hand if seen else None), {}, carried=(), moving=True)
+        recorder.update(frame(len(in_view), None), cup, carried=())
+        return recorder.strings()["cup#1"][1]
+
+    assert carried_in(2) == "U" * 11 + "IIII"
+    assert carried_in(HAND_GAP_FRAMES + 1) == "U" * 4 + "IIII"
 
 
 def test_object_hidden_where_it_stood_gets_the_hands_distance_not_held() -> None:

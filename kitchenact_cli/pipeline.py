@@ -54,6 +54,7 @@ from kitchenact_cli.separate import (
     split_by_previous,
     still_objects,
     unchanged_pixels,
+    where_it_stood,
 )
 from kitchenact_cli.sources.base import FrameSource
 from kitchenact_cli.sources.prefetch import prefetched
@@ -854,12 +855,16 @@ def covered_objects(
 ) -> set[str]:
     """Ids of the objects whose last seen region the new regions of recognised objects cover
     (:data:`HIDDEN_COVER_SHARE`): something now stands in front of them (the cereal box put
-    down before the bowl), so they may still be there."""
+    down before the bowl), so they may still be there. Not an object that one new region
+    covers where it stood (``separate.where_it_stood``): that is the object itself, seen
+    under another label (an unknown cup recognised now, a plate with cereal in it taken for
+    a bowl), with nothing in front of it; kept, it would be reported twice at one place."""
     known = [region for region, found in zip(regions, recognitions, strict=True)
              if found.label != UNKNOWN]
     return {
         object_id for object_id, old in last_seen.items()
-        if sum(overlap(old, region) for region in known) >= HIDDEN_COVER_SHARE * old.area_px
+        if not any(where_it_stood(old, region) for region in known)
+        and sum(overlap(old, region) for region in known) >= HIDDEN_COVER_SHARE * old.area_px
     }
 
 

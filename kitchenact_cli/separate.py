@@ -524,12 +524,16 @@ def settled_regions(still: set[str], previous: dict[str, Region], regions: Seque
     settled = {}
     for index, region in enumerate(regions):
         for object_id in sorted(still):
-            old = previous[object_id]
-            shared = overlap(old, region)
-            if shared >= SETTLED_IOU * (old.area_px + region.area_px - shared):
+            if where_it_stood(previous[object_id], region):
                 settled[index] = object_id
                 break
     return settled
+
+
+def where_it_stood(old: Region, region: Region) -> bool:
+    """Whether ``region`` covers ``old`` to :data:`SETTLED_IOU`: the same object in place."""
+    shared = overlap(old, region)
+    return shared >= SETTLED_IOU * (old.area_px + region.area_px - shared)
 
 
 # A part inside a handled object's old place is what that object hid of a still

@@ -254,6 +254,11 @@ def test_an_object_behind_a_recognised_one_counts_as_hidden() -> None:
     assert covered_objects({"bowl#1": bowl, "milk#1": milk}, [front], unknown) == set()
     # half covered: the bowl is not behind the box
     assert covered_objects({"bowl#1": bowl}, [box(40, 20, 80, 60)], found) == set()
+    # the object itself found where it stood, under another label (an unknown cup
+    # recognised now): nothing stands in front of it, so it is not kept beside itself
+    cup = [Recognition("cup", 0.3, "cup", "view_1")]
+    assert covered_objects({"unknown#1": bowl}, [box(20, 20, 61, 60)], cup) == set()
+    assert covered_objects({"unknown#1": bowl}, [box(10, 15, 70, 70)], cup) == {"unknown#1"}
 
 
 def test_object_lifted_a_little_is_lifted_by_its_base(lift_scene, monkeypatch) -> None:

@@ -7,11 +7,14 @@ Objects of the first analysed state have no previous state: they are UNDETERMINE
 Objects keep an id (``cup#1``, ``cup#2``) for the whole session; same-label objects are
 told apart by position (optimal assignment). An object that was removed and later comes
 back (an ADD of a label last seen as REMOVE) gets its old id again: the milk carried off to
-pour and put down elsewhere is still ``milk#1``.
+pour and put down elsewhere is still ``milk#1``. An object recognised under another label
+where it stood (a plate with cereal in it taken for a bowl) is the same object, named by
+the label it was recognised nearest as.
 """
 
 from __future__ import annotations
 
+import math
 from collections import Counter
 from collections.abc import Collection, Sequence
 from dataclasses import dataclass, field, replace
@@ -26,9 +29,10 @@ from kitchenact_cli.recognise import UNKNOWN
 # An unmatched old object and an unmatched new one this close (mm) are one object whose
 # recognised label flickered, not a REMOVE plus an ADD.
 SAME_PLACE_MM = 25.0
-# A recognised object and an unknown region whose centroids are this close (px) are one
-# object gone unknown in place (a bowl filled with cereal): the mm estimate of an unknown
-# region, placed at the counter's height, lies far from the object's.
+# A recognised object and a region of another label (or unknown) whose centroids are this
+# close (px) are one object seen otherwise in place (a bowl filled with cereal gone
+# unknown, a plate with cereal in it taken for a bowl): the mm estimate of a region placed
+# at another label's height (an unknown one's: the counter's) lies far from the object's.
 SAME_PLACE_PX = 8.0
 # Farther than this (mm), an unknown region, or an object whose pixels did not change, is
 # not the one seen before. Any other recognised object matches its label at any distance:
@@ -104,7 +108,8 @@ class ObjectState:
 class _Track:
     id: str
     detection: Detection
-    votes: Counter[str] = field(default_factory=Counter)
+    # the nearest each label was recognised (distance to its views), unknown left out
+    nearest: dict[str, float] = field(default_factory=dict)
     # where the object was put (its estimate when added or moved): reported while it stays
     placed: tuple[float, float] = (0.0, 0.0)
 
@@ -117,8 +122,15 @@ class _Track:
 
     @property
     def label(self) -> str:
-        known = [(n, lab) for lab, n in self.votes.items() if lab != UNKNOWN]
-        return max(known)[1] if known else self.detection.label
+        if not self.nearest:
+            return self.detection.label
+        return min(self.nearest.items(), key=lambda item: (item[1], item[0]))[0]
+
+    def seen(self, detection: Detection) -> None:
+        """One more recognition of the object: its label, if the nearest so far, names it."""
+        if detection.label != UNKNOWN:
+            known = self.nearest.get(detection.label, math.inf)
+            self.nearest[detection.label] = min(known, detection.distance)
 
 
 def _holds(outer: tuple[int, int, int, int], inner: tuple[int, int, int, int], margin: int
@@ -209,6 +221,9 @@ class ObjectTracker:
         for i, j in pairs:
             track, detection = old[i], detections[j]
             before = track.detection
+            named_as = track.label
+            track.seen(detection)
+            placing = detection  # placed by the height of its own label
             if ((track.id in still and track.id not in lifted) or _still(before, detection)
                     or (_gone_unknown(track, detection) and track.id not in lifted)):
                 detection = replace(detection, x_mm=before.x_mm, y_mm=before.y_mm)
@@ -220,12 +235,15 @@ class ObjectTracker:
                         or _holds(before.bbox, detection.bbox, GROWN_MARGIN_PX))
             moved = (shift > self.config.move_mm and not in_place) or track.id in lifted
             track.detection = detection
-            track.votes[detection.label] += 1
             action = ActionKind.MOVE if moved else ActionKind.UNCHANGED
             if self._first:
                 action = ActionKind.UNDETERMINED
             if action != ActionKind.UNCHANGED:
                 track.put(detection)
+            elif track.label != named_as:
+                # named anew where it stood (its nearest recognition so far): placed again
+                # by the new name's height, without having moved
+                track.put(placing)
             tracks.append(track)
             states.append(self._state(track, action))
         for j, detection in enumerate(detections):
@@ -233,7 +251,7 @@ class ObjectTracker:
                 continue
             track = self._returning(detection) or _Track(self._new_id(detection.label),
                                                          detection)
-            track.votes[detection.label] += 1
+            track.seen(detection)
             track.put(detection)
             tracks.append(track)
             if self._first:
@@ -291,12 +309,16 @@ class ObjectTracker:
         distance = np.linalg.norm(old_xy[:, None, :] - new_xy[None, :, :], axis=2)
         same_label = np.array([[t.label == d.label for d in new] for t in old])
         same_place = distance < SAME_PLACE_MM
-        gone_unknown = np.array([[_gone_unknown(t, d) for d in new] for t in old])
-        if gone_unknown.any():
+        # a recognised object seen under another label where it stood (gone unknown, or a
+        # plate with cereal in it taken for a bowl): its mm estimate moves with the label's
+        # height, its centroid does not
+        relabelled = np.array([[t.label != UNKNOWN and d.label != t.label for d in new]
+                               for t in old])
+        if relabelled.any():
             old_px = np.array([t.detection.centroid_px or (np.nan, np.nan) for t in old], float)
             new_px = np.array([d.centroid_px or (np.nan, np.nan) for d in new], float)
             px = np.linalg.norm(old_px[:, None, :] - new_px[None, :, :], axis=2)
-            same_place |= gone_unknown & (px < SAME_PLACE_PX)
+            same_place |= relabelled & (px < SAME_PLACE_PX)
         # same label first (an unknown region within reach); otherwise only an object in
         # the same place
         anywhere = np.array([t.label != UNKNOWN and t.id not in still for t in old])[:, None]

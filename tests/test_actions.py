@@ -223,3 +223,23 @@ def test_an_object_that_stayed_is_reported_where_it_was_put() -> None:
     removed = tracker.update([])[0]
     assert removed.action is ActionKind.REMOVE
     assert (removed.x_mm, removed.y_mm) == (200.0, 0.0)
+
+
+def test_an_object_taken_for_another_where_it_stood_keeps_its_id_and_nearest_name() -> None:
+    # A plate with cereal in it taken for a bowl: the bowl's height places it 40 mm off,
+    # its centroid has not moved. One object, named by its nearest recognition (the plate).
+    tracker = ObjectTracker()
+    plate = Detection("plate", 0.05, 60.0, 0.0, (10, 10, 40, 30), (30.0, 25.0))
+    tracker.update([plate])
+    tracker.update([plate])
+    as_bowl = Detection("bowl", 0.13, 20.0, 0.0, (10, 10, 40, 30), (30.3, 25.2))
+    state = tracker.update([as_bowl])
+    assert [(s.id, s.label, s.action, s.x_mm) for s in state] == [
+        ("plate#1", "plate", ActionKind.UNCHANGED, 60.0)]
+    # first taken for a carton (0.2 from its views), then recognised nearer as a bowl
+    # (0.1): the same object, named and placed anew by the bowl, not moved
+    tracker = ObjectTracker()
+    tracker.update([Detection("milk", 0.2, 90.0, 0.0, (10, 10, 40, 30), (30.0, 25.0))])
+    state = tracker.update([Detection("bowl", 0.1, 60.0, 0.0, (10, 10, 40, 30), (30.1, 25.0))])
+    assert [(s.id, s.label, s.action, s.x_mm) for s in state] == [
+        ("milk#1", "bowl", ActionKind.UNCHANGED, 60.0)]

@@ -398,12 +398,16 @@ def _area_mm2(
     """Area (mm^2) on the counter of the mask's outline; ``offset``: the mask's top-left."""
     if to_counter is None:
         return 0.0
+    outline = _largest_outline(mask)
+    return 0.0 if outline is None else _outline_area_mm2(outline, to_counter, offset)
+
+
+def _largest_outline(mask: npt.NDArray[np.generic]) -> npt.NDArray[np.int32] | None:
+    """The mask's largest outer contour (px in the mask), None when it is empty."""
     contours, _ = cv2.findContours(
         mask.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE
     )
-    if not contours:
-        return 0.0
-    return _outline_area_mm2(max(contours, key=cv2.contourArea), to_counter, offset)
+    return max(contours, key=cv2.contourArea) if contours else None
 
 
 def _outline_area_mm2(
@@ -463,11 +467,10 @@ def regions_of(
 def _outline_of(region: Region) -> npt.NDArray[np.int32]:
     """The largest outer contour of a region's mask, in image px (empty if none)."""
     x, y, w, h = region.bbox
-    contours, _ = cv2.findContours(region.mask[y : y + h, x : x + w].astype(np.uint8),
-                                   cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
-    if not contours:
+    outline = _largest_outline(region.mask[y : y + h, x : x + w])
+    if outline is None:
         return np.zeros((0, 1, 2), np.int32)
-    return max(contours, key=cv2.contourArea) + np.array([x, y], np.int32)
+    return outline + np.array([x, y], np.int32)
 
 
 def _outline_areas_mm2(

@@ -225,6 +225,24 @@ def test_a_split_keeps_the_thin_parts_of_the_component() -> None:
     assert len(with_strip) == 1 and with_strip[0][70, 140] and not with_strip[0][70, 70]
 
 
+def test_a_seed_on_a_spur_of_a_part_makes_no_part_of_its_own() -> None:
+    """A carton's face with its top above a short neck, and a cup touching the face's
+    corner: the top is deep enough for a seed of its own, but the face's flood takes most
+    of it, leaving a sliver much thinner than the seed was deep. The split is the carton
+    (face and top) and the cup, every pixel in one of them."""
+    mask = np.zeros((170, 130), np.uint8)
+    cv2.rectangle(mask, (10, 45), (50, 95), 1, -1)
+    cv2.rectangle(mask, (8, 19), (38, 43), 1, -1)
+    cv2.rectangle(mask, (20, 38), (40, 46), 1, -1)
+    cv2.circle(mask, (80, 128), 21, 1, -1)
+    cv2.line(mask, (50, 95), (66, 112), 1, 6)
+    parts = split_touching(mask, 0.95)
+    assert len(parts) == 2
+    carton = [part for part in parts if part[70, 30]]
+    assert len(carton) == 1 and carton[0][25, 20] and not carton[0][128, 80]
+    assert np.count_nonzero(parts[0] | parts[1]) >= 0.98 * np.count_nonzero(mask)
+
+
 def test_a_hand_whose_sleeve_looks_like_a_shadow_reaches_the_border_through_it() -> None:
     background = np.clip(counter(np.random.default_rng(5)), 0, 255).astype(np.uint8)
     image = background.copy()

@@ -301,7 +301,9 @@ def split_touching(
     """Split one connected component at its distance-transform ridges (watershed).
 
     Only components less convex than ``solidity_threshold`` are split; two round objects
-    touching make a waist, one box does not.
+    touching make a waist, one box does not. A part less than :data:`SEED_KEPT_SHARE` as
+    thick as its seed was deep (a seed on a spur of another part) is no object: its pixels
+    go to the parts they hang on.
     """
     return _split_touching(component, solidity_threshold)[0]
 
@@ -325,8 +327,8 @@ def _split_touching(
     if count <= 2:  # one seed: nothing to split
         return [component > 0], contour
     markers = markers.astype(np.int32)  # seeds 1..count-1, 0 = to flood
-    depth = np.zeros(count, np.float32)  # each seed's deepest pixel
-    np.maximum.at(depth, markers.ravel(), distance.ravel())
+    # each seed's deepest pixel (a loop: np.maximum.at costs 0.1 ms a call)
+    depth = [0.0] + [float(distance[markers == label].max()) for label in range(1, count)]
     outside = component == 0
     markers[outside] = count  # the outside is a label of its own
     image = cv2.cvtColor((distance / peak * 255).astype(np.uint8), cv2.COLOR_GRAY2BGR)
@@ -339,30 +341,26 @@ def _split_touching(
     edge = cv2.cvtColor(outside.astype(np.uint8) * 255, cv2.COLOR_GRAY2BGR)
     flooded = cv2.watershed(edge, markers.copy())
     inside = ~outside
+    parts = [(flooded == label) & inside for label in range(1, count)]
     # A seed on a spur of a thick part (a carton's top beside its face) floods the thin
     # fringe around the others: its part is much thinner than its seed was deep. Such a
-    # part is no object: its pixels go to the parts they hang on.
-    thin = [label for label in range(1, count)
-            if _thickness((flooded == label) & inside) < SEED_KEPT_SHARE * depth[label]]
+    # part is no object: its pixels go to the parts they hang on. Each part's own depth:
+    # the watershed's lines (-1) between the parts cut them apart.
+    own = cv2.distanceTransform(((flooded > 0) & inside).view(np.uint8), cv2.DIST_L2, 5)
+    thin = [label for label, part in enumerate(parts, start=1)
+            if part.any() and own[part].max() < SEED_KEPT_SHARE * depth[label]]
     if thin:
         if count - 1 - len(thin) < 2:
             return [component > 0], contour
         markers[np.isin(markers, thin)] = 0
         flooded = cv2.watershed(edge, markers)
-    parts = [(flooded == label) & inside for label in range(1, count)]
+        parts = [(flooded == label) & inside for label in range(1, count)]
     return [part for part in parts if part.any()], None
 
 
 # A part of a split keeps its seed when it is at least this share as thick as the seed
 # was deep in the whole component.
 SEED_KEPT_SHARE = 0.5
-
-
-def _thickness(part: npt.NDArray[np.bool_]) -> float:
-    """Largest distance (px) from a pixel of ``part`` to its outside."""
-    if not part.any():
-        return 0.0
-    return float(cv2.distanceTransform(_pad1(part.view(np.uint8)), cv2.DIST_L2, 5).max())
 
 
 SIDES = ("top", "bottom", "left", "right")

@@ -575,6 +575,11 @@ def overlap(a: Region, b: Region) -> int:
     return int(np.count_nonzero(a.mask[y0:y1, x0:x1] & b.mask[y0:y1, x0:x1]))
 
 
+# A new part narrower than twice this (px) everywhere is a sliver left along an old
+# object's edge, no object.
+MIN_PART_DEPTH_PX = 4.0
+
+
 def split_by_previous(
     still: set[str],
     previous: dict[str, Region],
@@ -589,7 +594,9 @@ def split_by_previous(
     changed: a new object placed against an old one becomes a region of its own. Two or
     more unchanged objects that now make one region (a shadow or a neighbour's edge joins
     them) stay apart as they were. What an object the person handled used to hide of an
-    unchanged one goes to the unchanged one (:func:`_revealed_of`).
+    unchanged one goes to the unchanged one (:func:`_revealed_of`). A rest narrower than
+    twice :data:`MIN_PART_DEPTH_PX` everywhere (a band left along an old object's edge) is
+    no new object.
 
     Args:
         still: ids of the previous objects unchanged since (:func:`still_objects`).
@@ -626,9 +633,11 @@ def split_by_previous(
         opened = cv2.morphologyEx(rest[box].astype(np.uint8), cv2.MORPH_OPEN,
                                   np.ones((5, 5), np.uint8))
         count, labels, stats = components_with_stats(opened)
+        depth = cv2.distanceTransform(opened, cv2.DIST_L2, 5)
         new_parts = []
         for k in range(1, count):
-            if stats[k, cv2.CC_STAT_AREA] >= min_area_px:
+            if (stats[k, cv2.CC_STAT_AREA] >= min_area_px
+                    and depth[labels == k].max() >= MIN_PART_DEPTH_PX):
                 part = np.zeros_like(region.mask)
                 part[box] = labels == k
                 owner = _revealed_of(part, kept_parts, handled)

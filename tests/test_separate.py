@@ -287,6 +287,23 @@ def test_a_new_object_against_a_still_one_is_cut_off() -> None:
     assert sorted(p.area_px for p in parts) == [cup.area_px, 50 * 45]
 
 
+def test_a_sliver_left_along_a_still_object_is_no_new_object() -> None:
+    # the cup's region has grown a 6 px band along its side (its edge, a shadow): once the
+    # cup is cut off, the band is no object, however many pixels it has
+    shape = (100, 200)
+    cup = _box_region(shape, 20, 20, 60, 60)
+    band = _box_region(shape, 60, 20, 66, 60)
+    grown = region_from_mask(cup.mask | band.mask, None)
+    parts = split_by_previous({"cup#1"}, {"cup#1": cup}, [grown], None, 150)
+    assert len(parts) == 1 and parts[0].area_px == grown.area_px  # left whole
+    # a new object beside the band is still cut off
+    box = _box_region(shape, 66, 25, 110, 70)
+    joined = region_from_mask(grown.mask | box.mask, None)
+    parts = split_by_previous({"cup#1"}, {"cup#1": cup}, [joined], None, 150)
+    assert len(parts) == 2 and np.array_equal(parts[0].mask, cup.mask)
+    assert parts[1].mask[box.mask].mean() > 0.95
+
+
 def test_still_objects_that_now_make_one_region_stay_apart() -> None:
     # a shadow or a neighbour's edge joins two objects that did not change
     shape = (100, 200)

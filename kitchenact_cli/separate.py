@@ -636,10 +636,12 @@ def split_by_previous(
         depth = cv2.distanceTransform(opened, cv2.DIST_L2, 5)
         new_parts = []
         for k in range(1, count):
-            if (stats[k, cv2.CC_STAT_AREA] >= min_area_px
-                    and depth[labels == k].max() >= MIN_PART_DEPTH_PX):
+            if stats[k, cv2.CC_STAT_AREA] < min_area_px:
+                continue
+            piece = labels == k
+            if depth[piece].max() >= MIN_PART_DEPTH_PX:
                 part = np.zeros_like(region.mask)
-                part[box] = labels == k
+                part[box] = piece
                 owner = _revealed_of(part, kept_parts, handled)
                 if owner is None:
                     new_parts.append(part)

@@ -12,7 +12,7 @@ import logging
 import time
 from collections import Counter, defaultdict
 from collections.abc import Callable, Iterator, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import cv2
@@ -42,11 +42,13 @@ from kitchenact_cli.segment import (
     counter_texture,
     exposure_gains,
     foreground_mask,
+    region_from_mask,
     without_rim,
 )
 from kitchenact_cli.separate import (
     ColourSeparator,
     best_pair_split,
+    hidden_in_part,
     is_unchanged,
     join_pieces,
     overlap,
@@ -241,6 +243,10 @@ class SessionAnalyser:
         self._lift_streak: dict[str, int] = {}
         self._pending_first = resources.background is None
         self._previous_regions: dict[str, Region] = {}
+        # their label and distance then
+        self._previous_labels: dict[str, tuple[str, float]] = {}
+        # the objects whose previous region is what another in front of them leaves seen
+        self._partial: set[str] = set()
         # objects kept behind what stands in front of them: their last seen region
         self._hidden_regions: dict[str, Region] = {}
         self._previous_bgr: npt.NDArray[np.uint8] | None = None
@@ -564,19 +570,30 @@ class SessionAnalyser:
         regions = self.segmenter.segment(frame.bgr)
         still: set[str] = set()
         settled: dict[int, str] = {}
+        partly_hidden: dict[str, npt.NDArray[np.bool_]] = {}
         unchanged = None
         if self._previous_bgr is not None:
             # the new regions' boxes too: an object found now where nothing changed was
             # there before
             boxes = [r.bbox for r in self._previous_regions.values()] + [r.bbox for r in regions]
             unchanged = unchanged_pixels(frame.bgr, self._previous_bgr, boxes)
-            unchanged_ids = still_objects(unchanged, self._previous_regions)
+            previous = self._previous_regions
+            unchanged_ids = still_objects(unchanged, previous)
+            min_area_px = self.resources.config.segment.min_area_px
+            # an object partly behind one put down in front of it: still, as much as is seen
+            partly_hidden = hidden_in_part(
+                unchanged, previous, unchanged_ids, regions, min_area_px)
+            if partly_hidden:
+                unchanged_ids |= partly_hidden.keys()
+                previous = {**previous, **{
+                    object_id: region_from_mask(mask, self.segmenter.to_counter,
+                                                previous[object_id].bbox)
+                    for object_id, mask in partly_hidden.items()}}
             still = unchanged_ids - self._lifted
             regions = split_by_previous(
-                unchanged_ids, self._previous_regions, regions,
-                self.segmenter.to_counter, self.resources.config.segment.min_area_px,
+                unchanged_ids, previous, regions, self.segmenter.to_counter, min_area_px,
             )
-            settled = settled_regions(still, self._previous_regions, regions)
+            settled = settled_regions(still, previous, regions)
         timer.add("segment", time.perf_counter() - clock)
 
         # a pause with the arm still over the counter is no static state: no object is
@@ -585,8 +602,19 @@ class SessionAnalyser:
         if self._hand_in_view(frame) or _skin_from_border(frame.bgr, regions):
             return None
         tested = {id(region) for region in regions}
+        # the part seen of an object partly hidden (now, or since) is too little to
+        # recognise it again (its pixels have not changed): it keeps its label
+        partial = {object_id for object_id in settled.values()
+                   if object_id in partly_hidden or object_id in self._partial}
+        kept_labels = {id(regions[index]): self._previous_labels[object_id]
+                       for index, object_id in settled.items() if object_id in partial}
         clock = time.perf_counter()
         regions, recognitions = self._recognise(frame.bgr, regions, settled)
+        recognitions = [
+            replace(found, label=kept_labels[id(region)][0],
+                    distance=kept_labels[id(region)][1])
+            if id(region) in kept_labels else found
+            for region, found in zip(regions, recognitions, strict=True)]
         timer.add("recognise", time.perf_counter() - clock)
         # the skin test on the regions recognition made: pieces it joined can show more
         # skin together; the arm's test on all of them (recognition returns the regions as
@@ -615,6 +643,8 @@ class SessionAnalyser:
         self._lift_grid_cached = None
         self._lift_streak = {}
         self._previous_regions = {}
+        self._previous_labels = {}
+        self._partial = partial
         self._hidden_regions = {}
         self._previous_bgr = frame.bgr
         by_bbox = {r.bbox: r for r in regions}
@@ -624,6 +654,7 @@ class SessionAnalyser:
             region = by_bbox.get(state.bbox)
             if region is not None:
                 self._previous_regions[state.id] = region
+                self._previous_labels[state.id] = (state.label, state.distance)
             elif state.id in hidden:
                 self._hidden_regions[state.id] = last_seen[state.id]
         timer.add("actions", time.perf_counter() - clock)

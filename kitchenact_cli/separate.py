@@ -624,32 +624,104 @@ def split_by_previous(
         if rest is None:
             out.append(region)
             continue
-        # everything below lies inside the region's box; 3 px more keep the opening's
-        # erosion what it is on the whole frame (zeros beyond the region)
-        height, width = region.mask.shape
-        x, y, w, h = region.bbox
-        box = (slice(max(0, y - 3), min(height, y + h + 3)),
-               slice(max(0, x - 3), min(width, x + w + 3)))
-        opened = cv2.morphologyEx(rest[box].astype(np.uint8), cv2.MORPH_OPEN,
-                                  np.ones((5, 5), np.uint8))
-        count, labels, stats = components_with_stats(opened)
-        depth = cv2.distanceTransform(opened, cv2.DIST_L2, 5)
+        box = _padded_box(region)
         new_parts = []
-        for k in range(1, count):
-            if stats[k, cv2.CC_STAT_AREA] < min_area_px:
-                continue
-            piece = labels == k
-            if depth[piece].max() >= MIN_PART_DEPTH_PX:
-                part = np.zeros_like(region.mask)
-                part[box] = piece
-                owner = _revealed_of(part, kept_parts, handled)
-                if owner is None:
-                    new_parts.append(part)
-                else:
-                    kept_parts[owner] |= part
+        for piece in _new_pieces(rest[box], min_area_px):
+            part = np.zeros_like(region.mask)
+            part[box] = piece
+            owner = _revealed_of(part, kept_parts, handled)
+            if owner is None:
+                new_parts.append(part)
+            else:
+                kept_parts[owner] |= part
         if not new_parts and len(kept_parts) < 2:
             out.append(region)  # nothing new beside the old object: leave it whole
             continue
         out.extend(region_from_mask(part, to_counter, region.bbox)
                    for part in kept_parts + new_parts)
     return out
+
+
+def _padded_box(region: Region) -> tuple[slice, slice]:
+    """The region's box and 3 px more: there the opening of :func:`_new_pieces` erodes as it
+    would on the whole frame (zeros beyond the region)."""
+    height, width = region.mask.shape
+    x, y, w, h = region.bbox
+    return (slice(max(0, y - 3), min(height, y + h + 3)),
+            slice(max(0, x - 3), min(width, x + w + 3)))
+
+
+def _new_pieces(rest: npt.NDArray[np.bool_], min_area_px: int) -> list[npt.NDArray[np.bool_]]:
+    """The pieces of what is left of a region (a crop, :func:`_padded_box`) once old objects
+    are cut off that can be objects: after a 5 x 5 opening, at least ``min_area_px`` and
+    not narrower than twice :data:`MIN_PART_DEPTH_PX` everywhere."""
+    opened = cv2.morphologyEx(rest.astype(np.uint8), cv2.MORPH_OPEN, np.ones((5, 5), np.uint8))
+    count, labels, stats = components_with_stats(opened)
+    depth = cv2.distanceTransform(opened, cv2.DIST_L2, 5)
+    pieces = []
+    for k in range(1, count):
+        if stats[k, cv2.CC_STAT_AREA] < min_area_px:
+            continue
+        piece = labels == k
+        if depth[piece].max() >= MIN_PART_DEPTH_PX:
+            pieces.append(piece)
+    return pieces
+
+
+# An old object whose pixels are unchanged to this share, and whose changed ones something
+# new now covers, is still there, in part behind it.
+PART_SEEN_SHARE = 0.15
+
+
+def hidden_in_part(
+    unchanged: npt.NDArray[np.bool_],
+    previous: dict[str, Region],
+    still: set[str],
+    regions: Sequence[Region],
+    min_area_px: int,
+) -> dict[str, npt.NDArray[np.bool_]]:
+    """The previous objects, not still, that an object put down now hides in part, with
+    the part of each still seen.
+
+    Such an object's pixels are unchanged to :data:`PART_SEEN_SHARE`, the rest covered:
+    it lies (to 90%) in one new region, which also holds a new piece (outside every old
+    object, :func:`_new_pieces`) that reaches its changed pixels: the object in front of
+    it. An object moved leaves counter where it stood; one put back a little off leaves
+    at most a band too thin to be a piece.
+
+    Args:
+        unchanged: :func:`unchanged_pixels` of the new snapshot.
+        previous: the previous state's object regions by id.
+        still: the ids that are still already (:func:`still_objects`).
+        regions: the new snapshot's regions.
+        min_area_px: smallest new piece (px).
+
+    Returns:
+        By id, the object's unchanged pixels (``bool`` (h, w), opened by 5 x 5, at least
+        ``min_area_px``): what the object in front leaves of it.
+    """
+    hidden: dict[str, npt.NDArray[np.bool_]] = {}
+    for object_id, old in previous.items():
+        if object_id in still:
+            continue
+        inside = old.mask[_box_of(old)]
+        if not inside.any() or unchanged[_box_of(old)][inside].mean() < PART_SEEN_SHARE:
+            continue
+        region = next((r for r in regions if 0.9 * old.area_px <= overlap(old, r) < r.area_px),
+                      None)
+        if region is None:
+            continue
+        box = _padded_box(region)
+        rest = region.mask[box].copy()
+        for other in previous.values():
+            rest &= ~other.mask[box]
+        changed = (old.mask[box] & ~unchanged[box]).astype(np.uint8)
+        reach = cv2.dilate(changed, np.ones((5, 5), np.uint8)) > 0
+        if not any((piece & reach).any() for piece in _new_pieces(rest, min_area_px)):
+            continue
+        seen = cv2.morphologyEx((old.mask[box] & unchanged[box]).astype(np.uint8),
+                                cv2.MORPH_OPEN, np.ones((5, 5), np.uint8))
+        if cv2.countNonZero(seen) >= min_area_px:
+            hidden[object_id] = np.zeros_like(old.mask)
+            hidden[object_id][box] = seen > 0
+    return hidden

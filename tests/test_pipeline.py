@@ -365,3 +365,26 @@ def test_a_still_object_seen_alone_before_is_judged_alone_beside_a_newcomer(lift
     analyser._previous_regions = {"it#1": small, "box#1": newcomer}
     assert analyser._recognise(frame, [small, newcomer], {0: "it#1"})[1][0].label == "red"
     analyser._previous_regions = {}
+
+
+def test_an_object_put_down_in_front_of_another_leaves_it_in_place(scene, results) -> None:
+    base = counter(np.random.default_rng(3))
+    resources = load_resources(RunOptions(
+        calib=scene["calib"], models=scene["root"] / "objects.yaml", recipes=scene["recipes"]))
+    resources = replace(resources, background=np.clip(base, 0, 255).astype(np.uint8))
+    analyser = SessionAnalyser(resources, FPS)
+    before = np.clip(base, 0, 255).astype(np.uint8)
+    cv2.rectangle(before, (100, 60), (139, 89), COLOURS["red"], -1)
+    first = analyser._analyse_state(Frame(0, 0.0, 0, before))
+    assert first is not None and [o["id"] for o in first["objects"]] == ["red#1"]
+    # a thing of a colour no model knows put down over the red block's right part
+    after = before.copy()
+    cv2.rectangle(after, (124, 70), (179, 119), (40, 200, 230), -1)
+    found = analyser._analyse_state(Frame(1, 1.0, 1, after))
+    assert found is not None
+    objects = {o["id"]: o for o in found["objects"]}
+    assert sorted(objects) == ["red#1", "unknown#1"]
+    red = objects["red#1"]
+    assert red["action"] == "UNCHANGED"
+    assert (red["x_mm"], red["y_mm"]) == (first["objects"][0]["x_mm"], first["objects"][0]["y_mm"])
+    assert objects["unknown#1"]["action"] == "ADD"

@@ -15,6 +15,7 @@ from kitchenact_cli.separate import (
     ColourSeparator,
     _filled_hull,
     best_pair_split,
+    hidden_in_part,
     join_pieces,
     settled_regions,
     split_by_previous,
@@ -302,6 +303,44 @@ def test_a_sliver_left_along_a_still_object_is_no_new_object() -> None:
     parts = split_by_previous({"cup#1"}, {"cup#1": cup}, [joined], None, 150)
     assert len(parts) == 2 and np.array_equal(parts[0].mask, cup.mask)
     assert parts[1].mask[box.mask].mean() > 0.95
+
+
+def test_an_object_put_down_in_front_of_an_old_one_leaves_it_still_in_part() -> None:
+    shape = (120, 200)
+    cup = _box_region(shape, 20, 20, 60, 60)
+    box = _box_region(shape, 44, 30, 100, 90)  # in front of the cup's right part
+    region = region_from_mask(cup.mask | box.mask, None)
+    unchanged = ~box.mask  # the cup's pixels the box does not cover look as they did
+    seen = hidden_in_part(unchanged, {"cup#1": cup}, set(), [region], 150)
+    assert list(seen) == ["cup#1"]
+    assert seen["cup#1"].sum() == 40 * 40 - 16 * 30 and not (seen["cup#1"] & box.mask).any()
+    # cut by what is seen of it, the rest is the box, the cup's hidden pixels with it
+    seen_cup = region_from_mask(seen["cup#1"], None)
+    parts = split_by_previous({"cup#1"}, {"cup#1": seen_cup}, [region], None, 150)
+    assert len(parts) == 2 and np.array_equal(parts[0].mask, seen["cup#1"])
+    assert np.array_equal(parts[1].mask, box.mask)
+    # already still: not asked again
+    assert hidden_in_part(unchanged, {"cup#1": cup}, {"cup#1"}, [region], 150) == {}
+    # too little of it unchanged: taken away, and what stands there now is something else
+    assert hidden_in_part(~cup.mask, {"cup#1": cup}, set(), [region], 150) == {}
+
+
+def test_an_object_moved_or_put_back_a_little_off_is_not_hidden_in_part() -> None:
+    shape = (120, 200)
+    cup = _box_region(shape, 20, 20, 60, 60)
+    # moved 12 px to the right: counter where its left part stood
+    moved = _box_region(shape, 32, 20, 72, 60)
+    unchanged = ~(cup.mask ^ moved.mask)  # its middle, of one colour, looks the same
+    assert hidden_in_part(unchanged, {"cup#1": cup}, set(), [moved], 150) == {}
+    # put back 3 px off beside a neighbour, one region: the band it shifted into is no
+    # object in front of it
+    milk = _box_region(shape, 63, 20, 110, 70)
+    back = region_from_mask(_box_region(shape, 23, 20, 63, 60).mask | milk.mask, None)
+    previous = {"cup#1": cup, "milk#1": milk}
+    # its edges changed, the band it shifted into beside them
+    edges = _box_region(shape, 20, 20, 26, 60).mask | _box_region(shape, 54, 20, 63, 60).mask
+    unchanged = ~edges
+    assert hidden_in_part(unchanged, previous, {"milk#1"}, [back], 150) == {}
 
 
 def test_still_objects_that_now_make_one_region_stay_apart() -> None:

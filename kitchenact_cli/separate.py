@@ -456,6 +456,8 @@ def _largest(mask: npt.NDArray[np.bool_]) -> npt.NDArray[np.bool_] | None:
     return labels == 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
 
 
+_SQUARE_5 = np.ones((5, 5), np.uint8)
+
 # A previous object whose pixels are unchanged to this share is still there, as it was.
 STILL_SHARE = 0.85
 # Grey-level change (after exposure matching) below which a pixel is unchanged.
@@ -559,7 +561,7 @@ def _revealed_of(
     )
     if not hidden or not kept:
         return None
-    grown = cv2.dilate(part.view(np.uint8), np.ones((5, 5), np.uint8)) > 0
+    grown = cv2.dilate(part.view(np.uint8), _SQUARE_5) > 0
     touching = [i for i, mask in enumerate(kept) if (grown & mask).any()]
     return touching[0] if len(touching) == 1 else None
 
@@ -655,7 +657,7 @@ def _new_pieces(rest: npt.NDArray[np.bool_], min_area_px: int) -> list[npt.NDArr
     """The pieces of what is left of a region (a crop, :func:`_padded_box`) once old objects
     are cut off that can be objects: after a 5 x 5 opening, at least ``min_area_px`` and
     not narrower than twice :data:`MIN_PART_DEPTH_PX` everywhere."""
-    opened = cv2.morphologyEx(rest.astype(np.uint8), cv2.MORPH_OPEN, np.ones((5, 5), np.uint8))
+    opened = cv2.morphologyEx(rest.astype(np.uint8), cv2.MORPH_OPEN, _SQUARE_5)
     count, labels, stats = components_with_stats(opened)
     depth = cv2.distanceTransform(opened, cv2.DIST_L2, 5)
     pieces = []
@@ -716,11 +718,11 @@ def hidden_in_part(
         for other in previous.values():
             rest &= ~other.mask[box]
         changed = (old.mask[box] & ~unchanged[box]).astype(np.uint8)
-        reach = cv2.dilate(changed, np.ones((5, 5), np.uint8)) > 0
+        reach = cv2.dilate(changed, _SQUARE_5) > 0
         if not any((piece & reach).any() for piece in _new_pieces(rest, min_area_px)):
             continue
         seen = cv2.morphologyEx((old.mask[box] & unchanged[box]).astype(np.uint8),
-                                cv2.MORPH_OPEN, np.ones((5, 5), np.uint8))
+                                cv2.MORPH_OPEN, _SQUARE_5)
         if cv2.countNonZero(seen) >= min_area_px:
             hidden[object_id] = np.zeros_like(old.mask)
             hidden[object_id][box] = seen > 0

@@ -287,6 +287,17 @@ def join_pieces(
                                         and _apart(first[0], second[0], APART_PX)),
         accept=rest_of_known(THIN_DISTANCE_SLACK, by_size=False), gap_px=FAR_PIECE_GAP_PX,
         joined_mask=_bridged)
+    # both pieces of a thin object unknown (a spoon's bowl and its handle, each too little
+    # of it): joined by the neck when that is an object, no larger than one
+    regions, found = _joined_pairs(
+        regions, found, recognise, to_counter,
+        joinable=lambda first, second: (first[1].label == second[1].label == UNKNOWN
+                                        and _elongated(first[0], second[0])
+                                        and _apart(first[0], second[0], APART_PX)),
+        accept=lambda union, together, first, second: (
+            together.label != UNKNOWN
+            and (fits_one is None or fits_one(union, together.label))),
+        gap_px=FAR_PIECE_GAP_PX, joined_mask=_bridged)
     if len(regions) < count:  # what took in its far piece may now be whole with another
         regions, found = same_object(regions, found)
     return regions, found

@@ -441,6 +441,37 @@ def test_a_thin_objects_piece_off_its_end_is_joined_by_a_neck(handle_end) -> Non
     assert cv2.connectedComponents(mask.astype(np.uint8))[0] == 2  # one piece
 
 
+def test_a_thin_objects_two_unknown_pieces_are_joined_by_a_neck() -> None:
+    # neither the handle nor the bowl is enough of the spoon to be recognised alone, and
+    # they lie farther apart than the pieces of a region cut by a shadow (14 px)
+    handle = np.zeros((120, 160), np.uint8)
+    cv2.line(handle, (20, 100), (90, 100), 1, 6)
+    bowl = np.zeros((120, 160), np.uint8)
+    cv2.circle(bowl, (117, 100), 9, 1, -1)
+    handle, bowl = handle.astype(bool), bowl.astype(bool)
+    regions = [region_from_mask(handle, None), region_from_mask(bowl, None)]
+
+    def recognise(parts) -> list[Recognition]:
+        return [Recognition("spoon", 0.31, "spoon", "v") if part.mask[handle].all()
+                and part.mask[bowl].all() else Recognition(UNKNOWN, 0.9, "spoon", "v")
+                for part in parts]
+
+    found = recognise(regions)
+    assert [f.label for f in found] == [UNKNOWN, UNKNOWN]
+    joined, labels = join_pieces(
+        regions, found, recognise, None, fits_one=lambda union, label: True,
+        size_gap=lambda region, label: abs(np.log(region.area_px / handle.sum())))
+    assert [(f.label, f.distance) for f in labels] == [("spoon", 0.31)]
+    mask = joined[0].mask
+    assert mask[handle].all() and mask[bowl].all()
+    assert cv2.connectedComponents(mask.astype(np.uint8))[0] == 2  # one piece, by a neck
+    # more than one object of the label together: they stay apart
+    joined, labels = join_pieces(
+        regions, found, recognise, None, fits_one=lambda union, label: False,
+        size_gap=lambda region, label: 0.0)
+    assert [r.bbox for r in joined] == [r.bbox for r in regions]
+
+
 def test_a_compact_objects_piece_beside_it_is_not_joined_by_a_neck() -> None:
     # a box and a piece of something else beside it (a glass's foot): however alike the
     # union looks, a neck joins only what a thin object is made of

@@ -218,8 +218,10 @@ def join_pieces(
     when that is the recognised object, no larger than one and no farther from its views
     than the recognised piece by more than :data:`THIN_DISTANCE_SLACK` (the small piece
     adds little to the colours), whatever its size (a thin object's region is its shadow
-    as much as itself). What took in a far piece is tried again with its other same-object
-    pieces (a spoon's bowl and the top of its handle, then the handle's end).
+    as much as itself); two unknown pieces so placed (a spoon's bowl and its handle,
+    neither enough of it to be recognised) are joined by the neck when that is an object
+    no larger than one. What took in a far piece is tried again with its other
+    same-object pieces (a spoon's bowl and the top of its handle, then the handle's end).
 
     Args:
         regions: the regions of a state; found: their recognitions, alike.

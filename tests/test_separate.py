@@ -420,6 +420,18 @@ def _known_when_holding(pieces, label: str, alone: float, together: float):
     return recognise
 
 
+def _joined_spoon(regions, found, recognise, handle, bowl) -> np.ndarray:
+    """``join_pieces`` of a spoon's handle and bowl (any union no larger than one): the
+    one region it makes of them, recognised as the spoon, its mask."""
+    joined, labels = join_pieces(
+        regions, found, recognise, None, fits_one=lambda union, label: True,
+        size_gap=lambda region, label: abs(np.log(region.area_px / handle.sum())))
+    assert [(f.label, f.distance) for f in labels] == [("spoon", 0.31)]
+    mask = joined[0].mask
+    assert mask[handle].all() and mask[bowl].all()
+    return mask
+
+
 @pytest.mark.parametrize("handle_end", [(110, 100), (90, 40)])
 def test_a_thin_objects_piece_off_its_end_is_joined_by_a_neck(handle_end) -> None:
     # a spoon whose steel neck the cleaning lost: its region is as large as one spoon
@@ -429,12 +441,7 @@ def test_a_thin_objects_piece_off_its_end_is_joined_by_a_neck(handle_end) -> Non
     recognise = _known_when_holding([handle, bowl], "spoon", 0.30, 0.31)
     found = recognise(regions)
     assert [f.label for f in found] == ["spoon", UNKNOWN]
-    joined, labels = join_pieces(
-        regions, found, recognise, None, fits_one=lambda union, label: True,
-        size_gap=lambda region, label: abs(np.log(region.area_px / handle.sum())))
-    assert [(f.label, f.distance) for f in labels] == [("spoon", 0.31)]
-    mask = joined[0].mask
-    assert mask[handle].all() and mask[bowl].all()
+    mask = _joined_spoon(regions, found, recognise, handle, bowl)
     neck = mask & ~handle & ~bowl
     hull = _filled_hull(handle | bowl) & ~handle & ~bowl
     assert 0 < neck.sum() < 0.5 * hull.sum()  # a narrow neck over the 12 px lost
@@ -458,12 +465,7 @@ def test_a_thin_objects_two_unknown_pieces_are_joined_by_a_neck() -> None:
 
     found = recognise(regions)
     assert [f.label for f in found] == [UNKNOWN, UNKNOWN]
-    joined, labels = join_pieces(
-        regions, found, recognise, None, fits_one=lambda union, label: True,
-        size_gap=lambda region, label: abs(np.log(region.area_px / handle.sum())))
-    assert [(f.label, f.distance) for f in labels] == [("spoon", 0.31)]
-    mask = joined[0].mask
-    assert mask[handle].all() and mask[bowl].all()
+    mask = _joined_spoon(regions, found, recognise, handle, bowl)
     assert cv2.connectedComponents(mask.astype(np.uint8))[0] == 2  # one piece, by a neck
     # more than one object of the label together: they stay apart
     joined, labels = join_pieces(

@@ -280,13 +280,14 @@ def join_pieces(
                                         and _apart(first[0], second[0], APART_PX)),
         accept=rest_of_known(0.0, by_size=True), gap_px=FAR_PIECE_GAP_PX,
         joined_mask=_hull_of)
+    def thin_apart(first: _Piece, second: _Piece) -> bool:
+        return _elongated(first[0], second[0]) and _apart(first[0], second[0], APART_PX)
+
     # a thin object's region is its shadow as much as itself: its size does not tell, and
     # a small piece adds little to its colours
     regions, found = _joined_pairs(
         regions, found, recognise, to_counter,
-        joinable=lambda first, second: (one_known(first, second)
-                                        and _elongated(first[0], second[0])
-                                        and _apart(first[0], second[0], APART_PX)),
+        joinable=lambda first, second: one_known(first, second) and thin_apart(first, second),
         accept=rest_of_known(THIN_DISTANCE_SLACK, by_size=False), gap_px=FAR_PIECE_GAP_PX,
         joined_mask=_bridged)
     # both pieces of a thin object unknown (a spoon's bowl and its handle, each too little
@@ -294,8 +295,7 @@ def join_pieces(
     regions, found = _joined_pairs(
         regions, found, recognise, to_counter,
         joinable=lambda first, second: (first[1].label == second[1].label == UNKNOWN
-                                        and _elongated(first[0], second[0])
-                                        and _apart(first[0], second[0], APART_PX)),
+                                        and thin_apart(first, second)),
         accept=lambda union, together, first, second: (
             together.label != UNKNOWN
             and (fits_one is None or fits_one(union, together.label))),

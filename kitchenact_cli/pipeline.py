@@ -243,8 +243,6 @@ class SessionAnalyser:
         self._lift_streak: dict[str, int] = {}
         self._pending_first = resources.background is None
         self._previous_regions: dict[str, Region] = {}
-        # their label and distance then
-        self._previous_labels: dict[str, tuple[str, float]] = {}
         # the objects whose previous region is what another in front of them leaves seen
         self._partial: set[str] = set()
         # objects kept behind what stands in front of them: their last seen region
@@ -606,13 +604,14 @@ class SessionAnalyser:
         # recognise it again (its pixels have not changed): it keeps its label
         partial = {object_id for object_id in settled.values()
                    if object_id in partly_hidden or object_id in self._partial}
-        kept_labels = {id(regions[index]): self._previous_labels[object_id]
+        reported = {state.id: state for state in self.tracker.objects} if partial else {}
+        kept_labels = {id(regions[index]): reported[object_id]
                        for index, object_id in settled.items() if object_id in partial}
         clock = time.perf_counter()
         regions, recognitions = self._recognise(frame.bgr, regions, settled)
         recognitions = [
-            replace(found, label=kept_labels[id(region)][0],
-                    distance=kept_labels[id(region)][1])
+            replace(found, label=kept_labels[id(region)].label,
+                    distance=kept_labels[id(region)].distance)
             if id(region) in kept_labels else found
             for region, found in zip(regions, recognitions, strict=True)]
         timer.add("recognise", time.perf_counter() - clock)
@@ -643,7 +642,6 @@ class SessionAnalyser:
         self._lift_grid_cached = None
         self._lift_streak = {}
         self._previous_regions = {}
-        self._previous_labels = {}
         self._partial = partial
         self._hidden_regions = {}
         self._previous_bgr = frame.bgr
@@ -654,7 +652,6 @@ class SessionAnalyser:
             region = by_bbox.get(state.bbox)
             if region is not None:
                 self._previous_regions[state.id] = region
-                self._previous_labels[state.id] = (state.label, state.distance)
             elif state.id in hidden:
                 self._hidden_regions[state.id] = last_seen[state.id]
         timer.add("actions", time.perf_counter() - clock)

@@ -515,9 +515,14 @@ def _box_of(region: Region) -> tuple[slice, slice]:
 
 def is_unchanged(unchanged: npt.NDArray[np.bool_], region: Region) -> bool:
     """Whether every pixel of ``region`` (to ``STILL_SHARE``) is unchanged."""
+    return _unchanged_share(unchanged, region) >= STILL_SHARE
+
+
+def _unchanged_share(unchanged: npt.NDArray[np.bool_], region: Region) -> float:
+    """The share of ``region``'s pixels that are unchanged (0 for an empty region)."""
     box = _box_of(region)
     inside = region.mask[box]
-    return bool(inside.any() and unchanged[box][inside].mean() >= STILL_SHARE)
+    return float(unchanged[box][inside].mean()) if inside.any() else 0.0
 
 
 def still_objects(unchanged: npt.NDArray[np.bool_], previous: dict[str, Region]) -> set[str]:
@@ -719,8 +724,7 @@ def hidden_in_part(
     for object_id, old in previous.items():
         if object_id in still:
             continue
-        inside = old.mask[_box_of(old)]
-        if not inside.any() or unchanged[_box_of(old)][inside].mean() < PART_SEEN_SHARE:
+        if _unchanged_share(unchanged, old) < PART_SEEN_SHARE:
             continue
         region = next((r for r in regions if 0.9 * old.area_px <= overlap(old, r) < r.area_px),
                       None)

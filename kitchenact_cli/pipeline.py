@@ -42,6 +42,7 @@ from kitchenact_cli.segment import (
     counter_texture,
     exposure_gains,
     foreground_mask,
+    match_exposure,
     region_from_mask,
     without_rim,
 )
@@ -460,9 +461,9 @@ class SessionAnalyser:
         assert reference is not None and snapshot is not None
         x, y, w, h = region.bbox
         mask = region.mask[y : y + h, x : x + w]
-        counter = reference[y : y + h, x : x + w] * gains
-        seen = mask & (_channel_max(np.abs(snapshot[y : y + h, x : x + w] - counter))
-                       > LIFT_COUNTER_LEVEL)
+        crop = snapshot[y : y + h, x : x + w]
+        counter = match_exposure(crop, reference[y : y + h, x : x + w], gains)
+        seen = mask & (_channel_max(np.abs(crop - counter)) > LIFT_COUNTER_LEVEL)
         share = np.count_nonzero(seen) / max(region.area_px, 1)
         return seen if SEE_THROUGH_MIN_SHARE <= share < SEE_THROUGH_SHARE else None
 

@@ -68,7 +68,16 @@ def match_exposure(
     """The reference rescaled per channel to the snapshot (gains from the whole frame)."""
     if gains is None:
         gains = exposure_gains(snapshot, reference)
-    return cv2.multiply(reference, (float(gains[0]), float(gains[1]), float(gains[2]), 0.0))
+    return _rescaled(reference, gains)
+
+
+def _rescaled(
+    reference: npt.NDArray[np.float32], gains: npt.NDArray[np.float32]
+) -> npt.NDArray[np.float32]:
+    """Each channel of ``reference`` times its gain. cv2.transform by the gains' diagonal
+    gives the products cv2.multiply by them gives, at half its cost on a crop (a strided
+    view)."""
+    return cv2.transform(reference, np.diag(np.asarray(gains, np.float32)))
 
 
 def _local_ncc(a: npt.NDArray[np.float32], b: npt.NDArray[np.float32], size: int):
@@ -150,7 +159,7 @@ def _object_pixels(
 ) -> npt.NDArray[np.uint8]:
     """The per-pixel tests of :func:`foreground_mask`, before cleaning: 1 = object."""
     raw = snapshot.astype(np.float32)
-    ref = cv2.multiply(reference, (float(gains[0]), float(gains[1]), float(gains[2]), 0.0))
+    ref = _rescaled(reference, gains)
     # smoothing first: chromaticity of dark pixels is noisy
     chroma, ratio = _chroma_and_ratio(cv2.GaussianBlur(raw, (5, 5), 0),
                                       cv2.GaussianBlur(ref, (5, 5), 0))
@@ -196,7 +205,7 @@ def counter_texture(
         reference's texture strength (its high pass's magnitude, smoothed; sum of the
         channels' grey levels), ``float32`` (h, w) each.
     """
-    ref = cv2.multiply(reference, (float(gains[0]), float(gains[1]), float(gains[2]), 0.0))
+    ref = _rescaled(reference, gains)
     texture_ref = _high_pass(_channel_sum(ref))
     ncc = _texture_ncc(_high_pass(_channel_sum(snapshot.astype(np.float32))), texture_ref)
     return ncc, cv2.GaussianBlur(cv2.absdiff(texture_ref, 0.0), (0, 0), 4)

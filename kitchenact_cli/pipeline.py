@@ -53,6 +53,7 @@ from kitchenact_cli.separate import (
     is_unchanged,
     join_pieces,
     overlap,
+    rejoined_over_still,
     settled_regions,
     split_by_previous,
     still_objects,
@@ -589,6 +590,11 @@ class SessionAnalyser:
                                                 previous[object_id].bbox)
                     for object_id, mask in partly_hidden.items()}}
             still = unchanged_ids - self._lifted
+            # an unknown region is no sure object: the split may have parted what it was
+            recognised = {state.id for state in self.tracker.objects
+                          if state.id in unchanged_ids and state.label != UNKNOWN}
+            regions = rejoined_over_still(
+                recognised, previous, regions, self.segmenter.to_counter)
             regions = split_by_previous(
                 unchanged_ids, previous, regions, self.segmenter.to_counter, min_area_px,
             )

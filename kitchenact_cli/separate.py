@@ -595,6 +595,56 @@ def overlap(a: Region, b: Region) -> int:
     return int(np.count_nonzero(a.mask[y0:y1, x0:x1] & b.mask[y0:y1, x0:x1]))
 
 
+# A split that leaves at least this share of an unchanged object in each of two or more
+# regions cut through it.
+CUT_SHARE = 0.1
+
+
+def rejoined_over_still(
+    still: set[str],
+    previous: dict[str, Region],
+    regions: list[Region],
+    to_counter: PixelsToCounter | None,
+) -> list[Region]:
+    """Join again the regions a split of touching objects cut an unchanged object into.
+
+    The waist split (``segment.split_touching``) knows nothing of the previous state: an
+    object put down against one that did not change can be parted from it along another
+    line, which leaves pieces of the old object in two regions, and then neither holds it
+    (:func:`split_by_previous` cuts a region only by an old object it holds). Regions that
+    together hold an unchanged object (to 0.9), each at least :data:`CUT_SHARE` of it, and
+    that touch (the split's one-pixel line between them, filled again inside the old
+    object) are one region, which :func:`split_by_previous` then cuts by the old object.
+
+    Args:
+        still: ids of the previous objects unchanged since (:func:`still_objects`) that
+            were recognised (an unknown region can be two things the split rightly parts).
+        previous: the previous state's object regions by id.
+        regions: the new snapshot's regions.
+        to_counter: px -> counter mm, for the joined regions' areas.
+    """
+    regions = list(regions)
+    for object_id in sorted(still):
+        old = previous[object_id]
+        shares = [overlap(old, region) for region in regions]
+        cut = [k for k, share in enumerate(shares) if share >= CUT_SHARE * old.area_px]
+        if len(cut) < 2 or sum(shares[k] for k in cut) < 0.9 * old.area_px:
+            continue
+        union = np.logical_or.reduce([regions[k].mask for k in cut])
+        box = _padded_box(region_from_mask(union, None))
+        line = cv2.morphologyEx(union[box].view(np.uint8), cv2.MORPH_CLOSE, _SQUARE_3) > 0
+        joined = union.copy()
+        joined[box] |= line & old.mask[box]
+        if cv2.connectedComponents(joined[box].view(np.uint8), connectivity=8)[0] != 2:
+            continue  # apart: not one component cut in two
+        regions = [r for k, r in enumerate(regions) if k not in cut]
+        regions.append(region_from_mask(joined, to_counter))
+    return regions
+
+
+_SQUARE_3 = np.ones((3, 3), np.uint8)
+
+
 # A new part narrower than twice this (px) everywhere is a sliver left along an old
 # object's edge, no object.
 MIN_PART_DEPTH_PX = 4.0

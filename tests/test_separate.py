@@ -17,6 +17,7 @@ from kitchenact_cli.separate import (
     best_pair_split,
     hidden_in_part,
     join_pieces,
+    rejoined_over_still,
     settled_regions,
     split_by_previous,
 )
@@ -286,6 +287,31 @@ def test_a_new_object_against_a_still_one_is_cut_off() -> None:
     joined = region_from_mask(cup.mask | _box_region(shape, 60, 25, 110, 70).mask, None)
     parts = split_by_previous({"cup#1"}, {"cup#1": cup}, [joined], None, 150)
     assert sorted(p.area_px for p in parts) == [cup.area_px, 50 * 45]
+
+
+def test_a_still_object_a_split_cut_through_is_whole_again_and_then_cut_off() -> None:
+    # a jar put down against a cup that did not change; the waist split parted the two
+    # along a line through the cup (a one-pixel line between the two regions)
+    shape = (100, 200)
+    cup = _box_region(shape, 20, 20, 60, 60)
+    jar = _box_region(shape, 60, 25, 110, 70)
+    both = cup.mask | jar.mask
+    left, right = both.copy(), both.copy()
+    left[:, 45:] = False
+    right[:, :46] = False
+    pieces = [region_from_mask(left, None), region_from_mask(right, None)]
+    # neither piece holds the cup: cut by it, nothing happens
+    assert split_by_previous({"cup#1"}, {"cup#1": cup}, pieces, None, 150) == pieces
+    joined = rejoined_over_still({"cup#1"}, {"cup#1": cup}, pieces, None)
+    assert len(joined) == 1
+    assert np.array_equal(joined[0].mask, both)  # the line, inside the cup, filled again
+    parts = split_by_previous({"cup#1"}, {"cup#1": cup}, joined, None, 150)
+    assert np.array_equal(parts[0].mask, cup.mask) and np.array_equal(parts[1].mask, jar.mask)
+    # an object the person handled is not joined again, nor are two regions apart
+    assert rejoined_over_still(set(), {"cup#1": cup}, pieces, None) == pieces
+    apart = [region_from_mask(cup.mask & (np.arange(200) < 38), None),
+             region_from_mask(cup.mask & (np.arange(200) >= 42), None)]
+    assert rejoined_over_still({"cup#1"}, {"cup#1": cup}, apart, None) == apart
 
 
 def test_a_sliver_left_along_a_still_object_is_no_new_object() -> None:

@@ -595,6 +595,8 @@ def overlap(a: Region, b: Region) -> int:
     return int(np.count_nonzero(a.mask[y0:y1, x0:x1] & b.mask[y0:y1, x0:x1]))
 
 
+# A region holds an old object when it covers this share of it.
+HELD_SHARE = 0.9
 # A split that leaves at least this share of an unchanged object in each of two or more
 # regions cut through it.
 CUT_SHARE = 0.1
@@ -612,9 +614,9 @@ def rejoined_over_still(
     object put down against one that did not change can be parted from it along another
     line, which leaves pieces of the old object in two regions, and then neither holds it
     (:func:`split_by_previous` cuts a region only by an old object it holds). Regions that
-    together hold an unchanged object (to 0.9), each at least :data:`CUT_SHARE` of it, and
-    that touch (the split's one-pixel line between them, filled again inside the old
-    object) are one region, which :func:`split_by_previous` then cuts by the old object.
+    together hold an unchanged object (:data:`HELD_SHARE`), each at least :data:`CUT_SHARE`
+    of it, and that touch (the split's one-pixel line between them, filled again inside the
+    old object) are one region, which :func:`split_by_previous` then cuts by the old object.
 
     Args:
         still: ids of the previous objects unchanged since (:func:`still_objects`) that
@@ -628,7 +630,7 @@ def rejoined_over_still(
         old = previous[object_id]
         shares = [overlap(old, region) for region in regions]
         cut = [k for k, share in enumerate(shares) if share >= CUT_SHARE * old.area_px]
-        if len(cut) < 2 or sum(shares[k] for k in cut) < 0.9 * old.area_px:
+        if len(cut) < 2 or sum(shares[k] for k in cut) < HELD_SHARE * old.area_px:
             continue
         union = np.logical_or.reduce([regions[k].mask for k in cut])
         box = _padded_box(region_from_mask(union, None))
@@ -686,7 +688,7 @@ def split_by_previous(
             inside = overlap(old, region)
             if object_id not in still and inside > 0:
                 handled.append(old)
-            if inside < 0.9 * old.area_px or inside == region.area_px:
+            if inside < HELD_SHARE * old.area_px or inside == region.area_px:
                 continue
             if object_id in still:
                 kept_parts.append(old.mask & region.mask)
@@ -776,7 +778,8 @@ def hidden_in_part(
             continue
         if _unchanged_share(unchanged, old) < PART_SEEN_SHARE:
             continue
-        region = next((r for r in regions if 0.9 * old.area_px <= overlap(old, r) < r.area_px),
+        region = next((r for r in regions
+                       if HELD_SHARE * old.area_px <= overlap(old, r) < r.area_px),
                       None)
         if region is None:
             continue

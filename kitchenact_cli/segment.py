@@ -74,9 +74,11 @@ def match_exposure(
 def _rescaled(
     reference: npt.NDArray[np.float32], gains: npt.NDArray[np.float32]
 ) -> npt.NDArray[np.float32]:
-    """Each channel of ``reference`` times its gain. cv2.transform by the gains' diagonal
-    gives the products cv2.multiply by them gives, at half its cost on a crop (a strided
-    view)."""
+    """Each channel of ``reference`` times its gain.
+
+    cv2.transform by the gains' diagonal gives the products cv2.multiply by them gives, at
+    half its cost on a crop (a strided view).
+    """
     return cv2.transform(reference, np.diag(np.asarray(gains, np.float32)))
 
 

@@ -632,15 +632,20 @@ def rejoined_over_still(
         cut = [k for k, share in enumerate(shares) if share >= CUT_SHARE * old.area_px]
         if len(cut) < 2 or sum(shares[k] for k in cut) < HELD_SHARE * old.area_px:
             continue
-        union = np.logical_or.reduce([regions[k].mask for k in cut])
-        box = _padded_box(region_from_mask(union, None))
-        line = cv2.morphologyEx(union[box].view(np.uint8), cv2.MORPH_CLOSE, _SQUARE_3) > 0
-        joined = union.copy()
+        joined = np.logical_or.reduce([regions[k].mask for k in cut])
+        # the pieces' boxes hold the union: no search of the whole frame for it
+        x0 = min(regions[k].bbox[0] for k in cut)
+        y0 = min(regions[k].bbox[1] for k in cut)
+        x1 = max(regions[k].bbox[0] + regions[k].bbox[2] for k in cut)
+        y1 = max(regions[k].bbox[1] + regions[k].bbox[3] for k in cut)
+        enclosing = (x0, y0, x1 - x0, y1 - y0)
+        box = _padded_box(enclosing, joined.shape)
+        line = cv2.morphologyEx(joined[box].view(np.uint8), cv2.MORPH_CLOSE, _SQUARE_3) > 0
         joined[box] |= line & old.mask[box]
         if cv2.connectedComponents(joined[box].view(np.uint8), connectivity=8)[0] != 2:
             continue  # apart: not one component cut in two
         regions = [r for k, r in enumerate(regions) if k not in cut]
-        regions.append(region_from_mask(joined, to_counter))
+        regions.append(region_from_mask(joined, to_counter, enclosing))
     return regions
 
 
@@ -696,7 +701,7 @@ def split_by_previous(
         if rest is None:
             out.append(region)
             continue
-        box = _padded_box(region)
+        box = _padded_box(region.bbox, region.mask.shape)
         new_parts = []
         for piece in _new_pieces(rest[box], min_area_px):
             part = np.zeros_like(region.mask)
@@ -714,11 +719,11 @@ def split_by_previous(
     return out
 
 
-def _padded_box(region: Region) -> tuple[slice, slice]:
-    """The region's box and 3 px more: there the opening of :func:`_new_pieces` erodes as it
-    would on the whole frame (zeros beyond the region)."""
-    height, width = region.mask.shape
-    x, y, w, h = region.bbox
+def _padded_box(bbox: tuple[int, int, int, int], shape: tuple[int, ...]) -> tuple[slice, slice]:
+    """A box ``(x, y, w, h)`` and 3 px more, within ``shape``: there the opening of
+    :func:`_new_pieces` erodes as it would on the whole frame (zeros beyond the region)."""
+    height, width = shape[:2]
+    x, y, w, h = bbox
     return (slice(max(0, y - 3), min(height, y + h + 3)),
             slice(max(0, x - 3), min(width, x + w + 3)))
 
@@ -783,7 +788,7 @@ def hidden_in_part(
                       None)
         if region is None:
             continue
-        box = _padded_box(region)
+        box = _padded_box(region.bbox, region.mask.shape)
         rest = region.mask[box].copy()
         for other in previous.values():
             rest &= ~other.mask[box]

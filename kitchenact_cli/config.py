@@ -138,8 +138,10 @@ class RecognitionConfig:
     weight_lightness: float = setting(0.2, "colour+: weight of the lightness distance", 0.0)
     weight_layout: float = setting(0.3, "colour+: weight of the core/rim colour distance", 0.0)
     weight_area: float = setting(0.3, "colour+: weight of the area disagreement", 0.0)
+    # a tall object far from where the views were taken shows more of its side: its
+    # outline on the counter grows (a cup in the counter's far corner 1.5x its views')
     area_tolerance_larger: float = setting(
-        0.25, "colour+: |log area ratio| a region may exceed a view's area by, free", 0.0
+        0.45, "colour+: |log area ratio| a region may exceed a view's area by, free", 0.0
     )
     area_tolerance_smaller: float = setting(
         0.7, "colour+: |log area ratio| a region may fall short of a view's (occlusion)", 0.0

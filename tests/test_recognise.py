@@ -260,6 +260,16 @@ def test_area_penalty_tolerates_occlusion_more_than_growth() -> None:
     assert p[4] == 0  # unknown area: no penalty
 
 
+def test_a_tall_object_seen_from_its_side_may_be_larger_than_its_views() -> None:
+    # the views are taken near the counter's middle; at its far corner a cup shows its
+    # side and its outline on the counter is 1.5x theirs (seed 41's cup); 2.5x is more than
+    # one object
+    cfg = RecognitionConfig()
+    p = area_penalty(np.array([15000.0, 25000.0]), np.array([10000.0]), cfg)[:, 0]
+    assert p[0] == 0
+    assert p[1] == pytest.approx(np.log(2.5) - cfg.area_tolerance_larger)
+
+
 def test_a_region_nothing_can_hide_may_not_be_much_smaller_than_the_views() -> None:
     cfg = RecognitionConfig(area_tolerance_smaller=0.7, area_tolerance_alone=0.25)
     views = np.array([1000.0])

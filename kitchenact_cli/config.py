@@ -143,6 +143,10 @@ class RecognitionConfig:
     area_tolerance_larger: float = setting(
         0.45, "colour+: |log area ratio| a region may exceed a view's area by, free", 0.0
     )
+    area_tolerance_one: float = setting(
+        0.25, "|log area ratio| pieces joined may exceed an object's largest view by and "
+        "still be one of it (two cups side by side stay two)", 0.0,
+    )
     area_tolerance_smaller: float = setting(
         0.7, "colour+: |log area ratio| a region may fall short of a view's (occlusion)", 0.0
     )

@@ -988,9 +988,9 @@ class HistogramRecogniser:
 
     def holds_one(self, area_px: float, area_mm2: float, label: str) -> bool:
         """A region of these areas can be one ``label`` object: it exceeds none of its
-        views by more than ``area_tolerance_larger`` (:meth:`ObjectModel.holds_one`)."""
+        views by more than ``area_tolerance_one`` (:meth:`ObjectModel.holds_one`)."""
         return self.models.objects[label].holds_one(
-            area_px, area_mm2, self.config.area_tolerance_larger)
+            area_px, area_mm2, self.config.area_tolerance_one)
 
     def size_gap(self, area_px: float, area_mm2: float, label: str) -> float:
         """How far a region of these areas is in size from one ``label`` object

@@ -262,8 +262,8 @@ def test_area_penalty_tolerates_occlusion_more_than_growth() -> None:
 
 def test_a_tall_object_seen_from_its_side_may_be_larger_than_its_views() -> None:
     # the views are taken near the counter's middle; at its far corner a cup shows its
-    # side and its outline on the counter is 1.5x theirs (seed 41's cup); 2.5x is more than
-    # one object
+    # side and its outline on the counter is 1.5x theirs (seed 41's cup): free; 2.5x costs
+    # what lies beyond the tolerance
     cfg = RecognitionConfig()
     p = area_penalty(np.array([15000.0, 25000.0]), np.array([10000.0]), cfg)[:, 0]
     assert p[0] == 0

@@ -9,6 +9,9 @@
    and decoding ahead on a reader thread (as ``run`` does), which overlaps the two on a
    second core. CPU seconds (all threads) beside: what the analysis costs whatever the
    machine's load; with a second core free the wall time nears the larger of the two.
+   Beside them, the motion test alone (the detector the seed runs on every frame, fed
+   the frames the way ``run`` does, reading ahead): the least any frame-by-frame analysis
+   of the session adds to the decoding.
 2. Memory: peak traced Python memory (tracemalloc) of the pipeline on the session once and
    on the session played ``--repeat`` times in a row (a longer session): bounded memory
    means the two peaks are close. Measured with decoding on the analysis thread: ahead,
@@ -33,7 +36,8 @@ from collections.abc import Iterator
 from dataclasses import replace
 from pathlib import Path
 
-from kitchenact_cli.pipeline import analyse
+from kitchenact_cli.motion import MotionDetector
+from kitchenact_cli.pipeline import Resources, analyse, motion_stream
 from kitchenact_cli.records import Frame
 from kitchenact_cli.session import RunOptions, load_resources
 from kitchenact_cli.sources import open_source
@@ -58,6 +62,13 @@ class Repeated:
         for loop in range(self.times):
             for frame in open_source(self.path).frames():
                 yield replace(frame, index=next(index), t=frame.t + loop * period)
+
+
+def motion_only(session: Path, resources: Resources) -> None:
+    """The motion detector alone on every frame of the session, read ahead as in ``run``."""
+    detector = MotionDetector(resources.config.motion)
+    for frame, reduced in motion_stream(open_source(session).frames(), detector):
+        detector.update(frame.bgr, reduced)
 
 
 def timed(fn) -> tuple[float, float, float]:  # noqa: ANN001
@@ -107,21 +118,23 @@ def main() -> None:
                                                     out / "s", read_ahead=False),
             "pipeline, read ahead": lambda: analyse(open_source(args.session), resources,
                                                     out / "a"),
+            "motion test only": lambda: motion_only(args.session, resources),
         }
-        # the three in turn, the best of each: the machine's load drifts alike for all
+        # the four in turn, the best of each: the machine's load drifts alike for all
         times: dict[str, list[tuple[float, float]]] = {name: [] for name in jobs}
         for _ in range(args.rounds):
             for name, job in jobs.items():
                 times[name].append(timed(job))
         best = {name: min(runs) for name, runs in times.items()}
-        read, sequential, full = best.values()
+        read, sequential, full, motion = best.values()
         frames = open_source(args.session).info().frames
         print(f"{args.session}: {frames} frames")
         for name, (wall, cpu, _) in best.items():
             print(f"{name:<21}: {wall:7.2f} s  ({frames / wall:6.0f} frames/s)  "
                   f"{wall / read[0]:5.2f}x  CPU {cpu:6.2f} s  {cpu / read[1]:5.2f}x")
         print(f"ratio                : {full[0] / read[0]:7.2f}x (goal <= 1.5x; "
-              f"sequential {sequential[0] / read[0]:.2f}x)")
+              f"sequential {sequential[0] / read[0]:.2f}x; the motion test alone, read "
+              f"ahead, {motion[0] / read[0]:.2f}x)")
         # what the read-ahead run's wall time nears with a second core free: the busier of
         # the analysis thread and the rest (the reader, OpenCV's and the decoder's threads)
         analysis, rest = full[2], full[1] - full[2]

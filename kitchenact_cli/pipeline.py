@@ -763,14 +763,7 @@ def analyse(
         with JsonlWriter(out_dir / "frames.jsonl") as frame_lines, JsonlWriter(
             out_dir / "events.jsonl"
         ) as event_lines:
-            # decoding the next frames overlaps the analysis of this one; reducing a frame for
-            # the motion test goes to the reader while it is ahead, else the analysis does it
-            motion = analyser.motion
-            stream = _unreduced(source.frames())
-            if read_ahead:
-                stream = prefetched(
-                    stream, prepare=lambda item: (item[0], motion.prepare(item[0].bgr))
-                )
+            stream = motion_stream(source.frames(), analyser.motion, read_ahead)
             for frame, reduced in stream:
                 analyser.timer.add("read", time.perf_counter() - read_clock)
                 record, event = analyser.feed(frame, reduced)
@@ -827,6 +820,21 @@ def analyse(
         },
     )
     return report
+
+
+def motion_stream(
+    frames: Iterator[Frame], motion: MotionDetector, read_ahead: bool = True
+) -> Iterator[tuple[Frame, ReducedFrame | None]]:
+    """Each frame with its motion detector's reduced images (None: not made yet).
+
+    :meth:`MotionDetector.update` makes what is missing. Read ahead, decoding the next
+    frames overlaps the analysis of this one, and reducing a frame for the motion test goes
+    to the reader while it is ahead, else to the analysis.
+    """
+    stream = _unreduced(frames)
+    if not read_ahead:
+        return stream
+    return prefetched(stream, prepare=lambda item: (item[0], motion.prepare(item[0].bgr)))
 
 
 def _unreduced(frames: Iterator[Frame]) -> Iterator[tuple[Frame, ReducedFrame | None]]:

@@ -21,8 +21,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 import cv2  # noqa: E402
 from distributed import Client, LocalCluster  # noqa: E402
 
-from kitchenact_cli.cluster import absolute_options, run_on_cluster  # noqa: E402
-from kitchenact_cli.session import RunOptions, load_resources, session_dirs  # noqa: E402
+from kitchenact_cli.run.cluster import absolute_options, run_on_cluster  # noqa: E402
+from kitchenact_cli.run.session import RunOptions, load_resources, session_dirs  # noqa: E402
 from tests.scene import FULL, enroll, make_scene  # noqa: E402
 
 

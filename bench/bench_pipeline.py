@@ -36,10 +36,10 @@ from collections.abc import Iterator
 from dataclasses import replace
 from pathlib import Path
 
-from kitchenact_cli.motion import MotionDetector
-from kitchenact_cli.pipeline import Resources, analyse, motion_stream
+from kitchenact_cli.vision.motion import MotionDetector
+from kitchenact_cli.run.pipeline import Resources, analyse, motion_stream
 from kitchenact_cli.records import Frame
-from kitchenact_cli.session import RunOptions, load_resources
+from kitchenact_cli.run.session import RunOptions, load_resources
 from kitchenact_cli.sources import open_source
 from kitchenact_cli.sources.prefetch import DEPTH
 

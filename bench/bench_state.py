@@ -19,13 +19,13 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from kitchenact_cli.actions import Detection, ObjectTracker
+from kitchenact_cli.state.actions import Detection, ObjectTracker
 from kitchenact_cli.calibration import load_calibration
 from kitchenact_cli.config import AnalysisConfig
-from kitchenact_cli.enroll import enroll, object_mask
-from kitchenact_cli.position import Placing, footprints
-from kitchenact_cli.recognise import HistogramRecogniser
-from kitchenact_cli.segment import Segmenter
+from kitchenact_cli.vision.enroll import enroll, object_mask
+from kitchenact_cli.vision.position import Placing, footprints
+from kitchenact_cli.vision.recognise import HistogramRecogniser
+from kitchenact_cli.vision.segment import Segmenter
 
 ROOT = Path(__file__).resolve().parents[1]
 ENROLL = ROOT / "sample_videos" / "enroll"

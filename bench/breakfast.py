@@ -28,10 +28,10 @@ import numpy as np
 from rich.console import Console
 from rich.table import Table
 
-from kitchenact_cli import breakfast as bf
+from kitchenact_cli.activity import breakfast as bf
 from kitchenact_cli.config import ActivityConfig
-from kitchenact_cli.recipes import PACKAGED_RECIPES, load_recipes
-from kitchenact_cli.tune import FRACTIONS, CompiledSessions, corrupt, cross_validate
+from kitchenact_cli.activity.recipes import PACKAGED_RECIPES, load_recipes
+from kitchenact_cli.activity.tune import FRACTIONS, CompiledSessions, corrupt, cross_validate
 
 ROOT = Path(__file__).resolve().parents[1]
 SEED_NAMES = {"cereals": "cereal", "coffee": "coffee", "juice": "juice", "milk": "chocolate"}

@@ -32,7 +32,7 @@ import numpy as np
 from kitchenact_cli.config import FunctionalConfig
 from kitchenact_cli.functional.states import states_from_distances
 from kitchenact_cli.functional.strings import REQUIRED
-from kitchenact_cli.interaction import OBJECT_RADIUS_M
+from kitchenact_cli.functional.interaction import OBJECT_RADIUS_M
 from kitchenact_cli.synth import load_truth
 
 KITCHENACT = [sys.executable, "-m", "kitchenact_cli"]

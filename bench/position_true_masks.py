@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from kitchenact_cli.calibration import load_calibration
-from kitchenact_cli.position import at_height
+from kitchenact_cli.vision.position import at_height
 from kitchenact_cli.synth.objects import SPECS
 from kitchenact_cli.synth.scene import Kitchen, Placement
 

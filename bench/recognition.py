@@ -33,7 +33,7 @@ import cv2
 import numpy as np
 
 from kitchenact_cli.config import load_config
-from kitchenact_cli.recognise import METHODS, UNKNOWN, HistogramRecogniser
+from kitchenact_cli.vision.recognise import METHODS, UNKNOWN, HistogramRecogniser
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -238,7 +238,7 @@ def load_samples(sessions: Path, per_state: int, min_px: int, calib: Path | None
 
 def enrollment_samples(folder: Path) -> list[Sample]:
     """The enrollment views themselves with their segmented masks, cropped (for timing)."""
-    from kitchenact_cli.enroll import enroll
+    from kitchenact_cli.vision.enroll import enroll
 
     result = enroll(folder)
     samples = []

@@ -40,7 +40,7 @@ import numpy.typing as npt
 import yaml
 
 from kitchenact_cli.errors import CalibrationError, SourceError
-from kitchenact_cli.results import read_yaml, write_bytes_atomic, write_text_atomic
+from kitchenact_cli.outputs.results import read_yaml, write_bytes_atomic, write_text_atomic
 from kitchenact_cli.sources import open_source
 from kitchenact_cli.sources.images import IMAGE_SUFFIXES, image_files
 

@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any, TypeVar
 
 from kitchenact_cli.errors import ConfigError
-from kitchenact_cli.results import read_yaml
+from kitchenact_cli.outputs.results import read_yaml
 
 T = TypeVar("T")
 

@@ -1,4 +1,4 @@
-from kitchenact_cli.actions import ActionKind, Detection, ObjectTracker
+from kitchenact_cli.state.actions import ActionKind, Detection, ObjectTracker
 
 
 def det(label, x, y, distance=0.1):

@@ -10,7 +10,7 @@ import yaml
 from kitchenact_cli.cli import app
 from kitchenact_cli.cli.config_cmd import config_yaml
 from kitchenact_cli.config import AnalysisConfig, load_config
-from kitchenact_cli.results import JsonlWriter, read_json, read_jsonl, write_json_atomic
+from kitchenact_cli.outputs.results import JsonlWriter, read_json, read_jsonl, write_json_atomic
 
 
 def one_error_line(result) -> str:

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from kitchenact_cli import breakfast as bf
+from kitchenact_cli.activity import breakfast as bf
 from kitchenact_cli.errors import ConfigError, SourceError
 
 REPO = Path(__file__).resolve().parents[1]
@@ -92,7 +92,7 @@ def test_mapping_and_docs_cover_every_label(shared_data: Path) -> None:
     documented = set(re.findall(r"^\| `([A-Za-z0-9_]+)` \|", docs, flags=re.MULTILINE))
     assert set(labels) <= documented
     # every object a mapping entry names has a recipe that uses it, or is a container
-    from kitchenact_cli.recipes import load_recipes
+    from kitchenact_cli.activity.recipes import load_recipes
 
     used = set().union(*(r.objects for r in load_recipes(REPO / "recipes" / "breakfast")))
     assert mapping.objects() - set(mapping.containers) <= used

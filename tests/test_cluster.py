@@ -8,10 +8,10 @@ from pathlib import Path
 import pytest
 from typer.testing import CliRunner
 
-from kitchenact_cli import cluster
+from kitchenact_cli.run import cluster
 from kitchenact_cli.cli import app
-from kitchenact_cli.cluster import absolute_options
-from kitchenact_cli.session import RunOptions
+from kitchenact_cli.run.cluster import absolute_options
+from kitchenact_cli.run.session import RunOptions
 from tests.scene import SHORT, H, enroll, enroll_and_run, make_scene
 
 distributed = pytest.importorskip("distributed")

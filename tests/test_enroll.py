@@ -11,9 +11,9 @@ import yaml
 
 from kitchenact_cli.cli import app
 from kitchenact_cli.config import AnalysisConfig
-from kitchenact_cli.enroll import enroll, object_mask, preview_image, scan_folder
+from kitchenact_cli.vision.enroll import enroll, object_mask, preview_image, scan_folder
 from kitchenact_cli.errors import ModelError
-from kitchenact_cli.recognise import HistogramRecogniser, load_models
+from kitchenact_cli.vision.recognise import HistogramRecogniser, load_models
 
 SIZE = (240, 180)  # width, height (px)
 
@@ -272,7 +272,7 @@ CALIB = Path(__file__).resolve().parents[1] / "calib" / "camera.yaml"
 
 def test_positions_give_each_object_the_height_of_its_visible_centre() -> None:
     from kitchenact_cli.calibration import load_calibration
-    from kitchenact_cli.enroll import load_positions
+    from kitchenact_cli.vision.enroll import load_positions
 
     camera = load_calibration(CALIB)
     result = enroll(

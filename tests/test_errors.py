@@ -18,7 +18,7 @@ import pytest
 import yaml
 from typer.testing import CliRunner
 
-from kitchenact_cli import results
+from kitchenact_cli.outputs import results
 from kitchenact_cli.calibration import load_calibration, save_calibration
 from kitchenact_cli.cli import app
 from tests import mcap_fixtures as mf

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from kitchenact_cli.evaluate import (
+from kitchenact_cli.evaluation.evaluate import (
     HIDDEN_BELOW_PX,
     MISSED,
     SPURIOUS,

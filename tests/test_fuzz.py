@@ -28,10 +28,10 @@ from hypothesis import strategies as st
 
 from kitchenact_cli.calibration import CameraCalibration, load_calibration, save_calibration
 from kitchenact_cli.config import AnalysisConfig, from_mapping, load_config, to_mapping
-from kitchenact_cli.defaults import resolve_file
+from kitchenact_cli.run.defaults import resolve_file
 from kitchenact_cli.errors import KitchenactError
-from kitchenact_cli.recipes import load_recipe
-from kitchenact_cli.recognise import load_models
+from kitchenact_cli.activity.recipes import load_recipe
+from kitchenact_cli.vision.recognise import load_models
 from kitchenact_cli.sources import open_source
 
 # A case taking longer than this (s) counts as a hang.

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from kitchenact_cli.config import HistogramConfig
-from kitchenact_cli.histogram import (
+from kitchenact_cli.vision.histogram import (
     cell_image,
     cell_images,
     cell_indices,

@@ -1,7 +1,7 @@
 import numpy as np
 
 from kitchenact_cli.config import FunctionalConfig
-from kitchenact_cli.interaction import HAND_GAP_FRAMES, OBJECT_RADIUS_M, InteractionRecorder
+from kitchenact_cli.functional.interaction import HAND_GAP_FRAMES, OBJECT_RADIUS_M, InteractionRecorder
 from kitchenact_cli.records import Frame, HandPosition
 from tests.test_position import tilted_camera
 

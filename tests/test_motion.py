@@ -1,7 +1,7 @@
 import numpy as np
 
 from kitchenact_cli.config import MotionConfig
-from kitchenact_cli.motion import MotionDetector
+from kitchenact_cli.vision.motion import MotionDetector
 
 
 def scene(rng, block_x=None, gain=1.0):

@@ -11,16 +11,16 @@ import cv2
 import numpy as np
 import pytest
 
-from kitchenact_cli.actions import Detection, ObjectTracker
+from kitchenact_cli.state.actions import Detection, ObjectTracker
 from kitchenact_cli.cli import app
 from kitchenact_cli.config import MotionConfig
-from kitchenact_cli.interaction import points_in_image
-from kitchenact_cli.pipeline import ARM_AREA_PX, LIFT_FRAMES, SessionAnalyser, covered_objects
-from kitchenact_cli.recognise import UNKNOWN, Recognition
+from kitchenact_cli.functional.interaction import points_in_image
+from kitchenact_cli.run.pipeline import ARM_AREA_PX, LIFT_FRAMES, SessionAnalyser, covered_objects
+from kitchenact_cli.vision.recognise import UNKNOWN, Recognition
 from kitchenact_cli.records import Frame, HandPosition
-from kitchenact_cli.results import read_jsonl
-from kitchenact_cli.segment import Region, region_from_mask
-from kitchenact_cli.session import RunOptions, load_resources
+from kitchenact_cli.outputs.results import read_jsonl
+from kitchenact_cli.vision.segment import Region, region_from_mask
+from kitchenact_cli.run.session import RunOptions, load_resources
 from tests.scene import COLOURS, FPS, W, counter, make_scene
 
 
@@ -279,7 +279,7 @@ def test_object_lifted_a_little_is_lifted_by_its_base(lift_scene, monkeypatch) -
     _cup(frame, at)
     analyser._lift_grid_cached = None
     assert _lifted(analyser, frame, ())
-    monkeypatch.setattr("kitchenact_cli.pipeline.LIFTED_BASE_SHARE", 1.01)  # whole place only
+    monkeypatch.setattr("kitchenact_cli.run.pipeline.LIFTED_BASE_SHARE", 1.01)  # whole place only
     analyser._lift_grid_cached = None
     assert not _lifted(analyser, frame, ())
 

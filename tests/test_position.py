@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from kitchenact_cli.calibration import CameraCalibration
-from kitchenact_cli.position import (
+from kitchenact_cli.vision.position import (
     Placing,
     at_height,
     centre_height,

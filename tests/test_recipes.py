@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from kitchenact_cli.errors import ConfigError
-from kitchenact_cli.recipes import (
+from kitchenact_cli.activity.recipes import (
     PACKAGED_RECIPES,
     Recipe,
     load_recipe,

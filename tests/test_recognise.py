@@ -11,7 +11,7 @@ import yaml
 
 from kitchenact_cli.config import HistogramConfig, RecognitionConfig
 from kitchenact_cli.errors import ConfigError, ModelError
-from kitchenact_cli.recognise import (
+from kitchenact_cli.vision.recognise import (
     PERTURBED_FACTOR,
     UNKNOWN,
     Descriptor,
@@ -30,7 +30,7 @@ from kitchenact_cli.recognise import (
     save_models,
 )
 from kitchenact_cli.calibration import load_calibration
-from kitchenact_cli.segment import region_from_mask, without_rim
+from kitchenact_cli.vision.segment import region_from_mask, without_rim
 from kitchenact_cli.synth.scene import Kitchen, Placement
 from tests.test_enroll import OBJECTS, counter, render_view
 
@@ -339,13 +339,13 @@ def test_colour_plus_calls_an_ambiguous_region_unknown(models) -> None:
 
 
 def test_batched_descriptors_equal_region_by_region_histograms(models) -> None:
-    from kitchenact_cli.histogram import (
+    from kitchenact_cli.vision.histogram import (
         cell_images,
         lightness_of_totals,
         rg_histogram,
         soft_histograms,
     )
-    from kitchenact_cli.recognise import border_distance, describe_many, inner_mask
+    from kitchenact_cli.vision.recognise import border_distance, describe_many, inner_mask
 
     _, background, _ = models
     rng = np.random.default_rng(31)
@@ -372,7 +372,7 @@ def test_batched_descriptors_equal_region_by_region_histograms(models) -> None:
 
 
 def test_inner_mask_and_core_of_a_disc() -> None:
-    from kitchenact_cli.recognise import _inner_pixels, _rim_pixels, border_distance, inner_mask
+    from kitchenact_cli.vision.recognise import _inner_pixels, _rim_pixels, border_distance, inner_mask
 
     mask = np.zeros((41, 41), np.uint8)
     cv2.circle(mask, (20, 20), 15, 1, -1)
@@ -415,7 +415,7 @@ def _odd_regions(seed: int) -> list[tuple[np.ndarray, np.ndarray, float]]:
 
 @pytest.mark.parametrize("max_pixels", [3000, 700, 0])
 def test_a_batch_describes_each_region_as_it_would_alone(max_pixels: int) -> None:
-    from kitchenact_cli.recognise import describe_many
+    from kitchenact_cli.vision.recognise import describe_many
 
     regions = _odd_regions(max_pixels)
     params = DescriptorParams(max_pixels=max_pixels)
@@ -433,7 +433,7 @@ def test_a_batch_describes_each_region_as_it_would_alone(max_pixels: int) -> Non
 
 
 def test_descriptors_do_not_depend_on_the_memory_layout() -> None:
-    from kitchenact_cli.recognise import describe_many
+    from kitchenact_cli.vision.recognise import describe_many
 
     rng = np.random.default_rng(21)
     frame = rng.integers(0, 256, (200, 260, 3), dtype=np.uint8)
@@ -460,7 +460,7 @@ def test_descriptors_do_not_depend_on_the_memory_layout() -> None:
 
 @pytest.mark.parametrize("method", ["colour", "colour+"])
 def test_recognise_many_equals_classify_of_the_descriptors(models, method: str) -> None:
-    from kitchenact_cli.recognise import describe_many
+    from kitchenact_cli.vision.recognise import describe_many
 
     model_set, background, _ = models
     rng = np.random.default_rng(8)

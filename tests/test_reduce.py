@@ -6,7 +6,7 @@ import cv2
 import numpy as np
 import pytest
 
-from kitchenact_cli.reduce import reduce_to_width
+from kitchenact_cli.vision.reduce import reduce_to_width
 
 
 @pytest.mark.parametrize(("size", "width", "smooth"), [

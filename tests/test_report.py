@@ -11,8 +11,8 @@ import pytest
 from typer.testing import CliRunner
 
 from kitchenact_cli.cli import app
-from kitchenact_cli.report import object_histories, pick_key_frames
-from kitchenact_cli.results import read_jsonl
+from kitchenact_cli.outputs.report import object_histories, pick_key_frames
+from kitchenact_cli.outputs.results import read_jsonl
 from tests.scene import SHORT, enroll_and_run, make_scene
 
 CHROMIUM = Path("/usr/bin/chromium")

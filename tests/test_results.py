@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from kitchenact_cli.errors import SourceError
-from kitchenact_cli.results import JsonlWriter, read_json, read_jsonl, write_json_atomic
+from kitchenact_cli.outputs.results import JsonlWriter, read_json, read_jsonl, write_json_atomic
 
 
 def test_write_json_atomic_replaces_and_leaves_no_temp(tmp_path: Path) -> None:

@@ -15,8 +15,8 @@ from mcap_protobuf.decoder import DecoderFactory
 
 from kitchenact_cli.calibration import load_calibration
 from kitchenact_cli.records import Frame
-from kitchenact_cli.results import read_jsonl
-from kitchenact_cli.results_mcap import TOPICS, ResultsMcap, camera_pose, outline
+from kitchenact_cli.outputs.results import read_jsonl
+from kitchenact_cli.outputs.results_mcap import TOPICS, ResultsMcap, camera_pose, outline
 from tests.scene import SHORT, H, W, enroll_and_run, make_scene
 
 EXPECTED_SCHEMAS = {

@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 from kitchenact_cli.config import HistogramConfig, SegmentConfig
-from kitchenact_cli.recognise import UNKNOWN, HistogramRecogniser, Recognition
-from kitchenact_cli.segment import region_from_mask, without_rim
-from kitchenact_cli.separate import (
+from kitchenact_cli.vision.recognise import UNKNOWN, HistogramRecogniser, Recognition
+from kitchenact_cli.vision.segment import region_from_mask, without_rim
+from kitchenact_cli.state.separate import (
     ColourSeparator,
     _filled_hull,
     best_pair_split,

@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from kitchenact_cli.errors import ConfigError
-from kitchenact_cli.session import load_heights
+from kitchenact_cli.run.session import load_heights
 
 
 def test_heights_beside_the_models_are_read(tmp_path: Path) -> None:

@@ -7,11 +7,11 @@ import math
 import numpy as np
 import pytest
 
-from kitchenact_cli import tune as tune_module
+from kitchenact_cli.activity import tune as tune_module
 from kitchenact_cli.config import ActivityConfig
-from kitchenact_cli.recipes import Recipe
-from kitchenact_cli.rescore import RecordedSession, score_session
-from kitchenact_cli.tune import CompiledSessions, corrupt, cross_validate, dec_sum, fit
+from kitchenact_cli.activity.recipes import Recipe
+from kitchenact_cli.activity.rescore import RecordedSession, score_session
+from kitchenact_cli.activity.tune import CompiledSessions, corrupt, cross_validate, dec_sum, fit
 
 RECIPES = (
     Recipe("tea", ("teabag", "water"), ("cup", "spoon"), ("glass",), average_time=3.0),
@@ -152,7 +152,7 @@ def test_corrupt_drops_or_relabels_the_share_asked() -> None:
 
 def test_load_truth_both_layouts(tmp_path) -> None:
     from kitchenact_cli.errors import ConfigError
-    from kitchenact_cli.tune import Truth, load_truth
+    from kitchenact_cli.activity.tune import Truth, load_truth
 
     plain = tmp_path / "plain.yaml"
     plain.write_text("P16_coffee: coffee\nkitchen2_tea: tea\n")

@@ -9,12 +9,12 @@ from typing import Annotated
 import typer
 import yaml
 
-from kitchenact_cli import breakfast as bf
+from kitchenact_cli.activity import breakfast as bf
 from kitchenact_cli.cli.common import out, reports_errors
 from kitchenact_cli.cli.rescore import activity_config, score_batch, summary_table
 from kitchenact_cli.errors import ConfigError
-from kitchenact_cli.recipes import PACKAGED_RECIPES, load_recipes
-from kitchenact_cli.results import write_text_atomic
+from kitchenact_cli.activity.recipes import PACKAGED_RECIPES, load_recipes
+from kitchenact_cli.outputs.results import write_text_atomic
 
 app = typer.Typer(
     name="import",

@@ -13,7 +13,7 @@ from rich.table import Table
 from kitchenact_cli.calibration import load_calibration
 from kitchenact_cli.cli.common import out, reports_errors, task_progress
 from kitchenact_cli.config import AnalysisConfig, load_config
-from kitchenact_cli.enroll import (
+from kitchenact_cli.vision.enroll import (
     IMAGE_SUFFIXES,
     EnrollResult,
     load_positions,
@@ -21,9 +21,9 @@ from kitchenact_cli.enroll import (
     scan_folder,
     write_png,
 )
-from kitchenact_cli.enroll import enroll as run_enroll
+from kitchenact_cli.vision.enroll import enroll as run_enroll
 from kitchenact_cli.errors import ConfigError, ModelError
-from kitchenact_cli.recognise import METHODS, DescriptorParams, load_models, save_models
+from kitchenact_cli.vision.recognise import METHODS, DescriptorParams, load_models, save_models
 
 log = logging.getLogger("kitchenact")
 

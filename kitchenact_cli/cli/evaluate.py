@@ -11,9 +11,9 @@ import typer
 from rich.table import Table
 
 from kitchenact_cli.cli.common import out, reports_errors
-from kitchenact_cli.defaults import resolve_file
-from kitchenact_cli.evaluate import Scores, evaluate_session, pair_results_with_truth
-from kitchenact_cli.recognise import load_models
+from kitchenact_cli.run.defaults import resolve_file
+from kitchenact_cli.evaluation.evaluate import Scores, evaluate_session, pair_results_with_truth
+from kitchenact_cli.vision.recognise import load_models
 
 
 def _pct(value: float | None) -> str:

@@ -215,7 +215,7 @@ def appearance_command(
 
         kitchenact functional vocabulary results --words 300 --out vocab.npz
     """
-    from kitchenact_cli.session import session_dirs
+    from kitchenact_cli.run.session import session_dirs
 
     table = Table(title=f"appearance features in {results}", title_justify="left")
     for column in ("session", "views", "objects", "features", "per view"):

@@ -9,7 +9,7 @@ import typer
 from rich.table import Table
 
 from kitchenact_cli.cli.common import err, out, reports_errors
-from kitchenact_cli.report import SessionSummary, build_report
+from kitchenact_cli.outputs.report import SessionSummary, build_report
 
 
 def _summary_table(page: Path, summaries: list[SessionSummary]) -> Table:

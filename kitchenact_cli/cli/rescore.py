@@ -11,12 +11,12 @@ import typer
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
-from kitchenact_cli.activity import check_config
+from kitchenact_cli.activity.scoring import check_config
 from kitchenact_cli.cli.common import err, fail, out, reports_errors
 from kitchenact_cli.config import ActivityConfig, load_config
 from kitchenact_cli.errors import KitchenactError
-from kitchenact_cli.recipes import Recipe, load_recipes
-from kitchenact_cli.rescore import (
+from kitchenact_cli.activity.recipes import Recipe, load_recipes
+from kitchenact_cli.activity.rescore import (
     RecordedSession,
     RescoreResult,
     find_event_files,

@@ -15,8 +15,8 @@ from rich.table import Table
 
 from kitchenact_cli.cli.common import err, fail, out, reports_errors
 from kitchenact_cli.errors import KitchenactError
-from kitchenact_cli.results import make_dirs
-from kitchenact_cli.session import (
+from kitchenact_cli.outputs.results import make_dirs
+from kitchenact_cli.run.session import (
     RunOptions,
     is_complete,
     load_resources,
@@ -205,7 +205,7 @@ def _analyse(
         TimeElapsedColumn(), console=err, transient=False,
     ) as progress:
         if scheduler is not None:
-            from kitchenact_cli.cluster import run_on_cluster
+            from kitchenact_cli.run.cluster import run_on_cluster
 
             task = progress.add_task("sessions", total=len(targets))
             for path, summary, error in run_on_cluster(scheduler, targets, options):

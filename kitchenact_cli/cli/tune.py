@@ -11,18 +11,18 @@ from typing import Annotated
 import typer
 from rich.table import Table
 
-from kitchenact_cli import breakfast as bf
-from kitchenact_cli.activity import check_config
+from kitchenact_cli.activity import breakfast as bf
+from kitchenact_cli.activity.scoring import check_config
 from kitchenact_cli.cli.breakfast import EventAt, breakfast_recipes, load_breakfast
 from kitchenact_cli.cli.common import out, reports_errors
 from kitchenact_cli.cli.config_cmd import config_yaml
 from kitchenact_cli.cli.rescore import progress_bar
 from kitchenact_cli.config import load_config
 from kitchenact_cli.errors import ConfigError
-from kitchenact_cli.recipes import load_recipes, write_recipes
-from kitchenact_cli.rescore import RecordedSession, find_event_files, load_recorded
-from kitchenact_cli.results import write_text_atomic
-from kitchenact_cli.tune import FRACTIONS, CompiledSessions, cross_validate, fit, load_truth
+from kitchenact_cli.activity.recipes import load_recipes, write_recipes
+from kitchenact_cli.activity.rescore import RecordedSession, find_event_files, load_recorded
+from kitchenact_cli.outputs.results import write_text_atomic
+from kitchenact_cli.activity.tune import FRACTIONS, CompiledSessions, cross_validate, fit, load_truth
 
 log = logging.getLogger("kitchenact")
 

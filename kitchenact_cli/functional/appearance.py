@@ -8,7 +8,7 @@ the histogram intersection kernel and classified by the same SVM.
 
 Here the frames are the static states ``run`` analysed (``events.jsonl``: every object's
 bbox per state); the recording is read again and, per state and object, the mask is the
-foreground of its bbox against the empty counter (:func:`~kitchenact_cli.segment.foreground_mask`,
+foreground of its bbox against the empty counter (:func:`~kitchenact_cli.vision.segment.foreground_mask`,
 the reference averaged from the first frames as ``run`` does), so ``run`` itself needs no
 change. Three steps:
 
@@ -40,8 +40,8 @@ import numpy.typing as npt
 
 from kitchenact_cli.config import SegmentConfig
 from kitchenact_cli.errors import ModelError, SourceError
-from kitchenact_cli.results import write_bytes_atomic
-from kitchenact_cli.segment import exposure_gains, foreground_mask
+from kitchenact_cli.outputs.results import write_bytes_atomic
+from kitchenact_cli.vision.segment import exposure_gains, foreground_mask
 
 FEATURES_FILE = "appearance.npz"
 """Name of the per-session descriptor file next to ``events.jsonl``."""

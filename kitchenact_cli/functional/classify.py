@@ -36,7 +36,7 @@ except ImportError:  # pragma: no cover - another scikit-learn layout
 from kitchenact_cli.errors import ModelError
 from kitchenact_cli.functional.kernel import StringKernel
 from kitchenact_cli.functional.states import StringOptions
-from kitchenact_cli.results import write_text_atomic
+from kitchenact_cli.outputs.results import write_text_atomic
 
 C_GRID = (0.1, 1.0, 10.0, 100.0)
 """SVM regularisation values tried by the inner cross-validation."""

@@ -19,7 +19,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import numpy.typing as npt  # noqa: E402
 
-from kitchenact_cli.results import write_bytes_atomic  # noqa: E402
+from kitchenact_cli.outputs.results import write_bytes_atomic  # noqa: E402
 
 
 def _save_atomic(figure: plt.Figure, path: Path) -> None:

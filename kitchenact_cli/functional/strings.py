@@ -31,7 +31,7 @@ from kitchenact_cli.functional.appearance import (
     object_histograms,
 )
 from kitchenact_cli.functional.kernel import ALPHABET
-from kitchenact_cli.results import write_text_atomic
+from kitchenact_cli.outputs.results import write_text_atomic
 
 Record = dict[str, Any]
 

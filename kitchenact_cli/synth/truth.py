@@ -16,8 +16,8 @@ import numpy.typing as npt
 import yaml
 
 from kitchenact_cli.errors import SourceError
-from kitchenact_cli.results import read_yaml as results_read_yaml
-from kitchenact_cli.results import write_text_atomic
+from kitchenact_cli.outputs.results import read_yaml as results_read_yaml
+from kitchenact_cli.outputs.results import write_text_atomic
 from kitchenact_cli.synth.camera import CameraModel
 
 TRUTH_VERSION = 1

@@ -8,7 +8,7 @@ import cv2
 import numpy as np
 import numpy.typing as npt
 
-from kitchenact_cli.results import write_bytes_atomic
+from kitchenact_cli.outputs.results import write_bytes_atomic
 from kitchenact_cli.synth.camera import CameraModel
 from kitchenact_cli.synth.objects import RECIPE_OBJECTS, SPECS, rodrigues
 from kitchenact_cli.synth.render import Face

@@ -26,7 +26,7 @@ import numpy as np
 import numpy.typing as npt
 
 from kitchenact_cli.errors import SourceError
-from kitchenact_cli.results import read_json, read_jsonl, write_text_atomic
+from kitchenact_cli.outputs.results import read_json, read_jsonl, write_text_atomic
 
 log = logging.getLogger("kitchenact")
 
@@ -157,7 +157,7 @@ def frames_from_mcap(path: Path, events: Sequence[dict[str, Any]]) -> list[KeyFr
     from mcap.reader import make_reader
     from mcap_protobuf.decoder import DecoderFactory
 
-    from kitchenact_cli.results_mcap import TOPICS
+    from kitchenact_cli.outputs.results_mcap import TOPICS
 
     found = []
     with path.open("rb") as stream:

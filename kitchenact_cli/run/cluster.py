@@ -1,7 +1,7 @@
 """``run --scheduler ADDRESS``: the sessions of a batch on an existing Dask cluster.
 
 Each session is one task, analysed by :func:`run_on_worker` exactly as a local run does
-(same :func:`~kitchenact_cli.session.run_session`, same files), so results are identical to
+(same :func:`~kitchenact_cli.run.session.run_session`, same files), so results are identical to
 a local run except for the timing fields. Workers read the recordings, models, calibration
 and recipes, and write the result folders, through the same paths as the client: they
 need a shared file system (or the same machine) and kitchenact installed. Paths are made
@@ -18,10 +18,10 @@ from dataclasses import fields, replace
 from pathlib import Path
 from typing import Any
 
-from kitchenact_cli.defaults import resolve_file
+from kitchenact_cli.run.defaults import resolve_file
 from kitchenact_cli.errors import ConfigError, KitchenactError
-from kitchenact_cli.recipes import resolve_recipes_dir
-from kitchenact_cli.session import RunOptions, load_resources, run_session
+from kitchenact_cli.activity.recipes import resolve_recipes_dir
+from kitchenact_cli.run.session import RunOptions, load_resources, run_session
 
 log = logging.getLogger("kitchenact")
 

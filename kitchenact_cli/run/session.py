@@ -14,15 +14,15 @@ import cv2
 
 from kitchenact_cli.calibration import load_calibration
 from kitchenact_cli.config import AnalysisConfig, load_config
-from kitchenact_cli.defaults import resolve_file
+from kitchenact_cli.run.defaults import resolve_file
 from kitchenact_cli.errors import CalibrationError, ConfigError, ModelError, SourceError
-from kitchenact_cli.evaluate import load_truth
+from kitchenact_cli.evaluation.evaluate import load_truth
 from kitchenact_cli.functional.classify import FunctionalModel
-from kitchenact_cli.pipeline import Resources, analyse
-from kitchenact_cli.plot import plot_activity
-from kitchenact_cli.recipes import load_recipes, unknown_objects
-from kitchenact_cli.recognise import HistogramRecogniser
-from kitchenact_cli.results import make_dirs, read_jsonl, read_yaml
+from kitchenact_cli.run.pipeline import Resources, analyse
+from kitchenact_cli.outputs.plot import plot_activity
+from kitchenact_cli.activity.recipes import load_recipes, unknown_objects
+from kitchenact_cli.vision.recognise import HistogramRecogniser
+from kitchenact_cli.outputs.results import make_dirs, read_jsonl, read_yaml
 from kitchenact_cli.sources import SourceOptions, open_source
 
 log = logging.getLogger("kitchenact")

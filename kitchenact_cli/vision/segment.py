@@ -18,7 +18,7 @@ import numpy as np
 import numpy.typing as npt
 
 from kitchenact_cli.config import SegmentConfig
-from kitchenact_cli.reduce import reduce_to_width
+from kitchenact_cli.vision.reduce import reduce_to_width
 
 # px -> counter mm for (n, 2) arrays; None where there is no calibration
 PixelsToCounter = Callable[[npt.NDArray[np.float64]], npt.NDArray[np.float64]]

@@ -26,10 +26,10 @@ import numpy as np
 import numpy.typing as npt
 
 from kitchenact_cli.errors import ConfigError, SourceError
-from kitchenact_cli.rescore import RecordedSession
-from kitchenact_cli.results import read_yaml
+from kitchenact_cli.activity.rescore import RecordedSession
+from kitchenact_cli.outputs.results import read_yaml
 
-MAPPING_FILE = Path(__file__).resolve().parent / "data" / "breakfast_objects.yaml"
+MAPPING_FILE = Path(__file__).resolve().parents[1] / "data" / "breakfast_objects.yaml"
 """The shipped verb/object table."""
 
 DISHES = (

@@ -17,8 +17,8 @@ import numpy as np
 import numpy.typing as npt
 
 from kitchenact_cli.config import MotionConfig
-from kitchenact_cli.reduce import reduce_to_width
-from kitchenact_cli.segment import border_sides
+from kitchenact_cli.vision.reduce import reduce_to_width
+from kitchenact_cli.vision.segment import border_sides
 
 # A reduced-frame pixel counts as changed past this grey-level difference, after the
 # global brightness offset between the two frames is removed (slow exposure drift).

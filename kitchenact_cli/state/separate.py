@@ -27,9 +27,9 @@ import numpy as np
 import numpy.typing as npt
 
 from kitchenact_cli.config import HistogramConfig
-from kitchenact_cli.histogram import cell_indices
-from kitchenact_cli.recognise import UNKNOWN, ModelSet, Recognition
-from kitchenact_cli.segment import (
+from kitchenact_cli.vision.histogram import cell_indices
+from kitchenact_cli.vision.recognise import UNKNOWN, ModelSet, Recognition
+from kitchenact_cli.vision.segment import (
     PIECE_GAP_PX,
     PixelsToCounter,
     Region,

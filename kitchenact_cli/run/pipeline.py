@@ -19,22 +19,22 @@ import cv2
 import numpy as np
 import numpy.typing as npt
 
-from kitchenact_cli.actions import Detection, ObjectState, ObjectTracker
-from kitchenact_cli.activity import ActivityScorer, Episode
-from kitchenact_cli.annotate import Annotator
+from kitchenact_cli.state.actions import Detection, ObjectState, ObjectTracker
+from kitchenact_cli.activity.scoring import ActivityScorer, Episode
+from kitchenact_cli.outputs.annotate import Annotator
 from kitchenact_cli.calibration import CameraCalibration
 from kitchenact_cli.config import AnalysisConfig
 from kitchenact_cli.errors import SourceError
 from kitchenact_cli.functional.classify import FunctionalModel
-from kitchenact_cli.interaction import InteractionRecorder, points_in_image
-from kitchenact_cli.motion import MotionDetector, ReducedFrame
-from kitchenact_cli.position import Placing, footprints
-from kitchenact_cli.recipes import Recipe
-from kitchenact_cli.recognise import UNKNOWN, HistogramRecogniser, Recognition
+from kitchenact_cli.functional.interaction import InteractionRecorder, points_in_image
+from kitchenact_cli.vision.motion import MotionDetector, ReducedFrame
+from kitchenact_cli.vision.position import Placing, footprints
+from kitchenact_cli.activity.recipes import Recipe
+from kitchenact_cli.vision.recognise import UNKNOWN, HistogramRecogniser, Recognition
 from kitchenact_cli.records import Frame, HandPosition
-from kitchenact_cli.results import JsonlWriter, write_json_atomic
-from kitchenact_cli.results_mcap import ResultsMcap
-from kitchenact_cli.segment import (
+from kitchenact_cli.outputs.results import JsonlWriter, write_json_atomic
+from kitchenact_cli.outputs.results_mcap import ResultsMcap
+from kitchenact_cli.vision.segment import (
     TILE_HALO_PX,
     Region,
     Segmenter,
@@ -46,7 +46,7 @@ from kitchenact_cli.segment import (
     region_from_mask,
     without_rim,
 )
-from kitchenact_cli.separate import (
+from kitchenact_cli.state.separate import (
     ColourSeparator,
     best_pair_split,
     hidden_in_part,
@@ -471,7 +471,7 @@ class SessionAnalyser:
     def _palms_px(self, hands: Sequence[HandPosition]) -> npt.NDArray[np.float64]:
         """The hands in the image: ``(n, 3)`` rows of column, row and the radius (px) they
         cover (:data:`HAND_COVER_M`); the hands in front of the camera only
-        (:func:`~kitchenact_cli.interaction.points_in_image`)."""
+        (:func:`~kitchenact_cli.functional.interaction.points_in_image`)."""
         if not hands:
             return np.zeros((0, 3))  # most recordings carry no hands
         xyz = np.array([hand.xyz for hand in hands], np.float64).reshape(-1, 3)

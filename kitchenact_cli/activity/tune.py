@@ -9,7 +9,7 @@ Fitting scores every candidate on every training session and several observed fr
 the frames of an episode between two static states share their lists M, A, U, and
 ``dec_time`` grows by a known step, so the sum of the instantaneous scores over such a run
 of frames has a closed form (:func:`dec_sum`). :class:`CompiledSessions` holds those runs
-as arrays; its scores equal :class:`~kitchenact_cli.activity.ActivityScorer`'s accumulated
+as arrays; its scores equal :class:`~kitchenact_cli.activity.scoring.ActivityScorer`'s accumulated
 scores (the tests check it), at a fraction of the cost.
 
 The search is coordinate ascent over small grids (the weights' simplex, the scales, each
@@ -31,12 +31,12 @@ from pathlib import Path
 import numpy as np
 import numpy.typing as npt
 
-from kitchenact_cli.activity import EpisodeTracker, ListKeeper, ObjectLists
+from kitchenact_cli.activity.scoring import EpisodeTracker, ListKeeper, ObjectLists
 from kitchenact_cli.config import ActivityConfig
 from kitchenact_cli.errors import ConfigError
-from kitchenact_cli.recipes import ROLES, Recipe, with_weights
-from kitchenact_cli.rescore import RecordedSession
-from kitchenact_cli.results import read_yaml
+from kitchenact_cli.activity.recipes import ROLES, Recipe, with_weights
+from kitchenact_cli.activity.rescore import RecordedSession
+from kitchenact_cli.outputs.results import read_yaml
 
 log = logging.getLogger("kitchenact")
 
@@ -123,7 +123,7 @@ class CompiledSessions:
         episode_gap: seconds without movement that end an episode.
         average_time: the config's average time for recipes that set none (s).
         forget_leftovers: ``activity.forget_leftovers`` (see
-            :class:`~kitchenact_cli.activity.ListKeeper`).
+            :class:`~kitchenact_cli.activity.scoring.ListKeeper`).
     """
 
     def __init__(
@@ -290,7 +290,7 @@ def _runs(
     """Runs of in-episode frames with the same lists: ``(start, k0, length, lists)``.
 
     ``k0`` is the number of frames since the episode started (``dec_time``'s clock), the
-    same bookkeeping as :class:`~kitchenact_cli.activity.ActivityScorer`.
+    same bookkeeping as :class:`~kitchenact_cli.activity.scoring.ActivityScorer`.
     """
     tracker = EpisodeTracker(gap, session.static_confirm)
     keeper = ListKeeper(forget_leftovers)

@@ -7,7 +7,7 @@ object, named after it, with its views (the seed prescribes five, from different
     DIR/milk/view_1.png ... view_5.png
     DIR/cup/...
 
-Each view is compared with the background by :func:`kitchenact_cli.segment.foreground_mask`
+Each view is compared with the background by :func:`kitchenact_cli.vision.segment.foreground_mask`
 (chromaticity change, or an intensity change a shadow cannot explain, exposure drift
 compensated, texture-checked shadows, opened and closed); the object's mask is the largest
 connected region with its holes filled, and its descriptor (rg histogram and the
@@ -33,8 +33,8 @@ import numpy.typing as npt
 from kitchenact_cli.calibration import CameraCalibration
 from kitchenact_cli.config import AnalysisConfig
 from kitchenact_cli.errors import ModelError
-from kitchenact_cli.position import centre_height
-from kitchenact_cli.recognise import (
+from kitchenact_cli.vision.position import centre_height
+from kitchenact_cli.vision.recognise import (
     METHODS,
     DescriptorParams,
     MethodStats,
@@ -46,8 +46,8 @@ from kitchenact_cli.recognise import (
     describe,
     distance_matrix,
 )
-from kitchenact_cli.results import read_yaml, write_bytes_atomic
-from kitchenact_cli.segment import (
+from kitchenact_cli.outputs.results import read_yaml, write_bytes_atomic
+from kitchenact_cli.vision.segment import (
     PixelsToCounter,
     _area_mm2,
     fill_holes,
@@ -528,7 +528,7 @@ def enroll(
     enrolled: list[EnrolledView] = []
     objects: dict[str, ObjectModel] = {}
     if base is not None:
-        from kitchenact_cli.recognise import check_params
+        from kitchenact_cli.vision.recognise import check_params
 
         check_params(base.params, params, "existing model file")
         objects.update(base.objects)

@@ -26,7 +26,7 @@ from scipy.optimize import linear_sum_assignment
 
 from kitchenact_cli.config import SegmentConfig
 from kitchenact_cli.errors import SourceError
-from kitchenact_cli.results import read_json, read_jsonl
+from kitchenact_cli.outputs.results import read_json, read_jsonl
 
 log = logging.getLogger("kitchenact")
 

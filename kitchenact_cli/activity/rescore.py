@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from kitchenact_cli.activity import (
+from kitchenact_cli.activity.scoring import (
     ActivityScorer,
     Episode,
     ObjectLists,
@@ -26,8 +26,8 @@ from kitchenact_cli.activity import (
 )
 from kitchenact_cli.config import ActivityConfig
 from kitchenact_cli.errors import SourceError
-from kitchenact_cli.recipes import Recipe
-from kitchenact_cli.results import JsonlWriter, read_json, read_jsonl, write_json_atomic
+from kitchenact_cli.activity.recipes import Recipe
+from kitchenact_cli.outputs.results import JsonlWriter, read_json, read_jsonl, write_json_atomic
 
 
 @dataclass(frozen=True, slots=True)

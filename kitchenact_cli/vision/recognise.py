@@ -59,7 +59,7 @@ import yaml
 
 from kitchenact_cli.config import HistogramConfig, RecognitionConfig
 from kitchenact_cli.errors import ConfigError, ModelError
-from kitchenact_cli.histogram import (
+from kitchenact_cli.vision.histogram import (
     DESCRIPTOR_VERSION,
     MAX_TOTAL,
     SOFT_FACTOR,
@@ -69,8 +69,8 @@ from kitchenact_cli.histogram import (
     lightness_of_counts,
     soft_counts,
 )
-from kitchenact_cli.results import write_text_atomic
-from kitchenact_cli.segment import fill_holes
+from kitchenact_cli.outputs.results import write_text_atomic
+from kitchenact_cli.vision.segment import fill_holes
 
 # libyaml's safe loader and dumper when present (same safety as yaml.safe_load, ~30x faster
 # on a model file of a few thousand numbers)
@@ -134,7 +134,7 @@ class Descriptor:
     Attributes:
         colour: the seed's rg histogram, ``float32`` ``(bins*bins + 2,)``, sums to 1.
         soft: the bilinear (soft-binned) rg histogram of
-            :func:`~kitchenact_cli.histogram.soft_histograms`, same layout (white cell
+            :func:`~kitchenact_cli.vision.histogram.soft_histograms`, same layout (white cell
             empty); empty when only the colour was computed.
         lightness: relative lightness histogram, ``float32`` ``(lightness_bins,)``; empty
             ``(0,)`` when only the colour was computed.
@@ -428,7 +428,7 @@ def _describe_cues(
 
     ``colour``: the seed's histogram; ``extended``: the ``colour+`` cues; ``mean``: the
     mean lightness. Every pixel's codes come from
-    :func:`~kitchenact_cli.histogram.channel_cells`; the region (and core or rim) is added
+    :func:`~kitchenact_cli.vision.histogram.channel_cells`; the region (and core or rim) is added
     to a code so one ``bincount`` counts all regions.
     """
     k = len(regions)

@@ -28,9 +28,9 @@ from typing import Any
 import yaml
 
 from kitchenact_cli.errors import ConfigError
-from kitchenact_cli.results import read_yaml, write_text_atomic
+from kitchenact_cli.outputs.results import read_yaml, write_text_atomic
 
-PACKAGED_RECIPES = Path(__file__).resolve().parent / "data" / "recipes"
+PACKAGED_RECIPES = Path(__file__).resolve().parents[1] / "data" / "recipes"
 """The recipes shipped inside the package (the four seed activities, and breakfast/)."""
 
 ROLES = ("ingredients", "utensils", "substitutes")

@@ -12,7 +12,7 @@ import matplotlib
 matplotlib.use("Agg")  # files only, no display
 import matplotlib.pyplot as plt  # noqa: E402
 
-from kitchenact_cli.results import write_bytes_atomic  # noqa: E402
+from kitchenact_cli.outputs.results import write_bytes_atomic  # noqa: E402
 
 
 def plot_activity(

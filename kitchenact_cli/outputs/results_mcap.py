@@ -60,7 +60,7 @@ from mcap.writer import Writer as McapWriter
 from mcap_protobuf.schema import register_schema
 from scipy.spatial.transform import Rotation
 
-from kitchenact_cli.annotate import ACTION_COLOURS
+from kitchenact_cli.outputs.annotate import ACTION_COLOURS
 from kitchenact_cli.calibration import CameraCalibration
 from kitchenact_cli.errors import SourceError
 from kitchenact_cli.records import Frame

@@ -24,7 +24,7 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from kitchenact_cli.config import ActionConfig
-from kitchenact_cli.recognise import UNKNOWN
+from kitchenact_cli.vision.recognise import UNKNOWN
 
 # An unmatched old object and an unmatched new one this close (mm) are one object whose
 # recognised label flickered, not a REMOVE plus an ADD.

@@ -1,0 +1,1 @@
+"""Results against ground truth: recognition, actions, positions and activities."""

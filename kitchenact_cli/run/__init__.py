@@ -1,0 +1,1 @@
+"""Running sessions: the per-session pipeline, the batch, the default inputs and the Dask cluster."""

@@ -19,7 +19,7 @@ from kitchenact_cli.run.pipeline import ARM_AREA_PX, LIFT_FRAMES, SessionAnalyse
 from kitchenact_cli.vision.recognise import UNKNOWN, Recognition
 from kitchenact_cli.records import Frame, HandPosition
 from kitchenact_cli.outputs.results import read_jsonl
-from kitchenact_cli.vision.segment import Region, region_from_mask
+from kitchenact_cli.vision.geometry import Region, region_from_mask
 from kitchenact_cli.run.session import RunOptions, load_resources
 from tests.scene import COLOURS, FPS, W, counter, make_scene
 

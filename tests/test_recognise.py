@@ -30,7 +30,7 @@ from kitchenact_cli.vision.recognise import (
     save_models,
 )
 from kitchenact_cli.calibration import load_calibration
-from kitchenact_cli.vision.segment import region_from_mask, without_rim
+from kitchenact_cli.vision.geometry import region_from_mask, without_rim
 from kitchenact_cli.synth.scene import Kitchen, Placement
 from tests.test_enroll import OBJECTS, counter, render_view
 

@@ -10,7 +10,7 @@ import pytest
 
 from kitchenact_cli.config import HistogramConfig, SegmentConfig
 from kitchenact_cli.vision.recognise import UNKNOWN, HistogramRecogniser, Recognition
-from kitchenact_cli.vision.segment import region_from_mask, without_rim
+from kitchenact_cli.vision.geometry import region_from_mask, without_rim
 from kitchenact_cli.state.separate import (
     ColourSeparator,
     _filled_hull,

@@ -34,17 +34,14 @@ from kitchenact_cli.vision.recognise import UNKNOWN, HistogramRecogniser, Recogn
 from kitchenact_cli.records import Frame, HandPosition
 from kitchenact_cli.outputs.results import JsonlWriter, write_json_atomic
 from kitchenact_cli.outputs.results_mcap import ResultsMcap
+from kitchenact_cli.vision.geometry import Region, box_gap, region_from_mask, without_rim
 from kitchenact_cli.vision.segment import (
     TILE_HALO_PX,
-    Region,
     Segmenter,
-    box_gap,
     counter_texture,
     exposure_gains,
     foreground_mask,
     match_exposure,
-    region_from_mask,
-    without_rim,
 )
 from kitchenact_cli.state.separate import (
     ColourSeparator,

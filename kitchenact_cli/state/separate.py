@@ -29,7 +29,7 @@ import numpy.typing as npt
 from kitchenact_cli.config import HistogramConfig
 from kitchenact_cli.vision.histogram import cell_indices
 from kitchenact_cli.vision.recognise import UNKNOWN, ModelSet, Recognition
-from kitchenact_cli.vision.segment import (
+from kitchenact_cli.vision.geometry import (
     PIECE_GAP_PX,
     PixelsToCounter,
     Region,

@@ -47,14 +47,14 @@ from kitchenact_cli.vision.recognise import (
     distance_matrix,
 )
 from kitchenact_cli.outputs.results import read_yaml, write_bytes_atomic
-from kitchenact_cli.vision.segment import (
+from kitchenact_cli.vision.geometry import (
     PixelsToCounter,
-    _area_mm2,
     fill_holes,
-    foreground_mask,
+    mask_area_mm2,
     region_from_mask,
     without_rim,
 )
+from kitchenact_cli.vision.segment import foreground_mask
 
 log = logging.getLogger("kitchenact")
 
@@ -305,7 +305,7 @@ def enroll_view(
             f"need {minimum}); is the object in this view, and background.* the same counter?"
         )
     params = DescriptorParams.from_config(config.histogram, config.recognition)
-    descriptor = describe(view, mask, params, area_mm2=_area_mm2(mask, to_counter))
+    descriptor = describe(view, mask, params, area_mm2=mask_area_mm2(mask, to_counter))
     return EnrolledView(label, path, view, mask, ViewModel(path.name, descriptor))
 
 

@@ -18,7 +18,7 @@ import numpy.typing as npt
 
 from kitchenact_cli.config import MotionConfig
 from kitchenact_cli.vision.reduce import reduce_to_width
-from kitchenact_cli.vision.segment import border_sides
+from kitchenact_cli.vision.geometry import border_sides
 
 # A reduced-frame pixel counts as changed past this grey-level difference, after the
 # global brightness offset between the two frames is removed (slow exposure drift).
@@ -145,7 +145,7 @@ class MotionDetector:
         return MotionUpdate(moving=self._moving, became_static=became_static, changed=changed)
 
     def covered_sides(self) -> frozenset[str]:
-        """The sides of the frame (``segment.SIDES``) the movement just ended covered.
+        """The sides of the frame (``geometry.SIDES``) the movement just ended covered.
 
         That is where the arm came in from. Call it when the scene becomes static.
         """

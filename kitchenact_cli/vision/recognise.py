@@ -70,7 +70,7 @@ from kitchenact_cli.vision.histogram import (
     soft_counts,
 )
 from kitchenact_cli.outputs.results import write_text_atomic
-from kitchenact_cli.vision.segment import fill_holes
+from kitchenact_cli.vision.geometry import fill_holes
 
 # libyaml's safe loader and dumper when present (same safety as yaml.safe_load, ~30x faster
 # on a model file of a few thousand numbers)

@@ -10,40 +10,27 @@ covering a minority of the counter do not move.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass, replace
+from collections.abc import Sequence
+from dataclasses import replace
 
 import cv2
 import numpy as np
 import numpy.typing as npt
 
 from kitchenact_cli.config import SegmentConfig
+from kitchenact_cli.vision.geometry import (
+    PixelsToCounter,
+    Region,
+    border_sides,
+    components_with_stats,
+    filled_uint8,
+    labels_dtype,
+    outline_areas_mm2,
+    pad_one,
+    region_from_mask,
+    region_outline,
+)
 from kitchenact_cli.vision.reduce import reduce_to_width
-
-# px -> counter mm for (n, 2) arrays; None where there is no calibration
-PixelsToCounter = Callable[[npt.NDArray[np.float64]], npt.NDArray[np.float64]]
-
-
-@dataclass(frozen=True, slots=True)
-class Region:
-    """One object hypothesis in a snapshot.
-
-    Attributes:
-        mask: ``bool`` (h, w) full-image mask of the region.
-        bbox: ``(x, y, w, h)`` in image px.
-        area_px: pixels in the mask.
-        area_mm2: area of the mask's outline on the counter plane (mm^2), 0 without calibration.
-        centroid_px: ``(x, y)`` centroid of the mask in (distorted) image px.
-        touches_border: the region is cut by the image border (reaches within
-            :data:`BORDER_PX` of it: the cleaning can eat the last pixels).
-    """
-
-    mask: npt.NDArray[np.bool_]
-    bbox: tuple[int, int, int, int]
-    area_px: int
-    area_mm2: float
-    centroid_px: tuple[float, float]
-    touches_border: bool
 
 
 def exposure_gains(
@@ -252,58 +239,9 @@ def foreground_mask(
                 mask[y:y_end, x:x_end] = part[y - y0 : y_end - y0, x - x0 : x_end - x0]
     mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, _DISC_5)
     mask = cv2.morphologyEx(mask, cv2.MORPH_CLOSE, _DISC_5, iterations=2)
-    return _filled(mask)
+    return filled_uint8(mask)
 
 
-def _pad1(image: npt.NDArray[np.uint8]) -> npt.NDArray[np.uint8]:
-    # a one-pixel zero frame; several times cheaper than np.pad on small masks
-    return cv2.copyMakeBorder(image, 1, 1, 1, 1, cv2.BORDER_CONSTANT, value=0)
-
-
-def fill_holes(mask: npt.NDArray[np.bool_]) -> npt.NDArray[np.bool_]:
-    """The mask with every hole (background not connected to the border) filled."""
-    # nonzero is object, whatever the dtype (a mask of other values than 0/1 included)
-    return _filled((np.asarray(mask) != 0).view(np.uint8))
-
-
-def _filled(mask: npt.NDArray[np.uint8]) -> npt.NDArray[np.bool_]:
-    """:func:`fill_holes` of a ``uint8`` 0/1 mask: the background reached from the border
-    is flooded with 2, and everything else is object or hole."""
-    padded = _pad1(mask)
-    cv2.floodFill(padded, None, (0, 0), 2)
-    return (padded != 2)[1:-1, 1:-1]
-
-
-# cv2.connectedComponentsWithStats spends most of its time on the centroids, which nothing
-# here reads: up to this many labels, each one's box and area from its own mask cost less.
-FEW_LABELS = 8
-
-
-def _label_type(mask: npt.NDArray[np.uint8]) -> int:
-    """16-bit labels where they cannot run out: OpenCV labels those on the calling thread,
-    32-bit ones on its thread pool, whose workers then spin on the CPU (the same labels
-    either way). A mask has at most one 8-connected part per 2 x 2 block."""
-    height, width = mask.shape[:2]
-    return cv2.CV_16U if ((height + 1) // 2) * ((width + 1) // 2) < 1 << 16 else cv2.CV_32S
-
-
-def components_with_stats(
-    mask: npt.NDArray[np.uint8],
-) -> tuple[int, npt.NDArray[np.integer], npt.NDArray[np.int32]]:
-    """The 8-connected parts of a ``uint8`` mask as ``cv2.connectedComponentsWithStats``
-    gives them (the same labels, ``uint16`` or ``int32``, and stats):
-    ``(count, labels, stats)``, with ``stats[k] = (x, y, w, h, area)`` of label k >= 1
-    (row 0, the background's, is not worked out and may be zeros)."""
-    label_type = _label_type(mask)
-    count, labels = cv2.connectedComponents(mask, connectivity=8, ltype=label_type)
-    if count > FEW_LABELS:
-        return cv2.connectedComponentsWithStats(mask, connectivity=8, ltype=label_type)[:3]
-    stats = np.zeros((count, 5), np.int32)
-    for label in range(1, count):
-        pixels = cv2.compare(labels, label, cv2.CMP_EQ)
-        stats[label, :4] = cv2.boundingRect(pixels)
-        stats[label, 4] = cv2.countNonZero(pixels)
-    return count, labels, stats
 
 
 def split_touching(
@@ -334,7 +272,7 @@ def _split_touching(
     distance = cv2.distanceTransform(component, cv2.DIST_L2, 5)
     peak = float(distance.max())
     seeds = (distance > 0.6 * peak).astype(np.uint8)
-    count, markers = cv2.connectedComponents(seeds, connectivity=8, ltype=_label_type(seeds))
+    count, markers = cv2.connectedComponents(seeds, connectivity=8, ltype=labels_dtype(seeds))
     if count <= 2:  # one seed: nothing to split
         return [component > 0], contour
     markers = markers.astype(np.int32)  # seeds 1..count-1, 0 = to flood
@@ -374,82 +312,6 @@ def _split_touching(
 SEED_KEPT_SHARE = 0.5
 
 
-SIDES = ("top", "bottom", "left", "right")
-
-
-def border_sides(mask: npt.NDArray[np.bool_]) -> frozenset[str]:
-    """The sides of the image (:data:`SIDES`) that ``mask`` (h, w) reaches."""
-    return frozenset(side for side, edge in zip(
-        SIDES, (mask[0], mask[-1], mask[:, 0], mask[:, -1]), strict=True) if edge.any())
-
-
-# A region this close (px) to the image border is taken as cut by it.
-BORDER_PX = 3
-
-# Pieces of one thin object (a spoon's bowl and handle, parted where its neck is thinner
-# than the cleaning) lie at most this far apart (px).
-PIECE_GAP_PX = 8
-
-
-def box_gap(a: tuple[int, int, int, int], b: tuple[int, int, int, int]) -> int:
-    """Pixels between two boxes (0 when they overlap or touch)."""
-    dx = max(a[0] - (b[0] + b[2]), b[0] - (a[0] + a[2]), 0)
-    dy = max(a[1] - (b[1] + b[3]), b[1] - (a[1] + a[3]), 0)
-    return max(dx, dy)
-
-
-def without_rim(
-    mask: npt.NDArray[np.bool_], bbox: tuple[int, int, int, int] | None = None
-) -> npt.NDArray[np.bool_]:
-    """The mask without its 2 px rim, where chroma subsampling (video, JPEG) mixes in the
-    counter; a thin object (a spoon), which would lose most of itself, keeps its mask.
-
-    Args:
-        mask: ``bool`` (h, w).
-        bbox: ``(x, y, w, h)`` holding the whole mask, eroded within it (its edges count
-            as inside, as the image's edges do); None: the whole image.
-    """
-    x, y, w, h = bbox if bbox is not None else (0, 0, mask.shape[1], mask.shape[0])
-    inner = np.zeros_like(mask)
-    crop = cv2.erode(mask[y : y + h, x : x + w].astype(np.uint8), _RIM_SQUARE)
-    if crop.sum() < THIN_SHARE * mask[y : y + h, x : x + w].sum():
-        return mask
-    inner[y : y + h, x : x + w] = crop > 0
-    return inner
-
-
-# what is left of a thin object's mask without its rim
-THIN_SHARE = 0.3
-_RIM_SQUARE = np.ones((5, 5), np.uint8)
-
-
-def _area_mm2(
-    mask: npt.NDArray[np.bool_],
-    to_counter: PixelsToCounter | None,
-    offset: tuple[int, int] = (0, 0),
-) -> float:
-    """Area (mm^2) on the counter of the mask's outline; ``offset``: the mask's top-left."""
-    if to_counter is None:
-        return 0.0
-    outline = _largest_outline(mask)
-    return 0.0 if outline is None else _outline_area_mm2(outline, to_counter, offset)
-
-
-def _largest_outline(mask: npt.NDArray[np.generic]) -> npt.NDArray[np.int32] | None:
-    """The mask's largest outer contour (px in the mask), None when it is empty."""
-    contours, _ = cv2.findContours(
-        mask.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE
-    )
-    return max(contours, key=cv2.contourArea) if contours else None
-
-
-def _outline_area_mm2(
-    contour: npt.NDArray[np.int32], to_counter: PixelsToCounter | None, offset: tuple[int, int]
-) -> float:
-    """Area (mm^2) on the counter inside a contour (px, ``offset`` from the image's)."""
-    if to_counter is None:
-        return 0.0
-    return _outline_areas_mm2([contour + np.array(offset, np.int32)], to_counter)[0]
 
 
 def regions_of(
@@ -479,7 +341,7 @@ def regions_of(
             x, y, w, h = (int(v) for v in stats[label, :4])
             crop = (labels[y : y + h, x : x + w] == label).astype(np.uint8)
             x, y = x + x_off, y + y_off
-            split, outline = _split_touching(_pad1(crop), config.split_solidity)
+            split, outline = _split_touching(pad_one(crop), config.split_solidity)
             for part in split:
                 part_mask = np.zeros((height, width), bool)
                 part_mask[y : y + h, x : x + w] = part[1:-1, 1:-1]
@@ -490,85 +352,13 @@ def regions_of(
     if to_counter is None:
         return [region for region in regions if region.area_px >= config.min_area_px]
     # every outline placed on the counter in one call: the mapping's cost is mostly per call
-    outlines = [_outline_of(region) if outline is None else outline + region.bbox[:2]
+    outlines = [region_outline(region) if outline is None else outline + region.bbox[:2]
                 for region, (_, _, outline) in zip(regions, parts, strict=True)]
-    areas = _outline_areas_mm2(outlines, to_counter)
+    areas = outline_areas_mm2(outlines, to_counter)
     return [replace(region, area_mm2=area) for region, area in zip(regions, areas, strict=True)
             if not area < config.min_area_mm2]
 
 
-def _outline_of(region: Region) -> npt.NDArray[np.int32]:
-    """The largest outer contour of a region's mask, in image px (empty if none)."""
-    x, y, w, h = region.bbox
-    outline = _largest_outline(region.mask[y : y + h, x : x + w])
-    if outline is None:
-        return np.zeros((0, 1, 2), np.int32)
-    return outline + np.array([x, y], np.int32)
-
-
-def _outline_areas_mm2(
-    outlines: Sequence[npt.NDArray[np.int32]], to_counter: PixelsToCounter
-) -> list[float]:
-    """:func:`_outline_area_mm2` of several contours (image px), mapped in one call."""
-    points = [outline.reshape(-1, 2).astype(np.float64) for outline in outlines]
-    if not points:
-        return []
-    counter = to_counter(np.concatenate(points)).astype(np.float32)
-    ends = np.cumsum([len(p) for p in points])
-    return [float(abs(cv2.contourArea(counter[end - len(p) : end]))) if len(p) >= 3 else 0.0
-            for p, end in zip(points, ends, strict=True)]
-
-
-def region_from_mask(
-    mask: npt.NDArray[np.bool_],
-    to_counter: PixelsToCounter | None,
-    within: tuple[int, int, int, int] | None = None,
-    outline: npt.NDArray[np.int32] | None = None,
-) -> Region:
-    """The :class:`Region` of a full-image mask (non-empty).
-
-    Args:
-        mask: ``bool`` (h, w).
-        to_counter: px -> counter mm, for the area in mm^2.
-        within: a box ``(x, y, w, h)`` known to hold the whole mask; without it the mask's
-            own box is found first (``np.nonzero`` over a whole frame costs 30 times more).
-        outline: the mask's outer contour in ``within``'s coordinates, when ``within`` is
-            the mask's own box and the contour is known: neither is found again.
-    """
-    if within is None:
-        within = cv2.boundingRect(mask.view(np.uint8))
-    x, y, w, h = within
-    crop = mask[y : y + h, x : x + w]
-    # the box and the pixel sums from OpenCV, several times cheaper than np.nonzero and
-    # the reductions over its indices; the sums are integers, exact in float64, so the
-    # centroid is the mean of the image coordinates to the bit
-    if outline is None:
-        x0, y0, box_w, box_h = cv2.boundingRect(crop.view(np.uint8))
-    else:
-        x0, y0, box_w, box_h = 0, 0, w, h
-    sums = cv2.moments(crop.view(np.uint8), binaryImage=True)
-    count = sums["m00"]
-    if count == 0:
-        raise ValueError("region_from_mask: the mask is empty")
-    height, width = mask.shape
-    box = (x + x0, y + y0, box_w, box_h)
-    return Region(
-        mask=mask,
-        bbox=box,
-        area_px=int(count),
-        area_mm2=(
-            _area_mm2(crop[y0 : y0 + box_h, x0 : x0 + box_w], to_counter, box[:2])
-            if outline is None
-            else _outline_area_mm2(outline, to_counter, box[:2])
-        ),
-        centroid_px=((sums["m10"] + x * count) / count, (sums["m01"] + y * count) / count),
-        touches_border=min(box[0], box[1], width - box[0] - box[2],
-                           height - box[1] - box[3]) <= BORDER_PX,
-    )
-
-
-# Margin (px) around a changed area in which the full test runs. The texture window, the
-# blurs and the morphology together reach about 20 px, so an object at least 12 px inside
 # its box gets the mask of the whole-frame test; only counter pixels near a box edge see
 # the box border, and they are no object either way.
 ROI_MARGIN_PX = 16
@@ -774,7 +564,7 @@ class Segmenter:
         return mask, boxes
 
     def sides_reached(self, region: Region) -> frozenset[str]:
-        """The sides of the image (:data:`SIDES`) that the changed area around a region reaches.
+        """The sides of the image (:data:`~kitchenact_cli.vision.geometry.SIDES`) that the changed area around a region reaches.
 
         The changed area is the last snapshot's quarter-size pass, shadows included: an
         arm whose sleeve has the counter's colour is found only as its hand, joined to the

@@ -1,18 +1,39 @@
 """Geometry of masks and boxes: regions, their boxes, outlines and areas on the counter.
 
 What the segmentation, the state analysis, the enrolment and the recognition share:
-the :class:`Region` of a mask and its box, connected parts, filled holes, rims, the sides
-of the image a mask reaches, and areas of outlines on the counter plane (mm^2).
+the :class:`Region` of a mask, the two box types (:class:`Box` ``(x, y, w, h)``, a
+region's ``bbox``; :class:`Corners` ``(x0, y0, x1, y1)``, the areas a snapshot changed in),
+connected parts, filled holes, rims, the sides of the image a mask reaches, and areas of
+outlines on the counter plane (mm^2).
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import cv2
 import numpy as np
 import numpy.typing as npt
+
+class Box(NamedTuple):
+    """An axis-aligned box in image px: top-left corner, width and height."""
+
+    x: int
+    y: int
+    w: int
+    h: int
+
+
+class Corners(NamedTuple):
+    """An axis-aligned box in image px by its corners: ``[x0, x1) x [y0, y1)``."""
+
+    x0: int
+    y0: int
+    x1: int
+    y1: int
+
 
 # px -> counter mm for (n, 2) arrays; None where there is no calibration
 PixelsToCounter = Callable[[npt.NDArray[np.float64]], npt.NDArray[np.float64]]
@@ -33,7 +54,7 @@ class Region:
     """
 
     mask: npt.NDArray[np.bool_]
-    bbox: tuple[int, int, int, int]
+    bbox: Box
     area_px: int
     area_mm2: float
     centroid_px: tuple[float, float]
@@ -108,7 +129,7 @@ BORDER_PX = 3
 PIECE_GAP_PX = 8
 
 
-def box_gap(a: tuple[int, int, int, int], b: tuple[int, int, int, int]) -> int:
+def box_gap(a: Box, b: Box) -> int:
     """Pixels between two boxes (0 when they overlap or touch)."""
     dx = max(a[0] - (b[0] + b[2]), b[0] - (a[0] + a[2]), 0)
     dy = max(a[1] - (b[1] + b[3]), b[1] - (a[1] + a[3]), 0)
@@ -116,7 +137,7 @@ def box_gap(a: tuple[int, int, int, int], b: tuple[int, int, int, int]) -> int:
 
 
 def without_rim(
-    mask: npt.NDArray[np.bool_], bbox: tuple[int, int, int, int] | None = None
+    mask: npt.NDArray[np.bool_], bbox: Box | None = None
 ) -> npt.NDArray[np.bool_]:
     """The mask without its 2 px rim, where chroma subsampling (video, JPEG) mixes in the
     counter; a thin object (a spoon), which would lose most of itself, keeps its mask.
@@ -193,7 +214,7 @@ def outline_areas_mm2(
 def region_from_mask(
     mask: npt.NDArray[np.bool_],
     to_counter: PixelsToCounter | None,
-    within: tuple[int, int, int, int] | None = None,
+    within: Box | None = None,
     outline: npt.NDArray[np.int32] | None = None,
 ) -> Region:
     """The :class:`Region` of a full-image mask (non-empty).
@@ -222,7 +243,7 @@ def region_from_mask(
     if count == 0:
         raise ValueError("region_from_mask: the mask is empty")
     height, width = mask.shape
-    box = (x + x0, y + y0, box_w, box_h)
+    box = Box(x + x0, y + y0, box_w, box_h)
     return Region(
         mask=mask,
         bbox=box,

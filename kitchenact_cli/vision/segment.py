@@ -19,6 +19,8 @@ import numpy.typing as npt
 
 from kitchenact_cli.config import SegmentConfig
 from kitchenact_cli.vision.geometry import (
+    Box,
+    Corners,
     PixelsToCounter,
     Region,
     border_sides,
@@ -318,7 +320,7 @@ def regions_of(
     mask: npt.NDArray[np.bool_],
     config: SegmentConfig,
     to_counter: PixelsToCounter | None = None,
-    boxes: Sequence[tuple[int, int, int, int]] | None = None,
+    boxes: Sequence[Corners] | None = None,
 ) -> list[Region]:
     """Connected regions of a foreground mask above the minimum area, touching ones split.
 
@@ -330,9 +332,9 @@ def regions_of(
             empty around them), each found on its box alone; None: the whole mask.
     """
     height, width = mask.shape
-    parts: list[tuple[npt.NDArray[np.bool_], tuple[int, int, int, int],
+    parts: list[tuple[npt.NDArray[np.bool_], Box,
                       npt.NDArray[np.int32] | None]] = []
-    for x_off, y_off, x_end, y_end in boxes if boxes is not None else [(0, 0, width, height)]:
+    for x_off, y_off, x_end, y_end in [Corners(0, 0, width, height)] if boxes is None else boxes:
         box_mask = mask[y_off:y_end, x_off:x_end]
         count, labels, stats = components_with_stats(box_mask.astype(np.uint8))
         for label in range(1, count):
@@ -346,7 +348,7 @@ def regions_of(
                 part_mask = np.zeros((height, width), bool)
                 part_mask[y : y + h, x : x + w] = part[1:-1, 1:-1]
                 # a whole part's outline, traced on the padded crop, is not traced again
-                parts.append((part_mask, (x, y, w, h), None if outline is None else outline - 1))
+                parts.append((part_mask, Box(x, y, w, h), None if outline is None else outline - 1))
     regions = [region_from_mask(part_mask, None, box, outline)
                for part_mask, box, outline in parts]
     if to_counter is None:
@@ -421,7 +423,7 @@ def changed_anywhere(
 
 def change_boxes(
     changed: npt.NDArray[np.bool_], size: tuple[int, int], margin: int
-) -> list[tuple[int, int, int, int]]:
+) -> list[Corners]:
     """Boxes ``(x0, y0, x1, y1)`` in full-size px around the changed areas of a
     quarter-size mask, grown by ``margin`` and clipped to ``size`` = (w, h); overlapping or
     touching boxes are merged, so no pixel is tested twice and no region straddles two."""
@@ -444,7 +446,7 @@ def change_boxes(
                     break
             if merged:
                 break
-    return [tuple(b) for b in boxes]
+    return [Corners(*b) for b in boxes]
 
 
 class Segmenter:
@@ -509,13 +511,13 @@ class Segmenter:
 
     def _foreground(
         self, snapshot: npt.NDArray[np.uint8]
-    ) -> tuple[npt.NDArray[np.bool_], list[tuple[int, int, int, int]]]:
+    ) -> tuple[npt.NDArray[np.bool_], list[Corners]]:
         """The foreground mask and the boxes ``(x0, y0, x1, y1)`` outside which it is
         empty: at full size around the changes (``config.roi``), over the whole frame, or at
         ``config.scale`` enlarged to the frame."""
         assert self._reference is not None
         height, width = snapshot.shape[:2]
-        whole = [(0, 0, width, height)]
+        whole = [Corners(0, 0, width, height)]
         if self._around_changes:
             return self._foreground_around_changes(snapshot)
         scale = self.config.scale
@@ -544,7 +546,7 @@ class Segmenter:
 
     def _foreground_around_changes(
         self, snapshot: npt.NDArray[np.uint8]
-    ) -> tuple[npt.NDArray[np.bool_], list[tuple[int, int, int, int]]]:
+    ) -> tuple[npt.NDArray[np.bool_], list[Corners]]:
         """:func:`foreground_mask` computed only in the boxes where a quarter-size pass
         finds anything changed; the rest of the frame is counter."""
         assert self._reference is not None
@@ -564,7 +566,8 @@ class Segmenter:
         return mask, boxes
 
     def sides_reached(self, region: Region) -> frozenset[str]:
-        """The sides of the image (:data:`~kitchenact_cli.vision.geometry.SIDES`) that the changed area around a region reaches.
+        """The sides of the image (:data:`~kitchenact_cli.vision.geometry.SIDES`) that the
+        changed area around a region reaches.
 
         The changed area is the last snapshot's quarter-size pass, shadows included: an
         arm whose sleeve has the counter's colour is found only as its hand, joined to the
@@ -592,7 +595,7 @@ class Segmenter:
         self,
         snapshot: npt.NDArray[np.uint8],
         foreground: npt.NDArray[np.bool_],
-        boxes: list[tuple[int, int, int, int]],
+        boxes: list[Corners],
     ) -> None:
         reference = self._reference
         assert reference is not None

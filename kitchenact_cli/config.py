@@ -213,6 +213,19 @@ class FunctionalConfig:
 
 
 @dataclass(frozen=True, slots=True)
+class EvaluationConfig:
+    """Matching the results of ``run`` to the ground truth (``kitchenact evaluate``)."""
+
+    max_state_delay_s: float = setting(
+        3.0, "a true static state is matched to the first analysed state at most this long "
+        "(s) after its first static frame", 0.0,
+    )
+    match_mm: float = setting(
+        80.0, "a true object and a found one farther apart than this (mm) are not matched", 0.0
+    )
+
+
+@dataclass(frozen=True, slots=True)
 class AnalysisConfig:
     """Every setting of the analysis."""
 
@@ -223,6 +236,7 @@ class AnalysisConfig:
     actions: ActionConfig = field(default_factory=ActionConfig)
     activity: ActivityConfig = field(default_factory=ActivityConfig)
     functional: FunctionalConfig = field(default_factory=FunctionalConfig)
+    evaluation: EvaluationConfig = field(default_factory=EvaluationConfig)
 
 
 def _check_value(name: str, value: Any, kind: Any, meta: typing.Mapping[str, Any]) -> Any:

@@ -15,6 +15,9 @@ from pathlib import Path
 import numpy as np
 import numpy.typing as npt
 
+UNKNOWN = "unknown"
+"""The label of a region no enrolled object matches (it counts for no recipe)."""
+
 
 @dataclass(frozen=True, slots=True)
 class HandPosition:

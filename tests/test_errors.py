@@ -507,13 +507,16 @@ def test_truth_of_another_session_is_named(scene, tmp_path) -> None:
     out = tmp_path / "out"
     assert invoke(run_args(scene, out, scene["short"])).exit_code == 0
     truth = tmp_path / "other.truth.yaml"
-    truth.write_text("frames: 999\nstates: []\nsegments: []\n")
+    # another session's truth: a sample's, of as many frames as each case needs
+    sample = yaml.safe_load((Path(__file__).parents[1] / "sample_videos" / "sessions"
+                             / "coffee.truth.yaml").read_text())
+    truth.write_text(yaml.safe_dump({**sample, "frames": 999}))
     result = invoke(["evaluate", str(out / "short"), str(truth)])
     # fewer frames analysed than the truth has: a time range or a cut recording, a warning
     assert result.exit_code == 0, result.output
     assert said(result, "126 frames analysed", "other.truth.yaml has 999", "wrong truth file")
     # more frames analysed than the truth has: surely another session's truth
-    truth.write_text("frames: 50\nstates: []\nsegments: []\n")
+    truth.write_text(yaml.safe_dump({**sample, "frames": 50}))
     result = invoke(["evaluate", str(out / "short"), str(truth)])
     assert result.exit_code == 2, result.output
     assert said(result, "the truth has 50 frames", "analysed 126", "belongs to another session")

@@ -2,16 +2,27 @@
 
 from __future__ import annotations
 
+import dataclasses
+
+import numpy as np
 import pytest
 
-from kitchenact_cli.evaluation.evaluate import (
-    HIDDEN_BELOW_PX,
-    MISSED,
-    SPURIOUS,
-    TruthObject,
-    TruthState,
-    score_states,
-)
+from kitchenact_cli.config import AnalysisConfig, SegmentConfig
+from kitchenact_cli.evaluation.evaluate import MISSED, SPURIOUS, score_states
+from kitchenact_cli.synth.truth import TruthObject, TruthRemoved, TruthState
+
+HIDDEN_BELOW_PX = SegmentConfig().min_area_px
+
+
+def obj(label: str, x: float, y: float, action: str, visible_px: int = 10_000) -> TruthObject:
+    """A true object as the truth file gives it, with what scoring does not read left empty."""
+    empty = np.zeros((0, 2))
+    return TruthObject(f"{label}#1", label, None, x, y, 0.0, 50.0, None, empty.astype(np.int32),
+                       empty, visible_px, action)
+
+
+def state(t: float, *objects: TruthObject, removed: tuple[TruthRemoved, ...] = ()) -> TruthState:
+    return TruthState(0, 0, 0, t, t + 1.0, objects, removed)
 
 
 def found(label: str, x: float, y: float, action: str = "UNCHANGED") -> dict:
@@ -19,11 +30,11 @@ def found(label: str, x: float, y: float, action: str = "UNCHANGED") -> dict:
 
 
 def test_objects_are_matched_by_position_and_scored() -> None:
-    truth = [TruthState(1.0, (
-        TruthObject("cup", "cup#1", 0.0, 0.0, "ADD"),
-        TruthObject("milk", "milk#1", 300.0, 0.0, "UNCHANGED"),
-        TruthObject("sugar", "sugar#1", 0.0, 300.0, "UNCHANGED"),
-    ))]
+    truth = [state(1.0,
+        obj("cup", 0.0, 0.0, "ADD"),
+        obj("milk", 300.0, 0.0, "UNCHANGED"),
+        obj("sugar", 0.0, 300.0, "UNCHANGED"),
+    )]
     events = [{"t": 1.4, "objects": [
         found("cup", 3.0, 4.0, "ADD"), found("sugar", 302.0, 0.0), found("bowl", 600.0, 0.0),
     ]}]
@@ -42,29 +53,52 @@ def test_objects_are_matched_by_position_and_scored() -> None:
 
 def test_a_hidden_object_is_not_scored_and_what_is_found_there_is_not_spurious() -> None:
     behind = HIDDEN_BELOW_PX - 1
-    truth = [TruthState(1.0, (
-        TruthObject("cereal", "cereal#1", 0.0, 0.0, "MOVE", visible_px=9000),
-        TruthObject("apple", "apple#1", 60.0, 0.0, "UNCHANGED", visible_px=0),
-        TruthObject("spoon", "spoon#1", 400.0, 0.0, "UNCHANGED", visible_px=behind),
-    ))]
+    truth = [state(1.0,
+        obj("cereal", 0.0, 0.0, "MOVE", visible_px=9000),
+        obj("apple", 60.0, 0.0, "UNCHANGED", visible_px=0),
+        obj("spoon", 400.0, 0.0, "UNCHANGED", visible_px=behind),
+    )]
     # the apple's place holds a guess; the spoon is not found at all
     events = [{"t": 1.0, "objects": [found("cereal", 1.0, 0.0, "MOVE"), found("cup", 62.0, 0.0)]}]
     scores = score_states(truth, events)
     assert scores.labels == {("cereal", "cereal"): 1}
     assert scores.actions == {("MOVE", "MOVE"): 1}
     assert scores.hidden == 2 and scores.summary()["hidden_objects"] == 2
-    # visible enough, or visibility not given: scored as before
-    seen = [TruthState(1.0, (TruthObject("spoon", "spoon#1", 400.0, 0.0, "UNCHANGED",
-                                         visible_px=HIDDEN_BELOW_PX),
-                             TruthObject("apple", "apple#1", 60.0, 0.0, "UNCHANGED")))]
+    # visible enough: scored as before
+    seen = [state(1.0, obj("spoon", 400.0, 0.0, "UNCHANGED", visible_px=HIDDEN_BELOW_PX),
+                  obj("apple", 60.0, 0.0, "UNCHANGED"))]
     scores = score_states(seen, events)
     assert scores.labels == {("spoon", MISSED): 1, ("apple", "cup"): 1, (SPURIOUS, "cereal"): 1}
     assert scores.hidden == 0
 
 
 def test_a_state_never_analysed_misses_its_visible_objects_only() -> None:
-    truth = [TruthState(10.0, (TruthObject("cup", "cup#1", 0.0, 0.0, "ADD", visible_px=900),
-                               TruthObject("glass", "glass#1", 90.0, 0.0, "ADD", visible_px=3)))]
+    truth = [state(10.0, obj("cup", 0.0, 0.0, "ADD", visible_px=900),
+                   obj("glass", 90.0, 0.0, "ADD", visible_px=3))]
     scores = score_states(truth, [{"t": 1.0, "objects": []}])
     assert scores.labels == {("cup", MISSED): 1} and scores.actions == {("ADD", MISSED): 1}
     assert scores.states_matched == 0 and scores.states_total == 1 and scores.hidden == 1
+
+
+def test_hidden_is_the_runs_smallest_region_and_the_gates_are_its_config() -> None:
+    # a run that kept regions of 40 px and up could find an object showing 100 px
+    truth = [state(1.0, obj("spoon", 0.0, 0.0, "ADD", visible_px=100))]
+    events = [{"t": 1.0, "objects": [found("spoon", 60.0, 0.0, "ADD")]}]
+    assert score_states(truth, events).hidden == 1
+    small = AnalysisConfig(segment=SegmentConfig(min_area_px=40))
+    scores = score_states(truth, events, config=small)
+    assert scores.hidden == 0 and scores.labels == {("spoon", "spoon"): 1}
+    # the same object beyond a 50 mm match gate: missed, and the found one spurious
+    near = dataclasses.replace(small, evaluation=dataclasses.replace(small.evaluation,
+                                                                      match_mm=50.0))
+    assert score_states(truth, events, config=near).labels == {
+        ("spoon", MISSED): 1, (SPURIOUS, "spoon"): 1}
+
+
+def test_removed_objects_are_scored_by_their_action() -> None:
+    truth = [state(1.0, removed=(TruthRemoved("cup#1", "cup", 0.0, 0.0),
+                                 TruthRemoved("milk#1", "milk", 300.0, 0.0)))]
+    events = [{"t": 1.0, "objects": [found("cup", 2.0, 0.0, "REMOVE")]}]
+    scores = score_states(truth, events)
+    assert scores.actions == {("REMOVE", "REMOVE"): 1, ("REMOVE", MISSED): 1}
+    assert scores.labels == {}

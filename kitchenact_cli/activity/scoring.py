@@ -42,10 +42,9 @@ from typing import Any
 
 from kitchenact_cli.config import ActivityConfig
 from kitchenact_cli.errors import ConfigError
+from kitchenact_cli.records import UNKNOWN
 from kitchenact_cli.activity.recipes import ROLES, Recipe, base_label
 
-UNKNOWN = "unknown"
-"""The label of a region no model matches: it counts for no recipe."""
 
 _LIST_OF_ACTION = {
     "MOVE": "moved",

@@ -11,8 +11,9 @@ import typer
 from rich.table import Table
 
 from kitchenact_cli.cli.common import out, reports_errors
-from kitchenact_cli.run.defaults import resolve_file
+from kitchenact_cli.config import load_config
 from kitchenact_cli.evaluation.evaluate import Scores, evaluate_session, pair_results_with_truth
+from kitchenact_cli.run.defaults import resolve_file
 from kitchenact_cli.vision.recognise import load_models
 
 
@@ -25,7 +26,10 @@ def _mm(value: float | None) -> str:
 
 
 def _tables(summary: dict[str, Any], sessions: list[str]) -> list[Table]:
-    recognition = Table(title="Object recognition (seed's Table 4.1)", title_justify="left")
+    recognition = Table(
+        title="Object recognition (Table 4.1 of the thesis' colour-histogram method)",
+        title_justify="left",
+    )
     for column in ("object", "TP", "FN", "FP", "TN", "precision", "recall", "specificity",
                    "accuracy"):
         recognition.add_column(column, justify="left" if column == "object" else "right")
@@ -80,6 +84,13 @@ def evaluate(
         typer.Option(help="Object models (default: models/objects.yaml); true objects not "
                           "enrolled (distractors) are right when found unknown."),
     ] = None,
+    config: Annotated[
+        Path | None,
+        typer.Option(help="The config YAML the results were run with (run --config); its "
+                          "segment.min_area_px tells which true objects are too hidden to be "
+                          "found, its evaluation section how truth and results are matched. "
+                          "Default: the defaults, as run uses without --config."),
+    ] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON instead of tables.")] = False,
 ) -> None:
     """Score run results against ground truth: recognition per object (TP, FN, FP, TN,
@@ -90,14 +101,17 @@ def evaluate(
         kitchenact evaluate results sample_videos/sessions
 
         kitchenact evaluate results/coffee sample_videos/sessions/coffee.truth.yaml --json
+
+        kitchenact evaluate results sample_videos/sessions --config my.yaml
     """
+    settings = load_config(config)
     pairs = pair_results_with_truth(results, truth)
     models_path = resolve_file("models", models)
     known = load_models(models_path).labels if models_path is not None else None
     total = Scores()
     per_session = {}
     for folder, truth_file in pairs:
-        scores = evaluate_session(folder, truth_file, known)
+        scores = evaluate_session(folder, truth_file, known, settings)
         per_session[folder.name] = scores.summary()
         total.merge(scores)
     summary = total.summary()

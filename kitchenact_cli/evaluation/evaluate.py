@@ -1,14 +1,17 @@
 """Results of ``run`` against ground truth: recognition, actions, positions, activities.
 
-Truth states are matched to analysed states by time (the first analysed state at or after
-the truth state's first static frame, within ``MAX_STATE_DELAY_S``); objects within a state
-by position (optimal assignment, gated at ``MAX_MATCH_MM``). A true object hidden from the
-camera (fewer visible pixels than the smallest region ``run`` keeps, e.g. behind a tall box)
-is matched like the others, so what is found in its place is not spurious, but it is not
-scored; the summary counts such objects. Recognition is scored per object in the seed's
-Table 4.1 layout (TP, FN, FP, TN over every matched or missed object), actions by their
-confusion, positions by their error in mm, activities per episode (the true segment's
-label against the analysed episode overlapping it most) and per frame.
+The truth is a session's ``NAME.truth.yaml`` (docs/truth.md), read by
+:func:`kitchenact_cli.synth.truth.load_truth`. Truth states are matched to analysed states
+by time (the first analysed state at or after the truth state's first static frame, within
+``evaluation.max_state_delay_s``); objects within a state by position (optimal assignment,
+gated at ``evaluation.match_mm``). A true object hidden from the camera (fewer visible
+pixels than the smallest region ``run`` keeps, ``segment.min_area_px`` of the run's
+config, e.g. behind a tall box) is matched like the others, so what is found in its place
+is not spurious, but it is not scored; the summary counts such objects. Recognition is
+scored per object in Table 4.1 of the thesis' colour-histogram method (TP, FN, FP, TN over
+every matched or missed object), actions by their confusion, positions by their error in
+mm, activities per episode (the true segment's label against the analysed episode
+overlapping it most) and per frame.
 """
 
 from __future__ import annotations
@@ -21,56 +24,25 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 from scipy.optimize import linear_sum_assignment
 
-from kitchenact_cli.config import SegmentConfig
+from kitchenact_cli.config import AnalysisConfig
 from kitchenact_cli.errors import SourceError
 from kitchenact_cli.outputs.results import read_json, read_jsonl
+from kitchenact_cli.records import UNKNOWN
+from kitchenact_cli.state.actions import ActionKind
+from kitchenact_cli.synth.truth import (
+    TruthObject,
+    TruthRemoved,
+    TruthSegment,
+    TruthState,
+    load_truth,
+)
 
 log = logging.getLogger("kitchenact")
 
-MAX_STATE_DELAY_S = 3.0
-MAX_MATCH_MM = 80.0
-UNKNOWN = "unknown"
 MISSED = "(missed)"
 SPURIOUS = "(none)"
-# A true object showing fewer pixels than the smallest region run keeps cannot be found.
-HIDDEN_BELOW_PX = SegmentConfig().min_area_px
-
-
-@dataclass(frozen=True, slots=True)
-class TruthObject:
-    """One object of a true static state."""
-
-    label: str
-    id: str
-    x_mm: float
-    y_mm: float
-    action: str
-    visible_px: int | None = None  # None: not given, taken as visible
-
-    @property
-    def hidden(self) -> bool:
-        """Too little of it in view to be a region of its own."""
-        return self.visible_px is not None and self.visible_px < HIDDEN_BELOW_PX
-
-
-@dataclass(frozen=True, slots=True)
-class TruthState:
-    """A true static state: its first static frame's time and the objects then."""
-
-    t: float
-    objects: tuple[TruthObject, ...]
-
-
-@dataclass(frozen=True, slots=True)
-class TruthSegment:
-    """A true activity segment (s)."""
-
-    start_t: float
-    end_t: float
-    label: str
 
 
 @dataclass(slots=True)
@@ -103,9 +75,9 @@ class Scores:
         self.hidden += other.hidden
 
     def per_object(self) -> list[dict[str, Any]]:
-        """The seed's Table 4.1: per object TP, FN, FP, TN, precision, recall, specificity,
-        accuracy (over every truth object and every spurious detection), and the
-        localisation error (mm) of the object wherever it was found."""
+        """Table 4.1 of the thesis' colour-histogram method: per object TP, FN, FP, TN,
+        precision, recall, specificity, accuracy (over every truth object and every spurious
+        detection), and the localisation error (mm) of the object wherever it was found."""
         names = sorted({t for t, _ in self.labels if t != SPURIOUS})
         total = sum(self.labels.values())
         rows = []
@@ -173,8 +145,15 @@ def base(label: str) -> str:
     return label.split("#", 1)[0]
 
 
+TruthPlaced = TruthObject | TruthRemoved
+
+
+def _action(obj: TruthPlaced) -> str:
+    return ActionKind.REMOVE.value if isinstance(obj, TruthRemoved) else obj.action
+
+
 def _assign(
-    truth: Sequence[TruthObject], found: Sequence[dict[str, Any]]
+    truth: Sequence[TruthPlaced], found: Sequence[dict[str, Any]], match_mm: float
 ) -> list[tuple[int, int]]:
     if not truth or not found:
         return []
@@ -183,7 +162,7 @@ def _assign(
     distance = np.linalg.norm(t_xy[:, None] - f_xy[None], axis=2)
     same = np.array([[base(o.label) == base(f["label"]) for f in found] for o in truth])
     # prefer the same label among objects in reach, so two neighbours do not swap
-    cost = np.where(distance < MAX_MATCH_MM, distance - 40.0 * same, 1e6)
+    cost = np.where(distance < match_mm, distance - 40.0 * same, 1e6)
     rows, cols = linear_sum_assignment(cost)
     return [(int(r), int(c)) for r, c in zip(rows, cols, strict=True) if cost[r, c] < 1e5]
 
@@ -192,6 +171,7 @@ def score_states(
     truth: Sequence[TruthState],
     events: Sequence[dict[str, Any]],
     known_labels: Collection[str] | None = None,
+    config: AnalysisConfig | None = None,
 ) -> Scores:
     """Recognition, action and position scores of one session's analysed states.
 
@@ -200,37 +180,46 @@ def score_states(
         events: the analysed states (``events.jsonl`` records).
         known_labels: the enrolled objects; a true object of another label (a distractor)
             is right when found as ``unknown``. ``None``: every label is expected as it is.
+        config: the run's config: ``segment.min_area_px`` (a true object showing fewer
+            pixels is hidden) and the ``evaluation`` gates; None: the defaults.
     """
+    config = config or AnalysisConfig()
+    gates, min_area_px = config.evaluation, config.segment.min_area_px
     if known_labels is not None:
         known = set(known_labels)
-        truth = [
-            TruthState(s.t, tuple(
-                o if base(o.label) in known else replace(o, label=UNKNOWN) for o in s.objects
-            ))
-            for s in truth
-        ]
+
+        def expected(obj: TruthPlaced) -> TruthPlaced:
+            return obj if base(obj.label) in known else replace(obj, label=UNKNOWN)
+
+        truth = [replace(s, objects=tuple(expected(o) for o in s.objects),
+                         removed=tuple(expected(o) for o in s.removed)) for s in truth]
+
+    def hidden(obj: TruthPlaced) -> bool:
+        return isinstance(obj, TruthObject) and obj.visible_px < min_area_px
+
     scores = Scores()
     times = np.array([e["t"] for e in events]) if events else np.zeros(0)
     for state in truth:
         scores.states_total += 1
-        later = np.nonzero((times >= state.t - 0.5) & (times <= state.t + MAX_STATE_DELAY_S))[0]
-        scores.hidden += sum(o.hidden for o in state.objects)
+        later = np.nonzero((times >= state.start_t - 0.5)
+                           & (times <= state.start_t + gates.max_state_delay_s))[0]
+        scores.hidden += sum(hidden(o) for o in state.objects)
         if later.size == 0:
-            for obj in state.objects:
-                if not obj.hidden:
-                    scores.labels[(base(obj.label), MISSED)] += obj.action != "REMOVE"
-                    scores.actions[(obj.action, MISSED)] += 1
+            for obj in (*state.objects, *state.removed):
+                if not hidden(obj):
+                    scores.labels[(base(obj.label), MISSED)] += _action(obj) != ActionKind.REMOVE
+                    scores.actions[(_action(obj), MISSED)] += 1
             continue
         scores.states_matched += 1
         event = events[int(later[0])]
-        present_truth = [o for o in state.objects if o.action != "REMOVE"]
-        present_found = [o for o in event["objects"] if o["action"] != "REMOVE"]
-        pairs = _assign(present_truth, present_found)
+        present_truth = state.objects
+        present_found = [o for o in event["objects"] if o["action"] != ActionKind.REMOVE]
+        pairs = _assign(present_truth, present_found, gates.match_mm)
         matched_truth = {i for i, _ in pairs}
         matched_found = {j for _, j in pairs}
         for i, j in pairs:
             t, f = present_truth[i], present_found[j]
-            if t.hidden:
+            if hidden(t):
                 continue
             scores.labels[(base(t.label), base(f["label"]))] += 1
             scores.actions[(t.action, f["action"])] += 1
@@ -238,17 +227,17 @@ def score_states(
             scores.errors_mm.append(error)
             scores.errors_mm_by_object.setdefault(base(t.label), []).append(error)
         for i, t in enumerate(present_truth):
-            if i not in matched_truth and not t.hidden:
+            if i not in matched_truth and not hidden(t):
                 scores.labels[(base(t.label), MISSED)] += 1
                 scores.actions[(t.action, MISSED)] += 1
         for j, f in enumerate(present_found):
             if j not in matched_found:
                 scores.labels[(SPURIOUS, base(f["label"]))] += 1
-        removed_truth = [o for o in state.objects if o.action == "REMOVE"]
-        removed_found = [o for o in event["objects"] if o["action"] == "REMOVE"]
-        found_removed = {i for i, _ in _assign(removed_truth, removed_found)}
-        for i in range(len(removed_truth)):
-            scores.actions[("REMOVE", "REMOVE" if i in found_removed else MISSED)] += 1
+        removed_found = [o for o in event["objects"] if o["action"] == ActionKind.REMOVE]
+        found_removed = {i for i, _ in _assign(state.removed, removed_found, gates.match_mm)}
+        remove = ActionKind.REMOVE.value
+        for i in range(len(state.removed)):
+            scores.actions[(remove, remove if i in found_removed else MISSED)] += 1
     return scores
 
 
@@ -277,54 +266,21 @@ def score_activities(
     return scores
 
 
-def load_truth(path: Path) -> tuple[list[TruthState], list[TruthSegment], dict[str, Any]]:
-    """States and segments of a truth file (the ``synth`` format, docs/truth.md).
-
-    Raises:
-        SourceError: the file is missing, not YAML or not a session truth.
-    """
-    try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise SourceError(f"{path}: cannot read the truth file ({exc.strerror})") from exc
-    except yaml.YAMLError as exc:
-        raise SourceError(f"{path}: the truth file is not valid YAML") from exc
-    if not isinstance(data, dict) or "states" not in data:
-        raise SourceError(f"{path}: not a session truth file (no 'states'); see docs/truth.md")
-    try:
-        states = [
-            TruthState(
-                t=float(state["start_t"]),
-                objects=tuple(
-                    TruthObject(str(o["label"]), str(o["id"]), float(o["x_mm"]),
-                                float(o["y_mm"]), str(o["action"]),
-                                None if o.get("visible_px") is None else int(o["visible_px"]))
-                    for o in [*state["objects"], *state.get("removed", [])]
-                ),
-            )
-            for state in data["states"]
-        ]
-        segments = [
-            TruthSegment(float(s["start_t"]), float(s["end_t"]), str(s["label"]))
-            for s in data.get("segments", [])
-        ]
-    except (KeyError, TypeError, ValueError) as exc:
-        raise SourceError(f"{path}: truth file incomplete ({exc}); see docs/truth.md") from exc
-    return states, segments, data
-
-
 def evaluate_session(
-    results_dir: Path, truth_file: Path, known_labels: Collection[str] | None = None
+    results_dir: Path,
+    truth_file: Path,
+    known_labels: Collection[str] | None = None,
+    config: AnalysisConfig | None = None,
 ) -> Scores:
     """Every score of one session's results folder against its truth file.
 
-    ``known_labels``: the enrolled objects (see :func:`score_states`).
+    ``known_labels``: the enrolled objects; ``config``: the run's (see :func:`score_states`).
 
     Raises:
         SourceError: a result file is missing, or the truth belongs to another session
             (its frame count differs from the results').
     """
-    states, segments, data = load_truth(truth_file)
+    truth = load_truth(truth_file)
     needed = [results_dir / name for name in ("events.jsonl", "frames.jsonl", "activities.json")]
     missing = [p.name for p in needed if not p.is_file()]
     if missing:
@@ -332,21 +288,22 @@ def evaluate_session(
             f"{results_dir}: no {', '.join(missing)}; is this a session folder of kitchenact run?"
         )
     activities = read_json(results_dir / "activities.json")
-    frames_truth = data.get("frames")
+    frames_truth = truth.frames
     analysed = activities.get("frames")
-    if isinstance(frames_truth, int) and isinstance(analysed, int) and analysed > frames_truth:
+    if isinstance(analysed, int) and analysed > frames_truth:
         raise SourceError(
             f"{truth_file}: the truth has {frames_truth} frames but {results_dir} analysed "
             f"{analysed}; it belongs to another session: pass that session's truth file"
         )
-    if frames_truth is not None and analysed not in (None, frames_truth):
+    if analysed not in (None, frames_truth):
         log.warning(
             "%s: %s frames analysed, the truth %s has %s; a time range or a truncated "
             "recording, or the wrong truth file", results_dir, activities.get("frames"),
             truth_file, frames_truth,
         )
-    scores = score_states(states, list(read_jsonl(results_dir / "events.jsonl")), known_labels)
-    scores.merge(score_activities(segments, activities.get("episodes", []),
+    events = list(read_jsonl(results_dir / "events.jsonl"))
+    scores = score_states(truth.states, events, known_labels, config)
+    scores.merge(score_activities(truth.segments, activities.get("episodes", []),
                                   read_jsonl(results_dir / "frames.jsonl")))
     return scores
 

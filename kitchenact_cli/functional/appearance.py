@@ -41,6 +41,7 @@ import numpy.typing as npt
 from kitchenact_cli.config import SegmentConfig
 from kitchenact_cli.errors import ModelError, SourceError
 from kitchenact_cli.outputs.results import write_bytes_atomic
+from kitchenact_cli.state.actions import ActionKind
 from kitchenact_cli.vision.segment import exposure_gains, foreground_mask
 
 FEATURES_FILE = "appearance.npz"
@@ -201,7 +202,7 @@ def read_events(path: Path) -> dict[int, list[tuple[str, tuple[int, int, int, in
                     (int(o["bbox"][0]), int(o["bbox"][1]), int(o["bbox"][2]), int(o["bbox"][3])),
                 )
                 for o in event["objects"]
-                if o.get("action") != "REMOVE"
+                if o.get("action") != ActionKind.REMOVE
             ]
             states[int(event["frame"])] = objects
         except (json.JSONDecodeError, KeyError, TypeError, ValueError, IndexError) as exc:

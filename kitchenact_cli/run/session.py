@@ -16,7 +16,7 @@ from kitchenact_cli.calibration import load_calibration
 from kitchenact_cli.config import AnalysisConfig, load_config
 from kitchenact_cli.run.defaults import resolve_file
 from kitchenact_cli.errors import CalibrationError, ConfigError, ModelError, SourceError
-from kitchenact_cli.evaluation.evaluate import load_truth
+from kitchenact_cli.synth.truth import load_truth
 from kitchenact_cli.functional.classify import FunctionalModel
 from kitchenact_cli.run.pipeline import Resources, analyse
 from kitchenact_cli.outputs.plot import plot_activity
@@ -224,5 +224,4 @@ def _truth_segments(truth: Path | None, session: Path) -> list[tuple[float, floa
     if not file.is_file():
         log.warning("%s: no truth file %s; plotting without true segments", session, file)
         return []
-    _, segments, _ = load_truth(file)
-    return [(s.start_t, s.end_t, s.label) for s in segments]
+    return [(s.start_t, s.end_t, s.label) for s in load_truth(file).segments]

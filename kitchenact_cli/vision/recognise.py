@@ -70,6 +70,7 @@ from kitchenact_cli.vision.histogram import (
     soft_counts,
 )
 from kitchenact_cli.outputs.results import write_text_atomic
+from kitchenact_cli.records import UNKNOWN
 from kitchenact_cli.vision.geometry import fill_holes
 
 # libyaml's safe loader and dumper when present (same safety as yaml.safe_load, ~30x faster
@@ -78,7 +79,6 @@ _YAML_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 _YAML_DUMPER = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
 
 METHODS = ("colour", "colour+")
-UNKNOWN = "unknown"
 FORMAT = "kitchenact-object-models"
 FORMAT_VERSION = 1
 # every cue a model file stores; colour+ compares the last four

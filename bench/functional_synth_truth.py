@@ -1,7 +1,7 @@
 """Functional classes from strings made of the synth truth: what perfect tracking would give.
 
 The same states as ``run`` (interaction.py: the closest hand's 3-D distance to an upright
-segment at the object's place, minus ``OBJECT_RADIUS_M``; D1 and D2 from the defaults),
+segment at the object's place, minus ``functional.object_radius_m``; D1 and D2 from the defaults),
 but every object's place comes from the truth's static states and it counts as held
 (d = 0, moving: U) for the whole of each hand visit that handles it (``manipulations``).
 Objects are the truth instances with a functional class; a string runs from the object's
@@ -32,7 +32,6 @@ import numpy as np
 from kitchenact_cli.config import FunctionalConfig
 from kitchenact_cli.functional.states import states_from_distances
 from kitchenact_cli.functional.strings import REQUIRED
-from kitchenact_cli.functional.interaction import OBJECT_RADIUS_M
 from kitchenact_cli.synth import load_truth
 
 KITCHENACT = [sys.executable, "-m", "kitchenact_cli"]
@@ -63,7 +62,7 @@ def truth_strings(path: Path, kitchen: str, config: FunctionalConfig) -> list[di
                 h = hands[state.first_frame:end]  # (frames, hands, 3)
                 along = np.clip(((h - base) @ axis) / max(float(axis @ axis), 1e-12), 0, 1)
                 gaps = np.linalg.norm(h - (base + along[..., None] * axis), axis=2)
-                distance[state.first_frame:end] = np.maximum(gaps.min(axis=1) - OBJECT_RADIUS_M,
+                distance[state.first_frame:end] = np.maximum(gaps.min(axis=1) - config.object_radius_m,
                                                              0.0)
                 known[state.first_frame:end] = True
         for visit in truth.manipulations:

@@ -44,6 +44,10 @@ class MotionConfig:
     static_window: int = setting(
         16, "frames t-2 ... t-N the scene must match to be static again", 2, 1000
     )
+    # after the global brightness offset between the two frames is removed (exposure drift)
+    pixel_threshold: int = setting(
+        18, "grey-level difference past which a reduced-frame pixel counts as changed", 0, 255
+    )
 
 
 @dataclass(frozen=True, slots=True)
@@ -86,6 +90,36 @@ class SegmentConfig:
     )
     reference_update: float = setting(
         0.1, "share of a static snapshot blended into the reference where no object is", 0.0, 1.0
+    )
+    # Of the counter's colour, a pixel this much dimmer or more may be shade; one this much
+    # lighter, up to bright_ratio, a grey object a little lighter than the counter (a spoon's
+    # steel bowl) or light on it: the texture test tells them apart.
+    dim_ratio: float = setting(
+        0.93, "intensity ratio below which a pixel of the counter's colour may be shade "
+        "(the texture test decides down to shadow_ratio)", 0.0, 1.0,
+    )
+    light_ratio: float = setting(
+        1.08, "intensity ratio above which a pixel of the counter's colour may be a light grey "
+        "object (the texture test decides up to bright_ratio)", 1.0,
+    )
+    seed_kept_share: float = setting(
+        0.5, "a part of a split keeps its seed when at least this share as thick as the seed "
+        "was deep in the whole region (else its pixels go to the parts they hang on)", 0.0, 1.0,
+    )
+    # the texture window, the blurs and the morphology together reach about 20 px
+    roi_margin_px: int = setting(
+        16, "roi: margin (px) around a changed area in which the full test runs", 0, 1000
+    )
+    reference_keep_px: int = setting(
+        15, "the reference is not updated this close (px, a square) to an object", 1, 1000
+    )
+    tile_px: int = setting(
+        160, "side (px) of the tiles a large frame is tested in (the same mask; the "
+        "temporaries stay in the cache)", 16, 100000,
+    )
+    reduce_band_px: int = setting(
+        1 << 17, "pixels of a band of rows reduced to quarter size at a time (the same image; "
+        "above 2^16 OpenCV's thread pool spins on the CPU)", 64,
     )
 
 
@@ -210,6 +244,114 @@ class FunctionalConfig:
 
     d1: float = setting(0.30, "distance (m) below which a hand approaches or leaves", 0.0)
     d2: float = setting(0.08, "distance (m) below which a hand is close to an object", 0.0)
+    axes_kept: int = setting(
+        256, "object axes remembered at once (positions of the recent states; bounded memory)",
+        1,
+    )
+    appearance_context_px: int = setting(
+        16, "functional appearance: image kept around an object's bbox, so SIFT's gradient "
+        "windows see its rim (px)", 0,
+    )
+    svm_c_grid: tuple[float, ...] = setting(
+        (0.1, 1.0, 10.0, 100.0), "functional train/evaluate: the SVM regularisation values C "
+        "the inner cross-validation tries", 1e-12,
+    )
+    kernel_weights: tuple[float, ...] = setting(
+        (0.0, 0.25, 0.5, 0.75, 1.0), "functional evaluate: the weights w of the string kernel "
+        "in the combined kernel (w SSK + (1 - w) appearance) the inner cross-validation tries",
+        0.0, 1.0,
+    )
+    object_radius_m: float = setting(
+        0.04, "objects are not points: a hand this far (m) from an object's axis touches it", 0.0
+    )
+    back_in_place_mm: float = setting(
+        30.0, "an object back within this (mm) of where it stood, without having been seen "
+        "lifted, was hidden, not carried", 0.0,
+    )
+    # one carrying an object in along the image's edge leaves the view for a frame or two
+    hand_gap_frames: int = setting(
+        6, "a hand out of view for at most this many frames between two frames in view is "
+        "still on the same visit", 0,
+    )
+
+
+@dataclass(frozen=True, slots=True)
+class PositionConfig:
+    """Where an object stands on the counter."""
+
+    min_depth_points: int = setting(
+        20, "fewer valid depth readings than this in a region: placed by its height instead", 1
+    )
+    min_top_mm: float = setting(
+        15.0, "a region's top points lower than this (mm) are the counter seen through it "
+        "(a glass), not its top: placed by its height instead", 0.0,
+    )
+    top_share: float = setting(
+        0.25, "share of a region's highest depth points taken as its top face", 0.0, 1.0
+    )
+    whole_share: float = setting(
+        0.6, "a region of at least this share of its object's area in the enrolled views shows "
+        "the whole object: placed by its measured centre height, not by depth", 0.0,
+    )
+
+
+@dataclass(frozen=True, slots=True)
+class EnrollConfig:
+    """The perturbed copies of every enrolled view: what a session does to an object's look
+    (another exposure and white balance, sensor noise, a video's smoothed chroma, JPEG)."""
+
+    perturbed_copies: int = setting(3, "perturbed copies made of every view", 0, 100)
+    perturbed_gain_low: float = setting(0.8, "lowest exposure gain of a copy", 0.0)
+    perturbed_gain_high: float = setting(1.15, "highest exposure gain of a copy", 0.0)
+    perturbed_balance: float = setting(
+        0.05, "white balance: each channel's gain varies by up to this share", 0.0, 1.0
+    )
+    perturbed_noise: float = setting(3.0, "sensor noise of a copy (grey levels, sigma)", 0.0)
+    # a low bit-rate video (H.264 at 170 kbit/s) smears a thin object's colour into the
+    # counter beside it, which 4:2:0 JPEG alone does not
+    perturbed_chroma_sigma: float = setting(
+        2.0, "Gaussian sigma (px) of a copy's chroma blur", 0.0
+    )
+    perturbed_jpeg_quality: int = setting(40, "JPEG quality a copy is compressed at", 1, 100)
+
+
+@dataclass(frozen=True, slots=True)
+class CalibrationConfig:
+    """``kitchenact calibrate``: finding the board, the intrinsics, the counter plane."""
+
+    # as OpenCV's calibration sample ran cornerSubPix for its published result on the
+    # opencv_left views; the share keeps a small or distant board's window (13 px squares)
+    # out of the neighbouring corners (which costs several px there)
+    subpix_window_max: int = setting(
+        11, "largest cornerSubPix half-window (px)", 2, 100
+    )
+    subpix_window_share: float = setting(
+        0.5, "cornerSubPix half-window at most this share of the median corner spacing",
+        0.0, 1.0,
+    )
+    small_square_px: float = setting(
+        12.0, "boards whose corners are closer than this (px) are re-located on an upsampled "
+        "crop", 0.0,
+    )
+    small_upsample: int = setting(4, "upsampling (bicubic) of a small board's crop", 1, 16)
+    outlier_factor: float = setting(
+        3.0, "a view is an outlier when its reprojection error exceeds this x the median of "
+        "all views and outlier_min_px", 1.0,
+    )
+    outlier_min_px: float = setting(
+        0.5, "reprojection error (px) below which no view is an outlier", 0.0
+    )
+    table_plane_mm: float = setting(
+        15.0, "a table view whose board lies farther (mm) from the first one's plane is "
+        "refused: every table view must show the board on the same counter", 0.0,
+    )
+    table_plane_deg: float = setting(
+        3.0, "a table view whose board is tilted more (degrees) against the first one's is "
+        "left out of the counter plane", 0.0, 90.0,
+    )
+    coverage_warn: float = setting(
+        0.5, "warn when the views' boards cover less of the image than this share", 0.0, 1.0
+    )
 
 
 @dataclass(frozen=True, slots=True)
@@ -236,6 +378,9 @@ class AnalysisConfig:
     actions: ActionConfig = field(default_factory=ActionConfig)
     activity: ActivityConfig = field(default_factory=ActivityConfig)
     functional: FunctionalConfig = field(default_factory=FunctionalConfig)
+    position: PositionConfig = field(default_factory=PositionConfig)
+    enroll: EnrollConfig = field(default_factory=EnrollConfig)
+    calibration: CalibrationConfig = field(default_factory=CalibrationConfig)
     evaluation: EvaluationConfig = field(default_factory=EvaluationConfig)
 
 
@@ -246,6 +391,11 @@ def _check_value(name: str, value: Any, kind: Any, meta: typing.Mapping[str, Any
         if value is None and type(None) in options:
             return None
         kind = next(k for k in options if k is not type(None))
+    if origin is tuple or typing.get_origin(kind) is tuple:
+        # a list of numbers, each in the setting's range (the candidates a search tries)
+        if not isinstance(value, list | tuple) or not value:
+            raise ConfigError(f"config {name}: expected a list of numbers, got {value!r}")
+        return tuple(_check_value(f"{name}[{i}]", v, float, meta) for i, v in enumerate(value))
     if kind is bool:
         if not isinstance(value, bool):
             raise ConfigError(f"config {name}: expected true or false, got {value!r}")

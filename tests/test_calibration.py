@@ -12,6 +12,7 @@ import yaml
 
 from kitchenact_cli import calibration as cal
 from kitchenact_cli.cli import app
+from kitchenact_cli.config import CalibrationConfig
 from kitchenact_cli.errors import CalibrationError
 
 SIZE = (640, 480)
@@ -393,7 +394,7 @@ def test_small_board_corners_are_relocated_on_an_upsampled_crop() -> None:
     plain, _ = cal.find_board(image, BOARD, window=cal.subpix_window(refined, BOARD))
     assert refined is not None and plain is not None
     spacing = np.median(np.linalg.norm(np.diff(truth.reshape(6, 9, 2), axis=1), axis=2))
-    assert spacing < cal.SMALL_SQUARE_PX
+    assert spacing < CalibrationConfig().small_square_px
     error = np.linalg.norm(refined - truth, axis=1)
     plain_error = np.linalg.norm(plain - truth, axis=1)
     assert error.mean() < 0.8 * plain_error.mean() and error.max() < 0.3

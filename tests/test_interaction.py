@@ -1,9 +1,12 @@
 import numpy as np
 
 from kitchenact_cli.config import FunctionalConfig
-from kitchenact_cli.functional.interaction import HAND_GAP_FRAMES, OBJECT_RADIUS_M, InteractionRecorder
+from kitchenact_cli.functional.interaction import InteractionRecorder
 from kitchenact_cli.records import Frame, HandPosition
 from tests.test_position import tilted_camera
+
+OBJECT_RADIUS_M = FunctionalConfig().object_radius_m
+HAND_GAP_FRAMES = FunctionalConfig().hand_gap_frames
 
 
 def frame(index: int, hand_m: np.ndarray | None) -> Frame:

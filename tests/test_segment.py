@@ -9,13 +9,10 @@ import cv2
 import numpy as np
 import pytest
 
-from kitchenact_cli.config import AnalysisConfig
+from kitchenact_cli.config import AnalysisConfig, SegmentConfig
 from kitchenact_cli.vision.enroll import object_mask
 from kitchenact_cli.vision.segment import (
-    DIM_RATIO,
-    LIGHT_RATIO,
     TEXTURE_WINDOW,
-    TILE_PX,
     Segmenter,
     _channel_sum,
     _chroma_and_ratio,
@@ -173,7 +170,7 @@ def test_a_large_image_tested_in_tiles_gives_the_mask_of_one_piece(scene) -> Non
     background, image, _ = scene
     config = AnalysisConfig().segment
     reference = background.astype(np.float32)
-    assert image.shape[0] * image.shape[1] > 2 * TILE_PX * TILE_PX  # the tiled path
+    assert image.shape[0] * image.shape[1] > 2 * config.tile_px ** 2  # the tiled path
     gains = exposure_gains(image, reference)
     tiled = foreground_mask(image, reference, config, gains)
     one = _object_pixels(image, reference, config, gains)
@@ -196,8 +193,8 @@ def test_the_texture_test_in_the_undecided_pixels_box_answers_as_over_the_whole_
     ref = cv2.multiply(reference, (float(gains[0]), float(gains[1]), float(gains[2]), 0.0))
     chroma, ratio = _chroma_and_ratio(cv2.GaussianBlur(raw, (5, 5), 0),
                                       cv2.GaussianBlur(ref, (5, 5), 0))
-    faint = (cv2.inRange(ratio, config.shadow_ratio, DIM_RATIO) > 0) | (
-        cv2.inRange(ratio, LIGHT_RATIO, config.bright_ratio) > 0)
+    faint = (cv2.inRange(ratio, config.shadow_ratio, config.dim_ratio) > 0) | (
+        cv2.inRange(ratio, config.light_ratio, config.bright_ratio) > 0)
     texture = _local_ncc(_high_pass(_channel_sum(raw)), _high_pass(_channel_sum(ref)),
                          TEXTURE_WINDOW)
     outside = ~(cv2.inRange(ratio, config.dark_ratio, config.bright_ratio) > 0)
@@ -215,7 +212,7 @@ def test_a_split_keeps_the_thin_parts_of_the_component() -> None:
     cv2.circle(mask, (70, 70), 40, 1, -1)
     cv2.circle(mask, (140, 70), 40, 1, -1)
     cv2.rectangle(mask, (135, 100), (145, 210), 1, -1)
-    parts = split_touching(mask, 0.95)
+    parts = split_touching(mask, SegmentConfig(split_solidity=0.95))
     assert len(parts) == 2
     assert not (parts[0] & parts[1]).any()
     assert not (parts[0] | parts[1])[mask == 0].any()
@@ -236,7 +233,7 @@ def test_a_seed_on_a_spur_of_a_part_makes_no_part_of_its_own() -> None:
     cv2.rectangle(mask, (20, 38), (40, 46), 1, -1)
     cv2.circle(mask, (80, 128), 21, 1, -1)
     cv2.line(mask, (50, 95), (66, 112), 1, 6)
-    parts = split_touching(mask, 0.95)
+    parts = split_touching(mask, SegmentConfig(split_solidity=0.95))
     assert len(parts) == 2
     carton = [part for part in parts if part[70, 30]]
     assert len(carton) == 1 and carton[0][25, 20] and not carton[0][128, 80]

@@ -31,10 +31,6 @@ it), ``preview`` (the preview image); ``common`` holds what they share.
 
 from kitchenact_cli.calibration.board import (
     DETECTORS,
-    SMALL_SQUARE_PX,
-    SMALL_UPSAMPLE,
-    SUBPIX_WINDOW_MAX,
-    SUBPIX_WINDOW_SHARE,
     BoardSpec,
     View,
     collect_views,
@@ -50,15 +46,11 @@ from kitchenact_cli.calibration.file import (
 )
 from kitchenact_cli.calibration.intrinsics import (
     MIN_VIEWS,
-    OUTLIER_FACTOR,
-    OUTLIER_MIN_PX,
     IntrinsicsFit,
     calibrate_intrinsics,
     image_coverage,
 )
 from kitchenact_cli.calibration.planes import (
-    TABLE_PLANE_DEG,
-    TABLE_PLANE_MM,
     TableFit,
     board_pose,
     fit_points,
@@ -75,14 +67,6 @@ __all__ = [
     "DETECTORS",
     "IntrinsicsFit",
     "MIN_VIEWS",
-    "OUTLIER_FACTOR",
-    "OUTLIER_MIN_PX",
-    "SMALL_SQUARE_PX",
-    "SMALL_UPSAMPLE",
-    "SUBPIX_WINDOW_MAX",
-    "SUBPIX_WINDOW_SHARE",
-    "TABLE_PLANE_DEG",
-    "TABLE_PLANE_MM",
     "TableFit",
     "View",
     "board_pose",

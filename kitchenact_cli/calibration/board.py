@@ -12,22 +12,15 @@ import numpy as np
 import numpy.typing as npt
 
 from kitchenact_cli.calibration.common import FloatArray
+from kitchenact_cli.config import CalibrationConfig
 from kitchenact_cli.errors import CalibrationError, SourceError
 from kitchenact_cli.sources import open_source
 from kitchenact_cli.sources.images import IMAGE_SUFFIXES, image_files
 
 # cornerSubPix as OpenCV's calibration sample ran it for its published result on the
-# opencv_left views (half-window 11 px, stop after 30 iterations or a step below 0.1 px):
-# these settings reproduce that result to four digits. The half-window is capped at half
-# the median corner spacing, so that on a small or distant board (13 px squares) it
-# does not reach into the neighbouring corners (which costs several px there).
-SUBPIX_WINDOW_MAX = 11
-SUBPIX_WINDOW_SHARE = 0.5
+# opencv_left views (half-window calibration.subpix_window_max, stop after 30 iterations
+# or a step below 0.1 px): these settings reproduce that result to four digits.
 _SUBPIX_CRITERIA = (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 30, 0.1)
-# Boards whose corners are closer than this (px) are re-located on an upsampled crop
-# (see _refine_small_board); OpenCV's sample views (30+ px squares) are not touched.
-SMALL_SQUARE_PX = 12.0
-SMALL_UPSAMPLE = 4
 # Detector flags, tried in turn until one finds the board. First OpenCV's sample's
 # (FAST_CHECK rejects frames without a board in a few ms); histogram equalisation
 # (NORMALIZE_IMAGE) loses boards under vignetting and warm light, so then without it; the
@@ -158,10 +151,14 @@ def _corner_spacing(corners: FloatArray, board: BoardSpec) -> float:
     return float(np.median(spacing))
 
 
-def subpix_window(corners: FloatArray, board: BoardSpec) -> int:
-    """Pick the cornerSubPix half-window (px): half the median corner spacing, 2 to 11."""
-    share = SUBPIX_WINDOW_SHARE * _corner_spacing(corners, board)
-    return int(np.clip(np.floor(share), 2, SUBPIX_WINDOW_MAX))
+def subpix_window(
+    corners: FloatArray, board: BoardSpec, config: CalibrationConfig | None = None
+) -> int:
+    """Pick the cornerSubPix half-window (px): ``calibration.subpix_window_share`` of the
+    median corner spacing, 2 to ``calibration.subpix_window_max``."""
+    config = config or CalibrationConfig()
+    share = config.subpix_window_share * _corner_spacing(corners, board)
+    return int(np.clip(np.floor(share), 2, config.subpix_window_max))
 
 
 def find_board(
@@ -170,6 +167,7 @@ def find_board(
     detector: str = "auto",
     *,
     window: int | None = None,
+    config: CalibrationConfig | None = None,
 ) -> tuple[FloatArray | None, str]:
     """Find the chessboard's inner corners in one image.
 
@@ -186,6 +184,7 @@ def find_board(
             it by :func:`subpix_window` (11, as OpenCV's sample, unless the board's
             squares are small) and re-locates a board of small squares on an upsampled
             crop (:func:`_refine_small_board`).
+        config: the window and small-board settings (``calibration.*``); None: defaults.
 
     Returns:
         ``(corners, detector used)``; corners are pixels, ``float64 (n, 2)`` in board
@@ -211,25 +210,26 @@ def find_board(
     points = _canonical_order(corners.reshape(-1, 2).astype(np.float64), board, gray)
     # cornerSubPix refines the sector-based corners too (on 8 px squares it halves
     # their error against the rendered truth)
-    win = window or subpix_window(points, board)
+    win = window or subpix_window(points, board, config)
     refined = cv2.cornerSubPix(
         gray, points.astype(np.float32).reshape(-1, 1, 2), (win, win), (-1, -1), _SUBPIX_CRITERIA
     )
     points = np.asarray(refined, np.float64).reshape(-1, 2)
     if window is None:
-        points = _refine_small_board(gray, points, board)
+        points = _refine_small_board(gray, points, board, config or CalibrationConfig())
     return points, used
 
 
 def _refine_small_board(
-    gray: npt.NDArray[np.uint8], corners: FloatArray, board: BoardSpec
+    gray: npt.NDArray[np.uint8], corners: FloatArray, board: BoardSpec,
+    config: CalibrationConfig,
 ) -> FloatArray:
     """Re-locate the corners of a board of small squares on an upsampled crop.
 
-    Below ``SMALL_SQUARE_PX`` of corner spacing cornerSubPix's window holds too few
+    Below ``calibration.small_square_px`` of corner spacing cornerSubPix's window holds too few
     pixels of each edge (a board lying on a counter a metre away: 7 to 12 px squares);
     the sector-based detector with ``CALIB_CB_ACCURACY`` on the board's crop, upsampled
-    ``SMALL_UPSAMPLE`` times (bicubic), about halves the error against rendered truth.
+    ``calibration.small_upsample`` times (bicubic), about halves the error against rendered truth.
     Its corners replace the given ones only where they match them one to one (each within
     a third of the spacing); otherwise the given corners are returned unchanged.
 
@@ -237,20 +237,21 @@ def _refine_small_board(
         gray: the image, ``uint8 (h, w)``.
         corners: cornerSubPix-refined corners in board order, ``float64 (n, 2)`` px.
         board: the board.
+        config: ``small_square_px`` and ``small_upsample``.
 
     Returns:
         ``float64 (n, 2)`` px, in the order of ``corners``.
 
     """
     spacing = _corner_spacing(corners, board)
-    if spacing >= SMALL_SQUARE_PX:
+    if spacing >= config.small_square_px:
         return corners
     h, w = gray.shape
     pad = 2.5 * spacing + 4
     x0, y0 = (max(int(v), 0) for v in np.floor(corners.min(axis=0) - pad))
     x1 = min(int(np.ceil(corners[:, 0].max() + pad)), w - 1)
     y1 = min(int(np.ceil(corners[:, 1].max() + pad)), h - 1)
-    f = SMALL_UPSAMPLE
+    f = config.small_upsample
     crop = cv2.resize(
         gray[y0 : y1 + 1, x0 : x1 + 1], None, fx=f, fy=f, interpolation=cv2.INTER_CUBIC
     )
@@ -303,6 +304,7 @@ def collect_views(
     window: int | None = None,
     exclude: Sequence[Path | str] = (),
     progress: Callable[[str], None] | None = None,
+    config: CalibrationConfig | None = None,
 ) -> list[View]:
     """Look for the board in images, folders of images, videos or recordings.
 
@@ -318,6 +320,7 @@ def collect_views(
         window: see :func:`find_board`.
         exclude: image files to skip, given or inside folders (the table image).
         progress: called with each view's name after it was looked at.
+        config: see :func:`find_board`.
 
     Raises:
         SourceError: a path is missing or unreadable.
@@ -328,7 +331,7 @@ def collect_views(
     views: list[View] = []
 
     def look(name: str, image: npt.NDArray[np.uint8]) -> None:
-        corners, used = find_board(image, board, detector, window=window)
+        corners, used = find_board(image, board, detector, window=window, config=config)
         views.append(View(name, (image.shape[1], image.shape[0]), corners, used))
         if progress is not None:
             progress(name)

@@ -12,16 +12,12 @@ import numpy.typing as npt
 
 from kitchenact_cli.calibration.board import BoardSpec, View
 from kitchenact_cli.calibration.common import FloatArray
+from kitchenact_cli.config import CalibrationConfig
 from kitchenact_cli.errors import CalibrationError
 
 #: fewest views with a board that calibrateCamera is asked to work from (Zhang's method
 #: needs three views of a plane for the five intrinsic parameters)
 MIN_VIEWS = 3
-
-#: a view is an outlier when its reprojection error exceeds both this many times the
-#: median of all views and ``OUTLIER_MIN_PX``
-OUTLIER_FACTOR = 3.0
-OUTLIER_MIN_PX = 0.5
 
 _FLAG_NAMES = {
     cv2.CALIB_FIX_ASPECT_RATIO: "CALIB_FIX_ASPECT_RATIO",
@@ -43,7 +39,8 @@ class IntrinsicsFit:
         per_view: RMS reprojection error of each used view (px), ``float64 (m,)``.
         used: names of the views used, in the order of ``per_view``.
         no_board: names of the views where no board was found.
-        outliers: names of used views whose error is an outlier (see ``OUTLIER_FACTOR``).
+        outliers: names of used views whose error is an outlier
+            (``calibration.outlier_factor``).
         dropped: names of outlier views left out of this fit (``drop_outliers``).
         flags: the calibrateCamera flags.
         board: the board.
@@ -107,9 +104,9 @@ def image_coverage(views: Sequence[View], size: tuple[int, int]) -> float:
     return float(mask.mean())
 
 
-def _outliers(errors: FloatArray) -> npt.NDArray[np.bool_]:
+def _outliers(errors: FloatArray, config: CalibrationConfig) -> npt.NDArray[np.bool_]:
     median = float(np.median(errors))
-    return errors > max(OUTLIER_FACTOR * median, OUTLIER_MIN_PX)
+    return errors > max(config.outlier_factor * median, config.outlier_min_px)
 
 
 def calibrate_intrinsics(
@@ -118,6 +115,7 @@ def calibrate_intrinsics(
     *,
     fix_aspect: bool = False,
     drop_outliers: bool = False,
+    config: CalibrationConfig | None = None,
 ) -> IntrinsicsFit:
     """Intrinsics and distortion from the views with a board (cv2.calibrateCamera).
 
@@ -126,6 +124,7 @@ def calibrate_intrinsics(
         board: the board in them.
         fix_aspect: keep fx = fy (``CALIB_FIX_ASPECT_RATIO`` with aspect ratio 1).
         drop_outliers: calibrate again without the outlier views.
+        config: what makes a view an outlier (``calibration.outlier_*``); None: defaults.
 
     Raises:
         CalibrationError: no board in any view, fewer than ``MIN_VIEWS`` views with a
@@ -180,7 +179,7 @@ def calibrate_intrinsics(
             f"calibrateCamera failed on {len(found)} views ({exc.err}); "
             "use more views with the board tilted at different angles"
         ) from exc
-    outlier_mask = _outliers(per_view)
+    outlier_mask = _outliers(per_view, config or CalibrationConfig())
     outliers = tuple(v.name for v, bad in zip(found, outlier_mask, strict=True) if bad)
     dropped: tuple[str, ...] = ()
     used = found

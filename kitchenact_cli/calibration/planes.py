@@ -14,6 +14,7 @@ import numpy.typing as npt
 
 from kitchenact_cli.calibration.board import BoardSpec
 from kitchenact_cli.calibration.common import FloatArray, log, read_calibration_yaml
+from kitchenact_cli.config import CalibrationConfig
 from kitchenact_cli.errors import CalibrationError
 
 # cv2.undistortPoints runs a fixed 5 iterations by default, which leaves up to a few
@@ -146,12 +147,6 @@ def board_pose(
     return np.asarray(rvec, np.float64).reshape(3), np.asarray(tvec, np.float64).reshape(3), rms
 
 
-#: an extra table board whose pose leaves the first board's plane by more than this
-#: (mm along the normal, or degrees of tilt) is not lying on the same counter
-TABLE_PLANE_MM = 15.0
-TABLE_PLANE_DEG = 3.0
-
-
 def _in_plane(
     rvec0: FloatArray, tvec0: FloatArray, rvec: FloatArray, tvec: FloatArray
 ) -> tuple[FloatArray, float, float]:
@@ -187,6 +182,7 @@ def fit_table(
     dist: FloatArray,
     *,
     names: Sequence[str] | None = None,
+    config: CalibrationConfig | None = None,
 ) -> TableFit:
     """Find the counter plane from a board lying flat on it, in one or more table images.
 
@@ -206,12 +202,15 @@ def fit_table(
         K: camera matrix ``(3, 3)``.
         dist: distortion ``(5,)``.
         names: the table images, for error messages.
+        config: how far another board may leave the first one's plane
+            (``calibration.table_plane_mm``, ``table_plane_deg``); None: the defaults.
 
     Raises:
         CalibrationError: a board's pose cannot be found, or a board is not lying on the
             plane of the first one.
 
     """
+    config = config or CalibrationConfig()
     sets = (
         [np.asarray(corners, np.float64).reshape(-1, 2)]
         if isinstance(corners, np.ndarray)
@@ -228,13 +227,13 @@ def fit_table(
     for label, found in zip(labels[1:], sets[1:], strict=True):
         r, t, _ = board_pose(found, board, K, dist)
         xy_yaw, off_mm, tilt = _in_plane(rvec, tvec, r, t)
-        if abs(off_mm) > TABLE_PLANE_MM:
+        if abs(off_mm) > config.table_plane_mm:
             raise CalibrationError(
                 f"{label}: the board is {off_mm:.0f} mm off and {tilt:.1f} degrees tilted "
                 f"from the plane of the first table board ({labels[0]}); every --table "
                 "image must show the board lying flat on the same counter"
             )
-        if tilt > TABLE_PLANE_DEG:
+        if tilt > config.table_plane_deg:
             # on the counter yet tilted: its own pose is wrong (a board in an image corner
             # the lens model fits worst), not the board; the others make the plane
             log.warning(

@@ -35,7 +35,6 @@ def visible_counter_box(camera: CameraCalibration, limit_mm: float = 3000.0) -> 
     return np.array([*mm.min(axis=0), *mm.max(axis=0)])
 
 
-_NICE_STEPS_MM = (5.0, 10.0, 20.0, 25.0, 50.0, 100.0, 200.0, 250.0, 500.0, 1000.0)
 
 
 def draw_preview(
@@ -61,7 +60,8 @@ def draw_preview(
     x0, y0, x1, y1 = visible_counter_box(camera)
     if step_mm is None:
         extent = max(x1 - x0, y1 - y0)
-        step_mm = next((s for s in _NICE_STEPS_MM if extent / s <= 30), _NICE_STEPS_MM[-1])
+        steps_mm = (5.0, 10.0, 20.0, 25.0, 50.0, 100.0, 200.0, 250.0, 500.0, 1000.0)
+        step_mm = next((s for s in steps_mm if extent / s <= 30), steps_mm[-1])
     h, w = canvas.shape[:2]
     samples = np.linspace(0.0, 1.0, 200)
 

@@ -13,12 +13,10 @@ from rich.table import Table
 
 from kitchenact_cli import calibration as cal
 from kitchenact_cli.cli.common import out, reports_errors, task_progress
+from kitchenact_cli.config import CalibrationConfig, load_config
 from kitchenact_cli.errors import CalibrationError, SourceError
 
 log = logging.getLogger("kitchenact")
-
-#: warn when the views' boards cover less of the image than this
-COVERAGE_WARN = 0.5
 
 
 def _views_table(fit: cal.IntrinsicsFit, views: list[cal.View]) -> Table:
@@ -89,6 +87,7 @@ def _intrinsics(
     subpix_window: int,
     fix_aspect: bool,
     drop_outliers: bool,
+    settings: CalibrationConfig,
     exclude: tuple[Path, ...] = (),
 ) -> tuple[cal.CameraCalibration, cal.IntrinsicsFit | None, list[cal.View], dict[str, Any]]:
     if not images:
@@ -111,8 +110,11 @@ def _intrinsics(
             window=subpix_window or None,
             exclude=exclude,
             progress=lambda name: bar.update(task, advance=1, description=Path(name).name),
+            config=settings,
         )
-    fit = cal.calibrate_intrinsics(views, board, fix_aspect=fix_aspect, drop_outliers=drop_outliers)
+    fit = cal.calibrate_intrinsics(
+        views, board, fix_aspect=fix_aspect, drop_outliers=drop_outliers, config=settings
+    )
     camera = cal.CameraCalibration(fit.K, fit.dist, fit.size)
     return camera, fit, views, fit.summary()
 
@@ -192,6 +194,12 @@ def calibrate(
         float, typer.Option(help="RANSAC inlier threshold for --points (mm).", min=0.001)
     ] = 5.0,
     camera_name: Annotated[str, typer.Option(help="camera_name in the file.")] = "camera",
+    config: Annotated[
+        Path | None,
+        typer.Option(help="Config YAML whose calibration section sets the corner refinement, "
+                          "the outlier test and the table planes' tolerances (see `config "
+                          "show`)."),
+    ] = None,
 ) -> None:
     """Calibrate the camera from chessboard views and find the counter plane.
 
@@ -225,6 +233,7 @@ def calibrate(
     if tables and points is not None:
         raise CalibrationError("--table and --points both give the counter plane; pass one")
     board = cal.BoardSpec.parse(board_text, square_mm)
+    settings = load_config(config).calibration
     camera, fit, views, summary = _intrinsics(
         list(images or []),
         board,
@@ -234,6 +243,7 @@ def calibrate(
         subpix_window=subpix_window,
         fix_aspect=fix_aspect,
         drop_outliers=drop_outliers,
+        settings=settings,
         # the table image is no calibration view, even inside a folder given as views
         exclude=tuple(tables),
     )
@@ -248,7 +258,7 @@ def calibrate(
                 float(np.median(fit.per_view)),
                 "; left out" if name in fit.dropped else "; --drop-outliers leaves it out",
             )
-        if fit.coverage < COVERAGE_WARN:
+        if fit.coverage < settings.coverage_warn:
             log.warning(
                 "the boards cover %.0f%% of the image; towards the uncovered edges and "
                 "corners the lens model is extrapolated (add views with the board there)",
@@ -276,7 +286,9 @@ def calibrate(
                     f"--table {path} is {size[0]}x{size[1]}, the calibration "
                     f"{camera.size[0]}x{camera.size[1]}; use an image from the same camera mode"
                 )
-            corners, _ = cal.find_board(image, board, detector, window=subpix_window or None)
+            corners, _ = cal.find_board(
+                image, board, detector, window=subpix_window or None, config=settings
+            )
             if corners is None:
                 raise CalibrationError(
                     f"--table {path}: no {board.text} chessboard found; the whole board "
@@ -285,7 +297,8 @@ def calibrate(
             found.append(corners)
             table_bgr = image if table_bgr is None else table_bgr
         table_fit = cal.fit_table(
-            found, board, camera.K, camera.dist, names=[f"--table {p}" for p in tables]
+            found, board, camera.K, camera.dist, names=[f"--table {p}" for p in tables],
+            config=settings,
         )
     elif points is not None:
         pixels, mm = cal.load_points(points)

@@ -15,6 +15,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from rich.table import Table
 
 from kitchenact_cli.cli.common import err, out, reports_errors
+from kitchenact_cli.config import load_config
 from kitchenact_cli.errors import ConfigError, SourceError
 from kitchenact_cli.functional.appearance import (
     FEATURES_FILE,
@@ -90,6 +91,11 @@ RunUnit = Annotated[
     int, typer.Option(min=0, help="With --compress: frames per kept symbol (0: one per run).")
 ]
 Label = Annotated[str, typer.Option(help="Record key holding the class (e.g. affordance).")]
+ConfigFile = Annotated[
+    Path | None,
+    typer.Option("--config", help="Config YAML (see `config show`): its functional section "
+                                  "sets the candidates the inner cross-validation tries."),
+]
 
 
 def _options(flicker: int, compress: bool, run_unit: int) -> StringOptions:
@@ -202,6 +208,13 @@ def appearance_command(
     results: Annotated[
         Path, typer.Option("--results", help="The run --out folder of those recordings.")
     ] = Path("results"),
+    config: Annotated[
+        Path | None,
+        typer.Option(help="The config YAML run was given (run --config): its segment section "
+                          "makes the empty counter and the objects' masks as run made them, "
+                          "functional.appearance_context_px the image kept around them. "
+                          "Default: the defaults, as run uses without --config."),
+    ] = None,
 ) -> None:
     """SIFT descriptors of every object at every analysed state, for the appearance kernel.
 
@@ -217,6 +230,7 @@ def appearance_command(
     """
     from kitchenact_cli.run.session import session_dirs
 
+    settings = load_config(config)
     table = Table(title=f"appearance features in {results}", title_justify="left")
     for column in ("session", "views", "objects", "features", "per view"):
         table.add_column(column, justify="left" if column == "session" else "right")
@@ -229,7 +243,9 @@ def appearance_command(
                 out_dir = results / f"{path.stem}_{path.suffix.lstrip('.')}"
             task = progress.add_task(path.name, total=None)
             found = extract_session(
-                path, out_dir, progress=functools.partial(_completed, progress, task)
+                path, out_dir, settings.segment,
+                progress=functools.partial(_completed, progress, task),
+                context_px=settings.functional.appearance_context_px,
             )
             found.save(out_dir / FEATURES_FILE)
             progress.remove_task(task)
@@ -292,6 +308,7 @@ def train_command(
     compress: Compress = False,
     run_unit: RunUnit = 0,
     label: Label = "class",
+    config: ConfigFile = None,
 ) -> None:
     """Train an SVM on a precomputed string kernel (C by inner cross-validation).
 
@@ -309,6 +326,7 @@ def train_command(
         kern,
         _options(flicker, compress, run_unit),
         label=label,
+        grid=load_config(config).functional.svm_c_grid,
     )
     model.save(out_path)
     predicted = model.predict([r["string"] for r in records])
@@ -446,6 +464,7 @@ def evaluate_command(
         typer.Option(help="Folder for PNGs: similarity matrices by class, confusion matrices."),
     ] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON instead of tables.")] = False,
+    config: ConfigFile = None,
 ) -> None:
     """Accuracy of SSK (every K) and the histogram baseline over the same random splits.
 
@@ -469,6 +488,8 @@ def evaluate_command(
         raise ConfigError(f"--k {ks!r}: expected comma-separated integers") from exc
     if not k_values or min(k_values) < 1:
         raise ConfigError(f"--k {ks!r}: every K must be >= 1")
+    search = load_config(config).functional
+    grid, weights = search.svm_c_grid, search.kernel_weights
     records = _labelled(read_strings(strings_file), label, strings_file)
     options = _options(flicker, compress, run_unit)
     texts = [options.apply(r["string"]) for r in records]
@@ -523,19 +544,21 @@ def evaluate_command(
         for name, gram in grams.items():
             task = progress.add_task(name, total=len(chosen) + len(loso))
             step = functools.partial(progress.advance, task)
-            results.append(evaluate_kernel(gram, y, split_groups, chosen, name, progress=step))
+            results.append(evaluate_kernel(gram, y, split_groups, chosen, name, grid,
+                                           progress=step))
             if loso:
                 loso_results.append(
-                    evaluate_kernel(gram, y, ids, loso_splits, name, progress=step)
+                    evaluate_kernel(gram, y, ids, loso_splits, name, grid, progress=step)
                 )
         if combined_name:
             task = progress.add_task(combined_name, total=len(chosen) + len(loso))
             step = functools.partial(progress.advance, task)
             results.append(evaluate_combined(string_gram, grams["appearance"], y, split_groups,
-                                             chosen, combined_name, progress=step))  # fmt: skip
+                                             chosen, combined_name, weights, grid,
+                                             progress=step))  # fmt: skip
             if loso:
                 loso_results.append(evaluate_combined(string_gram, grams["appearance"], y, ids,
-                                                      loso_splits, combined_name,
+                                                      loso_splits, combined_name, weights, grid,
                                                       progress=step))  # fmt: skip
     if plots is not None:
         if combined_name:

@@ -38,7 +38,7 @@ import cv2
 import numpy as np
 import numpy.typing as npt
 
-from kitchenact_cli.config import SegmentConfig
+from kitchenact_cli.config import FunctionalConfig, SegmentConfig
 from kitchenact_cli.errors import ModelError, SourceError
 from kitchenact_cli.outputs.results import write_bytes_atomic
 from kitchenact_cli.state.actions import ActionKind
@@ -50,7 +50,7 @@ FEATURES_FILE = "appearance.npz"
 VOCABULARY_FORMAT = "kitchenact-visual-vocabulary"
 VOCABULARY_VERSION = 1
 DESCRIPTOR_SIZE = 128  # SIFT
-CONTEXT_PX = 16  # image kept around a bbox, so SIFT's gradient windows see the object's rim
+CONTEXT_PX = FunctionalConfig().appearance_context_px  # image kept around a bbox (px)
 FRAMES = ("one", "all")
 
 
@@ -78,6 +78,7 @@ def object_descriptors(
     sift: cv2.SIFT,
     config: SegmentConfig,
     gains: npt.NDArray[np.float32],
+    context_px: int = CONTEXT_PX,
 ) -> npt.NDArray[np.float32]:
     """SIFT descriptors at the interest points inside one object's mask.
 
@@ -88,14 +89,16 @@ def object_descriptors(
         sift: an OpenCV SIFT detector.
         config: the segmentation thresholds (the mask is the foreground in the bbox).
         gains: exposure gains of the whole frame (:func:`exposure_gains`), shape (3,).
+        context_px: image kept around the bbox, so SIFT's gradient windows see the object's
+            rim (``functional.appearance_context_px``).
 
     Returns:
         float32 ``(n, 128)``; ``n`` may be 0.
     """
     height, width = bgr.shape[:2]
     x, y, w, h = (int(v) for v in bbox)
-    x0, y0 = max(x - CONTEXT_PX, 0), max(y - CONTEXT_PX, 0)
-    x1, y1 = min(x + w + CONTEXT_PX, width), min(y + h + CONTEXT_PX, height)
+    x0, y0 = max(x - context_px, 0), max(y - context_px, 0)
+    x1, y1 = min(x + w + context_px, width), min(y + h + context_px, height)
     if x1 <= x0 or y1 <= y0:
         return np.zeros((0, DESCRIPTOR_SIZE), np.float32)
     crop = bgr[y0:y1, x0:x1]
@@ -215,6 +218,7 @@ def extract_session(
     results_dir: Path,
     config: SegmentConfig | None = None,
     progress: Callable[[int], None] | None = None,
+    context_px: int = CONTEXT_PX,
 ) -> SessionFeatures:
     """Read a recording again and take SIFT descriptors of each object at each state.
 
@@ -224,6 +228,7 @@ def extract_session(
         config: segmentation thresholds (``reference_frames`` first frames make the empty
             counter, as in ``run``).
         progress: called with the frames read, now and then.
+        context_px: see :func:`object_descriptors`.
 
     Raises:
         SourceError: unreadable recording or events, or the events point past its end.
@@ -256,7 +261,8 @@ def extract_session(
         if frame.index in wanted and reference is not None:
             gains = exposure_gains(frame.bgr, reference, stride=4)
             for object_id, bbox in states[frame.index]:
-                found = object_descriptors(frame.bgr, reference, bbox, sift, config, gains)
+                found = object_descriptors(frame.bgr, reference, bbox, sift, config, gains,
+                                           context_px)
                 owners.append(np.full(len(found), len(view_ids), np.int32))
                 chunks.append(found)
                 view_ids.append(object_id)

@@ -33,13 +33,14 @@ try:  # the binding SVC.fit calls (see _fit_libsvm)
 except ImportError:  # pragma: no cover - another scikit-learn layout
     _libsvm = None
 
+from kitchenact_cli.config import FunctionalConfig
 from kitchenact_cli.errors import ModelError
 from kitchenact_cli.functional.kernel import StringKernel
 from kitchenact_cli.functional.states import StringOptions
 from kitchenact_cli.outputs.results import write_text_atomic
 
-C_GRID = (0.1, 1.0, 10.0, 100.0)
-"""SVM regularisation values tried by the inner cross-validation."""
+C_GRID = FunctionalConfig().svm_c_grid
+"""SVM regularisation values tried by the inner cross-validation (``functional.svm_c_grid``)."""
 
 MODEL_FORMAT = "kitchenact-functional-svm"
 MODEL_VERSION = 1

@@ -24,6 +24,7 @@ import numpy as np
 import numpy.typing as npt
 from sklearn.model_selection import GroupKFold
 
+from kitchenact_cli.config import FunctionalConfig
 from kitchenact_cli.functional.classify import C_GRID, fit_predict, select_c
 from kitchenact_cli.functional.kernel import StringKernel
 from kitchenact_cli.functional.states import StringOptions
@@ -236,8 +237,9 @@ def _over_splits(
                         chosen_w if weighted else None)  # fmt: skip
 
 
-WEIGHTS = (0.0, 0.25, 0.5, 0.75, 1.0)
-"""Weights of the string kernel in the combined kernel tried by the inner cross-validation."""
+WEIGHTS = FunctionalConfig().kernel_weights
+"""Weights of the string kernel in the combined kernel tried by the inner cross-validation
+(``functional.kernel_weights``)."""
 
 
 def combine(

@@ -39,20 +39,10 @@ from kitchenact_cli.config import FunctionalConfig
 from kitchenact_cli.functional.states import states_from_distances
 from kitchenact_cli.records import Frame
 
-# Objects are not points: a hand this far (m) from the axis already touches a typical one.
-OBJECT_RADIUS_M = 0.04
-# Object axes remembered at once (positions of the recent states; bounded memory).
-AXES_KEPT = 256
 # The per-frame flags an object's time off the counter is filled in from.
 FRAME_MOVING, FRAME_HAND_IN_VIEW = 1, 2
 # Hands kept per frame for the distances of a hidden object (the closest ones first).
 HANDS_KEPT = 2
-# Back within this (mm) of where it stood, without having been seen lifted: it was hidden.
-BACK_IN_PLACE_MM = 30.0
-# A hand out of the camera's view for at most this many frames (0.2 s at 30 Hz) between two
-# frames in view is still on the same visit: one carrying an object in along the image's
-# edge leaves it for a frame or two.
-HAND_GAP_FRAMES = 6
 
 
 @dataclass(slots=True)
@@ -116,7 +106,7 @@ class InteractionRecorder:
                 self._fill_away(trace, start, count)
             elif trace.last < count - 1:
                 hidden = not trace.moving[-1] and bool(np.hypot(
-                    x_mm - trace.where[0], y_mm - trace.where[1]) < BACK_IN_PLACE_MM)
+                    x_mm - trace.where[0], y_mm - trace.where[1]) < self.config.back_in_place_mm)
                 if hidden:
                     self._fill_hidden(trace, trace.last + 1, count)
                 else:
@@ -137,14 +127,15 @@ class InteractionRecorder:
         """The first frame of the hand visit that brought in an object first seen at ``stop``.
 
         The last run of frames with a hand in view (out of view for at most
-        :data:`HAND_GAP_FRAMES` counts as in view), back to at most the movement before the
+        ``functional.hand_gap_frames`` counts as in view), back to at most the movement before the
         last one (a hand held still in view, pouring or stirring, splits one visit into two
         movements); ``stop`` when nothing moved before (the object was there from the start).
         """
         flags = np.frombuffer(self._flags, np.int8)[:stop]
         moving = (flags & FRAME_MOVING) > 0
         last_movement = _last_run_start(moving, stop)
-        visit = _last_run_start(_short_gaps_filled((flags & FRAME_HAND_IN_VIEW) > 0), stop)
+        in_view = _short_gaps_filled((flags & FRAME_HAND_IN_VIEW) > 0, self.config.hand_gap_frames)
+        visit = _last_run_start(in_view, stop)
         if last_movement is None or visit is None:
             return stop
         before = _last_run_start(moving, last_movement)
@@ -166,7 +157,7 @@ class InteractionRecorder:
     def _fill_away(self, trace: _Trace, start: int, stop: int) -> None:
         """Frames ``start:stop`` off the counter: held where a hand is in view."""
         flags = np.frombuffer(self._flags, np.int8)[start:stop]
-        in_view = _short_gaps_filled((flags & FRAME_HAND_IN_VIEW) > 0)
+        in_view = _short_gaps_filled((flags & FRAME_HAND_IN_VIEW) > 0, self.config.hand_gap_frames)
         distance = np.where(in_view, 0.0, np.nan).astype(np.float32)
         trace.distance.frombytes(distance.tobytes())
         trace.moving.frombytes((in_view & ((flags & FRAME_MOVING) > 0)).astype(np.int8).tobytes())
@@ -183,7 +174,7 @@ class InteractionRecorder:
         key = (label, x_mm, y_mm)
         found = self._axes.get(key)
         if found is None:
-            if len(self._axes) >= AXES_KEPT:
+            if len(self._axes) >= self.config.axes_kept:
                 self._axes.clear()
             height = self.heights_mm.get(label.split("#", 1)[0], 0.0)
             base, top = self.calibration.counter_to_camera(
@@ -200,7 +191,8 @@ class InteractionRecorder:
         else:
             along = np.zeros(len(hands))
         closest = base + along[:, None] * axis
-        return np.maximum(np.linalg.norm(hands - closest, axis=1) - OBJECT_RADIUS_M, 0.0)
+        return np.maximum(np.linalg.norm(hands - closest, axis=1) - self.config.object_radius_m,
+                          0.0)
 
     def _distance(self, hands: np.ndarray, label: str, x_mm: float, y_mm: float) -> float:
         return float(self._gaps(hands, label, x_mm, y_mm).min())
@@ -228,7 +220,7 @@ def points_in_image(
     return (ahead / ahead[:, 2:3]) @ calibration.K.T[:, :2], ahead[:, 2]
 
 
-def _short_gaps_filled(mask: np.ndarray, gap: int = HAND_GAP_FRAMES) -> np.ndarray:
+def _short_gaps_filled(mask: np.ndarray, gap: int) -> np.ndarray:
     """``mask`` with every run of False of at most ``gap`` between two Trues made True."""
     true = np.flatnonzero(mask)
     steps = np.diff(true)

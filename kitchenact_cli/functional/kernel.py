@@ -55,7 +55,6 @@ for _i, _ch in enumerate(ALPHABET):
 
 _RESCALE_ABOVE = 1e100  # far from overflow (1e308) even after 32 more positions of growth
 _RESCALE_EVERY = 32  # positions between checks; the state at most doubles per position
-_BATCH_BYTES = 64 * 2**20  # DP state memory per batch of strings
 
 KERNELS = ("ssk", "hist")
 
@@ -89,7 +88,7 @@ def _check(k: int, lam: float) -> None:
 
 
 def ssk_scaled_features(
-    strings: Sequence[str], k: int, lam: float
+    strings: Sequence[str], k: int, lam: float, batch_bytes: int = 64 * 2**20
 ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
     """Scaled explicit SSK features of every string (the dynamic programme).
 
@@ -97,6 +96,8 @@ def ssk_scaled_features(
         strings: ``n`` state strings.
         k: subsequence length ``K``.
         lam: gap decay in ``(0, 1]``.
+        batch_bytes: memory of the programme's state per batch of strings (the same
+            features whatever the batch).
 
     Returns:
         ``(psi, log_scale)``: ``psi`` float64 of shape ``(n, 5**K)``, feature index
@@ -117,7 +118,7 @@ def ssk_scaled_features(
     # Each batch of strings is processed position by position, vectorised over its strings;
     # sorting by length (longest first) makes the strings still running a prefix [:m].
     per_string = 8 * sum(N_SYMBOLS**j for j in range(k + 1))
-    batch = max(1, _BATCH_BYTES // per_string)
+    batch = max(1, batch_bytes // per_string)
     order = np.argsort([-len(c) for c in codes], kind="stable")
     for start in range(0, n, batch):
         idx = order[start : start + batch]

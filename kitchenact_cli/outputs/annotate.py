@@ -25,7 +25,6 @@ ACTION_COLOURS = {  # BGR
     "UNDETERMINED": (200, 160, 120),
 }
 FONT = cv2.FONT_HERSHEY_SIMPLEX
-PANEL_WIDTH = 220
 
 
 class Annotator:
@@ -36,14 +35,15 @@ class Annotator:
         fps: the session's frame rate.
         size: ``(width, height)`` of the session's frames.
         activities: the recipe names, in the order the bars are drawn.
+        panel_width: width (px) of the panel beside the frame.
     """
 
     def __init__(self, path: Path, fps: float, size: tuple[int, int],
-                 activities: Sequence[str]) -> None:
+                 activities: Sequence[str], panel_width: int = 220) -> None:
         self.path = path
         self.activities = list(activities)
         width, height = size
-        self._size = (width + PANEL_WIDTH, height)
+        self._size = (width + panel_width, height)
         self._tmp = path.with_name(f".{path.stem}.tmp{path.suffix}")
         self._writer = cv2.VideoWriter(
             str(self._tmp), cv2.VideoWriter_fourcc(*"mp4v"), fps, self._size

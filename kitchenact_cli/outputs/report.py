@@ -30,7 +30,6 @@ from kitchenact_cli.outputs.results import read_json, read_jsonl, write_text_ato
 
 log = logging.getLogger("kitchenact")
 
-KEY_FRAME_WIDTH = 480  # px: small enough that a page of many sessions stays light
 CHANGES = ("ADD", "REMOVE", "MOVE")
 # what a stage's mean time is per, where not per frame (the lifted-object test runs on
 # every other moving frame)
@@ -120,7 +119,8 @@ def _caption(event: dict[str, Any]) -> str:
     return f"frame {event['frame']}, {event['t']:.1f} s: " + (", ".join(changes) or "no change")
 
 
-def _small_jpeg(bgr: npt.NDArray[np.uint8], width: int = KEY_FRAME_WIDTH) -> bytes:
+def _small_jpeg(bgr: npt.NDArray[np.uint8], width: int = 480) -> bytes:
+    # 480 px wide: small enough that a page of many sessions stays light
     if bgr.shape[1] > width:
         height = round(bgr.shape[0] * width / bgr.shape[1])
         bgr = np.asarray(cv2.resize(bgr, (width, height), interpolation=cv2.INTER_AREA),

@@ -76,8 +76,6 @@ TOPICS = {
 CAMERA_FRAME = "camera"
 COUNTER_FRAME = "counter"
 SCORES_SCHEMA = "kitchenact.Scores"
-# a marker's height on the counter (mm): the footprint is known, the height often not
-MARKER_HEIGHT_MM = 20.0
 
 
 def scores_schema(activities: Sequence[str]) -> dict[str, Any]:
@@ -162,12 +160,16 @@ class ResultsMcap:
         activities: the recipe names (the fields of the scores topic).
         max_width: images wider than this (px) are downscaled to it.
         jpeg_quality: 0-100.
+        marker_height_mm: height of an object's marker on the counter (mm): the footprint
+            is known, the height often not.
 
     """
 
     def __init__(self, path: Path, size: tuple[int, int], calibration: CameraCalibration,
-                 activities: Sequence[str], max_width: int = 640, jpeg_quality: int = 80) -> None:
+                 activities: Sequence[str], max_width: int = 640, jpeg_quality: int = 80,
+                 marker_height_mm: float = 20.0) -> None:
         self.path = path
+        self.marker_height_mm = marker_height_mm
         self.calibration = calibration
         self.activities = list(activities)
         self.scale = min(1.0, max_width / size[0])
@@ -305,11 +307,11 @@ class ResultsMcap:
         cube.pose.position.x, cube.pose.position.y = centre
         cube.pose.orientation.w = 1.0
         cube.size.x, cube.size.y = (float(v) / 1000.0 for v in extent)
-        cube.size.z = MARKER_HEIGHT_MM / 1000.0
+        cube.size.z = self.marker_height_mm / 1000.0
         text = TextPrimitive(text=f"{obj['id']} {obj['action']}", billboard=True,
                              font_size=14, scale_invariant=True, color=_colour(obj["action"]))
         text.pose.position.x, text.pose.position.y = centre
-        text.pose.position.z = 2 * MARKER_HEIGHT_MM / 1000.0
+        text.pose.position.z = 2 * self.marker_height_mm / 1000.0
         text.pose.orientation.w = 1.0
         return SceneEntity(timestamp=_stamp(stamp), frame_id=COUNTER_FRAME, id=obj["id"],
                            cubes=[cube], texts=[text])

@@ -20,8 +20,6 @@ Item = TypeVar("Item")
 
 # decoded frames waiting at most: enough to ride out a slow frame on either side
 DEPTH = 4
-# how often (s) a reader blocked on a full queue looks whether the consumer has stopped
-_POLL_S = 0.05
 
 
 class _End:
@@ -53,9 +51,10 @@ def prefetched(
     stop = threading.Event()
 
     def put(item: object) -> bool:
+        # every 0.05 s a reader blocked on a full queue looks whether the consumer stopped
         while not stop.is_set():
             try:
-                waiting.put(item, timeout=_POLL_S)
+                waiting.put(item, timeout=0.05)
                 return True
             except queue.Full:
                 continue

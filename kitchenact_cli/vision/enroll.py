@@ -31,8 +31,16 @@ import numpy as np
 import numpy.typing as npt
 
 from kitchenact_cli.calibration import CameraCalibration
-from kitchenact_cli.config import AnalysisConfig
+from kitchenact_cli.config import AnalysisConfig, EnrollConfig
 from kitchenact_cli.errors import ModelError
+from kitchenact_cli.outputs.results import read_yaml, write_bytes_atomic
+from kitchenact_cli.vision.geometry import (
+    PixelsToCounter,
+    fill_holes,
+    mask_area_mm2,
+    region_from_mask,
+    without_rim,
+)
 from kitchenact_cli.vision.position import centre_height
 from kitchenact_cli.vision.recognise import (
     METHODS,
@@ -45,14 +53,6 @@ from kitchenact_cli.vision.recognise import (
     default_unknown_distance,
     describe,
     distance_matrix,
-)
-from kitchenact_cli.outputs.results import read_yaml, write_bytes_atomic
-from kitchenact_cli.vision.geometry import (
-    PixelsToCounter,
-    fill_holes,
-    mask_area_mm2,
-    region_from_mask,
-    without_rim,
 )
 from kitchenact_cli.vision.segment import foreground_mask
 
@@ -366,30 +366,19 @@ def leave_one_view_out(models: ModelSet, config: AnalysisConfig, method: str) ->
     return LeaveOneOut(method, tuple(checks), stats, tuple(close))
 
 
-# Perturbed copies of every view: what a session does to an object's look (another
-# exposure and white balance, sensor noise, a video's smoothed chroma, strong JPEG).
-PERTURBATIONS = 3
-PERTURBED_GAIN = (0.8, 1.15)
-PERTURBED_BALANCE = 0.05
-PERTURBED_NOISE = 3.0
-# Gaussian sigma (px) of the chroma blur: a low bit-rate video (H.264 at 170 kbit/s) smears
-# a thin object's colour into the counter beside it, which 4:2:0 JPEG alone does not
-PERTURBED_CHROMA_SIGMA = 2.0
-PERTURBED_JPEG = 40
-
-
 def perturbed_view(
-    bgr: npt.NDArray[np.uint8], rng: np.random.Generator
+    bgr: npt.NDArray[np.uint8], rng: np.random.Generator, config: EnrollConfig
 ) -> npt.NDArray[np.uint8]:
     """The view under another exposure and white balance, with noise, its chroma blurred,
-    JPEG-compressed."""
-    gain = rng.uniform(*PERTURBED_GAIN) * rng.uniform(
-        1 - PERTURBED_BALANCE, 1 + PERTURBED_BALANCE, 3)
-    noisy = bgr * gain + rng.normal(0.0, PERTURBED_NOISE, bgr.shape)
+    JPEG-compressed (``enroll.perturbed_*``): what a session does to an object's look."""
+    gain = rng.uniform(config.perturbed_gain_low, config.perturbed_gain_high) * rng.uniform(
+        1 - config.perturbed_balance, 1 + config.perturbed_balance, 3)
+    noisy = bgr * gain + rng.normal(0.0, config.perturbed_noise, bgr.shape)
     ycrcb = cv2.cvtColor(np.clip(noisy, 0, 255).astype(np.uint8), cv2.COLOR_BGR2YCrCb)
-    ycrcb[..., 1:] = cv2.GaussianBlur(ycrcb[..., 1:], (0, 0), PERTURBED_CHROMA_SIGMA)
+    ycrcb[..., 1:] = cv2.GaussianBlur(ycrcb[..., 1:], (0, 0), config.perturbed_chroma_sigma)
     image = cv2.cvtColor(ycrcb, cv2.COLOR_YCrCb2BGR)
-    ok, data = cv2.imencode(".jpg", image, [cv2.IMWRITE_JPEG_QUALITY, PERTURBED_JPEG])
+    quality = config.perturbed_jpeg_quality
+    ok, data = cv2.imencode(".jpg", image, [cv2.IMWRITE_JPEG_QUALITY, quality])
     return cv2.imdecode(data, cv2.IMREAD_COLOR) if ok else image
 
 
@@ -406,7 +395,8 @@ def perturbed_distances(
     rng = np.random.default_rng([ord(c) for c in model.label])
     params = DescriptorParams.from_config(config.histogram, config.recognition)
     single = ModelSet(params=params, objects={model.label: model})
-    copies = [(perturbed_view(v.bgr, rng), v) for v in views for _ in range(PERTURBATIONS)]
+    copies = [(perturbed_view(v.bgr, rng, config.enroll), v)
+              for v in views for _ in range(config.enroll.perturbed_copies)]
     out = {}
     for method in METHODS:
         extended = method != "colour"

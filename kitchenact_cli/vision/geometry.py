@@ -17,6 +17,7 @@ import cv2
 import numpy as np
 import numpy.typing as npt
 
+
 class Box(NamedTuple):
     """An axis-aligned box in image px: top-left corner, width and height."""
 
@@ -81,9 +82,6 @@ def filled_uint8(mask: npt.NDArray[np.uint8]) -> npt.NDArray[np.bool_]:
     return (padded != 2)[1:-1, 1:-1]
 
 
-# cv2.connectedComponentsWithStats spends most of its time on the centroids, which nothing
-# here reads: up to this many labels, each one's box and area from its own mask cost less.
-FEW_LABELS = 8
 
 
 def labels_dtype(mask: npt.NDArray[np.uint8]) -> int:
@@ -103,7 +101,9 @@ def components_with_stats(
     (row 0, the background's, is not worked out and may be zeros)."""
     label_type = labels_dtype(mask)
     count, labels = cv2.connectedComponents(mask, connectivity=8, ltype=label_type)
-    if count > FEW_LABELS:
+    # cv2.connectedComponentsWithStats spends most of its time on the centroids, which
+    # nothing here reads: up to 8 labels, each one's box and area from its mask cost less
+    if count > 8:
         return cv2.connectedComponentsWithStats(mask, connectivity=8, ltype=label_type)[:3]
     stats = np.zeros((count, 5), np.int32)
     for label in range(1, count):
@@ -257,7 +257,3 @@ def region_from_mask(
         touches_border=min(box[0], box[1], width - box[0] - box[2],
                            height - box[1] - box[3]) <= BORDER_PX,
     )
-
-
-# Margin (px) around a changed area in which the full test runs. The texture window, the
-# blurs and the morphology together reach about 20 px, so an object at least 12 px inside

@@ -17,12 +17,8 @@ import numpy as np
 import numpy.typing as npt
 
 from kitchenact_cli.config import MotionConfig
-from kitchenact_cli.vision.reduce import reduce_to_width
 from kitchenact_cli.vision.geometry import border_sides
-
-# A reduced-frame pixel counts as changed past this grey-level difference, after the
-# global brightness offset between the two frames is removed (slow exposure drift).
-PIXEL_THRESHOLD = 18
+from kitchenact_cli.vision.reduce import reduce_to_width
 
 
 @dataclass(frozen=True, slots=True)
@@ -94,7 +90,8 @@ class MotionDetector:
         # remove the global brightness step (exposure drift); the mean is as good as the
         # median while the changed area is small, which is all this test needs to tell
         offset = round(cv2.mean(diff)[0])
-        beyond = cv2.compare(cv2.absdiff(diff, offset), PIXEL_THRESHOLD, cv2.CMP_GT)
+        beyond = cv2.compare(cv2.absdiff(diff, offset), self.config.pixel_threshold,
+                             cv2.CMP_GT)
         return cv2.countNonZero(beyond) / diff.size
 
     def prepare(self, bgr: npt.NDArray[np.uint8]) -> ReducedFrame:

@@ -24,14 +24,7 @@ import numpy as np
 import numpy.typing as npt
 
 from kitchenact_cli.calibration import CameraCalibration
-
-# Fewer valid depth readings than this in a region: fall back to the height estimate.
-MIN_DEPTH_POINTS = 20
-# Top points lower than this (mm) are the counter seen through a glass, not its top.
-MIN_TOP_MM = 15.0
-# A region of at least this share of its object's area in the enrolled views (both on the
-# counter) shows the whole object.
-WHOLE_SHARE = 0.6
+from kitchenact_cli.config import PositionConfig
 
 
 def footprint(
@@ -42,6 +35,7 @@ def footprint(
     centre_height_mm: float | None = None,
     depth_m: npt.NDArray[np.float32] | None = None,
     shown_share: float | None = None,
+    config: PositionConfig | None = None,
 ) -> tuple[float, float]:
     """Footprint centre (counter mm) of a region, by the best estimate it has.
 
@@ -59,10 +53,11 @@ def footprint(
         centre_height_mm: the height of its visible centre, measured at enrollment.
         depth_m: registered depth (m) of the frame, or ``None``.
         shown_share: the region's area over the object's in its enrolled views
-            (:data:`WHOLE_SHARE`), ``None`` when not known.
+            (``position.whole_share``), ``None`` when not known.
+        config: the depth tests and the whole-object share; None: the defaults.
     """
     return footprints(calibration, [Placing(mask, centroid_px, height_mm, centre_height_mm,
-                                            shown_share)], depth_m)[0]
+                                            shown_share)], depth_m, config)[0]
 
 
 @dataclass(frozen=True, slots=True)
@@ -80,16 +75,18 @@ def footprints(
     calibration: CameraCalibration,
     placings: Sequence[Placing],
     depth_m: npt.NDArray[np.float32] | None = None,
+    config: PositionConfig | None = None,
 ) -> list[tuple[float, float]]:
     """:func:`footprint` of each of a frame's regions; those placed by their height in one
     go (the rays' undistortion and the counter transform cost per call, not per point)."""
+    config = config or PositionConfig()
     out: list[tuple[float, float] | None] = [None] * len(placings)
     by_height: list[int] = []
     for index, placing in enumerate(placings):
         whole = (placing.centre_height_mm is not None and placing.shown_share is not None
-                 and placing.shown_share >= WHOLE_SHARE)
+                 and placing.shown_share >= config.whole_share)
         if depth_m is not None and not whole:
-            out[index] = footprint_from_depth(calibration, placing.mask, depth_m)
+            out[index] = footprint_from_depth(calibration, placing.mask, depth_m, config)
         if out[index] is None:
             by_height.append(index)
     placed = iter(footprints_at_height(
@@ -103,7 +100,7 @@ def footprint_from_depth(
     calibration: CameraCalibration,
     mask: npt.NDArray[np.bool_],
     depth_m: npt.NDArray[np.float32],
-    top_share: float = 0.25,
+    config: PositionConfig | None = None,
 ) -> tuple[float, float] | None:
     """Footprint centre (counter mm) from the region's depth, or ``None`` without readings.
 
@@ -111,8 +108,11 @@ def footprint_from_depth(
         calibration: camera and counter pose.
         mask: ``bool`` (h, w) region in the colour image.
         depth_m: depth registered to the colour image (m), ``float32`` (h, w), NaN = none.
-        top_share: the share of the highest points taken as the top face.
+        config: how many readings are needed (``min_depth_points``), the share of the
+            highest points taken as the top face (``top_share``) and how high the top must
+            be (``min_top_mm``); None: the defaults.
     """
+    config = config or PositionConfig()
     if depth_m.shape != mask.shape or calibration.rvec is None:
         return None
     # the mask's pixels found in its box: np.nonzero over a whole frame costs far more
@@ -121,13 +121,13 @@ def footprint_from_depth(
     ys, xs = ys + y0, xs + x0
     z = depth_m[ys, xs].astype(np.float64)
     valid = np.isfinite(z) & (z > 0)
-    if valid.sum() < MIN_DEPTH_POINTS:
+    if valid.sum() < config.min_depth_points:
         return None
     rays = calibration.rays(np.column_stack([xs[valid], ys[valid]]))
     points = rays / rays[:, 2:3] * z[valid, None]  # depth is along the optical axis
     counter = calibration.camera_to_counter(points)
-    cut = np.quantile(counter[:, 2], 1.0 - top_share)
-    if cut < MIN_TOP_MM:
+    cut = np.quantile(counter[:, 2], 1.0 - config.top_share)
+    if cut < config.min_top_mm:
         return None  # depth sees through it (glass) or only the counter around it
     top = counter[counter[:, 2] >= cut]
     return float(np.median(top[:, 0])), float(np.median(top[:, 1]))

@@ -98,13 +98,6 @@ def _channel_sum(image: npt.NDArray[np.float32]) -> npt.NDArray[np.float32]:
     return cv2.transform(image, _SUM_OF_CHANNELS)
 
 
-# Of the counter's colour, a pixel this much dimmer (intensity ratio) or more may be shade;
-# one this much lighter, up to segment.bright_ratio, a grey object a little lighter than
-# the counter (a spoon's steel bowl) or light on it: the texture test tells them apart.
-DIM_RATIO = 0.93
-LIGHT_RATIO = 1.08
-
-
 def _chroma_and_ratio(
     snapshot: npt.NDArray[np.float32], reference: npt.NDArray[np.float32]
 ) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.float32]]:
@@ -134,11 +127,11 @@ def _texture_ncc(
 ) -> npt.NDArray[np.float32]:
     """Per pixel, how alike two fine textures (:func:`_high_pass`) are around it."""
     return _local_ncc(texture, reference_texture, TEXTURE_WINDOW)
-# Side (px) of the tiles a large image is tested in, and the halo around a tile (or around
-# the pixels the texture test decides): what the per-pixel tests reach, the texture's high
-# pass (a 17-tap blur: 8 px) and window (7 px), and 1 to spare; the colour test's 5 x 5
-# blur is inside that.
-TILE_PX = 160
+
+
+# The halo around a tile (segment.tile_px) or around the pixels the texture test decides:
+# what the per-pixel tests reach, the texture's high pass (a 17-tap blur: 8 px) and window
+# (7 px), and 1 to spare; the colour test's 5 x 5 blur is inside that.
 TILE_HALO_PX = 8 + TEXTURE_WINDOW // 2 + 1
 
 
@@ -159,8 +152,8 @@ def _object_pixels(
     # (penumbra, or the shaded side of a grey object) or lighter (a grey object a little
     # lighter than the counter, or light on it) it is counter only where the counter's fine
     # texture is still there.
-    faint = (cv2.inRange(ratio, config.shadow_ratio, DIM_RATIO) > 0) | (
-        cv2.inRange(ratio, LIGHT_RATIO, config.bright_ratio) > 0)
+    faint = (cv2.inRange(ratio, config.shadow_ratio, config.dim_ratio) > 0) | (
+        cv2.inRange(ratio, config.light_ratio, config.bright_ratio) > 0)
     outside = ~(cv2.inRange(ratio, config.dark_ratio, config.bright_ratio) > 0)
     mask = colour_changed | outside
     # The texture decides only the faint pixels the other tests leave open (a few percent):
@@ -223,44 +216,43 @@ def foreground_mask(
     if gains is None:
         gains = exposure_gains(snapshot, reference)
     height, width = snapshot.shape[:2]
-    if height * width <= 2 * TILE_PX * TILE_PX:
+    tile = config.tile_px
+    if height * width <= 2 * tile * tile:
         mask = _object_pixels(snapshot, reference, config, gains)
     else:
         # Large images in tiles, each with the pixels around it the tests reach: the same
         # pixels (every value comes from the same neighbours) with the temporaries in the
         # cache, about a third less time than in one piece.
         mask = np.empty((height, width), np.uint8)
-        for y in range(0, height, TILE_PX):
-            for x in range(0, width, TILE_PX):
+        for y in range(0, height, tile):
+            for x in range(0, width, tile):
                 y0, x0 = max(0, y - TILE_HALO_PX), max(0, x - TILE_HALO_PX)
-                y1 = min(height, y + TILE_PX + TILE_HALO_PX)
-                x1 = min(width, x + TILE_PX + TILE_HALO_PX)
+                y1 = min(height, y + tile + TILE_HALO_PX)
+                x1 = min(width, x + tile + TILE_HALO_PX)
                 part = _object_pixels(snapshot[y0:y1, x0:x1], reference[y0:y1, x0:x1],
                                       config, gains)
-                y_end, x_end = min(height, y + TILE_PX), min(width, x + TILE_PX)
+                y_end, x_end = min(height, y + tile), min(width, x + tile)
                 mask[y:y_end, x:x_end] = part[y - y0 : y_end - y0, x - x0 : x_end - x0]
     mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, _DISC_5)
     mask = cv2.morphologyEx(mask, cv2.MORPH_CLOSE, _DISC_5, iterations=2)
     return filled_uint8(mask)
 
 
-
-
 def split_touching(
-    component: npt.NDArray[np.uint8], solidity_threshold: float
+    component: npt.NDArray[np.uint8], config: SegmentConfig
 ) -> list[npt.NDArray[np.bool_]]:
     """Split one connected component at its distance-transform ridges (watershed).
 
-    Only components less convex than ``solidity_threshold`` are split; two round objects
-    touching make a waist, one box does not. A part less than :data:`SEED_KEPT_SHARE` as
+    Only components less convex than ``config.split_solidity`` are split; two round objects
+    touching make a waist, one box does not. A part less than ``config.seed_kept_share`` as
     thick as its seed was deep (a seed on a spur of another part) is no object: its pixels
     go to the parts they hang on.
     """
-    return _split_touching(component, solidity_threshold)[0]
+    return _split_touching(component, config)[0]
 
 
 def _split_touching(
-    component: npt.NDArray[np.uint8], solidity_threshold: float
+    component: npt.NDArray[np.uint8], config: SegmentConfig
 ) -> tuple[list[npt.NDArray[np.bool_]], npt.NDArray[np.int32] | None]:
     """:func:`split_touching`, and the component's outline (its largest outer contour)
     when it comes back whole."""
@@ -269,7 +261,7 @@ def _split_touching(
         return [], None
     contour = max(contours, key=cv2.contourArea)
     hull_area = cv2.contourArea(cv2.convexHull(contour))
-    if hull_area <= 0 or cv2.contourArea(contour) / hull_area >= solidity_threshold:
+    if hull_area <= 0 or cv2.contourArea(contour) / hull_area >= config.split_solidity:
         return [component > 0], contour
     distance = cv2.distanceTransform(component, cv2.DIST_L2, 5)
     peak = float(distance.max())
@@ -299,7 +291,7 @@ def _split_touching(
     # the watershed's lines (-1) between the parts cut them apart.
     own = cv2.distanceTransform(((flooded > 0) & inside).view(np.uint8), cv2.DIST_L2, 5)
     thin = [label for label, part in enumerate(parts, start=1)
-            if part.any() and own[part].max() < SEED_KEPT_SHARE * depth[label]]
+            if part.any() and own[part].max() < config.seed_kept_share * depth[label]]
     if thin:
         if count - 1 - len(thin) < 2:
             return [component > 0], contour
@@ -307,13 +299,6 @@ def _split_touching(
         flooded = cv2.watershed(edge, markers)
         parts = [(flooded == label) & inside for label in range(1, count)]
     return [part for part in parts if part.any()], None
-
-
-# A part of a split keeps its seed when it is at least this share as thick as the seed
-# was deep in the whole component.
-SEED_KEPT_SHARE = 0.5
-
-
 
 
 def regions_of(
@@ -343,7 +328,7 @@ def regions_of(
             x, y, w, h = (int(v) for v in stats[label, :4])
             crop = (labels[y : y + h, x : x + w] == label).astype(np.uint8)
             x, y = x + x_off, y + y_off
-            split, outline = _split_touching(pad_one(crop), config.split_solidity)
+            split, outline = _split_touching(pad_one(crop), config)
             for part in split:
                 part_mask = np.zeros((height, width), bool)
                 part_mask[y : y + h, x : x + w] = part[1:-1, 1:-1]
@@ -361,32 +346,21 @@ def regions_of(
             if not area < config.min_area_mm2]
 
 
-# its box gets the mask of the whole-frame test; only counter pixels near a box edge see
-# the box border, and they are no object either way.
-ROI_MARGIN_PX = 16
-
-# The reference is not updated this close (px, a square) to an object.
-REFERENCE_KEEP_PX = 15
-_KEEP_SQUARE = np.ones((REFERENCE_KEEP_PX, REFERENCE_KEEP_PX), np.uint8)
-
-
 def _quarter(image: npt.NDArray[np.generic]) -> npt.NDArray[np.float32]:
     """The image at a quarter of its width (area average), ``float32``."""
     return reduce_to_width(image, max(1, image.shape[1] // 4)).astype(np.float32)
 
 
-# Pixels of a band of rows reduced at a time (a multiple of 4 rows): a float resize to
-# more than 2^16 pixels runs on OpenCV's thread pool, whose workers then spin on the CPU
-# after it (on a shared machine, CPU taken from the other work), and a band that stays in
-# the cache is reduced faster anyway.
-REDUCE_BAND_PX = 1 << 17
-
-
-def _quarter_in_bands(image: npt.NDArray[np.float32]) -> npt.NDArray[np.float32]:
-    """:func:`_quarter` of a float image, band by band of rows: the same image when both
-    sides divide by 4 (two halvings, each output row from two input rows)."""
+def _quarter_in_bands(
+    image: npt.NDArray[np.float32], band_px: int
+) -> npt.NDArray[np.float32]:
+    """:func:`_quarter` of a float image, band by band of rows of about ``band_px`` pixels
+    (a multiple of 4 rows): the same image when both sides divide by 4 (two halvings, each
+    output row from two input rows). A float resize to more than 2^16 pixels runs on
+    OpenCV's thread pool, whose workers then spin on the CPU after it (on a shared machine,
+    CPU taken from the other work), and a band that stays in the cache is reduced faster."""
     height, width = image.shape[:2]
-    rows = max(4, REDUCE_BAND_PX // max(1, width) // 4 * 4)
+    rows = max(4, band_px // max(1, width) // 4 * 4)
     if height % 4 or width % 4 or height <= rows:
         return _quarter(image)
     small = np.empty((height // 4, width // 4, *image.shape[2:]), np.float32)
@@ -414,9 +388,9 @@ def changed_anywhere(
         ``bool`` (h, w).
     """
     chroma, ratio = _chroma_and_ratio(small, match_exposure(small, reference_small, gains))
-    # an object is anything of another colour, dimmer than DIM_RATIO (shadows included:
+    # an object is anything of another colour, dimmer than dim_ratio (shadows included:
     # the full test tells them apart) or brighter than the bright limit
-    dimmer = 1.0 - 0.5 * (1.0 - DIM_RATIO)
+    dimmer = 1.0 - 0.5 * (1.0 - config.dim_ratio)
     brighter = 1.0 + 0.5 * (config.bright_ratio - 1.0)
     return (chroma > 0.5 * config.chroma_threshold) | (ratio < dimmer) | (ratio > brighter)
 
@@ -541,7 +515,8 @@ class Segmenter:
     def _small_reference(self) -> npt.NDArray[np.float32]:
         assert self._reference is not None
         if self._reference_small is None:
-            self._reference_small = _quarter_in_bands(self._reference)
+            self._reference_small = _quarter_in_bands(self._reference,
+                                                      self.config.reduce_band_px)
         return self._reference_small
 
     def _foreground_around_changes(
@@ -558,7 +533,7 @@ class Segmenter:
         self._changed_small, self._changed_parts = changed, None
         height, width = snapshot.shape[:2]
         mask = np.zeros((height, width), bool)
-        boxes = change_boxes(changed, (width, height), ROI_MARGIN_PX)
+        boxes = change_boxes(changed, (width, height), self.config.roi_margin_px)
         for x0, y0, x1, y1 in boxes:
             mask[y0:y1, x0:x1] = foreground_mask(
                 snapshot[y0:y1, x0:x1], self._reference[y0:y1, x0:x1], self.config, gains
@@ -612,6 +587,7 @@ class Segmenter:
                 reference[y0:y1, x0:x1] = box
         else:
             # grow the object mask so no object edge leaks into the counter's reference
-            grown = cv2.dilate(foreground.astype(np.uint8), _KEEP_SQUARE)
+            keep = self.config.reference_keep_px
+            grown = cv2.dilate(foreground.astype(np.uint8), np.ones((keep, keep), np.uint8))
             cv2.accumulateWeighted(snapshot, reference, rate, mask=1 - grown)
         self._reference_small = None

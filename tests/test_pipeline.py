@@ -11,17 +11,34 @@ import cv2
 import numpy as np
 import pytest
 
-from kitchenact_cli.state.actions import Detection, ObjectTracker
 from kitchenact_cli.cli import app
-from kitchenact_cli.config import MotionConfig
+from kitchenact_cli.config import (
+    STATE_STEPS,
+    AnalysisConfig,
+    HiddenBehindConfig,
+    LiftConfig,
+    MotionConfig,
+    StateConfig,
+)
+from kitchenact_cli.errors import ConfigError
 from kitchenact_cli.functional.interaction import points_in_image
-from kitchenact_cli.run.pipeline import ARM_AREA_PX, LIFT_FRAMES, SessionAnalyser, covered_objects
-from kitchenact_cli.vision.recognise import UNKNOWN, Recognition
-from kitchenact_cli.records import Frame, HandPosition
 from kitchenact_cli.outputs.results import read_jsonl
-from kitchenact_cli.vision.segment import Region, region_from_mask
+from kitchenact_cli.records import Frame, HandPosition
+from kitchenact_cli.run.pipeline import Resources, SessionAnalyser
 from kitchenact_cli.run.session import RunOptions, load_resources
+from kitchenact_cli.state.actions import Detection, ObjectTracker
+from kitchenact_cli.state.consistency import covered_objects
+from kitchenact_cli.state.lift import LiftDetector
+from kitchenact_cli.state.memory import StateMemory
+from kitchenact_cli.state.pieces import Pieces
+from kitchenact_cli.state.stage import analyse_state, check_steps, recognise_pieces, steps_page
+from kitchenact_cli.state.steps import StateTools
+from kitchenact_cli.vision.recognise import UNKNOWN, Recognition
+from kitchenact_cli.vision.segment import Region, region_from_mask
 from tests.scene import COLOURS, FPS, W, counter, make_scene
+
+ROOT = Path(__file__).resolve().parents[1]
+LIFT_FRAMES = LiftConfig().frames
 
 
 @pytest.fixture(scope="module")
@@ -137,9 +154,8 @@ def _stands(analyser: SessionAnalyser, base: np.ndarray, draw) -> np.ndarray:
     mask = np.zeros(snapshot.shape[:2], np.uint8)
     cv2.circle(mask, GLASS_AT, GLASS_RADIUS + 1, 1, -1)
     x, y, w, h = cv2.boundingRect(mask)
-    analyser._previous_regions = {
-        "it#1": Region(mask > 0, (x, y, w, h), int(mask.sum()), 0.0, GLASS_AT, False)}
-    analyser._previous_bgr = snapshot
+    analyser.memory.advance(snapshot, {
+        "it#1": Region(mask > 0, (x, y, w, h), int(mask.sum()), 0.0, GLASS_AT, False)})
     return snapshot
 
 
@@ -167,14 +183,21 @@ def _with_hand(image: np.ndarray, base: np.ndarray, at: tuple[int, int],
 
 
 def _lifted(analyser: SessionAnalyser, frame: np.ndarray,
-            hands: tuple[HandPosition, ...], frames: int = LIFT_FRAMES) -> bool:
-    """Whether ``frames`` tested frames in a row, each ``frame``, find it#1 lifted."""
-    analyser._lifted, analyser._lift_gains = set(), None
-    analyser._lift_grid_cached = None
-    analyser._lift_streak = {}
+            hands: tuple[HandPosition, ...], frames: int = LIFT_FRAMES,
+            lift: LiftDetector | None = None) -> bool:
+    """Whether ``frames`` tested frames in a row, each ``frame``, find it#1 lifted (by
+    ``lift``, else the analyser's lifted test)."""
+    analyser.memory.lift.reset()
     for _ in range(frames):
-        analyser._check_lifted(frame, hands)
-    return "it#1" in analyser._lifted
+        _check(analyser, frame, hands, lift)
+    return "it#1" in analyser.memory.lifted
+
+
+def _check(analyser: SessionAnalyser, frame: np.ndarray, hands: tuple[HandPosition, ...],
+           lift: LiftDetector | None = None) -> None:
+    reference = analyser.segmenter.reference
+    assert reference is not None
+    (lift or analyser.lift).check(frame, hands, analyser.memory, reference)
 
 
 def test_still_glass_beside_a_moving_arm_is_not_lifted(lift_scene) -> None:
@@ -218,10 +241,10 @@ def test_one_frame_showing_the_counter_is_no_lift(lift_scene) -> None:
     assert not _lifted(analyser, frame, (), frames=LIFT_FRAMES - 1)
     assert _lifted(analyser, frame, ())
     # a frame between that shows the cup where it stood starts the count again
-    analyser._lifted, analyser._lift_streak = set(), {}
+    analyser.memory.lift.reset()
     for shown in [True] * (LIFT_FRAMES - 1) + [False] + [True] * (LIFT_FRAMES - 1):
-        analyser._check_lifted(frame if shown else snapshot, ())
-    assert "it#1" not in analyser._lifted
+        _check(analyser, frame if shown else snapshot, ())
+    assert "it#1" not in analyser.memory.lifted
 
 
 @pytest.mark.parametrize("draw", [_glass, _cup])
@@ -247,18 +270,27 @@ def test_an_object_behind_a_recognised_one_counts_as_hidden() -> None:
     cereal = box(15, 30, 70, 100)
     overlapping_top = box(20, 20, 60, 30)  # the bowl's rim still seen, joined to the box
     front = region_from_mask(cereal.mask | overlapping_top.mask, None)
+    state = StateConfig()
+
+    def covered(last_seen, regions, found) -> set[str]:
+        return covered_objects(last_seen, regions, found, state.hidden_behind,
+                               state.settled.settled_iou)
+
     found = [Recognition("cereal", 0.1, "cereal", "view_1")]
-    assert covered_objects({"bowl#1": bowl, "milk#1": milk}, [front], found) == {"bowl#1"}
+    assert covered({"bowl#1": bowl, "milk#1": milk}, [front], found) == {"bowl#1"}
     # an unknown region in front says nothing of what stands behind it
     unknown = [Recognition(UNKNOWN, 0.6, "cereal", "view_1")]
-    assert covered_objects({"bowl#1": bowl, "milk#1": milk}, [front], unknown) == set()
+    assert covered({"bowl#1": bowl, "milk#1": milk}, [front], unknown) == set()
     # half covered: the bowl is not behind the box
-    assert covered_objects({"bowl#1": bowl}, [box(40, 20, 80, 60)], found) == set()
+    assert covered({"bowl#1": bowl}, [box(40, 20, 80, 60)], found) == set()
     # the object itself found where it stood, under another label (an unknown cup
     # recognised now): nothing stands in front of it, so it is not kept beside itself
     cup = [Recognition("cup", 0.3, "cup", "view_1")]
-    assert covered_objects({"unknown#1": bowl}, [box(20, 20, 61, 60)], cup) == set()
-    assert covered_objects({"unknown#1": bowl}, [box(10, 15, 70, 70)], cup) == {"unknown#1"}
+    assert covered({"unknown#1": bowl}, [box(20, 20, 61, 60)], cup) == set()
+    assert covered({"unknown#1": bowl}, [box(10, 15, 70, 70)], cup) == {"unknown#1"}
+    # a looser cover share takes in the half-covered bowl
+    assert covered_objects({"bowl#1": bowl}, [box(40, 20, 80, 60)], found,
+                           HiddenBehindConfig(cover_share=0.4), 0.9) == {"bowl#1"}
 
 
 def test_object_lifted_a_little_is_lifted_by_its_base(lift_scene, monkeypatch) -> None:
@@ -266,8 +298,8 @@ def test_object_lifted_a_little_is_lifted_by_its_base(lift_scene, monkeypatch) -
     calibration = analyser.resources.calibration
     _stands(analyser, base, _cup)
     where = calibration.pixels_to_counter(np.array([GLASS_AT], float))[0]
-    region = analyser._previous_regions["it#1"]
-    monkeypatch.setattr(analyser, "tracker", ObjectTracker())  # the module's analyser kept
+    region = analyser.memory.regions["it#1"]
+    monkeypatch.setattr(analyser.memory, "tracker", ObjectTracker())  # the module's kept
     analyser.tracker.update([Detection("it", 0.1, *where, region.bbox, GLASS_AT)])  # it#1
     # the image direction in which a point moves as it rises off the counter there
     ends = calibration.counter_to_camera([where, where], np.array([0.0, 100.0]))
@@ -277,11 +309,11 @@ def test_object_lifted_a_little_is_lifted_by_its_base(lift_scene, monkeypatch) -
     at = tuple(int(round(c)) for c in np.array(GLASS_AT) + 0.6 * GLASS_RADIUS * up)
     frame = np.clip(base, 0, 255).astype(np.uint8)
     _cup(frame, at)
-    analyser._lift_grid_cached = None
     assert _lifted(analyser, frame, ())
-    monkeypatch.setattr("kitchenact_cli.run.pipeline.LIFTED_BASE_SHARE", 1.01)  # whole place only
-    analyser._lift_grid_cached = None
-    assert not _lifted(analyser, frame, ())
+    config = analyser.resources.config
+    whole_only = replace(config, state=replace(config.state, lift=replace(
+        config.state.lift, lifted_base_share=1.01)))  # the whole place only
+    assert not _lifted(analyser, frame, (), lift=LiftDetector(whole_only, calibration))
 
 
 def test_a_state_with_a_sleeve_from_the_border_tries_no_split(lift_scene, monkeypatch) -> None:
@@ -299,19 +331,31 @@ def test_a_state_with_a_sleeve_from_the_border_tries_no_split(lift_scene, monkey
         return region_from_mask(mask, analyser.segmenter.to_counter)
 
     pair, sleeve = region(20, 20, 100, 50), region(150, 120, 240, 240)
-    assert sleeve.touches_border and sleeve.area_px >= ARM_AREA_PX
+    assert sleeve.touches_border and sleeve.area_px >= StateConfig().arms.arm_area_px
     tried: list[tuple[int, int, int, int]] = []
-    scores = analyser.separator.scores
-    monkeypatch.setattr(analyser.separator, "scores",
+    scores = analyser.tools.separator.scores
+    monkeypatch.setattr(analyser.tools.separator, "scores",
                         lambda bgr, part: tried.append(part.bbox) or scores(bgr, part))
-    regions, _ = analyser._recognise(frame, [pair])
+
+    def recognised(regions: list[Region], config: AnalysisConfig | None = None) -> Pieces:
+        return recognise_pieces(Frame(0, 0.0, 0, frame), Pieces.of_regions(
+            regions, analyser.segmenter.to_counter), StateMemory(), analyser.tools,
+            config or analyser.resources.config)
+
+    pieces = recognised([pair])
     assert tried == [pair.bbox]
-    assert {r.bbox for r in regions} == {(20, 20, 40, 30), (60, 20, 40, 30)}
+    assert {r.bbox for r in pieces.regions} == {(20, 20, 40, 30), (60, 20, 40, 30)}
+    assert {p.made_by for p in pieces} <= {"colour_split", "pair_split"}
     tried.clear()
     # with the arm in view the state is dismissed: nothing is split or joined
-    regions, found = analyser._recognise(frame, [pair, sleeve])
+    pieces = recognised([pair, sleeve])
     assert tried == []
-    assert regions == [pair, sleeve] and found[1].label == UNKNOWN
+    assert pieces.regions == [pair, sleeve] and pieces[1].label == UNKNOWN
+    # the splits switched off (a config change): the pair stays one region
+    config = analyser.resources.config
+    no_splits = replace(config, state=replace(config.state, steps=tuple(
+        name for name in STATE_STEPS if name not in ("colour_split", "pair_split"))))
+    assert recognised([pair], no_splits).regions == [pair] and tried == []
 
 
 def test_a_hand_on_a_sleeve_of_the_counters_colour_is_no_static_state(scene, results) -> None:
@@ -328,9 +372,11 @@ def test_a_hand_on_a_sleeve_of_the_counters_colour_is_no_static_state(scene, res
     cv2.circle(image, (120, 100), 15, (90, 130, 210), -1)
 
     def state(arms_from: Counter[str]) -> dict[str, object] | None:
-        analyser = SessionAnalyser(resources, FPS)
-        analyser._arm_sides = arms_from
-        return analyser._analyse_state(Frame(0, 0.0, 0, image))
+        memory, tools = _stage(resources)
+        memory.arm_sides.update(arms_from)
+        result = analyse_state(Frame(0, 0.0, 0, image), memory, tools, resources.config)
+        assert (result.event is None) == (result.dismissed_by == "arm_in_view")
+        return result.event
 
     # the session's movements came in from the bottom, where the sleeve reaches
     assert state(Counter({"bottom": 3, "left": 1})) is None
@@ -354,17 +400,22 @@ def test_a_still_object_seen_alone_before_is_judged_alone_beside_a_newcomer(lift
         return region_from_mask(mask, analyser.segmenter.to_counter)
 
     small, newcomer = region(20, 36), region(40, 80)
-    analyser._previous_regions = {}
-    assert analyser._recognise(frame, [small])[1][0].label == UNKNOWN  # alone: all of it
-    assert analyser._recognise(frame, [small, newcomer])[1][0].label == "red"
+    memory = StateMemory()
+
+    def labels(regions: list[Region], settled: str | None = None) -> list[str]:
+        pieces = Pieces.of_regions(regions, analyser.segmenter.to_counter)
+        pieces[0].object_id = settled  # a still object where it stood
+        return [piece.label for piece in recognise_pieces(
+            Frame(0, 0.0, 0, frame), pieces, memory, analyser.tools, analyser.resources.config)]
+
+    assert labels([small])[0] == UNKNOWN  # alone: all of it
+    assert labels([small, newcomer])[0] == "red"
     # it stood alone at the last state and its pixels did not change: still all of it
-    analyser._previous_regions = {"it#1": small}
-    regions, found = analyser._recognise(frame, [small, newcomer], {0: "it#1"})
-    assert found[0].label == UNKNOWN and found[1].label == "blue"
+    memory.advance(frame, {"it#1": small})
+    assert labels([small, newcomer], "it#1") == [UNKNOWN, "blue"]
     # one that stood beside something then may be partly hidden, as before
-    analyser._previous_regions = {"it#1": small, "box#1": newcomer}
-    assert analyser._recognise(frame, [small, newcomer], {0: "it#1"})[1][0].label == "red"
-    analyser._previous_regions = {}
+    memory.advance(frame, {"it#1": small, "box#1": newcomer})
+    assert labels([small, newcomer], "it#1")[0] == "red"
 
 
 def test_an_object_put_down_in_front_of_another_leaves_it_in_place(scene, results) -> None:
@@ -372,19 +423,52 @@ def test_an_object_put_down_in_front_of_another_leaves_it_in_place(scene, result
     resources = load_resources(RunOptions(
         calib=scene["calib"], models=scene["root"] / "objects.yaml", recipes=scene["recipes"]))
     resources = replace(resources, background=np.clip(base, 0, 255).astype(np.uint8))
-    analyser = SessionAnalyser(resources, FPS)
+    memory, tools = _stage(resources)
     before = np.clip(base, 0, 255).astype(np.uint8)
     cv2.rectangle(before, (100, 60), (139, 89), COLOURS["red"], -1)
-    first = analyser._analyse_state(Frame(0, 0.0, 0, before))
+    first = analyse_state(Frame(0, 0.0, 0, before), memory, tools, resources.config).event
     assert first is not None and [o["id"] for o in first["objects"]] == ["red#1"]
+    assert list(memory.regions) == ["red#1"]
     # a thing of a colour no model knows put down over the red block's right part
     after = before.copy()
     cv2.rectangle(after, (124, 70), (179, 119), (40, 200, 230), -1)
-    found = analyser._analyse_state(Frame(1, 1.0, 1, after))
+    result = analyse_state(Frame(1, 1.0, 1, after), memory, tools, resources.config)
+    found = result.event
     assert found is not None
+    # the red block's piece is what split_by_previous cut off the new thing's region
+    assert {p.object_id: p.made_by for p in result.pieces}["red#1"] == "split_by_previous"
+
     objects = {o["id"]: o for o in found["objects"]}
     assert sorted(objects) == ["red#1", "unknown#1"]
     red = objects["red#1"]
     assert red["action"] == "UNCHANGED"
     assert (red["x_mm"], red["y_mm"]) == (first["objects"][0]["x_mm"], first["objects"][0]["y_mm"])
     assert objects["unknown#1"]["action"] == "ADD"
+
+
+def _stage(resources: Resources) -> tuple[StateMemory, StateTools]:
+    """A fresh memory and the tools of a session analysed with ``resources``."""
+    return StateMemory(resources.config.actions), StateTools.build(
+        resources.config, resources.recogniser, resources.calibration, resources.background,
+        resources.heights_mm)
+
+
+def test_the_steps_page_is_the_registrys() -> None:
+    page = (ROOT / "docs" / "steps.md").read_text()
+    assert page == steps_page(), "docs/steps.md is stale: write steps_page() into it"
+    positions = [page.index(f". `{name}`\n") for name in STATE_STEPS]
+    assert positions == sorted(positions)  # in the order they run
+    assert "state.join_thin_neck.neck_px" in page
+
+
+def test_the_steps_of_a_state_are_checked_when_read() -> None:
+    with pytest.raises(ConfigError, match="unknown step 'colour_splits'"):
+        StateConfig(steps=("colour_splits",))
+    with pytest.raises(ConfigError, match="'recognise' cannot be left out"):
+        StateConfig(steps=tuple(n for n in STATE_STEPS if n != "recognise"))
+    with pytest.raises(ConfigError, match="named twice"):
+        StateConfig(steps=(*STATE_STEPS, "settled"))
+    late = tuple(n for n in STATE_STEPS if n != "settled") + ("settled",)
+    with pytest.raises(ConfigError, match="'settled' cannot run after 'track'"):
+        check_steps(StateConfig(steps=late).steps)
+    check_steps(StateConfig().steps)

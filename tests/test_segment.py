@@ -153,7 +153,7 @@ def test_the_reference_follows_the_counter_outside_the_change_boxes_only(scene) 
 
 
 def test_unchanged_pixels_in_boxes_equal_the_whole_frame_test() -> None:
-    from kitchenact_cli.state.separate import unchanged_pixels
+    from kitchenact_cli.state.consistency import unchanged_pixels
 
     rng = np.random.default_rng(1)
     before = cv2.GaussianBlur(rng.integers(0, 255, (120, 160, 3), dtype=np.uint8), (9, 9), 3)

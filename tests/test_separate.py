@@ -8,23 +8,57 @@ import cv2
 import numpy as np
 import pytest
 
-from kitchenact_cli.config import HistogramConfig, SegmentConfig
-from kitchenact_cli.vision.recognise import UNKNOWN, HistogramRecogniser, Recognition
-from kitchenact_cli.vision.segment import region_from_mask, without_rim
-from kitchenact_cli.state.separate import (
-    ColourSeparator,
-    _filled_hull,
-    best_pair_split,
-    hidden_in_part,
-    join_pieces,
-    rejoined_over_still,
-    settled_regions,
-    split_by_previous,
+from kitchenact_cli.config import (
+    HistogramConfig,
+    PairSplitConfig,
+    PartlyHiddenConfig,
+    RejoinOverStillConfig,
+    SegmentConfig,
+    SettledConfig,
+    SplitByPreviousConfig,
 )
+from kitchenact_cli.state import consistency
+from kitchenact_cli.state.joins import Joiner, filled_hull, join_pieces
+from kitchenact_cli.state.pieces import Pieces
+from kitchenact_cli.state.splits import ColourSeparator, best_pair_split
 from kitchenact_cli.synth.scenario import Counter
 from kitchenact_cli.synth.scene import Kitchen, Placement
+from kitchenact_cli.vision.recognise import UNKNOWN, HistogramRecogniser, Recognition
+from kitchenact_cli.vision.segment import region_from_mask, without_rim
 
 ROOT = Path(__file__).resolve().parents[1]
+
+
+def _joined(regions, found, recognise, to_counter, fits_one=None, size_gap=None):
+    """The join steps over pieces of ``regions`` (recognised as ``found``): their regions
+    and recognitions after."""
+    pieces = Pieces.of_regions(regions, to_counter, found=found)
+    join_pieces(pieces, Joiner(recognise, fits_one, size_gap))
+    return pieces.regions, pieces.recognitions
+
+
+def split_by_previous(still, previous, regions, to_counter, min_area_px):
+    pieces = Pieces.of_regions(regions, to_counter)
+    consistency.split_by_previous(still, previous, pieces, min_area_px,
+                                  SplitByPreviousConfig())
+    return pieces.regions
+
+
+def rejoined_over_still(still, previous, regions, to_counter):
+    pieces = Pieces.of_regions(regions, to_counter)
+    consistency.rejoin_over_still(still, previous, pieces, RejoinOverStillConfig())
+    return pieces.regions
+
+
+def hidden_in_part(unchanged, previous, still, regions, min_area_px):
+    return consistency.hidden_in_part(unchanged, previous, still, regions, min_area_px,
+                                      PartlyHiddenConfig())
+
+
+def settled_regions(still, previous, regions):
+    pieces = Pieces.of_regions(regions, None)
+    consistency.settle(still, previous, pieces, SettledConfig())
+    return {k: p.object_id for k, p in enumerate(pieces) if p.object_id is not None}
 
 
 @pytest.fixture(scope="module")
@@ -53,8 +87,9 @@ def _explain(bgr, mask, recogniser: HistogramRecogniser):
     region = region_from_mask(mask, None)
     whole = recogniser.recognise(bgr, without_rim(mask))
     separator = ColourSeparator(recogniser.models, HistogramConfig(), SegmentConfig().min_area_px)
-    cuts = separator.pair_splits(region, separator.scores(bgr, region), None)
-    parts = [part for pair in cuts for part in pair]
+    cuts = separator.pair_splits(region, separator.scores(bgr, region), Pieces(None),
+                                 PairSplitConfig().min_share)
+    parts = [part.region for pair in cuts for part in pair]
     found = recogniser.recognise_in_frame(
         bgr, [without_rim(p.mask, p.bbox) for p in parts], [p.bbox for p in parts]
     )
@@ -74,7 +109,9 @@ def test_two_white_boxes_together_are_split_into_both(kitchen, recogniser, rng_s
     for part, recognition in zip(parts, found, strict=True):
         # each part is mostly the object it is recognised as
         instance = 0 if recognition.label == "milk" else 1
-        assert np.mean(ids[part.mask] == instance) > 0.8
+        assert np.mean(ids[part.region.mask] == instance) > 0.8
+        assert part.made_by == "pair_split"
+
 
 
 @pytest.mark.parametrize("label", ["milk", "sugar", "cereal"])
@@ -113,7 +150,7 @@ def test_pieces_of_one_thin_object_are_joined(cuts: list[int]) -> None:
     regions = [*pieces, region_from_mask(far, None)]
     found = _spoon_when_whole(regions)
     assert all(f.label == UNKNOWN for f in found)
-    joined, labels = join_pieces(regions, found, _spoon_when_whole, None)
+    joined, labels = _joined(regions, found, _spoon_when_whole, None)
     assert [f.label for f in labels] == [UNKNOWN, "spoon"]
     assert joined[0].bbox == regions[-1].bbox
     assert joined[1].area_px == sum(p.area_px for p in pieces)
@@ -125,7 +162,7 @@ def test_a_piece_nearer_the_views_alone_still_joins_the_rest() -> None:
     regions = _bar_pieces([60])
     found = [Recognition("spoon", 0.2, "spoon", "v"), Recognition("spoon", 0.6, "spoon", "v")]
     whole = Recognition("spoon", 0.35, "spoon", "v")
-    joined, labels = join_pieces(regions, found, lambda parts: [whole] * len(parts), None)
+    joined, labels = _joined(regions, found, lambda parts: [whole] * len(parts), None)
     assert labels == [whole]
     assert joined[0].area_px == sum(r.area_px for r in regions)
 
@@ -133,7 +170,7 @@ def test_a_piece_nearer_the_views_alone_still_joins_the_rest() -> None:
 def test_pieces_that_are_nothing_together_stay_apart() -> None:
     regions = _bar_pieces([40, 80])
     found = [Recognition(UNKNOWN, 0.9, "spoon", "v")] * 3
-    joined, labels = join_pieces(regions, found, lambda parts: found[:1] * len(parts), None)
+    joined, labels = _joined(regions, found, lambda parts: found[:1] * len(parts), None)
     assert [r.bbox for r in joined] == [r.bbox for r in regions] and labels == found
 
 
@@ -166,7 +203,7 @@ def test_an_object_cut_in_two_recognised_pieces_is_joined(kitchen, recogniser, l
     recognise = _recognise_in(bgr, recogniser)
     found = recognise(regions)
     assert [f.label for f in found] == [label, label]
-    joined, labels = join_pieces(regions, found, recognise, None, _fits_one(recogniser))
+    joined, labels = _joined(regions, found, recognise, None, _fits_one(recogniser))
     assert [f.label for f in labels] == [label]
     assert labels[0].distance < min(f.distance for f in found)
     assert joined[0].area_px == regions[0].area_px + regions[1].area_px
@@ -179,13 +216,13 @@ def test_two_like_objects_side_by_side_stay_two(kitchen, recogniser, label) -> N
     recognise = _recognise_in(bgr, recogniser)
     found = recognise(regions)
     assert [f.label for f in found] == [label, label]
-    joined, labels = join_pieces(regions, found, recognise, None, _fits_one(recogniser))
+    joined, labels = _joined(regions, found, recognise, None, _fits_one(recogniser))
     assert [r.bbox for r in joined] == [r.bbox for r in regions]
     assert labels == found
     if label == "cup":  # their union looks more like the cup's views than either: only
         # its size says it is two
         assert not _fits_one(recogniser)(region_from_mask(ids >= 0, None), label)
-        assert len(join_pieces(regions, found, recognise, None)[0]) == 1
+        assert len(_joined(regions, found, recognise, None)[0]) == 1
 
 
 def test_a_carton_top_cut_off_by_its_unseen_side_joins_the_carton(kitchen, recogniser) -> None:
@@ -200,7 +237,7 @@ def test_a_carton_top_cut_off_by_its_unseen_side_joins_the_carton(kitchen, recog
     recognise = _recognise_in(bgr, recogniser)
     found = recognise(regions)
     assert [f.label for f in found] == [UNKNOWN, "milk"]
-    joined, labels = join_pieces(regions, found, recognise, None, _fits_one(recogniser),
+    joined, labels = _joined(regions, found, recognise, None, _fits_one(recogniser),
                                   _size_gap(recogniser))
     assert [f.label for f in labels] == ["milk"]
     assert labels[0].distance < found[1].distance
@@ -217,12 +254,12 @@ def test_a_far_piece_joins_an_object_only_when_it_is_short_of_one(box_is_whole: 
     regions = [region_from_mask(box, None), region_from_mask(rest, None)]
     found = [Recognition("sugar", 0.3, "sugar", "v"), Recognition(UNKNOWN, 0.9, "sugar", "v")]
     nearer = [Recognition("sugar", 0.1, "sugar", "v")]
-    one_box_px = regions[0].area_px if box_is_whole else float(_filled_hull(box | rest).sum())
+    one_box_px = regions[0].area_px if box_is_whole else float(filled_hull(box | rest).sum())
 
     def size_gap(region, label: str) -> float:
         return abs(np.log(region.area_px / one_box_px))
 
-    joined, labels = join_pieces(regions, found, lambda parts: nearer * len(parts), None,
+    joined, labels = _joined(regions, found, lambda parts: nearer * len(parts), None,
                                  size_gap=size_gap)
     if box_is_whole:  # the union looks more like it, but one whole is there already
         assert [r.bbox for r in joined] == [r.bbox for r in regions] and labels == found
@@ -252,7 +289,7 @@ def test_an_object_whole_with_its_far_piece_then_joins_its_other_piece() -> None
 
     found = spoon_like(regions)
     assert [f.label for f in found] == [UNKNOWN, "spoon", "spoon"]
-    joined, labels = join_pieces(
+    joined, labels = _joined(
         regions, found, spoon_like, None,
         size_gap=lambda region, label: abs(np.log(region.area_px / (12 * 120))))
     assert [(f.label, f.distance) for f in labels] == [("spoon", 0.1)]
@@ -265,12 +302,12 @@ def test_a_thing_a_split_cut_off_an_object_stays_apart(kitchen, recogniser) -> N
     regions = [region_from_mask(ids == 0, None), region_from_mask(ids == 1, None)]
     recognise = _recognise_in(bgr, recogniser)
     found = [recognise(regions[:1])[0], Recognition(UNKNOWN, 0.9, "spoon", "v")]
-    hull = recognise([region_from_mask(_filled_hull(ids >= 0), None)])[0]
+    hull = recognise([region_from_mask(filled_hull(ids >= 0), None)])[0]
     # the plate with the spoon beside it looks more like the plate than the plate alone,
     # and the size test here takes any larger region: only that the two touch (a split
     # parted them) keeps them apart
     assert found[0].label == hull.label == "plate" and hull.distance < found[0].distance
-    joined, labels = join_pieces(regions, found, recognise, None, _fits_one(recogniser),
+    joined, labels = _joined(regions, found, recognise, None, _fits_one(recogniser),
                                   lambda region, label: -region.area_px)
     assert [r.bbox for r in joined] == [r.bbox for r in regions] and labels == found
 
@@ -449,7 +486,7 @@ def _known_when_holding(pieces, label: str, alone: float, together: float):
 def _joined_spoon(regions, found, recognise, handle, bowl) -> np.ndarray:
     """``join_pieces`` of a spoon's handle and bowl (any union no larger than one): the
     one region it makes of them, recognised as the spoon, its mask."""
-    joined, labels = join_pieces(
+    joined, labels = _joined(
         regions, found, recognise, None, fits_one=lambda union, label: True,
         size_gap=lambda region, label: abs(np.log(region.area_px / handle.sum())))
     assert [(f.label, f.distance) for f in labels] == [("spoon", 0.31)]
@@ -469,7 +506,7 @@ def test_a_thin_objects_piece_off_its_end_is_joined_by_a_neck(handle_end) -> Non
     assert [f.label for f in found] == ["spoon", UNKNOWN]
     mask = _joined_spoon(regions, found, recognise, handle, bowl)
     neck = mask & ~handle & ~bowl
-    hull = _filled_hull(handle | bowl) & ~handle & ~bowl
+    hull = filled_hull(handle | bowl) & ~handle & ~bowl
     assert 0 < neck.sum() < 0.5 * hull.sum()  # a narrow neck over the 12 px lost
     assert cv2.connectedComponents(mask.astype(np.uint8))[0] == 2  # one piece
 
@@ -494,7 +531,7 @@ def test_a_thin_objects_two_unknown_pieces_are_joined_by_a_neck() -> None:
     mask = _joined_spoon(regions, found, recognise, handle, bowl)
     assert cv2.connectedComponents(mask.astype(np.uint8))[0] == 2  # one piece, by a neck
     # more than one object of the label together: they stay apart
-    joined, labels = join_pieces(
+    joined, labels = _joined(
         regions, found, recognise, None, fits_one=lambda union, label: False,
         size_gap=lambda region, label: 0.0)
     assert [r.bbox for r in joined] == [r.bbox for r in regions]
@@ -510,7 +547,7 @@ def test_a_compact_objects_piece_beside_it_is_not_joined_by_a_neck() -> None:
     regions = [region_from_mask(box, None), region_from_mask(piece, None)]
     recognise = _known_when_holding([box, piece], "chocolate", 0.14, 0.14)
     found = recognise(regions)
-    joined, labels = join_pieces(
+    joined, labels = _joined(
         regions, found, recognise, None, fits_one=lambda union, label: True,
         size_gap=lambda region, label: abs(np.log(region.area_px / box.sum())))
     assert [r.bbox for r in joined] == [r.bbox for r in regions] and labels == found

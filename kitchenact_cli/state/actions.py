@@ -26,27 +26,6 @@ from scipy.optimize import linear_sum_assignment
 from kitchenact_cli.config import ActionConfig
 from kitchenact_cli.vision.recognise import UNKNOWN
 
-# An unmatched old object and an unmatched new one this close (mm) are one object whose
-# recognised label flickered, not a REMOVE plus an ADD.
-SAME_PLACE_MM = 25.0
-# A recognised object and a region of another label (or unknown) whose centroids are this
-# close (px) are one object seen otherwise in place (a bowl filled with cereal gone
-# unknown, a plate with cereal in it taken for a bowl): the mm estimate of a region placed
-# at another label's height (an unknown one's: the counter's) lies far from the object's.
-SAME_PLACE_PX = 8.0
-# Farther than this (mm), an unknown region, or an object whose pixels did not change, is
-# not the one seen before. Any other recognised object matches its label at any distance:
-# carried across the counter to pour (the milk put down 700 mm away) it is the same object
-# moved.
-MAX_MATCH_MM = 600.0
-# Removed objects remembered for their id when a same-label object comes back (bounded).
-REMOVED_KEPT = 64
-# A region whose box holds its previous box to this margin (px) grew in place.
-GROWN_MARGIN_PX = 2
-# A region whose centroid moved less than this (px) shows an object that stayed put: depth
-# noise and segmentation jitter move the mm estimate by more than the 5 mm of a MOVE.
-STILL_PX = 1.5
-
 
 class ActionKind(str, Enum):
     """What happened to an object since the previous static state."""
@@ -68,7 +47,7 @@ class Detection:
         x_mm, y_mm: footprint centre on the counter (mm, world frame).
         bbox: ``(x, y, w, h)`` in image px.
         centroid_px: the region's centroid in image px; when it moved less than
-            ``STILL_PX`` the object stayed where it was (its mm estimate only jittered).
+            ``still_px`` (config) the object stayed where it was (its mm estimate only jittered).
     """
 
     label: str
@@ -144,16 +123,17 @@ def _holds(outer: tuple[int, int, int, int], inner: tuple[int, int, int, int], m
 
 def _gone_unknown(track: _Track, detection: Detection) -> bool:
     """A recognised object's detection that is unknown (the object gone unknown, if in
-    place: :data:`SAME_PLACE_PX`)."""
+    place: ``same_place_px``).
+    """
     return track.label != UNKNOWN and detection.label == UNKNOWN
 
 
-def _still(before: Detection, after: Detection) -> bool:
+def _still(before: Detection, after: Detection, still_px: float) -> bool:
     if before.centroid_px is None or after.centroid_px is None:
         return False
     shift = np.hypot(after.centroid_px[0] - before.centroid_px[0],
                      after.centroid_px[1] - before.centroid_px[1])
-    return bool(shift < STILL_PX)
+    return bool(shift < still_px)
 
 
 class ObjectTracker:
@@ -166,11 +146,19 @@ class ObjectTracker:
         self._next_number: Counter[str] = Counter()
         self._first = True
         self._last: list[ObjectState] = []
+        self._sources: list[int | None] = []
 
     @property
     def objects(self) -> list[ObjectState]:
         """The objects on the counter after the last update (action as last reported)."""
         return list(self._last)
+
+    @property
+    def sources(self) -> list[int | None]:
+        """For each object of the last update (:attr:`objects`' order), the index of the
+        detection it is; None for one kept unseen (hidden) or removed.
+        """
+        return list(self._sources)
 
     def positions(self) -> dict[str, tuple[float, float, tuple[int, int, int, int]]]:
         """Current objects by id: ``(x_mm, y_mm, bbox)``."""
@@ -217,6 +205,7 @@ class ObjectTracker:
         matched_old = {i for i, _ in pairs}
         matched_new = {j for _, j in pairs}
         states: list[ObjectState] = []
+        sources: list[int | None] = []
         tracks: list[_Track] = []
         for i, j in pairs:
             track, detection = old[i], detections[j]
@@ -224,15 +213,16 @@ class ObjectTracker:
             named_as = track.label
             track.seen(detection)
             placing = detection  # placed by the height of its own label
-            if ((track.id in still and track.id not in lifted) or _still(before, detection)
+            if ((track.id in still and track.id not in lifted)
+                    or _still(before, detection, self.config.still_px)
                     or (_gone_unknown(track, detection) and track.id not in lifted)):
                 detection = replace(detection, x_mm=before.x_mm, y_mm=before.y_mm)
             shift = float(np.hypot(detection.x_mm - before.x_mm, detection.y_mm - before.y_mm))
             # a region grown around its old box is the object filled or uncovered in place;
             # one shrunk inside it, the object partly hidden, or no longer joined by a
             # neighbour's pixels, in place
-            in_place = (_holds(detection.bbox, before.bbox, GROWN_MARGIN_PX)
-                        or _holds(before.bbox, detection.bbox, GROWN_MARGIN_PX))
+            in_place = (_holds(detection.bbox, before.bbox, self.config.grown_margin_px)
+                        or _holds(before.bbox, detection.bbox, self.config.grown_margin_px))
             moved = (shift > self.config.move_mm and not in_place) or track.id in lifted
             track.detection = detection
             action = ActionKind.MOVE if moved else ActionKind.UNCHANGED
@@ -246,6 +236,7 @@ class ObjectTracker:
                 track.put(placing)
             tracks.append(track)
             states.append(self._state(track, action))
+            sources.append(j)
         for j, detection in enumerate(detections):
             if j in matched_new:
                 continue
@@ -259,6 +250,7 @@ class ObjectTracker:
             else:
                 action = ActionKind.UNCHANGED if j in standing else ActionKind.ADD
             states.append(self._state(track, action))
+            sources.append(j)
         removed: list[ObjectState] = []
         for i, track in enumerate(old):
             if i in matched_old:
@@ -266,13 +258,16 @@ class ObjectTracker:
             if track.id in hidden and track.id not in lifted:
                 tracks.append(track)
                 states.append(self._state(track, ActionKind.UNCHANGED))
+                sources.append(None)
                 continue
             removed.append(self._state(track, ActionKind.REMOVE))
             self._removed[track.id] = track
-            if len(self._removed) > REMOVED_KEPT:
+            if len(self._removed) > self.config.removed_kept:
                 del self._removed[next(iter(self._removed))]
         states.extend(removed)
+        sources.extend([None] * len(removed))
         self._tracks = tracks
+        self._sources = sources
         self._first = False
         self._last = states
         return states
@@ -308,7 +303,7 @@ class ObjectTracker:
         new_xy = np.array([[d.x_mm, d.y_mm] for d in new])
         distance = np.linalg.norm(old_xy[:, None, :] - new_xy[None, :, :], axis=2)
         same_label = np.array([[t.label == d.label for d in new] for t in old])
-        same_place = distance < SAME_PLACE_MM
+        same_place = distance < self.config.same_place_mm
         # a recognised object seen under another label where it stood (gone unknown, or a
         # plate with cereal in it taken for a bowl): its mm estimate moves with the label's
         # height, its centroid does not
@@ -318,11 +313,12 @@ class ObjectTracker:
             old_px = np.array([t.detection.centroid_px or (np.nan, np.nan) for t in old], float)
             new_px = np.array([d.centroid_px or (np.nan, np.nan) for d in new], float)
             px = np.linalg.norm(old_px[:, None, :] - new_px[None, :, :], axis=2)
-            same_place |= relabelled & (px < SAME_PLACE_PX)
+            same_place |= relabelled & (px < self.config.same_place_px)
         # same label first (an unknown region within reach); otherwise only an object in
         # the same place
         anywhere = np.array([t.label != UNKNOWN and t.id not in still for t in old])[:, None]
-        allowed = (same_label & (anywhere | (distance < MAX_MATCH_MM))) | same_place
-        cost = np.where(allowed, distance + np.where(same_label, 0.0, SAME_PLACE_MM), 1e9)
+        allowed = (same_label & (anywhere | (distance < self.config.max_match_mm))) | same_place
+        relabel_cost = np.where(same_label, 0.0, self.config.same_place_mm)
+        cost = np.where(allowed, distance + relabel_cost, 1e9)
         rows, cols = linear_sum_assignment(cost)
         return [(int(i), int(j)) for i, j in zip(rows, cols, strict=True) if allowed[i, j]]

@@ -1,0 +1,87 @@
+"""The arm and skin tests: a pause with the arm still over the counter is no static state.
+
+A hand seen in the image (its tf position), a region from the image border that shows an
+arm's skin, or an unknown region that is an arm (a long sleeve from the border, or a hand
+off a sleeve of the counter's colour, from the side the session's arms come in) dismisses
+the state: no object is analysed while a hand may cover it.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from collections.abc import Callable, Sequence
+
+import cv2
+import numpy as np
+import numpy.typing as npt
+
+from kitchenact_cli.calibration import CameraCalibration
+from kitchenact_cli.config import ArmConfig
+from kitchenact_cli.records import HandPosition
+from kitchenact_cli.vision.recognise import UNKNOWN, Recognition
+from kitchenact_cli.vision.segment import Region
+
+# The skin colours in YCrCb (Chai and Ngan, 1999): Y, Cr, Cb from ... to.
+SKIN_YCRCB = ((40, 135, 85), (255, 175, 130))
+
+
+def hand_in_view(hands: Sequence[HandPosition], calibration: CameraCalibration) -> bool:
+    """Some tf hand projects into the image."""
+    width, height = calibration.size
+    for hand in hands:
+        x, y, z = hand.xyz
+        if z <= 0:
+            continue
+        px, _ = cv2.projectPoints(np.array([[x, y, z]], np.float64), np.zeros(3),
+                                  np.zeros(3), calibration.K, calibration.dist)
+        u, v = px.reshape(2)
+        if 0 <= u < width and 0 <= v < height:
+            return True
+    return False
+
+
+def skin_pixels(bgr: npt.NDArray[np.uint8], region: Region) -> int:
+    """Skin-coloured pixels of a region (:data:`SKIN_YCRCB`)."""
+    x, y, w, h = region.bbox
+    crop = cv2.cvtColor(bgr[y : y + h, x : x + w], cv2.COLOR_BGR2YCrCb)
+    skin = cv2.inRange(crop, *SKIN_YCRCB) > 0
+    return int(np.count_nonzero(skin & region.mask[y : y + h, x : x + w]))
+
+
+def skin_from_border(bgr: npt.NDArray[np.uint8], regions: Sequence[Region],
+                     arm_skin_px: int) -> bool:
+    """A region from the image border shows an arm's skin (``arm_skin_px`` pixels)."""
+    return any(region.touches_border and skin_pixels(bgr, region) >= arm_skin_px
+               for region in regions)
+
+
+def entry_sides(arm_sides: Counter[str]) -> set[str]:
+    """The sides of the frame the session's arms come in from: those its movements covered
+    most often (none before the first movement).
+    """
+    most = max(arm_sides.values(), default=0)
+    return {side for side, count in arm_sides.items() if count == most}
+
+
+def arm_in_view(
+    bgr: npt.NDArray[np.uint8], regions: Sequence[Region], recognitions: Sequence[Recognition],
+    entry: set[str], sides_reached: Callable[[Region], frozenset[str]], config: ArmConfig,
+) -> bool:
+    """Whether an unknown region is an arm (then the state is no static state).
+
+    A large unknown region from the image border is an arm in a long sleeve. So is an
+    unknown hand, mostly skin, whose changed area (shadows included) reaches the border
+    where the session's arms come in (``entry``, :func:`entry_sides`): its sleeve has the
+    counter's colour, and the segmentation took it for shadow.
+    """
+    for region, recognition in zip(regions, recognitions, strict=True):
+        if recognition.label != UNKNOWN:
+            continue
+        if region.touches_border and region.area_px >= config.arm_area_px:
+            return True
+        if entry and not region.touches_border:
+            skin = skin_pixels(bgr, region)
+            if (skin >= config.hand_skin_px and skin >= config.hand_skin_share * region.area_px
+                    and entry & sides_reached(region)):
+                return True
+    return False

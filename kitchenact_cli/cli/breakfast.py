@@ -4,17 +4,15 @@ from __future__ import annotations
 
 from enum import StrEnum
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
-import yaml
 
-from kitchenact_cli.activity import breakfast as bf
 from kitchenact_cli.cli.common import out, reports_errors
-from kitchenact_cli.cli.rescore import activity_config, score_batch, summary_table
 from kitchenact_cli.errors import ConfigError
-from kitchenact_cli.activity.recipes import PACKAGED_RECIPES, load_recipes
-from kitchenact_cli.outputs.results import write_text_atomic
+
+if TYPE_CHECKING:  # loaded where used, so the CLI starts light
+    from kitchenact_cli.activity import breakfast as bf
 
 app = typer.Typer(
     name="import",
@@ -33,6 +31,8 @@ class EventAt(StrEnum):
 
 def breakfast_recipes(recipes: Path | None) -> Path:
     """The recipe folder for Breakfast: the one given, ./recipes/breakfast, or packaged."""
+    from kitchenact_cli.activity.recipes import PACKAGED_RECIPES
+
     if recipes is not None:
         return recipes
     local = Path.cwd() / "recipes" / "breakfast"
@@ -45,6 +45,8 @@ def load_breakfast(data: Path, mapping: Path | None, event_at: str) -> list[bf.B
     Raises:
         SourceError: no session files. ConfigError: labels the mapping lacks.
     """
+    from kitchenact_cli.activity import breakfast as bf
+
     table = bf.load_mapping(mapping)
     sessions = list(bf.iter_sessions(data))
     labels: set[str] = set().union(*(s.labels() for s in sessions))
@@ -92,6 +94,13 @@ def breakfast(
 
         kitchenact import breakfast DATA --out bf --config tuned.yaml --recipes tuned_recipes
     """
+    import yaml
+
+    from kitchenact_cli.activity import breakfast as bf
+    from kitchenact_cli.cli.rescore import activity_config, score_batch, summary_table
+    from kitchenact_cli.activity.recipes import load_recipes
+    from kitchenact_cli.outputs.results import write_text_atomic
+
     activity = activity_config(config)
     recipe_list = load_recipes(breakfast_recipes(recipes))
     sessions = load_breakfast(data, mapping, event_at.value)

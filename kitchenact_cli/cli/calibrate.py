@@ -4,16 +4,18 @@ from __future__ import annotations
 
 import logging
 from pathlib import Path
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any
 
-import cv2
-import numpy as np
 import typer
 from rich.table import Table
 
-from kitchenact_cli import calibration as cal
 from kitchenact_cli.cli.common import out, reports_errors, task_progress
 from kitchenact_cli.errors import CalibrationError, SourceError
+
+if TYPE_CHECKING:  # OpenCV and numpy load when the command runs, not with the CLI
+    import numpy as np
+
+    from kitchenact_cli import calibration as cal
 
 log = logging.getLogger("kitchenact")
 
@@ -44,6 +46,8 @@ def _views_table(fit: cal.IntrinsicsFit, views: list[cal.View]) -> Table:
 
 
 def _table_table(fit: cal.TableFit, camera: cal.CameraCalibration) -> Table:
+    import numpy as np
+
     table = Table(title=f"counter plane (from {fit.source})", title_justify="left")
     table.add_column("quantity")
     table.add_column("value", justify="right")
@@ -91,6 +95,8 @@ def _intrinsics(
     drop_outliers: bool,
     exclude: tuple[Path, ...] = (),
 ) -> tuple[cal.CameraCalibration, cal.IntrinsicsFit | None, list[cal.View], dict[str, Any]]:
+    from kitchenact_cli import calibration as cal
+
     if not images:
         if calib is None:
             raise CalibrationError(
@@ -219,6 +225,11 @@ def calibrate(
         kitchenact calibrate --calib calib/camera.yaml --points points.yaml --world-origin 100,50,90
 
     """
+    import cv2
+    import numpy as np
+
+    from kitchenact_cli import calibration as cal
+
     if detector not in cal.DETECTORS:
         raise CalibrationError(f"--detector {detector!r}: choose one of {', '.join(cal.DETECTORS)}")
     tables = list(table_images or [])

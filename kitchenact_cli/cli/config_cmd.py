@@ -4,14 +4,15 @@ from __future__ import annotations
 
 import dataclasses
 from pathlib import Path
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
-import yaml
 from rich.table import Table
 
 from kitchenact_cli.cli.common import out, reports_errors
-from kitchenact_cli.config import AnalysisConfig, describe, load_config
+
+if TYPE_CHECKING:  # loaded where used, so the CLI starts light
+    from kitchenact_cli.config import AnalysisConfig
 
 app = typer.Typer(
     name="config",
@@ -23,6 +24,8 @@ app = typer.Typer(
 
 def _scalar(value: Any) -> str:
     """A value as it stands in YAML (``true``, ``0.5``, ``"text"``, ``null``)."""
+    import yaml
+
     return yaml.safe_dump(value, default_flow_style=True).strip().removesuffix("...").strip()
 
 
@@ -71,6 +74,8 @@ def show(
 
         kitchenact config show --yaml > my_config.yaml
     """
+    from kitchenact_cli.config import describe, load_config
+
     settings = load_config(config)
     if as_yaml:
         out.print(config_yaml(settings), end="", markup=False, highlight=False, soft_wrap=True)

@@ -5,30 +5,24 @@ from __future__ import annotations
 import logging
 from dataclasses import replace
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 from rich.table import Table
 
-from kitchenact_cli.calibration import load_calibration
 from kitchenact_cli.cli.common import out, reports_errors, task_progress
-from kitchenact_cli.config import AnalysisConfig, load_config
-from kitchenact_cli.vision.enroll import (
-    IMAGE_SUFFIXES,
-    EnrollResult,
-    load_positions,
-    preview_image,
-    scan_folder,
-    write_png,
-)
-from kitchenact_cli.vision.enroll import enroll as run_enroll
 from kitchenact_cli.errors import ConfigError, ModelError
-from kitchenact_cli.vision.recognise import METHODS, DescriptorParams, load_models, save_models
+
+if TYPE_CHECKING:  # loaded where used, so the CLI starts light
+    from kitchenact_cli.config import AnalysisConfig
+    from kitchenact_cli.vision.enroll import EnrollResult
 
 log = logging.getLogger("kitchenact")
 
 
 def _view_count(folder: Path, add: list[Path]) -> int:
+    from kitchenact_cli.vision.enroll import IMAGE_SUFFIXES, scan_folder
+
     if add:
         return sum(
             len([p for p in a.iterdir() if p.suffix.lower() in IMAGE_SUFFIXES])
@@ -52,6 +46,8 @@ def _resolve_add(folder: Path, add: list[Path]) -> list[Path]:
 
 
 def _table(result: EnrollResult) -> Table:
+    from kitchenact_cli.vision.recognise import METHODS
+
     models = result.models
     table = Table(title="leave-one-view-out check", title_justify="left")
     table.add_column("object")
@@ -147,6 +143,12 @@ def enroll(
         kitchenact enroll DIR --calib calib/camera.yaml --positions DIR/enroll_truth.yaml
 
     """
+    from kitchenact_cli.calibration import load_calibration
+    from kitchenact_cli.config import load_config
+    from kitchenact_cli.vision.enroll import load_positions, preview_image, write_png
+    from kitchenact_cli.vision.enroll import enroll as run_enroll
+    from kitchenact_cli.vision.recognise import METHODS, DescriptorParams, load_models, save_models
+
     cfg: AnalysisConfig = load_config(config)
     if bins is not None:
         cfg = replace(cfg, histogram=replace(cfg.histogram, bins=bins))

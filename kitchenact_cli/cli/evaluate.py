@@ -11,9 +11,6 @@ import typer
 from rich.table import Table
 
 from kitchenact_cli.cli.common import out, reports_errors
-from kitchenact_cli.run.defaults import resolve_file
-from kitchenact_cli.evaluation.evaluate import Scores, evaluate_session, pair_results_with_truth
-from kitchenact_cli.vision.recognise import load_models
 
 
 def _pct(value: float | None) -> str:
@@ -91,6 +88,10 @@ def evaluate(
 
         kitchenact evaluate results/coffee sample_videos/sessions/coffee.truth.yaml --json
     """
+    from kitchenact_cli.run.defaults import resolve_file
+    from kitchenact_cli.evaluation.evaluate import Scores, evaluate_session, pair_results_with_truth
+    from kitchenact_cli.vision.recognise import load_models
+
     pairs = pair_results_with_truth(results, truth)
     models_path = resolve_file("models", models)
     known = load_models(models_path).labels if models_path is not None else None

@@ -7,42 +7,20 @@ import json
 from collections import Counter
 from enum import StrEnum
 from pathlib import Path
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any
 
-import numpy as np
 import typer
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
 from kitchenact_cli.cli.common import err, out, reports_errors
 from kitchenact_cli.errors import ConfigError, SourceError
-from kitchenact_cli.functional.appearance import (
-    FEATURES_FILE,
-    SessionFeatures,
-    Vocabulary,
-    extract_session,
-    intersection_gram,
-)
-from kitchenact_cli.functional.cad120 import Cad120Options, cad120_records
-from kitchenact_cli.functional.classify import FunctionalModel, train
-from kitchenact_cli.functional.evaluate import (
-    KernelResult,
-    evaluate_combined,
-    evaluate_kernel,
-    evaluate_majority,
-    leave_one_out_splits,
-    random_splits,
-)
-from kitchenact_cli.functional.kernel import StringKernel
-from kitchenact_cli.functional.plots import plot_confusion, plot_similarity, slug
-from kitchenact_cli.functional.states import StringOptions
-from kitchenact_cli.functional.strings import (
-    Record,
-    load_class_table,
-    read_strings,
-    run_records,
-    write_strings,
-)
+
+if TYPE_CHECKING:  # loaded where used, so the CLI starts light
+    import numpy as np
+    from kitchenact_cli.functional.evaluate import KernelResult
+    from kitchenact_cli.functional.states import StringOptions
+    from kitchenact_cli.functional.strings import Record
 
 app = typer.Typer(
     name="functional",
@@ -93,6 +71,8 @@ Label = Annotated[str, typer.Option(help="Record key holding the class (e.g. aff
 
 
 def _options(flicker: int, compress: bool, run_unit: int) -> StringOptions:
+    from kitchenact_cli.functional.states import StringOptions
+
     return StringOptions(flicker=flicker, compress=compress, run_unit=run_unit)
 
 
@@ -126,7 +106,7 @@ def strings(
     hand: Annotated[str, typer.Option(help="CAD-120: closest, right or left hand.")] = "closest",
     margin: Annotated[
         int, typer.Option(min=0, help="CAD-120: frames around a touch searched for movement.")
-    ] = Cad120Options().margin,
+    ] = 15,  # Cad120Options().margin, written out so the CLI starts without numpy
     plain: Annotated[
         bool,
         typer.Option(
@@ -164,6 +144,12 @@ def strings(
         kitchenact functional strings --from cad120 ../shared/data/cad120/qsr
         --labels ../shared/data/cad120/labels/Segmentation_labeling.txt --out cad.jsonl
     """
+    import numpy as np
+
+    from kitchenact_cli.functional.appearance import Vocabulary
+    from kitchenact_cli.functional.cad120 import Cad120Options, cad120_records
+    from kitchenact_cli.functional.strings import load_class_table, run_records, write_strings
+
     if source_kind is From.cad120:
         try:
             options = Cad120Options(
@@ -215,6 +201,8 @@ def appearance_command(
 
         kitchenact functional vocabulary results --words 300 --out vocab.npz
     """
+    from kitchenact_cli.functional.appearance import FEATURES_FILE, extract_session
+
     from kitchenact_cli.run.session import session_dirs
 
     table = Table(title=f"appearance features in {results}", title_justify="left")
@@ -258,6 +246,10 @@ def vocabulary_command(
 
         kitchenact functional strings results --vocabulary vocab.npz --out strings.jsonl
     """
+    import numpy as np
+
+    from kitchenact_cli.functional.appearance import FEATURES_FILE, SessionFeatures, Vocabulary
+
     files = sorted({f for s in sources for f in ([s] if s.is_file() else s.rglob(FEATURES_FILE))})
     if not files:
         raise SourceError(
@@ -300,6 +292,12 @@ def train_command(
 
         kitchenact functional train cad.jsonl --flicker 10 --compress --k 5 --out cad.json
     """
+    import numpy as np
+
+    from kitchenact_cli.functional.classify import train
+    from kitchenact_cli.functional.kernel import StringKernel
+    from kitchenact_cli.functional.strings import read_strings
+
     records = _labelled(read_strings(strings_file), label, strings_file)
     kern = StringKernel(kernel.value, k, lam)
     model, _ = train(
@@ -337,6 +335,11 @@ def classify_command(
     Examples:
         kitchenact functional classify new.jsonl --model m.json --out predicted.jsonl
     """
+    import numpy as np
+
+    from kitchenact_cli.functional.classify import FunctionalModel
+    from kitchenact_cli.functional.strings import read_strings, write_strings
+
     model = FunctionalModel.load(model_path)
     records = read_strings(strings_file)
     predicted = model.predict([r["string"] for r in records])
@@ -365,6 +368,8 @@ def _write_plots(
     ids: list[str],
 ) -> list[Path]:
     """``similarity_<kernel>.png`` per Gram matrix, ``confusion_<kernel>.png`` per result."""
+    from kitchenact_cli.functional.plots import plot_confusion, plot_similarity, slug
+
     written = [
         plot_similarity(gram, classes, ids, f"{name}: similarity, ordered by class",
                         folder / f"similarity_{slug(name)}.png")  # fmt: skip
@@ -384,6 +389,8 @@ def _result_tables(
     baseline: tuple[KernelResult, KernelResult | None],
 ) -> None:
     """The accuracy table (the majority baseline as its last row) and the confusions."""
+    import numpy as np
+
     table = Table(title=title, title_justify="left")
     for column in ("kernel", "splits", "accuracy", "std", "min", "max", "leave-one-subject-out"):
         table.add_column(column, justify="left" if column == "kernel" else "right")
@@ -463,6 +470,13 @@ def evaluate_command(
 
         kitchenact functional evaluate cad.jsonl --flicker 10 --compress --by subject --json
     """
+    import numpy as np
+
+    from kitchenact_cli.functional.appearance import intersection_gram
+    from kitchenact_cli.functional.evaluate import evaluate_combined, evaluate_kernel, evaluate_majority, leave_one_out_splits, random_splits
+    from kitchenact_cli.functional.kernel import StringKernel
+    from kitchenact_cli.functional.strings import read_strings
+
     try:
         k_values = [int(v) for v in ks.split(",") if v.strip()]
     except ValueError as exc:

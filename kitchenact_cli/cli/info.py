@@ -5,14 +5,15 @@ from __future__ import annotations
 import json
 from dataclasses import asdict
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 from rich.table import Table
 
 from kitchenact_cli.cli.common import out, reports_errors
-from kitchenact_cli.records import SourceInfo
-from kitchenact_cli.sources import SourceOptions, open_source
+
+if TYPE_CHECKING:  # loaded where used, so the CLI starts light
+    from kitchenact_cli.records import SourceInfo
 
 
 def _table(info: SourceInfo) -> Table:
@@ -67,6 +68,8 @@ def info(
 
         kitchenact info session.mp4 --json
     """
+    from kitchenact_cli.sources import SourceOptions, open_source
+
     if start is not None and end is not None and end < start:
         raise typer.BadParameter(f"--end {end} is before --start {start}")
     options = SourceOptions(topic=topic, depth_topic=depth_topic, fps=fps, start=start, end=end)

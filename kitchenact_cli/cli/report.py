@@ -3,13 +3,15 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 from rich.table import Table
 
 from kitchenact_cli.cli.common import err, out, reports_errors
-from kitchenact_cli.outputs.report import SessionSummary, build_report
+
+if TYPE_CHECKING:  # loaded where used, so the CLI starts light
+    from kitchenact_cli.outputs.report import SessionSummary
 
 
 def _summary_table(page: Path, summaries: list[SessionSummary]) -> Table:
@@ -51,6 +53,8 @@ def report(
         kitchenact report results --out batch.html --key-frames 6
 
     """
+    from kitchenact_cli.outputs.report import build_report
+
     with err.status("writing the report"):
         page, summaries = build_report(results_dir, out_file, key_frames=key_frames,
                                        title=title)

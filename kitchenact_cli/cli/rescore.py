@@ -5,24 +5,19 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
-from kitchenact_cli.activity.scoring import check_config
 from kitchenact_cli.cli.common import err, fail, out, reports_errors
-from kitchenact_cli.config import ActivityConfig, load_config
 from kitchenact_cli.errors import KitchenactError
-from kitchenact_cli.activity.recipes import Recipe, load_recipes
-from kitchenact_cli.activity.rescore import (
-    RecordedSession,
-    RescoreResult,
-    find_event_files,
-    load_recorded,
-    rescore_to,
-)
+
+if TYPE_CHECKING:  # loaded where used, so the CLI starts light
+    from kitchenact_cli.config import ActivityConfig
+    from kitchenact_cli.activity.recipes import Recipe
+    from kitchenact_cli.activity.rescore import RecordedSession, RescoreResult
 
 
 def progress_bar() -> Progress:
@@ -38,6 +33,9 @@ def progress_bar() -> Progress:
 
 def activity_config(config: Path | None, episode_gap: float | None = None) -> ActivityConfig:
     """The activity section of a config file (defaults without one), checked."""
+    from kitchenact_cli.activity.scoring import check_config
+    from kitchenact_cli.config import load_config
+
     activity = load_config(config).activity
     if episode_gap is not None:
         activity = dataclasses.replace(activity, episode_gap=episode_gap)
@@ -82,6 +80,8 @@ def score_batch(
     write_events: bool,
 ) -> list[tuple[RecordedSession, RescoreResult]]:
     """Score and write every session, with a progress bar."""
+    from kitchenact_cli.activity.rescore import rescore_to
+
     results = []
     with progress_bar() as progress:
         task = progress.add_task("scoring", total=len(sessions))
@@ -136,6 +136,9 @@ def rescore(
 
         kitchenact rescore old/events.jsonl --fps 30 --motion-s 2
     """
+    from kitchenact_cli.activity.recipes import load_recipes
+    from kitchenact_cli.activity.rescore import find_event_files, load_recorded
+
     activity = activity_config(config, episode_gap)
     recipe_list = load_recipes(recipes)
     files = find_event_files(events)

@@ -7,7 +7,7 @@ import os
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
@@ -15,16 +15,44 @@ from rich.table import Table
 
 from kitchenact_cli.cli.common import err, fail, out, reports_errors
 from kitchenact_cli.errors import KitchenactError
-from kitchenact_cli.outputs.results import make_dirs
-from kitchenact_cli.run.session import (
-    RunOptions,
-    is_complete,
-    load_resources,
-    run_session,
-    session_dirs,
-)
+
+if TYPE_CHECKING:
+    from kitchenact_cli.outputs.results import make_dirs
+    from kitchenact_cli.run.session import (
+        RunOptions,
+        is_complete,
+        load_resources,
+        run_session,
+        session_dirs,
+    )
 
 log = logging.getLogger("kitchenact")
+
+_ANALYSIS = {
+    "make_dirs": "kitchenact_cli.outputs.results",
+    "RunOptions": "kitchenact_cli.run.session",
+    "is_complete": "kitchenact_cli.run.session",
+    "load_resources": "kitchenact_cli.run.session",
+    "run_session": "kitchenact_cli.run.session",
+    "session_dirs": "kitchenact_cli.run.session",
+}
+
+
+def _load_analysis() -> None:
+    """Bind the analysis (numpy, OpenCV, the readers) when a run starts, not with the CLI;
+    a name bound already (a test's stand-in) is kept."""
+    import importlib
+
+    for name, module in _ANALYSIS.items():
+        if name not in globals():
+            globals()[name] = getattr(importlib.import_module(module), name)
+
+
+def __getattr__(name: str) -> Any:
+    if name not in _ANALYSIS:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    _load_analysis()
+    return globals()[name]
 
 
 @dataclass(frozen=True, slots=True)
@@ -36,6 +64,7 @@ class _Outcome:
 
 
 def _worker(path: Path, out_dir: Path, options: RunOptions) -> _Outcome:
+    _load_analysis()
     try:
         resources = load_resources(options)
         return _Outcome(path, run_session(path, out_dir, resources, options), None)
@@ -140,6 +169,7 @@ def run(
 
         kitchenact run sessions/*.mcap --out results --resume
     """
+    _load_analysis()
     options = RunOptions(
         calib=calib, models=models, recipes=recipes, config=config, topic=topic,
         depth_topic=depth_topic, fps=fps, start=start, end=end, background=background,

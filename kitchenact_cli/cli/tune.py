@@ -6,23 +6,17 @@ import dataclasses
 import logging
 from enum import StrEnum
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 from rich.table import Table
 
-from kitchenact_cli.activity import breakfast as bf
-from kitchenact_cli.activity.scoring import check_config
-from kitchenact_cli.cli.breakfast import EventAt, breakfast_recipes, load_breakfast
+from kitchenact_cli.cli.breakfast import EventAt
 from kitchenact_cli.cli.common import out, reports_errors
-from kitchenact_cli.cli.config_cmd import config_yaml
-from kitchenact_cli.cli.rescore import progress_bar
-from kitchenact_cli.config import load_config
 from kitchenact_cli.errors import ConfigError
-from kitchenact_cli.activity.recipes import load_recipes, write_recipes
-from kitchenact_cli.activity.rescore import RecordedSession, find_event_files, load_recorded
-from kitchenact_cli.outputs.results import write_text_atomic
-from kitchenact_cli.activity.tune import FRACTIONS, CompiledSessions, cross_validate, fit, load_truth
+
+if TYPE_CHECKING:  # loaded where used, so the CLI starts light
+    from kitchenact_cli.activity.rescore import RecordedSession
 
 log = logging.getLogger("kitchenact")
 
@@ -37,6 +31,9 @@ class From(StrEnum):
 def _labelled_sessions(
     inputs: list[Path], truth: Path | None, group_pattern: str
 ) -> list[RecordedSession]:
+    from kitchenact_cli.activity.rescore import find_event_files, load_recorded
+    from kitchenact_cli.activity.tune import load_truth
+
     if truth is None:
         raise ConfigError("tune needs the true activities: pass --truth TRUTH.yaml")
     truths = load_truth(truth, group_pattern)
@@ -110,6 +107,16 @@ def tune(
 
         kitchenact tune results --truth truth.yaml --out tuned.yaml --no-object-weights
     """
+    from kitchenact_cli.activity import breakfast as bf
+    from kitchenact_cli.activity.scoring import check_config
+    from kitchenact_cli.cli.breakfast import breakfast_recipes, load_breakfast
+    from kitchenact_cli.cli.config_cmd import config_yaml
+    from kitchenact_cli.cli.rescore import progress_bar
+    from kitchenact_cli.config import load_config
+    from kitchenact_cli.activity.recipes import load_recipes, write_recipes
+    from kitchenact_cli.outputs.results import write_text_atomic
+    from kitchenact_cli.activity.tune import FRACTIONS, CompiledSessions, cross_validate, fit
+
     base = load_config(config)
     check_config(base.activity)
     if source is From.breakfast:

@@ -8,18 +8,30 @@ an SVM on the precomputed kernel (:mod:`.classify`, :mod:`.evaluate`). Strings c
 baseline, SIFT visual words with the intersection kernel, is :mod:`.appearance`.
 """
 
-from kitchenact_cli.functional.appearance import SessionFeatures, Vocabulary
-from kitchenact_cli.functional.classify import FunctionalModel, train
-from kitchenact_cli.functional.kernel import ALPHABET, StringKernel
-from kitchenact_cli.functional.states import StringOptions, states_from_distances
+from __future__ import annotations
 
-__all__ = [
-    "ALPHABET",
-    "FunctionalModel",
-    "SessionFeatures",
-    "StringKernel",
-    "StringOptions",
-    "Vocabulary",
-    "states_from_distances",
-    "train",
-]
+import importlib
+from typing import Any
+
+# loaded on first use (PEP 562): `run` reads interaction states without scikit-learn
+_LAZY = {
+    "SessionFeatures": "appearance",
+    "Vocabulary": "appearance",
+    "FunctionalModel": "classify",
+    "train": "classify",
+    "ALPHABET": "kernel",
+    "StringKernel": "kernel",
+    "StringOptions": "states",
+    "states_from_distances": "states",
+}
+
+__all__ = sorted(_LAZY)
+
+
+def __getattr__(name: str) -> Any:
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module 'kitchenact_cli.functional' has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"kitchenact_cli.functional.{module}"), name)
+    globals()[name] = value
+    return value

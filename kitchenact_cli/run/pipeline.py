@@ -14,6 +14,7 @@ from collections import Counter, defaultdict
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import cv2
 import numpy as np
@@ -25,7 +26,6 @@ from kitchenact_cli.outputs.annotate import Annotator
 from kitchenact_cli.calibration import CameraCalibration
 from kitchenact_cli.config import AnalysisConfig
 from kitchenact_cli.errors import SourceError
-from kitchenact_cli.functional.classify import FunctionalModel
 from kitchenact_cli.functional.interaction import InteractionRecorder, points_in_image
 from kitchenact_cli.vision.motion import MotionDetector, ReducedFrame
 from kitchenact_cli.vision.position import Placing, footprints
@@ -62,6 +62,9 @@ from kitchenact_cli.state.separate import (
 )
 from kitchenact_cli.sources.base import FrameSource
 from kitchenact_cli.sources.prefetch import prefetched
+
+if TYPE_CHECKING:  # scikit-learn loads only with a functional model
+    from kitchenact_cli.functional.classify import FunctionalModel
 
 log = logging.getLogger("kitchenact")
 

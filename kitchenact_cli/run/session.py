@@ -16,10 +16,7 @@ from kitchenact_cli.calibration import load_calibration
 from kitchenact_cli.config import AnalysisConfig, load_config
 from kitchenact_cli.run.defaults import resolve_file
 from kitchenact_cli.errors import CalibrationError, ConfigError, ModelError, SourceError
-from kitchenact_cli.evaluation.evaluate import load_truth
-from kitchenact_cli.functional.classify import FunctionalModel
 from kitchenact_cli.run.pipeline import Resources, analyse
-from kitchenact_cli.outputs.plot import plot_activity
 from kitchenact_cli.activity.recipes import load_recipes, unknown_objects
 from kitchenact_cli.vision.recognise import HistogramRecogniser
 from kitchenact_cli.outputs.results import make_dirs, read_jsonl, read_yaml
@@ -100,10 +97,11 @@ def load_resources(options: RunOptions) -> Resources:
         if background is None:
             raise ConfigError(f"{options.background}: cannot read this image as --background")
     heights = load_heights(options.heights, models_path)
-    functional = (
-        FunctionalModel.load(options.functional_model)
-        if options.functional_model is not None else None
-    )
+    functional = None
+    if options.functional_model is not None:  # scikit-learn loads only for this model
+        from kitchenact_cli.functional.classify import FunctionalModel
+
+        functional = FunctionalModel.load(options.functional_model)
     resources = Resources(
         config=config, recogniser=recogniser, recipes=recipes, calibration=calibration,
         heights_mm=heights, background=background, functional_model=functional,
@@ -196,6 +194,8 @@ def run_session(
         read_ahead=options.read_ahead,
     )
     truth_segments = _truth_segments(options.truth, path)
+    from kitchenact_cli.outputs.plot import plot_activity  # matplotlib: only to draw
+
     plot_activity(
         read_jsonl(out_dir / "frames.jsonl"),
         [e.to_record() for e in report.episodes],
@@ -220,6 +220,8 @@ def run_session(
 def _truth_segments(truth: Path | None, session: Path) -> list[tuple[float, float, str]]:
     if truth is None:
         return []
+    from kitchenact_cli.evaluation.evaluate import load_truth  # scipy: only with --truth
+
     file = truth / f"{session.stem}.truth.yaml" if truth.is_dir() else truth
     if not file.is_file():
         log.warning("%s: no truth file %s; plotting without true segments", session, file)

@@ -1,0 +1,67 @@
+"""The CLI starts light: heavy libraries load where a command uses them, not on start-up."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+HEAVY = ("numpy", "scipy", "sklearn", "matplotlib", "cv2", "mcap", "yaml", "rosbags",
+         "google.protobuf")
+
+
+def _loaded_after(code: str) -> list[str]:
+    """Heavy top-level packages in ``sys.modules`` after running ``code`` in a new process."""
+    probe = (
+        "import json, sys\n"
+        f"{code}\n"
+        f"print(json.dumps([m for m in {HEAVY!r} if m in sys.modules]))\n"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", probe], cwd=ROOT, capture_output=True, text=True, check=True,
+        env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin"},
+    )
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+@pytest.mark.parametrize("args", [["--version"], ["--help"], ["run", "--help"],
+                                  ["functional", "--help"], ["calibrate", "--help"]])
+def test_version_and_help_load_nothing_heavy(args: list[str]) -> None:
+    code = (
+        "import kitchenact_cli.cli as cli\n"
+        f"sys.argv = ['kitchenact', *{args!r}]\n"
+        "try:\n    cli.main()\nexcept SystemExit:\n    pass\n"
+    )
+    assert _loaded_after(code) == []
+
+
+def test_run_modules_load_neither_sklearn_nor_matplotlib() -> None:
+    loaded = _loaded_after("import kitchenact_cli.cli.run, kitchenact_cli.run.session\n"
+                           "import kitchenact_cli.run.pipeline")
+    assert "numpy" in loaded  # the probe sees what the analysis needs
+    assert "sklearn" not in loaded and "matplotlib" not in loaded
+
+
+def test_package_names_still_load_on_use() -> None:
+    import kitchenact_cli
+    import kitchenact_cli.functional as functional
+    from kitchenact_cli.records import Frame
+    from kitchenact_cli.sources import open_source
+
+    assert kitchenact_cli.Frame is Frame and kitchenact_cli.open_source is open_source
+    assert functional.StringKernel.__module__ == "kitchenact_cli.functional.kernel"
+    with pytest.raises(AttributeError):
+        _ = kitchenact_cli.no_such_name
+
+
+def test_functional_margin_default_matches_the_importer() -> None:
+    import inspect
+
+    from kitchenact_cli.cli.functional import strings
+    from kitchenact_cli.functional.cad120 import Cad120Options
+
+    assert inspect.signature(strings).parameters["margin"].default == Cad120Options().margin

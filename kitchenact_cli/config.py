@@ -161,6 +161,45 @@ class RecognitionConfig:
     min_view_area_px: int = setting(
         60, "enroll: smallest object mask (px) accepted in a view", 1
     )
+    # a pixel is on a sharp change of grey level (a print's edge, a check pattern) when the
+    # Laplacian of the lightly blurred grey exceeds this share of the region's mean grey
+    busy_laplacian: float = setting(
+        0.2, "colour+: |Laplacian| over the region's mean grey that makes a pixel busy", 0.0
+    )
+    busy_min_px: int = setting(
+        30, "colour+: fewer inner pixels than this say nothing of a region's texture", 1
+    )
+    # on the synth seeds an enrolled object sits at most 0.15 above its busiest view, the
+    # checked towel 0.25-0.47 above the milk carton's
+    busy_margin: float = setting(
+        0.2, "colour+: a region this much busier (share of pixels) than every view of an "
+        "object is not that object", 0.0, 1.0,
+    )
+    busy_penalty: float = setting(
+        1.0, "colour+: added to the distances to such an object's views (beyond any "
+        "unknown distance)", 0.0,
+    )
+    # a part of an object (a carton's printed face alone, a third of it) is busier than
+    # its views
+    busy_whole: float = setting(
+        0.5, "colour+: only a region at least this share of an object's mean view area is "
+        "held to its busy share", 0.0,
+    )
+    # synth seeds 7-16: the dark cup
+    perturbed_factor: float = setting(
+        1.3, "colour+: an object's unknown distance is at least this x its enrollment's "
+        "perturbed-view distance", 0.0,
+    )
+    # on the synth sessions enrolled objects sit up to about 1.6x the closest two objects'
+    # distance from their views, distractors beyond (docs/run.md)
+    other_limit: float = setting(
+        1.7, "enroll: the default unknown distance is at most this x the distance between "
+        "the two most alike objects", 0.0,
+    )
+    # enrolled objects in the synth sessions sit up to about 0.3 from their views
+    min_unknown: float = setting(
+        0.3, "enroll: the default unknown distance is never below this", 0.0
+    )
 
 
 @dataclass(frozen=True, slots=True)

@@ -12,7 +12,6 @@ import yaml
 from kitchenact_cli.config import HistogramConfig, RecognitionConfig
 from kitchenact_cli.errors import ConfigError, ModelError
 from kitchenact_cli.vision.recognise import (
-    PERTURBED_FACTOR,
     UNKNOWN,
     Descriptor,
     DescriptorParams,
@@ -372,7 +371,12 @@ def test_batched_descriptors_equal_region_by_region_histograms(models) -> None:
 
 
 def test_inner_mask_and_core_of_a_disc() -> None:
-    from kitchenact_cli.vision.recognise import _inner_pixels, _rim_pixels, border_distance, inner_mask
+    from kitchenact_cli.vision.recognition.descriptors import (
+        _inner_pixels,
+        _rim_pixels,
+        border_distance,
+        inner_mask,
+    )
 
     mask = np.zeros((41, 41), np.uint8)
     cv2.circle(mask, (20, 20), 15, 1, -1)
@@ -510,7 +514,7 @@ def test_an_object_fragile_under_perturbation_gets_a_wider_colour_plus_threshold
     })
     plus = HistogramRecogniser(fragile, RecognitionConfig(method="colour+"))
     thresholds = dict(zip(plus.labels, plus.thresholds, strict=True))
-    assert thresholds["cup"] == pytest.approx(max(plus.threshold, PERTURBED_FACTOR * 0.4))
+    assert thresholds["cup"] == pytest.approx(max(plus.threshold, RecognitionConfig().perturbed_factor * 0.4))
     assert thresholds["cup"] > plus.threshold
     assert thresholds["milk"] == pytest.approx(plus.threshold)
     # the seed's colour method keeps its thresholds
@@ -622,3 +626,26 @@ def test_a_part_of_a_region_refused_for_texture_is_held_to_it_whatever_its_size(
     assert recognise(part).label == "milk"
     held = recognise(part, held_to=[recognise(whole).refused])
     assert held.label != "milk" and "milk" in held.refused
+
+
+def test_busy_share_follows_its_settings() -> None:
+    mask = np.ones((60, 60), bool)
+    checked = _check_pattern()
+    defaults = RecognitionConfig()
+    assert busy_share(checked, mask, defaults) == busy_share(checked, mask)
+    assert busy_share(checked, mask, replace(defaults, busy_laplacian=1e6)) == 0.0
+    too_few = replace(defaults, busy_min_px=60 * 60 + 1)  # more than the region holds
+    assert np.isnan(busy_share(checked, mask, too_few))
+
+
+def test_default_unknown_distance_follows_its_settings() -> None:
+    from kitchenact_cli.vision.recognition import default_unknown_distance
+
+    stats = MethodStats(own_max=0.2, own_median=0.1, other_min=0.1)
+    defaults = RecognitionConfig()
+    # 2.4 x 0.2 is held to max(1.7 x 0.1, 0.3): the floor
+    assert default_unknown_distance(stats, defaults) == pytest.approx(0.3)
+    assert default_unknown_distance(
+        stats, replace(defaults, min_unknown=0.4)) == pytest.approx(0.4)
+    assert default_unknown_distance(
+        stats, replace(defaults, other_limit=4.5)) == pytest.approx(0.45)

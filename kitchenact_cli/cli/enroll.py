@@ -46,7 +46,7 @@ def _resolve_add(folder: Path, add: list[Path]) -> list[Path]:
 
 
 def _table(result: EnrollResult) -> Table:
-    from kitchenact_cli.vision.recognise import METHODS
+    from kitchenact_cli.vision.recognition import METHODS
 
     models = result.models
     table = Table(title="leave-one-view-out check", title_justify="left")
@@ -147,7 +147,7 @@ def enroll(
     from kitchenact_cli.config import load_config
     from kitchenact_cli.vision.enroll import load_positions, preview_image, write_png
     from kitchenact_cli.vision.enroll import enroll as run_enroll
-    from kitchenact_cli.vision.recognise import METHODS, DescriptorParams, load_models, save_models
+    from kitchenact_cli.vision.recognition import METHODS, DescriptorParams, load_models, save_models
 
     cfg: AnalysisConfig = load_config(config)
     if bins is not None:

@@ -90,7 +90,7 @@ def evaluate(
     """
     from kitchenact_cli.run.defaults import resolve_file
     from kitchenact_cli.evaluation.evaluate import Scores, evaluate_session, pair_results_with_truth
-    from kitchenact_cli.vision.recognise import load_models
+    from kitchenact_cli.vision.recognition import load_models
 
     pairs = pair_results_with_truth(results, truth)
     models_path = resolve_file("models", models)

@@ -18,7 +18,7 @@ from kitchenact_cli.run.defaults import resolve_file
 from kitchenact_cli.errors import CalibrationError, ConfigError, ModelError, SourceError
 from kitchenact_cli.run.pipeline import Resources, analyse
 from kitchenact_cli.activity.recipes import load_recipes, unknown_objects
-from kitchenact_cli.vision.recognise import HistogramRecogniser
+from kitchenact_cli.vision.recognition import HistogramRecogniser
 from kitchenact_cli.outputs.results import make_dirs, read_jsonl, read_yaml
 from kitchenact_cli.sources import SourceOptions, open_source
 

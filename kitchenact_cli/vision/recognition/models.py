@@ -1,0 +1,430 @@
+"""Enrolled object models and the model file ``kitchenact enroll`` writes.
+
+Model file (YAML, readable, written atomically; see :func:`save_models`)::
+
+    format: kitchenact-object-models
+    version: 1
+    descriptor: {kind: rg-chromaticity, version, bins, black_level, white_level,
+                 lightness_bins, core_share, edge_px, max_pixels}
+    unknown_distance: {colour: float, colour+: float}   # defaults from enrollment
+    stats: {method: {own_max, own_median, other_min}}   # leave-one-view-out distances
+    calibration: path or null                           # used for area_mm2
+    objects:
+      <label>:
+        area_px: mean view mask area (px)
+        area_mm2: mean area on the counter (mm^2) or null without calibration
+        mean_lightness: mean (R+G+B)/3 of the views' pixels (0..255)
+        perturbed: {method: float}   # largest distance from a view under another
+                                     # exposure, noise and JPEG to the object's own views
+        centre_height_mm: float      # optional: the height (mm) whose plane the region
+                                     # centroid's ray meets above the footprint centre
+                                     # (enroll --positions)
+        views:
+          - {file, area_px, area_mm2, mean_lightness,
+             busy: float,                       # optional: busy_share of the view
+             colour: [bins*bins+2 floats],      # the seed's histogram
+             soft: [bins*bins+2 floats],        # colour+ cues from here on
+             lightness: [lightness_bins floats], core: [...], rim: [...]}
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+import yaml
+
+from kitchenact_cli.errors import ModelError
+from kitchenact_cli.outputs.results import write_text_atomic
+from kitchenact_cli.vision.histogram import (
+    DESCRIPTOR_VERSION,
+)
+from kitchenact_cli.vision.recognition.descriptors import CUES, Descriptor, DescriptorParams
+
+FORMAT = "kitchenact-object-models"
+FORMAT_VERSION = 1
+
+# libyaml's safe loader and dumper when present (same safety as yaml.safe_load, ~30x faster
+# on a model file of a few thousand numbers)
+_YAML_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+_YAML_DUMPER = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
+
+
+@dataclass(frozen=True, slots=True)
+class ViewModel:
+    """One enrolled view of an object: where it came from and its descriptor."""
+
+    file: str
+    descriptor: Descriptor
+
+
+@dataclass(frozen=True, slots=True)
+class ObjectModel:
+    """An object's enrolled views (the seed: five, from different sides)."""
+
+    label: str
+    views: tuple[ViewModel, ...]
+    # method -> largest distance from a perturbed view to the object's own views
+    perturbed: dict[str, float] = field(default_factory=dict)
+    # the height (mm) at which the visible centroid's ray passes above the footprint's
+    # centre (from views whose positions are known); None: not measured
+    centre_height_mm: float | None = None
+
+    def __post_init__(self) -> None:
+        if not self.views:
+            raise ValueError(f"object {self.label!r} has no views")
+
+    @property
+    def area_px(self) -> float:
+        """Mean mask area of the views (px)."""
+        return float(np.mean([v.descriptor.area_px for v in self.views]))
+
+    @property
+    def area_mm2(self) -> float:
+        """Mean area of the views on the counter (mm^2), 0 without calibration."""
+        return float(np.mean([v.descriptor.area_mm2 for v in self.views]))
+
+    def holds_one(self, area_px: float, area_mm2: float, tolerance: float) -> bool:
+        """A region of these areas is no larger than one of this object: at most
+        ``exp(tolerance)`` times its largest view (mm^2 when both are known, else px)."""
+        largest_mm2 = max(v.descriptor.area_mm2 for v in self.views)
+        if area_mm2 > 0 and largest_mm2 > 0:
+            return area_mm2 <= largest_mm2 * math.exp(tolerance)
+        return area_px <= max(v.descriptor.area_px for v in self.views) * math.exp(tolerance)
+
+    def size_gap(self, area_px: float, area_mm2: float) -> float:
+        """|log| of a region's area over the views' mean (mm^2 when both are known, else
+        px): how far it is in size from one of this object."""
+        if area_mm2 > 0 and self.area_mm2 > 0:
+            return abs(math.log(area_mm2 / self.area_mm2))
+        return abs(math.log(max(area_px, 1.0) / self.area_px))
+
+    @property
+    def mean_lightness(self) -> float:
+        """Mean lightness (0..255) of the views."""
+        return float(np.mean([v.descriptor.mean_lightness for v in self.views]))
+
+    @property
+    def busy(self) -> float:
+        """The busiest view's :func:`busy_share` (NaN: none measured)."""
+        shares = [v.descriptor.busy for v in self.views if math.isfinite(v.descriptor.busy)]
+        return max(shares) if shares else math.nan
+
+
+@dataclass(frozen=True, slots=True)
+class MethodStats:
+    """Leave-one-view-out distances of one method over an enrollment.
+
+    Attributes:
+        own_max: largest distance from a view to the nearest other view of its object.
+        own_median: median of those distances.
+        other_min: smallest distance between views of different objects (inf for one object).
+
+    """
+
+    own_max: float
+    own_median: float
+    other_min: float
+
+
+@dataclass(frozen=True, slots=True)
+class ModelSet:
+    """Every enrolled object with the parameters the descriptors were computed with."""
+
+    params: DescriptorParams
+    objects: dict[str, ObjectModel]
+    unknown_distance: dict[str, float] = field(default_factory=dict)
+    stats: dict[str, MethodStats] = field(default_factory=dict)
+    calibration: str | None = None
+
+    @property
+    def labels(self) -> list[str]:
+        """Object labels in file order."""
+        return list(self.objects)
+
+    def views(self) -> list[tuple[str, ViewModel]]:
+        """``(label, view)`` of every view, objects in order."""
+        return [(label, view) for label, obj in self.objects.items() for view in obj.views]
+
+
+
+def check_params(found: DescriptorParams, expected: DescriptorParams, where: str) -> None:
+    """Refuse a model built with other descriptor parameters.
+
+    Raises:
+        ModelError: naming the first parameter that differs.
+
+    """
+    names = (
+        "bins",
+        "black_level",
+        "white_level",
+        "lightness_bins",
+        "core_share",
+        "edge_px",
+        "max_pixels",
+    )
+    for name in names:
+        have, want = getattr(found, name), getattr(expected, name)
+        if have != want:
+            raise ModelError(
+                f"{where}: built with {name} = {have}, but the config asks for {want}; "
+                f"re-run kitchenact enroll with these settings (or set {name}: {have})"
+            )
+
+
+def _floats(values: npt.NDArray[np.floating]) -> list[float]:
+    return [round(float(x), 7) for x in values]
+
+
+def _view_to_yaml(view: ViewModel) -> dict[str, Any]:
+    d = view.descriptor
+    return {
+        "file": view.file,
+        "area_px": round(d.area_px, 1),
+        "area_mm2": round(d.area_mm2, 1) if d.area_mm2 > 0 else None,
+        "mean_lightness": round(d.mean_lightness, 2),
+        **({"busy": round(d.busy, 4)} if math.isfinite(d.busy) else {}),
+        **{cue: _floats(getattr(d, cue)) for cue in CUES},
+    }
+
+
+def models_to_yaml(models: ModelSet) -> dict[str, Any]:
+    """The model set as plain data (what :func:`save_models` writes)."""
+    p = models.params
+    objects = {}
+    for label, obj in models.objects.items():
+        objects[label] = {
+            "area_px": round(obj.area_px, 1),
+            "area_mm2": round(obj.area_mm2, 1) if obj.area_mm2 > 0 else None,
+            "mean_lightness": round(obj.mean_lightness, 2),
+            **({"perturbed": {m: round(v, 5) for m, v in obj.perturbed.items()}}
+               if obj.perturbed else {}),
+            **({"centre_height_mm": round(obj.centre_height_mm, 1)}
+               if obj.centre_height_mm is not None else {}),
+            "views": [_view_to_yaml(v) for v in obj.views],
+        }
+    return {
+        "format": FORMAT,
+        "version": FORMAT_VERSION,
+        "descriptor": {
+            "kind": "rg-chromaticity",
+            "version": DESCRIPTOR_VERSION,
+            "bins": p.bins,
+            "black_level": p.black_level,
+            "white_level": p.white_level,
+            "lightness_bins": p.lightness_bins,
+            "core_share": p.core_share,
+            "edge_px": p.edge_px,
+            "max_pixels": p.max_pixels,
+        },
+        "unknown_distance": {m: round(v, 5) for m, v in models.unknown_distance.items()},
+        "stats": {
+            m: {
+                "own_max": round(s.own_max, 5),
+                "own_median": round(s.own_median, 5),
+                "other_min": round(s.other_min, 5) if math.isfinite(s.other_min) else None,
+            }
+            for m, s in models.stats.items()
+        },
+        "calibration": models.calibration,
+        "objects": objects,
+    }
+
+
+def save_models(path: Path | str, models: ModelSet) -> None:
+    """Write the model file (YAML, atomically)."""
+    header = (
+        "# kitchenact object models: rg-chromaticity view histograms per object.\n"
+        "# Written by `kitchenact enroll`; format in kitchenact_cli/vision/recognition/models.py.\n"
+    )
+    body = yaml.dump(
+        models_to_yaml(models),
+        Dumper=_YAML_DUMPER,
+        sort_keys=False,
+        default_flow_style=None,
+        width=100,
+    )
+    write_text_atomic(path, header + body)
+
+
+def _need(mapping: Any, key: str, kind: type | tuple[type, ...], where: str) -> Any:
+    if not isinstance(mapping, dict) or key not in mapping:
+        raise ModelError(f"{where}: missing {key!r}; re-run kitchenact enroll")
+    value = mapping[key]
+    if not isinstance(value, kind) or isinstance(value, bool) and kind is not bool:
+        raise ModelError(f"{where}: {key!r} has the wrong type ({type(value).__name__})")
+    return value
+
+
+def _vector(data: Any, key: str, length: int, where: str) -> npt.NDArray[np.float32]:
+    values = _need(data, key, list, where)
+    try:
+        array = np.asarray(values, np.float32)
+    except (TypeError, ValueError) as exc:
+        raise ModelError(f"{where}: {key} holds something other than numbers") from exc
+    if array.shape != (length,):
+        raise ModelError(
+            f"{where}: {key} has {array.size} cells, expected {length}; the file is damaged "
+            "or from another version, re-run kitchenact enroll"
+        )
+    if not np.all(np.isfinite(array)) or np.any(array < 0) or array.sum() <= 0:
+        raise ModelError(f"{where}: {key} is not a histogram (negative, NaN or all zero)")
+    return array
+
+
+def _area(value: Any, where: str) -> float:
+    if value is None:
+        return 0.0
+    if isinstance(value, bool) or not isinstance(value, int | float) or value < 0:
+        raise ModelError(f"{where}: an area must be a non-negative number, got {value!r}")
+    return float(value)
+
+
+def _share(value: Any, where: str) -> float:
+    if value is None:
+        return math.nan  # enrolled before busy_share was measured
+    if isinstance(value, bool) or not isinstance(value, int | float) or not 0 <= value <= 1:
+        raise ModelError(f"{where}: busy must be a share from 0 to 1, got {value!r}")
+    return float(value)
+
+
+def models_from_yaml(data: Any, where: str, expected: DescriptorParams | None = None) -> ModelSet:
+    """Check and convert plain model-file data.
+
+    Args:
+        data: what ``yaml.safe_load`` returned.
+        where: the file, for messages.
+        expected: refuse a model with other descriptor parameters (None: accept any).
+
+    Raises:
+        ModelError: anything missing, mistyped, damaged or built with other parameters.
+
+    """
+    if not isinstance(data, dict) or data.get("format") != FORMAT:
+        raise ModelError(f"{where}: not a kitchenact object-model file (no 'format: {FORMAT}')")
+    version = data.get("version")
+    if version != FORMAT_VERSION:
+        raise ModelError(
+            f"{where}: model file version {version!r}, this kitchenact reads {FORMAT_VERSION}; "
+            "re-run kitchenact enroll"
+        )
+    desc = _need(data, "descriptor", dict, where)
+    if desc.get("kind") != "rg-chromaticity" or desc.get("version") != DESCRIPTOR_VERSION:
+        raise ModelError(
+            f"{where}: descriptor {desc.get('kind')!r} version {desc.get('version')!r}, "
+            f"expected rg-chromaticity version {DESCRIPTOR_VERSION}; re-run kitchenact enroll"
+        )
+    params = DescriptorParams(
+        bins=_need(desc, "bins", int, where),
+        black_level=_need(desc, "black_level", int, where),
+        white_level=_need(desc, "white_level", int, where),
+        lightness_bins=_need(desc, "lightness_bins", int, where),
+        core_share=float(_need(desc, "core_share", (int, float), where)),
+        edge_px=_need(desc, "edge_px", int, where),
+        max_pixels=_need(desc, "max_pixels", int, where),
+    )
+    if params.bins < 1 or params.lightness_bins < 1:
+        raise ModelError(f"{where}: bins must be positive")
+    if expected is not None:
+        check_params(params, expected, where)
+    lengths = params.lengths()
+    objects_data = _need(data, "objects", dict, where)
+    objects: dict[str, ObjectModel] = {}
+    for label, obj in objects_data.items():
+        at = f"{where}: object {label}"
+        views_data = _need(obj, "views", list, at)
+        if not views_data:
+            raise ModelError(f"{at}: no views; re-run kitchenact enroll")
+        views = []
+        for i, view in enumerate(views_data):
+            vat = f"{at} view {i + 1}"
+            if not isinstance(view, dict):
+                raise ModelError(f"{vat}: expected a mapping")
+            descriptor = Descriptor(
+                **{cue: _vector(view, cue, lengths[cue], vat) for cue in CUES},
+                area_px=_area(view.get("area_px", 0), vat),
+                area_mm2=_area(view.get("area_mm2"), vat),
+                mean_lightness=_area(view.get("mean_lightness", 0), vat),
+                busy=_share(view.get("busy"), vat),
+            )
+            views.append(ViewModel(str(view.get("file", f"view_{i + 1}")), descriptor))
+        perturbed = obj.get("perturbed") or {}
+        if not isinstance(perturbed, dict) or not all(
+            isinstance(v, int | float) and not isinstance(v, bool) and v >= 0
+            for v in perturbed.values()
+        ):
+            raise ModelError(f"{at}: perturbed must map methods to distances; re-run enroll")
+        centre = obj.get("centre_height_mm")
+        if centre is not None and (
+            not isinstance(centre, int | float) or isinstance(centre, bool) or centre < 0
+        ):
+            raise ModelError(f"{at}: centre_height_mm must be a height in mm; re-run enroll")
+        objects[str(label)] = ObjectModel(
+            str(label), tuple(views), {str(m): float(v) for m, v in perturbed.items()},
+            None if centre is None else float(centre),
+        )
+    unknown = data.get("unknown_distance") or {}
+    if not isinstance(unknown, dict) or not all(
+        isinstance(v, int | float) and not isinstance(v, bool) for v in unknown.values()
+    ):
+        raise ModelError(f"{where}: unknown_distance must map methods to numbers")
+    stats: dict[str, MethodStats] = {}
+    all_stats = data.get("stats") or {}
+    if not isinstance(all_stats, dict):
+        raise ModelError(f"{where}: stats must map methods to their distances; re-run enroll")
+    for method, s in all_stats.items():
+        if not isinstance(s, dict):
+            raise ModelError(f"{where}: stats of {method} must be a mapping")
+        stats[str(method)] = MethodStats(
+            own_max=float(_need(s, "own_max", (int, float), where)),
+            own_median=float(_need(s, "own_median", (int, float), where)),
+            other_min=math.inf
+            if s.get("other_min") is None
+            else float(_need(s, "other_min", (int, float), where)),
+        )
+    calibration = data.get("calibration")
+    return ModelSet(
+        params=params,
+        objects=objects,
+        unknown_distance={str(m): float(v) for m, v in unknown.items()},
+        stats=stats,
+        calibration=str(calibration) if calibration is not None else None,
+    )
+
+
+def load_models(path: Path | str, expected: DescriptorParams | None = None) -> ModelSet:
+    """Read and check a model file.
+
+    Args:
+        path: the YAML model file.
+        expected: the descriptor parameters the caller uses; a model built with others is
+            refused (None: accept what the file says).
+
+    Raises:
+        ModelError: the file is missing, not YAML, damaged, or built with other parameters.
+
+    """
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError as exc:
+        raise ModelError(
+            f"{path}: no such model file; build one with kitchenact enroll DIR --out {path}"
+        ) from exc
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ModelError(f"{path}: cannot read the model file ({exc})") from exc
+    try:
+        data = yaml.load(text, Loader=_YAML_LOADER)  # noqa: S506 (a safe loader)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        line = f" line {mark.line + 1}" if mark is not None else ""
+        raise ModelError(
+            f"{path}{line}: the model file is not valid YAML (damaged?); "
+            "re-run kitchenact enroll to rebuild it"
+        ) from exc
+    return models_from_yaml(data, str(path), expected)

@@ -4,17 +4,20 @@ from __future__ import annotations
 
 import logging
 from pathlib import Path
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any
 
-import cv2
-import numpy as np
 import typer
 from rich.table import Table
 
-from kitchenact_cli import calibration as cal
 from kitchenact_cli.cli.common import out, reports_errors, task_progress
-from kitchenact_cli.config import CalibrationConfig, load_config
 from kitchenact_cli.errors import CalibrationError, SourceError
+
+if TYPE_CHECKING:  # OpenCV and numpy load when the command runs, not with the CLI
+    import numpy as np
+
+    from kitchenact_cli.config import CalibrationConfig
+
+    from kitchenact_cli import calibration as cal
 
 log = logging.getLogger("kitchenact")
 
@@ -42,6 +45,8 @@ def _views_table(fit: cal.IntrinsicsFit, views: list[cal.View]) -> Table:
 
 
 def _table_table(fit: cal.TableFit, camera: cal.CameraCalibration) -> Table:
+    import numpy as np
+
     table = Table(title=f"counter plane (from {fit.source})", title_justify="left")
     table.add_column("quantity")
     table.add_column("value", justify="right")
@@ -90,6 +95,8 @@ def _intrinsics(
     settings: CalibrationConfig,
     exclude: tuple[Path, ...] = (),
 ) -> tuple[cal.CameraCalibration, cal.IntrinsicsFit | None, list[cal.View], dict[str, Any]]:
+    from kitchenact_cli import calibration as cal
+
     if not images:
         if calib is None:
             raise CalibrationError(
@@ -227,12 +234,19 @@ def calibrate(
         kitchenact calibrate --calib calib/camera.yaml --points points.yaml --world-origin 100,50,90
 
     """
+    import cv2
+    import numpy as np
+
+    from kitchenact_cli import calibration as cal
+
     if detector not in cal.DETECTORS:
         raise CalibrationError(f"--detector {detector!r}: choose one of {', '.join(cal.DETECTORS)}")
     tables = list(table_images or [])
     if tables and points is not None:
         raise CalibrationError("--table and --points both give the counter plane; pass one")
     board = cal.BoardSpec.parse(board_text, square_mm)
+    from kitchenact_cli.config import load_config
+
     settings = load_config(config).calibration
     camera, fit, views, summary = _intrinsics(
         list(images or []),

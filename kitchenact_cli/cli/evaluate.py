@@ -11,10 +11,6 @@ import typer
 from rich.table import Table
 
 from kitchenact_cli.cli.common import out, reports_errors
-from kitchenact_cli.config import load_config
-from kitchenact_cli.evaluation.evaluate import Scores, evaluate_session, pair_results_with_truth
-from kitchenact_cli.run.defaults import resolve_file
-from kitchenact_cli.vision.recognise import load_models
 
 
 def _pct(value: float | None) -> str:
@@ -104,6 +100,11 @@ def evaluate(
 
         kitchenact evaluate results sample_videos/sessions --config my.yaml
     """
+    from kitchenact_cli.config import load_config
+    from kitchenact_cli.evaluation.evaluate import Scores, evaluate_session, pair_results_with_truth
+    from kitchenact_cli.run.defaults import resolve_file
+    from kitchenact_cli.vision.recognition import load_models
+
     settings = load_config(config)
     pairs = pair_results_with_truth(results, truth)
     models_path = resolve_file("models", models)

@@ -15,6 +15,7 @@ from collections import defaultdict
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import numpy.typing as npt
@@ -24,7 +25,6 @@ from kitchenact_cli.activity.scoring import ActivityScorer, Episode
 from kitchenact_cli.calibration import CameraCalibration
 from kitchenact_cli.config import AnalysisConfig
 from kitchenact_cli.errors import SourceError
-from kitchenact_cli.functional.classify import FunctionalModel
 from kitchenact_cli.functional.interaction import InteractionRecorder
 from kitchenact_cli.outputs.annotate import Annotator
 from kitchenact_cli.outputs.results import JsonlWriter, write_json_atomic
@@ -40,6 +40,9 @@ from kitchenact_cli.state.steps import StateTools
 from kitchenact_cli.vision.motion import MotionDetector, ReducedFrame
 from kitchenact_cli.vision.recognise import HistogramRecogniser
 from kitchenact_cli.vision.segment import Segmenter
+
+if TYPE_CHECKING:  # scikit-learn loads only with a functional model
+    from kitchenact_cli.functional.classify import FunctionalModel
 
 log = logging.getLogger("kitchenact")
 

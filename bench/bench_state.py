@@ -1,8 +1,11 @@
 """Time the analysis of one static state with 5 objects, per stage (the seed's Table 5.2).
 
 Builds a snapshot from the committed enrollment views (five objects pasted apart on the
-empty counter), enrolls the models in memory, then times segment, recognise, position and
-actions over many repetitions. The seed reports 252.9 ms for the whole state.
+empty counter), enrolls the models in memory, then times ``state.stage.analyse_state`` --
+the function ``run`` calls on each static state, every step of ``state.steps`` -- over
+many repetitions: as a session's first state (a fresh memory), and as a state after one
+just like it (every object still: the rules of the previous state run). The seed reports
+252.9 ms for the whole state.
 
     python bench/bench_state.py [--repeat 50]
 """
@@ -12,25 +15,24 @@ from __future__ import annotations
 import argparse
 import time
 from collections import defaultdict
-from collections.abc import Iterator
-from contextlib import contextmanager
 from pathlib import Path
 
 import cv2
 import numpy as np
 
-from kitchenact_cli.state.actions import Detection, ObjectTracker
 from kitchenact_cli.calibration import load_calibration
 from kitchenact_cli.config import AnalysisConfig
+from kitchenact_cli.records import Frame
+from kitchenact_cli.state.memory import StateMemory
+from kitchenact_cli.state.stage import analyse_state
+from kitchenact_cli.state.steps import StateTools
 from kitchenact_cli.vision.enroll import enroll, object_mask
-from kitchenact_cli.vision.position import Placing, footprints
 from kitchenact_cli.vision.recognise import HistogramRecogniser
-from kitchenact_cli.vision.segment import Segmenter
 
 ROOT = Path(__file__).resolve().parents[1]
 ENROLL = ROOT / "sample_videos" / "enroll"
 OBJECTS = ("cereal", "milk", "coffee", "bowl", "juice")
-OFFSETS = ((-200, -120), (-60, 120), (120, -100), (220, 100), (0, 0))
+OFFSETS = ((-200, -80), (-60, 120), (120, -100), (220, 100), (0, 0))
 
 
 def snapshot(config: AnalysisConfig) -> tuple[np.ndarray, np.ndarray]:
@@ -55,51 +57,47 @@ def main() -> None:
     models = enroll(ENROLL, config, to_counter=calibration.pixels_to_counter).models
     recogniser = HistogramRecogniser(models, config.recognition, config.histogram)
     background, image = snapshot(config)
-    segmenter = Segmenter(config.segment, calibration.pixels_to_counter, background)
-    wall: dict[str, float] = defaultdict(float)
-    cpu: dict[str, float] = defaultdict(float)
-
-    @contextmanager
-    def timed(stage: str) -> Iterator[None]:
+    # every object placed at 100 mm, as before
+    tools = StateTools.build(config, recogniser, calibration, background,
+                             {label: 100.0 for label in recogniser.labels})
+    frame = Frame(0, 0.0, 0, image)
+    blur_wall = blur_cpu = 0.0
+    for _ in range(args.repeat):
+        clock, used = time.perf_counter(), time.process_time()
+        cv2.GaussianBlur(image, (5, 5), 0)
+        blur_wall += time.perf_counter() - clock
+        blur_cpu += time.process_time() - used
+    n = args.repeat
+    blur = blur_wall / n
+    stages = ("segment", "recognise", "position", "actions")
+    for title, fresh in (("a first state", True), ("a state after one like it", False)):
         # CPU time beside the wall time: on shared cores the wall time swings with the
         # other work, the process's CPU time much less
-        clock, used = time.perf_counter(), time.process_time()
-        yield
-        wall[stage] += time.perf_counter() - clock
-        cpu[stage] += time.process_time() - used
-
-    counts = []
-    for _ in range(args.repeat):
-        with timed("blur"):
-            cv2.GaussianBlur(image, (5, 5), 0)
-        with timed("segment"):
-            regions = segmenter.segment(image)
-        with timed("recognise"):
-            found = recogniser.recognise_in_frame(
-                image, [r.mask for r in regions], [r.bbox for r in regions],
-                [r.area_mm2 for r in regions],
-            )
-        with timed("position"):
-            # the regions of a state in one go, as run places them
-            places = footprints(calibration, [Placing(r.mask, r.centroid_px, 100.0)
-                                              for r in regions])
-        with timed("actions"):
-            tracker = ObjectTracker(config.actions)
-            tracker.update([Detection(f.label, f.distance, x, y, r.bbox)
-                            for f, (x, y), r in zip(found, places, regions, strict=True)])
-        counts.append(len(regions))
-    n = args.repeat
-    print(f"regions per state: {sorted(set(counts))}; labels: {[f.label for f in found]}")
-    print(f"{'stage':<10} {'mean ms':>8} {'CPU ms':>8}")
-    stages = ("segment", "recognise", "position", "actions")
-    for stage in stages:
-        print(f"{stage:<10} {1000 * wall[stage] / n:8.3f} {1000 * cpu[stage] / n:8.3f}")
-    total = sum(wall[s] for s in stages) / n
-    total_cpu = sum(cpu[s] for s in stages) / n
-    print(f"{'total':<10} {1000 * total:8.3f} {1000 * total_cpu:8.3f}   (seed: 252.9 ms)")
-    print(f"one 5x5 GaussianBlur of the frame: {1000 * wall['blur'] / n:.3f} ms "
-          f"(CPU {1000 * cpu['blur'] / n:.3f}); state analysis = "
-          f"{total / (wall['blur'] / n):.1f} blurs (CPU {total_cpu / (cpu['blur'] / n):.1f})")
+        wall: dict[str, float] = defaultdict(float)
+        total_wall = total_cpu = 0.0
+        memory = StateMemory(config.actions)
+        analyse_state(frame, memory, tools, config)  # the state before, for the second
+        counts, labels = set(), []
+        for _ in range(n):
+            if fresh:
+                memory = StateMemory(config.actions)
+            clock, used = time.perf_counter(), time.process_time()
+            result = analyse_state(frame, memory, tools, config)
+            total_wall += time.perf_counter() - clock
+            total_cpu += time.process_time() - used
+            for stage, seconds in result.seconds.items():
+                wall[stage] += seconds
+            counts.add(len(result.pieces))
+            labels = [piece.label for piece in result.pieces]
+        print(f"{title}: regions per state {sorted(counts)}; labels: {labels}")
+        print(f"  {'stage':<10} {'mean ms':>8}")
+        for stage in stages:
+            print(f"  {stage:<10} {1000 * wall[stage] / n:8.3f}")
+        print(f"  {'state':<10} {1000 * total_wall / n:8.3f}   CPU {1000 * total_cpu / n:.3f} ms"
+              f" = {total_wall / n / blur:.1f} blurs (CPU {total_cpu / blur_cpu:.1f})"
+              "   (seed: 252.9 ms)")
+    print(f"one 5x5 GaussianBlur of the frame: {1000 * blur:.3f} ms "
+          f"(CPU {1000 * blur_cpu / n:.3f})")
 
 
 if __name__ == "__main__":

@@ -563,6 +563,15 @@ class StateConfig:
         if missing:
             raise ConfigError(f"config state.steps: {missing[0]!r} cannot be left out (the "
                               f"stage itself: {', '.join(REQUIRED_STATE_STEPS)})")
+        # a rule stays between the same two of the stage's own steps as in STATE_STEPS
+        # (before recognition, after it, after positions): what it reads is made there
+        stage = [sum(required in STATE_STEPS[: STATE_STEPS.index(name) + 1]
+                     for required in REQUIRED_STATE_STEPS) for name in self.steps]
+        for k in range(1, len(stage)):
+            if stage[k] < stage[k - 1]:
+                raise ConfigError(
+                    f"config state.steps: {self.steps[k]!r} cannot run after "
+                    f"{self.steps[k - 1]!r}; keep the order `kitchenact config show` gives")
 
 
 @dataclass(frozen=True, slots=True)

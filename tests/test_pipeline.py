@@ -19,6 +19,7 @@ from kitchenact_cli.config import (
     LiftConfig,
     MotionConfig,
     StateConfig,
+    from_mapping,
 )
 from kitchenact_cli.errors import ConfigError
 from kitchenact_cli.functional.interaction import points_in_image
@@ -470,5 +471,14 @@ def test_the_steps_of_a_state_are_checked_when_read() -> None:
         StateConfig(steps=(*STATE_STEPS, "settled"))
     late = tuple(n for n in STATE_STEPS if n != "settled") + ("settled",)
     with pytest.raises(ConfigError, match="'settled' cannot run after 'track'"):
-        check_steps(StateConfig(steps=late).steps)
-    check_steps(StateConfig().steps)
+        StateConfig(steps=late)
+    with pytest.raises(ConfigError, match="'settled' cannot run after 'track'"):
+        check_steps(late)  # the registry's phases say so too
+    # a rule may move within its part of the state, or go
+    reordered = list(STATE_STEPS)
+    reordered.remove("partly_hidden")
+    reordered.insert(reordered.index("settled") + 1, "partly_hidden")
+    check_steps(StateConfig(steps=tuple(reordered)).steps)
+    # a file that sets them says which key is wrong
+    with pytest.raises(ConfigError, match="state.steps: expected a list of names"):
+        from_mapping(AnalysisConfig, {"state": {"steps": "segment"}})

@@ -239,16 +239,36 @@ class FunctionalConfig:
 # --- the analysis of a static state (kitchenact_cli/state): its steps, in order, and the
 # settings of each (docs/steps.md lists them) ---
 
-# Every step of a state in the order it runs; ``state.steps`` may leave out the rules
-# (segment, recognise, position and track are the stage itself).
-STATE_STEPS = (
-    "segment", "still_objects", "partly_hidden", "rejoin_over_still", "split_by_previous",
-    "settled", "hand_in_view", "skin_from_border", "recognise", "arm_before_splits",
-    "colour_split", "pair_split", "join_unknown_pairs", "join_same_object", "join_chains",
-    "join_far_piece", "join_thin_neck", "join_unknown_neck", "join_same_object_again",
-    "keep_partial_labels", "skin_of_joined", "arm_in_view", "position", "hidden_behind",
-    "track",
-)
+# Every step of a state in the order it runs, with what it is for (``config show`` lists
+# them; state/steps.py has each step); ``state.steps`` may leave out the rules (segment,
+# recognise, position and track are the stage itself).
+STATE_STEPS = {
+    "segment": "the snapshot's objects against the empty counter",
+    "still_objects": "the previous objects whose pixels did not change are there, as they were",
+    "partly_hidden": "an object partly behind one put down in front of it stays, as seen",
+    "rejoin_over_still": "regions a split cut a still object into are one again",
+    "split_by_previous": "a region holding a still object is cut into it and what changed",
+    "settled": "a still object where it stood is not split again (seen in part: its label)",
+    "hand_in_view": "dismisses the state: a tf hand is seen in the image",
+    "skin_from_border": "dismisses the state: a region from the border shows an arm's skin",
+    "recognise": "each piece against the enrolled objects",
+    "arm_before_splits": "an unknown region that is an arm stops the splits and joins",
+    "colour_split": "a piece far from every model split where objects' colours hold parts",
+    "pair_split": "a piece far from every model cut in two by its best pair of objects",
+    "join_unknown_pairs": "two unknown pieces that nearly touch joined when they are an object",
+    "join_same_object": "two pieces of one object (cut by a shadow, a highlight) joined",
+    "join_chains": "a chain of three or more unknown pieces tried as one",
+    "join_far_piece": "an unknown piece farther off joins a recognised one (their hull)",
+    "join_thin_neck": "a thin object's piece joins the recognised rest by a neck",
+    "join_unknown_neck": "a thin object's two unknown pieces joined by a neck",
+    "join_same_object_again": "what took in a far piece joins its other pieces of the object",
+    "keep_partial_labels": "an object seen in part keeps its label",
+    "skin_of_joined": "dismisses the state: pieces the splits and joins made show skin",
+    "arm_in_view": "dismisses the state: an unknown region is an arm",
+    "position": "where each piece stands on the counter (mm)",
+    "hidden_behind": "objects whose place recognised pieces now cover stay, behind them",
+    "track": "each piece's object id and action; the memory moves on to the state",
+}
 REQUIRED_STATE_STEPS = ("segment", "recognise", "position", "track")
 
 
@@ -521,7 +541,8 @@ class LiftConfig:
 
 
 def _state_steps(default: tuple[str, ...], doc: str) -> Any:
-    return field(default=default, metadata=_range(doc=doc))
+    # the steps' meanings too: ``config show`` lists each, on (its place) or off
+    return field(default=default, metadata={**_range(doc=doc), "items": STATE_STEPS})
 
 
 @dataclass(frozen=True, slots=True)
@@ -529,7 +550,7 @@ class StateConfig:
     """The analysis of a static state: its steps in order, and each step's settings."""
 
     steps: tuple[str, ...] = _state_steps(
-        STATE_STEPS, "the steps of a state in the order they run; leave one out to switch "
+        tuple(STATE_STEPS), "the steps of a state in the order they run; leave one out to switch "
         "it off (segment, recognise, position and track must stay; docs/steps.md)",
     )
     still_objects: StillObjectsConfig = field(default_factory=StillObjectsConfig)
@@ -565,7 +586,8 @@ class StateConfig:
                               f"stage itself: {', '.join(REQUIRED_STATE_STEPS)})")
         # a rule stays between the same two of the stage's own steps as in STATE_STEPS
         # (before recognition, after it, after positions): what it reads is made there
-        stage = [sum(required in STATE_STEPS[: STATE_STEPS.index(name) + 1]
+        order = list(STATE_STEPS)
+        stage = [sum(required in order[: order.index(name) + 1]
                      for required in REQUIRED_STATE_STEPS) for name in self.steps]
         for k in range(1, len(stage)):
             if stage[k] < stage[k - 1]:
@@ -678,6 +700,9 @@ def describe(config: AnalysisConfig) -> list[tuple[str, Any, str]]:
                 walk(value, f"{prefix}{f.name}.")
             else:
                 rows.append((f"{prefix}{f.name}", value, f.metadata.get("doc", "")))
+                for item, meaning in f.metadata.get("items", {}).items():  # state.steps
+                    place = f"step {value.index(item) + 1}" if item in value else "off"
+                    rows.append((f"{prefix}{f.name}.{item}", place, meaning))
 
     walk(config, "")
     return rows

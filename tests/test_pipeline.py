@@ -19,6 +19,7 @@ from kitchenact_cli.config import (
     LiftConfig,
     MotionConfig,
     StateConfig,
+    describe,
     from_mapping,
 )
 from kitchenact_cli.errors import ConfigError
@@ -33,7 +34,7 @@ from kitchenact_cli.state.lift import LiftDetector
 from kitchenact_cli.state.memory import StateMemory
 from kitchenact_cli.state.pieces import Pieces
 from kitchenact_cli.state.stage import analyse_state, check_steps, recognise_pieces, steps_page
-from kitchenact_cli.state.steps import StateTools
+from kitchenact_cli.state.steps import STEPS, StateTools
 from kitchenact_cli.vision.recognise import UNKNOWN, Recognition
 from kitchenact_cli.vision.segment import Region, region_from_mask
 from tests.scene import COLOURS, FPS, W, counter, make_scene
@@ -460,6 +461,18 @@ def test_the_steps_page_is_the_registrys() -> None:
     positions = [page.index(f". `{name}`\n") for name in STATE_STEPS]
     assert positions == sorted(positions)  # in the order they run
     assert "state.join_thin_neck.neck_px" in page
+
+
+def test_config_show_lists_every_step_of_the_registry() -> None:
+    assert list(STEPS) == sorted(STEPS, key=list(STATE_STEPS).index)  # the same steps
+    assert set(STEPS) == set(STATE_STEPS)
+    off = AnalysisConfig(state=StateConfig(steps=tuple(
+        name for name in STATE_STEPS if name != "join_chains")))
+    rows = {name: (value, meaning) for name, value, meaning in describe(off)}
+    assert rows["state.steps.segment"][0] == "step 1"
+    assert rows["state.steps.join_chains"][0] == "off"
+    assert rows["state.steps.track"][0] == f"step {len(STATE_STEPS) - 1}"
+    assert all(rows[f"state.steps.{name}"][1] for name in STATE_STEPS)
 
 
 def test_the_steps_of_a_state_are_checked_when_read() -> None:

@@ -551,3 +551,29 @@ def test_a_compact_objects_piece_beside_it_is_not_joined_by_a_neck() -> None:
         regions, found, recognise, None, fits_one=lambda union, label: True,
         size_gap=lambda region, label: abs(np.log(region.area_px / box.sum())))
     assert [r.bbox for r in joined] == [r.bbox for r in regions] and labels == found
+
+
+def test_a_piece_stays_itself_until_a_step_replaces_it() -> None:
+    shape = (100, 200)
+    cup = _box_region(shape, 20, 20, 60, 60)
+    jar = _box_region(shape, 60, 25, 110, 70)
+    plate = _box_region(shape, 140, 20, 190, 70)
+    pieces = Pieces.of_regions([region_from_mask(cup.mask | jar.mask, None), plate], None)
+    plate_piece = pieces[1]
+    plate_piece.object_id = "plate#1"  # what an earlier step learnt of it stays with it
+    consistency.split_by_previous({"cup#1"}, {"cup#1": cup}, pieces, 150,
+                                  SplitByPreviousConfig())
+    # the region holding the cup is cut in place, into the cup and the jar; the plate's
+    # piece is the same piece, after them
+    assert [p.made_by for p in pieces] == ["split_by_previous", "split_by_previous", "segment"]
+    assert pieces[2] is plate_piece and pieces[2].object_id == "plate#1"
+    assert np.array_equal(pieces[0].region.mask, cup.mask)
+    assert np.array_equal(pieces[1].region.mask, jar.mask)
+    # a join replaces the two it joins by their union, at the end
+    found = [Recognition(UNKNOWN, 0.9, "jar", "v")] * 2 + [Recognition("plate", 0.1, "plate", "v")]
+    for piece, recognition in zip(pieces, found, strict=True):
+        piece.recognition = recognition
+    join_pieces(pieces, Joiner(lambda regions: [Recognition("jar", 0.2, "jar", "v")] * len(
+        regions)))
+    assert [p.made_by for p in pieces] == ["segment", "join_unknown_pairs"]
+    assert pieces[0] is plate_piece and pieces[1].region.area_px == cup.area_px + jar.area_px

@@ -10,16 +10,29 @@ from kitchenact_cli.synth.scene import Kitchen
 from kitchenact_cli.synth.session import ProgressFn, SessionRenderer, write_session
 from kitchenact_cli.synth.writers import FORMATS
 
-_KITCHENS: dict[int, Kitchen] = {}
+_KITCHENS: dict[tuple[str, int], Kitchen] = {}
+#: ``kitchenact synth --look``: the present kitchen, and one made from scratch apart
+LOOKS = ("default", "second")
 
 
-def kitchen_for(seed: int) -> Kitchen:
-    """The seed's kitchen, built once per process (camera maps, counter, table view)."""
-    kitchen = _KITCHENS.get(seed)
+def kitchen_for(seed: int, look: str = "default") -> Kitchen:
+    """The seed's kitchen of a look, built once per process (camera maps, counter, table).
+
+    Raises:
+        ConfigError: an unknown look.
+    """
+    if look not in LOOKS:
+        raise ConfigError(f"--look {look!r}: use one of {', '.join(LOOKS)}")
+    kitchen = _KITCHENS.get((look, seed))
     if kitchen is None:
-        kitchen = Kitchen(seed)
+        if look == "second":
+            from kitchenact_cli.synth.second import SecondKitchen
+
+            kitchen = SecondKitchen(seed)
+        else:
+            kitchen = Kitchen(seed)
         _KITCHENS.clear()  # one at a time: each holds a few tens of MB of canvases
-        _KITCHENS[seed] = kitchen
+        _KITCHENS[(look, seed)] = kitchen
     return kitchen
 
 
@@ -28,7 +41,7 @@ def render_session(out: Path | str, scenario: str = "coffee", seed: int = 1,
                    depth_rate: float = 5.0, jpeg_quality: int = 80, mp4: bool = True,
                    mcap: bool = True, name: str | None = None,
                    progress: ProgressFn | None = None,
-                   mp4_kbps: int | None = None) -> dict[str, Path]:
+                   mp4_kbps: int | None = None, look: str = "default") -> dict[str, Path]:
     """Render one session: ``NAME.mp4``, ``NAME.mcap`` and ``NAME.truth.yaml`` in ``out``.
 
     Args:
@@ -46,6 +59,7 @@ def render_session(out: Path | str, scenario: str = "coffee", seed: int = 1,
         name: file stem; default: the scenario with ``+`` replaced by ``_``.
         progress: called with ``(frames done, frames total)``.
         mp4_kbps: mp4 target bit rate (kbit/s); ``None``: OpenCV's default.
+        look: ``default`` or ``second`` (another kitchen, made apart; docs/worlds.md).
 
     Returns:
         ``{"mp4": path, "mcap": path, "truth": path}`` for what was written.
@@ -59,7 +73,7 @@ def render_session(out: Path | str, scenario: str = "coffee", seed: int = 1,
         raise ConfigError("--fps must be > 0, --depth-rate >= 0, --jpeg-quality 1-100")
     if duration is not None and duration <= 0:
         raise ConfigError(f"--duration {duration:g}: must be positive seconds")
-    kitchen = kitchen_for(seed)
+    kitchen = kitchen_for(seed, look)
     plan = plan_session(kitchen, scenario, seed, duration)
     renderer = SessionRenderer(kitchen, plan, fps, depth_rate)
     stem = name or scenario.replace("+", "_")

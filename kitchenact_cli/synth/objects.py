@@ -85,8 +85,12 @@ class ObjectSpec:
             # X_world = T @ (R @ X - grip) + grip + origin
             Rall = T @ R
             tall = origin + grip - T @ grip
-            return [f.transformed(Rall, tall) for f in _faces(self.label)]
-        return [f.transformed(R, origin) for f in _faces(self.label)]
+            return [f.transformed(Rall, tall) for f in self.own_faces()]
+        return [f.transformed(R, origin) for f in self.own_faces()]
+
+    def own_faces(self) -> tuple[Face, ...]:
+        """The mesh in the object's own frame, built once."""
+        return _faces(self.label)
 
     def footprint_at(self, x: float, y: float, yaw: float) -> npt.NDArray[np.float64]:
         """The base outline (mm, counter frame) at a pose, ``(n, 2)``."""

@@ -17,7 +17,7 @@ import numpy as np
 import numpy.typing as npt
 
 from kitchenact_cli.errors import ConfigError
-from kitchenact_cli.synth.objects import DISTRACTORS, SPECS
+from kitchenact_cli.synth.objects import ObjectSpec
 from kitchenact_cli.synth.scene import Kitchen, Placement
 
 #: The shipped recipes (recipes/*.yaml hold the same lists for the analysis side).
@@ -185,7 +185,7 @@ class Counter:
 
     def fits(self, p: Placement) -> bool:
         """The whole object (base and top) is inside the image with a margin."""
-        spec = SPECS[p.label]
+        spec = self.kitchen.specs[p.label]
         foot = p.footprint()
         pts = np.vstack([np.column_stack([foot, np.zeros(len(foot))]),
                          np.column_stack([foot, np.full(len(foot), spec.height)])])
@@ -219,14 +219,14 @@ class Counter:
               near: Placement | None = None, touching: bool = False,
               ) -> Placement:
         """A free placement, optionally near (or touching) another object."""
-        spec = SPECS[label]
+        spec = self.kitchen.specs[label]
         # a crowded counter: accept smaller gaps, then anywhere, before giving up
         for attempt in range(900):
             min_gap = 40.0 if attempt < 500 else (15.0 if attempt < 750 else 2.0)
             yaw = float(self.rng.uniform(-0.6, 0.6) + (np.pi / 2 if label == "spoon" else 0.0))
             if near is not None and attempt < 400:
                 ang = self.rng.uniform(0, 2 * np.pi)
-                dist = SPECS[near.label].radius + spec.radius + self.rng.uniform(40, 140)
+                dist = self.kitchen.specs[near.label].radius + spec.radius + self.rng.uniform(40, 140)
                 x = near.x + dist * np.cos(ang)
                 y = near.y + dist * np.sin(ang)
             else:
@@ -235,7 +235,7 @@ class Counter:
                 u = self.rng.uniform(0.1, 0.9) * cam.width
                 v = self.rng.uniform(0.12, 0.78) * cam.height
                 x, y = cam.pixel_to_counter([[u, v]])[0]
-            cand = Placement(instance, label, float(x), float(y), yaw)
+            cand = Placement(instance, label, float(x), float(y), yaw, self.kitchen.specs)
             if touching and near is not None and attempt < 400:
                 cand = self._slide_to_touch(cand, near)
                 if cand is None:
@@ -259,7 +259,7 @@ class Counter:
 
         def at(dist: float) -> Placement:
             return Placement(cand.instance, cand.label, near.x + ux * dist, near.y + uy * dist,
-                             cand.yaw)
+                             cand.yaw, cand.specs)
 
         if self.gap(at(hi), near) < 0:
             return None
@@ -416,13 +416,19 @@ class _Script:
                 taken = True
 
     def distractor(self) -> None:
-        present = [i for i in self.on if self.labels[i] in DISTRACTORS]
+        kitchen = self.counter.kitchen
+        present = [i for i in self.on if self.labels[i] in kitchen.distractors]
         if present and self.rng.uniform() < 0.6:
             self.use(str(self.rng.choice(present)), None, optional=True)
         else:
-            free = [d for d in DISTRACTORS if not any(self.labels.get(i) == d for i in self.on)]
+            free = [d for d in kitchen.distractors
+                    if not any(self.labels.get(i) == d for i in self.on)]
             if free:
-                self.bring(str(self.rng.choice(free)), None, optional=True)
+                label = str(self.rng.choice(free))
+                # a look-alike goes beside the object it resembles when that is out
+                twin = kitchen.distractor_beside.get(label)
+                near = next((i for i in self.on if self.labels[i] == twin), None)
+                self.bring(label, None, near=near, optional=True)
 
 
 def _steps_for(kitchen: Kitchen, activities: list[str], seed: int, continuous: bool):
@@ -491,10 +497,10 @@ class _Mover:
     def grip_point(self, p: Placement, shoulder: npt.NDArray[np.float64],
                    ) -> npt.NDArray[np.float64]:
         """Palm centre (mm) holding object ``p`` from the arm's side."""
-        spec = SPECS[p.label]
+        spec = self.kitchen.specs[p.label]
         d = np.array([p.x - shoulder[0], p.y - shoulder[1]])
         d /= max(np.linalg.norm(d), 1e-6)
-        reach = 60.0 if p.label == "spoon" else _side_reach(spec.label)
+        reach = 60.0 if p.label == "spoon" else _side_reach(spec)
         return np.array([p.x - d[0] * reach, p.y - d[1] * reach, spec.grip_height + 10.0])
 
     def travel(self, a: npt.NDArray[np.float64], b: npt.NDArray[np.float64]) -> float:
@@ -506,7 +512,7 @@ class _Mover:
         start = start + self.rng.normal(0, 25, 3) * [1, 1, 0.3]
         if step.kind in ("bring", "take") and step.instance is not None:
             # a carried object reaches further than the hand: start (or end) further out
-            extra = SPECS[self.labels[step.instance]].radius + 60.0
+            extra = self.kitchen.specs[self.labels[step.instance]].radius + 60.0
             start = start + np.append(out * extra, 0.0)
         shoulder = self.shoulder[side] + self.rng.normal(0, 30, 3) * [1, 1, 0.3]
         keys = [Keyframe(t0, start.copy())]
@@ -540,7 +546,7 @@ class _Mover:
         inst = step.instance
         assert inst is not None
         label = self.labels[inst]
-        spec = SPECS[label]
+        spec = self.kitchen.specs[label]
         if step.kind == "bring":
             carried = inst
             yaw = step.dest.yaw if step.dest is not None else 0.0
@@ -562,14 +568,14 @@ class _Mover:
         target_name = step.pour_into or step.stir_in
         if target_name is not None:
             cont = on[target_name]
-            cspec = SPECS[cont.label]
+            cspec = self.kitchen.specs[cont.label]
             d = np.array([cont.x - shoulder[0], cont.y - shoulder[1]])
             d /= max(np.linalg.norm(d), 1e-6)
             if step.pour_into is not None:
                 # hold the object beside the container, its top over the rim, then tip it
                 off = cspec.radius * 0.35 + spec.radius * 1.0 + 30
                 centre = np.array([cont.x - d[0] * off, cont.y - d[1] * off])
-                reach = _side_reach(label)
+                reach = _side_reach(spec)
                 hand = np.array([centre[0] - d[0] * reach, centre[1] - d[1] * reach,
                                  cspec.height + 40 + spec.grip_height])
                 direction = float(np.arctan2(d[1], d[0]))
@@ -627,9 +633,9 @@ class _Mover:
         return keys, other, shoulder
 
 
-def _side_reach(label: str) -> float:
+def _side_reach(spec: ObjectSpec) -> float:
     """Palm centre distance (mm) from the object's axis when holding it by the side."""
-    return SPECS[label].radius * 0.85 + 34.0
+    return spec.radius * 0.85 + 34.0
 
 
 def plan_session(kitchen: Kitchen, scenario: str, seed: int, duration: float | None = None,

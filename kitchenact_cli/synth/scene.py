@@ -9,14 +9,16 @@ vignetting, exposure and white-balance drift, noise).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, field
 
 import cv2
 import numpy as np
 import numpy.typing as npt
 
 from kitchenact_cli.synth.camera import CameraModel, random_camera
-from kitchenact_cli.synth.objects import SPECS
+from kitchenact_cli.synth.arm import ArmPainter, ArmStyle
+from kitchenact_cli.synth.objects import DISTRACTORS, SPECS, ObjectSpec
 from kitchenact_cli.synth.render import Buffers, Face, Light, View, draw_mesh, plane_depth
 
 SUPERSAMPLE = 2
@@ -31,6 +33,7 @@ class Placement:
         label: object type (``cup``).
         x, y: centre of its footprint on the counter (mm).
         yaw: rotation about the counter's z axis (rad).
+        specs: the object types of its kitchen's look (label -> spec).
     """
 
     instance: str
@@ -38,14 +41,16 @@ class Placement:
     x: float
     y: float
     yaw: float
+    specs: Mapping[str, ObjectSpec] = field(default_factory=lambda: SPECS, compare=False,
+                                            repr=False)
 
     def faces(self) -> list[Face]:
         """Its mesh in the counter frame."""
-        return SPECS[self.label].mesh(self.x, self.y, self.yaw)
+        return self.specs[self.label].mesh(self.x, self.y, self.yaw)
 
     def footprint(self) -> npt.NDArray[np.float64]:
         """Its base outline on the counter (mm), ``(n, 2)``."""
-        return SPECS[self.label].footprint_at(self.x, self.y, self.yaw)
+        return self.specs[self.label].footprint_at(self.x, self.y, self.yaw)
 
 
 @dataclass
@@ -119,7 +124,17 @@ class Kitchen:
 
     Args:
         seed: chooses the camera, the light, the counter's material and its pattern.
+
+    The class attributes say what differs between looks (``kitchenact synth --look``):
+    the object types, the distractors (and which object each is put beside), and the
+    depth camera (``None``: depth registered to the colour camera).
     """
+
+    look = "default"
+    specs: Mapping[str, ObjectSpec] = SPECS
+    distractors: tuple[str, ...] = DISTRACTORS
+    distractor_beside: Mapping[str, str] = {}
+    depth_camera = None
 
     def __init__(self, seed: int) -> None:
         self.seed = seed
@@ -147,6 +162,10 @@ class Kitchen:
             n = nrng.standard_normal(shape, dtype=np.float32) * np.float32(sigma)
             self._noise.append((np.clip(n, 0, 40).astype(np.uint8),
                                 np.clip(-n, 0, 40).astype(np.uint8)))
+
+    def arm_painter(self, view: View, seed: int) -> ArmPainter:
+        """Draws the person of a session's seed in this kitchen."""
+        return ArmPainter(view, self.light, ArmStyle.from_seed(seed))
 
     # ------------------------------------------------------------ counter
 

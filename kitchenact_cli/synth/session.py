@@ -18,9 +18,9 @@ import cv2
 import numpy as np
 import numpy.typing as npt
 
-from kitchenact_cli.synth.arm import ArmPainter, ArmPose, ArmStyle
+from kitchenact_cli.synth.arm import ArmPose
 from kitchenact_cli.synth.camera import Canvas
-from kitchenact_cli.synth.objects import FUNCTIONAL_CLASS, SPECS
+from kitchenact_cli.synth.objects import FUNCTIONAL_CLASS
 from kitchenact_cli.synth.render import Buffers, View, draw_mesh
 from kitchenact_cli.synth.scenario import Motion, SessionPlan, _side_reach
 from kitchenact_cli.synth.scene import Kitchen, Placement, StaticLayer
@@ -40,8 +40,9 @@ class RenderedFrame:
         index: 0-based frame number.
         t: time (s) from the session start.
         bgr: colour image ``(480, 640, 3)`` uint8.
-        depth_mm: registered depth ``(480, 640)`` uint16 (mm, 0 = no reading) on depth
-            frames, else ``None``.
+        depth_mm: depth ``(480, 640)`` uint16 (mm, 0 = no reading) on depth frames, else
+            ``None``: registered to the colour image, or in the depth camera's own image
+            when the kitchen has a ``depth_camera``.
         hands: ``{tf child frame: (x, y, z)}`` in m in the colour optical frame.
         hand_mask: ``(480, 640)`` bool, where the hand (palm, fingers) is drawn; only
             when asked for (tests).
@@ -80,7 +81,7 @@ class SessionRenderer:
         self.frames_total = int(round(plan.duration * fps))
         self.depth_every = max(int(round(fps / depth_rate)), 1) if depth_rate > 0 else 0
         self.view = kitchen.views[1]
-        self.painter = ArmPainter(self.view, kitchen.light, ArmStyle.from_seed(plan.seed))
+        self.painter = kitchen.arm_painter(self.view, plan.seed)
         self._layers: dict[tuple, StaticLayer] = {}
         self._events = sorted(
             [(t, k, inst, p) for m in plan.motions for (t, k, inst, p) in m.events],
@@ -144,10 +145,10 @@ class SessionRenderer:
         mesh = None
         if carried is not None:
             label = self.plan.labels[carried]
-            spec = SPECS[label]
+            spec = self.kitchen.specs[label]
             d = pose.direction()[:2]
             d = d / max(np.linalg.norm(d), 1e-6)
-            reach = 60.0 if label == "spoon" else _side_reach(label)
+            reach = 60.0 if label == "spoon" else _side_reach(spec)
             yaw = math.atan2(d[1], d[0]) if label == "spoon" else m.carry_yaw
             x, y = hand[0] + d[0] * reach, hand[1] + d[1] * reach
             z = hand[2] - spec.grip_height - 10.0
@@ -292,7 +293,10 @@ class SessionRenderer:
         if depth is not None:
             nod = np.isin(layer.ids, [i for i, p in enumerate(layer.instances)
                                       if p.label in NO_DEPTH])
-            depth_mm = kinect_depth(self.kitchen, depth, nod, index)
+            if self.kitchen.depth_camera is None:
+                depth_mm = kinect_depth(self.kitchen, depth, nod, index)
+            else:  # unregistered: what the depth camera itself sees
+                depth_mm = self.kitchen.depth_camera.image(layer, depth, index)
         hands = self.hands(t, pose, side, helper)
         return RenderedFrame(index, t, bgr, depth_mm, hands, hand_mask, dynamic)
 
@@ -394,7 +398,7 @@ def state_objects(kitchen: Kitchen, layer: StaticLayer) -> list[dict[str, Any]]:
     ids = cam.distort(layer.ids, nearest=True)
     out = []
     for idx, p in enumerate(layer.instances):
-        spec = SPECS[p.label]
+        spec = kitchen.specs[p.label]
         mask = (ids == idx).astype(np.uint8)
         area = int(mask.sum())
         x, y = truth_xy(Q, o, p.x, p.y)
@@ -498,6 +502,9 @@ def session_truth(renderer: SessionRenderer, dynamic: list[bool],
         "states": out_states,
         "hands": {"frames": names,
                   "xyz_m": [[round(v, 4) for n in names for v in h[n]] for h in hands]},
+        **({} if kitchen.look == "default" else {"look": kitchen.look}),
+        **({} if kitchen.depth_camera is None
+           else {"depth_camera": kitchen.depth_camera.record()}),
     }
 
 
@@ -522,7 +529,10 @@ def write_session(renderer: SessionRenderer, out: Path, name: str, fmt: str = "r
     hands: list[dict[str, tuple[float, float, float]]] = []
     ok = False
     tcam = truth_camera(renderer.kitchen)
+    dcam = renderer.kitchen.depth_camera
     try:
+        if bag is not None and dcam is not None:
+            bag.write_static_tf(STAMP0_NS, *dcam.tf_from_color())
         for fr in renderer.frames():
             stamp = STAMP0_NS + int(round(fr.t * 1e9))
             if video is not None:
@@ -530,8 +540,13 @@ def write_session(renderer: SessionRenderer, out: Path, name: str, fmt: str = "r
             if bag is not None:
                 if fr.index % max(int(round(renderer.fps)), 1) == 0:
                     bag.write_camera_info(stamp, tcam.K, tcam.dist, (cam.width, cam.height))
+                    if dcam is not None:
+                        bag.write_camera_info(stamp, dcam.K, dcam.dist, dcam.size,
+                                              dcam.info_topic, dcam.frame)
                 bag.write_image(stamp, fr.bgr)
-                if fr.depth_mm is not None:
+                if fr.depth_mm is not None and dcam is not None:
+                    bag.write_depth(stamp, fr.depth_mm, dcam.topic, dcam.frame)
+                elif fr.depth_mm is not None:
                     bag.write_depth(stamp, fr.depth_mm)
                 bag.write_hands(stamp, fr.hands)
             dynamic.append(fr.dynamic)

@@ -10,7 +10,7 @@ import numpy.typing as npt
 
 from kitchenact_cli.outputs.results import write_bytes_atomic
 from kitchenact_cli.synth.camera import CameraModel
-from kitchenact_cli.synth.objects import RECIPE_OBJECTS, SPECS, rodrigues
+from kitchenact_cli.synth.objects import RECIPE_OBJECTS, rodrigues
 from kitchenact_cli.synth.render import Face
 from kitchenact_cli.synth.scene import Kitchen, Placement, jpeg_roundtrip
 from kitchenact_cli.synth.truth import camera_record, write_yaml
@@ -373,7 +373,8 @@ def enroll_placements(kitchen: Kitchen, label: str, rng: np.random.Generator,
         yaw = base + k * 2 * np.pi / 5 + rng.uniform(-0.2, 0.2)
         x = centre[0] + rng.uniform(-90, 90)
         y = centre[1] + rng.uniform(-70, 70)
-        out.append(Placement(f"{label}#1", label, float(x), float(y), float(yaw)))
+        out.append(Placement(f"{label}#1", label, float(x), float(y), float(yaw),
+                             kitchen.specs))
     return out
 
 
@@ -404,7 +405,7 @@ def render_enrollment(out: Path | str, seed: int = 1, labels: tuple[str, ...] = 
     poses = []
     Q, o = truth_frame(kitchen)
     for n, label in enumerate(labels):
-        if label not in SPECS:
+        if label not in kitchen.specs:
             raise ValueError(f"unknown object {label!r}")
         rng = np.random.default_rng([seed, 707, n])
         for k, placement in enumerate(enroll_placements(kitchen, label, rng)):

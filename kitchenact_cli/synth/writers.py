@@ -31,6 +31,11 @@ RGB_RAW_TOPIC = "/camera/rgb/image_color"
 DEPTH_TOPIC = "/camera/depth_registered/image_raw"
 TF_TOPIC = "/tf"
 INFO_TOPIC = "/camera/rgb/camera_info"
+# unregistered depth as a Kinect driver publishes it (``synth --look second``)
+DEPTH_FRAME = "camera_depth_optical_frame"
+DEPTH_RAW_TOPIC = "/camera/depth/image_raw"
+DEPTH_INFO_TOPIC = "/camera/depth/camera_info"
+TF_STATIC_TOPIC = "/tf_static"
 FORMATS = ("ros1", "ros2", "foxglove")
 
 _SEP = "=" * 80 + "\n"
@@ -237,20 +242,20 @@ class McapSessionWriter:
             self._w.write_message(topic, msg, log_time=stamp_ns, publish_time=stamp_ns,
                                   sequence=self._next(topic))
 
-    def write_depth(self, stamp_ns: int, depth_mm: npt.NDArray[np.uint16]) -> None:
-        """A registered depth image, 16UC1 (mm, 0 = no reading), ``(h, w)``."""
+    def write_depth(self, stamp_ns: int, depth_mm: npt.NDArray[np.uint16],
+                    topic: str = DEPTH_TOPIC, frame: str = COLOR_FRAME) -> None:
+        """A depth image, 16UC1 (mm, 0 = no reading), ``(h, w)``, in ``frame``."""
         h, w = depth_mm.shape
         data = depth_mm.astype("<u2").tobytes()
-        topic = DEPTH_TOPIC
         if self.fmt == "ros1":
             msg = self._types["sensor_msgs/Image"]()
-            msg.header = self._ros1_header(topic, stamp_ns)
+            msg.header = self._ros1_header(topic, stamp_ns, frame)
             msg.height, msg.width, msg.encoding = h, w, "16UC1"
             msg.is_bigendian, msg.step, msg.data = 0, 2 * w, data
             self._w.write_message(topic, msg, log_time=stamp_ns, publish_time=stamp_ns,
                                   sequence=self._next(topic))
         elif self.fmt == "ros2":
-            msg = {"header": self._ros2_header(stamp_ns), "height": h, "width": w,
+            msg = {"header": self._ros2_header(stamp_ns, frame), "height": h, "width": w,
                    "encoding": "16UC1", "is_bigendian": 0, "step": 2 * w, "data": data}
             self._w.write_message(topic, self._schemas["sensor_msgs/msg/Image"], msg,
                                   log_time=stamp_ns, publish_time=stamp_ns,
@@ -258,7 +263,7 @@ class McapSessionWriter:
         else:
             from foxglove_schemas_protobuf.RawImage_pb2 import RawImage
 
-            msg = RawImage(timestamp=self._fox_time(stamp_ns), frame_id=COLOR_FRAME, width=w,
+            msg = RawImage(timestamp=self._fox_time(stamp_ns), frame_id=frame, width=w,
                            height=h, encoding="16UC1", step=2 * w, data=data)
             self._w.write_message(topic, msg, log_time=stamp_ns, publish_time=stamp_ns,
                                   sequence=self._next(topic))
@@ -306,15 +311,54 @@ class McapSessionWriter:
             self._w.write_message(topic, msg, log_time=stamp_ns, publish_time=stamp_ns,
                                   sequence=self._next(topic))
 
+    def write_static_tf(self, stamp_ns: int, parent: str, child: str,
+                        xyz_m: tuple[float, float, float],
+                        quat_xyzw: tuple[float, float, float, float]) -> None:
+        """One fixed transform on ``/tf_static``: ``child``'s pose in ``parent`` (m)."""
+        topic = TF_STATIC_TOPIC
+        if self.fmt == "ros1":
+            msg = self._types["tf/tfMessage"]()
+            item = _ros1_transform_stamped(self._types)
+            item.header = self._ros1_header(topic, stamp_ns, parent)
+            item.child_frame_id = child
+            tr, rot = item.transform.translation, item.transform.rotation
+            tr.x, tr.y, tr.z = map(float, xyz_m)
+            rot.x, rot.y, rot.z, rot.w = map(float, quat_xyzw)
+            msg.transforms.append(item)
+            self._w.write_message(topic, msg, log_time=stamp_ns, publish_time=stamp_ns,
+                                  sequence=self._next(topic))
+        elif self.fmt == "ros2":
+            x, y, z, w = map(float, quat_xyzw)
+            msg = {"transforms": [
+                {"header": self._ros2_header(stamp_ns, parent), "child_frame_id": child,
+                 "transform": {"translation": dict(zip("xyz", map(float, xyz_m), strict=True)),
+                               "rotation": {"x": x, "y": y, "z": z, "w": w}}}]}
+            self._w.write_message(topic, self._schemas["tf2_msgs/msg/TFMessage"], msg,
+                                  log_time=stamp_ns, publish_time=stamp_ns,
+                                  sequence=self._next(topic))
+        else:
+            from foxglove_schemas_protobuf.FrameTransform_pb2 import FrameTransform
+            from foxglove_schemas_protobuf.FrameTransforms_pb2 import FrameTransforms
+            from foxglove_schemas_protobuf.Quaternion_pb2 import Quaternion
+            from foxglove_schemas_protobuf.Vector3_pb2 import Vector3
+
+            x, y, z, w = map(float, quat_xyzw)
+            msg = FrameTransforms(transforms=[FrameTransform(
+                timestamp=self._fox_time(stamp_ns), parent_frame_id=parent,
+                child_frame_id=child, translation=Vector3(**dict(zip("xyz", map(
+                    float, xyz_m), strict=True))), rotation=Quaternion(x=x, y=y, z=z, w=w))])
+            self._w.write_message(topic, msg, log_time=stamp_ns, publish_time=stamp_ns,
+                                  sequence=self._next(topic))
+
     def write_camera_info(self, stamp_ns: int, K: npt.NDArray[np.float64],
-                          dist: npt.NDArray[np.float64], size: tuple[int, int]) -> None:
-        """The colour camera's calibration (ros1/ros2 only; foxglove gets none)."""
+                          dist: npt.NDArray[np.float64], size: tuple[int, int],
+                          topic: str = INFO_TOPIC, frame: str = COLOR_FRAME) -> None:
+        """A camera's calibration, the colour one by default (ros1/ros2; foxglove none)."""
         w, h = size
         P = np.hstack([K, np.zeros((3, 1))])
-        topic = INFO_TOPIC
         if self.fmt == "ros1":
             msg = self._types["sensor_msgs/CameraInfo"]()
-            msg.header = self._ros1_header(topic, stamp_ns)
+            msg.header = self._ros1_header(topic, stamp_ns, frame)
             msg.height, msg.width, msg.distortion_model = h, w, "plumb_bob"
             msg.D = [float(v) for v in dist]
             msg.K = [float(v) for v in K.ravel()]
@@ -323,7 +367,7 @@ class McapSessionWriter:
             self._w.write_message(topic, msg, log_time=stamp_ns, publish_time=stamp_ns,
                                   sequence=self._next(topic))
         elif self.fmt == "ros2":
-            msg = {"header": self._ros2_header(stamp_ns), "height": h, "width": w,
+            msg = {"header": self._ros2_header(stamp_ns, frame), "height": h, "width": w,
                    "distortion_model": "plumb_bob", "d": [float(v) for v in dist],
                    "k": [float(v) for v in K.ravel()], "r": [float(v) for v in np.eye(3).ravel()],
                    "p": [float(v) for v in P.ravel()], "binning_x": 0, "binning_y": 0,

@@ -28,6 +28,8 @@ app = typer.Typer(
 SeedOpt = Annotated[int, typer.Option("--seed", "-s", help="Chooses camera, light, counter, "
                                       "object poses; same seed, same bytes.")]
 FormatOpt = Annotated[str, typer.Option("--image-format", help="Still image format: png or jpg.")]
+LookOpt = Annotated[str, typer.Option("--look", help="default, or second: another kitchen made "
+                                      "apart, unregistered depth (docs/worlds.md).")]
 
 
 def _summary(title: str, rows: list[tuple[str, str]]) -> None:
@@ -57,6 +59,7 @@ def calibration(
         int, typer.Option(help="Held-board views (aimed at the corners and edges in turn).",
                           min=3, max=40)] = 18,
     image_format: FormatOpt = "png",
+    look: LookOpt = "default",
 ) -> None:
     """Chessboard views (9x6 inner corners, 25 mm), table views and camera_truth.yaml.
 
@@ -67,11 +70,12 @@ def calibration(
 
         kitchenact calibrate cal --table cal/table.png --table cal/table_2.png
     """
-    from kitchenact_cli.synth import render_calibration
+    from kitchenact_cli.synth import kitchen_for, render_calibration
 
     start = time.perf_counter()
     with err.status("rendering chessboard views"):
-        paths = render_calibration(out_dir, seed, views, image_format=_check_format(image_format))
+        paths = render_calibration(out_dir, seed, views, kitchen_for(seed, look),
+                                   image_format=_check_format(image_format))
     _summary(f"calibration views, seed {seed} ({time.perf_counter() - start:.1f} s)",
              [("views", str(sum(p.name.startswith("view_") for p in paths))),
               ("table views", ", ".join(p.name for p in paths if p.name.startswith("table"))),
@@ -84,6 +88,7 @@ def enroll(
     out_dir: Annotated[Path, typer.Argument(help="Folder to write background and views into.")],
     seed: SeedOpt = 1,
     image_format: FormatOpt = "png",
+    look: LookOpt = "default",
 ) -> None:
     """Background image and five views of each of the 11 objects alone on the counter.
 
@@ -92,11 +97,12 @@ def enroll(
 
         kitchenact enroll out/enroll --out models/objects.yaml
     """
-    from kitchenact_cli.synth import RECIPE_OBJECTS, render_enrollment
+    from kitchenact_cli.synth import RECIPE_OBJECTS, kitchen_for, render_enrollment
 
     start = time.perf_counter()
     with err.status("rendering enrollment views"):
-        paths = render_enrollment(out_dir, seed, image_format=_check_format(image_format))
+        paths = render_enrollment(out_dir, seed, kitchen=kitchen_for(seed, look),
+                                  image_format=_check_format(image_format))
     _summary(f"enrollment views, seed {seed} ({time.perf_counter() - start:.1f} s)",
              [("objects", ", ".join(RECIPE_OBJECTS)), ("images", str(len(paths))),
               ("truth", str(out_dir / "enroll_truth.yaml"))])
@@ -121,7 +127,8 @@ KbpsOpt = Annotated[int | None, typer.Option(
 
 def _render_sessions(out_dir: Path, jobs: list[tuple[str, str, float | None]], seed: int,
                      fmt: str, fps: float, depth_rate: float, jpeg_quality: int, mp4: bool,
-                     mcap: bool, mp4_kbps: int | None = None) -> list[tuple[str, str]]:
+                     mcap: bool, mp4_kbps: int | None = None,
+                     look: str = "default") -> list[tuple[str, str]]:
     from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
     from kitchenact_cli.synth import load_truth, render_session
@@ -139,7 +146,7 @@ def _render_sessions(out_dir: Path, jobs: list[tuple[str, str, float | None]], s
             paths = render_session(out_dir, scenario, seed, duration, fmt, fps=fps,
                                    depth_rate=depth_rate, jpeg_quality=jpeg_quality, mp4=mp4,
                                    mcap=mcap, name=name, progress=progress,
-                                   mp4_kbps=mp4_kbps)
+                                   mp4_kbps=mp4_kbps, look=look)
             truth = load_truth(paths["truth"])
             files = ", ".join(p.name for k, p in paths.items() if k != "truth")
             rows.append((name, f"{truth.duration_s:.1f} s, {truth.frames} frames, "
@@ -165,6 +172,7 @@ def session(
     mp4_kbps: KbpsOpt = None,
     no_mp4: Annotated[bool, typer.Option("--no-mp4", help="Write no mp4.")] = False,
     no_mcap: Annotated[bool, typer.Option("--no-mcap", help="Write no MCAP.")] = False,
+    look: LookOpt = "default",
 ) -> None:
     """A session (arm, manipulations, pauses) as mp4 + MCAP (RGB, depth, hand tf) + truth.
 
@@ -177,7 +185,7 @@ def session(
     """
     rows = _render_sessions(out_dir, [(name or scenario.replace("+", "_"), scenario, duration)],
                             seed, fmt, fps, depth_rate, jpeg_quality, not no_mp4, not no_mcap,
-                            mp4_kbps)
+                            mp4_kbps, look)
     _summary(f"session, seed {seed}", rows)
 
 
@@ -195,6 +203,7 @@ def render_all(
     mp4_kbps: KbpsOpt = None,
     mcap_only: Annotated[list[str] | None, typer.Option(
         "--mcap-for", help="Write MCAP only for these sessions (repeatable; default all).")] = None,
+    look: LookOpt = "default",
 ) -> None:
     """Everything for one seed: calibration views, enrollment views, five sessions.
 
@@ -220,8 +229,10 @@ def render_all(
     fmt_img = _check_format(image_format)
     rows = []
     with err.status("rendering calibration and enrollment views"):
-        cal = render_calibration(out_dir / "calibration", seed, image_format=fmt_img)
-        enr = render_enrollment(out_dir / "enroll", seed, image_format=fmt_img)
+        kitchen = kitchen_for(seed, look)
+        cal = render_calibration(out_dir / "calibration", seed, kitchen=kitchen,
+                                 image_format=fmt_img)
+        enr = render_enrollment(out_dir / "enroll", seed, kitchen=kitchen, image_format=fmt_img)
     rows.append(("calibration", f"{len(cal)} images + camera_truth.yaml"))
     rows.append(("enroll", f"{len(enr)} images + enroll_truth.yaml"))
     jobs = [(s, s, duration) for s in ("coffee", "chocolate", "juice", "cereal")]
@@ -229,10 +240,11 @@ def render_all(
     for name, scenario, length in jobs:
         want_mcap = mcap_only is None or name in mcap_only
         try:
-            plan_session(kitchen_for(seed), scenario, seed, length)
+            plan_session(kitchen, scenario, seed, length)
         except DurationTooShort as exc:
             log.warning("%s; rendering %s with %g s", exc, name, exc.needed)
             length = exc.needed
         rows += _render_sessions(out_dir / "sessions", [(name, scenario, length)], seed, fmt,
-                                 fps, depth_rate, jpeg_quality, True, want_mcap, mp4_kbps)
+                                 fps, depth_rate, jpeg_quality, True, want_mcap, mp4_kbps,
+                                 look)
     _summary(f"virtual kitchen, seed {seed}", rows)

@@ -226,7 +226,8 @@ class Counter:
             yaw = float(self.rng.uniform(-0.6, 0.6) + (np.pi / 2 if label == "spoon" else 0.0))
             if near is not None and attempt < 400:
                 ang = self.rng.uniform(0, 2 * np.pi)
-                dist = self.kitchen.specs[near.label].radius + spec.radius + self.rng.uniform(40, 140)
+                dist = (self.kitchen.specs[near.label].radius + spec.radius
+                        + self.rng.uniform(40, 140))
                 x = near.x + dist * np.cos(ang)
                 y = near.y + dist * np.sin(ang)
             else:
@@ -235,7 +236,8 @@ class Counter:
                 u = self.rng.uniform(0.1, 0.9) * cam.width
                 v = self.rng.uniform(0.12, 0.78) * cam.height
                 x, y = cam.pixel_to_counter([[u, v]])[0]
-            cand = Placement(instance, label, float(x), float(y), yaw, self.kitchen.specs)
+            cand = Placement(instance, label, float(x), float(y), yaw,
+                             self.kitchen.specs)
             if touching and near is not None and attempt < 400:
                 cand = self._slide_to_touch(cand, near)
                 if cand is None:

@@ -16,8 +16,8 @@ import cv2
 import numpy as np
 import numpy.typing as npt
 
-from kitchenact_cli.synth.camera import CameraModel, random_camera
 from kitchenact_cli.synth.arm import ArmPainter, ArmStyle
+from kitchenact_cli.synth.camera import CameraModel, random_camera
 from kitchenact_cli.synth.objects import DISTRACTORS, SPECS, ObjectSpec
 from kitchenact_cli.synth.render import Buffers, Face, Light, View, draw_mesh, plane_depth
 

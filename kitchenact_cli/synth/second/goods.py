@@ -135,9 +135,9 @@ def _carton(w: float, d: float, h: float, front, side, top_color: Color,
 
 def _milk(design: int) -> list[Face]:
     w, d, h = 90.0, 62.0, 200.0
-    ground, ink, accent = [((245, 245, 242), (160, 80, 20), (40, 40, 40)),
+    ground, ink, accent = [((226, 228, 228), (160, 80, 20), (40, 40, 40)),
                            ((235, 205, 160), (255, 255, 255), (120, 60, 10)),
-                           ((240, 242, 244), (40, 40, 190), (60, 150, 60))][design]
+                           ((222, 226, 230), (40, 40, 190), (60, 150, 60))][design]
     front = _panel(w, h, ground)
     if design == 0:  # a cow: black patches on white, blue wave band
         _band(front, 0.55, 0.75, ink)
@@ -164,7 +164,7 @@ def _milk(design: int) -> list[Face]:
 
 def _sugar(design: int) -> list[Face]:
     w, d, h = 100.0, 60.0, 135.0
-    ground, ink = [((250, 250, 250), (170, 90, 230)), ((95, 140, 185), (30, 50, 80)),
+    ground, ink = [((230, 232, 232), (170, 90, 230)), ((95, 140, 185), (30, 50, 80)),
                    ((160, 100, 30), (255, 255, 255))][design]
     front = _panel(w, h, ground)
     _print(front, ["SUGAR", "CANE", "ZUCKER"][design], (0.5, 0.25), 0.85, ink)
@@ -274,7 +274,7 @@ def _cereal(design: int) -> list[Face]:
 
 def _cup(design: int) -> list[Face]:
     r0, r1, h = 36.0, 43.0, 100.0
-    glaze = [(40, 40, 190), (235, 235, 232), (150, 140, 40)][design]
+    glaze = [(40, 40, 190), (220, 222, 222), (150, 140, 40)][design]
     if design == 1:  # white with blue stripes
         tex = _panel(2 * np.pi * r1, h - 8, glaze)
         _stripes(tex, 0.12, (160, 90, 30))
@@ -293,7 +293,7 @@ def _cup(design: int) -> list[Face]:
 def _glass(design: int) -> list[Face]:
     tint = [(215, 220, 215), (220, 190, 150), (170, 210, 170)][design]
     base = tuple(int(c * 0.85) for c in tint)
-    faces = lathe([(33, 0), (34, 10)], base, top_color=base, alpha=0.4, gloss=0.9)
+    faces = lathe([(33, 0), (34, 10)], base, top_color=base, alpha=0.35, gloss=0.15)
     faces += lathe([(34, 10), (42, 120)], tint, alpha=0.28, gloss=1.0, two_sided=True)
     faces += lathe([(42, 117), (42.5, 120)], (235, 240, 240), alpha=0.6, gloss=1.0,
                    two_sided=True)
@@ -301,7 +301,7 @@ def _glass(design: int) -> list[Face]:
 
 
 def _bowl(design: int) -> list[Face]:
-    glaze = [(245, 245, 245), (40, 130, 235), (120, 125, 130)][design]
+    glaze = [(224, 226, 226), (40, 130, 235), (120, 125, 130)][design]
     profile = [(40, 0), (48, 8), (62, 22), (74, 40), (80, 60), (81, 66)]
     if design == 0:
         faces = lathe(profile[:-2], glaze, gloss=0.35)
@@ -318,7 +318,7 @@ def _bowl(design: int) -> list[Face]:
 
 
 def _plate(design: int) -> list[Face]:
-    body, rim = [((248, 248, 246), (248, 248, 246)), ((205, 230, 240), (60, 140, 60)),
+    body, rim = [((226, 228, 228), (226, 228, 228)), ((205, 230, 240), (60, 140, 60)),
                  ((90, 50, 30), (110, 70, 40))][design]
     faces = lathe([(85, 0), (118, 12), (126, 20)], body, n=40, gloss=0.3)
     faces.append(disc(126, 20, rim, n=40))

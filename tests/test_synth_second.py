@@ -176,3 +176,46 @@ def test_cli_look_option(runner, tmp_path: Path) -> None:
     result = runner.invoke(app, ["synth", "enroll", str(tmp_path), "--look", "third"])
     assert result.exit_code == 2
     assert "--look 'third'" in result.output
+
+
+
+def test_moving_arm_is_registered_through_the_documented_transform(
+        kitchen: SecondKitchen) -> None:
+    """Registering the depth image as docs/truth.md says (depth K, D, the static tf, colour
+    K, D) lays the hand's readings onto the hand drawn in the colour image; reading the
+    depth image as if it were registered does not."""
+    dcam = kitchen.depth_camera
+    renderer = SessionRenderer(kitchen, plan_session(kitchen, "juice", SEED, None), 15.0, 15.0)
+    cam = kitchen.camera
+    right = wrong = 0.0
+    frames = 0
+    for index in range(0, renderer.frames_total, 7):
+        frame = renderer.frame(index, want_mask=True)
+        if frame.hand_mask is None or frame.hand_mask.sum() < 400 or frame.depth_mm is None:
+            continue
+        v, u = np.nonzero(frame.depth_mm > 0)
+        z = frame.depth_mm[v, u].astype(float)
+        und = dcam.model.undistort_pixels(np.column_stack([u, v]))
+        rays = np.column_stack([(und - dcam.K[:2, 2]) / np.diag(dcam.K)[:2], np.ones(len(u))])
+        x_color = (rays * z[:, None]) @ dcam.R_in_color.T + dcam.t_in_color
+        # the counter plane in the colour frame: keep readings well above it (the arm)
+        n = cam.R[:, 2]
+        height = (x_color @ n - n @ cam.t)  # signed distance to the plane (mm)
+        near = np.abs(height) > 40
+        px = cam.project_camera(x_color[near])
+        mask = np.zeros(frame.hand_mask.shape, np.uint8)
+        inside = (px[:, 0] >= 0) & (px[:, 0] < 640) & (px[:, 1] >= 0) & (px[:, 1] < 480)
+        mask[px[inside, 1].astype(int), px[inside, 0].astype(int)] = 1
+        mask = cv2.dilate(mask, np.ones((5, 5), np.uint8))
+        as_is = np.zeros_like(mask)
+        as_is[v[near], u[near]] = 1
+        as_is = cv2.dilate(as_is, np.ones((5, 5), np.uint8))
+        hand = frame.hand_mask
+        right += (mask[hand] > 0).mean()
+        wrong += (as_is[hand] > 0).mean()
+        frames += 1
+        if frames == 4:
+            break
+    assert frames >= 2
+    assert right / frames > 0.85
+    assert right / frames > wrong / frames + 0.3

@@ -55,10 +55,6 @@ def _default_typestore() -> Typestore:
     return get_typestore(Stores.ROS2_HUMBLE)
 
 
-# How far back from the end the search for a topic's last message starts (ns).
-_LAST_WINDOW_NS = 5_000_000_000
-
-
 class RosbagMessages:
     """The :class:`~kitchenact_cli.sources.select.MessageReader` of a bag."""
 
@@ -158,9 +154,10 @@ class RosbagMessages:
         finally:
             items.close()
 
-    def last(self, topic: str) -> RawMessage | None:
-        """The topic's last message: searched in a window before the end, widening."""
-        window = _LAST_WINDOW_NS
+    def last(self, topic: str, window_ns: int = 5_000_000_000) -> RawMessage | None:
+        """The topic's last message: searched in a window of ``window_ns`` before the end,
+        widening eightfold until it holds one (the same message whatever the window)."""
+        window = window_ns
         while True:
             start = max(self._end - window, self._start)
             found = None

@@ -489,7 +489,7 @@ def evaluate_command(
     if not k_values or min(k_values) < 1:
         raise ConfigError(f"--k {ks!r}: every K must be >= 1")
     search = load_config(config).functional
-    grid, weights = search.svm_c_grid, search.kernel_weights
+    c_grid, w_grid = search.svm_c_grid, search.kernel_weights
     records = _labelled(read_strings(strings_file), label, strings_file)
     options = _options(flicker, compress, run_unit)
     texts = [options.apply(r["string"]) for r in records]
@@ -544,22 +544,22 @@ def evaluate_command(
         for name, gram in grams.items():
             task = progress.add_task(name, total=len(chosen) + len(loso))
             step = functools.partial(progress.advance, task)
-            results.append(evaluate_kernel(gram, y, split_groups, chosen, name, grid,
+            results.append(evaluate_kernel(gram, y, split_groups, chosen, name, c_grid,
                                            progress=step))
             if loso:
                 loso_results.append(
-                    evaluate_kernel(gram, y, ids, loso_splits, name, grid, progress=step)
+                    evaluate_kernel(gram, y, ids, loso_splits, name, c_grid, progress=step)
                 )
         if combined_name:
             task = progress.add_task(combined_name, total=len(chosen) + len(loso))
             step = functools.partial(progress.advance, task)
             results.append(evaluate_combined(string_gram, grams["appearance"], y, split_groups,
-                                             chosen, combined_name, weights, grid,
+                                             chosen, combined_name, w_grid, c_grid,
                                              progress=step))  # fmt: skip
             if loso:
                 loso_results.append(evaluate_combined(string_gram, grams["appearance"], y, ids,
-                                                      loso_splits, combined_name, weights, grid,
-                                                      progress=step))  # fmt: skip
+                                                      loso_splits, combined_name, w_grid,
+                                                      c_grid, progress=step))  # fmt: skip
     if plots is not None:
         if combined_name:
             # the combined kernel at the weight chosen most often

@@ -21,7 +21,7 @@ from collections import Counter
 from collections.abc import Collection, Iterable, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 from scipy.optimize import linear_sum_assignment
@@ -146,6 +146,7 @@ def base(label: str) -> str:
 
 
 TruthPlaced = TruthObject | TruthRemoved
+Placed = TypeVar("Placed", TruthObject, TruthRemoved)
 
 
 def _action(obj: TruthPlaced) -> str:
@@ -188,7 +189,7 @@ def score_states(
     if known_labels is not None:
         known = set(known_labels)
 
-        def expected(obj: TruthPlaced) -> TruthPlaced:
+        def expected(obj: Placed) -> Placed:
             return obj if base(obj.label) in known else replace(obj, label=UNKNOWN)
 
         truth = [replace(s, objects=tuple(expected(o) for o in s.objects),
@@ -205,7 +206,8 @@ def score_states(
                            & (times <= state.start_t + gates.max_state_delay_s))[0]
         scores.hidden += sum(hidden(o) for o in state.objects)
         if later.size == 0:
-            for obj in (*state.objects, *state.removed):
+            placed: tuple[TruthPlaced, ...] = (*state.objects, *state.removed)
+            for obj in placed:
                 if not hidden(obj):
                     scores.labels[(base(obj.label), MISSED)] += _action(obj) != ActionKind.REMOVE
                     scores.actions[(_action(obj), MISSED)] += 1

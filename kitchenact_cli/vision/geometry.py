@@ -227,9 +227,7 @@ def region_from_mask(
         outline: the mask's outer contour in ``within``'s coordinates, when ``within`` is
             the mask's own box and the contour is known: neither is found again.
     """
-    if within is None:
-        within = cv2.boundingRect(mask.view(np.uint8))
-    x, y, w, h = within
+    x, y, w, h = cv2.boundingRect(mask.view(np.uint8)) if within is None else within
     crop = mask[y : y + h, x : x + w]
     # the box and the pixel sums from OpenCV, several times cheaper than np.nonzero and
     # the reductions over its indices; the sums are integers, exact in float64, so the

@@ -300,7 +300,7 @@ class EnrollConfig:
     """The perturbed copies of every enrolled view: what a session does to an object's look
     (another exposure and white balance, sensor noise, a video's smoothed chroma, JPEG)."""
 
-    perturbed_copies: int = setting(3, "perturbed copies made of every view", 0, 100)
+    perturbed_copies: int = setting(3, "perturbed copies made of every view", 1, 100)
     perturbed_gain_low: float = setting(0.8, "lowest exposure gain of a copy", 0.0)
     perturbed_gain_high: float = setting(1.15, "highest exposure gain of a copy", 0.0)
     perturbed_balance: float = setting(

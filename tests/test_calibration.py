@@ -690,6 +690,24 @@ def test_cli_fits_the_counter_to_several_table_images(runner, tmp_path, rendered
     assert np.allclose(camera.pixels_to_counter(true_corners(rvec, tvec)[:1]), 0, atol=0.3)
 
 
+def test_cli_config_sets_how_far_a_table_board_may_tilt(runner, tmp_path, rendered_views) -> None:
+    # the same two boards; a config allowing no tilt at all leaves the second one out
+    folder, _, (rvec, tvec) = rendered_views
+    second = tmp_path / "table_2.png"
+    cv2.imwrite(str(second), render_board(*_moved_board(rvec, tvec, -380, 260, 25), seed=98))
+    config = tmp_path / "config.yaml"
+    config.write_text("calibration:\n  table_plane_deg: 0.0\n")
+    out = tmp_path / "camera.yaml"
+    result = runner.invoke(
+        app,
+        ["calibrate", str(folder), "--table", str(folder / "table.png"), "--table", str(second)]
+        + ["--out", str(out), "--config", str(config)],
+    )
+    assert result.exit_code == 0, result.output
+    assert "left out of the counter plane" in result.output
+    assert yaml.safe_load(out.read_text())["table"]["boards"] == 1
+
+
 def test_cli_points_with_existing_intrinsics(runner, tmp_path, rendered_views) -> None:
     _, _, (rvec, tvec) = rendered_views
     intrinsics = cal.save_calibration(

@@ -215,6 +215,13 @@ def test_cli_strings_train_classify_evaluate(runner, tmp_path: Path) -> None:
          "--compress"],
     )  # fmt: skip
     assert result.exit_code == 0, result.output
+    # the config's candidates are the only C the inner cross-validation may choose
+    only = tmp_path / "only_c.yaml"
+    only.write_text("functional:\n  svm_c_grid: [7.5]\n")
+    chosen = runner.invoke(app, ["functional", "train", str(strings), "--out",
+                                 str(tmp_path / "m7.json"), "--config", str(only)])
+    assert chosen.exit_code == 0, chosen.output
+    assert "C = 7.5;" in chosen.stdout
     predicted = tmp_path / "p.jsonl"
     result = runner.invoke(
         app,

@@ -2,6 +2,7 @@ import numpy as np
 import pytest
 
 from kitchenact_cli.calibration import CameraCalibration
+from kitchenact_cli.config import PositionConfig
 from kitchenact_cli.vision.position import (
     Placing,
     at_height,
@@ -101,6 +102,9 @@ def test_depth_top_face_gives_the_footprint_and_glass_falls_back(tilted) -> None
     mask[px[:, 1], px[:, 0]] = True
     # pixels are whole: each reading sits up to half a pixel (about 1.5 mm) off its ray
     assert footprint_from_depth(tilted, mask, depth) == pytest.approx((cx, cy), abs=3.0)
+    # the readings counted against the config's least: too few of them, no estimate
+    few = PositionConfig(min_depth_points=int(mask.sum()) + 1)
+    assert footprint_from_depth(tilted, mask, depth, few) is None
     # a glass: depth sees the counter through it, so no estimate from depth
     behind = at_height(tilted, px.astype(np.float64), 0.0)
     counter = tilted.counter_to_camera(behind, 0.0)  # m

@@ -1,1 +1,6 @@
-"""The vision stages: motion, segmentation, colour-histogram recognition, positions on the counter, and the enrolment of object models."""
+"""The vision stages: motion, segmentation, recognition, positions, enrolment.
+
+Motion finds the static periods, segmentation the objects of a static snapshot, the
+colour-histogram recognition names them, positions puts them on the counter, enrolment
+makes the object models; ``geometry`` holds what they share (regions, boxes, outlines).
+"""

@@ -42,6 +42,7 @@ from kitchenact_cli.config import FunctionalConfig, SegmentConfig
 from kitchenact_cli.errors import ModelError, SourceError
 from kitchenact_cli.outputs.results import write_bytes_atomic
 from kitchenact_cli.state.actions import ActionKind
+from kitchenact_cli.vision.geometry import Box
 from kitchenact_cli.vision.segment import exposure_gains, foreground_mask
 
 FEATURES_FILE = "appearance.npz"
@@ -178,7 +179,7 @@ class SessionFeatures:
             raise SourceError(f"{path}: not a kitchenact appearance features file ({exc})") from exc
 
 
-def read_events(path: Path) -> dict[int, list[tuple[str, tuple[int, int, int, int]]]]:
+def read_events(path: Path) -> dict[int, list[tuple[str, Box]]]:
     """Frame index -> ``[(object id, bbox), ...]`` of the objects present at each state.
 
     Objects whose action is ``REMOVE`` are left out (the bbox is where they were).
@@ -193,7 +194,7 @@ def read_events(path: Path) -> dict[int, list[tuple[str, tuple[int, int, int, in
             f"{path}: cannot read events ({exc.strerror}); give the --results folder where "
             "`kitchenact run` wrote this recording's results"
         ) from exc
-    states: dict[int, list[tuple[str, tuple[int, int, int, int]]]] = {}
+    states: dict[int, list[tuple[str, Box]]] = {}
     for number, line in enumerate(lines, start=1):
         if not line.strip():
             continue
@@ -202,7 +203,7 @@ def read_events(path: Path) -> dict[int, list[tuple[str, tuple[int, int, int, in
             objects = [
                 (
                     str(o["id"]),
-                    (int(o["bbox"][0]), int(o["bbox"][1]), int(o["bbox"][2]), int(o["bbox"][3])),
+                    Box(int(o["bbox"][0]), int(o["bbox"][1]), int(o["bbox"][2]), int(o["bbox"][3])),
                 )
                 for o in event["objects"]
                 if o.get("action") != ActionKind.REMOVE

@@ -19,6 +19,7 @@ from kitchenact_cli.errors import SourceError
 from kitchenact_cli.outputs.results import read_yaml as results_read_yaml
 from kitchenact_cli.outputs.results import write_text_atomic
 from kitchenact_cli.synth.camera import CameraModel
+from kitchenact_cli.vision.geometry import Box
 
 TRUTH_VERSION = 1
 
@@ -135,7 +136,7 @@ class TruthObject:
     y_mm: float
     yaw_rad: float
     height_mm: float
-    bbox: tuple[int, int, int, int] | None
+    bbox: Box | None
     outline: npt.NDArray[np.int32]
     footprint_px: npt.NDArray[np.float64]
     visible_px: int
@@ -242,7 +243,7 @@ def _object(rec: dict[str, Any]) -> TruthObject:
         functional_class=rec.get("functional_class"),
         x_mm=float(rec["x_mm"]), y_mm=float(rec["y_mm"]), yaw_rad=float(rec["yaw_rad"]),
         height_mm=float(rec["height_mm"]),
-        bbox=tuple(int(v) for v in bbox) if bbox else None,  # type: ignore[arg-type]
+        bbox=Box(*(int(v) for v in bbox)) if bbox else None,
         outline=np.array(rec.get("outline") or np.zeros((0, 2)), np.int32).reshape(-1, 2),
         footprint_px=np.array(rec["footprint_px"], np.float64).reshape(-1, 2),
         visible_px=int(rec["visible_px"]), action=str(rec["action"]),

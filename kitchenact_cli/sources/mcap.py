@@ -29,6 +29,7 @@ from mcap_ros2.decoder import DecoderFactory as Ros2DecoderFactory
 
 from kitchenact_cli.errors import SourceError
 from kitchenact_cli.sources.base import SourceOptions, describe_damage, log
+from kitchenact_cli.sources.ros1_views import Ros1ViewDecoderFactory
 from kitchenact_cli.sources.select import RawMessage, RecordingSource, TopicMeta
 
 try:  # the compressions the mcap reader uses raise their own errors on damaged chunks
@@ -99,6 +100,7 @@ class McapMessages:
         self.path = path
         self.damage = ""
         self._factories: list[DecoderFactory] = [
+            Ros1ViewDecoderFactory(),  # ROS 1 images and tf without genpy objects
             Ros1DecoderFactory(),
             Ros2DecoderFactory(),
             ProtobufDecoderFactory(),

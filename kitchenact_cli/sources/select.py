@@ -32,6 +32,7 @@ from kitchenact_cli.errors import SourceError
 from kitchenact_cli.records import Frame, SourceInfo, TopicInfo
 from kitchenact_cli.sources import decode
 from kitchenact_cli.sources.base import SourceOptions, log
+from kitchenact_cli.sources.ros1_views import TfTransforms
 from kitchenact_cli.sources.tf import TransformBuffer, transforms_in
 
 RAW_IMAGE_SCHEMAS = frozenset(
@@ -386,7 +387,12 @@ def assemble(
             depth_latest = max(depth_latest, stamp)
         elif item.topic in tf_topics:
             static = item.topic in selection.tf_static
-            for transform in transforms_in(item.message, item.log_ns):
+            transforms = (
+                item.message.stamped(item.log_ns)
+                if isinstance(item.message, TfTransforms)
+                else transforms_in(item.message, item.log_ns)
+            )
+            for transform in transforms:
                 buffer.add(transform, static=static)
                 if not static:
                     tf_latest = max(tf_latest, transform.stamp_ns)

@@ -23,10 +23,10 @@ from typing import Any
 
 import numpy as np
 import numpy.typing as npt
-from scipy.spatial.transform import Rotation
 
 from kitchenact_cli.records import HandPosition
 from kitchenact_cli.sources.decode import field, stamp_ns, time_ns
+from kitchenact_cli.sources.rotation import rigid_matrix
 
 HAND_MARK = "hand"
 
@@ -51,12 +51,7 @@ def matrix(
 
     A zero quaternion (an unset protobuf field) counts as the identity rotation.
     """
-    out = np.eye(4)
-    q = np.asarray(quaternion_xyzw, dtype=np.float64)
-    if np.linalg.norm(q) > 1e-12:
-        out[:3, :3] = Rotation.from_quat(q).as_matrix()  # scalar-last, normalised
-    out[:3, 3] = np.asarray(translation, dtype=np.float64)
-    return out
+    return rigid_matrix(translation, quaternion_xyzw)
 
 
 @dataclass(frozen=True, slots=True)
@@ -164,8 +159,9 @@ class TransformBuffer:
         The first entry is ``frame`` itself (identity), then parent, grandparent...
         """
         frame = _name(frame)
-        out = {frame: np.eye(4)}
-        current, to_current = frame, np.eye(4)
+        identity = np.eye(4)  # never written to: each step makes a new matrix
+        out = {frame: identity}
+        current, to_current = frame, identity
         while True:
             link = self.lookup(current, at_ns, tolerance_ns)
             if link is None or link.parent in out:
@@ -194,6 +190,7 @@ class TransformBuffer:
         target = _name(target_frame)
         target_chain = self.chain(target, at_ns, tolerance_ns) if target else {}
         found = []
+        inverses: dict[str, npt.NDArray[np.float64]] = {}  # common frame -> target from it
         for hand in self.hand_frames():
             hand_chain = self.chain(hand, at_ns, tolerance_ns)
             if len(hand_chain) < 2:
@@ -201,7 +198,9 @@ class TransformBuffer:
             common = next((f for f in hand_chain if f in target_chain), None)
             if common is not None:
                 # target <- common <- hand
-                to_target = np.linalg.inv(target_chain[common]) @ hand_chain[common]
+                if common not in inverses:
+                    inverses[common] = np.linalg.inv(target_chain[common])
+                to_target = inverses[common] @ hand_chain[common]
                 xyz, frame = to_target[:3, 3], target
             else:
                 parent = list(hand_chain)[1]

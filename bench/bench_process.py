@@ -18,6 +18,7 @@ Run from the repository root:
 
     python bench/bench_process.py                       # every case, 5 rounds
     python bench/bench_process.py startup mcap --repeat 9
+    python bench/bench_process.py mcap --before ../base   # the code before, in the same turns
 """
 
 from __future__ import annotations
@@ -48,14 +49,16 @@ READER = (
 class Timing:
     name: str
     argv: list[str]
+    code: Path = ROOT  # the checkout whose kitchenact_cli the command runs (from there)
     wall: list[float] = field(default_factory=list)
     cpu: list[float] = field(default_factory=list)
     load: list[float] = field(default_factory=list)
 
 
-def run_once(timing: Timing, env: dict[str, str]) -> None:
+def run_once(timing: Timing) -> None:
+    env = {**os.environ, "PYTHONPATH": str(timing.code)}
     started = time.perf_counter()
-    process = subprocess.Popen(timing.argv, cwd=ROOT, env=env, stdout=subprocess.DEVNULL,
+    process = subprocess.Popen(timing.argv, cwd=timing.code, env=env, stdout=subprocess.DEVNULL,
                                stderr=subprocess.PIPE)
     stderr = process.stderr.read() if process.stderr else b""
     _, status, usage = os.wait4(process.pid, 0)
@@ -120,15 +123,21 @@ def main() -> None:
     parser.add_argument("cases", nargs="*", default=list(CASES), choices=[[], *CASES])
     parser.add_argument("--repeat", type=int, default=5)
     parser.add_argument("--sessions", type=int, default=10, help="Sessions of the batch.")
+    parser.add_argument("--before", type=Path, help="Another checkout (the code before a "
+                        "change): its kitchenact commands run in the same turns, marked.")
     args = parser.parse_args()
-    env = {**os.environ, "PYTHONPATH": str(ROOT)}
     work = Path(tempfile.mkdtemp(prefix="kitchenact_bench_"))
     try:
         for case in args.cases or CASES:
             timings = case_commands(case, work, args.sessions)
+            if args.before is not None:
+                timings += [
+                    Timing(f"{t.name} (before)", t.argv, args.before.resolve())
+                    for t in timings[1:]
+                ]
             for _ in range(args.repeat):
                 for timing in timings:
-                    run_once(timing, env)
+                    run_once(timing)
             report(case, timings)
     finally:
         shutil.rmtree(work, ignore_errors=True)

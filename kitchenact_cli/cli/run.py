@@ -176,10 +176,12 @@ def run(
         method=method, truth=truth, video=video, mcap=mcap, heights=heights,
         functional_model=functional_model,
     )
-    load_resources(options)  # bad models, calibration or recipes: fail before any session
-    make_dirs(out_dir)  # a file in the way or no permission: say so before any work
     targets = session_dirs(sessions, out_dir)
     options = replace(options, read_ahead=reads_ahead(jobs, len(targets)))
+    # bad models, calibration or recipes: fail before any session; loaded with the options
+    # the sessions use, so they and the --jobs workers forked from here reuse them
+    load_resources(options)
+    make_dirs(out_dir)  # a file in the way or no permission: say so before any work
     outcomes: list[_Outcome] = []
     if resume:
         outcomes = [_Outcome(p, None, None, kept=True) for p, t in targets if is_complete(p, t)]

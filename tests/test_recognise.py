@@ -649,3 +649,41 @@ def test_default_unknown_distance_follows_its_settings() -> None:
         stats, replace(defaults, min_unknown=0.4)) == pytest.approx(0.4)
     assert default_unknown_distance(
         stats, replace(defaults, other_limit=4.5)) == pytest.approx(0.45)
+
+
+def _same_models(a: ModelSet, b: ModelSet) -> bool:
+    """Every field alike, the histograms to the bit."""
+    pairs = [(va.descriptor, vb.descriptor) for oa, ob in zip(
+        a.objects.values(), b.objects.values(), strict=True) for va, vb in zip(
+        oa.views, ob.views, strict=True)]
+    return models_to_yaml(a) == models_to_yaml(b) and all(
+        np.array_equal(getattr(da, cue), getattr(db, cue))
+        and getattr(da, cue).dtype == getattr(db, cue).dtype
+        for da, db in pairs for cue in ("colour", "soft", "lightness", "core", "rim"))
+
+
+def test_the_npz_beside_a_model_file_is_read_in_its_place(tmp_path) -> None:
+    from kitchenact_cli.vision.recognition import sidecar_path, write_sidecar
+
+    committed = ROOT / "models" / "objects.yaml"
+    path = tmp_path / "objects.yaml"
+    path.write_text(committed.read_text())
+    from_yaml = load_models(path)  # no .npz yet: the YAML
+    write_sidecar(path)
+    assert sidecar_path(path).is_file()
+    assert _same_models(load_models(path), from_yaml)
+    save_models(path, from_yaml)  # enroll writes both
+    assert _same_models(load_models(path), from_yaml)
+    # a damaged histogram in the .npz is refused by the same checks as in the YAML
+    arrays = dict(np.load(sidecar_path(path)))
+    arrays["cue_colour"][0] = -1.0
+    np.savez(sidecar_path(path), **arrays)
+    with pytest.raises(ModelError, match="colour is not a histogram"):
+        load_models(path)
+    # the YAML edited after the .npz was written: the YAML counts
+    data = yaml.safe_load(path.read_text())
+    data["unknown_distance"]["colour+"] = 0.123
+    _write(path, data)
+    assert load_models(path).unknown_distance["colour+"] == 0.123
+    sidecar_path(path).write_bytes(b"not a zip")  # unreadable: the YAML again
+    assert load_models(path).unknown_distance["colour+"] == 0.123

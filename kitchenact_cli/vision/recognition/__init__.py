@@ -53,6 +53,8 @@ from kitchenact_cli.vision.recognition.models import (
     models_from_yaml,
     models_to_yaml,
     save_models,
+    sidecar_path,
+    write_sidecar,
 )
 from kitchenact_cli.vision.recognition.recogniser import (
     UNKNOWN,
@@ -91,5 +93,7 @@ __all__ = [
     "models_from_yaml",
     "models_to_yaml",
     "save_models",
+    "sidecar_path",
     "texture_of",
+    "write_sidecar",
 ]

@@ -25,11 +25,25 @@ Model file (YAML, readable, written atomically; see :func:`save_models`)::
              colour: [bins*bins+2 floats],      # the seed's histogram
              soft: [bins*bins+2 floats],        # colour+ cues from here on
              lightness: [lightness_bins floats], core: [...], rim: [...]}
+
+Beside it, :func:`save_models` writes ``<stem>.npz`` (numpy arrays, no pickle): the
+SHA-256 of the YAML text (``yaml_sha256``), the YAML's data without the histograms as
+JSON (``index``) and each cue's histograms of every view, objects and views in file order
+(``cue_colour``, ``cue_soft``...: float32 ``(views, cells)``). :func:`load_models` reads
+it instead of parsing the YAML's thousands of numbers when its digest matches the YAML
+next to it, and goes through the same checks; a missing, stale (the YAML edited) or
+unreadable ``.npz`` is passed over and the YAML read. ``write_sidecar`` makes one for a
+model file written before.
 """
 
 from __future__ import annotations
 
+import copy
+import hashlib
+import io
+import json
 import math
+import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -39,7 +53,7 @@ import numpy.typing as npt
 import yaml
 
 from kitchenact_cli.errors import ModelError
-from kitchenact_cli.outputs.results import write_text_atomic
+from kitchenact_cli.outputs.results import write_bytes_atomic, write_text_atomic
 from kitchenact_cli.vision.histogram import (
     DESCRIPTOR_VERSION,
 )
@@ -242,14 +256,69 @@ def save_models(path: Path | str, models: ModelSet) -> None:
         "# kitchenact object models: rg-chromaticity view histograms per object.\n"
         "# Written by `kitchenact enroll`; format in kitchenact_cli/vision/recognition/models.py.\n"
     )
-    body = yaml.dump(
-        models_to_yaml(models),
-        Dumper=_YAML_DUMPER,
-        sort_keys=False,
-        default_flow_style=None,
-        width=100,
-    )
+    data = models_to_yaml(models)
+    body = yaml.dump(data, Dumper=_YAML_DUMPER, sort_keys=False, default_flow_style=None,
+                     width=100)
     write_text_atomic(path, header + body)
+    write_sidecar(path, header + body, data)
+
+
+def sidecar_path(path: Path | str) -> Path:
+    """Where the arrays of the model file ``path`` go: ``<stem>.npz`` beside it."""
+    return Path(path).with_suffix(".npz")
+
+
+def _digest(text: str) -> npt.NDArray[np.uint8]:
+    return np.frombuffer(hashlib.sha256(text.encode("utf-8")).digest(), np.uint8)
+
+
+def write_sidecar(path: Path | str, text: str | None = None, data: Any = None) -> Path:
+    """Write the ``.npz`` beside the model file ``path`` (module docstring).
+
+    Args:
+        path: the YAML model file.
+        text: its text (None: read from ``path``, and checked).
+        data: what it holds (None: read from ``path``, and checked).
+
+    Raises:
+        ModelError: ``path`` is no readable model file. OutputError: cannot write.
+    """
+    if text is None or data is None:
+        text = Path(path).read_text(encoding="utf-8")
+        data = yaml.load(text, Loader=_YAML_LOADER)  # noqa: S506 (a safe loader)
+        models_from_yaml(data, str(path))
+    index = copy.deepcopy(data)
+    views = [view for obj in index["objects"].values() for view in obj["views"]]
+    arrays = {f"cue_{cue}": np.array([view.pop(cue) for view in views], np.float32)
+              for cue in CUES}
+    buffer = io.BytesIO()
+    np.savez(buffer, yaml_sha256=_digest(text),
+             index=np.frombuffer(json.dumps(index).encode("utf-8"), np.uint8), **arrays)
+    return write_bytes_atomic(sidecar_path(path), buffer.getvalue())
+
+
+def _read_sidecar(path: Path, text: str) -> Any | None:
+    """The model data from the ``.npz`` beside ``path``; None: none, stale or unreadable."""
+    sidecar = sidecar_path(path)
+    if not sidecar.is_file():
+        return None
+    try:
+        with np.load(sidecar, allow_pickle=False) as arrays:
+            if not np.array_equal(arrays["yaml_sha256"], _digest(text)):
+                return None  # the YAML changed since: it is what counts
+            data = json.loads(arrays["index"].tobytes().decode("utf-8"))
+            cues = {cue: arrays[f"cue_{cue}"] for cue in CUES}
+        views = [view for obj in data["objects"].values() for view in obj["views"]]
+        if any(len(rows) != len(views) for rows in cues.values()):
+            return None
+        for row, view in enumerate(views):
+            for cue, rows in cues.items():
+                view[cue] = rows[row]
+    # whatever is wrong with the .npz, the YAML beside it is read instead
+    except (OSError, EOFError, KeyError, TypeError, AttributeError, ValueError,
+            zipfile.BadZipFile):
+        return None
+    return data
 
 
 def _need(mapping: Any, key: str, kind: type | tuple[type, ...], where: str) -> Any:
@@ -262,7 +331,7 @@ def _need(mapping: Any, key: str, kind: type | tuple[type, ...], where: str) -> 
 
 
 def _vector(data: Any, key: str, length: int, where: str) -> npt.NDArray[np.float32]:
-    values = _need(data, key, list, where)
+    values = _need(data, key, (list, np.ndarray), where)
     try:
         array = np.asarray(values, np.float32)
     except (TypeError, ValueError) as exc:
@@ -418,6 +487,9 @@ def load_models(path: Path | str, expected: DescriptorParams | None = None) -> M
         ) from exc
     except (OSError, UnicodeDecodeError) as exc:
         raise ModelError(f"{path}: cannot read the model file ({exc})") from exc
+    data = _read_sidecar(path, text)
+    if data is not None:
+        return models_from_yaml(data, str(path), expected)
     try:
         data = yaml.load(text, Loader=_YAML_LOADER)  # noqa: S506 (a safe loader)
     except yaml.YAMLError as exc:

@@ -9,6 +9,7 @@ meaning); unknown keys and values of the wrong type or out of range raise
 from __future__ import annotations
 
 import dataclasses
+import math
 import types
 import typing
 from dataclasses import dataclass, field
@@ -16,7 +17,7 @@ from pathlib import Path
 from typing import Any, TypeVar
 
 from kitchenact_cli.errors import ConfigError
-from kitchenact_cli.outputs.results import read_yaml
+from kitchenact_cli.user_files import quote, read_yaml, shorten
 
 T = TypeVar("T")
 
@@ -234,25 +235,27 @@ def _check_value(name: str, value: Any, kind: Any, meta: typing.Mapping[str, Any
         kind = next(k for k in options if k is not type(None))
     if kind is bool:
         if not isinstance(value, bool):
-            raise ConfigError(f"config {name}: expected true or false, got {value!r}")
+            raise ConfigError(f"config {name}: expected true or false, got {quote(value)}")
         return value
     if kind is int:
         if isinstance(value, bool) or not isinstance(value, int):
-            raise ConfigError(f"config {name}: expected an integer, got {value!r}")
+            raise ConfigError(f"config {name}: expected an integer, got {quote(value)}")
     elif kind is float:
         if isinstance(value, bool) or not isinstance(value, int | float):
-            raise ConfigError(f"config {name}: expected a number, got {value!r}")
+            raise ConfigError(f"config {name}: expected a number, got {quote(value)}")
         value = float(value)
+        if not math.isfinite(value):  # NaN passes every comparison with the bounds
+            raise ConfigError(f"config {name}: expected a finite number, got {value}")
     elif kind is str:
         if not isinstance(value, str):
-            raise ConfigError(f"config {name}: expected text, got {value!r}")
+            raise ConfigError(f"config {name}: expected text, got {quote(value)}")
         return value
     else:
         return value
     low, high = meta.get("low"), meta.get("high")
     if (low is not None and value < low) or (high is not None and value > high):
         bounds = f"[{low if low is not None else '-inf'}, {high if high is not None else 'inf'}]"
-        raise ConfigError(f"config {name}: {value!r} is out of range, allowed {bounds}")
+        raise ConfigError(f"config {name}: {quote(value)} is out of range, allowed {bounds}")
     return value
 
 
@@ -265,10 +268,11 @@ def from_mapping(cls: type[T], data: Any, prefix: str = "") -> T:
     if data is None:
         data = {}
     if not isinstance(data, dict):
-        raise ConfigError(f"config {prefix or 'file'}: expected a mapping, got {data!r}")
+        raise ConfigError(f"config {prefix or 'file'}: expected a mapping, got {quote(data)}")
     hints = typing.get_type_hints(cls)
     fields = {f.name: f for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
-    unknown = sorted(str(k) for k in set(data) - set(fields))  # YAML keys may be numbers
+    # YAML keys may be numbers (or a megabyte of text)
+    unknown = sorted(shorten(str(k)) for k in set(data) - set(fields))
     if unknown:
         where = f" in {prefix.rstrip('.')}" if prefix else ""
         raise ConfigError(

@@ -16,6 +16,7 @@ with the objects each label touches read from the documented table
 
 from __future__ import annotations
 
+import math
 import re
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
@@ -27,7 +28,7 @@ import numpy.typing as npt
 
 from kitchenact_cli.errors import ConfigError, SourceError
 from kitchenact_cli.activity.rescore import RecordedSession
-from kitchenact_cli.outputs.results import read_yaml
+from kitchenact_cli.user_files import display_name, quote, read_text, read_yaml
 
 MAPPING_FILE = Path(__file__).resolve().parents[1] / "data" / "breakfast_objects.yaml"
 """The shipped verb/object table."""
@@ -49,7 +50,11 @@ DISHES = (
 BACKGROUND = "SIL"
 CONTAINER = "$container"
 _NAME = re.compile(r"^(?P<person>P\d+)_(?P<dish>[A-Za-z]+)$")
-_FPS = re.compile(r"([0-9.]+)\s*fps")
+_FPS = re.compile(r"(-?[0-9.]+(?:e[-+]?[0-9]+)?|nan|inf)\s*fps", re.IGNORECASE)
+# Bounds on a label file's numbers (no camera films faster; no session lasts longer): a
+# damaged number beyond them would otherwise size the per-frame arrays.
+MAX_LABEL_FPS = 1000.0
+MAX_LABEL_SECONDS = 24 * 3600
 
 
 @dataclass(frozen=True, slots=True)
@@ -93,13 +98,13 @@ def load_mapping(path: Path | str | None = None) -> ObjectMapping:
         raise ConfigError(f"{path}: expected a mapping with 'labels' (and 'containers')")
     unknown = sorted(set(data) - {"labels", "containers"})
     if unknown:
-        raise ConfigError(f"{path}: unknown key {unknown[0]!r}; known: labels, containers")
+        raise ConfigError(f"{path}: unknown key {quote(unknown[0])}; known: labels, containers")
     labels: dict[str, tuple[str, ...]] = {}
     for label, entries in data["labels"].items():
         if entries is None:
             entries = []
         if not isinstance(entries, list) or not all(isinstance(e, str) for e in entries):
-            raise ConfigError(f"{path}: label {label!r} must map to a list of object names")
+            raise ConfigError(f"{path}: label {quote(label)} must map to a list of object names")
         labels[str(label)] = tuple(entries)
     containers = data.get("containers") or []
     if not isinstance(containers, list) or not all(isinstance(c, str) for c in containers):
@@ -145,6 +150,22 @@ class BreakfastSession:
         return {s.label for s in self.segments}
 
 
+def _frame_rate(text: str, where: str) -> float:
+    """The ``N fps`` of a header line, a number in (0, 1000].
+
+    Raises:
+        SourceError: not a number, zero, negative, not finite or beyond 1000.
+    """
+    try:
+        fps = float(text)
+    except ValueError:
+        fps = math.nan
+    if not 0 < fps <= MAX_LABEL_FPS:  # also refuses NaN
+        raise SourceError(f"{where}: {quote(text)} fps is no frame rate; "
+                          f"write a number in (0, {MAX_LABEL_FPS:g}], e.g. '# 15 fps'")
+    return fps
+
+
 def read_session(path: Path | str) -> BreakfastSession:
     """Read one ``segments/P<person>_<dish>.txt`` file.
 
@@ -155,10 +176,7 @@ def read_session(path: Path | str) -> BreakfastSession:
     match = _NAME.match(path.stem)
     if match is None:
         raise SourceError(f"{path}: not a Breakfast session file (expected P<n>_<dish>.txt)")
-    try:
-        lines = path.read_text(encoding="utf-8").splitlines()
-    except OSError as exc:
-        raise SourceError(f"{path}: cannot read ({exc.strerror})") from exc
+    lines = read_text(path, "Breakfast segment file", SourceError).splitlines()
     fps = 15.0
     segments: list[Segment] = []
     for number, line in enumerate(lines, 1):
@@ -168,7 +186,7 @@ def read_session(path: Path | str) -> BreakfastSession:
         if text.startswith("#"):
             found = _FPS.search(text)
             if found:
-                fps = float(found.group(1))
+                fps = _frame_rate(found.group(1), f"{display_name(path)} line {number}")
             continue
         parts = text.split()
         try:
@@ -177,6 +195,12 @@ def read_session(path: Path | str) -> BreakfastSession:
             raise SourceError(
                 f"{path} line {number}: expected 'start_frame end_frame label'"
             ) from None
+        if start < 0 or end > fps * MAX_LABEL_SECONDS:
+            raise SourceError(
+                f"{display_name(path)} line {number}: frame {max(start, end, key=abs)} is "
+                f"outside any recording (more than {MAX_LABEL_SECONDS // 3600} h at "
+                f"{fps:g} fps, or negative); fix the frame numbers"
+            )
         if end < start or (segments and start <= segments[-1].end):
             raise SourceError(f"{path} line {number}: frames {start}-{end} out of order")
         segments.append(Segment(start, end, label))

@@ -28,6 +28,7 @@ from typing import Any
 import yaml
 
 from kitchenact_cli.errors import ConfigError
+from kitchenact_cli.user_files import quote
 from kitchenact_cli.outputs.results import read_yaml, write_text_atomic
 
 PACKAGED_RECIPES = Path(__file__).resolve().parents[1] / "data" / "recipes"
@@ -98,7 +99,7 @@ def _labels(value: Any, key: str, where: str) -> tuple[str, ...]:
     if value is None:
         return ()
     if not isinstance(value, list) or not all(isinstance(v, str) and v.strip() for v in value):
-        raise ConfigError(f"{where}: {key} must be a list of object names, got {value!r}")
+        raise ConfigError(f"{where}: {key} must be a list of object names, got {quote(value)}")
     labels = tuple(base_label(v) for v in value)
     if len(set(labels)) != len(labels):
         raise ConfigError(f"{where}: {key} names an object twice: {list(value)}")
@@ -122,11 +123,11 @@ def recipe_from_mapping(data: Any, where: str, default_name: str = "") -> Recipe
     unknown = sorted(set(data) - _KEYS)
     if unknown:
         raise ConfigError(
-            f"{where}: unknown key {unknown[0]!r}; known keys: {', '.join(sorted(_KEYS))}"
+            f"{where}: unknown key {quote(unknown[0])}; known keys: {', '.join(sorted(_KEYS))}"
         )
     name = data.get("name", default_name)
     if not isinstance(name, str) or not name.strip():
-        raise ConfigError(f"{where}: name must be a non-empty text, got {name!r}")
+        raise ConfigError(f"{where}: name must be a non-empty text, got {quote(name)}")
     roles = {role: _labels(data.get(role), role, where) for role in ROLES}
     if not roles["ingredients"]:
         raise ConfigError(

@@ -12,7 +12,7 @@ import typer
 from rich.table import Table
 
 from kitchenact_cli import calibration as cal
-from kitchenact_cli.cli.common import out, reports_errors, task_progress
+from kitchenact_cli.cli.common import finite, out, reports_errors, task_progress
 from kitchenact_cli.errors import CalibrationError, SourceError
 
 log = logging.getLogger("kitchenact")
@@ -129,7 +129,8 @@ def calibrate(
     board_text: Annotated[
         str, typer.Option("--board", help="Inner corners COLSxROWS (a 10x7-square board: 9x6).")
     ] = "9x6",
-    square_mm: Annotated[float, typer.Option(help="Side of a square (mm).", min=0.001)] = 25.0,
+    square_mm: Annotated[float, typer.Option(help="Side of a square (mm).", min=0.001,
+                                                  callback=finite)] = 25.0,
     table_images: Annotated[
         list[Path] | None,
         typer.Option(
@@ -189,7 +190,8 @@ def calibrate(
         bool, typer.Option("--drop-outliers", help="Calibrate again without outlier views.")
     ] = False,
     ransac_mm: Annotated[
-        float, typer.Option(help="RANSAC inlier threshold for --points (mm).", min=0.001)
+        float, typer.Option(help="RANSAC inlier threshold for --points (mm).", min=0.001,
+                            callback=finite)
     ] = 5.0,
     camera_name: Annotated[str, typer.Option(help="camera_name in the file.")] = "camera",
 ) -> None:

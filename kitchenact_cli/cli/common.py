@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import functools
 import logging
+import math
 from collections.abc import Callable
 from typing import ParamSpec, TypeVar
 
@@ -46,6 +47,19 @@ def task_progress(label: str) -> Progress:
         TextColumn(label), BarColumn(), MofNCompleteColumn(), TextColumn("{task.description}"),
         console=err, transient=True,
     )
+
+
+def finite(value: float | None) -> float | None:
+    """Option callback: refuse NaN and infinities (NaN passes every ``min``/``max`` check)."""
+    if value is not None and not math.isfinite(value):
+        raise typer.BadParameter(f"{value} is not a finite number")
+    return value
+
+
+def check_time_range(start: float | None, end: float | None) -> None:
+    """Refuse ``--end`` before ``--start`` as a usage error."""
+    if start is not None and end is not None and end < start:
+        raise typer.BadParameter(f"--end {end} is before --start {start}", param_hint="'--end'")
 
 
 def fail(message: str, code: int = 2) -> typer.Exit:

@@ -14,7 +14,7 @@ import typer
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
-from kitchenact_cli.cli.common import err, out, reports_errors
+from kitchenact_cli.cli.common import err, finite, out, reports_errors
 from kitchenact_cli.errors import ConfigError, SourceError
 from kitchenact_cli.functional.appearance import (
     FEATURES_FILE,
@@ -287,7 +287,8 @@ def train_command(
     out_path: Annotated[Path, typer.Option("--out", help="Model file to write (JSON).")],
     kernel: Annotated[KernelName, typer.Option(help="ssk or hist.")] = KernelName.ssk,
     k: Annotated[int, typer.Option(min=1, max=9, help="SSK subsequence length K.")] = 3,
-    lam: Annotated[float, typer.Option(min=1e-9, max=1.0, help="SSK gap decay lambda.")] = 0.9,
+    lam: Annotated[float, typer.Option(min=1e-9, max=1.0, help="SSK gap decay lambda.",
+                                              callback=finite)] = 0.9,
     flicker: Flicker = 0,
     compress: Compress = False,
     run_unit: RunUnit = 0,
@@ -433,7 +434,8 @@ def evaluate_command(
     by: Annotated[By, typer.Option(help="What no split divides.")] = By.instance,
     seed: Annotated[int, typer.Option(help="Seed of the random splits.")] = 0,
     ks: Annotated[str, typer.Option("--k", help="Comma-separated SSK lengths K.")] = "2,3,5,7",
-    lam: Annotated[float, typer.Option(min=1e-9, max=1.0, help="SSK gap decay lambda.")] = 0.9,
+    lam: Annotated[float, typer.Option(min=1e-9, max=1.0, help="SSK gap decay lambda.",
+                                              callback=finite)] = 0.9,
     flicker: Flicker = 0,
     compress: Compress = False,
     run_unit: RunUnit = 0,

@@ -10,7 +10,7 @@ from typing import Annotated
 import typer
 from rich.table import Table
 
-from kitchenact_cli.cli.common import out, reports_errors
+from kitchenact_cli.cli.common import check_time_range, finite, out, reports_errors
 from kitchenact_cli.records import SourceInfo
 from kitchenact_cli.sources import SourceOptions, open_source
 
@@ -51,12 +51,16 @@ def info(
         str | None, typer.Option(help="Depth topic (default: auto-detected).")
     ] = None,
     fps: Annotated[
-        float | None, typer.Option(help="Frame rate of a folder of images.", min=0.001)
+        float | None, typer.Option(help="Frame rate of a folder of images.", min=0.001,
+                                    callback=finite)
     ] = None,
     start: Annotated[
-        float | None, typer.Option(help="Count frames from this second on.", min=0.0)
+        float | None, typer.Option(help="Count frames from this second on.", min=0.0,
+                                    callback=finite)
     ] = None,
-    end: Annotated[float | None, typer.Option(help="Count frames up to this second.")] = None,
+    end: Annotated[
+        float | None, typer.Option(help="Count frames up to this second.", callback=finite)
+    ] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON instead of tables.")] = False,
 ) -> None:
     """Show topics, schemas, message counts, image size, fps and duration of recordings.
@@ -67,8 +71,7 @@ def info(
 
         kitchenact info session.mp4 --json
     """
-    if start is not None and end is not None and end < start:
-        raise typer.BadParameter(f"--end {end} is before --start {start}")
+    check_time_range(start, end)
     options = SourceOptions(topic=topic, depth_topic=depth_topic, fps=fps, start=start, end=end)
     infos = [open_source(path, options).info() for path in sessions]
     if as_json:

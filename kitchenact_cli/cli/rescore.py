@@ -12,7 +12,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from rich.table import Table
 
 from kitchenact_cli.activity.scoring import check_config
-from kitchenact_cli.cli.common import err, fail, out, reports_errors
+from kitchenact_cli.cli.common import err, fail, finite, out, reports_errors
 from kitchenact_cli.config import ActivityConfig, load_config
 from kitchenact_cli.errors import KitchenactError
 from kitchenact_cli.activity.recipes import Recipe, load_recipes
@@ -109,17 +109,20 @@ def rescore(
     fps: Annotated[
         float | None,
         typer.Option(
-            help="Frame rate when neither frames.jsonl nor activities.json give it.", min=0.001
+            help="Frame rate when neither frames.jsonl nor activities.json give it.", min=0.001,
+            callback=finite,
         ),
     ] = None,
     motion_s: Annotated[
         float,
         typer.Option(
-            help="Without frames.jsonl: seconds of movement assumed before each event.", min=0.0
+            help="Without frames.jsonl: seconds of movement assumed before each event.", min=0.0,
+            callback=finite,
         ),
     ] = 1.0,
     episode_gap: Annotated[
-        float | None, typer.Option(help="Override activity.episode_gap (s).", min=0.0)
+        float | None, typer.Option(help="Override activity.episode_gap (s).", min=0.0,
+                                    callback=finite)
     ] = None,
 ) -> None:
     """Score activities again from events.jsonl of earlier runs, with other recipes or weights.

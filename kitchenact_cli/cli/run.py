@@ -13,7 +13,7 @@ import typer
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
-from kitchenact_cli.cli.common import err, fail, out, reports_errors
+from kitchenact_cli.cli.common import check_time_range, err, fail, finite, out, reports_errors
 from kitchenact_cli.errors import KitchenactError
 from kitchenact_cli.outputs.results import make_dirs
 from kitchenact_cli.run.session import (
@@ -83,9 +83,16 @@ def run(
     out_dir: Annotated[Path, typer.Option("--out", help="Results folder.")] = Path("results"),
     topic: Annotated[str | None, typer.Option(help="Colour image topic.")] = None,
     depth_topic: Annotated[str | None, typer.Option(help="Depth topic.")] = None,
-    fps: Annotated[float | None, typer.Option(help="Frame rate of an image folder.")] = None,
-    start: Annotated[float | None, typer.Option(help="First second to analyse.")] = None,
-    end: Annotated[float | None, typer.Option(help="Last second to analyse.")] = None,
+    fps: Annotated[
+        float | None,
+        typer.Option(help="Frame rate of an image folder.", min=0.001, callback=finite),
+    ] = None,
+    start: Annotated[
+        float | None, typer.Option(help="First second to analyse.", min=0.0, callback=finite)
+    ] = None,
+    end: Annotated[
+        float | None, typer.Option(help="Last second to analyse.", callback=finite)
+    ] = None,
     background: Annotated[
         Path | None, typer.Option(help="Image of the empty counter (default: first frames).")
     ] = None,
@@ -140,6 +147,7 @@ def run(
 
         kitchenact run sessions/*.mcap --out results --resume
     """
+    check_time_range(start, end)
     options = RunOptions(
         calib=calib, models=models, recipes=recipes, config=config, topic=topic,
         depth_topic=depth_topic, fps=fps, start=start, end=end, background=background,

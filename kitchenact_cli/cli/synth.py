@@ -10,7 +10,7 @@ from typing import Annotated
 import typer
 from rich.table import Table
 
-from kitchenact_cli.cli.common import err, out, reports_errors
+from kitchenact_cli.cli.common import err, finite, out, reports_errors
 
 app = typer.Typer(
     name="synth",
@@ -106,13 +106,16 @@ ScenarioOpt = Annotated[str, typer.Option(
     "--scenario", help="coffee, chocolate, juice, cereal, morning (coffee+cereal), breakfast "
     "(juice+chocolate+cereal), or activities joined by '+'.")]
 DurationOpt = Annotated[float | None, typer.Option(
-    "--duration", "-d", help="Seconds (default: the script's natural length).", min=1.0)]
+    "--duration", "-d", help="Seconds (default: the script's natural length).", min=1.0,
+    callback=finite)]
 McapFormatOpt = Annotated[str, typer.Option(
     "--format", "-f", help="MCAP flavour: ros1 (CompressedImage JPEG), ros2 (raw rgb8) or "
     "foxglove (protobuf).")]
-FpsOpt = Annotated[float, typer.Option(help="Colour frames per second.", min=1.0, max=60.0)]
+FpsOpt = Annotated[float, typer.Option(help="Colour frames per second.", min=1.0, max=60.0,
+                                               callback=finite)]
 DepthRateOpt = Annotated[float, typer.Option(
-    "--depth-rate", help="Depth images per second (0: none).", min=0.0, max=60.0)]
+    "--depth-rate", help="Depth images per second (0: none).", min=0.0, max=60.0,
+    callback=finite)]
 QualityOpt = Annotated[int, typer.Option(
     "--jpeg-quality", help="JPEG quality of the MCAP colour images.", min=10, max=100)]
 KbpsOpt = Annotated[int | None, typer.Option(
@@ -186,7 +189,8 @@ def session(
 def render_all(
     out_dir: Annotated[Path, typer.Argument(help="Folder for calibration/, enroll/, sessions/.")],
     seed: SeedOpt = 1,
-    duration: Annotated[float, typer.Option(help="Seconds per isolated activity.", min=10)] = 45,
+    duration: Annotated[float, typer.Option(help="Seconds per isolated activity.", min=10,
+                                              callback=finite)] = 45,
     fmt: McapFormatOpt = "ros1",
     image_format: FormatOpt = "png",
     fps: FpsOpt = 15.0,

@@ -21,12 +21,11 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 from scipy.optimize import linear_sum_assignment
 
 from kitchenact_cli.config import SegmentConfig
 from kitchenact_cli.errors import SourceError
-from kitchenact_cli.outputs.results import read_json, read_jsonl
+from kitchenact_cli.user_files import read_json, read_jsonl, read_yaml
 
 log = logging.getLogger("kitchenact")
 
@@ -283,12 +282,7 @@ def load_truth(path: Path) -> tuple[list[TruthState], list[TruthSegment], dict[s
     Raises:
         SourceError: the file is missing, not YAML or not a session truth.
     """
-    try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise SourceError(f"{path}: cannot read the truth file ({exc.strerror})") from exc
-    except yaml.YAMLError as exc:
-        raise SourceError(f"{path}: the truth file is not valid YAML") from exc
+    data = read_yaml(path, "truth file", SourceError)
     if not isinstance(data, dict) or "states" not in data:
         raise SourceError(f"{path}: not a session truth file (no 'states'); see docs/truth.md")
     try:

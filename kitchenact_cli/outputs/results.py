@@ -15,14 +15,19 @@ import logging
 import math
 import os
 import tempfile
-from collections.abc import Iterator, Mapping
+from collections.abc import Mapping
 from pathlib import Path
 from types import TracebackType
 from typing import IO, Any
 
-import yaml
+from kitchenact_cli.errors import OutputError
 
-from kitchenact_cli.errors import ConfigError, KitchenactError, OutputError, SourceError
+# the readers live with every other reader of a user's file; imported here for the
+# modules that read results through this one
+from kitchenact_cli.user_files import read_json, read_jsonl, read_yaml
+
+__all__ = ["JsonlWriter", "dumps", "make_dirs", "output_error", "read_json", "read_jsonl",
+           "read_yaml", "write_bytes_atomic", "write_json_atomic", "write_text_atomic"]
 
 log = logging.getLogger("kitchenact")
 
@@ -188,85 +193,3 @@ class JsonlWriter:
         tb: TracebackType | None,
     ) -> None:
         self.close()
-
-
-def read_jsonl(path: Path | str) -> Iterator[dict[str, Any]]:
-    """The records of a JSON Lines file, streamed.
-
-    A last line without its newline that does not parse is what an interrupted writer
-    leaves: it is skipped with a warning. A bad line elsewhere is an error.
-
-    Raises:
-        SourceError: the file cannot be read, or a line before the last is not JSON.
-    """
-    path = Path(path)
-    try:
-        handle = path.open(encoding="utf-8")
-    except OSError as exc:
-        raise SourceError(f"{path}: cannot read ({exc.strerror})") from exc
-    with handle:
-        number = 0
-        pending: str | None = None
-        for line in handle:
-            number += 1
-            if pending is not None:
-                raise SourceError(f"{path} line {number - 1}: not a JSON line; file damaged")
-            if not line.strip():
-                continue
-            try:
-                record = json.loads(line)
-            except json.JSONDecodeError:
-                if line.endswith("\n"):
-                    raise SourceError(
-                        f"{path} line {number}: not a JSON line; file damaged"
-                    ) from None
-                pending = line
-                continue
-            if not isinstance(record, dict):
-                raise SourceError(f"{path} line {number}: expected a JSON object per line")
-            yield record
-        if pending is not None:
-            log.warning("%s: last line is truncated (interrupted write?); skipped", path)
-
-
-def read_json(path: Path | str) -> Any:
-    """A JSON file.
-
-    Raises:
-        SourceError: the file cannot be read or is not JSON.
-    """
-    path = Path(path)
-    try:
-        return json.loads(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise SourceError(f"{path}: cannot read ({exc.strerror})") from exc
-    except json.JSONDecodeError as exc:
-        raise SourceError(f"{path} line {exc.lineno}: not valid JSON") from exc
-
-
-def read_yaml(
-    path: Path | str, what: str, error: type[KitchenactError] = ConfigError
-) -> Any:
-    """A YAML file, parsed with ``yaml.safe_load``.
-
-    Args:
-        path: the file.
-        what: what it holds, for messages (``recipe``, ``truth file``...).
-        error: the error to raise (the caller's kind: ``CalibrationError``...).
-
-    Raises:
-        ConfigError: (or ``error``) the file cannot be read or is not YAML (with the line
-            of the error).
-    """
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise error(f"{path}: cannot read {what} ({exc.strerror}); pass the path of a "
-                    f"{what} file") from exc
-    try:
-        return yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" line {mark.line + 1}" if mark is not None else ""
-        raise error(f"{path}{where}: not valid YAML; fix the {what}'s syntax") from exc

@@ -10,8 +10,6 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
-import cv2
-
 from kitchenact_cli.calibration import load_calibration
 from kitchenact_cli.config import AnalysisConfig, load_config
 from kitchenact_cli.run.defaults import resolve_file
@@ -22,7 +20,8 @@ from kitchenact_cli.run.pipeline import Resources, analyse
 from kitchenact_cli.outputs.plot import plot_activity
 from kitchenact_cli.activity.recipes import load_recipes, unknown_objects
 from kitchenact_cli.vision.recognise import HistogramRecogniser
-from kitchenact_cli.outputs.results import make_dirs, read_jsonl, read_yaml
+from kitchenact_cli.outputs.results import make_dirs
+from kitchenact_cli.user_files import display_name, quote, read_image, read_jsonl, read_yaml
 from kitchenact_cli.sources import SourceOptions, open_source
 
 log = logging.getLogger("kitchenact")
@@ -96,9 +95,7 @@ def load_resources(options: RunOptions) -> Resources:
         log.warning("recipe %s names objects no model knows: %s", recipe, ", ".join(missing))
     background = None
     if options.background is not None:
-        background = cv2.imread(str(options.background), cv2.IMREAD_COLOR)
-        if background is None:
-            raise ConfigError(f"{options.background}: cannot read this image as --background")
+        background = read_image(options.background, "--background", ConfigError)
     heights = load_heights(options.heights, models_path)
     functional = (
         FunctionalModel.load(options.functional_model)
@@ -134,7 +131,7 @@ def load_heights(given: Path | None, models_path: Path) -> dict[str, float]:
     if not isinstance(data, dict) or bad:
         raise ConfigError(
             f"{path}: expected 'label: height in mm' lines with numbers >= 0"
-            + (f"; check {bad[0]!r}" if bad else "")
+            + (f"; check {quote(bad[0])}" if bad else "")
         )
     return {str(k): float(v) for k, v in data.items()}
 
@@ -186,6 +183,13 @@ def run_session(
             f"{resources.calibration.size[0]}x{resources.calibration.size[1]}; "
             "calibrate this camera or pass --calib"
         )
+    background = resources.background
+    if background is not None and background.shape[1::-1] != size:
+        raise ConfigError(
+            f"{display_name(options.background or '--background')}: the --background is "
+            f"{background.shape[1]}x{background.shape[0]} but {display_name(path)}'s frames "
+            f"are {size[0]}x{size[1]}; pass an image of the empty counter from this camera"
+        )
     make_dirs(out_dir)
     started = time.perf_counter()
     report = analyse(
@@ -200,7 +204,7 @@ def run_session(
         read_jsonl(out_dir / "frames.jsonl"),
         [e.to_record() for e in report.episodes],
         out_dir / "activity.png",
-        title=path.name,
+        title=display_name(path.name),
         truth_segments=truth_segments,
     )
     seconds = time.perf_counter() - started

@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import logging
+import math
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Protocol, runtime_checkable
 
+from kitchenact_cli.errors import ConfigError
 from kitchenact_cli.records import Frame, SourceInfo
 
 log = logging.getLogger("kitchenact")
@@ -45,10 +47,16 @@ class SourceOptions:
     sync_tolerance: float = 0.1
 
     def __post_init__(self) -> None:
+        for name in ("fps", "start", "end"):
+            value = getattr(self, name)
+            if value is not None and not math.isfinite(value):
+                raise ConfigError(f"--{name} {value}: not a finite number")
         if self.fps is not None and not self.fps > 0:
-            raise ValueError(f"fps must be > 0, got {self.fps}")
+            raise ConfigError(f"--fps {self.fps}: a frame rate must be > 0")
+        if self.start is not None and self.start < 0:
+            raise ConfigError(f"--start {self.start}: seconds from the start must be >= 0")
         if self.start is not None and self.end is not None and self.end < self.start:
-            raise ValueError(f"end ({self.end}) is before start ({self.start})")
+            raise ConfigError(f"--end {self.end} is before --start {self.start}")
 
     def in_range(self, t: float) -> bool:
         """Whether a frame at ``t`` seconds from the session start is selected."""

@@ -33,6 +33,7 @@ import numpy.typing as npt
 from kitchenact_cli.calibration import CameraCalibration
 from kitchenact_cli.config import AnalysisConfig
 from kitchenact_cli.errors import ModelError
+from kitchenact_cli.user_files import quote
 from kitchenact_cli.vision.position import centre_height
 from kitchenact_cli.vision.recognise import (
     METHODS,
@@ -458,7 +459,7 @@ def load_positions(path: Path | str) -> dict[str, tuple[float, float]]:
             out[Path(str(entry["image"])).as_posix()] = (float(x), float(y))
         except (KeyError, TypeError, ValueError) as exc:
             raise ModelError(
-                f"--positions {path}: every view needs image, x_mm and y_mm ({entry!r})"
+                f"--positions {path}: every view needs image, x_mm and y_mm ({quote(entry)})"
             ) from exc
     return out
 

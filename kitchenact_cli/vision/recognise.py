@@ -59,6 +59,7 @@ import yaml
 
 from kitchenact_cli.config import HistogramConfig, RecognitionConfig
 from kitchenact_cli.errors import ConfigError, ModelError
+from kitchenact_cli.user_files import display_name, parse_yaml, read_text
 from kitchenact_cli.vision.histogram import (
     DESCRIPTOR_VERSION,
     MAX_TOTAL,
@@ -72,9 +73,8 @@ from kitchenact_cli.vision.histogram import (
 from kitchenact_cli.outputs.results import write_text_atomic
 from kitchenact_cli.vision.segment import fill_holes
 
-# libyaml's safe loader and dumper when present (same safety as yaml.safe_load, ~30x faster
-# on a model file of a few thousand numbers)
-_YAML_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+# libyaml's safe dumper when present (~30x faster on a model file of a few thousand numbers;
+# user_files reads it with the matching loader)
 _YAML_DUMPER = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
 
 METHODS = ("colour", "colour+")
@@ -1462,21 +1462,11 @@ def load_models(path: Path | str, expected: DescriptorParams | None = None) -> M
 
     """
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError as exc:
+    if not path.exists():
         raise ModelError(
             f"{path}: no such model file; build one with kitchenact enroll DIR --out {path}"
-        ) from exc
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ModelError(f"{path}: cannot read the model file ({exc})") from exc
-    try:
-        data = yaml.load(text, Loader=_YAML_LOADER)  # noqa: S506 (a safe loader)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        line = f" line {mark.line + 1}" if mark is not None else ""
-        raise ModelError(
-            f"{path}{line}: the model file is not valid YAML (damaged?); "
-            "re-run kitchenact enroll to rebuild it"
-        ) from exc
+        )
+    text = read_text(path, "model file", ModelError)
+    data = parse_yaml(text, display_name(path), "model file", ModelError,
+                      fix="the file is damaged: re-run kitchenact enroll to rebuild it")
     return models_from_yaml(data, str(path), expected)

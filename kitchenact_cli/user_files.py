@@ -90,7 +90,15 @@ def shorten(text: str, limit: int = QUOTE_CHARS) -> str:
 
 def display_name(path: Path | str) -> str:
     """A file name any console, log or plot title can show (undecodable bytes escaped)."""
-    return os.fsencode(str(path)).decode("utf-8", errors="backslashreplace")
+    return printable(str(path))
+
+
+def printable(text: str) -> str:
+    """``text`` with the bytes of a non-UTF-8 file name in it escaped (``\\xff``).
+
+    Python keeps such bytes as lone surrogates, which no console or plot can encode.
+    """
+    return text.encode("utf-8", "surrogateescape").decode("utf-8", "backslashreplace")
 
 
 def sniff(path: Path | str) -> str | None:

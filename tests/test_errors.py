@@ -400,8 +400,10 @@ def test_disk_full_names_the_file_and_keeps_finished_sessions(scene, tmp_path,
     assert result.exit_code == 1, result.output
     assert said(result, "second/frames.jsonl: the disk is full", "--resume")
     assert results.read_json(tmp_path / "out" / "short" / "activities.json")["frames"] > 0
-    assert _lines(tmp_path / "out" / "second" / "frames.jsonl") == 30  # whole lines kept
-    assert not (tmp_path / "out" / "second" / "activities.json").exists()
+    # the lines written before the disk filled are whole, and kept aside in .partial: no
+    # folder of that session's name looks like results
+    assert _lines(tmp_path / "out" / ".partial" / "second" / "frames.jsonl") == 30
+    assert not (tmp_path / "out" / "second").exists()
 
 
 def test_disk_full_in_an_atomic_write_keeps_the_old_file(tmp_path, monkeypatch) -> None:

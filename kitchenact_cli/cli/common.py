@@ -11,9 +11,11 @@ from typing import ParamSpec, TypeVar
 import typer
 from rich.console import Console
 from rich.logging import RichHandler
+from rich.markup import escape
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
 
 from kitchenact_cli.errors import KitchenactError
+from kitchenact_cli.user_files import printable
 
 # Results go to stdout; progress, warnings and errors to stderr, so stdout can be piped.
 out = Console()
@@ -30,12 +32,24 @@ def set_debug(debug: bool) -> None:
     _state["debug"] = debug
 
 
+def debugging() -> bool:
+    """Whether ``--debug`` asked for tracebacks."""
+    return _state["debug"]
+
+
+def _printable_record(record: logging.LogRecord) -> bool:
+    """Escape what no console can encode (the bytes of a non-UTF-8 file name)."""
+    record.msg, record.args = printable(record.getMessage()), None
+    return True
+
+
 def setup_logging(verbose: bool) -> None:
     """Send the ``kitchenact`` logger to stderr through Rich."""
     logger = logging.getLogger("kitchenact")
     logger.handlers.clear()
     handler = RichHandler(console=err, show_time=False, show_path=False, markup=False)
     handler.setFormatter(logging.Formatter("%(message)s"))
+    handler.addFilter(_printable_record)
     logger.addHandler(handler)
     logger.setLevel(logging.DEBUG if verbose else logging.INFO)
     logger.propagate = True
@@ -64,7 +78,8 @@ def check_time_range(start: float | None, end: float | None) -> None:
 
 def fail(message: str, code: int = 2) -> typer.Exit:
     """Print one error line to stderr and return the exit to raise."""
-    err.print(f"[bold red]error:[/] {message}", highlight=False, soft_wrap=True)
+    err.print(f"[bold red]error:[/] {escape(printable(message))}", highlight=False,
+              soft_wrap=True)
     return typer.Exit(code=code)
 
 

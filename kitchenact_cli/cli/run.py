@@ -4,25 +4,47 @@ from __future__ import annotations
 
 import logging
 import os
+import traceback
+from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Annotated
 
 import typer
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+from rich.markup import escape
+from rich.progress import (
+    BarColumn,
+    MofNCompleteColumn,
+    Progress,
+    TaskID,
+    TextColumn,
+    TimeElapsedColumn,
+)
 from rich.table import Table
 
-from kitchenact_cli.cli.common import check_time_range, err, fail, finite, out, reports_errors
+from kitchenact_cli.cli.common import (
+    check_time_range,
+    debugging,
+    err,
+    fail,
+    finite,
+    out,
+    reports_errors,
+)
 from kitchenact_cli.errors import KitchenactError
 from kitchenact_cli.outputs.results import make_dirs
+from kitchenact_cli.run.pipeline import Resources
 from kitchenact_cli.run.session import (
     RunOptions,
     is_complete,
     load_resources,
+    lock_folder,
     run_session,
     session_dirs,
+    settings_digest,
 )
+from kitchenact_cli.user_files import display_name, printable, shorten
 
 log = logging.getLogger("kitchenact")
 
@@ -33,14 +55,15 @@ class _Outcome:
     summary: dict[str, object] | None
     error: str | None
     kept: bool = False  # --resume: complete results of an earlier run, not analysed again
+    trace: str | None = None  # the traceback of a failed session, shown with --debug
 
 
 def _worker(path: Path, out_dir: Path, options: RunOptions) -> _Outcome:
     try:
         resources = load_resources(options)
-        return _Outcome(path, run_session(path, out_dir, resources, options), None)
     except KitchenactError as exc:
-        return _Outcome(path, None, str(exc))
+        return _Outcome(path, None, str(exc), trace=traceback.format_exc())
+    return _attempt(path, out_dir, resources, options)
 
 
 def _summary_table(outcomes: list[_Outcome]) -> Table:
@@ -126,8 +149,8 @@ def run(
     ] = None,
     resume: Annotated[
         bool, typer.Option("--resume", help="Skip sessions whose results in --out are complete "
-                           "(activities.json newer than the recording): finish a batch that "
-                           "was interrupted.")
+                           "(complete.json of this recording and these settings): finish a "
+                           "batch that was interrupted.")
     ] = False,
 ) -> None:
     """Analyse sessions: per-frame and per-episode activity, object events, a plot.
@@ -156,11 +179,20 @@ def run(
     )
     load_resources(options)  # bad models, calibration or recipes: fail before any session
     make_dirs(out_dir)  # a file in the way or no permission: say so before any work
+    with lock_folder(out_dir):
+        _run_batch(sessions, out_dir, options, jobs, scheduler, resume)
+
+
+def _run_batch(sessions: list[Path], out_dir: Path, options: RunOptions, jobs: int,
+               scheduler: str | None, resume: bool) -> None:
+    """Analyse the batch into ``out_dir`` (locked), print the summary and exit as it went."""
     targets = session_dirs(sessions, out_dir)
     options = replace(options, read_ahead=reads_ahead(jobs, len(targets)))
     outcomes: list[_Outcome] = []
     if resume:
-        outcomes = [_Outcome(p, None, None, kept=True) for p, t in targets if is_complete(p, t)]
+        settings = settings_digest(options)
+        outcomes = [_Outcome(p, None, None, kept=True) for p, t in targets
+                    if is_complete(p, t, settings)]
         kept = {o.path for o in outcomes}
         targets_to_do = [(p, t) for p, t in targets if p not in kept]
         if kept:
@@ -208,13 +240,17 @@ def _analyse(
     """
     if not targets:
         return
-    with Progress(
+    # drawn once a session is under way: a file that cannot be opened gets its one line
+    # without a bar before it
+    progress = Progress(
         TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
         TimeElapsedColumn(), console=err, transient=False,
-    ) as progress:
+    )
+    try:
         if scheduler is not None:
             from kitchenact_cli.run.cluster import run_on_cluster
 
+            progress.start()
             task = progress.add_task("sessions", total=len(targets))
             for path, summary, error in run_on_cluster(scheduler, targets, options):
                 outcomes.append(_Outcome(path, summary, error))
@@ -222,18 +258,20 @@ def _analyse(
         elif jobs == 1 or len(targets) == 1:
             resources = load_resources(options)
             for path, target in targets:
-                task = progress.add_task(path.name, total=None)
-                try:
-                    summary = run_session(
-                        path, target, resources, options,
-                        progress=lambda done, total, task=task: progress.update(
-                            task, completed=done, total=total),
-                    )
-                    outcomes.append(_Outcome(path, summary, None))
-                except KitchenactError as exc:
-                    outcomes.append(_Outcome(path, None, str(exc)))
-                progress.update(task, total=1, completed=1)
+                tasks: list[TaskID] = []
+
+                def update(done: int, total: int, name: str = display_name(path.name),
+                           tasks: list[TaskID] = tasks) -> None:
+                    if not tasks:
+                        progress.start()
+                        tasks.append(progress.add_task(name, total=None))
+                    progress.update(tasks[0], completed=done, total=total)
+
+                outcomes.append(_attempt(path, target, resources, options, update))
+                if tasks:
+                    progress.update(tasks[0], total=1, completed=1)
         else:
+            progress.start()
             task = progress.add_task("sessions", total=len(targets))
             pool = ProcessPoolExecutor(max_workers=jobs)
             try:
@@ -244,14 +282,41 @@ def _analyse(
             finally:
                 # on Ctrl-C: drop the sessions not started; the running ones get it too
                 pool.shutdown(wait=True, cancel_futures=True)
+    finally:
+        if progress.live.is_started:  # stopping one never started prints an empty line
+            progress.stop()
+
+
+def _attempt(path: Path, target: Path, resources: Resources, options: RunOptions,
+             progress: Callable[[int, int], None] | None = None) -> _Outcome:
+    """One session of a batch; an error ends only this session.
+
+    A bad input is its one line; any other exception (a bug) is named as one, so the
+    sessions after it are still analysed. The traceback is kept for ``--debug``.
+    """
+    try:
+        return _Outcome(path, run_session(path, target, resources, options, progress), None)
+    except KitchenactError as exc:
+        return _Outcome(path, None, str(exc), trace=traceback.format_exc())
+    except Exception as exc:  # noqa: BLE001 (a bug in one session must not end the batch)
+        return _Outcome(
+            path, None,
+            f"{display_name(path)}: kitchenact failed on this session ({type(exc).__name__}: "
+            f"{shorten(str(exc))}); this is a bug: run with --debug for the traceback and "
+            "report it", trace=traceback.format_exc(),
+        )
 
 
 def _finish(targets: list[tuple[Path, Path]], outcomes: list[_Outcome]) -> list[_Outcome]:
     """Print the summary table and each failed session's error; the failed outcomes."""
     order = {path: i for i, (path, _) in enumerate(targets)}
     outcomes.sort(key=lambda o: order[o.path])
-    out.print(_summary_table(outcomes))
     failed = [o for o in outcomes if o.error is not None]
+    if not (len(targets) == 1 and failed):  # one session that failed: its line alone
+        out.print(_summary_table(outcomes))
     for outcome in failed:
-        err.print(f"[bold red]error:[/] {outcome.error}", highlight=False, soft_wrap=True)
+        if debugging() and outcome.trace:
+            err.print(outcome.trace, highlight=False, markup=False, soft_wrap=True, end="")
+        err.print(f"[bold red]error:[/] {escape(printable(outcome.error or ''))}", highlight=False,
+                  soft_wrap=True)
     return failed

@@ -2,29 +2,56 @@
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
+import hashlib
 import logging
+import os
+import shutil
 import time
 from collections import Counter
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass, replace
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass, fields, replace
 from pathlib import Path
 from typing import Any
 
 from kitchenact_cli.calibration import load_calibration
 from kitchenact_cli.config import AnalysisConfig, load_config
 from kitchenact_cli.run.defaults import resolve_file
-from kitchenact_cli.errors import CalibrationError, ConfigError, ModelError, SourceError
+from kitchenact_cli.errors import (
+    CalibrationError,
+    ConfigError,
+    KitchenactError,
+    ModelError,
+    OutputError,
+    SourceError,
+)
 from kitchenact_cli.evaluation.evaluate import load_truth
 from kitchenact_cli.functional.classify import FunctionalModel
 from kitchenact_cli.run.pipeline import Resources, analyse
 from kitchenact_cli.outputs.plot import plot_activity
-from kitchenact_cli.activity.recipes import load_recipes, unknown_objects
+from kitchenact_cli.activity.recipes import load_recipes, resolve_recipes_dir, unknown_objects
 from kitchenact_cli.vision.recognise import HistogramRecogniser
-from kitchenact_cli.outputs.results import make_dirs
-from kitchenact_cli.user_files import display_name, quote, read_image, read_jsonl, read_yaml
+from kitchenact_cli.outputs.results import make_dirs, output_error, write_json_atomic
+from kitchenact_cli.user_files import (
+    display_name,
+    quote,
+    read_image,
+    read_json,
+    read_jsonl,
+    read_yaml,
+    shorten,
+)
 from kitchenact_cli.sources import SourceOptions, open_source
 
 log = logging.getLogger("kitchenact")
+
+# Written last into a session's folder: which recording and settings its results are of.
+COMPLETE = "complete.json"
+# Where a session's folder is written before it is moved into place (inside --out).
+PARTIAL = ".partial"
+# The lock file of a results folder (the process id of the run that holds it).
+LOCK = ".lock"
 
 
 @dataclass(frozen=True, slots=True)
@@ -137,28 +164,159 @@ def load_heights(given: Path | None, models_path: Path) -> dict[str, float]:
 
 
 def session_dirs(sessions: Sequence[Path], out_dir: Path) -> list[tuple[Path, Path]]:
-    """Each session with its result folder: ``out_dir/<stem>``; ``<stem>_<suffix>`` where
-    two sessions of the batch share a stem (``coffee.mp4`` and ``coffee.mcap``)."""
-    stems = Counter(p.stem for p in sessions)
-    pairs = []
+    """Each session with its result folder, one folder per recording.
+
+    ``out_dir/<stem>``; ``<stem>_<suffix>`` where two sessions of the batch share a stem
+    (``coffee.mp4`` and ``coffee.mcap``); ``<stem>_<suffix>_2``, ``_3``... in the order
+    given where they share both (``a/juice.mp4`` and ``b/juice.mp4``). The same recording
+    named twice is analysed once.
+    """
+    unique: dict[Path, Path] = {}
     for path in sessions:
+        key = path.resolve() if path.exists() else path
+        if key in unique:
+            log.warning("%s is named twice; analysed once", display_name(path))
+            continue
+        unique[key] = path
+    paths = list(unique.values())
+    stems = Counter(p.stem for p in paths)
+    names: list[str] = []
+    for path in paths:
         name = path.stem if stems[path.stem] == 1 else f"{path.stem}_{path.suffix.lstrip('.')}"
+        names.append(name)
+    taken = Counter(names)
+    seen: Counter[str] = Counter()
+    pairs = []
+    for path, name in zip(paths, names, strict=True):
+        if taken[name] > 1:
+            seen[name] += 1
+            name = name if seen[name] == 1 else f"{name}_{seen[name]}"
         pairs.append((path, out_dir / name))
     return pairs
 
 
-def is_complete(session: Path, out_dir: Path) -> bool:
+def settings_digest(options: RunOptions) -> str:
+    """A digest of everything a session's results depend on besides the recording.
+
+    The options and the content of every file they name (config, calibration, models,
+    recipes, heights, background, functional model, truth).
+
+    ``--resume`` keeps a session only when its results were made with the same digest.
+    """
+    digest = hashlib.sha256()
+    files = {
+        "calib": resolve_file("calib", options.calib),
+        "models": resolve_file("models", options.models),
+        "recipes": resolve_recipes_dir(options.recipes),
+    }
+    for name in sorted(f.name for f in fields(options)):
+        if name == "read_ahead":  # how the frames are read, not what is made of them
+            continue
+        value = files.get(name, getattr(options, name))
+        # a file counts by its content (the same file named relative or absolute is one)
+        shown = "file" if isinstance(value, Path) else repr(value)
+        digest.update(f"{name}={shown}\n".encode())
+        if isinstance(value, Path):
+            for file in sorted(value.iterdir()) if value.is_dir() else [value]:
+                if file.is_file():
+                    digest.update(hashlib.sha256(file.read_bytes()).digest())
+    return digest.hexdigest()
+
+
+def _recording_stamp(session: Path) -> dict[str, int]:
+    """Size and modification time of a recording (a folder: of its newest file)."""
+    stat = session.stat()
+    if not session.is_dir():
+        return {"size": stat.st_size, "mtime_ns": stat.st_mtime_ns}
+    files = [p.stat() for p in session.iterdir() if p.is_file()]
+    return {"size": sum(f.st_size for f in files),
+            "mtime_ns": max([stat.st_mtime_ns, *(f.st_mtime_ns for f in files)])}
+
+
+def is_complete(session: Path, out_dir: Path, settings: str | None = None) -> bool:
     """Whether ``out_dir`` holds the finished results of ``session`` (for ``--resume``).
 
-    ``activities.json`` is written atomically once a session's analysis is done, so its
-    presence, newer than the recording, means an earlier run finished this session; a
-    session cut short leaves none (its JSONL files are redone).
+    A session's folder is written aside and moved into place whole, with
+    :data:`COMPLETE` written last; it counts as complete when that marker names this
+    recording as it is now (size and modification time) and, given ``settings``, the
+    same :func:`settings_digest`. A folder without the marker (cut short, or written by
+    an older version) is redone.
     """
-    done = out_dir / "activities.json"
+    marker = out_dir / COMPLETE
     try:
-        return done.stat().st_mtime >= session.stat().st_mtime
-    except OSError:  # no results yet (or the recording is gone: let the run say so)
+        done = read_json(marker, "completion marker")
+        stamp = _recording_stamp(session)
+    except (OSError, KitchenactError):  # no results yet (or the recording is gone)
         return False
+    if not isinstance(done, dict) or done.get("recording") != stamp:
+        return False
+    return settings is None or done.get("settings") == settings
+
+
+@contextlib.contextmanager
+def lock_folder(out_dir: Path) -> Iterator[None]:
+    """Hold ``out_dir`` for this run: a second run into it at once is refused.
+
+    An advisory lock (``flock``) on ``out_dir/.lock``, let go when the run ends however
+    it ends (the system drops it when the process dies).
+
+    Raises:
+        OutputError: another run holds the folder, or the lock file cannot be written.
+    """
+    path = out_dir / LOCK
+    try:
+        handle = path.open("a+")
+    except OSError as exc:
+        raise output_error(path, exc) from exc
+    with handle:
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            handle.seek(0)
+            holder = handle.read().strip() or "?"
+            raise OutputError(
+                f"{display_name(out_dir)}: another kitchenact run (process {shorten(holder, 12)})"
+                " is writing into this folder; wait for it to end or pass another --out"
+            ) from None
+        handle.seek(0)
+        handle.truncate()
+        handle.write(f"{os.getpid()}\n")
+        handle.flush()
+        try:
+            yield
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)
+
+
+def _staging(out_dir: Path) -> Path:
+    """An empty folder to write ``out_dir``'s results in: ``<out>/.partial/<name>``.
+
+    What an earlier run that failed left there is removed first.
+    """
+    staging = out_dir.parent / PARTIAL / out_dir.name
+    if staging.exists():
+        shutil.rmtree(staging)
+    return make_dirs(staging)
+
+
+def _publish(staging: Path, out_dir: Path) -> None:
+    """Move a finished ``staging`` folder into place as ``out_dir``.
+
+    An earlier folder of that name is replaced whole: nothing of it stays beside the new
+    files.
+    """
+    old = staging.parent / f"{out_dir.name}.old"
+    if old.exists():
+        shutil.rmtree(old)
+    try:
+        if out_dir.exists():
+            os.replace(out_dir, old)
+        os.replace(staging, out_dir)
+    except OSError as exc:
+        raise output_error(out_dir, exc) from exc
+    shutil.rmtree(old, ignore_errors=True)
+    with contextlib.suppress(OSError):
+        staging.parent.rmdir()  # .partial, when no other session failed
 
 
 def run_session(
@@ -190,7 +348,8 @@ def run_session(
             f"{background.shape[1]}x{background.shape[0]} but {display_name(path)}'s frames "
             f"are {size[0]}x{size[1]}; pass an image of the empty counter from this camera"
         )
-    make_dirs(out_dir)
+    settings = settings_digest(options)
+    final_dir, out_dir = out_dir, _staging(out_dir)
     started = time.perf_counter()
     report = analyse(
         source, resources, out_dir,
@@ -207,10 +366,15 @@ def run_session(
         title=display_name(path.name),
         truth_segments=truth_segments,
     )
+    write_json_atomic(out_dir / COMPLETE, {
+        "recording": _recording_stamp(path), "settings": settings,
+        "path": display_name(path.resolve()),
+    })
+    _publish(out_dir, final_dir)
     seconds = time.perf_counter() - started
     return {
         "session": report.session,
-        "out_dir": str(out_dir),
+        "out_dir": str(final_dir),
         "frames": report.frames,
         "fps": report.fps,
         "states": report.states,

@@ -13,9 +13,13 @@ result depends on them), so they live here and not in :mod:`kitchenact_cli.confi
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import os
 import reprlib
+import sys
+import tempfile
+import threading
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -94,7 +98,7 @@ def display_name(path: Path | str) -> str:
 
 
 def printable(text: str) -> str:
-    """``text`` with the bytes of a non-UTF-8 file name in it escaped (``\\xff``).
+    r"""``text`` with the bytes of a non-UTF-8 file name in it escaped (as ``\xff``).
 
     Python keeps such bytes as lone surrogates, which no console or plot can encode.
     """
@@ -337,35 +341,51 @@ def read_jsonl(path: Path | str, what: str = "JSON Lines file",
 
 
 def read_image(path: Path | str, what: str, error: type[KitchenactError] = SourceError,
-               flags: int | None = None) -> Any:
+               flags: int | None = None, recording: Path | None = None) -> Any:
     """An image file decoded by OpenCV (BGR ``uint8``, or as ``flags`` ask).
 
-    The bytes are read by Python and decoded in memory, so any file name works (OpenCV's
-    own file functions take only names it can encode).
+    Any file name works (see :func:`opencv_path`); what libjpeg or libpng print about a
+    damaged file becomes one warning of ours (one per ``recording``, when the image is
+    a frame of one: a folder of images).
 
     Raises:
         KitchenactError: (``error``) the file cannot be read or is no image OpenCV decodes.
     """
     import cv2
-    import numpy as np
 
     path = Path(path)
-    data = read_bytes(path, what, error)
-    image = cv2.imdecode(np.frombuffer(data, np.uint8),
-                         cv2.IMREAD_COLOR if flags is None else flags) if data else None
+    head = read_head(path, what, error)
+    with opencv_path(path) as name, library_messages(display_name(recording or path)):
+        image = cv2.imread(name, cv2.IMREAD_COLOR if flags is None else flags)
     if image is None:
-        kind = _kind_of(data[:16])
+        kind = _kind_of(head)
         said = f" (it is {kind})" if kind is not None and kind not in _IMAGE_KINDS else ""
         raise error(f"{display_name(path)}: cannot read this image as {what}{said}")
     return image
 
 
-def video_path(path: Path | str) -> tuple[str, int | None]:
-    """A name to hand OpenCV's ``VideoCapture`` for ``path``, and a descriptor to close.
+def read_head(path: Path, what: str, error: type[KitchenactError]) -> bytes:
+    """The first bytes of a file, to tell what it is (and that it can be read).
 
-    A name that is not UTF-8 (or holds ``%``, which OpenCV takes for an image-sequence
-    pattern) crashes or misleads OpenCV: such a file is opened here and handed over as
-    ``/proc/self/fd/N``; close the descriptor once the capture is open.
+    Raises:
+        KitchenactError: (``error``) the file is missing, a folder or unreadable.
+    """
+    try:
+        with path.open("rb") as handle:
+            return handle.read(16)
+    except OSError as exc:
+        raise error(f"{display_name(path)}: cannot read {what} ({exc.strerror or exc})") \
+            from exc
+
+
+@contextlib.contextmanager
+def opencv_path(path: Path | str) -> Iterator[str]:
+    """A name to hand OpenCV's file functions (``imread``, ``VideoCapture``) for ``path``.
+
+    A name that is not UTF-8 crashes ``VideoCapture`` (a segmentation fault) and fails
+    ``imread``; one holding ``%`` is taken for an image-sequence pattern: such a file is
+    opened here and handed over as ``/proc/self/fd/N`` for the block. Other names are
+    handed over as they are.
     """
     text = str(path)
     try:
@@ -374,6 +394,113 @@ def video_path(path: Path | str) -> tuple[str, int | None]:
     except UnicodeEncodeError:
         plain = False
     if plain or not Path("/proc/self/fd").is_dir():
-        return text, None
+        yield text
+        return
     fd = os.open(path, os.O_RDONLY)
-    return f"/proc/self/fd/{fd}", fd
+    try:
+        yield f"/proc/self/fd/{fd}"
+    finally:
+        os.close(fd)
+
+
+# What the C libraries under OpenCV print on their own (to file descriptor 2, past Python):
+# the start of a line, and the library that prints it.
+LIBRARY_LINES: tuple[tuple[str, str], ...] = (
+    ("Corrupt JPEG data", "the JPEG decoder (libjpeg)"),
+    ("Premature end of JPEG", "the JPEG decoder (libjpeg)"),
+    ("Invalid JPEG", "the JPEG decoder (libjpeg)"),
+    ("Bogus ", "the JPEG decoder (libjpeg)"),
+    ("libpng ", "the PNG decoder (libpng)"),
+    ("[mov,mp4", "the video decoder (ffmpeg)"),
+    ("[h264 @", "the video decoder (ffmpeg)"),
+    ("[hevc @", "the video decoder (ffmpeg)"),
+    ("[mjpeg @", "the video decoder (ffmpeg)"),
+    ("[mpeg4 @", "the video decoder (ffmpeg)"),
+    ("[matroska", "the video decoder (ffmpeg)"),
+    ("[avi @", "the video decoder (ffmpeg)"),
+    ("[ WARN:", "OpenCV"),
+    ("[ERROR:", "OpenCV"),
+)
+
+_native_lock = threading.Lock()
+_native_capture: list[Any] = []  # one reusable temporary file
+_reported: set[tuple[str, str]] = set()
+
+
+def forget_library_reports() -> None:
+    """Let :func:`library_messages` warn again (each session gets its own warnings)."""
+    _reported.clear()
+
+
+class LibraryLines:
+    """What the C libraries printed during a :func:`library_messages` block."""
+
+    def __init__(self, where: str) -> None:
+        self.where = where
+        self.lines: list[tuple[str, str]] = []  # (library, its line), known after the block
+
+    def first(self) -> str:
+        """The first library line, shortened (empty when none)."""
+        return quote(self.lines[0][1], 90) if self.lines else ""
+
+    def warn(self) -> None:
+        """One warning of ours per file (or topic) and library."""
+        for library, text in self.lines:
+            if (self.where, library) in _reported:
+                log.debug("%s: %s: %s", self.where, library, text)
+                continue
+            _reported.add((self.where, library))
+            log.warning("%s: %s reports %s; what it could decode is used (its further "
+                        "reports here are not shown)", printable(self.where), library,
+                        quote(text, 90))
+
+
+@contextlib.contextmanager
+def library_messages(where: str, warn: bool = True) -> Iterator[LibraryLines]:
+    """Catch what the C libraries print to the process's stderr during the block.
+
+    libjpeg's ``Corrupt JPEG data ...``, ffmpeg's ``moov atom not found`` and the like
+    become one warning of ours per ``where`` (a file or a topic) and library (or, with
+    ``warn=False``, are left in the :class:`LibraryLines` yielded, for the caller's own
+    line); any other output of the block (another thread's log line) is passed on as it
+    was.
+    """
+    said = LibraryLines(where)
+    with _native_lock:
+        try:
+            sys.stderr.flush()
+            saved = os.dup(2)
+        except (OSError, ValueError):  # no stderr to catch: nothing to turn into ours
+            yield said
+            return
+        if not _native_capture:
+            _native_capture.append(tempfile.TemporaryFile())
+        capture = _native_capture[0]
+        capture.seek(0)
+        capture.truncate()
+        os.dup2(capture.fileno(), 2)
+        try:
+            yield said
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            capture.seek(0)
+            caught = capture.read()
+    if caught:
+        _sort_library_lines(caught, said)
+        if warn:
+            said.warn()
+
+
+def _sort_library_lines(caught: bytes, said: LibraryLines) -> None:
+    passed = bytearray()
+    for raw in caught.splitlines(keepends=True):
+        text = raw.decode("utf-8", "replace").strip()
+        library = next((name for start, name in LIBRARY_LINES if text.startswith(start)), None)
+        if library is None:
+            passed += raw
+        else:
+            said.lines.append((library, text.split("] ", 1)[-1] if text.startswith("[") else text))
+    if passed:
+        with contextlib.suppress(OSError):
+            os.write(2, bytes(passed))

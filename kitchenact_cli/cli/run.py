@@ -81,7 +81,7 @@ def _summary_table(outcomes: list[_Outcome]) -> Table:
             continue
         s = outcome.summary
         table.add_row(
-            str(s["session"]), str(s["frames"]), f"{s['fps']:.1f}", str(s["states"]),
+            printable(str(s["session"])), str(s["frames"]), f"{s['fps']:.1f}", str(s["states"]),
             str(s["episodes"]), ", ".join(s["activities"]) or "-",  # type: ignore[arg-type]
             str(s["objects"]), f"{s['speed']:.0f} fps",
         )

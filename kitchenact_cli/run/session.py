@@ -35,6 +35,7 @@ from kitchenact_cli.vision.recognise import HistogramRecogniser
 from kitchenact_cli.outputs.results import make_dirs, output_error, write_json_atomic
 from kitchenact_cli.user_files import (
     display_name,
+    forget_library_reports,
     quote,
     read_image,
     read_json,
@@ -332,6 +333,7 @@ def run_session(
         SourceError: the recording cannot be read.
         OutputError: a result file cannot be written (full disk...).
     """
+    forget_library_reports()  # libjpeg's and ffmpeg's warnings, once per session
     source = open_source(path, options.source_options())
     info = source.info()
     size = (info.width, info.height)

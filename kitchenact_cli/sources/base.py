@@ -5,7 +5,7 @@ from __future__ import annotations
 import logging
 import math
 from collections.abc import Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Protocol, runtime_checkable
 
@@ -22,6 +22,39 @@ def describe_damage(exc: BaseException) -> str:
         return "a damaged size asks for more memory than there is"
     text = str(exc).strip()
     return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
+
+
+def same_size(frames: Iterator[Frame], path: Path) -> Iterator[Frame]:
+    """``frames`` without those of another size than the first, renumbered.
+
+    A recording re-encoded part-way (an MCAP at 320x240 from frame 440, an image folder
+    whose second half is smaller) would break every per-pixel stage, which keeps the
+    first frame's size: such frames are skipped, with one warning when the first is met
+    and their count at the end.
+    """
+    size: tuple[int, ...] | None = None
+    delivered = skipped = 0
+    try:
+        for frame in frames:
+            if size is None:
+                size = frame.bgr.shape
+            if frame.bgr.shape != size:
+                if not skipped:
+                    log.warning(
+                        "%s: frame %d (%.2f s) is %dx%d, the frames before it %dx%d; frames "
+                        "of another size than the first are skipped", path, delivered + skipped,
+                        frame.t, frame.bgr.shape[1], frame.bgr.shape[0], size[1], size[0])
+                skipped += 1
+                continue
+            yield frame if frame.index == delivered else replace(frame, index=delivered)
+            delivered += 1
+    finally:
+        close = getattr(frames, "close", None)
+        if close is not None:
+            close()  # the reader's own clean-up, also when the consumer stops early
+    if skipped:
+        log.warning("%s: %d of %d frames skipped (another size than the first)", path,
+                    skipped, skipped + delivered)
 
 
 @dataclass(frozen=True, slots=True)

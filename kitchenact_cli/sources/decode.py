@@ -23,6 +23,7 @@ import numpy as np
 import numpy.typing as npt
 
 from kitchenact_cli.errors import SourceError
+from kitchenact_cli.user_files import library_messages
 
 _U8 = npt.NDArray[np.uint8]
 
@@ -250,7 +251,8 @@ def _depth_to_metres(pixels: npt.NDArray[Any]) -> npt.NDArray[np.float32]:
 
 def _imdecode(data: Any, flags: int, topic: str, fmt: str) -> npt.NDArray[Any]:
     buf = np.frombuffer(_as_bytes(data), np.uint8)
-    image = cv2.imdecode(buf, flags) if buf.size else None
+    with library_messages(f"topic {topic or '?'}"):  # libjpeg's own lines, as ours
+        image = cv2.imdecode(buf, flags) if buf.size else None
     if image is None:
         raise SourceError(
             f"topic {topic or '?'}: cannot decode compressed image (format {fmt!r}, "

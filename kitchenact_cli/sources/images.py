@@ -6,11 +6,10 @@ import re
 from collections.abc import Iterator
 from pathlib import Path
 
-import cv2
-
 from kitchenact_cli.errors import SourceError
 from kitchenact_cli.records import Frame, SourceInfo, TopicInfo
-from kitchenact_cli.sources.base import SourceOptions, log
+from kitchenact_cli.sources.base import SourceOptions, log, same_size
+from kitchenact_cli.user_files import read_image
 
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".ppm", ".pgm")
 
@@ -46,9 +45,7 @@ class ImageFolderSource:
                 f"{self.path}: a folder of images needs a frame rate; pass --fps"
             )
         self._fps = float(self.options.fps)
-        first = cv2.imread(str(self._files[0]), cv2.IMREAD_COLOR)
-        if first is None:
-            raise SourceError(f"{self._files[0]}: OpenCV cannot read this image")
+        first = read_image(self._files[0], "a frame", SourceError, recording=self.path)
         self._height, self._width = first.shape[:2]
 
     def _selected(self) -> list[tuple[float, Path]]:
@@ -82,10 +79,18 @@ class ImageFolderSource:
         )
 
     def frames(self) -> Iterator[Frame]:
-        """Read the images one by one; an unreadable one ends the stream with a warning."""
+        """Read the images one by one.
+
+        An unreadable one ends the stream with a warning; one of another size than the
+        first is skipped, with one.
+        """
+        return same_size(self._read(), self.path)
+
+    def _read(self) -> Iterator[Frame]:
         for index, (t, file) in enumerate(self._selected()):
-            image = cv2.imread(str(file), cv2.IMREAD_COLOR)
-            if image is None:
-                log.warning("%s: cannot read this image; stopping after %d frames", file, index)
+            try:
+                image = read_image(file, "a frame", SourceError, recording=self.path)
+            except SourceError as exc:
+                log.warning("%s; stopping after %d frames", exc, index)
                 return
             yield Frame(index=index, t=t, stamp_ns=round(t * 1e9), bgr=image)

@@ -10,6 +10,7 @@ delivered, then a warning ``truncated after N frames``.
 
 from __future__ import annotations
 
+import heapq
 import io
 import json
 import struct
@@ -18,11 +19,12 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import IO, Any
 
+from mcap.data_stream import ReadDataStream
 from mcap.decoder import DecoderFactory
 from mcap.exceptions import EndOfFile, InvalidMagic, McapError
 from mcap.reader import McapReader, NonSeekingReader, SeekingReader
-from mcap.records import Channel, Message, Schema
-from mcap.stream_reader import StreamReader
+from mcap.records import Channel, Chunk, ChunkIndex, Message, Schema
+from mcap.stream_reader import CRCValidationError, StreamReader, breakup_chunk
 from mcap_protobuf.decoder import DecoderFactory as ProtobufDecoderFactory
 from mcap_ros1.decoder import DecoderFactory as Ros1DecoderFactory
 from mcap_ros2.decoder import DecoderFactory as Ros2DecoderFactory
@@ -107,7 +109,7 @@ class McapMessages:
         self._decoders: dict[int, Callable[[bytes], Any] | None] = {}
         self._failed: set[int] = set()
         self._seekable = False
-        self._chunks: list[tuple[int, int, frozenset[int]]] = []  # start, end ns, channels
+        self._chunk_indexes: list[ChunkIndex] = []
         self._counts: dict[int, int] = {}
         self._firsts: dict[int, Message] = {}
         self._lasts: dict[int, Message] = {}
@@ -152,10 +154,7 @@ class McapMessages:
             self._channels: dict[int, Channel] = dict(summary.channels)
             self._schemas: dict[int, Schema] = dict(summary.schemas)
             self._seekable = True
-            self._chunks = sorted(
-                (c.message_start_time, c.message_end_time, frozenset(c.message_index_offsets))
-                for c in summary.chunk_indexes
-            )
+            self._chunk_indexes = list(summary.chunk_indexes)
             if summary.statistics is not None:
                 self._counts = dict(summary.statistics.channel_message_counts)
                 return
@@ -220,18 +219,18 @@ class McapMessages:
 
     def _decode(self, channel: Channel, message: Message) -> Any | None:
         decoder = self._decoder(channel)
-        if decoder is None or channel.id in self._failed:
+        if decoder is None:
             return None
         try:
             return decoder(message.data)
         except Exception as exc:  # noqa: BLE001 - same reason as in _decoder
-            self._failed.add(channel.id)
-            log.warning(
-                "%s: skipping topic %s: a message does not decode (%s)",
-                self.path,
-                channel.topic,
-                describe_damage(exc),
-            )
+            # a damaged message costs itself: the topic's later messages are still read
+            if channel.id not in self._failed:
+                self._failed.add(channel.id)
+                log.warning(
+                    "%s: topic %s: a message does not decode (%s); such messages are "
+                    "skipped", self.path, channel.topic, describe_damage(exc),
+                )
             return None
 
     def topics(self) -> list[TopicMeta]:
@@ -302,64 +301,103 @@ class McapMessages:
         wanted = [t for t in topics if t]
         self.damage = ""
         with self._file() as stream:
+            if self._seekable and not reverse:
+                for channel, message in self._by_chunk(stream, wanted, start_ns, end_ns):
+                    decoded = self._decode(channel, message)
+                    if decoded is not None:
+                        yield RawMessage(channel.topic, message.log_time, decoded)
+                return
             reader: McapReader
             if self._seekable:
                 reader = SeekingReader(stream, record_size_limit=RECORD_SIZE_LIMIT)
-                ordered = True
             else:
                 # log_time_order=True would sort the whole file in memory
                 reader = NonSeekingReader(stream, record_size_limit=RECORD_SIZE_LIMIT)
-                ordered = False
-            resume_at, last_ns = start_ns, None
-            while True:
-                try:
-                    for _, channel, message in reader.iter_messages(
-                        topics=wanted,
-                        log_time_order=ordered,
-                        reverse=reverse and ordered,
-                        starting_at=resume_at,
-                        ending_before=end_ns,
-                    ):
-                        if resume_at != start_ns and last_ns is not None \
-                                and message.log_time <= last_ns:
-                            continue  # an overlapping chunk read again after a skip
-                        last_ns = message.log_time
-                        decoded = self._decode(channel, message)
-                        if decoded is not None:
-                            yield RawMessage(channel.topic, message.log_time, decoded)
-                    return
-                except DAMAGE_ERRORS as exc:
-                    after = self._after_damage(wanted, last_ns, resume_at) \
-                        if ordered and not reverse else None
-                    if after is None:
-                        self.damage = describe_damage(exc)
-                        return
-                    log.warning(
-                        "%s: a damaged chunk (%s) %s skipped; reading on from log time %d ns",
-                        self.path, describe_damage(exc),
-                        "at the start" if last_ns is None else f"after log time {last_ns} ns",
-                        after,
-                    )
-                    resume_at = after
-                    stream.seek(0)
-                    reader = SeekingReader(stream, record_size_limit=RECORD_SIZE_LIMIT)
+            try:
+                for _, channel, message in reader.iter_messages(
+                    topics=wanted,
+                    log_time_order=self._seekable,
+                    reverse=reverse and self._seekable,
+                    starting_at=start_ns,
+                    ending_before=end_ns,
+                ):
+                    decoded = self._decode(channel, message)
+                    if decoded is not None:
+                        yield RawMessage(channel.topic, message.log_time, decoded)
+            except DAMAGE_ERRORS as exc:
+                self.damage = describe_damage(exc)
 
-    def _after_damage(
-        self, topics: Sequence[str], last_ns: int | None, resume_at: int | None
-    ) -> int | None:
-        """Where to read on after a damaged chunk: the start (ns) of the chunk after it.
+    def _span(self, start_ns: int, end_ns: int) -> str:
+        """A chunk's time span, in seconds from the recording's first message."""
+        first = min(c.message_start_time for c in self._chunk_indexes)
+        return f"from {(start_ns - first) / 1e9:.2f} s to {(end_ns - first) / 1e9:.2f} s"
 
-        The damaged chunk is taken to be the first one (of ``topics``) that ends after the
-        last message read; None when there is no later chunk to go on with.
+    def _chunk_records(self, chunk: Chunk) -> list[Any]:
+        """The records of a chunk.
+
+        One whose data does not match its CRC (damaged, but it decompresses) is read as
+        it is, with a warning: what of it decodes is used.
+        """
+        try:
+            return breakup_chunk(chunk, validate_crc=True)
+        except CRCValidationError:
+            log.warning(
+                "%s: the chunk of messages logged %s does not match its CRC (damaged "
+                "data); what of it decodes is used", self.path,
+                self._span(chunk.message_start_time, chunk.message_end_time),
+            )
+            return breakup_chunk(chunk, validate_crc=False)
+
+    def _by_chunk(
+        self, stream: IO[bytes], topics: Sequence[str], start_ns: int | None,
+        end_ns: int | None,
+    ) -> Iterator[tuple[Channel, Message]]:
+        """Messages of ``topics`` in ``[start_ns, end_ns)``, in log-time order, chunk by chunk.
+
+        The order of the mcap reader's own (a queue of chunks and messages by log time,
+        then position in the file), but a chunk that cannot be read (damaged compressed
+        data, a wrong CRC, a damaged length) costs only its own messages: it is skipped
+        with a warning and every other chunk is read, the ones the reader had already
+        opened around it included.
         """
         ids = {cid for topic in topics for cid in self._channel_ids(topic)} if topics else None
-        chunks = [c for c in self._chunks if ids is None or c[2] & ids]
-        done = -1 if last_ns is None else last_ns
-        damaged = next((c for c in chunks if c[1] > done), None)
-        if damaged is None:
-            return None
-        floor = max(damaged[0], -1 if resume_at is None else resume_at)
-        return next((c[0] for c in chunks if c[0] > floor), None)
+        queue: list[tuple[tuple[int, int, int], Any]] = []
+        for chunk in self._chunk_indexes:
+            if start_ns is not None and chunk.message_end_time < start_ns:
+                continue
+            if end_ns is not None and chunk.message_start_time >= end_ns:
+                continue
+            if ids is not None and chunk.message_index_offsets \
+                    and not ids & chunk.message_index_offsets.keys():
+                continue
+            heapq.heappush(queue, ((chunk.message_start_time, chunk.chunk_start_offset, -1),
+                                   chunk))
+        while queue:
+            _, item = heapq.heappop(queue)
+            if not isinstance(item, ChunkIndex):
+                yield item
+                continue
+            try:
+                stream.seek(item.chunk_start_offset + 1 + 8)
+                records = self._chunk_records(Chunk.read(ReadDataStream(stream)))
+            except DAMAGE_ERRORS as exc:
+                log.warning(
+                    "%s: a damaged chunk (%s) skipped: its messages, logged %s, are lost; "
+                    "the chunks around it are read", self.path, describe_damage(exc),
+                    self._span(item.message_start_time, item.message_end_time),
+                )
+                continue
+            for index, record in enumerate(records):
+                if not isinstance(record, Message):
+                    continue
+                channel = self._channels.get(record.channel_id)
+                if channel is None or (ids is not None and record.channel_id not in ids):
+                    continue
+                if (start_ns is not None and record.log_time < start_ns) or (
+                        end_ns is not None and record.log_time >= end_ns):
+                    continue
+                heapq.heappush(queue, ((record.log_time, item.chunk_start_offset, index),
+                                       (channel, record)))
 
 
 class McapSource(RecordingSource):

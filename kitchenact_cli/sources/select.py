@@ -31,7 +31,7 @@ from typing import Any, NamedTuple, Protocol
 from kitchenact_cli.errors import SourceError
 from kitchenact_cli.records import Frame, SourceInfo, TopicInfo
 from kitchenact_cli.sources import decode
-from kitchenact_cli.sources.base import SourceOptions, log
+from kitchenact_cli.sources.base import SourceOptions, log, same_size
 from kitchenact_cli.sources.tf import TransformBuffer, transforms_in
 
 RAW_IMAGE_SCHEMAS = frozenset(
@@ -473,7 +473,8 @@ class RecordingSource:
             items = itertools.chain(statics, items)
         delivered = 0
         try:
-            for frame in assemble(items, self.selection, self._t0_ns, self.options):
+            for frame in same_size(
+                    assemble(items, self.selection, self._t0_ns, self.options), self.path):
                 delivered += 1
                 yield frame
         except SourceError as exc:

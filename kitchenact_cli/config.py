@@ -162,6 +162,12 @@ class RecognitionConfig:
     min_view_area_px: int = setting(
         60, "enroll: smallest object mask (px) accepted in a view", 1
     )
+    # the enrolled objects cover 3% of a view at most (seeds 7, 12); an all-black view
+    # would be taken whole as one object
+    max_view_share: float = setting(
+        0.5, "enroll: largest share of a view's pixels an object mask may cover (more: the "
+        "view is not of the counter in background.*, or the light changed)", 0.01, 1.0,
+    )
 
 
 @dataclass(frozen=True, slots=True)

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import itertools
 import json
+import math
 import warnings
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
@@ -34,9 +35,10 @@ except ImportError:  # pragma: no cover - another scikit-learn layout
     _libsvm = None
 
 from kitchenact_cli.errors import ModelError
-from kitchenact_cli.functional.kernel import StringKernel
+from kitchenact_cli.functional.kernel import ALPHABET, StringKernel
 from kitchenact_cli.functional.states import StringOptions
 from kitchenact_cli.outputs.results import write_text_atomic
+from kitchenact_cli.user_files import display_name, quote, read_text, shorten
 
 C_GRID = (0.1, 1.0, 10.0, 100.0)
 """SVM regularisation values tried by the inner cross-validation."""
@@ -347,9 +349,9 @@ class FunctionalModel:
             m.n_support.sum() != m.support.size
             or m.n_support.size != n_classes
             or m.intercept.size != n_classes * (n_classes - 1) // 2
-            or m.support.max(initial=0) >= len(model.train_strings)
         ):
             raise ModelError(f"{source}: damaged functional model (support sizes differ)")
+        _check_model(model, source)
         return model
 
     def save(self, path: Path) -> None:
@@ -364,13 +366,56 @@ class FunctionalModel:
             ModelError: missing, not JSON, or not a functional model.
 
         """
+        text = read_text(path, "model", ModelError)
         try:
-            data = json.loads(path.read_text(encoding="utf-8"))
-        except OSError as exc:
-            raise ModelError(f"{path}: cannot read model ({exc.strerror})") from exc
-        except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-            raise ModelError(f"{path}: not a JSON model file ({exc})") from exc
-        return cls.from_dict(data, str(path))
+            data = json.loads(text)
+        except (json.JSONDecodeError, RecursionError) as exc:
+            raise ModelError(f"{display_name(path)}: not a JSON model file "
+                             f"({shorten(str(exc))})") from None
+        return cls.from_dict(data, display_name(path))
+
+
+def _check_model(model: FunctionalModel, source: str) -> None:
+    """What a model file must hold to predict what it was trained to.
+
+    A file edited by hand can load and still be wrong: a support index outside the
+    training strings (a negative one picks from the end and changes predictions without
+    a word), a training string of other symbols than the five states, a class no
+    training string has, numbers that are not finite.
+
+    Raises:
+        ModelError: naming what is wrong.
+    """
+    damaged = f"{source}: damaged functional model"
+    retrain = "; train it again with `kitchenact functional train`"
+    bad = next((s for s in model.train_strings if set(s) - set(ALPHABET)), None)
+    if bad is not None:
+        raise ModelError(f"{damaged}: the training string {quote(bad, 30)} holds other "
+                         f"symbols than the states {', '.join(ALPHABET)}{retrain}")
+    if len(model.train_classes) != len(model.train_strings):
+        raise ModelError(f"{damaged}: {len(model.train_strings)} training strings but "
+                         f"{len(model.train_classes)} classes{retrain}")
+    unknown = sorted(set(model.train_classes) - set(model.classes))
+    if unknown:
+        raise ModelError(f"{damaged}: training class {quote(unknown[0], 30)} is not among "
+                         f"its classes{retrain}")
+    if not (math.isfinite(model.c) and model.c > 0):
+        raise ModelError(f"{damaged}: C = {model.c} is not a positive number{retrain}")
+    if not (math.isfinite(model.kernel.lam) and 0 < model.kernel.lam <= 1):
+        raise ModelError(f"{damaged}: lam = {model.kernel.lam} is not in (0, 1]{retrain}")
+    m = model.machines
+    if m is None:
+        return
+    if m.support.size and (m.support.min() < 0 or m.support.max() >= len(model.train_strings)):
+        raise ModelError(
+            f"{damaged}: support indices run from {m.support.min()} to {m.support.max()}, "
+            f"but there are {len(model.train_strings)} training strings (0 to "
+            f"{len(model.train_strings) - 1}){retrain}"
+        )
+    if (m.n_support < 0).any():
+        raise ModelError(f"{damaged}: a negative support count{retrain}")
+    if not (np.isfinite(m.dual_coef).all() and np.isfinite(m.intercept).all()):
+        raise ModelError(f"{damaged}: its coefficients hold NaN or infinite values{retrain}")
 
 
 def train(

@@ -305,6 +305,13 @@ def enroll_view(
             f"{path}: nothing differs from the background (largest changed region {area} px, "
             f"need {minimum}); is the object in this view, and background.* the same counter?"
         )
+    share = area / mask.size
+    if share > config.recognition.max_view_share:
+        raise ModelError(
+            f"{path}: {share:.0%} of the view differs from the background (at most "
+            f"{config.recognition.max_view_share:.0%} may: recognition.max_view_share); is "
+            "it a view of the counter in background.*, taken in the same light?"
+        )
     params = DescriptorParams.from_config(config.histogram, config.recognition)
     descriptor = describe(view, mask, params, area_mm2=_area_mm2(mask, to_counter))
     return EnrolledView(label, path, view, mask, ViewModel(path.name, descriptor))

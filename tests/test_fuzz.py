@@ -265,7 +265,80 @@ def test_mcap_reading(data: st.DataObject) -> None:
     assert count is None or 0 <= count <= 12
 
 
+BREAKFAST = "# 15 fps\n1 30 SIL\n31 120 pour_coffee\n121 200 take_cup\n201 260 SIL\n"
+
+
+@cache
+def functional_model_text() -> str:
+    from kitchenact_cli.functional.classify import train
+    from kitchenact_cli.functional.kernel import StringKernel
+
+    model, _ = train(["IAC", "IACC", "ILU", "ILLU", "IAU", "ICLU"],
+                     ["tool", "tool", "food", "food", "tool", "food"],
+                     ["a", "b", "c", "a", "b", "c"], StringKernel("ssk", 2))
+    path = workdir() / "seed_model.json"
+    model.save(path)
+    return path.read_text()
+
+
+@st.composite
+def aliased(draw: st.DrawFn) -> str:
+    """A config whose values reach each other through anchors and aliases, nested and
+    repeated (the shapes of an alias bomb, most of them small enough to be read)."""
+    levels = draw(st.integers(1, 12))
+    width = draw(st.integers(1, 12))
+    lines = [f"a0: &a0 {draw(st.sampled_from(['1', '.nan', 'x', '[1, 2]', '{k: v}']))}"]
+    for n in range(1, levels):
+        lines.append(f"a{n}: &a{n} [{', '.join([f'*a{n - 1}'] * width)}]")
+    section = draw(st.sampled_from(SECTIONS))
+    field = draw(st.sampled_from(FIELDS))
+    return "\n".join(lines) + f"\n{section}:\n  {field}: *a{levels - 1}\n"
+
+
+@FUZZ
+@given(aliased())
+def test_config_with_aliases(text: str) -> None:
+    from kitchenact_cli.config import load_config as load
+
+    # the aliases' keys are no config keys: an error, never a MemoryError or a hang
+    clean("yaml", lambda: load(_file("aliased.yaml", text)))
+
+
+@FUZZ
+@given(st.data())
+def test_breakfast_label_file(data: st.DataObject) -> None:
+    from kitchenact_cli.activity.breakfast import read_session
+
+    text = data.draw(damaged(BREAKFAST))
+    session = clean("breakfast", lambda: read_session(_file("P03_coffee.txt", text)))
+    if session is not None:
+        assert 0 < session.fps <= 1000 and session.frames < session.fps * 86_400 + 1
+
+
+@FUZZ
+@given(st.data())
+def test_functional_model_file(data: st.DataObject) -> None:
+    from kitchenact_cli.functional.classify import FunctionalModel
+
+    text = data.draw(damaged(functional_model_text()))
+    model = clean("functional", lambda: FunctionalModel.load(_file("model.json", text)))
+    if model is not None:
+        assert all(set(s) <= set("IALCU") for s in model.train_strings)
+        model.predict(["IAC", "ULI"])  # a model that loads predicts
+
+
+@FUZZ
+@given(st.data())
+def test_events_file(data: st.DataObject) -> None:
+    from kitchenact_cli.user_files import read_jsonl
+
+    lines = "".join(f'{{"frame": {i}, "objects": [{{"id": "o{i}"}}]}}\n' for i in range(8))
+    raw = data.draw(damaged(lines.encode()))
+    clean("jsonl", lambda: list(read_jsonl(_file("events.jsonl", raw))))
+
+
 PROPERTIES = [
     test_recipe_text, test_recipe_mapping, test_config_mapping, test_config_file,
-    test_calibration_file, test_model_file, test_mcap_reading,
+    test_calibration_file, test_model_file, test_mcap_reading, test_config_with_aliases,
+    test_breakfast_label_file, test_functional_model_file, test_events_file,
 ]

@@ -76,6 +76,24 @@ def _bomb_recipe(paths, tmp):
     return args
 
 
+def _recipe(text: str) -> Callable[..., list[str]]:
+    def build(paths, tmp):
+        (tmp / "recipes").mkdir()
+        (tmp / "recipes" / "r.yaml").write_text(text)
+        args = run_args(paths, tmp / "out", paths["short"])
+        args[args.index("--recipes") + 1] = str(tmp / "recipes")
+        return args
+    return build
+
+
+def _heights(text: str) -> Callable[..., list[str]]:
+    def build(paths, tmp):
+        (tmp / "heights.yaml").write_text(text)
+        return [*run_args(paths, tmp / "out", paths["short"]), "--heights",
+                str(tmp / "heights.yaml")]
+    return build
+
+
 def _options(*extra: str) -> Callable[..., list[str]]:
     def build(paths, tmp):
         return [*run_args(paths, tmp / "out", paths["short"]), *extra]
@@ -139,6 +157,11 @@ CASES: list[tuple[str, Callable[..., list[str]], int, tuple[str, ...]]] = [
      ("motion.width", "integer", "...")),
     ("recipe-alias-bomb", _bomb_recipe, 2, ("r.yaml", "alias bomb")),
     ("positions-alias-bomb", _bomb_positions, 2, ("positions.yaml", "alias bomb")),
+    ("recipe-nan-weight", _recipe("name: r\ningredients: [red]\nweights: {red: .nan}\n"), 2,
+     ("r.yaml", "weight of 'red'", ">= 0")),
+    ("recipe-inf-time", _recipe("name: r\ningredients: [red]\naverage_time: .inf\n"), 2,
+     ("r.yaml", "average_time", "positive")),
+    ("heights-nan", _heights("red: .nan\n"), 2, ("heights.yaml", ">= 0", "red")),
     ("breakfast-zero-fps", _breakfast("# 0 fps\n", "1 10 SIL\n"), 2,
      ("p03_coffee.txt", "line 1", "'0' fps", "frame rate")),
     ("breakfast-dots-fps", _breakfast("# ... fps\n", "1 10 SIL\n"), 2,

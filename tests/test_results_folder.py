@@ -52,8 +52,8 @@ def test_a_crash_before_the_plot_leaves_no_folder_and_resume_redoes_it(
     assert not (tmp_path / "out" / ".partial").exists()
 
 
-def test_an_interrupted_rerun_keeps_the_old_folder_whole(scene, tmp_path,
-                                                         monkeypatch) -> None:  # noqa: F811
+def test_an_interrupted_rerun_keeps_the_old_folder_whole(
+        scene, tmp_path, monkeypatch) -> None:  # noqa: F811
     (session,) = _copy(scene, tmp_path, "s.mp4")
     args = run_args(scene, tmp_path / "out", session)
     assert invoke(args).exit_code == 0
@@ -130,8 +130,8 @@ def test_debug_shows_the_traceback_of_each_failed_session(scene, tmp_path) -> No
     assert "nope.mp4: no such file" in result.output
 
 
-def test_a_bug_in_one_session_does_not_end_the_batch(scene, tmp_path,
-                                                      monkeypatch) -> None:  # noqa: F811
+def test_a_bug_in_one_session_does_not_end_the_batch(
+        scene, tmp_path, monkeypatch) -> None:  # noqa: F811
     from kitchenact_cli.cli import run as run_cli
 
     first, second = _copy(scene, tmp_path, "one.mp4", "two.mp4")

@@ -20,6 +20,7 @@ working directory, then to the copy shipped inside the package.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -140,7 +141,7 @@ def recipe_from_mapping(data: Any, where: str, default_name: str = "") -> Recipe
     if average_time is not None and (
         isinstance(average_time, bool)
         or not isinstance(average_time, int | float)
-        or average_time <= 0
+        or not 0 < average_time < math.inf  # NaN fails this too
     ):
         raise ConfigError(f"{where}: average_time must be a positive number of seconds")
     raw_weights = data.get("weights") or {}
@@ -150,7 +151,8 @@ def recipe_from_mapping(data: Any, where: str, default_name: str = "") -> Recipe
     for label, value in raw_weights.items():
         if base_label(str(label)) not in named:
             raise ConfigError(f"{where}: weights names {label!r}, which {name!r} does not use")
-        if isinstance(value, bool) or not isinstance(value, int | float) or value < 0:
+        if isinstance(value, bool) or not isinstance(value, int | float) \
+                or not 0 <= value < math.inf:  # NaN fails this too
             raise ConfigError(f"{where}: weight of {label!r} must be a number >= 0")
         weights[base_label(str(label))] = float(value)
     return Recipe(

@@ -6,6 +6,7 @@ import contextlib
 import fcntl
 import hashlib
 import logging
+import math
 import os
 import shutil
 import time
@@ -155,7 +156,8 @@ def load_heights(given: Path | None, models_path: Path) -> dict[str, float]:
     if data is None:
         return {}
     bad = [k for k, v in (data.items() if isinstance(data, dict) else [])
-           if isinstance(v, bool) or not isinstance(v, int | float) or v < 0]
+           if isinstance(v, bool) or not isinstance(v, int | float)
+           or not 0 <= v < math.inf]  # NaN fails this too
     if not isinstance(data, dict) or bad:
         raise ConfigError(
             f"{path}: expected 'label: height in mm' lines with numbers >= 0"

@@ -21,6 +21,7 @@ are closer to each other than to their own object's other views are reported as 
 from __future__ import annotations
 
 import logging
+import math
 from collections import Counter
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field, replace
@@ -463,7 +464,10 @@ def load_positions(path: Path | str) -> dict[str, tuple[float, float]]:
         try:
             x = entry["counter_x_mm"] if "counter_x_mm" in entry else entry["x_mm"]
             y = entry["counter_y_mm"] if "counter_y_mm" in entry else entry["y_mm"]
-            out[Path(str(entry["image"])).as_posix()] = (float(x), float(y))
+            point = (float(x), float(y))
+            if not all(math.isfinite(v) for v in point):
+                raise ValueError("not finite")
+            out[Path(str(entry["image"])).as_posix()] = point
         except (KeyError, TypeError, ValueError) as exc:
             raise ModelError(
                 f"--positions {path}: every view needs image, x_mm and y_mm ({quote(entry)})"

@@ -41,6 +41,7 @@ import yaml
 
 from kitchenact_cli.errors import CalibrationError, SourceError
 from kitchenact_cli.outputs.results import read_yaml, write_bytes_atomic, write_text_atomic
+from kitchenact_cli.user_files import read_image
 from kitchenact_cli.sources import open_source
 from kitchenact_cli.sources.images import IMAGE_SUFFIXES, image_files
 
@@ -367,10 +368,7 @@ class View:
 
 
 def _read_image(path: Path) -> npt.NDArray[np.uint8]:
-    image = cv2.imread(str(path), cv2.IMREAD_COLOR)
-    if image is None:
-        raise SourceError(f"{path}: OpenCV cannot read this image")
-    return np.asarray(image, np.uint8)
+    return np.asarray(read_image(path, "a calibration view", SourceError), np.uint8)
 
 
 def collect_views(

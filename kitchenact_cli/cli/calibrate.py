@@ -6,7 +6,6 @@ import logging
 from pathlib import Path
 from typing import Annotated, Any
 
-import cv2
 import numpy as np
 import typer
 from rich.table import Table
@@ -14,6 +13,7 @@ from rich.table import Table
 from kitchenact_cli import calibration as cal
 from kitchenact_cli.cli.common import finite, out, reports_errors, task_progress
 from kitchenact_cli.errors import CalibrationError, SourceError
+from kitchenact_cli.user_files import read_image
 
 log = logging.getLogger("kitchenact")
 
@@ -268,10 +268,7 @@ def calibrate(
     if tables:
         found = []
         for path in tables:
-            read = cv2.imread(str(path), cv2.IMREAD_COLOR)
-            if read is None:
-                raise SourceError(f"--table {path}: OpenCV cannot read this image")
-            image = np.asarray(read, np.uint8)
+            image = np.asarray(read_image(path, "--table", SourceError), np.uint8)
             size = (image.shape[1], image.shape[0])
             if size != camera.size:
                 raise CalibrationError(

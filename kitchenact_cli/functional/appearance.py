@@ -41,6 +41,7 @@ import numpy.typing as npt
 from kitchenact_cli.config import SegmentConfig
 from kitchenact_cli.errors import ModelError, SourceError
 from kitchenact_cli.outputs.results import write_bytes_atomic
+from kitchenact_cli.user_files import read_text
 from kitchenact_cli.vision.segment import exposure_gains, foreground_mask
 
 FEATURES_FILE = "appearance.npz"
@@ -182,13 +183,12 @@ def read_events(path: Path) -> dict[int, list[tuple[str, tuple[int, int, int, in
     Raises:
         SourceError: missing or not ``run``'s events.jsonl.
     """
-    try:
-        lines = Path(path).read_text(encoding="utf-8").splitlines()
-    except OSError as exc:
+    if not Path(path).is_file():
         raise SourceError(
-            f"{path}: cannot read events ({exc.strerror}); give the --results folder where "
+            f"{path}: cannot read events (no such file); give the --results folder where "
             "`kitchenact run` wrote this recording's results"
-        ) from exc
+        )
+    lines = read_text(path, "events file", SourceError).splitlines()
     states: dict[int, list[tuple[str, tuple[int, int, int, int]]]] = {}
     for number, line in enumerate(lines, start=1):
         if not line.strip():

@@ -21,7 +21,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from kitchenact_cli.errors import ConfigError, SourceError
 from kitchenact_cli.functional.appearance import (
@@ -32,6 +31,7 @@ from kitchenact_cli.functional.appearance import (
 )
 from kitchenact_cli.functional.kernel import ALPHABET
 from kitchenact_cli.outputs.results import write_text_atomic
+from kitchenact_cli.user_files import read_yaml
 
 Record = dict[str, Any]
 
@@ -131,12 +131,7 @@ def load_class_table(path: Path | None) -> dict[str, str]:
     table = dict(OBJECT_CLASSES)
     if path is None:
         return table
-    try:
-        data = yaml.safe_load(Path(path).read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise ConfigError(f"{path}: cannot read class table ({exc.strerror})") from exc
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"{path}: not valid YAML") from exc
+    data = read_yaml(path, "class table", ConfigError)
     if not isinstance(data, dict) or not all(
         isinstance(k, str) and isinstance(v, str) for k, v in data.items()
     ):

@@ -141,11 +141,16 @@ def read_bytes(path: Path | str, what: str, error: type[KitchenactError] = Confi
             data = handle.read() if limit is None else handle.read(limit + 1)
     except OSError as exc:
         raise error(f"{display_name(path)}: cannot read {what} ({exc.strerror or exc}); "
-                    f"pass the path of a {what} file") from exc
+                    f"pass the path of a {_file_of(what)}") from exc
     if limit is not None and len(data) > limit:
         raise error(f"{display_name(path)}: larger than {limit // MIB} MiB; "
                     f"this is no {what} file")
     return data
+
+
+def _file_of(what: str) -> str:
+    """``config file`` for ``config``; ``truth file`` stays as it is."""
+    return what if what.endswith("file") else f"{what} file"
 
 
 def decode_text(data: bytes, path: Path | str, what: str,
@@ -159,7 +164,7 @@ def decode_text(data: bytes, path: Path | str, what: str,
     kind = _kind_of(data[:16])
     if kind is not None or b"\x00" in data[:8192]:
         raise error(f"{name}: this is {kind or 'binary data'}, not a {what} (a text file); "
-                    f"pass the {what} file")
+                    f"pass the {_file_of(what)}")
     try:
         return data.decode("utf-8-sig")
     except UnicodeDecodeError as exc:

@@ -181,6 +181,18 @@ def test_hostile_input_is_one_clear_line(scene, tmp_path, build, code, words) ->
         assert result.output.lower().count("error") <= 2, result.output  # one line
 
 
+@pytest.mark.parametrize("command", ["evaluate", "tune"])
+def test_a_png_as_truth_is_one_line(results, tmp_path, command) -> None:
+    truth = tmp_path / "truth.yaml"
+    truth.write_bytes(PNG)
+    argv = {"evaluate": ["evaluate", str(results / "short"), str(truth)],
+            "tune": ["tune", str(results), "--truth", str(truth), "--out",
+                     str(tmp_path / "t.yaml")]}[command]
+    result = invoke(argv)
+    assert result.exit_code == 2, result.output
+    assert said(result, "truth.yaml", "png image, not a truth file")
+
+
 @pytest.mark.parametrize("command", ["evaluate", "rescore", "report"])
 def test_events_with_random_bytes_appended_name_the_line(results, tmp_path, command) -> None:
     import shutil

@@ -20,6 +20,7 @@ working directory, then to the copy shipped inside the package.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -28,6 +29,7 @@ from typing import Any
 import yaml
 
 from kitchenact_cli.errors import ConfigError
+from kitchenact_cli.user_files import quote
 from kitchenact_cli.outputs.results import read_yaml, write_text_atomic
 
 PACKAGED_RECIPES = Path(__file__).resolve().parents[1] / "data" / "recipes"
@@ -98,7 +100,7 @@ def _labels(value: Any, key: str, where: str) -> tuple[str, ...]:
     if value is None:
         return ()
     if not isinstance(value, list) or not all(isinstance(v, str) and v.strip() for v in value):
-        raise ConfigError(f"{where}: {key} must be a list of object names, got {value!r}")
+        raise ConfigError(f"{where}: {key} must be a list of object names, got {quote(value)}")
     labels = tuple(base_label(v) for v in value)
     if len(set(labels)) != len(labels):
         raise ConfigError(f"{where}: {key} names an object twice: {list(value)}")
@@ -122,11 +124,11 @@ def recipe_from_mapping(data: Any, where: str, default_name: str = "") -> Recipe
     unknown = sorted(set(data) - _KEYS)
     if unknown:
         raise ConfigError(
-            f"{where}: unknown key {unknown[0]!r}; known keys: {', '.join(sorted(_KEYS))}"
+            f"{where}: unknown key {quote(unknown[0])}; known keys: {', '.join(sorted(_KEYS))}"
         )
     name = data.get("name", default_name)
     if not isinstance(name, str) or not name.strip():
-        raise ConfigError(f"{where}: name must be a non-empty text, got {name!r}")
+        raise ConfigError(f"{where}: name must be a non-empty text, got {quote(name)}")
     roles = {role: _labels(data.get(role), role, where) for role in ROLES}
     if not roles["ingredients"]:
         raise ConfigError(
@@ -139,7 +141,7 @@ def recipe_from_mapping(data: Any, where: str, default_name: str = "") -> Recipe
     if average_time is not None and (
         isinstance(average_time, bool)
         or not isinstance(average_time, int | float)
-        or average_time <= 0
+        or not 0 < average_time < math.inf  # NaN fails this too
     ):
         raise ConfigError(f"{where}: average_time must be a positive number of seconds")
     raw_weights = data.get("weights") or {}
@@ -149,7 +151,8 @@ def recipe_from_mapping(data: Any, where: str, default_name: str = "") -> Recipe
     for label, value in raw_weights.items():
         if base_label(str(label)) not in named:
             raise ConfigError(f"{where}: weights names {label!r}, which {name!r} does not use")
-        if isinstance(value, bool) or not isinstance(value, int | float) or value < 0:
+        if isinstance(value, bool) or not isinstance(value, int | float) \
+                or not 0 <= value < math.inf:  # NaN fails this too
             raise ConfigError(f"{where}: weight of {label!r} must be a number >= 0")
         weights[base_label(str(label))] = float(value)
     return Recipe(

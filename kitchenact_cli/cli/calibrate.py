@@ -9,8 +9,9 @@ from typing import TYPE_CHECKING, Annotated, Any
 import typer
 from rich.table import Table
 
-from kitchenact_cli.cli.common import out, reports_errors, task_progress
+from kitchenact_cli.cli.common import finite, out, reports_errors, task_progress
 from kitchenact_cli.errors import CalibrationError, SourceError
+from kitchenact_cli.user_files import read_image
 
 if TYPE_CHECKING:  # OpenCV and numpy load when the command runs, not with the CLI
     import numpy as np
@@ -138,7 +139,8 @@ def calibrate(
     board_text: Annotated[
         str, typer.Option("--board", help="Inner corners COLSxROWS (a 10x7-square board: 9x6).")
     ] = "9x6",
-    square_mm: Annotated[float, typer.Option(help="Side of a square (mm).", min=0.001)] = 25.0,
+    square_mm: Annotated[float, typer.Option(help="Side of a square (mm).", min=0.001,
+                                                  callback=finite)] = 25.0,
     table_images: Annotated[
         list[Path] | None,
         typer.Option(
@@ -198,7 +200,8 @@ def calibrate(
         bool, typer.Option("--drop-outliers", help="Calibrate again without outlier views.")
     ] = False,
     ransac_mm: Annotated[
-        float, typer.Option(help="RANSAC inlier threshold for --points (mm).", min=0.001)
+        float, typer.Option(help="RANSAC inlier threshold for --points (mm).", min=0.001,
+                            callback=finite)
     ] = 5.0,
     camera_name: Annotated[str, typer.Option(help="camera_name in the file.")] = "camera",
     config: Annotated[
@@ -234,7 +237,6 @@ def calibrate(
         kitchenact calibrate --calib calib/camera.yaml --points points.yaml --world-origin 100,50,90
 
     """
-    import cv2
     import numpy as np
 
     from kitchenact_cli import calibration as cal
@@ -290,10 +292,7 @@ def calibrate(
     if tables:
         found = []
         for path in tables:
-            read = cv2.imread(str(path), cv2.IMREAD_COLOR)
-            if read is None:
-                raise SourceError(f"--table {path}: OpenCV cannot read this image")
-            image = np.asarray(read, np.uint8)
+            image = np.asarray(read_image(path, "--table", SourceError), np.uint8)
             size = (image.shape[1], image.shape[0])
             if size != camera.size:
                 raise CalibrationError(

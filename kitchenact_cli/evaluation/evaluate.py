@@ -28,7 +28,6 @@ from scipy.optimize import linear_sum_assignment
 
 from kitchenact_cli.config import AnalysisConfig
 from kitchenact_cli.errors import SourceError
-from kitchenact_cli.outputs.results import read_json, read_jsonl
 from kitchenact_cli.records import UNKNOWN
 from kitchenact_cli.state.actions import ActionKind
 from kitchenact_cli.synth.truth import (
@@ -38,6 +37,7 @@ from kitchenact_cli.synth.truth import (
     TruthState,
     load_truth,
 )
+from kitchenact_cli.user_files import read_json, read_jsonl
 
 log = logging.getLogger("kitchenact")
 

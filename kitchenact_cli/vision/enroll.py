@@ -21,6 +21,7 @@ are closer to each other than to their own object's other views are reported as 
 from __future__ import annotations
 
 import logging
+import math
 from collections import Counter
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field, replace
@@ -41,6 +42,7 @@ from kitchenact_cli.vision.geometry import (
     region_from_mask,
     without_rim,
 )
+from kitchenact_cli.user_files import quote
 from kitchenact_cli.vision.position import centre_height
 from kitchenact_cli.vision.recognise import (
     METHODS,
@@ -304,6 +306,13 @@ def enroll_view(
             f"{path}: nothing differs from the background (largest changed region {area} px, "
             f"need {minimum}); is the object in this view, and background.* the same counter?"
         )
+    share = area / mask.size
+    if share > config.recognition.max_view_share:
+        raise ModelError(
+            f"{path}: {share:.0%} of the view differs from the background (at most "
+            f"{config.recognition.max_view_share:.0%} may: recognition.max_view_share); is "
+            "it a view of the counter in background.*, taken in the same light?"
+        )
     params = DescriptorParams.from_config(config.histogram, config.recognition)
     descriptor = describe(view, mask, params, area_mm2=mask_area_mm2(mask, to_counter))
     return EnrolledView(label, path, view, mask, ViewModel(path.name, descriptor))
@@ -445,10 +454,13 @@ def load_positions(path: Path | str) -> dict[str, tuple[float, float]]:
         try:
             x = entry["counter_x_mm"] if "counter_x_mm" in entry else entry["x_mm"]
             y = entry["counter_y_mm"] if "counter_y_mm" in entry else entry["y_mm"]
-            out[Path(str(entry["image"])).as_posix()] = (float(x), float(y))
+            point = (float(x), float(y))
+            if not all(math.isfinite(v) for v in point):
+                raise ValueError("not finite")
+            out[Path(str(entry["image"])).as_posix()] = point
         except (KeyError, TypeError, ValueError) as exc:
             raise ModelError(
-                f"--positions {path}: every view needs image, x_mm and y_mm ({entry!r})"
+                f"--positions {path}: every view needs image, x_mm and y_mm ({quote(entry)})"
             ) from exc
     return out
 

@@ -52,6 +52,7 @@ import numpy as np
 import numpy.typing as npt
 import yaml
 
+from kitchenact_cli.user_files import display_name, parse_yaml, read_text
 from kitchenact_cli.errors import ModelError
 from kitchenact_cli.outputs.results import write_bytes_atomic, write_text_atomic
 from kitchenact_cli.vision.histogram import (
@@ -479,17 +480,17 @@ def load_models(path: Path | str, expected: DescriptorParams | None = None) -> M
 
     """
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError as exc:
+    if not path.exists():
         raise ModelError(
             f"{path}: no such model file; build one with kitchenact enroll DIR --out {path}"
-        ) from exc
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ModelError(f"{path}: cannot read the model file ({exc})") from exc
+        )
+    text = read_text(path, "model file", ModelError)
     data = _read_sidecar(path, text)
     if data is not None:
         return models_from_yaml(data, str(path), expected)
+    data = parse_yaml(text, display_name(path), "model file", ModelError,
+                      fix="the file is damaged: re-run kitchenact enroll to rebuild it")
+    return models_from_yaml(data, str(path), expected)
     try:
         data = yaml.load(text, Loader=_YAML_LOADER)  # noqa: S506 (a safe loader)
     except yaml.YAMLError as exc:

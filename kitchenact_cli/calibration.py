@@ -1569,10 +1569,9 @@ def draw_preview(
         if np.all(np.isfinite(at)) and 0 <= at[0] < w and 0 <= at[1] < h:
             xy = (int(at[0]) + 3, int(at[1]) - 3)
             # a dark outline keeps the label legible on a light counter
-            cv2.putText(
-                canvas, label, xy, cv2.FONT_HERSHEY_SIMPLEX, size, (0, 0, 0), 3, cv2.LINE_AA
-            )
-            cv2.putText(canvas, label, xy, cv2.FONT_HERSHEY_SIMPLEX, size, colour, 1, cv2.LINE_AA)
+            from kitchenact_cli.outputs.annotate import draw_label
+
+            draw_label(canvas, label, xy, size, colour, line_type=cv2.LINE_AA)
 
     kx = range(int(np.ceil(x0 / step_mm)), int(np.floor(x1 / step_mm)) + 1)
     ky = range(int(np.ceil(y0 / step_mm)), int(np.floor(y1 / step_mm)) + 1)

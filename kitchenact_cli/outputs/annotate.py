@@ -1,6 +1,6 @@
 """``run --video``: the session with what the analyser saw drawn over it.
 
-Like the seed's two interfaces in one picture: each object of the last analysed state
+Like the two interfaces of the thesis' colour-histogram method in one picture: each object of the last analysed state
 (outline, label, id, distance, action) and the activity scores (instantaneous and
 accumulated bars, the episode's activity).
 """
@@ -26,6 +26,23 @@ ACTION_COLOURS = {  # BGR
 }
 FONT = cv2.FONT_HERSHEY_SIMPLEX
 PANEL_WIDTH = 220
+# the 8 neighbours a dark outline is stamped at, one pixel away
+_OUTLINE_OFFSETS = [(dx, dy) for dx in (-1, 0, 1) for dy in (-1, 0, 1) if (dx, dy) != (0, 0)]
+
+
+def draw_label(image: npt.NDArray[np.uint8], text: str, origin: tuple[int, int],
+               scale: float, colour: tuple[int, int, int],
+               outline: tuple[int, int, int] = (0, 0, 0), line_type: int = cv2.LINE_8) -> None:
+    """Draw ``text`` with a dark outline that stays on the glyphs on any OpenCV.
+
+    The outline is the text itself at thickness 1 stamped one pixel around, not a second
+    pass at a larger thickness: OpenCV 5 advances each character further at a larger
+    thickness, so an outline drawn thicker drifts off the text ("MOVEE").
+    """
+    x, y = origin
+    for dx, dy in _OUTLINE_OFFSETS:
+        cv2.putText(image, text, (x + dx, y + dy), FONT, scale, outline, 1, line_type)
+    cv2.putText(image, text, origin, FONT, scale, colour, 1, line_type)
 
 
 class Annotator:
@@ -81,8 +98,7 @@ class Annotator:
             else:
                 cv2.rectangle(image, (x, y), (x + w, y + h), colour, 2)
             text = f"{obj['id']} {obj['distance']:.2f} {obj['action']}"
-            cv2.putText(image, text, (x, max(12, y - 4)), FONT, 0.4, (0, 0, 0), 3)
-            cv2.putText(image, text, (x, max(12, y - 4)), FONT, 0.4, colour, 1)
+            draw_label(image, text, (x, max(12, y - 4)), 0.4, colour)
         cv2.putText(image, f"t {record['t']:.1f}s {record['motion']}", (8, 18), FONT, 0.5,
                     (255, 255, 255), 1)
         self._panel(canvas[:, bgr.shape[1]:], record)

@@ -26,6 +26,7 @@ import numpy as np
 import numpy.typing as npt
 
 from kitchenact_cli.errors import SourceError
+from kitchenact_cli.outputs.annotate import draw_label
 from kitchenact_cli.outputs.results import read_json, read_jsonl, write_text_atomic
 
 log = logging.getLogger("kitchenact")
@@ -200,9 +201,7 @@ def draw_annotations(bgr: npt.NDArray[np.uint8], annotations: Any) -> None:
             cv2.polylines(bgr, [xy], True, colour, max(1, round(points.thickness or 1)))
     for text in annotations.texts:
         origin = (round(text.position.x), round(text.position.y))
-        cv2.putText(bgr, text.text, origin, cv2.FONT_HERSHEY_SIMPLEX, 0.4, (0, 0, 0), 3)
-        cv2.putText(bgr, text.text, origin, cv2.FONT_HERSHEY_SIMPLEX, 0.4,
-                    _bgr(text.text_color), 1)
+        draw_label(bgr, text.text, origin, 0.4, _bgr(text.text_color))
 
 
 def _bgr(colour: Any) -> tuple[int, int, int]:

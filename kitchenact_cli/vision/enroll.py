@@ -33,6 +33,7 @@ import numpy.typing as npt
 from kitchenact_cli.calibration import CameraCalibration
 from kitchenact_cli.config import AnalysisConfig
 from kitchenact_cli.errors import ModelError
+from kitchenact_cli.outputs.annotate import draw_label
 from kitchenact_cli.vision.position import centre_height
 from kitchenact_cli.vision.recognise import (
     METHODS,
@@ -593,8 +594,7 @@ def preview_image(views: Iterable[EnrolledView], tile: int = 160) -> npt.NDArray
             contours, _ = cv2.findContours(inside, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
             cv2.drawContours(crop, contours, -1, (0, 255, 0), 1)
             text = f"{view.label} {view.path.stem} {int(view.mask.sum())}px"
-            for colour, weight in (((0, 0, 0), 3), ((255, 255, 255), 1)):
-                cv2.putText(crop, text, (3, 12), cv2.FONT_HERSHEY_SIMPLEX, 0.35, colour, weight)
+            draw_label(crop, text, (3, 12), 0.35, (255, 255, 255))
             canvas[r * tile : (r + 1) * tile, c * tile : (c + 1) * tile] = crop
     return canvas
 

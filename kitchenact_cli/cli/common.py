@@ -10,6 +10,7 @@ from typing import ParamSpec, TypeVar
 import typer
 from rich.console import Console
 from rich.logging import RichHandler
+from rich.markup import escape
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
 
 from kitchenact_cli.errors import KitchenactError
@@ -50,7 +51,8 @@ def task_progress(label: str) -> Progress:
 
 def fail(message: str, code: int = 2) -> typer.Exit:
     """Print one error line to stderr and return the exit to raise."""
-    err.print(f"[bold red]error:[/] {message}", highlight=False, soft_wrap=True)
+    # escaped: a path or a hint such as 'kitchenact[cluster]' is text, not markup
+    err.print(f"[bold red]error:[/] {escape(message)}", highlight=False, soft_wrap=True)
     return typer.Exit(code=code)
 
 

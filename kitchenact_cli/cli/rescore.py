@@ -9,6 +9,7 @@ from typing import Annotated
 
 import typer
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+from rich.markup import escape
 from rich.table import Table
 
 from kitchenact_cli.activity.scoring import check_config
@@ -155,6 +156,6 @@ def rescore(
     results = score_batch(sessions, recipe_list, activity, out_dir, write_events=False)
     out.print(summary_table(f"kitchenact rescore -> {out_dir}", results))
     for message in failures:
-        err.print(f"[bold red]error:[/] {message}", highlight=False, soft_wrap=True)
+        err.print(f"[bold red]error:[/] {escape(message)}", highlight=False, soft_wrap=True)
     if failures:
         raise fail(f"{len(failures)} of {len(files)} sessions failed", code=1)

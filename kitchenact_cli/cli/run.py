@@ -11,6 +11,7 @@ from typing import Annotated
 
 import typer
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+from rich.markup import escape
 from rich.table import Table
 
 from kitchenact_cli.cli.common import err, fail, out, reports_errors
@@ -115,7 +116,7 @@ def run(
     ] = False,
     scheduler: Annotated[
         str | None, typer.Option(help="Dask scheduler address (tcp://host:8786): analyse the "
-                                 "sessions on that cluster (pip install 'kitchenact[cluster]').")
+                                 "sessions on that cluster (pip install 'kitchenact\\[cluster]').")
     ] = None,
     resume: Annotated[
         bool, typer.Option("--resume", help="Skip sessions whose results in --out are complete "
@@ -245,5 +246,6 @@ def _finish(targets: list[tuple[Path, Path]], outcomes: list[_Outcome]) -> list[
     out.print(_summary_table(outcomes))
     failed = [o for o in outcomes if o.error is not None]
     for outcome in failed:
-        err.print(f"[bold red]error:[/] {outcome.error}", highlight=False, soft_wrap=True)
+        err.print(f"[bold red]error:[/] {escape(str(outcome.error))}", highlight=False,
+                  soft_wrap=True)
     return failed

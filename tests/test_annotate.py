@@ -35,3 +35,37 @@ def test_label_ink_is_the_text_drawn_once_plus_its_outline(text: str, scale: flo
     # ... and the outline adds a pixel or two each side, not a copy drifting off it
     ink_first, ink_last = _ink_columns(inked)
     assert first - 2 <= ink_first <= first and last <= ink_last <= last + 2
+
+
+def _record(t: float) -> dict:
+    return {"t": t, "motion": "static", "episode": None, "activity": None,
+            "instant": {"coffee": 0.2}, "accumulated": {"coffee": 0.5}}
+
+
+@pytest.mark.parametrize("size", [(64, 48), (65, 47)])
+def test_annotated_video_is_h264_a_browser_plays(tmp_path, size: tuple[int, int]) -> None:
+    import av
+
+    from kitchenact_cli.outputs.annotate import PANEL_WIDTH, Annotator
+
+    path = tmp_path / "annotated.mp4"
+    annotator = Annotator(path, 15.000000000084842, size, ["coffee"])
+    rng = np.random.default_rng(0)
+    for i in range(20):
+        annotator.frame(rng.integers(0, 255, (size[1], size[0], 3), np.uint8), _record(i / 15))
+    annotator.close()
+    with av.open(str(path)) as container:
+        stream = container.streams.video[0]
+        assert stream.codec_context.name == "h264"
+        assert stream.format.name == "yuv420p"  # what browsers decode
+        # sides padded to even numbers for 4:2:0
+        assert (stream.width, stream.height) == (size[0] + PANEL_WIDTH + (size[0] % 2),
+                                                 size[1] + size[1] % 2)
+        assert stream.average_rate == 15
+        assert sum(1 for _ in container.decode(stream)) == 20
+    # and OpenCV reads it back (the report takes its key frames from it)
+    capture = cv2.VideoCapture(str(path))
+    capture.set(cv2.CAP_PROP_POS_FRAMES, 10)
+    ok, image = capture.read()
+    capture.release()
+    assert ok and image.shape[1] == size[0] + PANEL_WIDTH + (size[0] % 2)

@@ -1,16 +1,18 @@
 """``run --video``: the session with what the analyser saw drawn over it.
 
-Like the two interfaces of the thesis' colour-histogram method in one picture: each object of the last analysed state
-(outline, label, id, distance, action) and the activity scores (instantaneous and
-accumulated bars, the episode's activity).
+Like the two interfaces of the thesis' colour-histogram method in one picture: each object
+of the last analysed state (outline, label, id, distance, action) and the activity scores
+(instantaneous and accumulated bars, the episode's activity).
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
+from fractions import Fraction
 from pathlib import Path
 from typing import Any
 
+import av
 import cv2
 import numpy as np
 import numpy.typing as npt
@@ -48,6 +50,10 @@ def draw_label(image: npt.NDArray[np.uint8], text: str, origin: tuple[int, int],
 class Annotator:
     """Writes the annotated video of one session, frame by frame.
 
+    H.264 (yuv420p, ``+faststart``) through PyAV, whose wheel ships the encoder, so that
+    browsers and the report page play it; OpenCV's own writer gives MPEG-4 Part 2,
+    which they do not.
+
     Args:
         path: the video to write (mp4).
         fps: the session's frame rate.
@@ -62,11 +68,19 @@ class Annotator:
         width, height = size
         self._size = (width + PANEL_WIDTH, height)
         self._tmp = path.with_name(f".{path.stem}.tmp{path.suffix}")
-        self._writer = cv2.VideoWriter(
-            str(self._tmp), cv2.VideoWriter_fourcc(*"mp4v"), fps, self._size
-        )
-        if not self._writer.isOpened():
-            raise SourceError(f"{path}: OpenCV cannot write a video here")
+        try:
+            self._container = av.open(str(self._tmp), mode="w", format="mp4",
+                                      options={"movflags": "+faststart"})
+        except (OSError, av.FFmpegError) as exc:
+            raise SourceError(f"{path}: cannot write a video here ({exc})") from None
+        rate = Fraction(fps).limit_denominator(1001)
+        self._stream = self._container.add_stream("libx264", rate=rate)
+        # 4:2:0 needs even sides: the frame is padded by a row or column if odd
+        self._stream.width = self._size[0] + self._size[0] % 2
+        self._stream.height = self._size[1] + self._size[1] % 2
+        self._stream.pix_fmt = "yuv420p"
+        # the fastest preset on one thread: about what OpenCV's MPEG-4 writer costs a frame
+        self._stream.options = {"preset": "ultrafast", "crf": "23", "threads": "1"}
         self._outlines: list[tuple[npt.NDArray[np.int32], dict[str, Any]]] = []
 
     def state(self, event: dict[str, Any], masks: dict[str, npt.NDArray[np.bool_]]) -> None:
@@ -102,7 +116,15 @@ class Annotator:
         cv2.putText(image, f"t {record['t']:.1f}s {record['motion']}", (8, 18), FONT, 0.5,
                     (255, 255, 255), 1)
         self._panel(canvas[:, bgr.shape[1]:], record)
-        self._writer.write(canvas)
+        self._encode(canvas)
+
+    def _encode(self, canvas: npt.NDArray[np.uint8]) -> None:
+        pad_y, pad_x = self._stream.height - canvas.shape[0], self._stream.width - canvas.shape[1]
+        if pad_x or pad_y:
+            canvas = np.pad(canvas, ((0, pad_y), (0, pad_x), (0, 0)), mode="edge")
+        picture = av.VideoFrame.from_ndarray(canvas, format="bgr24")
+        for packet in self._stream.encode(picture):
+            self._container.mux(packet)
 
     def _panel(self, panel: npt.NDArray[np.uint8], record: dict[str, Any]) -> None:
         panel[:] = 30
@@ -125,5 +147,7 @@ class Annotator:
 
     def close(self) -> None:
         """Finish the file and move it into place."""
-        self._writer.release()
+        for packet in self._stream.encode(None):  # what the encoder still holds
+            self._container.mux(packet)
+        self._container.close()
         self._tmp.replace(self.path)

@@ -155,3 +155,98 @@ def test_report_of_a_folder_without_results_fails_clearly(tmp_path: Path) -> Non
     assert done.exit_code == 2
     assert "no session results" in done.output
 
+
+
+def _truth_from_results(session: Path, out: Path) -> Path:
+    """A truth file that says what the session's results say (so every score is right)."""
+    import yaml
+
+    events = list(read_jsonl(session / "events.jsonl"))
+    activities = json.loads((session / "activities.json").read_text())
+    truth = {
+        "frames": activities["frames"],
+        "states": [{"start_t": e["t"], "objects": [
+            {k: o[k] for k in ("label", "id", "x_mm", "y_mm", "action")}
+            for o in e["objects"] if o["action"] != "REMOVE"]} for e in events],
+        "segments": [{"start_t": e["start_t"], "end_t": e["end_t"], "label": e["activity"]}
+                     for e in activities["episodes"] if e["activity"]],
+    }
+    out.write_text(yaml.safe_dump(truth))
+    return out
+
+
+@pytest.fixture(scope="module")
+def evaluated(batch: Path, tmp_path_factory) -> tuple[Path, str]:
+    truth = tmp_path_factory.mktemp("truth")
+    _truth_from_results(batch / "with_video", truth / "with_video.truth.yaml")
+    page = batch / "evaluated.html"
+    done = CliRunner().invoke(app, ["report", str(batch), "--out", str(page), "--truth",
+                                    str(truth), "--models", str(batch.parent / "objects.yaml")])
+    assert done.exit_code == 0, (done.output, done.exception)
+    return page, page.read_text()
+
+
+def test_evaluation_figures_beside_the_session_with_truth(evaluated) -> None:
+    page, text = evaluated
+    parsed = _Texts()
+    parsed.feed(text)
+    measures = {row[0]: row[1] for row in parsed.rows["evaluation"]}  # with_video only
+    assert measures["objects recognised"] == "100.0%"
+    assert measures["actions correct"] == "100.0%"
+    assert measures["episodes right"].startswith("100.0%")
+    assert [row[0] for row in parsed.rows["recognition"]] == ["red"]
+    assert "scores with the true segments beside the episodes found" in parsed.captions
+    # the plot redrawn with the truth replaces activity.png there: still two plots
+    assert text.count("data:image/png;base64,") == 2
+
+
+def test_contents_link_every_section_and_the_video_is_linked_beside_the_page(
+        page: Path, batch: Path) -> None:
+    import re
+
+    text = page.read_text()
+    links = re.findall(r'<nav class="contents">.*?</nav>', text, re.S)[0]
+    targets = re.findall(r'href="#([^"]+)"', links)
+    assert len(targets) == 3
+    assert all(f'id="{t}"' in text for t in targets)
+    videos = re.findall(r'<video[^>]* src="([^"]+)"', text)
+    assert len(videos) == 1  # with_video only
+    assert (page.parent / videos[0]).resolve() == (batch / "with_video" / "annotated.mp4")
+
+
+def test_functional_column_only_when_an_object_has_a_class(batch: Path, tmp_path) -> None:
+    import shutil
+
+    from kitchenact_cli.outputs.report import session_section
+
+    copy = tmp_path / "with_video"
+    shutil.copytree(batch / "with_video", copy)
+    (copy / "objects.json").write_text(json.dumps({"objects": [
+        {"id": "red#1", "label": "red", "string": "IIAACUUL", "functional_class": None}]}))
+    section, _ = session_section(copy, key_frames=0)
+    assert "functional class" not in section
+    (copy / "objects.json").write_text(json.dumps({"objects": [
+        {"id": "red#1", "label": "red", "string": "IIAACUUL", "functional_class": "tool"}]}))
+    section, _ = session_section(copy, key_frames=0)
+    assert "<th>functional class</th>" in section and "<td>tool</td>" in section
+
+
+def test_objects_seen_and_on_counter_at_end_are_named_and_match_run(batch: Path) -> None:
+    from kitchenact_cli.outputs.report import on_counter_at_end, session_section
+
+    _, summary = session_section(batch / "with_mcap", key_frames=0)
+    events = list(read_jsonl(batch / "with_mcap" / "events.jsonl"))
+    assert summary.objects_seen == len(object_histories(events))
+    assert summary.on_counter == on_counter_at_end(events) == 1
+    result = CliRunner().invoke(app, ["report", str(batch), "--out", str(batch / "x.html")],
+                                env={"COLUMNS": "200"})
+    assert "objects seen" in result.output and "on counter at end" in result.output
+
+
+@pytest.mark.skipif(not CHROMIUM.is_file(),
+                    reason="no /usr/bin/chromium (apt-get install chromium)")
+def test_the_annotated_video_plays_in_the_page(page: Path, tmp_path: Path) -> None:
+    parsed = _Texts()
+    parsed.feed(_dump_dom(page, tmp_path / "profile"))
+    assert parsed.check["data-videos"] == "1"
+    assert parsed.check["data-videos-playable"] == "1"

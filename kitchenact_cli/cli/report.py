@@ -9,18 +9,23 @@ import typer
 from rich.table import Table
 
 from kitchenact_cli.cli.common import err, out, reports_errors
+from kitchenact_cli.evaluation.evaluate import pair_results_with_truth
 from kitchenact_cli.outputs.report import SessionSummary, build_report
+from kitchenact_cli.run.defaults import resolve_file
+from kitchenact_cli.vision.recognise import load_models
 
 
 def _summary_table(page: Path, summaries: list[SessionSummary]) -> Table:
     table = Table(title=f"kitchenact report: {page}", title_justify="left")
-    for column in ("session", "frames", "episodes", "activities", "objects", "key frames"):
+    for column in ("session", "frames", "episodes", "activities", "objects seen",
+                   "on counter at end", "key frames"):
         table.add_column(column, justify="left" if column in ("session", "activities")
-                         else "right")
+                         else "right", no_wrap=column == "session")
     for s in summaries:
         table.add_row(
             s.name if s.complete else f"{s.name} [yellow](incomplete)[/]", str(s.frames),
-            str(s.episodes), ", ".join(s.activities) or "-", str(s.objects), str(s.key_frames),
+            str(s.episodes), ", ".join(s.activities) or "-", str(s.objects_seen),
+            str(s.on_counter), str(s.key_frames),
         )
     return table
 
@@ -38,20 +43,39 @@ def report(
                           min=0)
     ] = 4,
     title: Annotated[str | None, typer.Option(help="The page's title.")] = None,
+    truth: Annotated[
+        Path | None,
+        typer.Option(help="Truth YAML (or a folder of NAME.truth.yaml): the evaluation "
+                          "figures beside each session."),
+    ] = None,
+    models: Annotated[
+        Path | None,
+        typer.Option(help="Object models (default: models/objects.yaml), with --truth: true "
+                          "objects not enrolled are right when found unknown."),
+    ] = None,
 ) -> None:
     """Write one self-contained HTML page for a batch of run results.
 
-    Per session: the activity plot, the episodes, the objects and their actions, key
-    frames with annotations, the timings. Images are inlined, so the page is one file.
-    Key frames come from annotated.mp4 (run --video) or results.mcap (run --mcap).
+    A table of contents, then per session: the activity plot, the episodes, the objects
+    and their actions, key frames with annotations, the annotated video, the timings;
+    with --truth, the evaluation figures. Images are inlined, so the page is one file
+    (videos are linked beside it). Key frames come from annotated.mp4 (run --video) or
+    results.mcap (run --mcap).
 
     Examples:
         kitchenact report results
 
         kitchenact report results --out batch.html --key-frames 6
 
+        kitchenact report results --truth sample_videos/sessions
+
     """
+    pairs = dict(pair_results_with_truth(results_dir, truth)) if truth is not None else None
+    known = None
+    if truth is not None:
+        models_path = resolve_file("models", models)
+        known = load_models(models_path).labels if models_path is not None else None
     with err.status("writing the report"):
         page, summaries = build_report(results_dir, out_file, key_frames=key_frames,
-                                       title=title)
+                                       title=title, truth=pairs, known_labels=known)
     out.print(_summary_table(page, summaries))

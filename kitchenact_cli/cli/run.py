@@ -46,8 +46,8 @@ def _worker(path: Path, out_dir: Path, options: RunOptions) -> _Outcome:
 
 def _summary_table(outcomes: list[_Outcome]) -> Table:
     table = Table(title="kitchenact run", title_justify="left")
-    for column in ("session", "frames", "fps", "states", "episodes", "activities", "objects",
-                   "speed"):
+    for column in ("session", "frames", "fps", "states", "episodes", "activities",
+                   "on counter at end", "speed"):
         table.add_column(column, justify="left" if column in ("session", "activities") else "right")
     for outcome in outcomes:
         if outcome.kept:

@@ -2,8 +2,11 @@
 
 Per session: the ``activity.png`` plot, the episodes, every object with its last record
 and its actions over the session, a few key frames with what the analyser saw drawn on
-them, and the stage timings. Images are inlined (base64 ``data:`` URIs), so the page is a
-single file that can be mailed or archived.
+them, ``annotated.mp4`` as a video, and the stage timings; given the truth, the evaluation
+figures (the plot redrawn with the true segments, recognition, actions, localisation,
+activities). A batch starts with a table of contents. Images are inlined (base64 ``data:``
+URIs), so the page without its videos is a single file that can be mailed or archived;
+the videos are linked relative to the page, to be kept beside it.
 
 Key frames are the analysed states where something changed (an object added, removed or
 moved), a few spread over the session. Their pictures come from ``annotated.mp4``
@@ -16,6 +19,9 @@ from __future__ import annotations
 import base64
 import html
 import logging
+import math
+import os
+import urllib.parse
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -26,6 +32,7 @@ import numpy as np
 import numpy.typing as npt
 
 from kitchenact_cli.errors import SourceError
+from kitchenact_cli.evaluation.evaluate import evaluate_session
 from kitchenact_cli.outputs.annotate import draw_label
 from kitchenact_cli.outputs.results import read_json, read_jsonl, write_text_atomic
 
@@ -49,9 +56,11 @@ class SessionSummary:
     frames: int
     episodes: int
     activities: tuple[str, ...]
-    objects: int
+    objects_seen: int  # every object id the session's states held
+    on_counter: int  # objects on the counter at the last state (what run's table counts)
     key_frames: int
     complete: bool
+    anchor: str = ""  # the section's id on the page
 
 
 @dataclass(frozen=True, slots=True)
@@ -234,8 +243,81 @@ def _top_scores(accumulated: dict[str, float], count: int = 3) -> str:
     return ", ".join(f"{name} {score:.2f}" for name, score in best)
 
 
-def session_section(folder: Path, key_frames: int) -> tuple[str, SessionSummary]:
-    """Render the HTML section of one session folder; also return what it showed."""
+def on_counter_at_end(events: Sequence[dict[str, Any]]) -> int:
+    """Objects on the counter at the last analysed state (not removed): run's count."""
+    if not events:
+        return 0
+    return len({o["id"] for o in events[-1]["objects"] if o["action"] != "REMOVE"})
+
+
+def _pct(value: float | None) -> str:
+    return "-" if value is None or math.isnan(value) else f"{100 * value:.1f}%"
+
+
+def _evaluation(folder: Path, truth_file: Path, known_labels: Sequence[str] | None,
+                episodes: Sequence[dict[str, Any]], title: str) -> list[str]:
+    """The evaluation figures of one session against its truth, as HTML parts."""
+    from kitchenact_cli.evaluation.evaluate import load_truth
+    from kitchenact_cli.outputs.plot import render_activity
+
+    try:
+        summary = evaluate_session(folder, truth_file, known_labels).summary()
+        _, segments, _ = load_truth(truth_file)
+    except SourceError as exc:
+        return ["<h3>Evaluation</h3>", f'<p class="warning">{html.escape(str(exc))}</p>']
+    loc = summary["localisation_mm"]
+    parts = [f"<h3>Evaluation</h3><p>against {html.escape(str(truth_file))}</p>"]
+    plot = render_activity(read_jsonl(folder / "frames.jsonl"), episodes, title,
+                           [(s.start_t, s.end_t, s.label) for s in segments])
+    parts.append(f'<figure class="plot">{_img(plot, "image/png", title + " with truth")}'
+                 "<figcaption>scores with the true segments beside the episodes "
+                 "found</figcaption></figure>")
+    parts.append(_table(["measure", "value"], [
+        ("objects recognised", _pct(summary["recognition"]["rate"])),
+        ("actions correct", _pct(summary["actions"]["accuracy"])),
+        ("localisation median (mm)", _number(loc["median"])),
+        ("localisation p95 (mm)", _number(loc["p95"])),
+        ("static states found", f"{summary['states']['matched']} / "
+                                f"{summary['states']['total']}"),
+        ("episodes right", f"{_pct(summary['episodes']['accuracy'])} of "
+                           f"{summary['episodes']['count']}"),
+        ("frame-wise activity", _pct(summary["frames"]["accuracy"])),
+    ], "evaluation"))
+    parts.append(_table(
+        ["object", "TP", "FN", "FP", "TN", "accuracy", "localisation median (mm)"],
+        ([r["object"], r["TP"], r["FN"], r["FP"], r["TN"], _pct(r["accuracy"]),
+          _number(r["localisation_mm"]["median"])]
+         for r in summary["recognition"]["per_object"]),
+        "recognition",
+    ))
+    parts.append(_table(["true action", "found", "count"],
+                        ([c["true"], c["found"], c["count"]]
+                         for c in summary["actions"]["confusion"]), "actions"))
+    return parts
+
+
+def _video(folder: Path, page_dir: Path | None) -> str:
+    video = folder / "annotated.mp4"
+    if page_dir is None or not video.is_file():
+        return ""
+    link = urllib.parse.quote(Path(os.path.relpath(video, page_dir)).as_posix())
+    return (f'<h3>Annotated video</h3><video class="annotated" controls muted '
+            f'preload="auto" src="{html.escape(link)}"></video>'
+            '<p class="note">annotated.mp4 (run --video), linked beside the page</p>')
+
+
+def session_section(folder: Path, key_frames: int, page_dir: Path | None = None,
+                    truth_file: Path | None = None,
+                    known_labels: Sequence[str] | None = None) -> tuple[str, SessionSummary]:
+    """Render the HTML section of one session folder; also return what it showed.
+
+    Args:
+        folder: the session's results.
+        key_frames: at most this many key frames.
+        page_dir: the folder of the page, to link ``annotated.mp4`` from (None: no video).
+        truth_file: the session's truth, for the evaluation figures (None: none).
+        known_labels: the enrolled objects (see ``evaluate_session``).
+    """
     name = folder.name
     activities_path = folder / "activities.json"
     activities = read_json(activities_path) if activities_path.is_file() else None
@@ -258,7 +340,9 @@ def session_section(folder: Path, key_frames: int) -> tuple[str, SessionSummary]
             f"{_count(len(events), 'analysed state')}, {_count(len(episodes), 'episode')}</p>"
         )
     plot = folder / "activity.png"
-    if plot.is_file():
+    if truth_file is not None and activities is not None:
+        parts.extend(_evaluation(folder, truth_file, known_labels, episodes, name))
+    elif plot.is_file():
         parts.append(f'<figure class="plot">{_img(plot.read_bytes(), "image/png", name)}'
                      "<figcaption>scores over time, episodes shaded</figcaption></figure>")
 
@@ -298,6 +382,7 @@ def session_section(folder: Path, key_frames: int) -> tuple[str, SessionSummary]
         ) + "</div>")
     elif key_frames > 0:
         parts.append("<p>no key frames: run with --video or --mcap to have them</p>")
+    parts.append(_video(folder, page_dir))
 
     if activities is not None and activities.get("timing_ms"):
         timing = activities["timing_ms"]
@@ -312,7 +397,8 @@ def session_section(folder: Path, key_frames: int) -> tuple[str, SessionSummary]
     summary = SessionSummary(
         name=name, frames=frames, episodes=len(episodes),
         activities=tuple(e["activity"] for e in episodes if e.get("activity")),
-        objects=len(objects), key_frames=len(pictures), complete=activities is not None,
+        objects_seen=len(objects), on_counter=on_counter_at_end(events),
+        key_frames=len(pictures), complete=activities is not None, anchor=anchor,
     )
     return "\n".join(parts), summary
 
@@ -333,7 +419,9 @@ def _functional_classes(folder: Path) -> dict[str, str]:
     if not path.is_file():
         return {}
     objects = read_json(path).get("objects", [])
-    return {o["id"]: o.get("functional_class") or "-" for o in objects if "id" in o}
+    classes = {o["id"]: o.get("functional_class") or "-" for o in objects if "id" in o}
+    # the column only when some object has a class (run --functional-model)
+    return classes if any(c != "-" for c in classes.values()) else {}
 
 
 STYLE = """
@@ -345,25 +433,42 @@ section.session { border-top: 2px solid #888; margin-top: 2em; }
 figure { margin: 0.5em; display: inline-block; vertical-align: top; }
 figure.plot img { max-width: 100%; }
 figcaption { font-size: 0.85em; color: #555; max-width: 480px; }
+video.annotated { max-width: 100%; }
+nav.contents ol { columns: 3; }
 .warning { color: #a00; }
 #image-check { color: #555; font-size: 0.85em; }
 """
 
-# Says on the page whether every picture decoded (and lets a headless browser check it).
+# Says on the page whether every picture and video decoded (and lets a headless browser
+# check it).
 CHECK_SCRIPT = """
-window.addEventListener("load", function () {
+function showCheck() {
   var images = Array.prototype.slice.call(document.images);
   var shown = images.filter(function (i) { return i.complete && i.naturalWidth > 0; });
+  var videos = Array.prototype.slice.call(document.getElementsByTagName("video"));
+  var playable = videos.filter(function (v) { return v.readyState >= 2 && v.videoWidth > 0; });
   var line = document.getElementById("image-check");
   line.dataset.shown = shown.length;
   line.dataset.total = images.length;
-  line.textContent = shown.length + " of " + images.length + " images shown";
+  line.dataset.videosPlayable = playable.length;
+  line.dataset.videos = videos.length;
+  line.textContent = shown.length + " of " + images.length + " images shown" +
+    (videos.length ? ", " + playable.length + " of " + videos.length + " videos playable" : "");
+}
+window.addEventListener("load", function () {
+  showCheck();
+  Array.prototype.forEach.call(document.getElementsByTagName("video"), function (v) {
+    v.addEventListener("loadeddata", showCheck);
+    if (v.readyState < 2) { v.load(); }
+  });
 });
 """
 
 
 def build_report(results_dir: Path, out: Path | None = None, key_frames: int = 4,
-                 title: str | None = None) -> tuple[Path, list[SessionSummary]]:
+                 title: str | None = None, truth: dict[Path, Path] | None = None,
+                 known_labels: Sequence[str] | None = None,
+                 ) -> tuple[Path, list[SessionSummary]]:
     """Write the HTML report of a batch.
 
     Args:
@@ -371,6 +476,8 @@ def build_report(results_dir: Path, out: Path | None = None, key_frames: int = 4
         out: the page to write (default ``results_dir/report.html``), atomically.
         key_frames: at most this many key frames per session (0: none).
         title: the page's title (default: the folder's name).
+        truth: session folder -> its truth file, for the evaluation figures.
+        known_labels: the enrolled objects (distractors found unknown are right).
 
     Returns:
         the page written and what it shows of each session.
@@ -383,21 +490,29 @@ def build_report(results_dir: Path, out: Path | None = None, key_frames: int = 4
     out = out if out is not None else results_dir / "report.html"
     title = title or f"kitchenact report: {results_dir.resolve().name}"
     sections, summaries = [], []
+    truth = {folder.resolve(): file for folder, file in (truth or {}).items()}
     for folder in folders:
-        section, summary = session_section(folder, key_frames)
+        section, summary = session_section(folder, key_frames, out.resolve().parent,
+                                           truth.get(folder.resolve()), known_labels)
         sections.append(section)
         summaries.append(summary)
     overview = _table(
-        ["session", "frames", "episodes", "activities", "objects", "state"],
-        ([s.name, s.frames, s.episodes, ", ".join(s.activities) or "-", s.objects,
-          "complete" if s.complete else "incomplete"] for s in summaries),
+        ["session", "frames", "episodes", "activities", "objects seen", "on counter at end",
+         "state"],
+        ([s.name, s.frames, s.episodes, ", ".join(s.activities) or "-", s.objects_seen,
+          s.on_counter, "complete" if s.complete else "incomplete"] for s in summaries),
         "overview",
     )
+    contents = ""
+    if len(summaries) > 1:
+        contents = '<nav class="contents"><strong>Contents</strong><ol>' + "".join(
+            f'<li><a href="#{s.anchor}">{html.escape(s.name)}</a></li>' for s in summaries
+        ) + "</ol></nav>"
     page = (
         "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
         f"<title>{html.escape(title)}</title><style>{STYLE}</style></head><body>"
         f"<h1>{html.escape(title)}</h1><p>{_count(len(summaries), 'session')} from "
-        f"{html.escape(str(results_dir))}</p>{overview}\n" + "\n".join(sections)
+        f"{html.escape(str(results_dir))}</p>{contents}{overview}\n" + "\n".join(sections)
         + '\n<p id="image-check">images not checked yet</p>'
         f"<script>{CHECK_SCRIPT}</script></body></html>\n"
     )

@@ -119,6 +119,24 @@ KbpsOpt = Annotated[int | None, typer.Option(
     "--mp4-kbps", help="mp4 bit rate in kbit/s (default: OpenCV's, about 380).", min=50)]
 
 
+def _fitted_duration(seed: int, scenario: str, duration: float | None, name: str) -> float | None:
+    """The duration to render: ``duration``, or the shortest that holds the script.
+
+    Planned before anything is drawn, so a bad scenario fails and a short duration is
+    said (and lengthened) before the first frame.
+    """
+    from kitchenact_cli.synth import kitchen_for, plan_session
+    from kitchenact_cli.synth.scenario import DurationTooShort
+
+    try:
+        plan_session(kitchen_for(seed), scenario, seed, duration)
+    except DurationTooShort as exc:
+        logging.getLogger("kitchenact").warning("%s; rendering %s with %g s", exc, name,
+                                                exc.needed)
+        return exc.needed
+    return duration
+
+
 def _render_sessions(out_dir: Path, jobs: list[tuple[str, str, float | None]], seed: int,
                      fmt: str, fps: float, depth_rate: float, jpeg_quality: int, mp4: bool,
                      mcap: bool, mp4_kbps: int | None = None) -> list[tuple[str, str]]:
@@ -168,6 +186,9 @@ def session(
 ) -> None:
     """A session (arm, manipulations, pauses) as mp4 + MCAP (RGB, depth, hand tf) + truth.
 
+    A --duration too short for the scenario's script is lengthened to the shortest that
+    holds it (with a warning).
+
     Examples:
         kitchenact synth session out/sessions --scenario coffee --duration 60
 
@@ -175,8 +196,9 @@ def session(
 
         kitchenact run out/sessions/coffee.mcap
     """
-    rows = _render_sessions(out_dir, [(name or scenario.replace("+", "_"), scenario, duration)],
-                            seed, fmt, fps, depth_rate, jpeg_quality, not no_mp4, not no_mcap,
+    stem = name or scenario.replace("+", "_")
+    duration = _fitted_duration(seed, scenario, duration, stem)
+    rows = _render_sessions(out_dir, [(stem, scenario, duration)], seed, fmt, fps, depth_rate, jpeg_quality, not no_mp4, not no_mcap,
                             mp4_kbps)
     _summary(f"session, seed {seed}", rows)
 
@@ -207,15 +229,7 @@ def render_all(
 
         kitchenact synth all samples --image-format jpg --mp4-kbps 250 --mcap-for coffee
     """
-    from kitchenact_cli.synth import (
-        kitchen_for,
-        plan_session,
-        render_calibration,
-        render_enrollment,
-    )
-    from kitchenact_cli.synth.scenario import DurationTooShort
-
-    log = logging.getLogger("kitchenact")
+    from kitchenact_cli.synth import render_calibration, render_enrollment
 
     fmt_img = _check_format(image_format)
     rows = []
@@ -228,11 +242,7 @@ def render_all(
     jobs.append(("juice_cereal", "juice+cereal", 2 * duration))
     for name, scenario, length in jobs:
         want_mcap = mcap_only is None or name in mcap_only
-        try:
-            plan_session(kitchen_for(seed), scenario, seed, length)
-        except DurationTooShort as exc:
-            log.warning("%s; rendering %s with %g s", exc, name, exc.needed)
-            length = exc.needed
+        length = _fitted_duration(seed, scenario, length, name)
         rows += _render_sessions(out_dir / "sessions", [(name, scenario, length)], seed, fmt,
                                  fps, depth_rate, jpeg_quality, True, want_mcap, mp4_kbps)
     _summary(f"virtual kitchen, seed {seed}", rows)

@@ -198,8 +198,8 @@ def session(
     """
     stem = name or scenario.replace("+", "_")
     duration = _fitted_duration(seed, scenario, duration, stem)
-    rows = _render_sessions(out_dir, [(stem, scenario, duration)], seed, fmt, fps, depth_rate, jpeg_quality, not no_mp4, not no_mcap,
-                            mp4_kbps)
+    rows = _render_sessions(out_dir, [(stem, scenario, duration)], seed, fmt, fps, depth_rate,
+                            jpeg_quality, not no_mp4, not no_mcap, mp4_kbps)
     _summary(f"session, seed {seed}", rows)
 
 

@@ -812,7 +812,7 @@ def analyse(
         out_dir / "activities.json",
         {
             "session": report.session,
-            "fps": report.fps,
+            "fps": round(report.fps, 6),  # a rate from stamps: 15.000000000084842 says 15
             "frames": report.frames,
             "episodes": [e.to_record() for e in episodes],
             "timing_ms": timing,

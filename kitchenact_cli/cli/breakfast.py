@@ -88,7 +88,7 @@ def breakfast(
 
     Examples:
 
-        kitchenact import breakfast ../shared/data/breakfast --out breakfast
+        kitchenact import breakfast data/breakfast --out breakfast
 
         kitchenact import breakfast DATA --out bf --config tuned.yaml --recipes tuned_recipes
     """

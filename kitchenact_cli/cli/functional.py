@@ -23,7 +23,7 @@ from kitchenact_cli.functional.appearance import (
     extract_session,
     intersection_gram,
 )
-from kitchenact_cli.functional.cad120 import Cad120Options, cad120_records
+from kitchenact_cli.functional.cad120 import Cad120Options, cad120_class_table, cad120_records
 from kitchenact_cli.functional.classify import FunctionalModel, train
 from kitchenact_cli.functional.evaluate import (
     KernelResult,
@@ -32,6 +32,7 @@ from kitchenact_cli.functional.evaluate import (
     evaluate_majority,
     leave_one_out_splits,
     random_splits,
+    strict_json,
 )
 from kitchenact_cli.functional.kernel import StringKernel
 from kitchenact_cli.functional.plots import plot_confusion, plot_similarity, slug
@@ -121,7 +122,9 @@ def strings(
         typer.Option(help="CAD-120 Segmentation_labeling.txt: adds the affordance label."),
     ] = None,
     classes: Annotated[
-        Path | None, typer.Option(help="YAML object label -> class, over the built-in table.")
+        Path | None,
+        typer.Option(help="YAML object label -> class, over the built-in table (for run "
+                          "results or for the CAD-120 object names)."),
     ] = None,
     hand: Annotated[str, typer.Option(help="CAD-120: closest, right or left hand.")] = "closest",
     margin: Annotated[
@@ -161,8 +164,8 @@ def strings(
 
         kitchenact functional strings results/ --vocabulary vocab.npz --out strings.jsonl
 
-        kitchenact functional strings --from cad120 ../shared/data/cad120/qsr
-        --labels ../shared/data/cad120/labels/Segmentation_labeling.txt --out cad.jsonl
+        kitchenact functional strings --from cad120 CAD120/qsr
+        --labels CAD120/labels/Segmentation_labeling.txt --out cad.jsonl
     """
     if source_kind is From.cad120:
         try:
@@ -172,7 +175,7 @@ def strings(
             )  # fmt: skip
         except ValueError as exc:
             raise ConfigError(f"--hand/--margin: {exc}") from exc
-        records = cad120_records(sources, labels, options)
+        records = cad120_records(sources, labels, options, cad120_class_table(classes))
     else:
         vocab = Vocabulary.load(vocabulary) if vocabulary is not None else None
         records = run_records(sources, load_class_table(classes), vocab, frames.value,
@@ -286,19 +289,22 @@ def train_command(
     strings_file: Annotated[Path, typer.Argument(help="Strings file (.jsonl) with classes.")],
     out_path: Annotated[Path, typer.Option("--out", help="Model file to write (JSON).")],
     kernel: Annotated[KernelName, typer.Option(help="ssk or hist.")] = KernelName.ssk,
-    k: Annotated[int, typer.Option(min=1, max=9, help="SSK subsequence length K.")] = 3,
+    k: Annotated[int, typer.Option(min=1, max=9, help="SSK subsequence length K.")] = 5,
     lam: Annotated[float, typer.Option(min=1e-9, max=1.0, help="SSK gap decay lambda.")] = 0.9,
-    flicker: Flicker = 0,
-    compress: Compress = False,
+    flicker: Flicker = 10,
+    compress: Compress = True,
     run_unit: RunUnit = 0,
     label: Label = "class",
 ) -> None:
     """Train an SVM on a precomputed string kernel (C by inner cross-validation).
 
-    Examples:
-        kitchenact functional train strings.jsonl --kernel ssk --k 3 --lam 0.9 --out m.json
+    The defaults are the recommended settings (docs/functional.md): K = 5, flicker 10,
+    run-length compression.
 
-        kitchenact functional train cad.jsonl --flicker 10 --compress --k 5 --out cad.json
+    Examples:
+        kitchenact functional train cad.jsonl --out cad.json
+
+        kitchenact functional train strings.jsonl --k 3 --flicker 0 --no-compress --out m.json
     """
     records = _labelled(read_strings(strings_file), label, strings_file)
     kern = StringKernel(kernel.value, k, lam)
@@ -569,7 +575,7 @@ def evaluate_command(
                 {**r.to_dict(), "subjects": [name for name, _ in loso]} for r in loso_results
             ],
         }
-        out.print_json(json.dumps(report))
+        out.print_json(json.dumps(strict_json(report), allow_nan=False))
         return
     title = (
         f"{strings_file}: {len(records)} strings, {len(set(ids))} instances, {label!r}; "

@@ -104,7 +104,7 @@ def tune(
 
     Examples:
 
-        kitchenact tune ../shared/data/breakfast --from breakfast --out tuned.yaml
+        kitchenact tune data/breakfast --from breakfast --out tuned.yaml
 
         kitchenact tune bf --truth bf/truth.yaml --recipes recipes/breakfast --out t.yaml
 

@@ -287,8 +287,26 @@ def majority_affordance(segments: list[list[str]], index: int) -> str:
     return moving.most_common(1)[0][0] if moving else "stationary"
 
 
+def cad120_class_table(path: Path | None) -> dict[str, str | None]:
+    """CAD-120 object name -> class: :data:`NAME_CLASSES`, updated by a YAML mapping file.
+
+    Raises:
+        ConfigError: unreadable, not YAML, or not a mapping of text to text.
+
+    """
+    if path is None:
+        return dict(NAME_CLASSES)
+    import yaml
+
+    from kitchenact_cli.functional.strings import load_class_table
+
+    load_class_table(path)  # checks the file: a mapping of text to text
+    return {**NAME_CLASSES, **yaml.safe_load(path.read_text(encoding="utf-8"))}
+
+
 def cad120_records(
-    paths: list[Path], labels: Path | None, options: Cad120Options | None = None
+    paths: list[Path], labels: Path | None, options: Cad120Options | None = None,
+    classes: dict[str, str | None] | None = None,
 ) -> list[dict[str, object]]:
     """Strings-file records of every object of every QSR file under ``paths``.
 
@@ -296,6 +314,7 @@ def cad120_records(
         paths: QSR files or folders searched recursively for ``*.txt``.
         labels: ``Segmentation_labeling.txt`` for the affordance label, or ``None``.
         options: the state rules.
+        classes: object name -> class (default :data:`NAME_CLASSES`).
 
     Returns:
         One record per object and video: ``id`` (``<subject>/<name>#<n>``, ``n`` counting
@@ -308,6 +327,7 @@ def cad120_records(
 
     """
     options = options or Cad120Options()
+    classes = NAME_CLASSES if classes is None else classes
     files: list[Path] = []
     for path in paths:
         if path.is_dir():
@@ -330,7 +350,7 @@ def cad120_records(
             count[name] += 1
             record: dict[str, object] = {
                 "id": f"{video.subject}/{name}#{count[name]}",
-                "class": NAME_CLASSES.get(name),
+                "class": classes.get(name),
                 "string": object_states(video, 3 + k, options),
                 "group": video.video_id,
                 "subject": video.subject,

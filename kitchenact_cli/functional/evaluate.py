@@ -31,6 +31,21 @@ from kitchenact_cli.functional.states import StringOptions
 Split = tuple[npt.NDArray[np.intp], npt.NDArray[np.intp]]
 
 
+def strict_json(value: object) -> object:
+    """``value`` with every NaN or infinite float as ``None``: JSON has no NaN.
+
+    A split that could not be scored, or a mean over none, is NaN in the arrays; in
+    ``--json`` it is ``null``, which every JSON reader takes.
+    """
+    if isinstance(value, float):
+        return value if np.isfinite(value) else None
+    if isinstance(value, dict):
+        return {key: strict_json(item) for key, item in value.items()}
+    if isinstance(value, list | tuple):
+        return [strict_json(item) for item in value]
+    return value
+
+
 def random_splits(
     classes: Sequence[str], groups: Sequence[str], n_splits: int, seed: int = 0
 ) -> list[Split]:
@@ -121,8 +136,8 @@ class KernelResult:
         return float(done.std()) if done.size else float("nan")
 
     def to_dict(self) -> dict[str, object]:
-        """Plain data for ``--json``."""
-        return {
+        """Plain data for ``--json`` (strict JSON: ``None`` where NaN)."""
+        return strict_json({
             "kernel": self.kernel,
             "mean": self.mean,
             "std": self.std,
@@ -132,7 +147,7 @@ class KernelResult:
             "accuracies": self.accuracies.tolist(),
             "C": self.chosen_c.tolist(),
             **({} if self.chosen_weight is None else {"weight": self.chosen_weight.tolist()}),
-        }
+        })  # type: ignore[return-value]
 
 
 def evaluate_kernel(

@@ -107,7 +107,7 @@ class RecognitionConfig:
     """Nearest-enrolled-view recognition and the enrollment checks."""
 
     method: str = setting(
-        "colour+", "colour (the seed's rg histogram alone) or colour+ (with extra cues)"
+        "colour+", "colour (the thesis' rg histogram alone) or colour+ (with extra cues)"
     )
     unknown_distance: float | None = setting(
         None, "distance beyond which a region is unknown; null: the model file's default", 0.0
@@ -172,7 +172,7 @@ class ActionConfig:
 
 @dataclass(frozen=True, slots=True)
 class ActivityConfig:
-    """The seed's activity scores."""
+    """The thesis' activity scores."""
 
     # c = b/2: a recipe's one substitute weighs as much as one of its two utensils, so a
     # cup or glass alone cannot tell coffee from chocolate milk (each is the other's
@@ -187,15 +187,15 @@ class ActivityConfig:
     )
     forget_leftovers: bool = setting(
         True, "objects an earlier episode left on the counter are not unchanged (U) in a later "
-        "one until the person handles them (false: the seed, which counts them)",
+        "one until the person handles them (false: the thesis' method, which counts them)",
     )
     episode_gap: float = setting(
         6.0, "seconds without movement that end an episode, counted from when the scene "
         "stopped changing (longer than the pauses inside an activity: up to 3 s in the "
         "synth sessions)", 0.0
     )
-    # The seed fixes alpha = beta = dec_time/2 and gamma = (1 - dec_time) + min_cont; these
-    # scales (1 = the seed) are what `kitchenact tune` learns on top of a, b, c and min_cont.
+    # The thesis fixes alpha = beta = dec_time/2 and gamma = (1 - dec_time) + min_cont; these
+    # scales (1 = the thesis) are what `kitchenact tune` learns on top of a, b, c and min_cont.
     moved_scale: float = setting(1.0, "factor on alpha (weight of moved objects)", 0.0)
     added_scale: float = setting(1.0, "factor on beta (weight of added objects)", 0.0)
     unchanged_scale: float = setting(1.0, "factor on gamma (weight of unchanged objects)", 0.0)

@@ -237,7 +237,7 @@ def session_events(
         mapping: the verb/object table.
         event_at: ``start``: the event is at the action's first frame (what a hand tracker
             or the labels know: the objects are being handled); ``end``: at the first frame
-            after it (when the seed's camera sees the static scene again, which delays
+            after it (when the thesis' camera sees the static scene again, which delays
             everything by one action).
 
     Raises:

@@ -12,7 +12,7 @@ A recipe file (``recipes/coffee.yaml``)::
 ``Ingd_j(L)``, the share of recipe j's ingredients found in a list L, becomes the
 weighted share ``sum(w_o for o in ingredients if o in L) / sum(w_o for o in ingredients)``
 when weights are given (likewise utensils and substitutes); with every weight 1 it is the
-seed's plain share. ``kitchenact tune`` can learn these weights.
+thesis' plain share. ``kitchenact tune`` can learn these weights.
 
 New activities are new recipe files, nothing else. Defaults resolve to ``./recipes`` of the
 working directory, then to the copy shipped inside the package.
@@ -46,7 +46,7 @@ def base_label(label: str) -> str:
 
 @dataclass(frozen=True, slots=True)
 class Recipe:
-    """One activity as the seed models it.
+    """One activity as the thesis' method models it.
 
     Attributes:
         name: the activity's name (unique among the recipes loaded together).

@@ -1,4 +1,4 @@
-"""Activity scores from object events: the seed's formulas, frame by frame.
+"""Activity scores from object events: the thesis' formulas, frame by frame.
 
 For every recipe j and each object list L of the current static state, M (moved),
 A (added) and U (unchanged)::
@@ -29,7 +29,7 @@ unchanged until the next state; with ``activity.forget_leftovers`` (the default)
 for the first episode only, and what earlier episodes left stays out of U until handled
 (:class:`ListKeeper`). Labels ``cup#2`` count as ``cup``; ``unknown`` counts as
 nothing. ``activity.moved_scale``, ``added_scale``, ``unchanged_scale`` and ``time_scale``
-(1 = the seed) scale alpha, beta, gamma and the average times; ``kitchenact tune`` learns
+(1 = the thesis) scale alpha, beta, gamma and the average times; ``kitchenact tune`` learns
 them.
 """
 
@@ -61,7 +61,7 @@ class ObjectLists:
     """The object classes of one static state, split by what happened to them.
 
     Attributes:
-        moved: labels (``#id`` stripped) whose action was MOVE (the seed's M).
+        moved: labels (``#id`` stripped) whose action was MOVE (the thesis' M).
         added: labels that were ADDed (A).
         unchanged: labels UNCHANGED or UNDETERMINED (U). REMOVEd objects are in none.
     """
@@ -86,7 +86,7 @@ class ListKeeper:
     With ``forget_leftovers`` the objects present when a later episode starts (what the
     earlier ones left on the counter) are dropped from U until the person moves or adds
     them again: a finished activity's glass is no evidence for the next one. The first
-    episode keeps the seed's reading (everything present is unchanged).
+    episode keeps the thesis' reading (everything present is unchanged).
     """
 
     def __init__(self, forget_leftovers: bool) -> None:
@@ -342,7 +342,7 @@ class _Open:
 
 
 class ActivityScorer:
-    """Frame-by-frame activity scores over a session (the seed's formulas).
+    """Frame-by-frame activity scores over a session (the thesis' formulas).
 
     Args:
         recipes: the activities to score, in the order ties are broken.

@@ -1,6 +1,6 @@
 """Learning the activity weights from labelled sessions (``kitchenact tune``).
 
-What the seed left as future work: ``a, b, c``, the scales of alpha, beta, gamma
+What the thesis' method left as future work: ``a, b, c``, the scales of alpha, beta, gamma
 (``moved_scale``, ``added_scale``, ``unchanged_scale``), ``min_cont``, how fast
 ``dec_time`` grows (``time_scale``) and each object's relevance within a recipe.
 

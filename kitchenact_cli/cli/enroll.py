@@ -134,7 +134,7 @@ def enroll(
     Each view is compared with background.*; the object's mask is the largest changed
     region (shadows and noise ignored, holes filled), and its rg-chromaticity histogram
     (plus the colour+ cues) goes into the model file. The table shows, per object, how
-    many of its views are recognised from the other views, under the seed's colour-only
+    many of its views are recognised from the other views, under the thesis' colour-only
     method and under colour+; pairs of objects too close to tell apart are warned about.
 
     Examples:

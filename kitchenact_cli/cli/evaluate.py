@@ -25,7 +25,7 @@ def _mm(value: float | None) -> str:
 
 
 def _tables(summary: dict[str, Any], sessions: list[str]) -> list[Table]:
-    recognition = Table(title="Object recognition (seed's Table 4.1)", title_justify="left")
+    recognition = Table(title="Object recognition (the thesis' Table 4.1)", title_justify="left")
     for column in ("object", "TP", "FN", "FP", "TN", "precision", "recall", "specificity",
                    "accuracy"):
         recognition.add_column(column, justify="left" if column == "object" else "right")

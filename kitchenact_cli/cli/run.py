@@ -101,7 +101,8 @@ def run(
                           "interaction string in objects.json."),
     ] = None,
     method: Annotated[
-        str | None, typer.Option(help="Recognition method: colour (the seed's) or colour+.")
+        str | None, typer.Option(help="Recognition method: colour (the thesis' histogram "
+                                       "alone) or colour+ (with extra cues).")
     ] = None,
     truth: Annotated[
         Path | None, typer.Option(help="Truth YAML (or folder) to draw true segments in the plot.")

@@ -9,7 +9,7 @@
 #   action, e.g. the cup the milk is poured into; `$container|cup` falls back to a cup when
 #   no container has been touched yet; a `$container` that resolves to nothing is dropped;
 # - SIL (background) touches nothing and gives no event.
-# Object names follow the seed's where they exist (bowl, cereal, chocolate, coffee, cup,
+# Object names follow the thesis' where they exist (bowl, cereal, chocolate, coffee, cup,
 # glass, juice, milk, plate, spoon, sugar); the cocoa powder of chocolate milk is
 # `chocolate`.
 containers: [cup, glass, bowl, pan, plate]

@@ -5,7 +5,7 @@ the truth state's first static frame, within ``MAX_STATE_DELAY_S``); objects wit
 by position (optimal assignment, gated at ``MAX_MATCH_MM``). A true object hidden from the
 camera (fewer visible pixels than the smallest region ``run`` keeps, e.g. behind a tall box)
 is matched like the others, so what is found in its place is not spurious, but it is not
-scored; the summary counts such objects. Recognition is scored per object in the seed's
+scored; the summary counts such objects. Recognition is scored per object in the thesis'
 Table 4.1 layout (TP, FN, FP, TN over every matched or missed object), actions by their
 confusion, positions by their error in mm, activities per episode (the true segment's
 label against the analysed episode overlapping it most) and per frame.
@@ -103,7 +103,7 @@ class Scores:
         self.hidden += other.hidden
 
     def per_object(self) -> list[dict[str, Any]]:
-        """The seed's Table 4.1: per object TP, FN, FP, TN, precision, recall, specificity,
+        """The thesis' Table 4.1: per object TP, FN, FP, TN, precision, recall, specificity,
         accuracy (over every truth object and every spurious detection), and the
         localisation error (mm) of the object wherever it was found."""
         names = sorted({t for t, _ in self.labels if t != SPURIOUS})

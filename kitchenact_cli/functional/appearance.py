@@ -1,6 +1,6 @@
 """The appearance baseline: SIFT bag of visual words of each object, intersection kernel.
 
-The second seed compares its interaction strings with how objects *look*: SIFT features at
+Pieropan et al. (2013) compare their interaction strings with how objects *look*: SIFT features at
 interest points inside each object hypothesis' mask, a visual vocabulary of 300 words
 learned by k-means on a random subset of all features, each object represented by the
 normalised visual-word histogram of one random frame in which it was seen, compared with
@@ -18,7 +18,7 @@ change. Three steps:
    subset of the descriptors of many sessions; saved as ``.npz`` holding the word centres
    and a JSON metadata string, read with ``allow_pickle=False``.
 3. :func:`object_histograms`: per object the word histogram of one random view (the
-   seed's protocol) or of all its views pooled; the strings file carries it as
+   protocol of Pieropan et al. 2013) or of all its views pooled; the strings file carries it as
    ``appearance`` (:func:`~kitchenact_cli.functional.strings.run_records`).
 
 The vocabulary is learned without labels on features of all sessions given to it (as the
@@ -400,7 +400,7 @@ def object_histograms(
         features: the session's descriptors.
         vocabulary: the visual words.
         frames: ``one``: one view drawn at random among the views with features (the
-            seed's protocol); ``all``: every view's descriptors pooled.
+            protocol of Pieropan et al. 2013); ``all``: every view's descriptors pooled.
         rng: the random draw of ``one`` (``default_rng(0)`` when omitted).
 
     Returns:

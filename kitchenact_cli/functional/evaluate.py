@@ -347,7 +347,7 @@ def evaluate_combined(
 
 
 def default_kernels(lam: float = 0.9, ks: Sequence[int] = (2, 3, 5, 7)) -> list[StringKernel]:
-    """List the kernels of the seed's table: SSK for every ``K`` and the histogram baseline."""
+    """List the kernels of Pieropan et al. 2013's table: SSK for every ``K`` and the histogram."""
     return [StringKernel("ssk", k, lam) for k in ks] + [StringKernel("hist")]
 
 

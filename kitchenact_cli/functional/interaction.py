@@ -1,6 +1,6 @@
 """Hand-object interaction: each object's distance to the nearest hand, frame by frame.
 
-The second seed describes an object by how the hands treat it: per frame I idle (d >= D1),
+Pieropan et al. (2013) describe an object by how the hands treat it: per frame I idle (d >= D1),
 A approaching, L leaving (d < D1, getting closer or farther), C close (d < D2), U in use
 (d < D2 while the object moves). d_t is the 3-D distance from the closest hand (tf, in the
 camera frame) to the object, an upright segment from the counter to its height at its

@@ -1,6 +1,6 @@
 """Pictures of ``functional evaluate --plots``: similarity matrices and confusion matrices.
 
-The second seed's Fig. 7 shows the pairwise kernel values of all objects ordered by class
+Fig. 7 of Pieropan et al. (2013) shows the pairwise kernel values of all objects ordered by class
 (a good kernel gives bright blocks on the diagonal), its Fig. 8 the confusion matrices.
 """
 
@@ -48,7 +48,7 @@ def plot_similarity(
     title: str,
     path: Path,
 ) -> Path:
-    """The kernel between every pair of objects, ordered by class (the seed's Fig. 7).
+    """The kernel between every pair of objects, ordered by class (Fig. 7 of Pieropan et al. 2013).
 
     Args:
         gram: float64 ``(n, n)`` normalised kernel (values in [0, 1]).
@@ -82,7 +82,7 @@ def plot_similarity(
 def plot_confusion(
     confusion: npt.NDArray[np.int64], classes: Sequence[str], title: str, path: Path
 ) -> Path:
-    """A confusion matrix, rows normalised to the true class's share (the seed's Fig. 8).
+    """A confusion matrix, rows normalised to the true class's share (Pieropan et al.'s Fig. 8).
 
     Args:
         confusion: int ``(k, k)`` counts, rows true class, columns predicted.

@@ -14,7 +14,7 @@ _KITCHENS: dict[int, Kitchen] = {}
 
 
 def kitchen_for(seed: int) -> Kitchen:
-    """The seed's kitchen, built once per process (camera maps, counter, table view)."""
+    """The kitchen of a random seed, built once per process (camera maps, counter, table view)."""
     kitchen = _KITCHENS.get(seed)
     if kitchen is None:
         kitchen = Kitchen(seed)

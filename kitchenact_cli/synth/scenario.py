@@ -637,7 +637,7 @@ def plan_session(kitchen: Kitchen, scenario: str, seed: int, duration: float | N
     """Script, place and time a scenario.
 
     Args:
-        kitchen: the seed's kitchen (camera decides what is in view).
+        kitchen: the kitchen of the random seed (camera decides what is in view).
         scenario: ``coffee``, ``chocolate``, ``juice``, ``cereal``, ``morning``,
             ``breakfast`` or activities joined by ``+``.
         seed: chooses placements, order, substitutes, hands, gaps.

@@ -66,7 +66,7 @@ class SessionRenderer:
     """Frames of a planned session.
 
     Args:
-        kitchen: the seed's kitchen.
+        kitchen: the kitchen of the random seed.
         plan: from :func:`~kitchenact_cli.synth.scenario.plan_session`.
         fps: colour frame rate.
         depth_rate: depth frames per second (a divisor of ``fps`` is best; 0 = none).

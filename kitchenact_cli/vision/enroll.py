@@ -1,7 +1,7 @@
 """Enrollment: object models from views of each object on the empty counter.
 
 An enrollment folder holds ``background.*`` (the empty counter) and one folder per
-object, named after it, with its views (the seed prescribes five, from different sides)::
+object, named after it, with its views (the thesis prescribes five, from different sides)::
 
     DIR/background.png
     DIR/milk/view_1.png ... view_5.png

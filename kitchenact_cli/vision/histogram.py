@@ -1,6 +1,6 @@
 """Colour descriptors of an image region: the rg-chromaticity histogram and its companions.
 
-The seed's histogram: every pixel of the region with ``R + G + B < 3 * black_level`` counts
+The thesis' histogram: every pixel of the region with ``R + G + B < 3 * black_level`` counts
 in one *black* cell, every pixel with all three channels above ``white_level`` in one
 *white* cell (their chromaticity is noise or clipping), and every other pixel in the cell
 of its chromaticity ``r = R / (R + G + B)``, ``g = G / (R + G + B)`` on a ``bins x bins``
@@ -10,7 +10,7 @@ straight to :func:`cv2.compareHist`.
 Cell layout of the returned vector, length ``bins * bins + 2``: cell ``r_bin * bins + g_bin``
 for chromatic pixels (``r_bin = floor(r * bins)``, clipped to ``bins - 1``), then cell
 ``bins * bins`` (black), then ``bins * bins + 1`` (white). Because ``r + g <= 1`` about half
-of the grid is always empty; keeping the full grid keeps the seed's layout.
+of the grid is always empty; keeping the full grid keeps the thesis' layout.
 
 Regions are given as a BGR image and a mask of the same height and width (nonzero =
 inside), both in image pixels; a crop around the region is as good as the whole frame and
@@ -106,7 +106,7 @@ def rg_histogram(
     mask: npt.NDArray[np.generic],
     cfg: HistogramConfig | None = None,
 ) -> npt.NDArray[np.float32]:
-    """The seed's rg-chromaticity histogram of a region.
+    """The thesis' rg-chromaticity histogram of a region.
 
     Args:
         bgr: ``uint8`` image, shape ``(h, w, 3)``, BGR.
@@ -266,7 +266,7 @@ def channel_cells(
 
 @functools.lru_cache(maxsize=8)
 def grid_table(bins: int) -> npt.NDArray[np.intp]:
-    """Fine cell (plus ``fine * fine + 1`` when white) -> cell of the seed's histogram.
+    """Fine cell (plus ``fine * fine + 1`` when white) -> cell of the thesis' histogram.
 
     Returns:
         ``intp`` ``(2 * (fine * fine + 1),)``, read-only, values in ``[0, bins * bins + 1]``.
@@ -283,7 +283,7 @@ def grid_table(bins: int) -> npt.NDArray[np.intp]:
 def grid_cells(
     fine_cells: npt.NDArray[np.integer], white: npt.NDArray[np.bool_], bins: int
 ) -> npt.NDArray[np.intp]:
-    """The seed's histogram cell of pixels from :func:`channel_cells`, ``intp`` ``(n,)``."""
+    """The thesis' histogram cell of pixels from :func:`channel_cells`, ``intp`` ``(n,)``."""
     fine = bins * SOFT_FACTOR
     return grid_table(bins).take(fine_cells + white * (fine * fine + 1))  # type: ignore[no-any-return]
 

@@ -1,6 +1,6 @@
 """Moving/static detection: only static snapshots of the counter are analysed.
 
-The seed's rule on a reduced frame: a frame is *moving* when the changed area against t-1
+The thesis' rule on a reduced frame: a frame is *moving* when the changed area against t-1
 or t-2 exceeds a threshold; the scene is *static* again when t against every one of
 t-2 ... t-N stays below it. MOG2 runs on the same reduced frames and its foreground, summed
 over a moving period, tells which part of the counter the person covered (the object

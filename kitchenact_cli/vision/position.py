@@ -8,7 +8,7 @@ centroid lies tens of mm from where the box stands. Estimates:
 2. the object's height: the centroid's viewing ray met with the plane at the height where
    the centre of its visible surface lies, measured at enrollment (``centre_height_mm``),
    else half the object's height (heights.yaml);
-3. the seed's plain centroid through the homography (flat objects, or no counter pose).
+3. the thesis' plain centroid through the homography (flat objects, or no counter pose).
 
 :func:`footprint` takes 2 with a measured centre height for a region that shows the whole
 object, else 1 where there is depth, else 2 or 3.

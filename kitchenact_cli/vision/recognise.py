@@ -1,12 +1,12 @@
 """Object recognition: enrolled view models, the model file, and the 1-NN recogniser.
 
-A region is described by a :class:`Descriptor` (the seed's rg-chromaticity histogram plus
+A region is described by a :class:`Descriptor` (the thesis' rg-chromaticity histogram plus
 the extra cues of ``colour+``) and given the label of the nearest enrolled view; farther
 than the unknown threshold from every view it is ``unknown``.
 
 Methods (``RecognitionConfig.method``):
 
-- ``colour``: the seed's baseline, Bhattacharyya distance between rg histograms
+- ``colour``: the thesis' baseline, Bhattacharyya distance between rg histograms
   (exactly ``cv2.compareHist(..., cv2.HISTCMP_BHATTACHARYYA)``).
 - ``colour+``: a weighted sum of Bhattacharyya distances of a soft-binned rg histogram
   (bilinear votes, white pixels by their chromaticity: robust to another light and to
@@ -38,7 +38,7 @@ Model file (YAML, readable, written atomically; see :func:`save_models`)::
         views:
           - {file, area_px, area_mm2, mean_lightness,
              busy: float,                       # optional: busy_share of the view
-             colour: [bins*bins+2 floats],      # the seed's histogram
+             colour: [bins*bins+2 floats],      # the thesis' histogram
              soft: [bins*bins+2 floats],        # colour+ cues from here on
              lightness: [lightness_bins floats], core: [...], rim: [...]}
 """
@@ -132,7 +132,7 @@ class Descriptor:
     """What the recogniser compares, for one region or enrolled view.
 
     Attributes:
-        colour: the seed's rg histogram, ``float32`` ``(bins*bins + 2,)``, sums to 1.
+        colour: the thesis' rg histogram, ``float32`` ``(bins*bins + 2,)``, sums to 1.
         soft: the bilinear (soft-binned) rg histogram of
             :func:`~kitchenact_cli.vision.histogram.soft_histograms`, same layout (white cell
             empty); empty when only the colour was computed.
@@ -400,7 +400,7 @@ class _Cues:
     Attributes:
         areas_px: ``(k,)`` areas (px).
         areas_mm2: ``(k,)`` areas on the counter (mm^2, 0 unknown).
-        colour: ``float32`` ``(k, bins*bins + 2)``, the seed's histograms.
+        colour: ``float32`` ``(k, bins*bins + 2)``, the thesis' histograms.
         mean_lightness: ``float64`` ``(k,)``.
         soft: ``float32`` ``(3k, bins*bins + 2)``: rows ``0..k-1`` the regions' soft
             histograms, then core and rim of region ``i`` at ``k + 2i`` and ``k + 2i + 1``.
@@ -426,7 +426,7 @@ def _describe_cues(
 ) -> _Cues:
     """The cues asked for of every region, each counted with one ``bincount``.
 
-    ``colour``: the seed's histogram; ``extended``: the ``colour+`` cues; ``mean``: the
+    ``colour``: the thesis' histogram; ``extended``: the ``colour+`` cues; ``mean``: the
     mean lightness. Every pixel's codes come from
     :func:`~kitchenact_cli.vision.histogram.channel_cells`; the region (and core or rim) is added
     to a code so one ``bincount`` counts all regions.
@@ -541,7 +541,7 @@ class ViewModel:
 
 @dataclass(frozen=True, slots=True)
 class ObjectModel:
-    """An object's enrolled views (the seed: five, from different sides)."""
+    """An object's enrolled views (the thesis: five, from different sides)."""
 
     label: str
     views: tuple[ViewModel, ...]
@@ -958,7 +958,7 @@ class HistogramRecogniser:
         own = np.where(same, dist, np.inf).min(axis=1)  # inf for a single-view object
         spread = np.zeros(n)
         np.maximum.at(spread, index, np.where(np.isfinite(own), own, 0.0))
-        # colour stays the seed's method; its rg histogram of white objects moves so far
+        # colour stays the thesis' method; its rg histogram of white objects moves so far
         # under perturbation (bowl, plate: 0.8) that the rule would accept anything
         perturbed = np.array([
             self.models.objects[label].perturbed.get(self.method, 0.0) if self.extended else 0.0

@@ -369,7 +369,7 @@ def _split_touching(
     return [part for part in parts if part.any()], None
 
 
-# A part of a split keeps its seed when it is at least this share as thick as the seed
+# A part of a split keeps its seed when it is at least this share as thick as that seed
 # was deep in the whole component.
 SEED_KEPT_SHARE = 0.5
 

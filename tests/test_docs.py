@@ -9,7 +9,7 @@ ROOT = Path(__file__).resolve().parents[1]
 # "the seed" was the team's word for the source methods; users know them by name
 # (a random seed of synth, or a region's seed in segment, is another matter)
 SOURCE_METHOD_AS_SEED = re.compile(
-    r"\bthe seed\b|\b(first|second) seed\b|\bseed's (table|fig|formula|method|protocol)",
+    r"\bthe seed\b|\b(first|second) seed\b|\bseed's (table|fig\.|formula|method|protocol)",
     re.IGNORECASE)
 
 

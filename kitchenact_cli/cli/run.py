@@ -48,7 +48,8 @@ def _summary_table(outcomes: list[_Outcome]) -> Table:
     table = Table(title="kitchenact run", title_justify="left")
     for column in ("session", "frames", "fps", "states", "episodes", "activities",
                    "on counter at end", "speed"):
-        table.add_column(column, justify="left" if column in ("session", "activities") else "right")
+        table.add_column(column, justify="left" if column in ("session", "activities") else "right",
+                         no_wrap=column == "session")
     for outcome in outcomes:
         if outcome.kept:
             table.add_row(str(outcome.path.name), "", "", "", "", "[green]kept[/] (--resume)",

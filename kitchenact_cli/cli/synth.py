@@ -240,9 +240,9 @@ def render_all(
     rows.append(("enroll", f"{len(enr)} images + enroll_truth.yaml"))
     jobs = [(s, s, duration) for s in ("coffee", "chocolate", "juice", "cereal")]
     jobs.append(("juice_cereal", "juice+cereal", 2 * duration))
-    for name, scenario, length in jobs:
+    for name, scenario, wanted in jobs:
         want_mcap = mcap_only is None or name in mcap_only
-        length = _fitted_duration(seed, scenario, length, name)
+        length = _fitted_duration(seed, scenario, wanted, name)
         rows += _render_sessions(out_dir / "sessions", [(name, scenario, length)], seed, fmt,
                                  fps, depth_rate, jpeg_quality, True, want_mcap, mp4_kbps)
     _summary(f"virtual kitchen, seed {seed}", rows)

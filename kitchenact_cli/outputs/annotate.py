@@ -32,7 +32,7 @@ PANEL_WIDTH = 220
 _OUTLINE_OFFSETS = [(dx, dy) for dx in (-1, 0, 1) for dy in (-1, 0, 1) if (dx, dy) != (0, 0)]
 
 
-def draw_label(image: npt.NDArray[np.uint8], text: str, origin: tuple[int, int],
+def draw_label(image: npt.NDArray[Any], text: str, origin: tuple[int, int],
                scale: float, colour: tuple[int, int, int],
                outline: tuple[int, int, int] = (0, 0, 0), line_type: int = cv2.LINE_8) -> None:
     """Draw ``text`` with a dark outline that stays on the glyphs on any OpenCV.

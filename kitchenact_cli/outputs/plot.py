@@ -89,7 +89,7 @@ def activity_figure(
         for episode in episodes:
             activity = episode.get("activity")
             strip.axvspan(episode["start_t"], episode["end_t"], ymin=0.05, ymax=0.45,
-                          color=colours.get(activity, "0.75"))
+                          color=colours.get(activity or "", "0.75"))
             strip.text(episode["start_t"], 0.25, f" {activity or '-'}", fontsize=7,
                        va="center", transform=strip.get_xaxis_transform())
         strip.set_yticks([0.25, 0.75], ["found", "truth"])

@@ -252,10 +252,7 @@ def test_bad_input_exits_2(runner, tmp_path: Path) -> None:
     result = runner.invoke(app, ["synth", "session", str(tmp_path), "--scenario", "tea"])
     assert result.exit_code == 2
     assert "unknown activity 'tea'" in result.output
-    result = runner.invoke(app, ["synth", "session", str(tmp_path), "--scenario", "coffee",
-                                 "--duration", "5", "--seed", str(SEED)])
-    assert result.exit_code == 2
-    assert "too short" in result.output
+    # a --duration too short is lengthened with a warning: tests/test_synth_cli.py
     bad = tmp_path / "bad.truth.yaml"
     bad.write_text(yaml.safe_dump({"states": [], "truth_version": 99}))
     with pytest.raises(SourceError, match="truth_version"):

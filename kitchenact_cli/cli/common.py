@@ -78,6 +78,7 @@ def check_time_range(start: float | None, end: float | None) -> None:
 
 def fail(message: str, code: int = 2) -> typer.Exit:
     """Print one error line to stderr and return the exit to raise."""
+    # escaped: a path or a hint such as 'kitchenact[cluster]' is text, not markup
     err.print(f"[bold red]error:[/] {escape(printable(message))}", highlight=False,
               soft_wrap=True)
     return typer.Exit(code=code)

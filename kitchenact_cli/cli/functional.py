@@ -107,7 +107,9 @@ def strings(
         typer.Option(help="CAD-120 Segmentation_labeling.txt: adds the affordance label."),
     ] = None,
     classes: Annotated[
-        Path | None, typer.Option(help="YAML object label -> class, over the built-in table.")
+        Path | None,
+        typer.Option(help="YAML object label -> class, over the built-in table (for run "
+                          "results or for the CAD-120 object names)."),
     ] = None,
     hand: Annotated[str, typer.Option(help="CAD-120: closest, right or left hand.")] = "closest",
     margin: Annotated[
@@ -147,13 +149,13 @@ def strings(
 
         kitchenact functional strings results/ --vocabulary vocab.npz --out strings.jsonl
 
-        kitchenact functional strings --from cad120 ../shared/data/cad120/qsr
-        --labels ../shared/data/cad120/labels/Segmentation_labeling.txt --out cad.jsonl
+        kitchenact functional strings --from cad120 CAD120/qsr
+        --labels CAD120/labels/Segmentation_labeling.txt --out cad.jsonl
     """
     import numpy as np
 
     from kitchenact_cli.functional.appearance import Vocabulary
-    from kitchenact_cli.functional.cad120 import Cad120Options, cad120_records
+    from kitchenact_cli.functional.cad120 import Cad120Options, cad120_class_table, cad120_records
     from kitchenact_cli.functional.strings import load_class_table, run_records, write_strings
 
     if source_kind is From.cad120:
@@ -164,7 +166,7 @@ def strings(
             )  # fmt: skip
         except ValueError as exc:
             raise ConfigError(f"--hand/--margin: {exc}") from exc
-        records = cad120_records(sources, labels, options)
+        records = cad120_records(sources, labels, options, cad120_class_table(classes))
     else:
         vocab = Vocabulary.load(vocabulary) if vocabulary is not None else None
         records = run_records(sources, load_class_table(classes), vocab, frames.value,
@@ -294,21 +296,24 @@ def train_command(
     strings_file: Annotated[Path, typer.Argument(help="Strings file (.jsonl) with classes.")],
     out_path: Annotated[Path, typer.Option("--out", help="Model file to write (JSON).")],
     kernel: Annotated[KernelName, typer.Option(help="ssk or hist.")] = KernelName.ssk,
-    k: Annotated[int, typer.Option(min=1, max=9, help="SSK subsequence length K.")] = 3,
+    k: Annotated[int, typer.Option(min=1, max=9, help="SSK subsequence length K.")] = 5,
     lam: Annotated[float, typer.Option(min=1e-9, max=1.0, help="SSK gap decay lambda.",
                                               callback=finite)] = 0.9,
-    flicker: Flicker = 0,
-    compress: Compress = False,
+    flicker: Flicker = 10,
+    compress: Compress = True,
     run_unit: RunUnit = 0,
     label: Label = "class",
     config: ConfigFile = None,
 ) -> None:
     """Train an SVM on a precomputed string kernel (C by inner cross-validation).
 
-    Examples:
-        kitchenact functional train strings.jsonl --kernel ssk --k 3 --lam 0.9 --out m.json
+    The defaults are the recommended settings (docs/functional.md): K = 5, flicker 10,
+    run-length compression.
 
-        kitchenact functional train cad.jsonl --flicker 10 --compress --k 5 --out cad.json
+    Examples:
+        kitchenact functional train cad.jsonl --out cad.json
+
+        kitchenact functional train strings.jsonl --k 3 --flicker 0 --no-compress --out m.json
     """
     import numpy as np
 
@@ -494,7 +499,14 @@ def evaluate_command(
     import numpy as np
 
     from kitchenact_cli.functional.appearance import intersection_gram
-    from kitchenact_cli.functional.evaluate import evaluate_combined, evaluate_kernel, evaluate_majority, leave_one_out_splits, random_splits
+    from kitchenact_cli.functional.evaluate import (
+        evaluate_combined,
+        evaluate_kernel,
+        evaluate_majority,
+        leave_one_out_splits,
+        random_splits,
+        strict_json,
+    )
     from kitchenact_cli.functional.kernel import StringKernel
     from kitchenact_cli.functional.strings import read_strings
 
@@ -608,7 +620,7 @@ def evaluate_command(
                 {**r.to_dict(), "subjects": [name for name, _ in loso]} for r in loso_results
             ],
         }
-        out.print_json(json.dumps(report))
+        out.print_json(json.dumps(strict_json(report), allow_nan=False))
         return
     title = (
         f"{strings_file}: {len(records)} strings, {len(set(ids))} instances, {label!r}; "

@@ -103,9 +103,10 @@ def _worker(path: Path, out_dir: Path, options: RunOptions) -> _Outcome:
 
 def _summary_table(outcomes: list[_Outcome]) -> Table:
     table = Table(title="kitchenact run", title_justify="left")
-    for column in ("session", "frames", "fps", "states", "episodes", "activities", "objects",
-                   "speed"):
-        table.add_column(column, justify="left" if column in ("session", "activities") else "right")
+    for column in ("session", "frames", "fps", "states", "episodes", "activities",
+                   "on counter at end", "speed"):
+        table.add_column(column, justify="left" if column in ("session", "activities") else "right",
+                         no_wrap=column == "session")
     for outcome in outcomes:
         if outcome.kept:
             table.add_row(str(outcome.path.name), "", "", "", "", "[green]kept[/] (--resume)",
@@ -165,7 +166,8 @@ def run(
                           "interaction string in objects.json."),
     ] = None,
     method: Annotated[
-        str | None, typer.Option(help="Recognition method: colour (the seed's) or colour+.")
+        str | None, typer.Option(help="Recognition method: colour (the thesis' histogram "
+                                       "alone) or colour+ (with extra cues).")
     ] = None,
     truth: Annotated[
         Path | None, typer.Option(help="Truth YAML (or folder) to draw true segments in the plot.")
@@ -180,7 +182,7 @@ def run(
     ] = False,
     scheduler: Annotated[
         str | None, typer.Option(help="Dask scheduler address (tcp://host:8786): analyse the "
-                                 "sessions on that cluster (pip install 'kitchenact[cluster]').")
+                                 "sessions on that cluster (pip install 'kitchenact\\[cluster]').")
     ] = None,
     resume: Annotated[
         bool, typer.Option("--resume", help="Skip sessions whose results in --out are complete "

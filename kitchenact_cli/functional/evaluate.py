@@ -32,6 +32,21 @@ from kitchenact_cli.functional.states import StringOptions
 Split = tuple[npt.NDArray[np.intp], npt.NDArray[np.intp]]
 
 
+def strict_json(value: object) -> object:
+    """``value`` with every NaN or infinite float as ``None``: JSON has no NaN.
+
+    A split that could not be scored, or a mean over none, is NaN in the arrays; in
+    ``--json`` it is ``null``, which every JSON reader takes.
+    """
+    if isinstance(value, float):
+        return value if np.isfinite(value) else None
+    if isinstance(value, dict):
+        return {key: strict_json(item) for key, item in value.items()}
+    if isinstance(value, list | tuple):
+        return [strict_json(item) for item in value]
+    return value
+
+
 def random_splits(
     classes: Sequence[str], groups: Sequence[str], n_splits: int, seed: int = 0
 ) -> list[Split]:
@@ -122,8 +137,8 @@ class KernelResult:
         return float(done.std()) if done.size else float("nan")
 
     def to_dict(self) -> dict[str, object]:
-        """Plain data for ``--json``."""
-        return {
+        """Plain data for ``--json`` (strict JSON: ``None`` where NaN)."""
+        return strict_json({
             "kernel": self.kernel,
             "mean": self.mean,
             "std": self.std,
@@ -133,7 +148,7 @@ class KernelResult:
             "accuracies": self.accuracies.tolist(),
             "C": self.chosen_c.tolist(),
             **({} if self.chosen_weight is None else {"weight": self.chosen_weight.tolist()}),
-        }
+        })  # type: ignore[return-value]
 
 
 def evaluate_kernel(
@@ -334,7 +349,7 @@ def evaluate_combined(
 
 
 def default_kernels(lam: float = 0.9, ks: Sequence[int] = (2, 3, 5, 7)) -> list[StringKernel]:
-    """List the kernels of the seed's table: SSK for every ``K`` and the histogram baseline."""
+    """List the kernels of Pieropan et al. 2013's table: SSK for every ``K`` and the histogram."""
     return [StringKernel("ssk", k, lam) for k in ks] + [StringKernel("hist")]
 
 

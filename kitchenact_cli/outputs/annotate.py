@@ -1,16 +1,18 @@
 """``run --video``: the session with what the analyser saw drawn over it.
 
-Like the seed's two interfaces in one picture: each object of the last analysed state
-(outline, label, id, distance, action) and the activity scores (instantaneous and
-accumulated bars, the episode's activity).
+Like the two interfaces of the thesis' colour-histogram method in one picture: each object
+of the last analysed state (outline, label, id, distance, action) and the activity scores
+(instantaneous and accumulated bars, the episode's activity).
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
+from fractions import Fraction
 from pathlib import Path
 from typing import Any
 
+import av
 import cv2
 import numpy as np
 import numpy.typing as npt
@@ -25,10 +27,31 @@ ACTION_COLOURS = {  # BGR
     "UNDETERMINED": (200, 160, 120),
 }
 FONT = cv2.FONT_HERSHEY_SIMPLEX
+# the 8 neighbours a dark outline is stamped at, one pixel away
+_OUTLINE_OFFSETS = [(dx, dy) for dx in (-1, 0, 1) for dy in (-1, 0, 1) if (dx, dy) != (0, 0)]
+
+
+def draw_label(image: npt.NDArray[Any], text: str, origin: tuple[int, int],
+               scale: float, colour: tuple[int, int, int],
+               outline: tuple[int, int, int] = (0, 0, 0), line_type: int = cv2.LINE_8) -> None:
+    """Draw ``text`` with a dark outline that stays on the glyphs on any OpenCV.
+
+    The outline is the text itself at thickness 1 stamped one pixel around, not a second
+    pass at a larger thickness: OpenCV 5 advances each character further at a larger
+    thickness, so an outline drawn thicker drifts off the text ("MOVEE").
+    """
+    x, y = origin
+    for dx, dy in _OUTLINE_OFFSETS:
+        cv2.putText(image, text, (x + dx, y + dy), FONT, scale, outline, 1, line_type)
+    cv2.putText(image, text, origin, FONT, scale, colour, 1, line_type)
 
 
 class Annotator:
     """Writes the annotated video of one session, frame by frame.
+
+    H.264 (yuv420p, ``+faststart``) through PyAV, whose wheel ships the encoder, so that
+    browsers and the report page play it; OpenCV's own writer gives MPEG-4 Part 2,
+    which they do not.
 
     Args:
         path: the video to write (mp4).
@@ -45,11 +68,19 @@ class Annotator:
         width, height = size
         self._size = (width + panel_width, height)
         self._tmp = path.with_name(f".{path.stem}.tmp{path.suffix}")
-        self._writer = cv2.VideoWriter(
-            str(self._tmp), cv2.VideoWriter_fourcc(*"mp4v"), fps, self._size
-        )
-        if not self._writer.isOpened():
-            raise SourceError(f"{path}: OpenCV cannot write a video here")
+        try:
+            self._container = av.open(str(self._tmp), mode="w", format="mp4",
+                                      options={"movflags": "+faststart"})
+        except (OSError, av.FFmpegError) as exc:
+            raise SourceError(f"{path}: cannot write a video here ({exc})") from None
+        rate = Fraction(fps).limit_denominator(1001)
+        self._stream = self._container.add_stream("libx264", rate=rate)
+        # 4:2:0 needs even sides: the frame is padded by a row or column if odd
+        self._stream.width = self._size[0] + self._size[0] % 2
+        self._stream.height = self._size[1] + self._size[1] % 2
+        self._stream.pix_fmt = "yuv420p"
+        # the fastest preset on one thread: about what OpenCV's MPEG-4 writer costs a frame
+        self._stream.options = {"preset": "ultrafast", "crf": "23", "threads": "1"}
         self._outlines: list[tuple[npt.NDArray[np.int32], dict[str, Any]]] = []
 
     def state(self, event: dict[str, Any], masks: dict[str, npt.NDArray[np.bool_]]) -> None:
@@ -81,12 +112,19 @@ class Annotator:
             else:
                 cv2.rectangle(image, (x, y), (x + w, y + h), colour, 2)
             text = f"{obj['id']} {obj['distance']:.2f} {obj['action']}"
-            cv2.putText(image, text, (x, max(12, y - 4)), FONT, 0.4, (0, 0, 0), 3)
-            cv2.putText(image, text, (x, max(12, y - 4)), FONT, 0.4, colour, 1)
+            draw_label(image, text, (x, max(12, y - 4)), 0.4, colour)
         cv2.putText(image, f"t {record['t']:.1f}s {record['motion']}", (8, 18), FONT, 0.5,
                     (255, 255, 255), 1)
         self._panel(canvas[:, bgr.shape[1]:], record)
-        self._writer.write(canvas)
+        self._encode(canvas)
+
+    def _encode(self, canvas: npt.NDArray[np.uint8]) -> None:
+        pad_y, pad_x = self._stream.height - canvas.shape[0], self._stream.width - canvas.shape[1]
+        if pad_x or pad_y:
+            canvas = np.pad(canvas, ((0, pad_y), (0, pad_x), (0, 0)), mode="edge")
+        picture = av.VideoFrame.from_ndarray(canvas, format="bgr24")
+        for packet in self._stream.encode(picture):
+            self._container.mux(packet)
 
     def _panel(self, panel: npt.NDArray[np.uint8], record: dict[str, Any]) -> None:
         panel[:] = 30
@@ -109,5 +147,7 @@ class Annotator:
 
     def close(self) -> None:
         """Finish the file and move it into place."""
-        self._writer.release()
+        for packet in self._stream.encode(None):  # what the encoder still holds
+            self._container.mux(packet)
+        self._container.close()
         self._tmp.replace(self.path)

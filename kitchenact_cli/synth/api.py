@@ -16,7 +16,7 @@ LOOKS = ("default", "second")
 
 
 def kitchen_for(seed: int, look: str = "default") -> Kitchen:
-    """The seed's kitchen of a look, built once per process (camera maps, counter, table).
+    """The kitchen of a random seed and a look, built once per process (camera maps, counter, table).
 
     Raises:
         ConfigError: an unknown look.

@@ -1,7 +1,7 @@
 """Counter tops of the second look: procedural wood, stone, tiles and laminate.
 
 Each maker returns a BGR ``uint8`` albedo at 1 px per mm, ``(h, w, 3)``, light or dark as
-the seed chooses. Nothing is read from disk.
+the random seed chooses. Nothing is read from disk.
 """
 
 from __future__ import annotations

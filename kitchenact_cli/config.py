@@ -172,7 +172,47 @@ class ActionConfig:
 
 @dataclass(frozen=True, slots=True)
 class ActivityConfig:
-    """The seed's activity scores."""
+    """Activity scores: the likelihood of what has been handled, or the thesis formulas."""
+
+    method: str = setting(
+        "formula", "likelihood (each recipe's likelihood of the objects handled in the "
+        "episode, docs/activity.md) or formula (the thesis' Lv/Act scores)",
+    )
+    ingredient_weight: float = setting(
+        1.0, "likelihood: how often one of a recipe's ingredients is handled, against its "
+        "other objects (normalised over the recipe)", 0.0,
+    )
+    utensil_weight: float = setting(
+        0.6, "likelihood: the same for one of its utensils", 0.0
+    )
+    substitute_weight: float = setting(
+        0.3, "likelihood: the same for one of its substitutes", 0.0
+    )
+    smoothing: float = setting(
+        0.05, "likelihood: share of a recipe's probability left to the objects it does not "
+        "name (how much one wrong or extra object costs it)", 1e-6, 0.99,
+    )
+    present_weight: float = setting(
+        0.5, "likelihood: evidence of an object only lying on the counter at an episode's "
+        "start, against 1 for one added or moved in it", 0.0, 1.0,
+    )
+    temperature: float = setting(
+        1.0, "likelihood: the log-likelihoods are divided by this before the confidences "
+        "(above 1: less sure); kitchenact tune calibrates it", 0.01,
+    )
+    none_prior: float = setting(
+        0.5, "likelihood: confidence of 'none yet' (no activity) before anything is handled",
+        0.0, 0.999,
+    )
+    functional_roles: bool = setting(
+        True, "likelihood: an object not enrolled whose interaction string gives a "
+        "functional class stands for the recipe objects of that class (functional_stand_ins)",
+    )
+    functional_stand_ins: str = setting(
+        "container: cup glass bowl plate pan; tool: spoon knife whisk spatula",
+        "likelihood: per functional class, the recipe objects an unknown object of that "
+        "class may be ('class: object object; class: ...')",
+    )
 
     # c = b/2: a recipe's one substitute weighs as much as one of its two utensils, so a
     # cup or glass alone cannot tell coffee from chocolate milk (each is the other's

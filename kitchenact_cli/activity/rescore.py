@@ -46,6 +46,8 @@ class RecordedSession:
         static_confirm: seconds of stillness the run's motion detector waited for before it
             reported static (``static_confirm_s`` of activities.json; 0: the flags mark the
             pauses exactly), so episodes end as they did in the run.
+        functional_classes: object id -> functional class (objects.json beside the
+            events), for objects not enrolled.
     """
 
     name: str
@@ -57,6 +59,7 @@ class RecordedSession:
     truth: str | None = None
     records: tuple[dict[str, Any], ...] = field(default=(), compare=False, repr=False)
     static_confirm: float = 0.0
+    functional_classes: Mapping[str, str] = field(default_factory=dict, compare=False)
 
     def __post_init__(self) -> None:
         if self.moving.shape != self.times.shape or self.moving.ndim != 1:
@@ -66,6 +69,16 @@ class RecordedSession:
     def frames(self) -> int:
         """Number of frames."""
         return int(self.moving.shape[0])
+
+    def raw_events(self) -> dict[int, dict[str, Any]]:
+        """The events.jsonl records by frame (the last of a frame; those past the end
+        dropped), as :attr:`events` holds their lists; empty without records."""
+        by_frame: dict[int, dict[str, Any]] = {}
+        for record in self.records:
+            frame = int(record["frame"])
+            if 0 <= frame < self.frames:
+                by_frame[frame] = record
+        return by_frame
 
     @classmethod
     def from_records(
@@ -78,6 +91,7 @@ class RecordedSession:
         group: str | None = None,
         truth: str | None = None,
         static_confirm: float = 0.0,
+        functional_classes: Mapping[str, str] | None = None,
     ) -> RecordedSession:
         """Build from events.jsonl records (``frame`` and ``objects`` are used).
 
@@ -101,6 +115,7 @@ class RecordedSession:
             truth=truth,
             records=tuple(dict(r) for r in events),
             static_confirm=float(static_confirm),
+            functional_classes=dict(functional_classes or {}),
         )
 
 
@@ -193,7 +208,22 @@ def load_recorded(
         group=group,
         truth=truth,
         static_confirm=_static_confirm_of(summary.get("static_confirm_s")),
+        functional_classes=functional_classes_of(folder / "objects.json"),
     )
+
+
+def functional_classes_of(path: Path) -> dict[str, str]:
+    """Object id -> functional class of an objects.json (empty without the file or
+    classes)."""
+    if not path.is_file():
+        return {}
+    data = read_json(path)
+    objects = data.get("objects") if isinstance(data, dict) else None
+    return {
+        str(o["id"]): str(o["functional_class"])
+        for o in objects or ()
+        if isinstance(o, dict) and o.get("id") and o.get("functional_class")
+    }
 
 
 def _static_confirm_of(value: Any) -> float:
@@ -233,8 +263,10 @@ def score_session(
         on_frame: called with every frames.jsonl record, in order.
         last_frame: stop after this frame (early recognition); ``None``: the whole session.
     """
-    scorer = ActivityScorer(recipes, config, session.fps, session.static_confirm)
-    events = dict(session.events)
+    scorer = ActivityScorer(
+        recipes, config, session.fps, session.static_confirm, session.functional_classes
+    )
+    events = session.raw_events() or dict(session.events)
     end = session.frames if last_frame is None else min(session.frames, last_frame + 1)
     moving = session.moving
     times = session.times

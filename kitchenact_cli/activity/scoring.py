@@ -1,4 +1,6 @@
-"""Activity scores from object events: the seed's formulas, frame by frame.
+"""Activity scores from object events, frame by frame: the thesis' formulas
+(``activity.method: formula``; :class:`FormulaScorer`) and the dispatch to the
+likelihood of what has been handled (the default; activity/likelihood.py).
 
 For every recipe j and each object list L of the current static state, M (moved),
 A (added) and U (unchanged)::
@@ -198,11 +200,20 @@ def weights_of(dec: float, config: ActivityConfig) -> tuple[float, float, float]
 
 
 def check_config(config: ActivityConfig) -> None:
-    """Check what a single field's range cannot: ``a + b + c = 1``.
+    """Check what a single field's range cannot: the method, ``a + b + c = 1``, the
+    stand-ins table.
 
     Raises:
-        ConfigError: the weights do not add up to 1.
+        ConfigError: an unknown method, weights that do not add up to 1, or a bad table.
     """
+    if config.method not in METHODS:
+        raise ConfigError(
+            f"config activity.method: {config.method!r} is not one of {', '.join(METHODS)}"
+        )
+    if config.method == "likelihood":
+        from kitchenact_cli.activity.likelihood import parse_stand_ins
+
+        parse_stand_ins(config.functional_stand_ins)
     total = config.a + config.b + config.c
     if not math.isclose(total, 1.0, abs_tol=1e-6):
         raise ConfigError(
@@ -264,7 +275,9 @@ class Episode:
         start_t, end_t: times (s) of its first and last frame.
         start_frame, end_frame: indices of its first and last frame.
         activity: argmax of ``accumulated`` (``None`` when every score stayed 0).
-        accumulated: sum of every recipe's instantaneous score over its frames.
+        accumulated: sum of every recipe's instantaneous score over its frames (method
+            likelihood: the evidence ``S_j`` of the objects handled in it).
+        confidence: method likelihood: each recipe's and "none"'s confidence at its end.
     """
 
     index: int
@@ -274,16 +287,21 @@ class Episode:
     end_frame: int
     activity: str | None
     accumulated: dict[str, float]
+    confidence: dict[str, float] | None = None
 
     def to_record(self) -> dict[str, Any]:
-        """The activities.json entry (contract in DESIGN.md)."""
-        return {
+        """The activities.json entry (contract in DESIGN.md; ``confidence`` with method
+        likelihood only)."""
+        record: dict[str, Any] = {
             "index": self.index,
             "start_t": round(self.start_t, 6),
             "end_t": round(self.end_t, 6),
             "activity": self.activity,
             "accumulated": {k: round(v, 6) for k, v in self.accumulated.items()},
         }
+        if self.confidence is not None:
+            record["confidence"] = {k: round(v, 6) for k, v in self.confidence.items()}
+        return record
 
 
 @dataclass(slots=True)
@@ -341,7 +359,72 @@ class _Open:
     accumulated: dict[str, float] = field(default_factory=dict)
 
 
+METHODS = ("likelihood", "formula")
+"""``activity.method``: the likelihood of what has been handled (activity/likelihood.py),
+or the thesis' formulas (this module)."""
+
+
 class ActivityScorer:
+    """Frame-by-frame activity over a session, by ``config.method``.
+
+    Args:
+        recipes: the activities to score, in the order ties are broken.
+        config: the activity settings (``method`` chooses the scorer).
+        fps: frame rate of the session (frames/s).
+        static_confirm: seconds of stillness the motion detector waits for before it
+            reports static (:class:`EpisodeTracker`).
+        functional_classes: object id -> functional class (objects.json), for objects not
+            enrolled (method likelihood only).
+
+    Raises:
+        ConfigError: an unknown method, no recipe, or settings out of place.
+
+    Example::
+
+        scorer = ActivityScorer(recipes, cfg.activity, fps=15)
+        for frame in frames:
+            record = scorer.update(frame.index, frame.t, moving, event_or_none)
+        episodes = scorer.finish()
+    """
+
+    def __init__(
+        self, recipes: Sequence[Recipe], config: ActivityConfig, fps: float,
+        static_confirm: float = 0.0, functional_classes: Mapping[str, str] | None = None,
+    ) -> None:
+        check_config(config)
+        if not fps > 0:
+            raise ConfigError(f"frame rate must be positive to score activities, got {fps!r}")
+        self._scorer: FormulaScorer | Any
+        if config.method == "formula":
+            self._scorer = FormulaScorer(recipes, config, fps, static_confirm)
+        else:
+            from kitchenact_cli.activity.likelihood import LikelihoodScorer
+
+            self._scorer = LikelihoodScorer(
+                recipes, config, fps, static_confirm, functional_classes
+            )
+
+    @property
+    def episodes(self) -> tuple[Episode, ...]:
+        """The episodes closed so far."""
+        return tuple(self._scorer.episodes)
+
+    def update(self, frame_index: int, t: float, moving: bool, event: Any = None) -> Any:
+        """Score one frame (see :meth:`FormulaScorer.update`); its record has
+        ``to_record()``, the frames.jsonl line."""
+        return self._scorer.update(frame_index, t, moving, event)
+
+    def finish(self) -> tuple[Episode, ...]:
+        """Close an episode still open at the end of the session; every episode."""
+        return tuple(self._scorer.finish())
+
+    @property
+    def lists(self) -> ObjectLists:
+        """Method formula: the M, A, U lists in force."""
+        return self._scorer.lists
+
+
+class FormulaScorer:
     """Frame-by-frame activity scores over a session (the seed's formulas).
 
     Args:
@@ -354,12 +437,6 @@ class ActivityScorer:
     Raises:
         ConfigError: no recipe, ``a + b + c != 1``, or a frame rate that is not positive.
 
-    Example::
-
-        scorer = ActivityScorer(recipes, cfg.activity, fps=15)
-        for frame in frames:
-            record = scorer.update(frame.index, frame.t, moving, event_or_none)
-        episodes = scorer.finish()
     """
 
     def __init__(

@@ -1,0 +1,387 @@
+"""Activity as the recipe that best explains what has been handled (``activity.method:
+likelihood``).
+
+Each recipe j is a distribution over the objects a person handles while making it. Over the
+vocabulary V (every object some recipe names)::
+
+    m_j(o) = w_role(o) * weight_j(o)        for o in j (ingredient_weight, utensil_weight,
+                                             substitute_weight; the recipe's own weights)
+    p_j(o) = (1 - eps) * m_j(o) / sum_o' m_j(o') + eps / |V|
+    q(o)   = eps / |V|                       "none yet": no recipe explains o
+
+``eps`` is ``activity.smoothing``. The evidence of an episode is the set of objects handled
+in it so far, each with a weight x_o: 1 once it was added or moved in the episode,
+``present_weight`` while it only lies on the counter since before the first episode (what
+earlier episodes left counts only once handled again). Then, naive Bayes with the
+log-likelihoods divided by the temperature T::
+
+    S_j      = sum_o x_o * log(p_j(o) / q(o)) / T          (>= 0; the "accumulated" score)
+    P(j)     = (1 - pi0) / J * exp(S_j) / Z
+    P(none)  = pi0 / Z                                      pi0 = activity.none_prior
+
+An object no recipe names changes nothing. A recipe gains only from the objects it names
+and loses relatively from every object it does not: a small recipe leads while only its
+few objects are handled, and loses the lead as soon as an object of a larger one appears
+(the glass before the chocolate carton: juice, then chocolate milk).
+
+An object not enrolled (``unknown``) whose interaction string gives a functional class
+(``functional_class`` of objects.json or of the event's object) stands, with
+``activity.functional_roles``, for any object of that class
+(``activity.functional_stand_ins``): its likelihood is the sum over them,
+``log(sum_{o in C} p_j(o) / sum_{o in C} q(o)) / T`` (Pieropan et al. 2013: an unknown
+container counts where a recipe takes a cup or a glass).
+
+Every S_j is linear in the evidence x, so ``kitchenact tune`` scores many sessions at
+once from their evidence vectors (:class:`LikelihoodModel` ``.scores``).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from kitchenact_cli.activity.recipes import ROLES, Recipe, base_label
+from kitchenact_cli.config import ActivityConfig
+from kitchenact_cli.errors import ConfigError
+
+NONE = "none"
+"""The key of "no activity yet" in a frame's confidences."""
+
+UNKNOWN = "unknown"
+
+HANDLED_ACTIONS = frozenset({"ADD", "MOVE"})
+PRESENT_ACTIONS = frozenset({"UNCHANGED", "UNDETERMINED"})
+
+
+def parse_stand_ins(text: str) -> dict[str, tuple[str, ...]]:
+    """``"container: cup glass; tool: spoon"`` -> ``{"container": ("cup", "glass"), ...}``.
+
+    Raises:
+        ConfigError: an entry without ``class:`` or without objects.
+    """
+    table: dict[str, tuple[str, ...]] = {}
+    for entry in text.split(";"):
+        if not entry.strip():
+            continue
+        name, colon, objects = entry.partition(":")
+        members = tuple(base_label(o) for o in objects.replace(",", " ").split())
+        if not colon or not name.strip() or not members:
+            raise ConfigError(
+                f"config activity.functional_stand_ins: {entry.strip()!r} is not "
+                "'class: object object'; separate classes with ';'"
+            )
+        table[name.strip()] = members
+    return table
+
+
+def role_weights(config: ActivityConfig) -> dict[str, float]:
+    """The weight of one object of each role."""
+    return dict(zip(ROLES, (config.ingredient_weight, config.utensil_weight,
+                            config.substitute_weight), strict=True))
+
+
+def recipe_shares(recipe: Recipe, config: ActivityConfig) -> dict[str, float]:
+    """``m_j(o) / sum m_j``: how the recipe's handled objects split among its objects."""
+    weights = role_weights(config)
+    mass = {o: weights[role] * recipe.weight(o) for role in ROLES for o in recipe.role(role)}
+    total = sum(mass.values())
+    if total <= 0:
+        raise ConfigError(
+            f"recipe {recipe.name!r}: every object weighs 0 for method likelihood; "
+            "raise activity.ingredient_weight or the recipe's weights"
+        )
+    return {o: m / total for o, m in mass.items()}
+
+
+@dataclass(frozen=True)
+class LikelihoodModel:
+    """The log-likelihood ratios of every recipe against "none yet".
+
+    Attributes:
+        names: recipe names (the tie order).
+        columns: the evidence's columns: the vocabulary's objects, then the functional
+            classes (``class:container``) that stand for some of them.
+        ratio: ``log(p_j / q) / T`` per recipe and column, ``(recipes, columns)``.
+        none_prior: ``pi0``.
+        classes: functional class -> its column.
+        index: column -> its position in :attr:`columns`.
+    """
+
+    names: tuple[str, ...]
+    columns: tuple[str, ...]
+    ratio: npt.NDArray[np.float64]
+    none_prior: float
+    classes: Mapping[str, str]
+    index: Mapping[str, int]
+
+    @classmethod
+    def from_recipes(cls, recipes: Sequence[Recipe], config: ActivityConfig) -> LikelihoodModel:
+        """The model the recipes and the config's likelihood settings define.
+
+        Raises:
+            ConfigError: no recipe, a recipe whose objects all weigh 0, or a bad
+                ``functional_stand_ins``.
+        """
+        if not recipes:
+            raise ConfigError("no recipe to score; pass --recipes DIR with *.yaml recipes")
+        vocabulary = sorted(set().union(*(r.objects for r in recipes)))
+        index = {o: i for i, o in enumerate(vocabulary)}
+        eps = config.smoothing
+        floor = eps / len(vocabulary)
+        p = np.full((len(recipes), len(vocabulary)), floor)
+        for j, recipe in enumerate(recipes):
+            for obj, share in recipe_shares(recipe, config).items():
+                p[j, index[obj]] += (1.0 - eps) * share
+        columns = list(vocabulary)
+        blocks = [np.log(p / floor)]
+        classes: dict[str, str] = {}
+        if config.functional_roles:
+            for name, members in parse_stand_ins(config.functional_stand_ins).items():
+                inside = [index[m] for m in members if m in index]
+                if not inside:
+                    continue
+                classes[name] = f"class:{name}"
+                columns.append(classes[name])
+                blocks.append(np.log(p[:, inside].sum(axis=1, keepdims=True)
+                                     / (floor * len(inside))))
+        ratio = np.hstack(blocks) / config.temperature
+        return cls(tuple(r.name for r in recipes), tuple(columns), ratio,
+                   config.none_prior, classes, {c: i for i, c in enumerate(columns)})
+
+    def column_of(self, label: str, functional_class: str | None) -> str | None:
+        """The evidence column an object counts in (``None``: it explains nothing)."""
+        label = base_label(label)
+        if label and label != UNKNOWN:
+            return label if label in self.index else None
+        if functional_class:
+            return self.classes.get(functional_class)
+        return None
+
+    def vector(self, evidence: Mapping[str, float]) -> npt.NDArray[np.float64]:
+        """The evidence ``{column: weight}`` as a vector over :attr:`columns`."""
+        x = np.zeros(len(self.columns))
+        for column, weight in evidence.items():
+            x[self.index[column]] += weight
+        return x
+
+    def scores(self, x: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+        """``S_j`` for evidence vectors ``(..., columns)`` -> ``(..., recipes)``."""
+        return x @ self.ratio.T
+
+    def confidence(self, scores: npt.NDArray[np.float64]) -> tuple[npt.NDArray[np.float64], float]:
+        """``P(j)`` for every recipe and ``P(none)`` from the scores ``S_j``."""
+        prior = math.log((1.0 - self.none_prior) / len(self.names))
+        logs = np.append(scores + prior, math.log(self.none_prior) if self.none_prior > 0
+                         else -np.inf)
+        top = logs.max()
+        weights = np.exp(logs - top)
+        probabilities = weights / weights.sum()
+        return probabilities[:-1], float(probabilities[-1])
+
+
+class EpisodeEvidence:
+    """What has been handled in the current episode: ``{key: (column, weight)}``.
+
+    A key is an object's class (``cup#2`` counts as ``cup``) or, for an object not
+    enrolled, its id. What an earlier episode left on the counter is no evidence in a
+    later one until it is added or moved again.
+    """
+
+    def __init__(self, model: LikelihoodModel, present_weight: float,
+                 classes: Mapping[str, str] | None = None) -> None:
+        self.model = model
+        self.present_weight = present_weight
+        self.classes = dict(classes or {})
+        self._present: dict[str, tuple[str, bool]] = {}  # key -> (column, handled)
+        self._leftover: set[str] = set()
+        self._weights: dict[str, tuple[str, float]] = {}
+        self._episodes = 0
+
+    def episode_started(self) -> None:
+        """A new episode: nothing handled yet in it."""
+        self._weights = {}
+        if self._episodes == 0:
+            for key, (column, _) in self._present.items():
+                self._weights[key] = (column, self.present_weight)
+            self._leftover = set()
+        else:
+            self._leftover = set(self._present)
+        self._episodes += 1
+
+    def _items(self, event: Any) -> dict[str, tuple[str, bool]]:
+        from kitchenact_cli.activity.scoring import ObjectLists
+
+        if isinstance(event, ObjectLists):  # labels only: no unknown object to place
+            event = [{"label": label, "action": action}
+                     for action, labels in (("UNCHANGED", event.unchanged),
+                                            ("MOVE", event.moved), ("ADD", event.added))
+                     for label in sorted(labels)]
+        objects = event.get("objects") if isinstance(event, Mapping) else \
+            getattr(event, "objects", event)
+        items: dict[str, tuple[str, bool]] = {}
+        for obj in objects or ():
+            get = obj.get if isinstance(obj, Mapping) else lambda k, o=obj: getattr(o, k, None)
+            action = str(getattr(get("action"), "name", get("action")) or "").upper()
+            if action not in HANDLED_ACTIONS and action not in PRESENT_ACTIONS:
+                continue
+            label = str(get("label") or "")
+            ident = str(get("id") or label)
+            functional = get("functional_class") or self.classes.get(ident)
+            column = self.model.column_of(label, functional)
+            if column is None:
+                continue
+            key = ident if column.startswith("class:") else base_label(label)
+            handled = action in HANDLED_ACTIONS or items.get(key, ("", False))[1]
+            items[key] = (column, handled)
+        return items
+
+    def state(self, event: Any, in_episode: bool) -> None:
+        """A new analysed static state (an events.jsonl record or its objects)."""
+        items = self._items(event)
+        self._present = items
+        if not in_episode:
+            return
+        for key, (column, handled) in items.items():
+            if handled:
+                self._leftover.discard(key)
+                weight = 1.0
+            elif key in self._leftover:
+                continue
+            else:
+                weight = self.present_weight
+            old = self._weights.get(key)
+            if old is None or old[1] < weight:
+                self._weights[key] = (column, weight)
+
+    def evidence(self) -> dict[str, float]:
+        """``{column: summed weight}`` of the episode so far."""
+        total: dict[str, float] = {}
+        for column, weight in self._weights.values():
+            total[column] = total.get(column, 0.0) + weight
+        return total
+
+
+@dataclass(frozen=True, slots=True)
+class LikelihoodFrame:
+    """One line of ``frames.jsonl`` with method likelihood.
+
+    Attributes:
+        frame, t, motion, episode: as with the formulas.
+        confidence: ``P(j)`` of every recipe and ``P(none)`` under :data:`NONE` (sum 1).
+        accumulated: ``S_j``, the evidence of the episode so far for each recipe.
+        activity: the most probable recipe, ``None`` while "none yet" is.
+    """
+
+    frame: int
+    t: float
+    motion: str
+    episode: int | None
+    confidence: dict[str, float]
+    accumulated: dict[str, float]
+    activity: str | None
+
+    @property
+    def instant(self) -> dict[str, float]:
+        """The recipes' confidences (what the plots draw as the frame's scores)."""
+        return {k: v for k, v in self.confidence.items() if k != NONE}
+
+    def to_record(self) -> dict[str, Any]:
+        """The frames.jsonl line (docs/activity.md): the formula's keys, ``instant`` the
+        recipes' confidences, plus ``confidence`` with ``none``."""
+        return {
+            "frame": self.frame,
+            "t": round(self.t, 6),
+            "motion": self.motion,
+            "episode": self.episode,
+            "instant": {k: round(v, 6) for k, v in self.instant.items()},
+            "accumulated": {k: round(v, 6) for k, v in self.accumulated.items()},
+            "confidence": {k: round(v, 6) for k, v in self.confidence.items()},
+            "activity": self.activity,
+        }
+
+
+class LikelihoodScorer:
+    """Frame-by-frame confidences of every recipe (method likelihood).
+
+    Same interface as :class:`~kitchenact_cli.activity.scoring.ActivityScorer`, which
+    hands over to it; ``functional_classes`` maps object ids to their functional class
+    (objects.json) for objects not enrolled.
+    """
+
+    def __init__(
+        self, recipes: Sequence[Recipe], config: ActivityConfig, fps: float,
+        static_confirm: float = 0.0, functional_classes: Mapping[str, str] | None = None,
+    ) -> None:
+        from kitchenact_cli.activity.scoring import EpisodeTracker
+
+        self.recipes = tuple(recipes)
+        self.config = config
+        self.model = LikelihoodModel.from_recipes(self.recipes, config)
+        self._tracker = EpisodeTracker(config.episode_gap, static_confirm)
+        self._evidence = EpisodeEvidence(self.model, config.present_weight, functional_classes)
+        self._zeros = {name: 0.0 for name in self.model.names}
+        self._outside = {**self._zeros, NONE: 1.0}
+        self._episodes: list[Any] = []
+        self._open: dict[str, Any] | None = None
+        self._current: tuple[dict[str, float], dict[str, float], str | None] = (
+            self._zeros, self._outside, None)
+
+    @property
+    def episodes(self) -> tuple[Any, ...]:
+        """The episodes closed so far."""
+        return tuple(self._episodes)
+
+    def _rescore(self) -> None:
+        scores = self.model.scores(self.model.vector(self._evidence.evidence()))
+        recipes, none = self.model.confidence(scores)
+        accumulated = {n: float(s) for n, s in zip(self.model.names, scores, strict=True)}
+        confidence = {n: float(p) for n, p in zip(self.model.names, recipes, strict=True)}
+        confidence[NONE] = none
+        top = int(np.argmax(recipes))
+        activity = self.model.names[top] if recipes[top] > none else None
+        self._current = (accumulated, confidence, activity)
+
+    def update(self, frame_index: int, t: float, moving: bool, event: Any = None
+               ) -> LikelihoodFrame:
+        """Score one frame (arguments as :meth:`ActivityScorer.update`)."""
+        episode, started, closed = self._tracker.update(t, moving)
+        if closed is not None:
+            self._close()
+        if started:
+            self._evidence.episode_started()
+            self._open = {"index": episode, "start_t": t, "start_frame": frame_index}
+        if event is not None:
+            self._evidence.state(event, in_episode=self._open is not None)
+        if started or (event is not None and self._open is not None):
+            self._rescore()
+        if self._open is None:
+            accumulated, confidence, activity = self._zeros, self._outside, None
+        else:
+            accumulated, confidence, activity = self._current
+            self._open["end_t"], self._open["end_frame"] = t, frame_index
+        return LikelihoodFrame(frame_index, t, "moving" if moving else "static", episode,
+                               dict(confidence), dict(accumulated), activity)
+
+    def _close(self) -> None:
+        from kitchenact_cli.activity.scoring import Episode
+
+        if self._open is None:
+            return
+        o = self._open
+        accumulated, confidence, activity = self._current
+        self._episodes.append(Episode(
+            index=o["index"], start_t=o["start_t"], end_t=o["end_t"],
+            start_frame=o["start_frame"], end_frame=o["end_frame"], activity=activity,
+            accumulated=dict(accumulated), confidence=dict(confidence),
+        ))
+        self._open = None
+
+    def finish(self) -> tuple[Any, ...]:
+        """Close an episode still open at the end of the session; every episode."""
+        self._close()
+        return self.episodes

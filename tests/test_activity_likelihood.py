@@ -1,0 +1,154 @@
+"""Method likelihood: each recipe's likelihood of the objects handled in the episode."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import pytest
+
+from kitchenact_cli.activity.likelihood import NONE, LikelihoodModel, parse_stand_ins
+from kitchenact_cli.activity.recipes import Recipe
+from kitchenact_cli.activity.scoring import ActivityScorer, session_activity
+from kitchenact_cli.config import ActivityConfig
+from kitchenact_cli.errors import ConfigError
+
+CFG = ActivityConfig(method="likelihood", episode_gap=1.0)
+FORMULA = dataclasses.replace(CFG, method="formula", average_time=5.0)
+JUICE = Recipe("juice", ingredients=("juice",), utensils=("glass",), substitutes=("cup",))
+CHOCOLATE = Recipe("chocolate", ingredients=("chocolate", "milk"), utensils=("glass", "spoon"),
+                   substitutes=("cup",))
+RECIPES = (JUICE, CHOCOLATE)
+
+
+def obj(label: str, action: str, ident: str | None = None, **extra: object) -> dict:
+    return {"id": ident or f"{label}#1", "label": label, "action": action, **extra}
+
+
+def state(*objects: dict) -> dict:
+    return {"objects": list(objects)}
+
+
+def run(scorer: ActivityScorer, plan: dict[int, dict], frames: int, moving_until: int):
+    records = [scorer.update(i, i / 2.0, i < moving_until, plan.get(i)).to_record()
+               for i in range(frames)]
+    return records, scorer.finish()
+
+
+def test_scores_are_the_log_likelihood_ratios_computed_by_hand() -> None:
+    model = LikelihoodModel.from_recipes(RECIPES, CFG)
+    # vocabulary: chocolate, cup, glass, juice, milk, spoon -> |V| = 6, eps = 0.05
+    floor = 0.05 / 6
+    juice_glass = 0.95 * 0.6 / (1.0 + 0.6 + 0.3) + floor
+    chocolate_glass = 0.95 * 0.6 / (2.0 + 1.2 + 0.3) + floor
+    scores = model.scores(model.vector({"glass": 1.0, "milk": 1.0}))
+    assert scores[0] == pytest.approx(math.log(juice_glass / floor))  # milk: juice's floor
+    chocolate_milk = 0.95 * 1.0 / 3.5 + floor
+    assert scores[1] == pytest.approx(math.log(chocolate_glass / floor)
+                                      + math.log(chocolate_milk / floor))
+    recipes, none = model.confidence(scores)
+    assert recipes.sum() + none == pytest.approx(1.0)
+    assert none == pytest.approx(0.5 / (0.5 + 0.25 * sum(math.exp(s) for s in scores)))
+
+
+def test_smaller_recipe_leads_only_until_an_object_of_the_larger_one_comes() -> None:
+    # the glass 17 s (34 frames) before the chocolate carton, then milk
+    plan = {2: state(obj("glass", "ADD")),
+            36: state(obj("glass", "UNCHANGED"), obj("chocolate", "ADD")),
+            40: state(obj("glass", "UNCHANGED"), obj("chocolate", "UNCHANGED"),
+                      obj("milk", "ADD"))}
+    records, episodes = run(ActivityScorer(RECIPES, CFG, fps=2.0), plan, 44, 42)
+    assert records[10]["activity"] == "juice"
+    assert records[37]["activity"] == "chocolate"
+    assert [e.activity for e in episodes] == ["chocolate"]
+    # the thesis' formulas integrate over time: juice, filled first, keeps the lead
+    _, formula = run(ActivityScorer(RECIPES, FORMULA, fps=2.0), plan, 44, 42)
+    assert [e.activity for e in formula] == ["juice"]
+
+
+def test_confidences_sum_to_one_with_none_yet() -> None:
+    plan = {3: state(obj("phone", "ADD")), 5: state(obj("phone", "UNCHANGED"),
+                                                   obj("cup", "ADD"))}
+    records, _ = run(ActivityScorer(RECIPES, CFG, fps=2.0), plan, 12, 8)
+    before = records[0]
+    assert before["confidence"][NONE] == pytest.approx(CFG.none_prior)
+    assert before["activity"] is None
+    assert records[3]["confidence"] == before["confidence"]  # the phone is in no recipe
+    for record in records:
+        assert sum(record["confidence"].values()) == pytest.approx(1.0, abs=1e-5)
+        assert set(record["confidence"]) == {"juice", "chocolate", NONE}
+        assert record["instant"] == {k: v for k, v in record["confidence"].items() if k != NONE}
+    assert records[5]["activity"] == "juice"  # a cup alone: juice has fewer objects
+    assert records[-1]["episode"] is None and records[-1]["confidence"][NONE] == 1.0
+
+
+def test_leftovers_count_only_once_handled_again() -> None:
+    first = state(obj("juice", "ADD"), obj("glass", "ADD"))
+    plan = {1: first,
+            10: state(obj("juice", "UNCHANGED"), obj("glass", "UNCHANGED"),
+                      obj("spoon", "ADD")),
+            14: state(obj("juice", "UNCHANGED"), obj("glass", "MOVE"), obj("spoon", "UNCHANGED"))}
+    scorer = ActivityScorer(RECIPES, CFG, fps=2.0)
+    records = []
+    for i in range(18):
+        moving = i < 2 or 8 <= i < 15
+        records.append(scorer.update(i, i / 2.0, moving, plan.get(i)).to_record())
+    episodes = scorer.finish()
+    assert [e.activity for e in episodes] == ["juice", "chocolate"]
+    # in the second episode the juice left behind is no evidence: only the spoon, then the glass
+    model = LikelihoodModel.from_recipes(RECIPES, CFG)
+    expected = model.scores(model.vector({"spoon": 1.0, "glass": 1.0}))
+    assert episodes[1].accumulated["chocolate"] == pytest.approx(expected[1])
+
+
+def test_objects_present_before_the_first_episode_weigh_present_weight() -> None:
+    plan = {0: state(obj("milk", "UNCHANGED"))}
+    scorer = ActivityScorer(RECIPES, CFG, fps=2.0)
+    for i in range(6):
+        scorer.update(i, i / 2.0, 1 <= i < 3, plan.get(i))
+    episode = scorer.finish()[0]
+    model = LikelihoodModel.from_recipes(RECIPES, CFG)
+    assert episode.accumulated["chocolate"] == pytest.approx(
+        model.scores(model.vector({"milk": CFG.present_weight}))[1])
+
+
+def test_an_unknown_container_stands_for_a_cup_or_glass_when_switched_on() -> None:
+    spoon = Recipe("stir", ingredients=("milk",), utensils=("spoon",))
+    recipes = (JUICE, spoon)
+    plan = {1: state(obj("unknown", "ADD", "unknown#4"))}
+    on = ActivityScorer(recipes, CFG, fps=2.0, functional_classes={"unknown#4": "container"})
+    records, episodes = run(on, plan, 6, 3)
+    assert episodes[0].activity == "juice"
+    off = ActivityScorer(recipes, dataclasses.replace(CFG, functional_roles=False), fps=2.0,
+                         functional_classes={"unknown#4": "container"})
+    _, episodes = run(off, plan, 6, 3)
+    assert episodes[0].activity is None
+    # the class may come with the event's object as well
+    tagged = {1: state(obj("unknown", "ADD", "unknown#4", functional_class="container"))}
+    _, episodes = run(ActivityScorer(recipes, CFG, fps=2.0), tagged, 6, 3)
+    assert episodes[0].activity == "juice"
+
+
+def test_session_activity_sums_the_episodes_evidence() -> None:
+    plan = {1: state(obj("glass", "ADD")), 9: state(obj("glass", "UNCHANGED"),
+                                                   obj("milk", "ADD"))}
+    scorer = ActivityScorer(RECIPES, CFG, fps=2.0)
+    for i in range(14):
+        scorer.update(i, i / 2.0, i < 2 or 8 <= i < 10, plan.get(i))
+    episodes = scorer.finish()
+    assert len(episodes) == 2
+    assert session_activity(episodes) == "chocolate"
+
+
+@pytest.mark.parametrize("changes, match", [
+    ({"method": "bayes"}, "activity.method"),
+    ({"functional_stand_ins": "container cup glass"}, "functional_stand_ins"),
+])
+def test_bad_settings_are_config_errors(changes: dict, match: str) -> None:
+    with pytest.raises(ConfigError, match=match):
+        ActivityScorer(RECIPES, dataclasses.replace(CFG, **changes), fps=2.0)
+
+
+def test_stand_ins_table() -> None:
+    assert parse_stand_ins("container: cup glass; tool: spoon,knife") == {
+        "container": ("cup", "glass"), "tool": ("spoon", "knife")}

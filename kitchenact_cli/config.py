@@ -196,6 +196,14 @@ class ActivityConfig:
         0.5, "likelihood: evidence of an object only lying on the counter at an episode's "
         "start, against 1 for one added or moved in it", 0.0, 1.0,
     )
+    repeat_weight: float = setting(
+        0.0, "likelihood: evidence of each further state that adds or moves an object "
+        "already handled in the episode (0: each object once; 1: every handling)", 0.0, 1.0,
+    )
+    time_weight: float = setting(
+        0.0, "likelihood: evidence per second an object is handled (from the state that "
+        "added or moved it to the next)", 0.0, 10.0,
+    )
     temperature: float = setting(
         1.0, "likelihood: the log-likelihoods are divided by this before the confidences "
         "(above 1: less sure); kitchenact tune calibrates it", 0.01,

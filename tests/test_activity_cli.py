@@ -246,3 +246,30 @@ def test_import_and_tune_errors(runner, tmp_path: Path) -> None:
         app, ["tune", str(run), "--truth", str(truth), "--out", str(tmp_path / "t.yaml")]
     )
     assert result.exit_code == 2 and "without a recipe: pancakes" in one_error_line(result)
+
+
+def test_tune_likelihood_writes_an_editable_config_and_recipes(runner, tmp_path: Path) -> None:
+    data = breakfast_folder(tmp_path / "bf")
+    tuned = tmp_path / "lik.yaml"
+    result = runner.invoke(app, ["tune", str(data), "--from", "breakfast", "--out", str(tuned),
+                                 "--folds", "2", "--method", "likelihood"])
+    assert result.exit_code == 0, result.output
+    text = tuned.read_text()
+    assert "method: likelihood" in text and "# tuned by kitchenact tune (method likelihood)" in text
+    config = load_config(tuned)
+    assert config.activity.method == "likelihood"
+    recipe = yaml.safe_load((tmp_path / "lik_recipes" / "tea.yaml").read_text())
+    assert set(recipe["weights"]) <= set(recipe["ingredients"]) | set(recipe["utensils"]) | set(
+        recipe["substitutes"])
+    # the tuned model scores the sessions it was fitted on: rescore them with it
+    imported = tmp_path / "imported"
+    assert runner.invoke(app, ["import", "breakfast", str(data), "--out", str(imported)]
+                         ).exit_code == 0
+    result = runner.invoke(app, ["rescore", str(imported), "--config", str(tuned), "--recipes",
+                                 str(tmp_path / "lik_recipes"), "--out", str(tmp_path / "r")])
+    assert result.exit_code == 0, result.output
+    frame = list(read_jsonl(tmp_path / "r" / "P01_coffee" / "frames.jsonl"))[-1]
+    assert abs(sum(frame["confidence"].values()) - 1.0) < 1e-4
+    result = runner.invoke(app, ["tune", str(data), "--from", "breakfast", "--out", str(tuned),
+                                 "--method", "bayes"])
+    assert result.exit_code == 2 and "activity.method" in one_error_line(result)

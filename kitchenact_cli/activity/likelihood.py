@@ -10,9 +10,13 @@ vocabulary V (every object some recipe names)::
     q(o)   = eps / |V|                       "none yet": no recipe explains o
 
 ``eps`` is ``activity.smoothing``. The evidence of an episode is the set of objects handled
-in it so far, each with a weight x_o: 1 once it was added or moved in the episode,
-``present_weight`` while it only lies on the counter since before the first episode (what
-earlier episodes left counts only once handled again). Then, naive Bayes with the
+in it so far, each with a weight x_o: 1 once it was added or moved in the episode, plus
+``repeat_weight`` for every later state that adds or moves it again (0: the set of objects
+handled, 1: every handling a draw of the multinomial), ``present_weight`` while it only lies
+on the counter since before the first episode (what earlier episodes left counts only once
+handled again), plus ``time_weight`` per second it was handled (from the state that added
+or moved it to the next: each second of handling a further draw, as the thesis' formulas
+integrate the moved objects over time). Then, naive Bayes with the
 log-likelihoods divided by the temperature T::
 
     S_j      = sum_o x_o * log(p_j(o) / q(o)) / T          (>= 0; the "accumulated" score)
@@ -98,6 +102,41 @@ def recipe_shares(recipe: Recipe, config: ActivityConfig) -> dict[str, float]:
     return {o: m / total for o, m in mass.items()}
 
 
+def stand_in_columns(config: ActivityConfig, vocabulary: Sequence[str]) -> dict[str, list[int]]:
+    """Per functional class (when ``functional_roles``), the vocabulary positions of the
+    objects it stands for (classes that stand for none are left out)."""
+    if not config.functional_roles:
+        return {}
+    index = {o: i for i, o in enumerate(vocabulary)}
+    table = {}
+    for name, members in parse_stand_ins(config.functional_stand_ins).items():
+        inside = [index[m] for m in members if m in index]
+        if inside:
+            table[name] = inside
+    return table
+
+
+def log_ratios(
+    shares: npt.NDArray[np.float64], smoothing: float, stand_ins: Sequence[Sequence[int]],
+    temperature: float,
+) -> npt.NDArray[np.float64]:
+    """``log(p_j / q) / T`` per recipe over the vocabulary, then per stand-in class.
+
+    Args:
+        shares: ``m_j(o) / sum m_j`` per recipe and vocabulary object (rows sum to 1).
+        smoothing: ``eps``.
+        stand_ins: per class, the vocabulary positions it stands for.
+        temperature: ``T``.
+    """
+    floor = smoothing / shares.shape[1]
+    p = (1.0 - smoothing) * shares + floor
+    blocks = [np.log(p / floor)]
+    for inside in stand_ins:
+        blocks.append(np.log(p[:, list(inside)].sum(axis=1, keepdims=True)
+                             / (floor * len(inside))))
+    return np.hstack(blocks) / temperature
+
+
 @dataclass(frozen=True)
 class LikelihoodModel:
     """The log-likelihood ratios of every recipe against "none yet".
@@ -131,27 +170,17 @@ class LikelihoodModel:
             raise ConfigError("no recipe to score; pass --recipes DIR with *.yaml recipes")
         vocabulary = sorted(set().union(*(r.objects for r in recipes)))
         index = {o: i for i, o in enumerate(vocabulary)}
-        eps = config.smoothing
-        floor = eps / len(vocabulary)
-        p = np.full((len(recipes), len(vocabulary)), floor)
+        shares = np.zeros((len(recipes), len(vocabulary)))
         for j, recipe in enumerate(recipes):
             for obj, share in recipe_shares(recipe, config).items():
-                p[j, index[obj]] += (1.0 - eps) * share
-        columns = list(vocabulary)
-        blocks = [np.log(p / floor)]
-        classes: dict[str, str] = {}
-        if config.functional_roles:
-            for name, members in parse_stand_ins(config.functional_stand_ins).items():
-                inside = [index[m] for m in members if m in index]
-                if not inside:
-                    continue
-                classes[name] = f"class:{name}"
-                columns.append(classes[name])
-                blocks.append(np.log(p[:, inside].sum(axis=1, keepdims=True)
-                                     / (floor * len(inside))))
-        ratio = np.hstack(blocks) / config.temperature
-        return cls(tuple(r.name for r in recipes), tuple(columns), ratio,
-                   config.none_prior, classes, {c: i for i, c in enumerate(columns)})
+                shares[j, index[obj]] = share
+        members = stand_in_columns(config, vocabulary)
+        columns = (*vocabulary, *(f"class:{name}" for name in members))
+        ratio = log_ratios(shares, config.smoothing, list(members.values()),
+                           config.temperature)
+        return cls(tuple(r.name for r in recipes), columns, ratio, config.none_prior,
+                   {name: f"class:{name}" for name in members},
+                   {c: i for i, c in enumerate(columns)})
 
     def column_of(self, label: str, functional_class: str | None) -> str | None:
         """The evidence column an object counts in (``None``: it explains nothing)."""
@@ -193,21 +222,28 @@ class EpisodeEvidence:
     """
 
     def __init__(self, model: LikelihoodModel, present_weight: float,
-                 classes: Mapping[str, str] | None = None) -> None:
+                 classes: Mapping[str, str] | None = None, repeat_weight: float = 0.0,
+                 time_weight: float = 0.0) -> None:
         self.model = model
         self.present_weight = present_weight
+        self.repeat_weight = repeat_weight
+        self.time_weight = time_weight
+        self._seconds: dict[str, float] = {}  # key -> seconds handled in the episode
+        self._active: set[str] = set()  # keys the latest state added or moved
         self.classes = dict(classes or {})
         self._present: dict[str, tuple[str, bool]] = {}  # key -> (column, handled)
         self._leftover: set[str] = set()
-        self._weights: dict[str, tuple[str, float]] = {}
+        self._handled: dict[str, tuple[str, int]] = {}  # key -> (column, times handled)
         self._episodes = 0
 
     def episode_started(self) -> None:
         """A new episode: nothing handled yet in it."""
-        self._weights = {}
+        self._handled = {}
+        self._seconds = {}
+        self._active = set()
         if self._episodes == 0:
             for key, (column, _) in self._present.items():
-                self._weights[key] = (column, self.present_weight)
+                self._handled[key] = (column, 0)
             self._leftover = set()
         else:
             self._leftover = set(self._present)
@@ -244,26 +280,65 @@ class EpisodeEvidence:
         """A new analysed static state (an events.jsonl record or its objects)."""
         items = self._items(event)
         self._present = items
+        self._active = set()
         if not in_episode:
             return
         for key, (column, handled) in items.items():
             if handled:
                 self._leftover.discard(key)
-                weight = 1.0
+                self._active.add(key)
             elif key in self._leftover:
                 continue
+            before = self._handled.get(key, (column, 0))[1]
+            self._handled[key] = (column, before + handled)
+
+    @property
+    def active(self) -> bool:
+        """Whether the latest state added or moved something (its time then counts)."""
+        return bool(self._active)
+
+    def active_columns(self) -> dict[str, float]:
+        """``{column: objects}`` the latest state added or moved."""
+        columns: dict[str, float] = {}
+        for key in self._active:
+            column = self._handled[key][0]
+            columns[column] = columns.get(column, 0.0) + 1.0
+        return columns
+
+    def tick(self, seconds: float) -> None:
+        """A frame of the episode passed: the objects the latest state added or moved
+        were handled that much longer."""
+        for key in self._active:
+            self._seconds[key] = self._seconds.get(key, 0.0) + seconds
+
+    def parts(self) -> tuple[dict[str, float], ...]:
+        """``({column: objects handled}, {column: handlings after each one's first},
+        {column: seconds handled}, {column: objects only present})`` so far."""
+        handled: dict[str, float] = {}
+        repeats: dict[str, float] = {}
+        seconds: dict[str, float] = {}
+        present: dict[str, float] = {}
+        for key, (column, times) in self._handled.items():
+            if times:
+                handled[column] = handled.get(column, 0.0) + 1.0
+                if times > 1:
+                    repeats[column] = repeats.get(column, 0.0) + times - 1.0
+                if key in self._seconds:
+                    seconds[column] = seconds.get(column, 0.0) + self._seconds[key]
             else:
-                weight = self.present_weight
-            old = self._weights.get(key)
-            if old is None or old[1] < weight:
-                self._weights[key] = (column, weight)
+                present[column] = present.get(column, 0.0) + 1.0
+        return handled, repeats, seconds, present
 
     def evidence(self) -> dict[str, float]:
-        """``{column: summed weight}`` of the episode so far."""
-        total: dict[str, float] = {}
-        for column, weight in self._weights.values():
-            total[column] = total.get(column, 0.0) + weight
-        return total
+        """``{column: x}`` of the episode so far: 1 per object handled, ``repeat_weight``
+        per further handling, ``time_weight`` per second handled, ``present_weight`` per
+        object only present."""
+        handled, repeats, seconds, present = self.parts()
+        for weight, part in ((self.repeat_weight, repeats), (self.time_weight, seconds),
+                             (self.present_weight, present)):
+            for column, count in part.items():
+                handled[column] = handled.get(column, 0.0) + weight * count
+        return handled
 
 
 @dataclass(frozen=True, slots=True)
@@ -323,7 +398,9 @@ class LikelihoodScorer:
         self.config = config
         self.model = LikelihoodModel.from_recipes(self.recipes, config)
         self._tracker = EpisodeTracker(config.episode_gap, static_confirm)
-        self._evidence = EpisodeEvidence(self.model, config.present_weight, functional_classes)
+        self._evidence = EpisodeEvidence(self.model, config.present_weight, functional_classes,
+                                         config.repeat_weight, config.time_weight)
+        self._frame_s = 1.0 / fps
         self._zeros = {name: 0.0 for name in self.model.names}
         self._outside = {**self._zeros, NONE: 1.0}
         self._episodes: list[Any] = []
@@ -357,7 +434,10 @@ class LikelihoodScorer:
             self._open = {"index": episode, "start_t": t, "start_frame": frame_index}
         if event is not None:
             self._evidence.state(event, in_episode=self._open is not None)
-        if started or (event is not None and self._open is not None):
+        ticking = self._open is not None and self._evidence.active
+        if ticking:
+            self._evidence.tick(self._frame_s)
+        if started or ticking or (event is not None and self._open is not None):
             self._rescore()
         if self._open is None:
             accumulated, confidence, activity = self._zeros, self._outside, None

@@ -17,7 +17,10 @@ from kitchenact_cli.cli.breakfast import EventAt, breakfast_recipes, load_breakf
 from kitchenact_cli.cli.common import out, reports_errors
 from kitchenact_cli.cli.config_cmd import config_yaml
 from kitchenact_cli.cli.rescore import progress_bar
-from kitchenact_cli.config import load_config
+from kitchenact_cli.activity import learn
+from kitchenact_cli.activity.learn import EvidenceSessions
+from kitchenact_cli.activity.recipes import Recipe
+from kitchenact_cli.config import AnalysisConfig, load_config
 from kitchenact_cli.errors import ConfigError
 from kitchenact_cli.activity.recipes import load_recipes, write_recipes
 from kitchenact_cli.activity.rescore import RecordedSession, find_event_files, load_recorded
@@ -95,12 +98,19 @@ def tune(
     event_at: Annotated[
         EventAt, typer.Option(help="With --from breakfast: where each action's event is placed.")
     ] = EventAt.start,
+    method: Annotated[
+        str | None,
+        typer.Option(help="likelihood or formula (default: the config's activity.method)."),
+    ] = None,
 ) -> None:
-    """Learn a, b, c, alpha/beta/gamma scales, min_cont and object weights from labelled sessions.
+    """Learn the activity model from labelled sessions, for the config's activity.method.
 
-    Accuracy is cross-validated by group (a person: each session is predicted by weights
-    fitted without any session of its person) at 10, 25, 50, 75 and 100% of each session
-    observed; the weights written are then fitted on every session.
+    likelihood (the default): each recipe's share of every object it names (written as
+    the recipes' weights), smoothing, present, repeat and time weights, and the temperature
+    that calibrates the confidences. formula: a, b, c, alpha/beta/gamma scales, min_cont
+    and object weights. Accuracy is cross-validated by group (a person: each session is
+    predicted by a model fitted without any session of its person) at 10, 25, 50, 75 and
+    100% of each session observed; the model written is then fitted on every session.
 
     Examples:
 
@@ -108,9 +118,12 @@ def tune(
 
         kitchenact tune bf --truth bf/truth.yaml --recipes recipes/breakfast --out t.yaml
 
-        kitchenact tune results --truth truth.yaml --out tuned.yaml --no-object-weights
+        kitchenact tune results --truth truth.yaml --out tuned.yaml --method formula
     """
     base = load_config(config)
+    if method is not None:
+        base = dataclasses.replace(
+            base, activity=dataclasses.replace(base.activity, method=method))
     check_config(base.activity)
     if source is From.breakfast:
         if truth is not None:
@@ -132,6 +145,9 @@ def tune(
             f"true activities without a recipe: {', '.join(unknown)}; "
             "add recipes for them or pass --recipes"
         )
+    if base.activity.method == "likelihood":
+        _tune_likelihood(base, sessions, recipe_list, out_path, recipes_out, folds)
+        return
     data = CompiledSessions(
         sessions, recipe_list, base.activity.episode_gap, base.activity.average_time,
         base.activity.forget_leftovers,
@@ -199,3 +215,58 @@ def tune(
     out.print(
         f"wrote {written[0]}" + (f" and {len(written) - 1} recipes" if len(written) > 1 else "")
     )
+
+
+def _tune_likelihood(
+    base: AnalysisConfig,
+    sessions: list[RecordedSession],
+    recipe_list: tuple[Recipe, ...],
+    out_path: Path,
+    recipes_out: Path | None,
+    folds: int,
+) -> None:
+    """``tune`` for method likelihood: cross-validate, fit on all, write config + recipes."""
+    data = EvidenceSessions(sessions, recipe_list, base.activity)
+    groups = len({s.group for s in sessions})
+    with progress_bar() as progress:
+        task = progress.add_task("cross-validating", total=min(folds, max(groups, 1)) + 1)
+        cv = learn.cross_validate(data, folds, progress=lambda _note: progress.advance(task))
+        progress.update(task, description="fitting on all sessions")
+        model = learn.fit(data, folds)
+        progress.advance(task)
+    tuned = cv.accuracy(data.truth)
+    start = learn.LearnedModel(
+        data.prior, base.activity.smoothing, base.activity.present_weight,
+        base.activity.repeat_weight, base.activity.time_weight, base.activity.temperature, 0.0,
+    )
+    default = start.predict(data)
+    activity = model.config(base.activity)
+    check_config(activity)
+    folder = recipes_out or out_path.parent / f"{out_path.stem}_recipes"
+    written = write_recipes(model.recipes(data), folder)
+    header = [
+        f"# tuned by kitchenact tune (method likelihood) on {len(sessions)} sessions of "
+        f"{groups} groups;",
+        f"# accuracy cross-validated by group ({len(cv.folds)} folds), by share observed: "
+        + ", ".join(f"{int(f * 100)}% {100 * tuned[f]:.1f}" for f in learn.FRACTIONS),
+        f"# the recipes' weights hold each object's learned share; use with --recipes {folder}",
+    ]
+    text = "\n".join(header) + "\n" + config_yaml(dataclasses.replace(base, activity=activity))
+    write_text_atomic(out_path, text)
+    result = Table(title=f"kitchenact tune (likelihood): sessions right ({len(sessions)} "
+                   "sessions)", title_justify="left")
+    for column in ("observed", "recipes as written", f"tuned, CV by group ({len(cv.folds)} folds)"):
+        result.add_column(column, justify="right")
+    for i, f in enumerate(learn.FRACTIONS):
+        result.add_row(f"{int(f * 100)}%", f"{100 * (default[:, i] == data.truth).mean():.1f}%",
+                       f"{100 * tuned[f]:.1f}%")
+    out.print(result)
+    fitted = Table(title="fitted on all sessions", title_justify="left")
+    fitted.add_column("setting")
+    fitted.add_column("start", justify="right")
+    fitted.add_column("tuned", justify="right")
+    for name in ("smoothing", "present_weight", "repeat_weight", "time_weight", "temperature"):
+        fitted.add_row(f"activity.{name}", f"{getattr(base.activity, name):g}",
+                       f"{getattr(activity, name):g}")
+    out.print(fitted)
+    out.print(f"wrote {out_path} and {len(written)} recipes")

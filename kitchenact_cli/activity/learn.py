@@ -1,0 +1,355 @@
+"""Learning the likelihood model from labelled sessions (``kitchenact tune`` with
+``activity.method: likelihood``).
+
+Each recipe's share of every object it names is the share of the training sessions' handled
+objects that fell on it, shrunk towards the recipe file's shares by a prior of ``kappa``
+pseudo-objects (docs/activity.md)::
+
+    pi_j(o) = (n_j(o) + kappa * pi0_j(o)) / (sum_o' n_j(o') + kappa)     o named by j
+
+n_j(o) sums the evidence x_o of o (docs/activity.md) over the training sessions of j, whole
+sessions. ``smoothing``, ``present_weight``, ``repeat_weight``, ``time_weight`` and ``kappa`` are
+chosen on a small grid by the accuracy at every observed share (10-100%) cross-validated
+by group inside the training data; the temperature then by the log-loss of the same
+predictions, so that the confidences are calibrated. The learned shares are written as the
+recipes' ``weights`` (``pi_j(o) / role weight``), the rest as config settings: a model a
+user reads and edits as YAML.
+
+Everything is linear in the evidence, so the sessions are compiled once into evidence
+vectors at each observed share (:class:`EvidenceSessions`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from kitchenact_cli.activity.likelihood import (
+    EpisodeEvidence,
+    LikelihoodModel,
+    log_ratios,
+    recipe_shares,
+    role_weights,
+    stand_in_columns,
+)
+from kitchenact_cli.activity.recipes import ROLES, Recipe, with_weights
+from kitchenact_cli.activity.rescore import RecordedSession
+from kitchenact_cli.activity.scoring import EpisodeTracker
+from kitchenact_cli.config import ActivityConfig
+from kitchenact_cli.errors import ConfigError
+
+CHANNELS = ("handled", "repeats", "seconds", "present")
+"""The parts of the evidence, weighted 1, repeat_weight, time_weight, present_weight."""
+
+FRACTIONS = (0.1, 0.25, 0.5, 0.75, 1.0)
+"""Observed shares of each session the choice maximises accuracy over (and reports)."""
+
+SMOOTHING = (0.005, 0.02, 0.1, 0.3)
+PRESENT = (0.0, 0.5, 1.0)
+REPEAT = (0.0, 0.5, 1.0)
+TIME = (0.0, 0.1, 0.3, 1.0)
+KAPPA = (0.0, 5.0, 50.0)
+FALLBACK_KAPPA = 5.0
+"""The prior's strength when the training data has one group only (no choice possible)."""
+TEMPERATURE = tuple(float(t) for t in np.round(np.geomspace(0.25, 16.0, 25), 4))
+LOG_LOSS_SHARE = 0.01
+"""Weight of the mean log-probability of the truth beside accuracy when choosing (it breaks
+the ties of plain accuracy)."""
+
+
+def evidence_at(
+    session: RecordedSession, model: LikelihoodModel, config: ActivityConfig,
+    fractions: Sequence[float],
+) -> npt.NDArray[np.float64]:
+    """The session's evidence summed over its episodes at each observed share.
+
+    Returns:
+        ``(channels, fractions, columns)``: per :data:`CHANNELS`, the objects handled, their
+        further handlings, the seconds they were handled and the objects only present,
+        summed over the episodes seen by the share's last frame.
+    """
+    tracker = EpisodeTracker(config.episode_gap, session.static_confirm)
+    evidence = EpisodeEvidence(model, config.present_weight, session.functional_classes)
+    events = session.raw_events() or dict(session.events)
+    cuts = [max(1, math.ceil(f * session.frames - 1e-9)) for f in fractions]
+    out = np.zeros((len(CHANNELS), len(fractions), len(model.columns)))
+    closed = np.zeros((len(CHANNELS), len(model.columns)))
+    current = np.zeros_like(closed)
+    active = np.zeros(len(model.columns))
+    frame_s = 1.0 / session.fps
+    in_episode = False
+    moving = session.moving.tolist()
+    times = session.times.tolist()
+    pending = sorted(range(len(cuts)), key=lambda i: cuts[i])
+    for index in range(session.frames):
+        _, started, ended = tracker.update(times[index], moving[index])
+        if ended is not None:
+            closed, current = closed + current, np.zeros_like(current)
+            active = np.zeros_like(active)
+            in_episode = False
+        if started:
+            evidence.episode_started()
+            in_episode = True
+        event = events.get(index)
+        if event is not None:
+            evidence.state(event, in_episode)
+        if in_episode and (started or event is not None):
+            seconds = current[2].copy() if not started else np.zeros_like(active)
+            current = np.array([model.vector(part) for part in evidence.parts()])
+            current[2] = seconds  # kept here, frame by frame, not by EpisodeEvidence
+            active = model.vector(evidence.active_columns())
+        if in_episode:
+            current[2] += frame_s * active  # as EpisodeEvidence.tick
+        while pending and cuts[pending[0]] == index + 1:
+            out[:, pending.pop(0)] = closed + current
+    for i in pending:
+        out[:, i] = closed + current
+    return out
+
+
+class EvidenceSessions:
+    """Labelled sessions as evidence vectors at each observed share.
+
+    Args:
+        sessions: recorded sessions with ``truth`` (and ``group`` for cross-validation).
+        recipes: the recipes (their order is the tie order).
+        config: the activity settings (episodes, stand-ins).
+        fractions: the observed shares compiled.
+    """
+
+    def __init__(
+        self, sessions: Sequence[RecordedSession], recipes: Sequence[Recipe],
+        config: ActivityConfig, fractions: Sequence[float] = FRACTIONS,
+    ) -> None:
+        self.recipes = tuple(recipes)
+        self.config = config
+        self.fractions = tuple(fractions)
+        model = LikelihoodModel.from_recipes(self.recipes, config)
+        self.names = model.names
+        self.columns = model.columns
+        self.vocabulary = tuple(c for c in model.columns if not c.startswith("class:"))
+        self.stand_ins = list(stand_in_columns(config, self.vocabulary).values())
+        self.groups = tuple(s.group for s in sessions)
+        self.truth = np.array([self.names.index(s.truth) if s.truth in self.names else -1
+                               for s in sessions], dtype=np.int64)
+        shape = (len(sessions), len(CHANNELS), len(self.fractions), len(self.columns))
+        self.parts = np.array(
+            [evidence_at(s, model, config, self.fractions) for s in sessions]).reshape(shape)
+        self.prior = np.zeros((len(self.recipes), len(self.vocabulary)))
+        self.named = np.zeros_like(self.prior, dtype=bool)
+        index = {o: i for i, o in enumerate(self.vocabulary)}
+        for j, recipe in enumerate(self.recipes):
+            for obj, share in recipe_shares(recipe, config).items():
+                self.prior[j, index[obj]] = share
+                self.named[j, index[obj]] = True
+
+    def evidence(self, present_weight: float, repeat_weight: float, time_weight: float
+                 ) -> npt.NDArray[np.float64]:
+        """``x`` per session and share, ``(sessions, fractions, columns)``."""
+        weights = np.array([1.0, repeat_weight, time_weight, present_weight])
+        return np.einsum("c,scfo->sfo", weights, self.parts)
+
+    def subset(self, chosen: npt.NDArray[np.int64]) -> EvidenceSessions:
+        """The same data for some sessions only."""
+        new = object.__new__(EvidenceSessions)
+        new.__dict__.update(self.__dict__)
+        new.groups = tuple(self.groups[i] for i in chosen)
+        new.truth = self.truth[chosen]
+        new.parts = self.parts[chosen]
+        return new
+
+
+@dataclass(frozen=True)
+class LearnedModel:
+    """What :func:`fit` learns.
+
+    Attributes:
+        shares: ``pi_j(o)`` per recipe and vocabulary object, ``(recipes, vocabulary)``.
+        smoothing, present_weight, repeat_weight, time_weight, temperature: the config
+            settings.
+        kappa: the prior's strength it was fitted with (pseudo-objects).
+    """
+
+    shares: npt.NDArray[np.float64]
+    smoothing: float
+    present_weight: float
+    repeat_weight: float
+    time_weight: float
+    temperature: float
+    kappa: float
+
+    def ratio(self, data: EvidenceSessions) -> npt.NDArray[np.float64]:
+        """``log(p_j / q) / T`` over the data's columns."""
+        return log_ratios(self.shares, self.smoothing, data.stand_ins, self.temperature)
+
+    def scores(self, data: EvidenceSessions) -> npt.NDArray[np.float64]:
+        """``S_j`` per session and share, ``(sessions, fractions, recipes)``."""
+        x = data.evidence(self.present_weight, self.repeat_weight, self.time_weight)
+        return x @ self.ratio(data).T
+
+    def predict(self, data: EvidenceSessions) -> npt.NDArray[np.int64]:
+        """Recipe index per session and share (-1: nothing handled yet)."""
+        return predictions(self.scores(data))
+
+    def config(self, base: ActivityConfig) -> ActivityConfig:
+        """The config section with these settings (method likelihood)."""
+        return dataclasses.replace(
+            base, method="likelihood", smoothing=self.smoothing,
+            present_weight=self.present_weight, repeat_weight=self.repeat_weight,
+            time_weight=self.time_weight,
+            temperature=self.temperature,
+        )
+
+    def recipes(self, data: EvidenceSessions) -> tuple[Recipe, ...]:
+        """The recipes whose ``weights`` give these shares (mean weight 1 per recipe)."""
+        weights = role_weights(data.config)
+        index = {o: i for i, o in enumerate(data.vocabulary)}
+        out = []
+        for j, recipe in enumerate(data.recipes):
+            raw = {o: self.shares[j, index[o]] / weights[role] if weights[role] > 0 else 0.0
+                   for role in ROLES for o in recipe.role(role)}
+            mean = sum(raw.values()) / len(raw)
+            out.append(with_weights(recipe, {o: round(w / mean, 6) for o, w in raw.items()}))
+        return tuple(out)
+
+
+def predictions(scores: npt.NDArray[np.float64]) -> npt.NDArray[np.int64]:
+    """Argmax over the last axis, the first of equal maxima; -1 where every score is 0."""
+    top = scores.max(axis=-1, keepdims=True)
+    choice = np.argmax(scores >= top - 1e-9 * np.abs(top), axis=-1)
+    return np.where(top[..., 0] > 0, choice, -1)
+
+
+def learned_shares(data: EvidenceSessions, present_weight: float, repeat_weight: float,
+                   time_weight: float, kappa: float) -> npt.NDArray[np.float64]:
+    """``pi_j`` from the data's whole sessions (the last share compiled)."""
+    x = data.evidence(present_weight, repeat_weight, time_weight)[:, -1,
+                                                                   : len(data.vocabulary)]
+    counts = np.zeros_like(data.prior)
+    for j in range(len(data.recipes)):
+        counts[j] = x[data.truth == j].sum(axis=0)
+    counts = np.where(data.named, counts, 0.0)
+    total = counts.sum(axis=1, keepdims=True) + kappa
+    mixed = np.divide(counts + kappa * data.prior, total, out=data.prior.copy(),
+                      where=total > 0)
+    return mixed
+
+
+def truth_log_probability(scores: npt.NDArray[np.float64], truth: npt.NDArray[np.int64],
+                          none_prior: float) -> float:
+    """Mean log-confidence of the true recipe ("none" one of the classes), over
+    ``(sessions, fractions, recipes)`` scores."""
+    logs = scores + math.log((1.0 - none_prior) / scores.shape[-1])
+    none = np.full(scores.shape[:-1] + (1,), math.log(max(none_prior, 1e-12)))
+    every = np.concatenate([logs, none], axis=-1)
+    top = every.max(axis=-1, keepdims=True)
+    norm = top[..., 0] + np.log(np.exp(every - top).sum(axis=-1))
+    true = logs[np.arange(len(truth)), :, truth]
+    return float((true - norm).mean())
+
+
+def _folds(groups: Sequence[str | None], folds: int) -> list[tuple[npt.NDArray[np.int64],
+                                                                   npt.NDArray[np.int64]]]:
+    from sklearn.model_selection import GroupKFold
+
+    if any(g is None for g in groups):
+        raise ConfigError("cross-validation needs every session's group (person)")
+    labels = np.array(groups)
+    count = len(set(groups))
+    if count < 2:
+        raise ConfigError(f"cross-validation by group needs at least 2 groups, got {count}")
+    splitter = GroupKFold(n_splits=min(folds, count))
+    return [(np.asarray(a), np.asarray(b)) for a, b in splitter.split(labels, groups=labels)]
+
+
+def _held_out_scores(data: EvidenceSessions, folds: int, smoothing: float,
+                     present: float, repeat: float, time: float, kappa: float
+                     ) -> npt.NDArray[np.float64]:
+    """Scores (T = 1) of every session by shares fitted without its group."""
+    out = np.zeros((len(data.truth), len(data.fractions), len(data.recipes)))
+    for train, test in _folds(data.groups, folds):
+        shares = learned_shares(data.subset(train), present, repeat, time, kappa)
+        model = LearnedModel(shares, smoothing, present, repeat, time, 1.0, kappa)
+        out[test] = model.scores(data.subset(test))
+    return out
+
+
+def fit(data: EvidenceSessions, folds: int = 4,
+        progress: Callable[[str], None] | None = None) -> LearnedModel:
+    """Choose smoothing, present, repeat and time weights and kappa by accuracy
+    cross-validated by group inside ``data``, the temperature by the same predictions'
+    log-loss, then learn the shares from all of ``data`` (with one group only: the config's
+    settings and :data:`FALLBACK_KAPPA`).
+
+    Raises:
+        ConfigError: a session without a truth among the recipes, or without a group.
+    """
+    if len(data.truth) == 0 or (data.truth < 0).any():
+        raise ConfigError("every training session needs a true activity among the recipes")
+    none_prior = data.config.none_prior
+    if len(set(data.groups)) < 2:
+        # nothing to cross-validate the settings by: the config's, the shares learned
+        cfg = data.config
+        choice = (cfg.smoothing, cfg.present_weight, cfg.repeat_weight, cfg.time_weight)
+        return LearnedModel(learned_shares(data, *choice[1:], FALLBACK_KAPPA), *choice,
+                            cfg.temperature, FALLBACK_KAPPA)
+    best: tuple[float, float, float, float, float] | None = None
+    best_value = -math.inf
+    kept: npt.NDArray[np.float64] | None = None
+    for choice in itertools.product(SMOOTHING, PRESENT, REPEAT, TIME, KAPPA):
+        scores = _held_out_scores(data, folds, *choice)
+        right = (predictions(scores) == data.truth[:, None]).mean()
+        value = right + LOG_LOSS_SHARE * truth_log_probability(scores, data.truth, none_prior)
+        if value > best_value + 1e-12:
+            best, best_value, kept = choice, value, scores
+    assert best is not None and kept is not None
+    smoothing, present, repeat, time, kappa = best
+    temperature = max(TEMPERATURE, key=lambda t: truth_log_probability(
+        kept / t, data.truth, none_prior))
+    if progress is not None:
+        progress(f"smoothing {smoothing:g}, present weight {present:g}, repeat weight "
+                 f"{repeat:g}, time weight {time:g}, kappa {kappa:g}, temperature "
+                 f"{temperature:g}")
+    return LearnedModel(learned_shares(data, present, repeat, time, kappa), smoothing, present,
+                        repeat, time, temperature, kappa)
+
+
+@dataclass(frozen=True)
+class CrossValidation:
+    """Predictions of every session by a model fitted without its group.
+
+    Attributes:
+        predicted: ``(sessions, fractions)`` recipe indices (-1: none yet).
+        folds: ``(held-out indices, model)`` per fold.
+    """
+
+    fractions: tuple[float, ...]
+    predicted: npt.NDArray[np.int64]
+    folds: tuple[tuple[npt.NDArray[np.int64], LearnedModel], ...]
+
+    def accuracy(self, truth: npt.NDArray[np.int64]) -> dict[float, float]:
+        """Share of sessions right at each share observed."""
+        return {f: float((self.predicted[:, i] == truth).mean())
+                for i, f in enumerate(self.fractions)}
+
+
+def cross_validate(data: EvidenceSessions, folds: int = 4,
+                   progress: Callable[[str], None] | None = None) -> CrossValidation:
+    """For each fold of the groups: fit (with its own inner cross-validation) on the other
+    groups, predict the fold."""
+    predicted = np.full((len(data.truth), len(data.fractions)), -1, dtype=np.int64)
+    fitted = []
+    for number, (train, test) in enumerate(_folds(data.groups, folds), 1):
+        model = fit(data.subset(train), folds)
+        predicted[test] = model.predict(data.subset(test))
+        fitted.append((test, model))
+        if progress is not None:
+            held = sorted({str(data.groups[i]) for i in test})
+            progress(f"fold {number}: held out {', '.join(held)}")
+    return CrossValidation(data.fractions, predicted, tuple(fitted))

@@ -1,0 +1,109 @@
+"""Learning the likelihood model: compiled evidence equals the scorer's, the shares follow
+the counts, cross-validation never sees a held-out group, the written model scores alike."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from kitchenact_cli.activity import learn
+from kitchenact_cli.activity.learn import EvidenceSessions, LearnedModel, cross_validate, fit
+from kitchenact_cli.activity.recipes import Recipe
+from kitchenact_cli.activity.rescore import RecordedSession, score_session
+from kitchenact_cli.config import ActivityConfig
+
+CFG = ActivityConfig(method="likelihood", episode_gap=1.5, present_weight=0.5,
+                     repeat_weight=0.5, time_weight=0.2)
+RECIPES = (
+    Recipe("tea", ("teabag", "water"), ("cup", "spoon"), ("glass",)),
+    Recipe("juice", ("orange",), ("glass", "knife"), ("cup",)),
+    Recipe("toast", ("bread", "butter"), ("knife", "plate"), ()),
+)
+OBJECTS = ("teabag", "water", "cup", "spoon", "glass", "orange", "knife", "bread", "butter",
+           "unknown")
+
+
+def random_session(rng: np.random.Generator, name: str, truth: str = "tea",
+                   objects: tuple[str, ...] = OBJECTS) -> RecordedSession:
+    frames = int(rng.integers(40, 120))
+    moving = rng.random(frames) < 0.3
+    events = []
+    for frame in sorted(rng.choice(frames, size=int(rng.integers(1, 8)), replace=False)):
+        chosen = rng.choice(objects, size=int(rng.integers(1, min(5, len(objects)))),
+                            replace=False)
+        actions = rng.choice(["ADD", "MOVE", "UNCHANGED", "REMOVE"], size=len(chosen))
+        events.append({"frame": int(frame), "objects": [
+            {"id": f"{o}#{n}", "label": str(o), "action": str(a)}
+            for n, (o, a) in enumerate(zip(chosen, actions, strict=True))]})
+    return RecordedSession.from_records(
+        name, 5.0, moving, events, group=name[:2], truth=truth,
+        static_confirm=float(rng.choice([0.0, 0.8])),
+        functional_classes={f"unknown#{n}": "container" for n in range(5)})
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_compiled_evidence_scores_equal_the_scorer(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    sessions = [random_session(rng, f"s{i}") for i in range(6)]
+    fractions = (0.3, 0.6, 1.0)
+    data = EvidenceSessions(sessions, RECIPES, CFG, fractions)
+    model = LearnedModel(data.prior, CFG.smoothing, CFG.present_weight, CFG.repeat_weight,
+                         CFG.time_weight, CFG.temperature, 0.0)
+    compiled = model.scores(data)
+    for s, session in enumerate(sessions):
+        for f, fraction in enumerate(fractions):
+            last = max(1, math.ceil(fraction * session.frames - 1e-9)) - 1
+            result = score_session(session, RECIPES, CFG, last_frame=last)
+            total = np.zeros(len(RECIPES))
+            for episode in result.episodes:
+                total += [episode.accumulated[r.name] for r in RECIPES]
+            assert compiled[s, f] == pytest.approx(total, abs=1e-6)
+
+
+def test_shares_follow_the_counts_and_the_written_recipes_give_them() -> None:
+    rng = np.random.default_rng(3)
+    # tea made with the glass, never the cup: the learned tea moves its mass to the glass
+    sessions = [random_session(rng, f"p{i % 3}{i}", "tea", ("teabag", "water", "glass"))
+                for i in range(9)]
+    data = EvidenceSessions(sessions, RECIPES, CFG)
+    shares = learn.learned_shares(data, 0.5, 0.5, 0.2, kappa=0.0)
+    index = data.vocabulary.index
+    assert shares[0, index("cup")] == 0.0
+    assert shares[0, index("glass")] > data.prior[0, index("glass")]
+    assert shares[0].sum() == pytest.approx(1.0)
+    model = LearnedModel(shares, 0.1, 0.5, 0.5, 0.2, 1.3, 0.0)
+    written = dataclasses.replace(model.config(CFG))
+    again = EvidenceSessions(sessions, model.recipes(data), written)
+    assert again.prior[0] == pytest.approx(shares[0], abs=1e-5)
+    assert written.temperature == 1.3 and written.method == "likelihood"
+
+
+def test_fit_learns_a_swapped_use_and_cross_validation_holds_out_groups(monkeypatch) -> None:
+    rng = np.random.default_rng(4)
+    # in this kitchen juice is drunk from the cup and tea from the glass
+    sessions = []
+    for i in range(24):
+        group = f"g{i % 4}"
+        if i % 2:
+            sessions.append(random_session(rng, f"{group}j{i}", "juice", ("orange", "cup")))
+        else:
+            sessions.append(random_session(rng, f"{group}t{i}", "tea", ("glass", "teabag")))
+    data = EvidenceSessions(sessions, RECIPES, CFG)
+    seen: list[set[str]] = []
+    original = learn.fit
+
+    def spy(subset, folds=4, progress=None):
+        seen.append(set(subset.groups))
+        return original(subset, folds, progress)
+
+    monkeypatch.setattr(learn, "fit", spy)
+    cv = cross_validate(data, folds=4)
+    for (test, _), groups in zip(cv.folds, seen, strict=True):
+        assert not groups & {data.groups[i] for i in test}
+    assert cv.accuracy(data.truth)[1.0] >= 0.9
+    model = original(data)
+    assert (model.predict(data)[:, -1] == data.truth).mean() >= 0.9
+    assert model.kappa in learn.KAPPA and model.temperature in learn.TEMPERATURE

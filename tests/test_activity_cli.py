@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import pytest
 import yaml
 
@@ -273,3 +274,55 @@ def test_tune_likelihood_writes_an_editable_config_and_recipes(runner, tmp_path:
     result = runner.invoke(app, ["tune", str(data), "--from", "breakfast", "--out", str(tuned),
                                  "--method", "bayes"])
     assert result.exit_code == 2 and "activity.method" in one_error_line(result)
+
+
+def test_rescore_refuses_recipes_that_name_none_of_the_events_objects(runner, tmp_path: Path
+                                                                      ) -> None:
+    run = write_run(tmp_path / "run")
+    recipes = tmp_path / "recipes"
+    recipes.mkdir()
+    (recipes / "salad.yaml").write_text("name: salad\ningredients: [lettuce]\n")
+    result = runner.invoke(app, ["rescore", str(run), "--recipes", str(recipes),
+                                 "--out", str(tmp_path / "o")])
+    assert result.exit_code == 2
+    line = one_error_line(result)
+    assert "name none of the events' objects (coffee, cup, milk)" in line
+    assert not (tmp_path / "o").exists()
+
+
+def test_rescore_with_truth_reports_early_and_corrupted_shares(runner, tmp_path: Path) -> None:
+    data = breakfast_folder(tmp_path / "bf")
+    imported = tmp_path / "imported"
+    assert runner.invoke(app, ["import", "breakfast", str(data), "--out", str(imported)]
+                         ).exit_code == 0
+    recipes = str(Path(__file__).resolve().parents[1] / "recipes" / "breakfast")
+    args = ["rescore", str(imported), "--recipes", recipes, "--out", str(tmp_path / "r")]
+    result = runner.invoke(app, [*args, "--corrupt", "0.2"])
+    assert result.exit_code == 2 and "--corrupt needs --truth" in one_error_line(result)
+    result = runner.invoke(app, [*args, "--truth", str(imported / "truth.yaml"),
+                                 "--corrupt", "0.5", "--draws", "2"])
+    assert result.exit_code == 0, result.output
+    assert "sessions right after a share of their frames" in result.stdout
+    assert "drop" in result.stdout and "wrong" in result.stdout
+    assert "6 of 6 sessions right" in result.stdout
+
+
+def test_score_session_takes_the_activity_after_each_share() -> None:
+    from kitchenact_cli.activity.rescore import RecordedSession, score_session
+    from kitchenact_cli.activity.recipes import load_recipes
+    from kitchenact_cli.config import ActivityConfig
+
+    # 40 frames: nothing until frame 10, a cup (coffee, tea, chocolate milk alike) at
+    # frame 10, coffee at 30
+    moving = np.zeros(40, dtype=bool)
+    moving[8:12] = moving[28:32] = True
+    events = [{"frame": 10, "objects": [{"id": "cup#1", "label": "cup", "action": "ADD"}]},
+              {"frame": 30, "objects": [{"id": "cup#1", "label": "cup", "action": "UNCHANGED"},
+                                        {"id": "coffee#1", "label": "coffee", "action": "ADD"}]}]
+    session = RecordedSession.from_records("s", 5.0, moving, events)
+    recipes = load_recipes(Path(__file__).resolve().parents[1] / "recipes")
+    result = score_session(session, recipes, ActivityConfig(method="likelihood", episode_gap=10),
+                           fractions=(0.1, 0.5, 1.0))
+    assert result.early[0] is None  # frame 3: nothing handled
+    assert result.early[1] in {"coffee", "chocolate", "juice"}
+    assert result.early[2] == "coffee" == result.activity

@@ -434,7 +434,8 @@ class LikelihoodScorer:
             self._open = {"index": episode, "start_t": t, "start_frame": frame_index}
         if event is not None:
             self._evidence.state(event, in_episode=self._open is not None)
-        ticking = self._open is not None and self._evidence.active
+        # with time_weight 0 the seconds handled change nothing: no need to score again
+        ticking = self._open is not None and self._evidence.active and self.config.time_weight > 0
         if ticking:
             self._evidence.tick(self._frame_s)
         if started or ticking or (event is not None and self._open is not None):

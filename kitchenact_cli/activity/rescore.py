@@ -9,6 +9,8 @@ it (the frame rate comes from ``activities.json`` next to the events, or is pass
 
 from __future__ import annotations
 
+import dataclasses
+import math
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -25,7 +27,7 @@ from kitchenact_cli.activity.scoring import (
     session_activity,
 )
 from kitchenact_cli.config import ActivityConfig
-from kitchenact_cli.errors import SourceError
+from kitchenact_cli.errors import ConfigError, SourceError
 from kitchenact_cli.activity.recipes import Recipe
 from kitchenact_cli.outputs.results import JsonlWriter, read_json, read_jsonl, write_json_atomic
 
@@ -239,12 +241,14 @@ class RescoreResult:
         session: its name. episodes: every episode with its activity.
         activity: the session's activity over all its episodes (argmax of their sums).
         out: the folder written (``None`` when nothing was written).
+        early: the session's activity after each share asked of its frames.
     """
 
     session: str
     episodes: tuple[Episode, ...]
     activity: str | None
     out: Path | None = None
+    early: tuple[str | None, ...] = ()
 
 
 def score_session(
@@ -253,6 +257,7 @@ def score_session(
     config: ActivityConfig,
     on_frame: Callable[[dict[str, Any]], None] | None = None,
     last_frame: int | None = None,
+    fractions: Sequence[float] = (),
 ) -> RescoreResult:
     """Run the scorer over a recorded session.
 
@@ -262,6 +267,8 @@ def score_session(
         config: weights and the episode gap.
         on_frame: called with every frames.jsonl record, in order.
         last_frame: stop after this frame (early recognition); ``None``: the whole session.
+        fractions: shares of the session's frames after which its activity (over the
+            episodes so far) is taken, in :attr:`RescoreResult.early`.
     """
     scorer = ActivityScorer(
         recipes, config, session.fps, session.static_confirm, session.functional_classes
@@ -270,12 +277,18 @@ def score_session(
     end = session.frames if last_frame is None else min(session.frames, last_frame + 1)
     moving = session.moving
     times = session.times
+    cuts = {max(1, math.ceil(f * session.frames - 1e-9)) - 1: i for i, f in enumerate(fractions)}
+    early: list[str | None] = [None] * len(fractions)
     for index in range(end):
         record = scorer.update(index, float(times[index]), bool(moving[index]), events.get(index))
         if on_frame is not None:
             on_frame(record.to_record())
+        if index in cuts:
+            so_far = (*scorer.episodes, Episode(0, 0.0, 0.0, 0, 0, None, record.accumulated))
+            early[cuts[index]] = session_activity(so_far)
     episodes = scorer.finish()
-    return RescoreResult(session.name, episodes, session_activity(episodes))
+    return RescoreResult(session.name, episodes, session_activity(episodes),
+                         early=tuple(early))
 
 
 def rescore_to(
@@ -284,6 +297,7 @@ def rescore_to(
     config: ActivityConfig,
     out_dir: Path,
     write_events: bool = False,
+    fractions: Sequence[float] = (),
 ) -> RescoreResult:
     """Score a session and write frames.jsonl and activities.json into ``out_dir``.
 
@@ -293,6 +307,7 @@ def rescore_to(
         config: weights and the episode gap.
         out_dir: the session's results folder (created).
         write_events: also write the session's events.jsonl there (importers do).
+        fractions: as :func:`score_session`.
     """
     out_dir.mkdir(parents=True, exist_ok=True)
     if write_events:
@@ -300,9 +315,10 @@ def rescore_to(
             for record in session.records:
                 events.write(record)
     with JsonlWriter(out_dir / "frames.jsonl") as frames:
-        result = score_session(session, recipes, config, on_frame=frames.write)
+        result = score_session(session, recipes, config, on_frame=frames.write,
+                               fractions=fractions)
     write_json_atomic(out_dir / "activities.json", activities_record(session, result))
-    return RescoreResult(result.session, result.episodes, result.activity, out_dir)
+    return dataclasses.replace(result, out=out_dir)
 
 
 def activities_record(session: RecordedSession, result: RescoreResult) -> dict[str, Any]:
@@ -321,6 +337,30 @@ def accuracy(results: Iterable[tuple[str | None, str | None]]) -> float:
     """Share of (truth, predicted) pairs that agree, over those with a truth."""
     pairs = [(t, p) for t, p in results if t is not None]
     return sum(t == p for t, p in pairs) / len(pairs) if pairs else float("nan")
+
+
+def check_recipes_name_labels(recipes: Sequence[Recipe],
+                              sessions: Sequence[RecordedSession]) -> list[str]:
+    """Refuse recipes that name none of the objects the sessions' events hold.
+
+    Returns:
+        The events' objects no recipe names (sorted), for a warning.
+
+    Raises:
+        ConfigError: the events name objects and no recipe names any of them.
+    """
+    labels: set[str] = set()
+    for session in sessions:
+        for _, lists in session.events:
+            labels |= lists.present
+    named = set().union(*(r.objects for r in recipes)) if recipes else set()
+    if labels and not labels & named:
+        shown = ", ".join(sorted(labels)[:6]) + (", ..." if len(labels) > 6 else "")
+        raise ConfigError(
+            f"the recipes name none of the events' objects ({shown}); "
+            "pass --recipes DIR with the recipes of these sessions"
+        )
+    return sorted(labels - named)
 
 
 def find_event_files(inputs: Sequence[Path]) -> list[Path]:

@@ -536,6 +536,8 @@ def corrupt(
         times=session.times,
         group=session.group,
         truth=session.truth,
+        static_confirm=session.static_confirm,
+        functional_classes=session.functional_classes,
     )
 
 

@@ -7,13 +7,25 @@ import math
 from pathlib import Path
 from typing import Annotated, Any
 
+import numpy as np
 import typer
 from rich.table import Table
 
+from kitchenact_cli.activity.recipes import load_recipes
 from kitchenact_cli.cli.common import out, reports_errors
+from kitchenact_cli.cli.rescore import activity_config
 from kitchenact_cli.run.defaults import resolve_file
-from kitchenact_cli.evaluation.evaluate import Scores, evaluate_session, pair_results_with_truth
+from kitchenact_cli.evaluation.evaluate import (
+    EARLY_SHARES,
+    Scores,
+    corrupted_activity_scores,
+    evaluate_session,
+    pair_results_with_truth,
+)
 from kitchenact_cli.vision.recognise import load_models
+
+CORRUPT_MODES = ("drop", "wrong")
+"""How events are corrupted: dropped, or one object given a wrong label."""
 
 
 def _pct(value: float | None) -> str:
@@ -71,6 +83,37 @@ def _tables(summary: dict[str, Any], sessions: list[str]) -> list[Table]:
     return [recognition, placed, actions, overall]
 
 
+def activity_figures(scores: Scores) -> dict[str, float]:
+    """Episode, frame-wise and early accuracy of some scores, as plain data."""
+    summary = scores.summary()
+    figures = {"episodes": summary["episodes"]["accuracy"],
+               "frames": summary["frames"]["accuracy"]}
+    figures.update({f"early {share}": value for share, value in summary["early"].items()})
+    return figures
+
+
+def _mean_spread(runs: list[dict[str, float]]) -> dict[str, dict[str, float]]:
+    return {key: {"mean": float(np.nanmean([r[key] for r in runs])),
+                  "std": float(np.nanstd([r[key] for r in runs]))} for key in runs[0]}
+
+
+def activity_table(clean: dict[str, float], corrupted: dict[str, Any]) -> Table:
+    """Episodes, frame-wise, early accuracy; clean and with corrupted events (mean +- sd)."""
+    table = Table(title="Activities: clean and with corrupted events", title_justify="left")
+    keys = ["episodes", "frames", *(f"early {s}" for s in EARLY_SHARES)]
+    table.add_column("events")
+    for key in keys:
+        label = key if not key.startswith("early") else f"{float(key.split()[1]) * 100:g}% seen"
+        table.add_column(label, justify="right")
+    table.add_row("as run", *(_pct(clean.get(k)) for k in keys))
+    for name, figures in corrupted.items():
+        table.add_row(name, *(f"{_pct(figures[k]['mean'])} ± {100 * figures[k]['std']:.1f}"
+                              for k in keys))
+    table.caption = ("early: the activity once that share of each true segment was seen; "
+                     "frames: inside true segments")
+    return table
+
+
 @reports_errors
 def evaluate(
     results: Annotated[Path, typer.Argument(help="The --out folder of run, or one session's.")],
@@ -81,15 +124,33 @@ def evaluate(
                           "enrolled (distractors) are right when found unknown."),
     ] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON instead of tables.")] = False,
+    corrupt: Annotated[
+        float | None,
+        typer.Option(help="Also rescore the activities with this share of the events dropped, "
+                          "and with it relabelled (mean and spread of --draws).", min=0.0,
+                     max=1.0),
+    ] = None,
+    draws: Annotated[int, typer.Option(help="Seeded draws of --corrupt.", min=1)] = 5,
+    seed: Annotated[int, typer.Option(help="Seed of the --corrupt draws.")] = 0,
+    recipes: Annotated[
+        Path | None, typer.Option(help="With --corrupt: recipe folder (default: ./recipes, "
+                                       "then packaged).")
+    ] = None,
+    config: Annotated[
+        Path | None, typer.Option(help="With --corrupt: config YAML (its activity section).")
+    ] = None,
 ) -> None:
     """Score run results against ground truth: recognition per object (TP, FN, FP, TN,
-    precision, recall, specificity, accuracy), actions, localisation (mm), episodes, frames.
+    precision, recall, specificity, accuracy), actions, localisation (mm), episodes, frames,
+    and early accuracy (the activity after 10, 25, 50, 75, 100% of each true segment).
 
     Examples:
 
         kitchenact evaluate results sample_videos/sessions
 
         kitchenact evaluate results/coffee sample_videos/sessions/coffee.truth.yaml --json
+
+        kitchenact evaluate results sample_videos/sessions --corrupt 0.2 --recipes recipes
     """
     pairs = pair_results_with_truth(results, truth)
     models_path = resolve_file("models", models)
@@ -101,8 +162,24 @@ def evaluate(
         per_session[folder.name] = scores.summary()
         total.merge(scores)
     summary = total.summary()
+    corrupted: dict[str, Any] = {}
+    if corrupt is not None:
+        activity = activity_config(config)
+        recipe_list = load_recipes(recipes)
+        rng = np.random.default_rng(seed)
+        for mode in CORRUPT_MODES:
+            runs = []
+            for _ in range(draws):
+                noisy = Scores()
+                for folder, truth_file in pairs:
+                    noisy.merge(corrupted_activity_scores(
+                        folder, truth_file, recipe_list, activity, corrupt, mode, rng))
+                runs.append(activity_figures(noisy))
+            corrupted[f"{mode} {100 * corrupt:g}%"] = _mean_spread(runs)
     if as_json:
-        out.print_json(json.dumps({"total": summary, "sessions": per_session}))
+        out.print_json(json.dumps({"total": summary, "sessions": per_session,
+                                   "corrupted": corrupted}))
         return
     for table in _tables(summary, list(per_session)):
         out.print(table)
+    out.print(activity_table(activity_figures(total), corrupted))

@@ -7,6 +7,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Annotated
 
+import numpy as np
 import typer
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
@@ -19,10 +20,17 @@ from kitchenact_cli.activity.recipes import Recipe, load_recipes
 from kitchenact_cli.activity.rescore import (
     RecordedSession,
     RescoreResult,
+    check_recipes_name_labels,
     find_event_files,
     load_recorded,
     rescore_to,
+    score_session,
 )
+from kitchenact_cli.errors import ConfigError
+from kitchenact_cli.evaluation.evaluate import EARLY_SHARES
+
+CORRUPT_MODES = ("drop", "wrong")
+"""How events are corrupted: dropped, or one object given a wrong label."""
 
 
 def progress_bar() -> Progress:
@@ -80,6 +88,7 @@ def score_batch(
     activity: ActivityConfig,
     out_dir: Path,
     write_events: bool,
+    fractions: Sequence[float] = (),
 ) -> list[tuple[RecordedSession, RescoreResult]]:
     """Score and write every session, with a progress bar."""
     results = []
@@ -87,7 +96,8 @@ def score_batch(
         task = progress.add_task("scoring", total=len(sessions))
         for session in sessions:
             progress.update(task, description=session.name)
-            result = rescore_to(session, recipes, activity, out_dir / session.name, write_events)
+            result = rescore_to(session, recipes, activity, out_dir / session.name, write_events,
+                                fractions)
             results.append((session, result))
             progress.advance(task)
     return results
@@ -121,6 +131,18 @@ def rescore(
     episode_gap: Annotated[
         float | None, typer.Option(help="Override activity.episode_gap (s).", min=0.0)
     ] = None,
+    truth: Annotated[
+        Path | None,
+        typer.Option(help="Truth YAML (session -> activity, as import breakfast writes): "
+                          "sessions right, also after 10, 25, 50, 75% of their frames."),
+    ] = None,
+    corrupt: Annotated[
+        float | None,
+        typer.Option(help="With --truth: the same with this share of the events dropped, and "
+                          "relabelled (mean and spread of --draws).", min=0.0, max=1.0),
+    ] = None,
+    draws: Annotated[int, typer.Option(help="Seeded draws of --corrupt.", min=1)] = 5,
+    seed: Annotated[int, typer.Option(help="Seed of the --corrupt draws.")] = 0,
 ) -> None:
     """Score activities again from events.jsonl of earlier runs, with other recipes or weights.
 
@@ -135,6 +157,9 @@ def rescore(
         kitchenact rescore results --config tuned.yaml --out rescored
 
         kitchenact rescore old/events.jsonl --fps 30 --motion-s 2
+
+        kitchenact rescore breakfast --recipes t_recipes --config t.yaml --truth
+        breakfast/truth.yaml --corrupt 0.2
     """
     activity = activity_config(config, episode_gap)
     recipe_list = load_recipes(recipes)
@@ -152,9 +177,89 @@ def rescore(
     if len(set(names)) != len(names):
         # Two inputs from folders of the same name would overwrite each other's results.
         sessions = [dataclasses.replace(s, name=f"{s.name}_{i}") for i, s in enumerate(sessions)]
-    results = score_batch(sessions, recipe_list, activity, out_dir, write_events=False)
+    unnamed = check_recipes_name_labels(recipe_list, sessions)
+    if unnamed:
+        err.print(f"[yellow]warning:[/] no recipe names {len(unnamed)} of the events' objects "
+                  f"({', '.join(unnamed[:8])}{', ...' if len(unnamed) > 8 else ''}); they count "
+                  "for no activity", highlight=False, soft_wrap=True)
+    if corrupt is not None and truth is None:
+        raise ConfigError("--corrupt needs --truth TRUTH.yaml to score against")
+    if truth is not None:
+        sessions = with_truth(sessions, truth)
+    shares = EARLY_SHARES if truth is not None else ()
+    results = score_batch(sessions, recipe_list, activity, out_dir, False, shares)
     out.print(summary_table(f"kitchenact rescore -> {out_dir}", results))
+    if truth is not None:
+        noisy = {} if corrupt is None else corrupted_early(
+            sessions, recipe_list, activity, corrupt, draws, seed)
+        out.print(early_table(results, noisy))
     for message in failures:
         err.print(f"[bold red]error:[/] {message}", highlight=False, soft_wrap=True)
     if failures:
         raise fail(f"{len(failures)} of {len(files)} sessions failed", code=1)
+
+
+def with_truth(sessions: Sequence[RecordedSession], truth: Path) -> list[RecordedSession]:
+    """The sessions with their true activity and group from a truth file.
+
+    Raises:
+        ConfigError: the file names none of the sessions.
+    """
+    from kitchenact_cli.activity.tune import load_truth
+
+    truths = load_truth(truth)
+    known = [s for s in sessions if s.name in truths]
+    if not known:
+        raise ConfigError(f"{truth}: names none of the sessions given; check the session names")
+    missing = len(sessions) - len(known)
+    if missing:
+        err.print(f"[yellow]warning:[/] {missing} session(s) without a truth in {truth}")
+    return [dataclasses.replace(s, truth=truths[s.name].activity, group=truths[s.name].group)
+            if s.name in truths else s for s in sessions]
+
+
+def _right(truth: Sequence[str | None], found: Sequence[str | None]) -> float:
+    pairs = [(t, f) for t, f in zip(truth, found, strict=True) if t is not None]
+    return sum(t == f for t, f in pairs) / len(pairs) if pairs else float("nan")
+
+
+def early_shares(results: Sequence[tuple[RecordedSession, RescoreResult]]) -> list[float]:
+    """Share of sessions right after each of :data:`EARLY_SHARES` of their frames."""
+    truth = [s.truth for s, _ in results]
+    return [_right(truth, [r.early[i] for _, r in results]) for i in range(len(EARLY_SHARES))]
+
+
+def corrupted_early(
+    sessions: Sequence[RecordedSession], recipes: Sequence[Recipe], activity: ActivityConfig,
+    rate: float, draws: int, seed: int,
+) -> dict[str, tuple[list[float], list[float]]]:
+    """Per corruption mode: mean and spread over draws of :func:`early_shares`."""
+    from kitchenact_cli.activity.tune import corrupt
+
+    vocabulary = sorted(set().union(*(r.objects for r in recipes)))
+    rng = np.random.default_rng(seed)
+    figures = {}
+    for mode in CORRUPT_MODES:
+        runs = []
+        for _ in range(draws):
+            noisy = [corrupt(s, rate, mode, rng, vocabulary) for s in sessions]
+            runs.append(early_shares([
+                (s, score_session(s, recipes, activity, fractions=EARLY_SHARES))
+                for s in noisy]))
+        figures[f"{mode} {100 * rate:g}%"] = (
+            np.mean(runs, axis=0).tolist(), np.std(runs, axis=0).tolist())
+    return figures
+
+
+def early_table(results: Sequence[tuple[RecordedSession, RescoreResult]],
+                corrupted: dict[str, tuple[list[float], list[float]]]) -> Table:
+    """Sessions right after each share of their frames; with corrupted events too."""
+    table = Table(title="sessions right after a share of their frames", title_justify="left")
+    table.add_column("events")
+    for share in EARLY_SHARES:
+        table.add_column(f"{100 * share:g}%", justify="right")
+    table.add_row("as recorded", *(f"{100 * v:.1f}%" for v in early_shares(results)))
+    for name, (mean, spread) in corrupted.items():
+        table.add_row(name, *(f"{100 * m:.1f}% ± {100 * d:.1f}"
+                              for m, d in zip(mean, spread, strict=True)))
+    return table

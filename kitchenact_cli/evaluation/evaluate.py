@@ -87,6 +87,8 @@ class Scores:
     frames_right: int = 0
     frames_total: int = 0
     hidden: int = 0  # true objects out of view, not scored
+    # per share of each true segment observed: (right, total) of the activity then
+    early: dict[float, list[int]] = field(default_factory=dict)
 
     def merge(self, other: Scores) -> None:
         """Add another session's counts."""
@@ -101,6 +103,10 @@ class Scores:
         self.frames_right += other.frames_right
         self.frames_total += other.frames_total
         self.hidden += other.hidden
+        for share, (right, total) in other.early.items():
+            counts = self.early.setdefault(share, [0, 0])
+            counts[0] += right
+            counts[1] += total
 
     def per_object(self) -> list[dict[str, Any]]:
         """The seed's Table 4.1: per object TP, FN, FP, TN, precision, recall, specificity,
@@ -153,6 +159,8 @@ class Scores:
             },
             "frames": {"accuracy": _ratio(self.frames_right, self.frames_total),
                        "count": self.frames_total},
+            "early": {str(share): _ratio(right, total)
+                      for share, (right, total) in sorted(self.early.items())},
         }
 
 
@@ -252,13 +260,18 @@ def score_states(
     return scores
 
 
+EARLY_SHARES = (0.1, 0.25, 0.5, 0.75, 1.0)
+"""Shares of each true segment after which the activity is checked (early recognition)."""
+
+
 def score_activities(
     segments: Sequence[TruthSegment],
     episodes: Sequence[dict[str, Any]],
     frames: Iterable[dict[str, Any]],
 ) -> Scores:
-    """Episode accuracy (each true segment against the episode overlapping it most) and
-    frame-wise accuracy (frames inside true segments)."""
+    """Episode accuracy (each true segment against the episode overlapping it most),
+    frame-wise accuracy (frames inside true segments) and early accuracy (the frame's
+    activity once each share of :data:`EARLY_SHARES` of a true segment has been seen)."""
     scores = Scores()
     for segment in segments:
         best, overlap = None, 0.0
@@ -267,13 +280,26 @@ def score_activities(
             if shared > overlap:
                 best, overlap = episode, shared
         scores.episodes.append((segment.label, None if best is None else best["activity"]))
+    # the activity at each share of each true segment: the first frame at or after it
+    targets = sorted((s.start_t + share * (s.end_t - s.start_t), share, s.label)
+                     for s in segments for share in EARLY_SHARES)
+    for share in EARLY_SHARES:
+        scores.early.setdefault(share, [0, 0])
+    waiting = 0
     for record in frames:
         t = record["t"]
+        while waiting < len(targets) and targets[waiting][0] <= t + 1e-9:
+            _, share, label = targets[waiting]
+            scores.early[share][0] += record.get("activity") == label
+            scores.early[share][1] += 1
+            waiting += 1
         truth = next((s.label for s in segments if s.start_t <= t <= s.end_t), None)
         if truth is None:
             continue
         scores.frames_total += 1
         scores.frames_right += record.get("activity") == truth
+    for _, share, _ in targets[waiting:]:  # past the last frame: nothing was found
+        scores.early[share][1] += 1
     return scores
 
 
@@ -349,6 +375,32 @@ def evaluate_session(
     scores.merge(score_activities(segments, activities.get("episodes", []),
                                   read_jsonl(results_dir / "frames.jsonl")))
     return scores
+
+
+def corrupted_activity_scores(
+    results_dir: Path, truth_file: Path, recipes: Sequence[Any], config: Any,
+    rate: float, mode: str, rng: np.random.Generator,
+) -> Scores:
+    """Activity scores of a session rescored with a share of its events corrupted.
+
+    Args:
+        results_dir: the session's results (events.jsonl, frames.jsonl for the motion).
+        truth_file: its truth (segments).
+        recipes, config: the recipes and activity settings to rescore with.
+        rate: share of the events corrupted. mode: ``drop`` or ``wrong``
+            (:func:`~kitchenact_cli.activity.tune.corrupt`).
+        rng: the seeded generator of the draws.
+    """
+    from kitchenact_cli.activity.rescore import load_recorded, score_session
+    from kitchenact_cli.activity.tune import corrupt
+
+    _, segments, _ = load_truth(truth_file)
+    session = load_recorded(results_dir)
+    vocabulary = sorted(set().union(*(r.objects for r in recipes)))
+    noisy = corrupt(session, rate, mode, rng, vocabulary)
+    frames: list[dict[str, Any]] = []
+    result = score_session(noisy, recipes, config, on_frame=frames.append)
+    return score_activities(segments, [e.to_record() for e in result.episodes], frames)
 
 
 def pair_results_with_truth(results: Path, truth: Path) -> list[tuple[Path, Path]]:

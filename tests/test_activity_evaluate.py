@@ -1,0 +1,73 @@
+"""evaluate's activity figures: early accuracy per share of each true segment, and the same
+with corrupted events (seeded draws)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import yaml
+
+from kitchenact_cli.cli import app
+from kitchenact_cli.evaluation.evaluate import EARLY_SHARES, TruthSegment, score_activities
+from kitchenact_cli.outputs.results import JsonlWriter, write_json_atomic
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_early_accuracy_reads_the_activity_after_each_share_of_a_segment() -> None:
+    segments = [TruthSegment(1.0, 11.0, "juice")]
+    # wrong until t = 4, right after it
+    frames = [{"t": i / 2, "activity": "juice" if i / 2 >= 4 else None} for i in range(30)]
+    scores = score_activities(segments, [], frames)
+    early = scores.summary()["early"]
+    assert early == {"0.1": 0.0, "0.25": 0.0, "0.5": 1.0, "0.75": 1.0, "1.0": 1.0}
+    # a segment whose end the frames never reach counts as wrong there
+    cut = score_activities(segments, [], frames[:18]).summary()["early"]
+    assert cut["1.0"] == 0.0 and cut["0.5"] == 1.0
+    assert set(early) == {str(s) for s in EARLY_SHARES}
+
+
+def write_session(folder: Path) -> Path:
+    """Results of a juice session (glass, then juice) and its truth (fps 5, 20 s)."""
+    folder.mkdir(parents=True)
+    events = [
+        {"frame": 20, "t": 4.0, "objects": [
+            {"id": "glass#1", "label": "glass", "action": "ADD", "x_mm": 0, "y_mm": 0}]},
+        {"frame": 50, "t": 10.0, "objects": [
+            {"id": "glass#1", "label": "glass", "action": "UNCHANGED", "x_mm": 0, "y_mm": 0},
+            {"id": "juice#1", "label": "juice", "action": "ADD", "x_mm": 100, "y_mm": 0}]},
+    ]
+    with JsonlWriter(folder / "events.jsonl") as writer:
+        for event in events:
+            writer.write(event)
+    with JsonlWriter(folder / "frames.jsonl") as writer:
+        for i in range(100):
+            moving = 10 <= i < 18 or 40 <= i < 48
+            writer.write({"frame": i, "t": i / 5, "motion": "moving" if moving else "static",
+                          "activity": "juice" if i >= 20 else None})
+    write_json_atomic(folder / "activities.json", {
+        "session": folder.name, "fps": 5.0, "frames": 100, "static_confirm_s": 0.0,
+        "episodes": [{"index": 0, "start_t": 2.0, "end_t": 19.8, "activity": "juice"}]})
+    truth = folder.parent / f"{folder.name}.truth.yaml"
+    truth.write_text(yaml.safe_dump({
+        "frames": 100, "states": [],
+        "segments": [{"start_t": 2.0, "end_t": 12.0, "label": "juice"}]}))
+    return truth
+
+
+def test_evaluate_reports_early_and_corrupted_figures(runner, tmp_path: Path) -> None:
+    truth = write_session(tmp_path / "results" / "juice")
+    args = ["evaluate", str(tmp_path / "results" / "juice"), str(truth), "--json",
+            "--recipes", str(ROOT / "recipes"), "--corrupt", "0.5", "--draws", "3"]
+    result = runner.invoke(app, args)
+    assert result.exit_code == 0, result.output
+    report = json.loads(result.stdout)
+    assert report["total"]["early"]["0.1"] == 0.0 and report["total"]["early"]["0.5"] == 1.0
+    dropped = report["corrupted"]["drop 50%"]
+    # one of the two events dropped: 0 or 1 juice right at the segment's end
+    assert 0.0 <= dropped["early 1.0"]["mean"] <= 1.0
+    assert set(dropped["frames"]) == {"mean", "std"}
+    assert "wrong 50%" in report["corrupted"]
+    again = json.loads(runner.invoke(app, args).stdout)
+    assert again["corrupted"] == report["corrupted"]  # seeded

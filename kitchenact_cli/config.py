@@ -204,6 +204,10 @@ class ActivityConfig:
         0.0, "likelihood: evidence per second an object is handled (from the state that "
         "added or moved it to the next)", 0.0, 10.0,
     )
+    action_weight: float = setting(
+        1.0, "likelihood: evidence of each state by the set of objects it handled together, "
+        "against the recipes' learned actions (none in hand-written recipes)", 0.0, 10.0,
+    )
     temperature: float = setting(
         1.0, "likelihood: the log-likelihoods are divided by this before the confidences "
         "(above 1: less sure); kitchenact tune calibrates it", 0.01,

@@ -50,13 +50,20 @@ def test_compiled_evidence_scores_equal_the_scorer(seed: int) -> None:
     sessions = [random_session(rng, f"s{i}") for i in range(6)]
     fractions = (0.3, 0.6, 1.0)
     data = EvidenceSessions(sessions, RECIPES, CFG, fractions)
-    model = LearnedModel(data.prior, CFG.smoothing, CFG.present_weight, CFG.repeat_weight,
-                         CFG.time_weight, CFG.temperature, 0.0)
+    # learned actions for tea and juice (toast has none: it says nothing of them)
+    tables = np.zeros((len(RECIPES), len(data.signatures)))
+    tables[0, : len(data.signatures) // 2] = 1.0
+    tables[1, len(data.signatures) // 3:] = 0.5
+    model = LearnedModel(data.prior, tables / tables.sum(axis=1, keepdims=True).clip(1e-9),
+                         CFG.action_weight, CFG.smoothing, CFG.present_weight,
+                         CFG.repeat_weight, CFG.time_weight, CFG.temperature, 0.0)
+    written = model.recipes(data)
+    assert written[0].actions and not written[2].actions
     compiled = model.scores(data)
     for s, session in enumerate(sessions):
         for f, fraction in enumerate(fractions):
             last = max(1, math.ceil(fraction * session.frames - 1e-9)) - 1
-            result = score_session(session, RECIPES, CFG, last_frame=last)
+            result = score_session(session, written, CFG, last_frame=last)
             total = np.zeros(len(RECIPES))
             for episode in result.episodes:
                 total += [episode.accumulated[r.name] for r in RECIPES]
@@ -74,7 +81,8 @@ def test_shares_follow_the_counts_and_the_written_recipes_give_them() -> None:
     assert shares[0, index("cup")] == 0.0
     assert shares[0, index("glass")] > data.prior[0, index("glass")]
     assert shares[0].sum() == pytest.approx(1.0)
-    model = LearnedModel(shares, 0.1, 0.5, 0.5, 0.2, 1.3, 0.0)
+    model = LearnedModel(shares, learn.learned_action_shares(data), 1.0, 0.1, 0.5, 0.5, 0.2,
+                         1.3, 0.0)
     written = dataclasses.replace(model.config(CFG))
     again = EvidenceSessions(sessions, model.recipes(data), written)
     assert again.prior[0] == pytest.approx(shares[0], abs=1e-5)

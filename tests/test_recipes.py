@@ -125,3 +125,19 @@ def test_weights_round_trip_through_files(tmp_path: Path) -> None:
     write_recipes([tuned], tmp_path)
     (back,) = load_recipes(tmp_path)
     assert back == tuned and back.weights == (("milk", 0.25),)
+
+
+def test_learned_actions_round_trip_and_are_checked(tmp_path) -> None:
+    from kitchenact_cli.activity.recipes import load_recipe, write_recipes
+    from kitchenact_cli.errors import ConfigError
+
+    path = tmp_path / "egg.yaml"
+    path.write_text("name: egg\ningredients: [egg]\nutensils: [pan]\n"
+                    "actions: {egg+pan: 0.75, pan: 0.25}\n")
+    recipe = load_recipe(path)
+    assert recipe.actions == (("egg+pan", 0.75), ("pan", 0.25))
+    written = write_recipes([recipe], tmp_path / "out")[0]
+    assert load_recipe(written).actions == recipe.actions
+    path.write_text("name: egg\ningredients: [egg]\nactions: {egg: -1}\n")
+    with pytest.raises(ConfigError, match="actions must map"):
+        load_recipe(path)

@@ -31,8 +31,10 @@ import numpy as np
 import numpy.typing as npt
 
 from kitchenact_cli.activity.likelihood import (
+    ACTION,
     EpisodeEvidence,
     LikelihoodModel,
+    action_log_ratios,
     log_ratios,
     recipe_shares,
     role_weights,
@@ -50,11 +52,12 @@ CHANNELS = ("handled", "repeats", "seconds", "present")
 FRACTIONS = (0.1, 0.25, 0.5, 0.75, 1.0)
 """Observed shares of each session the choice maximises accuracy over (and reports)."""
 
-SMOOTHING = (0.005, 0.02, 0.1, 0.3)
-PRESENT = (0.0, 0.5, 1.0)
-REPEAT = (0.0, 0.5, 1.0)
-TIME = (0.0, 0.1, 0.3, 1.0)
+SMOOTHING = (0.005, 0.02, 0.1)
+PRESENT = (0.0, 0.5)
+REPEAT = (0.0, 1.0)
+TIME = (0.0, 0.1, 0.3)
 KAPPA = (0.0, 5.0, 50.0)
+ACTIONS = (0.0, 0.5, 1.0)
 FALLBACK_KAPPA = 5.0
 """The prior's strength when the training data has one group only (no choice possible)."""
 TEMPERATURE = tuple(float(t) for t in np.round(np.geomspace(0.25, 16.0, 25), 4))
@@ -66,13 +69,14 @@ the ties of plain accuracy)."""
 def evidence_at(
     session: RecordedSession, model: LikelihoodModel, config: ActivityConfig,
     fractions: Sequence[float],
-) -> npt.NDArray[np.float64]:
+) -> tuple[npt.NDArray[np.float64], list[dict[str, float]]]:
     """The session's evidence summed over its episodes at each observed share.
 
     Returns:
         ``(channels, fractions, columns)``: per :data:`CHANNELS`, the objects handled, their
         further handlings, the seconds they were handled and the objects only present,
-        summed over the episodes seen by the share's last frame.
+        summed over the episodes seen by the share's last frame; and per share, the
+        states by the set of objects they handled together.
     """
     tracker = EpisodeTracker(config.episode_gap, session.static_confirm)
     evidence = EpisodeEvidence(model, config.present_weight, session.functional_classes)
@@ -81,6 +85,9 @@ def evidence_at(
     out = np.zeros((len(CHANNELS), len(fractions), len(model.columns)))
     closed = np.zeros((len(CHANNELS), len(model.columns)))
     current = np.zeros_like(closed)
+    closed_sets: dict[str, float] = {}
+    current_sets: dict[str, float] = {}
+    sets_at: list[dict[str, float]] = [{} for _ in fractions]
     active = np.zeros(len(model.columns))
     frame_s = 1.0 / session.fps
     in_episode = False
@@ -91,6 +98,9 @@ def evidence_at(
         _, started, ended = tracker.update(times[index], moving[index])
         if ended is not None:
             closed, current = closed + current, np.zeros_like(current)
+            for together, count in current_sets.items():
+                closed_sets[together] = closed_sets.get(together, 0.0) + count
+            current_sets = {}
             active = np.zeros_like(active)
             in_episode = False
         if started:
@@ -101,16 +111,27 @@ def evidence_at(
             evidence.state(event, in_episode)
         if in_episode and (started or event is not None):
             seconds = current[2].copy() if not started else np.zeros_like(active)
-            current = np.array([model.vector(part) for part in evidence.parts()])
+            current = np.array([model.vector(part) for part in evidence.parts()[:4]])
             current[2] = seconds  # kept here, frame by frame, not by EpisodeEvidence
+            current_sets = evidence.signatures()
             active = model.vector(evidence.active_columns())
         if in_episode:
             current[2] += frame_s * active  # as EpisodeEvidence.tick
         while pending and cuts[pending[0]] == index + 1:
-            out[:, pending.pop(0)] = closed + current
+            i = pending.pop(0)
+            out[:, i] = closed + current
+            sets_at[i] = _summed(closed_sets, current_sets)
     for i in pending:
         out[:, i] = closed + current
-    return out
+        sets_at[i] = _summed(closed_sets, current_sets)
+    return out, sets_at
+
+
+def _summed(a: dict[str, float], b: dict[str, float]) -> dict[str, float]:
+    total = dict(a)
+    for key, value in b.items():
+        total[key] = total.get(key, 0.0) + value
+    return total
 
 
 class EvidenceSessions:
@@ -121,26 +142,40 @@ class EvidenceSessions:
         recipes: the recipes (their order is the tie order).
         config: the activity settings (episodes, stand-ins).
         fractions: the observed shares compiled.
+        signatures: the sets of objects handled together to keep apart (others count
+            together, as ``action:other`` does); ``None``: every set the sessions show.
     """
 
     def __init__(
         self, sessions: Sequence[RecordedSession], recipes: Sequence[Recipe],
         config: ActivityConfig, fractions: Sequence[float] = FRACTIONS,
+        signatures: Sequence[str] | None = None,
     ) -> None:
         self.recipes = tuple(recipes)
         self.config = config
         self.fractions = tuple(fractions)
         model = LikelihoodModel.from_recipes(self.recipes, config)
         self.names = model.names
-        self.columns = model.columns
-        self.vocabulary = tuple(c for c in model.columns if not c.startswith("class:"))
+        # objects and classes; the sets handled together are kept apart (self.actions)
+        self.columns = tuple(c for c in model.columns if not c.startswith(ACTION))
+        self.vocabulary = tuple(c for c in self.columns if not c.startswith("class:"))
         self.stand_ins = list(stand_in_columns(config, self.vocabulary).values())
         self.groups = tuple(s.group for s in sessions)
         self.truth = np.array([self.names.index(s.truth) if s.truth in self.names else -1
                                for s in sessions], dtype=np.int64)
         shape = (len(sessions), len(CHANNELS), len(self.fractions), len(self.columns))
-        self.parts = np.array(
-            [evidence_at(s, model, config, self.fractions) for s in sessions]).reshape(shape)
+        compiled = [evidence_at(s, model, config, self.fractions) for s in sessions]
+        self.parts = np.array([c[..., : len(self.columns)] for c, _ in compiled]).reshape(shape)
+        if signatures is None:
+            signatures = sorted({a for _, sets in compiled for at in sets for a in at})
+        self.signatures = tuple(signatures)
+        where = {a: i for i, a in enumerate(self.signatures)}
+        # the last column: every set not in self.signatures
+        self.actions = np.zeros((len(sessions), len(self.fractions), len(self.signatures) + 1))
+        for s, (_, sets) in enumerate(compiled):
+            for f, at in enumerate(sets):
+                for together, count in at.items():
+                    self.actions[s, f, where.get(together, len(self.signatures))] += count
         self.prior = np.zeros((len(self.recipes), len(self.vocabulary)))
         self.named = np.zeros_like(self.prior, dtype=bool)
         index = {o: i for i, o in enumerate(self.vocabulary)}
@@ -162,6 +197,7 @@ class EvidenceSessions:
         new.groups = tuple(self.groups[i] for i in chosen)
         new.truth = self.truth[chosen]
         new.parts = self.parts[chosen]
+        new.actions = self.actions[chosen]
         return new
 
 
@@ -171,12 +207,16 @@ class LearnedModel:
 
     Attributes:
         shares: ``pi_j(o)`` per recipe and vocabulary object, ``(recipes, vocabulary)``.
+        action_shares: per recipe, the share of its states that handled each of the
+            data's sets of objects together, ``(recipes, signatures)``.
         smoothing, present_weight, repeat_weight, time_weight, temperature: the config
             settings.
         kappa: the prior's strength it was fitted with (pseudo-objects).
     """
 
     shares: npt.NDArray[np.float64]
+    action_shares: npt.NDArray[np.float64]
+    action_weight: float
     smoothing: float
     present_weight: float
     repeat_weight: float
@@ -188,10 +228,23 @@ class LearnedModel:
         """``log(p_j / q) / T`` over the data's columns."""
         return log_ratios(self.shares, self.smoothing, data.stand_ins, self.temperature)
 
+    def action_ratio(self) -> npt.NDArray[np.float64]:
+        """``log(p_j(a) / q_a) / T`` over the data's sets, then the others: those no recipe
+        learned count as ``action:other``, as in the written recipes."""
+        known = self.action_shares.sum(axis=0) > 0
+        ratio = action_log_ratios(self.action_shares[:, known], self.smoothing,
+                                  self.temperature)
+        out = np.repeat(ratio[:, -1:], self.action_shares.shape[1] + 1, axis=1)
+        out[:, np.flatnonzero(known)] = ratio[:, :-1]
+        return out
+
     def scores(self, data: EvidenceSessions) -> npt.NDArray[np.float64]:
         """``S_j`` per session and share, ``(sessions, fractions, recipes)``."""
         x = data.evidence(self.present_weight, self.repeat_weight, self.time_weight)
-        return x @ self.ratio(data).T
+        scores = x @ self.ratio(data).T
+        if self.action_weight > 0 and self.action_shares.any():
+            scores = scores + self.action_weight * (data.actions @ self.action_ratio().T)
+        return scores
 
     def predict(self, data: EvidenceSessions) -> npt.NDArray[np.int64]:
         """Recipe index per session and share (-1: nothing handled yet)."""
@@ -202,7 +255,7 @@ class LearnedModel:
         return dataclasses.replace(
             base, method="likelihood", smoothing=self.smoothing,
             present_weight=self.present_weight, repeat_weight=self.repeat_weight,
-            time_weight=self.time_weight,
+            time_weight=self.time_weight, action_weight=self.action_weight,
             temperature=self.temperature,
         )
 
@@ -215,7 +268,10 @@ class LearnedModel:
             raw = {o: self.shares[j, index[o]] / weights[role] if weights[role] > 0 else 0.0
                    for role in ROLES for o in recipe.role(role)}
             mean = sum(raw.values()) / len(raw)
-            out.append(with_weights(recipe, {o: round(w / mean, 6) for o, w in raw.items()}))
+            learned = with_weights(recipe, {o: round(w / mean, 6) for o, w in raw.items()})
+            actions = tuple((a, round(float(v), 6)) for a, v in zip(
+                data.signatures, self.action_shares[j], strict=True) if round(float(v), 6) > 0)
+            out.append(dataclasses.replace(learned, actions=actions))
         return tuple(out)
 
 
@@ -229,8 +285,8 @@ def predictions(scores: npt.NDArray[np.float64]) -> npt.NDArray[np.int64]:
 def learned_shares(data: EvidenceSessions, present_weight: float, repeat_weight: float,
                    time_weight: float, kappa: float) -> npt.NDArray[np.float64]:
     """``pi_j`` from the data's whole sessions (the last share compiled)."""
-    x = data.evidence(present_weight, repeat_weight, time_weight)[:, -1,
-                                                                   : len(data.vocabulary)]
+    x = data.evidence(present_weight, repeat_weight, time_weight)[:, :,
+                                                                   : len(data.vocabulary)].mean(axis=1)
     counts = np.zeros_like(data.prior)
     for j in range(len(data.recipes)):
         counts[j] = x[data.truth == j].sum(axis=0)
@@ -239,6 +295,15 @@ def learned_shares(data: EvidenceSessions, present_weight: float, repeat_weight:
     mixed = np.divide(counts + kappa * data.prior, total, out=data.prior.copy(),
                       where=total > 0)
     return mixed
+
+
+def learned_action_shares(data: EvidenceSessions) -> npt.NDArray[np.float64]:
+    """Per recipe, the share of its training states that handled each set of objects
+    together (mean over the shares compiled, as :func:`learned_shares`)."""
+    x = data.actions[:, :, :-1].mean(axis=1)
+    counts = np.array([x[data.truth == j].sum(axis=0) for j in range(len(data.recipes))])
+    totals = counts.sum(axis=1, keepdims=True)
+    return np.divide(counts, totals, out=np.zeros_like(counts), where=totals > 0)
 
 
 def truth_log_probability(scores: npt.NDArray[np.float64], truth: npt.NDArray[np.int64],
@@ -269,20 +334,22 @@ def _folds(groups: Sequence[str | None], folds: int) -> list[tuple[npt.NDArray[n
 
 
 def _held_out_scores(data: EvidenceSessions, folds: int, smoothing: float,
-                     present: float, repeat: float, time: float, kappa: float
+                     present: float, repeat: float, time: float, kappa: float, action: float
                      ) -> npt.NDArray[np.float64]:
     """Scores (T = 1) of every session by shares fitted without its group."""
     out = np.zeros((len(data.truth), len(data.fractions), len(data.recipes)))
     for train, test in _folds(data.groups, folds):
-        shares = learned_shares(data.subset(train), present, repeat, time, kappa)
-        model = LearnedModel(shares, smoothing, present, repeat, time, 1.0, kappa)
+        training = data.subset(train)
+        shares = learned_shares(training, present, repeat, time, kappa)
+        model = LearnedModel(shares, learned_action_shares(training), action, smoothing,
+                             present, repeat, time, 1.0, kappa)
         out[test] = model.scores(data.subset(test))
     return out
 
 
 def fit(data: EvidenceSessions, folds: int = 4,
         progress: Callable[[str], None] | None = None) -> LearnedModel:
-    """Choose smoothing, present, repeat and time weights and kappa by accuracy
+    """Choose smoothing, present, repeat, time and action weights and kappa by accuracy
     cross-validated by group inside ``data``, the temperature by the same predictions'
     log-loss, then learn the shares from all of ``data`` (with one group only: the config's
     settings and :data:`FALLBACK_KAPPA`).
@@ -297,27 +364,29 @@ def fit(data: EvidenceSessions, folds: int = 4,
         # nothing to cross-validate the settings by: the config's, the shares learned
         cfg = data.config
         choice = (cfg.smoothing, cfg.present_weight, cfg.repeat_weight, cfg.time_weight)
-        return LearnedModel(learned_shares(data, *choice[1:], FALLBACK_KAPPA), *choice,
+        return LearnedModel(learned_shares(data, *choice[1:], FALLBACK_KAPPA),
+                            learned_action_shares(data), cfg.action_weight, *choice,
                             cfg.temperature, FALLBACK_KAPPA)
-    best: tuple[float, float, float, float, float] | None = None
+    best: tuple[float, ...] | None = None
     best_value = -math.inf
     kept: npt.NDArray[np.float64] | None = None
-    for choice in itertools.product(SMOOTHING, PRESENT, REPEAT, TIME, KAPPA):
+    for choice in itertools.product(SMOOTHING, PRESENT, REPEAT, TIME, KAPPA, ACTIONS):
         scores = _held_out_scores(data, folds, *choice)
         right = (predictions(scores) == data.truth[:, None]).mean()
         value = right + LOG_LOSS_SHARE * truth_log_probability(scores, data.truth, none_prior)
         if value > best_value + 1e-12:
             best, best_value, kept = choice, value, scores
     assert best is not None and kept is not None
-    smoothing, present, repeat, time, kappa = best
+    smoothing, present, repeat, time, kappa, action = best
     temperature = max(TEMPERATURE, key=lambda t: truth_log_probability(
         kept / t, data.truth, none_prior))
     if progress is not None:
         progress(f"smoothing {smoothing:g}, present weight {present:g}, repeat weight "
-                 f"{repeat:g}, time weight {time:g}, kappa {kappa:g}, temperature "
-                 f"{temperature:g}")
-    return LearnedModel(learned_shares(data, present, repeat, time, kappa), smoothing, present,
-                        repeat, time, temperature, kappa)
+                 f"{repeat:g}, time weight {time:g}, kappa {kappa:g}, action weight "
+                 f"{action:g}, temperature {temperature:g}")
+    return LearnedModel(learned_shares(data, present, repeat, time, kappa),
+                        learned_action_shares(data), action, smoothing, present, repeat, time,
+                        temperature, kappa)
 
 
 @dataclass(frozen=True)

@@ -56,6 +56,10 @@ from kitchenact_cli.errors import ConfigError
 NONE = "none"
 """The key of "no activity yet" in a frame's confidences."""
 
+ACTION = "action:"
+"""Prefix of the columns of sets of objects handled together in one state."""
+OTHER_ACTION = "action:other"
+
 UNKNOWN = "unknown"
 
 HANDLED_ACTIONS = frozenset({"ADD", "MOVE"})
@@ -137,6 +141,21 @@ def log_ratios(
     return np.hstack(blocks) / temperature
 
 
+def action_log_ratios(tables: npt.NDArray[np.float64], smoothing: float, temperature: float
+                      ) -> npt.NDArray[np.float64]:
+    """``log(p_j(a) / q_a) / T`` over the known sets of objects handled together, then
+    ``action:other``; 0 for a recipe without learned actions (it says nothing of them).
+
+    ``p_j(a) = (1 - eps) * share_j(a) + eps * q_a``, ``q_a = 1 / (known sets + 1)``.
+    """
+    q = 1.0 / (tables.shape[1] + 1)
+    totals = tables.sum(axis=1, keepdims=True)
+    shares = np.divide(tables, totals, out=np.zeros_like(tables), where=totals > 0)
+    shares = np.hstack([shares, np.zeros((len(tables), 1))])
+    ratio = np.log(((1.0 - smoothing) * shares + smoothing * q) / q)
+    return np.where(totals > 0, ratio, 0.0) / temperature
+
+
 @dataclass(frozen=True)
 class LikelihoodModel:
     """The log-likelihood ratios of every recipe against "none yet".
@@ -149,6 +168,9 @@ class LikelihoodModel:
         none_prior: ``pi0``.
         classes: functional class -> its column.
         index: column -> its position in :attr:`columns`.
+        actions: set of objects handled together (``egg+pan+spatula``) -> its column
+            (``action:...``; every other set counts in ``action:other``); empty when no
+            recipe has learned actions.
     """
 
     names: tuple[str, ...]
@@ -157,6 +179,7 @@ class LikelihoodModel:
     none_prior: float
     classes: Mapping[str, str]
     index: Mapping[str, int]
+    actions: Mapping[str, str]
 
     @classmethod
     def from_recipes(cls, recipes: Sequence[Recipe], config: ActivityConfig) -> LikelihoodModel:
@@ -175,12 +198,24 @@ class LikelihoodModel:
             for obj, share in recipe_shares(recipe, config).items():
                 shares[j, index[obj]] = share
         members = stand_in_columns(config, vocabulary)
-        columns = (*vocabulary, *(f"class:{name}" for name in members))
+        signatures = sorted(set().union(*({a for a, _ in r.actions} for r in recipes)))
+        action_columns = [*(f"{ACTION}{a}" for a in signatures), OTHER_ACTION] \
+            if signatures else []
+        columns = (*vocabulary, *(f"class:{name}" for name in members), *action_columns)
         ratio = log_ratios(shares, config.smoothing, list(members.values()),
                            config.temperature)
+        if signatures:
+            tables = np.zeros((len(recipes), len(signatures)))
+            where = {a: i for i, a in enumerate(signatures)}
+            for j, recipe in enumerate(recipes):
+                for handled, share in recipe.actions:
+                    tables[j, where[handled]] = share
+            ratio = np.hstack([ratio, action_log_ratios(tables, config.smoothing,
+                                                        config.temperature)])
         return cls(tuple(r.name for r in recipes), columns, ratio, config.none_prior,
                    {name: f"class:{name}" for name in members},
-                   {c: i for i, c in enumerate(columns)})
+                   {c: i for i, c in enumerate(columns)},
+                   {a: f"{ACTION}{a}" for a in signatures})
 
     def column_of(self, label: str, functional_class: str | None) -> str | None:
         """The evidence column an object counts in (``None``: it explains nothing)."""
@@ -223,11 +258,13 @@ class EpisodeEvidence:
 
     def __init__(self, model: LikelihoodModel, present_weight: float,
                  classes: Mapping[str, str] | None = None, repeat_weight: float = 0.0,
-                 time_weight: float = 0.0) -> None:
+                 time_weight: float = 0.0, action_weight: float = 0.0) -> None:
         self.model = model
         self.present_weight = present_weight
         self.repeat_weight = repeat_weight
         self.time_weight = time_weight
+        self.action_weight = action_weight
+        self._signatures: dict[str, float] = {}  # set handled together -> states
         self._seconds: dict[str, float] = {}  # key -> seconds handled in the episode
         self._active: set[str] = set()  # keys the latest state added or moved
         self.classes = dict(classes or {})
@@ -239,6 +276,7 @@ class EpisodeEvidence:
     def episode_started(self) -> None:
         """A new episode: nothing handled yet in it."""
         self._handled = {}
+        self._signatures = {}
         self._seconds = {}
         self._active = set()
         if self._episodes == 0:
@@ -283,6 +321,9 @@ class EpisodeEvidence:
         self._active = set()
         if not in_episode:
             return
+        together = "+".join(sorted({column for column, handled in items.values() if handled}))
+        if together:
+            self._signatures[together] = self._signatures.get(together, 0.0) + 1.0
         for key, (column, handled) in items.items():
             if handled:
                 self._leftover.discard(key)
@@ -311,9 +352,14 @@ class EpisodeEvidence:
         for key in self._active:
             self._seconds[key] = self._seconds.get(key, 0.0) + seconds
 
+    def signatures(self) -> dict[str, float]:
+        """``{objects handled together ("egg+pan"): states}`` of the episode so far."""
+        return dict(self._signatures)
+
     def parts(self) -> tuple[dict[str, float], ...]:
         """``({column: objects handled}, {column: handlings after each one's first},
-        {column: seconds handled}, {column: objects only present})`` so far."""
+        {column: seconds handled}, {column: objects only present}, {action column:
+        states})`` so far."""
         handled: dict[str, float] = {}
         repeats: dict[str, float] = {}
         seconds: dict[str, float] = {}
@@ -327,15 +373,21 @@ class EpisodeEvidence:
                     seconds[column] = seconds.get(column, 0.0) + self._seconds[key]
             else:
                 present[column] = present.get(column, 0.0) + 1.0
-        return handled, repeats, seconds, present
+        actions: dict[str, float] = {}
+        if self.model.actions:
+            for together, count in self._signatures.items():
+                column = self.model.actions.get(together, OTHER_ACTION)
+                actions[column] = actions.get(column, 0.0) + count
+        return handled, repeats, seconds, present, actions
 
     def evidence(self) -> dict[str, float]:
         """``{column: x}`` of the episode so far: 1 per object handled, ``repeat_weight``
         per further handling, ``time_weight`` per second handled, ``present_weight`` per
-        object only present."""
-        handled, repeats, seconds, present = self.parts()
+        object only present, ``action_weight`` per state by the set of objects it handled
+        together."""
+        handled, repeats, seconds, present, actions = self.parts()
         for weight, part in ((self.repeat_weight, repeats), (self.time_weight, seconds),
-                             (self.present_weight, present)):
+                             (self.present_weight, present), (self.action_weight, actions)):
             for column, count in part.items():
                 handled[column] = handled.get(column, 0.0) + weight * count
         return handled
@@ -399,7 +451,8 @@ class LikelihoodScorer:
         self.model = LikelihoodModel.from_recipes(self.recipes, config)
         self._tracker = EpisodeTracker(config.episode_gap, static_confirm)
         self._evidence = EpisodeEvidence(self.model, config.present_weight, functional_classes,
-                                         config.repeat_weight, config.time_weight)
+                                         config.repeat_weight, config.time_weight,
+                                         config.action_weight)
         self._frame_s = 1.0 / fps
         self._zeros = {name: 0.0 for name in self.model.names}
         self._outside = {**self._zeros, NONE: 1.0}

@@ -36,7 +36,7 @@ PACKAGED_RECIPES = Path(__file__).resolve().parents[1] / "data" / "recipes"
 ROLES = ("ingredients", "utensils", "substitutes")
 """A recipe's object lists, in the order of the weights a, b, c."""
 
-_KEYS = {"name", "average_time", "weights", *ROLES}
+_KEYS = {"name", "average_time", "weights", "actions", *ROLES}
 
 
 def base_label(label: str) -> str:
@@ -54,6 +54,9 @@ class Recipe:
         average_time: average duration (s) of the activity; ``None`` uses the config's.
         weights: per-object relevance as sorted ``(label, weight)`` pairs; objects not
             listed weigh 1.
+        actions: method likelihood, learned by ``kitchenact tune``: the share of the
+            recipe's states that handle each set of objects together
+            (``egg+pan+spatula``), as sorted ``(set, share)`` pairs; empty: none known.
         source: the file it was read from (``None`` for recipes built in code).
     """
 
@@ -64,6 +67,7 @@ class Recipe:
     average_time: float | None = None
     weights: tuple[tuple[str, float], ...] = ()
     source: Path | None = field(default=None, compare=False)
+    actions: tuple[tuple[str, float], ...] = ()
 
     def __post_init__(self) -> None:
         if not self.ingredients:
@@ -91,6 +95,8 @@ class Recipe:
             data["average_time"] = self.average_time
         if self.weights:
             data["weights"] = {label: round(w, 6) for label, w in self.weights}
+        if self.actions:
+            data["actions"] = {handled: round(share, 6) for handled, share in self.actions}
         return data
 
 
@@ -152,6 +158,12 @@ def recipe_from_mapping(data: Any, where: str, default_name: str = "") -> Recipe
         if isinstance(value, bool) or not isinstance(value, int | float) or value < 0:
             raise ConfigError(f"{where}: weight of {label!r} must be a number >= 0")
         weights[base_label(str(label))] = float(value)
+    raw_actions = data.get("actions") or {}
+    if not isinstance(raw_actions, dict) or not all(
+        isinstance(v, int | float) and not isinstance(v, bool) and v >= 0
+        for v in raw_actions.values()
+    ):
+        raise ConfigError(f"{where}: actions must map 'object+object' to shares >= 0")
     return Recipe(
         name=name.strip(),
         ingredients=roles["ingredients"],
@@ -159,6 +171,7 @@ def recipe_from_mapping(data: Any, where: str, default_name: str = "") -> Recipe
         substitutes=roles["substitutes"],
         average_time=None if average_time is None else float(average_time),
         weights=tuple(sorted(weights.items())),
+        actions=tuple(sorted((str(k), float(v)) for k, v in raw_actions.items())),
     )
 
 
@@ -178,6 +191,7 @@ def load_recipe(path: Path) -> Recipe:
         average_time=recipe.average_time,
         weights=recipe.weights,
         source=path,
+        actions=recipe.actions,
     )
 
 
@@ -243,6 +257,7 @@ def with_weights(recipe: Recipe, weights: Mapping[str, float]) -> Recipe:
         average_time=recipe.average_time,
         weights=tuple(sorted(clean.items())),
         source=recipe.source,
+        actions=recipe.actions,
     )
 
 

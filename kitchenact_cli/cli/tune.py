@@ -8,6 +8,7 @@ from enum import StrEnum
 from pathlib import Path
 from typing import Annotated
 
+import numpy as np
 import typer
 from rich.table import Table
 
@@ -236,7 +237,8 @@ def _tune_likelihood(
         progress.advance(task)
     tuned = cv.accuracy(data.truth)
     start = learn.LearnedModel(
-        data.prior, base.activity.smoothing, base.activity.present_weight,
+        data.prior, np.zeros((len(recipe_list), len(data.signatures))), 0.0,
+        base.activity.smoothing, base.activity.present_weight,
         base.activity.repeat_weight, base.activity.time_weight, base.activity.temperature, 0.0,
     )
     default = start.predict(data)
@@ -265,7 +267,8 @@ def _tune_likelihood(
     fitted.add_column("setting")
     fitted.add_column("start", justify="right")
     fitted.add_column("tuned", justify="right")
-    for name in ("smoothing", "present_weight", "repeat_weight", "time_weight", "temperature"):
+    for name in ("smoothing", "present_weight", "repeat_weight", "time_weight", "action_weight",
+                 "temperature"):
         fitted.add_row(f"activity.{name}", f"{getattr(base.activity, name):g}",
                        f"{getattr(activity, name):g}")
     out.print(fitted)

@@ -121,6 +121,12 @@ def main() -> int:
         "logistic regression, bag of labels (same folds)":
             (logistic == truth[:, None]).mean(axis=0).tolist(),
     }
+    begun = bags.sum(axis=2) > 0  # an action (an event) by the share's last frame
+    for name, guess in (("likelihood", predicted), ("logistic regression", logistic)):
+        right = guess == truth[:, None]
+        rows[f"{name}, sessions with an action begun"] = [
+            float(right[begun[:, f], f].mean()) for f in range(len(FRACTIONS))]
+    rows["sessions with an action begun (share)"] = begun.mean(axis=0).tolist()
     table = Table(title=f"Breakfast: sessions right ({len(sessions)} sessions, 10 dishes, "
                   f"{len(folds)} folds by person, events at action {args.event_at})",
                   title_justify="left")

@@ -175,7 +175,7 @@ class ActivityConfig:
     """Activity scores: the likelihood of what has been handled, or the thesis formulas."""
 
     method: str = setting(
-        "formula", "likelihood (each recipe's likelihood of the objects handled in the "
+        "likelihood", "likelihood (each recipe's likelihood of the objects handled in the "
         "episode, docs/activity.md) or formula (the thesis' Lv/Act scores)",
     )
     ingredient_weight: float = setting(

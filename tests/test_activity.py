@@ -19,7 +19,7 @@ from kitchenact_cli.config import ActivityConfig
 from kitchenact_cli.errors import ConfigError
 from kitchenact_cli.activity.recipes import Recipe
 
-CFG = ActivityConfig(a=0.5, b=0.3, c=0.2, min_cont=0.1, average_time=2.0, episode_gap=1.0)
+CFG = ActivityConfig(method="formula", a=0.5, b=0.3, c=0.2, min_cont=0.1, average_time=2.0, episode_gap=1.0)
 COFFEE = Recipe("coffee", ingredients=("coffee", "milk"), utensils=("cup",), substitutes=("glass",))
 
 

@@ -202,6 +202,8 @@ def test_import_breakfast_then_tune(runner, tmp_path: Path) -> None:
             "2",
             "--sweeps",
             "1",
+            "--method",
+            "formula",
         ],
     )
     assert result.exit_code == 0, result.output
@@ -224,6 +226,8 @@ def test_import_breakfast_then_tune(runner, tmp_path: Path) -> None:
             "--sweeps",
             "1",
             "--no-object-weights",
+            "--method",
+            "formula",
         ],
     )
     assert result.exit_code == 0, result.output

@@ -61,7 +61,7 @@ def test_dec_sum_closed_form_matches_loop() -> None:
 def test_compiled_scores_equal_the_scorer(seed: int) -> None:
     rng = np.random.default_rng(seed)
     sessions = [random_session(rng, f"s{i}") for i in range(6)]
-    cfg = ActivityConfig(episode_gap=float(rng.uniform(0.5, 4.0)), average_time=5.0)
+    cfg = ActivityConfig(method="formula", episode_gap=float(rng.uniform(0.5, 4.0)), average_time=5.0)
     data = CompiledSessions(sessions, RECIPES, cfg.episode_gap, cfg.average_time)
     start = data.start_params(cfg)
     weights = start.weights * rng.choice([0.0, 0.5, 1.0, 3.0], size=start.weights.shape)
@@ -108,7 +108,7 @@ def separable_sessions() -> list[RecordedSession]:
 def test_fit_improves_and_cv_holds_out_groups(monkeypatch) -> None:
     recipes = (Recipe("tea", ("teabag",), ("cup",)), Recipe("juice", ("orange",), ("glass",)))
     sessions = separable_sessions()
-    cfg = ActivityConfig(a=0.5, b=0.3, c=0.2)
+    cfg = ActivityConfig(method="formula", a=0.5, b=0.3, c=0.2)
     data = CompiledSessions(sessions, recipes, cfg.episode_gap, cfg.average_time)
     start = data.start_params(cfg)
     before = (data.predict(start) == data.truth).mean()

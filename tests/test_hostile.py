@@ -13,11 +13,11 @@ from pathlib import Path
 
 import cv2
 import numpy as np
-import yaml
 import pytest
 
 from tests.test_errors import invoke, run_args, said, scene  # noqa: F401 (fixture)
 from tests.test_user_files import alias_bomb
+from tests.truth_files import write_truth
 
 PNG = cv2.imencode(".png", np.full((8, 8, 3), 200, np.uint8))[1].tobytes()
 
@@ -205,10 +205,7 @@ def test_events_with_random_bytes_appended_name_the_line(results, tmp_path, comm
     with events.open("ab") as handle:
         handle.write(np.random.default_rng(5).integers(0, 256, 300, np.uint8).tobytes()
                      .replace(b"\n", b"") + b"\n" + b"\x00\xff")
-    truth = tmp_path / "short.truth.yaml"  # a complete truth file: the events are at fault
-    sample = yaml.safe_load((Path(__file__).resolve().parents[1] / "sample_videos" / "sessions"
-                             / "coffee.truth.yaml").read_text())
-    truth.write_text(yaml.safe_dump({**sample, "frames": 126}))
+    truth = write_truth(tmp_path / "short.truth.yaml", 126)  # whole: the events are at fault
     argv = {"evaluate": ["evaluate", str(session), str(truth)],
             "rescore": ["rescore", str(session), "--out", str(tmp_path / "re")],
             "report": ["report", str(tmp_path / "out")]}[command]

@@ -11,8 +11,7 @@ import pytest
 from typer.testing import CliRunner
 
 from kitchenact_cli.cli import app
-
-ROOT = Path(__file__).resolve().parents[1]
+from tests.truth_files import truth_object, write_truth
 from kitchenact_cli.outputs.report import object_histories, pick_key_frames
 from kitchenact_cli.outputs.results import read_jsonl
 from tests.scene import SHORT, enroll_and_run, make_scene
@@ -160,33 +159,15 @@ def test_report_of_a_folder_without_results_fails_clearly(tmp_path: Path) -> Non
 
 
 def _truth_from_results(session: Path, out: Path) -> Path:
-    """A truth file that says what the session's results say (so every score is right):
-    a sample's truth with the states, objects and segments of these results."""
-    import yaml
-
+    """A truth file that says what the session's results say (so every score is right)."""
     events = list(read_jsonl(session / "events.jsonl"))
     activities = json.loads((session / "activities.json").read_text())
-    sample = yaml.safe_load((ROOT / "sample_videos" / "sessions" / "coffee.truth.yaml")
-                            .read_text())
-    found = [o for e in events for o in e["objects"]]
-    truth = {
-        **sample,
-        "frames": activities["frames"],
-        "objects": {o["id"]: {"label": o["label"], "functional_class": None} for o in found},
-        "manipulations": [],
-        "states": [{
-            "index": k, "first_frame": e["frame"], "last_frame": e["frame"],
-            "start_t": e["t"], "end_t": e["t"], "removed": [],
-            "objects": [{**{key: o[key] for key in ("label", "id", "x_mm", "y_mm", "action")},
-                         "functional_class": None, "yaw_rad": 0.0, "height_mm": 0.0,
-                         "visible_px": 10_000, "footprint_px": []}
-                        for o in e["objects"] if o["action"] != "REMOVE"]}
-            for k, e in enumerate(events)],
-        "segments": [{"start_t": e["start_t"], "end_t": e["end_t"], "label": e["activity"]}
-                     for e in activities["episodes"] if e["activity"]],
-    }
-    out.write_text(yaml.safe_dump(truth))
-    return out
+    states = [{"t": e["t"], "objects": [
+        truth_object(o["label"], o["id"], o["x_mm"], o["y_mm"], o["action"])
+        for o in e["objects"] if o["action"] != "REMOVE"]} for e in events]
+    segments = [{"start_t": e["start_t"], "end_t": e["end_t"], "label": e["activity"]}
+                for e in activities["episodes"] if e["activity"]]
+    return write_truth(out, activities["frames"], states, segments)
 
 
 @pytest.fixture(scope="module")

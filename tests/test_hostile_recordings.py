@@ -118,9 +118,12 @@ def test_a_video_whose_name_is_not_utf8_runs_and_is_described(scene, tmp_path) -
                           capture_output=True, timeout=120)
     assert done.returncode == 0, done.stderr.decode(errors="replace")
     assert b"320x240" in done.stdout
-    result = invoke(run_args(scene, tmp_path / "out", path))
+    result = invoke([*run_args(scene, tmp_path / "out", path), "--video"])
     assert result.exit_code == 0, result.output
-    assert (tmp_path / "out" / BAD_NAME / "activity.png").is_file()
+    # the folder's name has the byte escaped: OpenCV's video writer crashes on the name
+    assert (tmp_path / "out" / "bad\\xffname" / "annotated.mp4").is_file()
+    result = invoke([*run_args(scene, tmp_path / BAD_NAME, path), "--video"])
+    assert result.exit_code == 2 and "not utf-8" in result.output.lower(), result.output
 
 
 def test_an_mcap_whose_name_is_not_utf8_gets_its_plot(scene, tmp_path) -> None:  # noqa: F811
@@ -128,7 +131,7 @@ def test_an_mcap_whose_name_is_not_utf8_gets_its_plot(scene, tmp_path) -> None: 
     path.write_bytes(scene["mcap"].read_bytes())
     result = invoke(run_args(scene, tmp_path / "out", path, calib=scene["calib_small"]))
     assert result.exit_code == 0, result.output
-    assert (tmp_path / "out" / BAD_NAME / "activity.png").is_file()
+    assert (tmp_path / "out" / "bad\\xffname" / "activity.png").is_file()
     missing = tmp_path / f"{BAD_NAME}_gone.mp4"
     result = invoke(run_args(scene, tmp_path / "out2", missing))
     assert result.exit_code == 2 and "bad\\xffname_gone.mp4" in result.output, result.output

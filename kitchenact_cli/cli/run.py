@@ -32,7 +32,7 @@ from kitchenact_cli.cli.common import (
     out,
     reports_errors,
 )
-from kitchenact_cli.errors import KitchenactError
+from kitchenact_cli.errors import KitchenactError, OutputError
 from kitchenact_cli.outputs.results import make_dirs
 from kitchenact_cli.run.pipeline import Resources
 from kitchenact_cli.run.session import (
@@ -177,6 +177,10 @@ def run(
         method=method, truth=truth, video=video, mcap=mcap, heights=heights,
         functional_model=functional_model,
     )
+    if video and printable(str(out_dir.absolute())) != str(out_dir.absolute()):
+        # OpenCV's video writer crashes on such a path (a segmentation fault)
+        raise OutputError(f"--out {printable(str(out_dir))}: annotated.mp4 (--video) cannot be "
+                          "written under a name that is not UTF-8; pass another --out")
     load_resources(options)  # bad models, calibration or recipes: fail before any session
     make_dirs(out_dir)  # a file in the way or no permission: say so before any work
     with lock_folder(out_dir):

@@ -169,7 +169,7 @@ def load_heights(given: Path | None, models_path: Path) -> dict[str, float]:
 def session_dirs(sessions: Sequence[Path], out_dir: Path) -> list[tuple[Path, Path]]:
     """Each session with its result folder, one folder per recording.
 
-    ``out_dir/<stem>``; ``<stem>_<suffix>`` where two sessions of the batch share a stem
+    ``out_dir/<stem>`` (the bytes of a name that is not UTF-8 escaped); ``<stem>_<suffix>`` where two sessions of the batch share a stem
     (``coffee.mp4`` and ``coffee.mcap``); ``<stem>_<suffix>_2``, ``_3``... in the order
     given where they share both (``a/juice.mp4`` and ``b/juice.mp4``). The same recording
     named twice is analysed once.
@@ -182,10 +182,13 @@ def session_dirs(sessions: Sequence[Path], out_dir: Path) -> list[tuple[Path, Pa
             continue
         unique[key] = path
     paths = list(unique.values())
-    stems = Counter(p.stem for p in paths)
+    # a name that is not UTF-8 gets its bytes escaped (bad\xffname): OpenCV's video writer
+    # cannot take such a path (a segmentation fault), and no console can show it
+    stems = Counter(display_name(p.stem) for p in paths)
     names: list[str] = []
     for path in paths:
-        name = path.stem if stems[path.stem] == 1 else f"{path.stem}_{path.suffix.lstrip('.')}"
+        stem = display_name(path.stem)
+        name = stem if stems[stem] == 1 else f"{stem}_{display_name(path.suffix.lstrip('.'))}"
         names.append(name)
     taken = Counter(names)
     seen: Counter[str] = Counter()

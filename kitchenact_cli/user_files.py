@@ -432,9 +432,16 @@ _native_capture: list[Any] = []  # one reusable temporary file
 _reported: set[tuple[str, str]] = set()
 
 
-def forget_library_reports() -> None:
-    """Let :func:`library_messages` warn again (each session gets its own warnings)."""
+_recording: list[str] = []  # the recording being read, named in warnings about a topic
+
+
+def forget_library_reports(recording: Path | str | None = None) -> None:
+    """Let :func:`library_messages` warn again: each session gets its own warnings.
+
+    They name ``recording`` where the decoder knows only the topic.
+    """
     _reported.clear()
+    _recording[:] = [] if recording is None else [display_name(recording)]
 
 
 class LibraryLines:
@@ -455,9 +462,11 @@ class LibraryLines:
                 log.debug("%s: %s: %s", self.where, library, text)
                 continue
             _reported.add((self.where, library))
+            where = printable(self.where)
+            if where.startswith("topic ") and _recording:
+                where = f"{_recording[0]}: {where}"
             log.warning("%s: %s reports %s; what it could decode is used (its further "
-                        "reports here are not shown)", printable(self.where), library,
-                        quote(text, 90))
+                        "reports here are not shown)", where, library, quote(text, 90))
 
 
 @contextlib.contextmanager

@@ -167,3 +167,23 @@ def test_a_png_named_mp4_is_refused(scene, tmp_path) -> None:  # noqa: F811
     result = invoke(run_args(scene, tmp_path / "out", path))
     assert result.exit_code == 2, result.output
     assert said(result, "photo.mp4", "png image, not a video", "folder")
+
+
+def test_libjpeg_on_an_mcap_frame_is_one_warning_naming_the_file(scene, tmp_path) -> None:  # noqa: F811
+    import dataclasses
+
+    frames = mf.make_frames(40, (320, 240))
+    items = mf.session_items(frames)
+    cut = 0
+    for k, (topic, log_ns, msg) in enumerate(items):
+        if isinstance(msg, mf.ImageMsg) and msg.data[:2] == b"\xff\xd8" and 10 <= cut < 14:
+            data = bytearray(msg.data)
+            data[len(data) * 6 // 10: len(data) * 6 // 10 + 2] = b"\xff\xd9"  # an early end
+            items[k] = (topic, log_ns, dataclasses.replace(msg, data=bytes(data)))
+        cut += isinstance(msg, mf.ImageMsg) and msg.data[:2] == b"\xff\xd8"
+    path = mf.write_ros1_mcap(tmp_path / "jpeg.mcap", items)
+    result = invoke(run_args(scene, tmp_path / "out", path))
+    assert result.exit_code == 0, result.output
+    text = "".join(result.output.split())
+    assert text.count("(libjpeg)reports") == 1, result.output
+    assert "jpeg.mcap:topic" in text

@@ -169,10 +169,10 @@ def load_heights(given: Path | None, models_path: Path) -> dict[str, float]:
 def session_dirs(sessions: Sequence[Path], out_dir: Path) -> list[tuple[Path, Path]]:
     """Each session with its result folder, one folder per recording.
 
-    ``out_dir/<stem>`` (the bytes of a name that is not UTF-8 escaped); ``<stem>_<suffix>`` where two sessions of the batch share a stem
-    (``coffee.mp4`` and ``coffee.mcap``); ``<stem>_<suffix>_2``, ``_3``... in the order
-    given where they share both (``a/juice.mp4`` and ``b/juice.mp4``). The same recording
-    named twice is analysed once.
+    ``out_dir/<stem>`` (the bytes of a name that is not UTF-8 escaped); ``<stem>_<suffix>``
+    where two sessions of the batch share a stem (``coffee.mp4`` and ``coffee.mcap``);
+    ``<stem>_<suffix>_2``, ``_3``... in the order given where they share both
+    (``a/juice.mp4`` and ``b/juice.mp4``). The same recording named twice is analysed once.
     """
     unique: dict[Path, Path] = {}
     for path in sessions:
@@ -338,7 +338,7 @@ def run_session(
         SourceError: the recording cannot be read.
         OutputError: a result file cannot be written (full disk...).
     """
-    forget_library_reports()  # libjpeg's and ffmpeg's warnings, once per session
+    forget_library_reports(path)  # libjpeg's and ffmpeg's warnings, once per session
     source = open_source(path, options.source_options())
     info = source.info()
     size = (info.width, info.height)

@@ -187,3 +187,14 @@ def test_libjpeg_on_an_mcap_frame_is_one_warning_naming_the_file(scene, tmp_path
     text = "".join(result.output.split())
     assert text.count("(libjpeg)reports") == 1, result.output
     assert "jpeg.mcap:topic" in text
+
+
+def test_the_ros_decoder_log_line_is_a_warning_of_ours(capsys) -> None:
+    import logging
+
+    from kitchenact_cli.cli.common import setup_logging
+
+    setup_logging(False)
+    logging.getLogger("rosout").error("Characters replaced when decoding %s", "message x")
+    text = "".join(capsys.readouterr().err.split())
+    assert "WARNING" in text and "theROS1messagedecoderreports:Charactersreplaced" in text

@@ -53,6 +53,20 @@ def setup_logging(verbose: bool) -> None:
     logger.addHandler(handler)
     logger.setLevel(logging.DEBUG if verbose else logging.INFO)
     logger.propagate = True
+    # the ROS 1 decoder (genpy, inside mcap_ros1) logs a damaged text field on "rosout",
+    # which no one configures: Python would print it raw; it becomes a warning of ours
+    rosout = logging.getLogger("rosout")
+    rosout.handlers.clear()
+    rosout.addHandler(handler)
+    rosout.addFilter(_from_the_ros_decoder)
+    rosout.propagate = False
+
+
+def _from_the_ros_decoder(record: logging.LogRecord) -> bool:
+    """A record of the ROS 1 message decoder as a warning of ours."""
+    record.levelno, record.levelname = logging.WARNING, "WARNING"
+    record.msg, record.args = f"the ROS 1 message decoder reports: {record.getMessage()}", None
+    return True
 
 
 def task_progress(label: str) -> Progress:

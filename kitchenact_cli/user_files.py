@@ -439,7 +439,7 @@ LIBRARY_LINES: tuple[tuple[str, str], ...] = (
 )
 
 _native_lock = threading.Lock()
-_native_capture: list[Any] = []  # one reusable temporary file
+_native_capture: list[int] = []  # the descriptor of one reusable temporary file
 _reported: set[tuple[str, str]] = set()
 
 
@@ -498,19 +498,22 @@ def library_messages(where: str, warn: bool = True) -> Iterator[LibraryLines]:
         except (OSError, ValueError):  # no stderr to catch: nothing to turn into ours
             yield said
             return
-        if not _native_capture:
-            _native_capture.append(tempfile.TemporaryFile())
+        if not _native_capture:  # one file for every call, emptied only when written to
+            with tempfile.TemporaryFile() as spare:
+                _native_capture.append(os.dup(spare.fileno()))  # outlives the file object
         capture = _native_capture[0]
-        capture.seek(0)
-        capture.truncate()
-        os.dup2(capture.fileno(), 2)
+        os.dup2(capture, 2)
         try:
             yield said
         finally:
             os.dup2(saved, 2)
             os.close(saved)
-            capture.seek(0)
-            caught = capture.read()
+            caught = b""
+            written = os.lseek(capture, 0, os.SEEK_CUR)
+            if written:
+                caught = os.pread(capture, written, 0)
+                os.ftruncate(capture, 0)
+                os.lseek(capture, 0, os.SEEK_SET)
     if caught:
         _sort_library_lines(caught, said)
         if warn:

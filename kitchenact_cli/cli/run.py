@@ -37,6 +37,7 @@ from kitchenact_cli.outputs.results import make_dirs
 from kitchenact_cli.run.pipeline import Resources
 from kitchenact_cli.run.session import (
     RunOptions,
+    bug_line,
     is_complete,
     load_resources,
     lock_folder,
@@ -44,7 +45,7 @@ from kitchenact_cli.run.session import (
     session_dirs,
     settings_digest,
 )
-from kitchenact_cli.user_files import display_name, printable, shorten
+from kitchenact_cli.user_files import display_name, printable
 
 log = logging.getLogger("kitchenact")
 
@@ -303,12 +304,7 @@ def _attempt(path: Path, target: Path, resources: Resources, options: RunOptions
     except KitchenactError as exc:
         return _Outcome(path, None, str(exc), trace=traceback.format_exc())
     except Exception as exc:  # noqa: BLE001 (a bug in one session must not end the batch)
-        return _Outcome(
-            path, None,
-            f"{display_name(path)}: kitchenact failed on this session ({type(exc).__name__}: "
-            f"{shorten(str(exc))}); this is a bug: run with --debug for the traceback and "
-            "report it", trace=traceback.format_exc(),
-        )
+        return _Outcome(path, None, bug_line(path, exc), trace=traceback.format_exc())
 
 
 def _finish(targets: list[tuple[Path, Path]], outcomes: list[_Outcome]) -> list[_Outcome]:

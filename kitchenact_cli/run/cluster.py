@@ -21,7 +21,7 @@ from typing import Any
 from kitchenact_cli.run.defaults import resolve_file
 from kitchenact_cli.errors import ConfigError, KitchenactError
 from kitchenact_cli.activity.recipes import resolve_recipes_dir
-from kitchenact_cli.run.session import RunOptions, load_resources, run_session
+from kitchenact_cli.run.session import RunOptions, bug_line, load_resources, run_session
 
 log = logging.getLogger("kitchenact")
 
@@ -39,6 +39,8 @@ def run_on_worker(path: Path, out_dir: Path, options: RunOptions
         return run_session(path, out_dir, resources, options), None
     except KitchenactError as exc:
         return None, str(exc)
+    except Exception as exc:  # noqa: BLE001 (a bug in one session must not end the batch)
+        return None, bug_line(path, exc)
 
 
 def absolute_options(options: RunOptions) -> RunOptions:

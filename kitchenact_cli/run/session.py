@@ -392,6 +392,16 @@ def run_session(
     }
 
 
+def bug_line(path: Path, exc: BaseException) -> str:
+    """The one line of a session that failed on a bug, not on its input.
+
+    The batch goes on; the line says so and where to look.
+    """
+    return (f"{display_name(path)}: kitchenact failed on this session ({type(exc).__name__}: "
+            f"{shorten(str(exc))}); this is a bug: run with --debug for the traceback and "
+            "report it")
+
+
 def _truth_segments(truth: Path | None, session: Path) -> list[tuple[float, float, str]]:
     if truth is None:
         return []

@@ -424,6 +424,17 @@ LIBRARY_LINES: tuple[tuple[str, str], ...] = (
     ("Corrupt JPEG data", "the JPEG decoder (libjpeg)"),
     ("Premature end of JPEG", "the JPEG decoder (libjpeg)"),
     ("Invalid JPEG", "the JPEG decoder (libjpeg)"),
+    ("Invalid SOS", "the JPEG decoder (libjpeg)"),
+    ("Invalid progressive", "the JPEG decoder (libjpeg)"),
+    ("Inconsistent progression", "the JPEG decoder (libjpeg)"),
+    ("Unsupported marker", "the JPEG decoder (libjpeg)"),
+    ("Unsupported JPEG", "the JPEG decoder (libjpeg)"),
+    ("Not a JPEG", "the JPEG decoder (libjpeg)"),
+    ("JPEG datastream", "the JPEG decoder (libjpeg)"),
+    ("Huffman table", "the JPEG decoder (libjpeg)"),
+    ("Quantization table", "the JPEG decoder (libjpeg)"),
+    ("Sampling factors", "the JPEG decoder (libjpeg)"),
+    ("Warning: unknown JFIF", "the JPEG decoder (libjpeg)"),
     ("Bogus ", "the JPEG decoder (libjpeg)"),
     ("libpng ", "the PNG decoder (libpng)"),
     ("[mov,mp4", "the video decoder (ffmpeg)"),
@@ -438,13 +449,20 @@ LIBRARY_LINES: tuple[tuple[str, str], ...] = (
 )
 
 _native_lock = threading.Lock()
-_native_capture: list[Any] = []  # one reusable temporary file
+_native_capture: list[int] = []  # the descriptor of one reusable temporary file
 _reported: set[tuple[str, str]] = set()
 
 
-def forget_library_reports() -> None:
-    """Let :func:`library_messages` warn again (each session gets its own warnings)."""
+_recording: list[str] = []  # the recording being read, named in warnings about a topic
+
+
+def forget_library_reports(recording: Path | str | None = None) -> None:
+    """Let :func:`library_messages` warn again: each session gets its own warnings.
+
+    They name ``recording`` where the decoder knows only the topic.
+    """
     _reported.clear()
+    _recording[:] = [] if recording is None else [display_name(recording)]
 
 
 class LibraryLines:
@@ -465,9 +483,11 @@ class LibraryLines:
                 log.debug("%s: %s: %s", self.where, library, text)
                 continue
             _reported.add((self.where, library))
+            where = printable(self.where)
+            if where.startswith("topic ") and _recording:
+                where = f"{_recording[0]}: {where}"
             log.warning("%s: %s reports %s; what it could decode is used (its further "
-                        "reports here are not shown)", printable(self.where), library,
-                        quote(text, 90))
+                        "reports here are not shown)", where, library, quote(text, 90))
 
 
 @contextlib.contextmanager
@@ -488,19 +508,22 @@ def library_messages(where: str, warn: bool = True) -> Iterator[LibraryLines]:
         except (OSError, ValueError):  # no stderr to catch: nothing to turn into ours
             yield said
             return
-        if not _native_capture:
-            _native_capture.append(tempfile.TemporaryFile())
+        if not _native_capture:  # one file for every call, emptied only when written to
+            with tempfile.TemporaryFile() as spare:
+                _native_capture.append(os.dup(spare.fileno()))  # outlives the file object
         capture = _native_capture[0]
-        capture.seek(0)
-        capture.truncate()
-        os.dup2(capture.fileno(), 2)
+        os.dup2(capture, 2)
         try:
             yield said
         finally:
             os.dup2(saved, 2)
             os.close(saved)
-            capture.seek(0)
-            caught = capture.read()
+            caught = b""
+            written = os.lseek(capture, 0, os.SEEK_CUR)
+            if written:
+                caught = os.pread(capture, written, 0)
+                os.ftruncate(capture, 0)
+                os.lseek(capture, 0, os.SEEK_SET)
     if caught:
         _sort_library_lines(caught, said)
         if warn:

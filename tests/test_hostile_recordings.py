@@ -118,9 +118,12 @@ def test_a_video_whose_name_is_not_utf8_runs_and_is_described(scene, tmp_path) -
                           capture_output=True, timeout=120)
     assert done.returncode == 0, done.stderr.decode(errors="replace")
     assert b"320x240" in done.stdout
-    result = invoke(run_args(scene, tmp_path / "out", path))
+    result = invoke([*run_args(scene, tmp_path / "out", path), "--video"])
     assert result.exit_code == 0, result.output
-    assert (tmp_path / "out" / BAD_NAME / "activity.png").is_file()
+    # the folder's name has the byte escaped: OpenCV's video writer crashes on the name
+    assert (tmp_path / "out" / "bad\\xffname" / "annotated.mp4").is_file()
+    result = invoke([*run_args(scene, tmp_path / BAD_NAME, path), "--video"])
+    assert result.exit_code == 2 and "not utf-8" in result.output.lower(), result.output
 
 
 def test_an_mcap_whose_name_is_not_utf8_gets_its_plot(scene, tmp_path) -> None:  # noqa: F811
@@ -128,7 +131,7 @@ def test_an_mcap_whose_name_is_not_utf8_gets_its_plot(scene, tmp_path) -> None: 
     path.write_bytes(scene["mcap"].read_bytes())
     result = invoke(run_args(scene, tmp_path / "out", path, calib=scene["calib_small"]))
     assert result.exit_code == 0, result.output
-    assert (tmp_path / "out" / BAD_NAME / "activity.png").is_file()
+    assert (tmp_path / "out" / "bad\\xffname" / "activity.png").is_file()
     missing = tmp_path / f"{BAD_NAME}_gone.mp4"
     result = invoke(run_args(scene, tmp_path / "out2", missing))
     assert result.exit_code == 2 and "bad\\xffname_gone.mp4" in result.output, result.output
@@ -164,3 +167,34 @@ def test_a_png_named_mp4_is_refused(scene, tmp_path) -> None:  # noqa: F811
     result = invoke(run_args(scene, tmp_path / "out", path))
     assert result.exit_code == 2, result.output
     assert said(result, "photo.mp4", "png image, not a video", "folder")
+
+
+def test_libjpeg_on_an_mcap_frame_is_one_warning_naming_the_file(scene, tmp_path) -> None:  # noqa: F811
+    import dataclasses
+
+    frames = mf.make_frames(40, (320, 240))
+    items = mf.session_items(frames)
+    cut = 0
+    for k, (topic, log_ns, msg) in enumerate(items):
+        if isinstance(msg, mf.ImageMsg) and msg.data[:2] == b"\xff\xd8" and 10 <= cut < 14:
+            data = bytearray(msg.data)
+            data[len(data) * 6 // 10: len(data) * 6 // 10 + 2] = b"\xff\xd9"  # an early end
+            items[k] = (topic, log_ns, dataclasses.replace(msg, data=bytes(data)))
+        cut += isinstance(msg, mf.ImageMsg) and msg.data[:2] == b"\xff\xd8"
+    path = mf.write_ros1_mcap(tmp_path / "jpeg.mcap", items)
+    result = invoke(run_args(scene, tmp_path / "out", path))
+    assert result.exit_code == 0, result.output
+    text = "".join(result.output.split())
+    assert text.count("(libjpeg)reports") == 1, result.output
+    assert "jpeg.mcap:topic" in text
+
+
+def test_the_ros_decoder_log_line_is_a_warning_of_ours(capsys) -> None:
+    import logging
+
+    from kitchenact_cli.cli.common import setup_logging
+
+    setup_logging(False)
+    logging.getLogger("rosout").error("Characters replaced when decoding %s", "message x")
+    text = "".join(capsys.readouterr().err.split())
+    assert "WARNING" in text and "theROS1messagedecoderreports:Charactersreplaced" in text

@@ -32,13 +32,14 @@ from kitchenact_cli.cli.common import (
     out,
     reports_errors,
 )
-from kitchenact_cli.errors import KitchenactError
+from kitchenact_cli.errors import KitchenactError, OutputError
 
 if TYPE_CHECKING:
     from kitchenact_cli.outputs.results import make_dirs
     from kitchenact_cli.run.pipeline import Resources
     from kitchenact_cli.run.session import (
         RunOptions,
+        bug_line,
         is_complete,
         load_resources,
         lock_folder,
@@ -46,7 +47,7 @@ if TYPE_CHECKING:
         session_dirs,
         settings_digest,
     )
-    from kitchenact_cli.user_files import display_name, printable, shorten
+    from kitchenact_cli.user_files import display_name, printable
 
 log = logging.getLogger("kitchenact")
 
@@ -62,7 +63,7 @@ _ANALYSIS = {
     "Resources": "kitchenact_cli.run.pipeline",
     "display_name": "kitchenact_cli.user_files",
     "printable": "kitchenact_cli.user_files",
-    "shorten": "kitchenact_cli.user_files",
+    "bug_line": "kitchenact_cli.run.session",
 }
 
 
@@ -215,6 +216,10 @@ def run(
         method=method, truth=truth, video=video, mcap=mcap, heights=heights,
         functional_model=functional_model,
     )
+    if video and printable(str(out_dir.absolute())) != str(out_dir.absolute()):
+        # a video writer may crash on such a path (OpenCV's did: a segmentation fault)
+        raise OutputError(f"--out {printable(str(out_dir))}: annotated.mp4 (--video) cannot be "
+                          "written under a name that is not UTF-8; pass another --out")
     make_dirs(out_dir)  # a file in the way or no permission: say so before any work
     with lock_folder(out_dir):
         _run_batch(sessions, out_dir, options, jobs, scheduler, resume)
@@ -340,12 +345,7 @@ def _attempt(path: Path, target: Path, resources: Resources, options: RunOptions
     except KitchenactError as exc:
         return _Outcome(path, None, str(exc), trace=traceback.format_exc())
     except Exception as exc:  # noqa: BLE001 (a bug in one session must not end the batch)
-        return _Outcome(
-            path, None,
-            f"{display_name(path)}: kitchenact failed on this session ({type(exc).__name__}: "
-            f"{shorten(str(exc))}); this is a bug: run with --debug for the traceback and "
-            "report it", trace=traceback.format_exc(),
-        )
+        return _Outcome(path, None, bug_line(path, exc), trace=traceback.format_exc())
 
 
 def _finish(targets: list[tuple[Path, Path]], outcomes: list[_Outcome]) -> list[_Outcome]:

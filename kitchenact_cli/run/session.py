@@ -167,10 +167,10 @@ def load_heights(given: Path | None, models_path: Path) -> dict[str, float]:
 def session_dirs(sessions: Sequence[Path], out_dir: Path) -> list[tuple[Path, Path]]:
     """Each session with its result folder, one folder per recording.
 
-    ``out_dir/<stem>``; ``<stem>_<suffix>`` where two sessions of the batch share a stem
-    (``coffee.mp4`` and ``coffee.mcap``); ``<stem>_<suffix>_2``, ``_3``... in the order
-    given where they share both (``a/juice.mp4`` and ``b/juice.mp4``). The same recording
-    named twice is analysed once.
+    ``out_dir/<stem>`` (the bytes of a name that is not UTF-8 escaped); ``<stem>_<suffix>``
+    where two sessions of the batch share a stem (``coffee.mp4`` and ``coffee.mcap``);
+    ``<stem>_<suffix>_2``, ``_3``... in the order given where they share both
+    (``a/juice.mp4`` and ``b/juice.mp4``). The same recording named twice is analysed once.
     """
     unique: dict[Path, Path] = {}
     for path in sessions:
@@ -180,10 +180,13 @@ def session_dirs(sessions: Sequence[Path], out_dir: Path) -> list[tuple[Path, Pa
             continue
         unique[key] = path
     paths = list(unique.values())
-    stems = Counter(p.stem for p in paths)
+    # a name that is not UTF-8 gets its bytes escaped (bad\xffname): OpenCV's video writer
+    # cannot take such a path (a segmentation fault), and no console can show it
+    stems = Counter(display_name(p.stem) for p in paths)
     names: list[str] = []
     for path in paths:
-        name = path.stem if stems[path.stem] == 1 else f"{path.stem}_{path.suffix.lstrip('.')}"
+        stem = display_name(path.stem)
+        name = stem if stems[stem] == 1 else f"{stem}_{display_name(path.suffix.lstrip('.'))}"
         names.append(name)
     taken = Counter(names)
     seen: Counter[str] = Counter()
@@ -333,7 +336,7 @@ def run_session(
         SourceError: the recording cannot be read.
         OutputError: a result file cannot be written (full disk...).
     """
-    forget_library_reports()  # libjpeg's and ffmpeg's warnings, once per session
+    forget_library_reports(path)  # libjpeg's and ffmpeg's warnings, once per session
     source = open_source(path, options.source_options())
     info = source.info()
     size = (info.width, info.height)
@@ -387,6 +390,16 @@ def run_session(
         "objects": len({o.id for o in report.objects if o.action.value != "REMOVE"}),
         "speed": report.frames / seconds if seconds > 0 else 0.0,
     }
+
+
+def bug_line(path: Path, exc: BaseException) -> str:
+    """The one line of a session that failed on a bug, not on its input.
+
+    The batch goes on; the line says so and where to look.
+    """
+    return (f"{display_name(path)}: kitchenact failed on this session ({type(exc).__name__}: "
+            f"{shorten(str(exc))}); this is a bug: run with --debug for the traceback and "
+            "report it")
 
 
 def _truth_segments(truth: Path | None, session: Path) -> list[tuple[float, float, str]]:

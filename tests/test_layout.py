@@ -1,7 +1,7 @@
-"""The package's layout rules (issue 31): thresholds in config.py, modules and functions of
+"""The package's layout rules (issue 31): thresholds in config/, modules and functions of
 a size one can read.
 
-A module- or class-level numeric constant outside ``config.py`` and ``synth/`` must be a unit
+A module- or class-level numeric constant outside ``config/`` and ``synth/`` must be a unit
 or a physical fact; at most 30 of them stand in the package. These tests fail until every
 part of the package follows the rules: they name what is over.
 """
@@ -43,10 +43,10 @@ def _numeric(node: ast.expr) -> bool:
 
 def numeric_constants() -> list[str]:
     """``module:line NAME`` of every module-level numeric constant, and of every class-level
-    one in capitals (a dataclass field's default is not one), outside config.py and synth/."""
+    one in capitals (a dataclass field's default is not one), outside config/ and synth/."""
     found = []
     for name, tree, _ in _modules():
-        if name == "config.py" or name.startswith("synth/"):
+        if name.startswith(("config/", "synth/")):
             continue
         bodies = [(tree.body, False)] + [
             (n.body, True) for n in tree.body if isinstance(n, ast.ClassDef)]
@@ -72,9 +72,9 @@ def test_the_counter_sees_the_kinds_of_constant_it_counts() -> None:
 def test_at_most_30_numeric_constants_outside_config_and_synth() -> None:
     found = numeric_constants()
     assert len(found) <= MAX_CONSTANTS, (
-        f"{len(found)} numeric constants outside config.py and synth/ (at most "
+        f"{len(found)} numeric constants outside config/ and synth/ (at most "
         f"{MAX_CONSTANTS}, each a unit or a physical fact; a threshold is a setting in "
-        "config.py):\n" + "\n".join(found))
+        "config/):\n" + "\n".join(found))
 
 
 def test_no_module_over_900_lines() -> None:

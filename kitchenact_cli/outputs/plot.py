@@ -1,4 +1,5 @@
-"""``activity.png``: instantaneous and accumulated scores over time, episodes shaded.
+"""``activity.png``: the per-frame confidences (method likelihood; the instantaneous scores
+of method formula) and the accumulated evidence or scores over time, episodes shaded.
 
 One Agg figure (no pyplot state, no display), one array per curve. Recipes whose scores
 are equal would hide each other: each curve has its own line style, drawn so that a
@@ -20,6 +21,7 @@ from matplotlib import colormaps
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from kitchenact_cli.activity.likelihood import NONE
 from kitchenact_cli.outputs.results import write_bytes_atomic
 
 # solid first (underneath), then ever sparser dashes drawn over it
@@ -29,8 +31,9 @@ LINE_STYLES = ("-", (0, (5, 3)), (0, (1, 2)), (0, (6, 2, 1, 2)), (0, (2, 4)),
 
 def _columns(frames: Iterable[dict[str, Any]], max_points: int
              ) -> tuple[npt.NDArray[np.float64], list[str], npt.NDArray[np.float64],
-                        npt.NDArray[np.float64]]:
-    """Times, recipe names and the instant and accumulated scores as arrays.
+                        npt.NDArray[np.float64], npt.NDArray[np.float64] | None]:
+    """Times, recipe names, the instant and accumulated scores as arrays, and the
+    confidence of "none yet" (None: the records have no confidences, method formula).
 
     Read as a stream and thinned as it comes (every ``step``-th record, the step doubled
     whenever twice ``max_points`` are kept), so an hour holds a few thousand records.
@@ -48,8 +51,10 @@ def _columns(frames: Iterable[dict[str, Any]], max_points: int
         return np.array([[r[key].get(n, 0.0) for n in names] for r in kept],
                         np.float64).reshape(len(kept), len(names))
 
+    none = (np.array([r["confidence"].get(NONE, 0.0) for r in kept], np.float64)
+            if kept and "confidence" in kept[0] else None)
     return np.array([r["t"] for r in kept], np.float64), names, scores("instant"), \
-        scores("accumulated")
+        scores("accumulated"), none
 
 
 def activity_figure(
@@ -60,7 +65,7 @@ def activity_figure(
     max_points: int = 4000,
 ) -> Figure:
     """The activity plot's figure (see :func:`plot_activity`)."""
-    times, names, instant, accumulated = _columns(frames, max_points)
+    times, names, instant, accumulated, none = _columns(frames, max_points)
     colours = {name: colormaps["tab10"](i % 10) for i, name in enumerate(names)}
     rows = 3 if truth_segments else 2
     figure = Figure(figsize=(11, 6.2 if truth_segments else 5.5), layout="constrained")
@@ -73,6 +78,9 @@ def activity_figure(
                  "lw": 1.4, "zorder": 2 + i}
         top.plot(times, instant[:, i], label=name, **style)
         bottom.plot(times, accumulated[:, i], **style)
+    if none is not None:
+        top.plot(times, none, label="none yet", color="0.45", linestyle=(0, (3, 2)), lw=1.0,
+                 zorder=1)
     for axis in axes[:2]:
         for episode in episodes:
             axis.axvspan(episode["start_t"], episode["end_t"], color="0.88", zorder=0)
@@ -94,8 +102,8 @@ def activity_figure(
                        va="center", transform=strip.get_xaxis_transform())
         strip.set_yticks([0.25, 0.75], ["found", "truth"])
         strip.set_ylim(0, 1)
-    top.set_ylabel("instantaneous")
-    bottom.set_ylabel("accumulated (episode)")
+    top.set_ylabel("instantaneous" if none is None else "confidence")
+    bottom.set_ylabel("accumulated (episode)" if none is None else "evidence (episode)")
     axes[-1].set_xlabel("time (s)")
     if names:
         figure.legend(loc="outside right upper", fontsize=8, title="recipe",

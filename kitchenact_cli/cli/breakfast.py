@@ -97,8 +97,8 @@ def breakfast(
     import yaml
 
     from kitchenact_cli.activity import breakfast as bf
-    from kitchenact_cli.cli.rescore import activity_config, score_batch, summary_table
     from kitchenact_cli.activity.recipes import load_recipes
+    from kitchenact_cli.cli.rescore import activity_config, score_batch, summary_table
     from kitchenact_cli.outputs.results import write_text_atomic
 
     activity = activity_config(config)

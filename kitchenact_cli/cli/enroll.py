@@ -145,9 +145,14 @@ def enroll(
     """
     from kitchenact_cli.calibration import load_calibration
     from kitchenact_cli.config import load_config
-    from kitchenact_cli.vision.enroll import load_positions, preview_image, write_png
     from kitchenact_cli.vision.enroll import enroll as run_enroll
-    from kitchenact_cli.vision.recognition import METHODS, DescriptorParams, load_models, save_models
+    from kitchenact_cli.vision.enroll import load_positions, preview_image, write_png
+    from kitchenact_cli.vision.recognition import (
+        METHODS,
+        DescriptorParams,
+        load_models,
+        save_models,
+    )
 
     cfg: AnalysisConfig = load_config(config)
     if bins is not None:

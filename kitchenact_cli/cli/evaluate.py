@@ -88,8 +88,8 @@ def evaluate(
 
         kitchenact evaluate results/coffee sample_videos/sessions/coffee.truth.yaml --json
     """
-    from kitchenact_cli.run.defaults import resolve_file
     from kitchenact_cli.evaluation.evaluate import Scores, evaluate_session, pair_results_with_truth
+    from kitchenact_cli.run.defaults import resolve_file
     from kitchenact_cli.vision.recognition import load_models
 
     pairs = pair_results_with_truth(results, truth)

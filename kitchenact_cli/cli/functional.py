@@ -18,6 +18,7 @@ from kitchenact_cli.errors import ConfigError, SourceError
 
 if TYPE_CHECKING:  # loaded where used, so the CLI starts light
     import numpy as np
+
     from kitchenact_cli.functional.evaluate import KernelResult
     from kitchenact_cli.functional.states import StringOptions
     from kitchenact_cli.functional.strings import Record
@@ -202,7 +203,6 @@ def appearance_command(
         kitchenact functional vocabulary results --words 300 --out vocab.npz
     """
     from kitchenact_cli.functional.appearance import FEATURES_FILE, extract_session
-
     from kitchenact_cli.run.session import session_dirs
 
     table = Table(title=f"appearance features in {results}", title_justify="left")
@@ -473,7 +473,13 @@ def evaluate_command(
     import numpy as np
 
     from kitchenact_cli.functional.appearance import intersection_gram
-    from kitchenact_cli.functional.evaluate import evaluate_combined, evaluate_kernel, evaluate_majority, leave_one_out_splits, random_splits
+    from kitchenact_cli.functional.evaluate import (
+        evaluate_combined,
+        evaluate_kernel,
+        evaluate_majority,
+        leave_one_out_splits,
+        random_splits,
+    )
     from kitchenact_cli.functional.kernel import StringKernel
     from kitchenact_cli.functional.strings import read_strings
 

@@ -15,9 +15,9 @@ from kitchenact_cli.cli.common import err, fail, out, reports_errors
 from kitchenact_cli.errors import KitchenactError
 
 if TYPE_CHECKING:  # loaded where used, so the CLI starts light
-    from kitchenact_cli.config import ActivityConfig
     from kitchenact_cli.activity.recipes import Recipe
     from kitchenact_cli.activity.rescore import RecordedSession, RescoreResult
+    from kitchenact_cli.config import ActivityConfig
 
 
 def progress_bar() -> Progress:

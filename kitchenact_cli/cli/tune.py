@@ -108,14 +108,14 @@ def tune(
         kitchenact tune results --truth truth.yaml --out tuned.yaml --no-object-weights
     """
     from kitchenact_cli.activity import breakfast as bf
+    from kitchenact_cli.activity.recipes import load_recipes, write_recipes
     from kitchenact_cli.activity.scoring import check_config
+    from kitchenact_cli.activity.tune import FRACTIONS, CompiledSessions, cross_validate, fit
     from kitchenact_cli.cli.breakfast import breakfast_recipes, load_breakfast
     from kitchenact_cli.cli.config_cmd import config_yaml
     from kitchenact_cli.cli.rescore import progress_bar
     from kitchenact_cli.config import load_config
-    from kitchenact_cli.activity.recipes import load_recipes, write_recipes
     from kitchenact_cli.outputs.results import write_text_atomic
-    from kitchenact_cli.activity.tune import FRACTIONS, CompiledSessions, cross_validate, fit
 
     base = load_config(config)
     check_config(base.activity)

@@ -14,9 +14,6 @@ from collections.abc import Sequence
 import numpy as np
 import numpy.typing as npt
 
-# a quaternion shorter than this is an unset (protobuf) field: the identity rotation
-ZERO_QUATERNION = 1e-12
-
 
 def rigid_matrix(
     translation: Sequence[float], quaternion_xyzw: Sequence[float]
@@ -28,7 +25,7 @@ def rigid_matrix(
     tx, ty, tz = (float(v) for v in translation)
     x, y, z, w = (float(v) for v in quaternion_xyzw)
     squares = x * x + y * y + z * z + w * w
-    if math.sqrt(squares) <= ZERO_QUATERNION:
+    if math.sqrt(squares) <= 1e-12:  # an unset (protobuf) field: no rotation
         return np.array([[1.0, 0.0, 0.0, tx], [0.0, 1.0, 0.0, ty], [0.0, 0.0, 1.0, tz],
                          [0.0, 0.0, 0.0, 1.0]])
     norm = math.sqrt(squares)

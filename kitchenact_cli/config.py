@@ -107,7 +107,8 @@ class RecognitionConfig:
     """Nearest-enrolled-view recognition and the enrollment checks."""
 
     method: str = setting(
-        "colour+", "colour (the seed's rg histogram alone) or colour+ (with extra cues)"
+        "colour+", "colour (the thesis' colour-histogram method: the rg histogram alone) "
+        "or colour+ (with extra cues)",
     )
     unknown_distance: float | None = setting(
         None, "distance beyond which a region is unknown; null: the model file's default", 0.0

@@ -5,14 +5,15 @@ view), :mod:`.models` (the enrolled models and their file, whose format it docum
 :mod:`.recogniser` (the nearest view, the unknown threshold). Their thresholds are
 :class:`~kitchenact_cli.config.RecognitionConfig` settings.
 
-A region is described by a :class:`Descriptor` (the seed's rg-chromaticity histogram plus
-the extra cues of ``colour+``) and given the label of the nearest enrolled view; farther
-than the unknown threshold from every view it is ``unknown``.
+A region is described by a :class:`Descriptor` (the rg-chromaticity histogram of the
+thesis' colour-histogram method, plus the extra cues of ``colour+``) and given the label
+of the nearest enrolled view; farther than the unknown threshold from every view it is
+``unknown``.
 
 Methods (``RecognitionConfig.method``):
 
-- ``colour``: the seed's baseline, Bhattacharyya distance between rg histograms
-  (exactly ``cv2.compareHist(..., cv2.HISTCMP_BHATTACHARYYA)``).
+- ``colour``: the thesis' colour-histogram method, Bhattacharyya distance between rg
+  histograms (exactly ``cv2.compareHist(..., cv2.HISTCMP_BHATTACHARYYA)``).
 - ``colour+``: a weighted sum of Bhattacharyya distances of a soft-binned rg histogram
   (bilinear votes, white pixels by their chromaticity: robust to another light and to
   exposure), a lightness histogram (relative to the region's own highlights, so exposure

@@ -79,7 +79,7 @@ class Descriptor:
     """What the recogniser compares, for one region or enrolled view.
 
     Attributes:
-        colour: the seed's rg histogram, ``float32`` ``(bins*bins + 2,)``, sums to 1.
+        colour: the thesis' rg-chromaticity histogram, ``float32`` ``(bins*bins + 2,)``, sums to 1.
         soft: the bilinear (soft-binned) rg histogram of
             :func:`~kitchenact_cli.vision.histogram.soft_histograms`, same layout (white cell
             empty); empty when only the colour was computed.
@@ -342,7 +342,7 @@ class _Cues:
     Attributes:
         areas_px: ``(k,)`` areas (px).
         areas_mm2: ``(k,)`` areas on the counter (mm^2, 0 unknown).
-        colour: ``float32`` ``(k, bins*bins + 2)``, the seed's histograms.
+        colour: ``float32`` ``(k, bins*bins + 2)``, the thesis' rg-chromaticity histograms.
         mean_lightness: ``float64`` ``(k,)``.
         soft: ``float32`` ``(3k, bins*bins + 2)``: rows ``0..k-1`` the regions' soft
             histograms, then core and rim of region ``i`` at ``k + 2i`` and ``k + 2i + 1``.
@@ -368,8 +368,8 @@ def _describe_cues(
 ) -> _Cues:
     """The cues asked for of every region, each counted with one ``bincount``.
 
-    ``colour``: the seed's histogram; ``extended``: the ``colour+`` cues; ``mean``: the
-    mean lightness. Every pixel's codes come from
+    ``colour``: the thesis' rg-chromaticity histogram; ``extended``: the ``colour+`` cues;
+    ``mean``: the mean lightness. Every pixel's codes come from
     :func:`~kitchenact_cli.vision.histogram.channel_cells`; the region (and core or rim) is added
     to a code so one ``bincount`` counts all regions.
     """

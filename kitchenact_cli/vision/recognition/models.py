@@ -22,7 +22,7 @@ Model file (YAML, readable, written atomically; see :func:`save_models`)::
         views:
           - {file, area_px, area_mm2, mean_lightness,
              busy: float,                       # optional: busy_share of the view
-             colour: [bins*bins+2 floats],      # the seed's histogram
+             colour: [bins*bins+2 floats],      # the thesis' rg histogram
              soft: [bins*bins+2 floats],        # colour+ cues from here on
              lightness: [lightness_bins floats], core: [...], rim: [...]}
 
@@ -78,7 +78,7 @@ class ViewModel:
 
 @dataclass(frozen=True, slots=True)
 class ObjectModel:
-    """An object's enrolled views (the seed: five, from different sides)."""
+    """An object's enrolled views (the thesis enrolls five, from different sides)."""
 
     label: str
     views: tuple[ViewModel, ...]

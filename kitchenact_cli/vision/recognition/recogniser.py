@@ -123,8 +123,9 @@ class HistogramRecogniser:
         own = np.where(same, dist, np.inf).min(axis=1)  # inf for a single-view object
         spread = np.zeros(n)
         np.maximum.at(spread, index, np.where(np.isfinite(own), own, 0.0))
-        # colour stays the seed's method; its rg histogram of white objects moves so far
-        # under perturbation (bowl, plate: 0.8) that the rule would accept anything
+        # colour stays the thesis' colour-histogram method; its rg histogram of white
+        # objects moves so far under perturbation (bowl, plate: 0.8) that the rule would
+        # accept anything
         perturbed = np.array([
             self.models.objects[label].perturbed.get(self.method, 0.0) if self.extended else 0.0
             for label in self.labels

@@ -19,6 +19,7 @@ from kitchenact_cli.errors import ConfigError, SourceError
 
 if TYPE_CHECKING:  # loaded where used, so the CLI starts light
     import numpy as np
+
     from kitchenact_cli.functional.evaluate import KernelResult
     from kitchenact_cli.functional.states import StringOptions
     from kitchenact_cli.functional.strings import Record
@@ -217,7 +218,6 @@ def appearance_command(
         kitchenact functional vocabulary results --words 300 --out vocab.npz
     """
     from kitchenact_cli.functional.appearance import FEATURES_FILE, extract_session
-
     from kitchenact_cli.run.session import session_dirs
 
     settings = load_config(config)

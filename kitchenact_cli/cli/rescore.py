@@ -16,9 +16,9 @@ from kitchenact_cli.cli.common import err, fail, finite, out, reports_errors
 from kitchenact_cli.errors import KitchenactError
 
 if TYPE_CHECKING:  # loaded where used, so the CLI starts light
-    from kitchenact_cli.config import ActivityConfig
     from kitchenact_cli.activity.recipes import Recipe
     from kitchenact_cli.activity.rescore import RecordedSession, RescoreResult
+    from kitchenact_cli.config import ActivityConfig
 
 CORRUPT_MODES = ("drop", "wrong")
 """How events are corrupted: dropped, or one object given a wrong label."""

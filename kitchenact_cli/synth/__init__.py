@@ -4,6 +4,10 @@ One virtual camera (Kinect-like, lens distortion, tilted about 1 m above a textu
 counter) sees everything: chessboard views for ``calibrate``, five views per object for
 ``enroll`` and sessions for ``run``. The truth formats are documented in docs/truth.md.
 
+A second look, made apart (``kitchen_for(seed, "second")``, ``--look second``: other
+counters, objects, light, camera, people, unregistered depth), lives in
+:mod:`kitchenact_cli.synth.second`; docs/worlds.md compares the two.
+
 Python use::
 
     from kitchenact_cli import synth

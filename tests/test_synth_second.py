@@ -56,7 +56,7 @@ def _messages(path: Path, topics: list[str]) -> list[tuple[str, object]]:
 
 def test_default_look_renders_the_base_code_bytes() -> None:
     """Seed 3's table view, a cup view and seven juice frames (colour, depth, hands),
-    hashed as the code before the second look rendered them (/tmp/kb/base, 40208ef)."""
+    hashed as the code before the second look (commit 40208ef) rendered them."""
     k = kitchen_for(3)
     h = hashlib.sha256()
     h.update(table_image(k).tobytes())

@@ -33,12 +33,13 @@ from rich.table import Table
 from sklearn.linear_model import LogisticRegression
 
 from kitchenact_cli.activity import breakfast as bf
-from kitchenact_cli.activity.learn import FRACTIONS, EvidenceSessions, _folds, fit
+from kitchenact_cli.activity.learn import EvidenceSessions, _folds, fit
 from kitchenact_cli.activity.recipes import load_recipes
 from kitchenact_cli.activity.tune import corrupt
-from kitchenact_cli.config import ActivityConfig
+from kitchenact_cli.config import ActivityConfig, TuneConfig
 
 ROOT = Path(__file__).resolve().parents[1]
+FRACTIONS = TuneConfig().observed_shares
 
 
 def label_bags(sessions: list[bf.BreakfastSession], labels: list[str]) -> np.ndarray:

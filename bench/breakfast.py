@@ -29,11 +29,12 @@ from rich.console import Console
 from rich.table import Table
 
 from kitchenact_cli.activity import breakfast as bf
-from kitchenact_cli.config import ActivityConfig
+from kitchenact_cli.config import ActivityConfig, TuneConfig
 from kitchenact_cli.activity.recipes import PACKAGED_RECIPES, load_recipes
-from kitchenact_cli.activity.tune import FRACTIONS, CompiledSessions, corrupt, cross_validate
+from kitchenact_cli.activity.tune import CompiledSessions, corrupt, cross_validate
 
 ROOT = Path(__file__).resolve().parents[1]
+FRACTIONS = TuneConfig().observed_shares
 SEED_NAMES = {"cereals": "cereal", "coffee": "coffee", "juice": "juice", "milk": "chocolate"}
 
 

@@ -7,7 +7,8 @@ import json
 from pathlib import Path
 
 from kitchenact_cli.cli import app
-from kitchenact_cli.evaluation.evaluate import EARLY_SHARES, TruthSegment, score_activities
+from kitchenact_cli.config import TuneConfig
+from kitchenact_cli.evaluation.evaluate import TruthSegment, score_activities
 from kitchenact_cli.outputs.results import JsonlWriter, write_json_atomic
 from tests.truth_files import write_truth
 
@@ -24,7 +25,7 @@ def test_early_accuracy_reads_the_activity_after_each_share_of_a_segment() -> No
     # a segment whose end the frames never reach counts as wrong there
     cut = score_activities(segments, [], frames[:18]).summary()["early"]
     assert cut["1.0"] == 0.0 and cut["0.5"] == 1.0
-    assert set(early) == {str(s) for s in EARLY_SHARES}
+    assert set(early) == {str(s) for s in TuneConfig().observed_shares}
 
 
 def write_session(folder: Path) -> Path:

@@ -13,7 +13,7 @@ from kitchenact_cli.activity import learn
 from kitchenact_cli.activity.learn import EvidenceSessions, LearnedModel, cross_validate, fit
 from kitchenact_cli.activity.recipes import Recipe
 from kitchenact_cli.activity.rescore import RecordedSession, score_session
-from kitchenact_cli.config import ActivityConfig
+from kitchenact_cli.config import ActivityConfig, TuneConfig
 
 CFG = ActivityConfig(method="likelihood", episode_gap=1.5, present_weight=0.5,
                      repeat_weight=0.5, time_weight=0.2)
@@ -103,9 +103,9 @@ def test_fit_learns_a_swapped_use_and_cross_validation_holds_out_groups(monkeypa
     seen: list[set[str]] = []
     original = learn.fit
 
-    def spy(subset, folds=4, progress=None):
+    def spy(subset, folds=4, progress=None, *, tune=None):
         seen.append(set(subset.groups))
-        return original(subset, folds, progress)
+        return original(subset, folds, progress, tune=tune)
 
     monkeypatch.setattr(learn, "fit", spy)
     cv = cross_validate(data, folds=4)
@@ -114,4 +114,18 @@ def test_fit_learns_a_swapped_use_and_cross_validation_holds_out_groups(monkeypa
     assert cv.accuracy(data.truth)[1.0] >= 0.9
     model = original(data)
     assert (model.predict(data)[:, -1] == data.truth).mean() >= 0.9
-    assert model.kappa in learn.KAPPA and model.temperature in learn.TEMPERATURE
+    assert model.kappa in TuneConfig().kappa_grid and model.temperature in learn.TEMPERATURE
+
+
+def test_fit_chooses_among_the_tune_settings_grids() -> None:
+    rng = np.random.default_rng(3)
+    sessions = [random_session(rng, f"g{i % 2}j{i}", "juice", ("orange", "cup")) if i % 2
+                else random_session(rng, f"g{i % 2}t{i}", "tea", ("glass", "teabag"))
+                for i in range(8)]
+    data = EvidenceSessions(sessions, RECIPES, CFG)
+    tune = TuneConfig(smoothing_grid=(0.07,), kappa_grid=(3.0,), action_weight_grid=(0.25,))
+    model = fit(data, folds=2, tune=tune)
+    assert (model.smoothing, model.kappa, model.action_weight) == (0.07, 3.0, 0.25)
+    # one group only: nothing to choose by, the single-group kappa
+    alone = EvidenceSessions([dataclasses.replace(s, group="g0") for s in sessions], RECIPES, CFG)
+    assert fit(alone, tune=TuneConfig(single_group_kappa=9.0)).kappa == 9.0

@@ -8,7 +8,6 @@ import pytest
 from kitchenact_cli.errors import SourceError
 from kitchenact_cli.sources.base import SourceOptions
 from kitchenact_cli.sources.select import (
-    LATENCY_NS,
     RawMessage,
     Selection,
     TopicMeta,
@@ -55,13 +54,14 @@ def test_frames_stream_out_with_a_bounded_look_ahead() -> None:
 
     selection = Selection(image="/c", depth="/d")
     lags = []
-    for frame in assemble(items(), selection, 0, SourceOptions(sync_tolerance=0.02)):
+    options = SourceOptions(sync_tolerance=0.02)
+    for frame in assemble(items(), selection, 0, options):
         lags.append(consumed[-1] - frame.index)
         assert (frame.depth is not None) == (frame.index < 2 * FPS)
     assert len(lags) == 30 * FPS
     # while depth flows a frame leaves once depth passed it; after, the latency bound holds
     assert max(lags[: 2 * FPS - 2]) <= 2
-    assert max(lags) <= (LATENCY_NS + 20_000_000) // PERIOD + 2
+    assert max(lags) <= (round(options.max_latency * 1e9) + 20_000_000) // PERIOD + 2
 
 
 def test_out_of_order_stamps_come_out_sorted() -> None:

@@ -43,27 +43,13 @@ from kitchenact_cli.activity.likelihood import (
 from kitchenact_cli.activity.recipes import ROLES, Recipe, with_weights
 from kitchenact_cli.activity.rescore import RecordedSession
 from kitchenact_cli.activity.scoring import EpisodeTracker
-from kitchenact_cli.config import ActivityConfig
+from kitchenact_cli.config import ActivityConfig, TuneConfig
 from kitchenact_cli.errors import ConfigError
 
 CHANNELS = ("handled", "repeats", "seconds", "present")
 """The parts of the evidence, weighted 1, repeat_weight, time_weight, present_weight."""
 
-FRACTIONS = (0.1, 0.25, 0.5, 0.75, 1.0)
-"""Observed shares of each session the choice maximises accuracy over (and reports)."""
-
-SMOOTHING = (0.005, 0.02, 0.1)
-PRESENT = (0.0, 0.5)
-REPEAT = (0.0, 1.0)
-TIME = (0.0, 0.1, 0.3)
-KAPPA = (0.0, 5.0, 50.0)
-ACTIONS = (0.0, 0.5, 1.0)
-FALLBACK_KAPPA = 5.0
-"""The prior's strength when the training data has one group only (no choice possible)."""
 TEMPERATURE = tuple(float(t) for t in np.round(np.geomspace(0.25, 16.0, 25), 4))
-LOG_LOSS_SHARE = 0.01
-"""Weight of the mean log-probability of the truth beside accuracy when choosing (it breaks
-the ties of plain accuracy)."""
 
 
 def evidence_at(
@@ -141,19 +127,19 @@ class EvidenceSessions:
         sessions: recorded sessions with ``truth`` (and ``group`` for cross-validation).
         recipes: the recipes (their order is the tie order).
         config: the activity settings (episodes, stand-ins).
-        fractions: the observed shares compiled.
+        fractions: the observed shares compiled (``None``: tune.observed_shares' default).
         signatures: the sets of objects handled together to keep apart (others count
             together, as ``action:other`` does); ``None``: every set the sessions show.
     """
 
     def __init__(
         self, sessions: Sequence[RecordedSession], recipes: Sequence[Recipe],
-        config: ActivityConfig, fractions: Sequence[float] = FRACTIONS,
+        config: ActivityConfig, fractions: Sequence[float] | None = None,
         signatures: Sequence[str] | None = None,
     ) -> None:
         self.recipes = tuple(recipes)
         self.config = config
-        self.fractions = tuple(fractions)
+        self.fractions = tuple(TuneConfig().observed_shares if fractions is None else fractions)
         model = LikelihoodModel.from_recipes(self.recipes, config)
         self.names = model.names
         # objects and classes; the sets handled together are kept apart (self.actions)
@@ -348,11 +334,13 @@ def _held_out_scores(data: EvidenceSessions, folds: int, smoothing: float,
 
 
 def fit(data: EvidenceSessions, folds: int = 4,
-        progress: Callable[[str], None] | None = None) -> LearnedModel:
+        progress: Callable[[str], None] | None = None, *, tune: TuneConfig | None = None
+        ) -> LearnedModel:
     """Choose smoothing, present, repeat, time and action weights and kappa by accuracy
     cross-validated by group inside ``data``, the temperature by the same predictions'
     log-loss, then learn the shares from all of ``data`` (with one group only: the config's
-    settings and :data:`FALLBACK_KAPPA`).
+    settings and ``tune.single_group_kappa``). ``tune``: the grids tried (``None``: the
+    defaults).
 
     Raises:
         ConfigError: a session without a truth among the recipes, or without a group.
@@ -360,20 +348,23 @@ def fit(data: EvidenceSessions, folds: int = 4,
     if len(data.truth) == 0 or (data.truth < 0).any():
         raise ConfigError("every training session needs a true activity among the recipes")
     none_prior = data.config.none_prior
+    tune = TuneConfig() if tune is None else tune
     if len(set(data.groups)) < 2:
         # nothing to cross-validate the settings by: the config's, the shares learned
         cfg = data.config
         choice = (cfg.smoothing, cfg.present_weight, cfg.repeat_weight, cfg.time_weight)
-        return LearnedModel(learned_shares(data, *choice[1:], FALLBACK_KAPPA),
+        return LearnedModel(learned_shares(data, *choice[1:], tune.single_group_kappa),
                             learned_action_shares(data), cfg.action_weight, *choice,
-                            cfg.temperature, FALLBACK_KAPPA)
+                            cfg.temperature, tune.single_group_kappa)
     best: tuple[float, ...] | None = None
     best_value = -math.inf
     kept: npt.NDArray[np.float64] | None = None
-    for choice in itertools.product(SMOOTHING, PRESENT, REPEAT, TIME, KAPPA, ACTIONS):
+    grids = (tune.smoothing_grid, tune.present_weight_grid, tune.repeat_weight_grid,
+             tune.time_weight_grid, tune.kappa_grid, tune.action_weight_grid)
+    for choice in itertools.product(*grids):
         scores = _held_out_scores(data, folds, *choice)
         right = (predictions(scores) == data.truth[:, None]).mean()
-        value = right + LOG_LOSS_SHARE * truth_log_probability(scores, data.truth, none_prior)
+        value = right + tune.log_loss_share * truth_log_probability(scores, data.truth, none_prior)
         if value > best_value + 1e-12:
             best, best_value, kept = choice, value, scores
     assert best is not None and kept is not None
@@ -409,13 +400,14 @@ class CrossValidation:
 
 
 def cross_validate(data: EvidenceSessions, folds: int = 4,
-                   progress: Callable[[str], None] | None = None) -> CrossValidation:
-    """For each fold of the groups: fit (with its own inner cross-validation) on the other
-    groups, predict the fold."""
+                   progress: Callable[[str], None] | None = None, *,
+                   tune: TuneConfig | None = None) -> CrossValidation:
+    """For each fold of the groups: fit (with its own inner cross-validation, over
+    ``tune``'s grids) on the other groups, predict the fold."""
     predicted = np.full((len(data.truth), len(data.fractions)), -1, dtype=np.int64)
     fitted = []
     for number, (train, test) in enumerate(_folds(data.groups, folds), 1):
-        model = fit(data.subset(train), folds)
+        model = fit(data.subset(train), folds, tune=tune)
         predicted[test] = model.predict(data.subset(test))
         fitted.append((test, model))
         if progress is not None:

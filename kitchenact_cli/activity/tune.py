@@ -32,25 +32,13 @@ import numpy as np
 import numpy.typing as npt
 
 from kitchenact_cli.activity.scoring import EpisodeTracker, ListKeeper, ObjectLists
-from kitchenact_cli.config import ActivityConfig
+from kitchenact_cli.config import ActivityConfig, TuneConfig
 from kitchenact_cli.errors import ConfigError
 from kitchenact_cli.activity.recipes import ROLES, Recipe, with_weights
 from kitchenact_cli.activity.rescore import RecordedSession
 from kitchenact_cli.outputs.results import read_yaml
 
 log = logging.getLogger("kitchenact")
-
-FRACTIONS = (0.1, 0.25, 0.5, 0.75, 1.0)
-"""Observed shares of each session the search maximises accuracy over (and reports)."""
-
-MARGIN_SHARE = 0.05
-"""Weight of the mean normalised margin next to accuracy in the search objective."""
-
-_SCALES = (0.0, 0.1, 0.25, 0.5, 1.0, 2.0, 4.0, 8.0)
-_MIN_CONT = (0.0, 0.02, 0.05, 0.1, 0.2, 0.35, 0.5, 0.75, 1.0)
-_TIME = (0.25, 0.5, 1.0, 2.0, 4.0)
-_WEIGHTS = (0.0, 0.25, 0.5, 1.0, 2.0, 4.0)
-
 
 def dec_sum(m: npt.NDArray[np.float64], inc: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
     """``sum(min(1, k * inc) for k in range(m))``, elementwise.
@@ -333,8 +321,9 @@ def predictions(scores: npt.NDArray[np.float64]) -> npt.NDArray[np.int64]:
     return np.where(top[:, 0] > 0, choice, -1)
 
 
-def objective(data: CompiledSessions, params: Params, fractions: Sequence[float]) -> float:
-    """Mean accuracy over the fractions plus :data:`MARGIN_SHARE` of the mean margin.
+def objective(data: CompiledSessions, params: Params, fractions: Sequence[float],
+              margin_share: float) -> float:
+    """Mean accuracy over the fractions plus ``margin_share`` of the mean margin.
 
     The margin of a session is ``(true - best other) / max(true, best other)`` in [-1, 1].
     """
@@ -350,39 +339,45 @@ def objective(data: CompiledSessions, params: Params, fractions: Sequence[float]
         scale = np.maximum(np.maximum(true, other), 1e-12)
         margin = np.clip((true - other) / scale, -1.0, 1.0)
         correct = predictions(scores) == data.truth
-        total += correct.mean() + MARGIN_SHARE * margin.mean()
+        total += correct.mean() + margin_share * margin.mean()
     return total / len(fractions)
 
 
 def fit(
     data: CompiledSessions,
     start: Params,
-    fractions: Sequence[float] = FRACTIONS,
+    fractions: Sequence[float] | None = None,
     sweeps: int = 3,
     learn_weights: bool = True,
     progress: Callable[[str], None] | None = None,
+    *,
+    tune: TuneConfig | None = None,
 ) -> Params:
     """Coordinate ascent of :func:`objective` from ``start``.
 
     Args:
         data: the training sessions (each with a truth among the recipes).
         start: where the search starts (the config's values).
-        fractions: observed shares the objective averages over.
+        fractions: observed shares the objective averages over (``None``:
+            ``tune.observed_shares``).
         sweeps: passes over every parameter (stops early when a pass changes nothing).
         learn_weights: also learn each object's relevance within each recipe.
         progress: called with a short note after every pass.
+        tune: the objective's margin share and the values tried (``None``: the defaults).
 
     Raises:
         ConfigError: a training session without a truth among the recipes.
     """
     if len(data.truth) == 0 or (data.truth < 0).any():
         raise ConfigError("every training session needs a true activity among the recipes")
+    tune = TuneConfig() if tune is None else tune
+    shares = tune.observed_shares if fractions is None else fractions
     best = start
-    best_value = objective(data, best, fractions)
+    best_value = objective(data, best, shares, tune.margin_share)
 
     def consider(candidate: Params) -> None:
         nonlocal best, best_value
-        value = objective(data, candidate, fractions)
+        value = objective(data, candidate, shares, tune.margin_share)
         if value > best_value + 1e-9:
             best, best_value = candidate, value
 
@@ -393,16 +388,16 @@ def fit(
         before = best_value
         for a, b in cells:
             consider(dataclasses.replace(best, a=a, b=b, c=max(0.0, 1.0 - a - b)))
-        for value in _MIN_CONT:
+        for value in tune.min_cont_grid:
             consider(dataclasses.replace(best, min_cont=value))
         for name in ("moved_scale", "added_scale", "unchanged_scale"):
-            for value in _SCALES:
+            for value in tune.scale_grid:
                 consider(dataclasses.replace(best, **{name: value}))  # type: ignore[arg-type]
-        for value in _TIME:
+        for value in tune.time_scale_grid:
             consider(dataclasses.replace(best, time_scale=value))
         if learn_weights:
             for j, o in entries:
-                for value in _WEIGHTS:
+                for value in tune.object_weight_grid:
                     weights = best.weights.copy()
                     weights[j, o] = value
                     consider(dataclasses.replace(best, weights=weights))
@@ -439,10 +434,12 @@ def cross_validate(
     data: CompiledSessions,
     start: Params,
     folds: int = 4,
-    fractions: Sequence[float] = FRACTIONS,
+    fractions: Sequence[float] | None = None,
     learn_weights: bool = True,
     sweeps: int = 3,
     progress: Callable[[str], None] | None = None,
+    *,
+    tune: TuneConfig | None = None,
 ) -> CrossValidation:
     """Fit on some groups, predict the others, for every fold of the groups.
 
@@ -450,10 +447,12 @@ def cross_validate(
         data: sessions with truths and groups.
         start: where each fit starts.
         folds: number of folds (at most the number of groups).
-        fractions: observed shares evaluated (and fitted on).
+        fractions: observed shares evaluated (and fitted on; ``None``:
+            ``tune.observed_shares``).
         learn_weights: also learn per-object relevance.
         sweeps: passes of each fit.
         progress: called with a note after each fold.
+        tune: what each fit tries (``None``: the defaults).
 
     Raises:
         ConfigError: sessions without a group, or fewer than two groups.
@@ -466,11 +465,13 @@ def cross_validate(
     count = len(set(data.groups))
     if count < 2:
         raise ConfigError(f"cross-validation by group needs at least 2 groups, got {count}")
+    tune = TuneConfig() if tune is None else tune
+    fractions = tune.observed_shares if fractions is None else fractions
     splitter = GroupKFold(n_splits=min(folds, count))
     predicted = np.full((len(groups), len(fractions)), -1, dtype=np.int64)
     fitted: list[tuple[npt.NDArray[np.int64], Params]] = []
     for number, (train, test) in enumerate(splitter.split(groups, groups=groups), 1):
-        params = fit(data.subset(train), start, fractions, sweeps, learn_weights)
+        params = fit(data.subset(train), start, fractions, sweeps, learn_weights, tune=tune)
         held = data.subset(test)
         for i, fraction in enumerate(fractions):
             predicted[test, i] = held.predict(params, fraction)

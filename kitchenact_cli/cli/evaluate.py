@@ -13,6 +13,8 @@ from rich.table import Table
 from kitchenact_cli.cli.common import out, reports_errors
 
 if TYPE_CHECKING:  # loaded where used, so the CLI starts light
+    from collections.abc import Sequence
+
     from kitchenact_cli.evaluation.evaluate import Scores
 
 CORRUPT_MODES = ("drop", "wrong")
@@ -93,12 +95,11 @@ def _mean_spread(runs: list[dict[str, float]]) -> dict[str, dict[str, float]]:
                   "std": float(np.nanstd([r[key] for r in runs]))} for key in runs[0]}
 
 
-def activity_table(clean: dict[str, float], corrupted: dict[str, Any]) -> Table:
-    """Episodes, frame-wise, early accuracy; clean and with corrupted events (mean +- sd)."""
-    from kitchenact_cli.evaluation.evaluate import EARLY_SHARES
-
+def activity_table(clean: dict[str, float], corrupted: dict[str, Any],
+                   shares: Sequence[float]) -> Table:
+    """Episodes, frame-wise, early accuracy at ``shares``; clean and corrupted (mean +- sd)."""
     table = Table(title="Activities: clean and with corrupted events", title_justify="left")
-    keys = ["episodes", "frames", *(f"early {s}" for s in EARLY_SHARES)]
+    keys = ["episodes", "frames", *(f"early {s}" for s in shares)]
     table.add_column("events")
     for key in keys:
         label = key if not key.startswith("early") else f"{float(key.split()[1]) * 100:g}% seen"
@@ -192,7 +193,8 @@ def evaluate(
                 noisy = Scores()
                 for folder, truth_file in pairs:
                     noisy.merge(corrupted_activity_scores(
-                        folder, truth_file, recipe_list, activity, corrupt, mode, rng))
+                        folder, truth_file, recipe_list, activity, corrupt, mode, rng,
+                        settings.tune.observed_shares))
                 runs.append(activity_figures(noisy))
             corrupted[f"{mode} {100 * corrupt:g}%"] = _mean_spread(runs)
     if as_json:
@@ -201,4 +203,4 @@ def evaluate(
         return
     for table in _tables(summary, list(per_session)):
         out.print(table)
-    out.print(activity_table(activity_figures(total), corrupted))
+    out.print(activity_table(activity_figures(total), corrupted, settings.tune.observed_shares))

@@ -166,10 +166,11 @@ def rescore(
         find_event_files,
         load_recorded,
     )
+    from kitchenact_cli.config import load_config
     from kitchenact_cli.errors import ConfigError
-    from kitchenact_cli.evaluation.evaluate import EARLY_SHARES
 
     activity = activity_config(config, episode_gap)
+    observed = load_config(config).tune.observed_shares
     recipe_list = load_recipes(recipes)
     files = find_event_files(events)
     sessions: list[RecordedSession] = []
@@ -194,13 +195,13 @@ def rescore(
         raise ConfigError("--corrupt needs --truth TRUTH.yaml to score against")
     if truth is not None:
         sessions = with_truth(sessions, truth)
-    shares = EARLY_SHARES if truth is not None else ()
+    shares = observed if truth is not None else ()
     results = score_batch(sessions, recipe_list, activity, out_dir, False, shares)
     out.print(summary_table(f"kitchenact rescore -> {out_dir}", results))
     if truth is not None:
         noisy = {} if corrupt is None else corrupted_early(
-            sessions, recipe_list, activity, corrupt, draws, seed)
-        out.print(early_table(results, noisy))
+            sessions, recipe_list, activity, corrupt, draws, seed, observed)
+        out.print(early_table(results, noisy, observed))
     for message in failures:
         err.print(f"[bold red]error:[/] {escape(message)}", highlight=False, soft_wrap=True)
     if failures:
@@ -232,24 +233,22 @@ def _right(truth: Sequence[str | None], found: Sequence[str | None]) -> float:
     return sum(t == f for t, f in pairs) / len(pairs) if pairs else float("nan")
 
 
-def early_shares(results: Sequence[tuple[RecordedSession, RescoreResult]]) -> list[float]:
-    """Share of sessions right after each of :data:`EARLY_SHARES` of their frames."""
-    from kitchenact_cli.evaluation.evaluate import EARLY_SHARES
-
+def early_shares(results: Sequence[tuple[RecordedSession, RescoreResult]],
+                 shares: Sequence[float]) -> list[float]:
+    """Share of sessions right after each of ``shares`` (those scored at) of their frames."""
     truth = [s.truth for s, _ in results]
-    return [_right(truth, [r.early[i] for _, r in results]) for i in range(len(EARLY_SHARES))]
+    return [_right(truth, [r.early[i] for _, r in results]) for i in range(len(shares))]
 
 
 def corrupted_early(
     sessions: Sequence[RecordedSession], recipes: Sequence[Recipe], activity: ActivityConfig,
-    rate: float, draws: int, seed: int,
+    rate: float, draws: int, seed: int, shares: Sequence[float],
 ) -> dict[str, tuple[list[float], list[float]]]:
     """Per corruption mode: mean and spread over draws of :func:`early_shares`."""
     import numpy as np
 
     from kitchenact_cli.activity.rescore import score_session
     from kitchenact_cli.activity.tune import corrupt
-    from kitchenact_cli.evaluation.evaluate import EARLY_SHARES
 
     vocabulary = sorted(set().union(*(r.objects for r in recipes)))
     rng = np.random.default_rng(seed)
@@ -259,23 +258,22 @@ def corrupted_early(
         for _ in range(draws):
             noisy = [corrupt(s, rate, mode, rng, vocabulary) for s in sessions]
             runs.append(early_shares([
-                (s, score_session(s, recipes, activity, fractions=EARLY_SHARES))
-                for s in noisy]))
+                (s, score_session(s, recipes, activity, fractions=shares))
+                for s in noisy], shares))
         figures[f"{mode} {100 * rate:g}%"] = (
             np.mean(runs, axis=0).tolist(), np.std(runs, axis=0).tolist())
     return figures
 
 
 def early_table(results: Sequence[tuple[RecordedSession, RescoreResult]],
-                corrupted: dict[str, tuple[list[float], list[float]]]) -> Table:
-    """Sessions right after each share of their frames; with corrupted events too."""
-    from kitchenact_cli.evaluation.evaluate import EARLY_SHARES
-
+                corrupted: dict[str, tuple[list[float], list[float]]],
+                shares: Sequence[float]) -> Table:
+    """Sessions right after each of ``shares`` of their frames; with corrupted events too."""
     table = Table(title="sessions right after a share of their frames", title_justify="left")
     table.add_column("events")
-    for share in EARLY_SHARES:
+    for share in shares:
         table.add_column(f"{100 * share:g}%", justify="right")
-    table.add_row("as recorded", *(f"{100 * v:.1f}%" for v in early_shares(results)))
+    table.add_row("as recorded", *(f"{100 * v:.1f}%" for v in early_shares(results, shares)))
     for name, (mean, spread) in corrupted.items():
         table.add_row(name, *(f"{100 * m:.1f}% ± {100 * d:.1f}"
                               for m, d in zip(mean, spread, strict=True)))

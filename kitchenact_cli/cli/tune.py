@@ -124,7 +124,7 @@ def tune(
     from kitchenact_cli.config import load_config
     from kitchenact_cli.activity.recipes import load_recipes, write_recipes
     from kitchenact_cli.outputs.results import write_text_atomic
-    from kitchenact_cli.activity.tune import FRACTIONS, CompiledSessions, cross_validate, fit
+    from kitchenact_cli.activity.tune import CompiledSessions, cross_validate, fit
 
     base = load_config(config)
     if method is not None:
@@ -159,6 +159,7 @@ def tune(
         base.activity.forget_leftovers,
     )
     start = data.start_params(base.activity)
+    shares = base.tune.observed_shares
     with progress_bar() as progress:
         groups = len({s.group for s in sessions})
         task = progress.add_task("cross-validating", total=min(folds, max(groups, 1)) + 1)
@@ -166,22 +167,24 @@ def tune(
             data,
             start,
             folds=folds,
+            fractions=shares,
             learn_weights=object_weights,
             sweeps=sweeps,
             progress=lambda _note: progress.advance(task),
+            tune=base.tune,
         )
         progress.update(task, description="fitting on all sessions")
-        params = fit(data, start, FRACTIONS, sweeps, object_weights)
+        params = fit(data, start, shares, sweeps, object_weights, tune=base.tune)
         progress.advance(task)
     tuned = cv.accuracy(data.truth)
-    default = {f: float((data.predict(start, f) == data.truth).mean()) for f in FRACTIONS}
+    default = {f: float((data.predict(start, f) == data.truth).mean()) for f in shares}
 
     activity = params.config(base.activity)
     check_config(activity)
     header = [
         f"# tuned by kitchenact tune on {len(sessions)} sessions of {groups} groups;",
         f"# accuracy cross-validated by group ({len(cv.folds)} folds), by share observed: "
-        + ", ".join(f"{int(f * 100)}% {100 * tuned[f]:.1f}" for f in FRACTIONS),
+        + ", ".join(f"{int(f * 100)}% {100 * tuned[f]:.1f}" for f in shares),
     ]
     written = [out_path]
     if object_weights:
@@ -197,7 +200,7 @@ def tune(
     result.add_column("observed", justify="right")
     result.add_column("start weights", justify="right")
     result.add_column(f"tuned, CV by group ({len(cv.folds)} folds)", justify="right")
-    for f in FRACTIONS:
+    for f in shares:
         result.add_row(f"{int(f * 100)}%", f"{100 * default[f]:.1f}%", f"{100 * tuned[f]:.1f}%")
     out.print(result)
     fitted = Table(title="fitted on all sessions", title_justify="left")
@@ -242,13 +245,14 @@ def _tune_likelihood(
     from kitchenact_cli.cli.rescore import progress_bar
     from kitchenact_cli.outputs.results import write_text_atomic
 
-    data = EvidenceSessions(sessions, recipe_list, base.activity)
+    data = EvidenceSessions(sessions, recipe_list, base.activity, base.tune.observed_shares)
     groups = len({s.group for s in sessions})
     with progress_bar() as progress:
         task = progress.add_task("cross-validating", total=min(folds, max(groups, 1)) + 1)
-        cv = learn.cross_validate(data, folds, progress=lambda _note: progress.advance(task))
+        cv = learn.cross_validate(data, folds, progress=lambda _note: progress.advance(task),
+                                  tune=base.tune)
         progress.update(task, description="fitting on all sessions")
-        model = learn.fit(data, folds)
+        model = learn.fit(data, folds, tune=base.tune)
         progress.advance(task)
     tuned = cv.accuracy(data.truth)
     start = learn.LearnedModel(
@@ -265,7 +269,7 @@ def _tune_likelihood(
         f"# tuned by kitchenact tune (method likelihood) on {len(sessions)} sessions of "
         f"{groups} groups;",
         f"# accuracy cross-validated by group ({len(cv.folds)} folds), by share observed: "
-        + ", ".join(f"{int(f * 100)}% {100 * tuned[f]:.1f}" for f in learn.FRACTIONS),
+        + ", ".join(f"{int(f * 100)}% {100 * tuned[f]:.1f}" for f in data.fractions),
         f"# the recipes' weights hold each object's learned share; use with --recipes {folder}",
     ]
     text = "\n".join(header) + "\n" + config_yaml(dataclasses.replace(base, activity=activity))
@@ -274,7 +278,7 @@ def _tune_likelihood(
                    "sessions)", title_justify="left")
     for column in ("observed", "recipes as written", f"tuned, CV by group ({len(cv.folds)} folds)"):
         result.add_column(column, justify="right")
-    for i, f in enumerate(learn.FRACTIONS):
+    for i, f in enumerate(data.fractions):
         result.add_row(f"{int(f * 100)}%", f"{100 * (default[:, i] == data.truth).mean():.1f}%",
                        f"{100 * tuned[f]:.1f}%")
     out.print(result)

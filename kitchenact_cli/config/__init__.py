@@ -374,6 +374,64 @@ class ActivityConfig:
 
 
 @dataclass(frozen=True, slots=True)
+class TuneConfig:
+    """``kitchenact tune``: the shares observed and the candidates its searches try."""
+
+    observed_shares: tuple[float, ...] = setting(
+        (0.1, 0.25, 0.5, 0.75, 1.0), "shares of each session observed at which tune chooses "
+        "by accuracy and reports it, and evaluate and rescore report early accuracy", 0.0, 1.0,
+    )
+    # method likelihood: every combination of the six grids is cross-validated by group
+    smoothing_grid: tuple[float, ...] = setting(
+        (0.005, 0.02, 0.1), "likelihood: the activity.smoothing values tune tries", 1e-6, 0.99
+    )
+    present_weight_grid: tuple[float, ...] = setting(
+        (0.0, 0.5), "likelihood: the activity.present_weight values tune tries", 0.0
+    )
+    repeat_weight_grid: tuple[float, ...] = setting(
+        (0.0, 1.0), "likelihood: the activity.repeat_weight values tune tries", 0.0
+    )
+    time_weight_grid: tuple[float, ...] = setting(
+        (0.0, 0.1, 0.3), "likelihood: the activity.time_weight values tune tries", 0.0
+    )
+    kappa_grid: tuple[float, ...] = setting(
+        (0.0, 5.0, 50.0), "likelihood: the prior strengths kappa (pseudo-objects of the recipe "
+        "file's shares) tune tries", 0.0,
+    )
+    action_weight_grid: tuple[float, ...] = setting(
+        (0.0, 0.5, 1.0), "likelihood: the activity.action_weight values tune tries", 0.0
+    )
+    single_group_kappa: float = setting(
+        5.0, "likelihood: kappa when the training sessions have one group only (nothing to "
+        "cross-validate the choice by)", 0.0,
+    )
+    log_loss_share: float = setting(
+        0.01, "likelihood: weight of the truth's mean log-confidence beside accuracy when "
+        "choosing (it breaks the ties of plain accuracy)", 0.0,
+    )
+    # method formula: a coordinate search, one setting at a time
+    margin_share: float = setting(
+        0.05, "formula: weight of the mean normalised margin beside accuracy in the search's "
+        "objective", 0.0,
+    )
+    scale_grid: tuple[float, ...] = setting(
+        (0.0, 0.1, 0.25, 0.5, 1.0, 2.0, 4.0, 8.0), "formula: the activity.moved_scale, "
+        "added_scale and unchanged_scale values tune tries", 0.0,
+    )
+    min_cont_grid: tuple[float, ...] = setting(
+        (0.0, 0.02, 0.05, 0.1, 0.2, 0.35, 0.5, 0.75, 1.0), "formula: the activity.min_cont "
+        "values tune tries", 0.0, 1.0,
+    )
+    time_scale_grid: tuple[float, ...] = setting(
+        (0.25, 0.5, 1.0, 2.0, 4.0), "formula: the activity.time_scale values tune tries", 0.001
+    )
+    object_weight_grid: tuple[float, ...] = setting(
+        (0.0, 0.25, 0.5, 1.0, 2.0, 4.0), "formula: the values of an object's relevance within "
+        "its recipe tune tries (with --object-weights)", 0.0,
+    )
+
+
+@dataclass(frozen=True, slots=True)
 class FunctionalConfig:
     """Hand-object interaction states."""
 
@@ -512,6 +570,7 @@ class AnalysisConfig:
     recognition: RecognitionConfig = field(default_factory=RecognitionConfig)
     actions: ActionConfig = field(default_factory=ActionConfig)
     activity: ActivityConfig = field(default_factory=ActivityConfig)
+    tune: TuneConfig = field(default_factory=TuneConfig)
     functional: FunctionalConfig = field(default_factory=FunctionalConfig)
     position: PositionConfig = field(default_factory=PositionConfig)
     enroll: EnrollConfig = field(default_factory=EnrollConfig)

@@ -26,7 +26,7 @@ from typing import Any, TypeVar
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
-from kitchenact_cli.config import AnalysisConfig
+from kitchenact_cli.config import AnalysisConfig, TuneConfig
 from kitchenact_cli.errors import SourceError
 from kitchenact_cli.records import UNKNOWN
 from kitchenact_cli.state.actions import ActionKind
@@ -251,18 +251,17 @@ def score_states(
     return scores
 
 
-EARLY_SHARES = (0.1, 0.25, 0.5, 0.75, 1.0)
-"""Shares of each true segment after which the activity is checked (early recognition)."""
-
-
 def score_activities(
     segments: Sequence[TruthSegment],
     episodes: Sequence[dict[str, Any]],
     frames: Iterable[dict[str, Any]],
+    shares: Sequence[float] | None = None,
 ) -> Scores:
     """Episode accuracy (each true segment against the episode overlapping it most),
     frame-wise accuracy (frames inside true segments) and early accuracy (the frame's
-    activity once each share of :data:`EARLY_SHARES` of a true segment has been seen)."""
+    activity once each of ``shares`` of a true segment has been seen; ``None``: the default
+    tune.observed_shares)."""
+    shares = TuneConfig().observed_shares if shares is None else shares
     scores = Scores()
     for segment in segments:
         best, overlap = None, 0.0
@@ -273,8 +272,8 @@ def score_activities(
         scores.episodes.append((segment.label, None if best is None else best["activity"]))
     # the activity at each share of each true segment: the first frame at or after it
     targets = sorted((s.start_t + share * (s.end_t - s.start_t), share, s.label)
-                     for s in segments for share in EARLY_SHARES)
-    for share in EARLY_SHARES:
+                     for s in segments for share in shares)
+    for share in shares:
         scores.early.setdefault(share, [0, 0])
     waiting = 0
     for record in frames:
@@ -331,14 +330,15 @@ def evaluate_session(
         )
     events = list(read_jsonl(results_dir / "events.jsonl"))
     scores = score_states(truth.states, events, known_labels, config)
+    shares = None if config is None else config.tune.observed_shares
     scores.merge(score_activities(truth.segments, activities.get("episodes", []),
-                                  read_jsonl(results_dir / "frames.jsonl")))
+                                  read_jsonl(results_dir / "frames.jsonl"), shares))
     return scores
 
 
 def corrupted_activity_scores(
     results_dir: Path, truth_file: Path, recipes: Sequence[Any], config: Any,
-    rate: float, mode: str, rng: np.random.Generator,
+    rate: float, mode: str, rng: np.random.Generator, shares: Sequence[float] | None = None,
 ) -> Scores:
     """Activity scores of a session rescored with a share of its events corrupted.
 
@@ -349,6 +349,8 @@ def corrupted_activity_scores(
         rate: share of the events corrupted. mode: ``drop`` or ``wrong``
             (:func:`~kitchenact_cli.activity.tune.corrupt`).
         rng: the seeded generator of the draws.
+        shares: the shares of each true segment early accuracy is read at (``None``: the
+            default tune.observed_shares).
     """
     from kitchenact_cli.activity.rescore import load_recorded, score_session
     from kitchenact_cli.activity.tune import corrupt
@@ -359,7 +361,7 @@ def corrupted_activity_scores(
     noisy = corrupt(session, rate, mode, rng, vocabulary)
     frames: list[dict[str, Any]] = []
     result = score_session(noisy, recipes, config, on_frame=frames.append)
-    return score_activities(segments, [e.to_record() for e in result.episodes], frames)
+    return score_activities(segments, [e.to_record() for e in result.episodes], frames, shares)
 
 
 def pair_results_with_truth(results: Path, truth: Path) -> list[tuple[Path, Path]]:

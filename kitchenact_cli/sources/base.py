@@ -69,6 +69,13 @@ class SourceOptions:
         end: last second to deliver (``None``: to the end).
         sync_tolerance: largest stamp difference (s) at which depth and hands still count
             as belonging to a colour frame.
+        max_latency: how far (s) the log time may run ahead of a waiting colour frame of a
+            recording before it is delivered with whatever depth and hands have arrived:
+            covers the usual transport lag between topics while holding no more than about
+            this long of frames.
+        window_slack: extra margin (s) on the log-time window read for a start/end
+            selection of a recording: header stamps and log times differ by the transport
+            lag.
 
     """
 
@@ -78,6 +85,8 @@ class SourceOptions:
     start: float | None = None
     end: float | None = None
     sync_tolerance: float = 0.1
+    max_latency: float = 1.0
+    window_slack: float = 2.0
 
     def __post_init__(self) -> None:
         for name in ("fps", "start", "end"):

@@ -16,7 +16,8 @@ order (:class:`MessageReader`). :class:`RecordingSource` builds on that:
 - sync (:func:`assemble`): depth and hands are matched to each colour frame by nearest
   stamp within ``sync_tolerance``. A colour frame waits in a small look-ahead buffer
   until depth and tf have moved past its stamp plus the tolerance, or until the log time
-  has moved ``LATENCY_NS`` past it, so memory stays bounded by about a second of frames.
+  has moved ``SourceOptions.max_latency`` past it, so memory stays bounded by about a
+  second of frames.
 """
 
 from __future__ import annotations
@@ -67,14 +68,6 @@ TF_SCHEMAS = frozenset(
         "foxglove_msgs/msg/FrameTransforms",
     }
 )
-
-# How far (ns) the log time may run ahead of a waiting colour frame before it is
-# delivered with whatever depth and hands have arrived: covers the usual transport lag
-# between topics without holding more than about a second of frames.
-LATENCY_NS = 1_000_000_000
-# Extra margin (ns) on the log-time window of a --start/--end selection: header stamps
-# and log times differ by the transport lag.
-WINDOW_SLACK_NS = 2_000_000_000
 
 _COLOUR_ENCODINGS = frozenset(
     {"rgb8", "bgr8", "rgba8", "bgra8", "8UC3", "8UC4", "yuv422", "uyvy", "yuyv", "yuv422_yuy2"}
@@ -317,6 +310,7 @@ def assemble(
 
     """
     tolerance = round(options.sync_tolerance * 1e9)
+    latency = round(options.max_latency * 1e9)
     tf_topics = set(selection.tf) | set(selection.tf_static)
     pending: list[_Pending] = []
     depth_stamps: list[int] = []
@@ -327,7 +321,7 @@ def assemble(
     decoded_depth: tuple[int, Any] | None = None  # (id of message, metres) of the last one
 
     def ready(frame: _Pending, log_now: int) -> bool:
-        if log_now - frame.log_ns > tolerance + LATENCY_NS:
+        if log_now - frame.log_ns > tolerance + latency:
             return True
         depth_done = not selection.depth or depth_latest > frame.stamp + tolerance
         tf_done = not selection.tf or tf_latest > frame.stamp + tolerance
@@ -404,7 +398,7 @@ def assemble(
         # keep what later frames may still need: from the oldest waiting frame on, or
         # (nothing waiting) from a latency before the newest colour stamp; colour
         # stamps, not log times, as header stamps and log times may be years apart
-        forget_before(pending[0].stamp if pending else colour_latest - LATENCY_NS)
+        forget_before(pending[0].stamp if pending else colour_latest - latency)
     for waiting in pending:
         frame = emit(waiting, delivered)
         if frame is not None:
@@ -449,7 +443,7 @@ class RecordingSource:
         self._log_offset = start.log_ns - self._t0_ns
 
     def _log_window(self) -> tuple[int | None, int | None]:
-        margin = round(self.options.sync_tolerance * 1e9) + WINDOW_SLACK_NS
+        margin = round(self.options.sync_tolerance * 1e9) + round(self.options.window_slack * 1e9)
         lo = hi = None
         if self.options.start is not None:
             lo = self._t0_ns + round(self.options.start * 1e9) + self._log_offset - margin

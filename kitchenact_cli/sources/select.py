@@ -290,6 +290,112 @@ class _Pending(NamedTuple):
     message: Any
 
 
+class _Synchroniser:
+    """What :func:`assemble` keeps between messages.
+
+    The colour frames waiting, the depth and transforms seen, the newest stamp of each
+    stream.
+    """
+
+    def __init__(self, selection: Selection, t0_ns: int, options: SourceOptions) -> None:
+        self.selection = selection
+        self.t0_ns = t0_ns
+        self.options = options
+        self.tolerance = round(options.sync_tolerance * 1e9)
+        self.latency = round(options.max_latency * 1e9)
+        self.tf_topics = set(selection.tf) | set(selection.tf_static)
+        self.pending: list[_Pending] = []
+        self.depth_stamps: list[int] = []
+        self.depth_messages: list[Any] = []
+        self.buffer = TransformBuffer()
+        self.colour_latest = self.depth_latest = self.tf_latest = -(2**63)
+        self.order = itertools.count()
+        self.decoded_depth: tuple[int, Any] | None = None  # (id of message, metres) of the last
+
+    def add(self, item: RawMessage) -> None:
+        """Take one message: a colour frame waits, depth and transforms are kept."""
+        selection = self.selection
+        stamp = message_stamp(item)
+        if item.topic == selection.image:
+            self.colour_latest = max(self.colour_latest, stamp)
+            if self.options.in_range((stamp - self.t0_ns) / 1e9):
+                bisect.insort(self.pending,
+                              _Pending(stamp, next(self.order), item.log_ns, item.message))
+        elif item.topic == selection.depth:
+            at = bisect.bisect_right(self.depth_stamps, stamp)
+            self.depth_stamps.insert(at, stamp)
+            self.depth_messages.insert(at, item.message)
+            self.depth_latest = max(self.depth_latest, stamp)
+        elif item.topic in self.tf_topics:
+            static = item.topic in selection.tf_static
+            transforms = (
+                item.message.stamped(item.log_ns)
+                if isinstance(item.message, TfTransforms)
+                else transforms_in(item.message, item.log_ns)
+            )
+            for transform in transforms:
+                self.buffer.add(transform, static=static)
+                if not static:
+                    self.tf_latest = max(self.tf_latest, transform.stamp_ns)
+
+    def ready(self, frame: _Pending, log_now: int) -> bool:
+        """Whether a waiting frame has all it will get (or has waited the latency)."""
+        tolerance = self.tolerance
+        if log_now - frame.log_ns > tolerance + self.latency:
+            return True
+        depth_done = not self.selection.depth or self.depth_latest > frame.stamp + tolerance
+        tf_done = not self.selection.tf or self.tf_latest > frame.stamp + tolerance
+        # a colour frame stamped earlier may still arrive (stamps need not follow log
+        # time): wait until the colour stream itself has moved a tolerance past
+        colour_done = self.colour_latest > frame.stamp + tolerance
+        return colour_done and depth_done and tf_done
+
+    def emit(self, frame: _Pending, number: int) -> Frame | None:
+        """The frame with its nearest depth and hands (``None``: its image is unreadable)."""
+        selection = self.selection
+        try:
+            bgr = decode.to_bgr(frame.message, selection.image)
+        except SourceError as exc:
+            if number == 0:
+                raise  # the topic cannot be read at all: say so
+            log.warning("%s; frame skipped", exc)
+            return None
+        depth = None
+        at = _nearest(self.depth_stamps, frame.stamp, self.tolerance)
+        if at is not None:
+            message = self.depth_messages[at]
+            if self.decoded_depth is None or self.decoded_depth[0] != id(message):
+                self.decoded_depth = (id(message), decode.to_depth(message, selection.depth))
+            depth = self.decoded_depth[1]
+        hands = (
+            self.buffer.hands(frame.stamp, decode.frame_id(frame.message), self.tolerance)
+            if self.tf_topics
+            else ()
+        )
+        return Frame(
+            index=number,
+            t=(frame.stamp - self.t0_ns) / 1e9,
+            stamp_ns=frame.stamp,
+            bgr=bgr,
+            depth=depth,
+            hands=hands,
+        )
+
+    def forget(self) -> None:
+        """Drop depth and transforms no later frame can need.
+
+        Kept: from the oldest waiting frame on, or (nothing waiting) from a latency before
+        the newest colour stamp; colour stamps, not log times, as header stamps and log
+        times may be years apart.
+        """
+        stamp = self.pending[0].stamp if self.pending else self.colour_latest - self.latency
+        cut = bisect.bisect_left(self.depth_stamps, stamp - self.tolerance)
+        if cut > 1:
+            del self.depth_stamps[: cut - 1]
+            del self.depth_messages[: cut - 1]
+        self.buffer.prune(stamp - self.tolerance)
+
+
 def assemble(
     items: Iterable[RawMessage],
     selection: Selection,
@@ -302,105 +408,26 @@ def assemble(
         items: decoded messages of the selected topics in log-time order.
         selection: which topic is colour, depth, tf.
         t0_ns: the stamp (ns) that is ``t = 0``.
-        options: time range and sync tolerance.
+        options: time range, sync tolerance and latency.
 
     Yields:
         frames in stamp order, indexed from 0, with the nearest depth and hands within
         ``options.sync_tolerance``.
 
     """
-    tolerance = round(options.sync_tolerance * 1e9)
-    latency = round(options.max_latency * 1e9)
-    tf_topics = set(selection.tf) | set(selection.tf_static)
-    pending: list[_Pending] = []
-    depth_stamps: list[int] = []
-    depth_messages: list[Any] = []
-    buffer = TransformBuffer()
-    colour_latest = depth_latest = tf_latest = -(2**63)
-    order = itertools.count()
-    decoded_depth: tuple[int, Any] | None = None  # (id of message, metres) of the last one
-
-    def ready(frame: _Pending, log_now: int) -> bool:
-        if log_now - frame.log_ns > tolerance + latency:
-            return True
-        depth_done = not selection.depth or depth_latest > frame.stamp + tolerance
-        tf_done = not selection.tf or tf_latest > frame.stamp + tolerance
-        # a colour frame stamped earlier may still arrive (stamps need not follow log
-        # time): wait until the colour stream itself has moved a tolerance past
-        colour_done = colour_latest > frame.stamp + tolerance
-        return colour_done and depth_done and tf_done
-
-    def emit(frame: _Pending, number: int) -> Frame | None:
-        nonlocal decoded_depth
-        try:
-            bgr = decode.to_bgr(frame.message, selection.image)
-        except SourceError as exc:
-            if number == 0:
-                raise  # the topic cannot be read at all: say so
-            log.warning("%s; frame skipped", exc)
-            return None
-        depth = None
-        at = _nearest(depth_stamps, frame.stamp, tolerance)
-        if at is not None:
-            message = depth_messages[at]
-            if decoded_depth is None or decoded_depth[0] != id(message):
-                decoded_depth = (id(message), decode.to_depth(message, selection.depth))
-            depth = decoded_depth[1]
-        hands = (
-            buffer.hands(frame.stamp, decode.frame_id(frame.message), tolerance)
-            if tf_topics
-            else ()
-        )
-        return Frame(
-            index=number,
-            t=(frame.stamp - t0_ns) / 1e9,
-            stamp_ns=frame.stamp,
-            bgr=bgr,
-            depth=depth,
-            hands=hands,
-        )
-
-    def forget_before(stamp: int) -> None:
-        cut = bisect.bisect_left(depth_stamps, stamp - tolerance)
-        if cut > 1:
-            del depth_stamps[: cut - 1]
-            del depth_messages[: cut - 1]
-        buffer.prune(stamp - tolerance)
-
+    sync = _Synchroniser(selection, t0_ns, options)
+    pending = sync.pending
     delivered = 0
     for item in items:
-        stamp = message_stamp(item)
-        if item.topic == selection.image:
-            colour_latest = max(colour_latest, stamp)
-            if options.in_range((stamp - t0_ns) / 1e9):
-                bisect.insort(pending, _Pending(stamp, next(order), item.log_ns, item.message))
-        elif item.topic == selection.depth:
-            at = bisect.bisect_right(depth_stamps, stamp)
-            depth_stamps.insert(at, stamp)
-            depth_messages.insert(at, item.message)
-            depth_latest = max(depth_latest, stamp)
-        elif item.topic in tf_topics:
-            static = item.topic in selection.tf_static
-            transforms = (
-                item.message.stamped(item.log_ns)
-                if isinstance(item.message, TfTransforms)
-                else transforms_in(item.message, item.log_ns)
-            )
-            for transform in transforms:
-                buffer.add(transform, static=static)
-                if not static:
-                    tf_latest = max(tf_latest, transform.stamp_ns)
-        while pending and ready(pending[0], item.log_ns):
-            frame = emit(pending.pop(0), delivered)
+        sync.add(item)
+        while pending and sync.ready(pending[0], item.log_ns):
+            frame = sync.emit(pending.pop(0), delivered)
             if frame is not None:
                 delivered += 1
                 yield frame
-        # keep what later frames may still need: from the oldest waiting frame on, or
-        # (nothing waiting) from a latency before the newest colour stamp; colour
-        # stamps, not log times, as header stamps and log times may be years apart
-        forget_before(pending[0].stamp if pending else colour_latest - latency)
+        sync.forget()
     for waiting in pending:
-        frame = emit(waiting, delivered)
+        frame = sync.emit(waiting, delivered)
         if frame is not None:
             delivered += 1
             yield frame

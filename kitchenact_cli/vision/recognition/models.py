@@ -363,18 +363,8 @@ def _share(value: Any, where: str) -> float:
     return float(value)
 
 
-def models_from_yaml(data: Any, where: str, expected: DescriptorParams | None = None) -> ModelSet:
-    """Check and convert plain model-file data.
-
-    Args:
-        data: what ``yaml.safe_load`` returned.
-        where: the file, for messages.
-        expected: refuse a model with other descriptor parameters (None: accept any).
-
-    Raises:
-        ModelError: anything missing, mistyped, damaged or built with other parameters.
-
-    """
+def _params_from_yaml(data: Any, where: str) -> DescriptorParams:
+    """The file's format, version and descriptor parameters, checked."""
     if not isinstance(data, dict) or data.get("format") != FORMAT:
         raise ModelError(f"{where}: not a kitchenact object-model file (no 'format: {FORMAT}')")
     version = data.get("version")
@@ -400,49 +390,47 @@ def models_from_yaml(data: Any, where: str, expected: DescriptorParams | None = 
     )
     if params.bins < 1 or params.lightness_bins < 1:
         raise ModelError(f"{where}: bins must be positive")
-    if expected is not None:
-        check_params(params, expected, where)
-    lengths = params.lengths()
-    objects_data = _need(data, "objects", dict, where)
-    objects: dict[str, ObjectModel] = {}
-    for label, obj in objects_data.items():
-        at = f"{where}: object {label}"
-        views_data = _need(obj, "views", list, at)
-        if not views_data:
-            raise ModelError(f"{at}: no views; re-run kitchenact enroll")
-        views = []
-        for i, view in enumerate(views_data):
-            vat = f"{at} view {i + 1}"
-            if not isinstance(view, dict):
-                raise ModelError(f"{vat}: expected a mapping")
-            descriptor = Descriptor(
-                **{cue: _vector(view, cue, lengths[cue], vat) for cue in CUES},
-                area_px=_area(view.get("area_px", 0), vat),
-                area_mm2=_area(view.get("area_mm2"), vat),
-                mean_lightness=_area(view.get("mean_lightness", 0), vat),
-                busy=_share(view.get("busy"), vat),
-            )
-            views.append(ViewModel(str(view.get("file", f"view_{i + 1}")), descriptor))
-        perturbed = obj.get("perturbed") or {}
-        if not isinstance(perturbed, dict) or not all(
-            isinstance(v, int | float) and not isinstance(v, bool) and v >= 0
-            for v in perturbed.values()
-        ):
-            raise ModelError(f"{at}: perturbed must map methods to distances; re-run enroll")
-        centre = obj.get("centre_height_mm")
-        if centre is not None and (
-            not isinstance(centre, int | float) or isinstance(centre, bool) or centre < 0
-        ):
-            raise ModelError(f"{at}: centre_height_mm must be a height in mm; re-run enroll")
-        objects[str(label)] = ObjectModel(
-            str(label), tuple(views), {str(m): float(v) for m, v in perturbed.items()},
-            None if centre is None else float(centre),
+    return params
+
+
+def _object_from_yaml(label: Any, obj: Any, where: str, lengths: dict[str, int]) -> ObjectModel:
+    """One object's views, perturbed distances and centre height, checked."""
+    at = f"{where}: object {label}"
+    views_data = _need(obj, "views", list, at)
+    if not views_data:
+        raise ModelError(f"{at}: no views; re-run kitchenact enroll")
+    views = []
+    for i, view in enumerate(views_data):
+        vat = f"{at} view {i + 1}"
+        if not isinstance(view, dict):
+            raise ModelError(f"{vat}: expected a mapping")
+        descriptor = Descriptor(
+            **{cue: _vector(view, cue, lengths[cue], vat) for cue in CUES},
+            area_px=_area(view.get("area_px", 0), vat),
+            area_mm2=_area(view.get("area_mm2"), vat),
+            mean_lightness=_area(view.get("mean_lightness", 0), vat),
+            busy=_share(view.get("busy"), vat),
         )
-    unknown = data.get("unknown_distance") or {}
-    if not isinstance(unknown, dict) or not all(
-        isinstance(v, int | float) and not isinstance(v, bool) for v in unknown.values()
+        views.append(ViewModel(str(view.get("file", f"view_{i + 1}")), descriptor))
+    perturbed = obj.get("perturbed") or {}
+    if not isinstance(perturbed, dict) or not all(
+        isinstance(v, int | float) and not isinstance(v, bool) and v >= 0
+        for v in perturbed.values()
     ):
-        raise ModelError(f"{where}: unknown_distance must map methods to numbers")
+        raise ModelError(f"{at}: perturbed must map methods to distances; re-run enroll")
+    centre = obj.get("centre_height_mm")
+    if centre is not None and (
+        not isinstance(centre, int | float) or isinstance(centre, bool) or centre < 0
+    ):
+        raise ModelError(f"{at}: centre_height_mm must be a height in mm; re-run enroll")
+    return ObjectModel(
+        str(label), tuple(views), {str(m): float(v) for m, v in perturbed.items()},
+        None if centre is None else float(centre),
+    )
+
+
+def _stats_from_yaml(data: dict[str, Any], where: str) -> dict[str, MethodStats]:
+    """Each method's own and other-object distances, checked."""
     stats: dict[str, MethodStats] = {}
     all_stats = data.get("stats") or {}
     if not isinstance(all_stats, dict):
@@ -457,6 +445,34 @@ def models_from_yaml(data: Any, where: str, expected: DescriptorParams | None = 
             if s.get("other_min") is None
             else float(_need(s, "other_min", (int, float), where)),
         )
+    return stats
+
+
+def models_from_yaml(data: Any, where: str, expected: DescriptorParams | None = None) -> ModelSet:
+    """Check and convert plain model-file data.
+
+    Args:
+        data: what ``yaml.safe_load`` returned.
+        where: the file, for messages.
+        expected: refuse a model with other descriptor parameters (None: accept any).
+
+    Raises:
+        ModelError: anything missing, mistyped, damaged or built with other parameters.
+
+    """
+    params = _params_from_yaml(data, where)
+    if expected is not None:
+        check_params(params, expected, where)
+    lengths = params.lengths()
+    objects_data = _need(data, "objects", dict, where)
+    objects = {str(label): _object_from_yaml(label, obj, where, lengths)
+               for label, obj in objects_data.items()}
+    unknown = data.get("unknown_distance") or {}
+    if not isinstance(unknown, dict) or not all(
+        isinstance(v, int | float) and not isinstance(v, bool) for v in unknown.values()
+    ):
+        raise ModelError(f"{where}: unknown_distance must map methods to numbers")
+    stats = _stats_from_yaml(data, where)
     calibration = data.get("calibration")
     return ModelSet(
         params=params,

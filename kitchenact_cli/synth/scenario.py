@@ -531,19 +531,8 @@ class _Mover:
             keys.append(Keyframe(t, np.asarray(target, np.float64), grip, carry, tilt,
                                  tilt_dir, stir))
 
-        def lifted(p):
-            return np.array([p[0], p[1], CARRY_Z])
-
         if step.kind == "hover":
-            objs = list(on.values())
-            target = (np.array([objs[int(self.rng.integers(len(objs)))].x,
-                                objs[int(self.rng.integers(len(objs)))].y, 200.0])
-                      if objs else self.kitchen.camera.pixel_to_counter([[320, 240]])[0])
-            target = np.array([target[0], target[1], 200.0])
-            go(target)
-            go(target + [30, -20, -40], dt=0.8)
-            go(target + [0, 0, 0], dt=0.6)
-            go(start)
+            self._hover(on, start, go)
             return Motion(step, side, shoulder, keys, events)
         inst = step.instance
         assert inst is not None
@@ -556,7 +545,7 @@ class _Mover:
         else:
             cur = on[inst]
             grip = self.grip_point(cur, shoulder)
-            go(lifted(grip))
+            go(_lifted(grip))
             go(grip + [0, 0, 40], dt=0.45)
             go(grip, dt=0.35)
             t += 0.25
@@ -567,39 +556,8 @@ class _Mover:
             go(grip + [0, 0, 90], True, inst, dt=0.45)
             if step.hold > 0:
                 go(grip + [0, 0, 110], True, inst, dt=step.hold)
-        target_name = step.pour_into or step.stir_in
-        if target_name is not None:
-            cont = on[target_name]
-            cspec = self.kitchen.specs[cont.label]
-            d = np.array([cont.x - shoulder[0], cont.y - shoulder[1]])
-            d /= max(np.linalg.norm(d), 1e-6)
-            if step.pour_into is not None:
-                # hold the object beside the container, its top over the rim, then tip it
-                off = cspec.radius * 0.35 + spec.radius * 1.0 + 30
-                centre = np.array([cont.x - d[0] * off, cont.y - d[1] * off])
-                reach = _side_reach(spec)
-                hand = np.array([centre[0] - d[0] * reach, centre[1] - d[1] * reach,
-                                 cspec.height + 40 + spec.grip_height])
-                direction = float(np.arctan2(d[1], d[0]))
-                go(lifted(hand), True, carried)
-                go(hand, True, carried, dt=0.5)
-                angle = np.deg2rad(100 if spec.kind == "box" else 110)
-                go(hand, True, carried, angle, direction, dt=0.9)
-                go(hand + [0, 0, 8], True, carried, angle, direction, dt=float(
-                    self.rng.uniform(0.9, 1.5)))
-                go(hand, True, carried, 0.0, direction, dt=0.8)
-                go(lifted(hand), True, carried, dt=0.45)
-            else:
-                hand = np.array([cont.x - d[0] * 60, cont.y - d[1] * 60, cspec.height + 95])
-                direction = float(np.arctan2(d[1], d[0]))
-                go(lifted(hand), True, carried, np.deg2rad(60), direction)
-                go(hand, True, carried, np.deg2rad(70), direction, dt=0.5)
-                stir_start = t
-                go(hand, True, carried, np.deg2rad(70), direction, stir=14.0,
-                   dt=float(self.rng.uniform(2.0, 2.8)))
-                if self.rng.uniform() < 0.6:
-                    helper = self._steady(cont, side, stir_start, t)
-                go(lifted(hand), True, carried, np.deg2rad(20), direction, dt=0.5)
+        if (step.pour_into or step.stir_in) is not None:
+            helper = self._over_container(step, spec, carried, shoulder, side, on, keys, go)
         if step.kind == "take":
             go(start, True, carried)
             events.append((t, "gone", inst, None))
@@ -607,7 +565,7 @@ class _Mover:
         dest = step.dest
         assert dest is not None
         grip = self.grip_point(dest, shoulder)
-        go(lifted(grip), True, carried)
+        go(_lifted(grip), True, carried)
         go(grip + [0, 0, 30], True, carried, dt=0.45)
         go(grip, True, carried, dt=0.3)
         events.append((t, "place", inst, dest))
@@ -616,6 +574,61 @@ class _Mover:
         go(grip + [0, 0, 60], dt=0.35)
         go(start)
         return self._with_helper(Motion(step, side, shoulder, keys, events, yaw), helper)
+
+    def _hover(self, on: dict[str, Placement], start: npt.NDArray[np.float64], go) -> None:
+        """A hand that comes over the counter (or an object on it) and leaves, empty."""
+        objs = list(on.values())
+        target = (np.array([objs[int(self.rng.integers(len(objs)))].x,
+                            objs[int(self.rng.integers(len(objs)))].y, 200.0])
+                  if objs else self.kitchen.camera.pixel_to_counter([[320, 240]])[0])
+        target = np.array([target[0], target[1], 200.0])
+        go(target)
+        go(target + [30, -20, -40], dt=0.8)
+        go(target + [0, 0, 0], dt=0.6)
+        go(start)
+
+    def _over_container(self, step: Step, spec, carried: str | None,
+                        shoulder: npt.NDArray[np.float64], side: str,
+                        on: dict[str, Placement], keys: list[Keyframe], go):
+        """Pour the carried object into its container, or stir in it.
+
+        Returns the other hand's keyframes when it steadies the container while stirring
+        (else ``None``).
+        """
+        helper = None
+        target_name = step.pour_into or step.stir_in
+        cont = on[target_name]
+        cspec = self.kitchen.specs[cont.label]
+        d = np.array([cont.x - shoulder[0], cont.y - shoulder[1]])
+        d /= max(np.linalg.norm(d), 1e-6)
+        if step.pour_into is not None:
+            # hold the object beside the container, its top over the rim, then tip it
+            off = cspec.radius * 0.35 + spec.radius * 1.0 + 30
+            centre = np.array([cont.x - d[0] * off, cont.y - d[1] * off])
+            reach = _side_reach(spec)
+            hand = np.array([centre[0] - d[0] * reach, centre[1] - d[1] * reach,
+                             cspec.height + 40 + spec.grip_height])
+            direction = float(np.arctan2(d[1], d[0]))
+            go(_lifted(hand), True, carried)
+            go(hand, True, carried, dt=0.5)
+            angle = np.deg2rad(100 if spec.kind == "box" else 110)
+            go(hand, True, carried, angle, direction, dt=0.9)
+            go(hand + [0, 0, 8], True, carried, angle, direction, dt=float(
+                self.rng.uniform(0.9, 1.5)))
+            go(hand, True, carried, 0.0, direction, dt=0.8)
+            go(_lifted(hand), True, carried, dt=0.45)
+        else:
+            hand = np.array([cont.x - d[0] * 60, cont.y - d[1] * 60, cspec.height + 95])
+            direction = float(np.arctan2(d[1], d[0]))
+            go(_lifted(hand), True, carried, np.deg2rad(60), direction)
+            go(hand, True, carried, np.deg2rad(70), direction, dt=0.5)
+            stir_start = keys[-1].t
+            go(hand, True, carried, np.deg2rad(70), direction, stir=14.0,
+               dt=float(self.rng.uniform(2.0, 2.8)))
+            if self.rng.uniform() < 0.6:
+                helper = self._steady(cont, side, stir_start, keys[-1].t)
+            go(_lifted(hand), True, carried, np.deg2rad(20), direction, dt=0.5)
+        return helper
 
     @staticmethod
     def _with_helper(motion: Motion, helper) -> Motion:
@@ -633,6 +646,11 @@ class _Mover:
         keys = [Keyframe(t_in - arrive, start.copy()), Keyframe(t_in, grip.copy(), True),
                 Keyframe(t_out, grip.copy(), True), Keyframe(t_out + arrive, start.copy())]
         return keys, other, shoulder
+
+
+def _lifted(p: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+    """The point at carrying height."""
+    return np.array([p[0], p[1], CARRY_Z])
 
 
 def _side_reach(spec: ObjectSpec) -> float:

@@ -114,7 +114,8 @@ def test_fit_learns_a_swapped_use_and_cross_validation_holds_out_groups(monkeypa
     assert cv.accuracy(data.truth)[1.0] >= 0.9
     model = original(data)
     assert (model.predict(data)[:, -1] == data.truth).mean() >= 0.9
-    assert model.kappa in TuneConfig().kappa_grid and model.temperature in learn.TEMPERATURE
+    assert model.kappa in TuneConfig().kappa_grid
+    assert model.temperature in learn.temperatures(TuneConfig())
 
 
 def test_fit_chooses_among_the_tune_settings_grids() -> None:

@@ -49,7 +49,11 @@ from kitchenact_cli.errors import ConfigError
 CHANNELS = ("handled", "repeats", "seconds", "present")
 """The parts of the evidence, weighted 1, repeat_weight, time_weight, present_weight."""
 
-TEMPERATURE = tuple(float(t) for t in np.round(np.geomspace(0.25, 16.0, 25), 4))
+
+def temperatures(tune: TuneConfig) -> tuple[float, ...]:
+    """The temperatures :func:`fit` tries: log-spaced, rounded to 4 decimals."""
+    spaced = np.geomspace(tune.temperature_min, tune.temperature_max, tune.temperature_steps)
+    return tuple(float(t) for t in np.round(spaced, 4))
 
 
 def evidence_at(
@@ -369,7 +373,7 @@ def fit(data: EvidenceSessions, folds: int = 4,
             best, best_value, kept = choice, value, scores
     assert best is not None and kept is not None
     smoothing, present, repeat, time, kappa, action = best
-    temperature = max(TEMPERATURE, key=lambda t: truth_log_probability(
+    temperature = max(temperatures(tune), key=lambda t: truth_log_probability(
         kept / t, data.truth, none_prior))
     if progress is not None:
         progress(f"smoothing {smoothing:g}, present weight {present:g}, repeat weight "

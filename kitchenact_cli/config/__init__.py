@@ -401,6 +401,17 @@ class TuneConfig:
     action_weight_grid: tuple[float, ...] = setting(
         (0.0, 0.5, 1.0), "likelihood: the activity.action_weight values tune tries", 0.0
     )
+    temperature_min: float = setting(
+        0.25, "likelihood: the smallest temperature T tune tries (calibrating the confidences)",
+        1e-6,
+    )
+    temperature_max: float = setting(
+        16.0, "likelihood: the largest temperature T tune tries", 1e-6
+    )
+    temperature_steps: int = setting(
+        25, "likelihood: temperatures tried, evenly spaced in log from the smallest to the "
+        "largest (rounded to 4 decimals)", 1,
+    )
     single_group_kappa: float = setting(
         5.0, "likelihood: kappa when the training sessions have one group only (nothing to "
         "cross-validate the choice by)", 0.0,

@@ -68,3 +68,20 @@ def test_evaluate_reports_early_and_corrupted_figures(runner, tmp_path: Path) ->
     assert "wrong 50%" in report["corrupted"]
     again = json.loads(runner.invoke(app, args).stdout)
     assert again["corrupted"] == report["corrupted"]  # seeded
+
+
+def test_evaluate_reads_early_accuracy_at_the_configs_observed_shares(runner, tmp_path: Path
+                                                                      ) -> None:
+    truth = write_session(tmp_path / "results" / "juice")
+    config = tmp_path / "shares.yaml"
+    config.write_text("tune:\n  observed_shares: [0.3, 0.5]\n", encoding="utf-8")
+    args = ["evaluate", str(tmp_path / "results" / "juice"), str(truth), "--json",
+            "--recipes", str(ROOT / "recipes"), "--corrupt", "0.5", "--draws", "2",
+            "--config", str(config)]
+    result = runner.invoke(app, args)
+    assert result.exit_code == 0, result.output
+    report = json.loads(result.stdout)
+    # 30% of the segment (t = 5) is after the first juice frame (t = 4)
+    assert report["total"]["early"] == {"0.3": 1.0, "0.5": 1.0}
+    assert {k for k in report["corrupted"]["drop 50%"] if k.startswith("early")} == {
+        "early 0.3", "early 0.5"}

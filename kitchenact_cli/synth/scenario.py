@@ -597,6 +597,7 @@ class _Mover:
         """
         helper = None
         target_name = step.pour_into or step.stir_in
+        assert target_name is not None
         cont = on[target_name]
         cspec = self.kitchen.specs[cont.label]
         d = np.array([cont.x - shoulder[0], cont.y - shoulder[1]])

@@ -7,7 +7,8 @@ import json
 from pathlib import Path
 
 from kitchenact_cli.cli import app
-from kitchenact_cli.evaluation.evaluate import EARLY_SHARES, TruthSegment, score_activities
+from kitchenact_cli.config import TuneConfig
+from kitchenact_cli.evaluation.evaluate import TruthSegment, score_activities
 from kitchenact_cli.outputs.results import JsonlWriter, write_json_atomic
 from tests.truth_files import write_truth
 
@@ -24,7 +25,7 @@ def test_early_accuracy_reads_the_activity_after_each_share_of_a_segment() -> No
     # a segment whose end the frames never reach counts as wrong there
     cut = score_activities(segments, [], frames[:18]).summary()["early"]
     assert cut["1.0"] == 0.0 and cut["0.5"] == 1.0
-    assert set(early) == {str(s) for s in EARLY_SHARES}
+    assert set(early) == {str(s) for s in TuneConfig().observed_shares}
 
 
 def write_session(folder: Path) -> Path:
@@ -67,3 +68,20 @@ def test_evaluate_reports_early_and_corrupted_figures(runner, tmp_path: Path) ->
     assert "wrong 50%" in report["corrupted"]
     again = json.loads(runner.invoke(app, args).stdout)
     assert again["corrupted"] == report["corrupted"]  # seeded
+
+
+def test_evaluate_reads_early_accuracy_at_the_configs_observed_shares(runner, tmp_path: Path
+                                                                      ) -> None:
+    truth = write_session(tmp_path / "results" / "juice")
+    config = tmp_path / "shares.yaml"
+    config.write_text("tune:\n  observed_shares: [0.3, 0.5]\n", encoding="utf-8")
+    args = ["evaluate", str(tmp_path / "results" / "juice"), str(truth), "--json",
+            "--recipes", str(ROOT / "recipes"), "--corrupt", "0.5", "--draws", "2",
+            "--config", str(config)]
+    result = runner.invoke(app, args)
+    assert result.exit_code == 0, result.output
+    report = json.loads(result.stdout)
+    # 30% of the segment (t = 5) is after the first juice frame (t = 4)
+    assert report["total"]["early"] == {"0.3": 1.0, "0.5": 1.0}
+    assert {k for k in report["corrupted"]["drop 50%"] if k.startswith("early")} == {
+        "early 0.3", "early 0.5"}

@@ -218,10 +218,37 @@ class RecognitionConfig:
         0.5, "colour+: only a region at least this share of an object's mean view area is "
         "held to its busy share", 0.0,
     )
-    # synth seeds 7-16: the dark cup
+    # on the default look's sessions enrolled objects sit up to 1.4x their perturbed-view
+    # distance from their views, on the second look's 95% below 1.65x, an apple 1.6-1.85x
+    # from the cup's and a cutting board 1.6-3.4x from the cereal box's (docs/untuned.md)
     perturbed_factor: float = setting(
-        1.3, "colour+: an object's unknown distance is at least this x its enrollment's "
-        "perturbed-view distance", 0.0,
+        1.6, "colour+: an object's unknown distance is at least this x its enrollment's "
+        "perturbed-view distance (how far its cues move under another exposure, noise "
+        "and compression)", 0.0, 10.0,
+    )
+    views_own: bool = setting(
+        True, "each object's unknown distance from its own views alone (perturbed_factor, "
+        "spread_factor, at most max_unknown); false: also at least the enrollment's "
+        "default for all objects (unknown_factor, other_limit, min_unknown)",
+    )
+    spread_factor: float = setting(
+        1.5, "views_own: an object's unknown distance is at least this x the largest "
+        "distance from one of its views to its nearest other view (a spoon seen flat and "
+        "edge-on)", 0.0, 10.0,
+    )
+    # enrolled objects in the sessions of both looks sit below 0.36 from their views
+    max_unknown: float = setting(
+        0.45, "views_own: a region farther than this from every view of an object is not "
+        "that object, whatever its perturbed or own spread", 0.0, 2.0,
+    )
+    # the second look's knife beside its spoon: both steel, the knife 1.5-2x as elongated
+    elongation_margin: float = setting(
+        0.3, "colour+: a region more elongated (minAreaRect long/short side) than every "
+        "view of an object by more than this share is not that object; 0: off", 0.0, 5.0,
+    )
+    elongation_whole: float = setting(
+        0.6, "colour+: only a region at least this share of an object's mean view area is "
+        "held to its elongation (a piece of a box is thinner than the box)", 0.0, 10.0,
     )
     # on the synth sessions enrolled objects sit up to about 1.6x the closest two objects'
     # distance from their views, distractors beyond (docs/run.md)
@@ -375,6 +402,23 @@ class EnrollConfig:
         2.0, "Gaussian sigma (px) of a copy's chroma blur", 0.0
     )
     perturbed_jpeg_quality: int = setting(40, "JPEG quality a copy is compressed at", 1, 100)
+    # the height measurement reads the outline's near edge on the counter: a cast shadow
+    # there lies on the counter too, but beyond the object's own base
+    shadow_darkest: float = setting(
+        0.2, "heights: a pixel at least this share of the counter's brightness ... ", 0.0, 1.0,
+    )
+    shadow_lightest: float = setting(
+        0.93, "... and at most this share, of the counter's own chromaticity (shadow_chroma), "
+        "is the counter in shadow, not the object (left out of the outline heights are "
+        "measured on)", 0.0, 1.0,
+    )
+    shadow_chroma: float = setting(
+        0.08, "heights: largest rg-chromaticity distance from the counter of a shadow pixel",
+        0.0, 1.0,
+    )
+    height_min_views: int = setting(
+        3, "heights: fewer views measured than this leave an object's height unmeasured", 1,
+    )
 
 
 @dataclass(frozen=True, slots=True)

@@ -11,6 +11,7 @@ import yaml
 
 from kitchenact_cli.config import HistogramConfig, RecognitionConfig
 from kitchenact_cli.errors import ConfigError, ModelError
+from kitchenact_cli.vision.recognition import elongation
 from kitchenact_cli.vision.recognise import (
     UNKNOWN,
     Descriptor,
@@ -649,3 +650,88 @@ def test_default_unknown_distance_follows_its_settings() -> None:
         stats, replace(defaults, min_unknown=0.4)) == pytest.approx(0.4)
     assert default_unknown_distance(
         stats, replace(defaults, other_limit=4.5)) == pytest.approx(0.45)
+
+
+def test_elongation_is_the_rotated_rectangles_long_over_short_side() -> None:
+    square = np.zeros((50, 50), bool)
+    square[10:30, 10:30] = True
+    assert elongation(square) == pytest.approx(1.0)
+    bar = np.zeros((120, 120), bool)
+    cv2.line(bar.view(np.uint8), (10, 10), (100, 100), 1, 5)  # turned 45 degrees
+    assert 15.0 < elongation(bar) < 30.0
+    assert np.isnan(elongation(np.zeros((5, 5), bool)))
+
+
+def _steel(length: int, width: int, angle: float) -> tuple[np.ndarray, np.ndarray]:
+    """A grey bar on a dark counter and its mask: a spoon's handle or a knife."""
+    image = np.full((160, 160, 3), (40, 50, 60), np.uint8)
+    mask = np.zeros((160, 160), np.uint8)
+    box = cv2.boxPoints(((80.0, 80.0), (float(length), float(width)), angle))
+    cv2.fillPoly(mask, [np.round(box).astype(np.int32)], 1)
+    rng = np.random.default_rng(length + width)
+    steel = np.clip(rng.normal(190.0, 6.0, image.shape), 0, 255).astype(np.uint8)
+    image[mask > 0] = steel[mask > 0]
+    return image, mask.astype(bool)
+
+
+def test_a_region_much_more_elongated_than_every_view_is_not_that_object() -> None:
+    views = tuple(ViewModel(f"view_{i}.png", describe(*_steel(60, 12, a)))
+                  for i, a in enumerate((0.0, 30.0, 75.0, 120.0, 160.0)))
+    spoon = ObjectModel("spoon", views, {"colour": 0.3, "colour+": 0.2})
+    models = ModelSet(DescriptorParams(), {"spoon": spoon})
+    recogniser = HistogramRecogniser(models, RecognitionConfig(unknown_distance=0.5))
+    assert 4.0 < spoon.elongation < 6.0
+    another_spoon = _steel(62, 12, 50.0)
+    knife = _steel(110, 7, 50.0)  # the same steel, longer and thinner
+    assert recogniser.recognise(*another_spoon).label == "spoon"
+    found = recogniser.recognise(*knife)
+    assert found.label == UNKNOWN
+    assert found.nearest == "spoon" and found.refused == frozenset({"spoon"})
+    # the batch path says the same; off, the knife passes for the spoon by its colours
+    assert [r.label for r in recogniser.recognise_many([another_spoon, knife])] == [
+        "spoon", UNKNOWN]
+    off = HistogramRecogniser(models, RecognitionConfig(unknown_distance=0.5,
+                                                        elongation_margin=0.0))
+    assert off.recognise(*knife).label == "spoon"
+    # a piece much smaller than the spoon (its handle alone) is not held to its shape
+    small = HistogramRecogniser(models, RecognitionConfig(unknown_distance=0.5,
+                                                          elongation_whole=2.0))
+    assert small.recognise(*knife).label == "spoon"
+
+
+def test_each_objects_unknown_distance_comes_from_its_own_views(models) -> None:
+    model_set, _, _ = models
+    perturbed = {"cup": 0.15, "milk": 0.05, "juice": 2.0}
+    objects = {label: replace(obj, perturbed={"colour": 0.5, "colour+": perturbed.get(label, 0.1)})
+               for label, obj in model_set.objects.items()}
+    own = replace(model_set, objects=objects)
+    cfg = RecognitionConfig()
+    recogniser = HistogramRecogniser(own, cfg)
+    thresholds = dict(zip(recogniser.labels, recogniser.thresholds, strict=True))
+    spread = dict(zip(recogniser.labels, recogniser._view_spread(), strict=True))
+    for label in ("cup", "milk"):
+        assert thresholds[label] == pytest.approx(min(cfg.max_unknown, max(
+            cfg.perturbed_factor * perturbed[label], cfg.spread_factor * spread[label])))
+    # however far an object's cues moved under perturbation, a region farther than
+    # max_unknown from its views is not it
+    assert thresholds["juice"] == pytest.approx(cfg.max_unknown)
+    assert thresholds["milk"] < thresholds["cup"]
+    # off: the enrollment's default for all objects is a floor again
+    shared = HistogramRecogniser(own, RecognitionConfig(views_own=False))
+    assert np.all(shared.thresholds >= shared.threshold - 1e-12)
+    assert shared.thresholds[recogniser.labels.index("juice")] == pytest.approx(
+        cfg.perturbed_factor * 2.0)
+
+
+def test_elongation_travels_in_the_model_file_and_is_checked(models, tmp_path: Path) -> None:
+    model_set, _, _ = models
+    path = tmp_path / "objects.yaml"
+    save_models(path, model_set)
+    loaded = load_models(path, DescriptorParams())
+    for label in model_set.labels:
+        assert loaded.objects[label].elongation == pytest.approx(
+            model_set.objects[label].elongation, abs=1e-3)
+        assert loaded.objects[label].elongation >= 1.0
+    path.write_text(path.read_text().replace("elongation: ", "elongation: -", 1))
+    with pytest.raises(ModelError, match="elongation must be a ratio"):
+        load_models(path, DescriptorParams())

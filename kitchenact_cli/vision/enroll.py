@@ -275,6 +275,35 @@ def object_mask(
     return fill_holes(labels == largest)
 
 
+def without_shadow(
+    view: npt.NDArray[np.uint8],
+    background: npt.NDArray[np.uint8],
+    mask: npt.NDArray[np.bool_],
+    config: EnrollConfig,
+) -> npt.NDArray[np.bool_]:
+    """The mask without the counter in the object's shadow: pixels darker than the empty
+    counter (``shadow_darkest`` to ``shadow_lightest`` of its brightness) of its own
+    chromaticity (``shadow_chroma``); the largest part left, holes filled.
+
+    For the height measurement alone, which reads the outline's near edge on the counter
+    (a cast shadow lies beyond the object's base). All False when nothing is left.
+    """
+    image = view.astype(np.float32) + 1.0
+    counter = background.astype(np.float32) + 1.0
+    ratio = image.sum(axis=2) / counter.sum(axis=2)
+    chroma = image[..., 1:] / image.sum(axis=2, keepdims=True)
+    counter_chroma = counter[..., 1:] / counter.sum(axis=2, keepdims=True)
+    shade = np.linalg.norm(chroma - counter_chroma, axis=2) <= config.shadow_chroma
+    shade &= (ratio >= config.shadow_darkest) & (ratio <= config.shadow_lightest)
+    left = (mask & ~shade).astype(np.uint8)
+    left = cv2.morphologyEx(left, cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
+    count, labels, stats, _ = cv2.connectedComponentsWithStats(left, connectivity=8)
+    if count <= 1:
+        return np.zeros(mask.shape, bool)
+    largest = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
+    return fill_holes(labels == largest)
+
+
 def enroll_view(
     label: str,
     path: Path,

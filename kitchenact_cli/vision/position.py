@@ -245,3 +245,69 @@ def centre_height(
     step = at_height(calibration, centroids, 1.0) - base
     heights = np.einsum("ij,ij->i", footprints - base, step) / np.einsum("ij,ij->i", step, step)
     return float(max(np.median(heights), 0.0))
+
+
+@dataclass(frozen=True, slots=True)
+class ViewHeight:
+    """An upright object's height and footprint centre measured from one view's mask.
+
+    Attributes:
+        height_mm: the object's height above the counter.
+        footprint_mm: its footprint centre, counter mm.
+    """
+
+    height_mm: float
+    footprint_mm: tuple[float, float]
+
+
+def measure_view_height(
+    calibration: CameraCalibration, mask: npt.NDArray[np.bool_]
+) -> ViewHeight | None:
+    """Height and footprint centre of an upright object alone on the counter, from its mask.
+
+    Every outline pixel's ray is met with the counter. On the counter, the image of the
+    vertical through a place runs straight away from the nadir (the point under the
+    camera), and a point ``h`` above the counter lands ``k = Hc / (Hc - h)`` times as far
+    from it as the point under it (``Hc``: the camera's height). So the outline's point
+    nearest the nadir is the footprint's near edge (at ``d - r``, on the counter), its
+    farthest the top's far edge (at ``(d + r) k``), and its width across the line of sight
+    the top's (``2 r k``). Assumed: the footprint is as deep along the line of sight as it
+    is wide across it (round, square, or a box turned differently in each view, the
+    views' median then evening it out), and the top is no narrower than the base. Then
+    ``k = (far - width) / near``.
+
+    Returns:
+        ``None`` without the counter's pose, for an empty mask, or when the object stands
+        under the camera (its near edge no farther from the nadir than its width: the
+        outline shows no side).
+    """
+    if calibration.rvec is None or not mask.any():
+        return None
+    contours, _ = cv2.findContours(mask.astype(np.uint8), cv2.RETR_EXTERNAL,
+                                   cv2.CHAIN_APPROX_NONE)
+    outline = np.concatenate([c.reshape(-1, 2) for c in contours]).astype(np.float64)
+    on_counter = calibration.pixels_to_camera(outline)
+    on_counter = on_counter[np.all(np.isfinite(on_counter), axis=1)]
+    if len(on_counter) < 3:
+        return None
+    points = calibration.camera_to_counter(on_counter)[:, :2]
+    camera = calibration.camera_to_counter([[0.0, 0.0, 0.0]])[0]
+    nadir, camera_height = camera[:2], float(camera[2])
+    ys, xs = np.nonzero(mask)
+    centre = calibration.pixels_to_counter([[float(xs.mean()), float(ys.mean())]])[0]
+    along = centre - nadir
+    if not np.all(np.isfinite(along)) or np.linalg.norm(along) == 0 or camera_height <= 0:
+        return None
+    along /= np.linalg.norm(along)
+    across = np.array([-along[1], along[0]])
+    radial = (points - nadir) @ along
+    sideways = (points - nadir) @ across
+    near, far = float(radial.min()), float(radial.max())
+    width = float(sideways.max() - sideways.min())
+    if near <= 0.0:
+        return None
+    k = max((far - width) / near, 1.0)
+    top_centre = nadir + along * (far - width / 2.0) + across * float(
+        (sideways.max() + sideways.min()) / 2.0)
+    foot = nadir + (top_centre - nadir) / k
+    return ViewHeight(camera_height * (1.0 - 1.0 / k), (float(foot[0]), float(foot[1])))

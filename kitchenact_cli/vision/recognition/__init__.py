@@ -32,6 +32,7 @@ from kitchenact_cli.vision.recognition.descriptors import (
     busy_share,
     describe,
     describe_many,
+    elongation,
     inner_mask,
     texture_of,
 )
@@ -86,6 +87,7 @@ __all__ = [
     "describe",
     "describe_many",
     "distance_matrix",
+    "elongation",
     "inner_mask",
     "load_models",
     "models_from_yaml",

@@ -91,6 +91,7 @@ class Descriptor:
         area_mm2: area on the counter plane (mm^2), 0 when unknown.
         mean_lightness: mean ``(R + G + B) / 3`` of the region's pixels (0..255).
         busy: :func:`busy_share` of the region (NaN: not measured).
+        elongation: :func:`elongation` of the region (NaN: not measured).
 
     """
 
@@ -103,6 +104,7 @@ class Descriptor:
     area_mm2: float = 0.0
     mean_lightness: float = 0.0
     busy: float = math.nan
+    elongation: float = math.nan
 
     @property
     def extended(self) -> bool:
@@ -181,6 +183,19 @@ def texture_of(
     laplacian = cv2.Laplacian(cv2.GaussianBlur(grey, (3, 3), 0), cv2.CV_32F)
     limit = config.busy_laplacian * (float(grey[inner].mean()) + 1.0)
     return float(np.count_nonzero(np.abs(laplacian[inner]) > limit)) / count, extent
+
+
+def elongation(mask: npt.NDArray[np.generic]) -> float:
+    """Long side over short side of the region's smallest rotated rectangle
+    (``cv2.minAreaRect``, each side + 1 px: a one-pixel line is 1 px wide), >= 1.
+
+    A knife is longer and thinner than a spoon of its colours; NaN for an empty mask.
+    """
+    points = cv2.findNonZero(np.asarray(mask, bool).view(np.uint8))
+    if points is None:
+        return math.nan
+    _, (width, height), _ = cv2.minAreaRect(points)
+    return float((max(width, height) + 1.0) / (min(width, height) + 1.0))
 
 
 _BUSY_KERNEL = np.ones((5, 5), np.uint8)
@@ -469,6 +484,7 @@ def describe_many(
                 area_mm2=float(cues.areas_mm2[i]),
                 mean_lightness=float(cues.mean_lightness[i]),
                 busy=busy_share(regions[i][0], regions[i][1], config) if extended else math.nan,
+                elongation=elongation(regions[i][1]) if extended else math.nan,
                 **more,
             )
         )

@@ -22,6 +22,8 @@ Model file (YAML, readable, written atomically; see :func:`save_models`)::
         views:
           - {file, area_px, area_mm2, mean_lightness,
              busy: float,                       # optional: busy_share of the view
+             elongation: float,                 # optional: long / short side of its
+                                                # minAreaRect (the shape check)
              colour: [bins*bins+2 floats],      # the seed's histogram
              soft: [bins*bins+2 floats],        # colour+ cues from here on
              lightness: [lightness_bins floats], core: [...], rim: [...]}
@@ -109,6 +111,13 @@ class ObjectModel:
         return float(np.mean([v.descriptor.mean_lightness for v in self.views]))
 
     @property
+    def elongation(self) -> float:
+        """The most elongated view's :func:`elongation` (NaN: none measured)."""
+        found = [v.descriptor.elongation for v in self.views
+                 if math.isfinite(v.descriptor.elongation)]
+        return max(found) if found else math.nan
+
+    @property
     def busy(self) -> float:
         """The busiest view's :func:`busy_share` (NaN: none measured)."""
         shares = [v.descriptor.busy for v in self.views if math.isfinite(v.descriptor.busy)]
@@ -189,6 +198,7 @@ def _view_to_yaml(view: ViewModel) -> dict[str, Any]:
         "area_mm2": round(d.area_mm2, 1) if d.area_mm2 > 0 else None,
         "mean_lightness": round(d.mean_lightness, 2),
         **({"busy": round(d.busy, 4)} if math.isfinite(d.busy) else {}),
+        **({"elongation": round(d.elongation, 3)} if math.isfinite(d.elongation) else {}),
         **{cue: _floats(getattr(d, cue)) for cue in CUES},
     }
 
@@ -293,6 +303,14 @@ def _share(value: Any, where: str) -> float:
     return float(value)
 
 
+def _elongation(value: Any, where: str) -> float:
+    if value is None:
+        return math.nan  # enrolled before the elongation was measured
+    if isinstance(value, bool) or not isinstance(value, int | float) or value < 1:
+        raise ModelError(f"{where}: elongation must be a ratio >= 1, got {value!r}")
+    return float(value)
+
+
 def models_from_yaml(data: Any, where: str, expected: DescriptorParams | None = None) -> ModelSet:
     """Check and convert plain model-file data.
 
@@ -351,6 +369,7 @@ def models_from_yaml(data: Any, where: str, expected: DescriptorParams | None = 
                 area_mm2=_area(view.get("area_mm2"), vat),
                 mean_lightness=_area(view.get("mean_lightness", 0), vat),
                 busy=_share(view.get("busy"), vat),
+                elongation=_elongation(view.get("elongation"), vat),
             )
             views.append(ViewModel(str(view.get("file", f"view_{i + 1}")), descriptor))
         perturbed = obj.get("perturbed") or {}

@@ -19,6 +19,7 @@ from kitchenact_cli.vision.recognition.descriptors import (
     DescriptorParams,
     _describe_cues,
     describe,
+    elongation,
     texture_of,
 )
 from kitchenact_cli.vision.recognition.distances import (
@@ -94,25 +95,52 @@ class HistogramRecogniser:
         self.extended = self.method != "colour"
         self._table = ViewTable(models, self.extended)
         self._files = [view.file for _, view in models.views()]
+        # per view, its object's most elongated view (NaN: not measured)
+        most = {label: obj.elongation for label, obj in models.objects.items()}
+        self._table_elongation = np.array([most[label] for label, _ in models.views()],
+                                          np.float64)
+        self._any_elongation = bool(np.isfinite(self._table_elongation).any())
         self.threshold = self._threshold()
         self.thresholds = self._object_thresholds()
 
     def _object_thresholds(self) -> npt.NDArray[np.float64]:
         """Each object's unknown distance, ``(n_objects,)``, in label order.
 
-        ``unknown_factor`` times the largest distance from one of the object's views to
-        its nearest other view, and at least :attr:`threshold`: an object whose views
-        differ much (a spoon seen flat and edge-on) is recognised farther from them,
-        without opening that radius to distractors near the other objects. Likewise at
-        least ``perturbed_factor`` times the object's ``perturbed`` distance from the
-        enrollment (``colour+`` only): a dark or thin object, whose cues move far under
-        another exposure, noise and compression, is recognised farther from its views
-        than a bright box.
+        From the object's own views (``views_own``, ``colour+``): ``perturbed_factor``
+        times its ``perturbed`` distance from the enrollment (a dark or thin object, whose
+        cues move far under another exposure, noise and compression, is recognised
+        farther from its views than a bright box), at least ``spread_factor`` times the
+        largest distance from one of its views to its nearest other view (a spoon seen
+        flat and edge-on), and never beyond ``max_unknown``: a region far from every view
+        is unknown whatever the object's statistics, and one object's spread opens no
+        radius round the others.
+        Otherwise (``colour``, or ``views_own`` off) at least :attr:`threshold`, the
+        enrollment's default for every object, and ``unknown_factor`` times the spread.
         A set ``unknown_distance`` holds for every object.
         """
         n = len(self.labels)
         if self.config.unknown_distance is not None or not math.isfinite(self.threshold):
             return np.full(n, self.threshold)
+        spread = self._view_spread()
+        # colour stays the seed's method; its rg histogram of white objects moves so far
+        # under perturbation (bowl, plate: 0.8) that the rule would accept anything
+        perturbed = np.array([
+            self.models.objects[label].perturbed.get(self.method, 0.0) if self.extended else 0.0
+            for label in self.labels
+        ])
+        cfg = self.config
+        if self.extended and cfg.views_own and bool(np.all(perturbed > 0)):
+            own = np.maximum(cfg.perturbed_factor * perturbed, cfg.spread_factor * spread)
+            return np.minimum(own, cfg.max_unknown)
+        return np.maximum.reduce([
+            np.full(n, self.threshold),
+            cfg.unknown_factor * spread,
+            cfg.perturbed_factor * perturbed,
+        ])
+
+    def _view_spread(self) -> npt.NDArray[np.float64]:
+        """Per object, the largest distance from one of its views to its nearest other
+        view (leave-one-view-out; 0 for a single-view object)."""
         pairs = self.models.views()
         dist = distance_matrix(
             [v.descriptor for _, v in pairs], self._table, self.method, self.config
@@ -121,19 +149,9 @@ class HistogramRecogniser:
         index = self._table.label_index
         same = index[:, None] == index[None, :]
         own = np.where(same, dist, np.inf).min(axis=1)  # inf for a single-view object
-        spread = np.zeros(n)
+        spread = np.zeros(len(self.labels))
         np.maximum.at(spread, index, np.where(np.isfinite(own), own, 0.0))
-        # colour stays the seed's method; its rg histogram of white objects moves so far
-        # under perturbation (bowl, plate: 0.8) that the rule would accept anything
-        perturbed = np.array([
-            self.models.objects[label].perturbed.get(self.method, 0.0) if self.extended else 0.0
-            for label in self.labels
-        ])
-        return np.maximum.reduce([
-            np.full(n, self.threshold),
-            self.config.unknown_factor * spread,
-            self.config.perturbed_factor * perturbed,
-        ])
+        return spread
 
     def _threshold(self) -> float:
         if self.config.unknown_distance is not None:
@@ -186,12 +204,38 @@ class HistogramRecogniser:
             return []
         busy = np.array([d.busy for d in descriptors], np.float64)
         plain = self.distances(descriptors)
-        raised = self._texture_refused(
-            busy,
-            np.array([d.area_px for d in descriptors], np.float64),
-            np.array([d.area_mm2 for d in descriptors], np.float64),
-        )
+        area_px = np.array([d.area_px for d in descriptors], np.float64)
+        area_mm2 = np.array([d.area_mm2 for d in descriptors], np.float64)
+        raised = self._texture_refused(busy, area_px, area_mm2) | self._shape_refused(
+            np.array([d.elongation for d in descriptors], np.float64), area_px, area_mm2)
         return self._decide(plain + self.config.busy_penalty * raised, plain, raised)
+
+    def _whole(
+        self, area_px: npt.NDArray[np.float64], area_mm2: npt.NDArray[np.float64], share: float
+    ) -> npt.NDArray[np.bool_]:
+        """``(m, n_views)``: regions at least ``share`` of each view's object's mean area
+        (mm^2 when every area is known, else px)."""
+        table = self._table
+        if table.all_mm2 and bool(np.all(area_mm2 > 0)):
+            return np.outer(area_mm2, 1.0 / table.object_area_mm2) >= share  # type: ignore[no-any-return]
+        return np.outer(area_px, 1.0 / np.maximum(table.object_area_px, 1.0)) >= share  # type: ignore[no-any-return]
+
+    def _shape_refused(
+        self,
+        elongation: npt.NDArray[np.float64],
+        area_px: npt.NDArray[np.float64],
+        area_mm2: npt.NDArray[np.float64],
+    ) -> npt.NDArray[np.bool_]:
+        """``colour+``: ``(m, n_views)``, the views of objects the regions are much more
+        elongated than (``elongation_margin``), for regions at least ``elongation_whole``
+        of the object's area: a knife is longer and thinner than every view of a spoon."""
+        cfg = self.config
+        limit = self._table_elongation * (1.0 + cfg.elongation_margin)
+        with np.errstate(invalid="ignore"):  # NaN (not measured) is never beyond
+            beyond = elongation[:, None] > limit[None, :]
+        if not self.extended or cfg.elongation_margin <= 0 or not beyond.any():
+            return np.zeros(beyond.shape, bool)
+        return beyond & self._whole(area_px, area_mm2, cfg.elongation_whole)  # type: ignore[no-any-return]
 
     def _texture_refused(
         self,
@@ -208,10 +252,7 @@ class HistogramRecogniser:
             beyond = np.subtract.outer(busy, table.busy) > cfg.busy_margin
         if not self.extended or not beyond.any():
             return np.zeros(beyond.shape, bool)
-        if table.all_mm2 and bool(np.all(area_mm2 > 0)):
-            whole = np.outer(area_mm2, 1.0 / table.object_area_mm2) >= cfg.busy_whole
-        else:
-            whole = np.outer(area_px, 1.0 / np.maximum(table.object_area_px, 1.0)) >= cfg.busy_whole
+        whole = self._whole(area_px, area_mm2, cfg.busy_whole)
         if held is not None:
             whole |= held
         return beyond & whole  # type: ignore[no-any-return]
@@ -300,7 +341,8 @@ class HistogramRecogniser:
             per_cue, cues.areas_px, cues.areas_mm2, self._table, self.method, self.config,
             None if alone is None else np.array(alone, bool),
         )
-        if self.extended and self._table.any_busy:
+        shaped = self.extended and self._any_elongation and self.config.elongation_margin > 0
+        if self.extended and (self._table.any_busy or shaped):
             busy, extent = np.array([texture_of(bgr, mask, self.config) for bgr, mask, _ in full],
                                     np.float64).reshape(-1, 2).T
             held = None
@@ -312,6 +354,10 @@ class HistogramRecogniser:
             raised = self._texture_refused(
                 busy, cues.areas_px * extent, cues.areas_mm2 * extent, held
             )
+            if shaped:
+                raised |= self._shape_refused(
+                    np.array([elongation(mask) for _, mask, _ in full], np.float64),
+                    cues.areas_px, cues.areas_mm2)
             return self._decide(dist + self.config.busy_penalty * raised, dist, raised)
         return self._decide(dist)
 

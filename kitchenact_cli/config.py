@@ -416,8 +416,17 @@ class EnrollConfig:
         0.08, "heights: largest rg-chromaticity distance from the counter of a shadow pixel",
         0.0, 1.0,
     )
+    # second look, seeds 101-102: a juice carton's and a cocoa tin's views agree within
+    # 4%, a cereal box's (a long footprint, against the assumption) not within 30%
+    height_agreement: float = setting(
+        0.1, "heights: views agree on an object's height within this share of their median "
+        "(plus height_agreement_mm)", 0.0, 10.0,
+    )
+    height_agreement_mm: float = setting(
+        5.0, "heights: ... and this many mm", 0.0, 1000.0,
+    )
     height_min_views: int = setting(
-        3, "heights: fewer views measured than this leave an object's height unmeasured", 1,
+        3, "heights: fewer views agreeing than this leave an object's height unmeasured", 1,
     )
 
 

@@ -102,3 +102,22 @@ def test_removed_objects_are_scored_by_their_action() -> None:
     scores = score_states(truth, events)
     assert scores.actions == {("REMOVE", "REMOVE"): 1, ("REMOVE", MISSED): 1}
     assert scores.labels == {}
+
+
+def test_distractors_kept_unknown_and_the_lowest_precision_are_reported() -> None:
+    from collections import Counter
+
+    from kitchenact_cli.evaluation.evaluate import SPURIOUS, Scores
+
+    scores = Scores(labels=Counter({
+        ("cup", "cup"): 8, ("unknown", "cup"): 2, ("unknown", "unknown"): 6,
+        ("unknown", "spoon"): 1, ("spoon", "spoon"): 3, (SPURIOUS, "spoon"): 1,
+        ("milk", "milk"): 5,
+    }))
+    summary = scores.summary()["recognition"]
+    assert summary["distractors"] == {"count": 9, "kept_unknown": pytest.approx(6 / 9),
+                                      "reported_as": {"cup": 2, "spoon": 1}}
+    # spoon: 3 of its 5 reports were the spoon (a knife and a spurious region were not)
+    assert summary["lowest_precision"] == {"object": "spoon", "precision": pytest.approx(0.6)}
+    precision = {r["object"]: r["precision"] for r in summary["per_object"]}
+    assert precision["cup"] == pytest.approx(0.8) and precision["milk"] == 1.0

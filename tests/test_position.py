@@ -158,3 +158,42 @@ def test_a_states_regions_placed_at_once_stand_where_each_stands(tilted) -> None
     for centroid, height, centre, xy in zip(centroids, heights, centres, placed, strict=True):
         assert footprint_at_height(tilted, tuple(centroid), height, centre) == \
             pytest.approx(xy, abs=1e-9)
+
+
+def _upright(calibration: CameraCalibration, footprint_xy: np.ndarray,
+             height_mm: float) -> np.ndarray:
+    """The mask of an upright prism over a footprint outline (counter mm), 0 to height_mm."""
+    import cv2
+
+    mask = np.zeros((480, 640), np.uint8)
+    for z in np.linspace(0.0, height_mm, 40):
+        ring = np.column_stack([footprint_xy, np.full(len(footprint_xy), z)])
+        cv2.fillPoly(mask, [np.round(project(calibration, ring)).astype(np.int32)], 1)
+    return mask.astype(bool)
+
+
+def test_an_upright_objects_height_and_footprint_come_from_its_outline(tilted) -> None:
+    from kitchenact_cli.vision.position import measure_view_height
+
+    angles = np.linspace(0.0, 2 * np.pi, 120, endpoint=False)
+    circle = np.column_stack([np.cos(angles), np.sin(angles)])
+    square = np.array([[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]])
+    cx, cy = seen(tilted)
+    for outline, (dx, dy, size, height) in (
+        (circle, (0.0, 0.0, 40.0, 100.0)), (circle, (-150.0, 60.0, 30.0, 220.0)),
+        (square, (120.0, -40.0, 35.0, 150.0)), (circle, (60.0, 90.0, 120.0, 0.0)),
+    ):
+        centre = np.array([cx + dx, cy + dy])
+        found = measure_view_height(tilted, _upright(tilted, centre + size * outline, height))
+        assert found is not None
+        assert found.height_mm == pytest.approx(height, abs=0.04 * height + 3.0)
+        assert found.footprint_mm == pytest.approx(tuple(centre), abs=3.0)
+    # a long box seen along its length breaks the assumption (as deep as wide): too tall
+    box = np.array([[-20.0, -90.0], [20.0, -90.0], [20.0, 90.0], [-20.0, 90.0]])
+    found = measure_view_height(tilted, _upright(tilted, np.array([cx, cy]) + box, 100.0))
+    assert found is not None and abs(found.height_mm - 100.0) > 20.0
+    # no counter pose, no measurement
+    from dataclasses import replace
+
+    assert measure_view_height(replace(tilted, rvec=None, tvec=None),
+                               _upright(tilted, centre + 30 * circle, 80.0)) is None

@@ -735,3 +735,16 @@ def test_elongation_travels_in_the_model_file_and_is_checked(models, tmp_path: P
     path.write_text(path.read_text().replace("elongation: ", "elongation: -", 1))
     with pytest.raises(ModelError, match="elongation must be a ratio"):
         load_models(path, DescriptorParams())
+
+
+def test_measured_heights_travel_in_the_model_file_and_are_checked(models, tmp_path: Path) -> None:
+    model_set, _, _ = models
+    cup = replace(model_set.objects["cup"], height_mm=91.5, height_spread_mm=2.5)
+    path = tmp_path / "objects.yaml"
+    save_models(path, replace(model_set, objects={**model_set.objects, "cup": cup}))
+    loaded = load_models(path)
+    assert (loaded.objects["cup"].height_mm, loaded.objects["cup"].height_spread_mm) == (91.5, 2.5)
+    assert loaded.objects["milk"].height_mm is None
+    path.write_text(path.read_text().replace("height_mm: 91.5", "height_mm: tall"))
+    with pytest.raises(ModelError, match="height_mm must be a height"):
+        load_models(path)

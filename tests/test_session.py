@@ -33,3 +33,16 @@ def test_given_heights_file_must_exist_and_hold_heights(tmp_path: Path) -> None:
     bad.write_text("cup: -3\n")
     with pytest.raises(ConfigError, match="check 'cup'"):
         load_heights(bad, tmp_path / "objects.yaml")
+
+
+def test_heights_measured_at_enrollment_serve_where_no_file_gives_one(
+    tmp_path: Path, caplog: pytest.LogCaptureFixture
+) -> None:
+    measured = {"cup": 91.0, "juice": 220.0}
+    with caplog.at_level(logging.WARNING, logger="kitchenact"):
+        assert load_heights(None, tmp_path / "objects.yaml", measured) == measured
+    assert not caplog.records  # nothing to warn about: enroll measured them
+    (tmp_path / "heights.yaml").write_text("cup: 95\nplate: 12.5\n")
+    # a heights file still overrides
+    assert load_heights(None, tmp_path / "objects.yaml", measured) == {
+        "cup": 95.0, "juice": 220.0, "plate": 12.5}

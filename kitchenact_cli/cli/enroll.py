@@ -5,7 +5,7 @@ from __future__ import annotations
 import logging
 from dataclasses import replace
 from pathlib import Path
-from typing import TYPE_CHECKING, Annotated
+from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 from rich.table import Table
@@ -33,6 +33,19 @@ def _view_count(folder: Path, add: list[Path]) -> int:
         return sum(len(v) for v in scan_folder(folder).objects.values())
     except ModelError:
         return 0  # enroll() reports the problem itself
+
+
+def _heights_line(models: Any) -> str:
+    """The heights measured from the views (model file's height_mm), each +- its spread."""
+    measured = [f"{label} {obj.height_mm:.0f} +- {obj.height_spread_mm or 0.0:.0f}"
+                for label, obj in models.objects.items() if obj.height_mm is not None]
+    missing = [label for label, obj in models.objects.items() if obj.height_mm is None]
+    text = "heights measured from the views (mm, in the model file): " + (
+        ", ".join(measured) or "none")
+    if missing:
+        text += (f"; not measured (views disagree, see docs/untuned.md): {', '.join(missing)}"
+                 " - give them in heights.yaml beside the models")
+    return text
 
 
 def _resolve_add(folder: Path, add: list[Path]) -> list[Path]:
@@ -199,6 +212,8 @@ def enroll(
                 pair.between,
                 pair.spread,
             )
+    if camera is not None and camera.rvec is not None:
+        out.print(_heights_line(result.models))
     out.print(f"wrote {out_path} ({len(result.models.objects)} objects)")
     if preview is not None:
         out.print(f"wrote {preview}")

@@ -66,6 +66,14 @@ def _tables(summary: dict[str, Any], sessions: list[str]) -> list[Table]:
                            f"of {summary['episodes']['count']}"),
         ("frame-wise activity", _pct(summary["frames"]["accuracy"])),
     ]
+    lowest = summary["recognition"].get("lowest_precision")
+    if lowest is not None:
+        rows.insert(1, ("lowest precision (reports of a label that were it)",
+                        f"{lowest['object']} {_pct(lowest['precision'])}"))
+    distractors = summary["recognition"].get("distractors", {})
+    if distractors.get("count"):
+        rows.insert(2, ("distractors kept unknown",
+                        f"{_pct(distractors['kept_unknown'])} of {distractors['count']}"))
     for name, value in rows:
         overall.add_row(name, value)
     return [recognition, placed, actions, overall]

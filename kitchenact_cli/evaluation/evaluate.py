@@ -94,6 +94,23 @@ class Scores:
             })
         return rows
 
+    def distractors(self) -> dict[str, Any]:
+        """The true objects of no enrolled label (scored as ``unknown``): how many, the
+        share kept ``unknown``, and what the others were reported as."""
+        found = Counter({p: n for (t, p), n in self.labels.items() if t == UNKNOWN})
+        count = sum(found.values())
+        return {"count": count, "kept_unknown": _ratio(found[UNKNOWN], count),
+                "reported_as": {p: n for p, n in sorted(found.items()) if p != UNKNOWN}}
+
+    def lowest_precision(self) -> dict[str, Any] | None:
+        """The enrolled label whose reports were least often that object (reported at
+        least once), ``None`` when none was reported."""
+        rows = [r for r in self.per_object() if r["object"] != UNKNOWN and r["TP"] + r["FP"]]
+        if not rows:
+            return None
+        worst = min(rows, key=lambda r: r["precision"])
+        return {"object": worst["object"], "precision": worst["precision"]}
+
     def recognition_rate(self) -> float:
         """Share of truth objects found and given their label."""
         truth = [(t, p) for (t, p), n in self.labels.items() for _ in range(n) if t != SPURIOUS]
@@ -107,7 +124,9 @@ class Scores:
     def summary(self) -> dict[str, Any]:
         """Every figure as plain data (``--json``)."""
         return {
-            "recognition": {"rate": self.recognition_rate(), "per_object": self.per_object()},
+            "recognition": {"rate": self.recognition_rate(), "per_object": self.per_object(),
+                            "lowest_precision": self.lowest_precision(),
+                            "distractors": self.distractors()},
             "actions": {
                 "accuracy": self.action_accuracy(),
                 "confusion": [

@@ -96,7 +96,9 @@ def load_resources(options: RunOptions) -> Resources:
         background = cv2.imread(str(options.background), cv2.IMREAD_COLOR)
         if background is None:
             raise ConfigError(f"{options.background}: cannot read this image as --background")
-    heights = load_heights(options.heights, models_path)
+    heights = load_heights(options.heights, models_path, {
+        label: obj.height_mm for label, obj in recogniser.models.objects.items()
+        if obj.height_mm is not None})
     functional = None
     if options.functional_model is not None:  # scikit-learn loads only for this model
         from kitchenact_cli.functional.classify import FunctionalModel
@@ -110,8 +112,10 @@ def load_resources(options: RunOptions) -> Resources:
     return resources
 
 
-def load_heights(given: Path | None, models_path: Path) -> dict[str, float]:
-    """Object heights (mm) by label: ``given``, else ``heights.yaml`` next to the models.
+def load_heights(given: Path | None, models_path: Path,
+                 measured: dict[str, float] | None = None) -> dict[str, float]:
+    """Object heights (mm) by label: ``given``, else ``heights.yaml`` next to the models,
+    over those ``measured`` at enrollment (the model file's ``height_mm``).
 
     Raises:
         ConfigError: the file is not a mapping of labels to non-negative numbers.
@@ -120,13 +124,15 @@ def load_heights(given: Path | None, models_path: Path) -> dict[str, float]:
     if not path.is_file():
         if given is not None:
             raise ConfigError(f"{path}: heights file not found")
+        if measured:
+            return dict(measured)
         log.warning(
             "no heights.yaml beside %s: without depth, tall objects are placed where their "
             "visible top is (tens of mm off); give --heights (label: mm)", models_path)
         return {}
     data = read_yaml(path, "heights file")
     if data is None:
-        return {}
+        return dict(measured or {})
     bad = [k for k, v in (data.items() if isinstance(data, dict) else [])
            if isinstance(v, bool) or not isinstance(v, int | float) or v < 0]
     if not isinstance(data, dict) or bad:
@@ -134,7 +140,7 @@ def load_heights(given: Path | None, models_path: Path) -> dict[str, float]:
             f"{path}: expected 'label: height in mm' lines with numbers >= 0"
             + (f"; check {bad[0]!r}" if bad else "")
         )
-    return {str(k): float(v) for k, v in data.items()}
+    return {**(measured or {}), **{str(k): float(v) for k, v in data.items()}}
 
 
 def session_dirs(sessions: Sequence[Path], out_dir: Path) -> list[tuple[Path, Path]]:

@@ -41,7 +41,7 @@ from kitchenact_cli.vision.geometry import (
     region_from_mask,
     without_rim,
 )
-from kitchenact_cli.vision.position import centre_height
+from kitchenact_cli.vision.position import centre_height, measure_view_height
 from kitchenact_cli.vision.recognise import (
     METHODS,
     DescriptorParams,
@@ -501,6 +501,60 @@ def _centre_height(
     return centre_height(camera, centroids, footprints)
 
 
+@dataclass(frozen=True, slots=True)
+class MeasuredHeight:
+    """An object's height measured from its views (:func:`measure_height`).
+
+    Attributes:
+        height_mm: median height of the views that agree.
+        spread_mm: largest distance of those views' heights from it: how sure it is.
+        centre_height_mm: the height of the visible centre (:func:`position.centre_height`)
+            over the footprints those views give.
+        views: how many views agree, of ``measured`` measured.
+    """
+
+    height_mm: float
+    spread_mm: float
+    centre_height_mm: float
+    views: int
+    measured: int
+
+
+def measure_height(
+    views: Sequence[EnrolledView],
+    background: npt.NDArray[np.uint8],
+    camera: CameraCalibration,
+    config: EnrollConfig,
+) -> MeasuredHeight | None:
+    """An object's height and visible-centre height from its views, no ruler needed.
+
+    Each view's outline without the counter in shadow (:func:`without_shadow`) gives a
+    height and a footprint (:func:`position.measure_view_height`, which states its
+    assumption on the footprint's shape); the views within ``height_agreement`` (share of
+    their median, plus ``height_agreement_mm``) of the median are kept. ``None`` when
+    fewer than ``height_min_views`` agree: the assumption does not hold for this object
+    (a long box), and ``run`` places it as without a height.
+    """
+    found = []
+    for view in views:
+        outline = without_shadow(view.bgr, background, view.mask, config)
+        measured = measure_view_height(camera, outline) if outline.any() else None
+        if measured is not None:
+            found.append((measured, region_from_mask(view.mask, None).centroid_px))
+    if not found:
+        return None
+    heights = np.array([m.height_mm for m, _ in found])
+    median = float(np.median(heights))
+    agree = np.abs(heights - median) <= config.height_agreement * median + config.height_agreement_mm
+    if int(agree.sum()) < config.height_min_views:
+        return None
+    kept = [pair for pair, ok in zip(found, agree, strict=True) if ok]
+    centre = centre_height(camera, [c for _, c in kept], [m.footprint_mm for m, _ in kept])
+    height = float(np.median(heights[agree]))
+    return MeasuredHeight(height, float(np.abs(heights[agree] - height).max()),
+                          min(centre, height), int(agree.sum()), len(found))
+
+
 def enroll(
     root: Path | str,
     config: AnalysisConfig | None = None,
@@ -526,7 +580,9 @@ def enroll(
         positions: where the object stood in views (``LABEL/FILE`` -> counter mm,
             :func:`load_positions`); with ``camera`` (the counter's pose), each object's
             ``centre_height_mm`` is measured from them (:func:`position.centre_height`).
-        camera: the calibration, for ``positions``.
+        camera: the calibration, for ``positions``; with the counter's pose, each object's
+            height is measured from its views (:func:`measure_height`), and without
+            ``positions`` its centre height too.
 
     Raises:
         ModelError: a missing background or views, unreadable images, a view where nothing
@@ -564,8 +620,14 @@ def enroll(
             _centre_height(views, root, positions, camera)
             if positions and camera is not None else None
         )
+        measured = (measure_height(views, background, camera, config.enroll)
+                    if camera is not None and camera.rvec is not None else None)
+        if measured is not None and centre is None:
+            centre = measured.centre_height_mm
         objects[label] = replace(
-            own, perturbed=perturbed_distances(own, views, config), centre_height_mm=centre
+            own, perturbed=perturbed_distances(own, views, config), centre_height_mm=centre,
+            height_mm=None if measured is None else measured.height_mm,
+            height_spread_mm=None if measured is None else measured.spread_mm,
         )
     models = ModelSet(params=params, objects=objects, calibration=calibration)
     models, checks = with_checks(models, config)

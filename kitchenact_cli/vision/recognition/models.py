@@ -18,7 +18,9 @@ Model file (YAML, readable, written atomically; see :func:`save_models`)::
                                      # exposure, noise and JPEG to the object's own views
         centre_height_mm: float      # optional: the height (mm) whose plane the region
                                      # centroid's ray meets above the footprint centre
-                                     # (enroll --positions)
+                                     # (enroll --positions, else measured)
+        height_mm: float             # optional: the height enroll measured from the views
+        height_spread_mm: float      # ... and how far the agreeing views lie from it
         views:
           - {file, area_px, area_mm2, mean_lightness,
              busy: float,                       # optional: busy_share of the view
@@ -75,6 +77,10 @@ class ObjectModel:
     # the height (mm) at which the visible centroid's ray passes above the footprint's
     # centre (from views whose positions are known); None: not measured
     centre_height_mm: float | None = None
+    # the object's height (mm) measured from its views by enroll, and how far the views
+    # that agree lie from it; None: not measured
+    height_mm: float | None = None
+    height_spread_mm: float | None = None
 
     def __post_init__(self) -> None:
         if not self.views:
@@ -216,6 +222,9 @@ def models_to_yaml(models: ModelSet) -> dict[str, Any]:
                if obj.perturbed else {}),
             **({"centre_height_mm": round(obj.centre_height_mm, 1)}
                if obj.centre_height_mm is not None else {}),
+            **({"height_mm": round(obj.height_mm, 1),
+                "height_spread_mm": round(obj.height_spread_mm or 0.0, 1)}
+               if obj.height_mm is not None else {}),
             "views": [_view_to_yaml(v) for v in obj.views],
         }
     return {
@@ -303,6 +312,14 @@ def _share(value: Any, where: str) -> float:
     return float(value)
 
 
+def _height(value: Any, where: str, key: str) -> float | None:
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, int | float) or value < 0:
+        raise ModelError(f"{where}: {key} must be a height in mm; re-run enroll")
+    return float(value)
+
+
 def _elongation(value: Any, where: str) -> float:
     if value is None:
         return math.nan  # enrolled before the elongation was measured
@@ -383,9 +400,11 @@ def models_from_yaml(data: Any, where: str, expected: DescriptorParams | None = 
             not isinstance(centre, int | float) or isinstance(centre, bool) or centre < 0
         ):
             raise ModelError(f"{at}: centre_height_mm must be a height in mm; re-run enroll")
+        height, spread = (_height(obj.get(key), at, key)
+                          for key in ("height_mm", "height_spread_mm"))
         objects[str(label)] = ObjectModel(
             str(label), tuple(views), {str(m): float(v) for m, v in perturbed.items()},
-            None if centre is None else float(centre),
+            None if centre is None else float(centre), height, spread,
         )
     unknown = data.get("unknown_distance") or {}
     if not isinstance(unknown, dict) or not all(

@@ -135,3 +135,23 @@ def test_choose_topics_ranking() -> None:
     only_depth = [t for t in topics if "depth" in t.name]
     with pytest.raises(SourceError, match="no colour image topic"):
         choose_topics(path, only_depth, firsts, SourceOptions())
+
+
+def test_depth_in_its_own_cameras_frame_is_not_used_as_if_registered(caplog) -> None:
+    def framed(message: dict, frame: str) -> dict:
+        return dict(message, header={"frame_id": frame, "stamp": {"secs": 0, "nsecs": 0}})
+
+    topics = [meta("/camera/rgb/image_color", "sensor_msgs/Image"),
+              meta("/camera/depth/image_raw", "sensor_msgs/Image"),
+              meta("/camera/depth/camera_info", "sensor_msgs/CameraInfo")]
+    firsts = {"/camera/rgb/image_color": framed(raw("rgb8"), "camera_rgb_optical_frame"),
+              "/camera/depth/image_raw": framed(raw("16UC1"), "camera_depth_optical_frame")}
+    path = Path("kinect.mcap")
+    assert choose_topics(path, topics, firsts, SourceOptions()).depth == ""
+    assert caplog.text.count("not registered to the colour image") == 1
+    # in the colour camera's frame it is aligned; --depth-topic uses it as it is
+    aligned = dict(firsts, **{"/camera/depth/image_raw": framed(
+        raw("16UC1"), "camera_rgb_optical_frame")})
+    assert choose_topics(path, topics, aligned, SourceOptions()).depth == "/camera/depth/image_raw"
+    forced = SourceOptions(depth_topic="/camera/depth/image_raw")
+    assert choose_topics(path, topics, firsts, forced).depth == "/camera/depth/image_raw"

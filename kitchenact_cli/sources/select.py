@@ -214,6 +214,16 @@ def depth_score(meta: TopicMeta, first: Any) -> tuple[float, int, str]:
     return (score, meta.count, meta.name)
 
 
+def _unregistered(depth: Any, colour: Any, name: str) -> bool:
+    """A depth topic in another optical frame than the colour image's (a Kinect driver's
+    ``depth/image_raw``), by the frame ids of their first messages; one named
+    ``registered`` is taken as aligned."""
+    if depth is None or colour is None or "registered" in name.lower():
+        return False
+    depth_frame, colour_frame = decode.frame_id(depth), decode.frame_id(colour)
+    return bool(depth_frame and colour_frame and depth_frame != colour_frame)
+
+
 def _topic_list(topics: Iterable[TopicMeta]) -> str:
     return ", ".join(f"{t.name} ({t.schema})" for t in topics) or "none"
 
@@ -270,6 +280,15 @@ def choose_topics(
             if candidates
             else ""
         )
+    if depth and options.depth_topic is None and _unregistered(firsts.get(depth),
+                                                               firsts.get(image), depth):
+        # read as if aligned, its readings land beside the objects they belong to
+        log.warning(
+            "%s: depth %s is in its own camera's frame (%s), not registered to the colour "
+            "image (%s); no depth used (record a depth_registered topic, or give "
+            "--depth-topic to use it as it is)", path, depth,
+            decode.frame_id(firsts[depth]), decode.frame_id(firsts[image]))
+        depth = ""
     tf = [t.name for t in topics if t.kind == "tf" and t.readable and t.count > 0]
     static = tuple(n for n in tf if "static" in n.lower())
     return Selection(

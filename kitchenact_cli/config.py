@@ -468,6 +468,24 @@ class CalibrationConfig:
         0.5, "warn when the views' boards cover less of the image than this share", 0.0, 1.0
     )
 
+    # calibrate --plane-from-depth: the support plane of Pieropan et al. 2013
+    plane_inlier_mm: float = setting(
+        5.0, "--plane-from-depth: a depth reading this close (mm) to the plane is on it", 0.1,
+        100.0,
+    )
+    plane_iterations: int = setting(
+        300, "--plane-from-depth: RANSAC draws of three readings", 1, 100000
+    )
+    plane_min_share: float = setting(
+        0.3, "--plane-from-depth: the plane must hold this share of the readings", 0.0, 1.0
+    )
+    plane_step_px: int = setting(
+        4, "--plane-from-depth: every n-th pixel of the depth image read", 1, 64
+    )
+    plane_frames: int = setting(
+        5, "--plane-from-depth: depth images of the recording's first static frames whose "
+        "per-pixel median is fitted", 1, 1000
+    )
 
 @dataclass(frozen=True, slots=True)
 class EvaluationConfig:

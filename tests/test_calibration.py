@@ -831,3 +831,54 @@ def test_committed_calibration_matches_the_sample_camera_truth() -> None:
     # the whole visible counter, out to the far image corners 1.6 m from the board
     # (measured 0.16 mm median, 0.77 mm worst: bench/bench_calibration.py)
     assert np.median(error) < 0.5 and error.max() < 2.0
+
+
+def test_the_counter_plane_from_depth_is_the_boards_and_ignores_what_stands_on_it() -> None:
+    import cv2
+    import numpy as np
+
+    from kitchenact_cli.calibration.depth_plane import plane_error, table_from_depth
+    from kitchenact_cli.calibration.planes import TableFit
+    from kitchenact_cli.errors import CalibrationError
+    from tests.test_position import tilted_camera
+
+    camera = tilted_camera()
+    R = cv2.Rodrigues(camera.rvec)[0]
+    normal, distance = R[:, 2], float(R[:, 2] @ camera.tvec)  # board z into the counter
+    ys, xs = np.mgrid[0:480, 0:640]
+    rays = np.stack([(xs - camera.K[0, 2]) / camera.K[0, 0], (ys - camera.K[1, 2]) / camera.K[1, 1],
+                     np.ones_like(xs, float)], axis=-1)
+    z_mm = distance / (rays @ normal)  # depth along the optical axis
+    rng = np.random.default_rng(3)
+    depths = []
+    for _ in range(3):
+        depth = (z_mm / 1000.0 + rng.normal(0, 0.001, z_mm.shape)).astype(np.float32)
+        depth[200:300, 250:400] -= 0.15  # a box standing on the counter
+        depth[:40, :] = np.nan  # no readings
+        depths.append(depth)
+    fit = table_from_depth(depths, camera.K, camera.dist)
+    angle, offset = plane_error(fit, rvec=camera.rvec, tvec=camera.tvec)
+    assert angle < 0.1 and offset < 1.0
+    assert 0.8 < fit.inliers.mean() < 0.97  # the box's readings are no counter
+    # the pixels through its homography land on the true plane
+    board = TableFit("board", camera.rvec, camera.tvec, camera.homography, 0.0,
+                     np.zeros(1), np.ones(1, bool), np.zeros((0, 2)))
+    assert plane_error(fit, board) == pytest.approx((angle, offset))
+    with pytest.raises(CalibrationError, match="no plane holds"):
+        table_from_depth([rng.uniform(0.5, 2.0, (480, 640)).astype(np.float32)],
+                         camera.K, camera.dist)
+
+
+def test_plane_from_depth_of_a_recording_without_depth_is_one_line_exit_2(runner) -> None:
+    from kitchenact_cli.cli import app
+
+    root = Path(__file__).resolve().parents[1]
+    video = root / "sample_videos" / "sessions" / "juice.mp4"
+    result = runner.invoke(app, ["calibrate", "--calib", str(root / "calib" / "camera.yaml"),
+                                 "--plane-from-depth", str(video), "--out", "x.yaml"])
+    assert result.exit_code == 2
+    assert "no depth registered to the colour image" in result.output
+    assert "Traceback" not in result.output
+    both = runner.invoke(app, ["calibrate", "--calib", str(root / "calib" / "camera.yaml"),
+                               "--plane-from-depth", str(video), "--points", "p.yaml"])
+    assert both.exit_code == 2 and "pass one" in both.output

@@ -44,6 +44,29 @@ def _views_table(fit: cal.IntrinsicsFit, views: list[cal.View]) -> Table:
     return table
 
 
+def _plane_from_depth(path: Path, camera: cal.CameraCalibration, settings: Any) -> cal.TableFit:
+    """The counter plane from the depth of a recording's first frames (``plane_frames``)."""
+    from kitchenact_cli.calibration.depth_plane import table_from_depth
+    from kitchenact_cli.sources import SourceOptions, open_source
+
+    source = open_source(path, SourceOptions())
+    depths = []
+    for frame in source.frames():
+        if frame.depth is not None:
+            if frame.depth.shape[::-1] != tuple(camera.size):
+                raise CalibrationError(
+                    f"--plane-from-depth {path}: depth is {frame.depth.shape[1]}x"
+                    f"{frame.depth.shape[0]}, the camera {camera.size[0]}x{camera.size[1]}")
+            depths.append(frame.depth)
+            if len(depths) >= settings.plane_frames:
+                break
+    if not depths:
+        raise CalibrationError(
+            f"--plane-from-depth {path}: no depth registered to the colour image in this "
+            "recording (kitchenact info lists its topics); use --table or --points")
+    return table_from_depth(depths, camera.K, camera.dist, settings)
+
+
 def _table_table(fit: cal.TableFit, camera: cal.CameraCalibration) -> Table:
     import numpy as np
 
@@ -155,6 +178,15 @@ def calibrate(
             "gives the counter plane without a board."
         ),
     ] = None,
+    plane_from_depth: Annotated[
+        Path | None,
+        typer.Option(
+            "--plane-from-depth",
+            help="A recording with depth registered to the colour image (MCAP, bag): the "
+            "counter plane fitted to the depth of its first frames (RANSAC), no board "
+            "lying on the counter needed.",
+        ),
+    ] = None,
     calib: Annotated[
         Path | None,
         typer.Option(help="Existing calibration whose intrinsics to reuse (no images)."),
@@ -242,8 +274,9 @@ def calibrate(
     if detector not in cal.DETECTORS:
         raise CalibrationError(f"--detector {detector!r}: choose one of {', '.join(cal.DETECTORS)}")
     tables = list(table_images or [])
-    if tables and points is not None:
-        raise CalibrationError("--table and --points both give the counter plane; pass one")
+    if sum((bool(tables), points is not None, plane_from_depth is not None)) > 1:
+        raise CalibrationError(
+            "--table, --points and --plane-from-depth each give the counter plane; pass one")
     board = cal.BoardSpec.parse(board_text, square_mm)
     from kitchenact_cli.config import load_config
 
@@ -319,6 +352,8 @@ def calibrate(
         table_fit = cal.fit_points(
             pixels, mm, camera.K, camera.dist, ransac_mm=ransac_mm, where=str(points)
         )
+    elif plane_from_depth is not None:
+        table_fit = _plane_from_depth(plane_from_depth, camera, settings)
     world = cal.parse_world_origin(world_origin) if world_origin is not None else np.eye(4)
     if table_fit is not None:
         camera = cal.CameraCalibration(
@@ -335,7 +370,8 @@ def calibrate(
         if table_fit.source == "points":
             out.print(_points_table(table_fit, cal.load_points(points)[1]))  # type: ignore[arg-type]
     elif world_origin is not None:
-        raise CalibrationError("--world-origin needs --table or --points (a counter plane)")
+        raise CalibrationError(
+            "--world-origin needs --table, --points or --plane-from-depth (a counter plane)")
 
     cal.save_calibration(
         out_path,

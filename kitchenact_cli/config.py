@@ -220,9 +220,10 @@ class RecognitionConfig:
     )
     # on the default look's sessions enrolled objects sit up to 1.4x their perturbed-view
     # distance from their views, on the second look's 95% below 1.65x, an apple 1.6-1.85x
-    # from the cup's and a cutting board 1.6-3.4x from the cereal box's (docs/untuned.md)
+    # from the cup's and a cutting board 1.6-3.4x from the cereal box's; the lower half of
+    # the committed models' cereal box alone 1.62x (docs/untuned.md)
     perturbed_factor: float = setting(
-        1.6, "colour+: an object's unknown distance is at least this x its enrollment's "
+        1.65, "colour+: an object's unknown distance is at least this x its enrollment's "
         "perturbed-view distance (how far its cues move under another exposure, noise "
         "and compression)", 0.0, 10.0,
     )

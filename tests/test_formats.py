@@ -128,7 +128,11 @@ def test_models_example_is_what_enroll_writes(tmp_path: Path) -> None:
     example = _yaml(_examples()["models"])
     # object names are data: compare the documented object with one that was enrolled
     documented = next(iter(example["objects"].values()))
-    documented.pop("centre_height_mm")  # only with --positions (the doc says so)
+    # written only when measured (the doc says so): the test scene's flat squares have
+    # neither positions nor a height their views agree on
+    for key in ("centre_height_mm", "height_mm", "height_spread_mm"):
+        if key not in real["objects"][next(iter(real["objects"]))]:
+            documented.pop(key)
     example["objects"] = {next(iter(real["objects"])): documented}
     assert_same_shape(example, real, open_keys=("objects",))
 

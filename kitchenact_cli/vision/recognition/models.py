@@ -18,10 +18,14 @@ Model file (YAML, readable, written atomically; see :func:`save_models`)::
                                      # exposure, noise and JPEG to the object's own views
         centre_height_mm: float      # optional: the height (mm) whose plane the region
                                      # centroid's ray meets above the footprint centre
-                                     # (enroll --positions)
+                                     # (enroll --positions, else measured)
+        height_mm: float             # optional: the height enroll measured from the views
+        height_spread_mm: float      # ... and how far the agreeing views lie from it
         views:
           - {file, area_px, area_mm2, mean_lightness,
              busy: float,                       # optional: busy_share of the view
+             elongation: float,                 # optional: long / short side of its
+                                                # minAreaRect (the shape check)
              colour: [bins*bins+2 floats],      # the thesis' rg histogram
              soft: [bins*bins+2 floats],        # colour+ cues from here on
              lightness: [lightness_bins floats], core: [...], rim: [...]}
@@ -88,6 +92,10 @@ class ObjectModel:
     # the height (mm) at which the visible centroid's ray passes above the footprint's
     # centre (from views whose positions are known); None: not measured
     centre_height_mm: float | None = None
+    # the object's height (mm) measured from its views by enroll, and how far the views
+    # that agree lie from it; None: not measured
+    height_mm: float | None = None
+    height_spread_mm: float | None = None
 
     def __post_init__(self) -> None:
         if not self.views:
@@ -122,6 +130,13 @@ class ObjectModel:
     def mean_lightness(self) -> float:
         """Mean lightness (0..255) of the views."""
         return float(np.mean([v.descriptor.mean_lightness for v in self.views]))
+
+    @property
+    def elongation(self) -> float:
+        """The most elongated view's :func:`elongation` (NaN: none measured)."""
+        found = [v.descriptor.elongation for v in self.views
+                 if math.isfinite(v.descriptor.elongation)]
+        return max(found) if found else math.nan
 
     @property
     def busy(self) -> float:
@@ -204,6 +219,7 @@ def _view_to_yaml(view: ViewModel) -> dict[str, Any]:
         "area_mm2": round(d.area_mm2, 1) if d.area_mm2 > 0 else None,
         "mean_lightness": round(d.mean_lightness, 2),
         **({"busy": round(d.busy, 4)} if math.isfinite(d.busy) else {}),
+        **({"elongation": round(d.elongation, 3)} if math.isfinite(d.elongation) else {}),
         **{cue: _floats(getattr(d, cue)) for cue in CUES},
     }
 
@@ -221,6 +237,9 @@ def models_to_yaml(models: ModelSet) -> dict[str, Any]:
                if obj.perturbed else {}),
             **({"centre_height_mm": round(obj.centre_height_mm, 1)}
                if obj.centre_height_mm is not None else {}),
+            **({"height_mm": round(obj.height_mm, 1),
+                "height_spread_mm": round(obj.height_spread_mm or 0.0, 1)}
+               if obj.height_mm is not None else {}),
             "views": [_view_to_yaml(v) for v in obj.views],
         }
     return {
@@ -363,6 +382,22 @@ def _share(value: Any, where: str) -> float:
     return float(value)
 
 
+def _height(value: Any, where: str, key: str) -> float | None:
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, int | float) or value < 0:
+        raise ModelError(f"{where}: {key} must be a height in mm; re-run enroll")
+    return float(value)
+
+
+def _elongation(value: Any, where: str) -> float:
+    if value is None:
+        return math.nan  # enrolled before the elongation was measured
+    if isinstance(value, bool) or not isinstance(value, int | float) or value < 1:
+        raise ModelError(f"{where}: elongation must be a ratio >= 1, got {value!r}")
+    return float(value)
+
+
 def _params_from_yaml(data: Any, where: str) -> DescriptorParams:
     """The file's format, version and descriptor parameters, checked."""
     if not isinstance(data, dict) or data.get("format") != FORMAT:
@@ -410,6 +445,7 @@ def _object_from_yaml(label: Any, obj: Any, where: str, lengths: dict[str, int])
             area_mm2=_area(view.get("area_mm2"), vat),
             mean_lightness=_area(view.get("mean_lightness", 0), vat),
             busy=_share(view.get("busy"), vat),
+            elongation=_elongation(view.get("elongation"), vat),
         )
         views.append(ViewModel(str(view.get("file", f"view_{i + 1}")), descriptor))
     perturbed = obj.get("perturbed") or {}
@@ -423,9 +459,10 @@ def _object_from_yaml(label: Any, obj: Any, where: str, lengths: dict[str, int])
         not isinstance(centre, int | float) or isinstance(centre, bool) or centre < 0
     ):
         raise ModelError(f"{at}: centre_height_mm must be a height in mm; re-run enroll")
+    height, spread = (_height(obj.get(key), at, key) for key in ("height_mm", "height_spread_mm"))
     return ObjectModel(
         str(label), tuple(views), {str(m): float(v) for m, v in perturbed.items()},
-        None if centre is None else float(centre),
+        None if centre is None else float(centre), height, spread,
     )
 
 

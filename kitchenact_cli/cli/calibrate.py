@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+import math
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any
 
@@ -76,7 +77,9 @@ def _table_table(fit: cal.TableFit, camera: cal.CameraCalibration) -> Table:
     table.add_column("value", justify="right")
     distance = float(np.linalg.norm(fit.tvec))
     height = float(camera.camera_to_counter(np.zeros((1, 3)))[0, 2])
-    table.add_row("pose reprojection RMS", f"{fit.rms_px:.3f} px")
+    # a plane fitted to depth has no board to reproject
+    table.add_row("pose reprojection RMS",
+                  f"{fit.rms_px:.3f} px" if math.isfinite(fit.rms_px) else "- (no board)")
     table.add_row(
         "counter residual RMS / max",
         f"{fit.rms_mm:.3f} / {fit.residuals_mm[fit.inliers].max():.3f} mm",

@@ -138,12 +138,13 @@ class Annotator:
         for name in self.activities:
             y += 34
             instant = float(record["instant"].get(name, 0.0))
-            acc = float(accumulated.get(name, 0.0)) / top
+            acc = max(0.0, float(accumulated.get(name, 0.0)) / top)
             cv2.putText(panel, name, (8, y - 12), FONT, 0.4, (230, 230, 230), 1)
             cv2.rectangle(panel, (8, y - 8), (8 + int(200 * instant), y - 2), (0, 200, 255), -1)
             cv2.rectangle(panel, (8, y), (8 + int(200 * acc), y + 6), (80, 220, 80), -1)
-        cv2.putText(panel, "orange: instant, green: accumulated", (8, panel.shape[0] - 10),
-                    FONT, 0.33, (180, 180, 180), 1)
+        legend = ("orange: confidence, green: evidence" if "confidence" in record
+                  else "orange: instant, green: accumulated")
+        cv2.putText(panel, legend, (8, panel.shape[0] - 10), FONT, 0.33, (180, 180, 180), 1)
 
     def close(self) -> None:
         """Finish the file and move it into place."""

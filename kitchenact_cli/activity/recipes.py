@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -185,17 +185,7 @@ def load_recipe(path: Path) -> Recipe:
         ConfigError: unreadable file, YAML syntax error (with its line), or a bad recipe.
     """
     data = read_yaml(path, "recipe")
-    recipe = recipe_from_mapping(data, str(path), default_name=path.stem)
-    return Recipe(
-        name=recipe.name,
-        ingredients=recipe.ingredients,
-        utensils=recipe.utensils,
-        substitutes=recipe.substitutes,
-        average_time=recipe.average_time,
-        weights=recipe.weights,
-        source=path,
-        actions=recipe.actions,
-    )
+    return replace(recipe_from_mapping(data, str(path), default_name=path.stem), source=path)
 
 
 def check_unique(recipes: Iterable[Recipe]) -> tuple[Recipe, ...]:

@@ -97,8 +97,8 @@ def case_commands(case: str, work: Path, sessions: int) -> list[Timing]:
         copies = []
         for i in range(sessions):
             copy = folder / f"coffee_{i:02d}.mp4"
-            if not copy.exists():
-                copy.symlink_to(mp4)
+            if not copy.exists():  # a copy, not a link: run analyses a file named twice once
+                shutil.copyfile(mp4, copy)
             copies.append(str(copy))
         return [Timing(f"run {sessions} sessions --jobs {jobs}",
                        [*KITCHENACT, "run", *copies, *run_inputs(work / f"batch{jobs}"),

@@ -11,7 +11,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 HEAVY = ("numpy", "scipy", "sklearn", "matplotlib", "cv2", "mcap", "yaml", "rosbags",
-         "google.protobuf")
+         "google.protobuf", "av")
 
 
 def _loaded_after(code: str) -> list[str]:
@@ -39,11 +39,20 @@ def test_version_and_help_load_nothing_heavy(args: list[str]) -> None:
     assert _loaded_after(code) == []
 
 
-def test_run_modules_load_neither_sklearn_nor_matplotlib() -> None:
-    loaded = _loaded_after("import kitchenact_cli.cli.run, kitchenact_cli.run.session\n"
-                           "import kitchenact_cli.run.pipeline")
-    assert "numpy" in loaded  # the probe sees what the analysis needs
-    assert "sklearn" not in loaded and "matplotlib" not in loaded
+def test_a_run_loads_neither_scipy_sklearn_matplotlib_nor_pyav(tmp_path: Path) -> None:
+    sample = ROOT / "sample_videos" / "sessions" / "juice.mp4"
+    args = ["run", str(sample), "--calib", str(ROOT / "calib" / "camera.yaml"), "--models",
+            str(ROOT / "models" / "objects.yaml"), "--recipes", str(ROOT / "recipes"),
+            "--out", str(tmp_path)]
+    code = (
+        "import kitchenact_cli.cli as cli\n"
+        f"sys.argv = ['kitchenact', *{args!r}]\n"
+        "try:\n    cli.main()\nexcept SystemExit as exc:\n    assert not exc.code, exc.code\n"
+    )
+    loaded = _loaded_after(code)
+    assert (tmp_path / "juice" / "activity.png").is_file()  # the whole run, plot included
+    assert "numpy" in loaded and "cv2" in loaded  # the probe sees what the analysis needs
+    assert not {"scipy", "sklearn", "matplotlib", "av"} & set(loaded), loaded
 
 
 def test_package_names_still_load_on_use() -> None:

@@ -1,32 +1,91 @@
 """``activity.png``: the per-frame confidences (method likelihood; the instantaneous scores
 of method formula) and the accumulated evidence or scores over time, episodes shaded.
 
-One Agg figure (no pyplot state, no display), one array per curve. Recipes whose scores
-are equal would hide each other: each curve has its own line style, drawn so that a
-dashed line over a solid one lets both colours show. The legend sits outside the axes,
-so it covers no peak. With the truth, a strip under the curves sets the true segments
-against the episodes found.
+Drawn with OpenCV into one image, one array per curve: matplotlib's import alone would
+cost every run about half a second, longer than the plot takes to draw. Recipes whose
+scores are equal would hide each other: each curve has its own dash pattern, drawn in
+order so that a dashed line over a solid one lets both colours show. The legend sits
+right of the panels, so it covers no peak. With the truth, a strip under the curves sets
+the true segments against the episodes found.
 """
 
 from __future__ import annotations
 
-import io
+import math
 from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import cv2
 import numpy as np
 import numpy.typing as npt
-from matplotlib import colormaps
-from matplotlib.backends.backend_agg import FigureCanvasAgg
-from matplotlib.figure import Figure
 
 from kitchenact_cli.activity.likelihood import NONE
 from kitchenact_cli.outputs.results import write_bytes_atomic
 
-# solid first (underneath), then ever sparser dashes drawn over it
-LINE_STYLES = ("-", (0, (5, 3)), (0, (1, 2)), (0, (6, 2, 1, 2)), (0, (2, 4)),
-               (0, (8, 3, 1, 3, 1, 3)))
+Image = npt.NDArray[np.uint8]
+# matplotlib's "tab10" palette
+TAB10 = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2",
+         "#7f7f7f", "#bcbd22", "#17becf")
+# dash patterns (px on, px off, ...): solid first (underneath), then ever sparser dashes
+DASHES: tuple[tuple[int, ...], ...] = ((), (10, 6), (2, 4), (12, 4, 2, 4), (4, 8),
+                                       (16, 6, 2, 6, 2, 6))
+NONE_DASH = (6, 4)
+BLACK, GREY, SHADE, WHITE = (0, 0, 0), (115, 115, 115), (224, 224, 224), (255, 255, 255)
+FONT = cv2.FONT_HERSHEY_SIMPLEX
+SUBPIXEL_BITS = 4  # polyline coordinates in 1/16 px
+
+
+@dataclass(frozen=True)
+class Box:
+    """A rectangle of the image, in px: left, top, right, bottom."""
+
+    x0: int
+    y0: int
+    x1: int
+    y1: int
+
+    def overlaps(self, other: Box) -> bool:
+        return self.x0 < other.x1 and other.x0 < self.x1 and self.y0 < other.y1 \
+            and other.y0 < self.y1
+
+
+@dataclass
+class Panel:
+    """One set of axes: where it sits and the data range it shows."""
+
+    box: Box
+    t_range: tuple[float, float]
+    y_range: tuple[float, float]
+
+    def x(self, t: npt.ArrayLike) -> npt.NDArray[np.float64]:
+        lo, hi = self.t_range
+        return self.box.x0 + (np.asarray(t, np.float64) - lo) / (hi - lo) * (self.box.x1
+                                                                              - self.box.x0)
+
+    def y(self, value: npt.ArrayLike) -> npt.NDArray[np.float64]:
+        lo, hi = self.y_range
+        return self.box.y1 - (np.asarray(value, np.float64) - lo) / (hi - lo) * (
+            self.box.y1 - self.box.y0)
+
+
+@dataclass
+class ActivityChart:
+    """The drawn plot and where its parts are (the tests read them)."""
+
+    image: Image
+    panels: list[Panel]
+    legend: Box | None = None
+    legend_names: list[str] = field(default_factory=list)
+    strip: Panel | None = None
+    points: int = 0
+
+
+def bgr(hex_colour: str) -> tuple[int, int, int]:
+    """``"#rrggbb"`` as OpenCV's (blue, green, red)."""
+    red, green, blue = (int(hex_colour[i:i + 2], 16) for i in (1, 3, 5))
+    return blue, green, red
 
 
 def _columns(frames: Iterable[dict[str, Any]], max_points: int
@@ -57,60 +116,206 @@ def _columns(frames: Iterable[dict[str, Any]], max_points: int
         scores("accumulated"), none
 
 
-def activity_figure(
+def nice_ticks(lo: float, hi: float, most: int = 7) -> list[float]:
+    """Round tick values (1, 2, 2.5 or 5 times a power of ten) covering ``[lo, hi]``."""
+    if hi <= lo:
+        return [lo]
+    raw = (hi - lo) / max(1, most - 1)
+    power = 10.0 ** math.floor(math.log10(raw))
+    step = next(m * power for m in (1, 2, 2.5, 5, 10) if m * power >= raw)
+    first = math.ceil(lo / step - 1e-9) * step
+    return [round(first + i * step, 10) for i in range(int((hi - first) / step + 1e-9) + 1)]
+
+
+def _label(value: float) -> str:
+    return f"{value:.10g}" if abs(value) < 1e6 else f"{value:.3g}"
+
+
+def _text(image: Image, text: str, origin: tuple[int, int], scale: float = 0.42,
+          colour: tuple[int, int, int] = BLACK, align: str = "left") -> None:
+    """``text`` with its baseline at ``origin``, left-, centre- or right-aligned."""
+    (width, _), _ = cv2.getTextSize(text, FONT, scale, 1)
+    x, y = origin
+    x -= {"left": 0, "centre": width // 2, "right": width}[align]
+    cv2.putText(image, text, (x, y), FONT, scale, colour, 1, cv2.LINE_AA)
+
+
+def _vertical_text(image: Image, text: str, centre: tuple[int, int],
+                   scale: float = 0.42) -> None:
+    """``text`` read bottom to top, centred on ``centre`` (an axis' name)."""
+    (width, height), base = cv2.getTextSize(text, FONT, scale, 1)
+    tile = np.full((height + base + 4, width + 4, 3), 255, np.uint8)
+    cv2.putText(tile, text, (2, height + 2), FONT, scale, BLACK, 1, cv2.LINE_AA)
+    tile = cv2.rotate(tile, cv2.ROTATE_90_COUNTERCLOCKWISE)
+    x = max(0, centre[0] - tile.shape[1] // 2)
+    y = max(0, centre[1] - tile.shape[0] // 2)
+    region = image[y:y + tile.shape[0], x:x + tile.shape[1]]
+    np.minimum(region, tile[:region.shape[0], :region.shape[1]], out=region)
+
+
+def _dashed(points: npt.NDArray[np.float64], pattern: Sequence[int]
+            ) -> list[npt.NDArray[np.float64]]:
+    """The pieces of the polyline ``points`` (n, 2) that the dash ``pattern`` draws."""
+    if not pattern or len(points) < 2:
+        return [points]
+    lengths = np.hypot(*np.diff(points, axis=0).T)
+    along = np.concatenate([[0.0], np.cumsum(lengths)])
+    period = float(sum(pattern))
+    # the curve resampled at every pixel of its length, plus its own vertices
+    at = np.union1d(along, np.arange(0.0, along[-1], 1.0))
+    path = np.column_stack([np.interp(at, along, points[:, 0]),
+                            np.interp(at, along, points[:, 1])])
+    phase = np.mod(at, period)
+    on_ends = np.cumsum(pattern)[::2]
+    starts = np.concatenate([[0], np.cumsum(pattern)[1::2]])[:len(on_ends)]
+    drawn = np.zeros(len(at), bool)
+    for start, end in zip(starts, on_ends, strict=True):
+        drawn |= (phase >= start) & (phase < end)
+    pieces: list[npt.NDArray[np.float64]] = []
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], drawn.astype(np.int8), [0]])))
+    for first, last in zip(edges[::2], edges[1::2], strict=True):
+        piece = path[first:min(last + 1, len(path))]  # up to the next sample: no gaps at 1 px
+        if len(piece) >= 2:
+            pieces.append(piece)
+    return pieces
+
+
+def _curve(image: Image, panel: Panel, times: npt.NDArray[np.float64],
+           values: npt.NDArray[np.float64], colour: tuple[int, int, int],
+           pattern: Sequence[int], thickness: int = 2) -> None:
+    """A step curve: each value held until the next record's time."""
+    if len(times) == 0:
+        return
+    step_t = np.repeat(times, 2)[1:]
+    step_v = np.repeat(values, 2)[:-1]
+    points = np.column_stack([panel.x(step_t), panel.y(step_v)])
+    scaled = [np.round(piece * (1 << SUBPIXEL_BITS)).astype(np.int32).reshape(-1, 1, 2)
+              for piece in _dashed(points, pattern)]
+    cv2.polylines(image, scaled, False, colour, thickness, cv2.LINE_AA, SUBPIXEL_BITS)
+
+
+def _axes(image: Image, panel: Panel, name: str, time_labels: bool) -> None:
+    """Frame, ticks and tick labels of one panel, its name beside it."""
+    box = panel.box
+    for value in nice_ticks(*panel.y_range, most=6):
+        y = int(round(float(panel.y(value))))
+        cv2.line(image, (box.x0 - 4, y), (box.x0, y), BLACK, 1)
+        _text(image, _label(value), (box.x0 - 7, y + 4), 0.38, align="right")
+    for t in nice_ticks(*panel.t_range, most=9):
+        x = int(round(float(panel.x(t))))
+        cv2.line(image, (x, box.y1), (x, box.y1 + 4), BLACK, 1)
+        if time_labels:
+            _text(image, _label(t), (x, box.y1 + 18), 0.38, align="centre")
+    cv2.rectangle(image, (box.x0, box.y0), (box.x1, box.y1), BLACK, 1)
+    _vertical_text(image, name, (14, (box.y0 + box.y1) // 2))
+
+
+def _shade(image: Image, panel: Panel, start: float, end: float,
+           colour: tuple[int, int, int], rows: tuple[float, float] = (0.0, 1.0)) -> None:
+    """A band over ``[start, end]`` s, from ``rows[0]`` to ``rows[1]`` of the panel's height."""
+    box = panel.box
+    x0, x1 = (int(round(float(v))) for v in panel.x([start, end]))
+    x0, x1 = max(x0, box.x0 + 1), min(x1, box.x1 - 1)
+    height = box.y1 - box.y0
+    y0, y1 = box.y1 - int(rows[1] * height), box.y1 - int(rows[0] * height)
+    if x1 > x0:
+        cv2.rectangle(image, (x0, max(y0, box.y0 + 1)), (x1, min(y1, box.y1 - 1)), colour, -1)
+
+
+def _legend(image: Image, left: int, top: int, entries: Sequence[tuple[str, tuple[int, int, int],
+            Sequence[int]]]) -> Box:
+    """The legend's box, entries one under the other with their line's colour and dashes."""
+    widths = [cv2.getTextSize(name, FONT, 0.4, 1)[0][0] for name, _, _ in entries]
+    right = left + 46 + max(widths + [cv2.getTextSize("recipe", FONT, 0.4, 1)[0][0]])
+    bottom = top + 26 + 18 * len(entries)
+    box = Box(left, top, right, bottom)
+    cv2.rectangle(image, (left, top), (right, bottom), (200, 200, 200), 1)
+    _text(image, "recipe", ((left + right) // 2, top + 16), 0.4, align="centre")
+    for i, (name, colour, pattern) in enumerate(entries):
+        y = top + 34 + 18 * i
+        sample = np.array([[left + 8, y - 4], [left + 36, y - 4]], np.float64)
+        scaled = [np.round(p * (1 << SUBPIXEL_BITS)).astype(np.int32).reshape(-1, 1, 2)
+                  for p in _dashed(sample, pattern)]
+        cv2.polylines(image, scaled, False, colour, 2, cv2.LINE_AA, SUBPIXEL_BITS)
+        _text(image, name, (left + 42, y), 0.4)
+    return box
+
+
+def _strip(image: Image, panel: Panel, truth_segments: Sequence[tuple[float, float, str]],
+           episodes: Sequence[dict[str, Any]], colours: dict[str, tuple[int, int, int]]) -> None:
+    """The true segments (upper row) and the episodes found (lower row)."""
+    box = panel.box
+    rows = {"truth": (0.55, 0.95), "found": (0.05, 0.45)}
+    spans = [("truth", s, e, label) for s, e, label in truth_segments]
+    spans += [("found", e["start_t"], e["end_t"], e.get("activity") or "")
+              for e in episodes]
+    for row, start, end, label in spans:
+        _shade(image, panel, start, end, colours.get(label, (190, 190, 190)), rows[row])
+        x = int(round(float(panel.x(start)))) + 3
+        y = box.y1 - int(sum(rows[row]) / 2 * (box.y1 - box.y0)) + 4
+        _text(image, label or "-", (max(x, box.x0 + 3), y), 0.36)
+    cv2.rectangle(image, (box.x0, box.y0), (box.x1, box.y1), BLACK, 1)
+    for row, (low, high) in rows.items():
+        y = box.y1 - int((low + high) / 2 * (box.y1 - box.y0)) + 4
+        _text(image, row, (box.x0 - 7, y), 0.38, align="right")
+
+
+def activity_chart(
     frames: Iterable[dict[str, Any]],
     episodes: Sequence[dict[str, Any]],
     title: str = "",
     truth_segments: Sequence[tuple[float, float, str]] = (),
     max_points: int = 4000,
-) -> Figure:
-    """The activity plot's figure (see :func:`plot_activity`)."""
+) -> ActivityChart:
+    """The activity plot drawn (see :func:`plot_activity`), with where its parts are."""
     times, names, instant, accumulated, none = _columns(frames, max_points)
-    colours = {name: colormaps["tab10"](i % 10) for i, name in enumerate(names)}
-    rows = 3 if truth_segments else 2
-    figure = Figure(figsize=(11, 6.2 if truth_segments else 5.5), layout="constrained")
-    FigureCanvasAgg(figure)
-    axes = figure.subplots(rows, 1, sharex=True, squeeze=False,
-                           height_ratios=[1, 1, 0.32][:rows])[:, 0]
-    top, bottom = axes[0], axes[1]
-    for i, name in enumerate(names):
-        style = {"color": colours[name], "linestyle": LINE_STYLES[i % len(LINE_STYLES)],
-                 "lw": 1.4, "zorder": 2 + i}
-        top.plot(times, instant[:, i], label=name, **style)
-        bottom.plot(times, accumulated[:, i], **style)
-    if none is not None:
-        top.plot(times, none, label="none yet", color="0.45", linestyle=(0, (3, 2)), lw=1.0,
-                 zorder=1)
-    for axis in axes[:2]:
+    colours = {name: bgr(TAB10[i % len(TAB10)]) for i, name in enumerate(names)}
+    ends = [float(times[-1]) if len(times) else 1.0]
+    ends += [e["end_t"] for e in episodes] + [end for _, end, _ in truth_segments]
+    t_range = (0.0, max(1.0, max(ends)) * 1.02)
+    evidence_top = float(accumulated.max()) if accumulated.size else 0.0
+    width, left, right = 990, 70, 840
+    top = 44 if title else 20
+    panel_height, gap = 185, 20
+    image = np.full((top + 2 * panel_height + gap + (100 if truth_segments else 44), width, 3),
+                    255, np.uint8)
+    upper = Panel(Box(left, top, right, top + panel_height), t_range, (-0.05, 1.05))
+    lower_top = top + panel_height + gap
+    lower = Panel(Box(left, lower_top, right, lower_top + panel_height), t_range,
+                  (-0.05 * max(evidence_top, 1.0), 1.05 * max(evidence_top, 1.0)))
+    strip = (Panel(Box(left, lower.box.y1 + 12, right, lower.box.y1 + 56), t_range, (0, 1))
+             if truth_segments else None)
+    for panel in (upper, lower):
         for episode in episodes:
-            axis.axvspan(episode["start_t"], episode["end_t"], color="0.88", zorder=0)
+            _shade(image, panel, episode["start_t"], episode["end_t"], SHADE)
+    if none is not None:
+        _curve(image, upper, times, none, GREY, NONE_DASH, thickness=1)
+    for i, name in enumerate(names):
+        pattern = DASHES[i % len(DASHES)]
+        _curve(image, upper, times, instant[:, i], colours[name], pattern)
+        _curve(image, lower, times, accumulated[:, i], colours[name], pattern)
+    _axes(image, upper, "instantaneous" if none is None else "confidence", False)
+    _axes(image, lower, "accumulated (episode)" if none is None else "evidence (episode)",
+          strip is None)
     for episode in episodes:
         if episode.get("activity"):
-            top.text(episode["start_t"], 1.01, episode["activity"], fontsize=8,
-                     transform=top.get_xaxis_transform(), va="bottom")
-    if truth_segments:
-        strip = axes[2]
-        for start, end, label in truth_segments:
-            strip.axvspan(start, end, ymin=0.55, ymax=0.95, color=colours.get(label, "0.4"))
-            strip.text(start, 0.75, f" {label}", fontsize=7, va="center",
-                       transform=strip.get_xaxis_transform())
-        for episode in episodes:
-            activity = episode.get("activity")
-            strip.axvspan(episode["start_t"], episode["end_t"], ymin=0.05, ymax=0.45,
-                          color=colours.get(activity or "", "0.75"))
-            strip.text(episode["start_t"], 0.25, f" {activity or '-'}", fontsize=7,
-                       va="center", transform=strip.get_xaxis_transform())
-        strip.set_yticks([0.25, 0.75], ["found", "truth"])
-        strip.set_ylim(0, 1)
-    top.set_ylabel("instantaneous" if none is None else "confidence")
-    bottom.set_ylabel("accumulated (episode)" if none is None else "evidence (episode)")
-    axes[-1].set_xlabel("time (s)")
-    if names:
-        figure.legend(loc="outside right upper", fontsize=8, title="recipe",
-                      title_fontsize=8)
+            x = int(round(float(upper.x(episode["start_t"]))))
+            _text(image, episode["activity"], (max(x, left), top - 5), 0.36)
+    if strip is not None:
+        _strip(image, strip, truth_segments, episodes, colours)
+        for t in nice_ticks(*t_range, most=9):
+            x = int(round(float(strip.x(t))))
+            _text(image, _label(t), (x, strip.box.y1 + 18), 0.38, align="centre")
+    bottom = (strip or lower).box.y1
+    _text(image, "time (s)", ((left + right) // 2, bottom + 36), 0.42, align="centre")
     if title:
-        figure.suptitle(title)
-    return figure
+        _text(image, title, ((left + right) // 2, 18), 0.55, align="centre")
+    entries = [(name, colours[name], DASHES[i % len(DASHES)]) for i, name in enumerate(names)]
+    if none is not None:
+        entries.append(("none yet", GREY, NONE_DASH))
+    legend = _legend(image, right + 14, top, entries) if names else None
+    return ActivityChart(image, [upper, lower], legend, [e[0] for e in entries], strip,
+                         len(times))
 
 
 def render_activity(
@@ -121,10 +326,11 @@ def render_activity(
     max_points: int = 4000,
 ) -> bytes:
     """The activity plot as PNG bytes (see :func:`plot_activity`)."""
-    buffer = io.BytesIO()
-    activity_figure(frames, episodes, title, truth_segments, max_points).savefig(
-        buffer, format="png", dpi=90)
-    return buffer.getvalue()
+    chart = activity_chart(frames, episodes, title, truth_segments, max_points)
+    ok, png = cv2.imencode(".png", chart.image)
+    if not ok:
+        raise RuntimeError("OpenCV could not encode the activity plot as PNG")
+    return png.tobytes()
 
 
 def plot_activity(

@@ -26,10 +26,8 @@ from kitchenact_cli.calibration import CameraCalibration
 from kitchenact_cli.config import AnalysisConfig
 from kitchenact_cli.errors import SourceError
 from kitchenact_cli.functional.interaction import InteractionRecorder
-from kitchenact_cli.outputs.annotate import Annotator
 from kitchenact_cli.outputs.results import JsonlWriter, write_json_atomic
-from kitchenact_cli.outputs.results_mcap import ResultsMcap
-from kitchenact_cli.records import Frame
+from kitchenact_cli.records import Frame, SourceInfo
 from kitchenact_cli.sources.base import FrameSource
 from kitchenact_cli.sources.prefetch import prefetched
 from kitchenact_cli.state.actions import ObjectState, ObjectTracker
@@ -43,6 +41,8 @@ from kitchenact_cli.vision.segment import Segmenter
 
 if TYPE_CHECKING:  # scikit-learn loads only with a functional model
     from kitchenact_cli.functional.classify import FunctionalModel
+    from kitchenact_cli.outputs.annotate import Annotator
+    from kitchenact_cli.outputs.results_mcap import ResultsMcap
 
 log = logging.getLogger("kitchenact")
 
@@ -195,6 +195,26 @@ class SessionAnalyser:
         return self.scorer.finish()
 
 
+def _optional_outputs(out_dir: Path, info: SourceInfo, resources: Resources, video: bool,
+                      mcap: bool) -> tuple[Annotator | None, ResultsMcap | None]:
+    """The writers of ``annotated.mp4`` and ``results.mcap`` that were asked for.
+
+    PyAV, the mcap writer and scipy's rotations are imported only for the files they write.
+    """
+    recipes = [r.name for r in resources.recipes]
+    size = (info.width, info.height)
+    annotator = results_mcap = None
+    if video:
+        from kitchenact_cli.outputs.annotate import Annotator
+
+        annotator = Annotator(out_dir / "annotated.mp4", info.fps, size, recipes)
+    if mcap:
+        from kitchenact_cli.outputs.results_mcap import ResultsMcap
+
+        results_mcap = ResultsMcap(out_dir / "results.mcap", size, resources.calibration, recipes)
+    return annotator, results_mcap
+
+
 def analyse(
     source: FrameSource,
     resources: Resources,
@@ -222,16 +242,7 @@ def analyse(
     info = source.info()
     out_dir.mkdir(parents=True, exist_ok=True)
     analyser = SessionAnalyser(resources, info.fps)
-    annotator = (
-        Annotator(out_dir / "annotated.mp4", info.fps, (info.width, info.height),
-                  [r.name for r in resources.recipes])
-        if video else None
-    )
-    results_mcap = (
-        ResultsMcap(out_dir / "results.mcap", (info.width, info.height), resources.calibration,
-                    [r.name for r in resources.recipes])
-        if mcap else None
-    )
+    annotator, results_mcap = _optional_outputs(out_dir, info, resources, video, mcap)
     frames = 0
     read_clock = time.perf_counter()
     try:

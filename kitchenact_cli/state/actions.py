@@ -21,7 +21,7 @@ from dataclasses import dataclass, field, replace
 from enum import Enum
 
 import numpy as np
-from scipy.optimize import linear_sum_assignment
+from kitchenact_cli.state.assignment import linear_sum_assignment
 
 from kitchenact_cli.config import ActionConfig
 from kitchenact_cli.vision.recognise import UNKNOWN

@@ -1,18 +1,23 @@
-"""Time the analysis of one static state with 5 objects, per stage (the seed's Table 5.2).
+"""Time the analysis of one static state with 5 objects, per stage (the thesis' Table 5.2).
 
 Builds a snapshot from the committed enrollment views (five objects pasted apart on the
 empty counter), enrolls the models in memory, then times ``state.stage.analyse_state`` --
 the function ``run`` calls on each static state, every step of ``state.steps`` -- over
 many repetitions: as a session's first state (a fresh memory), and as a state after one
-just like it (every object still: the rules of the previous state run). The seed reports
+just like it (every object still: the rules of the previous state run). The thesis reports
 252.9 ms for the whole state.
 
-    python bench/bench_state.py [--repeat 50]
+    python bench/bench_state.py [--repeat 50] [--profile 25]
+
+``--profile N``: also the N functions that take most time inside the timed states
+(cProfile; the timings above are then those of the profiled run, slower).
 """
 
 from __future__ import annotations
 
 import argparse
+import cProfile
+import pstats
 import time
 from collections import defaultdict
 from pathlib import Path
@@ -51,7 +56,10 @@ def snapshot(config: AnalysisConfig) -> tuple[np.ndarray, np.ndarray]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=50)
+    parser.add_argument("--profile", type=int, default=0, metavar="N",
+                        help="Print the N functions that take most time in the states.")
     args = parser.parse_args()
+    profile = cProfile.Profile() if args.profile else None
     config = AnalysisConfig()
     calibration = load_calibration(ROOT / "calib" / "camera.yaml")
     models = enroll(ENROLL, config, to_counter=calibration.pixels_to_counter).models
@@ -82,7 +90,11 @@ def main() -> None:
             if fresh:
                 memory = StateMemory(config.actions)
             clock, used = time.perf_counter(), time.process_time()
+            if profile is not None:
+                profile.enable()
             result = analyse_state(frame, memory, tools, config)
+            if profile is not None:
+                profile.disable()
             total_wall += time.perf_counter() - clock
             total_cpu += time.process_time() - used
             for stage, seconds in result.seconds.items():
@@ -95,9 +107,11 @@ def main() -> None:
             print(f"  {stage:<10} {1000 * wall[stage] / n:8.3f}")
         print(f"  {'state':<10} {1000 * total_wall / n:8.3f}   CPU {1000 * total_cpu / n:.3f} ms"
               f" = {total_wall / n / blur:.1f} blurs (CPU {total_cpu / blur_cpu:.1f})"
-              "   (seed: 252.9 ms)")
+              "   (thesis: 252.9 ms)")
     print(f"one 5x5 GaussianBlur of the frame: {1000 * blur:.3f} ms "
           f"(CPU {1000 * blur_cpu / n:.3f})")
+    if profile is not None:
+        pstats.Stats(profile).sort_stats("tottime").print_stats(args.profile)
 
 
 if __name__ == "__main__":

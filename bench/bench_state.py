@@ -82,6 +82,7 @@ def main() -> None:
         # CPU time beside the wall time: on shared cores the wall time swings with the
         # other work, the process's CPU time much less
         wall: dict[str, float] = defaultdict(float)
+        by_step: dict[str, float] = defaultdict(float)
         total_wall = total_cpu = 0.0
         memory = StateMemory(config.actions)
         analyse_state(frame, memory, tools, config)  # the state before, for the second
@@ -99,12 +100,17 @@ def main() -> None:
             total_cpu += time.process_time() - used
             for stage, seconds in result.seconds.items():
                 wall[stage] += seconds
+            for step, seconds in result.step_seconds.items():
+                by_step[step] += seconds
             counts.add(len(result.pieces))
             labels = [piece.label for piece in result.pieces]
         print(f"{title}: regions per state {sorted(counts)}; labels: {labels}")
         print(f"  {'stage':<10} {'mean ms':>8}")
         for stage in stages:
             print(f"  {stage:<10} {1000 * wall[stage] / n:8.3f}")
+        slowest = sorted(by_step.items(), key=lambda item: -item[1])[:6]
+        print("  slowest steps: " + ", ".join(f"{name} {1000 * seconds / n:.2f}"
+                                              for name, seconds in slowest))
         print(f"  {'state':<10} {1000 * total_wall / n:8.3f}   CPU {1000 * total_cpu / n:.3f} ms"
               f" = {total_wall / n / blur:.1f} blurs (CPU {total_cpu / blur_cpu:.1f})"
               "   (thesis: 252.9 ms)")

@@ -33,6 +33,7 @@ class StateResult:
             tracked).
         states: its objects with their actions (the removed ones last).
         seconds: the time it took, by stage of the run's timing.
+        step_seconds: the time each step took, by step name (``bench/bench_state.py``).
     """
 
     event: dict[str, object] | None
@@ -40,6 +41,7 @@ class StateResult:
     pieces: Pieces
     states: tuple[ObjectState, ...] = ()
     seconds: dict[str, float] = field(default_factory=dict)
+    step_seconds: dict[str, float] = field(default_factory=dict)
 
 
 def check_steps(steps: Sequence[str]) -> None:
@@ -69,15 +71,17 @@ def analyse_state(snapshot: Frame, memory: StateMemory, tools: StateTools,
     """
     work = StateWork(snapshot, memory, tools, config, Pieces(tools.segmenter.to_counter))
     seconds: dict[str, float] = defaultdict(float)
-    dismissed = _run(work, config.state.steps, seconds)
+    steps: dict[str, float] = {}
+    dismissed = _run(work, config.state.steps, seconds, steps)
     if dismissed is not None:
-        return StateResult(None, dismissed, work.pieces, seconds=dict(seconds))
+        return StateResult(None, dismissed, work.pieces, seconds=dict(seconds),
+                           step_seconds=steps)
     event = {
         "frame": snapshot.index,
         "t": round(snapshot.t, 4),
         "objects": [state.to_json() for state in work.states],
     }
-    return StateResult(event, None, work.pieces, tuple(work.states), dict(seconds))
+    return StateResult(event, None, work.pieces, tuple(work.states), dict(seconds), steps)
 
 
 def recognise_pieces(snapshot: Frame, pieces: Pieces, memory: StateMemory, tools: StateTools,
@@ -95,16 +99,21 @@ def recognise_pieces(snapshot: Frame, pieces: Pieces, memory: StateMemory, tools
     return work.pieces
 
 
-def _run(work: StateWork, names: Sequence[str], seconds: dict[str, float]) -> str | None:
-    """Run the steps; the name of the one that dismissed the state, if one did."""
+def _run(work: StateWork, names: Sequence[str], seconds: dict[str, float],
+         steps: dict[str, float] | None = None) -> str | None:
+    """Run the steps; the name of the one that dismissed the state, if one did. The time
+    of each goes to its stage in ``seconds`` and, by name, to ``steps``."""
     for name in names:
         step = STEPS[name]
         if work.arm_seen and not step.with_arm:
             continue
         clock = time.perf_counter()
         dismissed = step.run(work)
+        took = time.perf_counter() - clock
         if step.timer is not None:
-            seconds[step.timer] += time.perf_counter() - clock
+            seconds[step.timer] += took
+        if steps is not None:
+            steps[name] = took
         if dismissed:
             return name
     return None

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import gc
 import logging
 import os
 import traceback
@@ -233,6 +234,9 @@ def _run_batch(sessions: list[Path], out_dir: Path, options: RunOptions, jobs: i
     # bad models, calibration or recipes: fail before any session; loaded with the options
     # the sessions use, so they and the --jobs workers forked from here reuse them
     load_resources(options)
+    # what is loaded now lives as long as the run: the collector need not walk it again at
+    # every full collection nor at exit (0.1-0.2 s a run), and forked workers share its pages
+    gc.freeze()
     make_dirs(out_dir)  # a file in the way or no permission: say so before any work
     outcomes: list[_Outcome] = []
     if resume:

@@ -8,8 +8,13 @@ person, after 10, 25, 50, 75 and 100% of its frames.
 - likelihood: ``kitchenact tune``'s fit of method likelihood (activity/learn.py; its own
   settings chosen by a cross-validation inside the training persons), on the object events;
 - logistic regression: scikit-learn's multinomial LogisticRegression on the bag of action
-  labels begun by the share's last frame (counts, every label but SIL), trained on the
-  training persons' bags at every share (so that it knows partial sessions);
+  labels whose event has come by the share's last frame (counts, every label but SIL;
+  with --event-at start the actions begun, with end those ended), trained on the training
+  persons' bags at every share (so that it knows partial sessions). Both sides see the
+  same actions: the likelihood's events are placed at the same frames (the bench checks
+  that the sessions with evidence are exactly those with a label in their bag). Where
+  nothing has been handled yet, the likelihood answers with its idle prior (learned by
+  ``tune`` from the training folds), as the regression answers with its intercept;
 - the likelihood with 20% of the events dropped and with 20% given a wrong object
   (held-out sessions only, seeded, mean and standard deviation of --repeats draws).
 
@@ -42,15 +47,20 @@ ROOT = Path(__file__).resolve().parents[1]
 FRACTIONS = TuneConfig().observed_shares
 
 
-def label_bags(sessions: list[bf.BreakfastSession], labels: list[str]) -> np.ndarray:
-    """``(sessions, fractions, labels)``: counts of each label begun by each share's end."""
+def label_bags(sessions: list[bf.BreakfastSession], labels: list[str], event_at: str
+               ) -> np.ndarray:
+    """``(sessions, fractions, labels)``: counts of each label whose event (at the action's
+    first frame, or the first after it: ``event_at`` as the importer) came by each share's
+    last frame."""
     index = {label: i for i, label in enumerate(labels)}
     bags = np.zeros((len(sessions), len(FRACTIONS), len(labels)))
     for s, session in enumerate(sessions):
         for f, fraction in enumerate(FRACTIONS):
             cut = max(1, math.ceil(fraction * session.frames - 1e-9))
             for segment in session.segments:
-                if segment.label != bf.BACKGROUND and segment.start < cut:
+                frame = segment.start if event_at == "start" else min(segment.end + 1,
+                                                                      session.frames - 1)
+                if segment.label != bf.BACKGROUND and frame < cut:
                     bags[s, f, index[segment.label]] += 1
     return bags
 
@@ -88,11 +98,12 @@ def main() -> int:
         console.print(f"  fold {number}: smoothing {model.smoothing:g}, present "
                       f"{model.present_weight:g}, repeat {model.repeat_weight:g}, time "
                       f"{model.time_weight:g}, kappa {model.kappa:g}, action {model.action_weight:g}, "
-                      f"temperature "
-                      f"{model.temperature:g}", style="dim")
+                      f"temperature {model.temperature:g}, idle prior's first "
+                      f"{max(model.idle, key=model.idle.get) if model.idle else 'none'}",
+                      style="dim")
 
     labels = sorted({seg.label for s in raw for seg in s.segments} - {bf.BACKGROUND})
-    bags = label_bags(raw, labels)
+    bags = label_bags(raw, labels, args.event_at)
     logistic = np.full((len(sessions), len(FRACTIONS)), -1)
     for train, test in folds:
         x = bags[train].reshape(-1, len(labels))
@@ -123,6 +134,12 @@ def main() -> int:
             (logistic == truth[:, None]).mean(axis=0).tolist(),
     }
     begun = bags.sum(axis=2) > 0  # an action (an event) by the share's last frame
+    # the same information on both sides: evidence exactly where the bag has a label
+    unequal = sum(int((m.idle_mask(data.subset(test)) == begun[test]).sum())
+                  for test, m in models)
+    if unequal:
+        console.print(f"{unequal} session shares where one side has seen an action and "
+                      "the other not", style="red")
     for name, guess in (("likelihood", predicted), ("logistic regression", logistic)):
         right = guess == truth[:, None]
         rows[f"{name}, sessions with an action begun"] = [
@@ -159,7 +176,7 @@ def main() -> int:
                    "smoothing": m.smoothing, "present_weight": m.present_weight,
                    "repeat_weight": m.repeat_weight, "time_weight": m.time_weight,
                    "kappa": m.kappa, "action_weight": m.action_weight,
-                   "temperature": m.temperature} for test, m in models],
+                   "temperature": m.temperature, "idle_prior": m.idle} for test, m in models],
         "seconds": time.perf_counter() - clock,
     }
     console.print(f"{report['seconds']:.1f} s")

@@ -130,3 +130,35 @@ def test_fit_chooses_among_the_tune_settings_grids() -> None:
     # one group only: nothing to choose by, the single-group kappa
     alone = EvidenceSessions([dataclasses.replace(s, group="g0") for s in sessions], RECIPES, CFG)
     assert fit(alone, tune=TuneConfig(single_group_kappa=9.0)).kappa == 9.0
+
+
+def test_idle_prior_is_learned_from_the_states_with_nothing_handled() -> None:
+    rng = np.random.default_rng(5)
+    sessions = []
+    for i in range(24):
+        session = random_session(rng, f"g{i % 4}x{i}", ("tea", "juice", "toast")[i % 3])
+        if session.truth == "juice":  # juice starts late: nothing handled in its first half
+            late = [r for r in session.records if r["frame"] >= session.frames // 2]
+            session = RecordedSession.from_records(
+                session.name, session.fps, session.moving,
+                late or [{"frame": session.frames - 1, "objects": [
+                    {"id": "orange#1", "label": "orange", "action": "ADD"}]}],
+                group=session.group, truth=session.truth)
+        sessions.append(session)
+    data = EvidenceSessions(sessions, RECIPES, CFG, (0.1, 0.3, 1.0))
+    model = fit(data, folds=2)
+    assert model.idle is not None and max(model.idle, key=model.idle.get) == "juice"
+    assert sum(model.idle.values()) == pytest.approx(1.0)
+    idle = model.idle_mask(data)
+    predicted = model.predict(data)
+    assert idle.any() and (predicted[idle] == data.names.index("juice")).all()
+    # the written config holds it, and a session with nothing handled is scored so
+    written = model.config(CFG)
+    assert "juice: " in written.idle_prior
+    quiet = RecordedSession.from_records("quiet", 5.0, np.zeros(30, dtype=bool), [],
+                                         group="g9", truth="juice")
+    assert score_session(quiet, model.recipes(data), written).activity == "juice"
+    assert score_session(quiet, model.recipes(data), CFG).activity is None
+    # without the idle prior a state with nothing handled is "none yet"
+    plain = dataclasses.replace(model, idle=None)
+    assert (plain.predict(data)[idle] == -1).all()

@@ -7,7 +7,7 @@ import math
 
 import pytest
 
-from kitchenact_cli.activity.likelihood import NONE, LikelihoodModel, parse_stand_ins
+from kitchenact_cli.activity.likelihood import NONE, LikelihoodModel, idle_shares, parse_stand_ins
 from kitchenact_cli.activity.recipes import Recipe
 from kitchenact_cli.activity.scoring import ActivityScorer, session_activity
 from kitchenact_cli.config import ActivityConfig
@@ -143,6 +143,9 @@ def test_session_activity_sums_the_episodes_evidence() -> None:
 @pytest.mark.parametrize("changes, match", [
     ({"method": "bayes"}, "activity.method"),
     ({"functional_stand_ins": "container cup glass"}, "functional_stand_ins"),
+    ({"idle_prior": "juice 0.4"}, "idle_prior"),
+    ({"idle_prior": "juice: -1"}, "idle_prior"),
+    ({"idle_prior": "juice: 0; chocolate: 0"}, "idle_prior"),
 ])
 def test_bad_settings_are_config_errors(changes: dict, match: str) -> None:
     with pytest.raises(ConfigError, match=match):
@@ -152,3 +155,21 @@ def test_bad_settings_are_config_errors(changes: dict, match: str) -> None:
 def test_stand_ins_table() -> None:
     assert parse_stand_ins("container: cup glass; tool: spoon,knife") == {
         "container": ("cup", "glass"), "tool": ("spoon", "knife")}
+
+
+def test_idle_prior_weighs_the_recipes_before_anything_is_handled() -> None:
+    idle = dataclasses.replace(CFG, idle_prior="chocolate: 3; juice: 1")
+    plan = {6: state(obj("glass", "ADD"))}
+    records, episodes = run(ActivityScorer(RECIPES, idle, fps=2.0), plan, 12, 8)
+    before = records[1]["confidence"]
+    # "none yet" keeps its prior; the recipes share the rest by the idle prior
+    assert before[NONE] == pytest.approx(idle.none_prior)
+    assert before["chocolate"] == pytest.approx(3 * before["juice"], rel=1e-4)
+    assert records[1]["activity"] is None
+    # once the glass is handled the evidence decides, the recipes alike again: as without it
+    plain, _ = run(ActivityScorer(RECIPES, CFG, fps=2.0), plan, 12, 8)
+    assert records[7]["confidence"] == plain[7]["confidence"]
+    assert records[7]["activity"] == "juice"
+    assert idle_shares("juice: 0.2", ["juice", "chocolate", "tea"]) == pytest.approx(
+        [1 / 3, 1 / 3, 1 / 3])  # the recipes it does not name: the mean of those it does
+    assert idle_shares("", ["juice", "chocolate"]) == pytest.approx([0.5, 0.5])

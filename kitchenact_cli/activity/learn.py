@@ -24,7 +24,7 @@ from __future__ import annotations
 import dataclasses
 import itertools
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -35,6 +35,8 @@ from kitchenact_cli.activity.likelihood import (
     EpisodeEvidence,
     LikelihoodModel,
     action_log_ratios,
+    idle_choice,
+    idle_prior_text,
     log_ratios,
     recipe_shares,
     role_weights,
@@ -202,6 +204,8 @@ class LearnedModel:
         smoothing, present_weight, repeat_weight, time_weight, temperature: the config
             settings.
         kappa: the prior's strength it was fitted with (pseudo-objects).
+        idle: ``{recipe: P(j | nothing handled yet)}`` (``activity.idle_prior``);
+            ``None``: all alike (a session with nothing handled is "none yet").
     """
 
     shares: npt.NDArray[np.float64]
@@ -213,6 +217,7 @@ class LearnedModel:
     time_weight: float
     temperature: float
     kappa: float
+    idle: Mapping[str, float] | None = None
 
     def ratio(self, data: EvidenceSessions) -> npt.NDArray[np.float64]:
         """``log(p_j / q) / T`` over the data's columns."""
@@ -236,9 +241,17 @@ class LearnedModel:
             scores = scores + self.action_weight * (data.actions @ self.action_ratio().T)
         return scores
 
+    def idle_mask(self, data: EvidenceSessions) -> npt.NDArray[np.bool_]:
+        """``(sessions, fractions)``: nothing in evidence yet."""
+        x = data.evidence(self.present_weight, self.repeat_weight, self.time_weight)
+        return ~(x > 0).any(axis=-1)
+
     def predict(self, data: EvidenceSessions) -> npt.NDArray[np.int64]:
-        """Recipe index per session and share (-1: nothing handled yet)."""
-        return predictions(self.scores(data))
+        """Recipe index per session and share; where nothing has been handled yet, the
+        recipe most likely so (-1 when the idle prior holds them all alike)."""
+        fallback = -1 if self.idle is None else idle_choice(
+            np.array([self.idle[n] for n in data.names]))
+        return predictions(self.scores(data), self.idle_mask(data), fallback)
 
     def config(self, base: ActivityConfig) -> ActivityConfig:
         """The config section with these settings (method likelihood)."""
@@ -247,6 +260,8 @@ class LearnedModel:
             present_weight=self.present_weight, repeat_weight=self.repeat_weight,
             time_weight=self.time_weight, action_weight=self.action_weight,
             temperature=self.temperature,
+            idle_prior=base.idle_prior if self.idle is None else idle_prior_text(
+                list(self.idle), np.array(list(self.idle.values()))),
         )
 
     def recipes(self, data: EvidenceSessions) -> tuple[Recipe, ...]:
@@ -265,11 +280,31 @@ class LearnedModel:
         return tuple(out)
 
 
-def predictions(scores: npt.NDArray[np.float64]) -> npt.NDArray[np.int64]:
-    """Argmax over the last axis, the first of equal maxima; -1 where every score is 0."""
+def predictions(scores: npt.NDArray[np.float64], idle: npt.NDArray[np.bool_] | None = None,
+                fallback: int = -1) -> npt.NDArray[np.int64]:
+    """Argmax over the last axis, the first of equal maxima; ``fallback`` where every
+    score is 0 or where ``idle`` (nothing handled yet) says so."""
     top = scores.max(axis=-1, keepdims=True)
     choice = np.argmax(scores >= top - 1e-9 * np.abs(top), axis=-1)
-    return np.where(top[..., 0] > 0, choice, -1)
+    nothing = top[..., 0] <= 0 if idle is None else (top[..., 0] <= 0) | idle
+    return np.where(nothing, fallback, choice)
+
+
+def learned_idle(data: EvidenceSessions, idle: npt.NDArray[np.bool_], pseudo_count: float
+                 ) -> dict[str, float]:
+    """``P(j | nothing handled yet)``: each recipe's share of the training states (session
+    and observed share) with nothing handled, with ``pseudo_count`` more for every recipe.
+
+    Args:
+        idle: ``(sessions, fractions)``, nothing in evidence.
+    """
+    counts = np.array([idle[data.truth == j].sum() for j in range(len(data.names))],
+                      dtype=np.float64) + pseudo_count
+    total = counts.sum()
+    shares = counts / total if total > 0 else np.full(len(counts), 1.0 / len(counts))
+    return {n: float(v) for n, v in zip(data.names, shares, strict=True)}
+
+
 
 
 def learned_shares(data: EvidenceSessions, present_weight: float, repeat_weight: float,
@@ -297,10 +332,16 @@ def learned_action_shares(data: EvidenceSessions) -> npt.NDArray[np.float64]:
 
 
 def truth_log_probability(scores: npt.NDArray[np.float64], truth: npt.NDArray[np.int64],
-                          none_prior: float) -> float:
+                          none_prior: float, priors: npt.NDArray[np.float64] | None = None
+                          ) -> float:
     """Mean log-confidence of the true recipe ("none" one of the classes), over
-    ``(sessions, fractions, recipes)`` scores."""
-    logs = scores + math.log((1.0 - none_prior) / scores.shape[-1])
+    ``(sessions, fractions, recipes)`` scores; ``priors``: the recipes' weights before the
+    evidence, the same shape (``None``: all alike; the idle prior where nothing is handled)."""
+    if priors is None:
+        logs = scores + math.log((1.0 - none_prior) / scores.shape[-1])
+    else:
+        with np.errstate(divide="ignore"):
+            logs = scores + np.log((1.0 - none_prior) * priors)
     none = np.full(scores.shape[:-1] + (1,), math.log(max(none_prior, 1e-12)))
     every = np.concatenate([logs, none], axis=-1)
     top = every.max(axis=-1, keepdims=True)
@@ -323,18 +364,32 @@ def _folds(groups: Sequence[str | None], folds: int) -> list[tuple[npt.NDArray[n
     return [(np.asarray(a), np.asarray(b)) for a, b in splitter.split(labels, groups=labels)]
 
 
-def _held_out_scores(data: EvidenceSessions, folds: int, smoothing: float,
-                     present: float, repeat: float, time: float, kappa: float, action: float
-                     ) -> npt.NDArray[np.float64]:
-    """Scores (T = 1) of every session by shares fitted without its group."""
+def _held_out(data: EvidenceSessions, folds: int, idle_pseudo_count: float,
+              smoothing: float, present: float, repeat: float, time: float, kappa: float,
+              action: float
+              ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.int64], npt.NDArray[np.float64]]:
+    """Every session by a model fitted without its group: its scores (T = 1), its
+    predictions and the recipes' prior weights (the idle prior where nothing is handled),
+    ``(sessions, fractions[, recipes])``."""
     out = np.zeros((len(data.truth), len(data.fractions), len(data.recipes)))
+    priors = np.full_like(out, 1.0 / len(data.recipes))
+    predicted = np.zeros(out.shape[:2], dtype=np.int64)
     for train, test in _folds(data.groups, folds):
         training = data.subset(train)
         shares = learned_shares(training, present, repeat, time, kappa)
         model = LearnedModel(shares, learned_action_shares(training), action, smoothing,
                              present, repeat, time, 1.0, kappa)
-        out[test] = model.scores(data.subset(test))
-    return out
+        model = dataclasses.replace(model, idle=learned_idle(
+            training, model.idle_mask(training), idle_pseudo_count))
+        held = data.subset(test)
+        out[test] = model.scores(held)
+        predicted[test] = model.predict(held)
+        assert model.idle is not None
+        idle = model.idle_mask(held)
+        prior = priors[test]
+        prior[idle] = [model.idle[n] for n in data.names]
+        priors[test] = prior
+    return out, predicted, priors
 
 
 def fit(data: EvidenceSessions, folds: int = 4,
@@ -357,31 +412,36 @@ def fit(data: EvidenceSessions, folds: int = 4,
         # nothing to cross-validate the settings by: the config's, the shares learned
         cfg = data.config
         choice = (cfg.smoothing, cfg.present_weight, cfg.repeat_weight, cfg.time_weight)
-        return LearnedModel(learned_shares(data, *choice[1:], tune.single_group_kappa),
-                            learned_action_shares(data), cfg.action_weight, *choice,
-                            cfg.temperature, tune.single_group_kappa)
+        single = LearnedModel(learned_shares(data, *choice[1:], tune.single_group_kappa),
+                              learned_action_shares(data), cfg.action_weight, *choice,
+                              cfg.temperature, tune.single_group_kappa)
+        return dataclasses.replace(single, idle=learned_idle(
+            data, single.idle_mask(data), tune.idle_pseudo_count))
     best: tuple[float, ...] | None = None
     best_value = -math.inf
-    kept: npt.NDArray[np.float64] | None = None
+    kept: tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]] | None = None
     grids = (tune.smoothing_grid, tune.present_weight_grid, tune.repeat_weight_grid,
              tune.time_weight_grid, tune.kappa_grid, tune.action_weight_grid)
     for choice in itertools.product(*grids):
-        scores = _held_out_scores(data, folds, *choice)
-        right = (predictions(scores) == data.truth[:, None]).mean()
-        value = right + tune.log_loss_share * truth_log_probability(scores, data.truth, none_prior)
+        scores, predicted, priors = _held_out(data, folds, tune.idle_pseudo_count, *choice)
+        right = (predicted == data.truth[:, None]).mean()
+        value = right + tune.log_loss_share * truth_log_probability(scores, data.truth,
+                                                                    none_prior, priors)
         if value > best_value + 1e-12:
-            best, best_value, kept = choice, value, scores
+            best, best_value, kept = choice, value, (scores, priors)
     assert best is not None and kept is not None
     smoothing, present, repeat, time, kappa, action = best
     temperature = max(temperatures(tune), key=lambda t: truth_log_probability(
-        kept / t, data.truth, none_prior))
+        kept[0] / t, data.truth, none_prior, kept[1]))
     if progress is not None:
         progress(f"smoothing {smoothing:g}, present weight {present:g}, repeat weight "
                  f"{repeat:g}, time weight {time:g}, kappa {kappa:g}, action weight "
                  f"{action:g}, temperature {temperature:g}")
-    return LearnedModel(learned_shares(data, present, repeat, time, kappa),
-                        learned_action_shares(data), action, smoothing, present, repeat, time,
-                        temperature, kappa)
+    model = LearnedModel(learned_shares(data, present, repeat, time, kappa),
+                         learned_action_shares(data), action, smoothing, present, repeat, time,
+                         temperature, kappa)
+    return dataclasses.replace(model, idle=learned_idle(data, model.idle_mask(data),
+                                                        tune.idle_pseudo_count))
 
 
 @dataclass(frozen=True)

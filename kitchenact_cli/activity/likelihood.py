@@ -87,6 +87,59 @@ def parse_stand_ins(text: str) -> dict[str, tuple[str, ...]]:
     return table
 
 
+def parse_idle_prior(text: str) -> dict[str, float]:
+    """``"cereals: 0.2; tea: 0.3"`` -> ``{"cereals": 0.2, "tea": 0.3}`` (empty text: ``{}``).
+
+    Raises:
+        ConfigError: an entry that is not ``recipe: number``, a negative number, or
+            nothing above 0.
+    """
+    table: dict[str, float] = {}
+    for entry in text.split(";"):
+        if not entry.strip():
+            continue
+        name, colon, value = entry.partition(":")
+        try:
+            share = float(value)
+        except ValueError:
+            share = math.nan
+        if not colon or not name.strip() or not share >= 0 or math.isinf(share):
+            raise ConfigError(
+                f"config activity.idle_prior: {entry.strip()!r} is not 'recipe: number' "
+                "with a number >= 0; separate recipes with ';'"
+            )
+        table[name.strip()] = share
+    if table and not any(table.values()):
+        raise ConfigError("config activity.idle_prior: every recipe is at 0; give at least "
+                          "one a positive share, or leave it empty")
+    return table
+
+
+def idle_shares(text: str, names: Sequence[str]) -> npt.NDArray[np.float64]:
+    """``P(j | nothing handled yet)`` over ``names`` from ``activity.idle_prior``: its
+    shares normalised, a recipe it does not name at the mean of those it names; all alike
+    when it names none of them (or is empty)."""
+    table = {k: v for k, v in parse_idle_prior(text).items() if k in names}
+    if not table or not any(table.values()):
+        return np.full(len(names), 1.0 / len(names))
+    mean = sum(table.values()) / len(table)
+    shares = np.array([table.get(n, mean) for n in names])
+    return shares / shares.sum()
+
+
+def idle_choice(shares: npt.NDArray[np.float64]) -> int:
+    """The recipe most likely while nothing has been handled; -1 when all are alike (no
+    recipe to prefer: "none yet")."""
+    if float(shares.max() - shares.min()) <= 1e-12:
+        return -1
+    return int(np.argmax(shares))
+
+
+def idle_prior_text(names: Sequence[str], shares: npt.NDArray[np.float64]) -> str:
+    """``activity.idle_prior`` for these shares (4 decimals)."""
+    return "; ".join(f"{n}: {float(v):.4f}" for n, v in zip(names, shares, strict=True))
+
+
 def role_weights(config: ActivityConfig) -> dict[str, float]:
     """The weight of one object of each role."""
     return dict(zip(ROLES, (config.ingredient_weight, config.utensil_weight,
@@ -171,6 +224,8 @@ class LikelihoodModel:
         actions: set of objects handled together (``egg+pan+spatula``) -> its column
             (``action:...``; every other set counts in ``action:other``); empty when no
             recipe has learned actions.
+        idle: ``P(j | nothing handled yet)`` per recipe (``activity.idle_prior``; all alike
+            unless learned).
     """
 
     names: tuple[str, ...]
@@ -180,6 +235,7 @@ class LikelihoodModel:
     classes: Mapping[str, str]
     index: Mapping[str, int]
     actions: Mapping[str, str]
+    idle: npt.NDArray[np.float64]
 
     @classmethod
     def from_recipes(cls, recipes: Sequence[Recipe], config: ActivityConfig) -> LikelihoodModel:
@@ -215,7 +271,8 @@ class LikelihoodModel:
         return cls(tuple(r.name for r in recipes), columns, ratio, config.none_prior,
                    {name: f"class:{name}" for name in members},
                    {c: i for i, c in enumerate(columns)},
-                   {a: f"{ACTION}{a}" for a in signatures})
+                   {a: f"{ACTION}{a}" for a in signatures},
+                   idle_shares(config.idle_prior, [r.name for r in recipes]))
 
     def column_of(self, label: str, functional_class: str | None) -> str | None:
         """The evidence column an object counts in (``None``: it explains nothing)."""
@@ -237,9 +294,14 @@ class LikelihoodModel:
         """``S_j`` for evidence vectors ``(..., columns)`` -> ``(..., recipes)``."""
         return x @ self.ratio.T
 
-    def confidence(self, scores: npt.NDArray[np.float64]) -> tuple[npt.NDArray[np.float64], float]:
-        """``P(j)`` for every recipe and ``P(none)`` from the scores ``S_j``."""
-        prior = math.log((1.0 - self.none_prior) / len(self.names))
+    def confidence(self, scores: npt.NDArray[np.float64], idle: bool = False
+                   ) -> tuple[npt.NDArray[np.float64], float]:
+        """``P(j)`` for every recipe and ``P(none)`` from the scores ``S_j``; ``idle``:
+        nothing handled yet, the recipes weighed by :attr:`idle` instead of alike."""
+        with np.errstate(divide="ignore"):
+            prior = np.log((1.0 - self.none_prior) * (self.idle if idle else
+                                                      np.full(len(self.names),
+                                                              1.0 / len(self.names))))
         logs = np.append(scores + prior, math.log(self.none_prior) if self.none_prior > 0
                          else -np.inf)
         top = logs.max()
@@ -466,9 +528,18 @@ class LikelihoodScorer:
         """The episodes closed so far."""
         return tuple(self._episodes)
 
+    @property
+    def idle_choice(self) -> str | None:
+        """The recipe most likely while nothing has been handled (``activity.idle_prior``),
+        ``None`` when all are alike: a session's activity when nothing was handled in it."""
+        choice = idle_choice(self.model.idle)
+        return None if choice < 0 else self.model.names[choice]
+
     def _rescore(self) -> None:
-        scores = self.model.scores(self.model.vector(self._evidence.evidence()))
-        recipes, none = self.model.confidence(scores)
+        evidence = self._evidence.evidence()
+        scores = self.model.scores(self.model.vector(evidence))
+        idle = not any(weight > 0 for weight in evidence.values())
+        recipes, none = self.model.confidence(scores, idle)
         accumulated = {n: float(s) for n, s in zip(self.model.names, scores, strict=True)}
         confidence = {n: float(p) for n, p in zip(self.model.names, recipes, strict=True)}
         confidence[NONE] = none

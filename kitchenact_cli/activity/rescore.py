@@ -285,10 +285,11 @@ def score_session(
             on_frame(record.to_record())
         if index in cuts:
             so_far = (*scorer.episodes, Episode(0, 0.0, 0.0, 0, 0, None, record.accumulated))
-            early[cuts[index]] = session_activity(so_far)
+            early[cuts[index]] = session_activity(so_far) or scorer.idle_choice
     episodes = scorer.finish()
-    return RescoreResult(session.name, episodes, session_activity(episodes),
-                         early=tuple(early))
+    # nothing handled in the whole session: the recipe most likely so (method likelihood)
+    return RescoreResult(session.name, episodes,
+                         session_activity(episodes) or scorer.idle_choice, early=tuple(early))
 
 
 def rescore_to(

@@ -210,9 +210,10 @@ def check_config(config: ActivityConfig) -> None:
             f"config activity.method: {config.method!r} is not one of {', '.join(METHODS)}"
         )
     if config.method == "likelihood":
-        from kitchenact_cli.activity.likelihood import parse_stand_ins
+        from kitchenact_cli.activity.likelihood import parse_idle_prior, parse_stand_ins
 
         parse_stand_ins(config.functional_stand_ins)
+        parse_idle_prior(config.idle_prior)
     total = config.a + config.b + config.c
     if not math.isclose(total, 1.0, abs_tol=1e-6):
         raise ConfigError(
@@ -416,6 +417,12 @@ class ActivityScorer:
     def finish(self) -> tuple[Episode, ...]:
         """Close an episode still open at the end of the session; every episode."""
         return tuple(self._scorer.finish())
+
+    @property
+    def idle_choice(self) -> str | None:
+        """Method likelihood: the recipe most likely while nothing has been handled
+        (``activity.idle_prior``), ``None`` when all are alike or with method formula."""
+        return getattr(self._scorer, "idle_choice", None)
 
     @property
     def lists(self) -> ObjectLists:

@@ -362,6 +362,11 @@ class ActivityConfig:
         0.5, "likelihood: confidence of 'none yet' (no activity) before anything is handled",
         0.0, 0.999,
     )
+    idle_prior: str = setting(
+        "", "likelihood: how likely each recipe is while nothing has been handled yet "
+        "('cereals: 0.2; tea: 0.3', normalised over the recipes scored, a recipe not named "
+        "gets the mean of those named; empty: all alike); kitchenact tune learns it",
+    )
     functional_roles: bool = setting(
         True, "likelihood: an object not enrolled whose interaction string gives a "
         "functional class stands for the recipe objects of that class (functional_stand_ins)",
@@ -444,6 +449,10 @@ class TuneConfig:
     single_group_kappa: float = setting(
         5.0, "likelihood: kappa when the training sessions have one group only (nothing to "
         "cross-validate the choice by)", 0.0,
+    )
+    idle_pseudo_count: float = setting(
+        1.0, "likelihood: states with nothing handled each recipe gets beside the training "
+        "sessions' own when tune learns activity.idle_prior", 0.0,
     )
     log_loss_share: float = setting(
         0.01, "likelihood: weight of the truth's mean log-confidence beside accuracy when "

@@ -426,7 +426,8 @@ class TuneConfig:
         (0.0, 1.0), "likelihood: the activity.repeat_weight values tune tries", 0.0
     )
     time_weight_grid: tuple[float, ...] = setting(
-        (0.0, 0.1, 0.3), "likelihood: the activity.time_weight values tune tries", 0.0
+        (0.0, 0.01, 0.03, 0.1, 0.3), "likelihood: the activity.time_weight values tune tries "
+        "(per second: a 30 s action weighs 0.3 to 9 objects)", 0.0
     )
     kappa_grid: tuple[float, ...] = setting(
         (0.0, 5.0, 50.0), "likelihood: the prior strengths kappa (pseudo-objects of the recipe "

@@ -291,4 +291,8 @@ def _tune_likelihood(
         fitted.add_row(f"activity.{name}", f"{getattr(base.activity, name):g}",
                        f"{getattr(activity, name):g}")
     out.print(fitted)
+    if model.idle:
+        first = sorted(model.idle.items(), key=lambda kv: -kv[1])[:3]
+        out.print("activity.idle_prior (nothing handled yet): " + ", ".join(
+            f"{name} {share:.2f}" for name, share in first) + ", ...")
     out.print(f"wrote {out_path} and {len(written)} recipes")

@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from pathlib import Path
 
 import pytest
 
 from kitchenact_cli.activity.likelihood import NONE, LikelihoodModel, idle_shares, parse_stand_ins
-from kitchenact_cli.activity.recipes import Recipe
+from kitchenact_cli.activity.recipes import Recipe, load_recipes
 from kitchenact_cli.activity.scoring import ActivityScorer, session_activity
 from kitchenact_cli.config import ActivityConfig
 from kitchenact_cli.errors import ConfigError
@@ -173,3 +174,85 @@ def test_idle_prior_weighs_the_recipes_before_anything_is_handled() -> None:
     assert idle_shares("juice: 0.2", ["juice", "chocolate", "tea"]) == pytest.approx(
         [1 / 3, 1 / 3, 1 / 3])  # the recipes it does not name: the mean of those it does
     assert idle_shares("", ["juice", "chocolate"]) == pytest.approx([0.5, 0.5])
+
+
+SHIPPED = Path(__file__).resolve().parents[1] / "recipes"
+
+
+def continuous_stream(episodes: list[list[str]], fps: float = 2.0, handle_s: float = 1.0,
+                      pause_s: float = 2.0, break_s: float = 8.0, late_s: float = 0.0):
+    """Frames ``(t, moving, event)`` of one continuous session: each episode handles its
+    objects one state at a time (ADD the first time in the session, MOVE after), short
+    pauses inside an episode, ``break_s`` of stillness between episodes; what earlier
+    episodes left lies UNCHANGED. The last episode's last object comes ``late_s`` later,
+    the person busy with other things meanwhile (no pause long enough to end it)."""
+    frames: list[tuple[bool, dict | None]] = []
+    on_counter: list[str] = []
+    for number, objects in enumerate(episodes):
+        for k, label in enumerate(objects):
+            if number == len(episodes) - 1 and k == len(objects) - 1:
+                frames += [(i % 8 < 4, None) for i in range(int(late_s * fps))]
+            frames += [(True, None)] * int(handle_s * fps)
+            action = "MOVE" if label in on_counter else "ADD"
+            if action == "ADD":
+                on_counter.append(label)
+            frames.append((False, state(*(obj(o, action if o == label else "UNCHANGED")
+                                          for o in on_counter))))
+            frames += [(False, None)] * int(pause_s * fps)
+        if number < len(episodes) - 1:
+            frames += [(False, None)] * int(break_s * fps)
+    frames += [(False, None)] * int(break_s * fps)
+    return [(i / fps, moving, event) for i, (moving, event) in enumerate(frames)]
+
+
+def score_stream(recipes, config, stream, fps: float = 2.0):
+    scorer = ActivityScorer(recipes, config, fps=fps)
+    records = [scorer.update(i, t, moving, event).to_record()
+               for i, (t, moving, event) in enumerate(stream)]
+    return records, scorer.finish()
+
+
+def test_continuous_session_the_glass_17_s_before_the_chocolate() -> None:
+    # juice first; then chocolate milk: the glass again, 17 s later the carton, then milk
+    recipes = load_recipes(SHIPPED)
+    cfg = dataclasses.replace(ActivityConfig(), method="likelihood")
+    stream = continuous_stream([["juice", "glass"], ["glass", "milk", "chocolate"]], late_s=17)
+    carton = next(i for i, (_, _, e) in enumerate(stream) if e and any(
+        o["label"] == "chocolate" and o["action"] == "ADD" for o in e["objects"]))
+    records, episodes = score_stream(recipes, cfg, stream)
+    assert [e.activity for e in episodes] == ["juice", "chocolate"]
+    # before the carton, the glass and milk: chocolate's and coffee's, not juice's
+    assert records[carton - 1]["activity"] in {"chocolate", "coffee"}
+    assert records[carton]["activity"] == "chocolate"
+    assert records[-1]["episode"] is None
+    second = [r for r in records if r["episode"] == 1]
+    assert second[-1]["activity"] == "chocolate"
+    # the episode's label is the recipe under which its handled objects are most probable
+    model = LikelihoodModel.from_recipes(recipes, cfg)
+    handled = model.scores(model.vector({"glass": 1.0, "chocolate": 1.0, "milk": 1.0}))
+    assert episodes[1].activity == model.names[int(handled.argmax())]
+    assert episodes[1].accumulated[episodes[1].activity] == pytest.approx(float(handled.max()))
+    # the thesis' formulas, integrating over time, keep the recipe that filled first
+    _, formula = score_stream(recipes, dataclasses.replace(cfg, method="formula"), stream)
+    assert [e.activity for e in formula] == ["juice", "juice"]
+
+
+@pytest.mark.parametrize("first", ["cereal", "chocolate", "coffee", "juice"])
+@pytest.mark.parametrize("second", ["cereal", "chocolate", "coffee", "juice"])
+def test_continuous_episode_is_the_best_explanation_when_its_deciding_object_comes_last(
+        first: str, second: str) -> None:
+    recipes = {r.name: r for r in load_recipes(SHIPPED)}
+    cfg = dataclasses.replace(ActivityConfig(), method="likelihood")
+    model = LikelihoodModel.from_recipes(tuple(recipes.values()), cfg)
+    # the second recipe's objects, the ingredient no other recipe names last
+    others = set().union(*(r.objects for n, r in recipes.items() if n != second))
+    deciding = [o for o in recipes[second].ingredients if o not in others]
+    shared = [o for o in (*recipes[second].utensils, *recipes[second].ingredients)
+              if o not in deciding]
+    plan = [list(recipes[first].ingredients + recipes[first].utensils), shared + deciding]
+    stream = continuous_stream(plan, late_s=17)
+    _, episodes = score_stream(tuple(recipes.values()), cfg, stream)
+    assert len(episodes) == 2
+    for objects, episode, truth in zip(plan, episodes, (first, second), strict=True):
+        scores = model.scores(model.vector({o: 1.0 for o in objects}))
+        assert episode.activity == model.names[int(scores.argmax())] == truth

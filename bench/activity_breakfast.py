@@ -133,7 +133,7 @@ def main() -> int:
         "logistic regression, bag of labels (same folds)":
             (logistic == truth[:, None]).mean(axis=0).tolist(),
     }
-    begun = bags.sum(axis=2) > 0  # an action (an event) by the share's last frame
+    begun = bags.sum(axis=2) > 0  # an action's event (begun, or ended) by the share's end
     # the same information on both sides: evidence exactly where the bag has a label
     unequal = sum(int((m.idle_mask(data.subset(test)) == begun[test]).sum())
                   for test, m in models)
@@ -142,9 +142,9 @@ def main() -> int:
                       "the other not", style="red")
     for name, guess in (("likelihood", predicted), ("logistic regression", logistic)):
         right = guess == truth[:, None]
-        rows[f"{name}, sessions with an action begun"] = [
+        rows[f"{name}, sessions with an event so far"] = [
             float(right[begun[:, f], f].mean()) for f in range(len(FRACTIONS))]
-    rows["sessions with an action begun (share)"] = begun.mean(axis=0).tolist()
+    rows["sessions with an event so far (share)"] = begun.mean(axis=0).tolist()
     table = Table(title=f"Breakfast: sessions right ({len(sessions)} sessions, 10 dishes, "
                   f"{len(folds)} folds by person, events at action {args.event_at})",
                   title_justify="left")

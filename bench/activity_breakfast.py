@@ -99,7 +99,7 @@ def main() -> int:
                       f"{model.present_weight:g}, repeat {model.repeat_weight:g}, time "
                       f"{model.time_weight:g}, kappa {model.kappa:g}, action {model.action_weight:g}, "
                       f"temperature {model.temperature:g}, idle prior's first "
-                      f"{max(model.idle, key=model.idle.get) if model.idle else 'none'}",
+                      f"{max(model.idle.items(), key=lambda kv: kv[1])[0] if model.idle else 'none'}",
                       style="dim")
 
     labels = sorted({seg.label for s in raw for seg in s.segments} - {bf.BACKGROUND})

@@ -147,7 +147,7 @@ def test_idle_prior_is_learned_from_the_states_with_nothing_handled() -> None:
         sessions.append(session)
     data = EvidenceSessions(sessions, RECIPES, CFG, (0.1, 0.3, 1.0))
     model = fit(data, folds=2)
-    assert model.idle is not None and max(model.idle, key=model.idle.get) == "juice"
+    assert model.idle is not None and max(model.idle.items(), key=lambda kv: kv[1])[0] == "juice"
     assert sum(model.idle.values()) == pytest.approx(1.0)
     idle = model.idle_mask(data)
     predicted = model.predict(data)

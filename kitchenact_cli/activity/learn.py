@@ -244,7 +244,7 @@ class LearnedModel:
     def idle_mask(self, data: EvidenceSessions) -> npt.NDArray[np.bool_]:
         """``(sessions, fractions)``: nothing in evidence yet."""
         x = data.evidence(self.present_weight, self.repeat_weight, self.time_weight)
-        return ~(x > 0).any(axis=-1)
+        return np.asarray(~(x > 0).any(axis=-1))
 
     def predict(self, data: EvidenceSessions) -> npt.NDArray[np.int64]:
         """Recipe index per session and share; where nothing has been handled yet, the
@@ -296,7 +296,9 @@ def learned_idle(data: EvidenceSessions, idle: npt.NDArray[np.bool_], pseudo_cou
     and observed share) with nothing handled, with ``pseudo_count`` more for every recipe.
 
     Args:
+        data: the training sessions (their truths).
         idle: ``(sessions, fractions)``, nothing in evidence.
+        pseudo_count: states added for every recipe (``tune.idle_pseudo_count``).
     """
     counts = np.array([idle[data.truth == j].sum() for j in range(len(data.names))],
                       dtype=np.float64) + pseudo_count

@@ -900,3 +900,37 @@ def test_plane_from_depth_of_a_recording_without_depth_is_one_line_exit_2(runner
     both = runner.invoke(app, ["calibrate", "--calib", str(root / "calib" / "camera.yaml"),
                                "--plane-from-depth", str(video), "--points", "p.yaml"])
     assert both.exit_code == 2 and "pass one" in both.output
+
+
+def test_a_point_far_outside_the_field_does_not_fold_into_the_image() -> None:
+    # a lens with a negative k2: its polynomial turns over past the image corners, and
+    # cv2.projectPoints puts a point far to the side (a hand resting beside the counter)
+    # into the image
+    K = np.array([[501.7, 0.0, 327.5], [0.0, 502.1, 232.6], [0.0, 0.0, 1.0]])
+    dist = np.array([0.0421, -0.0771, 0.0, 0.0, 0.0])
+    camera = cal.CameraCalibration(K, dist, (640, 480))
+    beside = np.array([[-0.315, 0.578, 0.32]])  # m, camera frame
+    folded, _ = cv2.projectPoints(beside, np.zeros(3), np.zeros(3), K, dist)
+    u, v = folded.reshape(2)
+    assert 0 <= u < 640 and 0 <= v < 480  # the polynomial's answer: inside
+    seen = np.array([[0.05, -0.03, 0.8], [-0.2, 0.1, 0.5]])
+    pixels = camera.camera_to_pixels(np.vstack([beside, seen, [[0.0, 0.0, -1.0]]]))
+    assert np.isnan(pixels[0]).all() and np.isnan(pixels[3]).all()  # beside, behind
+    expected, _ = cv2.projectPoints(seen, np.zeros(3), np.zeros(3), K, dist)
+    np.testing.assert_allclose(pixels[1:3], expected.reshape(-1, 2))
+    # an image corner's own ray is still in the field
+    corner = camera.rays([[0.0, 0.0]])
+    np.testing.assert_allclose(camera.camera_to_pixels(corner), [[0.0, 0.0]], atol=1e-6)
+
+
+def test_a_tf_hand_beside_the_counter_is_not_in_view() -> None:
+    from kitchenact_cli.records import HandPosition
+    from kitchenact_cli.state.arms import hand_in_view
+
+    K = np.array([[501.7, 0.0, 327.5], [0.0, 502.1, 232.6], [0.0, 0.0, 1.0]])
+    camera = cal.CameraCalibration(K, np.array([0.0421, -0.0771, 0.0, 0.0, 0.0]), (640, 480))
+    beside = HandPosition("left_hand", (-0.315, 0.578, 0.32))
+    over = HandPosition("right_hand", (0.05, 0.02, 0.7))
+    assert not hand_in_view([beside], camera)
+    assert hand_in_view([beside, over], camera)
+    assert not hand_in_view([], camera)

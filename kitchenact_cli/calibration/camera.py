@@ -10,7 +10,12 @@ import numpy as np
 import numpy.typing as npt
 
 from kitchenact_cli.calibration.common import FloatArray
-from kitchenact_cli.calibration.planes import apply_homography, rotation_matrix, undistort_points
+from kitchenact_cli.calibration.planes import (
+    UNDISTORT_CRITERIA,
+    apply_homography,
+    rotation_matrix,
+    undistort_points,
+)
 from kitchenact_cli.errors import CalibrationError
 
 
@@ -54,6 +59,7 @@ class CameraCalibration:
     _pixels_to_counter_h: FloatArray | None = field(init=False, repr=False, compare=False)
     _K_inverse: FloatArray = field(init=False, repr=False, compare=False)
     _R: FloatArray | None = field(init=False, repr=False, compare=False)
+    _field_radius: float = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         # frozen dataclass: store read-only float64 copies so no caller can change them
@@ -80,9 +86,43 @@ class CameraCalibration:
                                      else _f64(planar @ self.homography, (3, 3))),
             "_K_inverse": _f64(np.linalg.inv(self.K), (3, 3)),
             "_R": None if self.rvec is None else _f64(rotation_matrix(self.rvec), (3, 3)),
+            "_field_radius": self._border_radius(),
         }
         for name, value in derived.items():
             object.__setattr__(self, name, value)
+
+    def _border_radius(self) -> float:
+        """The largest distance from the optical axis (x/z, y/z) that the image border
+        sees: beyond it no point is in the image, and the lens polynomial, which folds back
+        past its calibrated range, must not be asked (it would put such a point inside)."""
+        width, height = self.size
+        along = np.linspace(0.0, 1.0, 9)
+        border = np.concatenate([
+            np.column_stack([along * (width - 1), np.zeros(9)]),
+            np.column_stack([along * (width - 1), np.full(9, height - 1.0)]),
+            np.column_stack([np.zeros(9), along * (height - 1)]),
+            np.column_stack([np.full(9, width - 1.0), along * (height - 1)]),
+        ])
+        normalised = cv2.undistortPoints(border.reshape(-1, 1, 2), self.K, self.dist,
+                                         criteria=UNDISTORT_CRITERIA).reshape(-1, 2)
+        return float(np.sqrt((normalised**2).sum(axis=1)).max())
+
+    def camera_to_pixels(self, points_m: npt.ArrayLike) -> FloatArray:
+        """Camera-frame points ``(n, 3)`` -> raw image pixels ``(n, 2)`` (distortion
+        applied); NaN rows for points behind the camera or outside the field the image
+        border sees (where the lens model does not hold)."""
+        xyz = np.asarray(points_m, np.float64).reshape(-1, 3)
+        pixels = np.full((len(xyz), 2), np.nan)
+        ahead = xyz[:, 2] > 0
+        normalised = xyz[ahead, :2] / xyz[ahead, 2:3]
+        inside = np.sqrt((normalised**2).sum(axis=1)) <= self._field_radius
+        if inside.any():
+            points = np.column_stack([normalised[inside], np.ones(int(inside.sum()))])
+            projected, _ = cv2.projectPoints(points, np.zeros(3), np.zeros(3), self.K,
+                                             self.dist)
+            rows = np.flatnonzero(ahead)[inside]
+            pixels[rows] = np.asarray(projected, np.float64).reshape(-1, 2)
+        return pixels
 
     # -- planar mapping
 

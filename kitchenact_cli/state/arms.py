@@ -27,17 +27,13 @@ SKIN_YCRCB = ((40, 135, 85), (255, 175, 130))
 
 def hand_in_view(hands: Sequence[HandPosition], calibration: CameraCalibration) -> bool:
     """Some tf hand projects into the image."""
+    if not hands:
+        return False
     width, height = calibration.size
-    for hand in hands:
-        x, y, z = hand.xyz
-        if z <= 0:
-            continue
-        px, _ = cv2.projectPoints(np.array([[x, y, z]], np.float64), np.zeros(3),
-                                  np.zeros(3), calibration.K, calibration.dist)
-        u, v = px.reshape(2)
-        if 0 <= u < width and 0 <= v < height:
-            return True
-    return False
+    pixels = calibration.camera_to_pixels([hand.xyz for hand in hands])
+    u, v = pixels[:, 0], pixels[:, 1]
+    with np.errstate(invalid="ignore"):  # NaN: behind the camera or outside its field
+        return bool(np.any((u >= 0) & (u < width) & (v >= 0) & (v < height)))
 
 
 def skin_pixels(bgr: npt.NDArray[np.uint8], region: Region) -> int:

@@ -6,7 +6,8 @@ cost every run about half a second, longer than the plot takes to draw. Recipes 
 scores are equal would hide each other: each curve has its own dash pattern, drawn in
 order so that a dashed line over a solid one lets both colours show. The legend sits
 right of the panels, so it covers no peak. With the truth, a strip under the curves sets
-the true segments against the episodes found.
+the true segments against the episodes found. OpenCV's Hershey fonts draw Latin letters
+(accents too); a title in another script shows as ``?``.
 """
 
 from __future__ import annotations

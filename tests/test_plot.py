@@ -89,3 +89,13 @@ def test_ticks_are_round_numbers_covering_the_range() -> None:
     assert nice_ticks(0.0, 61.0, most=9) == [0.0, 10.0, 20.0, 30.0, 40.0, 50.0, 60.0]
     ticks = nice_ticks(-0.9, 18.5, most=6)
     assert ticks[0] >= -0.9 and ticks[-1] <= 18.5 and ticks == sorted(ticks)
+
+
+def test_negative_evidence_stays_inside_its_panel() -> None:
+    frames = [{"t": i / 10, "instant": {"tea": 0.1}, "accumulated": {"tea": -4.0 + i / 50},
+               "confidence": {"tea": 0.1, "none yet": 0.9}} for i in range(300)]
+    chart = activity_chart(frames, [])
+    lower = chart.panels[1]
+    low, high = lower.y_range
+    assert low < -4.0 and high > 2.0
+    assert lower.box.y0 < float(lower.y(-4.0)) < lower.box.y1

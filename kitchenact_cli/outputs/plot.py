@@ -274,7 +274,10 @@ def activity_chart(
     ends = [float(times[-1]) if len(times) else 1.0]
     ends += [e["end_t"] for e in episodes] + [end for _, end, _ in truth_segments]
     t_range = (0.0, max(1.0, max(ends)) * 1.02)
-    evidence_top = float(accumulated.max()) if accumulated.size else 0.0
+    # evidence can be negative (the likelihood method's evidence against a recipe)
+    evidence_low = min(0.0, float(accumulated.min())) if accumulated.size else 0.0
+    evidence_high = max(1.0, float(accumulated.max())) if accumulated.size else 1.0
+    pad = 0.05 * (evidence_high - evidence_low)
     width, left, right = 990, 70, 840
     top = 44 if title else 20
     panel_height, gap = 185, 20
@@ -283,7 +286,7 @@ def activity_chart(
     upper = Panel(Box(left, top, right, top + panel_height), t_range, (-0.05, 1.05))
     lower_top = top + panel_height + gap
     lower = Panel(Box(left, lower_top, right, lower_top + panel_height), t_range,
-                  (-0.05 * max(evidence_top, 1.0), 1.05 * max(evidence_top, 1.0)))
+                  (evidence_low - pad, evidence_high + pad))
     strip = (Panel(Box(left, lower.box.y1 + 12, right, lower.box.y1 + 56), t_range, (0, 1))
              if truth_segments else None)
     for panel in (upper, lower):

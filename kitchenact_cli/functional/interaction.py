@@ -29,7 +29,7 @@ frame (two hands, 24 bytes a frame).
 from __future__ import annotations
 
 from array import array
-from collections.abc import Collection, Mapping
+from collections.abc import Collection, Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -98,6 +98,7 @@ class InteractionRecorder:
         kept = np.full((HANDS_KEPT, 3), np.nan, np.float32)
         kept[: min(len(hands), HANDS_KEPT)] = hands[:HANDS_KEPT]
         self._hands.frombytes(kept.tobytes())
+        near: list[tuple[_Trace, tuple[str, float, float]]] = []  # measured below, at once
         for object_id, (label, x_mm, y_mm) in objects.items():
             trace = self._traces.get(object_id)
             if trace is None:
@@ -114,14 +115,17 @@ class InteractionRecorder:
             trace.last = count
             trace.where = (x_mm, y_mm)
             held = object_id in carried
-            if len(hands) == 0:
-                distance = float("nan")
-            elif held:
-                distance = 0.0  # in the hand that carries it
-            else:
-                distance = self._distance(hands, label, x_mm, y_mm)
-            trace.distance.append(distance)
             trace.moving.append(held)
+            if len(hands) == 0:
+                trace.distance.append(float("nan"))
+            elif held:
+                trace.distance.append(0.0)  # in the hand that carries it
+            else:
+                near.append((trace, (label, x_mm, y_mm)))
+        if near:
+            nearest = self._gaps_many(hands, [where for _, where in near]).min(axis=1)
+            for (trace, _), distance in zip(near, nearest.tolist(), strict=True):
+                trace.distance.append(distance)
 
     def _carried_in_from(self, stop: int) -> int:
         """The first frame of the hand visit that brought in an object first seen at ``stop``.
@@ -184,18 +188,21 @@ class InteractionRecorder:
 
     def _gaps(self, hands: np.ndarray, label: str, x_mm: float, y_mm: float) -> np.ndarray:
         """Each hand's distance (m) to the object standing at ``x_mm, y_mm``."""
-        base, axis = self._axis(label, x_mm, y_mm)
-        length = float(axis @ axis)
-        if length > 0:
-            along = np.clip(((hands - base) @ axis) / length, 0.0, 1.0)
-        else:
-            along = np.zeros(len(hands))
-        closest = base + along[:, None] * axis
-        return np.maximum(np.linalg.norm(hands - closest, axis=1) - self.config.object_radius_m,
-                          0.0)
+        return self._gaps_many(hands, [(label, x_mm, y_mm)])[0]
 
-    def _distance(self, hands: np.ndarray, label: str, x_mm: float, y_mm: float) -> float:
-        return float(self._gaps(hands, label, x_mm, y_mm).min())
+    def _gaps_many(self, hands: np.ndarray, objects: Sequence[tuple[str, float, float]]
+                   ) -> np.ndarray:
+        """``(objects, hands)``: each hand's distance (m) to each object ``(label, x_mm,
+        y_mm)``, the object a segment from its base to its top, ``object_radius_m`` thick."""
+        bases, axes = zip(*(self._axis(*where) for where in objects), strict=True)
+        base, axis = np.array(bases), np.array(axes)  # (objects, 3)
+        length = (axis * axis).sum(axis=1)
+        upright = length > 0  # a flat object is its base point
+        along = np.clip(((hands[None, :, :] - base[:, None, :]) * axis[:, None, :]).sum(axis=2)
+                        / np.where(upright, length, 1.0)[:, None], 0.0, 1.0) * upright[:, None]
+        apart = hands[None, :, :] - (base[:, None, :] + along[:, :, None] * axis[:, None, :])
+        return np.maximum(np.sqrt((apart * apart).sum(axis=2)) - self.config.object_radius_m,
+                          0.0)
 
     def strings(self) -> dict[str, tuple[str, str]]:
         """Every object's ``(label, state string)`` over the frames it was on the counter."""

@@ -40,11 +40,11 @@ def test_scores_are_the_log_likelihood_ratios_computed_by_hand() -> None:
     model = LikelihoodModel.from_recipes(RECIPES, CFG)
     # vocabulary: chocolate, cup, glass, juice, milk, spoon -> |V| = 6, eps = 0.05
     floor = 0.05 / 6
-    juice_glass = 0.95 * 0.6 / (1.0 + 0.6 + 0.3) + floor
-    chocolate_glass = 0.95 * 0.6 / (2.0 + 1.2 + 0.3) + floor
+    juice_glass = 0.95 * 0.6 / (1.0 + 0.6 + 0.2) + floor
+    chocolate_glass = 0.95 * 0.6 / (2.0 + 1.2 + 0.2) + floor
     scores = model.scores(model.vector({"glass": 1.0, "milk": 1.0}))
     assert scores[0] == pytest.approx(math.log(juice_glass / floor))  # milk: juice's floor
-    chocolate_milk = 0.95 * 1.0 / 3.5 + floor
+    chocolate_milk = 0.95 * 1.0 / 3.4 + floor
     assert scores[1] == pytest.approx(math.log(chocolate_glass / floor)
                                       + math.log(chocolate_milk / floor))
     recipes, none = model.confidence(scores)
@@ -256,3 +256,23 @@ def test_continuous_episode_is_the_best_explanation_when_its_deciding_object_com
     for objects, episode, truth in zip(plan, episodes, (first, second), strict=True):
         scores = model.scores(model.vector({o: 1.0 for o in objects}))
         assert episode.activity == model.names[int(scores.argmax())] == truth
+
+
+@pytest.mark.parametrize(("container", "expected"), [
+    ("cup", "coffee"), ("glass", "juice"), ("bowl", "cereal"), ("plate", "cereal")])
+def test_a_container_alone_is_the_recipe_it_is_a_utensil_of_not_a_substitute_of(
+        container: str, expected: str) -> None:
+    # a cup is coffee's utensil and juice's substitute (taken instead of the glass now and
+    # then): alone it is coffee, although juice names fewer objects; a glass is the utensil
+    # of both juice and chocolate milk: the smaller recipe
+    recipes = load_recipes(SHIPPED)
+    cfg = dataclasses.replace(ActivityConfig(), method="likelihood")
+    plan = {2: state(obj(container, "ADD"))}
+    records, _ = run(ActivityScorer(recipes, cfg, fps=2.0), plan, 8, 6)
+    assert records[1]["activity"] is None
+    assert records[4]["activity"] == expected
+    # with a substitute at half a utensil's weight the cup alone was juice
+    heavier = dataclasses.replace(cfg, substitute_weight=0.3)
+    if container == "cup":
+        records, _ = run(ActivityScorer(recipes, heavier, fps=2.0), plan, 8, 6)
+        assert records[4]["activity"] == "juice"

@@ -331,8 +331,12 @@ class ActivityConfig:
     utensil_weight: float = setting(
         0.6, "likelihood: the same for one of its utensils", 0.0
     )
+    # a substitute is the container taken instead of the utensil, about one time in four:
+    # a third of the utensil's weight; at 0.3 a cup alone made the smallest recipe that
+    # allows one (juice) likelier than coffee, whose utensil it is (frames of cup alone,
+    # truth-fed rendered sessions: 769 coffee, 306 chocolate, 237 juice)
     substitute_weight: float = setting(
-        0.3, "likelihood: the same for one of its substitutes", 0.0
+        0.2, "likelihood: the same for one of its substitutes", 0.0
     )
     smoothing: float = setting(
         0.05, "likelihood: share of a recipe's probability left to the objects it does not "

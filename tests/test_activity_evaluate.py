@@ -28,6 +28,22 @@ def test_early_accuracy_reads_the_activity_after_each_share_of_a_segment() -> No
     assert set(early) == {str(s) for s in TuneConfig().observed_shares}
 
 
+def test_hindsight_gives_each_frame_its_episodes_label_and_none_outside_episodes() -> None:
+    segments = [TruthSegment(0.0, 9.5, "coffee"), TruthSegment(10.0, 19.5, "juice")]
+    # episode 0 holds the coffee segment, decided coffee only from t = 6; the juice
+    # segment's frames before t = 12 are in no episode, then in episode 1 (labelled cereal)
+    frames = [{"t": i / 2, "episode": 0 if i < 20 else (1 if i >= 24 else None),
+               "activity": "coffee" if 12 <= i < 20 else None} for i in range(40)]
+    episodes = [{"index": 0, "start_t": 0.0, "end_t": 9.5, "activity": "coffee"},
+                {"index": 1, "start_t": 12.0, "end_t": 19.5, "activity": "cereal"}]
+    summary = score_activities(segments, episodes, frames).summary()["frames"]
+    assert summary["count"] == 40
+    assert summary["accuracy"] == 8 / 40
+    assert summary["hindsight"] == 20 / 40
+    episodes[1]["activity"] = "juice"
+    assert score_activities(segments, episodes, frames).summary()["frames"]["hindsight"] == 36 / 40
+
+
 def write_session(folder: Path) -> Path:
     """Results of a juice session (glass, then juice) and its truth (fps 5, 20 s)."""
     folder.mkdir(parents=True)

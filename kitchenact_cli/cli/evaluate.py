@@ -73,6 +73,8 @@ def _tables(summary: dict[str, Any], sessions: list[str]) -> list[Table]:
         ("episodes right", f"{_pct(summary['episodes']['accuracy'])} "
                            f"of {summary['episodes']['count']}"),
         ("frame-wise activity", _pct(summary["frames"]["accuracy"])),
+        ("frame-wise, each frame its episode's label (hindsight)",
+         _pct(summary["frames"].get("hindsight"))),
     ]
     lowest = summary["recognition"].get("lowest_precision")
     if lowest is not None:

@@ -58,6 +58,8 @@ class Scores:
     episodes: list[tuple[str, str | None]] = field(default_factory=list)  # (true, found)
     frames_right: int = 0
     frames_total: int = 0
+    # frames whose episode's label (activities.json, known when it ends) is the truth's
+    frames_hindsight: int = 0
     hidden: int = 0  # true objects out of view, not scored
     # per share of each true segment observed: (right, total) of the activity then
     early: dict[float, list[int]] = field(default_factory=dict)
@@ -74,6 +76,7 @@ class Scores:
         self.episodes.extend(other.episodes)
         self.frames_right += other.frames_right
         self.frames_total += other.frames_total
+        self.frames_hindsight += other.frames_hindsight
         self.hidden += other.hidden
         for share, (right, total) in other.early.items():
             counts = self.early.setdefault(share, [0, 0])
@@ -149,7 +152,8 @@ class Scores:
                 "pairs": [{"true": t, "found": f} for t, f in self.episodes],
             },
             "frames": {"accuracy": _ratio(self.frames_right, self.frames_total),
-                       "count": self.frames_total},
+                       "count": self.frames_total,
+                       "hindsight": _ratio(self.frames_hindsight, self.frames_total)},
             "early": {str(share): _ratio(right, total)
                       for share, (right, total) in sorted(self.early.items())},
         }
@@ -277,11 +281,13 @@ def score_activities(
     shares: Sequence[float] | None = None,
 ) -> Scores:
     """Episode accuracy (each true segment against the episode overlapping it most),
-    frame-wise accuracy (frames inside true segments) and early accuracy (the frame's
-    activity once each of ``shares`` of a true segment has been seen; ``None``: the default
+    frame-wise accuracy (frames inside true segments; the frame's own, causal ``activity``,
+    and in hindsight its episode's label), and early accuracy (the frame's activity once
+    each of ``shares`` of a true segment has been seen; ``None``: the default
     tune.observed_shares)."""
     shares = TuneConfig().observed_shares if shares is None else shares
     scores = Scores()
+    label_of = {e.get("index"): e.get("activity") for e in episodes}
     for segment in segments:
         best, overlap = None, 0.0
         for episode in episodes:
@@ -307,6 +313,8 @@ def score_activities(
             continue
         scores.frames_total += 1
         scores.frames_right += record.get("activity") == truth
+        episode = record.get("episode")
+        scores.frames_hindsight += episode is not None and label_of.get(episode) == truth
     for _, share, _ in targets[waiting:]:  # past the last frame: nothing was found
         scores.early[share][1] += 1
     return scores

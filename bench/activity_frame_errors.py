@@ -20,8 +20,12 @@ segment whose ``activity`` is not the segment's label into the first kind that a
 
 It also prints the shares of every segment's frames before its first object (no causal
 decision from the objects can know the activity there) and the frame-wise accuracy of the
-truth's states (``truth-fed``: the bound of a perfect vision stage), and of the episode's
-label applied to each of its frames (``hindsight``: activities.json, not causal).
+truth's states (``truth-fed``: the bound of a perfect vision stage), the best any decision of the set of
+recipe objects handled so far in the segment could do on these very sessions (each set
+given the label most of its frames have: an in-sample bound of every causal decision
+from the handled objects; also with each true state known only once the run analysed it,
+the motion detector's wait included), and of the episode's label applied to each of its frames
+(``hindsight``: activities.json, not causal).
 
 Usage:
     python bench/activity_frame_errors.py RESULTS TRUTHS [--recipes DIR] [--config YAML]
@@ -110,7 +114,16 @@ def analyse(results: Path, truth_file: Path, model: LikelihoodModel,
             if s.start_t <= f["t"] <= s.end_t:
                 holds.setdefault(f["episode"], set()).add(i)
     kinds: Counter[str] = Counter()
-    counts = Counter()
+    counts: Counter[str] = Counter()
+    by_handled: dict[tuple[str, ...], Counter[str]] = {}
+    timed: dict[tuple[str, ...], Counter[str]] = {}
+    states = sorted(truth.states, key=lambda x: x.start_t)
+
+    def seen_at(state: TruthState) -> float:
+        later = event_t[event_t >= state.start_t - 0.5]
+        return float(later[0]) if later.size else np.inf
+
+    known = {st.index: seen_at(st) for st in states}
     per_segment = []
     for i, s in enumerate(truth.segments):
         first = next((st.start_t for st in sorted(truth.states, key=lambda x: x.start_t)
@@ -118,12 +131,23 @@ def analyse(results: Path, truth_file: Path, model: LikelihoodModel,
                       and any(o.action in HANDLED and base_label(o.label) in vocabulary
                               for o in st.objects)), s.end_t)
         right = total = before = oracle_right = hindsight = 0
+        wrong: Counter[str] = Counter()
         for f, o in zip(frames, oracle, strict=True):
             t = f["t"]
             if not s.start_t <= t <= s.end_t:
                 continue
             total += 1
             before += t < first
+            handled = tuple(sorted({base_label(ob.label) for st in states
+                                    if s.start_t <= st.start_t <= t + 1e-9
+                                    for ob in st.objects if ob.action in HANDLED
+                                    and base_label(ob.label) in vocabulary}))
+            by_handled.setdefault(handled, Counter())[s.label] += 1
+            handled = tuple(sorted({base_label(ob.label) for st in states
+                                    if s.start_t <= st.start_t and known[st.index] <= t + 1e-9
+                                    for ob in st.objects if ob.action in HANDLED
+                                    and base_label(ob.label) in vocabulary}))
+            timed.setdefault(handled, Counter())[s.label] += 1
             oracle_right += o == s.label
             hindsight += f["episode"] is not None and label_of.get(f["episode"]) == s.label
             if f["activity"] == s.label:
@@ -143,13 +167,15 @@ def analyse(results: Path, truth_file: Path, model: LikelihoodModel,
                 later = event_t[event_t >= in_force - 0.5]
                 seen = later[0] if later.size else np.inf
                 kind = "latency" if t < seen else "recognition"
-            kinds[kind] += 1
+            wrong[kind] += 1
+        kinds.update(wrong)
         counts.update(frames=total, right=right, before=before, oracle=oracle_right,
                       hindsight=hindsight)
         per_segment.append({"label": s.label, "frames": total, "right": right,
                             "before_first": before, "truth_fed": oracle_right,
-                            "hindsight": hindsight})
-    return {"kinds": kinds, "counts": counts, "segments": per_segment}
+                            "hindsight": hindsight, "wrong": dict(wrong)})
+    return {"kinds": kinds, "counts": counts, "segments": per_segment,
+            "by_handled": by_handled, "timed": timed}
 
 
 def main() -> int:
@@ -167,28 +193,38 @@ def main() -> int:
     kinds: Counter[str] = Counter()
     counts: Counter[str] = Counter()
     rows = {}
+    by_handled: dict[tuple[str, ...], Counter[str]] = {}
+    timed: dict[tuple[str, ...], Counter[str]] = {}
     for folder, truth_file in pair_results_with_truth(args.results, args.truths):
         one = analyse(folder, truth_file, model, config, vocabulary)
         kinds.update(one["kinds"])
         counts.update(one["counts"])
         rows[folder.name] = one["segments"]
+        for key, labels in one["by_handled"].items():
+            by_handled.setdefault(key, Counter()).update(labels)
+        for key, labels in one["timed"].items():
+            timed.setdefault(key, Counter()).update(labels)
         for seg in one["segments"]:
             n = seg["frames"] or 1
             print(f"{folder.name:16s} {seg['label']:10s} frames {seg['frames']:4d}  "
                   f"right {100 * seg['right'] / n:5.1f}%  before first "
                   f"{100 * seg['before_first'] / n:5.1f}%  truth-fed "
                   f"{100 * seg['truth_fed'] / n:5.1f}%  hindsight "
-                  f"{100 * seg['hindsight'] / n:5.1f}%")
+                  f"{100 * seg['hindsight'] / n:5.1f}%  wrong: " + ", ".join(
+                      f"{k} {100 * v / n:.1f}" for k, v in sorted(seg["wrong"].items())))
     n = counts["frames"] or 1
     print(f"frames in true segments {counts['frames']}: right {100 * counts['right'] / n:.1f}%,"
           f" truth-fed {100 * counts['oracle'] / n:.1f}%, hindsight "
           f"{100 * counts['hindsight'] / n:.1f}%, before the first object "
-          f"{100 * counts['before'] / n:.1f}%")
+          f"{100 * counts['before'] / n:.1f}%, best decision of the handled set (in sample) "
+          f"{100 * sum(max(c.values()) for c in by_handled.values()) / n:.1f}%, the same at the "
+          f"run's timing {100 * sum(max(c.values()) for c in timed.values()) / n:.1f}%")
     print("wrong frames by kind (% of the frames in true segments): " + ", ".join(
         f"{k} {100 * kinds[k] / n:.1f}" for k in KINDS))
     if args.json:
-        args.json.write_text(json.dumps({"kinds": dict(kinds), "counts": dict(counts),
-                                         "sessions": rows}, indent=1))
+        args.json.write_text(json.dumps({
+            "kinds": dict(kinds), "counts": dict(counts), "sessions": rows,
+            "by_handled": {"+".join(k): dict(v) for k, v in by_handled.items()}}, indent=1))
     return 0
 
 

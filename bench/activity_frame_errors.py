@@ -20,8 +20,9 @@ segment whose ``activity`` is not the segment's label into the first kind that a
 
 It also prints the shares of every segment's frames before its first object (no causal
 decision from the objects can know the activity there) and the frame-wise accuracy of the
-truth's states (``truth-fed``: the bound of a perfect vision stage), the best any decision of the set of
-recipe objects handled so far in the segment could do on these very sessions (each set
+truth's states (``truth-fed``: the bound of a perfect vision stage), the best any decision
+of the set of recipe objects handled so far in the segment could do on these very sessions
+(each set
 given the label most of its frames have: an in-sample bound of every causal decision
 from the handled objects; also with each true state known only once the run analysed it,
 the motion detector's wait included), and of the episode's label applied to each of its frames
@@ -95,6 +96,17 @@ def truth_fed(truth: Any, model: LikelihoodModel, config: ActivityConfig,
     return out
 
 
+def handled_set(states: list[TruthState], since: float, until: float, vocabulary: set[str],
+                known: dict[int, float] | None = None) -> tuple[str, ...]:
+    """The recipe objects the true states from ``since`` to ``until`` added or moved (with
+    ``known``: only the states the run had analysed by ``until``)."""
+    return tuple(sorted({
+        base_label(ob.label) for st in states
+        if since <= st.start_t and (st.start_t if known is None else known[st.index])
+        <= until + 1e-9
+        for ob in st.objects if ob.action in HANDLED and base_label(ob.label) in vocabulary}))
+
+
 def analyse(results: Path, truth_file: Path, model: LikelihoodModel,
             config: ActivityConfig, vocabulary: set[str]) -> dict[str, Any]:
     truth = load_truth(truth_file)
@@ -126,7 +138,7 @@ def analyse(results: Path, truth_file: Path, model: LikelihoodModel,
     known = {st.index: seen_at(st) for st in states}
     per_segment = []
     for i, s in enumerate(truth.segments):
-        first = next((st.start_t for st in sorted(truth.states, key=lambda x: x.start_t)
+        first = next((st.start_t for st in states
                       if s.start_t <= st.start_t <= s.end_t
                       and any(o.action in HANDLED and base_label(o.label) in vocabulary
                               for o in st.objects)), s.end_t)
@@ -138,16 +150,10 @@ def analyse(results: Path, truth_file: Path, model: LikelihoodModel,
                 continue
             total += 1
             before += t < first
-            handled = tuple(sorted({base_label(ob.label) for st in states
-                                    if s.start_t <= st.start_t <= t + 1e-9
-                                    for ob in st.objects if ob.action in HANDLED
-                                    and base_label(ob.label) in vocabulary}))
-            by_handled.setdefault(handled, Counter())[s.label] += 1
-            handled = tuple(sorted({base_label(ob.label) for st in states
-                                    if s.start_t <= st.start_t and known[st.index] <= t + 1e-9
-                                    for ob in st.objects if ob.action in HANDLED
-                                    and base_label(ob.label) in vocabulary}))
-            timed.setdefault(handled, Counter())[s.label] += 1
+            by_handled.setdefault(handled_set(states, s.start_t, t, vocabulary),
+                                  Counter())[s.label] += 1
+            timed.setdefault(handled_set(states, s.start_t, t, vocabulary, known),
+                             Counter())[s.label] += 1
             oracle_right += o == s.label
             hindsight += f["episode"] is not None and label_of.get(f["episode"]) == s.label
             if f["activity"] == s.label:
@@ -162,11 +168,9 @@ def analyse(results: Path, truth_file: Path, model: LikelihoodModel,
             elif o != s.label:
                 kind = "ambiguous"
             else:
-                in_force = max((st.start_t for st in truth.states if st.start_t <= t + 1e-9
-                                and any(o.action in HANDLED for o in st.objects)), default=0.0)
-                later = event_t[event_t >= in_force - 0.5]
-                seen = later[0] if later.size else np.inf
-                kind = "latency" if t < seen else "recognition"
+                latest = [st for st in states if st.start_t <= t + 1e-9
+                          and any(ob.action in HANDLED for ob in st.objects)]
+                kind = "latency" if latest and t < known[latest[-1].index] else "recognition"
             wrong[kind] += 1
         kinds.update(wrong)
         counts.update(frames=total, right=right, before=before, oracle=oracle_right,

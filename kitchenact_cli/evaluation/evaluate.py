@@ -313,8 +313,8 @@ def score_activities(
             continue
         scores.frames_total += 1
         scores.frames_right += record.get("activity") == truth
-        episode = record.get("episode")
-        scores.frames_hindsight += episode is not None and label_of.get(episode) == truth
+        in_episode = record.get("episode")
+        scores.frames_hindsight += in_episode is not None and label_of.get(in_episode) == truth
     for _, share, _ in targets[waiting:]:  # past the last frame: nothing was found
         scores.early[share][1] += 1
     return scores

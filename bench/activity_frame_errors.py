@@ -18,15 +18,14 @@ segment whose ``activity`` is not the segment's label into the first kind that a
 - ``recognition``: the run has analysed it and still decides otherwise (objects missed,
   taken for others, wrong actions).
 
-It also prints the shares of every segment's frames before its first object (no causal
-decision from the objects can know the activity there) and the frame-wise accuracy of the
+It also prints the share of every segment's frames before its first object (no causal
+decision from the objects can know the activity there), the frame-wise accuracy of the
 truth's states (``truth-fed``: the bound of a perfect vision stage), the best any decision
-of the set of recipe objects handled so far in the segment could do on these very sessions
-(each set
-given the label most of its frames have: an in-sample bound of every causal decision
-from the handled objects; also with each true state known only once the run analysed it,
-the motion detector's wait included), and of the episode's label applied to each of its frames
-(``hindsight``: activities.json, not causal).
+from the set of recipe objects handled so far in the segment could do on these very
+sessions (each set given the label most of its frames have: an in-sample bound of every
+causal decision from the handled objects; also with each true state known only once the
+run analysed it, the motion detector's wait included), and the accuracy of the episode's
+label given to each of its frames (``hindsight``: activities.json, not causal).
 
 Usage:
     python bench/activity_frame_errors.py RESULTS TRUTHS [--recipes DIR] [--config YAML]

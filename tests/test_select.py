@@ -137,7 +137,7 @@ def test_choose_topics_ranking() -> None:
         choose_topics(path, only_depth, firsts, SourceOptions())
 
 
-def test_depth_in_its_own_cameras_frame_is_not_used_as_if_registered(caplog) -> None:
+def test_depth_in_its_own_cameras_frame_is_marked_for_registration() -> None:
     def framed(message: dict, frame: str) -> dict:
         return dict(message, header={"frame_id": frame, "stamp": {"secs": 0, "nsecs": 0}})
 
@@ -147,11 +147,14 @@ def test_depth_in_its_own_cameras_frame_is_not_used_as_if_registered(caplog) -> 
     firsts = {"/camera/rgb/image_color": framed(raw("rgb8"), "camera_rgb_optical_frame"),
               "/camera/depth/image_raw": framed(raw("16UC1"), "camera_depth_optical_frame")}
     path = Path("kinect.mcap")
-    assert choose_topics(path, topics, firsts, SourceOptions()).depth == ""
-    assert caplog.text.count("not registered to the colour image") == 1
+    chosen = choose_topics(path, topics, firsts, SourceOptions())
+    # registered before use (tests/test_register.py), never read as if aligned
+    assert chosen.depth == "/camera/depth/image_raw" and chosen.unregistered
     # in the colour camera's frame it is aligned; --depth-topic uses it as it is
     aligned = dict(firsts, **{"/camera/depth/image_raw": framed(
         raw("16UC1"), "camera_rgb_optical_frame")})
-    assert choose_topics(path, topics, aligned, SourceOptions()).depth == "/camera/depth/image_raw"
+    chosen = choose_topics(path, topics, aligned, SourceOptions())
+    assert chosen.depth == "/camera/depth/image_raw" and not chosen.unregistered
     forced = SourceOptions(depth_topic="/camera/depth/image_raw")
-    assert choose_topics(path, topics, firsts, forced).depth == "/camera/depth/image_raw"
+    chosen = choose_topics(path, topics, firsts, forced)
+    assert chosen.depth == "/camera/depth/image_raw" and not chosen.unregistered

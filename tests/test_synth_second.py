@@ -219,3 +219,44 @@ def test_moving_arm_is_registered_through_the_documented_transform(
     assert frames >= 2
     assert right / frames > 0.85
     assert right / frames > wrong / frames + 0.3
+
+
+def test_run_reads_the_unregistered_depth_registered_onto_the_objects(
+        session: dict[str, Path]) -> None:
+    """Through the source the second look's depth comes registered (its camera infos and
+    /tf_static): inside each standing object's outline in the colour image it reads the
+    object above the counter; read as if aligned (--depth-topic) much less of it does."""
+    from kitchenact_cli.sources import open_source
+    from kitchenact_cli.sources.base import SourceOptions
+
+    truth = load_truth(session["truth"])
+    R, t = truth.camera.R, truth.camera.t_mm
+    state = max(truth.states, key=lambda s: sum(o.height_mm > 60 for o in s.objects))
+    tall = [o for o in state.objects if o.height_mm > 60 and o.label != "glass"
+            and o.outline is not None and len(o.outline) > 2]
+    assert tall
+
+    def share_above(options: SourceOptions) -> float:
+        source = open_source(session["mcap"], options)
+        depth = next(f.depth for f in source.frames()
+                     if state.first_frame <= f.index <= state.last_frame and f.depth is not None)
+        assert depth.shape == (480, 640)
+        v, u = np.mgrid[0:480, 0:640]
+        rays = cv2.undistortPoints(np.column_stack([u.ravel(), v.ravel()]).astype(float)
+                                   .reshape(-1, 1, 2), truth.camera.K, truth.camera.dist)
+        rays = np.column_stack([rays.reshape(-1, 2), np.ones(480 * 640)])
+        points = rays * depth.reshape(-1, 1) * 1000.0  # mm, colour frame
+        height = (-(points - t) @ R[:, 2]).reshape(480, 640)  # above the counter (z down)
+        shares = []
+        for obj in tall:
+            mask = np.zeros((480, 640), np.uint8)
+            cv2.fillPoly(mask, [np.round(obj.outline).astype(np.int32)], 1)
+            mask = cv2.erode(mask, np.ones((7, 7), np.uint8)) > 0
+            read = np.isfinite(height) & mask
+            shares.append((height[read] > 15).mean() if read.sum() > 30 else 0.0)
+        return float(np.mean(shares))
+
+    registered = share_above(SourceOptions())
+    as_is = share_above(SourceOptions(depth_topic="/camera/depth/image_raw"))
+    assert registered > 0.9
+    assert registered > as_is + 0.15

@@ -25,7 +25,7 @@ from __future__ import annotations
 import bisect
 import itertools
 from collections.abc import Iterable, Iterator, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, NamedTuple, Protocol
 
@@ -33,6 +33,11 @@ from kitchenact_cli.errors import SourceError
 from kitchenact_cli.records import Frame, SourceInfo, TopicInfo
 from kitchenact_cli.sources import decode
 from kitchenact_cli.sources.base import SourceOptions, log, same_size
+from kitchenact_cli.sources.register import (
+    DepthRegistration,
+    Intrinsics,
+    intrinsics_from_camera_info,
+)
 from kitchenact_cli.sources.ros1_views import TfTransforms
 from kitchenact_cli.sources.tf import TransformBuffer, transforms_in
 
@@ -66,6 +71,16 @@ TF_SCHEMAS = frozenset(
         "foxglove_msgs/msg/FrameTransform",
         "foxglove_msgs/FrameTransforms",
         "foxglove_msgs/msg/FrameTransforms",
+    }
+)
+
+CAMERA_INFO_SCHEMAS = frozenset(
+    {
+        "sensor_msgs/CameraInfo",
+        "sensor_msgs/msg/CameraInfo",
+        "foxglove.CameraCalibration",
+        "foxglove_msgs/CameraCalibration",
+        "foxglove_msgs/msg/CameraCalibration",
     }
 )
 
@@ -150,12 +165,18 @@ class MessageReader(Protocol):
 
 @dataclass(frozen=True, slots=True)
 class Selection:
-    """The topics a run reads: colour, depth ("" for none), tf (static ones apart)."""
+    """The topics a run reads: colour, depth ("" for none), tf (static ones apart).
+
+    ``unregistered``: the depth is in its own camera's frame; ``registration`` maps it
+    onto the colour image (set by :class:`RecordingSource` from the camera infos and tf).
+    """
 
     image: str
     depth: str = ""
     tf: tuple[str, ...] = ()
     tf_static: tuple[str, ...] = ()
+    unregistered: bool = False
+    registration: DepthRegistration | None = field(default=None, compare=False)
 
 
 def message_stamp(item: RawMessage) -> int:
@@ -274,15 +295,9 @@ def choose_topics(
             if candidates
             else ""
         )
-    if depth and options.depth_topic is None and _unregistered(firsts.get(depth),
-                                                               firsts.get(image), depth):
-        # read as if aligned, its readings land beside the objects they belong to
-        log.warning(
-            "%s: depth %s is in its own camera's frame (%s), not registered to the colour "
-            "image (%s); no depth used (record a depth_registered topic, or give "
-            "--depth-topic to use it as it is)", path, depth,
-            decode.frame_id(firsts[depth]), decode.frame_id(firsts[image]))
-        depth = ""
+    # read as if aligned, such depth lands beside the objects it belongs to: registered
+    unregistered = bool(depth and options.depth_topic is None
+                        and _unregistered(firsts.get(depth), firsts.get(image), depth))
     tf = [t.name for t in topics if t.kind == "tf" and t.readable and t.count > 0]
     static = tuple(n for n in tf if "static" in n.lower())
     return Selection(
@@ -290,7 +305,54 @@ def choose_topics(
         depth=depth,
         tf=tuple(n for n in tf if n not in static),
         tf_static=static,
+        unregistered=unregistered,
     )
+
+
+def _static_transforms(reader: MessageReader, selection: Selection) -> TransformBuffer:
+    """The transforms of the first message of each tf topic, all held as static (a
+    driver's camera links are published once, on ``/tf_static`` or, latched, on ``/tf``)."""
+    buffer = TransformBuffer()
+    for topic in (*selection.tf_static, *selection.tf):
+        first = reader.first(topic)
+        if first is None:
+            continue
+        message = first.message
+        transforms = (message.stamped(first.log_ns) if isinstance(message, TfTransforms)
+                      else transforms_in(message, first.log_ns))
+        for transform in transforms:
+            buffer.add(transform, static=True)
+    return buffer
+
+
+def depth_registration(path: Path, reader: MessageReader, topics: Sequence[TopicMeta],
+                       firsts: Mapping[str, Any], selection: Selection
+                       ) -> DepthRegistration | None:
+    """The registration of ``selection.depth`` to the colour image, from the camera infos
+    whose frames are the two images' and the tf between the frames; ``None``, with one
+    warning naming what is missing, when a piece is not in the recording."""
+    depth_frame = decode.frame_id(firsts[selection.depth])
+    colour_frame = decode.frame_id(firsts[selection.image])
+    infos: dict[str, Intrinsics] = {}
+    for meta in topics:
+        if meta.schema in CAMERA_INFO_SCHEMAS and meta.readable and meta.count > 0:
+            first = reader.first(meta.name)
+            found = intrinsics_from_camera_info(first.message) if first is not None else None
+            if found is not None:
+                infos.setdefault(found.frame_id, found)
+    missing = [f"a camera_info of {frame}" for frame in (depth_frame, colour_frame)
+               if frame not in infos]
+    transform = _static_transforms(reader, selection).between(depth_frame, colour_frame, 0, 0)
+    if transform is None:
+        missing.append(f"a tf between {depth_frame} and {colour_frame}")
+    if missing or transform is None:
+        log.warning(
+            "%s: depth %s is in its own camera's frame (%s), not the colour image's (%s), "
+            "and the recording has no %s to register it; no depth used (record a "
+            "depth_registered topic, or give --depth-topic to use it as it is)",
+            path, selection.depth, depth_frame, colour_frame, " nor ".join(missing))
+        return None
+    return DepthRegistration(infos[depth_frame], infos[colour_frame], transform)
 
 
 def _nearest(stamps: list[int], at: int, tolerance: int) -> int | None:
@@ -384,7 +446,10 @@ class _Synchroniser:
         if at is not None:
             message = self.depth_messages[at]
             if self.decoded_depth is None or self.decoded_depth[0] != id(message):
-                self.decoded_depth = (id(message), decode.to_depth(message, selection.depth))
+                reading = decode.to_depth(message, selection.depth)
+                if selection.registration is not None:
+                    reading = selection.registration(reading)
+                self.decoded_depth = (id(message), reading)
             depth = self.decoded_depth[1]
         hands = (
             self.buffer.hands(frame.stamp, decode.frame_id(frame.message), self.tolerance)
@@ -475,6 +540,13 @@ class RecordingSource:
             {name: item.message for name, item in self._firsts.items()},
             options,
         )
+        if self.selection.unregistered:
+            registration = depth_registration(
+                self.path, reader, self._topics,
+                {name: item.message for name, item in self._firsts.items()}, self.selection)
+            self.selection = (replace(self.selection, registration=registration)
+                              if registration is not None
+                              else replace(self.selection, depth="", unregistered=False))
         start = self._firsts.get(self.selection.image)
         if start is None:
             # read again: ``damage`` tells of the last read, which may be another topic's

@@ -170,6 +170,19 @@ class TransformBuffer:
             current = link.parent
             out[current] = to_current
 
+    def between(self, source: str, target: str, at_ns: int,
+                tolerance_ns: int) -> npt.NDArray[np.float64] | None:
+        """The 4x4 mapping ``source`` coordinates into ``target`` at ``at_ns``, through
+        their nearest common ancestor; ``None`` when the tree does not connect them."""
+        source_chain = self.chain(source, at_ns, tolerance_ns)
+        target_chain = self.chain(target, at_ns, tolerance_ns)
+        common = next((f for f in source_chain if f in target_chain), None)
+        if common is None:
+            return None
+        result: npt.NDArray[np.float64] = (np.linalg.inv(target_chain[common])
+                                           @ source_chain[common])
+        return result
+
     def hand_frames(self) -> list[str]:
         """Child frames whose name contains ``hand`` (not ``handle``), sorted."""
         children = set(self._stamps) | set(self._static)

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from kitchenact_cli.calibration import CameraCalibration
-from kitchenact_cli.config import PositionConfig
+from kitchenact_cli.config import EnrollConfig, PositionConfig
 from kitchenact_cli.vision.position import (
     Placing,
     at_height,
@@ -12,6 +12,8 @@ from kitchenact_cli.vision.position import (
     footprint_from_depth,
     footprints,
 )
+
+FLAT = EnrollConfig().flat_tolerance
 
 
 @pytest.fixture
@@ -188,16 +190,31 @@ def test_an_upright_objects_height_and_footprint_come_from_its_outline(tilted) -
         (square, (120.0, -40.0, 35.0, 150.0)), (circle, (60.0, 90.0, 120.0, 0.0)),
     ):
         centre = np.array([cx + dx, cy + dy])
-        found = measure_view_height(tilted, _upright(tilted, centre + size * outline, height))
+        found = measure_view_height(tilted, _upright(tilted, centre + size * outline, height),
+                                    flat_tolerance=FLAT)
         assert found is not None
         assert found.height_mm == pytest.approx(height, abs=0.04 * height + 3.0)
         assert found.footprint_mm == pytest.approx(tuple(centre), abs=3.0)
     # a long box seen along its length breaks the assumption (as deep as wide): too tall
     box = np.array([[-20.0, -90.0], [20.0, -90.0], [20.0, 90.0], [-20.0, 90.0]])
-    found = measure_view_height(tilted, _upright(tilted, np.array([cx, cy]) + box, 100.0))
+    found = measure_view_height(tilted, _upright(tilted, np.array([cx, cy]) + box, 100.0),
+                                flat_tolerance=FLAT)
     assert found is not None and abs(found.height_mm - 100.0) > 20.0
+    # turned across the line of sight its outline is deeper across than along: it is
+    # not measured (before, read as flat: 0 mm), while a flat disc there still reads 0
+    nadir = tilted.camera_to_counter([[0.0, 0.0, 0.0]])[0][:2]
+    along = (np.array([cx, cy]) - nadir) / np.linalg.norm(np.array([cx, cy]) - nadir)
+    across = np.array([-along[1], along[0]])
+    turned = box @ np.array([along, across])  # its 40 mm along the line of sight
+    for height in (60.0, 150.0):
+        assert measure_view_height(tilted, _upright(tilted, np.array([cx, cy]) + turned,
+                                                    height), flat_tolerance=FLAT) is None
+    flat = measure_view_height(tilted, _upright(tilted, np.array([cx, cy]) + 80 * circle, 0.0),
+                               flat_tolerance=FLAT)
+    assert flat is not None and flat.height_mm < 3.0
     # no counter pose, no measurement
     from dataclasses import replace
 
     assert measure_view_height(replace(tilted, rvec=None, tvec=None),
-                               _upright(tilted, centre + 30 * circle, 80.0)) is None
+                               _upright(tilted, centre + 30 * circle, 80.0),
+                               flat_tolerance=FLAT) is None

@@ -560,6 +560,14 @@ class EnrollConfig:
         0.08, "heights: largest rg-chromaticity distance from the counter of a shadow pixel",
         0.0, 1.0,
     )
+    # second look, seeds 101-104: a plate's views (flat, round) read k 0.986-1.058; a
+    # mug's with its handle across the line of sight 0.96-0.975, long boxes turned across
+    # 0.82-0.97 (seed 103's cereal, coffee, milk and sugar read 0 mm before)
+    flat_tolerance: float = setting(
+        0.02, "heights: a view whose outline reads more than this share deeper along the "
+        "line of sight than across it (k below 1 - this) is not measured (its footprint is "
+        "not as deep as wide), rather than read as flat", 0.0, 1.0,
+    )
     # second look, seeds 101-102: a juice carton's and a cocoa tin's views agree within
     # 4%, a cereal box's (a long footprint, against the assumption) not within 30%
     height_agreement: float = setting(

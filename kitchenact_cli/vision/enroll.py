@@ -543,7 +543,8 @@ def measure_height(
 
     Each view's outline without the counter in shadow (:func:`without_shadow`) gives a
     height and a footprint (:func:`position.measure_view_height`, which states its
-    assumption on the footprint's shape); the views within ``height_agreement`` (share of
+    assumption on the footprint's shape; a view against it counts as not measured); the
+    views within ``height_agreement`` (share of
     their median, plus ``height_agreement_mm``) of the median are kept. ``None`` when
     fewer than ``height_min_views`` agree: the assumption does not hold for this object
     (a long box), and ``run`` places it as without a height.
@@ -551,7 +552,8 @@ def measure_height(
     found = []
     for view in views:
         outline = without_shadow(view.bgr, background, view.mask, config)
-        measured = measure_view_height(camera, outline) if outline.any() else None
+        measured = (measure_view_height(camera, outline, flat_tolerance=config.flat_tolerance)
+                    if outline.any() else None)
         if measured is not None:
             found.append((measured, region_from_mask(view.mask, None).centroid_px))
     if not found:

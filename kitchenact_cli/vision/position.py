@@ -261,7 +261,7 @@ class ViewHeight:
 
 
 def measure_view_height(
-    calibration: CameraCalibration, mask: npt.NDArray[np.bool_]
+    calibration: CameraCalibration, mask: npt.NDArray[np.bool_], *, flat_tolerance: float
 ) -> ViewHeight | None:
     """Height and footprint centre of an upright object alone on the counter, from its mask.
 
@@ -274,12 +274,14 @@ def measure_view_height(
     the top's (``2 r k``). Assumed: the footprint is as deep along the line of sight as it
     is wide across it (round, square, or a box turned differently in each view, the
     views' median then evening it out), and the top is no narrower than the base. Then
-    ``k = (far - width) / near``.
+    ``k = (far - width) / near``. A flat object gives ``k = 1``; ``k`` below 1 by more
+    than ``flat_tolerance`` (the outline deeper along the line of sight than across it: a
+    long box turned across, a mug's handle) breaks the assumption, not a height of 0.
 
     Returns:
-        ``None`` without the counter's pose, for an empty mask, or when the object stands
+        ``None`` without the counter's pose, for an empty mask, when the object stands
         under the camera (its near edge no farther from the nadir than its width: the
-        outline shows no side).
+        outline shows no side), or when the outline breaks the assumption.
     """
     if calibration.rvec is None or not mask.any():
         return None
@@ -306,7 +308,10 @@ def measure_view_height(
     width = float(sideways.max() - sideways.min())
     if near <= 0.0:
         return None
-    k = max((far - width) / near, 1.0)
+    k = (far - width) / near
+    if k < 1.0 - flat_tolerance:
+        return None
+    k = max(k, 1.0)
     top_centre = nadir + along * (far - width / 2.0) + across * float(
         (sideways.max() + sideways.min()) / 2.0)
     foot = nadir + (top_centre - nadir) / k

@@ -495,3 +495,56 @@ def test_the_steps_of_a_state_are_checked_when_read() -> None:
     # a file that sets them says which key is wrong
     with pytest.raises(ConfigError, match="state.steps: expected a list of names"):
         from_mapping(AnalysisConfig, {"state": {"steps": "segment"}})
+
+
+# --- depth at a lower rate than colour: a state waits for the next depth image ---
+
+def _states_and_their_depth(scene, depth_every: int, wait_s: float
+                            ) -> tuple[list[int], list[bool]]:
+    """Feed the scene's session with a depth image (the counter, 1 m off) on every
+    ``depth_every``-th frame; each event's frame, and whether its objects were placed
+    with a depth image."""
+    import kitchenact_cli.state.steps as steps
+    from kitchenact_cli.sources import open_source
+
+    resources = load_resources(RunOptions(
+        calib=scene["calib"], models=scene["root"] / "objects.yaml", recipes=scene["recipes"]))
+    config = resources.config
+    resources = replace(resources, config=replace(
+        config, position=replace(config.position, depth_wait_s=wait_s)))
+    placed_with: list[bool] = []
+    place = steps.footprints
+
+    def spy(calibration, placings, depth_m=None, *args):
+        placed_with.append(depth_m is not None)
+        return place(calibration, placings, depth_m, *args)
+
+    analyser = SessionAnalyser(resources, FPS)
+    events = []
+    steps.footprints = spy
+    try:
+        for frame in open_source(scene["session"]).frames():
+            if frame.index % depth_every == 0:
+                frame = replace(frame, depth=np.ones(frame.bgr.shape[:2], np.float32))
+            _, event = analyser.feed(frame)
+            if event is not None:
+                events.append(event["frame"])
+        last = analyser.flush()
+        if last is not None:
+            events.append(last["frame"])
+    finally:
+        steps.footprints = place
+    return events, placed_with
+
+
+def test_a_state_without_depth_on_its_first_frame_waits_for_the_next_depth_image(
+        scene, results) -> None:
+    every = int(FPS * 0.8)  # depth at 1.25 Hz
+    waited, with_depth = _states_and_their_depth(scene, every, 1.0)
+    # every state placed with depth, also those whose first frame had none, and each
+    # state still reported at its own first frame
+    assert len(waited) >= 4 and all(with_depth) and len(with_depth) == len(waited)
+    assert any(frame % every for frame in waited)
+    # depth only on the first frame: each state waits its second, then goes without
+    timed_out, none = _states_and_their_depth(scene, 10**6, 1.0)
+    assert timed_out == waited and not any(none[1:])

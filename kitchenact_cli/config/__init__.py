@@ -515,6 +515,13 @@ class PositionConfig:
     min_depth_points: int = setting(
         20, "fewer valid depth readings than this in a region: placed by its height instead", 1
     )
+    # a Kinect records depth at the colour rate, the synth renders at 1-5 Hz: at 1 Hz and
+    # the 0.1 s sync tolerance only one state in five had a depth image on its first frame
+    depth_wait_s: float = setting(
+        1.0, "a state whose first frame has no depth image (in a recording with depth) is "
+        "analysed on the first depth image within this many seconds while the scene stays "
+        "still (its colour frame kept), else without depth; 0: never waits", 0.0, 10.0,
+    )
     min_top_mm: float = setting(
         15.0, "a region's top points lower than this (mm) are the counter seen through it "
         "(a glass), not its top: placed by its height instead", 0.0,

@@ -13,7 +13,7 @@ import logging
 import time
 from collections import defaultdict
 from collections.abc import Callable, Iterator, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -126,6 +126,10 @@ class SessionAnalyser:
         self._present: dict[str, tuple[str, float, float]] = {}
         self.states = 0
         self._pending_first = resources.background is None
+        # a recording's depth may come at a lower rate than its colour: a state's first
+        # frame without depth waits (while the scene stays still) for the next depth image
+        self._depth_seen = False
+        self._held: Frame | None = None
 
     @property
     def segmenter(self) -> Segmenter:
@@ -147,7 +151,8 @@ class SessionAnalyser:
         clock = time.perf_counter()
         update = self.motion.update(frame.bgr, reduced)
         self.timer.add("motion", time.perf_counter() - clock)
-        event = None
+        self._depth_seen = self._depth_seen or frame.depth is not None
+        event = self._held_state(frame, update.moving)
         analyse = update.became_static
         if update.became_static:
             self.memory.movement_covered(self.motion.covered_sides())
@@ -167,7 +172,11 @@ class SessionAnalyser:
             self.lift.check(frame.bgr, frame.hands, self.memory, reference)
             self.timer.add("lifted", time.perf_counter() - clock)
         if analyse and self.segmenter.ready and not update.moving:
-            event = self._analyse_state(frame)
+            if (frame.depth is None and self._depth_seen
+                    and self.resources.config.position.depth_wait_s > 0):
+                self._held = frame
+            else:
+                event = self._analyse_state(frame)
         self.interaction.update(
             frame, self._present, self.memory.lifted if update.moving else (), update.moving
         )
@@ -177,6 +186,26 @@ class SessionAnalyser:
         score = self.scorer.update(frame.index, frame.t, update.moving, event)
         self.timer.add("activity", time.perf_counter() - clock)
         return score.to_record(), event
+
+    def _held_state(self, frame: Frame, moving: bool) -> dict[str, object] | None:
+        """The held state's event, analysed with this frame's depth when it has some and
+        the scene is still; without depth once it moves or ``position.depth_wait_s`` has
+        passed; ``None`` while it keeps waiting (or nothing is held)."""
+        held = self._held
+        if held is None:
+            return None
+        if not moving and frame.depth is not None:
+            self._held = None
+            return self._analyse_state(replace(held, depth=frame.depth))
+        if moving or frame.t - held.t > self.resources.config.position.depth_wait_s:
+            self._held = None
+            return self._analyse_state(held)
+        return None
+
+    def flush(self) -> dict[str, object] | None:
+        """At the end of the recording: the event of a state still waiting for depth."""
+        held, self._held = self._held, None
+        return self._analyse_state(held) if held is not None else None
 
     def _analyse_state(self, frame: Frame) -> dict[str, object] | None:
         result = analyse_state(frame, self.memory, self.tools, self.resources.config)
@@ -256,6 +285,9 @@ def analyse(
                 if progress is not None and frames % 10 == 0:
                     progress(frames)
                 read_clock = time.perf_counter()
+            last = analyser.flush()
+            if last is not None:
+                event_lines.write(last)
     finally:
         # an interrupted run keeps a valid video and MCAP of what it did analyse
         if annotator is not None:

@@ -277,3 +277,34 @@ def test_a_plain_grey_a_little_lighter_than_the_counter_is_object_light_on_it_is
                            empty.astype(np.float32), config, np.ones(3, np.float32))
     assert mask[45:75, 35:65].mean() > 0.95
     assert mask[40:80, 130:170].mean() < 0.05
+
+
+def test_a_shadow_on_a_plain_counter_is_no_object_a_clear_glass_on_it_is() -> None:
+    """A plain counter (the texture test has nothing to compare) under a lamp's or a
+    window's long shadow: every pixel dimmed by one factor, no region. A clear glass dims
+    the counter seen through it alike, but its rim does not: it stays an object."""
+    rng = np.random.default_rng(5)
+    plain = np.full((160, 240, 3), (150.0, 160.0, 170.0), np.float32)
+    snapshot = plain.copy()
+    snapshot[20:60, 20:140] *= 0.86  # the shadow of something outside the view
+    glass = np.zeros((160, 240), np.uint8)
+    cv2.circle(glass, (180, 110), 22, 1, -1)
+    snapshot[glass > 0] *= 0.86
+    rim = np.zeros_like(glass)
+    cv2.circle(rim, (180, 110), 21, 1, 3)
+    snapshot[rim > 0] *= (1.1, 1.45, 1.2)  # its wall: a greenish highlight
+    snapshot += rng.normal(0.0, 1.5, snapshot.shape)  # sensor noise, the same on both
+    noisy_plain = plain + rng.normal(0.0, 1.5, plain.shape)
+    image = np.clip(snapshot, 0, 255).astype(np.uint8)
+
+    def regions(config: SegmentConfig):
+        segmenter = Segmenter(config, background=np.clip(noisy_plain, 0, 255).astype(np.uint8))
+        return segmenter.segment(image)
+
+    config = AnalysisConfig().segment
+    found = regions(config)
+    assert len(found) == 1
+    x, y, w, h = found[0].bbox
+    assert abs(x + w / 2 - 180) < 3 and abs(y + h / 2 - 110) < 3
+    # without the shade test the shadow is an object too
+    assert len(regions(replace(config, shade_spread=0.0))) == 2

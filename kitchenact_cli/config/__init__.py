@@ -112,6 +112,20 @@ class SegmentConfig:
         0.93, "intensity ratio below which a pixel of the counter's colour may be shade "
         "(the texture test decides down to shadow_ratio)", 0.0, 1.0,
     )
+    # second look, seeds 101-104 (tiles, a low window): spurious regions on long shadows
+    # (what the texture test leaves as object on a plain tile, reported as the spoon) are
+    # dimmed to 0.84-0.92, 98% of their pixels within 3-6% of that (one 12%); the tumbler
+    # (clear glass) dims the counter to 0.85-0.89, its rim puts 2% of it 13-30% off
+    shade_spread: float = setting(
+        0.09, "a region of the counter's colour, dimmer than dim_ratio, whose pixels are "
+        "dimmed by one factor (all but 1 - shade_quantile of their intensity ratios within "
+        "this share of their median) is the counter in a cast shadow, not an object; 0: off",
+        0.0, 1.0,
+    )
+    shade_quantile: float = setting(
+        0.98, "... the share of a region's pixels that must be dimmed alike (a rim, a "
+        "highlight or a print on the rest make it an object)", 0.5, 1.0,
+    )
     light_ratio: float = setting(
         1.08, "intensity ratio above which a pixel of the counter's colour may be a light grey "
         "object (the texture test decides up to bright_ratio)", 1.0,

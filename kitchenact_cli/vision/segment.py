@@ -301,6 +301,33 @@ def _split_touching(
     return [part for part in parts if part.any()], None
 
 
+def is_shade(
+    snapshot: npt.NDArray[np.uint8],
+    reference: npt.NDArray[np.float32],
+    gains: npt.NDArray[np.float32],
+    region: Region,
+    config: SegmentConfig,
+) -> bool:
+    """Whether a region is the counter in a cast shadow: of the counter's colour, dimmer,
+    and every pixel dimmed by about one factor (all but ``1 - shade_quantile`` of its
+    pixels' intensity ratios within ``shade_spread`` of their median). A lamp's or a low
+    window's shadow on a plain tile or stone has no texture left for the per-pixel texture
+    test to find; an object, even one of the counter's colour, shades and reflects unevenly
+    (a clear glass dims the counter seen through it as a shadow does, but not its rim)."""
+    x, y, w, h = region.bbox
+    inside = region.mask[y : y + h, x : x + w]
+    snap = snapshot[y : y + h, x : x + w].astype(np.float32)[inside]
+    ref = _rescaled(reference[y : y + h, x : x + w], gains)[inside]
+    sum_snap, sum_ref = snap.sum(axis=1) + 1.0, ref.sum(axis=1) + 1.0
+    chroma = (np.abs(snap[:, 2] / sum_snap - ref[:, 2] / sum_ref)
+              + np.abs(snap[:, 1] / sum_snap - ref[:, 1] / sum_ref))
+    ratio = sum_snap / sum_ref
+    middle = float(np.median(ratio))
+    spread = float(np.quantile(np.abs(ratio - middle), config.shade_quantile))
+    return bool(np.median(chroma) < config.chroma_threshold and middle < config.dim_ratio
+                and spread < config.shade_spread * middle)
+
+
 def regions_of(
     mask: npt.NDArray[np.bool_],
     config: SegmentConfig,
@@ -481,6 +508,10 @@ class Segmenter:
         mask, boxes = self._foreground(snapshot)
         regions = regions_of(mask, self.config, self.to_counter, boxes)
         self._update_reference(snapshot, mask, boxes)
+        if self.config.shade_spread > 0 and regions:
+            gains = exposure_gains(snapshot, self._reference)
+            regions = [r for r in regions
+                       if not is_shade(snapshot, self._reference, gains, r, self.config)]
         return regions
 
     def _foreground(

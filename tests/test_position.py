@@ -101,9 +101,18 @@ def test_depth_top_face_gives_the_footprint_and_glass_falls_back(tilted) -> None
     camera = (top * np.array([1, 1, -1.0])) @ __import__("cv2").Rodrigues(tilted.rvec)[0].T \
         + tilted.tvec
     depth[px[:, 1], px[:, 0]] = camera[:, 2] / 1000.0
+    # the region: the box's outline in the image (its top and the sides in view)
+    square = np.array([[-30.0, -30.0], [30.0, -30.0], [30.0, 30.0], [-30.0, 30.0]])
+    mask = _upright(tilted, np.array([cx, cy]) + square, 200.0)
     mask[px[:, 1], px[:, 0]] = True
     # pixels are whole: each reading sits up to half a pixel (about 1.5 mm) off its ray
     assert footprint_from_depth(tilted, mask, depth) == pytest.approx((cx, cy), abs=3.0)
+    # the same pixels reading something 500 mm up (a hand, a carried box, a neighbour's
+    # readings): their footprint is not inside the region, so depth does not agree
+    lifted = tilted.counter_to_camera(at_height(tilted, px.astype(np.float64), 500.0), 500.0)
+    high = depth.copy()
+    high[px[:, 1], px[:, 0]] = lifted[:, 2]  # m
+    assert footprint_from_depth(tilted, mask, high) is None
     # the readings counted against the config's least: too few of them, no estimate
     few = PositionConfig(min_depth_points=int(mask.sum()) + 1)
     assert footprint_from_depth(tilted, mask, depth, few) is None
@@ -126,7 +135,8 @@ def test_a_whole_region_is_placed_by_its_centre_height_a_piece_by_depth(tilted) 
         + tilted.tvec
     depth = np.full((height, width), np.nan, np.float32)
     depth[px[:, 1], px[:, 0]] = camera[:, 2] / 1000.0
-    mask = np.zeros((height, width), bool)
+    square = np.array([[-30.0, -30.0], [30.0, -30.0], [30.0, 30.0], [-30.0, 30.0]])
+    mask = _upright(tilted, np.array([cx, cy]) + square, 200.0)
     mask[px[:, 1], px[:, 0]] = True
     by_depth = footprint_from_depth(tilted, mask, depth)
     assert by_depth is not None and by_depth[0] - cx == pytest.approx(8.0, abs=3.0)

@@ -102,7 +102,11 @@ def footprint_from_depth(
     depth_m: npt.NDArray[np.float32],
     config: PositionConfig | None = None,
 ) -> tuple[float, float] | None:
-    """Footprint centre (counter mm) from the region's depth, or ``None`` without readings.
+    """Footprint centre (counter mm) from the region's depth, or ``None`` without readings
+    or where depth does not agree with the colour region: an upright object's footprint
+    centre, seen on the counter, lies inside its outline (the region's convex hull), so
+    a footprint from depth outside it comes from readings that are not this object's (the
+    counter seen past an edge, a neighbour's, a registration off by a few pixels).
 
     Args:
         calibration: camera and counter pose.
@@ -130,7 +134,12 @@ def footprint_from_depth(
     if cut < config.min_top_mm:
         return None  # depth sees through it (glass) or only the counter around it
     top = counter[counter[:, 2] >= cut]
-    return float(np.median(top[:, 0])), float(np.median(top[:, 1]))
+    foot = float(np.median(top[:, 0])), float(np.median(top[:, 1]))
+    seen_at = calibration.counter_to_pixels([foot])[0]
+    hull = cv2.convexHull(np.column_stack([xs, ys]).astype(np.int32))
+    if cv2.pointPolygonTest(hull, (float(seen_at[0]), float(seen_at[1])), False) < 0:
+        return None
+    return foot
 
 
 # The planes met by at_height, by calibration and height: a state positions each of its

@@ -29,7 +29,7 @@ from kitchenact_cli.functional.interaction import InteractionRecorder
 from kitchenact_cli.outputs.annotate import Annotator
 from kitchenact_cli.outputs.results import JsonlWriter, write_json_atomic
 from kitchenact_cli.outputs.results_mcap import ResultsMcap
-from kitchenact_cli.records import Frame
+from kitchenact_cli.records import Frame, SourceInfo
 from kitchenact_cli.sources.base import FrameSource
 from kitchenact_cli.sources.prefetch import prefetched
 from kitchenact_cli.state.actions import ObjectState, ObjectTracker
@@ -224,6 +224,17 @@ class SessionAnalyser:
         return self.scorer.finish()
 
 
+def _drawn_outputs(info: SourceInfo, resources: Resources, out_dir: Path, video: bool,
+                   mcap: bool) -> tuple[Annotator | None, ResultsMcap | None]:
+    """The ``annotated.mp4`` and ``results.mcap`` writers asked for (``None`` if not)."""
+    recipes = [r.name for r in resources.recipes]
+    annotator = (Annotator(out_dir / "annotated.mp4", info.fps, (info.width, info.height),
+                           recipes) if video else None)
+    results_mcap = (ResultsMcap(out_dir / "results.mcap", (info.width, info.height),
+                                resources.calibration, recipes) if mcap else None)
+    return annotator, results_mcap
+
+
 def analyse(
     source: FrameSource,
     resources: Resources,
@@ -251,16 +262,7 @@ def analyse(
     info = source.info()
     out_dir.mkdir(parents=True, exist_ok=True)
     analyser = SessionAnalyser(resources, info.fps)
-    annotator = (
-        Annotator(out_dir / "annotated.mp4", info.fps, (info.width, info.height),
-                  [r.name for r in resources.recipes])
-        if video else None
-    )
-    results_mcap = (
-        ResultsMcap(out_dir / "results.mcap", (info.width, info.height), resources.calibration,
-                    [r.name for r in resources.recipes])
-        if mcap else None
-    )
+    annotator, results_mcap = _drawn_outputs(info, resources, out_dir, video, mcap)
     frames = 0
     read_clock = time.perf_counter()
     try:

@@ -101,6 +101,14 @@ def test_the_nearest_reading_wins_and_the_object_moves_by_the_parallax() -> None
     assert np.all(np.abs(wall - 1.0) < 0.02)  # nothing of the box's far side lost to it
 
 
+def test_a_depth_image_of_another_size_than_its_camera_info_gives_no_depth(caplog) -> None:
+    register = registration()
+    for _ in range(3):
+        out = register(np.ones((H // 2, W // 2), np.float32))
+        assert out.shape == (H, W) and np.isnan(out).all()
+    assert caplog.text.count("their camera_info says 160x120") == 1
+
+
 def test_camera_info_of_ros1_ros2_and_unusable_ones() -> None:
     header = {"frame_id": "/camera_depth_optical_frame"}
     ros1 = {"header": header, "width": W, "height": H, "distortion_model": "plumb_bob",

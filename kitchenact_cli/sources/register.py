@@ -21,6 +21,7 @@ import cv2
 import numpy as np
 import numpy.typing as npt
 
+from kitchenact_cli.sources.base import log
 from kitchenact_cli.sources.decode import field, frame_id
 
 # the distortion models OpenCV's 4-8 coefficient form covers
@@ -101,12 +102,19 @@ class DepthRegistration:
         ratio = max(colour.K[0, 0] / depth.K[0, 0], colour.K[1, 1] / depth.K[1, 1])
         # one depth pixel spans about `ratio` colour pixels: a block that wide leaves no gap
         self.block = int(min(_MAX_BLOCK, max(1, math.ceil(ratio - 1e-6))))
+        self._size_warned = False
 
     def __call__(self, depth_m: npt.NDArray[np.float32]) -> npt.NDArray[np.float32]:
         """The depth image (m, NaN = no reading) as seen from the colour camera: the
         colour image's size, each pixel the nearest reading's z in the colour frame."""
         colour = self.colour
         if depth_m.shape != (self.depth.height, self.depth.width):
+            if not self._size_warned:
+                self._size_warned = True
+                log.warning("depth images are %dx%d, their camera_info says %dx%d; no depth "
+                            "used for such images (check the depth topic's camera_info)",
+                            depth_m.shape[1], depth_m.shape[0],
+                            self.depth.width, self.depth.height)
             return np.full((colour.height, colour.width), np.nan, dtype=np.float32)
         out = np.full(colour.height * colour.width, np.inf, dtype=np.float32)
         z = depth_m.ravel()

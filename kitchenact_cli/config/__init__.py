@@ -112,6 +112,20 @@ class SegmentConfig:
         0.93, "intensity ratio below which a pixel of the counter's colour may be shade "
         "(the texture test decides down to shadow_ratio)", 0.0, 1.0,
     )
+    # second look, seeds 101-104 (tiles, a low window): spurious regions on long shadows
+    # (what the texture test leaves as object on a plain tile, reported as the spoon) are
+    # dimmed to 0.84-0.92, 98% of their pixels within 3-6% of that (one 12%); the tumbler
+    # (clear glass) dims the counter to 0.85-0.89, its rim puts 2% of it 13-30% off
+    shade_spread: float = setting(
+        0.09, "a region of the counter's colour, dimmer than dim_ratio, whose pixels are "
+        "dimmed by one factor (all but 1 - shade_quantile of their intensity ratios within "
+        "this share of their median) is the counter in a cast shadow, not an object; 0: off",
+        0.0, 1.0,
+    )
+    shade_quantile: float = setting(
+        0.98, "... the share of a region's pixels that must be dimmed alike (a rim, a "
+        "highlight or a print on the rest make it an object)", 0.5, 1.0,
+    )
     light_ratio: float = setting(
         1.08, "intensity ratio above which a pixel of the counter's colour may be a light grey "
         "object (the texture test decides up to bright_ratio)", 1.0,
@@ -529,6 +543,13 @@ class PositionConfig:
     min_depth_points: int = setting(
         20, "fewer valid depth readings than this in a region: placed by its height instead", 1
     )
+    # a Kinect records depth at the colour rate, the synth renders at 1-5 Hz: at 1 Hz and
+    # the 0.1 s sync tolerance only one state in five had a depth image on its first frame
+    depth_wait_s: float = setting(
+        1.0, "a state whose first frame has no depth image (in a recording with depth) is "
+        "analysed on the first depth image within this many seconds while the scene stays "
+        "still (its colour frame kept), else without depth; 0: never waits", 0.0, 10.0,
+    )
     min_top_mm: float = setting(
         15.0, "a region's top points lower than this (mm) are the counter seen through it "
         "(a glass), not its top: placed by its height instead", 0.0,
@@ -573,6 +594,14 @@ class EnrollConfig:
     shadow_chroma: float = setting(
         0.08, "heights: largest rg-chromaticity distance from the counter of a shadow pixel",
         0.0, 1.0,
+    )
+    # second look, seeds 101-104: a plate's views (flat, round) read k 0.986-1.058; a
+    # mug's with its handle across the line of sight 0.96-0.975, long boxes turned across
+    # 0.82-0.97 (seed 103's cereal, coffee, milk and sugar read 0 mm before)
+    flat_tolerance: float = setting(
+        0.02, "heights: a view whose outline reads more than this share deeper along the "
+        "line of sight than across it (k below 1 - this) is not measured (its footprint is "
+        "not as deep as wide), rather than read as flat", 0.0, 1.0,
     )
     # second look, seeds 101-102: a juice carton's and a cocoa tin's views agree within
     # 4%, a cereal box's (a long footprint, against the assumption) not within 30%

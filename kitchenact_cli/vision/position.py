@@ -102,7 +102,11 @@ def footprint_from_depth(
     depth_m: npt.NDArray[np.float32],
     config: PositionConfig | None = None,
 ) -> tuple[float, float] | None:
-    """Footprint centre (counter mm) from the region's depth, or ``None`` without readings.
+    """Footprint centre (counter mm) from the region's depth, or ``None`` without readings
+    or where depth does not agree with the colour region: an upright object's footprint
+    centre, seen on the counter, lies inside its outline (the region's convex hull), so
+    a footprint from depth outside it comes from readings that are not this object's (the
+    counter seen past an edge, a neighbour's, a registration off by a few pixels).
 
     Args:
         calibration: camera and counter pose.
@@ -130,7 +134,12 @@ def footprint_from_depth(
     if cut < config.min_top_mm:
         return None  # depth sees through it (glass) or only the counter around it
     top = counter[counter[:, 2] >= cut]
-    return float(np.median(top[:, 0])), float(np.median(top[:, 1]))
+    foot = float(np.median(top[:, 0])), float(np.median(top[:, 1]))
+    seen_at = calibration.counter_to_pixels([foot])[0]
+    hull = cv2.convexHull(np.column_stack([xs, ys]).astype(np.int32))
+    if cv2.pointPolygonTest(hull, (float(seen_at[0]), float(seen_at[1])), False) < 0:
+        return None
+    return foot
 
 
 # The planes met by at_height, by calibration and height: a state positions each of its
@@ -261,7 +270,7 @@ class ViewHeight:
 
 
 def measure_view_height(
-    calibration: CameraCalibration, mask: npt.NDArray[np.bool_]
+    calibration: CameraCalibration, mask: npt.NDArray[np.bool_], *, flat_tolerance: float
 ) -> ViewHeight | None:
     """Height and footprint centre of an upright object alone on the counter, from its mask.
 
@@ -274,12 +283,14 @@ def measure_view_height(
     the top's (``2 r k``). Assumed: the footprint is as deep along the line of sight as it
     is wide across it (round, square, or a box turned differently in each view, the
     views' median then evening it out), and the top is no narrower than the base. Then
-    ``k = (far - width) / near``.
+    ``k = (far - width) / near``. A flat object gives ``k = 1``; ``k`` below 1 by more
+    than ``flat_tolerance`` (the outline deeper along the line of sight than across it: a
+    long box turned across, a mug's handle) breaks the assumption, not a height of 0.
 
     Returns:
-        ``None`` without the counter's pose, for an empty mask, or when the object stands
+        ``None`` without the counter's pose, for an empty mask, when the object stands
         under the camera (its near edge no farther from the nadir than its width: the
-        outline shows no side).
+        outline shows no side), or when the outline breaks the assumption.
     """
     if calibration.rvec is None or not mask.any():
         return None
@@ -306,7 +317,10 @@ def measure_view_height(
     width = float(sideways.max() - sideways.min())
     if near <= 0.0:
         return None
-    k = max((far - width) / near, 1.0)
+    k = (far - width) / near
+    if k < 1.0 - flat_tolerance:
+        return None
+    k = max(k, 1.0)
     top_centre = nadir + along * (far - width / 2.0) + across * float(
         (sideways.max() + sideways.min()) / 2.0)
     foot = nadir + (top_centre - nadir) / k

@@ -32,7 +32,7 @@ TAB10 = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e37
 # dash patterns (px on, px off, ...): solid first (underneath), then ever sparser dashes
 DASHES: tuple[tuple[int, ...], ...] = ((), (10, 6), (2, 4), (12, 4, 2, 4), (4, 8),
                                        (16, 6, 2, 6, 2, 6))
-NONE_DASH = (6, 4)
+NONE_DASH = DASHES[1]  # thinner and grey: no recipe of its own
 BLACK, GREY, SHADE, WHITE = (0, 0, 0), (115, 115, 115), (224, 224, 224), (255, 255, 255)
 FONT = cv2.FONT_HERSHEY_SIMPLEX
 SUBPIXEL_BITS = 4  # polyline coordinates in 1/16 px

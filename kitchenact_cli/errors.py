@@ -28,6 +28,10 @@ class ModelError(KitchenactError):
     """An object model file is missing, corrupt or built with other parameters."""
 
 
+class EmptyViewError(ModelError):
+    """An enrollment view in which nothing (or too little) differs from the background."""
+
+
 class OutputError(KitchenactError, OSError):
     """A result file cannot be written (a full disk, a file where a folder should be).
 

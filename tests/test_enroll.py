@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import cv2
@@ -245,6 +246,23 @@ def test_view_identical_to_background_is_a_clear_error(tmp_path: Path) -> None:
     cv2.imwrite(str(tmp_path / "cup" / "view_3.png"), noisy)
     with pytest.raises(ModelError, match=r"view_3\.png: nothing differs from the background"):
         enroll(tmp_path)
+
+
+def test_a_view_without_the_object_is_left_out_while_enough_remain(tmp_path: Path,
+                                                                    caplog) -> None:
+    write_enrollment(tmp_path, labels=("cup",), views=4)
+    background = cv2.imread(str(tmp_path / "background.png"))
+    cv2.imwrite(str(tmp_path / "cup" / "view_5.png"), background)
+    with caplog.at_level("WARNING", logger="kitchenact"):
+        result = enroll(tmp_path)
+    assert len(result.models.objects["cup"].views) == 4
+    assert [v.path.name for v in result.views] == [f"view_{i}.png" for i in range(1, 5)]
+    warned = [r.getMessage() for r in caplog.records if "view_5.png" in r.getMessage()]
+    assert len(warned) == 1 and "cup keeps 4 of 5 views" in warned[0]
+    # with more views required than remain, the first empty view stops the enrollment
+    strict = AnalysisConfig(enroll=replace(AnalysisConfig().enroll, min_views=5))
+    with pytest.raises(ModelError, match=r"view_5\.png: nothing differs.*keeps 4 of 5"):
+        enroll(tmp_path, strict)
 
 
 def test_view_of_other_size_is_refused(tmp_path: Path) -> None:

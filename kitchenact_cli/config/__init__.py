@@ -615,6 +615,13 @@ class EnrollConfig:
     height_min_views: int = setting(
         3, "heights: fewer views agreeing than this leave an object's height unmeasured", 1,
     )
+    # one photograph where a small, counter-coloured object (a steel spoon on grey stone)
+    # does not stand out should cost that view, not the whole enrollment
+    min_views: int = setting(
+        3, "views where nothing differs from the background are skipped (with a warning) "
+        "while an object keeps at least this many; with fewer, enroll stops with an error",
+        1,
+    )
 
 
 @dataclass(frozen=True, slots=True)

@@ -33,7 +33,7 @@ import numpy.typing as npt
 
 from kitchenact_cli.calibration import CameraCalibration
 from kitchenact_cli.config import AnalysisConfig, EnrollConfig
-from kitchenact_cli.errors import ModelError
+from kitchenact_cli.errors import EmptyViewError, ModelError
 from kitchenact_cli.outputs.results import read_yaml, write_bytes_atomic
 from kitchenact_cli.vision.geometry import (
     PixelsToCounter,
@@ -332,7 +332,7 @@ def enroll_view(
     area = int(mask.sum())
     minimum = config.recognition.min_view_area_px
     if area < minimum:
-        raise ModelError(
+        raise EmptyViewError(
             f"{path}: nothing differs from the background (largest changed region {area} px, "
             f"need {minimum}); is the object in this view, and background.* the same counter?"
         )
@@ -623,12 +623,7 @@ def enroll(
         check_params(base.params, params, "existing model file")
         objects.update(base.objects)
     for label, paths in todo.items():
-        views = []
-        for path in paths:
-            view = enroll_view(label, path, background, config, to_counter)
-            views.append(view)
-            if progress is not None:
-                progress(f"{label}/{path.name}")
+        views = _object_views(label, paths, background, config, to_counter, progress)
         enrolled.extend(views)
         own = ObjectModel(label, tuple(v.model for v in views))
         centre = (
@@ -647,6 +642,31 @@ def enroll(
     models = ModelSet(params=params, objects=objects, calibration=calibration)
     models, checks = with_checks(models, config)
     return EnrollResult(models, tuple(enrolled), checks)
+
+
+def _object_views(
+    label: str, paths: Sequence[Path], background: npt.NDArray[np.uint8],
+    config: AnalysisConfig, to_counter: PixelsToCounter | None,
+    progress: Callable[[str], None] | None,
+) -> list[EnrolledView]:
+    """One object's views; a view where it is not found is skipped with a warning while
+    ``enroll.min_views`` remain (the error of the first such view when fewer do)."""
+    views: list[EnrolledView] = []
+    empty: list[EmptyViewError] = []
+    for path in paths:
+        try:
+            views.append(enroll_view(label, path, background, config, to_counter))
+        except EmptyViewError as exc:
+            empty.append(exc)
+        if progress is not None:
+            progress(f"{label}/{path.name}")
+    if empty and len(views) < config.enroll.min_views:
+        raise EmptyViewError(f"{empty[0]} ({label} keeps {len(views)} of {len(paths)} "
+                             f"views, enroll.min_views is {config.enroll.min_views})")
+    for exc in empty:
+        log.warning("%s; that view is left out (%s keeps %d of %d views)", exc, label,
+                    len(views), len(paths))
+    return views
 
 
 # --------------------------------------------------------------------------- preview

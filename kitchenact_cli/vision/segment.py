@@ -316,16 +316,20 @@ def is_shade(
     (a clear glass dims the counter seen through it as a shadow does, but not its rim)."""
     x, y, w, h = region.bbox
     inside = region.mask[y : y + h, x : x + w]
-    snap = snapshot[y : y + h, x : x + w].astype(np.float32)[inside]
-    ref = _rescaled(reference[y : y + h, x : x + w], gains)[inside]
+    # the region's pixels alone (a product of two float32 is what cv2.transform gives)
+    snap = snapshot[y : y + h, x : x + w][inside].astype(np.float32)
+    ref = reference[y : y + h, x : x + w][inside] * np.asarray(gains, np.float32)
     sum_snap, sum_ref = snap.sum(axis=1) + 1.0, ref.sum(axis=1) + 1.0
     chroma = (np.abs(snap[:, 2] / sum_snap - ref[:, 2] / sum_ref)
               + np.abs(snap[:, 1] / sum_snap - ref[:, 1] / sum_ref))
     ratio = sum_snap / sum_ref
     middle = float(np.median(ratio))
+    # the cheap tests first: most regions are no dimmer counter, and the spread's quantile
+    # costs most
+    if not (middle < config.dim_ratio and float(np.median(chroma)) < config.chroma_threshold):
+        return False
     spread = float(np.quantile(np.abs(ratio - middle), config.shade_quantile))
-    return bool(np.median(chroma) < config.chroma_threshold and middle < config.dim_ratio
-                and spread < config.shade_spread * middle)
+    return spread < config.shade_spread * middle
 
 
 def regions_of(
@@ -474,6 +478,7 @@ class Segmenter:
         # the last snapshot's quarter-size changed pixels (shadows included), labelled in
         # connected parts when first asked
         self._changed_small: npt.NDArray[np.bool_] | None = None
+        self._snapshot_small: npt.NDArray[np.float32] | None = None  # the last snapshot's
         self._changed_parts: npt.NDArray[np.int32] | None = None
 
     @property
@@ -509,7 +514,12 @@ class Segmenter:
         regions = regions_of(mask, self.config, self.to_counter, boxes)
         self._update_reference(snapshot, mask, boxes)
         if self.config.shade_spread > 0 and regions:
-            gains = exposure_gains(snapshot, self._reference)
+            # the gains of the updated reference, from the quarter-size frames as the
+            # change pass finds them (the same medians at a sixteenth of the cost); the
+            # quarter-size reference made now serves the next state's change pass too
+            small = self._snapshot_small if self._snapshot_small is not None else \
+                _quarter(snapshot)
+            gains = exposure_gains(small, self._small_reference(), stride=2)
             regions = [r for r in regions
                        if not is_shade(snapshot, self._reference, gains, r, self.config)]
         return regions
@@ -556,7 +566,7 @@ class Segmenter:
         """:func:`foreground_mask` computed only in the boxes where a quarter-size pass
         finds anything changed; the rest of the frame is counter."""
         assert self._reference is not None
-        small = _quarter(snapshot)
+        small = self._snapshot_small = _quarter(snapshot)
         reference_small = self._small_reference()
         # the gains from the quarter-size frames: the same medians at 1/64 of the cost
         gains = exposure_gains(small, reference_small, stride=2)

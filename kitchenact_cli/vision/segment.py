@@ -320,13 +320,15 @@ def is_shade(
     snap = snapshot[y : y + h, x : x + w][inside].astype(np.float32)
     ref = reference[y : y + h, x : x + w][inside] * np.asarray(gains, np.float32)
     sum_snap, sum_ref = snap.sum(axis=1) + 1.0, ref.sum(axis=1) + 1.0
-    chroma = (np.abs(snap[:, 2] / sum_snap - ref[:, 2] / sum_ref)
-              + np.abs(snap[:, 1] / sum_snap - ref[:, 1] / sum_ref))
     ratio = sum_snap / sum_ref
     middle = float(np.median(ratio))
     # the cheap tests first: most regions are no dimmer counter, and the spread's quantile
     # costs most
-    if not (middle < config.dim_ratio and float(np.median(chroma)) < config.chroma_threshold):
+    if not middle < config.dim_ratio:
+        return False
+    chroma = (np.abs(snap[:, 2] / sum_snap - ref[:, 2] / sum_ref)
+              + np.abs(snap[:, 1] / sum_snap - ref[:, 1] / sum_ref))
+    if not float(np.median(chroma)) < config.chroma_threshold:
         return False
     spread = float(np.quantile(np.abs(ratio - middle), config.shade_quantile))
     return spread < config.shade_spread * middle

@@ -24,7 +24,7 @@ from kitchenact_cli.state.pieces import Pieces
 from kitchenact_cli.vision.geometry import Region, box_gap, without_rim
 from kitchenact_cli.vision.position import Placing, footprints
 from kitchenact_cli.vision.recognise import UNKNOWN, HistogramRecogniser, Recognition
-from kitchenact_cli.vision.segment import Segmenter
+from kitchenact_cli.vision.segment import Segmenter, match_exposure
 
 
 @dataclass(frozen=True, slots=True)
@@ -207,6 +207,13 @@ def settled(work: StateWork) -> None:
                          or piece.object_id in work.memory.partial)}
 
 
+def _counter_now(work: StateWork) -> npt.NDArray[np.float32] | None:
+    """The empty counter brought to the snapshot's exposure (what the skin tests compare
+    with), None before the segmenter has one."""
+    reference = work.tools.segmenter.reference
+    return None if reference is None else match_exposure(work.frame.bgr, reference)
+
+
 def hand_in_view(work: StateWork) -> bool:
     """Dismiss the state when some tf hand is seen in the image."""
     return arms.hand_in_view(work.frame.hands, work.tools.calibration)
@@ -217,7 +224,7 @@ def skin_from_border(work: StateWork) -> bool:
     recognition: a state this dismisses costs none).
     """
     return arms.skin_from_border(work.frame.bgr, work.pieces.regions,
-                                 work.config.state.skin.arm_skin_px)
+                                 work.config.state.skin, _counter_now(work))
 
 
 # --- recognition, the splits and the joins ---
@@ -254,7 +261,7 @@ def _arm(work: StateWork) -> bool:
     return arms.arm_in_view(
         work.frame.bgr, work.pieces.regions, work.pieces.recognitions,
         arms.entry_sides(work.memory.arm_sides), work.tools.segmenter.sides_reached,
-        work.config.state.arms)
+        work.config.state.arms, _counter_now(work), work.config.state.skin.shade_ratio)
 
 
 def arm_before_splits(work: StateWork) -> None:
@@ -310,7 +317,7 @@ def skin_of_joined(work: StateWork) -> bool:
     """
     made = work.pieces.made_after(MADE_BY_RECOGNITION)
     return arms.skin_from_border(work.frame.bgr, [piece.region for piece in made],
-                                 work.config.state.skin.arm_skin_px)
+                                 work.config.state.skin, _counter_now(work))
 
 
 def arm_in_view(work: StateWork) -> bool:
@@ -415,7 +422,7 @@ _STEPS = [
     Step("hand_in_view", 0, hand_in_view, dismisses=True),
     Step("skin_from_border", 0, skin_from_border, ("state.skin",), dismisses=True),
     Step("recognise", 1, recognise, ("state.recognise", "recognition"), "recognise"),
-    Step("arm_before_splits", 1, arm_before_splits, ("state.arms",), "recognise"),
+    Step("arm_before_splits", 1, arm_before_splits, ("state.arms", "state.skin"), "recognise"),
     Step("colour_split", 1, colour_split, ("state.colour_split", "state.colour_scores"),
          "recognise", with_arm=False),
     Step("pair_split", 1, pair_split, ("state.pair_split", "state.colour_scores"),
@@ -425,7 +432,7 @@ _STEPS = [
       for name in joins.JOIN_STEPS),
     Step("keep_partial_labels", 1, keep_partial_labels, (), "recognise"),
     Step("skin_of_joined", 1, skin_of_joined, ("state.skin",), dismisses=True),
-    Step("arm_in_view", 1, arm_in_view, ("state.arms",), dismisses=True),
+    Step("arm_in_view", 1, arm_in_view, ("state.arms", "state.skin"), dismisses=True),
     Step("position", 2, position, (), "position"),
     Step("hidden_behind", 2, hidden_behind, ("state.hidden_behind", "state.settled"),
          "actions"),

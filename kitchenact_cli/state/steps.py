@@ -392,7 +392,8 @@ class Step:
         phase: 0 before recognition, 1 recognition, 2 the objects (a step runs after every
             step of an earlier phase).
         run: the step; True from it dismisses the state.
-        settings: the config sections (``state.NAME``, or another stage's) it reads.
+        settings: the config sections (``state.NAME``, or another stage's) it reads, or
+            single settings of another step's section (``state.NAME.KEY``).
         timer: the stage of the run's timing it counts in (None: not timed).
         with_arm: it runs when an arm was seen before the splits.
         dismisses: it is a test that may dismiss the state.
@@ -422,7 +423,8 @@ _STEPS = [
     Step("hand_in_view", 0, hand_in_view, dismisses=True),
     Step("skin_from_border", 0, skin_from_border, ("state.skin",), dismisses=True),
     Step("recognise", 1, recognise, ("state.recognise", "recognition"), "recognise"),
-    Step("arm_before_splits", 1, arm_before_splits, ("state.arms", "state.skin"), "recognise"),
+    Step("arm_before_splits", 1, arm_before_splits, ("state.arms", "state.skin.shade_ratio"),
+         "recognise"),
     Step("colour_split", 1, colour_split, ("state.colour_split", "state.colour_scores"),
          "recognise", with_arm=False),
     Step("pair_split", 1, pair_split, ("state.pair_split", "state.colour_scores"),
@@ -432,7 +434,8 @@ _STEPS = [
       for name in joins.JOIN_STEPS),
     Step("keep_partial_labels", 1, keep_partial_labels, (), "recognise"),
     Step("skin_of_joined", 1, skin_of_joined, ("state.skin",), dismisses=True),
-    Step("arm_in_view", 1, arm_in_view, ("state.arms", "state.skin"), dismisses=True),
+    Step("arm_in_view", 1, arm_in_view, ("state.arms", "state.skin.shade_ratio"),
+         dismisses=True),
     Step("position", 2, position, (), "position"),
     Step("hidden_behind", 2, hidden_behind, ("state.hidden_behind", "state.settled"),
          "actions"),

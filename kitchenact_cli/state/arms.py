@@ -36,9 +36,6 @@ def hand_in_view(hands: Sequence[HandPosition], calibration: CameraCalibration) 
         return bool(np.any((u >= 0) & (u < width) & (v >= 0) & (v < height)))
 
 
-_DISC_5 = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5))
-
-
 def _skin(bgr: npt.NDArray[np.uint8]) -> npt.NDArray[np.bool_]:
     return cv2.inRange(cv2.cvtColor(bgr, cv2.COLOR_BGR2YCrCb), *SKIN_YCRCB) > 0
 
@@ -71,10 +68,7 @@ def _skin_counts(bgr: npt.NDArray[np.uint8], region: Region,
     dimmed = np.all(cv2.GaussianBlur(crop.astype(np.float32), (5, 5), 0)
                     <= shade_ratio * cv2.GaussianBlur(empty, (5, 5), 0), axis=2)
     shade = _skin(np.clip(empty, 0, 255).astype(np.uint8)) & dimmed
-    # what is left of the skin must be solid, as a hand is: the shadow's odd pixels
-    # (grain and codec) scattered through it are opened away as the segmenter's are
-    arm = cv2.morphologyEx((skin & ~shade).view(np.uint8), cv2.MORPH_OPEN, _DISC_5)
-    return int(np.count_nonzero(arm)), int(np.count_nonzero(skin & shade))
+    return int(np.count_nonzero(skin & ~shade)), int(np.count_nonzero(skin & shade))
 
 
 def skin_from_border(bgr: npt.NDArray[np.uint8], regions: Sequence[Region],

@@ -119,14 +119,6 @@ class SkinConfig:
         200, "skin-coloured pixels (YCrCb box of Chai and Ngan) of a region from the border "
         "that make it an arm", 0,
     )
-    # second look, seed 123 (a wood counter, mp4 at 170 kbit/s): the counter in a cast
-    # shadow is dimmed to 0.74-0.85 per channel (median), 0.92-0.94 at the 90th percentile;
-    # the codec's noise puts 6% of its pixels above 1 in some channel (244 px, an arm)
-    shade_ratio: float = setting(
-        1.05, "a skin-coloured pixel over a skin-coloured counter, no brighter than this "
-        "share of the counter there in every channel (both smoothed 5 x 5, at the frame's "
-        "exposure), may be the counter's own shadow and is no arm's skin", 0.0,
-    )
 
 
 @dataclass(frozen=True, slots=True)

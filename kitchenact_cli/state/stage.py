@@ -148,7 +148,7 @@ def steps_page(config: AnalysisConfig | None = None) -> str:
                 lines.append(f"- the `{section}.*` settings")
                 continue
             for key, (value, doc) in meanings.items():
-                if key == section or key.startswith(section + "."):  # a section or one setting
+                if key.startswith(section + "."):
                     lines.append(f"- `{key}` = `{value}`: {doc}")
         if step.settings:
             lines.append("")

@@ -24,7 +24,7 @@ from kitchenact_cli.state.pieces import Pieces
 from kitchenact_cli.vision.geometry import Region, box_gap, without_rim
 from kitchenact_cli.vision.position import Placing, footprints
 from kitchenact_cli.vision.recognise import UNKNOWN, HistogramRecogniser, Recognition
-from kitchenact_cli.vision.segment import Segmenter, match_exposure
+from kitchenact_cli.vision.segment import Segmenter
 
 
 @dataclass(frozen=True, slots=True)
@@ -207,13 +207,6 @@ def settled(work: StateWork) -> None:
                          or piece.object_id in work.memory.partial)}
 
 
-def _counter_now(work: StateWork) -> npt.NDArray[np.float32] | None:
-    """The empty counter brought to the snapshot's exposure (what the skin tests compare
-    with), None before the segmenter has one."""
-    reference = work.tools.segmenter.reference
-    return None if reference is None else match_exposure(work.frame.bgr, reference)
-
-
 def hand_in_view(work: StateWork) -> bool:
     """Dismiss the state when some tf hand is seen in the image."""
     return arms.hand_in_view(work.frame.hands, work.tools.calibration)
@@ -224,7 +217,7 @@ def skin_from_border(work: StateWork) -> bool:
     recognition: a state this dismisses costs none).
     """
     return arms.skin_from_border(work.frame.bgr, work.pieces.regions,
-                                 work.config.state.skin, _counter_now(work))
+                                 work.config.state.skin.arm_skin_px)
 
 
 # --- recognition, the splits and the joins ---
@@ -261,7 +254,7 @@ def _arm(work: StateWork) -> bool:
     return arms.arm_in_view(
         work.frame.bgr, work.pieces.regions, work.pieces.recognitions,
         arms.entry_sides(work.memory.arm_sides), work.tools.segmenter.sides_reached,
-        work.config.state.arms, _counter_now(work), work.config.state.skin.shade_ratio)
+        work.config.state.arms)
 
 
 def arm_before_splits(work: StateWork) -> None:
@@ -317,7 +310,7 @@ def skin_of_joined(work: StateWork) -> bool:
     """
     made = work.pieces.made_after(MADE_BY_RECOGNITION)
     return arms.skin_from_border(work.frame.bgr, [piece.region for piece in made],
-                                 work.config.state.skin, _counter_now(work))
+                                 work.config.state.skin.arm_skin_px)
 
 
 def arm_in_view(work: StateWork) -> bool:
@@ -392,8 +385,7 @@ class Step:
         phase: 0 before recognition, 1 recognition, 2 the objects (a step runs after every
             step of an earlier phase).
         run: the step; True from it dismisses the state.
-        settings: the config sections (``state.NAME``, or another stage's) it reads, or
-            single settings of another step's section (``state.NAME.KEY``).
+        settings: the config sections (``state.NAME``, or another stage's) it reads.
         timer: the stage of the run's timing it counts in (None: not timed).
         with_arm: it runs when an arm was seen before the splits.
         dismisses: it is a test that may dismiss the state.
@@ -423,8 +415,7 @@ _STEPS = [
     Step("hand_in_view", 0, hand_in_view, dismisses=True),
     Step("skin_from_border", 0, skin_from_border, ("state.skin",), dismisses=True),
     Step("recognise", 1, recognise, ("state.recognise", "recognition"), "recognise"),
-    Step("arm_before_splits", 1, arm_before_splits, ("state.arms", "state.skin.shade_ratio"),
-         "recognise"),
+    Step("arm_before_splits", 1, arm_before_splits, ("state.arms",), "recognise"),
     Step("colour_split", 1, colour_split, ("state.colour_split", "state.colour_scores"),
          "recognise", with_arm=False),
     Step("pair_split", 1, pair_split, ("state.pair_split", "state.colour_scores"),
@@ -434,8 +425,7 @@ _STEPS = [
       for name in joins.JOIN_STEPS),
     Step("keep_partial_labels", 1, keep_partial_labels, (), "recognise"),
     Step("skin_of_joined", 1, skin_of_joined, ("state.skin",), dismisses=True),
-    Step("arm_in_view", 1, arm_in_view, ("state.arms", "state.skin.shade_ratio"),
-         dismisses=True),
+    Step("arm_in_view", 1, arm_in_view, ("state.arms",), dismisses=True),
     Step("position", 2, position, (), "position"),
     Step("hidden_behind", 2, hidden_behind, ("state.hidden_behind", "state.settled"),
          "actions"),

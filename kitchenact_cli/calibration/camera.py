@@ -10,12 +10,7 @@ import numpy as np
 import numpy.typing as npt
 
 from kitchenact_cli.calibration.common import FloatArray
-from kitchenact_cli.calibration.planes import (
-    UNDISTORT_CRITERIA,
-    apply_homography,
-    rotation_matrix,
-    undistort_points,
-)
+from kitchenact_cli.calibration.planes import apply_homography, rotation_matrix, undistort_points
 from kitchenact_cli.errors import CalibrationError
 
 
@@ -86,10 +81,10 @@ class CameraCalibration:
                                      else _f64(planar @ self.homography, (3, 3))),
             "_K_inverse": _f64(np.linalg.inv(self.K), (3, 3)),
             "_R": None if self.rvec is None else _f64(rotation_matrix(self.rvec), (3, 3)),
-            "_field_radius": self._border_radius(),
         }
         for name, value in derived.items():
             object.__setattr__(self, name, value)
+        object.__setattr__(self, "_field_radius", self._border_radius())  # needs _K_inverse
 
     def _border_radius(self) -> float:
         """The largest distance from the optical axis (x/z, y/z) that the image border
@@ -103,9 +98,8 @@ class CameraCalibration:
             np.column_stack([np.zeros(9), along * (height - 1)]),
             np.column_stack([np.full(9, width - 1.0), along * (height - 1)]),
         ])
-        normalised = cv2.undistortPoints(border.reshape(-1, 1, 2), self.K, self.dist,
-                                         criteria=UNDISTORT_CRITERIA).reshape(-1, 2)
-        return float(np.sqrt((normalised**2).sum(axis=1)).max())
+        rays = self.rays(border)
+        return float(np.sqrt((rays[:, :2] ** 2).sum(axis=1) / rays[:, 2] ** 2).max())
 
     def camera_to_pixels(self, points_m: npt.ArrayLike) -> FloatArray:
         """Camera-frame points ``(n, 3)`` -> raw image pixels ``(n, 2)`` (distortion

@@ -20,7 +20,7 @@ from kitchenact_cli.errors import CalibrationError
 # cv2.undistortPoints runs a fixed 5 iterations by default, which leaves up to a few
 # thousandths of a pixel near the corners of a strongly distorted image; iterate to
 # convergence so that pixel -> mm -> pixel round-trips exactly.
-UNDISTORT_CRITERIA = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 50, 1e-10)
+_UNDISTORT_CRITERIA = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 50, 1e-10)
 
 
 def rotation_matrix(rvec: FloatArray) -> FloatArray:
@@ -116,7 +116,7 @@ def undistort_points(points_px: FloatArray, K: FloatArray, dist: FloatArray) -> 
     if len(points_px) == 0:
         return np.zeros((0, 2))
     src = np.ascontiguousarray(points_px, np.float64).reshape(-1, 1, 2)
-    out = cv2.undistortPoints(src, K, dist, P=K, criteria=UNDISTORT_CRITERIA)
+    out = cv2.undistortPoints(src, K, dist, P=K, criteria=_UNDISTORT_CRITERIA)
     return np.asarray(out, np.float64).reshape(-1, 2)
 
 

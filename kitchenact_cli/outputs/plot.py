@@ -33,7 +33,7 @@ TAB10 = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e37
 DASHES: tuple[tuple[int, ...], ...] = ((), (10, 6), (2, 4), (12, 4, 2, 4), (4, 8),
                                        (16, 6, 2, 6, 2, 6))
 NONE_DASH = DASHES[1]  # thinner and grey: no recipe of its own
-BLACK, GREY, SHADE, WHITE = (0, 0, 0), (115, 115, 115), (224, 224, 224), (255, 255, 255)
+BLACK, GREY, SHADE = (0, 0, 0), (115, 115, 115), (224, 224, 224)
 FONT = cv2.FONT_HERSHEY_SIMPLEX
 SUBPIXEL_BITS = 4  # polyline coordinates in 1/16 px
 
@@ -189,10 +189,23 @@ def _curve(image: Image, panel: Panel, times: npt.NDArray[np.float64],
         return
     step_t = np.repeat(times, 2)[1:]
     step_v = np.repeat(values, 2)[:-1]
-    points = np.column_stack([panel.x(step_t), panel.y(step_v)])
+    _stroke(image, np.column_stack([panel.x(step_t), panel.y(step_v)]), colour, pattern,
+            thickness)
+
+
+def _stroke(image: Image, points: npt.NDArray[np.float64], colour: tuple[int, int, int],
+            pattern: Sequence[int], thickness: int) -> None:
+    """The polyline ``points`` (n, 2) px in its dash pattern, anti-aliased at sub-pixel."""
     scaled = [np.round(piece * (1 << SUBPIXEL_BITS)).astype(np.int32).reshape(-1, 1, 2)
               for piece in _dashed(points, pattern)]
     cv2.polylines(image, scaled, False, colour, thickness, cv2.LINE_AA, SUBPIXEL_BITS)
+
+
+def _time_labels(image: Image, panel: Panel) -> None:
+    """The seconds under a panel, at its time ticks."""
+    for t in nice_ticks(*panel.t_range, most=9):
+        x = int(round(float(panel.x(t))))
+        _text(image, _label(t), (x, panel.box.y1 + 18), 0.38, align="centre")
 
 
 def _axes(image: Image, panel: Panel, name: str, time_labels: bool) -> None:
@@ -205,8 +218,8 @@ def _axes(image: Image, panel: Panel, name: str, time_labels: bool) -> None:
     for t in nice_ticks(*panel.t_range, most=9):
         x = int(round(float(panel.x(t))))
         cv2.line(image, (x, box.y1), (x, box.y1 + 4), BLACK, 1)
-        if time_labels:
-            _text(image, _label(t), (x, box.y1 + 18), 0.38, align="centre")
+    if time_labels:
+        _time_labels(image, panel)
     cv2.rectangle(image, (box.x0, box.y0), (box.x1, box.y1), BLACK, 1)
     _vertical_text(image, name, (14, (box.y0 + box.y1) // 2))
 
@@ -234,10 +247,8 @@ def _legend(image: Image, left: int, top: int, entries: Sequence[tuple[str, tupl
     _text(image, "recipe", ((left + right) // 2, top + 16), 0.4, align="centre")
     for i, (name, colour, pattern) in enumerate(entries):
         y = top + 34 + 18 * i
-        sample = np.array([[left + 8, y - 4], [left + 36, y - 4]], np.float64)
-        scaled = [np.round(p * (1 << SUBPIXEL_BITS)).astype(np.int32).reshape(-1, 1, 2)
-                  for p in _dashed(sample, pattern)]
-        cv2.polylines(image, scaled, False, colour, 2, cv2.LINE_AA, SUBPIXEL_BITS)
+        _stroke(image, np.array([[left + 8, y - 4], [left + 36, y - 4]], np.float64), colour,
+                pattern, 2)
         _text(image, name, (left + 42, y), 0.4)
     return box
 
@@ -307,9 +318,7 @@ def activity_chart(
             _text(image, episode["activity"], (max(x, left), top - 5), 0.36)
     if strip is not None:
         _strip(image, strip, truth_segments, episodes, colours)
-        for t in nice_ticks(*t_range, most=9):
-            x = int(round(float(strip.x(t))))
-            _text(image, _label(t), (x, strip.box.y1 + 18), 0.38, align="centre")
+        _time_labels(image, strip)
     bottom = (strip or lower).box.y1
     _text(image, "time (s)", ((left + right) // 2, bottom + 36), 0.42, align="centre")
     if title:

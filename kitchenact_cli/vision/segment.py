@@ -480,7 +480,7 @@ class Segmenter:
         # the last snapshot's quarter-size changed pixels (shadows included), labelled in
         # connected parts when first asked
         self._changed_small: npt.NDArray[np.bool_] | None = None
-        self._snapshot_small: npt.NDArray[np.float32] | None = None  # the last snapshot's
+        self._snapshot_small: npt.NDArray[np.float32] | None = None  # its quarter size
         self._changed_parts: npt.NDArray[np.int32] | None = None
 
     @property
@@ -512,6 +512,7 @@ class Segmenter:
             raise ValueError(
                 f"snapshot {snapshot.shape} and reference {self._reference.shape} differ"
             )
+        self._snapshot_small = None  # made by the change pass, for this snapshot only
         mask, boxes = self._foreground(snapshot)
         regions = regions_of(mask, self.config, self.to_counter, boxes)
         self._update_reference(snapshot, mask, boxes)

@@ -33,7 +33,7 @@ from kitchenact_cli.sources.prefetch import prefetched
 from kitchenact_cli.state.actions import ObjectState, ObjectTracker
 from kitchenact_cli.state.lift import LiftDetector
 from kitchenact_cli.state.memory import StateMemory
-from kitchenact_cli.state.stage import analyse_state, check_steps
+from kitchenact_cli.state.stage import StateResult, analyse_state, check_steps
 from kitchenact_cli.state.steps import StateTools
 from kitchenact_cli.vision.motion import MotionDetector, ReducedFrame
 from kitchenact_cli.vision.recognise import HistogramRecogniser
@@ -125,6 +125,7 @@ class SessionAnalyser:
         )
         self._present: dict[str, tuple[str, float, float]] = {}
         self.states = 0
+        self.last_state: StateResult | None = None  # the last analysed state (its timings)
         self._pending_first = resources.background is None
         # a recording's depth may come at a lower rate than its colour: a state's first
         # frame without depth waits (while the scene stays still) for the next depth image
@@ -208,7 +209,8 @@ class SessionAnalyser:
         return self._analyse_state(held) if held is not None else None
 
     def _analyse_state(self, frame: Frame) -> dict[str, object] | None:
-        result = analyse_state(frame, self.memory, self.tools, self.resources.config)
+        result = self.last_state = analyse_state(frame, self.memory, self.tools,
+                                                 self.resources.config)
         for stage, seconds in result.seconds.items():
             self.timer.add(stage, seconds)
         if result.event is not None:

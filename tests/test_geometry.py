@@ -1,7 +1,15 @@
+import cv2
 import numpy as np
 
 from kitchenact_cli.config import SegmentConfig
-from kitchenact_cli.vision.geometry import Box, Corners, box_gap, region_from_mask
+from kitchenact_cli.vision.geometry import (
+    Box,
+    Corners,
+    box_gap,
+    hull_candidates,
+    median,
+    region_from_mask,
+)
 from kitchenact_cli.vision.segment import change_boxes, regions_of
 
 
@@ -32,3 +40,36 @@ def test_change_areas_are_corners_and_regions_of_reads_them_as_corners() -> None
     (region,) = regions_of(mask, config, boxes=[corners])
     assert region.bbox == Box(40, 40, 8, 8)
     assert len(regions_of(mask, config)) == 2
+
+
+def test_median_is_numpys_to_the_bit() -> None:
+    rng = np.random.default_rng(3)
+    for size in (1, 2, 3, 4, 7, 100, 101, 1000):
+        for dtype in (np.float32, np.float64):
+            values = (rng.random(size) * 3).astype(dtype)
+            assert median(values) == float(np.median(values))
+            # ties and a 2-D array (flattened, as np.median without an axis)
+            rounded = (np.round(values * 4) / 7).astype(dtype).reshape(1, -1)
+            assert median(rounded) == float(np.median(rounded))
+    assert median(np.array([1.0, 2.0], np.float32)) == 1.5
+
+
+def test_hull_candidates_give_the_hull_and_rectangle_of_all_pixels() -> None:
+    rng = np.random.default_rng(5)
+    for _ in range(200):
+        height, width = (int(v) for v in rng.integers(3, 120, 2))
+        mask = np.zeros((height, width), np.uint8)
+        for _ in range(int(rng.integers(1, 4))):
+            centre = (int(rng.integers(0, width)), int(rng.integers(0, height)))
+            axes = (int(rng.integers(1, 40)), int(rng.integers(1, 40)))
+            cv2.ellipse(mask, centre, axes, float(rng.integers(0, 180)), 0, 360, 1, -1)
+            corner = (int(rng.integers(0, width)), int(rng.integers(0, height)))
+            cv2.rectangle(mask, centre, corner, 1, -1)
+        mask[rng.random((height, width)) < 0.005] = 1  # stray pixels
+        every = cv2.findNonZero(mask)
+        some = hull_candidates(mask.view(bool))
+        assert len(some) <= 2 * height
+        assert np.array_equal(cv2.convexHull(some), cv2.convexHull(every))
+        assert cv2.minAreaRect(some) == cv2.minAreaRect(every)
+    shifted = hull_candidates(np.ones((2, 3), bool), (10, 20))
+    assert shifted.reshape(-1, 2).tolist() == [[10, 20], [12, 20], [10, 21], [12, 21]]

@@ -20,7 +20,7 @@ import numpy.typing as npt
 
 from kitchenact_cli.config import JoinNeckConfig, StateConfig
 from kitchenact_cli.state.pieces import Piece, Pieces
-from kitchenact_cli.vision.geometry import Region, box_gap
+from kitchenact_cli.vision.geometry import Region, box_gap, hull_candidates
 from kitchenact_cli.vision.recognise import UNKNOWN, Recognition
 
 
@@ -251,7 +251,7 @@ def _elongated(a: Region, b: Region, thin_aspect: float) -> bool:
     x1 = max(a.bbox[0] + a.bbox[2], b.bbox[0] + b.bbox[2])
     y1 = max(a.bbox[1] + a.bbox[3], b.bbox[1] + b.bbox[3])
     union = a.mask[y0:y1, x0:x1] | b.mask[y0:y1, x0:x1]
-    (_, (width, height), _) = cv2.minAreaRect(cv2.findNonZero(union.view(np.uint8)))
+    (_, (width, height), _) = cv2.minAreaRect(hull_candidates(union))
     return max(width, height) >= thin_aspect * max(min(width, height), 1.0)
 
 
@@ -281,7 +281,9 @@ def _hull_of(a: Region, b: Region) -> npt.NDArray[np.bool_]:
 
 def filled_hull(mask: npt.NDArray[np.bool_]) -> npt.NDArray[np.bool_]:
     """The mask and its filled convex hull."""
-    points = cv2.findNonZero(mask.astype(np.uint8))
+    mask = np.asarray(mask, bool)
+    x, y, w, h = cv2.boundingRect(mask.view(np.uint8))
+    points = hull_candidates(mask[y : y + h, x : x + w], (x, y))
     out = np.zeros(mask.shape, np.uint8)
     cv2.fillConvexPoly(out, cv2.convexHull(points), 1)
     return out.astype(bool) | mask

@@ -112,6 +112,38 @@ def components_with_stats(
         stats[label, 4] = cv2.countNonZero(pixels)
     return count, labels, stats
 
+def median(values: npt.NDArray[np.floating]) -> float:
+    """``float(np.median(values))`` (all the values, flattened; no NaN among them): the
+    same middle value, or mean of the two middle ones, from one partition, without
+    np.median's overhead (and its import of numpy.ma at the first call)."""
+    flat = np.ravel(values)
+    middle = flat.size // 2
+    if flat.size % 2:
+        return float(np.partition(flat, middle)[middle])
+    # the mean of the two middle values as np.median takes it (in the values' dtype)
+    return float(np.mean(np.partition(flat, (middle - 1, middle))[middle - 1 : middle + 1]))
+
+
+def hull_candidates(
+    mask: npt.NDArray[np.bool_], offset: tuple[int, int] = (0, 0)
+) -> npt.NDArray[np.int32]:
+    """The pixels of a non-empty mask that can be corners of its convex hull, as
+    ``cv2.findNonZero`` gives points ((n, 1, 2) ``int32``, x y, plus ``offset``): the first
+    and the last of each row. Any other pixel lies between two of them, so
+    ``cv2.convexHull`` and ``cv2.minAreaRect`` of these are those of all the mask's pixels
+    (OpenCV drops the points on the hull's edges), at a fraction of the points."""
+    rows = np.flatnonzero(mask.any(axis=1))
+    lines = mask[rows]
+    points = np.empty((2 * len(rows), 1, 2), np.int32)
+    points[0::2, 0, 0] = lines.argmax(axis=1)
+    points[1::2, 0, 0] = mask.shape[1] - 1 - lines[:, ::-1].argmax(axis=1)
+    points[0::2, 0, 1] = rows
+    points[1::2, 0, 1] = rows
+    points[..., 0] += offset[0]
+    points[..., 1] += offset[1]
+    return points
+
+
 SIDES = ("top", "bottom", "left", "right")
 
 

@@ -27,6 +27,7 @@ from kitchenact_cli.vision.geometry import (
     components_with_stats,
     filled_uint8,
     labels_dtype,
+    median,
     outline_areas_mm2,
     pad_one,
     region_from_mask,
@@ -316,19 +317,21 @@ def is_shade(
     (a clear glass dims the counter seen through it as a shadow does, but not its rim)."""
     x, y, w, h = region.bbox
     inside = region.mask[y : y + h, x : x + w]
-    # the region's pixels alone (a product of two float32 is what cv2.transform gives)
-    snap = snapshot[y : y + h, x : x + w][inside].astype(np.float32)
-    ref = reference[y : y + h, x : x + w][inside] * np.asarray(gains, np.float32)
-    sum_snap, sum_ref = snap.sum(axis=1) + 1.0, ref.sum(axis=1) + 1.0
-    ratio = sum_snap / sum_ref
-    middle = float(np.median(ratio))
+    # Over the region's box, then its pixels: OpenCV's channel sums and products over the
+    # box cost less than numpy's over the region's pixels picked first, and give the same
+    # float32 values (b + g then + r; each channel times its gain).
+    snap = snapshot[y : y + h, x : x + w].astype(np.float32)
+    ref = _rescaled(reference[y : y + h, x : x + w], gains)
+    sum_snap, sum_ref = _channel_sum(snap) + 1.0, _channel_sum(ref) + 1.0
+    ratio = (sum_snap / sum_ref)[inside]
+    middle = median(ratio)
     # the cheap tests first: most regions are no dimmer counter, and the spread's quantile
     # costs most
     if not middle < config.dim_ratio:
         return False
-    chroma = (np.abs(snap[:, 2] / sum_snap - ref[:, 2] / sum_ref)
-              + np.abs(snap[:, 1] / sum_snap - ref[:, 1] / sum_ref))
-    if not float(np.median(chroma)) < config.chroma_threshold:
+    chroma = (np.abs(snap[..., 2] / sum_snap - ref[..., 2] / sum_ref)
+              + np.abs(snap[..., 1] / sum_snap - ref[..., 1] / sum_ref))[inside]
+    if not median(chroma) < config.chroma_threshold:
         return False
     spread = float(np.quantile(np.abs(ratio - middle), config.shade_quantile))
     return spread < config.shade_spread * middle

@@ -25,7 +25,7 @@ from kitchenact_cli.config import (
     StillObjectsConfig,
 )
 from kitchenact_cli.state.pieces import Pieces
-from kitchenact_cli.vision.geometry import Region, components_with_stats
+from kitchenact_cli.vision.geometry import Region, components_with_stats, median
 from kitchenact_cli.vision.recognise import UNKNOWN, Recognition
 
 _SQUARE_5 = np.ones((5, 5), np.uint8)
@@ -52,7 +52,7 @@ def unchanged_pixels(
     # the exposure step from a sparse grid of the whole frame
     grey = cv2.cvtColor(np.ascontiguousarray(bgr[::4, ::4]), cv2.COLOR_BGR2GRAY)
     before = cv2.cvtColor(np.ascontiguousarray(previous_bgr[::4, ::4]), cv2.COLOR_BGR2GRAY)
-    offset = float(np.median(grey.astype(np.float32) - before.astype(np.float32)))
+    offset = median(grey.astype(np.float32) - before.astype(np.float32))
     out = np.zeros((height, width), bool)
     reach = 2  # the 5 x 5 blur's
     for x, y, w, h in boxes if boxes is not None else [(0, 0, width, height)]:

@@ -25,6 +25,7 @@ import numpy.typing as npt
 
 from kitchenact_cli.calibration import CameraCalibration
 from kitchenact_cli.config import PositionConfig
+from kitchenact_cli.vision.geometry import median
 
 
 def footprint(
@@ -134,7 +135,7 @@ def footprint_from_depth(
     if cut < config.min_top_mm:
         return None  # depth sees through it (glass) or only the counter around it
     top = counter[counter[:, 2] >= cut]
-    foot = float(np.median(top[:, 0])), float(np.median(top[:, 1]))
+    foot = median(top[:, 0]), median(top[:, 1])
     seen_at = calibration.counter_to_pixels([foot])[0]
     hull = cv2.convexHull(np.column_stack([xs, ys]).astype(np.int32))
     if cv2.pointPolygonTest(hull, (float(seen_at[0]), float(seen_at[1])), False) < 0:

@@ -151,12 +151,16 @@ def run_path(paths: list[Path], options: RunOptions, repeat: int,
               f"max {max(values):.2f} ms, mean {statistics.mean(values):.2f} ms; CPU median "
               f"{statistics.median(cpu):.2f}, max {max(cpu):.2f} ms")
     total = sum(s.ms for s in states)
-    print(f"  {'step':<22} {'median':>7} {'max':>7} {'share':>6}")
+    total_five = sum(s.ms for s in five) or 1.0
+    print(f"  {'step':<22} {'median':>7} {'max':>7} {'share':>6}   {FIVE}+ objects: "
+          f"{'median':>7} {'share':>6}")
     shares = {n: sum(s.step_ms(n) for s in states) for n in names}
     for name in sorted(names, key=lambda n: -shares[n]):
         values = [s.step_ms(name) for s in states]
+        in_five = [s.step_ms(name) for s in five] or [0.0]
         print(f"  {name:<22} {statistics.median(values):7.2f} {max(values):7.2f}"
-              f" {100 * shares[name] / total:5.1f}%")
+              f" {100 * shares[name] / total:5.1f}%   {'':12} {statistics.median(in_five):7.2f}"
+              f" {100 * sum(in_five) / total_five:5.1f}%")
     top = max(names, key=lambda n: shares[n])
     print(f"dominant step: {top} ({100 * shares[top] / total:.0f}% of the states' time)")
 

@@ -21,7 +21,7 @@ from kitchenact_cli.state import arms, consistency, joins, splits
 from kitchenact_cli.state.actions import ActionKind, Detection, ObjectState
 from kitchenact_cli.state.memory import StateMemory
 from kitchenact_cli.state.pieces import Pieces
-from kitchenact_cli.vision.geometry import Region, box_gap, without_rim
+from kitchenact_cli.vision.geometry import Region, box_gap, without_rim_in_box
 from kitchenact_cli.vision.position import Placing, footprints
 from kitchenact_cli.vision.recognise import UNKNOWN, HistogramRecogniser, Recognition
 from kitchenact_cli.vision.segment import Segmenter
@@ -104,10 +104,13 @@ class StateWork:
         """The recognitions of regions of the snapshot (``alone``: nothing beside each can
         hide part of it; ``refused``: labels the texture test refused them as).
         """
-        return self.tools.recogniser.recognise_in_frame(
-            self.frame.bgr, [without_rim(r.mask, r.bbox) for r in regions],
-            [r.bbox for r in regions], [r.area_mm2 for r in regions], alone,
-            None if not refused else [refused] * len(regions))
+        # each region's box of the frame and its mask there, as recognise_in_frame reads
+        # them, without a full-frame mask of each region without its rim
+        bgr = self.frame.bgr
+        crops = [(bgr[y : y + h, x : x + w], without_rim_in_box(r.mask, r.bbox), r.area_mm2)
+                 for r in regions for x, y, w, h in [r.bbox]]
+        return self.tools.recogniser.recognise_many(
+            crops, alone, None if not refused else [refused] * len(regions))
 
     def recognise_parts(self, regions: Sequence[Region], refused: frozenset[str] | None
                         ) -> list[Recognition]:

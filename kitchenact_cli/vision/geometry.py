@@ -180,12 +180,27 @@ def without_rim(
             as inside, as the image's edges do); None: the whole image.
     """
     x, y, w, h = bbox if bbox is not None else (0, 0, mask.shape[1], mask.shape[0])
-    inner = np.zeros_like(mask)
-    crop = cv2.erode(mask[y : y + h, x : x + w].astype(np.uint8), _RIM_SQUARE)
-    if crop.sum() < THIN_SHARE * mask[y : y + h, x : x + w].sum():
+    crop, thin = _rimless(mask[y : y + h, x : x + w])
+    if thin:
         return mask
-    inner[y : y + h, x : x + w] = crop > 0
+    inner = np.zeros_like(mask)
+    inner[y : y + h, x : x + w] = crop
     return inner
+
+
+def without_rim_in_box(mask: npt.NDArray[np.bool_], bbox: Box) -> npt.NDArray[np.bool_]:
+    """``without_rim(mask, bbox)`` inside ``bbox`` alone, (h, w): no full-frame mask made."""
+    x, y, w, h = bbox
+    return _rimless(mask[y : y + h, x : x + w])[0]
+
+
+def _rimless(crop: npt.NDArray[np.bool_]) -> tuple[npt.NDArray[np.bool_], bool]:
+    """The crop without its rim (eroded, its edges inside), or the crop itself and True
+    when the object is too thin to lose it."""
+    eroded = cv2.erode(crop.astype(np.uint8), _RIM_SQUARE)
+    if cv2.countNonZero(eroded) < THIN_SHARE * np.count_nonzero(crop):
+        return crop, True
+    return eroded > 0, False
 
 
 # what is left of a thin object's mask without its rim

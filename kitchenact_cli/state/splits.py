@@ -127,7 +127,8 @@ class ColourSeparator:
         keep: list[npt.NDArray[np.bool_]] = []
         kept_labels: list[int] = []
         minimum = max(self.min_area_px, min_share * region.area_px)
-        for label in np.unique(best[mask]):
+        # the labels present, in order (np.unique's; a count per label costs less)
+        for label in np.flatnonzero(np.bincount(best[mask])):
             part = ((best == label) & mask).astype(np.uint8)
             count, components, stats = components_with_stats(part)
             for component in range(1, count):

@@ -607,7 +607,8 @@ class Segmenter:
         # a pixel lies in the 4 x 4 block the quarter-size frame averages it into
         rows = np.minimum((ys + y) // 4, parts.shape[0] - 1)
         cols = np.minimum((xs + x) // 4, parts.shape[1] - 1)
-        labels = np.unique(parts[rows, cols])
+        # the labels met, in order (np.unique's; a count per label costs less)
+        labels = np.flatnonzero(np.bincount(parts[rows, cols]))
         labels = labels[labels > 0]
         if not labels.size:
             return frozenset()

@@ -30,7 +30,7 @@ from kitchenact_cli.vision.recognise import (
     save_models,
 )
 from kitchenact_cli.calibration import load_calibration
-from kitchenact_cli.vision.geometry import region_from_mask, without_rim
+from kitchenact_cli.vision.geometry import fill_holes, region_from_mask, without_rim
 from kitchenact_cli.synth.scene import Kitchen, Placement
 from tests.test_enroll import OBJECTS, counter, render_view
 
@@ -786,3 +786,22 @@ def test_measured_heights_travel_in_the_model_file_and_are_checked(models, tmp_p
     path.write_text(path.read_text().replace("height_mm: 91.5", "height_mm: tall"))
     with pytest.raises(ModelError, match="height_mm must be a height"):
         load_models(path)
+
+
+def test_busy_share_is_the_share_of_the_inner_pixels_picked_first() -> None:
+    # the share as first written: the inner pixels picked, their mean grey from numpy
+    rng = np.random.default_rng(11)
+    for size in (40, 130, 300):  # 300 x 300 bright: a grey sum over 2^24
+        bgr = rng.integers(0, 256, (size, size, 3)).astype(np.uint8)
+        if size == 300:
+            bgr[...] = 250 - rng.integers(0, 3, bgr.shape).astype(np.uint8)
+        mask = np.zeros((size, size), bool)
+        mask[3:-3, 5:-4] = True
+        mask[size // 3 : size // 2, size // 3 : size // 2] = False  # a hole: filled
+        filled = fill_holes(mask)
+        inner = cv2.erode(filled.view(np.uint8), np.ones((5, 5), np.uint8)) > 0
+        grey = cv2.cvtColor(bgr, cv2.COLOR_BGR2GRAY).astype(np.float32)
+        laplacian = cv2.Laplacian(cv2.GaussianBlur(grey, (3, 3), 0), cv2.CV_32F)
+        limit = RecognitionConfig().busy_laplacian * (float(grey[inner].mean()) + 1.0)
+        expected = np.count_nonzero(np.abs(laplacian[inner]) > limit) / np.count_nonzero(inner)
+        assert busy_share(bgr, mask) == expected

@@ -179,10 +179,30 @@ def texture_of(
     count = int(np.count_nonzero(inner))
     if count < config.busy_min_px:
         return math.nan, extent
-    grey = cv2.cvtColor(bgr, cv2.COLOR_BGR2GRAY).astype(np.float32)
+    grey_levels = cv2.cvtColor(bgr, cv2.COLOR_BGR2GRAY)
+    grey = grey_levels.astype(np.float32)
     laplacian = cv2.Laplacian(cv2.GaussianBlur(grey, (3, 3), 0), cv2.CV_32F)
-    limit = config.busy_laplacian * (float(grey[inner].mean()) + 1.0)
-    return float(np.count_nonzero(np.abs(laplacian[inner]) > limit)) / count, extent
+    limit = config.busy_laplacian * (_mean_grey(grey_levels, grey, inner, count) + 1.0)
+    # the comparison over the box, then its inner pixels counted: the same pixels as
+    # comparing the inner pixels picked first, without the copy
+    return float(np.count_nonzero((np.abs(laplacian) > limit) & inner)) / count, extent
+
+
+# float32 holds every integer below it: a sum of grey levels under it is exact
+_EXACT_FLOAT32 = 1 << 24
+
+
+def _mean_grey(grey_levels: npt.NDArray[np.uint8], grey: npt.NDArray[np.float32],
+               inner: npt.NDArray[np.bool_], count: int) -> float:
+    """``float(grey[inner].mean())`` of a ``float32`` grey image of whole levels
+    (``grey_levels``) and its ``count`` inner pixels. Below 2^24 numpy's float32 sum of
+    whole levels is their exact integer sum in any order, so that sum from OpenCV over
+    the box, divided as numpy divides it, is numpy's mean to the bit."""
+    kept = cv2.bitwise_and(grey_levels, grey_levels, mask=inner.view(np.uint8))
+    total = int(cv2.sumElems(kept)[0])
+    if total >= _EXACT_FLOAT32:
+        return float(grey[inner].mean())
+    return float(np.float32(total / count))
 
 
 def elongation(mask: npt.NDArray[np.generic]) -> float:

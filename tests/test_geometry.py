@@ -8,6 +8,7 @@ from kitchenact_cli.vision.geometry import (
     box_gap,
     hull_candidates,
     median,
+    quantile,
     region_from_mask,
 )
 from kitchenact_cli.vision.segment import change_boxes, regions_of
@@ -73,3 +74,13 @@ def test_hull_candidates_give_the_hull_and_rectangle_of_all_pixels() -> None:
         assert cv2.minAreaRect(some) == cv2.minAreaRect(every)
     shifted = hull_candidates(np.ones((2, 3), bool), (10, 20))
     assert shifted.reshape(-1, 2).tolist() == [[10, 20], [12, 20], [10, 21], [12, 21]]
+
+
+def test_quantile_is_numpys_to_the_bit() -> None:
+    rng = np.random.default_rng(4)
+    for size in (1, 2, 3, 10, 101, 500):
+        for dtype in (np.float32, np.float64):
+            values = (rng.random(size) * 2).astype(dtype)
+            for q in (0.0, 0.1, 0.5, 0.9, 0.95, 1.0, float(rng.random())):
+                assert quantile(values, q) == float(np.quantile(values, q))
+    assert quantile(np.array([1.0, 2.0, 4.0], np.float32), 0.75) == 3.0

@@ -22,7 +22,7 @@ from kitchenact_cli.calibration import CameraCalibration
 from kitchenact_cli.config import AnalysisConfig
 from kitchenact_cli.functional.interaction import points_in_image
 from kitchenact_cli.records import HandPosition
-from kitchenact_cli.vision.geometry import Region
+from kitchenact_cli.vision.geometry import Region, quantile
 from kitchenact_cli.vision.segment import (
     TILE_HALO_PX,
     counter_texture,
@@ -276,7 +276,7 @@ class LiftDetector:
                 down = ends_px[0] - ends_px[1]
                 rows, cols = np.nonzero(mask)
                 along = cols * down[0] + rows * down[1]
-                base[rows, cols] = along >= np.quantile(along, 1.0 - self.config.base_share)
+                base[rows, cols] = along >= quantile(along, 1.0 - self.config.base_share)
         return base
 
     def _seen_pixels(

@@ -9,6 +9,7 @@ outlines on the counter plane (mm^2).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import NamedTuple
@@ -122,6 +123,30 @@ def median(values: npt.NDArray[np.floating]) -> float:
         return float(np.partition(flat, middle)[middle])
     # the mean of the two middle values as np.median takes it (in the values' dtype)
     return float(np.mean(np.partition(flat, (middle - 1, middle))[middle - 1 : middle + 1]))
+
+
+def quantile(values: npt.NDArray[np.floating], q: float) -> float:
+    """``float(np.quantile(values, q))`` (its default, linear method; all the values,
+    flattened, no NaN among them; ``q`` a Python float in [0, 1]), from one partition as
+    numpy takes it: the two order statistics around ``(n - 1) q`` and numpy's
+    interpolation between them in the values' dtype. Without np.quantile's overhead and
+    its import of numpy.ma at the first call."""
+    flat = np.ravel(values)
+    last = flat.size - 1
+    virtual = last * q
+    if virtual >= last:
+        below = above = last
+    elif virtual < 0:
+        below = above = 0
+    else:
+        below = math.floor(virtual)
+        above = below + 1
+    part = np.partition(flat, (below, above) if above != below else below)
+    low, high = part[below], part[above]
+    weight = virtual - below
+    step = high - low
+    # numpy's lerp: from the nearer end
+    return float(high - step * (1 - weight) if weight >= 0.5 else low + step * weight)
 
 
 def hull_candidates(

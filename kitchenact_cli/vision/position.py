@@ -25,7 +25,7 @@ import numpy.typing as npt
 
 from kitchenact_cli.calibration import CameraCalibration
 from kitchenact_cli.config import PositionConfig
-from kitchenact_cli.vision.geometry import median
+from kitchenact_cli.vision.geometry import median, quantile
 
 
 def footprint(
@@ -131,7 +131,7 @@ def footprint_from_depth(
     rays = calibration.rays(np.column_stack([xs[valid], ys[valid]]))
     points = rays / rays[:, 2:3] * z[valid, None]  # depth is along the optical axis
     counter = calibration.camera_to_counter(points)
-    cut = np.quantile(counter[:, 2], 1.0 - config.top_share)
+    cut = quantile(counter[:, 2], 1.0 - config.top_share)
     if cut < config.min_top_mm:
         return None  # depth sees through it (glass) or only the counter around it
     top = counter[counter[:, 2] >= cut]

@@ -30,6 +30,7 @@ from kitchenact_cli.vision.geometry import (
     median,
     outline_areas_mm2,
     pad_one,
+    quantile,
     region_from_mask,
     region_outline,
 )
@@ -333,7 +334,7 @@ def is_shade(
               + np.abs(snap[..., 1] / sum_snap - ref[..., 1] / sum_ref))[inside]
     if not median(chroma) < config.chroma_threshold:
         return False
-    spread = float(np.quantile(np.abs(ratio - middle), config.shade_quantile))
+    spread = quantile(np.abs(ratio - middle), config.shade_quantile)
     return spread < config.shade_spread * middle
 
 

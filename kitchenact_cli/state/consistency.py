@@ -111,17 +111,18 @@ def where_it_stood(old: Region, region: Region, settled_iou: float) -> bool:
 
 def _revealed_of(
     part: npt.NDArray[np.bool_], kept: Sequence[npt.NDArray[np.bool_]], handled: Sequence[Region],
-    revealed_share: float,
+    revealed_share: float, box: tuple[slice, slice],
 ) -> int | None:
     """The index of the kept object a new part belongs to, when the part is what a handled
     object used to hide of it (the glass behind a carton taken away), else ``None``.
 
     The part must lie inside a handled object's old mask, be a small share of it, and
-    touch the kept object.
+    touch the kept object. ``part`` and ``kept`` are crops of the frame's ``box``
+    (:func:`_padded_box` of their region, which holds them grown by 2 px).
     """
     area = int(np.count_nonzero(part))
     hidden = any(
-        np.count_nonzero(part & old.mask) >= 0.8 * area  # inside, up to its ragged edge
+        np.count_nonzero(part & old.mask[box]) >= 0.8 * area  # inside, up to its ragged edge
         and area <= revealed_share * old.area_px
         for old in handled
     )
@@ -222,6 +223,9 @@ def split_by_previous(
     out = []
     for piece in pieces:
         region = piece.region
+        # every mask below lies in the region's box: worked in it (and 3 px around, where
+        # the opening and the touch test reach), placed in the frame at the end
+        box = _padded_box(region.bbox, region.mask.shape)
         kept_parts = []
         handled: list[Region] = []  # previous objects in the region that changed
         rest = None
@@ -232,17 +236,14 @@ def split_by_previous(
             if inside < config.held_share * old.area_px or inside == region.area_px:
                 continue
             if object_id in still:
-                kept_parts.append(old.mask & region.mask)
-                rest = (region.mask if rest is None else rest) & ~old.mask
+                kept_parts.append(old.mask[box] & region.mask[box])
+                rest = (region.mask[box] if rest is None else rest) & ~old.mask[box]
         if rest is None:
             out.append(piece)
             continue
-        box = _padded_box(region.bbox, region.mask.shape)
         new_parts = []
-        for new in _new_pieces(rest[box], min_area_px, config.min_part_depth_px):
-            part = np.zeros_like(region.mask)
-            part[box] = new
-            owner = _revealed_of(part, kept_parts, handled, config.revealed_share)
+        for part in _new_pieces(rest, min_area_px, config.min_part_depth_px):
+            owner = _revealed_of(part, kept_parts, handled, config.revealed_share, box)
             if owner is None:
                 new_parts.append(part)
             else:
@@ -250,8 +251,10 @@ def split_by_previous(
         if not new_parts and len(kept_parts) < 2:
             out.append(piece)  # nothing new beside the old object: leave it whole
             continue
-        out.extend(pieces.piece(part, "split_by_previous", region.bbox)
-                   for part in kept_parts + new_parts)
+        for part in kept_parts + new_parts:
+            full = np.zeros_like(region.mask)
+            full[box] = part
+            out.append(pieces.piece(full, "split_by_previous", region.bbox))
     pieces.set_all(out)
 
 

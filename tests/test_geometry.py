@@ -10,6 +10,7 @@ from kitchenact_cli.vision.geometry import (
     median,
     quantile,
     region_from_mask,
+    regions_from_masks,
 )
 from kitchenact_cli.vision.segment import change_boxes, regions_of
 
@@ -84,3 +85,21 @@ def test_quantile_is_numpys_to_the_bit() -> None:
             for q in (0.0, 0.1, 0.5, 0.9, 0.95, 1.0, float(rng.random())):
                 assert quantile(values, q) == float(np.quantile(values, q))
     assert quantile(np.array([1.0, 2.0, 4.0], np.float32), 0.75) == 3.0
+
+
+def test_regions_from_masks_are_each_masks_region() -> None:
+    # a counter 2 mm a pixel and off-centre, so the areas depend on where a region lies
+    def to_counter(points: np.ndarray) -> np.ndarray:
+        return np.asarray(points, np.float64) * 2.0 + (7.0, -3.0)
+
+    masks = []
+    for x, y, r in ((30, 40, 12), (90, 60, 20), (50, 100, 5)):
+        mask = np.zeros((140, 160), np.uint8)
+        cv2.circle(mask, (x, y), r, 1, -1)
+        masks.append(mask.view(bool))
+    expected = [region_from_mask(mask, to_counter) for mask in masks]
+    got = regions_from_masks(masks, to_counter)
+    assert [(r.bbox, r.area_px, r.area_mm2, r.centroid_px) for r in got] == [
+        (r.bbox, r.area_px, r.area_mm2, r.centroid_px) for r in expected]
+    assert got[1].area_mm2 > 4 * 3.0 * 19 * 19  # mm^2: four times the outline's px area
+    assert regions_from_masks([], to_counter) == []

@@ -251,10 +251,12 @@ def split_by_previous(
         if not new_parts and len(kept_parts) < 2:
             out.append(piece)  # nothing new beside the old object: leave it whole
             continue
+        fulls = []
         for part in kept_parts + new_parts:
             full = np.zeros_like(region.mask)
             full[box] = part
-            out.append(pieces.piece(full, "split_by_previous", region.bbox))
+            fulls.append(full)
+        out.extend(pieces.pieces(fulls, "split_by_previous", region.bbox))
     pieces.set_all(out)
 
 

@@ -14,7 +14,12 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
-from kitchenact_cli.vision.geometry import PixelsToCounter, Region, region_from_mask
+from kitchenact_cli.vision.geometry import (
+    PixelsToCounter,
+    Region,
+    region_from_mask,
+    regions_from_masks,
+)
 from kitchenact_cli.vision.recognise import UNKNOWN, Recognition
 
 
@@ -103,6 +108,13 @@ class Pieces:
               recognition: Recognition | None = None) -> Piece:
         """A new piece of a full-frame mask, made by the step ``made_by``."""
         return Piece(self.region(mask, within), made_by, recognition)
+
+    def pieces(self, masks: Sequence[npt.NDArray[np.bool_]], made_by: str,
+               within: tuple[int, int, int, int] | None = None) -> list[Piece]:
+        """New pieces of full-frame masks (``within`` holds them all), as :meth:`piece`
+        makes each, their areas on the counter mapped in one call."""
+        return [Piece(region, made_by)
+                for region in regions_from_masks(masks, self.to_counter, within)]
 
     def replace(self, gone: Collection[int], new: Sequence[Piece]) -> None:
         """Take out the pieces at ``gone`` (indices) and add ``new`` at the end."""

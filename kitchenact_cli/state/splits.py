@@ -97,19 +97,18 @@ class ColourSeparator:
         x, y, w, h = region.bbox
         mask = region.mask[y : y + h, x : x + w]
         minimum = max(self.min_area_px, min_share * region.area_px)
-        cuts = []
+        fulls = []
         for a, b in combinations(range(len(smoothed)), 2):
             first = mask & (smoothed[a] > smoothed[b])
             parts = [_largest(first), _largest(mask & ~first)]
             if any(part is None or np.count_nonzero(part) < minimum for part in parts):
                 continue
-            cut = []
             for part in parts:
                 full = np.zeros_like(region.mask)
                 full[y : y + h, x : x + w] = part
-                cut.append(pieces.piece(full, "pair_split", region.bbox))
-            cuts.append(cut)
-        return cuts
+                fulls.append(full)
+        made = pieces.pieces(fulls, "pair_split", region.bbox)
+        return [made[k : k + 2] for k in range(0, len(made), 2)]
 
     def split(
         self,
@@ -144,13 +143,13 @@ class ColourSeparator:
         free = mask & (seeds == 0)
         choice = np.argmax(np.stack([smoothed[label] for label in kept_labels]), axis=0)
         seeds[free] = choice[free] + 1
-        parts = []
+        fulls = []
         for index in range(len(keep)):
             full = np.zeros_like(region.mask)
             full[y : y + h, x : x + w] = seeds == index + 1
             if full.any():
-                parts.append(pieces.piece(full, "colour_split", region.bbox))
-        return parts
+                fulls.append(full)
+        return pieces.pieces(fulls, "colour_split", region.bbox)
 
 
 def best_pair_split(

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import NamedTuple
 
 import cv2
@@ -327,3 +327,18 @@ def region_from_mask(
         touches_border=min(box[0], box[1], width - box[0] - box[2],
                            height - box[1] - box[3]) <= BORDER_PX,
     )
+
+
+def regions_from_masks(
+    masks: Sequence[npt.NDArray[np.bool_]],
+    to_counter: PixelsToCounter | None,
+    within: Box | None = None,
+) -> list[Region]:
+    """:func:`region_from_mask` of each mask (``within`` holds them all), their outlines
+    placed on the counter in one call: the same regions, the mapping's cost (mostly per
+    call) paid once."""
+    regions = [region_from_mask(mask, None, within) for mask in masks]
+    if to_counter is None or not regions:
+        return regions
+    areas = outline_areas_mm2([region_outline(region) for region in regions], to_counter)
+    return [replace(region, area_mm2=area) for region, area in zip(regions, areas, strict=True)]

@@ -159,11 +159,15 @@ def test_unchanged_pixels_in_boxes_equal_the_whole_frame_test() -> None:
     now = np.clip(now.astype(int) + 6, 0, 255).astype(np.uint8)  # and the exposure
     whole = unchanged_pixels(now, before)
     assert not whole[45:75, 65:95].any() and whole[:30, :50].mean() > 0.95
-    boxes = [(0, 0, 30, 20), (50, 30, 60, 60), (140, 100, 20, 20)]
+    # an object's box now and at the previous state, a pixel apart: worked in one area
+    boxes = [(0, 0, 30, 20), (50, 30, 60, 60), (140, 100, 20, 20), (51, 31, 60, 58)]
     part = unchanged_pixels(now, before, boxes)
     for x, y, w, h in boxes:
         np.testing.assert_array_equal(part[y:y + h, x:x + w], whole[y:y + h, x:x + w])
-    assert part.sum() == sum(whole[y:y + h, x:x + w].sum() for x, y, w, h in boxes)
+    inside = np.zeros(whole.shape, bool)
+    for x, y, w, h in boxes:
+        inside[y:y + h, x:x + w] = True
+    np.testing.assert_array_equal(part, whole & inside)  # nothing outside the boxes
 
 
 def test_a_large_image_tested_in_tiles_gives_the_mask_of_one_piece(scene) -> None:

@@ -54,16 +54,43 @@ def unchanged_pixels(
     before = cv2.cvtColor(np.ascontiguousarray(previous_bgr[::4, ::4]), cv2.COLOR_BGR2GRAY)
     offset = median(grey.astype(np.float32) - before.astype(np.float32))
     out = np.zeros((height, width), bool)
-    reach = 2  # the 5 x 5 blur's
-    for x, y, w, h in boxes if boxes is not None else [(0, 0, width, height)]:
-        x0, y0 = max(0, x - reach), max(0, y - reach)
-        x1, y1 = min(width, x + w + reach), min(height, y + h + reach)
+    for (x0, y0, x1, y1), members in _blur_areas(
+            boxes if boxes is not None else [(0, 0, width, height)], width, height):
         now = cv2.cvtColor(bgr[y0:y1, x0:x1], cv2.COLOR_BGR2GRAY).astype(np.float32)
         then = cv2.cvtColor(previous_bgr[y0:y1, x0:x1], cv2.COLOR_BGR2GRAY).astype(np.float32)
         same = cv2.absdiff(cv2.GaussianBlur(now, (5, 5), 0) - offset,
                            cv2.GaussianBlur(then, (5, 5), 0)) < level
-        out[y:y + h, x:x + w] = same[y - y0:y - y0 + h, x - x0:x - x0 + w]
+        for x, y, w, h in members:
+            out[y:y + h, x:x + w] = same[y - y0:y - y0 + h, x - x0:x - x0 + w]
     return out
+
+
+def _blur_areas(boxes: Sequence[tuple[int, int, int, int]], width: int, height: int
+                ) -> list[tuple[tuple[int, int, int, int], list[tuple[int, int, int, int]]]]:
+    """The areas ``(x0, y0, x1, y1)`` :func:`unchanged_pixels` works in, each with the
+    boxes ``(x, y, w, h)`` it holds: every box with the 2 px its 5 x 5 blur reaches
+    (within the frame), boxes joined into one area where that costs no more pixels than
+    two (an object's box now and at the previous state). A pixel's value depends on the
+    pixels around it alone, so it is the same in any area that holds them."""
+    reach = 2
+    areas: list[tuple[list[int], list[tuple[int, int, int, int]]]] = []
+    for x, y, w, h in boxes:
+        box = [max(0, x - reach), max(0, y - reach),
+               min(width, x + w + reach), min(height, y + h + reach)]
+        for area, members in areas:
+            union = [min(area[0], box[0]), min(area[1], box[1]),
+                     max(area[2], box[2]), max(area[3], box[3])]
+            if _pixels(union) <= _pixels(area) + _pixels(box):
+                area[:] = union
+                members.append((x, y, w, h))
+                break
+        else:
+            areas.append((box, [(x, y, w, h)]))
+    return [((a[0], a[1], a[2], a[3]), members) for a, members in areas]
+
+
+def _pixels(corners: Sequence[int]) -> int:
+    return max(0, corners[2] - corners[0]) * max(0, corners[3] - corners[1])
 
 
 def _box_of(region: Region) -> tuple[slice, slice]:

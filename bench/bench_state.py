@@ -9,9 +9,11 @@ the steps of ``state.steps``) is timed, wall and CPU, with the time of each step
 (the states are the same each time); a state's figure is its median over the replays,
 beside the first replay's (what a ``run`` process pays, one-off imports included).
 
-Printed: per state (session, frame, objects present, ms, its slowest steps); over all
-states the median and max, and the same over the states with five objects or more; per
-step its median, max and share of all the states' time, and which step dominates.
+Printed: per state (session, frame, objects present, ms, CPU ms, the first replay's ms,
+its slowest steps); over all states the median and max, and the same over the states with
+five objects or more (also of each state's fastest replay, the figure other work on a
+shared machine adds least to); per step its median, max and share of the states' time,
+over all states and over the five-object ones, and which step dominates.
 
     PYTHONPATH=. python bench/bench_state.py [SESSION ...] [--repeat 5]
         [--calib calib/camera.yaml] [--models models/objects.yaml] [--recipes recipes]
@@ -147,9 +149,12 @@ def run_path(paths: list[Path], options: RunOptions, repeat: int,
             continue
         values = [s.ms for s in group]
         cpu = [1000 * statistics.median(s.cpu) for s in group]
+        # each state's fastest replay: what other work on the machine adds least to
+        best = [1000 * min(s.wall) for s in group]
         print(f"{title} ({len(group)}): median {statistics.median(values):.2f} ms, "
               f"max {max(values):.2f} ms, mean {statistics.mean(values):.2f} ms; CPU median "
-              f"{statistics.median(cpu):.2f}, max {max(cpu):.2f} ms")
+              f"{statistics.median(cpu):.2f}, max {max(cpu):.2f} ms; fastest replays: median "
+              f"{statistics.median(best):.2f}, max {max(best):.2f} ms")
     total = sum(s.ms for s in states)
     total_five = sum(s.ms for s in five) or 1.0
     print(f"  {'step':<22} {'median':>7} {'max':>7} {'share':>6}   {FIVE}+ objects: "

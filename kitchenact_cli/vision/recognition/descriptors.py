@@ -188,10 +188,6 @@ def texture_of(
     return float(np.count_nonzero((np.abs(laplacian) > limit) & inner)) / count, extent
 
 
-# float32 holds every integer below it: a sum of grey levels under it is exact
-_EXACT_FLOAT32 = 1 << 24
-
-
 def _mean_grey(grey_levels: npt.NDArray[np.uint8], grey: npt.NDArray[np.float32],
                inner: npt.NDArray[np.bool_], count: int) -> float:
     """``float(grey[inner].mean())`` of a ``float32`` grey image of whole levels
@@ -200,7 +196,8 @@ def _mean_grey(grey_levels: npt.NDArray[np.uint8], grey: npt.NDArray[np.float32]
     the box, divided as numpy divides it, is numpy's mean to the bit."""
     kept = cv2.bitwise_and(grey_levels, grey_levels, mask=inner.view(np.uint8))
     total = int(cv2.sumElems(kept)[0])
-    if total >= _EXACT_FLOAT32:
+    # float32 holds every integer below 2^(mantissa bits + 1): such sums are exact
+    if total >= 1 << (np.finfo(np.float32).nmant + 1):
         return float(grey[inner].mean())
     return float(np.float32(total / count))
 

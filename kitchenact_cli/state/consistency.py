@@ -25,7 +25,7 @@ from kitchenact_cli.config import (
     StillObjectsConfig,
 )
 from kitchenact_cli.state.pieces import Pieces
-from kitchenact_cli.vision.geometry import Region, components_with_stats
+from kitchenact_cli.vision.geometry import Region, components_with_stats, median
 from kitchenact_cli.vision.recognise import UNKNOWN, Recognition
 
 _SQUARE_5 = np.ones((5, 5), np.uint8)
@@ -52,18 +52,45 @@ def unchanged_pixels(
     # the exposure step from a sparse grid of the whole frame
     grey = cv2.cvtColor(np.ascontiguousarray(bgr[::4, ::4]), cv2.COLOR_BGR2GRAY)
     before = cv2.cvtColor(np.ascontiguousarray(previous_bgr[::4, ::4]), cv2.COLOR_BGR2GRAY)
-    offset = float(np.median(grey.astype(np.float32) - before.astype(np.float32)))
+    offset = median(grey.astype(np.float32) - before.astype(np.float32))
     out = np.zeros((height, width), bool)
-    reach = 2  # the 5 x 5 blur's
-    for x, y, w, h in boxes if boxes is not None else [(0, 0, width, height)]:
-        x0, y0 = max(0, x - reach), max(0, y - reach)
-        x1, y1 = min(width, x + w + reach), min(height, y + h + reach)
+    for (x0, y0, x1, y1), members in _blur_areas(
+            boxes if boxes is not None else [(0, 0, width, height)], width, height):
         now = cv2.cvtColor(bgr[y0:y1, x0:x1], cv2.COLOR_BGR2GRAY).astype(np.float32)
         then = cv2.cvtColor(previous_bgr[y0:y1, x0:x1], cv2.COLOR_BGR2GRAY).astype(np.float32)
         same = cv2.absdiff(cv2.GaussianBlur(now, (5, 5), 0) - offset,
                            cv2.GaussianBlur(then, (5, 5), 0)) < level
-        out[y:y + h, x:x + w] = same[y - y0:y - y0 + h, x - x0:x - x0 + w]
+        for x, y, w, h in members:
+            out[y:y + h, x:x + w] = same[y - y0:y - y0 + h, x - x0:x - x0 + w]
     return out
+
+
+def _blur_areas(boxes: Sequence[tuple[int, int, int, int]], width: int, height: int
+                ) -> list[tuple[tuple[int, int, int, int], list[tuple[int, int, int, int]]]]:
+    """The areas ``(x0, y0, x1, y1)`` :func:`unchanged_pixels` works in, each with the
+    boxes ``(x, y, w, h)`` it holds: every box with the 2 px its 5 x 5 blur reaches
+    (within the frame), boxes joined into one area where that costs no more pixels than
+    two (an object's box now and at the previous state). A pixel's value depends on the
+    pixels around it alone, so it is the same in any area that holds them."""
+    reach = 2
+    areas: list[tuple[list[int], list[tuple[int, int, int, int]]]] = []
+    for x, y, w, h in boxes:
+        box = [max(0, x - reach), max(0, y - reach),
+               min(width, x + w + reach), min(height, y + h + reach)]
+        for area, members in areas:
+            union = [min(area[0], box[0]), min(area[1], box[1]),
+                     max(area[2], box[2]), max(area[3], box[3])]
+            if _pixels(union) <= _pixels(area) + _pixels(box):
+                area[:] = union
+                members.append((x, y, w, h))
+                break
+        else:
+            areas.append((box, [(x, y, w, h)]))
+    return [((a[0], a[1], a[2], a[3]), members) for a, members in areas]
+
+
+def _pixels(corners: Sequence[int]) -> int:
+    return max(0, corners[2] - corners[0]) * max(0, corners[3] - corners[1])
 
 
 def _box_of(region: Region) -> tuple[slice, slice]:
@@ -111,17 +138,18 @@ def where_it_stood(old: Region, region: Region, settled_iou: float) -> bool:
 
 def _revealed_of(
     part: npt.NDArray[np.bool_], kept: Sequence[npt.NDArray[np.bool_]], handled: Sequence[Region],
-    revealed_share: float,
+    revealed_share: float, box: tuple[slice, slice],
 ) -> int | None:
     """The index of the kept object a new part belongs to, when the part is what a handled
     object used to hide of it (the glass behind a carton taken away), else ``None``.
 
     The part must lie inside a handled object's old mask, be a small share of it, and
-    touch the kept object.
+    touch the kept object. ``part`` and ``kept`` are crops of the frame's ``box``
+    (:func:`_padded_box` of their region, which holds them grown by 2 px).
     """
     area = int(np.count_nonzero(part))
     hidden = any(
-        np.count_nonzero(part & old.mask) >= 0.8 * area  # inside, up to its ragged edge
+        np.count_nonzero(part & old.mask[box]) >= 0.8 * area  # inside, up to its ragged edge
         and area <= revealed_share * old.area_px
         for old in handled
     )
@@ -222,6 +250,9 @@ def split_by_previous(
     out = []
     for piece in pieces:
         region = piece.region
+        # every mask below lies in the region's box: worked in it (and 3 px around, where
+        # the opening and the touch test reach), placed in the frame at the end
+        box = _padded_box(region.bbox, region.mask.shape)
         kept_parts = []
         handled: list[Region] = []  # previous objects in the region that changed
         rest = None
@@ -232,17 +263,14 @@ def split_by_previous(
             if inside < config.held_share * old.area_px or inside == region.area_px:
                 continue
             if object_id in still:
-                kept_parts.append(old.mask & region.mask)
-                rest = (region.mask if rest is None else rest) & ~old.mask
+                kept_parts.append(old.mask[box] & region.mask[box])
+                rest = (region.mask[box] if rest is None else rest) & ~old.mask[box]
         if rest is None:
             out.append(piece)
             continue
-        box = _padded_box(region.bbox, region.mask.shape)
         new_parts = []
-        for new in _new_pieces(rest[box], min_area_px, config.min_part_depth_px):
-            part = np.zeros_like(region.mask)
-            part[box] = new
-            owner = _revealed_of(part, kept_parts, handled, config.revealed_share)
+        for part in _new_pieces(rest, min_area_px, config.min_part_depth_px):
+            owner = _revealed_of(part, kept_parts, handled, config.revealed_share, box)
             if owner is None:
                 new_parts.append(part)
             else:
@@ -250,8 +278,12 @@ def split_by_previous(
         if not new_parts and len(kept_parts) < 2:
             out.append(piece)  # nothing new beside the old object: leave it whole
             continue
-        out.extend(pieces.piece(part, "split_by_previous", region.bbox)
-                   for part in kept_parts + new_parts)
+        fulls = []
+        for part in kept_parts + new_parts:
+            full = np.zeros_like(region.mask)
+            full[box] = part
+            fulls.append(full)
+        out.extend(pieces.pieces(fulls, "split_by_previous", region.bbox))
     pieces.set_all(out)
 
 

@@ -9,8 +9,9 @@ outlines on the counter plane (mm^2).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import NamedTuple
 
 import cv2
@@ -112,6 +113,62 @@ def components_with_stats(
         stats[label, 4] = cv2.countNonZero(pixels)
     return count, labels, stats
 
+def median(values: npt.NDArray[np.floating]) -> float:
+    """``float(np.median(values))`` (all the values, flattened; no NaN among them): the
+    same middle value, or mean of the two middle ones, from one partition, without
+    np.median's overhead (and its import of numpy.ma at the first call)."""
+    flat = np.ravel(values)
+    middle = flat.size // 2
+    if flat.size % 2:
+        return float(np.partition(flat, middle)[middle])
+    # the mean of the two middle values as np.median takes it (in the values' dtype)
+    return float(np.mean(np.partition(flat, (middle - 1, middle))[middle - 1 : middle + 1]))
+
+
+def quantile(values: npt.NDArray[np.floating], q: float) -> float:
+    """``float(np.quantile(values, q))`` (its default, linear method; all the values,
+    flattened, no NaN among them; ``q`` a Python float in [0, 1]), from one partition as
+    numpy takes it: the two order statistics around ``(n - 1) q`` and numpy's
+    interpolation between them in the values' dtype. Without np.quantile's overhead and
+    its import of numpy.ma at the first call."""
+    flat = np.ravel(values)
+    last = flat.size - 1
+    virtual = last * q
+    if virtual >= last:
+        below = above = last
+    elif virtual < 0:
+        below = above = 0
+    else:
+        below = math.floor(virtual)
+        above = below + 1
+    part = np.partition(flat, (below, above) if above != below else below)
+    low, high = part[below], part[above]
+    weight = virtual - below
+    step = high - low
+    # numpy's lerp: from the nearer end
+    return float(high - step * (1 - weight) if weight >= 0.5 else low + step * weight)
+
+
+def hull_candidates(
+    mask: npt.NDArray[np.bool_], offset: tuple[int, int] = (0, 0)
+) -> npt.NDArray[np.int32]:
+    """The pixels of a non-empty mask that can be corners of its convex hull, as
+    ``cv2.findNonZero`` gives points ((n, 1, 2) ``int32``, x y, plus ``offset``): the first
+    and the last of each row. Any other pixel lies between two of them, so
+    ``cv2.convexHull`` and ``cv2.minAreaRect`` of these are those of all the mask's pixels
+    (OpenCV drops the points on the hull's edges), at a fraction of the points."""
+    rows = np.flatnonzero(mask.any(axis=1))
+    lines = mask[rows]
+    points = np.empty((2 * len(rows), 1, 2), np.int32)
+    points[0::2, 0, 0] = lines.argmax(axis=1)
+    points[1::2, 0, 0] = mask.shape[1] - 1 - lines[:, ::-1].argmax(axis=1)
+    points[0::2, 0, 1] = rows
+    points[1::2, 0, 1] = rows
+    points[..., 0] += offset[0]
+    points[..., 1] += offset[1]
+    return points
+
+
 SIDES = ("top", "bottom", "left", "right")
 
 
@@ -148,12 +205,27 @@ def without_rim(
             as inside, as the image's edges do); None: the whole image.
     """
     x, y, w, h = bbox if bbox is not None else (0, 0, mask.shape[1], mask.shape[0])
-    inner = np.zeros_like(mask)
-    crop = cv2.erode(mask[y : y + h, x : x + w].astype(np.uint8), _RIM_SQUARE)
-    if crop.sum() < THIN_SHARE * mask[y : y + h, x : x + w].sum():
+    crop, thin = _rimless(mask[y : y + h, x : x + w])
+    if thin:
         return mask
-    inner[y : y + h, x : x + w] = crop > 0
+    inner = np.zeros_like(mask)
+    inner[y : y + h, x : x + w] = crop
     return inner
+
+
+def without_rim_in_box(mask: npt.NDArray[np.bool_], bbox: Box) -> npt.NDArray[np.bool_]:
+    """``without_rim(mask, bbox)`` inside ``bbox`` alone, (h, w): no full-frame mask made."""
+    x, y, w, h = bbox
+    return _rimless(mask[y : y + h, x : x + w])[0]
+
+
+def _rimless(crop: npt.NDArray[np.bool_]) -> tuple[npt.NDArray[np.bool_], bool]:
+    """The crop without its rim (eroded, its edges inside), or the crop itself and True
+    when the object is too thin to lose it."""
+    eroded = cv2.erode(crop.astype(np.uint8), _RIM_SQUARE)
+    if cv2.countNonZero(eroded) < THIN_SHARE * np.count_nonzero(crop):
+        return crop, True
+    return eroded > 0, False
 
 
 # what is left of a thin object's mask without its rim
@@ -255,3 +327,18 @@ def region_from_mask(
         touches_border=min(box[0], box[1], width - box[0] - box[2],
                            height - box[1] - box[3]) <= BORDER_PX,
     )
+
+
+def regions_from_masks(
+    masks: Sequence[npt.NDArray[np.bool_]],
+    to_counter: PixelsToCounter | None,
+    within: Box | None = None,
+) -> list[Region]:
+    """:func:`region_from_mask` of each mask (``within`` holds them all), their outlines
+    placed on the counter in one call: the same regions, the mapping's cost (mostly per
+    call) paid once."""
+    regions = [region_from_mask(mask, None, within) for mask in masks]
+    if to_counter is None or not regions:
+        return regions
+    areas = outline_areas_mm2([region_outline(region) for region in regions], to_counter)
+    return [replace(region, area_mm2=area) for region, area in zip(regions, areas, strict=True)]

@@ -25,6 +25,7 @@ import numpy.typing as npt
 
 from kitchenact_cli.calibration import CameraCalibration
 from kitchenact_cli.config import PositionConfig
+from kitchenact_cli.vision.geometry import median, quantile
 
 
 def footprint(
@@ -130,11 +131,11 @@ def footprint_from_depth(
     rays = calibration.rays(np.column_stack([xs[valid], ys[valid]]))
     points = rays / rays[:, 2:3] * z[valid, None]  # depth is along the optical axis
     counter = calibration.camera_to_counter(points)
-    cut = np.quantile(counter[:, 2], 1.0 - config.top_share)
+    cut = quantile(counter[:, 2], 1.0 - config.top_share)
     if cut < config.min_top_mm:
         return None  # depth sees through it (glass) or only the counter around it
     top = counter[counter[:, 2] >= cut]
-    foot = float(np.median(top[:, 0])), float(np.median(top[:, 1]))
+    foot = median(top[:, 0]), median(top[:, 1])
     seen_at = calibration.counter_to_pixels([foot])[0]
     hull = cv2.convexHull(np.column_stack([xs, ys]).astype(np.int32))
     if cv2.pointPolygonTest(hull, (float(seen_at[0]), float(seen_at[1])), False) < 0:

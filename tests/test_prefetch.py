@@ -7,7 +7,7 @@ import threading
 
 import pytest
 
-from kitchenact_cli.sources.prefetch import prefetched
+from kitchenact_cli.sources.prefetch import ReadAhead, prefetched
 
 
 def test_same_items_in_the_same_order() -> None:
@@ -114,3 +114,64 @@ def test_prepare_goes_to_the_reader_only_while_it_is_ahead() -> None:
     assert [i for i, _ in got] == list(range(20))
     # the reader read every item with the queue empty: the consumer prepares them all
     assert not any(p == "reader" for _, p in got)
+
+
+def _wait_until(condition, seconds: float = 5.0) -> bool:
+    for _ in range(int(seconds / 0.005)):
+        if condition():
+            return True
+        threading.Event().wait(0.005)
+    return condition()
+
+
+def test_read_ahead_reads_from_the_start_and_a_lower_depth_holds_it_back() -> None:
+    produced: list[int] = []
+
+    def source():
+        for i in range(100):
+            produced.append(i)
+            yield i
+
+    stream = ReadAhead(source(), depth=10)
+    try:
+        # nothing taken yet: the reader fills its queue and waits
+        assert _wait_until(lambda: stream.waiting() == 10)
+        assert len(produced) <= 11
+        stream.set_depth(3)
+        # the ten read stay; the reader waits until fewer than three are left
+        assert [next(stream) for _ in range(7)] == list(range(7))
+        threading.Event().wait(0.05)
+        assert stream.waiting() == 3 and len(produced) <= 11
+        assert next(stream) == 7
+        assert _wait_until(lambda: stream.waiting() == 3)  # 8, 9 and one more
+        assert list(stream) == list(range(8, 100))
+    finally:
+        stream.close()
+
+
+def test_a_prepare_given_later_goes_to_the_items_read_after() -> None:
+    stream = ReadAhead(iter(range(30)), depth=5, ahead=0)
+    try:
+        assert _wait_until(lambda: stream.waiting() == 5)
+        stream.prepare = lambda item: item + 1000  # the reader is ahead: it prepares
+        # the five waiting and the one the reader holds were read before
+        assert list(stream) == [*range(6), *range(1006, 1030)]
+    finally:
+        stream.close()
+
+
+def test_closing_read_ahead_stops_the_reader_and_closes_the_source() -> None:
+    closed = threading.Event()
+
+    def source():
+        try:
+            yield from range(1000)
+        finally:
+            closed.set()
+
+    stream = ReadAhead(source(), depth=2)
+    assert next(stream) == 0
+    stream.close()
+    assert closed.is_set()  # on the reader thread, before close returned
+    with pytest.raises(StopIteration):
+        next(stream)

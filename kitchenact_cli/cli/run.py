@@ -7,7 +7,6 @@ import logging
 import os
 import traceback
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any
@@ -37,6 +36,7 @@ from kitchenact_cli.errors import KitchenactError, OutputError
 
 if TYPE_CHECKING:
     from kitchenact_cli.outputs.results import make_dirs
+    from kitchenact_cli.run.ahead import OpenedAhead
     from kitchenact_cli.run.pipeline import Resources
     from kitchenact_cli.run.session import (
         RunOptions,
@@ -209,26 +209,59 @@ def run(
 
         kitchenact run sessions/*.mcap --out results --resume
     """
-    _load_analysis()
     check_time_range(start, end)
-    options = RunOptions(
-        calib=calib, models=models, recipes=recipes, config=config, topic=topic,
-        depth_topic=depth_topic, fps=fps, start=start, end=end, background=background,
-        method=method, truth=truth, video=video, mcap=mcap, heights=heights,
-        functional_model=functional_model,
-    )
-    if video and printable(str(out_dir.absolute())) != str(out_dir.absolute()):
+    if video and _printable(str(out_dir.absolute())) != str(out_dir.absolute()):
         # a video writer may crash on such a path (OpenCV's did: a segmentation fault)
-        raise OutputError(f"--out {printable(str(out_dir))}: annotated.mp4 (--video) cannot be "
-                          "written under a name that is not UTF-8; pass another --out")
-    make_dirs(out_dir)  # a file in the way or no permission: say so before any work
-    with lock_folder(out_dir):
-        _run_batch(sessions, out_dir, options, jobs, scheduler, resume)
+        raise OutputError(f"--out {_printable(str(out_dir))}: annotated.mp4 (--video) cannot "
+                          "be written under a name that is not UTF-8; pass another --out")
+    # the first session decodes while the analysis loads
+    opened = _open_first(sessions, jobs, scheduler, resume, topic=topic,
+                         depth_topic=depth_topic, fps=fps, start=start, end=end)
+    try:
+        _load_analysis()
+        options = RunOptions(
+            calib=calib, models=models, recipes=recipes, config=config, topic=topic,
+            depth_topic=depth_topic, fps=fps, start=start, end=end, background=background,
+            method=method, truth=truth, video=video, mcap=mcap, heights=heights,
+            functional_model=functional_model,
+        )
+        make_dirs(out_dir)  # a file in the way or no permission: say so before any work
+        with lock_folder(out_dir):
+            _run_batch(sessions, out_dir, options, jobs, scheduler, resume, opened)
+    finally:
+        if opened is not None:
+            opened.close()
+
+
+def _printable(text: str) -> str:
+    from kitchenact_cli.user_files import printable as shown
+
+    return shown(text)
+
+
+def _open_first(sessions: list[Path], jobs: int, scheduler: str | None, resume: bool,
+                **reading: Any) -> OpenedAhead | None:
+    """The first session opened and read ahead on a reader thread from now on, when the
+    batch is analysed here one session at a time with a reader thread: not on a cluster,
+    nor with sessions in parallel, nor with --resume (the first may be kept)."""
+    if scheduler is not None or resume or not sessions or not reads_ahead(1, 1):
+        return None
+    if jobs > 1 and len(set(sessions)) > 1:
+        return None
+    from kitchenact_cli.run.ahead import OpenedAhead
+    from kitchenact_cli.sources import SourceOptions
+
+    try:
+        options = SourceOptions(**reading)
+    except KitchenactError:  # said where the session reads it
+        return None
+    return OpenedAhead(sessions[0], options)
 
 
 def _run_batch(sessions: list[Path], out_dir: Path, options: RunOptions, jobs: int,
-               scheduler: str | None, resume: bool) -> None:
-    """Analyse the batch into ``out_dir`` (locked), print the summary and exit as it went."""
+               scheduler: str | None, resume: bool, opened: OpenedAhead | None = None) -> None:
+    """Analyse the batch into ``out_dir`` (locked), print the summary and exit as it went;
+    ``opened``: the first session, read ahead already."""
     targets = session_dirs(sessions, out_dir)
     options = replace(options, read_ahead=reads_ahead(jobs, len(targets)))
     # bad models, calibration or recipes: fail before any session; loaded with the options
@@ -251,7 +284,7 @@ def _run_batch(sessions: list[Path], out_dir: Path, options: RunOptions, jobs: i
     else:
         targets_to_do = list(targets)
     try:
-        _analyse(targets_to_do, options, jobs, scheduler, outcomes)
+        _analyse(targets_to_do, options, jobs, scheduler, outcomes, opened)
     except KeyboardInterrupt:
         done = {o.path for o in outcomes}
         missing = [p.name for p, _ in targets if p not in done]
@@ -283,10 +316,13 @@ def _analyse(
     jobs: int,
     scheduler: str | None,
     outcomes: list[_Outcome],
+    opened: OpenedAhead | None = None,
 ) -> None:
     """Analyse ``targets``, appending each session to ``outcomes`` as it ends.
 
-    An interrupt (Ctrl-C) leaves the finished sessions in ``outcomes``.
+    An interrupt (Ctrl-C) leaves the finished sessions in ``outcomes``. One session at a
+    time, each session's frames decode while the one before writes its plot (the first's
+    from ``opened``, read ahead already).
     """
     if not targets:
         return
@@ -307,20 +343,42 @@ def _analyse(
                 progress.advance(task)
         elif jobs == 1 or len(targets) == 1:
             resources = load_resources(options)
-            for path, target in targets:
-                tasks: list[TaskID] = []
+            pending = opened
+            try:
+                for k, (path, target) in enumerate(targets):
+                    tasks: list[TaskID] = []
+                    following = targets[k + 1][0] if k + 1 < len(targets) else None
 
-                def update(done: int, total: int, name: str = display_name(path.name),
-                           tasks: list[TaskID] = tasks) -> None:
-                    if not tasks:
-                        progress.start()
-                        tasks.append(progress.add_task(name, total=None))
-                    progress.update(tasks[0], completed=done, total=total)
+                    def update(done: int, total: int, name: str = display_name(path.name),
+                               tasks: list[TaskID] = tasks) -> None:
+                        if not tasks:
+                            progress.start()
+                            tasks.append(progress.add_task(name, total=None))
+                        progress.update(tasks[0], completed=done, total=total)
 
-                outcomes.append(_attempt(path, target, resources, options, update))
-                if tasks:
-                    progress.update(tasks[0], total=1, completed=1)
+                    def open_next(following: Path | None = following) -> None:
+                        nonlocal pending
+                        if following is not None and options.read_ahead:
+                            from kitchenact_cli.run.ahead import OpenedAhead
+
+                            pending = OpenedAhead(following, options.source_options())
+
+                    current, pending = pending, None
+                    try:
+                        outcomes.append(_attempt(path, target, resources, options, update,
+                                                 current, open_next))
+                    finally:
+                        if current is not None:
+                            current.close()  # not this session's, or it failed before
+                    if tasks:
+                        progress.update(tasks[0], total=1, completed=1)
+            finally:
+                if pending is not None:
+                    pending.close()
         else:
+            # multiprocessing loads with sessions in parallel only
+            from concurrent.futures import ProcessPoolExecutor, as_completed
+
             progress.start()
             task = progress.add_task("sessions", total=len(targets))
             pool = ProcessPoolExecutor(max_workers=jobs)
@@ -338,14 +396,17 @@ def _analyse(
 
 
 def _attempt(path: Path, target: Path, resources: Resources, options: RunOptions,
-             progress: Callable[[int, int], None] | None = None) -> _Outcome:
+             progress: Callable[[int, int], None] | None = None,
+             opened: OpenedAhead | None = None,
+             analysed: Callable[[], None] | None = None) -> _Outcome:
     """One session of a batch; an error ends only this session.
 
     A bad input is its one line; any other exception (a bug) is named as one, so the
     sessions after it are still analysed. The traceback is kept for ``--debug``.
     """
     try:
-        return _Outcome(path, run_session(path, target, resources, options, progress), None)
+        return _Outcome(path, run_session(path, target, resources, options, progress,
+                                          opened=opened, analysed=analysed), None)
     except KitchenactError as exc:
         return _Outcome(path, None, str(exc), trace=traceback.format_exc())
     except Exception as exc:  # noqa: BLE001 (a bug in one session must not end the batch)

@@ -28,8 +28,9 @@ from kitchenact_cli.errors import SourceError
 from kitchenact_cli.functional.interaction import InteractionRecorder
 from kitchenact_cli.outputs.results import JsonlWriter, write_json_atomic
 from kitchenact_cli.records import Frame, SourceInfo
+from kitchenact_cli.run.ahead import PREPARE_AHEAD, frames_ahead, unreduced
 from kitchenact_cli.sources.base import FrameSource
-from kitchenact_cli.sources.prefetch import prefetched
+from kitchenact_cli.sources.prefetch import DEPTH, ReadAhead
 from kitchenact_cli.state.actions import ObjectState, ObjectTracker
 from kitchenact_cli.state.lift import LiftDetector
 from kitchenact_cli.state.memory import StateMemory
@@ -252,6 +253,8 @@ def analyse(
     video: bool = False,
     mcap: bool = False,
     read_ahead: bool = True,
+    info: SourceInfo | None = None,
+    ahead: ReadAhead[tuple[Frame, object]] | None = None,
 ) -> SessionReport:
     """Run one session through the pipeline and write its results into ``out_dir``.
 
@@ -264,11 +267,14 @@ def analyse(
         mcap: also write ``results.mcap`` (images, annotations, scores for Foxglove).
         read_ahead: decode the next frames on a reader thread while this one is analysed
             (False: on this thread, one after the other; the same results).
+        info: the source's :meth:`~FrameSource.info`, when known already.
+        ahead: the source's frames read ahead already
+            (:class:`~kitchenact_cli.run.ahead.OpenedAhead`), instead of reading them here.
 
     Raises:
         SourceError: the recording holds no frame at all.
     """
-    info = source.info()
+    info = source.info() if info is None else info
     out_dir.mkdir(parents=True, exist_ok=True)
     analyser = SessionAnalyser(resources, info.fps)
     annotator, results_mcap = _optional_outputs(out_dir, info, resources, video, mcap)
@@ -278,7 +284,8 @@ def analyse(
         with JsonlWriter(out_dir / "frames.jsonl") as frame_lines, JsonlWriter(
             out_dir / "events.jsonl"
         ) as event_lines:
-            stream = motion_stream(source.frames(), analyser.motion, read_ahead)
+            stream = (motion_stream(source.frames(), analyser.motion, read_ahead, info)
+                      if ahead is None else motion_taken(ahead, analyser.motion, info))
             for frame, reduced in stream:
                 analyser.timer.add("read", time.perf_counter() - read_clock)
                 record, event = analyser.feed(frame, reduced)
@@ -341,31 +348,48 @@ def analyse(
 
 
 def motion_stream(
-    frames: Iterator[Frame], motion: MotionDetector, read_ahead: bool = True
+    frames: Iterator[Frame], motion: MotionDetector, read_ahead: bool = True,
+    info: SourceInfo | None = None,
 ) -> Iterator[tuple[Frame, ReducedFrame | None]]:
     """Each frame with its motion detector's reduced images (None: not made yet).
 
-    :meth:`MotionDetector.update` makes what is missing. Read ahead, decoding the next
-    frames overlaps the analysis of this one, and reducing a frame for the motion test goes
-    to the reader while it is ahead, else to the analysis.
+    :meth:`MotionDetector.update` makes what is missing. Read ahead (as many frames as
+    :func:`~kitchenact_cli.run.ahead.frames_ahead` of ``info``'s size, else
+    :data:`~kitchenact_cli.sources.prefetch.DEPTH`), decoding the next frames overlaps the
+    analysis of this one, and reducing a frame for the motion test goes to the reader while
+    it is ahead, else to the analysis.
     """
-    stream = _unreduced(frames)
+    stream = unreduced(frames)
     if not read_ahead:
-        return stream
-    return prefetched(stream, prepare=lambda item: (item[0], motion.prepare(item[0].bgr)))
+        return stream  # type: ignore[return-value]
+    depth = frames_ahead(info) if info is not None else DEPTH
+    return _taken(lambda: ReadAhead(stream, depth, _preparer(motion), PREPARE_AHEAD))
 
 
-def _unreduced(frames: Iterator[Frame]) -> Iterator[tuple[Frame, ReducedFrame | None]]:
-    """Each frame, its motion detector's reduced images not made yet; the source closed at
-    the end (also when the consumer stops early).
-    """
+def motion_taken(
+    frames: ReadAhead[tuple[Frame, object]], motion: MotionDetector, info: SourceInfo
+) -> Iterator[tuple[Frame, ReducedFrame | None]]:
+    """:func:`motion_stream` of frames read ahead already: the reader makes the motion
+    images from now on, and holds no more than :func:`frames_ahead` of ``info``."""
+    frames.prepare = _preparer(motion)
+    frames.set_depth(frames_ahead(info))
+    return _taken(lambda: frames)
+
+
+def _preparer(motion: MotionDetector) -> Callable[[tuple[Frame, object]], tuple[Frame, object]]:
+    return lambda item: (item[0], motion.prepare(item[0].bgr))
+
+
+def _taken(
+    start: Callable[[], ReadAhead[tuple[Frame, object]]],
+) -> Iterator[tuple[Frame, ReducedFrame | None]]:
+    """The frames of ``start()`` (called at the first frame asked for) as the analysis
+    takes them; the reader stopped when it stops."""
+    frames = start()
     try:
-        for frame in frames:
-            yield frame, None
+        yield from frames  # type: ignore[misc]
     finally:
-        close = getattr(frames, "close", None)
-        if close is not None:
-            close()
+        frames.close()
 
 
 def objects_record(

@@ -41,7 +41,10 @@ from kitchenact_cli.user_files import (
     read_yaml,
     shorten,
 )
-from kitchenact_cli.sources import SourceOptions, open_source
+from kitchenact_cli.records import Frame, SourceInfo
+from kitchenact_cli.run.ahead import OpenedAhead
+from kitchenact_cli.sources import FrameSource, SourceOptions, open_source
+from kitchenact_cli.sources.prefetch import ReadAhead
 
 log = logging.getLogger("kitchenact")
 
@@ -335,16 +338,40 @@ def run_session(
     resources: Resources,
     options: RunOptions,
     progress: Callable[[int, int], None] | None = None,
+    opened: OpenedAhead | None = None,
+    analysed: Callable[[], None] | None = None,
 ) -> dict[str, Any]:
     """Analyse one recording into ``out_dir``; a summary for the batch table.
+
+    ``opened``: the recording opened and read ahead already, used when it is this
+    session's (path and reading options); ``analysed`` is called once the frames are
+    analysed, before the plot is drawn (to open the next session meanwhile).
 
     Raises:
         SourceError: the recording cannot be read.
         OutputError: a result file cannot be written (full disk...).
     """
-    forget_library_reports(path)  # libjpeg's and ffmpeg's warnings, once per session
-    source = open_source(path, options.source_options())
-    info = source.info()
+    ahead = None
+    if opened is not None and opened.is_for(path, options.source_options()):
+        source, info, ahead = opened.take()
+    else:
+        forget_library_reports(path)  # libjpeg's and ffmpeg's warnings, once per session
+        source = open_source(path, options.source_options())
+        info = source.info()
+    try:
+        return _analysed_session(path, out_dir, resources, options, progress, source, info,
+                                 ahead, analysed)
+    finally:
+        if ahead is not None:  # stopped also when the session ends before its frames
+            ahead.close()
+
+
+def _analysed_session(
+    path: Path, out_dir: Path, resources: Resources, options: RunOptions,
+    progress: Callable[[int, int], None] | None, source: FrameSource, info: SourceInfo,
+    ahead: ReadAhead[tuple[Frame, object]] | None, analysed: Callable[[], None] | None,
+) -> dict[str, Any]:
+    """:func:`run_session` once its recording is open."""
     size = (info.width, info.height)
     if tuple(resources.calibration.size) != size:
         raise SourceError(
@@ -368,7 +395,11 @@ def run_session(
         video=options.video,
         mcap=options.mcap,
         read_ahead=options.read_ahead,
+        info=info,
+        ahead=ahead,
     )
+    if analysed is not None:
+        analysed()
     truth_segments = _truth_segments(options.truth, path)
     from kitchenact_cli.outputs.plot import plot_activity  # matplotlib: only to draw
 

@@ -46,15 +46,18 @@ def _default(value: Any) -> Any:
     raise TypeError(f"cannot write {type(value).__name__} as JSON")
 
 
+# what json.dumps(obj, default=_default, separators=(",", ":"), allow_nan=False) makes,
+# without a new encoder for every line
+_LINE = json.JSONEncoder(default=_default, separators=(",", ":"), allow_nan=False)
+
+
 def dumps(obj: Any) -> str:
     """One compact JSON line; NaN and infinities become ``null`` (JSON has none)."""
-    options: dict[str, Any] = {"default": _default, "separators": (",", ":"),
-                               "allow_nan": False}
     try:
         # most records hold no NaN: one pass, and the copy only when json refuses one
-        return json.dumps(obj, **options)
+        return _LINE.encode(obj)
     except ValueError:
-        return json.dumps(_finite(obj), **options)
+        return _LINE.encode(_finite(obj))
 
 
 def _finite(obj: Any) -> Any:

@@ -14,9 +14,11 @@ import pytest
 
 from kitchenact_cli.cli import run as run_cli
 from kitchenact_cli.errors import SourceError
+from kitchenact_cli.records import SourceInfo
 from kitchenact_cli.run import ahead as ahead_module
 from kitchenact_cli.run.ahead import OpenedAhead, frames_ahead
 from kitchenact_cli.sources import SourceOptions
+from kitchenact_cli.sources.prefetch import DEPTH
 from tests import mcap_fixtures as mf
 from tests.test_errors import invoke, run_args, said, scene  # noqa: F401 (fixture)
 
@@ -147,15 +149,19 @@ def test_an_error_of_opening_is_raised_at_take_and_nothing_is_read(tmp_path) -> 
 
 
 def test_the_frames_read_ahead_are_bounded_by_bytes(scene) -> None:  # noqa: F811
+    def sized(width: int, height: int) -> SourceInfo:
+        return SourceInfo(path=Path("x"), kind="video", frames=1, fps=15.0, duration=1.0,
+                          width=width, height=height)
+
+    assert ahead_module.OPENING_BYTES == 64 * 2**20  # the figure the comment gives
+    assert frames_ahead(sized(640, 480)) == 72
+    assert frames_ahead(sized(1920, 1080)) == 10
+    assert frames_ahead(sized(7680, 4320)) == DEPTH  # never fewer than a read ahead holds
     opened = OpenedAhead(scene["short"], SourceOptions())
     try:
         info = opened.info
         assert info is not None and opened.frames is not None
-        frame_bytes = info.width * info.height * 3
-        limit = frames_ahead(info, ahead_module.OPENING_BYTES)
-        assert limit == max(ahead_module.DEPTH_MIN, ahead_module.OPENING_BYTES // frame_bytes)
-        assert frames_ahead(info) * frame_bytes <= max(
-            ahead_module.AHEAD_BYTES, ahead_module.DEPTH_MIN * frame_bytes)
+        limit = frames_ahead(info)
         for _ in range(400):  # until the reader waits on a full queue or has read all
             if opened.frames.waiting() >= min(limit, info.frames):
                 break

@@ -19,20 +19,16 @@ from pathlib import Path
 
 from kitchenact_cli.records import Frame, SourceInfo
 from kitchenact_cli.sources import FrameSource, SourceOptions, open_source
-from kitchenact_cli.sources.prefetch import ReadAhead
+from kitchenact_cli.sources.prefetch import DEPTH, ReadAhead
 from kitchenact_cli.user_files import forget_library_reports
 
 log = logging.getLogger("kitchenact")
 
-# Decoded colour frames held ahead of the analysis, in bytes of their pixels: 64 MiB is 72
-# frames of 640x480, 10 of 1920x1080 (at least DEPTH_MIN whatever the size).
-AHEAD_BYTES = 64 * 2**20
-DEPTH_MIN = 4
 # While the analysis loads (or the session before writes its plot) nothing takes frames:
-# a larger bound lets the reader go on meanwhile, 192 MiB (218 frames of 640x480, 32 of
-# 1920x1080); once the analysis takes frames the reader waits until they are back under
-# AHEAD_BYTES.
-OPENING_BYTES = 192 * 2**20
+# the reader may go on until this many bytes of decoded colour pixels wait, 64 MiB (72
+# frames of 640x480, 10 of 1920x1080, at least prefetch.DEPTH); once the analysis takes
+# frames it waits until they are back under prefetch.DEPTH.
+OPENING_BYTES = 64 * 2**20
 # The reader makes a frame's motion images itself when this many frames wait for the
 # analysis (else the analysis makes them): it is ahead.
 PREPARE_AHEAD = 2
@@ -40,10 +36,11 @@ PREPARE_AHEAD = 2
 _names = itertools.count(1)
 
 
-def frames_ahead(info: SourceInfo, budget: int = AHEAD_BYTES) -> int:
-    """How many decoded colour frames of ``info``'s size fit in ``budget`` bytes."""
+def frames_ahead(info: SourceInfo, budget: int = OPENING_BYTES) -> int:
+    """How many decoded colour frames of ``info``'s size fit in ``budget`` bytes (at least
+    :data:`~kitchenact_cli.sources.prefetch.DEPTH`)."""
     frame_bytes = max(1, info.width * info.height * 3)
-    return max(DEPTH_MIN, budget // frame_bytes)
+    return max(DEPTH, budget // frame_bytes)
 
 
 def unreduced(frames: Iterator[Frame]) -> Iterator[tuple[Frame, object]]:
@@ -107,7 +104,7 @@ class OpenedAhead:
             self.source = open_source(path, options)
             self.info = self.source.info()
             self.frames = ReadAhead(
-                unreduced(self.source.frames()), depth=frames_ahead(self.info, OPENING_BYTES),
+                unreduced(self.source.frames()), depth=frames_ahead(self.info),
                 ahead=PREPARE_AHEAD, name=self._reader_name)
         except Exception as exc:  # noqa: BLE001 - raised at the session's turn (take)
             self.error = exc

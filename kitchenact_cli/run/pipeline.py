@@ -28,7 +28,7 @@ from kitchenact_cli.errors import SourceError
 from kitchenact_cli.functional.interaction import InteractionRecorder
 from kitchenact_cli.outputs.results import JsonlWriter, write_json_atomic
 from kitchenact_cli.records import Frame, SourceInfo
-from kitchenact_cli.run.ahead import PREPARE_AHEAD, frames_ahead, unreduced
+from kitchenact_cli.run.ahead import PREPARE_AHEAD, unreduced
 from kitchenact_cli.sources.base import FrameSource
 from kitchenact_cli.sources.prefetch import DEPTH, ReadAhead
 from kitchenact_cli.state.actions import ObjectState, ObjectTracker
@@ -284,8 +284,8 @@ def analyse(
         with JsonlWriter(out_dir / "frames.jsonl") as frame_lines, JsonlWriter(
             out_dir / "events.jsonl"
         ) as event_lines:
-            stream = (motion_stream(source.frames(), analyser.motion, read_ahead, info)
-                      if ahead is None else motion_taken(ahead, analyser.motion, info))
+            stream = (motion_stream(source.frames(), analyser.motion, read_ahead)
+                      if ahead is None else motion_taken(ahead, analyser.motion))
             for frame, reduced in stream:
                 analyser.timer.add("read", time.perf_counter() - read_clock)
                 record, event = analyser.feed(frame, reduced)
@@ -348,31 +348,28 @@ def analyse(
 
 
 def motion_stream(
-    frames: Iterator[Frame], motion: MotionDetector, read_ahead: bool = True,
-    info: SourceInfo | None = None,
+    frames: Iterator[Frame], motion: MotionDetector, read_ahead: bool = True
 ) -> Iterator[tuple[Frame, ReducedFrame | None]]:
     """Each frame with its motion detector's reduced images (None: not made yet).
 
-    :meth:`MotionDetector.update` makes what is missing. Read ahead (as many frames as
-    :func:`~kitchenact_cli.run.ahead.frames_ahead` of ``info``'s size, else
-    :data:`~kitchenact_cli.sources.prefetch.DEPTH`), decoding the next frames overlaps the
-    analysis of this one, and reducing a frame for the motion test goes to the reader while
-    it is ahead, else to the analysis.
+    :meth:`MotionDetector.update` makes what is missing. Read ahead, decoding the next
+    frames overlaps the analysis of this one, and reducing a frame for the motion test goes
+    to the reader while it is ahead, else to the analysis.
     """
     stream = unreduced(frames)
     if not read_ahead:
         return stream  # type: ignore[return-value]
-    depth = frames_ahead(info) if info is not None else DEPTH
-    return _taken(lambda: ReadAhead(stream, depth, _preparer(motion), PREPARE_AHEAD))
+    return _taken(lambda: ReadAhead(stream, DEPTH, _preparer(motion), PREPARE_AHEAD))
 
 
 def motion_taken(
-    frames: ReadAhead[tuple[Frame, object]], motion: MotionDetector, info: SourceInfo
+    frames: ReadAhead[tuple[Frame, object]], motion: MotionDetector
 ) -> Iterator[tuple[Frame, ReducedFrame | None]]:
     """:func:`motion_stream` of frames read ahead already: the reader makes the motion
-    images from now on, and holds no more than :func:`frames_ahead` of ``info``."""
+    images from now on, and holds no more than :data:`DEPTH` frames once those read ahead
+    are taken."""
     frames.prepare = _preparer(motion)
-    frames.set_depth(frames_ahead(info))
+    frames.set_depth(DEPTH)
     return _taken(lambda: frames)
 
 

@@ -153,9 +153,9 @@ def test_the_frames_read_ahead_are_bounded_by_bytes(scene) -> None:  # noqa: F81
         return SourceInfo(path=Path("x"), kind="video", frames=1, fps=15.0, duration=1.0,
                           width=width, height=height)
 
-    assert ahead_module.OPENING_BYTES == 64 * 2**20  # the figure the comment gives
-    assert frames_ahead(sized(640, 480)) == 72
-    assert frames_ahead(sized(1920, 1080)) == 10
+    assert ahead_module.OPENING_BYTES == 32 * 2**20  # the figures the comment gives
+    assert frames_ahead(sized(640, 480)) == 36
+    assert frames_ahead(sized(1920, 1080)) == 5
     assert frames_ahead(sized(7680, 4320)) == DEPTH  # never fewer than a read ahead holds
     opened = OpenedAhead(scene["short"], SourceOptions())
     try:

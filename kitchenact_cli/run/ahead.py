@@ -25,10 +25,12 @@ from kitchenact_cli.user_files import forget_library_reports
 log = logging.getLogger("kitchenact")
 
 # While the analysis loads (or the session before writes its plot) nothing takes frames:
-# the reader may go on until this many bytes of decoded colour pixels wait, 64 MiB (72
-# frames of 640x480, 10 of 1920x1080, at least prefetch.DEPTH); once the analysis takes
-# frames it waits until they are back under prefetch.DEPTH.
-OPENING_BYTES = 64 * 2**20
+# the reader may go on until this many bytes of decoded colour pixels wait, 32 MiB (36
+# frames of 640x480, 5 of 1920x1080, at least prefetch.DEPTH); once the analysis takes
+# frames it waits until they are back under prefetch.DEPTH. A reader slower than the
+# analysis (an MCAP's) held 15-30 frames when the analysis began; an mp4's reached 72 of
+# a 64 MiB bound, 43 MiB more peak memory for no time gained (its analysis is the slower).
+OPENING_BYTES = 32 * 2**20
 # The reader makes a frame's motion images itself when this many frames wait for the
 # analysis (else the analysis makes them): it is ahead.
 PREPARE_AHEAD = 2

@@ -4,6 +4,7 @@ those of a session opened at its turn, and nothing of it shows before its turn."
 
 from __future__ import annotations
 
+import inspect
 import logging
 import os
 import threading
@@ -153,15 +154,16 @@ def test_the_frames_read_ahead_are_bounded_by_bytes(scene) -> None:  # noqa: F81
         return SourceInfo(path=Path("x"), kind="video", frames=1, fps=15.0, duration=1.0,
                           width=width, height=height)
 
-    assert ahead_module.OPENING_BYTES == 32 * 2**20  # the figures the comment gives
-    assert frames_ahead(sized(640, 480)) == 36
-    assert frames_ahead(sized(1920, 1080)) == 5
-    assert frames_ahead(sized(7680, 4320)) == DEPTH  # never fewer than a read ahead holds
-    opened = OpenedAhead(scene["short"], SourceOptions())
+    opening = inspect.signature(OpenedAhead).parameters["opening_bytes"].default
+    assert opening == 32 * 2**20  # the figures its docstring gives
+    assert frames_ahead(sized(640, 480), opening) == 36
+    assert frames_ahead(sized(1920, 1080), opening) == 5
+    assert frames_ahead(sized(7680, 4320), opening) == DEPTH  # never fewer than DEPTH
+    opened = OpenedAhead(scene["short"], SourceOptions(), opening_bytes=3 * 64 * 48 * 3)
     try:
         info = opened.info
         assert info is not None and opened.frames is not None
-        limit = frames_ahead(info)
+        limit = frames_ahead(info, 3 * 64 * 48 * 3)
         for _ in range(400):  # until the reader waits on a full queue or has read all
             if opened.frames.waiting() >= min(limit, info.frames):
                 break

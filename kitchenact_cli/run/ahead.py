@@ -24,21 +24,10 @@ from kitchenact_cli.user_files import forget_library_reports
 
 log = logging.getLogger("kitchenact")
 
-# While the analysis loads (or the session before writes its plot) nothing takes frames:
-# the reader may go on until this many bytes of decoded colour pixels wait, 32 MiB (36
-# frames of 640x480, 5 of 1920x1080, at least prefetch.DEPTH); once the analysis takes
-# frames it waits until they are back under prefetch.DEPTH. A reader slower than the
-# analysis (an MCAP's) held 15-30 frames when the analysis began; an mp4's reached 72 of
-# a 64 MiB bound, 43 MiB more peak memory for no time gained (its analysis is the slower).
-OPENING_BYTES = 32 * 2**20
-# The reader makes a frame's motion images itself when this many frames wait for the
-# analysis (else the analysis makes them): it is ahead.
-PREPARE_AHEAD = 2
-
 _names = itertools.count(1)
 
 
-def frames_ahead(info: SourceInfo, budget: int = OPENING_BYTES) -> int:
+def frames_ahead(info: SourceInfo, budget: int) -> int:
     """How many decoded colour frames of ``info``'s size fit in ``budget`` bytes (at least
     :data:`~kitchenact_cli.sources.prefetch.DEPTH`)."""
     frame_bytes = max(1, info.width * info.height * 3)
@@ -86,9 +75,18 @@ class OpenedAhead:
     :meth:`take` hands it to its session (or :meth:`close` drops it).
 
     Opening is done here, on the calling thread: its records are held too.
+
+    While the analysis loads (or the session before writes its plot) nothing takes frames:
+    the reader goes on until ``opening_bytes`` of decoded colour pixels wait, 32 MiB by
+    default (36 frames of 640x480, 5 of 1920x1080, at least ``prefetch.DEPTH``); once the
+    analysis takes frames it waits until they are back under ``prefetch.DEPTH``. A reader
+    slower than the analysis (an MCAP's) held 15-30 frames when the analysis began; an
+    mp4's reached 72 of a 64 MiB bound, 43 MiB more peak memory for no time gained (its
+    analysis is the slower thread).
     """
 
-    def __init__(self, path: Path, options: SourceOptions) -> None:
+    def __init__(self, path: Path, options: SourceOptions,
+                 opening_bytes: int = 32 * 2**20) -> None:
         self.path = path
         self.options = options
         self.source: FrameSource | None = None
@@ -106,8 +104,8 @@ class OpenedAhead:
             self.source = open_source(path, options)
             self.info = self.source.info()
             self.frames = ReadAhead(
-                unreduced(self.source.frames()), depth=frames_ahead(self.info),
-                ahead=PREPARE_AHEAD, name=self._reader_name)
+                unreduced(self.source.frames()), depth=frames_ahead(self.info, opening_bytes),
+                name=self._reader_name)
         except Exception as exc:  # noqa: BLE001 - raised at the session's turn (take)
             self.error = exc
         finally:

@@ -28,7 +28,7 @@ from kitchenact_cli.errors import SourceError
 from kitchenact_cli.functional.interaction import InteractionRecorder
 from kitchenact_cli.outputs.results import JsonlWriter, write_json_atomic
 from kitchenact_cli.records import Frame, SourceInfo
-from kitchenact_cli.run.ahead import PREPARE_AHEAD, unreduced
+from kitchenact_cli.run.ahead import unreduced
 from kitchenact_cli.sources.base import FrameSource
 from kitchenact_cli.sources.prefetch import DEPTH, ReadAhead
 from kitchenact_cli.state.actions import ObjectState, ObjectTracker
@@ -359,7 +359,7 @@ def motion_stream(
     stream = unreduced(frames)
     if not read_ahead:
         return stream  # type: ignore[return-value]
-    return _taken(lambda: ReadAhead(stream, DEPTH, _preparer(motion), PREPARE_AHEAD))
+    return _taken(lambda: ReadAhead(stream, DEPTH, _preparer(motion)))
 
 
 def motion_taken(

@@ -40,7 +40,8 @@ class ReadAhead(Generic[Item]):
             it is ahead (``ahead`` items or more waiting) and else left to the consumer:
             whichever thread has time does it. It returns an item the consumer takes alike.
             Settable later (:attr:`prepare`): the items read before are not prepared.
-        ahead: see ``prepare``; half of ``depth`` when not given.
+        ahead: see ``prepare``; half of ``depth`` (as :meth:`set_depth` sets it) when not
+            given.
         name: the reader thread's name.
     """
 
@@ -57,6 +58,7 @@ class ReadAhead(Generic[Item]):
         self.prepare = prepare
         self._items = items
         self._depth = depth
+        self._fixed_ahead = ahead
         self._ahead = ahead if ahead is not None else max(1, depth // 2)
         self._waiting: deque[object] = deque()
         self._changed = threading.Condition()
@@ -71,6 +73,8 @@ class ReadAhead(Generic[Item]):
             raise ValueError(f"depth must be >= 1, got {depth}")
         with self._changed:
             self._depth = depth
+            if self._fixed_ahead is None:
+                self._ahead = max(1, depth // 2)
             self._changed.notify_all()
 
     def waiting(self) -> int:

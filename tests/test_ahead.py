@@ -154,12 +154,12 @@ def test_the_frames_read_ahead_are_bounded_by_bytes(scene) -> None:  # noqa: F81
         return SourceInfo(path=Path("x"), kind="video", frames=1, fps=15.0, duration=1.0,
                           width=width, height=height)
 
-    opening = inspect.signature(OpenedAhead).parameters["opening_bytes"].default
-    assert opening == 32 * 2**20  # the figures its docstring gives
-    assert frames_ahead(sized(640, 480), opening) == 36
-    assert frames_ahead(sized(1920, 1080), opening) == 5
-    assert frames_ahead(sized(7680, 4320), opening) == DEPTH  # never fewer than DEPTH
-    opened = OpenedAhead(scene["short"], SourceOptions(), opening_bytes=3 * 64 * 48 * 3)
+    budget = inspect.signature(frames_ahead).parameters["budget"].default
+    assert budget == 32 * 2**20  # the figures its docstring gives
+    assert frames_ahead(sized(640, 480)) == 36
+    assert frames_ahead(sized(1920, 1080)) == 5
+    assert frames_ahead(sized(7680, 4320)) == DEPTH  # never fewer than DEPTH
+    opened = OpenedAhead(scene["short"], SourceOptions(), budget=3 * 64 * 48 * 3)
     try:
         info = opened.info
         assert info is not None and opened.frames is not None

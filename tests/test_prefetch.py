@@ -124,7 +124,7 @@ def _wait_until(condition, seconds: float = 5.0) -> bool:
     return condition()
 
 
-def test_read_ahead_reads_from_the_start_and_a_lower_depth_holds_it_back() -> None:
+def test_read_ahead_reads_from_the_start_and_holds_at_most_depth() -> None:
     produced: list[int] = []
 
     def source():
@@ -136,15 +136,12 @@ def test_read_ahead_reads_from_the_start_and_a_lower_depth_holds_it_back() -> No
     try:
         # nothing taken yet: the reader fills its queue and waits
         assert _wait_until(lambda: stream.waiting() == 10)
-        assert len(produced) <= 11
-        stream.set_depth(3)
-        # the ten read stay; the reader waits until fewer than three are left
-        assert [next(stream) for _ in range(7)] == list(range(7))
         threading.Event().wait(0.05)
-        assert stream.waiting() == 3 and len(produced) <= 11
-        assert next(stream) == 7
-        assert _wait_until(lambda: stream.waiting() == 3)  # 8, 9 and one more
-        assert list(stream) == list(range(8, 100))
+        assert stream.waiting() == 10 and len(produced) <= 11
+        assert [next(stream) for _ in range(3)] == [0, 1, 2]
+        assert _wait_until(lambda: stream.waiting() == 10)  # topped up, no more
+        assert len(produced) <= 14
+        assert list(stream) == list(range(3, 100))
     finally:
         stream.close()
 

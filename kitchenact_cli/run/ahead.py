@@ -27,9 +27,18 @@ log = logging.getLogger("kitchenact")
 _names = itertools.count(1)
 
 
-def frames_ahead(info: SourceInfo, budget: int) -> int:
-    """How many decoded colour frames of ``info``'s size fit in ``budget`` bytes (at least
-    :data:`~kitchenact_cli.sources.prefetch.DEPTH`)."""
+def frames_ahead(info: SourceInfo, budget: int = 32 * 2**20) -> int:
+    """How many decoded colour frames of ``info``'s size fit in ``budget`` bytes, at least
+    :data:`~kitchenact_cli.sources.prefetch.DEPTH`: by default 32 MiB, 36 frames of 640x480,
+    5 of 1920x1080.
+
+    A reader holds as many while the analysis loads and while it runs: during a state
+    (38 ms on the analysis thread) the reader goes on decoding, and makes the frames'
+    motion images, which the analysis then need not make. Against the 4 frames of before,
+    the coffee mp4 ran 1.33 against 1.43 s (8 runs in turns, load 2.1), the MCAP 1.80
+    against 1.85 s, for 11-19 MiB more peak memory; a 64 MiB bound at the start took 43
+    MiB more for no more time.
+    """
     frame_bytes = max(1, info.width * info.height * 3)
     return max(DEPTH, budget // frame_bytes)
 
@@ -76,17 +85,11 @@ class OpenedAhead:
 
     Opening is done here, on the calling thread: its records are held too.
 
-    While the analysis loads (or the session before writes its plot) nothing takes frames:
-    the reader goes on until ``opening_bytes`` of decoded colour pixels wait, 32 MiB by
-    default (36 frames of 640x480, 5 of 1920x1080, at least ``prefetch.DEPTH``); once the
-    analysis takes frames it waits until they are back under ``prefetch.DEPTH``. A reader
-    slower than the analysis (an MCAP's) held 15-30 frames when the analysis began; an
-    mp4's reached 72 of a 64 MiB bound, 43 MiB more peak memory for no time gained (its
-    analysis is the slower thread).
+    The reader holds at most :func:`frames_ahead` of ``budget`` bytes of frames.
     """
 
     def __init__(self, path: Path, options: SourceOptions,
-                 opening_bytes: int = 32 * 2**20) -> None:
+                 budget: int | None = None) -> None:
         self.path = path
         self.options = options
         self.source: FrameSource | None = None
@@ -104,7 +107,9 @@ class OpenedAhead:
             self.source = open_source(path, options)
             self.info = self.source.info()
             self.frames = ReadAhead(
-                unreduced(self.source.frames()), depth=frames_ahead(self.info, opening_bytes),
+                unreduced(self.source.frames()),
+                depth=frames_ahead(self.info) if budget is None else frames_ahead(
+                    self.info, budget),
                 name=self._reader_name)
         except Exception as exc:  # noqa: BLE001 - raised at the session's turn (take)
             self.error = exc

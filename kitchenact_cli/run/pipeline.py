@@ -28,7 +28,7 @@ from kitchenact_cli.errors import SourceError
 from kitchenact_cli.functional.interaction import InteractionRecorder
 from kitchenact_cli.outputs.results import JsonlWriter, write_json_atomic
 from kitchenact_cli.records import Frame, SourceInfo
-from kitchenact_cli.run.ahead import unreduced
+from kitchenact_cli.run.ahead import frames_ahead, unreduced
 from kitchenact_cli.sources.base import FrameSource
 from kitchenact_cli.sources.prefetch import DEPTH, ReadAhead
 from kitchenact_cli.state.actions import ObjectState, ObjectTracker
@@ -284,8 +284,8 @@ def analyse(
         with JsonlWriter(out_dir / "frames.jsonl") as frame_lines, JsonlWriter(
             out_dir / "events.jsonl"
         ) as event_lines:
-            stream = (motion_stream(source.frames(), analyser.motion, read_ahead)
-                      if ahead is None else motion_taken(ahead, analyser.motion))
+            stream = motion_taken(ahead, analyser.motion) if ahead is not None else \
+                motion_stream(source.frames(), analyser.motion, read_ahead, frames_ahead(info))
             for frame, reduced in stream:
                 analyser.timer.add("read", time.perf_counter() - read_clock)
                 record, event = analyser.feed(frame, reduced)
@@ -348,28 +348,27 @@ def analyse(
 
 
 def motion_stream(
-    frames: Iterator[Frame], motion: MotionDetector, read_ahead: bool = True
+    frames: Iterator[Frame], motion: MotionDetector, read_ahead: bool = True,
+    depth: int = DEPTH,
 ) -> Iterator[tuple[Frame, ReducedFrame | None]]:
     """Each frame with its motion detector's reduced images (None: not made yet).
 
-    :meth:`MotionDetector.update` makes what is missing. Read ahead, decoding the next
-    frames overlaps the analysis of this one, and reducing a frame for the motion test goes
-    to the reader while it is ahead, else to the analysis.
+    :meth:`MotionDetector.update` makes what is missing. Read ahead (``depth`` frames at
+    most), decoding the next frames overlaps the analysis of this one, and reducing a frame
+    for the motion test goes to the reader while it is ahead, else to the analysis.
     """
     stream = unreduced(frames)
     if not read_ahead:
         return stream  # type: ignore[return-value]
-    return _taken(lambda: ReadAhead(stream, DEPTH, _preparer(motion)))
+    return _taken(lambda: ReadAhead(stream, depth, _preparer(motion)))
 
 
 def motion_taken(
     frames: ReadAhead[tuple[Frame, object]], motion: MotionDetector
 ) -> Iterator[tuple[Frame, ReducedFrame | None]]:
     """:func:`motion_stream` of frames read ahead already: the reader makes the motion
-    images from now on, and holds no more than :data:`DEPTH` frames once those read ahead
-    are taken."""
+    images from now on."""
     frames.prepare = _preparer(motion)
-    frames.set_depth(DEPTH)
     return _taken(lambda: frames)
 
 

@@ -35,13 +35,13 @@ class ReadAhead(Generic[Item]):
     Args:
         items: the source's iterator (a generator is closed on the reader thread when the
             stream ends or :meth:`close` is called, so its ``finally`` releases the file).
-        depth: items read ahead at most (>= 1); :meth:`set_depth` changes it.
+        depth: items read ahead at most (>= 1).
         prepare: more work on an item that needs the item alone, done by the reader while
             it is ahead (``ahead`` items or more waiting) and else left to the consumer:
             whichever thread has time does it. It returns an item the consumer takes alike.
             Settable later (:attr:`prepare`): the items read before are not prepared.
-        ahead: see ``prepare``; half of ``depth`` (as :meth:`set_depth` sets it) when not
-            given.
+        ahead: see ``prepare``; 2 (the consumer has the next item and one more to take
+            while the reader prepares), at most ``depth``.
         name: the reader thread's name.
     """
 
@@ -50,7 +50,7 @@ class ReadAhead(Generic[Item]):
         items: Iterator[Item],
         depth: int = DEPTH,
         prepare: Callable[[Item], Item] | None = None,
-        ahead: int | None = None,
+        ahead: int = 2,
         name: str = "frame-reader",
     ) -> None:
         if depth < 1:
@@ -58,24 +58,13 @@ class ReadAhead(Generic[Item]):
         self.prepare = prepare
         self._items = items
         self._depth = depth
-        self._fixed_ahead = ahead
-        self._ahead = ahead if ahead is not None else max(1, depth // 2)
+        self._ahead = min(ahead, depth)
         self._waiting: deque[object] = deque()
         self._changed = threading.Condition()
         self._stopped = False
         self._ended = False
         self._reader = threading.Thread(target=self._read, name=name, daemon=True)
         self._reader.start()
-
-    def set_depth(self, depth: int) -> None:
-        """Hold at most ``depth`` items from now on (those waiting beyond it are kept)."""
-        if depth < 1:
-            raise ValueError(f"depth must be >= 1, got {depth}")
-        with self._changed:
-            self._depth = depth
-            if self._fixed_ahead is None:
-                self._ahead = max(1, depth // 2)
-            self._changed.notify_all()
 
     def waiting(self) -> int:
         """How many items are read and not taken yet."""

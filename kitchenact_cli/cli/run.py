@@ -33,6 +33,7 @@ from kitchenact_cli.cli.common import (
     reports_errors,
 )
 from kitchenact_cli.errors import KitchenactError, OutputError
+from kitchenact_cli.user_files import printable  # loaded with the CLI (cli.common)
 
 if TYPE_CHECKING:
     from kitchenact_cli.outputs.results import make_dirs
@@ -48,7 +49,7 @@ if TYPE_CHECKING:
         session_dirs,
         settings_digest,
     )
-    from kitchenact_cli.user_files import display_name, printable
+    from kitchenact_cli.user_files import display_name
 
 log = logging.getLogger("kitchenact")
 
@@ -63,7 +64,6 @@ _ANALYSIS = {
     "settings_digest": "kitchenact_cli.run.session",
     "Resources": "kitchenact_cli.run.pipeline",
     "display_name": "kitchenact_cli.user_files",
-    "printable": "kitchenact_cli.user_files",
     "bug_line": "kitchenact_cli.run.session",
 }
 
@@ -210,9 +210,9 @@ def run(
         kitchenact run sessions/*.mcap --out results --resume
     """
     check_time_range(start, end)
-    if video and _printable(str(out_dir.absolute())) != str(out_dir.absolute()):
+    if video and printable(str(out_dir.absolute())) != str(out_dir.absolute()):
         # a video writer may crash on such a path (OpenCV's did: a segmentation fault)
-        raise OutputError(f"--out {_printable(str(out_dir))}: annotated.mp4 (--video) cannot "
+        raise OutputError(f"--out {printable(str(out_dir))}: annotated.mp4 (--video) cannot "
                           "be written under a name that is not UTF-8; pass another --out")
     # the first session decodes while the analysis loads
     opened = _open_first(sessions, jobs, scheduler, resume, topic=topic,
@@ -231,12 +231,6 @@ def run(
     finally:
         if opened is not None:
             opened.close()
-
-
-def _printable(text: str) -> str:
-    from kitchenact_cli.user_files import printable as shown
-
-    return shown(text)
 
 
 def _open_first(sessions: list[Path], jobs: int, scheduler: str | None, resume: bool,

@@ -192,3 +192,25 @@ def test_which_runs_open_their_first_session_ahead(scene, tmp_path, monkeypatch,
     finally:
         if opened is not None:
             opened.close()
+
+
+def test_a_session_opened_at_its_turn_reads_ahead_the_same_bound(scene, tmp_path,  # noqa: F811
+                                                                  monkeypatch) -> None:
+    from kitchenact_cli.run import pipeline
+
+    depths = []
+    real = pipeline.ReadAhead
+
+    def recorded(items, depth, *args, **kwargs):
+        depths.append(depth)
+        return real(items, depth, *args, **kwargs)
+
+    monkeypatch.setattr(pipeline, "ReadAhead", recorded)
+    monkeypatch.setattr(run_cli, "_open_first", lambda *args, **kwargs: None)
+    result = invoke(run_args(scene, tmp_path / "out", scene["short"]))
+    assert result.exit_code == 0, result.output
+    opened = OpenedAhead(scene["short"], SourceOptions())  # for its info
+    try:
+        assert opened.info is not None and depths == [frames_ahead(opened.info)]
+    finally:
+        opened.close()

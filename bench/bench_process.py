@@ -131,9 +131,10 @@ def main() -> None:
         for case in args.cases or CASES:
             timings = case_commands(case, work, args.sessions)
             if args.before is not None:
+                # every kitchenact command again (a batch's floor, --jobs 1, is one of them)
                 timings += [
                     Timing(f"{t.name} (before)", t.argv, args.before.resolve())
-                    for t in timings[1:]
+                    for t in timings if t.argv[:len(KITCHENACT)] == KITCHENACT
                 ]
             for _ in range(args.repeat):
                 for timing in timings:

@@ -16,7 +16,7 @@
    on the session played ``--repeat`` times in a row (a longer session): bounded memory
    means the two peaks are close. Measured with decoding on the analysis thread: ahead,
    how many decoded frames wait in the queue when the peak comes depends on the timing
-   (up to ``prefetch.DEPTH`` of them and the two in hand, printed as a bound beside).
+   (up to ``run.ahead.frames_ahead`` of them and the two in hand, printed as a bound beside).
    Beside it, the peak resident memory of the whole process (``run`` as a user starts it,
    reading ahead, in a process of its own) for the two lengths.
 """
@@ -41,7 +41,7 @@ from kitchenact_cli.run.pipeline import Resources, analyse, motion_stream
 from kitchenact_cli.records import Frame
 from kitchenact_cli.run.session import RunOptions, load_resources
 from kitchenact_cli.sources import open_source
-from kitchenact_cli.sources.prefetch import DEPTH
+from kitchenact_cli.run.ahead import frames_ahead
 
 
 class Repeated:
@@ -151,8 +151,9 @@ def main() -> None:
                     read_ahead=False)
             peaks[times] = tracemalloc.get_traced_memory()[1] / 2**20
             tracemalloc.stop()
-        frame = next(open_source(args.session).frames())
-        queue_mib = (DEPTH + 2) * frame.bgr.nbytes / 2**20
+        source = open_source(args.session)
+        frame = next(source.frames())
+        queue_mib = (frames_ahead(source.info()) + 2) * frame.bgr.nbytes / 2**20
         print(f"peak traced memory: {peaks[1]:.1f} MiB for 1x, {peaks[args.repeat]:.1f} MiB "
               f"for {args.repeat}x the session ({peaks[args.repeat] / peaks[1]:.2f}x); "
               f"reading ahead adds up to {queue_mib:.1f} MiB of decoded frames")

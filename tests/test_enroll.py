@@ -318,3 +318,64 @@ def test_positions_need_a_calibration_and_a_well_formed_file(runner, tmp_path: P
     assert result.exit_code == 2
     assert "x_mm" in result.output and len(result.output.strip().splitlines()) == 1
     assert not out.exists()
+
+
+def _dark_counter_coloured_bowl(background: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """A flat disc of the counter's own colour at 0.55 of its brightness (a dark grey bowl on
+    grey stone) with a small red mark: the per-pixel tests read the disc as the counter's
+    shade and keep the mark."""
+    image = background.copy()
+    height, width = image.shape[:2]
+    centre = (round(width * rng.uniform(0.4, 0.6)), round(height * rng.uniform(0.4, 0.6)))
+    disc = np.zeros((height, width), np.uint8)
+    cv2.circle(disc, centre, 30, 1, -1)
+    colour = background.reshape(-1, 3).mean(axis=0) * 0.55
+    image[disc > 0] = colour.astype(np.uint8)
+    cv2.rectangle(image, (centre[0] - 4, centre[1] - 4), (centre[0] + 4, centre[1] + 4),
+                  (40, 40, 200), -1)
+    return image
+
+
+def test_an_object_whose_masks_miss_most_of_it_is_warned_about(tmp_path: Path,
+                                                               caplog) -> None:
+    write_enrollment(tmp_path, labels=("cup",), views=3)
+    background = cv2.imread(str(tmp_path / "background.png"))
+    rng = np.random.default_rng(7)
+    (tmp_path / "bowl").mkdir()
+    for i in range(3):
+        cv2.imwrite(str(tmp_path / "bowl" / f"view_{i + 1}.png"),
+                    _dark_counter_coloured_bowl(background, rng))
+    with caplog.at_level("WARNING", logger="kitchenact"):
+        result = enroll(tmp_path)
+    # the disc reads as shade: the mask is the mark alone, a few % of what changed
+    assert all(np.count_nonzero(v.mask) < 150 for v in result.views if v.label == "bowl")
+    warned = [r.getMessage() for r in caplog.records if "masks hold" in r.getMessage()]
+    assert len(warned) == 1 and warned[0].startswith("bowl: its masks hold")
+    # a threshold of 0 lets it pass
+    quiet = AnalysisConfig(enroll=replace(AnalysisConfig().enroll, min_mask_share=0.0))
+    caplog.clear()
+    with caplog.at_level("WARNING", logger="kitchenact"):
+        enroll(tmp_path, quiet)
+    assert not [r for r in caplog.records if "masks hold" in r.getMessage()]
+
+
+def test_a_heights_file_beside_the_models_written_is_warned_about(enrollment, runner,
+                                                                   tmp_path: Path,
+                                                                   caplog) -> None:
+    root, _ = enrollment
+    out = tmp_path / "models" / "objects.yaml"
+    out.parent.mkdir()
+    heights = out.parent / "heights.yaml"
+
+    def warned(text: str) -> list[str]:
+        caplog.clear()
+        heights.write_text(text)
+        with caplog.at_level("WARNING", logger="kitchenact"):
+            result = runner.invoke(app, ["enroll", str(root), "--out", str(out)])
+        assert result.exit_code == 0, result.output
+        return [r.getMessage() for r in caplog.records if "beside the models" in r.getMessage()]
+
+    assert warned("kettle: 200\n") == []  # names none of these objects: nothing to say
+    said = warned("milk: 120\nkettle: 200\n")
+    assert len(said) == 1 and said[0].startswith(str(heights))
+    assert "the heights run will use for milk, over those measured here" in said[0]

@@ -11,7 +11,7 @@ import typer
 from rich.table import Table
 
 from kitchenact_cli.cli.common import out, reports_errors, task_progress
-from kitchenact_cli.errors import ConfigError, ModelError
+from kitchenact_cli.errors import ConfigError, KitchenactError, ModelError
 
 if TYPE_CHECKING:  # loaded where used, so the CLI starts light
     from kitchenact_cli.config import AnalysisConfig
@@ -46,6 +46,26 @@ def _heights_line(models: Any) -> str:
         text += (f"; not measured (views disagree, see docs/untuned.md): {', '.join(missing)}"
                  " - give them in heights.yaml beside the models")
     return text
+
+
+def _warn_heights_beside(out_path: Path, models: Any) -> None:
+    """Warn when a heights file beside the models written will override their heights in
+    ``run`` (one left there by another kitchen's models would place these objects by its)."""
+    heights = out_path.parent / "heights.yaml"
+    if not heights.is_file():
+        return
+    from kitchenact_cli.outputs.results import read_yaml
+
+    try:
+        data = read_yaml(heights, "heights file")
+    except KitchenactError:
+        return  # run reports a bad heights file itself
+    named = sorted(str(k) for k in data if str(k) in models.objects) \
+        if isinstance(data, dict) else []
+    if named:
+        log.warning("%s beside the models gives the heights run will use for %s, over those "
+                    "measured here; remove it if it was written for other objects", heights,
+                    ", ".join(named))
 
 
 def _resolve_add(folder: Path, add: list[Path]) -> list[Path]:
@@ -219,6 +239,7 @@ def enroll(
             )
     if camera is not None and camera.rvec is not None:
         out.print(_heights_line(result.models))
+    _warn_heights_beside(out_path, result.models)
     out.print(f"wrote {out_path} ({len(result.models.objects)} objects)")
     if preview is not None:
         out.print(f"wrote {preview}")

@@ -615,6 +615,17 @@ class EnrollConfig:
     height_min_views: int = setting(
         3, "heights: fewer views agreeing than this leave an object's height unmeasured", 1,
     )
+    # second look, seed 111: a dark grey bowl on grey marble (0.54 of its brightness, its
+    # chromaticity) read as the counter's shade, 3% of its changed pixels kept, a glass 6%;
+    # other objects on both looks keep 12% (a spoon and its long shadow) or more
+    min_mask_share: float = setting(
+        0.1, "an object whose masks hold less than this share of the pixels its views change "
+        "(median over the views; changed: beyond changed_level) is warned about", 0.0, 1.0,
+    )
+    changed_level: int = setting(
+        25, "grey levels (in some channel) a view's pixel must differ from the background by "
+        "to count as changed, for min_mask_share", 0, 255,
+    )
     # one photograph where a small, counter-coloured object (a steel spoon on grey stone)
     # does not stand out should cost that view, not the whole enrollment
     min_views: int = setting(

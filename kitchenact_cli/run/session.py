@@ -170,6 +170,9 @@ def load_heights(given: Path | None, models_path: Path,
             f"{path}: expected 'label: height in mm' lines with numbers >= 0"
             + (f"; check {quote(bad[0])}" if bad else "")
         )
+    if given is None and data:
+        log.info("heights of %d objects from %s (over those measured at enrollment)",
+                 len(data), path)
     return {**(measured or {}), **{str(k): float(v) for k, v in data.items()}}
 
 

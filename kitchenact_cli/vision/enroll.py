@@ -625,6 +625,7 @@ def enroll(
     for label, paths in todo.items():
         views = _object_views(label, paths, background, config, to_counter, progress)
         enrolled.extend(views)
+        _warn_thin_masks(label, views, background, config.enroll)
         own = ObjectModel(label, tuple(v.model for v in views))
         centre = (
             _centre_height(views, root, positions, camera)
@@ -667,6 +668,29 @@ def _object_views(
         log.warning("%s; that view is left out (%s keeps %d of %d views)", exc, label,
                     len(views), len(paths))
     return views
+
+
+def mask_share(view: EnrolledView, background: npt.NDArray[np.uint8], level: int) -> float:
+    """The share of a view's changed pixels (differing from the background by more than
+    ``level`` grey levels in some channel) that its mask holds; shadows lower it."""
+    difference = cv2.absdiff(view.bgr, background).max(axis=2)
+    changed = int(np.count_nonzero(difference > level))
+    return int(np.count_nonzero(view.mask)) / changed if changed else 1.0
+
+
+def _warn_thin_masks(label: str, views: Sequence[EnrolledView],
+                     background: npt.NDArray[np.uint8], config: EnrollConfig) -> None:
+    """Warn when an object's masks miss most of what its views change."""
+    if not views:
+        return
+    share = float(np.median([mask_share(v, background, config.changed_level) for v in views]))
+    if share < config.min_mask_share:
+        log.warning(
+            "%s: its masks hold %.0f%% of the pixels its views change (median; "
+            "enroll.min_mask_share is %.0f%%): most of it reads as the counter or its shade "
+            "(an object of the counter's colour and darker, a clear glass), and run will find "
+            "it in part too; check the masks with --preview", label, 100 * share,
+            100 * config.min_mask_share)
 
 
 # --------------------------------------------------------------------------- preview

@@ -238,6 +238,12 @@ def _truth_missing(scene, tmp):
     return ["evaluate", str(tmp / "res"), str(tmp / "none.truth.yaml")]
 
 
+def _truth_file_missing(scene, tmp):
+    (tmp / "res" / "coffee").mkdir(parents=True)
+    (tmp / "res" / "coffee" / "events.jsonl").write_text("")
+    return ["evaluate", str(tmp / "res"), str(tmp / "none.truth.yaml")]
+
+
 RECIPE = "name: {name}\ningredients: [red]\nutensils: [blue]\n"
 
 # id, builder(scene, tmp) -> argv, exit code, words of the one line (lower case)
@@ -289,6 +295,7 @@ CASES: list[tuple[str, Callable[..., list[str]], int, tuple[str, ...]]] = [
     ("enroll-view-like-background", _enroll_view_is_background, 2, ("view_1.png",)),
     ("jobs-zero", _jobs_zero, 2, ("--jobs",)),
     ("truth-missing", _truth_missing, 2, ("res",)),
+    ("truth-file-missing", _truth_file_missing, 2, ("none.truth.yaml", "no such truth file")),
 ]
 
 

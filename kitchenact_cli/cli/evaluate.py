@@ -58,7 +58,8 @@ def _tables(summary: dict[str, Any], sessions: list[str]) -> list[Table]:
         actions.add_row(row["true"], row["found"], str(row["count"]))
     actions.caption = f"actions correct: {_pct(summary['actions']['accuracy'])}"
 
-    overall = Table(title=f"Summary ({len(sessions)} sessions)", title_justify="left")
+    count = f"{len(sessions)} session{'s' if len(sessions) != 1 else ''}"
+    overall = Table(title=f"Summary ({count})", title_justify="left")
     overall.add_column("measure")
     overall.add_column("value", justify="right")
     loc = summary["localisation_mm"]

@@ -408,6 +408,9 @@ def pair_results_with_truth(results: Path, truth: Path) -> list[tuple[Path, Path
     if not folders:
         raise SourceError(f"{results}: no session results here (no events.jsonl); "
                           "pass the --out folder of kitchenact run")
+    if not truth.exists():
+        raise SourceError(f"{truth}: no such truth file or folder; pass a NAME.truth.yaml or "
+                          "the folder holding them")
     pairs = []
     for folder in folders:
         if truth.is_file():

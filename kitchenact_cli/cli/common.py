@@ -71,9 +71,10 @@ def _from_the_ros_decoder(record: logging.LogRecord) -> bool:
 
 def task_progress(label: str) -> Progress:
     """A transient stderr bar for one long step: ``label``, bar, done/total, current item."""
+    # off when stderr is no terminal: erased at the end, it would leave an empty line
     return Progress(
         TextColumn(label), BarColumn(), MofNCompleteColumn(), TextColumn("{task.description}"),
-        console=err, transient=True,
+        console=err, transient=True, disable=not err.is_terminal,
     )
 
 

@@ -623,8 +623,8 @@ class EnrollConfig:
         "(median over the views; changed: beyond changed_level) is warned about", 0.0, 1.0,
     )
     changed_level: int = setting(
-        25, "grey levels (in some channel) a view's pixel must differ from the background by "
-        "to count as changed, for min_mask_share", 0, 255,
+        25, "grey levels (in some channel) a view's pixel must differ from the background "
+        "(at the view's exposure) by to count as changed, for min_mask_share", 0, 255,
     )
     # one photograph where a small, counter-coloured object (a steel spoon on grey stone)
     # does not stand out should cost that view, not the whole enrollment

@@ -57,7 +57,7 @@ from kitchenact_cli.vision.recognise import (
     describe,
     distance_matrix,
 )
-from kitchenact_cli.vision.segment import foreground_mask
+from kitchenact_cli.vision.segment import foreground_mask, match_exposure
 
 log = logging.getLogger("kitchenact")
 
@@ -671,9 +671,11 @@ def _object_views(
 
 
 def mask_share(view: EnrolledView, background: npt.NDArray[np.uint8], level: int) -> float:
-    """The share of a view's changed pixels (differing from the background by more than
-    ``level`` grey levels in some channel) that its mask holds; shadows lower it."""
-    difference = cv2.absdiff(view.bgr, background).max(axis=2)
+    """The share of a view's changed pixels (differing from the background, brought to the
+    view's exposure, by more than ``level`` grey levels in some channel) that its mask
+    holds; shadows lower it."""
+    reference = match_exposure(view.bgr, background.astype(np.float32))
+    difference = cv2.absdiff(view.bgr.astype(np.float32), reference).max(axis=2)
     changed = int(np.count_nonzero(difference > level))
     return int(np.count_nonzero(view.mask)) / changed if changed else 1.0
 

@@ -129,7 +129,8 @@ def _summary_table(outcomes: list[_Outcome]) -> Table:
 @reports_errors
 def run(
     sessions: Annotated[
-        list[Path], typer.Argument(help="Recordings: video, MCAP, .bag, ROS 2 bag folder, folder of images.")
+        list[Path],
+        typer.Argument(help="Recordings: video, MCAP, .bag, ROS 2 bag folder, folder of images."),
     ],
     calib: Annotated[
         Path | None, typer.Option(help="Calibration YAML (default: calib/camera.yaml).")

@@ -196,16 +196,16 @@ def test_which_runs_open_their_first_session_ahead(scene, tmp_path, monkeypatch,
 
 def test_a_session_opened_at_its_turn_reads_ahead_the_same_bound(scene, tmp_path,  # noqa: F811
                                                                   monkeypatch) -> None:
-    from kitchenact_cli.run import pipeline
+    from kitchenact_cli.sources import prefetch
 
     depths = []
-    real = pipeline.ReadAhead
+    real = prefetch.ReadAhead
 
     def recorded(items, depth, *args, **kwargs):
         depths.append(depth)
         return real(items, depth, *args, **kwargs)
 
-    monkeypatch.setattr(pipeline, "ReadAhead", recorded)
+    monkeypatch.setattr(prefetch, "ReadAhead", recorded)  # what run's prefetched makes
     monkeypatch.setattr(run_cli, "_open_first", lambda *args, **kwargs: None)
     result = invoke(run_args(scene, tmp_path / "out", scene["short"]))
     assert result.exit_code == 0, result.output

@@ -30,7 +30,7 @@ from kitchenact_cli.outputs.results import JsonlWriter, write_json_atomic
 from kitchenact_cli.records import Frame, SourceInfo
 from kitchenact_cli.run.ahead import frames_ahead, unreduced
 from kitchenact_cli.sources.base import FrameSource
-from kitchenact_cli.sources.prefetch import DEPTH, ReadAhead
+from kitchenact_cli.sources.prefetch import DEPTH, ReadAhead, drained, prefetched
 from kitchenact_cli.state.actions import ObjectState, ObjectTracker
 from kitchenact_cli.state.lift import LiftDetector
 from kitchenact_cli.state.memory import StateMemory
@@ -362,7 +362,7 @@ def motion_stream(
     stream = unreduced(frames)
     if not read_ahead:
         return stream  # type: ignore[return-value]
-    return _taken(lambda: ReadAhead(stream, depth, _preparer(motion)))
+    return prefetched(stream, depth, _preparer(motion))  # type: ignore[return-value]
 
 
 def motion_taken(
@@ -371,23 +371,11 @@ def motion_taken(
     """:func:`motion_stream` of frames read ahead already: the reader makes the motion
     images from now on."""
     frames.prepare = _preparer(motion)
-    return _taken(lambda: frames)
+    return drained(frames)  # type: ignore[return-value]
 
 
 def _preparer(motion: MotionDetector) -> Callable[[tuple[Frame, object]], tuple[Frame, object]]:
     return lambda item: (item[0], motion.prepare(item[0].bgr))
-
-
-def _taken(
-    start: Callable[[], ReadAhead[tuple[Frame, object]]],
-) -> Iterator[tuple[Frame, ReducedFrame | None]]:
-    """The frames of ``start()`` (called at the first frame asked for) as the analysis
-    takes them; the reader stopped when it stops."""
-    frames = start()
-    try:
-        yield from frames  # type: ignore[misc]
-    finally:
-        frames.close()
 
 
 def objects_record(

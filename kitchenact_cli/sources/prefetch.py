@@ -132,7 +132,12 @@ def prefetched(
 ) -> Iterator[Item]:
     """``items`` read ahead on a thread (from the first item asked for), ``depth`` at most
     waiting; see :class:`ReadAhead`."""
-    stream = ReadAhead(items, depth, prepare)
+    yield from drained(ReadAhead(items, depth, prepare))
+
+
+def drained(stream: ReadAhead[Item]) -> Iterator[Item]:
+    """The items of ``stream`` (reading already) as the consumer takes them; its reader
+    stopped when the consumer stops."""
     try:
         yield from stream
     finally:

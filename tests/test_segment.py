@@ -7,6 +7,7 @@ from pathlib import Path
 
 import cv2
 import numpy as np
+import numpy.typing as npt
 import pytest
 
 from kitchenact_cli.config import AnalysisConfig, SegmentConfig
@@ -195,18 +196,44 @@ def test_the_texture_test_in_the_undecided_pixels_box_answers_as_over_the_whole_
     # the tests written out over the whole image, the texture everywhere
     raw = image.astype(np.float32)
     ref = cv2.multiply(reference, (float(gains[0]), float(gains[1]), float(gains[2]), 0.0))
-    chroma, ratio = _chroma_and_ratio(cv2.GaussianBlur(raw, (5, 5), 0),
-                                      cv2.GaussianBlur(ref, (5, 5), 0))
+    smooth, smooth_ref = cv2.GaussianBlur(raw, (5, 5), 0), cv2.GaussianBlur(ref, (5, 5), 0)
+    chroma, ratio = _chroma_and_ratio(smooth, smooth_ref)
     faint = (cv2.inRange(ratio, config.shadow_ratio, config.dim_ratio) > 0) | (
         cv2.inRange(ratio, config.light_ratio, config.bright_ratio) > 0)
-    texture = _local_ncc(_high_pass(_channel_sum(raw)), _high_pass(_channel_sum(ref)),
-                         TEXTURE_WINDOW)
+    grey, grey_ref = _channel_sum(raw), _channel_sum(ref)
+    fine = _local_ncc(_high_pass(grey), _high_pass(grey_ref), TEXTURE_WINDOW)
+    # the coarse scale: twice the blur and the window (31 px)
+    scale = config.coarse_texture_scale
+    assert scale == 2.0
+
+    def band(image):  # between the fine blur (sigma 2) and twice it
+        return cv2.GaussianBlur(image, (0, 0), 2) - cv2.GaussianBlur(image, (0, 0), 4)
+
+    coarse, coarse_ref = band(grey), band(grey_ref)
+    alike = _local_ncc(coarse, coarse_ref, 31) >= config.texture_ncc
+    # the grain's amplitude at the pixel within a factor 1/a of the counter's (a = 0.5)
+    energy = cv2.boxFilter(coarse * coarse, -1, (15, 15))
+    energy_ref = np.maximum(cv2.boxFilter(coarse_ref * coarse_ref, -1, (15, 15)), 1e-3)
+    share = np.float32(config.coarse_texture_amplitude ** 2)
+    present = (energy >= share * energy_ref) & (share * energy <= energy_ref)
+    counter = (fine >= config.texture_ncc) | (alike & present)
     outside = ~(cv2.inRange(ratio, config.dark_ratio, config.bright_ratio) > 0)
     others = (chroma > config.chroma_threshold) | outside
-    by_texture = faint & ~others & (texture < config.texture_ncc)
+    # dim, the colour moved a little: a coloured shadow where the texture shows
+    # ... along the warm-cool axis: ln G - (ln R + ln B) / 2 of the ratio near 0
+    log_ratio = np.log((smooth + 1.0) / (smooth_ref + 1.0))
+    off_axis = np.abs(log_ratio[..., 1] - (log_ratio[..., 0] + log_ratio[..., 2]) / 2)
+    # ... and not within the colour blur's 5 x 5 of a pixel more vivid than that
+    vivid = (chroma > config.shade_chroma_threshold).astype(np.uint8)
+    beside_vivid = cv2.dilate(vivid, np.ones((5, 5), np.uint8)) > 0
+    tinted = (others & ~outside & (chroma <= config.shade_chroma_threshold)
+              & (ratio <= config.dim_ratio) & (off_axis <= config.shade_off_axis)
+              & ~beside_vivid)
+    undecided = (faint & ~others) | tinted
+    by_texture = undecided & ~counter
     assert by_texture.any()  # the texture decides some pixels here
     assert np.array_equal(_object_pixels(image, reference, config, gains) > 0,
-                          others | by_texture)
+                          (others & ~tinted) | by_texture)
 
 
 def test_a_split_keeps_the_thin_parts_of_the_component() -> None:
@@ -281,6 +308,57 @@ def test_a_plain_grey_a_little_lighter_than_the_counter_is_object_light_on_it_is
                            empty.astype(np.float32), config, np.ones(3, np.float32))
     assert mask[45:75, 35:65].mean() > 0.95
     assert mask[40:80, 130:170].mean() < 0.05
+
+
+def test_a_shadow_whose_fine_grain_a_codec_wiped_is_counter_a_smooth_thing_is_not() -> None:
+    # a counter with a coarse grain (wood, stone) and its fine grain; in a shadow (0.85)
+    # a lossy codec keeps the coarse grain only, as it does in dark blocks. Beside it a
+    # smooth grey thing as dim, and one of the same shape with the counter's coarse
+    # grain but half as strong again at twice the contrast: neither shows the counter
+    rng = np.random.default_rng(11)
+    coarse = cv2.GaussianBlur(rng.normal(0.0, 30.0, (140, 260)).astype(np.float32), (0, 0), 3.0)
+    fine = cv2.GaussianBlur(rng.normal(0.0, 6.0, (140, 260)).astype(np.float32), (0, 0), 0.7)
+    empty = np.repeat((130.0 + coarse + fine)[..., None], 3, axis=2)
+    snapshot = empty.copy()
+    shade = (slice(30, 110), slice(20, 110))
+    snapshot[shade] = 0.85 * np.repeat((130.0 + coarse)[shade][..., None], 3, axis=2)
+    snapshot[40:100, 150:230] = 0.85 * 130.0
+    image = np.clip(snapshot, 0, 255).astype(np.uint8)
+    config = AnalysisConfig().segment
+    fine_only = replace(config, coarse_texture_scale=0.0)
+    with_coarse = foreground_mask(image, empty.astype(np.float32), config, np.ones(3, np.float32))
+    without = foreground_mask(image, empty.astype(np.float32), fine_only, np.ones(3, np.float32))
+    assert without[40:100, 30:100].mean() > 0.5  # the fine scale alone takes it for object
+    assert with_coarse[40:100, 30:100].mean() < 0.05
+    assert with_coarse[45:95, 155:225].mean() > 0.95
+
+
+def test_a_shadow_under_lamps_of_two_colours_is_counter_a_green_glass_is_not() -> None:
+    # a grained wood counter; the shadow of a cool lamp leaves the warm one's light (each
+    # channel dimmed by another factor: its colour moves by more than chroma_threshold,
+    # along the warm-cool axis); a green glass dims it as much, off that axis
+    rng = np.random.default_rng(7)
+    grain = (cv2.GaussianBlur(rng.normal(0.0, 60.0, (140, 260)).astype(np.float32), (0, 0), 3.0)
+             + cv2.GaussianBlur(rng.normal(0.0, 6.0, (140, 260)).astype(np.float32), (0, 0), 0.7))
+    empty = np.array([90.0, 140.0, 190.0], np.float32) * (1 + grain[..., None] / 150.0)
+    snapshot = empty.copy()
+    snapshot[30:110, 20:110] *= np.array([0.70, 0.76, 0.83], np.float32)
+    snapshot[40:100, 150:230] *= np.array([0.80, 0.90, 0.78], np.float32)
+    image = np.clip(snapshot, 0, 255).astype(np.uint8)
+    chroma, _ = _chroma_and_ratio(cv2.GaussianBlur(image.astype(np.float32), (5, 5), 0),
+                                  cv2.GaussianBlur(empty, (5, 5), 0))
+    config = AnalysisConfig().segment
+    assert np.median(chroma[40:100, 30:100]) > config.chroma_threshold
+
+    def mask(settings: SegmentConfig) -> npt.NDArray[np.bool_]:
+        return foreground_mask(image, empty, settings, np.ones(3, np.float32))
+
+    shade, glass = (slice(40, 100), slice(30, 100)), (slice(45, 95), slice(155, 225))
+    assert mask(config)[shade].mean() < 0.05
+    assert mask(config)[glass].mean() > 0.95
+    # the colour test alone keeps the shadow; without the axis the glass is lost
+    assert mask(replace(config, shade_chroma_threshold=0.0))[shade].mean() > 0.95
+    assert mask(replace(config, shade_off_axis=1.0))[glass].mean() < 0.05
 
 
 def test_a_shadow_on_a_plain_counter_is_no_object_a_clear_glass_on_it_is() -> None:

@@ -84,6 +84,31 @@ class SegmentConfig:
         0.3, "local correlation with the counter's texture above which a dim pixel is counter",
         -1.0, 1.0,
     )
+    # second look, seed 121 (wood, three lamps): a third of what its cast shadows leave as
+    # object has its colour moved by 0.035-0.07 (84% of it showing the counter's grain),
+    # 4% of its objects' pixels (4% of those showing it)
+    shade_chroma_threshold: float = setting(
+        0.07, "rg-chromaticity distance up to which a dim pixel (below dim_ratio) that shows "
+        "the counter's texture is counter in a coloured cast shadow; at or below "
+        "chroma_threshold: off", 0.0, 2.0,
+    )
+    # second look, seeds 121-123: its shadows' colour moves 0.012-0.031 off the axis
+    # (median), 0.031-0.058 at the 90th percentile; the default look's green glass 0.09-0.12
+    shade_off_axis: float = setting(
+        0.05, "... and whose colour moved along the warm-cool axis alone, within this of it "
+        "(|ln G - (ln R + ln B) / 2| of its ratio to the counter)", 0.0, 1.0,
+    )
+    # second look, seed 121 (wood under a 170 kbit/s mp4): the counter in cast shadow
+    # correlates 0.16 (median) with its fine grain, 0.46 at twice the scale; objects 0.01
+    # at either
+    coarse_texture_scale: float = setting(
+        2.0, "the texture test also at this multiple of its scale (blur and window): a dim "
+        "pixel is counter where either scale correlates; 0: the fine scale alone", 0.0, 8.0,
+    )
+    coarse_texture_amplitude: float = setting(
+        0.5, "... and where the coarse grain's amplitude at the pixel (over the fine window) "
+        "is at least this share of the counter's (a smooth object's edge has none)", 0.0, 1.0,
+    )
     min_area_mm2: float = setting(
         300.0, "smallest object footprint (mm^2) kept; px area used without calibration", 0.0
     )

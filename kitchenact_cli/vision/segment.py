@@ -85,11 +85,16 @@ def _local_ncc(a: npt.NDArray[np.float32], b: npt.NDArray[np.float32], size: int
 
 
 _DISC_5 = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5))
+_SQUARE_5 = np.ones((5, 5), np.uint8)  # what the colour test's 5 x 5 blur mixes
+
+
+# sigma (px) of the blur the fine texture is taken from
+TEXTURE_SIGMA = 2.0
 
 
 def _high_pass(image: npt.NDArray[np.float32]) -> npt.NDArray[np.float32]:
     """The image's fine texture: itself minus its blur (sigma 2 px)."""
-    return cv2.subtract(image, cv2.GaussianBlur(image, (0, 0), 2))
+    return cv2.subtract(image, cv2.GaussianBlur(image, (0, 0), TEXTURE_SIGMA))
 
 
 _SUM_OF_CHANNELS = np.ones((1, 3), np.float32)
@@ -124,17 +129,40 @@ def _channel(image: npt.NDArray[np.float32], index: int) -> npt.NDArray[np.float
 TEXTURE_WINDOW = 15
 
 
+def _band_pass(image: npt.NDArray[np.float32], scale: float) -> npt.NDArray[np.float32]:
+    """The image's coarse texture: its blur at the fine scale (sigma 2 px) minus its blur
+    at ``scale`` times that (what a codec leaves of the grain where it wipes the fine)."""
+    return cv2.subtract(cv2.GaussianBlur(image, (0, 0), TEXTURE_SIGMA),
+                        cv2.GaussianBlur(image, (0, 0), TEXTURE_SIGMA * scale))
+
+
 def _texture_ncc(
-    texture: npt.NDArray[np.float32], reference_texture: npt.NDArray[np.float32]
+    texture: npt.NDArray[np.float32], reference_texture: npt.NDArray[np.float32],
+    scale: float = 1.0,
 ) -> npt.NDArray[np.float32]:
-    """Per pixel, how alike two fine textures (:func:`_high_pass`) are around it."""
-    return _local_ncc(texture, reference_texture, TEXTURE_WINDOW)
+    """Per pixel, how alike two textures (:func:`_high_pass`, or :func:`_band_pass` at
+    ``scale``) are around it (a window ``scale`` times :data:`TEXTURE_WINDOW`, odd)."""
+    return _local_ncc(texture, reference_texture, _texture_window(scale))
 
 
-# The halo around a tile (segment.tile_px) or around the pixels the texture test decides:
-# what the per-pixel tests reach, the texture's high pass (a 17-tap blur: 8 px) and window
-# (7 px), and 1 to spare; the colour test's 5 x 5 blur is inside that.
-TILE_HALO_PX = 8 + TEXTURE_WINDOW // 2 + 1
+def _texture_window(scale: float) -> int:
+    return int(round(TEXTURE_WINDOW * scale)) // 2 * 2 + 1
+
+
+def texture_halo_px(scale: float = 1.0) -> int:
+    """What the texture test at ``scale`` reaches around a pixel: its widest blur (OpenCV's
+    kernel for a float image: 4 sigma either side), its window, and 1 to spare."""
+    return int(round(4 * TEXTURE_SIGMA * scale)) + _texture_window(scale) // 2 + 1
+
+
+# The halo around a tile (segment.tile_px) or around the pixels the texture test decides at
+# its fine scale: what the per-pixel tests reach (the colour test's 5 x 5 blur is inside).
+TILE_HALO_PX = texture_halo_px()
+
+
+def _tile_halo_px(config: SegmentConfig) -> int:
+    """The halo the tests of ``config`` need (the coarse texture's, when it runs)."""
+    return max(TILE_HALO_PX, texture_halo_px(config.coarse_texture_scale))
 
 
 def _object_pixels(
@@ -147,8 +175,8 @@ def _object_pixels(
     raw = snapshot.astype(np.float32)
     ref = _rescaled(reference, gains)
     # smoothing first: chromaticity of dark pixels is noisy
-    chroma, ratio = _chroma_and_ratio(cv2.GaussianBlur(raw, (5, 5), 0),
-                                      cv2.GaussianBlur(ref, (5, 5), 0))
+    smooth, smooth_ref = cv2.GaussianBlur(raw, (5, 5), 0), cv2.GaussianBlur(ref, (5, 5), 0)
+    chroma, ratio = _chroma_and_ratio(smooth, smooth_ref)
     colour_changed = chroma > config.chroma_threshold
     # Of the counter's colour and dimmer: deep enough it is cast shadow; only slightly dimmer
     # (penumbra, or the shaded side of a grey object) or lighter (a grey object a little
@@ -158,19 +186,78 @@ def _object_pixels(
         cv2.inRange(ratio, config.light_ratio, config.bright_ratio) > 0)
     outside = ~(cv2.inRange(ratio, config.dark_ratio, config.bright_ratio) > 0)
     mask = colour_changed | outside
-    # The texture decides only the faint pixels the other tests leave open (a few percent):
-    # it runs in their box and the pixels its filters reach around it (the same values
-    # there as over the whole image), or not at all.
+    # The texture decides only the faint pixels the other tests leave open (a few percent),
+    # and the dim ones whose colour moved a little (under lamps of several colours a cast
+    # shadow takes away one lamp's colour): it runs in their box and the pixels its
+    # filters reach around it (the same values there as over the whole image), or not at
+    # all.
     undecided = faint & ~mask
+    if config.shade_chroma_threshold > config.chroma_threshold:
+        # not where the colour blur mixes a coloured object's edge with the counter: such a
+        # pixel's colour lies between theirs, and the texture window there half on the
+        # counter
+        vivid = chroma > config.shade_chroma_threshold
+        tinted = colour_changed & ~outside & ~vivid & (ratio <= config.dim_ratio)
+        if tinted.any():
+            tinted &= cv2.dilate(vivid.view(np.uint8), _SQUARE_5) == 0
+            tinted[tinted] = _on_warm_cool_axis(smooth[tinted], smooth_ref[tinted],
+                                                config.shade_off_axis)
+            undecided |= tinted
     if undecided.any():
         height, width = undecided.shape
+        halo = _tile_halo_px(config)
         x, y, w, h = cv2.boundingRect(undecided.view(np.uint8))
-        x0, y0 = max(0, x - TILE_HALO_PX), max(0, y - TILE_HALO_PX)
-        x1, y1 = min(width, x + w + TILE_HALO_PX), min(height, y + h + TILE_HALO_PX)
-        texture = _texture_ncc(_high_pass(_channel_sum(raw[y0:y1, x0:x1])),
-                               _high_pass(_channel_sum(ref[y0:y1, x0:x1])))
-        mask[y0:y1, x0:x1] |= undecided[y0:y1, x0:x1] & (texture < config.texture_ncc)
+        x0, y0 = max(0, x - halo), max(0, y - halo)
+        x1, y1 = min(width, x + w + halo), min(height, y + h + halo)
+        grey = _channel_sum(raw[y0:y1, x0:x1])
+        grey_ref = _channel_sum(ref[y0:y1, x0:x1])
+        counter = _texture_ncc(_high_pass(grey), _high_pass(grey_ref)) >= config.texture_ncc
+        if config.coarse_texture_scale > 0:
+            counter |= _coarse_grain(grey, grey_ref, config)
+        box = (slice(y0, y1), slice(x0, x1))
+        mask[box] = (mask[box] & ~undecided[box]) | (undecided[box] & ~counter)
     return mask.astype(np.uint8)
+
+
+def _on_warm_cool_axis(
+    pixels: npt.NDArray[np.float32], counter: npt.NDArray[np.float32], off_axis: float
+) -> npt.NDArray[np.bool_]:
+    """Whether each pixel's colour differs from the counter's under it along the warm-cool
+    axis alone, as one lamp's light taken away makes it: lamps and windows give light near
+    white, warm to cool, and a tinted glass shows the counter greener or pinker.
+
+    Args:
+        pixels, counter: BGR ``float32`` (n, 3), the snapshot's and the counter's.
+        off_axis: the largest ``|ln G - (ln R + ln B) / 2|`` of their ratio.
+    """
+    ratio = (pixels + 1.0) / (counter + 1.0)
+    # ln of G^2 / (R B), twice the move off the axis
+    twice = np.log(ratio[:, 1] * ratio[:, 1] / (ratio[:, 0] * ratio[:, 2]))
+    return np.abs(twice) <= 2.0 * off_axis
+
+
+def _coarse_grain(
+    grey: npt.NDArray[np.float32], grey_ref: npt.NDArray[np.float32], config: SegmentConfig
+) -> npt.NDArray[np.bool_]:
+    """Pixels that show the counter's grain at the texture test's coarse scale.
+
+    A lossy codec wipes the fine grain where the counter is dim (fewer bits for dark
+    blocks); its coarser grain survives there, an object shows neither. The coarse window
+    reaches twice as far over an object's edge into the grain beside it, so the grain must
+    also be there at the pixel: its amplitude over the fine window at least
+    ``coarse_texture_amplitude`` of the counter's.
+    """
+    scale = config.coarse_texture_scale
+    texture, texture_ref = _band_pass(grey, scale), _band_pass(grey_ref, scale)
+    alike = _texture_ncc(texture, texture_ref, scale) >= config.texture_ncc
+    window = (TEXTURE_WINDOW, TEXTURE_WINDOW)
+    energy = cv2.boxFilter(cv2.multiply(texture, texture), -1, window)
+    energy_ref = cv2.boxFilter(cv2.multiply(texture_ref, texture_ref), -1, window)
+    # amplitude ratio within [a, 1/a]  <=>  energy ratio within [a^2, 1/a^2]
+    share = config.coarse_texture_amplitude ** 2
+    energy_ref = cv2.max(energy_ref, 1e-3)
+    present = (energy >= share * energy_ref) & (share * energy <= energy_ref)
+    return alike & present
 
 
 def counter_texture(
@@ -226,11 +313,12 @@ def foreground_mask(
         # pixels (every value comes from the same neighbours) with the temporaries in the
         # cache, about a third less time than in one piece.
         mask = np.empty((height, width), np.uint8)
+        halo = _tile_halo_px(config)
         for y in range(0, height, tile):
             for x in range(0, width, tile):
-                y0, x0 = max(0, y - TILE_HALO_PX), max(0, x - TILE_HALO_PX)
-                y1 = min(height, y + tile + TILE_HALO_PX)
-                x1 = min(width, x + tile + TILE_HALO_PX)
+                y0, x0 = max(0, y - halo), max(0, x - halo)
+                y1 = min(height, y + tile + halo)
+                x1 = min(width, x + tile + halo)
                 part = _object_pixels(snapshot[y0:y1, x0:x1], reference[y0:y1, x0:x1],
                                       config, gains)
                 y_end, x_end = min(height, y + tile), min(width, x + tile)

@@ -202,21 +202,29 @@ def test_the_texture_test_in_the_undecided_pixels_box_answers_as_over_the_whole_
         cv2.inRange(ratio, config.light_ratio, config.bright_ratio) > 0)
     grey, grey_ref = _channel_sum(raw), _channel_sum(ref)
     fine = _local_ncc(_high_pass(grey), _high_pass(grey_ref), TEXTURE_WINDOW)
-    # the coarse scale: twice the blur and the window (31 px)
+    # the coarse scale: twice the blur and the window, at half size (2 x 2 averages): the
+    # band between a 1 and a 2 px blur there, a 15 px window, the grain's amplitude over 7
     scale = config.coarse_texture_scale
     assert scale == 2.0
 
-    def band(image):  # between the fine blur (sigma 2) and twice it
-        return cv2.GaussianBlur(image, (0, 0), 2) - cv2.GaussianBlur(image, (0, 0), 4)
+    def band(image):
+        return cv2.GaussianBlur(image, (0, 0), 1) - cv2.GaussianBlur(image, (0, 0), 2)
 
-    coarse, coarse_ref = band(grey), band(grey_ref)
-    alike = _local_ncc(coarse, coarse_ref, 31) >= config.texture_ncc
+    height, width = grey.shape
+    half = (width // 2, height // 2)
+    coarse = band(cv2.resize(grey[: 2 * half[1], : 2 * half[0]], half,
+                             interpolation=cv2.INTER_AREA))
+    coarse_ref = band(cv2.resize(grey_ref[: 2 * half[1], : 2 * half[0]], half,
+                                 interpolation=cv2.INTER_AREA))
+    alike_half = _local_ncc(coarse, coarse_ref, 15) >= config.texture_ncc
     # the grain's amplitude at the pixel within a factor 1/a of the counter's (a = 0.5)
-    energy = cv2.boxFilter(coarse * coarse, -1, (15, 15))
-    energy_ref = np.maximum(cv2.boxFilter(coarse_ref * coarse_ref, -1, (15, 15)), 1e-3)
+    energy = cv2.boxFilter(coarse * coarse, -1, (7, 7))
+    energy_ref = np.maximum(cv2.boxFilter(coarse_ref * coarse_ref, -1, (7, 7)), 1e-3)
     share = np.float32(config.coarse_texture_amplitude ** 2)
-    present = (energy >= share * energy_ref) & (share * energy <= energy_ref)
-    counter = (fine >= config.texture_ncc) | (alike & present)
+    shows = alike_half & (energy >= share * energy_ref) & (share * energy <= energy_ref)
+    full = np.repeat(np.repeat(shows, 2, axis=0), 2, axis=1)
+    grain = np.pad(full, ((0, height - full.shape[0]), (0, width - full.shape[1])), mode="edge")
+    counter = (fine >= config.texture_ncc) | grain
     outside = ~(cv2.inRange(ratio, config.dark_ratio, config.bright_ratio) > 0)
     others = (chroma > config.chroma_threshold) | outside
     # dim, the colour moved a little: a coloured shadow where the texture shows

@@ -129,11 +129,14 @@ def _channel(image: npt.NDArray[np.float32], index: int) -> npt.NDArray[np.float
 TEXTURE_WINDOW = 15
 
 
-def _band_pass(image: npt.NDArray[np.float32], scale: float) -> npt.NDArray[np.float32]:
+def _band_pass(
+    image: npt.NDArray[np.float32], scale: float, size: float = 1.0
+) -> npt.NDArray[np.float32]:
     """The image's coarse texture: its blur at the fine scale (sigma 2 px) minus its blur
-    at ``scale`` times that (what a codec leaves of the grain where it wipes the fine)."""
-    return cv2.subtract(cv2.GaussianBlur(image, (0, 0), TEXTURE_SIGMA),
-                        cv2.GaussianBlur(image, (0, 0), TEXTURE_SIGMA * scale))
+    at ``scale`` times that (what a codec leaves of the grain where it wipes the fine), of
+    an image at ``size`` of the frame's."""
+    return cv2.subtract(cv2.GaussianBlur(image, (0, 0), TEXTURE_SIGMA * size),
+                        cv2.GaussianBlur(image, (0, 0), TEXTURE_SIGMA * scale * size))
 
 
 def _texture_ncc(
@@ -146,7 +149,7 @@ def _texture_ncc(
 
 
 def _texture_window(scale: float) -> int:
-    return int(round(TEXTURE_WINDOW * scale)) // 2 * 2 + 1
+    return int(TEXTURE_WINDOW * scale) // 2 * 2 + 1
 
 
 def texture_halo_px(scale: float = 1.0) -> int:
@@ -207,7 +210,8 @@ def _object_pixels(
         height, width = undecided.shape
         halo = _tile_halo_px(config)
         x, y, w, h = cv2.boundingRect(undecided.view(np.uint8))
-        x0, y0 = max(0, x - halo), max(0, y - halo)
+        # from even coordinates: the coarse test's 2 x 2 blocks are the whole image's
+        x0, y0 = max(0, x - halo) // 2 * 2, max(0, y - halo) // 2 * 2
         x1, y1 = min(width, x + w + halo), min(height, y + h + halo)
         grey = _channel_sum(raw[y0:y1, x0:x1])
         grey_ref = _channel_sum(ref[y0:y1, x0:x1])
@@ -246,18 +250,32 @@ def _coarse_grain(
     reaches twice as far over an object's edge into the grain beside it, so the grain must
     also be there at the pixel: its amplitude over the fine window at least
     ``coarse_texture_amplitude`` of the counter's.
+
+    Computed at half size (2 x 2 averages from the crop's origin, which callers keep at
+    even image coordinates): the coarse band holds nothing finer, at a quarter of the cost.
     """
+    height, width = grey.shape
+    half = (width // 2, height // 2)
+    if min(half) < 1:
+        return np.zeros((height, width), bool)
+    even = (slice(0, 2 * half[1]), slice(0, 2 * half[0]))
+    small = cv2.resize(grey[even], half, interpolation=cv2.INTER_AREA)
+    small_ref = cv2.resize(grey_ref[even], half, interpolation=cv2.INTER_AREA)
     scale = config.coarse_texture_scale
-    texture, texture_ref = _band_pass(grey, scale), _band_pass(grey_ref, scale)
-    alike = _texture_ncc(texture, texture_ref, scale) >= config.texture_ncc
-    window = (TEXTURE_WINDOW, TEXTURE_WINDOW)
+    texture, texture_ref = _band_pass(small, scale, 0.5), _band_pass(small_ref, scale, 0.5)
+    alike = _local_ncc(texture, texture_ref, _texture_window(scale / 2)) >= config.texture_ncc
+    window = (_texture_window(0.5), _texture_window(0.5))
     energy = cv2.boxFilter(cv2.multiply(texture, texture), -1, window)
     energy_ref = cv2.boxFilter(cv2.multiply(texture_ref, texture_ref), -1, window)
     # amplitude ratio within [a, 1/a]  <=>  energy ratio within [a^2, 1/a^2]
     share = config.coarse_texture_amplitude ** 2
     energy_ref = cv2.max(energy_ref, 1e-3)
-    present = (energy >= share * energy_ref) & (share * energy <= energy_ref)
-    return alike & present
+    shows = (alike & (energy >= share * energy_ref) & (share * energy <= energy_ref))
+    full = cv2.resize(shows.view(np.uint8), (2 * half[0], 2 * half[1]),
+                      interpolation=cv2.INTER_NEAREST)
+    # an odd last row or column takes its neighbour's answer
+    return cv2.copyMakeBorder(full, 0, height - full.shape[0], 0, width - full.shape[1],
+                              cv2.BORDER_REPLICATE) > 0
 
 
 def counter_texture(

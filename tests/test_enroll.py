@@ -265,6 +265,36 @@ def test_a_view_without_the_object_is_left_out_while_enough_remain(tmp_path: Pat
         enroll(tmp_path, strict)
 
 
+def test_an_object_the_shade_tests_take_for_the_counter_is_enrolled_by_the_narrowest(
+        tmp_path: Path, caplog) -> None:
+    # on a grained wood counter, a tinted filter (a glass's body seen from above: the
+    # counter's grain through it, dimmed as a shadow under a cool lamp would dim it): the
+    # tinted-shade test takes it for the counter, the colour test alone finds it
+    rng = np.random.default_rng(9)
+    size = (200, 160)
+    grain = cv2.GaussianBlur(rng.normal(0.0, 60.0, size[::-1]).astype(np.float32), (0, 0), 3.0)
+    background = np.array([90.0, 140.0, 190.0], np.float32) * (1 + grain[..., None] / 150.0)
+    cv2.imwrite(str(tmp_path / "background.png"), np.clip(background, 0, 255).astype(np.uint8))
+    (tmp_path / "glass").mkdir()
+    for i in range(3):
+        x, y = 50 + 20 * i, 50 + 10 * i
+        body = np.zeros(size[::-1], np.float32)
+        body[y : y + 50, x : x + 50] = 1.0
+        body = cv2.GaussianBlur(body, (0, 0), 2.0)[..., None]  # its soft outline
+        view = background * (1 - body + body * np.array([0.70, 0.76, 0.83], np.float32))
+        cv2.imwrite(str(tmp_path / "glass" / f"view_{i + 1}.png"),
+                    np.clip(view, 0, 255).astype(np.uint8))
+    config = AnalysisConfig()
+    view = cv2.imread(str(tmp_path / "glass" / "view_1.png"))
+    assert not object_mask(view, cv2.imread(str(tmp_path / "background.png")), config).any()
+    with caplog.at_level("WARNING", logger="kitchenact"):
+        result = enroll(tmp_path, config)
+    assert len(result.models.objects["glass"].views) == 3
+    assert all(1700 < int(v.mask.sum()) < 2600 for v in result.views)
+    warned = [r.getMessage() for r in caplog.records if "shade tests take it" in r.getMessage()]
+    assert len(warned) == 1 and warned[0].startswith("glass: in 3 of its 3 views")
+
+
 def test_view_of_other_size_is_refused(tmp_path: Path) -> None:
     write_enrollment(tmp_path, labels=("cup",), views=1)
     cv2.imwrite(str(tmp_path / "cup" / "view_2.png"), np.zeros((20, 30, 3), np.uint8))

@@ -651,7 +651,41 @@ def _object_views(
     progress: Callable[[str], None] | None,
 ) -> list[EnrolledView]:
     """One object's views; a view where it is not found is skipped with a warning while
-    ``enroll.min_views`` remain (the error of the first such view when fewer do)."""
+    ``enroll.min_views`` remain (the error of the first such view when fewer do).
+
+    An object the shade tests take for the counter in too many views (a clear glass shows
+    the counter's grain through it; a dark object of the counter's colour is as dim as its
+    shade) is enrolled with the narrowest shade tests, with a warning, where those find
+    it.
+    """
+    views, empty = _views_found(label, paths, background, config, to_counter, progress)
+    strict = narrowest_shade_tests(config)
+    if empty and len(views) < config.enroll.min_views and strict != config:
+        strict_views, strict_empty = _views_found(label, paths, background, strict,
+                                                  to_counter, None)
+        if len(strict_views) >= config.enroll.min_views:
+            log.warning(
+                "%s: in %d of its %d views the shade tests take it for the counter (the "
+                "counter's texture shows through it, or it is as dim as the counter's "
+                "shade): it is enrolled without segment.coarse_texture_scale and "
+                "segment.shade_chroma_threshold, and run will find it in part; check the "
+                "masks with --preview", label, len(empty), len(paths))
+            views, empty = strict_views, strict_empty
+    if empty and len(views) < config.enroll.min_views:
+        raise EmptyViewError(f"{empty[0]} ({label} keeps {len(views)} of {len(paths)} "
+                             f"views, enroll.min_views is {config.enroll.min_views})")
+    for exc in empty:
+        log.warning("%s; that view is left out (%s keeps %d of %d views)", exc, label,
+                    len(views), len(paths))
+    return views
+
+
+def _views_found(
+    label: str, paths: Sequence[Path], background: npt.NDArray[np.uint8],
+    config: AnalysisConfig, to_counter: PixelsToCounter | None,
+    progress: Callable[[str], None] | None,
+) -> tuple[list[EnrolledView], list[EmptyViewError]]:
+    """The views in which the object is found, and the errors of those it is not."""
     views: list[EnrolledView] = []
     empty: list[EmptyViewError] = []
     for path in paths:
@@ -661,13 +695,14 @@ def _object_views(
             empty.append(exc)
         if progress is not None:
             progress(f"{label}/{path.name}")
-    if empty and len(views) < config.enroll.min_views:
-        raise EmptyViewError(f"{empty[0]} ({label} keeps {len(views)} of {len(paths)} "
-                             f"views, enroll.min_views is {config.enroll.min_views})")
-    for exc in empty:
-        log.warning("%s; that view is left out (%s keeps %d of %d views)", exc, label,
-                    len(views), len(paths))
-    return views
+    return views, empty
+
+
+def narrowest_shade_tests(config: AnalysisConfig) -> AnalysisConfig:
+    """``config`` with the segmentation's shade tests at their narrowest: no coarse texture
+    scale, no tinted shade (the faint band's fine texture test stays)."""
+    segment = replace(config.segment, coarse_texture_scale=0.0, shade_chroma_threshold=0.0)
+    return replace(config, segment=segment)
 
 
 def mask_share(view: EnrolledView, background: npt.NDArray[np.uint8], level: int) -> float:

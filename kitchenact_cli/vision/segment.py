@@ -159,13 +159,9 @@ def texture_halo_px(scale: float = 1.0) -> int:
 
 
 # The halo around a tile (segment.tile_px) or around the pixels the texture test decides at
-# its fine scale: what the per-pixel tests reach (the colour test's 5 x 5 blur is inside).
+# its fine scale: what the per-pixel tests reach (the colour test's 5 x 5 blur is inside);
+# the coarse scale runs after the tiles, with its own.
 TILE_HALO_PX = texture_halo_px()
-
-
-def _tile_halo_px(config: SegmentConfig) -> int:
-    """The halo the tests of ``config`` need (the coarse texture's, when it runs)."""
-    return max(TILE_HALO_PX, texture_halo_px(config.coarse_texture_scale))
 
 
 def _object_pixels(
@@ -175,6 +171,36 @@ def _object_pixels(
     gains: npt.NDArray[np.float32],
 ) -> npt.NDArray[np.uint8]:
     """The per-pixel tests of :func:`foreground_mask`, before cleaning: 1 = object."""
+    mask, open_ = _pixel_tests(snapshot, reference, config, gains)
+    _coarse_scale(mask, open_, snapshot, reference, config, gains)
+    return mask
+
+
+def _coarse_scale(
+    mask: npt.NDArray[np.uint8], open_: npt.NDArray[np.bool_] | None,
+    snapshot: npt.NDArray[np.uint8], reference: npt.NDArray[np.float32],
+    config: SegmentConfig, gains: npt.NDArray[np.float32],
+) -> None:
+    """The texture test's coarse scale for the pixels its fine scale leaves object
+    (``open_``), in their box: those showing the counter's grain there become counter in
+    ``mask`` (in place)."""
+    if config.coarse_texture_scale <= 0 or open_ is None or not open_.any():
+        return
+    box = _around(open_, texture_halo_px(config.coarse_texture_scale), even=True)
+    ref = _rescaled(reference[box], gains)
+    grain = _coarse_grain(_channel_sum(snapshot[box].astype(np.float32)), _channel_sum(ref),
+                          config)
+    mask[box] &= ~(open_[box] & grain)
+
+
+def _pixel_tests(
+    snapshot: npt.NDArray[np.uint8],
+    reference: npt.NDArray[np.float32],
+    config: SegmentConfig,
+    gains: npt.NDArray[np.float32],
+) -> tuple[npt.NDArray[np.uint8], npt.NDArray[np.bool_] | None]:
+    """The per-pixel tests but the coarse texture scale: the mask (1 = object) and the
+    pixels the fine texture test left object (None: it ran nowhere)."""
     raw = snapshot.astype(np.float32)
     ref = _rescaled(reference, gains)
     # smoothing first: chromaticity of dark pixels is noisy
@@ -206,21 +232,28 @@ def _object_pixels(
             tinted[tinted] = _on_warm_cool_axis(smooth[tinted], smooth_ref[tinted],
                                                 config.shade_off_axis)
             undecided |= tinted
-    if undecided.any():
-        height, width = undecided.shape
-        halo = _tile_halo_px(config)
-        x, y, w, h = cv2.boundingRect(undecided.view(np.uint8))
-        # from even coordinates: the coarse test's 2 x 2 blocks are the whole image's
-        x0, y0 = max(0, x - halo) // 2 * 2, max(0, y - halo) // 2 * 2
-        x1, y1 = min(width, x + w + halo), min(height, y + h + halo)
-        grey = _channel_sum(raw[y0:y1, x0:x1])
-        grey_ref = _channel_sum(ref[y0:y1, x0:x1])
-        counter = _texture_ncc(_high_pass(grey), _high_pass(grey_ref)) >= config.texture_ncc
-        if config.coarse_texture_scale > 0:
-            counter |= _coarse_grain(grey, grey_ref, config)
-        box = (slice(y0, y1), slice(x0, x1))
-        mask[box] = (mask[box] & ~undecided[box]) | (undecided[box] & ~counter)
-    return mask.astype(np.uint8)
+    if not undecided.any():
+        return mask.astype(np.uint8), None
+    box = _around(undecided, TILE_HALO_PX)
+    counter = _texture_ncc(_high_pass(_channel_sum(raw[box])),
+                           _high_pass(_channel_sum(ref[box]))) >= config.texture_ncc
+    mask[box] = (mask[box] & ~undecided[box]) | (undecided[box] & ~counter)
+    open_ = np.zeros_like(undecided)
+    open_[box] = undecided[box] & ~counter
+    return mask.astype(np.uint8), open_
+
+
+def _around(
+    pixels: npt.NDArray[np.bool_], halo: int, even: bool = False
+) -> tuple[slice, slice]:
+    """The box of ``pixels`` grown by ``halo`` and clipped to the image (rows, columns); with
+    ``even``, from even coordinates (the coarse test's 2 x 2 blocks are the whole image's)."""
+    height, width = pixels.shape
+    x, y, w, h = cv2.boundingRect(pixels.view(np.uint8))
+    x0, y0 = max(0, x - halo), max(0, y - halo)
+    if even:
+        x0, y0 = x0 // 2 * 2, y0 // 2 * 2
+    return slice(y0, min(height, y + h + halo)), slice(x0, min(width, x + w + halo))
 
 
 def _on_warm_cool_axis(
@@ -330,17 +363,24 @@ def foreground_mask(
         # Large images in tiles, each with the pixels around it the tests reach: the same
         # pixels (every value comes from the same neighbours) with the temporaries in the
         # cache, about a third less time than in one piece.
+        # The coarse texture scale runs once after them, over the box of the pixels left
+        # to it.
         mask = np.empty((height, width), np.uint8)
-        halo = _tile_halo_px(config)
+        open_ = np.zeros((height, width), bool)
+        halo = TILE_HALO_PX
         for y in range(0, height, tile):
             for x in range(0, width, tile):
                 y0, x0 = max(0, y - halo), max(0, x - halo)
                 y1 = min(height, y + tile + halo)
                 x1 = min(width, x + tile + halo)
-                part = _object_pixels(snapshot[y0:y1, x0:x1], reference[y0:y1, x0:x1],
-                                      config, gains)
+                part, part_open = _pixel_tests(snapshot[y0:y1, x0:x1],
+                                               reference[y0:y1, x0:x1], config, gains)
                 y_end, x_end = min(height, y + tile), min(width, x + tile)
-                mask[y:y_end, x:x_end] = part[y - y0 : y_end - y0, x - x0 : x_end - x0]
+                inner = (slice(y - y0, y_end - y0), slice(x - x0, x_end - x0))
+                mask[y:y_end, x:x_end] = part[inner]
+                if part_open is not None:
+                    open_[y:y_end, x:x_end] = part_open[inner]
+        _coarse_scale(mask, open_, snapshot, reference, config, gains)
     mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, _DISC_5)
     mask = cv2.morphologyEx(mask, cv2.MORPH_CLOSE, _DISC_5, iterations=2)
     return filled_uint8(mask)

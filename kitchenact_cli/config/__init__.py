@@ -99,8 +99,8 @@ class SegmentConfig:
         "(|ln G - (ln R + ln B) / 2| of its ratio to the counter)", 0.0, 1.0,
     )
     # second look, seed 121 (wood under a 170 kbit/s mp4): the counter in cast shadow
-    # correlates 0.16 (median) with its fine grain, 0.46 at twice the scale; objects 0.01
-    # at either
+    # correlates 0.16 (median) with its fine grain, 0.77 at twice the scale; objects' own
+    # pixels 0.05
     coarse_texture_scale: float = setting(
         2.0, "the texture test also at this multiple of its scale (blur and window): a dim "
         "pixel is counter where either scale correlates; 0: the fine scale alone", 0.0, 8.0,

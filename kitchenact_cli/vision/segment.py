@@ -140,15 +140,14 @@ def _band_pass(
 
 
 def _texture_ncc(
-    texture: npt.NDArray[np.float32], reference_texture: npt.NDArray[np.float32],
-    scale: float = 1.0,
+    texture: npt.NDArray[np.float32], reference_texture: npt.NDArray[np.float32]
 ) -> npt.NDArray[np.float32]:
-    """Per pixel, how alike two textures (:func:`_high_pass`, or :func:`_band_pass` at
-    ``scale``) are around it (a window ``scale`` times :data:`TEXTURE_WINDOW`, odd)."""
-    return _local_ncc(texture, reference_texture, _texture_window(scale))
+    """Per pixel, how alike two fine textures (:func:`_high_pass`) are around it."""
+    return _local_ncc(texture, reference_texture, TEXTURE_WINDOW)
 
 
 def _texture_window(scale: float) -> int:
+    """The texture test's window at ``scale`` times its own (px, odd)."""
     return int(TEXTURE_WINDOW * scale) // 2 * 2 + 1
 
 

@@ -107,7 +107,8 @@ class SegmentConfig:
     )
     coarse_texture_amplitude: float = setting(
         0.5, "... and where the coarse grain's amplitude at the pixel (over the fine window) "
-        "is at least this share of the counter's (a smooth object's edge has none)", 0.0, 1.0,
+        "is within this share of the counter's and its inverse (a smooth object has none of "
+        "it, an object's edge far more)", 0.0, 1.0,
     )
     min_area_mm2: float = setting(
         300.0, "smallest object footprint (mm^2) kept; px area used without calibration", 0.0

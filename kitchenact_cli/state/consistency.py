@@ -25,7 +25,7 @@ from kitchenact_cli.config import (
     StillObjectsConfig,
 )
 from kitchenact_cli.state.pieces import Pieces
-from kitchenact_cli.vision.geometry import Region, components_with_stats, median
+from kitchenact_cli.vision.geometry import Region, components_with_stats, grown_box, median
 from kitchenact_cli.vision.recognise import UNKNOWN, Recognition
 
 _SQUARE_5 = np.ones((5, 5), np.uint8)
@@ -291,10 +291,7 @@ def _padded_box(bbox: tuple[int, int, int, int], shape: tuple[int, ...]) -> tupl
     """A box ``(x, y, w, h)`` and 3 px more, within ``shape``: there the opening of
     :func:`_new_pieces` erodes as it would on the whole frame (zeros beyond the region).
     """
-    height, width = shape[:2]
-    x, y, w, h = bbox
-    return (slice(max(0, y - 3), min(height, y + h + 3)),
-            slice(max(0, x - 3), min(width, x + w + 3)))
+    return grown_box(bbox, 3, shape)
 
 
 def _new_pieces(rest: npt.NDArray[np.bool_], min_area_px: int, min_depth_px: float

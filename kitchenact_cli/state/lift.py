@@ -22,7 +22,7 @@ from kitchenact_cli.calibration import CameraCalibration
 from kitchenact_cli.config import AnalysisConfig
 from kitchenact_cli.functional.interaction import points_in_image
 from kitchenact_cli.records import HandPosition
-from kitchenact_cli.vision.geometry import Region, quantile
+from kitchenact_cli.vision.geometry import Region, grown_box, quantile
 from kitchenact_cli.vision.segment import (
     TILE_HALO_PX,
     counter_texture,
@@ -244,12 +244,10 @@ class LiftDetector:
         empty counter has a strong texture (a plain counter, a small object).
         """
         x, y, w, h = bbox
-        height, width = bgr.shape[:2]
-        halo = TILE_HALO_PX
-        x0, y0 = max(0, x - halo), max(0, y - halo)
-        x1, y1 = min(width, x + w + halo), min(height, y + h + halo)
+        rows, cols = crop = grown_box(bbox, TILE_HALO_PX, bgr.shape)
         assert gains is not None
-        ncc, strength = counter_texture(bgr[y0:y1, x0:x1], reference[y0:y1, x0:x1], gains)
+        ncc, strength = counter_texture(bgr[crop], reference[crop], gains)
+        y0, x0 = rows.start, cols.start
         inner = (slice(y - y0, y - y0 + h), slice(x - x0, x - x0 + w))
         telling = counter_like & (strength[inner] >= self.config.texture_level)
         if np.count_nonzero(telling) < self.config.texture_min_px:

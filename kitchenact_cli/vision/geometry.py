@@ -186,6 +186,17 @@ BORDER_PX = 3
 PIECE_GAP_PX = 8
 
 
+def grown_box(
+    bbox: tuple[int, int, int, int], by: int, shape: tuple[int, ...]
+) -> tuple[slice, slice]:
+    """The box ``(x, y, w, h)`` grown by ``by`` px on every side, within ``shape``: its
+    rows and columns."""
+    height, width = shape[:2]
+    x, y, w, h = bbox
+    return (slice(max(0, y - by), min(height, y + h + by)),
+            slice(max(0, x - by), min(width, x + w + by)))
+
+
 def box_gap(a: Box, b: Box) -> int:
     """Pixels between two boxes (0 when they overlap or touch)."""
     dx = max(a[0] - (b[0] + b[2]), b[0] - (a[0] + a[2]), 0)

@@ -26,6 +26,7 @@ from kitchenact_cli.vision.geometry import (
     border_sides,
     components_with_stats,
     filled_uint8,
+    grown_box,
     labels_dtype,
     median,
     outline_areas_mm2,
@@ -236,9 +237,9 @@ def _pixel_tests(
     box = _around(undecided, TILE_HALO_PX)
     counter = _texture_ncc(_high_pass(_channel_sum(raw[box])),
                            _high_pass(_channel_sum(ref[box]))) >= config.texture_ncc
-    mask[box] = (mask[box] & ~undecided[box]) | (undecided[box] & ~counter)
     open_ = np.zeros_like(undecided)
     open_[box] = undecided[box] & ~counter
+    mask[box] = (mask[box] & ~undecided[box]) | open_[box]
     return mask.astype(np.uint8), open_
 
 
@@ -247,12 +248,10 @@ def _around(
 ) -> tuple[slice, slice]:
     """The box of ``pixels`` grown by ``halo`` and clipped to the image (rows, columns); with
     ``even``, from even coordinates (the coarse test's 2 x 2 blocks are the whole image's)."""
-    height, width = pixels.shape
-    x, y, w, h = cv2.boundingRect(pixels.view(np.uint8))
-    x0, y0 = max(0, x - halo), max(0, y - halo)
+    rows, cols = grown_box(cv2.boundingRect(pixels.view(np.uint8)), halo, pixels.shape)
     if even:
-        x0, y0 = x0 // 2 * 2, y0 // 2 * 2
-    return slice(y0, min(height, y + h + halo)), slice(x0, min(width, x + w + halo))
+        rows, cols = slice(rows.start // 2 * 2, rows.stop), slice(cols.start // 2 * 2, cols.stop)
+    return rows, cols
 
 
 def _on_warm_cool_axis(
@@ -280,8 +279,8 @@ def _coarse_grain(
     A lossy codec wipes the fine grain where the counter is dim (fewer bits for dark
     blocks); its coarser grain survives there, an object shows neither. The coarse window
     reaches twice as far over an object's edge into the grain beside it, so the grain must
-    also be there at the pixel: its amplitude over the fine window at least
-    ``coarse_texture_amplitude`` of the counter's.
+    also be there at the pixel: its amplitude over the fine window within a factor
+    ``1 / coarse_texture_amplitude`` of the counter's (an edge's step is far stronger).
 
     Computed at half size (2 x 2 averages from the crop's origin, which callers keep at
     even image coordinates): the coarse band holds nothing finer, at a quarter of the cost.

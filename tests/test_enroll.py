@@ -409,3 +409,21 @@ def test_a_heights_file_beside_the_models_written_is_warned_about(enrollment, ru
     said = warned("milk: 120\nkettle: 200\n")
     assert len(said) == 1 and said[0].startswith(str(heights))
     assert "the heights run will use for milk, over those measured here" in said[0]
+
+
+def test_enroll_says_which_heights_are_rough_and_which_are_not_measured() -> None:
+    from types import SimpleNamespace
+
+    from kitchenact_cli.cli.enroll import _heights_line
+
+    def obj(height: float | None, spread: float | None) -> SimpleNamespace:
+        return SimpleNamespace(height_mm=height, height_spread_mm=spread)
+
+    models = SimpleNamespace(objects={"juice": obj(222.4, 6.0), "cereal": obj(268.9, 111.2),
+                                      "spoon": obj(None, None)})
+    line = _heights_line(models, ["cereal"])
+    assert line.startswith("heights measured from the views (mm, in the model file): juice 222 +- 6;")
+    assert "rough (views disagree, median of all): cereal 269 +- 111;" in line
+    assert "not measured (too few views measured" in line and line.endswith(
+        "spoon - give them in heights.yaml beside the models")
+    assert "rough" not in _heights_line(models, []).split(";")[1]

@@ -1,3 +1,5 @@
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -228,3 +230,57 @@ def test_an_upright_objects_height_and_footprint_come_from_its_outline(tilted) -
     assert measure_view_height(replace(tilted, rvec=None, tvec=None),
                                _upright(tilted, centre + 30 * circle, 80.0),
                                flat_tolerance=FLAT) is None
+
+
+def _views_of(calibration: CameraCalibration, footprints_mm: list[np.ndarray],
+              height_mm: float) -> tuple[list, np.ndarray]:
+    """Enrolled views of a red prism on a grey counter, one per footprint, and the counter."""
+    from pathlib import Path
+
+    from kitchenact_cli.vision.enroll import EnrolledView
+
+    background = np.full((480, 640, 3), 128, np.uint8)
+    views = []
+    for index, foot in enumerate(footprints_mm):
+        mask = _upright(calibration, foot, height_mm)
+        image = background.copy()
+        image[mask] = (40, 40, 200)
+        views.append(EnrolledView("box", Path(f"view_{index}.png"), image, mask, None))
+    return views, background
+
+
+def test_views_that_disagree_give_a_rough_height_the_median_of_those_measured(tilted) -> None:
+    from kitchenact_cli.vision.enroll import measure_height, without_shadow
+    from kitchenact_cli.vision.position import measure_view_height
+
+    config = EnrollConfig()
+    cx, cy = seen(tilted)
+    angles = np.linspace(0.0, 2 * np.pi, 120, endpoint=False)
+    tin = 35.0 * np.column_stack([np.cos(angles), np.sin(angles)])
+    places = [np.array([cx + dx, cy + dy]) for dx, dy in
+              ((-120.0, 0.0), (0.0, 80.0), (120.0, 20.0), (60.0, -90.0), (-60.0, 120.0))]
+    # a tin: its views agree, the centre height comes from their footprints
+    views, background = _views_of(tilted, [p + tin for p in places], 150.0)
+    agreed = measure_height(views, background, tilted, config)
+    assert agreed is not None and not agreed.rough
+    assert agreed.height_mm == pytest.approx(150.0, abs=9.0)
+    assert agreed.centre_height_mm is not None
+    # a long box turned differently in each view: along the line of sight it reads too tall,
+    # across it not at all, so fewer than height_min_views agree
+    box = np.array([[-20.0, -90.0], [20.0, -90.0], [20.0, 90.0], [-20.0, 90.0]])
+    turns = (0.2, 0.5, 0.9, 1.3, 2.6)
+    feet = [p + box @ np.array([[np.cos(t), np.sin(t)], [-np.sin(t), np.cos(t)]])
+            for p, t in zip(places, turns)]
+    views, background = _views_of(tilted, feet, 150.0)
+    each = [measure_view_height(tilted, without_shadow(v.bgr, background, v.mask, config),
+                                flat_tolerance=config.flat_tolerance) for v in views]
+    heights = [m.height_mm for m in each if m is not None]
+    assert len(heights) >= config.height_min_views
+    rough = measure_height(views, background, tilted, config)
+    assert rough is not None and rough.rough and rough.centre_height_mm is None
+    assert rough.views < config.height_min_views
+    assert rough.height_mm == pytest.approx(float(np.median(heights)))
+    assert rough.spread_mm == pytest.approx(max(abs(h - rough.height_mm) for h in heights))
+    # off, or with too few views measured, it is left unmeasured
+    assert measure_height(views, background, tilted, replace(config, height_rough=False)) is None
+    assert measure_height(views[:2], background, tilted, config) is None

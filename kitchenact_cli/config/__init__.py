@@ -639,7 +639,16 @@ class EnrollConfig:
         5.0, "heights: ... and this many mm", 0.0, 1000.0,
     )
     height_min_views: int = setting(
-        3, "heights: fewer views agreeing than this leave an object's height unmeasured", 1,
+        3, "heights: fewer views agreeing than this leave an object's height unmeasured "
+        "(or rough, height_rough)", 1,
+    )
+    # second look, seeds 101-104, 121-123: a tall box left unmeasured is placed through
+    # its centroid at counter height, 40-70 mm off and beyond evaluation's match_mm; the
+    # median of its views, even 50% off, halves that
+    height_rough: bool = setting(
+        True, "heights: where fewer than height_min_views views agree but at least that "
+        "many are measured, the median of those measured is the object's height (placed "
+        "by half of it, its spread in the model file); false leaves it unmeasured",
     )
     # second look, seed 111: a dark grey bowl on grey marble (0.54 of its brightness, its
     # chromaticity) read as the counter's shade, 3% of its changed pixels kept, a glass 6%;

@@ -165,11 +165,13 @@ class LeaveOneOut:
 
 @dataclass(frozen=True, slots=True)
 class EnrollResult:
-    """What :func:`enroll` produced: the models, each view's mask, and the checks."""
+    """What :func:`enroll` produced: the models, each view's mask, the checks, and the
+    heights measured (by label, for the objects enrolled now)."""
 
     models: ModelSet
     views: tuple[EnrolledView, ...]
     checks: dict[str, LeaveOneOut] = field(default_factory=dict)
+    heights: dict[str, MeasuredHeight] = field(default_factory=dict)
 
 
 # --------------------------------------------------------------------------- folders
@@ -519,18 +521,24 @@ class MeasuredHeight:
     """An object's height measured from its views (:func:`measure_height`).
 
     Attributes:
-        height_mm: median height of the views that agree.
+        height_mm: median height of the views that agree (of those measured, when rough).
         spread_mm: largest distance of those views' heights from it: how sure it is.
         centre_height_mm: the height of the visible centre (:func:`position.centre_height`)
-            over the footprints those views give.
+            over the footprints those views give; ``None`` when rough (their footprints
+            are as far off as their heights).
         views: how many views agree, of ``measured`` measured.
     """
 
     height_mm: float
     spread_mm: float
-    centre_height_mm: float
+    centre_height_mm: float | None
     views: int
     measured: int
+
+    @property
+    def rough(self) -> bool:
+        """Fewer views agree than ``height_min_views``: the median of all measured."""
+        return self.centre_height_mm is None
 
 
 def measure_height(
@@ -545,9 +553,13 @@ def measure_height(
     height and a footprint (:func:`position.measure_view_height`, which states its
     assumption on the footprint's shape; a view against it counts as not measured); the
     views within ``height_agreement`` (share of
-    their median, plus ``height_agreement_mm``) of the median are kept. ``None`` when
-    fewer than ``height_min_views`` agree: the assumption does not hold for this object
-    (a long box), and ``run`` places it as without a height.
+    their median, plus ``height_agreement_mm``) of the median are kept. Where fewer than
+    ``height_min_views`` agree (the assumption does not hold for this object: a long box;
+    or its dark side was read as shade), the median of all the views measured is a rough
+    height (``height_rough``): a tall box placed by half of even a 50% wrong height lies
+    nearer than at counter height. ``None`` when fewer than ``height_min_views`` views
+    are measured, or they disagree and ``height_rough`` is off: ``run`` places it as
+    without a height.
     """
     found = []
     for view in views:
@@ -562,7 +574,10 @@ def measure_height(
     median = float(np.median(heights))
     agree = np.abs(heights - median) <= config.height_agreement * median + config.height_agreement_mm
     if int(agree.sum()) < config.height_min_views:
-        return None
+        if not config.height_rough or len(found) < config.height_min_views:
+            return None
+        return MeasuredHeight(median, float(np.abs(heights - median).max()), None,
+                              int(agree.sum()), len(found))
     kept = [pair for pair, ok in zip(found, agree, strict=True) if ok]
     centre = centre_height(camera, [c for _, c in kept], [m.footprint_mm for m, _ in kept])
     height = float(np.median(heights[agree]))
@@ -617,6 +632,7 @@ def enroll(
 
     enrolled: list[EnrolledView] = []
     objects: dict[str, ObjectModel] = {}
+    heights: dict[str, MeasuredHeight] = {}
     if base is not None:
         from kitchenact_cli.vision.recognise import check_params
 
@@ -633,8 +649,10 @@ def enroll(
         )
         measured = (measure_height(views, background, camera, config.enroll)
                     if camera is not None and camera.rvec is not None else None)
-        if measured is not None and centre is None:
-            centre = measured.centre_height_mm
+        if measured is not None:
+            heights[label] = measured
+            if centre is None:
+                centre = measured.centre_height_mm
         objects[label] = replace(
             own, perturbed=perturbed_distances(own, views, config), centre_height_mm=centre,
             height_mm=None if measured is None else measured.height_mm,
@@ -642,7 +660,7 @@ def enroll(
         )
     models = ModelSet(params=params, objects=objects, calibration=calibration)
     models, checks = with_checks(models, config)
-    return EnrollResult(models, tuple(enrolled), checks)
+    return EnrollResult(models, tuple(enrolled), checks, heights)
 
 
 def _object_views(

@@ -267,14 +267,18 @@ def test_views_that_disagree_give_a_rough_height_the_median_of_those_measured(ti
     assert agreed.centre_height_mm is not None
     # a long box turned differently in each view: along the line of sight it reads too tall,
     # across it not at all, so fewer than height_min_views agree
-    box = np.array([[-20.0, -90.0], [20.0, -90.0], [20.0, 90.0], [-20.0, 90.0]])
-    turns = (0.2, 0.5, 0.9, 1.3, 2.6)
-    feet = [p + box @ np.array([[np.cos(t), np.sin(t)], [-np.sin(t), np.cos(t)]])
-            for p, t in zip(places, turns)]
-    views, background = _views_of(tilted, feet, 150.0)
-    each = [measure_view_height(tilted, without_shadow(v.bgr, background, v.mask, config),
-                                flat_tolerance=config.flat_tolerance) for v in views]
-    heights = [m.height_mm for m in each if m is not None]
+    def turned(footprint: np.ndarray) -> list[np.ndarray]:
+        return [p + footprint @ np.array([[np.cos(t), np.sin(t)], [-np.sin(t), np.cos(t)]])
+                for p, t in zip(places, (0.2, 0.5, 0.9, 1.3, 2.6))]
+
+    def measured_views(views: list) -> list[float]:
+        each = [measure_view_height(tilted, without_shadow(v.bgr, background, v.mask, config),
+                                    flat_tolerance=config.flat_tolerance) for v in views]
+        return [m.height_mm for m in each if m is not None]
+
+    box = np.array([[-30.0, -75.0], [30.0, -75.0], [30.0, 75.0], [-30.0, 75.0]])
+    views, background = _views_of(tilted, turned(box), 150.0)
+    heights = measured_views(views)
     assert len(heights) >= config.height_min_views
     rough = measure_height(views, background, tilted, config)
     assert rough is not None and rough.rough and rough.centre_height_mm is None
@@ -284,3 +288,11 @@ def test_views_that_disagree_give_a_rough_height_the_median_of_those_measured(ti
     # off, or with too few views measured, it is left unmeasured
     assert measure_height(views, background, tilted, replace(config, height_rough=False)) is None
     assert measure_height(views[:2], background, tilted, config) is None
+    # a spoon, long and low: its views along its length read tall, one across it shows it
+    spoon = np.array([[-15.0, -95.0], [15.0, -95.0], [15.0, 95.0], [-15.0, 95.0]])
+    views, background = _views_of(tilted, turned(spoon), 6.0)
+    assert len(measured_views(views)) >= config.height_min_views
+    assert max(measured_views(views)) > 30.0
+    assert measure_height(views, background, tilted, config) is None
+    assert measure_height(views, background, tilted,
+                          replace(config, height_rough_across=100.0)) is not None

@@ -650,6 +650,15 @@ class EnrollConfig:
         "many are measured, the median of those measured is the object's height (placed "
         "by half of it, its spread in the model file); false leaves it unmeasured",
     )
+    # both looks, enrollment views: a spoon's outline is 1.6-5.8 times wider across the
+    # line of sight than deep along it in one view at least (its rough heights 44-121
+    # mm); an upright object's at most 1.4, but where a dark side went as shade (second
+    # look 104's sugar box, 3.3; its views read 0-9 mm)
+    height_rough_across: float = setting(
+        2.0, "heights: no rough height for an object one of whose views' outline is more "
+        "than this many times wider across the line of sight than deep along it (a long, "
+        "low footprint, whose views along its length read tall)", 0.0,
+    )
     # second look, seed 111: a dark grey bowl on grey marble (0.54 of its brightness, its
     # chromaticity) read as the counter's shade, 3% of its changed pixels kept, a glass 6%;
     # other objects on both looks keep 12% (a spoon and its long shadow) or more

@@ -44,7 +44,7 @@ from kitchenact_cli.vision.geometry import (
 )
 from kitchenact_cli.user_files import quote
 from kitchenact_cli.outputs.annotate import draw_label
-from kitchenact_cli.vision.position import centre_height, measure_view_height
+from kitchenact_cli.vision.position import centre_height, height_from_outline, outline_on_counter
 from kitchenact_cli.vision.recognise import (
     METHODS,
     DescriptorParams,
@@ -557,15 +557,22 @@ def measure_height(
     ``height_min_views`` agree (the assumption does not hold for this object: a long box;
     or its dark side was read as shade), the median of all the views measured is a rough
     height (``height_rough``): a tall box placed by half of even a 50% wrong height lies
-    nearer than at counter height. ``None`` when fewer than ``height_min_views`` views
-    are measured, or they disagree and ``height_rough`` is off: ``run`` places it as
-    without a height.
+    nearer than at counter height. Not for a long, low object: a view whose outline is
+    more than ``height_rough_across`` times wider across the line of sight than deep
+    along it shows one (height stretches an outline along the line of sight alone), and
+    its views along its length read tens of mm tall. ``None`` then, when fewer than
+    ``height_min_views`` views are measured, or when they disagree and ``height_rough``
+    is off: ``run`` places it as without a height.
     """
     found = []
+    widest_across = 0.0
     for view in views:
-        outline = without_shadow(view.bgr, background, view.mask, config)
-        measured = (measure_view_height(camera, outline, flat_tolerance=config.flat_tolerance)
-                    if outline.any() else None)
+        outline = outline_on_counter(
+            camera, without_shadow(view.bgr, background, view.mask, config))
+        if outline is None:
+            continue
+        widest_across = max(widest_across, outline.across_over_along)
+        measured = height_from_outline(outline, config.flat_tolerance)
         if measured is not None:
             found.append((measured, region_from_mask(view.mask, None).centroid_px))
     if not found:
@@ -574,7 +581,8 @@ def measure_height(
     median = float(np.median(heights))
     agree = np.abs(heights - median) <= config.height_agreement * median + config.height_agreement_mm
     if int(agree.sum()) < config.height_min_views:
-        if not config.height_rough or len(found) < config.height_min_views:
+        if (not config.height_rough or len(found) < config.height_min_views
+                or widest_across > config.height_rough_across):
             return None
         return MeasuredHeight(median, float(np.abs(heights - median).max()), None,
                               int(agree.sum()), len(found))

@@ -293,6 +293,62 @@ def measure_view_height(
         under the camera (its near edge no farther from the nadir than its width: the
         outline shows no side), or when the outline breaks the assumption.
     """
+    outline = outline_on_counter(calibration, mask)
+    return None if outline is None else height_from_outline(outline, flat_tolerance)
+
+
+def height_from_outline(outline: CounterOutline, flat_tolerance: float) -> ViewHeight | None:
+    """:func:`measure_view_height` of an outline already met with the counter."""
+    nadir, along, across = outline.nadir, outline.along, outline.across
+    radial, sideways = outline.radial, outline.sideways
+    near, far = float(radial.min()), float(radial.max())
+    width = float(sideways.max() - sideways.min())
+    if near <= 0.0:
+        return None
+    k = (far - width) / near
+    if k < 1.0 - flat_tolerance:
+        return None
+    k = max(k, 1.0)
+    top_centre = nadir + along * (far - width / 2.0) + across * float(
+        (sideways.max() + sideways.min()) / 2.0)
+    foot = nadir + (top_centre - nadir) / k
+    return ViewHeight(outline.camera_height * (1.0 - 1.0 / k), (float(foot[0]), float(foot[1])))
+
+
+@dataclass(frozen=True, slots=True)
+class CounterOutline:
+    """A mask's outline met with the counter, in the frame of its line of sight.
+
+    Attributes:
+        nadir: the counter point under the camera, counter mm.
+        camera_height: the camera's height above the counter, mm.
+        along: unit vector from the nadir toward the region's centre (the line of sight).
+        across: unit vector across it.
+        radial: each outline point's distance from the nadir along ``along``, mm.
+        sideways: each outline point's offset along ``across``, mm.
+    """
+
+    nadir: npt.NDArray[np.float64]
+    camera_height: float
+    along: npt.NDArray[np.float64]
+    across: npt.NDArray[np.float64]
+    radial: npt.NDArray[np.float64]
+    sideways: npt.NDArray[np.float64]
+
+    @property
+    def across_over_along(self) -> float:
+        """The outline's width across the line of sight over its depth along it. Height
+        stretches an outline along the line of sight only, so well above 1 it shows a long,
+        low footprint turned across (a spoon), whatever the object's height."""
+        depth = float(self.radial.max() - self.radial.min())
+        return float(self.sideways.max() - self.sideways.min()) / max(depth, 1e-9)
+
+
+def outline_on_counter(
+    calibration: CameraCalibration, mask: npt.NDArray[np.bool_]
+) -> CounterOutline | None:
+    """Every outline pixel's ray met with the counter, seen from the nadir; ``None``
+    without the counter's pose, for an empty mask, or where the rays miss the counter."""
     if calibration.rvec is None or not mask.any():
         return None
     contours, _ = cv2.findContours(mask.astype(np.uint8), cv2.RETR_EXTERNAL,
@@ -312,17 +368,5 @@ def measure_view_height(
         return None
     along /= np.linalg.norm(along)
     across = np.array([-along[1], along[0]])
-    radial = (points - nadir) @ along
-    sideways = (points - nadir) @ across
-    near, far = float(radial.min()), float(radial.max())
-    width = float(sideways.max() - sideways.min())
-    if near <= 0.0:
-        return None
-    k = (far - width) / near
-    if k < 1.0 - flat_tolerance:
-        return None
-    k = max(k, 1.0)
-    top_centre = nadir + along * (far - width / 2.0) + across * float(
-        (sideways.max() + sideways.min()) / 2.0)
-    foot = nadir + (top_centre - nadir) / k
-    return ViewHeight(camera_height * (1.0 - 1.0 / k), (float(foot[0]), float(foot[1])))
+    return CounterOutline(nadir, camera_height, along, across, (points - nadir) @ along,
+                          (points - nadir) @ across)

@@ -216,6 +216,9 @@ class SessionAnalyser:
             self.timer.add(stage, seconds)
         if result.event is not None:
             self.states += 1
+        elif result.dismissed_by is not None:
+            log.debug("%.2f s: the still scene is dismissed by the %s step", frame.t,
+                      result.dismissed_by)
         return result.event
 
     def last_masks(self) -> dict[str, npt.NDArray[np.bool_]]:

@@ -36,18 +36,30 @@ def hand_in_view(hands: Sequence[HandPosition], calibration: CameraCalibration) 
         return bool(np.any((u >= 0) & (u < width) & (v >= 0) & (v < height)))
 
 
-def skin_pixels(bgr: npt.NDArray[np.uint8], region: Region) -> int:
-    """Skin-coloured pixels of a region (:data:`SKIN_YCRCB`)."""
+def skin_pixels(bgr: npt.NDArray[np.uint8], region: Region,
+                reference: npt.NDArray[np.generic] | None = None) -> int:
+    """Skin-coloured pixels of a region (:data:`SKIN_YCRCB`); with the empty counter's
+    ``reference``, only those over a counter not of skin colour itself: on a wooden
+    counter every changed pixel (a shadow, an exposure step) is of skin colour, and skin
+    tells nothing there."""
     x, y, w, h = region.bbox
-    crop = cv2.cvtColor(bgr[y : y + h, x : x + w], cv2.COLOR_BGR2YCrCb)
-    skin = cv2.inRange(crop, *SKIN_YCRCB) > 0
+    skin = _skin(bgr[y : y + h, x : x + w])
+    if reference is not None:
+        skin &= ~_skin(reference[y : y + h, x : x + w])
     return int(np.count_nonzero(skin & region.mask[y : y + h, x : x + w]))
 
 
+def _skin(bgr: npt.NDArray[np.generic]) -> npt.NDArray[np.bool_]:
+    if bgr.dtype != np.uint8:  # the segmenter's reference is a float mean of frames
+        bgr = np.clip(np.rint(bgr), 0, 255).astype(np.uint8)
+    return cv2.inRange(cv2.cvtColor(bgr, cv2.COLOR_BGR2YCrCb), *SKIN_YCRCB) > 0
+
+
 def skin_from_border(bgr: npt.NDArray[np.uint8], regions: Sequence[Region],
-                     arm_skin_px: int) -> bool:
-    """A region from the image border shows an arm's skin (``arm_skin_px`` pixels)."""
-    return any(region.touches_border and skin_pixels(bgr, region) >= arm_skin_px
+                     arm_skin_px: int, reference: npt.NDArray[np.generic] | None = None) -> bool:
+    """A region from the image border shows an arm's skin (``arm_skin_px`` pixels, over
+    a counter not of skin colour: :func:`skin_pixels`)."""
+    return any(region.touches_border and skin_pixels(bgr, region, reference) >= arm_skin_px
                for region in regions)
 
 
@@ -62,6 +74,7 @@ def entry_sides(arm_sides: Counter[str]) -> set[str]:
 def arm_in_view(
     bgr: npt.NDArray[np.uint8], regions: Sequence[Region], recognitions: Sequence[Recognition],
     entry: set[str], sides_reached: Callable[[Region], frozenset[str]], config: ArmConfig,
+    reference: npt.NDArray[np.generic] | None = None,
 ) -> bool:
     """Whether an unknown region is an arm (then the state is no static state).
 
@@ -76,7 +89,7 @@ def arm_in_view(
         if region.touches_border and region.area_px >= config.arm_area_px:
             return True
         if entry and not region.touches_border:
-            skin = skin_pixels(bgr, region)
+            skin = skin_pixels(bgr, region, reference)
             if (skin >= config.hand_skin_px and skin >= config.hand_skin_share * region.area_px
                     and entry & sides_reached(region)):
                 return True

@@ -220,7 +220,8 @@ def skin_from_border(work: StateWork) -> bool:
     recognition: a state this dismisses costs none).
     """
     return arms.skin_from_border(work.frame.bgr, work.pieces.regions,
-                                 work.config.state.skin.arm_skin_px)
+                                 work.config.state.skin.arm_skin_px,
+                                 work.tools.segmenter.reference)
 
 
 # --- recognition, the splits and the joins ---
@@ -257,7 +258,7 @@ def _arm(work: StateWork) -> bool:
     return arms.arm_in_view(
         work.frame.bgr, work.pieces.regions, work.pieces.recognitions,
         arms.entry_sides(work.memory.arm_sides), work.tools.segmenter.sides_reached,
-        work.config.state.arms)
+        work.config.state.arms, work.tools.segmenter.reference)
 
 
 def arm_before_splits(work: StateWork) -> None:
@@ -313,7 +314,8 @@ def skin_of_joined(work: StateWork) -> bool:
     """
     made = work.pieces.made_after(MADE_BY_RECOGNITION)
     return arms.skin_from_border(work.frame.bgr, [piece.region for piece in made],
-                                 work.config.state.skin.arm_skin_px)
+                                 work.config.state.skin.arm_skin_px,
+                                 work.tools.segmenter.reference)
 
 
 def arm_in_view(work: StateWork) -> bool:

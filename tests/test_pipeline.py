@@ -361,7 +361,8 @@ def test_a_state_with_a_sleeve_from_the_border_tries_no_split(lift_scene, monkey
 
 
 def test_a_hand_on_a_sleeve_of_the_counters_colour_is_no_static_state(scene, results) -> None:
-    base = counter(np.random.default_rng(3))
+    # a blue-grey counter: over one of skin colour (wood), skin tells nothing
+    base = np.ascontiguousarray(counter(np.random.default_rng(3))[..., ::-1])
     resources = load_resources(RunOptions(
         calib=scene["calib"], models=scene["root"] / "objects.yaml", recipes=scene["recipes"]))
     resources = replace(resources, background=np.clip(base, 0, 255).astype(np.uint8))

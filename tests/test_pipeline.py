@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import logging
 from collections import Counter
 from dataclasses import replace
 from pathlib import Path
@@ -549,3 +550,30 @@ def test_a_state_without_depth_on_its_first_frame_waits_for_the_next_depth_image
     # depth only on the first frame: each state waits its second, then goes without
     timed_out, none = _states_and_their_depth(scene, 10**6, 1.0)
     assert timed_out == waited and not any(none[1:])
+
+
+def test_dismissed_still_scenes_are_counted_by_the_step_that_dismissed_them(scene, results,
+                                                                           caplog) -> None:
+    resources = load_resources(RunOptions(
+        calib=scene["calib"], models=scene["root"] / "objects.yaml", recipes=scene["recipes"]))
+
+    def analysed(base: np.ndarray, arm_bgr: tuple[int, int, int]) -> SessionAnalyser:
+        analyser = SessionAnalyser(
+            replace(resources, background=np.clip(base, 0, 255).astype(np.uint8)), FPS)
+        image = np.clip(base, 0, 255).astype(np.uint8)
+        cv2.rectangle(image, (140, 170), (175, image.shape[0] - 1), arm_bgr, -1)  # a forearm
+        with caplog.at_level(logging.DEBUG, logger="kitchenact"):
+            analyser._analyse_state(Frame(0, 2.5, 0, image))
+        return analyser
+
+    skin = (90, 130, 210)
+    wood = counter(np.random.default_rng(3))
+    caplog.clear()
+    grey = analysed(np.ascontiguousarray(wood[..., ::-1]), skin)  # a blue-grey counter
+    assert grey.states == 0 and grey.dismissed == {"skin_from_border": 1}
+    assert "2.50 s: the still scene is dismissed by the skin_from_border step" in caplog.text
+    # over a counter of skin colour a forearm of the counter's own colour, dimmed as a
+    # shade would be, is not taken for skin (the still scene is analysed)
+    shade = tuple(int(c) for c in (wood.reshape(-1, 3).mean(0) * 0.8))
+    on_wood = analysed(wood, shade)
+    assert "skin_from_border" not in on_wood.dismissed

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import logging
 import time
-from collections import defaultdict
+from collections import Counter, defaultdict
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -126,6 +126,7 @@ class SessionAnalyser:
         )
         self._present: dict[str, tuple[str, float, float]] = {}
         self.states = 0
+        self.dismissed: Counter[str] = Counter()  # still scenes dismissed, by step
         self.last_state: StateResult | None = None  # the last analysed state (its timings)
         self._pending_first = resources.background is None
         # a recording's depth may come at a lower rate than its colour: a state's first
@@ -217,6 +218,7 @@ class SessionAnalyser:
         if result.event is not None:
             self.states += 1
         elif result.dismissed_by is not None:
+            self.dismissed[result.dismissed_by] += 1
             log.debug("%.2f s: the still scene is dismissed by the %s step", frame.t,
                       result.dismissed_by)
         return result.event
@@ -324,6 +326,11 @@ def analyse(
         )
     episodes = analyser.finish()
     timing = analyser.timer.means_ms()
+    if analyser.dismissed:
+        log.info("%s: %d still scenes analysed, %d dismissed as no static state (%s; "
+                 "docs/steps.md says what each step looks for, -v lists them)", out_dir.name,
+                 analyser.states, sum(analyser.dismissed.values()),
+                 ", ".join(f"{step} {count}" for step, count in analyser.dismissed.most_common()))
     report = SessionReport(
         session=out_dir.name,
         out_dir=out_dir,

@@ -227,8 +227,13 @@ class SessionAnalyser:
         """Full-frame masks of the last analysed state's objects, by id."""
         return {object_id: r.mask for object_id, r in self.memory.regions.items()}
 
-    def finish(self) -> tuple[Episode, ...]:
-        """Close the last episode."""
+    def finish(self, session: str) -> tuple[Episode, ...]:
+        """Close the last episode; say how many still scenes were dismissed, by step."""
+        if self.dismissed:
+            log.info("%s: %d still scenes analysed, %d dismissed as no static state (%s; "
+                     "docs/steps.md says what each step looks for, -v lists them)", session,
+                     self.states, sum(self.dismissed.values()),
+                     ", ".join(f"{step} {n}" for step, n in self.dismissed.most_common()))
         return self.scorer.finish()
 
 
@@ -324,13 +329,8 @@ def analyse(
             f"{source.path}: the recording holds no colour frame (empty, or --start/--end "
             "outside it); check the file and the time range"
         )
-    episodes = analyser.finish()
+    episodes = analyser.finish(out_dir.name)
     timing = analyser.timer.means_ms()
-    if analyser.dismissed:
-        log.info("%s: %d still scenes analysed, %d dismissed as no static state (%s; "
-                 "docs/steps.md says what each step looks for, -v lists them)", out_dir.name,
-                 analyser.states, sum(analyser.dismissed.values()),
-                 ", ".join(f"{step} {count}" for step, count in analyser.dismissed.most_common()))
     report = SessionReport(
         session=out_dir.name,
         out_dir=out_dir,

@@ -424,6 +424,7 @@ def test_enroll_says_which_heights_are_rough_and_which_are_not_measured() -> Non
     line = _heights_line(models, ["cereal"])
     assert line.startswith("heights measured from the views (mm, in the model file): juice 222 +- 6;")
     assert "rough (views disagree, median of all): cereal 269 +- 111;" in line
-    assert "not measured (too few views measured" in line and line.endswith(
+    assert "not measured (too few views measured, or a long, low footprint" in line
+    assert line.endswith(
         "spoon - give them in heights.yaml beside the models")
     assert "rough" not in _heights_line(models, []).split(";")[1]

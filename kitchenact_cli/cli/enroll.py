@@ -52,8 +52,8 @@ def _heights_line(models: Any, rough_labels: Collection[str] = ()) -> str:
     if rough:
         text += f"; rough (views disagree, median of all): {listed(rough)}"
     if missing:
-        text += (f"; not measured (too few views measured, see docs/untuned.md): "
-                 f"{', '.join(missing)}")
+        text += (f"; not measured (too few views measured, or a long, low footprint; see "
+                 f"docs/untuned.md): {', '.join(missing)}")
     if rough or missing:
         text += " - give them in heights.yaml beside the models"
     return text

@@ -511,6 +511,29 @@ def test_a_thin_objects_piece_off_its_end_is_joined_by_a_neck(handle_end) -> Non
     assert cv2.connectedComponents(mask.astype(np.uint8))[0] == 2  # one piece
 
 
+def test_a_thin_objects_two_pieces_recognised_alike_are_joined_by_a_neck() -> None:
+    # the handle and the bowl each recognised as the spoon (its colours are in both), 12
+    # px apart: beyond join_same_object's gap, two spoons until the neck joins them
+    handle, bowl = _handle_and_bowl((90, 100))
+    regions = [region_from_mask(handle, None), region_from_mask(bowl, None)]
+
+    def recognise(parts) -> list[Recognition]:
+        out = []
+        for part in parts:
+            whole = bool(part.mask[handle].all() and part.mask[bowl].all())
+            out.append(Recognition("spoon", 0.31 if whole else 0.30, "spoon", "v"))
+        return out
+
+    found = recognise(regions)
+    assert [f.label for f in found] == ["spoon", "spoon"]
+    mask = _joined_spoon(regions, found, recognise, handle, bowl)
+    assert cv2.connectedComponents(mask.astype(np.uint8))[0] == 2  # one piece, by a neck
+    # two spoons side by side (the union more than one): they stay two
+    joined, _ = _joined(regions, found, recognise, None, fits_one=lambda union, label: False,
+                        size_gap=lambda region, label: 0.0)
+    assert [r.bbox for r in joined] == [r.bbox for r in regions]
+
+
 def test_a_thin_objects_two_unknown_pieces_are_joined_by_a_neck() -> None:
     # neither the handle nor the bowl is enough of the spoon to be recognised alone, and
     # they lie farther apart than the pieces of a region cut by a shadow (14 px)

@@ -233,11 +233,12 @@ class JoinNeckConfig:
 
 @dataclass(frozen=True, slots=True)
 class JoinThinNeckConfig(JoinNeckConfig):
-    """join_thin_neck: a thin object's piece off the recognised rest, joined by a neck."""
+    """join_thin_neck: a thin object's piece off the recognised rest (unknown, or
+    recognised as the same object), joined by a neck."""
 
     distance_slack: float = setting(
-        0.05, "how much farther (relative) from its views than the recognised piece the "
-        "union may be (the small piece adds little to the colours)", 0.0,
+        0.05, "how much farther (relative) from its views than the recognised piece (the "
+        "farther of two) the union may be (the small piece adds little to the colours)", 0.0,
     )
 
 

@@ -115,21 +115,33 @@ def join_far_piece(pieces: Pieces, joiner: Joiner, config: StateConfig) -> None:
 
 
 def join_thin_neck(pieces: Pieces, joiner: Joiner, config: StateConfig) -> None:
-    """An unknown piece and a recognised one, apart and thin together (a spoon's bowl off
-    its handle, the steel neck lost to the cleaning), are joined by a straight neck between
-    their nearest points when that is the recognised object, no larger than one and no
-    farther from its views than the recognised piece by more than the slack (the small
-    piece adds little to the colours), whatever its size (a thin object's region is its
-    shadow as much as itself).
+    """An unknown piece and a recognised one, or two recognised as the same object, apart
+    and thin together (a spoon's bowl off its handle, the steel neck lost to the
+    cleaning), are joined by a straight neck between their nearest points when that is
+    the recognised object, no larger than one and no farther from its views than the
+    recognised piece (the farther of two) by more than the slack (the small piece adds
+    little to the colours), whatever its size (a thin object's region is its shadow as
+    much as itself).
     """
     if joiner.size_gap is None:
         return
     section = config.join_thin_neck
+    one_known = _rest_of_known(joiner, section.distance_slack, by_size=False)
+
+    def accept(union: Region, together: Recognition, first: Piece, second: Piece) -> bool:
+        if not _same_known(first, second):
+            return one_known(union, together, first, second)
+        farther = max(first.found.distance, second.found.distance)
+        return (together.label == first.label
+                and together.distance < farther * (1.0 + section.distance_slack)
+                and joiner.one(union, first.label))
+
     _joined_pairs(
         pieces, joiner, "join_thin_neck", section.gap_px,
-        joinable=lambda first, second: (_one_known(first, second)
+        joinable=lambda first, second: ((_one_known(first, second)
+                                         or _same_known(first, second))
                                         and _thin_apart(first, second, section)),
-        accept=_rest_of_known(joiner, section.distance_slack, by_size=False),
+        accept=accept,
         joined_mask=lambda a, b: _bridged(a, b, section.neck_px))
 
 
@@ -194,6 +206,10 @@ def _rest_of_known(joiner: Joiner, slack: float, by_size: bool) -> _Accept:
 
 def _one_known(first: Piece, second: Piece) -> bool:
     return (first.label == UNKNOWN) != (second.label == UNKNOWN)
+
+
+def _same_known(first: Piece, second: Piece) -> bool:
+    return first.label != UNKNOWN and first.label == second.label
 
 
 def _thin_apart(first: Piece, second: Piece, section: JoinNeckConfig) -> bool:

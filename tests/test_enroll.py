@@ -428,3 +428,31 @@ def test_enroll_says_which_heights_are_rough_and_which_are_not_measured() -> Non
     assert line.endswith(
         "spoon - give them in heights.yaml beside the models")
     assert "rough" not in _heights_line(models, []).split(";")[1]
+
+
+def test_a_view_that_holds_a_sliver_of_the_object_is_left_out(caplog) -> None:
+    from types import SimpleNamespace
+
+    from kitchenact_cli.config import EnrollConfig
+    from kitchenact_cli.vision.enroll import EnrolledView, _without_partial_views
+
+    def views(*areas_mm2: float) -> list[EnrolledView]:
+        return [EnrolledView("glass", Path(f"view_{i}.jpg"), None, None,
+                             SimpleNamespace(descriptor=SimpleNamespace(area_mm2=a, area_px=0.0)))
+                for i, a in enumerate(areas_mm2, 1)]
+
+    config = EnrollConfig()
+    # a clear glass: in two views the shade tests found only a sliver of it
+    glass = views(9000.0, 1000.0, 12000.0, 900.0, 11900.0)
+    kept = _without_partial_views("glass", glass, 5, config)
+    assert [v.path.name for v in kept] == ["view_1.jpg", "view_3.jpg", "view_5.jpg"]
+    assert sum("taken for a part found" in r.message for r in caplog.records) == 2
+    # it keeps min_views, the largest of the small ones first
+    kept = _without_partial_views("glass", glass, 5, replace(config, min_views=4))
+    assert [v.path.name for v in kept] == ["view_1.jpg", "view_2.jpg", "view_3.jpg",
+                                           "view_5.jpg"]
+    # views of one size give or take a tall object's perspective stay, and 0 keeps all
+    spoon = views(4000.0, 1500.0, 4200.0, 3900.0, 5000.0)
+    assert _without_partial_views("spoon", spoon, 5, config) == spoon
+    assert _without_partial_views("glass", glass, 5,
+                                  replace(config, partial_view_share=0.0)) == glass

@@ -677,6 +677,14 @@ class EnrollConfig:
         "while an object keeps at least this many; with fewer, enroll stops with an error",
         1,
     )
+    # both looks: an object's views lie at 0.37-3 of their median area on the counter,
+    # but where the shade tests found only a sliver of a clear glass (second look 122:
+    # 0.10 and 0.11), and every sliver of the counter's colour then matched it
+    partial_view_share: float = setting(
+        0.25, "a view whose mask covers less than this share of the object's median view "
+        "area (on the counter) is a part found, not the object: left out with a warning "
+        "while the object keeps min_views; 0: every view kept", 0.0, 1.0,
+    )
 
 
 @dataclass(frozen=True, slots=True)

@@ -703,7 +703,29 @@ def _object_views(
     for exc in empty:
         log.warning("%s; that view is left out (%s keeps %d of %d views)", exc, label,
                     len(views), len(paths))
-    return views
+    return _without_partial_views(label, views, len(paths), config.enroll)
+
+
+def _without_partial_views(label: str, views: list[EnrolledView], taken: int,
+                           config: EnrollConfig) -> list[EnrolledView]:
+    """The views but those whose mask is a part of the object (``partial_view_share`` of
+    the median view's area on the counter, px where unknown), smallest first, while
+    ``min_views`` remain: every part of the counter's colour would match such a view."""
+    if config.partial_view_share <= 0 or len(views) <= config.min_views:
+        return views
+    areas = np.array([v.model.descriptor.area_mm2 or v.model.descriptor.area_px
+                      for v in views], np.float64)
+    least = config.partial_view_share * float(np.median(areas))
+    kept = list(views)
+    for index in np.argsort(areas):
+        if areas[index] >= least or len(kept) <= config.min_views:
+            break
+        kept.remove(views[index])
+        log.warning("%s: %s covers %.0f%% of the object's median view; it is taken for a "
+                    "part found and left out (%s keeps %d of %d views; retake it, or check "
+                    "it with --preview)", label, views[index].path.name,
+                    100.0 * areas[index] / float(np.median(areas)), label, len(kept), taken)
+    return kept
 
 
 def _views_found(

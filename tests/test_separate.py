@@ -512,8 +512,10 @@ def test_a_thin_objects_piece_off_its_end_is_joined_by_a_neck(handle_end) -> Non
 
 
 def test_a_thin_objects_two_pieces_recognised_alike_are_joined_by_a_neck() -> None:
-    # the handle and the bowl each recognised as the spoon (its colours are in both), 12
-    # px apart: beyond join_same_object's gap, two spoons until the neck joins them
+    # the handle and the bowl each recognised as the spoon, 12 px apart: beyond
+    # join_same_object's gap, two spoons until the neck joins them. Each piece alone
+    # matches the views far better than the whole (seed 101: 0.007 and 0.012, the
+    # whole 0.09): the union need only be the spoon, and one
     handle, bowl = _handle_and_bowl((90, 100))
     regions = [region_from_mask(handle, None), region_from_mask(bowl, None)]
 
@@ -521,7 +523,7 @@ def test_a_thin_objects_two_pieces_recognised_alike_are_joined_by_a_neck() -> No
         out = []
         for part in parts:
             whole = bool(part.mask[handle].all() and part.mask[bowl].all())
-            out.append(Recognition("spoon", 0.31 if whole else 0.30, "spoon", "v"))
+            out.append(Recognition("spoon", 0.31 if whole else 0.02, "spoon", "v"))
         return out
 
     found = recognise(regions)

@@ -237,8 +237,9 @@ class JoinThinNeckConfig(JoinNeckConfig):
     recognised as the same object), joined by a neck."""
 
     distance_slack: float = setting(
-        0.05, "how much farther (relative) from its views than the recognised piece (the "
-        "farther of two) the union may be (the small piece adds little to the colours)", 0.0,
+        0.05, "how much farther (relative) from its views than the recognised piece the "
+        "union with an unknown piece may be (the small piece adds little to the colours)",
+        0.0,
     )
 
 

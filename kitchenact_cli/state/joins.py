@@ -118,8 +118,8 @@ def join_thin_neck(pieces: Pieces, joiner: Joiner, config: StateConfig) -> None:
     """An unknown piece and a recognised one, or two recognised as the same object, apart
     and thin together (a spoon's bowl off its handle, the steel neck lost to the
     cleaning), are joined by a straight neck between their nearest points when that is
-    the recognised object, no larger than one and no farther from its views than the
-    recognised piece (the farther of two) by more than the slack (the small piece adds
+    the recognised object and no larger than one; beside an unknown piece, also no farther
+    from its views than the recognised piece by more than the slack (the small piece adds
     little to the colours), whatever its size (a thin object's region is its shadow as
     much as itself).
     """
@@ -131,10 +131,9 @@ def join_thin_neck(pieces: Pieces, joiner: Joiner, config: StateConfig) -> None:
     def accept(union: Region, together: Recognition, first: Piece, second: Piece) -> bool:
         if not _same_known(first, second):
             return one_known(union, together, first, second)
-        farther = max(first.found.distance, second.found.distance)
-        return (together.label == first.label
-                and together.distance < farther * (1.0 + section.distance_slack)
-                and joiner.one(union, first.label))
+        # each piece alone can match the views far better than the spoon whole (its
+        # bowl's colours alone, 0.007; the whole 0.09): the union need only be it, and one
+        return together.label == first.label and joiner.one(union, first.label)
 
     _joined_pairs(
         pieces, joiner, "join_thin_neck", section.gap_px,

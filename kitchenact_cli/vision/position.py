@@ -290,8 +290,11 @@ def measure_view_height(
 
     Returns:
         ``None`` without the counter's pose, for an empty mask, when the object stands
-        under the camera (its near edge no farther from the nadir than its width: the
-        outline shows no side), or when the outline breaks the assumption.
+        over the point under the camera (its outline reaches the nadir: no near edge on
+        the counter to read), or when the outline breaks the assumption. Near the nadir
+        (a near edge closer than the outline is wide) a footprint not quite as deep as
+        wide moves ``k`` by its mismatch over ``near``: such views are measured, but read
+        hundreds of mm off (second look 123's cereal box, 673-752 mm against 280).
     """
     outline = outline_on_counter(calibration, mask)
     return None if outline is None else height_from_outline(outline, flat_tolerance)

@@ -15,8 +15,9 @@ GREY_BGR = (128, 128, 128)
 
 def _scene(counter: tuple[int, int, int], patch: tuple[int, int, int], dim: float = 1.0):
     """An empty counter, and a frame with a patch from the right border over it."""
+    # a mean of frames: not whole grey levels
     reference = np.empty((120, 160, 3), np.float32)
-    reference[:] = counter
+    reference[:] = np.array(counter, np.float32) + 0.37
     frame = np.clip(reference, 0, 255).astype(np.uint8)
     frame[40:80, 100:] = np.clip(np.array(patch) * dim, 0, 255).astype(np.uint8)
     mask = np.zeros(frame.shape[:2], bool)

@@ -423,11 +423,14 @@ def test_enroll_says_which_heights_are_rough_and_which_are_not_measured() -> Non
                                       "spoon": obj(None, None)})
     line = _heights_line(models, ["cereal"])
     assert line.startswith("heights measured from the views (mm, in the model file): juice 222 +- 6;")
-    assert "rough (views disagree, median of all): cereal 269 +- 111;" in line
-    assert "not measured (too few views measured, or a long, low footprint" in line
+    assert "rough (views disagree, median of those measured): cereal 269 +- 111;" in line
+    assert "not measured (too few views measured, or a long, low footprint, or " in line
     assert line.endswith(
         "spoon - give them in heights.yaml beside the models")
-    assert "rough" not in _heights_line(models, []).split(";")[1]
+    # not named rough: listed with the measured ones
+    assert _heights_line(models, []).startswith(
+        "heights measured from the views (mm, in the model file): juice 222 +- 6, cereal "
+        "269 +- 111; not measured")
 
 
 def test_a_view_that_holds_a_sliver_of_the_object_is_left_out(caplog) -> None:
@@ -456,3 +459,9 @@ def test_a_view_that_holds_a_sliver_of_the_object_is_left_out(caplog) -> None:
     assert _without_partial_views("spoon", spoon, 5, config) == spoon
     assert _without_partial_views("glass", glass, 5,
                                   replace(config, partial_view_share=0.0)) == glass
+    # a view's area on the counter not known (above the horizon): all are taken in px
+    odd = [EnrolledView("cup", Path(f"view_{i}.jpg"), None, None, SimpleNamespace(
+        descriptor=SimpleNamespace(area_mm2=mm2, area_px=px))) for i, (mm2, px) in
+        enumerate([(9000.0, 2000.0), (float("nan"), 2100.0), (9500.0, 2050.0),
+                   (9200.0, 1950.0), (8800.0, 2020.0)], 1)]
+    assert _without_partial_views("cup", odd, 5, config) == odd

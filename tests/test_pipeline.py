@@ -576,4 +576,10 @@ def test_dismissed_still_scenes_are_counted_by_the_step_that_dismissed_them(scen
     # shade would be, is not taken for skin (the still scene is analysed)
     shade = tuple(int(c) for c in (wood.reshape(-1, 3).mean(0) * 0.8))
     on_wood = analysed(wood, shade)
-    assert "skin_from_border" not in on_wood.dismissed
+    assert on_wood.states == 1 and not on_wood.dismissed
+    # the session's line says how many were dismissed, by step
+    caplog.clear()
+    with caplog.at_level(logging.INFO, logger="kitchenact"):
+        grey.finish("coffee")
+    assert ("coffee: 0 still scenes analysed, 1 dismissed as no static state "
+            "(skin_from_border 1;") in caplog.text

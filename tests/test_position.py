@@ -294,5 +294,5 @@ def test_views_that_disagree_give_a_rough_height_the_median_of_those_measured(ti
     assert len(measured_views(views)) >= config.height_min_views
     assert max(measured_views(views)) > 30.0
     assert measure_height(views, background, tilted, config) is None
-    assert measure_height(views, background, tilted,
-                          replace(config, height_rough_across=100.0)) is not None
+    loose = measure_height(views, background, tilted, replace(config, height_rough_across=100.0))
+    assert loose is not None and loose.rough and loose.height_mm > 30.0

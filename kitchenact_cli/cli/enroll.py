@@ -38,7 +38,7 @@ def _view_count(folder: Path, add: list[Path]) -> int:
 
 def _heights_line(models: Any, rough_labels: Collection[str] = ()) -> str:
     """The heights measured from the views (model file's height_mm), each +- its spread;
-    those whose views disagreed (``rough_labels``, the median of all) apart."""
+    those whose views disagreed (``rough_labels``, the median of those measured) apart."""
     def listed(labels: Iterable[str]) -> str:
         return ", ".join(f"{label} {models.objects[label].height_mm:.0f} +- "
                          f"{models.objects[label].height_spread_mm or 0.0:.0f}" for label in labels)
@@ -50,10 +50,10 @@ def _heights_line(models: Any, rough_labels: Collection[str] = ()) -> str:
     text = "heights measured from the views (mm, in the model file): " + (
         listed(measured) or "none")
     if rough:
-        text += f"; rough (views disagree, median of all): {listed(rough)}"
+        text += f"; rough (views disagree, median of those measured): {listed(rough)}"
     if missing:
-        text += (f"; not measured (too few views measured, or a long, low footprint; see "
-                 f"docs/untuned.md): {', '.join(missing)}")
+        text += (f"; not measured (too few views measured, or a long, low footprint, or "
+                 f"enroll.height_rough off; see docs/untuned.md): {', '.join(missing)}")
     if rough or missing:
         text += " - give them in heights.yaml beside the models"
     return text

@@ -648,12 +648,13 @@ class EnrollConfig:
     height_rough: bool = setting(
         True, "heights: where fewer than height_min_views views agree but at least that "
         "many are measured, the median of those measured is the object's height (placed "
-        "by half of it, its spread in the model file); false leaves it unmeasured",
+        "by half of it, or by --positions' centre height; its spread in the model file); "
+        "false leaves it unmeasured",
     )
     # both looks, enrollment views: a spoon's outline is 1.6-5.8 times wider across the
-    # line of sight than deep along it in one view at least (its rough heights 44-121
-    # mm); an upright object's at most 1.4, but where a dark side went as shade (second
-    # look 104's sugar box, 3.3; its views read 0-9 mm)
+    # line of sight than deep along it in one view at least; above 2 its rough heights
+    # were 44-121 mm, below (1.6-1.9) 7-12 mm. An upright object's at most 1.4, but where
+    # a dark side went as shade (second look 104's sugar box, 3.3; its views read 0-9 mm)
     height_rough_across: float = setting(
         2.0, "heights: no rough height for an object one of whose views' outline is more "
         "than this many times wider across the line of sight than deep along it (a long, "
@@ -679,7 +680,8 @@ class EnrollConfig:
     )
     # both looks: an object's views lie at 0.37-3 of their median area on the counter,
     # but where the shade tests found only a sliver of a clear glass (second look 122:
-    # 0.10 and 0.11), and every sliver of the counter's colour then matched it
+    # 0.10 and 0.11, 900 and 1,031 mm^2), and every sliver of the counter's colour then
+    # matched it
     partial_view_share: float = setting(
         0.25, "a view whose mask covers less than this share of the object's median view "
         "area (on the counter) is a part found, not the object: left out with a warning "

@@ -217,7 +217,9 @@ def hand_in_view(work: StateWork) -> bool:
 
 def skin_from_border(work: StateWork) -> bool:
     """Dismiss the state when a region from the image border shows an arm's skin (before
-    recognition: a state this dismisses costs none).
+    recognition: a state this dismisses costs none). Skin counts only over a counter not
+    of skin colour itself: over a wooden one an arm is told by its size instead
+    (``arm_in_view``).
     """
     return arms.skin_from_border(work.frame.bgr, work.pieces.regions,
                                  work.config.state.skin.arm_skin_px,
@@ -310,7 +312,8 @@ def keep_partial_labels(work: StateWork) -> None:
 
 def skin_of_joined(work: StateWork) -> bool:
     """Dismiss the state when the pieces the splits and joins made show an arm's skin from
-    the border (pieces joined can show more skin together).
+    the border (pieces joined can show more skin together; skin over a counter not of
+    skin colour, as in ``skin_from_border``).
     """
     made = work.pieces.made_after(MADE_BY_RECOGNITION)
     return arms.skin_from_border(work.frame.bgr, [piece.region for piece in made],
@@ -320,7 +323,8 @@ def skin_of_joined(work: StateWork) -> bool:
 
 def arm_in_view(work: StateWork) -> bool:
     """Dismiss the state when an unknown region is an arm: a long sleeve from the border,
-    or a hand mostly of skin reaching the side the session's arms come in from.
+    or a hand mostly of skin (over a counter not of skin colour) reaching the side the
+    session's arms come in from.
     """
     return _arm(work)
 

@@ -534,11 +534,7 @@ class MeasuredHeight:
     centre_height_mm: float | None
     views: int
     measured: int
-
-    @property
-    def rough(self) -> bool:
-        """Fewer views agree than ``height_min_views``: the median of all measured."""
-        return self.centre_height_mm is None
+    rough: bool = False  # fewer views agree than height_min_views: the median of those measured
 
 
 def measure_height(
@@ -585,7 +581,7 @@ def measure_height(
                 or widest_across > config.height_rough_across):
             return None
         return MeasuredHeight(median, float(np.abs(heights - median).max()), None,
-                              int(agree.sum()), len(found))
+                              int(agree.sum()), len(found), rough=True)
     kept = [pair for pair, ok in zip(found, agree, strict=True) if ok]
     centre = centre_height(camera, [c for _, c in kept], [m.footprint_mm for m, _ in kept])
     height = float(np.median(heights[agree]))
@@ -709,23 +705,26 @@ def _object_views(
 def _without_partial_views(label: str, views: list[EnrolledView], taken: int,
                            config: EnrollConfig) -> list[EnrolledView]:
     """The views but those whose mask is a part of the object (``partial_view_share`` of
-    the median view's area on the counter, px where unknown), smallest first, while
-    ``min_views`` remain: every part of the counter's colour would match such a view."""
+    the median view's area on the counter, px where some area on it is not known),
+    smallest first, while ``min_views`` remain: every part of the counter's colour would
+    match such a view."""
     if config.partial_view_share <= 0 or len(views) <= config.min_views:
         return views
-    areas = np.array([v.model.descriptor.area_mm2 or v.model.descriptor.area_px
-                      for v in views], np.float64)
-    least = config.partial_view_share * float(np.median(areas))
-    kept = list(views)
+    areas = np.array([v.model.descriptor.area_mm2 for v in views], np.float64)
+    if not np.all(np.isfinite(areas) & (areas > 0)):
+        areas = np.array([v.model.descriptor.area_px for v in views], np.float64)
+    median = float(np.median(areas))
+    left_out: set[int] = set()
     for index in np.argsort(areas):
-        if areas[index] >= least or len(kept) <= config.min_views:
+        if areas[index] >= config.partial_view_share * median \
+                or len(views) - len(left_out) <= config.min_views:
             break
-        kept.remove(views[index])
+        left_out.add(int(index))
         log.warning("%s: %s covers %.0f%% of the object's median view; it is taken for a "
-                    "part found and left out (%s keeps %d of %d views; retake it, or check "
-                    "it with --preview)", label, views[index].path.name,
-                    100.0 * areas[index] / float(np.median(areas)), label, len(kept), taken)
-    return kept
+                    "part found and left out (%s keeps %d of %d views; retake it)", label,
+                    views[index].path.name, 100.0 * areas[index] / median, label,
+                    len(views) - len(left_out), taken)
+    return [view for index, view in enumerate(views) if index not in left_out]
 
 
 def _views_found(

@@ -416,19 +416,21 @@ def test_enroll_says_which_heights_are_rough_and_which_are_not_measured() -> Non
 
     from kitchenact_cli.cli.enroll import _heights_line
 
-    def obj(height: float | None, spread: float | None) -> SimpleNamespace:
-        return SimpleNamespace(height_mm=height, height_spread_mm=spread)
+    def obj(height: float | None, spread: float | None, rough: bool = False) -> SimpleNamespace:
+        return SimpleNamespace(height_mm=height, height_spread_mm=spread, height_rough=rough)
 
-    models = SimpleNamespace(objects={"juice": obj(222.4, 6.0), "cereal": obj(268.9, 111.2),
+    models = SimpleNamespace(objects={"juice": obj(222.4, 6.0),
+                                      "cereal": obj(268.9, 111.2, rough=True),
                                       "spoon": obj(None, None)})
-    line = _heights_line(models, ["cereal"])
+    line = _heights_line(models)
     assert line.startswith("heights measured from the views (mm, in the model file): juice 222 +- 6;")
     assert "rough (views disagree, median of those measured): cereal 269 +- 111;" in line
     assert "not measured (too few views measured, or a long, low footprint, or " in line
     assert line.endswith(
         "spoon - give them in heights.yaml beside the models")
     # not named rough: listed with the measured ones
-    assert _heights_line(models, []).startswith(
+    models.objects["cereal"].height_rough = False
+    assert _heights_line(models).startswith(
         "heights measured from the views (mm, in the model file): juice 222 +- 6, cereal "
         "269 +- 111; not measured")
 

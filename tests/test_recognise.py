@@ -778,11 +778,21 @@ def test_elongation_travels_in_the_model_file_and_is_checked(models, tmp_path: P
 def test_measured_heights_travel_in_the_model_file_and_are_checked(models, tmp_path: Path) -> None:
     model_set, _, _ = models
     cup = replace(model_set.objects["cup"], height_mm=91.5, height_spread_mm=2.5)
+    milk = replace(model_set.objects["milk"], height_mm=180.0, height_spread_mm=60.0,
+                   height_rough=True)
     path = tmp_path / "objects.yaml"
-    save_models(path, replace(model_set, objects={**model_set.objects, "cup": cup}))
+    save_models(path, replace(model_set, objects={**model_set.objects, "cup": cup,
+                                                  "milk": milk}))
     loaded = load_models(path)
     assert (loaded.objects["cup"].height_mm, loaded.objects["cup"].height_spread_mm) == (91.5, 2.5)
-    assert loaded.objects["milk"].height_mm is None
+    assert not loaded.objects["cup"].height_rough
+    assert loaded.objects["milk"].height_rough and loaded.objects["milk"].height_mm == 180.0
+    assert next(o for k, o in loaded.objects.items() if k not in ("cup", "milk")).height_mm is None
+    text = path.read_text()
+    path.write_text(text.replace("height_rough: true", "height_rough: maybe"))
+    with pytest.raises(ModelError, match="height_rough must be true or false"):
+        load_models(path)
+    path.write_text(text)
     path.write_text(path.read_text().replace("height_mm: 91.5", "height_mm: tall"))
     with pytest.raises(ModelError, match="height_mm must be a height"):
         load_models(path)

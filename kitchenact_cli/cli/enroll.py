@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import logging
-from collections.abc import Collection, Iterable
+from collections.abc import Iterable
 from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any
@@ -36,16 +36,17 @@ def _view_count(folder: Path, add: list[Path]) -> int:
         return 0  # enroll() reports the problem itself
 
 
-def _heights_line(models: Any, rough_labels: Collection[str] = ()) -> str:
+def _heights_line(models: Any) -> str:
     """The heights measured from the views (model file's height_mm), each +- its spread;
-    those whose views disagreed (``rough_labels``, the median of those measured) apart."""
+    those whose views disagreed (``height_rough``, the median of those measured) apart."""
     def listed(labels: Iterable[str]) -> str:
         return ", ".join(f"{label} {models.objects[label].height_mm:.0f} +- "
                          f"{models.objects[label].height_spread_mm or 0.0:.0f}" for label in labels)
 
     measured = [label for label, obj in models.objects.items()
-                if obj.height_mm is not None and label not in rough_labels]
-    rough = [label for label in models.objects if label in rough_labels]
+                if obj.height_mm is not None and not obj.height_rough]
+    rough = [label for label, obj in models.objects.items()
+             if obj.height_mm is not None and obj.height_rough]
     missing = [label for label, obj in models.objects.items() if obj.height_mm is None]
     text = "heights measured from the views (mm, in the model file): " + (
         listed(measured) or "none")
@@ -249,8 +250,7 @@ def enroll(
                 pair.spread,
             )
     if camera is not None and camera.rvec is not None:
-        out.print(_heights_line(result.models, [label for label, height in result.heights.items()
-                                                if height.rough]))
+        out.print(_heights_line(result.models))
     _warn_heights_beside(out_path, result.models)
     out.print(f"wrote {out_path} ({len(result.models.objects)} objects)")
     if preview is not None:

@@ -165,13 +165,11 @@ class LeaveOneOut:
 
 @dataclass(frozen=True, slots=True)
 class EnrollResult:
-    """What :func:`enroll` produced: the models, each view's mask, the checks, and the
-    heights measured (by label, for the objects enrolled now)."""
+    """What :func:`enroll` produced: the models, each view's mask, and the checks."""
 
     models: ModelSet
     views: tuple[EnrolledView, ...]
     checks: dict[str, LeaveOneOut] = field(default_factory=dict)
-    heights: dict[str, MeasuredHeight] = field(default_factory=dict)
 
 
 # --------------------------------------------------------------------------- folders
@@ -636,7 +634,6 @@ def enroll(
 
     enrolled: list[EnrolledView] = []
     objects: dict[str, ObjectModel] = {}
-    heights: dict[str, MeasuredHeight] = {}
     if base is not None:
         from kitchenact_cli.vision.recognise import check_params
 
@@ -653,18 +650,17 @@ def enroll(
         )
         measured = (measure_height(views, background, camera, config.enroll)
                     if camera is not None and camera.rvec is not None else None)
-        if measured is not None:
-            heights[label] = measured
-            if centre is None:
-                centre = measured.centre_height_mm
+        if measured is not None and centre is None:
+            centre = measured.centre_height_mm
         objects[label] = replace(
             own, perturbed=perturbed_distances(own, views, config), centre_height_mm=centre,
             height_mm=None if measured is None else measured.height_mm,
             height_spread_mm=None if measured is None else measured.spread_mm,
+            height_rough=measured is not None and measured.rough,
         )
     models = ModelSet(params=params, objects=objects, calibration=calibration)
     models, checks = with_checks(models, config)
-    return EnrollResult(models, tuple(enrolled), checks, heights)
+    return EnrollResult(models, tuple(enrolled), checks)
 
 
 def _object_views(

@@ -21,6 +21,8 @@ Model file (YAML, readable, written atomically; see :func:`save_models`)::
                                      # (enroll --positions, else measured)
         height_mm: float             # optional: the height enroll measured from the views
         height_spread_mm: float      # ... and how far the agreeing views lie from it
+        height_rough: true           # optional: the views disagreed, height_mm is the
+                                     # median of those measured
         views:
           - {file, area_px, area_mm2, mean_lightness,
              busy: float,                       # optional: busy_share of the view
@@ -96,6 +98,8 @@ class ObjectModel:
     # that agree lie from it; None: not measured
     height_mm: float | None = None
     height_spread_mm: float | None = None
+    # the views disagreed: height_mm is the median of those measured (enroll.height_rough)
+    height_rough: bool = False
 
     def __post_init__(self) -> None:
         if not self.views:
@@ -240,6 +244,8 @@ def models_to_yaml(models: ModelSet) -> dict[str, Any]:
             **({"height_mm": round(obj.height_mm, 1),
                 "height_spread_mm": round(obj.height_spread_mm or 0.0, 1)}
                if obj.height_mm is not None else {}),
+            **({"height_rough": True} if obj.height_mm is not None and obj.height_rough
+               else {}),
             "views": [_view_to_yaml(v) for v in obj.views],
         }
     return {
@@ -460,9 +466,12 @@ def _object_from_yaml(label: Any, obj: Any, where: str, lengths: dict[str, int])
     ):
         raise ModelError(f"{at}: centre_height_mm must be a height in mm; re-run enroll")
     height, spread = (_height(obj.get(key), at, key) for key in ("height_mm", "height_spread_mm"))
+    rough = obj.get("height_rough", False)
+    if not isinstance(rough, bool):
+        raise ModelError(f"{at}: height_rough must be true or false; re-run enroll")
     return ObjectModel(
         str(label), tuple(views), {str(m): float(v) for m, v in perturbed.items()},
-        None if centre is None else float(centre), height, spread,
+        None if centre is None else float(centre), height, spread, rough,
     )
 
 

@@ -304,8 +304,7 @@ def height_from_outline(outline: CounterOutline, flat_tolerance: float) -> ViewH
     """:func:`measure_view_height` of an outline already met with the counter."""
     nadir, along, across = outline.nadir, outline.along, outline.across
     radial, sideways = outline.radial, outline.sideways
-    near, far = float(radial.min()), float(radial.max())
-    width = float(sideways.max() - sideways.min())
+    near, far, width = float(radial.min()), float(radial.max()), outline.width
     if near <= 0.0:
         return None
     k = (far - width) / near
@@ -339,12 +338,16 @@ class CounterOutline:
     sideways: npt.NDArray[np.float64]
 
     @property
+    def width(self) -> float:
+        """Across the line of sight, mm."""
+        return float(self.sideways.max() - self.sideways.min())
+
+    @property
     def across_over_along(self) -> float:
         """The outline's width across the line of sight over its depth along it. Height
         stretches an outline along the line of sight only, so well above 1 it shows a long,
         low footprint turned across (a spoon), whatever the object's height."""
-        depth = float(self.radial.max() - self.radial.min())
-        return float(self.sideways.max() - self.sideways.min()) / max(depth, 1e-9)
+        return self.width / max(float(self.radial.max() - self.radial.min()), 1e-9)
 
 
 def outline_on_counter(

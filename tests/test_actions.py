@@ -1,3 +1,4 @@
+from kitchenact_cli.config import ActionConfig
 from kitchenact_cli.state.actions import ActionKind, Detection, ObjectTracker
 
 
@@ -243,3 +244,58 @@ def test_an_object_taken_for_another_where_it_stood_keeps_its_id_and_nearest_nam
     state = tracker.update([Detection("bowl", 0.1, 60.0, 0.0, (10, 10, 40, 30), (30.1, 25.0))])
     assert [(s.id, s.label, s.action, s.x_mm) for s in state] == [
         ("milk#1", "bowl", ActionKind.UNCHANGED, 60.0)]
+
+
+def test_a_look_alike_recognised_once_at_the_edge_of_a_radius_goes_unknown() -> None:
+    # an apple beside the cup: 0.29 from the cup's views against its unknown distance 0.3,
+    # then unknown in the states after. One recognition at the edge does not name it.
+    def apple(label, distance):
+        return Detection(label, distance, 0.0, 0.0, (10, 10, 30, 30), (25.0, 25.0), 0.3)
+    tracker = ObjectTracker()
+    assert tracker.update([apple("cup", 0.29)])[0].label == "cup"
+    assert tracker.update([apple("unknown", 0.31)])[0].label == "cup"  # one each: kept
+    later = tracker.update([apple("unknown", 0.32)])
+    assert [(s.id, s.label, s.action) for s in later] == [
+        ("cup#1", "unknown", ActionKind.UNCHANGED)]
+    # recognised again as often as not: the cup's label comes back
+    assert tracker.update([apple("cup", 0.28)])[0].label == "cup"
+    # known_share 0: its nearest recognition names it whatever the others
+    tracker = ObjectTracker(ActionConfig(known_share=0.0))
+    tracker.update([apple("cup", 0.29)])
+    for _ in range(3):
+        state = tracker.update([apple("unknown", 0.32)])
+    assert state[0].label == "cup"
+
+
+def test_an_object_once_recognised_well_inside_its_radius_keeps_its_label() -> None:
+    # a bowl recognised at 0.1 of a radius 0.4, then filled with cereal and unknown
+    tracker = ObjectTracker()
+    tracker.update([Detection("bowl", 0.1, 0.0, 0.0, (10, 10, 30, 30), (25.0, 25.0), 0.4)])
+    for _ in range(4):
+        state = tracker.update(
+            [Detection("unknown", 0.5, 0.0, 0.0, (10, 10, 30, 31), (25.2, 25.0), 0.4)])
+    assert [(s.id, s.label) for s in state] == [("bowl#1", "bowl")]
+    # sure_share 0: no recognition is sure, the unknown ones outweigh it
+    tracker = ObjectTracker(ActionConfig(sure_share=0.0))
+    tracker.update([Detection("bowl", 0.1, 0.0, 0.0, (10, 10, 30, 30), (25.0, 25.0), 0.4)])
+    for _ in range(2):
+        state = tracker.update(
+            [Detection("unknown", 0.5, 0.0, 0.0, (10, 10, 30, 31), (25.2, 25.0), 0.4)])
+    assert state[0].label == "unknown"
+
+
+def test_an_object_is_judged_by_its_last_recognitions() -> None:
+    # unknown for six states (a hand over it), then recognised in three: its label, as
+    # three of its last five recognitions (known_window) gave it
+    def bowl(label, distance):
+        return Detection(label, distance, 0.0, 0.0, (10, 10, 30, 30), (25.0, 25.0), 0.36)
+    tracker = ObjectTracker()
+    for _ in range(6):
+        tracker.update([bowl("unknown", 0.4)])
+    labels = [tracker.update([bowl("bowl", 0.22)])[0].label for _ in range(3)]
+    assert labels == ["unknown", "unknown", "bowl"]
+    # over its whole life (a window as long) three of nine are too few
+    tracker = ObjectTracker(ActionConfig(known_window=9))
+    for _ in range(6):
+        tracker.update([bowl("unknown", 0.4)])
+    assert [tracker.update([bowl("bowl", 0.22)])[0].label for _ in range(3)][-1] == "unknown"

@@ -354,6 +354,21 @@ class ActionConfig:
         1.5, "a region whose centroid moved less than this (px) shows an object that stayed "
         "put", 0.0,
     )
+    # one recognition just inside an object's radius must not name a look-alike for good
+    known_share: float = setting(
+        0.5, "an object is reported by its label while at least this share of its last "
+        "known_window recognitions gave one (the rest unknown); 0: its nearest recognition "
+        "names it whatever the others", 0.0, 1.0,
+    )
+    # an object filled, or uncovered, since is judged by how it looks now
+    known_window: int = setting(
+        5, "... of its last this many recognitions", 1, 1000,
+    )
+    sure_share: float = setting(
+        0.5, "... but one recognition within this share of its object's unknown distance "
+        "names it for good (a bowl filled with cereal, unknown since, is still the bowl)",
+        0.0, 1.0,
+    )
 
 
 @dataclass(frozen=True, slots=True)

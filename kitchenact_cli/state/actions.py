@@ -9,13 +9,16 @@ told apart by position (optimal assignment). An object that was removed and late
 back (an ADD of a label last seen as REMOVE) gets its old id again: the milk carried off to
 pour and put down elsewhere is still ``milk#1``. An object recognised under another label
 where it stood (a plate with cereal in it taken for a bowl) is the same object, named by
-the label it was recognised nearest as.
+the label it was recognised nearest as, while at least half of its last five recognitions
+gave a label (``known_share``, ``known_window``), or one was well inside its object's
+unknown distance (``sure_share``): an apple once taken for the cup, unknown since, is
+unknown.
 """
 
 from __future__ import annotations
 
 import math
-from collections import Counter
+from collections import Counter, deque
 from collections.abc import Collection, Sequence
 from dataclasses import dataclass, field, replace
 from enum import Enum
@@ -48,6 +51,7 @@ class Detection:
         bbox: ``(x, y, w, h)`` in image px.
         centroid_px: the region's centroid in image px; when it moved less than
             ``still_px`` (config) the object stayed where it was (its mm estimate only jittered).
+        limit: the unknown distance of the object it was recognised as (inf: not known).
     """
 
     label: str
@@ -56,6 +60,7 @@ class Detection:
     y_mm: float
     bbox: tuple[int, int, int, int]
     centroid_px: tuple[float, float] | None = None
+    limit: float = math.inf
 
 
 @dataclass(frozen=True, slots=True)
@@ -87,12 +92,21 @@ class ObjectState:
 class _Track:
     id: str
     detection: Detection
+    # share of recognitions that must give a label for the object to be reported by one,
+    # unless one was within sure_share of its object's unknown distance
+    known_share: float = 0.0
+    sure_share: float = 0.0
+    known_window: int = 1
+    sure: bool = False
     # the nearest each label was recognised (distance to its views), unknown left out
     nearest: dict[str, float] = field(default_factory=dict)
+    # whether each of its last known_window recognitions gave a label
+    recent: deque[bool] = field(default_factory=deque)
     # where the object was put (its estimate when added or moved): reported while it stays
     placed: tuple[float, float] = (0.0, 0.0)
 
     def __post_init__(self) -> None:
+        self.recent = deque(maxlen=self.known_window)
         self.put(self.detection)
 
     def put(self, detection: Detection) -> None:
@@ -101,15 +115,24 @@ class _Track:
 
     @property
     def label(self) -> str:
+        """The label it was recognised nearest as, while enough of its last recognitions
+        (``known_share`` of ``known_window``) gave a label or one was sure; otherwise
+        unknown."""
         if not self.nearest:
             return self.detection.label
+        if not self.sure and sum(self.recent) < self.known_share * len(self.recent):
+            return UNKNOWN
         return min(self.nearest.items(), key=lambda item: (item[1], item[0]))[0]
 
     def seen(self, detection: Detection) -> None:
-        """One more recognition of the object: its label, if the nearest so far, names it."""
-        if detection.label != UNKNOWN:
-            known = self.nearest.get(detection.label, math.inf)
-            self.nearest[detection.label] = min(known, detection.distance)
+        """One more recognition of the object: its label, if the nearest so far, names it;
+        an unknown one counts against any label."""
+        self.recent.append(detection.label != UNKNOWN)
+        if detection.label == UNKNOWN:
+            return
+        self.sure |= detection.distance <= self.sure_share * detection.limit
+        known = self.nearest.get(detection.label, math.inf)
+        self.nearest[detection.label] = min(known, detection.distance)
 
 
 def _holds(outer: tuple[int, int, int, int], inner: tuple[int, int, int, int], margin: int
@@ -240,8 +263,9 @@ class ObjectTracker:
         for j, detection in enumerate(detections):
             if j in matched_new:
                 continue
-            track = self._returning(detection) or _Track(self._new_id(detection.label),
-                                                         detection)
+            track = self._returning(detection) or _Track(
+                self._new_id(detection.label), detection, self.config.known_share,
+                self.config.sure_share, self.config.known_window)
             track.seen(detection)
             track.put(detection)
             tracks.append(track)

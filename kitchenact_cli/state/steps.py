@@ -8,6 +8,7 @@ arm over the counter: no static state).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 
@@ -345,9 +346,11 @@ def position(work: StateWork) -> None:
             shown_share=(region.area_mm2 / model.area_mm2
                          if model is not None and model.area_mm2 > 0 else None)))
     places = footprints(work.tools.calibration, placings, work.frame.depth)
+    recogniser = work.tools.recogniser
+    limits = dict(zip(recogniser.labels, recogniser.thresholds.tolist(), strict=True))
     work.detections = [
         Detection(piece.found.label, piece.found.distance, *xy, piece.region.bbox,
-                  piece.region.centroid_px)
+                  piece.region.centroid_px, limits.get(piece.found.label, math.inf))
         for piece, xy in zip(work.pieces, places, strict=True)]
 
 

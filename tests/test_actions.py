@@ -1,3 +1,5 @@
+from dataclasses import replace
+
 from kitchenact_cli.config import ActionConfig
 from kitchenact_cli.state.actions import ActionKind, Detection, ObjectTracker
 
@@ -257,6 +259,9 @@ def test_a_look_alike_recognised_once_at_the_edge_of_a_radius_goes_unknown() -> 
     later = tracker.update([apple("unknown", 0.32)])
     assert [(s.id, s.label, s.action) for s in later] == [
         ("cup#1", "unknown", ActionKind.UNCHANGED)]
+    # reported unknown, it is still matched (and analysed) as the object it was taken for
+    assert later[0].name == "cup"
+    assert tracker.present() == {"cup#1": ("unknown", 0.0, 0.0)}
     # recognised again as often as not: the cup's label comes back
     assert tracker.update([apple("cup", 0.28)])[0].label == "cup"
     # known_share 0: its nearest recognition names it whatever the others
@@ -299,3 +304,25 @@ def test_an_object_is_judged_by_its_last_recognitions() -> None:
     for _ in range(6):
         tracker.update([bowl("unknown", 0.4)])
     assert [tracker.update([bowl("bowl", 0.22)])[0].label for _ in range(3)][-1] == "unknown"
+
+
+def test_what_is_reported_does_not_change_which_object_is_which() -> None:
+    # a steel piece beside a cup taken once for the spoon, unknown since; then the piece is
+    # gone and the cup goes unknown in place (its estimate 26 mm off, 30 mm from the piece).
+    # Ids and actions are those of a tracker that reports every label.
+    def states(config):
+        tracker = ObjectTracker(config)
+        cup = Detection("cup", 0.1, 726.0, 0.0, (100, 100, 40, 40), (120.0, 120.0), 0.4)
+        piece = Detection("spoon", 0.29, 670.0, 0.0, (80, 100, 10, 30), (85.0, 115.0), 0.3)
+        out = [tracker.update([cup, piece])]
+        piece = replace(piece, label="unknown", distance=0.35)
+        for _ in range(3):
+            out.append(tracker.update([cup, piece]))
+        out.append(tracker.update([replace(cup, label="unknown", distance=0.5, x_mm=700.0)]))
+        return out
+    reporting = states(ActionConfig())
+    naming = states(ActionConfig(known_share=0.0))
+    assert [[(s.id, s.action) for s in state] for state in reporting] == [
+        [(s.id, s.action) for s in state] for state in naming]
+    assert [(s.id, s.label, s.action) for s in reporting[-1]] == [
+        ("cup#1", "cup", ActionKind.UNCHANGED), ("spoon#1", "unknown", ActionKind.REMOVE)]

@@ -65,7 +65,12 @@ class Detection:
 
 @dataclass(frozen=True, slots=True)
 class ObjectState:
-    """An object of a static state with its id and action (an ``events.jsonl`` entry)."""
+    """An object of a static state with its id and action (an ``events.jsonl`` entry).
+
+    ``label`` is what is reported; ``name`` the label it was recognised nearest as, which
+    the analysis of the next state goes on with (``label`` may be unknown where too few of
+    its last recognitions gave one).
+    """
 
     id: str
     label: str
@@ -74,6 +79,7 @@ class ObjectState:
     y_mm: float
     bbox: tuple[int, int, int, int]
     action: ActionKind
+    name: str = ""
 
     def to_json(self) -> dict[str, object]:
         """The ``events.jsonl`` object record."""
@@ -114,15 +120,22 @@ class _Track:
         self.placed = (detection.x_mm, detection.y_mm)
 
     @property
-    def label(self) -> str:
-        """The label it was recognised nearest as, while enough of its last recognitions
-        (``known_share`` of ``known_window``) gave a label or one was sure; otherwise
-        unknown."""
+    def name(self) -> str:
+        """The label it was recognised nearest as (its detection's, never recognised): which
+        object it is, for matching it to the next state's detections."""
         if not self.nearest:
             return self.detection.label
-        if not self.sure and sum(self.recent) < self.known_share * len(self.recent):
-            return UNKNOWN
         return min(self.nearest.items(), key=lambda item: (item[1], item[0]))[0]
+
+    @property
+    def label(self) -> str:
+        """The label reported: its :attr:`name`, while enough of its last recognitions
+        (``known_share`` of ``known_window``) gave a label or one was sure; otherwise
+        unknown."""
+        if self.nearest and not self.sure and (
+                sum(self.recent) < self.known_share * len(self.recent)):
+            return UNKNOWN
+        return self.name
 
     def seen(self, detection: Detection) -> None:
         """One more recognition of the object: its label, if the nearest so far, names it;
@@ -148,7 +161,7 @@ def _gone_unknown(track: _Track, detection: Detection) -> bool:
     """A recognised object's detection that is unknown (the object gone unknown, if in
     place: ``same_place_px``).
     """
-    return track.label != UNKNOWN and detection.label == UNKNOWN
+    return track.name != UNKNOWN and detection.label == UNKNOWN
 
 
 def _still(before: Detection, after: Detection, still_px: float) -> bool:
@@ -233,7 +246,7 @@ class ObjectTracker:
         for i, j in pairs:
             track, detection = old[i], detections[j]
             before = track.detection
-            named_as = track.label
+            named_as = track.name
             track.seen(detection)
             placing = detection  # placed by the height of its own label
             if ((track.id in still and track.id not in lifted)
@@ -253,7 +266,7 @@ class ObjectTracker:
                 action = ActionKind.UNDETERMINED
             if action != ActionKind.UNCHANGED:
                 track.put(detection)
-            elif track.label != named_as:
+            elif track.name != named_as:
                 # named anew where it stood (its nearest recognition so far): placed again
                 # by the new name's height, without having moved
                 track.put(placing)
@@ -300,7 +313,7 @@ class ObjectTracker:
         """The removed object of the detection's label nearest to it, back on the counter."""
         if detection.label == UNKNOWN:
             return None
-        candidates = [t for t in self._removed.values() if t.label == detection.label]
+        candidates = [t for t in self._removed.values() if t.name == detection.label]
         if not candidates:
             return None
         track = min(candidates, key=lambda t: np.hypot(t.detection.x_mm - detection.x_mm,
@@ -316,7 +329,8 @@ class ObjectTracker:
         # region). Matching goes on with each state's own estimate.
         d = track.detection
         x_mm, y_mm = track.placed
-        return ObjectState(track.id, track.label, d.distance, x_mm, y_mm, d.bbox, action)
+        return ObjectState(track.id, track.label, d.distance, x_mm, y_mm, d.bbox, action,
+                           track.name)
 
     def _match(
         self, old: Sequence[_Track], new: Sequence[Detection], still: Collection[str] = ()
@@ -326,12 +340,12 @@ class ObjectTracker:
         old_xy = np.array([[t.detection.x_mm, t.detection.y_mm] for t in old])
         new_xy = np.array([[d.x_mm, d.y_mm] for d in new])
         distance = np.linalg.norm(old_xy[:, None, :] - new_xy[None, :, :], axis=2)
-        same_label = np.array([[t.label == d.label for d in new] for t in old])
+        same_label = np.array([[t.name == d.label for d in new] for t in old])
         same_place = distance < self.config.same_place_mm
         # a recognised object seen under another label where it stood (gone unknown, or a
         # plate with cereal in it taken for a bowl): its mm estimate moves with the label's
         # height, its centroid does not
-        relabelled = np.array([[t.label != UNKNOWN and d.label != t.label for d in new]
+        relabelled = np.array([[t.name != UNKNOWN and d.label != t.name for d in new]
                                for t in old])
         if relabelled.any():
             old_px = np.array([t.detection.centroid_px or (np.nan, np.nan) for t in old], float)
@@ -340,7 +354,7 @@ class ObjectTracker:
             same_place |= relabelled & (px < self.config.same_place_px)
         # same label first (an unknown region within reach); otherwise only an object in
         # the same place
-        anywhere = np.array([t.label != UNKNOWN and t.id not in still for t in old])[:, None]
+        anywhere = np.array([t.name != UNKNOWN and t.id not in still for t in old])[:, None]
         allowed = (same_label & (anywhere | (distance < self.config.max_match_mm))) | same_place
         relabel_cost = np.where(same_label, 0.0, self.config.same_place_mm)
         cost = np.where(allowed, distance + relabel_cost, 1e9)

@@ -185,7 +185,7 @@ def rejoin_over_still(work: StateWork) -> None:
     if work.unchanged is None:
         return
     recognised = {state.id for state in work.memory.tracker.objects
-                  if state.id in work.unchanged_ids and state.label != UNKNOWN}
+                  if state.id in work.unchanged_ids and state.name != UNKNOWN}
     consistency.rejoin_over_still(recognised, work.previous, work.pieces,
                                   work.config.state.rejoin_over_still)
 
@@ -308,7 +308,7 @@ def keep_partial_labels(work: StateWork) -> None:
     for piece in work.pieces:
         if piece.object_id in work.partial:
             kept = reported[piece.object_id]
-            piece.recognition = replace(piece.found, label=kept.label, distance=kept.distance)
+            piece.recognition = replace(piece.found, label=kept.name, distance=kept.distance)
 
 
 def skin_of_joined(work: StateWork) -> bool:

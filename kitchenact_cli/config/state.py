@@ -369,3 +369,47 @@ class StateConfig:
                     f"{self.steps[k - 1]!r}; keep the order `kitchenact config show` gives")
 
 
+@dataclass(frozen=True, slots=True)
+class ActionConfig:
+    """Object actions between consecutive static states."""
+
+    move_mm: float = setting(5.0, "displacement (mm) above which a matched object MOVEd", 0.0)
+    same_place_mm: float = setting(
+        25.0, "an unmatched old object and an unmatched new one this close (mm) are one "
+        "object whose label flickered, not a REMOVE and an ADD", 0.0,
+    )
+    # the mm estimate of a region placed at another label's height lies far from the object's
+    same_place_px: float = setting(
+        8.0, "a recognised object and a region of another label (or unknown) whose centroids "
+        "are this close (px) are the object seen otherwise in place", 0.0,
+    )
+    max_match_mm: float = setting(
+        600.0, "farther than this (mm), an unknown region, or an object whose pixels did not "
+        "change, is not the one seen before (a recognised one matches at any distance)", 0.0,
+    )
+    removed_kept: int = setting(
+        64, "removed objects remembered for their id when one of their label comes back", 0
+    )
+    grown_margin_px: int = setting(
+        2, "a region whose box holds its previous box to this margin (px) grew in place", 0
+    )
+    # depth noise and segmentation jitter move the mm estimate by more than a MOVE's 5 mm
+    still_px: float = setting(
+        1.5, "a region whose centroid moved less than this (px) shows an object that stayed "
+        "put", 0.0,
+    )
+    # one recognition just inside an object's radius must not name a look-alike for good
+    known_share: float = setting(
+        0.5, "an object is reported by its label while at least this share of its last "
+        "known_window recognitions gave one (the rest unknown); 0: its nearest recognition "
+        "names it whatever the others", 0.0, 1.0,
+    )
+    # an object filled, or uncovered, since is judged by how it looks now
+    known_window: int = setting(
+        5, "... of its last this many recognitions", 1, 1000,
+    )
+    sure_share: float = setting(
+        0.5, "... but one recognition within this share of its object's unknown distance "
+        "names it for good (a bowl filled with cereal, unknown since, is still the bowl)",
+        0.0, 1.0,
+    )

@@ -99,7 +99,9 @@ def test_rescore_counts_the_pause_from_where_the_run_says_it_began(
     summary = read_json(session / "activities.json")
     ends = {}
     for confirm in (0.0, 1.0):
-        write_json_atomic(session / "activities.json", {**summary, "static_confirm_s": confirm})
+        still = {"analysed": 2, "dismissed": [{"step": "arm_in_view", "count": int(confirm)}]}
+        write_json_atomic(session / "activities.json",
+                          {**summary, "static_confirm_s": confirm, "still_scenes": still})
         out = tmp_path / f"out{confirm}"
         result = runner.invoke(
             app, ["rescore", str(session), "--episode-gap", "2.9", "--out", str(out)]
@@ -107,6 +109,7 @@ def test_rescore_counts_the_pause_from_where_the_run_says_it_began(
         assert result.exit_code == 0, result.output
         rescored = read_json(out / "morning" / "activities.json")
         assert rescored["static_confirm_s"] == confirm
+        assert rescored["still_scenes"] == still  # the run's count, written again
         ends[confirm] = rescored["episodes"][0]["end_t"]
     assert ends == {0.0: pytest.approx(5.4), 1.0: pytest.approx(4.6)}
 

@@ -27,7 +27,7 @@ from kitchenact_cli.errors import ConfigError
 from kitchenact_cli.functional.interaction import points_in_image
 from kitchenact_cli.outputs.results import read_jsonl
 from kitchenact_cli.records import Frame, HandPosition
-from kitchenact_cli.run.pipeline import Resources, SessionAnalyser
+from kitchenact_cli.run.pipeline import Resources, SessionAnalyser, still_scenes_record
 from kitchenact_cli.run.session import RunOptions, load_resources
 from kitchenact_cli.state.actions import Detection, ObjectTracker
 from kitchenact_cli.state.consistency import covered_objects
@@ -96,6 +96,9 @@ def test_frames_and_episode_name_the_activity(results: Path) -> None:
     assert activities["static_confirm_s"] == pytest.approx(
         MotionConfig().static_window / activities["fps"], abs=1e-6
     )
+    # one events.jsonl line per still scene analysed as a static state
+    events = (results / "events.jsonl").read_text().splitlines()
+    assert activities["still_scenes"] == {"analysed": len(events), "dismissed": []}
     assert (results / "activity.png").stat().st_size > 5000
 
 
@@ -571,6 +574,8 @@ def test_dismissed_still_scenes_are_counted_by_the_step_that_dismissed_them(scen
     caplog.clear()
     grey = analysed(np.ascontiguousarray(wood[..., ::-1]), skin)  # a blue-grey counter
     assert grey.states == 0 and grey.dismissed == {"skin_from_border": 1}
+    assert still_scenes_record(grey.states, grey.dismissed) == {
+        "analysed": 0, "dismissed": [{"step": "skin_from_border", "count": 1}]}
     assert "2.50 s: the still scene is dismissed by the skin_from_border step" in caplog.text
     # over a counter of skin colour a forearm of the counter's own colour, dimmed as a
     # shade would be, is not taken for skin (the still scene is analysed)

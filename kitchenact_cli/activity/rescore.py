@@ -50,6 +50,8 @@ class RecordedSession:
             pauses exactly), so episodes end as they did in the run.
         functional_classes: object id -> functional class (objects.json beside the
             events), for objects not enrolled.
+        still_scenes: the run's count of still scenes analysed and dismissed
+            (``still_scenes`` of activities.json, written again as it was; None: unknown).
     """
 
     name: str
@@ -62,6 +64,7 @@ class RecordedSession:
     records: tuple[dict[str, Any], ...] = field(default=(), compare=False, repr=False)
     static_confirm: float = 0.0
     functional_classes: Mapping[str, str] = field(default_factory=dict, compare=False)
+    still_scenes: Mapping[str, Any] | None = field(default=None, compare=False)
 
     def __post_init__(self) -> None:
         if self.moving.shape != self.times.shape or self.moving.ndim != 1:
@@ -94,6 +97,7 @@ class RecordedSession:
         truth: str | None = None,
         static_confirm: float = 0.0,
         functional_classes: Mapping[str, str] | None = None,
+        still_scenes: Mapping[str, Any] | None = None,
     ) -> RecordedSession:
         """Build from events.jsonl records (``frame`` and ``objects`` are used).
 
@@ -118,6 +122,7 @@ class RecordedSession:
             records=tuple(dict(r) for r in events),
             static_confirm=float(static_confirm),
             functional_classes=dict(functional_classes or {}),
+            still_scenes=still_scenes,
         )
 
 
@@ -211,6 +216,7 @@ def load_recorded(
         truth=truth,
         static_confirm=_static_confirm_of(summary.get("static_confirm_s")),
         functional_classes=functional_classes_of(folder / "objects.json"),
+        still_scenes=_still_scenes_of(summary.get("still_scenes")),
     )
 
 
@@ -226,6 +232,16 @@ def functional_classes_of(path: Path) -> dict[str, str]:
         for o in objects or ()
         if isinstance(o, dict) and o.get("id") and o.get("functional_class")
     }
+
+
+def _still_scenes_of(value: Any) -> Mapping[str, Any] | None:
+    # carried over as the run wrote it; a hand-edited or older file's is left out
+    if (isinstance(value, dict) and isinstance(value.get("analysed"), int)
+            and isinstance(value.get("dismissed"), list)
+            and all(isinstance(d, dict) and isinstance(d.get("step"), str)
+                    and isinstance(d.get("count"), int) for d in value["dismissed"])):
+        return value
+    return None
 
 
 def _static_confirm_of(value: Any) -> float:
@@ -331,6 +347,8 @@ def activities_record(session: RecordedSession, result: RescoreResult) -> dict[s
         "episodes": [e.to_record() for e in result.episodes],
         "timing_ms": {},
         "static_confirm_s": session.static_confirm,
+        **({"still_scenes": dict(session.still_scenes)} if session.still_scenes is not None
+           else {}),
     }
 
 

@@ -12,7 +12,7 @@ from __future__ import annotations
 import logging
 import time
 from collections import Counter, defaultdict
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -354,9 +354,18 @@ def analyse(
             "episodes": [e.to_record() for e in episodes],
             "timing_ms": timing,
             "static_confirm_s": round(analyser.static_confirm, 6),
+            "still_scenes": still_scenes_record(analyser.states, analyser.dismissed),
         },
     )
     return report
+
+
+def still_scenes_record(analysed: int, dismissed: Mapping[str, int]) -> dict[str, object]:
+    """activities.json's ``still_scenes``: how many were analysed as static states, and
+    how many each step dismissed (most first)."""
+    return {"analysed": analysed,
+            "dismissed": [{"step": step, "count": count}
+                          for step, count in Counter(dismissed).most_common()]}
 
 
 def motion_stream(

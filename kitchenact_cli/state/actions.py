@@ -51,7 +51,8 @@ class Detection:
         bbox: ``(x, y, w, h)`` in image px.
         centroid_px: the region's centroid in image px; when it moved less than
             ``still_px`` (config) the object stayed where it was (its mm estimate only jittered).
-        limit: the unknown distance of the object it was recognised as (inf: not known).
+        limit: the unknown distance of the object it was recognised as (inf: not known,
+            the recognition counts as sure: ``sure_share``).
     """
 
     label: str

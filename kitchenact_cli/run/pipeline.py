@@ -345,19 +345,21 @@ def analyse(
     if analyser.interaction.hands_seen:
         write_json_atomic(out_dir / "objects.json",
                           objects_record(analyser.interaction, resources.functional_model))
-    write_json_atomic(
-        out_dir / "activities.json",
-        {
-            "session": report.session,
-            "fps": round(report.fps, 6),  # a rate from stamps: 15.000000000084842 says 15
-            "frames": report.frames,
-            "episodes": [e.to_record() for e in episodes],
-            "timing_ms": timing,
-            "static_confirm_s": round(analyser.static_confirm, 6),
-            "still_scenes": still_scenes_record(analyser.states, analyser.dismissed),
-        },
-    )
+    write_json_atomic(out_dir / "activities.json", run_activities_record(report, analyser))
     return report
+
+
+def run_activities_record(report: SessionReport, analyser: SessionAnalyser) -> dict[str, object]:
+    """The session's activities.json (docs/formats.md)."""
+    return {
+        "session": report.session,
+        "fps": round(report.fps, 6),  # a rate from stamps: 15.000000000084842 says 15
+        "frames": report.frames,
+        "episodes": [e.to_record() for e in report.episodes],
+        "timing_ms": report.timing_ms,
+        "static_confirm_s": round(analyser.static_confirm, 6),
+        "still_scenes": still_scenes_record(analyser.states, analyser.dismissed),
+    }
 
 
 def still_scenes_record(analysed: int, dismissed: Mapping[str, int]) -> dict[str, object]:

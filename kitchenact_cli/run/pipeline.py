@@ -349,7 +349,9 @@ def analyse(
     return report
 
 
-def run_activities_record(report: SessionReport, analyser: SessionAnalyser) -> dict[str, object]:
+def run_activities_record(
+    report: SessionReport, analyser: SessionAnalyser
+) -> dict[str, object]:
     """The session's activities.json (docs/formats.md)."""
     return {
         "session": report.session,

@@ -226,6 +226,24 @@ def test_functional_column_only_when_an_object_has_a_class(batch: Path, tmp_path
     assert "<th>functional class</th>" in section and "<td>tool</td>" in section
 
 
+def test_the_still_scenes_dismissed_are_said_by_step(batch: Path, tmp_path) -> None:
+    import shutil
+
+    from kitchenact_cli.outputs.report import session_section
+
+    copy = tmp_path / "with_video"
+    shutil.copytree(batch / "with_video", copy)
+    activities = json.loads((copy / "activities.json").read_text())
+    assert activities["still_scenes"]["dismissed"] == []  # none in the test scene
+    section, _ = session_section(copy, key_frames=0)
+    assert "dismissed" not in section
+    activities["still_scenes"]["dismissed"] = [{"step": "arm_in_view", "count": 2},
+                                               {"step": "hand_in_view", "count": 1}]
+    (copy / "activities.json").write_text(json.dumps(activities))
+    section, _ = session_section(copy, key_frames=0)
+    assert "3 still scenes dismissed (arm_in_view 2, hand_in_view 1), " in section
+
+
 def test_objects_seen_and_on_counter_at_end_are_named_and_match_run(batch: Path) -> None:
     from kitchenact_cli.outputs.report import on_counter_at_end, session_section
 

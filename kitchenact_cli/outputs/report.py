@@ -238,6 +238,17 @@ def _count(n: int, noun: str) -> str:
     return f"{n} {noun}" + ("" if n == 1 else "s")
 
 
+def _dismissed(still_scenes: Any) -> str:
+    """The meta line's ``, 2 still scenes dismissed (hand_in_view 2)``, from activities.json's
+    ``still_scenes`` (empty when none was, or the run did not count them)."""
+    steps = still_scenes.get("dismissed") if isinstance(still_scenes, dict) else None
+    if not isinstance(steps, list) or not steps:
+        return ""
+    counts = [(str(d.get("step")), int(d.get("count", 0))) for d in steps if isinstance(d, dict)]
+    by_step = ", ".join(f"{step} {count}" for step, count in counts)
+    return f", {_count(sum(c for _, c in counts), 'still scene')} dismissed ({by_step})"
+
+
 def _top_scores(accumulated: dict[str, float], count: int = 3) -> str:
     best = sorted(accumulated.items(), key=lambda kv: -kv[1])[:count]
     return ", ".join(f"{name} {score:.2f}" for name, score in best)
@@ -337,7 +348,9 @@ def session_section(folder: Path, key_frames: int, page_dir: Path | None = None,
         fps = float(activities["fps"])
         parts.append(
             f'<p class="meta">{frames} frames at {fps:.1f} fps ({frames / fps:.1f} s), '
-            f"{_count(len(events), 'analysed state')}, {_count(len(episodes), 'episode')}</p>"
+            f"{_count(len(events), 'analysed state')}"
+            f"{html.escape(_dismissed(activities.get('still_scenes')))}, "
+            f"{_count(len(episodes), 'episode')}</p>"
         )
     plot = folder / "activity.png"
     if truth_file is not None and activities is not None:

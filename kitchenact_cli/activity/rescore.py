@@ -216,7 +216,7 @@ def load_recorded(
         truth=truth,
         static_confirm=_static_confirm_of(summary.get("static_confirm_s")),
         functional_classes=functional_classes_of(folder / "objects.json"),
-        still_scenes=_still_scenes_of(summary.get("still_scenes")),
+        still_scenes=still_scenes_of(summary.get("still_scenes")),
     )
 
 
@@ -234,8 +234,9 @@ def functional_classes_of(path: Path) -> dict[str, str]:
     }
 
 
-def _still_scenes_of(value: Any) -> Mapping[str, Any] | None:
-    # carried over as the run wrote it; a hand-edited or older file's is left out
+def still_scenes_of(value: Any) -> Mapping[str, Any] | None:
+    """activities.json's ``still_scenes`` as the run wrote it; None where it is missing or
+    not of that shape (an older or hand-edited file)."""
     if (isinstance(value, dict) and isinstance(value.get("analysed"), int)
             and isinstance(value.get("dismissed"), list)
             and all(isinstance(d, dict) and isinstance(d.get("step"), str)

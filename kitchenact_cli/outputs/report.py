@@ -31,6 +31,7 @@ import cv2
 import numpy as np
 import numpy.typing as npt
 
+from kitchenact_cli.activity.rescore import still_scenes_of
 from kitchenact_cli.errors import SourceError
 from kitchenact_cli.evaluation.evaluate import evaluate_session
 from kitchenact_cli.outputs.annotate import draw_label
@@ -241,12 +242,12 @@ def _count(n: int, noun: str) -> str:
 def _dismissed(still_scenes: Any) -> str:
     """The meta line's ``, 2 still scenes dismissed (hand_in_view 2)``, from activities.json's
     ``still_scenes`` (empty when none was, or the run did not count them)."""
-    steps = still_scenes.get("dismissed") if isinstance(still_scenes, dict) else None
-    if not isinstance(steps, list) or not steps:
+    known = still_scenes_of(still_scenes)
+    if known is None or not known["dismissed"]:
         return ""
-    counts = [(str(d.get("step")), int(d.get("count", 0))) for d in steps if isinstance(d, dict)]
-    by_step = ", ".join(f"{step} {count}" for step, count in counts)
-    return f", {_count(sum(c for _, c in counts), 'still scene')} dismissed ({by_step})"
+    steps = known["dismissed"]
+    by_step = ", ".join(f"{d['step']} {d['count']}" for d in steps)
+    return f", {_count(sum(d['count'] for d in steps), 'still scene')} dismissed ({by_step})"
 
 
 def _top_scores(accumulated: dict[str, float], count: int = 3) -> str:

@@ -80,7 +80,7 @@ class ObjectState:
     y_mm: float
     bbox: tuple[int, int, int, int]
     action: ActionKind
-    name: str = ""
+    name: str
 
     def to_json(self) -> dict[str, object]:
         """The ``events.jsonl`` object record."""
@@ -99,11 +99,9 @@ class ObjectState:
 class _Track:
     id: str
     detection: Detection
-    # share of recognitions that must give a label for the object to be reported by one,
-    # unless one was within sure_share of its object's unknown distance
-    known_share: float = 0.0
-    sure_share: float = 0.0
-    known_window: int = 1
+    # known_share, known_window, sure_share: when it is reported by its label
+    config: ActionConfig
+    # one recognition was within sure_share of its object's unknown distance
     sure: bool = False
     # the nearest each label was recognised (distance to its views), unknown left out
     nearest: dict[str, float] = field(default_factory=dict)
@@ -113,7 +111,7 @@ class _Track:
     placed: tuple[float, float] = (0.0, 0.0)
 
     def __post_init__(self) -> None:
-        self.recent = deque(maxlen=self.known_window)
+        self.recent = deque(maxlen=self.config.known_window)
         self.put(self.detection)
 
     def put(self, detection: Detection) -> None:
@@ -134,7 +132,7 @@ class _Track:
         (``known_share`` of ``known_window``) gave a label or one was sure; otherwise
         unknown."""
         if self.nearest and not self.sure and (
-                sum(self.recent) < self.known_share * len(self.recent)):
+                sum(self.recent) < self.config.known_share * len(self.recent)):
             return UNKNOWN
         return self.name
 
@@ -144,7 +142,7 @@ class _Track:
         self.recent.append(detection.label != UNKNOWN)
         if detection.label == UNKNOWN:
             return
-        self.sure |= detection.distance <= self.sure_share * detection.limit
+        self.sure |= detection.distance <= self.config.sure_share * detection.limit
         known = self.nearest.get(detection.label, math.inf)
         self.nearest[detection.label] = min(known, detection.distance)
 
@@ -278,8 +276,7 @@ class ObjectTracker:
             if j in matched_new:
                 continue
             track = self._returning(detection) or _Track(
-                self._new_id(detection.label), detection, self.config.known_share,
-                self.config.sure_share, self.config.known_window)
+                self._new_id(detection.label), detection, self.config)
             track.seen(detection)
             track.put(detection)
             tracks.append(track)

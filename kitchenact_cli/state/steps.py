@@ -346,8 +346,7 @@ def position(work: StateWork) -> None:
             shown_share=(region.area_mm2 / model.area_mm2
                          if model is not None and model.area_mm2 > 0 else None)))
     places = footprints(work.tools.calibration, placings, work.frame.depth)
-    recogniser = work.tools.recogniser
-    limits = dict(zip(recogniser.labels, recogniser.thresholds.tolist(), strict=True))
+    limits = work.thresholds()
     work.detections = [
         Detection(piece.found.label, piece.found.distance, *xy, piece.region.bbox,
                   piece.region.centroid_px, limits.get(piece.found.label, math.inf))

@@ -335,6 +335,24 @@ def test_positions_give_each_object_the_height_of_its_visible_centre() -> None:
     assert juice is not None and 0.35 * 238 < juice < 0.5 * 238
 
 
+def test_an_objects_own_shadow_is_told_apart_only_without_positions() -> None:
+    """Without positions an object whose shadow came out of most of its views is measured
+    and placed without it (``shadow_apart``); with them its region's centroid, shadow and
+    all, is fitted to where it stood, and it stays placed so."""
+    from kitchenact_cli.calibration import load_calibration
+    from kitchenact_cli.vision.enroll import load_positions
+
+    camera = load_calibration(CALIB)
+    only = [SAMPLES / "milk", SAMPLES / "sugar"]
+    measured = enroll(SAMPLES, only=only, to_counter=camera.pixels_to_counter, camera=camera)
+    assert any(v.body is not None and not np.array_equal(v.body, v.mask)
+               for v in measured.views)
+    assert any(o.shadow_apart for o in measured.models.objects.values())
+    fitted = enroll(SAMPLES, only=only, to_counter=camera.pixels_to_counter, camera=camera,
+                    positions=load_positions(SAMPLES / "enroll_truth.yaml"))
+    assert not any(o.shadow_apart for o in fitted.models.objects.values())
+
+
 def test_positions_need_a_calibration_and_a_well_formed_file(runner, tmp_path: Path) -> None:
     out = tmp_path / "m.yaml"
     result = runner.invoke(app, ["enroll", str(SAMPLES), "--out", str(out), "--positions",

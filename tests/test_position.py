@@ -233,8 +233,8 @@ def test_an_upright_objects_height_and_footprint_come_from_its_outline(tilted) -
 
 
 def _views_of(calibration: CameraCalibration, footprints_mm: list[np.ndarray],
-              height_mm: float) -> tuple[list, np.ndarray]:
-    """Enrolled views of a red prism on a grey counter, one per footprint, and the counter."""
+              height_mm: float) -> list:
+    """Enrolled views of a red prism on a grey counter, one per footprint."""
     from pathlib import Path
 
     from kitchenact_cli.vision.enroll import EnrolledView
@@ -246,22 +246,29 @@ def _views_of(calibration: CameraCalibration, footprints_mm: list[np.ndarray],
         image = background.copy()
         image[mask] = (40, 40, 200)
         views.append(EnrolledView("box", Path(f"view_{index}.png"), image, mask, None))
-    return views, background
+    return views
 
 
-def test_views_that_disagree_give_a_rough_height_the_median_of_those_measured(tilted) -> None:
-    from kitchenact_cli.vision.enroll import measure_height, without_shadow
-    from kitchenact_cli.vision.position import measure_view_height
-
-    config = EnrollConfig()
-    cx, cy = seen(tilted)
+def _tin_and_places(calibration: CameraCalibration) -> tuple[np.ndarray, list[np.ndarray]]:
+    """A tin's round footprint (35 mm radius, counter mm about its centre) and five places
+    around the one the camera sees (the views' places)."""
+    cx, cy = seen(calibration)
     angles = np.linspace(0.0, 2 * np.pi, 120, endpoint=False)
     tin = 35.0 * np.column_stack([np.cos(angles), np.sin(angles)])
     places = [np.array([cx + dx, cy + dy]) for dx, dy in
               ((-120.0, 0.0), (0.0, 80.0), (120.0, 20.0), (60.0, -90.0), (-60.0, 120.0))]
+    return tin, places
+
+
+def test_views_that_disagree_give_a_rough_height_the_median_of_those_measured(tilted) -> None:
+    from kitchenact_cli.vision.enroll import measure_height
+    from kitchenact_cli.vision.position import measure_view_height
+
+    config = EnrollConfig()
+    tin, places = _tin_and_places(tilted)
     # a tin: its views agree, the centre height comes from their footprints
-    views, background = _views_of(tilted, [p + tin for p in places], 150.0)
-    agreed = measure_height(views, background, tilted, config)
+    views = _views_of(tilted, [p + tin for p in places], 150.0)
+    agreed = measure_height(views, tilted, config)
     assert agreed is not None and not agreed.rough
     assert agreed.height_mm == pytest.approx(150.0, abs=9.0)
     assert agreed.centre_height_mm is not None
@@ -272,27 +279,59 @@ def test_views_that_disagree_give_a_rough_height_the_median_of_those_measured(ti
                 for p, t in zip(places, (0.2, 0.5, 0.9, 1.3, 2.6))]
 
     def measured_views(views: list) -> list[float]:
-        each = [measure_view_height(tilted, without_shadow(v.bgr, background, v.mask, config),
-                                    flat_tolerance=config.flat_tolerance) for v in views]
+        each = [measure_view_height(tilted, v.standing, flat_tolerance=config.flat_tolerance)
+                for v in views]
         return [m.height_mm for m in each if m is not None]
 
     box = np.array([[-30.0, -75.0], [30.0, -75.0], [30.0, 75.0], [-30.0, 75.0]])
-    views, background = _views_of(tilted, turned(box), 150.0)
+    views = _views_of(tilted, turned(box), 150.0)
     heights = measured_views(views)
     assert len(heights) >= config.height_min_views
-    rough = measure_height(views, background, tilted, config)
+    rough = measure_height(views, tilted, config)
     assert rough is not None and rough.rough and rough.centre_height_mm is None
     assert rough.views < config.height_min_views
     assert rough.height_mm == pytest.approx(float(np.median(heights)))
     assert rough.spread_mm == pytest.approx(max(abs(h - rough.height_mm) for h in heights))
     # off, or with too few views measured, it is left unmeasured
-    assert measure_height(views, background, tilted, replace(config, height_rough=False)) is None
-    assert measure_height(views[:2], background, tilted, config) is None
+    assert measure_height(views, tilted, replace(config, height_rough=False)) is None
+    assert measure_height(views[:2], tilted, config) is None
     # a spoon, long and low: its views along its length read tall, one across it shows it
     spoon = np.array([[-15.0, -95.0], [15.0, -95.0], [15.0, 95.0], [-15.0, 95.0]])
-    views, background = _views_of(tilted, turned(spoon), 6.0)
+    views = _views_of(tilted, turned(spoon), 6.0)
     assert len(measured_views(views)) >= config.height_min_views
     assert max(measured_views(views)) > 30.0
-    assert measure_height(views, background, tilted, config) is None
-    loose = measure_height(views, background, tilted, replace(config, height_rough_across=100.0))
+    assert measure_height(views, tilted, config) is None
+    loose = measure_height(views, tilted, replace(config, height_rough_across=100.0))
     assert loose is not None and loose.rough and loose.height_mm > 30.0
+
+
+def test_heights_are_read_without_the_objects_own_shadow_where_it_was_told_apart(
+    tilted,
+) -> None:
+    """A tin's views whose regions carry its shadow on the counter read it too short or
+    not at all (the shadow moves the outline's near or far edge); read on the regions
+    without it (``EnrolledView.body``) they give its height. ``shadow_apart`` says which."""
+    from pathlib import Path
+
+    import cv2
+
+    from kitchenact_cli.vision.enroll import EnrolledView, measure_height, shadow_apart
+
+    config = EnrollConfig()
+    tin, places = _tin_and_places(tilted)
+    # the shadow of a low lamp: the tin's footprint drawn out 140 mm along the counter
+    cast = np.array([-140.0, -60.0])
+    views = []
+    for index, place in enumerate(places):
+        body = _upright(tilted, place + tin, 150.0)
+        both = np.concatenate([place + tin, place + tin + cast]).astype(np.float32)
+        shadow = _upright(tilted, cv2.convexHull(both).reshape(-1, 2).astype(np.float64), 0.0)
+        views.append(EnrolledView("tin", Path(f"view_{index}.png"), None, body | shadow,
+                                  None, body))
+    assert shadow_apart(views, config.shadow_apart_share)
+    apart = measure_height(views, tilted, config)
+    assert apart is not None and apart.height_mm == pytest.approx(150.0, abs=9.0)
+    whole = [replace(v, body=None) for v in views]
+    assert not shadow_apart(whole, config.shadow_apart_share)
+    with_shadow = measure_height(whole, tilted, config)
+    assert with_shadow is None or abs(with_shadow.height_mm - 150.0) > 30.0

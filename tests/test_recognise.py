@@ -798,6 +798,21 @@ def test_measured_heights_travel_in_the_model_file_and_are_checked(models, tmp_p
         load_models(path)
 
 
+def test_shadow_apart_travels_in_the_model_file_and_is_checked(models, tmp_path: Path) -> None:
+    model_set, _, _ = models
+    cup = replace(model_set.objects["cup"], shadow_apart=True)
+    path = tmp_path / "objects.yaml"
+    save_models(path, replace(model_set, objects={**model_set.objects, "cup": cup}))
+    loaded = load_models(path)
+    assert loaded.objects["cup"].shadow_apart
+    # written only where true: a model file without it places with the shadow, as before
+    assert not any(o.shadow_apart for k, o in loaded.objects.items() if k != "cup")
+    assert path.read_text().count("shadow_apart") == 1
+    path.write_text(path.read_text().replace("shadow_apart: true", "shadow_apart: 1"))
+    with pytest.raises(ModelError, match="shadow_apart must be true or false"):
+        load_models(path)
+
+
 def test_busy_share_is_the_share_of_the_inner_pixels_picked_first() -> None:
     # the share as first written: the inner pixels picked, their mean grey from numpy
     rng = np.random.default_rng(11)

@@ -23,8 +23,8 @@ from kitchenact_cli.vision.segment import (
     change_boxes,
     exposure_gains,
     foreground_mask,
-    split_touching,
 )
+from kitchenact_cli.vision.split import split_touching
 from tests.scene import counter
 
 ENROLL = Path(__file__).resolve().parents[1] / "sample_videos" / "enroll"

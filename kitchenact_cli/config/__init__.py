@@ -153,6 +153,38 @@ class SegmentConfig:
         0.98, "... the share of a region's pixels that must be dimmed alike (a rim, a "
         "highlight or a print on the rest make it an object)", 0.5, 1.0,
     )
+    # second look, seeds 104 and 141 (tiles, wood): an object's soft shadow, changing its
+    # colour by 0.05-0.1 under lamps of two colours, was kept in its region (a carton's
+    # twice its own area)
+    own_shadow_gradient: float = setting(
+        0.04, "an object's own shadow: the mask's pixels reached from the counter around it "
+        "through a ratio to the counter whose colour (each channel's ln ratio less their "
+        "mean) changes by less than this per px are the counter in shadow; 0: off",
+        0.0, 10.0,
+    )
+    own_shadow_level_gradient: float = setting(
+        0.2, "... and a brightness (the channels' mean ln ratio) changing by less than this "
+        "per px (a sharp shadow's edge)", 0.0, 10.0,
+    )
+    own_shadow_lighter: float = setting(
+        0.03, "... no lighter than the counter by more than this share", 0.0, 1.0,
+    )
+    own_shadow_chroma: float = setting(
+        0.12, "... of rg-chromaticity within this of the counter's", 0.0, 2.0,
+    )
+    own_shadow_texture: float = setting(
+        0.25, "... not where the counter's fine texture (energy of its ln's high pass) is "
+        "left below this share of it (an object of the counter's colour); 0: no such test",
+        0.0, 1.0,
+    )
+    own_shadow_least: float = setting(
+        0.3, "... an object of which less than this share would be left keeps it all (a "
+        "clear glass, an object of the counter's colour)", 0.0, 1.0,
+    )
+    own_shadow_texture_floor: float = setting(
+        0.015, "... where the counter has such texture: its high pass's RMS (ln) above this",
+        0.0, 1.0,
+    )
     light_ratio: float = setting(
         1.08, "intensity ratio above which a pixel of the counter's colour may be a light grey "
         "object (the texture test decides up to bright_ratio)", 1.0,
@@ -577,19 +609,12 @@ class EnrollConfig:
         2.0, "Gaussian sigma (px) of a copy's chroma blur", 0.0
     )
     perturbed_jpeg_quality: int = setting(40, "JPEG quality a copy is compressed at", 1, 100)
-    # the height measurement reads the outline's near edge on the counter: a cast shadow
-    # there lies on the counter too, but beyond the object's own base
-    shadow_darkest: float = setting(
-        0.2, "heights: a pixel at least this share of the counter's brightness ... ", 0.0, 1.0,
-    )
-    shadow_lightest: float = setting(
-        0.93, "... and at most this share, of the counter's own chromaticity (shadow_chroma), "
-        "is the counter in shadow, not the object (left out of the outline heights are "
-        "measured on)", 0.0, 1.0,
-    )
-    shadow_chroma: float = setting(
-        0.08, "heights: largest rg-chromaticity distance from the counter of a shadow pixel",
-        0.0, 1.0,
+    # default look, seed 33: a clear glass keeps its shadow in its views (taking it out
+    # would leave too little of it), not when juice fills it in a session
+    shadow_apart_share: float = setting(
+        0.5, "an object whose own shadow was taken out of at least this share of its views "
+        "is measured and placed without it (shadow_apart in the model file); the others "
+        "with it", 0.0, 1.0,
     )
     # second look, seeds 101-104: a plate's views (flat, round) read k 0.986-1.058; a
     # mug's with its handle across the line of sight 0.96-0.975, long boxes turned across

@@ -22,7 +22,7 @@ from kitchenact_cli.state import arms, consistency, joins, splits
 from kitchenact_cli.state.actions import ActionKind, Detection, ObjectState
 from kitchenact_cli.state.memory import StateMemory
 from kitchenact_cli.state.pieces import Pieces
-from kitchenact_cli.vision.geometry import Region, box_gap, without_rim_in_box
+from kitchenact_cli.vision.geometry import Region, box_gap, mask_centroid, without_rim_in_box
 from kitchenact_cli.vision.position import Placing, footprints
 from kitchenact_cli.vision.recognise import UNKNOWN, HistogramRecogniser, Recognition
 from kitchenact_cli.vision.segment import Segmenter
@@ -337,11 +337,19 @@ def position(work: StateWork) -> None:
     models = work.tools.recogniser.models.objects
     heights = work.tools.heights_mm
     placings = []
-    for piece in work.pieces:
+    # an object is placed as its heights were measured at enrollment: without its own
+    # shadow where that was told apart in its views (and an unknown object always)
+    apart = [piece.label not in models or models[piece.label].shadow_apart
+             for piece in work.pieces]
+    bodies = iter(work.tools.segmenter.without_own_shadows(
+        work.frame.bgr, [p.region.mask for p, a in zip(work.pieces, apart, strict=True) if a]))
+    masks = [next(bodies) if a else p.region.mask
+             for p, a in zip(work.pieces, apart, strict=True)]
+    for piece, body in zip(work.pieces, masks, strict=True):
         region, label = piece.region, piece.label
         model = models.get(label)
         placings.append(Placing(
-            region.mask, region.centroid_px, heights.get(label, 0.0),
+            body, mask_centroid(body), heights.get(label, 0.0),
             centre_height_mm=model.centre_height_mm if model is not None else None,
             shown_share=(region.area_mm2 / model.area_mm2
                          if model is not None and model.area_mm2 > 0 else None)))

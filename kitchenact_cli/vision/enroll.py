@@ -39,7 +39,7 @@ from kitchenact_cli.vision.geometry import (
     PixelsToCounter,
     fill_holes,
     mask_area_mm2,
-    region_from_mask,
+    mask_centroid,
     without_rim,
 )
 from kitchenact_cli.user_files import quote
@@ -57,7 +57,12 @@ from kitchenact_cli.vision.recognise import (
     describe,
     distance_matrix,
 )
-from kitchenact_cli.vision.segment import foreground_mask, match_exposure
+from kitchenact_cli.vision.segment import (
+    exposure_gains,
+    foreground_mask,
+    match_exposure,
+    without_own_shadow,
+)
 
 log = logging.getLogger("kitchenact")
 
@@ -90,6 +95,9 @@ class EnrolledView:
         bgr: the view, ``uint8`` ``(h, w, 3)``.
         mask: the object's mask, ``bool`` ``(h, w)``, image px.
         model: the view's model (descriptor).
+        body: the mask without the object's own shadow
+            (:func:`~kitchenact_cli.vision.segment.without_own_shadow`): its height and
+            where it stands are read on it; ``None``: the mask.
 
     """
 
@@ -98,6 +106,12 @@ class EnrolledView:
     bgr: npt.NDArray[np.uint8]
     mask: npt.NDArray[np.bool_]
     model: ViewModel
+    body: npt.NDArray[np.bool_] | None = None
+
+    @property
+    def standing(self) -> npt.NDArray[np.bool_]:
+        """The mask its height and place are read on: :attr:`body`, else :attr:`mask`."""
+        return self.mask if self.body is None else self.body
 
 
 @dataclass(frozen=True, slots=True)
@@ -278,35 +292,6 @@ def object_mask(
     return fill_holes(labels == largest)
 
 
-def without_shadow(
-    view: npt.NDArray[np.uint8],
-    background: npt.NDArray[np.uint8],
-    mask: npt.NDArray[np.bool_],
-    config: EnrollConfig,
-) -> npt.NDArray[np.bool_]:
-    """The mask without the counter in the object's shadow: pixels darker than the empty
-    counter (``shadow_darkest`` to ``shadow_lightest`` of its brightness) of its own
-    chromaticity (``shadow_chroma``); the largest part left, holes filled.
-
-    For the height measurement alone, which reads the outline's near edge on the counter
-    (a cast shadow lies beyond the object's base). All False when nothing is left.
-    """
-    image = view.astype(np.float32) + 1.0
-    counter = background.astype(np.float32) + 1.0
-    ratio = image.sum(axis=2) / counter.sum(axis=2)
-    chroma = image[..., 1:] / image.sum(axis=2, keepdims=True)
-    counter_chroma = counter[..., 1:] / counter.sum(axis=2, keepdims=True)
-    shade = np.linalg.norm(chroma - counter_chroma, axis=2) <= config.shadow_chroma
-    shade &= (ratio >= config.shadow_darkest) & (ratio <= config.shadow_lightest)
-    left = (mask & ~shade).astype(np.uint8)
-    left = cv2.morphologyEx(left, cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
-    count, labels, stats, _ = cv2.connectedComponentsWithStats(left, connectivity=8)
-    if count <= 1:
-        return np.zeros(mask.shape, bool)
-    largest = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
-    return fill_holes(labels == largest)
-
-
 def enroll_view(
     label: str,
     path: Path,
@@ -345,7 +330,10 @@ def enroll_view(
         )
     params = DescriptorParams.from_config(config.histogram, config.recognition)
     descriptor = describe(view, mask, params, area_mm2=mask_area_mm2(mask, to_counter))
-    return EnrolledView(label, path, view, mask, ViewModel(path.name, descriptor))
+    reference = background.astype(np.float32)
+    body = without_own_shadow(mask, view, reference, exposure_gains(view, reference),
+                              config.segment)
+    return EnrolledView(label, path, view, mask, ViewModel(path.name, descriptor), body)
 
 
 # --------------------------------------------------------------------------- checks
@@ -507,11 +495,20 @@ def _centre_height(
         key = view.path.relative_to(root).as_posix() if view.path.is_relative_to(root) else None
         if key not in positions:
             continue
-        centroids.append(region_from_mask(view.mask, None).centroid_px)
+        centroids.append(mask_centroid(view.standing))
         footprints.append(positions[key])
     if not centroids:
         return None
     return centre_height(camera, centroids, footprints)
+
+
+def shadow_apart(views: Sequence[EnrolledView], share: float) -> bool:
+    """Whether an object's own shadow was taken out of at least ``share`` of its views (a
+    clear glass's is not: taking it out would leave too little of the glass). Such an object
+    is measured and placed without it, the others with it, both alike at enrollment and in
+    ``run``."""
+    taken = sum(v.body is not None and not np.array_equal(v.body, v.mask) for v in views)
+    return bool(views) and taken >= share * len(views)
 
 
 @dataclass(frozen=True, slots=True)
@@ -537,14 +534,13 @@ class MeasuredHeight:
 
 def measure_height(
     views: Sequence[EnrolledView],
-    background: npt.NDArray[np.uint8],
     camera: CameraCalibration,
     config: EnrollConfig,
 ) -> MeasuredHeight | None:
     """An object's height and visible-centre height from its views, no ruler needed.
 
-    Each view's outline without the counter in shadow (:func:`without_shadow`) gives a
-    height and a footprint (:func:`position.measure_view_height`, which states its
+    Each view's outline without the object's own shadow (:attr:`EnrolledView.standing`)
+    gives a height and a footprint (:func:`position.measure_view_height`, which states its
     assumption on the footprint's shape; a view against it counts as not measured); the
     views within ``height_agreement`` (share of
     their median, plus ``height_agreement_mm``) of the median are kept. Where fewer than
@@ -561,14 +557,13 @@ def measure_height(
     found = []
     widest_across = 0.0
     for view in views:
-        outline = outline_on_counter(
-            camera, without_shadow(view.bgr, background, view.mask, config))
+        outline = outline_on_counter(camera, view.standing)
         if outline is None:
             continue
         widest_across = max(widest_across, outline.across_over_along)
         measured = height_from_outline(outline, config.flat_tolerance)
         if measured is not None:
-            found.append((measured, region_from_mask(view.mask, None).centroid_px))
+            found.append((measured, mask_centroid(view.standing)))
     if not found:
         return None
     heights = np.array([m.height_mm for m, _ in found])
@@ -644,11 +639,16 @@ def enroll(
         enrolled.extend(views)
         _warn_thin_masks(label, views, background, config.enroll)
         own = ObjectModel(label, tuple(v.model for v in views))
+        # with --positions the region's centroid, shadow and all, is fitted to where the
+        # object stood: placing it so is surer than without its shadow
+        apart = not positions and shadow_apart(views, config.enroll.shadow_apart_share)
+        # its heights read as run will place it: with its own shadow or without
+        placed = views if apart else [replace(v, body=None) for v in views]
         centre = (
-            _centre_height(views, root, positions, camera)
+            _centre_height(placed, root, positions, camera)
             if positions and camera is not None else None
         )
-        measured = (measure_height(views, background, camera, config.enroll)
+        measured = (measure_height(placed, camera, config.enroll)
                     if camera is not None and camera.rvec is not None else None)
         if measured is not None and centre is None:
             centre = measured.centre_height_mm
@@ -656,7 +656,7 @@ def enroll(
             own, perturbed=perturbed_distances(own, views, config), centre_height_mm=centre,
             height_mm=None if measured is None else measured.height_mm,
             height_spread_mm=None if measured is None else measured.spread_mm,
-            height_rough=measured is not None and measured.rough,
+            height_rough=measured is not None and measured.rough, shadow_apart=apart,
         )
     models = ModelSet(params=params, objects=objects, calibration=calibration)
     models, checks = with_checks(models, config)

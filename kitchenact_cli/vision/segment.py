@@ -27,7 +27,6 @@ from kitchenact_cli.vision.geometry import (
     components_with_stats,
     filled_uint8,
     grown_box,
-    labels_dtype,
     median,
     outline_areas_mm2,
     pad_one,
@@ -36,6 +35,7 @@ from kitchenact_cli.vision.geometry import (
     region_outline,
 )
 from kitchenact_cli.vision.reduce import reduce_to_width
+from kitchenact_cli.vision.split import split_with_outline
 
 
 def exposure_gains(
@@ -87,6 +87,8 @@ def _local_ncc(a: npt.NDArray[np.float32], b: npt.NDArray[np.float32], size: int
 
 _DISC_5 = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5))
 _SQUARE_5 = np.ones((5, 5), np.uint8)  # what the colour test's 5 x 5 blur mixes
+_SQUARE_3 = np.ones((3, 3), np.uint8)
+_DISC_9 = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (9, 9))
 
 
 # sigma (px) of the blur the fine texture is taken from
@@ -384,67 +386,127 @@ def foreground_mask(
     return filled_uint8(mask)
 
 
-def split_touching(
-    component: npt.NDArray[np.uint8], config: SegmentConfig
-) -> list[npt.NDArray[np.bool_]]:
-    """Split one connected component at its distance-transform ridges (watershed).
+def without_own_shadow(
+    mask: npt.NDArray[np.bool_],
+    snapshot: npt.NDArray[np.uint8],
+    reference: npt.NDArray[np.float32],
+    gains: npt.NDArray[np.float32],
+    config: SegmentConfig,
+) -> npt.NDArray[np.bool_]:
+    """A region's mask without the object's own shadow on the counter: where it stands and
+    how tall it is are read on this (its colour is read on the whole region).
 
-    Only components less convex than ``config.split_solidity`` are split; two round objects
-    touching make a waist, one box does not. A part less than ``config.seed_kept_share`` as
-    thick as its seed was deep (a seed on a spur of another part) is no object: its pixels
-    go to the parts they hang on.
+    A shadow takes light away, smoothly: over it the ratio of the snapshot to the counter
+    is no lighter, its colour changes slowly from pixel to pixel (its brightness may step at
+    a sharp shadow's edge), and the counter's own pattern stays, whatever the counter's
+    colour there; an object's outline changes that colour at once. So the mask's pixels
+    reached from the counter around it without crossing such a change
+    (``own_shadow_gradient``, ``own_shadow_level_gradient``), a lighter pixel, a
+    colour far from the counter's (``own_shadow_chroma``) or the counter's texture
+    gone (``own_shadow_texture``) are the counter in shadow, where they lie outside
+    the convex hull of what is left (:func:`_outside_hulls`).
+
+    Args:
+        mask: ``bool`` (h, w), the region's, of the snapshot's size.
+        snapshot: BGR ``uint8`` (h, w, 3).
+        reference: the empty counter, BGR ``float32`` (h, w, 3).
+        gains: the frame's exposure gains (:func:`exposure_gains`).
+        config: the ``own_shadow_*`` settings.
+
+    Returns:
+        ``bool`` (h, w): ``mask`` itself where nothing is taken away (or the test is off).
     """
-    return _split_touching(component, config)[0]
+    if config.own_shadow_gradient <= 0 or not mask.any():
+        return mask
+    rows, cols = _around(mask, 2)
+    inside = mask[rows, cols]
+    if inside.all():
+        return mask  # no counter around to reach the shadow from
+    snap = cv2.GaussianBlur(snapshot[rows, cols].astype(np.float32), (0, 0), 1.0)
+    ref = cv2.GaussianBlur(_rescaled(reference[rows, cols], gains), (0, 0), 1.0)
+    log_snap, log_ref = cv2.log(snap + 1.0), cv2.log(ref + 1.0)
+    ratio = cv2.subtract(log_snap, log_ref)
+    level = _channel_sum(ratio) / 3.0
+    # a shadow's edge may be sharp (a small lamp) but dims every channel alike, near enough:
+    # the ratio's colour changes slowly; an object's outline changes it at once
+    steepest = _steepness(level) / config.own_shadow_level_gradient
+    for channel in cv2.split(ratio):
+        steepest = cv2.max(steepest, _steepness(cv2.subtract(channel, level))
+                           / config.own_shadow_gradient)
+    chroma, _ = _chroma_and_ratio(snap, ref)
+    passable = ((steepest < 1.0)
+                & (ratio.max(axis=2) < np.log1p(config.own_shadow_lighter))
+                & (chroma < config.own_shadow_chroma))
+    if config.own_shadow_texture > 0:
+        window = (_texture_window(0.5), _texture_window(0.5))
+        energies = []
+        for image in (log_snap, log_ref):
+            grey = _channel_sum(image) / 3.0
+            fine = cv2.subtract(grey, cv2.GaussianBlur(grey, (0, 0), TEXTURE_SIGMA))
+            energies.append(cv2.boxFilter(cv2.multiply(fine, fine), -1, window))
+        energy, energy_ref = energies
+        passable &= ~((energy_ref > config.own_shadow_texture_floor ** 2)
+                      & (energy < config.own_shadow_texture * energy_ref))
+    barrier = cv2.dilate((~passable).view(np.uint8), _SQUARE_3) > 0
+    open_ = ~inside | ~barrier
+    count, labels = cv2.connectedComponents(open_.view(np.uint8), connectivity=4)
+    reached = np.zeros(count, bool)
+    reached[labels[~inside]] = True
+    reached[0] = False
+    shadow = inside & reached[labels]
+    if not shadow.any():
+        return mask
+    left = cv2.morphologyEx((inside & ~shadow).view(np.uint8), cv2.MORPH_OPEN, _DISC_5)
+    kept = _largest(_outside_hulls(inside, left > 0, config.own_shadow_least))
+    if not kept.any():
+        return mask  # nothing left to place (own_shadow_least 0)
+    out = mask.copy()
+    out[rows, cols] = kept
+    return out
 
 
-def _split_touching(
-    component: npt.NDArray[np.uint8], config: SegmentConfig
-) -> tuple[list[npt.NDArray[np.bool_]], npt.NDArray[np.int32] | None]:
-    """:func:`split_touching`, and the component's outline (its largest outer contour)
-    when it comes back whole."""
-    contours, _ = cv2.findContours(component, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
-    if not contours:
-        return [], None
-    contour = max(contours, key=cv2.contourArea)
-    hull_area = cv2.contourArea(cv2.convexHull(contour))
-    if hull_area <= 0 or cv2.contourArea(contour) / hull_area >= config.split_solidity:
-        return [component > 0], contour
-    distance = cv2.distanceTransform(component, cv2.DIST_L2, 5)
-    peak = float(distance.max())
-    seeds = (distance > 0.6 * peak).astype(np.uint8)
-    count, markers = cv2.connectedComponents(seeds, connectivity=8, ltype=labels_dtype(seeds))
-    if count <= 2:  # one seed: nothing to split
-        return [component > 0], contour
-    markers = markers.astype(np.int32)  # seeds 1..count-1, 0 = to flood
-    # each seed's deepest pixel (a loop: np.maximum.at costs 0.1 ms a call)
-    depth = [0.0] + [float(distance[markers == label].max()) for label in range(1, count)]
-    outside = component == 0
-    markers[outside] = count  # the outside is a label of its own
-    image = cv2.cvtColor((distance / peak * 255).astype(np.uint8), cv2.COLOR_GRAY2BGR)
-    markers = cv2.watershed(255 - image, markers)
-    # The outside's label also takes the component's thin parts (an arm's sleeve, a cup's
-    # handle), which the distance map gives no seed a way into: a second flood gives them
-    # to the part they hang on. On a flat image with a step at the component's edge, the
-    # parts take the whole component (nearest through it) before any flood crosses the edge.
-    markers[outside | (markers == count)] = 0
-    edge = cv2.cvtColor(outside.astype(np.uint8) * 255, cv2.COLOR_GRAY2BGR)
-    flooded = cv2.watershed(edge, markers.copy())
-    inside = ~outside
-    parts = [(flooded == label) & inside for label in range(1, count)]
-    # A seed on a spur of a thick part (a carton's top beside its face) floods the thin
-    # fringe around the others: its part is much thinner than its seed was deep. Such a
-    # part is no object: its pixels go to the parts they hang on. Each part's own depth:
-    # the watershed's lines (-1) between the parts cut them apart.
-    own = cv2.distanceTransform(((flooded > 0) & inside).view(np.uint8), cv2.DIST_L2, 5)
-    thin = [label for label, part in enumerate(parts, start=1)
-            if part.any() and own[part].max() < config.seed_kept_share * depth[label]]
-    if thin:
-        if count - 1 - len(thin) < 2:
-            return [component > 0], contour
-        markers[np.isin(markers, thin)] = 0
-        flooded = cv2.watershed(edge, markers)
-        parts = [(flooded == label) & inside for label in range(1, count)]
-    return [part for part in parts if part.any()], None
+def _largest(mask: npt.NDArray[np.bool_]) -> npt.NDArray[np.bool_]:
+    """The largest 8-connected part of ``mask`` (what a shadow taken out leaves around its
+    object are specks of counter)."""
+    count, labels, stats = components_with_stats(mask.view(np.uint8))
+    if count <= 2:
+        return mask
+    return labels == 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
+
+
+def _steepness(image: npt.NDArray[np.float32]) -> npt.NDArray[np.float32]:
+    """Per pixel, how fast ``image`` changes (per px; Sobel's 3 x 3 kernel gives 8 times
+    it)."""
+    return cv2.magnitude(cv2.Sobel(image, cv2.CV_32F, 1, 0, ksize=3),
+                         cv2.Sobel(image, cv2.CV_32F, 0, 1, ksize=3)) / 8.0
+
+
+def _outside_hulls(
+    before: npt.NDArray[np.bool_], after: npt.NDArray[np.bool_], least: float
+) -> npt.NDArray[np.bool_]:
+    """``after``, with what each part of ``before`` lost inside the convex hull of what is
+    left of it given back: a shadow falls on the counter beside its object, outside its
+    outline, so what the object's outline encloses (a box's side of the counter's colour,
+    the counter seen through a glass) is the object's. A part of which less than
+    ``least`` is left stays whole: a clear glass, or an object of the counter's colour."""
+    count, labels, stats = components_with_stats(before.view(np.uint8))
+    out = after.copy()
+    for label in range(1, count):
+        component = labels == label
+        left = (after & component).view(np.uint8)
+        if np.count_nonzero(left) < least * stats[label, cv2.CC_STAT_AREA]:
+            out |= component
+            continue
+        # the hull of what is left without the specks of shadow along it
+        points = cv2.findNonZero(cv2.morphologyEx(left, cv2.MORPH_OPEN, _DISC_9))
+        if points is None:
+            points = cv2.findNonZero(left)
+        if points is None:
+            continue  # nothing left of it (own_shadow_least 0)
+        hull = np.zeros(before.shape, np.uint8)
+        cv2.fillConvexPoly(hull, cv2.convexHull(points), 1)
+        out |= component & (hull > 0)
+    return out
 
 
 def is_shade(
@@ -509,7 +571,7 @@ def regions_of(
             x, y, w, h = (int(v) for v in stats[label, :4])
             crop = (labels[y : y + h, x : x + w] == label).astype(np.uint8)
             x, y = x + x_off, y + y_off
-            split, outline = _split_touching(pad_one(crop), config)
+            split, outline = split_with_outline(pad_one(crop), config)
             for part in split:
                 part_mask = np.zeros((height, width), bool)
                 part_mask[y : y + h, x : x + w] = part[1:-1, 1:-1]
@@ -674,6 +736,19 @@ class Segmenter:
             regions = [r for r in regions
                        if not is_shade(snapshot, self._reference, gains, r, self.config)]
         return regions
+
+    def without_own_shadows(
+        self, snapshot: npt.NDArray[np.uint8], masks: Sequence[npt.NDArray[np.bool_]]
+    ) -> list[npt.NDArray[np.bool_]]:
+        """:func:`without_own_shadow` of each of a snapshot's region masks against the
+        reference (the gains from the quarter-size frames, as :meth:`segment` finds them)."""
+        if self._reference is None:
+            raise ValueError("Segmenter.without_own_shadows before any reference frame")
+        if self.config.own_shadow_gradient <= 0 or not masks:
+            return list(masks)
+        gains = exposure_gains(_quarter(snapshot), self._small_reference(), stride=2)
+        return [without_own_shadow(mask, snapshot, self._reference, gains, self.config)
+                for mask in masks]
 
     def _foreground(
         self, snapshot: npt.NDArray[np.uint8]

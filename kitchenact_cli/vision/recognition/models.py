@@ -23,6 +23,8 @@ Model file (YAML, readable, written atomically; see :func:`save_models`)::
         height_spread_mm: float      # ... and how far the agreeing views lie from it
         height_rough: true           # optional: the views disagreed, height_mm is the
                                      # median of those measured
+        shadow_apart: true           # optional: its heights were measured, and it is
+                                     # placed, without its own shadow
         views:
           - {file, area_px, area_mm2, mean_lightness,
              busy: float,                       # optional: busy_share of the view
@@ -100,6 +102,9 @@ class ObjectModel:
     height_spread_mm: float | None = None
     # the views disagreed: height_mm is the median of those measured (enroll.height_rough)
     height_rough: bool = False
+    # its own shadow was told apart in its views (enroll.shadow_apart_share): its heights
+    # were measured without it, and run places it so; False (model files before): with it
+    shadow_apart: bool = False
 
     def __post_init__(self) -> None:
         if not self.views:
@@ -246,6 +251,7 @@ def models_to_yaml(models: ModelSet) -> dict[str, Any]:
                if obj.height_mm is not None else {}),
             **({"height_rough": True} if obj.height_mm is not None and obj.height_rough
                else {}),
+            **({"shadow_apart": True} if obj.shadow_apart else {}),
             "views": [_view_to_yaml(v) for v in obj.views],
         }
     return {
@@ -469,9 +475,12 @@ def _object_from_yaml(label: Any, obj: Any, where: str, lengths: dict[str, int])
     rough = obj.get("height_rough", False)
     if not isinstance(rough, bool):
         raise ModelError(f"{at}: height_rough must be true or false; re-run enroll")
+    apart = obj.get("shadow_apart", False)
+    if not isinstance(apart, bool):
+        raise ModelError(f"{at}: shadow_apart must be true or false; re-run enroll")
     return ObjectModel(
         str(label), tuple(views), {str(m): float(v) for m, v in perturbed.items()},
-        None if centre is None else float(centre), height, spread, rough,
+        None if centre is None else float(centre), height, spread, rough, apart,
     )
 
 

@@ -130,3 +130,38 @@ def test_the_segmenter_places_by_the_regions_without_their_shadows() -> None:
     region = _region(image, counter)
     (body,) = segmenter.without_own_shadows(image, [region])
     assert _iou(body, _object()) > 0.9
+
+
+@pytest.mark.parametrize("apart", [True, False])
+def test_run_places_an_object_marked_shadow_apart_without_its_shadow(apart: bool) -> None:
+    """The position step places an object whose model says ``shadow_apart`` by its region
+    without the shadow (as its heights were measured), any other by the whole region."""
+    from types import SimpleNamespace
+
+    from kitchenact_cli.calibration import CameraCalibration
+    from kitchenact_cli.config import AnalysisConfig
+    from kitchenact_cli.state import steps
+    from kitchenact_cli.vision.geometry import mask_centroid, region_from_mask
+
+    counter = _striped_counter()
+    image = _scene(counter, _shadow_strength(False), (0.4, 0.4, 0.25), 1.0)
+    empty = np.clip(counter + 0.5, 0, 255).astype(np.uint8)
+    region = region_from_mask(_region(image, counter), None)
+    # looking straight down, 1 px = 1 mm: a flat object's place is its centroid
+    flat = CameraCalibration(K=np.array([[500.0, 0, 160], [0, 500.0, 120], [0, 0, 1]]),
+                             dist=np.zeros(5), size=(SIZE[1], SIZE[0]), homography=np.eye(3))
+    model = SimpleNamespace(shadow_apart=apart, centre_height_mm=None, area_mm2=0.0)
+    found = SimpleNamespace(label="box", distance=0.05)
+    work = SimpleNamespace(
+        tools=SimpleNamespace(recogniser=SimpleNamespace(models=SimpleNamespace(
+            objects={"box": model})), heights_mm={}, calibration=flat,
+            segmenter=Segmenter(SegmentConfig(), background=empty)),
+        frame=SimpleNamespace(bgr=image, depth=None), config=AnalysisConfig(),
+        pieces=[SimpleNamespace(region=region, label="box", found=found)],
+        thresholds=lambda: {"box": 0.3}, detections=None)
+    steps.position(work)
+    (detection,) = work.detections
+    expected = mask_centroid(_object()) if apart else region.centroid_px
+    assert (detection.x_mm, detection.y_mm) == pytest.approx(expected, abs=3.0)
+    # the shadow lies to the right of and below the box: the two places differ
+    assert np.hypot(*np.subtract(mask_centroid(_object()), region.centroid_px)) > 10.0

@@ -31,16 +31,13 @@ RENDER = ["--seed", str(SEED), "--look", "second", "--duration", "20", "--jpeg-q
 MCAP_SCENARIO = "juice"
 
 # measured on the committed sample (docs/untuned.md), minus a margin
-# measured 0.535 (23 of 43; the apple, 13 of the 43, always the cup; the spoon's handle by
-# the cup, 3 of them, placed 83 mm off since its shadow is told apart, 69 before: beyond
-# evaluate's match_mm, 80; 0.605 before)
-MP4_MIN_RECOGNISED = 0.5
+MP4_MIN_RECOGNISED = 0.55  # measured 0.605 (26 of 43; the apple, 13 of the 43, always the cup)
 MP4_MIN_ACTIONS = 0.95  # measured 1.000 (45 of 45)
 MP4_MAX_MEDIAN_MM = 6.0  # measured 4.6 (5.4 before the own shadow, 12.1 before rough heights)
 MP4_MIN_ISOLATED_RIGHT = 2  # of 2, measured 2
 MCAP_MIN_RECOGNISED = 0.15  # measured 0.182 (2 of 11: the juice; the cup 0 of 4, the apple 0 of 5)
 MCAP_MIN_ACTIONS = 0.9  # measured 1.000 (12 of 12)
-MCAP_MAX_MEDIAN_MM = 4.5  # measured 3.5 (4.7 before the own shadow; depth registered)
+MCAP_MAX_MEDIAN_MM = 4.5  # measured 3.8 (4.7 before the own shadow; depth registered)
 MCAP_MIN_ISOLATED_RIGHT = 1  # of 1, measured 1
 # distractors kept unknown: measured 0% (mp4 0 of 13, MCAP 0 of 5, the apple always
 # reported as the cup), so no floor can sit under it; the tests check they are scored

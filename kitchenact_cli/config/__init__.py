@@ -155,9 +155,9 @@ class SegmentConfig:
     )
     # second look, seeds 104 and 141 (tiles, wood): an object's soft shadow, changing its
     # colour by 0.05-0.1 under lamps of two colours, was kept in its region (a carton's
-    # twice its own area)
+    # twice its own area); 0.02-0.05 tried on the dev seeds (docs/untuned.md)
     own_shadow_gradient: float = setting(
-        0.04, "an object's own shadow: the mask's pixels reached from the counter around it "
+        0.03, "an object's own shadow: the mask's pixels reached from the counter around it "
         "through a ratio to the counter whose colour (each channel's ln ratio less their "
         "mean) changes by less than this per px are the counter in shadow; 0: off",
         0.0, 10.0,

@@ -435,7 +435,8 @@ def test_enroll_says_which_heights_are_rough_and_which_are_not_measured() -> Non
     from kitchenact_cli.cli.enroll import _heights_line
 
     def obj(height: float | None, spread: float | None, rough: bool = False) -> SimpleNamespace:
-        return SimpleNamespace(height_mm=height, height_spread_mm=spread, height_rough=rough)
+        return SimpleNamespace(height_mm=height, height_spread_mm=spread, height_rough=rough,
+                               shadow_apart=False)
 
     models = SimpleNamespace(objects={"juice": obj(222.4, 6.0),
                                       "cereal": obj(268.9, 111.2, rough=True),
@@ -451,6 +452,11 @@ def test_enroll_says_which_heights_are_rough_and_which_are_not_measured() -> Non
     assert _heights_line(models).startswith(
         "heights measured from the views (mm, in the model file): juice 222 +- 6, cereal "
         "269 +- 111; not measured")
+    assert "own shadows" not in _heights_line(models)
+    # those measured without their shadows, and placed so, are named
+    models.objects["juice"].shadow_apart = True
+    assert _heights_line(models).endswith(
+        "; measured, and placed by run, without their own shadows: juice")
 
 
 def test_a_view_that_holds_a_sliver_of_the_object_is_left_out(caplog) -> None:

@@ -38,7 +38,8 @@ def _view_count(folder: Path, add: list[Path]) -> int:
 
 def _heights_line(models: Any) -> str:
     """The heights measured from the views (model file's height_mm), each +- its spread;
-    those whose views disagreed (``height_rough``, the median of those measured) apart."""
+    those whose views disagreed (``height_rough``, the median of those measured) apart; and
+    the objects whose own shadow was told apart in their views (``shadow_apart``)."""
     def listed(labels: Iterable[str]) -> str:
         return ", ".join(f"{label} {models.objects[label].height_mm:.0f} +- "
                          f"{models.objects[label].height_spread_mm or 0.0:.0f}" for label in labels)
@@ -57,6 +58,9 @@ def _heights_line(models: Any) -> str:
                  f"enroll.height_rough off; see docs/untuned.md): {', '.join(missing)}")
     if rough or missing:
         text += " - give them in heights.yaml beside the models"
+    apart = [label for label, obj in models.objects.items() if obj.shadow_apart]
+    if apart:
+        text += f"; measured, and placed by run, without their own shadows: {', '.join(apart)}"
     return text
 
 

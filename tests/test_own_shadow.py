@@ -141,7 +141,7 @@ def test_run_places_an_object_marked_shadow_apart_without_its_shadow(apart: bool
     from kitchenact_cli.calibration import CameraCalibration
     from kitchenact_cli.config import AnalysisConfig
     from kitchenact_cli.state import steps
-    from kitchenact_cli.vision.geometry import mask_centroid, region_from_mask
+    from kitchenact_cli.vision.geometry import region_from_mask
 
     counter = _striped_counter()
     image = _scene(counter, _shadow_strength(False), (0.4, 0.4, 0.25), 1.0)
@@ -161,7 +161,8 @@ def test_run_places_an_object_marked_shadow_apart_without_its_shadow(apart: bool
         thresholds=lambda: {"box": 0.3}, detections=None)
     steps.position(work)
     (detection,) = work.detections
-    expected = mask_centroid(_object()) if apart else region.centroid_px
+    box = region_from_mask(_object(), None).centroid_px
+    expected = box if apart else region.centroid_px
     assert (detection.x_mm, detection.y_mm) == pytest.approx(expected, abs=3.0)
     # the shadow lies to the right of and below the box: the two places differ
-    assert np.hypot(*np.subtract(mask_centroid(_object()), region.centroid_px)) > 10.0
+    assert np.hypot(*np.subtract(box, region.centroid_px)) > 10.0

@@ -22,7 +22,12 @@ from kitchenact_cli.state import arms, consistency, joins, splits
 from kitchenact_cli.state.actions import ActionKind, Detection, ObjectState
 from kitchenact_cli.state.memory import StateMemory
 from kitchenact_cli.state.pieces import Pieces
-from kitchenact_cli.vision.geometry import Region, box_gap, mask_centroid, without_rim_in_box
+from kitchenact_cli.vision.geometry import (
+    Region,
+    box_gap,
+    region_from_mask,
+    without_rim_in_box,
+)
 from kitchenact_cli.vision.position import Placing, footprints
 from kitchenact_cli.vision.recognise import UNKNOWN, HistogramRecogniser, Recognition
 from kitchenact_cli.vision.segment import Segmenter
@@ -348,8 +353,11 @@ def position(work: StateWork) -> None:
     for piece, body in zip(work.pieces, masks, strict=True):
         region, label = piece.region, piece.label
         model = models.get(label)
+        # the region's own centroid where nothing was taken away (most pieces)
+        centroid = (region.centroid_px if body is region.mask
+                    else region_from_mask(body, None).centroid_px)
         placings.append(Placing(
-            body, mask_centroid(body), heights.get(label, 0.0),
+            body, centroid, heights.get(label, 0.0),
             centre_height_mm=model.centre_height_mm if model is not None else None,
             shown_share=(region.area_mm2 / model.area_mm2
                          if model is not None and model.area_mm2 > 0 else None)))

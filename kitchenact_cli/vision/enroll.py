@@ -39,7 +39,7 @@ from kitchenact_cli.vision.geometry import (
     PixelsToCounter,
     fill_holes,
     mask_area_mm2,
-    mask_centroid,
+    region_from_mask,
     without_rim,
 )
 from kitchenact_cli.user_files import quote
@@ -495,7 +495,7 @@ def _centre_height(
         key = view.path.relative_to(root).as_posix() if view.path.is_relative_to(root) else None
         if key not in positions:
             continue
-        centroids.append(mask_centroid(view.standing))
+        centroids.append(region_from_mask(view.standing, None).centroid_px)
         footprints.append(positions[key])
     if not centroids:
         return None
@@ -563,7 +563,7 @@ def measure_height(
         widest_across = max(widest_across, outline.across_over_along)
         measured = height_from_outline(outline, config.flat_tolerance)
         if measured is not None:
-            found.append((measured, mask_centroid(view.standing)))
+            found.append((measured, region_from_mask(view.standing, None).centroid_px))
     if not found:
         return None
     heights = np.array([m.height_mm for m, _ in found])

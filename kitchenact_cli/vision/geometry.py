@@ -294,17 +294,6 @@ def outline_areas_mm2(
             for p, end in zip(points, ends, strict=True)]
 
 
-def mask_centroid(mask: npt.NDArray[np.bool_]) -> tuple[float, float]:
-    """The centroid ``(x, y)`` of a non-empty ``bool`` mask, image px (the mean of its
-    pixels' coordinates, from OpenCV's sums over its box)."""
-    x, y, _, _ = box = cv2.boundingRect(mask.view(np.uint8))
-    sums = cv2.moments(mask[y : y + box[3], x : x + box[2]].view(np.uint8), binaryImage=True)
-    count = sums["m00"]
-    if count == 0:
-        raise ValueError("mask_centroid: the mask is empty")
-    return (sums["m10"] / count + x, sums["m01"] / count + y)
-
-
 def region_from_mask(
     mask: npt.NDArray[np.bool_],
     to_counter: PixelsToCounter | None,

@@ -19,6 +19,7 @@ from kitchenact_cli.config import (
     HiddenBehindConfig,
     LiftConfig,
     MotionConfig,
+    SegmentConfig,
     StateConfig,
     describe,
     from_mapping,
@@ -37,6 +38,7 @@ from kitchenact_cli.state.pieces import Pieces
 from kitchenact_cli.state.stage import analyse_state, check_steps, recognise_pieces, steps_page
 from kitchenact_cli.state.steps import STEPS, StateTools
 from kitchenact_cli.vision.geometry import Region, region_from_mask
+from kitchenact_cli.vision.segment import foreground_mask
 from kitchenact_cli.vision.recognise import UNKNOWN, Recognition
 from tests.scene import COLOURS, FPS, W, counter, make_scene
 
@@ -232,11 +234,79 @@ def test_a_hand_of_the_counters_colour_without_its_grain_is_no_lift(lift_scene, 
     # its colour passes for the counter's, but the counter's grain is not there
     assert not _lifted(analyser, frame, ())
     # on a counter of no grain the colour is all there is to go by
-    plain = np.full_like(base, base.reshape(-1, 3).mean(0))
-    plain_analyser = SessionAnalyser(replace(analyser.resources, background=np.clip(
-        plain, 0, 255).astype(np.uint8)), FPS)
+    plain_analyser, plain = _on_plain_counter(analyser, base)
     frame = _with_hand(_stands(plain_analyser, plain, draw), plain, GLASS_AT)
     assert _lifted(plain_analyser, frame, ())
+
+
+def _on_plain_counter(analyser: SessionAnalyser, base: np.ndarray
+                      ) -> tuple[SessionAnalyser, np.ndarray]:
+    """An analyser like ``analyser`` over a counter of ``base``'s mean colour and no grain,
+    and that counter (float)."""
+    return _over(analyser, np.full_like(base, base.reshape(-1, 3).mean(0)))
+
+
+def _over(analyser: SessionAnalyser, counter: np.ndarray) -> tuple[SessionAnalyser, np.ndarray]:
+    """An analyser like ``analyser`` over another counter (float), and that counter."""
+    counter = np.clip(counter, 0, 255)
+    return SessionAnalyser(replace(analyser.resources, background=counter.astype(np.uint8)),
+                           FPS), counter
+
+
+def _in_shade(image: np.ndarray, share: float) -> np.ndarray:
+    """The image with the arm's shadow over the object's place: a disc well beyond it
+    dimmed to ``share`` of its light."""
+    disc = np.zeros(image.shape[:2], np.uint8)
+    cv2.circle(disc, GLASS_AT, 3 * GLASS_RADIUS, 1, -1)
+    out = image.astype(np.float32)
+    out[disc > 0] *= share
+    return np.clip(out, 0, 255).astype(np.uint8)
+
+
+def _without_in_shade(analyser: SessionAnalyser) -> LiftDetector:
+    config = analyser.resources.config
+    return LiftDetector(replace(config, state=replace(config.state, lift=replace(
+        config.state.lift, in_shade=False))), analyser.resources.calibration)
+
+
+def _pale_print(counter_bgr: np.ndarray):
+    """A drawer of a pale object of the counter's hue with a print on it (stripes of
+    another hue, thin): a white carton on a grey stone."""
+    pale = np.clip(counter_bgr * 1.6, 0, 255)
+
+    def draw(image: np.ndarray, at: tuple[int, int]) -> None:
+        cv2.circle(image, at, GLASS_RADIUS, pale.tolist(), -1)
+        for dy in (-10, 0, 10):
+            cv2.line(image, (at[0] - 15, at[1] + dy), (at[0] + 15, at[1] + dy),
+                     (pale * (1.0, 0.75, 0.6)).tolist(), 1)
+
+    return draw
+
+
+def test_an_object_still_there_in_the_arms_shade_is_not_lifted(lift_scene) -> None:
+    analyser, base = lift_scene
+    # on a dim counter with no grain to go by, so that the pre-test takes the object in
+    # the arm's shadow for the counter (within counter_level of it)
+    plain_analyser, plain = _on_plain_counter(analyser, base * 0.8)
+    frame = _in_shade(_stands(plain_analyser, plain, _pale_print(plain[0, 0])), 0.49)
+    # in that shade it has the counter's colour, dimmed: the per-pixel tests take it for
+    # the counter in a cast shadow, but it is the object as it stood, dimmed
+    shaded = foreground_mask(frame, plain.astype(np.float32), SegmentConfig())
+    (u, v), half = GLASS_AT, GLASS_RADIUS // 2
+    assert not shaded[v - half : v + half, u - half : u + half].any()
+    assert _lifted(plain_analyser, frame, (), lift=_without_in_shade(plain_analyser))
+    # a shadow explains the object as it stood there, not the counter (its print steps)
+    assert not _lifted(plain_analyser, frame, ())
+
+
+def test_an_object_lifted_out_of_the_arms_shade_is_lifted(lift_scene) -> None:
+    analyser, base = lift_scene
+    # a pale object of the counter's hue taken up: its place in the arm's faint shadow
+    # looks like the counter in shade and like the object in deeper shade; a shadow
+    # explains the counter there (its grain stays), not the object's print
+    _stands(analyser, base, _pale_print(base.reshape(-1, 3).mean(0)))
+    shaded = _in_shade(np.clip(base, 0, 255).astype(np.uint8), 0.85)
+    assert _lifted(analyser, shaded, ())
 
 
 def test_one_frame_showing_the_counter_is_no_lift(lift_scene) -> None:

@@ -298,6 +298,14 @@ class LiftConfig:
         0.05, "share of those that must match the grain (fewer: a hand of the counter's "
         "colour, no lift)", 0.0, 1.0,
     )
+    # second look (lamps, a window): an object in the arm's shadow passes for the counter
+    # in a cast shadow
+    in_shade: bool = setting(
+        True, "what looks like both the counter and the object as it stood, each in some "
+        "shade or light (segment's chroma_threshold, dark_ratio, bright_ratio), is the one "
+        "a shadow explains at more of those pixels (their ratio to it changing as slowly as "
+        "segment's own_shadow_gradient, own_shadow_level_gradient)",
+    )
     hand_cover_m: float = setting(
         0.06, "distance (m) around a tf palm centre where what shows may be the hand", 0.0
     )

@@ -29,6 +29,8 @@ from kitchenact_cli.vision.segment import (
     exposure_gains,
     foreground_mask,
     match_exposure,
+    shade_explains,
+    shade_of,
 )
 
 if TYPE_CHECKING:
@@ -178,6 +180,10 @@ class LiftDetector:
             seen = grid.box_seen[index]
             if seen is not None:
                 mask = mask & seen
+            if self.config.in_shade:
+                assert memory.snapshot is not None
+                crop = self._object_in_shade(bgr, memory.snapshot, reference, lift.gains,
+                                             region.bbox, mask, crop)
             counter_share = 1.0 - crop[mask].mean() if mask.any() else 0.0
             # lifted a hand's breadth, an object still covers most of its old image, but
             # not where it stood: the counter shows at its base
@@ -194,6 +200,30 @@ class LiftDetector:
                     lift.lifted.add(object_id)
                 else:
                     lift.streak[object_id] = streak + 1
+
+    def _object_in_shade(
+        self, bgr: npt.NDArray[np.uint8], snapshot: npt.NDArray[np.uint8],
+        reference: npt.NDArray[np.float32], gains: npt.NDArray[np.float32] | None,
+        bbox: tuple[int, int, int, int], mask: npt.NDArray[np.bool_],
+        crop: npt.NDArray[np.bool_],
+    ) -> npt.NDArray[np.bool_]:
+        """The full test's object pixels in the box (``crop``), with those of ``mask`` it
+        takes for the counter that are also the object as it stood, in some shade or light,
+        given to the object where a shadow explains it at more of them than the counter
+        (their ratio to it changes slowly): the object in the arm's shadow, not the counter
+        under a lifted object's.
+        """
+        x, y, w, h = bbox
+        now, then = bgr[y : y + h, x : x + w], snapshot[y : y + h, x : x + w]
+        either = mask & ~crop & shade_of(now, then, self.segment)
+        if not either.any():
+            return crop
+        assert gains is not None
+        counter = reference[y : y + h, x : x + w] * gains
+        by_counter, by_object = (
+            np.count_nonzero(shade_explains(now, base, self.segment)[either])
+            for base in (counter, then))
+        return crop | either if by_object > by_counter else crop  # on a tie, the counter
 
     def _grid(self, memory: StateMemory, reference: npt.NDArray[np.float32]) -> LiftGrid:
         """The lifted test's sparse grid (:class:`LiftGrid`) of the last state's objects

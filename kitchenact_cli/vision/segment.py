@@ -425,16 +425,9 @@ def without_own_shadow(
     snap = cv2.GaussianBlur(snapshot[rows, cols].astype(np.float32), (0, 0), 1.0)
     ref = cv2.GaussianBlur(_rescaled(reference[rows, cols], gains), (0, 0), 1.0)
     log_snap, log_ref = cv2.log(snap + 1.0), cv2.log(ref + 1.0)
-    ratio = cv2.subtract(log_snap, log_ref)
-    level = _channel_sum(ratio) / 3.0
-    # a shadow's edge may be sharp (a small lamp) but dims every channel alike, near enough:
-    # the ratio's colour changes slowly; an object's outline changes it at once
-    steepest = _steepness(level) / config.own_shadow_level_gradient
-    for channel in cv2.split(ratio):
-        steepest = cv2.max(steepest, _steepness(cv2.subtract(channel, level))
-                           / config.own_shadow_gradient)
+    ratio, slow = _slow_ratio(log_snap, log_ref, config)
     chroma, _ = _chroma_and_ratio(snap, ref)
-    passable = ((steepest < 1.0)
+    passable = (slow
                 & (ratio.max(axis=2) < np.log1p(config.own_shadow_lighter))
                 & (chroma < config.own_shadow_chroma))
     if config.own_shadow_texture > 0:
@@ -463,6 +456,36 @@ def without_own_shadow(
     out = mask.copy()
     out[rows, cols] = kept
     return out
+
+
+def _slow_ratio(
+    log_image: npt.NDArray[np.float32], log_base: npt.NDArray[np.float32],
+    config: SegmentConfig,
+) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.bool_]]:
+    """The ln ratio of an image to a base (their ``ln(BGR + 1)``, blurred by the caller),
+    and where it changes as a shadow changes it: its colour by less than
+    ``own_shadow_gradient`` per px and its brightness by less than
+    ``own_shadow_level_gradient`` (a shadow's edge may be sharp, a small lamp's, but dims
+    every channel alike, near enough; an object's outline changes the colour at once)."""
+    ratio = cv2.subtract(log_image, log_base)
+    level = _channel_sum(ratio) / 3.0
+    steepest = _steepness(level) / config.own_shadow_level_gradient
+    for channel in cv2.split(ratio):
+        steepest = cv2.max(steepest, _steepness(cv2.subtract(channel, level))
+                           / config.own_shadow_gradient)
+    return ratio, steepest < 1.0
+
+
+def shade_explains(
+    image: npt.NDArray[np.uint8], base: npt.NDArray[np.generic], config: SegmentConfig
+) -> npt.NDArray[np.bool_]:
+    """Per pixel, whether ``image`` is ``base`` under some shade or light there: of its
+    colour in that light (:func:`shade_of`) and changing from it as a shadow changes it
+    (:func:`_slow_ratio`). BGR ``(h, w, 3)`` each."""
+    log_image, log_base = (cv2.log(cv2.GaussianBlur(np.asarray(a, np.float32), (0, 0), 1.0) + 1.0)
+                           for a in (image, base))
+    _, slow = _slow_ratio(log_image, log_base, config)
+    return shade_of(image, base, config) & slow  # type: ignore[no-any-return]
 
 
 def _largest(mask: npt.NDArray[np.bool_]) -> npt.NDArray[np.bool_]:
@@ -507,6 +530,21 @@ def _outside_hulls(
         cv2.fillConvexPoly(hull, cv2.convexHull(points), 1)
         out |= component & (hull > 0)
     return out
+
+
+def shade_of(
+    pixels: npt.NDArray[np.generic], base: npt.NDArray[np.generic], config: SegmentConfig
+) -> npt.NDArray[np.bool_]:
+    """Whether each pixel is ``base`` in some shade or light, as the per-pixel tests judge
+    the counter in a cast shadow: its rg-chromaticity within ``chroma_threshold`` of
+    ``base``'s and its intensity ``dark_ratio`` to ``bright_ratio`` times (BGR, ``(..., 3)``
+    each; no blur)."""
+    shape = pixels.shape[:-1]
+    chroma, ratio = _chroma_and_ratio(
+        np.asarray(pixels, np.float32).reshape(-1, 1, 3),
+        np.asarray(base, np.float32).reshape(-1, 1, 3))
+    alike = (chroma <= config.chroma_threshold) & (ratio >= config.dark_ratio)
+    return (alike & (ratio <= config.bright_ratio)).reshape(shape)  # type: ignore[no-any-return]
 
 
 def is_shade(

@@ -25,11 +25,11 @@ from kitchenact_cli.records import HandPosition
 from kitchenact_cli.vision.geometry import Region, grown_box, quantile
 from kitchenact_cli.vision.segment import (
     TILE_HALO_PX,
+    changes_as_shadow,
     counter_texture,
     exposure_gains,
     foreground_mask,
     match_exposure,
-    shade_explains,
     shade_of,
 )
 
@@ -220,9 +220,10 @@ class LiftDetector:
             return crop
         assert gains is not None
         counter = reference[y : y + h, x : x + w] * gains
-        by_counter, by_object = (
-            np.count_nonzero(shade_explains(now, base, self.segment)[either])
-            for base in (counter, then))
+        by_counter = np.count_nonzero(
+            (changes_as_shadow(now, counter, self.segment)
+             & shade_of(now, counter, self.segment))[either])
+        by_object = np.count_nonzero(changes_as_shadow(now, then, self.segment)[either])
         return crop | either if by_object > by_counter else crop  # on a tie, the counter
 
     def _grid(self, memory: StateMemory, reference: npt.NDArray[np.float32]) -> LiftGrid:

@@ -476,16 +476,14 @@ def _slow_ratio(
     return ratio, steepest < 1.0
 
 
-def shade_explains(
+def changes_as_shadow(
     image: npt.NDArray[np.uint8], base: npt.NDArray[np.generic], config: SegmentConfig
 ) -> npt.NDArray[np.bool_]:
-    """Per pixel, whether ``image`` is ``base`` under some shade or light there: of its
-    colour in that light (:func:`shade_of`) and changing from it as a shadow changes it
-    (:func:`_slow_ratio`). BGR ``(h, w, 3)`` each."""
+    """Per pixel, whether ``image``'s ratio to ``base`` changes there as a shadow's does
+    (:func:`_slow_ratio`, after the own-shadow test's blur). BGR ``(h, w, 3)`` each."""
     log_image, log_base = (cv2.log(cv2.GaussianBlur(np.asarray(a, np.float32), (0, 0), 1.0) + 1.0)
                            for a in (image, base))
-    _, slow = _slow_ratio(log_image, log_base, config)
-    return shade_of(image, base, config) & slow  # type: ignore[no-any-return]
+    return _slow_ratio(log_image, log_base, config)[1]
 
 
 def _largest(mask: npt.NDArray[np.bool_]) -> npt.NDArray[np.bool_]:

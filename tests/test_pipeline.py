@@ -285,12 +285,11 @@ def _pale_print(counter_bgr: np.ndarray):
 
 def test_an_object_still_there_in_the_arms_shade_is_not_lifted(lift_scene) -> None:
     analyser, base = lift_scene
-    # on a dim counter with no grain to go by, so that the pre-test takes the object in
-    # the arm's shadow for the counter (within counter_level of it)
+    # on a counter with no grain to go by
     plain_analyser, plain = _on_plain_counter(analyser, base * 0.8)
-    frame = _in_shade(_stands(plain_analyser, plain, _pale_print(plain[0, 0])), 0.49)
-    # in that shade it has the counter's colour, dimmed: the per-pixel tests take it for
-    # the counter in a cast shadow, but it is the object as it stood, dimmed
+    frame = _in_shade(_stands(plain_analyser, plain, _pale_print(plain[0, 0])), 0.62)
+    # in that shade it has the counter's colour and brightness: the per-pixel tests take
+    # it for the counter, but it is the object as it stood, dimmed
     shaded = foreground_mask(frame, plain.astype(np.float32), SegmentConfig())
     (u, v), half = GLASS_AT, GLASS_RADIUS // 2
     assert not shaded[v - half : v + half, u - half : u + half].any()
@@ -307,6 +306,24 @@ def test_an_object_lifted_out_of_the_arms_shade_is_lifted(lift_scene) -> None:
     _stands(analyser, base, _pale_print(base.reshape(-1, 3).mean(0)))
     shaded = _in_shade(np.clip(base, 0, 255).astype(np.uint8), 0.85)
     assert _lifted(analyser, shaded, ())
+    # a cup taken up, its place in the arm's deeper shadow: the grain there says counter
+    _stands(analyser, base, _cup)
+    shaded = _in_shade(np.clip(base, 0, 255).astype(np.uint8), 0.6)
+    assert _lifted(analyser, shaded, ())
+    # the pre-test alone takes only the counter in full light for the counter
+    assert not _lifted(analyser, shaded, (), lift=_without_in_shade(analyser))
+
+
+def test_a_dark_sleeve_over_an_object_is_no_lift(lift_scene) -> None:
+    analyser, base = lift_scene
+    # a counter with no grain to tell a sleeve from it
+    plain_analyser, plain = _on_plain_counter(analyser, base)
+    snapshot = _stands(plain_analyser, plain, _cup)
+    # a dark grey sleeve of the counter's hue over the cup: the colour tests take it for
+    # the counter in a deep shadow, and nothing else can tell
+    sleeve = snapshot.copy()
+    cv2.circle(sleeve, GLASS_AT, 3 * GLASS_RADIUS, (plain[0, 0] * 0.45).tolist(), -1)
+    assert not _lifted(plain_analyser, sleeve, ())
 
 
 def test_one_frame_showing_the_counter_is_no_lift(lift_scene) -> None:

@@ -299,12 +299,14 @@ class LiftConfig:
         "colour, no lift)", 0.0, 1.0,
     )
     # second look (lamps, a window): an object in the arm's shadow passes for the counter
-    # in a cast shadow
+    # in a cast shadow, and a carton lifted to pour leaves its place in that shadow
     in_shade: bool = setting(
-        True, "what looks like both the counter and the object as it stood, each in some "
-        "shade or light (segment's chroma_threshold, dark_ratio, bright_ratio), is the one "
-        "a shadow explains at more of those pixels (their ratio to it changing as slowly as "
-        "segment's own_shadow_gradient, own_shadow_level_gradient)",
+        True, "the arm's shadow: the pre-test takes the counter in some shade or light "
+        "(segment's chroma_threshold, dark_ratio, bright_ratio) for the counter; what looks "
+        "like both the counter and the object as it stood is the one a shadow explains at "
+        "more of those pixels (their ratio to it changing as slowly as segment's "
+        "own_shadow_gradient, own_shadow_level_gradient); where the counter has no grain to "
+        "tell by, a deep shade (below segment's shadow_ratio) is no sign of it",
     )
     hand_cover_m: float = setting(
         0.06, "distance (m) around a tf palm centre where what shows may be the hand", 0.0

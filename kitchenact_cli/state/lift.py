@@ -159,6 +159,11 @@ class LiftDetector:
             if counts is None:
                 counter = grid.reference * lift.gains
                 near = _channel_max(np.abs(sample - counter)) <= self.config.counter_level
+                if self.config.in_shade:
+                    # the counter in the arm's shadow is the counter too, where the
+                    # object's own look there was not already the counter's in some shade
+                    near |= (shade_of(sample, counter, self.segment)
+                             & ~shade_of(grid.snapshot, counter, self.segment))
                 base_inside = inside & grid.base
                 counts = (per_object(inside & near), per_object(base_inside),
                           per_object(base_inside & near))
@@ -271,8 +276,10 @@ class LiftDetector:
         """Whether what looks like the counter in the box shows its grain, where it has one.
 
         ``counter_like``: the box's pixels that pass the colour tests; skin or a carton on
-        a wooden counter can, not the grain. True when too few of them lie where the
-        empty counter has a strong texture (a plain counter, a small object).
+        a wooden counter can, not the grain. When too few of them lie where the empty
+        counter has a strong texture (a plain counter, a small object): True, but with
+        ``in_shade`` not where they are the counter in a deep shade (their median
+        brightness below segment's ``shadow_ratio`` of it).
         """
         x, y, w, h = bbox
         rows, cols = crop = grown_box(bbox, TILE_HALO_PX, bgr.shape)
@@ -282,7 +289,14 @@ class LiftDetector:
         inner = (slice(y - y0, y - y0 + h), slice(x - x0, x - x0 + w))
         telling = counter_like & (strength[inner] >= self.config.texture_level)
         if np.count_nonzero(telling) < self.config.texture_min_px:
-            return True
+            if not self.config.in_shade or not counter_like.any():
+                return True
+            # no grain to tell by: the colour decides, but a deep shade there is as likely
+            # a dark sleeve over the object as the arm's shadow
+            now = bgr[y : y + h, x : x + w].astype(np.float32).sum(axis=2)
+            was = (reference[y : y + h, x : x + w] * gains).sum(axis=2)
+            return bool(np.median((now[counter_like] + 1.0) / (was[counter_like] + 1.0))
+                        >= self.segment.shadow_ratio)
         agree = ncc[inner][telling] >= self.segment.texture_ncc
         return bool(np.mean(agree) >= self.config.texture_share)
 

@@ -243,14 +243,9 @@ def _on_plain_counter(analyser: SessionAnalyser, base: np.ndarray
                       ) -> tuple[SessionAnalyser, np.ndarray]:
     """An analyser like ``analyser`` over a counter of ``base``'s mean colour and no grain,
     and that counter (float)."""
-    return _over(analyser, np.full_like(base, base.reshape(-1, 3).mean(0)))
-
-
-def _over(analyser: SessionAnalyser, counter: np.ndarray) -> tuple[SessionAnalyser, np.ndarray]:
-    """An analyser like ``analyser`` over another counter (float), and that counter."""
-    counter = np.clip(counter, 0, 255)
-    return SessionAnalyser(replace(analyser.resources, background=counter.astype(np.uint8)),
-                           FPS), counter
+    plain = np.clip(np.full_like(base, base.reshape(-1, 3).mean(0)), 0, 255)
+    return SessionAnalyser(replace(analyser.resources, background=plain.astype(np.uint8)),
+                           FPS), plain
 
 
 def _in_shade(image: np.ndarray, share: float) -> np.ndarray:

@@ -82,12 +82,15 @@ class LiftMemory:
         streak: per object, the tested frames in a row that showed the counter at its place.
         gains: the exposure gains of the movement's frames (found once).
         grid: the sparse grid of the last state's objects (built once).
+        shaded_look: the grid's points where the object's own look was already the
+            counter's in some shade (``in_shade``; found once, with the gains).
     """
 
     lifted: set[str] = field(default_factory=set)
     streak: dict[str, int] = field(default_factory=dict)
     gains: npt.NDArray[np.float32] | None = None
     grid: LiftGrid | None = None
+    shaded_look: npt.NDArray[np.bool_] | None = None
 
     def reset(self) -> None:
         """A new static state: nothing lifted, nothing tested."""
@@ -95,6 +98,7 @@ class LiftMemory:
         self.streak = {}
         self.gains = None
         self.grid = None
+        self.shaded_look = None
 
 
 class LiftDetector:
@@ -162,8 +166,9 @@ class LiftDetector:
                 if self.config.in_shade:
                     # the counter in the arm's shadow is the counter too, where the
                     # object's own look there was not already the counter's in some shade
-                    near |= (shade_of(sample, counter, self.segment)
-                             & ~shade_of(grid.snapshot, counter, self.segment))
+                    if lift.shaded_look is None:
+                        lift.shaded_look = shade_of(grid.snapshot, counter, self.segment)
+                    near |= shade_of(sample, counter, self.segment) & ~lift.shaded_look
                 base_inside = inside & grid.base
                 counts = (per_object(inside & near), per_object(base_inside),
                           per_object(base_inside & near))

@@ -542,6 +542,33 @@ def _stage(resources: Resources) -> tuple[StateMemory, StateTools]:
         resources.heights_mm)
 
 
+def test_objects_are_placed_by_the_runs_position_settings(scene, results, monkeypatch) -> None:
+    # position.* of the run's config reach the placing (they were the defaults whatever
+    # the config said)
+    import kitchenact_cli.state.steps as steps
+
+    base = counter(np.random.default_rng(3))
+    resources = load_resources(RunOptions(
+        calib=scene["calib"], models=scene["root"] / "objects.yaml", recipes=scene["recipes"]))
+    resources = replace(resources, background=np.clip(base, 0, 255).astype(np.uint8))
+    image = np.clip(base, 0, 255).astype(np.uint8)
+    cv2.rectangle(image, (100, 60), (139, 89), COLOURS["red"], -1)
+    given = []
+    placing = steps.footprints
+
+    def spy(calibration, placings, depth_m=None, config=None):  # type: ignore[no-untyped-def]
+        given.append(config)
+        return placing(calibration, placings, depth_m, config)
+
+    monkeypatch.setattr(steps, "footprints", spy)
+    config = replace(resources.config, position=replace(
+        resources.config.position, whole_share=0.9, min_depth_points=7))
+    memory, tools = _stage(resources)
+    event = analyse_state(Frame(0, 0.0, 0, image), memory, tools, config).event
+    assert event is not None and [o["label"] for o in event["objects"]] == ["red"]
+    assert given == [config.position]
+
+
 def test_the_steps_page_is_the_registrys() -> None:
     page = (ROOT / "docs" / "steps.md").read_text()
     assert page == steps_page(), "docs/steps.md is stale: write steps_page() into it"

@@ -361,7 +361,8 @@ def position(work: StateWork) -> None:
             centre_height_mm=model.centre_height_mm if model is not None else None,
             shown_share=(region.area_mm2 / model.area_mm2
                          if model is not None and model.area_mm2 > 0 else None)))
-    places = footprints(work.tools.calibration, placings, work.frame.depth)
+    places = footprints(work.tools.calibration, placings, work.frame.depth,
+                        work.config.position)
     limits = work.thresholds()
     work.detections = [
         Detection(piece.found.label, piece.found.distance, *xy, piece.region.bbox,

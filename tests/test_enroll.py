@@ -443,8 +443,8 @@ def test_enroll_says_which_heights_are_rough_and_which_are_not_measured() -> Non
                                       "spoon": obj(None, None)})
     line = _heights_line(models)
     assert line.startswith("heights measured from the views (mm, in the model file): juice 222 +- 6;")
-    assert "rough (views disagree, median of those measured): cereal 269 +- 111;" in line
-    assert "not measured (too few views measured, or a long, low footprint, or " in line
+    assert "rough (its views disagree): cereal 269 +- 111;" in line
+    assert "not measured (too few views measured, or their outlines reach the point " in line
     assert line.endswith(
         "spoon - give them in heights.yaml beside the models")
     # not named rough: listed with the measured ones

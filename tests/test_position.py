@@ -260,11 +260,19 @@ def _tin_and_places(calibration: CameraCalibration) -> tuple[np.ndarray, list[np
     return tin, places
 
 
-def test_views_that_disagree_give_a_rough_height_the_median_of_those_measured(tilted) -> None:
+def _turned(places: list[np.ndarray], footprint: np.ndarray) -> list[np.ndarray]:
+    """A footprint (counter mm about its centre) at each place, turned differently."""
+    return [p + footprint @ np.array([[np.cos(t), np.sin(t)], [-np.sin(t), np.cos(t)]])
+            for p, t in zip(places, (0.2, 0.5, 0.9, 1.3, 2.6))]
+
+
+def test_views_read_alone_that_disagree_give_a_rough_height_the_median_of_those_measured(
+    tilted,
+) -> None:
     from kitchenact_cli.vision.enroll import measure_height
     from kitchenact_cli.vision.position import measure_view_height
 
-    config = EnrollConfig()
+    config = EnrollConfig(height_fit_together=False)
     tin, places = _tin_and_places(tilted)
     # a tin: its views agree, the centre height comes from their footprints
     views = _views_of(tilted, [p + tin for p in places], 150.0)
@@ -274,17 +282,13 @@ def test_views_that_disagree_give_a_rough_height_the_median_of_those_measured(ti
     assert agreed.centre_height_mm is not None
     # a long box turned differently in each view: along the line of sight it reads too tall,
     # across it not at all, so fewer than height_min_views agree
-    def turned(footprint: np.ndarray) -> list[np.ndarray]:
-        return [p + footprint @ np.array([[np.cos(t), np.sin(t)], [-np.sin(t), np.cos(t)]])
-                for p, t in zip(places, (0.2, 0.5, 0.9, 1.3, 2.6))]
-
     def measured_views(views: list) -> list[float]:
         each = [measure_view_height(tilted, v.standing, flat_tolerance=config.flat_tolerance)
                 for v in views]
         return [m.height_mm for m in each if m is not None]
 
     box = np.array([[-30.0, -75.0], [30.0, -75.0], [30.0, 75.0], [-30.0, 75.0]])
-    views = _views_of(tilted, turned(box), 150.0)
+    views = _views_of(tilted, _turned(places, box), 150.0)
     heights = measured_views(views)
     assert len(heights) >= config.height_min_views
     rough = measure_height(views, tilted, config)
@@ -297,12 +301,56 @@ def test_views_that_disagree_give_a_rough_height_the_median_of_those_measured(ti
     assert measure_height(views[:2], tilted, config) is None
     # a spoon, long and low: its views along its length read tall, one across it shows it
     spoon = np.array([[-15.0, -95.0], [15.0, -95.0], [15.0, 95.0], [-15.0, 95.0]])
-    views = _views_of(tilted, turned(spoon), 6.0)
+    views = _views_of(tilted, _turned(places, spoon), 6.0)
     assert len(measured_views(views)) >= config.height_min_views
     assert max(measured_views(views)) > 30.0
     assert measure_height(views, tilted, config) is None
     loose = measure_height(views, tilted, replace(config, height_rough_across=100.0))
     assert loose is not None and loose.rough and loose.height_mm > 30.0
+
+
+def test_views_fitted_together_tell_a_long_box_from_a_tall_one(tilted) -> None:
+    """Read alone, a long box turned along the line of sight reads too tall and turned
+    across it is not measured; one upright object fitted to all its views at once has its
+    height, its footprint's shape and where it stood in each view."""
+    from kitchenact_cli.vision.enroll import measure_height
+    from kitchenact_cli.vision.position import outline_on_counter
+    from kitchenact_cli.vision.upright import fit_upright
+
+    config = EnrollConfig()
+    assert config.height_fit_together
+    tin, places = _tin_and_places(tilted)
+    box = np.array([[-30.0, -75.0], [30.0, -75.0], [30.0, 75.0], [-30.0, 75.0]])
+    for footprint, height, shape, sizes in ((box, 150.0, "rectangle", (75.0, 30.0)),
+                                            (box, 60.0, "rectangle", (75.0, 30.0)),
+                                            (tin, 150.0, "circle", (35.0,))):
+        feet = _turned(places, footprint)
+        views = _views_of(tilted, feet, height)
+        fitted = fit_upright([outline_on_counter(tilted, v.standing) for v in views], config)
+        assert fitted is not None and fitted.shape == shape
+        assert fitted.height_mm == pytest.approx(height, abs=4.0)
+        assert fitted.half_sizes_mm == pytest.approx(sizes, abs=3.0)
+        assert np.allclose(fitted.footprints_mm, [f.mean(axis=0) for f in feet], atol=3.0)
+        assert max(abs(h - height) for h in fitted.view_heights_mm) < 8.0
+        measured = measure_height(views, tilted, config)
+        assert measured is not None and not measured.rough
+        assert measured.height_mm == pytest.approx(fitted.height_mm)
+        assert measured.centre_height_mm is not None and measured.views == len(views)
+    # read alone, the same box is rough and far off
+    alone = measure_height(_views_of(tilted, _turned(places, box), 150.0), tilted,
+                           replace(config, height_fit_together=False))
+    assert alone is not None and alone.rough and abs(alone.height_mm - 150.0) > 20.0
+    # a spoon, long and low, reads low; a flat disc flat
+    spoon = np.array([[-15.0, -95.0], [15.0, -95.0], [15.0, 95.0], [-15.0, 95.0]])
+    low = measure_height(_views_of(tilted, _turned(places, spoon), 6.0), tilted, config)
+    assert low is not None and low.height_mm < 12.0
+    disc = measure_height(_views_of(tilted, [p + 3.0 * tin for p in places], 0.0), tilted,
+                          config)
+    assert disc is not None and disc.height_mm < 4.0
+    # fewer outlines than height_min_views: nothing to fit
+    views = _views_of(tilted, _turned(places, box), 150.0)[:2]
+    assert fit_upright([outline_on_counter(tilted, v.standing) for v in views], config) is None
+    assert measure_height(views, tilted, config) is None
 
 
 def test_heights_are_read_without_the_objects_own_shadow_where_it_was_told_apart(

@@ -38,7 +38,7 @@ def _view_count(folder: Path, add: list[Path]) -> int:
 
 def _heights_line(models: Any) -> str:
     """The heights measured from the views (model file's height_mm), each +- its spread;
-    those whose views disagreed (``height_rough``, the median of those measured) apart; and
+    those whose views disagreed (``height_rough``) apart; and
     the objects whose own shadow was told apart in their views (``shadow_apart``)."""
     def listed(labels: Iterable[str]) -> str:
         return ", ".join(f"{label} {models.objects[label].height_mm:.0f} +- "
@@ -52,10 +52,11 @@ def _heights_line(models: Any) -> str:
     text = "heights measured from the views (mm, in the model file): " + (
         listed(measured) or "none")
     if rough:
-        text += f"; rough (views disagree, median of those measured): {listed(rough)}"
+        text += f"; rough (its views disagree): {listed(rough)}"
     if missing:
-        text += (f"; not measured (too few views measured, or a long, low footprint, or "
-                 f"enroll.height_rough off; see docs/untuned.md): {', '.join(missing)}")
+        text += (f"; not measured (too few views measured, or their outlines reach the point "
+                 f"under the camera, or enroll.height_rough off; see docs/untuned.md): "
+                 f"{', '.join(missing)}")
     if rough or missing:
         text += " - give them in heights.yaml beside the models"
     apart = [label for label, obj in models.objects.items() if obj.shadow_apart]

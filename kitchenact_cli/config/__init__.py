@@ -642,9 +642,25 @@ class EnrollConfig:
     # median of its views, even 50% off, halves that
     height_rough: bool = setting(
         True, "heights: where fewer than height_min_views views agree but at least that "
-        "many are measured, the median of those measured is the object's height (placed "
-        "by half of it, or by --positions' centre height; its spread in the model file); "
-        "false leaves it unmeasured",
+        "many are measured, the object's height is rough: the fitted one (height_fit_together), "
+        "else the median of those measured (placed by half of it, or by --positions' centre "
+        "height; its spread in the model file); false leaves it unmeasured",
+    )
+    # second look, dev seeds (98 objects taller than 30 mm): each view read alone, 31 mm
+    # median error; fitted together, 20 mm (a box turned along the line of sight no longer
+    # reads as a tall, square one)
+    height_fit_together: bool = setting(
+        True, "heights: one upright object (a circle's or a rectangle's footprint, one height) "
+        "is fitted to all of an object's views at once (vision/upright.py); false: each view "
+        "is read alone, its footprint taken as deep as it is wide",
+    )
+    height_fit_directions: int = setting(
+        120, "heights, fitted together: directions (evenly around) in which each outline's "
+        "reach is compared with the fitted object's", 8, 3600,
+    )
+    height_fit_scale_mm: float = setting(
+        2.0, "heights, fitted together: an outline's residual beyond this many mm counts "
+        "linearly, not squared (a mug's handle, what is left of a shadow)", 0.01,
     )
     # both looks, enrollment views: a spoon's outline is 1.6-5.8 times wider across the
     # line of sight than deep along it in one view at least; above 2 its rough heights

@@ -44,7 +44,12 @@ from kitchenact_cli.vision.geometry import (
 )
 from kitchenact_cli.user_files import quote
 from kitchenact_cli.outputs.annotate import draw_label
-from kitchenact_cli.vision.position import centre_height, height_from_outline, outline_on_counter
+from kitchenact_cli.vision.position import (
+    ViewHeight,
+    centre_height,
+    height_from_outline,
+    outline_on_counter,
+)
 from kitchenact_cli.vision.recognise import (
     METHODS,
     DescriptorParams,
@@ -63,6 +68,7 @@ from kitchenact_cli.vision.segment import (
     match_exposure,
     without_own_shadow,
 )
+from kitchenact_cli.vision.upright import fit_upright
 
 log = logging.getLogger("kitchenact")
 
@@ -516,7 +522,8 @@ class MeasuredHeight:
     """An object's height measured from its views (:func:`measure_height`).
 
     Attributes:
-        height_mm: median height of the views that agree (of those measured, when rough).
+        height_mm: fitted to all the views (``height_fit_together``), else the median
+            height of the views that agree (of those measured, when rough).
         spread_mm: largest distance of those views' heights from it: how sure it is.
         centre_height_mm: the height of the visible centre (:func:`position.centre_height`)
             over the footprints those views give; ``None`` when rough (their footprints
@@ -529,7 +536,7 @@ class MeasuredHeight:
     centre_height_mm: float | None
     views: int
     measured: int
-    rough: bool = False  # fewer views agree than height_min_views: the median of those measured
+    rough: bool = False  # fewer views agree than height_min_views (height_rough)
 
 
 def measure_height(
@@ -539,45 +546,64 @@ def measure_height(
 ) -> MeasuredHeight | None:
     """An object's height and visible-centre height from its views, no ruler needed.
 
-    Each view's outline without the object's own shadow (:attr:`EnrolledView.standing`)
-    gives a height and a footprint (:func:`position.measure_view_height`, which states its
-    assumption on the footprint's shape; a view against it counts as not measured); the
-    views within ``height_agreement`` (share of
-    their median, plus ``height_agreement_mm``) of the median are kept. Where fewer than
-    ``height_min_views`` agree (the assumption does not hold for this object: a long box;
-    or its dark side was read as shade), the median of all the views measured is a rough
-    height (``height_rough``): a tall box placed by half of even a 50% wrong height lies
-    nearer than at counter height. Not for a long, low object: a view whose outline is
-    more than ``height_rough_across`` times wider across the line of sight than deep
-    along it shows one (height stretches an outline along the line of sight alone), and
-    its views along its length read tens of mm tall. ``None`` then, when fewer than
-    ``height_min_views`` views are measured, or when they disagree and ``height_rough``
-    is off: ``run`` places it as without a height.
+    Read on each view's outline without the object's own shadow
+    (:attr:`EnrolledView.standing`). With ``height_fit_together`` one upright object is
+    fitted to all the views' outlines at once (:func:`upright.fit_upright`), each view's
+    height then read with the footprint held as fitted; else each view is read alone
+    (:func:`position.measure_view_height`, which states its assumption on the footprint's
+    shape; a view against it counts as not measured). The views within
+    ``height_agreement`` (share of their median, plus ``height_agreement_mm``) of the
+    height are kept. Where fewer than ``height_min_views`` agree (the assumption does not
+    hold for this object, or its dark side was read as shade), the height is rough
+    (``height_rough``): the fitted one, or the median of the views read alone; a tall box
+    placed by half of even a 50% wrong height lies nearer than at counter height. Read
+    alone, not for a long, low object: a view whose outline is more than
+    ``height_rough_across`` times wider across the line of sight than deep along it shows
+    one (height stretches an outline along the line of sight alone), and its views along
+    its length read tens of mm tall. ``None`` then, when fewer than ``height_min_views``
+    views are measured, or when they disagree and ``height_rough`` is off: ``run`` places
+    it as without a height.
     """
-    found = []
+    outlines, centroids = [], []
     widest_across = 0.0
     for view in views:
         outline = outline_on_counter(camera, view.standing)
         if outline is None:
             continue
         widest_across = max(widest_across, outline.across_over_along)
-        measured = height_from_outline(outline, config.flat_tolerance)
-        if measured is not None:
-            found.append((measured, region_from_mask(view.standing, None).centroid_px))
-    if not found:
-        return None
-    heights = np.array([m.height_mm for m, _ in found])
-    median = float(np.median(heights))
-    agree = np.abs(heights - median) <= config.height_agreement * median + config.height_agreement_mm
-    if int(agree.sum()) < config.height_min_views:
-        if (not config.height_rough or len(found) < config.height_min_views
-                or widest_across > config.height_rough_across):
+        outlines.append(outline)
+        centroids.append(region_from_mask(view.standing, None).centroid_px)
+    if config.height_fit_together:
+        clear = [i for i, o in enumerate(outlines) if float(o.radial.min()) > 0.0]
+        fitted = fit_upright([outlines[i] for i in clear], config)
+        if fitted is None:
             return None
-        return MeasuredHeight(median, float(np.abs(heights - median).max()), None,
+        height = fitted.height_mm
+        found = [(ViewHeight(h, foot), centroids[i]) for i, h, foot in zip(
+            clear, fitted.view_heights_mm, fitted.footprints_mm, strict=True)]
+        heights = np.array(fitted.view_heights_mm)
+        long_and_low = False
+    else:
+        found = []
+        for outline, centroid in zip(outlines, centroids, strict=True):
+            measured = height_from_outline(outline, config.flat_tolerance)
+            if measured is not None:
+                found.append((measured, centroid))
+        if not found:
+            return None
+        heights = np.array([m.height_mm for m, _ in found])
+        height = float(np.median(heights))
+        long_and_low = widest_across > config.height_rough_across
+    agree = np.abs(heights - height) <= config.height_agreement * height + config.height_agreement_mm
+    if int(agree.sum()) < config.height_min_views:
+        if not config.height_rough or len(found) < config.height_min_views or long_and_low:
+            return None
+        return MeasuredHeight(height, float(np.abs(heights - height).max()), None,
                               int(agree.sum()), len(found), rough=True)
     kept = [pair for pair, ok in zip(found, agree, strict=True) if ok]
     centre = centre_height(camera, [c for _, c in kept], [m.footprint_mm for m, _ in kept])
-    height = float(np.median(heights[agree]))
+    if not config.height_fit_together:
+        height = float(np.median(heights[agree]))
     return MeasuredHeight(height, float(np.abs(heights[agree] - height).max()),
                           min(centre, height), int(agree.sum()), len(found))
 

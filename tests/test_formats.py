@@ -130,8 +130,8 @@ def test_models_example_is_what_enroll_writes(tmp_path: Path) -> None:
     documented = next(iter(example["objects"].values()))
     # written only when measured (the doc says so): the test scene's flat squares have
     # neither positions nor a height their views agree on
-    for key in ("centre_height_mm", "height_mm", "height_spread_mm", "height_rough",
-                "shadow_apart"):
+    for key in ("centre_height_mm", "centre_height_from", "height_mm", "height_spread_mm",
+                "height_rough", "shadow_apart"):
         if key not in real["objects"][next(iter(real["objects"]))]:
             documented.pop(key)
     example["objects"] = {next(iter(real["objects"])): documented}

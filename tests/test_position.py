@@ -157,6 +157,13 @@ def test_a_whole_region_is_placed_by_its_centre_height_a_piece_by_depth(tilted) 
     # without depth the height model, whatever the share
     assert footprint(tilted, mask, centroid, 200.0, centre_height_mm=110.0,
                      shown_share=0.35) == pytest.approx((cx, cy), abs=1e-6)
+    # a centre height measured from the views' outlines (not --positions): depth first,
+    # unless position.views_centre_before_depth; without depth that height places it
+    measured = [Placing(mask, centroid, 200.0, 110.0, 0.9, centre_from_views=True)]
+    assert footprints(tilted, measured, depth)[0] == pytest.approx(by_depth)
+    before = PositionConfig(views_centre_before_depth=True)
+    assert footprints(tilted, measured, depth, before)[0] == pytest.approx((cx, cy), abs=1e-6)
+    assert footprints(tilted, measured)[0] == pytest.approx((cx, cy), abs=1e-6)
 
 
 def test_a_states_regions_placed_at_once_stand_where_each_stands(tilted) -> None:

@@ -191,7 +191,20 @@ def test_centre_height_round_trips_and_a_bad_one_is_refused(models, tmp_path: Pa
     assert loaded.objects[label].centre_height_mm == pytest.approx(44.5)
     assert all(loaded.objects[other].centre_height_mm is None
                for other in model_set.labels[1:])
-    path.write_text(path.read_text().replace("centre_height_mm: 44.5", "centre_height_mm: -3"))
+    assert not loaded.objects[label].centre_from_views
+    assert "centre_height_from" not in path.read_text()  # from --positions (or older files)
+    # measured from the views' outlines: said so, and read back
+    objects[label] = replace(objects[label], centre_from_views=True)
+    save_models(path, replace(model_set, objects=objects))
+    assert "centre_height_from: views" in path.read_text()
+    assert load_models(path, DescriptorParams()).objects[label].centre_from_views
+    path.write_text(path.read_text().replace("centre_height_from: views",
+                                             "centre_height_from: guessed"))
+    with pytest.raises(ModelError, match="centre_height_from"):
+        load_models(path, DescriptorParams())
+    path.write_text(path.read_text().replace("centre_height_from: guessed",
+                                             "centre_height_from: views")
+                    .replace("centre_height_mm: 44.5", "centre_height_mm: -3"))
     with pytest.raises(ModelError, match="centre_height_mm"):
         load_models(path, DescriptorParams())
 

@@ -589,6 +589,14 @@ class PositionConfig:
         0.6, "a region of at least this share of its object's area in the enrolled views shows "
         "the whole object: placed by its measured centre height, not by depth", 0.0,
     )
+    # second look, dev MCAPs (no --positions): placed by the views' centre heights before
+    # depth, 11.6 mm median; by depth first, 9.0 mm (depth's top points 5-12 mm off beat
+    # heights measured some 20 mm off)
+    views_centre_before_depth: bool = setting(
+        False, "a whole region (whole_share) whose centre height enroll measured from the views' "
+        "outlines (centre_height_from: views), not from --positions, is placed by it before "
+        "depth; false: by depth first, by that height where depth gives no place",
+    )
 
 
 @dataclass(frozen=True, slots=True)

@@ -359,6 +359,7 @@ def position(work: StateWork) -> None:
         placings.append(Placing(
             body, centroid, heights.get(label, 0.0),
             centre_height_mm=model.centre_height_mm if model is not None else None,
+            centre_from_views=model is not None and model.centre_from_views,
             shown_share=(region.area_mm2 / model.area_mm2
                          if model is not None and model.area_mm2 > 0 else None)))
     places = footprints(work.tools.calibration, placings, work.frame.depth,

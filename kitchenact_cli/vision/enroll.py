@@ -676,10 +676,12 @@ def enroll(
         )
         measured = (measure_height(placed, camera, config.enroll)
                     if camera is not None and camera.rvec is not None else None)
-        if measured is not None and centre is None:
+        from_views = measured is not None and centre is None
+        if from_views:
             centre = measured.centre_height_mm
         objects[label] = replace(
             own, perturbed=perturbed_distances(own, views, config), centre_height_mm=centre,
+            centre_from_views=from_views and centre is not None,
             height_mm=None if measured is None else measured.height_mm,
             height_spread_mm=None if measured is None else measured.spread_mm,
             height_rough=measured is not None and measured.rough, shadow_apart=apart,

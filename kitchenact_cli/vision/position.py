@@ -70,6 +70,8 @@ class Placing:
     height_mm: float
     centre_height_mm: float | None = None
     shown_share: float | None = None
+    # the centre height was measured from the enrolled views' outlines, not --positions
+    centre_from_views: bool = False
 
 
 def footprints(
@@ -85,7 +87,8 @@ def footprints(
     by_height: list[int] = []
     for index, placing in enumerate(placings):
         whole = (placing.centre_height_mm is not None and placing.shown_share is not None
-                 and placing.shown_share >= config.whole_share)
+                 and placing.shown_share >= config.whole_share
+                 and (config.views_centre_before_depth or not placing.centre_from_views))
         if depth_m is not None and not whole:
             out[index] = footprint_from_depth(calibration, placing.mask, depth_m, config)
         if out[index] is None:

@@ -19,10 +19,12 @@ Model file (YAML, readable, written atomically; see :func:`save_models`)::
         centre_height_mm: float      # optional: the height (mm) whose plane the region
                                      # centroid's ray meets above the footprint centre
                                      # (enroll --positions, else measured)
+        centre_height_from: views    # optional: measured from the views' own outlines,
+                                     # not --positions (placed after depth)
         height_mm: float             # optional: the height enroll measured from the views
         height_spread_mm: float      # ... and how far the agreeing views lie from it
-        height_rough: true           # optional: the views disagreed, height_mm is the
-                                     # median of those measured
+        height_rough: true           # optional: the views disagreed (height_mm is the
+                                     # fitted height, or the median of those read alone)
         shadow_apart: true           # optional: its heights were measured, and it is
                                      # placed, without its own shadow
         views:
@@ -96,11 +98,14 @@ class ObjectModel:
     # the height (mm) at which the visible centroid's ray passes above the footprint's
     # centre (from views whose positions are known); None: not measured
     centre_height_mm: float | None = None
+    # the centre height was measured from the views' outlines, not from --positions (run
+    # then places a region by depth before it: position.views_centre_before_depth)
+    centre_from_views: bool = False
     # the object's height (mm) measured from its views by enroll, and how far the views
     # that agree lie from it; None: not measured
     height_mm: float | None = None
     height_spread_mm: float | None = None
-    # the views disagreed: height_mm is the median of those measured (enroll.height_rough)
+    # the views disagreed (enroll.height_rough): height_mm is rough
     height_rough: bool = False
     # its own shadow was told apart in its views (enroll.shadow_apart_share): its heights
     # were measured without it, and run places it so; False (model files before): with it
@@ -246,6 +251,8 @@ def models_to_yaml(models: ModelSet) -> dict[str, Any]:
                if obj.perturbed else {}),
             **({"centre_height_mm": round(obj.centre_height_mm, 1)}
                if obj.centre_height_mm is not None else {}),
+            **({"centre_height_from": "views"}
+               if obj.centre_height_mm is not None and obj.centre_from_views else {}),
             **({"height_mm": round(obj.height_mm, 1),
                 "height_spread_mm": round(obj.height_spread_mm or 0.0, 1)}
                if obj.height_mm is not None else {}),
@@ -471,6 +478,9 @@ def _object_from_yaml(label: Any, obj: Any, where: str, lengths: dict[str, int])
         not isinstance(centre, int | float) or isinstance(centre, bool) or centre < 0
     ):
         raise ModelError(f"{at}: centre_height_mm must be a height in mm; re-run enroll")
+    source = obj.get("centre_height_from", "positions")
+    if source not in ("positions", "views"):
+        raise ModelError(f"{at}: centre_height_from must be views or positions; re-run enroll")
     height, spread = (_height(obj.get(key), at, key) for key in ("height_mm", "height_spread_mm"))
     rough = obj.get("height_rough", False)
     if not isinstance(rough, bool):
@@ -480,7 +490,8 @@ def _object_from_yaml(label: Any, obj: Any, where: str, lengths: dict[str, int])
         raise ModelError(f"{at}: shadow_apart must be true or false; re-run enroll")
     return ObjectModel(
         str(label), tuple(views), {str(m): float(v) for m, v in perturbed.items()},
-        None if centre is None else float(centre), height, spread, rough, apart,
+        None if centre is None else float(centre), source == "views", height, spread, rough,
+        apart,
     )
 
 

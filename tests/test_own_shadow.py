@@ -150,7 +150,8 @@ def test_run_places_an_object_marked_shadow_apart_without_its_shadow(apart: bool
     # looking straight down, 1 px = 1 mm: a flat object's place is its centroid
     flat = CameraCalibration(K=np.array([[500.0, 0, 160], [0, 500.0, 120], [0, 0, 1]]),
                              dist=np.zeros(5), size=(SIZE[1], SIZE[0]), homography=np.eye(3))
-    model = SimpleNamespace(shadow_apart=apart, centre_height_mm=None, area_mm2=0.0)
+    model = SimpleNamespace(shadow_apart=apart, centre_height_mm=None, centre_from_views=False,
+                            area_mm2=0.0)
     found = SimpleNamespace(label="box", distance=0.05)
     work = SimpleNamespace(
         tools=SimpleNamespace(recogniser=SimpleNamespace(models=SimpleNamespace(

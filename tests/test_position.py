@@ -328,10 +328,10 @@ def test_views_fitted_together_tell_a_long_box_from_a_tall_one(tilted) -> None:
     assert config.height_fit_together
     tin, places = _tin_and_places(tilted)
     box = np.array([[-30.0, -75.0], [30.0, -75.0], [30.0, 75.0], [-30.0, 75.0]])
-    for footprint, height, shape, sizes in ((box, 150.0, "rectangle", (75.0, 30.0)),
-                                            (box, 60.0, "rectangle", (75.0, 30.0)),
-                                            (tin, 150.0, "circle", (35.0,))):
-        feet = _turned(places, footprint)
+    for outline, height, shape, sizes in ((box, 150.0, "rectangle", (75.0, 30.0)),
+                                          (box, 60.0, "rectangle", (75.0, 30.0)),
+                                          (tin, 150.0, "circle", (35.0,))):
+        feet = _turned(places, outline)
         views = _views_of(tilted, feet, height)
         fitted = fit_upright([outline_on_counter(tilted, v.standing) for v in views], config)
         assert fitted is not None and fitted.shape == shape

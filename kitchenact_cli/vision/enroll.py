@@ -594,7 +594,8 @@ def measure_height(
         heights = np.array([m.height_mm for m, _ in found])
         height = float(np.median(heights))
         long_and_low = widest_across > config.height_rough_across
-    agree = np.abs(heights - height) <= config.height_agreement * height + config.height_agreement_mm
+    tolerance = config.height_agreement * height + config.height_agreement_mm
+    agree = np.abs(heights - height) <= tolerance
     if int(agree.sum()) < config.height_min_views:
         if not config.height_rough or len(found) < config.height_min_views or long_and_low:
             return None

@@ -3,8 +3,8 @@
 Seen from a camera, an upright object with vertical sides (a tin, a carton, a box) fills
 on the counter the hull of its footprint and of its top face; the top face, ``h`` above the
 counter, lands on the counter as the footprint scaled by ``k = Hc / (Hc - h)`` about the
-nadir (the point under the camera, ``Hc`` its height). In support functions (how far a
-shape reaches in each direction ``u``, from the nadir):
+nadir (the point under the camera, ``Hc`` its height; ``k``, the lift of the settings).
+In support functions (how far a shape reaches in each direction ``u``, from the nadir):
 
     outline(u) = max(foot(u), k * foot(u))
 
@@ -20,8 +20,9 @@ left of a shadow).
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -30,11 +31,6 @@ from scipy.optimize import least_squares
 from kitchenact_cli.config import EnrollConfig
 from kitchenact_cli.vision.position import CounterOutline, height_from_outline
 
-# the top at two thirds of the camera's height at most: a bound for the search alone
-_MAX_SCALE = 3.0
-# where the per-view reading gives nothing to start from: a 15% lift, a 150 mm object
-# under a camera a metre up
-_START_SCALE = 1.15
 # turns (radians) a rectangle's fit starts from in each view: a quarter turn maps it onto
 # itself with its sides swapped, so these cover every turn
 _START_TURNS = np.radians([0.0, 22.5, 45.0, 67.5])
@@ -90,14 +86,17 @@ class _Fit:
     shape's sizes, then per view its centre (and turn)."""
 
     def __init__(self, reaches: Sequence[npt.NDArray[np.float64]],
-                 directions: npt.NDArray[np.float64], scale_mm: float) -> None:
+                 directions: npt.NDArray[np.float64], scale_mm: float, max_scale: float) -> None:
         self.reaches, self.directions, self.scale_mm = reaches, directions, scale_mm
+        self.max_scale = max_scale
 
-    def solve(self, residuals, start, low, high):  # type: ignore[no-untyped-def]
+    def solve(self, residuals: Callable[[npt.NDArray[np.float64]], npt.NDArray[np.float64]],
+              start: list[float], low: list[float], high: list[float]) -> Any:
+        """The least-squares result of scipy (``x``, ``cost``, ``fun``)."""
         return least_squares(residuals, start, bounds=(low, high), loss="soft_l1",
                              f_scale=self.scale_mm)
 
-    def circle(self, outlines: Sequence[CounterOutline], scale: float):  # type: ignore[no-untyped-def]
+    def circle(self, outlines: Sequence[CounterOutline], scale: float) -> Any:
         d, views = self.directions, len(self.reaches)
         radius = float(np.median([o.width for o in outlines])) / 2.0 / scale
 
@@ -111,9 +110,9 @@ class _Fit:
             start += [float(o.radial.min()) + radius,
                       float(o.sideways.max() + o.sideways.min()) / 2.0 / scale]
         return self.solve(residuals, start, [1.0, 0.0] + [-np.inf] * 2 * views,
-                          [_MAX_SCALE, np.inf] + [np.inf] * 2 * views)
+                          [self.max_scale, np.inf] + [np.inf] * 2 * views)
 
-    def rectangle(self, outlines: Sequence[CounterOutline], scale: float):  # type: ignore[no-untyped-def]
+    def rectangle(self, outlines: Sequence[CounterOutline], scale: float) -> Any:
         d, views = self.directions, len(self.reaches)
         each = [self._one_rectangle(o, reach, scale) for o, reach in zip(outlines, self.reaches,
                                                                           strict=True)]
@@ -123,7 +122,8 @@ class _Fit:
         def residuals(p: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
             return np.concatenate([
                 _lifted(d @ p[3 + 3 * i : 5 + 3 * i] + _rectangle_reach(d, p[1], p[2],
-                                                                         p[5 + 3 * i]), p[0])
+                                                                         float(p[5 + 3 * i])),
+                        p[0])
                 - self.reaches[i] for i in range(views)])
 
         start = [scale, long_side, short_side]
@@ -132,7 +132,7 @@ class _Fit:
             start += [x[0], x[1], x[4] if x[2] >= x[3] else x[4] + np.pi / 2.0]
         return self.solve(residuals, start,
                           [1.0, 0.0, 0.0] + [-np.inf, -np.inf, -4.0 * np.pi] * views,
-                          [_MAX_SCALE, np.inf, np.inf] + [np.inf, np.inf, 4.0 * np.pi] * views)
+                          [self.max_scale, np.inf, np.inf] + [np.inf, np.inf, 4.0 * np.pi] * views)
 
     def _one_rectangle(self, outline: CounterOutline, reach: npt.NDArray[np.float64],
                        scale: float) -> npt.NDArray[np.float64]:
@@ -153,14 +153,15 @@ class _Fit:
 
 
 def _view_scale(reach: npt.NDArray[np.float64], directions: npt.NDArray[np.float64],
-                foot: npt.NDArray[np.float64], scale: float, scale_mm: float) -> float:
+                foot: npt.NDArray[np.float64], scale: float, config: EnrollConfig) -> float:
     """One view's scale with its footprint held as fitted (place, turn and size)."""
     def residuals(p: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
         return _lifted(foot + directions @ p[1:3], p[0]) - reach
 
-    fit = least_squares(residuals, [scale, 0.0, 0.0], bounds=([1.0, -np.inf, -np.inf],
-                                                             [_MAX_SCALE, np.inf, np.inf]),
-                        loss="soft_l1", f_scale=scale_mm)
+    fit = least_squares(residuals, [scale, 0.0, 0.0],
+                        bounds=([1.0, -np.inf, -np.inf],
+                                [config.height_fit_max_lift, np.inf, np.inf]),
+                        loss="soft_l1", f_scale=config.height_fit_scale_mm)
     return float(fit.x[0])
 
 
@@ -177,19 +178,20 @@ def fit_upright(outlines: Sequence[CounterOutline], config: EnrollConfig) -> Upr
         return None
     directions = _directions(config.height_fit_directions)
     reaches = [_reach(o, directions) for o in outlines]
-    fit = _Fit(reaches, directions, config.height_fit_scale_mm)
+    fit = _Fit(reaches, directions, config.height_fit_scale_mm, config.height_fit_max_lift)
     camera_height = outlines[0].camera_height
     per_view = [height_from_outline(o, 1.0) for o in outlines]
     read = [camera_height / (camera_height - m.height_mm) for m in per_view
             if m is not None and m.height_mm < camera_height]
-    first = float(np.clip(np.median(read), 1.0, _MAX_SCALE)) if read else _START_SCALE
-    circle = min((fit.circle(outlines, s) for s in sorted({first, _START_SCALE})),
+    start = config.height_fit_start_lift
+    first = float(np.clip(np.median(read), 1.0, config.height_fit_max_lift)) if read else start
+    circle = min((fit.circle(outlines, s) for s in sorted({first, start})),
                  key=lambda f: f.cost)
     rectangle = fit.rectangle(outlines, float(circle.x[0]))
     views = len(outlines)
     if circle.cost <= rectangle.cost:
         p, shape = circle.x, "circle"
-        sizes = (float(p[1]),)
+        sizes: tuple[float, ...] = (float(p[1]),)
         centres = [p[2 + 2 * i : 4 + 2 * i] for i in range(views)]
         feet = [directions @ c + p[1] for c in centres]
         residual = circle.fun
@@ -201,8 +203,7 @@ def fit_upright(outlines: Sequence[CounterOutline], config: EnrollConfig) -> Upr
                 for i, c in enumerate(centres)]
         residual = rectangle.fun
     scale = float(p[0])
-    heights = tuple(camera_height * (1.0 - 1.0 / _view_scale(r, directions, f, scale,
-                                                              config.height_fit_scale_mm))
+    heights = tuple(camera_height * (1.0 - 1.0 / _view_scale(r, directions, f, scale, config))
                     for r, f in zip(reaches, feet, strict=True))
     footprints = tuple(
         tuple(float(v) for v in o.nadir + o.along * c[0] + o.across * c[1])

@@ -120,6 +120,12 @@ class EnrollConfig:
         3.0, "heights, fitted together: the largest lift k sought (3: an object two thirds "
         "of the camera's height)", 1.0,
     )
+    # second look, seed 101: a spoon's fit (flat and long) crept along the flat bound for
+    # 1,800 evaluations, 2.7 s of the 3.7 its 11 objects took; the others end within 51
+    height_fit_max_evaluations: int = setting(
+        200, "heights, fitted together: the most evaluations of the residuals one fit may "
+        "take", 10,
+    )
     height_fit_scale_mm: float = setting(
         2.0, "heights, fitted together: an outline's residual beyond this many mm counts "
         "linearly, not squared (a mug's handle, what is left of a shadow)", 0.01,

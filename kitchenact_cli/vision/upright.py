@@ -86,15 +86,16 @@ class _Fit:
     shape's sizes, then per view its centre (and turn)."""
 
     def __init__(self, reaches: Sequence[npt.NDArray[np.float64]],
-                 directions: npt.NDArray[np.float64], scale_mm: float, max_scale: float) -> None:
-        self.reaches, self.directions, self.scale_mm = reaches, directions, scale_mm
-        self.max_scale = max_scale
+                 directions: npt.NDArray[np.float64], config: EnrollConfig) -> None:
+        self.reaches, self.directions, self.config = reaches, directions, config
+        self.max_scale = config.height_fit_max_lift
 
     def solve(self, residuals: Callable[[npt.NDArray[np.float64]], npt.NDArray[np.float64]],
               start: list[float], low: list[float], high: list[float]) -> Any:
         """The least-squares result of scipy (``x``, ``cost``, ``fun``)."""
         return least_squares(residuals, start, bounds=(low, high), loss="soft_l1",
-                             f_scale=self.scale_mm)
+                             f_scale=self.config.height_fit_scale_mm,
+                             max_nfev=self.config.height_fit_max_evaluations)
 
     def circle(self, outlines: Sequence[CounterOutline], scale: float) -> Any:
         d, views = self.directions, len(self.reaches)
@@ -161,7 +162,8 @@ def _view_scale(reach: npt.NDArray[np.float64], directions: npt.NDArray[np.float
     fit = least_squares(residuals, [scale, 0.0, 0.0],
                         bounds=([1.0, -np.inf, -np.inf],
                                 [config.height_fit_max_lift, np.inf, np.inf]),
-                        loss="soft_l1", f_scale=config.height_fit_scale_mm)
+                        loss="soft_l1", f_scale=config.height_fit_scale_mm,
+                        max_nfev=config.height_fit_max_evaluations)
     return float(fit.x[0])
 
 
@@ -178,7 +180,7 @@ def fit_upright(outlines: Sequence[CounterOutline], config: EnrollConfig) -> Upr
         return None
     directions = _directions(config.height_fit_directions)
     reaches = [_reach(o, directions) for o in outlines]
-    fit = _Fit(reaches, directions, config.height_fit_scale_mm, config.height_fit_max_lift)
+    fit = _Fit(reaches, directions, config)
     camera_height = outlines[0].camera_height
     per_view = [height_from_outline(o, 1.0) for o in outlines]
     read = [camera_height / (camera_height - m.height_mm) for m in per_view

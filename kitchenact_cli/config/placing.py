@@ -73,7 +73,8 @@ class EnrollConfig:
     # mug's with its handle across the line of sight 0.96-0.975, long boxes turned across
     # 0.82-0.97 (seed 103's cereal, coffee, milk and sugar read 0 mm before)
     flat_tolerance: float = setting(
-        0.02, "heights: a view whose outline reads more than this share deeper along the "
+        0.02, "heights, each view read alone: a view whose outline reads more than this "
+        "share deeper along the "
         "line of sight than across it (k below 1 - this) is not measured (its footprint is "
         "not as deep as wide), rather than read as flat", 0.0, 1.0,
     )
@@ -135,9 +136,10 @@ class EnrollConfig:
     # were 44-121 mm, below (1.6-1.9) 7-12 mm. An upright object's at most 1.4, but where
     # a dark side went as shade (second look 104's sugar box, 3.3; its views read 0-9 mm)
     height_rough_across: float = setting(
-        2.0, "heights: no rough height for an object one of whose views' outline is more "
-        "than this many times wider across the line of sight than deep along it (a long, "
-        "low footprint, whose views along its length read tall)", 0.0,
+        2.0, "heights, each view read alone (height_fit_together off): no rough height for "
+        "an object one of whose views' outline is more than this many times wider across "
+        "the line of sight than deep along it (a long, low footprint, whose views along its "
+        "length read tall)", 0.0,
     )
     # second look, seed 111: a dark grey bowl on grey marble (0.54 of its brightness, its
     # chromaticity) read as the counter's shade, 3% of its changed pixels kept, a glass 6%;

@@ -565,12 +565,10 @@ def measure_height(
     it as without a height.
     """
     outlines, centroids = [], []
-    widest_across = 0.0
     for view in views:
         outline = outline_on_counter(camera, view.standing)
         if outline is None:
             continue
-        widest_across = max(widest_across, outline.across_over_along)
         outlines.append(outline)
         centroids.append(region_from_mask(view.standing, None).centroid_px)
     if config.height_fit_together:
@@ -593,7 +591,7 @@ def measure_height(
             return None
         heights = np.array([m.height_mm for m, _ in found])
         height = float(np.median(heights))
-        long_and_low = widest_across > config.height_rough_across
+        long_and_low = max(o.across_over_along for o in outlines) > config.height_rough_across
     tolerance = config.height_agreement * height + config.height_agreement_mm
     agree = np.abs(heights - height) <= tolerance
     if int(agree.sum()) < config.height_min_views:

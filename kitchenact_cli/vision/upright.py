@@ -81,6 +81,18 @@ def _lifted(foot: npt.NDArray[np.float64], scale: float) -> npt.NDArray[np.float
     return np.maximum(foot, scale * foot)
 
 
+def _start_centre(outline: CounterOutline, half: float, scale: float) -> list[float]:
+    """Where a fit starts a view's footprint centre: ``half`` beyond the outline's near
+    edge, and across the line of sight in the middle of the top's width scaled back."""
+    return [float(outline.radial.min()) + half,
+            float(outline.sideways.max() + outline.sideways.min()) / 2.0 / scale]
+
+
+def _height(scale: float, camera_height: float) -> float:
+    """The height whose plane the lift ``scale`` (``k``) stands for."""
+    return camera_height * (1.0 - 1.0 / scale)
+
+
 class _Fit:
     """One footprint shape fitted to every view: the parameters are the scale ``k``, the
     shape's sizes, then per view its centre (and turn)."""
@@ -88,7 +100,6 @@ class _Fit:
     def __init__(self, reaches: Sequence[npt.NDArray[np.float64]],
                  directions: npt.NDArray[np.float64], config: EnrollConfig) -> None:
         self.reaches, self.directions, self.config = reaches, directions, config
-        self.max_scale = config.height_fit_max_lift
 
     def solve(self, residuals: Callable[[npt.NDArray[np.float64]], npt.NDArray[np.float64]],
               start: list[float], low: list[float], high: list[float]) -> Any:
@@ -97,35 +108,39 @@ class _Fit:
                              f_scale=self.config.height_fit_scale_mm,
                              max_nfev=self.config.height_fit_max_evaluations)
 
+    def circle_foot(self, p: npt.NDArray[np.float64], view: int) -> npt.NDArray[np.float64]:
+        """The reach of a view's footprint under the circle's parameters ``p``."""
+        return self.directions @ p[2 + 2 * view : 4 + 2 * view] + p[1]
+
+    def rectangle_foot(self, p: npt.NDArray[np.float64], view: int) -> npt.NDArray[np.float64]:
+        """The reach of a view's footprint under the rectangle's parameters ``p``."""
+        return (self.directions @ p[3 + 3 * view : 5 + 3 * view]
+                + _rectangle_reach(self.directions, p[1], p[2], float(p[5 + 3 * view])))
+
     def circle(self, outlines: Sequence[CounterOutline], scale: float) -> Any:
-        d, views = self.directions, len(self.reaches)
+        views = len(self.reaches)
         radius = float(np.median([o.width for o in outlines])) / 2.0 / scale
 
         def residuals(p: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
-            return np.concatenate([
-                _lifted(d @ p[2 + 2 * i : 4 + 2 * i] + p[1], p[0]) - self.reaches[i]
-                for i in range(views)])
+            return np.concatenate([_lifted(self.circle_foot(p, i), p[0]) - self.reaches[i]
+                                   for i in range(views)])
 
         start = [scale, radius]
         for o in outlines:
-            start += [float(o.radial.min()) + radius,
-                      float(o.sideways.max() + o.sideways.min()) / 2.0 / scale]
+            start += _start_centre(o, radius, scale)
         return self.solve(residuals, start, [1.0, 0.0] + [-np.inf] * 2 * views,
-                          [self.max_scale, np.inf] + [np.inf] * 2 * views)
+                          [self.config.height_fit_max_lift, np.inf] + [np.inf] * 2 * views)
 
     def rectangle(self, outlines: Sequence[CounterOutline], scale: float) -> Any:
-        d, views = self.directions, len(self.reaches)
+        views = len(self.reaches)
         each = [self._one_rectangle(o, reach, scale) for o, reach in zip(outlines, self.reaches,
                                                                           strict=True)]
         long_side = float(np.median([max(x[2], x[3]) for x in each]))
         short_side = float(np.median([min(x[2], x[3]) for x in each]))
 
         def residuals(p: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
-            return np.concatenate([
-                _lifted(d @ p[3 + 3 * i : 5 + 3 * i] + _rectangle_reach(d, p[1], p[2],
-                                                                         float(p[5 + 3 * i])),
-                        p[0])
-                - self.reaches[i] for i in range(views)])
+            return np.concatenate([_lifted(self.rectangle_foot(p, i), p[0]) - self.reaches[i]
+                                   for i in range(views)])
 
         start = [scale, long_side, short_side]
         for x in each:
@@ -133,15 +148,15 @@ class _Fit:
             start += [x[0], x[1], x[4] if x[2] >= x[3] else x[4] + np.pi / 2.0]
         return self.solve(residuals, start,
                           [1.0, 0.0, 0.0] + [-np.inf, -np.inf, -4.0 * np.pi] * views,
-                          [self.max_scale, np.inf, np.inf] + [np.inf, np.inf, 4.0 * np.pi] * views)
+                          [self.config.height_fit_max_lift, np.inf, np.inf]
+                          + [np.inf, np.inf, 4.0 * np.pi] * views)
 
     def _one_rectangle(self, outline: CounterOutline, reach: npt.NDArray[np.float64],
                        scale: float) -> npt.NDArray[np.float64]:
         """One view's rectangle at a given scale, from the turn that fits best."""
         d = self.directions
         half = outline.width / 2.0 / scale
-        centre = [float(outline.radial.min()) + half,
-                  float(outline.sideways.max() + outline.sideways.min()) / 2.0 / scale]
+        centre = _start_centre(outline, half, scale)
 
         def residuals(p: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
             return _lifted(d @ p[:2] + _rectangle_reach(d, p[2], p[3], p[4]), scale) - reach
@@ -152,19 +167,14 @@ class _Fit:
                 for turn in _START_TURNS]
         return min(fits, key=lambda f: f.cost).x
 
+    def view_scale(self, view: int, foot: npt.NDArray[np.float64], scale: float) -> float:
+        """One view's scale with its footprint held as fitted (place, turn and size)."""
+        def residuals(p: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+            return _lifted(foot + self.directions @ p[1:3], p[0]) - self.reaches[view]
 
-def _view_scale(reach: npt.NDArray[np.float64], directions: npt.NDArray[np.float64],
-                foot: npt.NDArray[np.float64], scale: float, config: EnrollConfig) -> float:
-    """One view's scale with its footprint held as fitted (place, turn and size)."""
-    def residuals(p: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
-        return _lifted(foot + directions @ p[1:3], p[0]) - reach
-
-    fit = least_squares(residuals, [scale, 0.0, 0.0],
-                        bounds=([1.0, -np.inf, -np.inf],
-                                [config.height_fit_max_lift, np.inf, np.inf]),
-                        loss="soft_l1", f_scale=config.height_fit_scale_mm,
-                        max_nfev=config.height_fit_max_evaluations)
-    return float(fit.x[0])
+        fit = self.solve(residuals, [scale, 0.0, 0.0], [1.0, -np.inf, -np.inf],
+                         [self.config.height_fit_max_lift, np.inf, np.inf])
+        return float(fit.x[0])
 
 
 def fit_upright(outlines: Sequence[CounterOutline], config: EnrollConfig) -> UprightFit | None:
@@ -191,25 +201,21 @@ def fit_upright(outlines: Sequence[CounterOutline], config: EnrollConfig) -> Upr
                  key=lambda f: f.cost)
     rectangle = fit.rectangle(outlines, float(circle.x[0]))
     views = len(outlines)
+    sizes: tuple[float, ...]
     if circle.cost <= rectangle.cost:
-        p, shape = circle.x, "circle"
-        sizes: tuple[float, ...] = (float(p[1]),)
-        centres = [p[2 + 2 * i : 4 + 2 * i] for i in range(views)]
-        feet = [directions @ c + p[1] for c in centres]
-        residual = circle.fun
+        best, shape, foot = circle, "circle", fit.circle_foot
+        sizes = (float(circle.x[1]),)
+        centres = [circle.x[2 + 2 * i : 4 + 2 * i] for i in range(views)]
     else:
-        p, shape = rectangle.x, "rectangle"
-        sizes = (float(p[1]), float(p[2]))
-        centres = [p[3 + 3 * i : 5 + 3 * i] for i in range(views)]
-        feet = [directions @ c + _rectangle_reach(directions, p[1], p[2], p[5 + 3 * i])
-                for i, c in enumerate(centres)]
-        residual = rectangle.fun
-    scale = float(p[0])
-    heights = tuple(camera_height * (1.0 - 1.0 / _view_scale(r, directions, f, scale, config))
-                    for r, f in zip(reaches, feet, strict=True))
-    footprints = tuple(
-        tuple(float(v) for v in o.nadir + o.along * c[0] + o.across * c[1])
-        for o, c in zip(outlines, centres, strict=True))
-    return UprightFit(shape, camera_height * (1.0 - 1.0 / scale),
-                      footprints,  # type: ignore[arg-type]
-                      heights, sizes, float(np.median(np.abs(residual))))
+        best, shape, foot = rectangle, "rectangle", fit.rectangle_foot
+        sizes = (float(rectangle.x[1]), float(rectangle.x[2]))
+        centres = [rectangle.x[3 + 3 * i : 5 + 3 * i] for i in range(views)]
+    scale = float(best.x[0])
+    heights = tuple(_height(fit.view_scale(i, foot(best.x, i), scale), camera_height)
+                    for i in range(views))
+    footprints: tuple[tuple[float, float], ...] = tuple(
+        (float(xy[0]), float(xy[1]))
+        for xy in (o.nadir + o.along * c[0] + o.across * c[1]
+                   for o, c in zip(outlines, centres, strict=True)))
+    return UprightFit(shape, _height(scale, camera_height), footprints, heights, sizes,
+                      float(np.median(np.abs(best.fun))))

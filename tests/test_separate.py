@@ -29,11 +29,12 @@ from kitchenact_cli.vision.recognise import UNKNOWN, HistogramRecogniser, Recogn
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def _joined(regions, found, recognise, to_counter, fits_one=None, size_gap=None):
+def _joined(regions, found, recognise, to_counter, fits_one=None, size_gap=None,
+            unknown_distance=None):
     """The join steps over pieces of ``regions`` (recognised as ``found``): their regions
     and recognitions after."""
     pieces = Pieces.of_regions(regions, to_counter, found=found)
-    join_pieces(pieces, Joiner(recognise, fits_one, size_gap))
+    join_pieces(pieces, Joiner(recognise, fits_one, size_gap, unknown_distance))
     return pieces.regions, pieces.recognitions
 
 
@@ -534,6 +535,46 @@ def test_a_thin_objects_two_pieces_recognised_alike_are_joined_by_a_neck() -> No
     joined, _ = _joined(regions, found, recognise, None, fits_one=lambda union, label: False,
                         size_gap=lambda region, label: 0.0)
     assert [r.bbox for r in joined] == [r.bbox for r in regions]
+
+
+def test_a_thin_objects_piece_unknown_only_by_its_shape_is_joined_by_a_neck() -> None:
+    # seed 101: the handle's colours are the spoon's (0.004 from a view) but it is more
+    # elongated than every view of the whole spoon, so it is unknown; the bowl alone is
+    # the spoon at 0.045, the two joined at 0.054: farther than the bowl, and still the
+    # spoon. By its colours the handle is a piece of the spoon, as when both are the spoon
+    handle, bowl = _handle_and_bowl((90, 100))
+    regions = [region_from_mask(handle, None), region_from_mask(bowl, None)]
+
+    def recognise_as(handle_distance: float):
+        def recognise(parts) -> list[Recognition]:
+            out = []
+            for part in parts:
+                if part.mask[handle].all() and part.mask[bowl].all():
+                    out.append(Recognition("spoon", 0.31, "spoon", "v"))
+                elif part.mask[bowl].all():
+                    out.append(Recognition("spoon", 0.045, "spoon", "v"))
+                else:
+                    out.append(Recognition(UNKNOWN, handle_distance, "spoon", "v",
+                                           frozenset({"spoon"})))
+            return out
+        return recognise
+
+    def join(handle_distance: float, unknown_distance):
+        recognise = recognise_as(handle_distance)
+        found = recognise(regions)
+        assert [f.label for f in found] == [UNKNOWN, "spoon"]
+        return _joined(regions, found, recognise, None, fits_one=lambda union, label: True,
+                       size_gap=lambda region, label: abs(np.log(region.area_px / handle.sum())),
+                       unknown_distance=unknown_distance)
+
+    joined, labels = join(0.004, {"spoon": 0.3}.__getitem__)
+    assert [(f.label, f.distance) for f in labels] == [("spoon", 0.31)]
+    assert joined[0].mask[handle].all() and joined[0].mask[bowl].all()
+    # without the objects' unknown distances, or a piece beyond the spoon's (something
+    # else beside it), the union must be nearer the views than the bowl: they stay two
+    for handle_distance, unknown_distance in ((0.004, None), (0.5, {"spoon": 0.3}.__getitem__)):
+        joined, _ = join(handle_distance, unknown_distance)
+        assert [r.bbox for r in joined] == [r.bbox for r in regions]
 
 
 def test_a_thin_objects_two_unknown_pieces_are_joined_by_a_neck() -> None:

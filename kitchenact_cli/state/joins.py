@@ -34,15 +34,27 @@ class Joiner:
             region is).
         size_gap: how far a region is in size from one object of a label (None: the
             farther pieces, which need it, are not joined).
+        unknown_distance: each label's unknown distance (None: no unknown piece is taken
+            for a piece of an object by its colours).
     """
 
     recognise: Callable[[Sequence[Region]], list[Recognition]]
     fits_one: Callable[[Region, str], bool] | None = None
     size_gap: Callable[[Region, str], float] | None = None
+    unknown_distance: Callable[[str], float] | None = None
 
     def one(self, region: Region, label: str) -> bool:
         """Whether the region can be one object of the label (:attr:`fits_one`)."""
         return self.fits_one is None or self.fits_one(region, label)
+
+    def by_colour(self, piece: Piece, label: str) -> bool:
+        """Whether an unknown piece is, by its colours, the object of the label: nearest
+        it and within its unknown distance, left unknown only by a test of the piece alone
+        (a spoon's handle, more elongated than any view of the whole spoon)."""
+        found = piece.recognition
+        return (self.unknown_distance is not None and found is not None
+                and found.label == UNKNOWN and found.nearest == label
+                and found.distance <= self.unknown_distance(label))
 
 
 def join_unknown_pairs(pieces: Pieces, joiner: Joiner, config: StateConfig) -> None:
@@ -129,11 +141,13 @@ def join_thin_neck(pieces: Pieces, joiner: Joiner, config: StateConfig) -> None:
     one_known = _rest_of_known(joiner, section.distance_slack, by_size=False)
 
     def accept(union: Region, together: Recognition, first: Piece, second: Piece) -> bool:
-        if not _same_known(first, second):
+        known = second if first.label == UNKNOWN else first
+        other = first if known is second else second
+        if not _same_known(first, second) and not joiner.by_colour(other, known.label):
             return one_known(union, together, first, second)
         # each piece alone can match the views far better than the spoon whole (its
         # bowl's colours alone, 0.007; the whole 0.09): the union need only be it, and one
-        return together.label == first.label and joiner.one(union, first.label)
+        return together.label == known.label and joiner.one(union, known.label)
 
     _joined_pairs(
         pieces, joiner, "join_thin_neck", section.gap_px,

@@ -132,7 +132,8 @@ class StateWork:
             fits_one=lambda union, label: recogniser.holds_one(
                 union.area_px, union.area_mm2, label),
             size_gap=lambda region, label: recogniser.size_gap(
-                region.area_px, region.area_mm2, label))
+                region.area_px, region.area_mm2, label),
+            unknown_distance=self.thresholds().__getitem__)
 
     def thresholds(self) -> dict[str, float]:
         """Each object's unknown distance, by label."""

@@ -390,35 +390,3 @@ def test_heights_are_read_without_the_objects_own_shadow_where_it_was_told_apart
     assert not shadow_apart(whole, config.shadow_apart_share)
     with_shadow = measure_height(whole, tilted, config)
     assert with_shadow is None or abs(with_shadow.height_mm - 150.0) > 30.0
-
-
-def test_an_unknown_region_is_placed_halfway_between_flat_and_upright(tilted) -> None:
-    # an object of no known height: a carton 216 mm tall and a board 10 mm thick lying
-    # along the line of sight give alike outlines. Placed flat the carton is far off,
-    # placed as upright as its outline reads the board; halfway is off by half of either
-    from kitchenact_cli.vision.position import unknown_height
-
-    cx, cy = seen(tilted)
-    nadir = tilted.camera_to_counter([[0.0, 0.0, 0.0]])[0][:2]
-    centre = np.array([cx - 160.0, cy + 120.0])
-    along = (centre - nadir) / np.linalg.norm(centre - nadir)
-    across = np.array([-along[1], along[0]])
-    carton = np.array([[-35.0, -35.0], [35.0, -35.0], [35.0, 35.0], [-35.0, 35.0]])
-    board = np.array([[-130.0, -35.0], [130.0, -35.0], [130.0, 35.0], [-130.0, 35.0]])
-
-    def off(footprint_xy: np.ndarray, height_mm: float, share: float) -> float:
-        mask = _upright(tilted, centre + footprint_xy @ np.array([along, across]), height_mm)
-        ys, xs = np.nonzero(mask)
-        lift = unknown_height(tilted, mask, share, FLAT)
-        xy = footprints(tilted, [Placing(mask, (float(xs.mean()), float(ys.mean())), lift)])[0]
-        return float(np.hypot(*(np.array(xy) - centre)))
-
-    carton_off = [off(carton, 216.0, share) for share in (0.0, 0.5, 1.0)]
-    board_off = [off(board, 10.0, share) for share in (0.0, 0.5, 1.0)]
-    assert carton_off[0] > 60.0 and carton_off[2] < 20.0  # flat: far; upright: near
-    assert board_off[0] < 5.0 and board_off[2] > 60.0  # the board the other way round
-    assert max(carton_off[1], board_off[1]) < 0.65 * max(carton_off[0], board_off[2])
-    # a share of 0, or no counter pose: flat
-    assert unknown_height(tilted, _upright(tilted, centre + carton, 216.0), 0.0, FLAT) == 0.0
-    assert unknown_height(replace(tilted, rvec=None, tvec=None),
-                          _upright(tilted, centre + carton, 216.0), 0.5, FLAT) == 0.0

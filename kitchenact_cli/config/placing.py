@@ -42,15 +42,6 @@ class PositionConfig:
         "outlines (centre_height_from: views), not from --positions, is placed by it before "
         "depth; false: by depth first, by that height where depth gives no place",
     )
-    # one view cannot tell a carton 216 mm tall from a board lying along the line of
-    # sight: placed flat the carton is 40-70 mm off, upright the board; halfway halves the
-    # worse. Second look, dev mp4s: 0 / 0.5 / 0.75 / 1: 13.9 / 13.3 / 12.8 / 11.7 mm
-    # median, recognised 76.5 / 76.5 / 76.4 / 76.2% (pieces of spoons placed upright)
-    unknown_height_share: float = setting(
-        0.5, "an unknown region (where depth gives no place) is placed as if this share as "
-        "tall as its outline reads as an upright object (position.measure_view_height); "
-        "0: flat, at its centroid", 0.0, 1.0,
-    )
 
 
 @dataclass(frozen=True, slots=True)

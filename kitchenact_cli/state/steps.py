@@ -28,7 +28,7 @@ from kitchenact_cli.vision.geometry import (
     region_from_mask,
     without_rim_in_box,
 )
-from kitchenact_cli.vision.position import Placing, footprints, unknown_height
+from kitchenact_cli.vision.position import Placing, footprints
 from kitchenact_cli.vision.recognise import UNKNOWN, HistogramRecogniser, Recognition
 from kitchenact_cli.vision.segment import Segmenter
 
@@ -351,17 +351,14 @@ def position(work: StateWork) -> None:
         work.frame.bgr, [p.region.mask for p, a in zip(work.pieces, apart, strict=True) if a]))
     masks = [next(bodies) if a else p.region.mask
              for p, a in zip(work.pieces, apart, strict=True)]
-    unknown_share = work.config.position.unknown_height_share
     for piece, body in zip(work.pieces, masks, strict=True):
         region, label = piece.region, piece.label
         model = models.get(label)
         # the region's own centroid where nothing was taken away (most pieces)
         centroid = (region.centroid_px if body is region.mask
                     else region_from_mask(body, None).centroid_px)
-        height = (heights.get(label, 0.0) if model is not None else unknown_height(
-            work.tools.calibration, body, unknown_share, work.config.enroll.flat_tolerance))
         placings.append(Placing(
-            body, centroid, height,
+            body, centroid, heights.get(label, 0.0),
             centre_height_mm=model.centre_height_mm if model is not None else None,
             centre_from_views=model is not None and model.centre_from_views,
             shown_share=(region.area_mm2 / model.area_mm2

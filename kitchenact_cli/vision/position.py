@@ -303,22 +303,6 @@ def measure_view_height(
     return None if outline is None else height_from_outline(outline, flat_tolerance)
 
 
-def unknown_height(
-    calibration: CameraCalibration, mask: npt.NDArray[np.bool_], share: float,
-    flat_tolerance: float,
-) -> float:
-    """The height (mm) an object of no known height is placed at: ``share`` of what its
-    outline reads as an upright object (:func:`measure_view_height`), 0 where it reads
-    none. One view cannot tell a tall carton from a board lying along the line of sight
-    (the same outline): placed flat, the carton is off by the whole lift of its visible
-    centre, placed upright the board; ``share`` 0.5 halves the worse of the two.
-    """
-    if share <= 0.0:
-        return 0.0
-    read = measure_view_height(calibration, mask, flat_tolerance=flat_tolerance)
-    return 0.0 if read is None else share * read.height_mm
-
-
 def height_from_outline(outline: CounterOutline, flat_tolerance: float) -> ViewHeight | None:
     """:func:`measure_view_height` of an outline already met with the counter."""
     nadir, along, across = outline.nadir, outline.along, outline.across

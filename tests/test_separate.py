@@ -168,6 +168,20 @@ def test_a_piece_nearer_the_views_alone_still_joins_the_rest() -> None:
     assert joined[0].area_px == sum(r.area_px for r in regions)
 
 
+def test_pieces_as_near_the_views_as_their_union_are_joined() -> None:
+    """Seed 142: a spoon's bowl and handle, each 0.135 from the spoon's views, and the two
+    together 0.135: the union is no farther than the farther piece, and is one spoon (a
+    strict comparison left them two spoons)."""
+    regions = _bar_pieces([60])
+    found = [Recognition("spoon", 0.135, "spoon", "v")] * 2
+    joined, labels = _joined(regions, found, lambda parts: found[:1] * len(parts), None)
+    assert labels == found[:1] and joined[0].area_px == sum(r.area_px for r in regions)
+    # farther than both pieces, the union is not the one object
+    farther = Recognition("spoon", 0.136, "spoon", "v")
+    joined, _ = _joined(regions, found, lambda parts: [farther] * len(parts), None)
+    assert [r.bbox for r in joined] == [r.bbox for r in regions]
+
+
 def test_pieces_that_are_nothing_together_stay_apart() -> None:
     regions = _bar_pieces([40, 80])
     found = [Recognition(UNKNOWN, 0.9, "spoon", "v")] * 3

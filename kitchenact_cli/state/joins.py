@@ -69,15 +69,16 @@ def join_same_object(pieces: Pieces, joiner: Joiner, config: StateConfig,
                      made_by: str = "join_same_object") -> None:
     """Two pieces recognised as the same object (an object cut in two by a shadow or a
     highlight, a carton's top off its side) are joined when their union is that object,
-    nearer its views than the farther piece (a spoon's bowl alone can be nearer them than
-    the whole spoon) and no larger than one: two such objects side by side stay apart.
+    no farther from its views than the farther piece (a spoon's bowl alone can be nearer
+    them than the whole spoon) and no larger than one: two such objects side by side stay
+    apart.
     """
     _joined_pairs(
         pieces, joiner, made_by, config.join_same_object.gap_px,
         joinable=lambda first, second: first.label != UNKNOWN and first.label == second.label,
         accept=lambda union, together, first, second: (
             together.label == first.label
-            and together.distance < max(first.found.distance, second.found.distance)
+            and together.distance <= max(first.found.distance, second.found.distance)
             and joiner.one(union, together.label)))
 
 
@@ -130,10 +131,11 @@ def join_thin_neck(pieces: Pieces, joiner: Joiner, config: StateConfig) -> None:
     """An unknown piece and a recognised one, or two recognised as the same object, apart
     and thin together (a spoon's bowl off its handle, the steel neck lost to the
     cleaning), are joined by a straight neck between their nearest points when that is
-    the recognised object and no larger than one; beside an unknown piece, also no farther
-    from its views than the recognised piece by more than the slack (the small piece adds
-    little to the colours), whatever its size (a thin object's region is its shadow as
-    much as itself).
+    the recognised object and no larger than one; beside an unknown piece whose colours
+    are not that object's (nearest it, within its unknown distance: a handle unknown only
+    for being thinner than the whole spoon's views), also no farther from its views than
+    the recognised piece by more than the slack (the small piece adds little to the
+    colours), whatever its size (a thin object's region is its shadow as much as itself).
     """
     if joiner.size_gap is None:
         return

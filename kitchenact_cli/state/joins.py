@@ -49,8 +49,9 @@ class Joiner:
 
     def by_colour(self, piece: Piece, label: str) -> bool:
         """Whether an unknown piece is, by its colours, the object of the label: nearest
-        it and within its unknown distance, left unknown only by a test of the piece alone
-        (a spoon's handle, more elongated than any view of the whole spoon)."""
+        it and within its unknown distance, left unknown by what the piece alone shows (a
+        spoon's handle, more elongated than any view of the whole spoon) or by another
+        object nearly as near."""
         found = piece.recognition
         return (self.unknown_distance is not None and found is not None
                 and found.label == UNKNOWN and found.nearest == label

@@ -61,6 +61,23 @@ def test_an_object_whose_pixels_did_not_change_is_not_matched_far_away() -> None
     assert actions(after) == {"spoon#2": ActionKind.ADD, "spoon#1": ActionKind.REMOVE}
 
 
+
+def test_an_object_whose_pixels_did_not_change_is_only_a_region_over_its_old_box() -> None:
+    # a spoon (a piece taken for one) whose pixels did not change, gone from the regions;
+    # the spoon put down 180 mm away is another one, not this one UNCHANGED at its old
+    # place; a region over its old box is it, kept where it stood
+    tracker = ObjectTracker()
+    tracker.update([det("spoon", 0, 0)])
+    after = tracker.update([det("spoon", 180, 0)], still={"spoon#1"})
+    assert actions(after) == {"spoon#2": ActionKind.ADD, "spoon#1": ActionKind.REMOVE}
+    added = [s for s in after if s.id == "spoon#2"][0]
+    assert added.x_mm == 180
+    tracker = ObjectTracker()
+    tracker.update([det("spoon", 0, 0)])
+    over = Detection("spoon", 0.1, 6.0, 2.0, (6, 2, 10, 10))  # its region re-cut, in place
+    [kept] = tracker.update([over], still={"spoon#1"})
+    assert (kept.id, kept.action, kept.x_mm, kept.y_mm) == ("spoon#1", ActionKind.UNCHANGED, 0, 0)
+
 def test_same_label_instances_keep_ids_by_position() -> None:
     tracker = ObjectTracker()
     tracker.update([det("cup", 0, 0), det("cup", 200, 0)])

@@ -394,8 +394,9 @@ class ActionConfig:
         "are this close (px) are the object seen otherwise in place", 0.0,
     )
     max_match_mm: float = setting(
-        600.0, "farther than this (mm), an unknown region, or an object whose pixels did not "
-        "change, is not the one seen before (a recognised one matches at any distance)", 0.0,
+        600.0, "farther than this (mm), an unknown region is not the one seen before (a "
+        "recognised one matches at any distance); an object whose pixels did not change is "
+        "only a region over its old box within this", 0.0,
     )
     removed_kept: int = setting(
         64, "removed objects remembered for their id when one of their label comes back", 0

@@ -27,6 +27,7 @@ import numpy as np
 from kitchenact_cli.state.assignment import linear_sum_assignment
 
 from kitchenact_cli.config import ActionConfig
+from kitchenact_cli.vision.geometry import box_gap
 from kitchenact_cli.vision.recognise import UNKNOWN
 
 
@@ -353,7 +354,13 @@ class ObjectTracker:
         # same label first (an unknown region within reach); otherwise only an object in
         # the same place
         anywhere = np.array([t.name != UNKNOWN and t.id not in still for t in old])[:, None]
-        allowed = (same_label & (anywhere | (distance < self.config.max_match_mm))) | same_place
+        # an object whose pixels did not change is where it was: only a region over its
+        # old box is it
+        unmoved = np.array([t.id in still for t in old])[:, None]
+        over_box = np.array([[box_gap(t.detection.bbox, d.bbox) == 0 for d in new]
+                             for t in old])
+        near = (distance < self.config.max_match_mm) & (~unmoved | over_box)
+        allowed = (same_label & (anywhere | near)) | same_place
         relabel_cost = np.where(same_label, 0.0, self.config.same_place_mm)
         cost = np.where(allowed, distance + relabel_cost, 1e9)
         rows, cols = linear_sum_assignment(cost)

@@ -52,31 +52,35 @@ def test_an_object_carried_across_the_counter_is_moved_not_replaced() -> None:
     }
 
 
-def test_an_object_whose_pixels_did_not_change_is_not_matched_far_away() -> None:
-    tracker = ObjectTracker()
-    tracker.update([det("spoon", 0, 0)])
-    # its pixels unchanged where it stood, yet it is gone from there: the spoon seen 700 mm
-    # away is another one, not this one kept in its old place
-    after = tracker.update([det("spoon", 700, 0)], still={"spoon#1"})
-    assert actions(after) == {"spoon#2": ActionKind.ADD, "spoon#1": ActionKind.REMOVE}
-
-
 
 def test_an_object_whose_pixels_did_not_change_is_only_a_region_over_its_old_box() -> None:
-    # a spoon (a piece taken for one) whose pixels did not change, gone from the regions;
-    # the spoon put down 180 mm away is another one, not this one UNCHANGED at its old
-    # place; a region over its old box is it, kept where it stood
+    # a spoon whose pixels did not change, its region not found this time: the spoon put
+    # down 180 mm away is another one, not this one moved or kept at its old place, and
+    # this one stays where it stood; a region over its old box is it, kept in place
     tracker = ObjectTracker()
     tracker.update([det("spoon", 0, 0)])
     after = tracker.update([det("spoon", 180, 0)], still={"spoon#1"})
-    assert actions(after) == {"spoon#2": ActionKind.ADD, "spoon#1": ActionKind.REMOVE}
-    added = [s for s in after if s.id == "spoon#2"][0]
-    assert added.x_mm == 180
+    assert actions(after) == {"spoon#2": ActionKind.ADD, "spoon#1": ActionKind.UNCHANGED}
+    by_id = {s.id: s for s in after}
+    assert by_id["spoon#2"].x_mm == 180 and by_id["spoon#1"].x_mm == 0
     tracker = ObjectTracker()
     tracker.update([det("spoon", 0, 0)])
     over = Detection("spoon", 0.1, 6.0, 2.0, (6, 2, 10, 10))  # its region re-cut, in place
     [kept] = tracker.update([over], still={"spoon#1"})
     assert (kept.id, kept.action, kept.x_mm, kept.y_mm) == ("spoon#1", ActionKind.UNCHANGED, 0, 0)
+
+
+def test_an_object_whose_pixels_did_not_change_stays_when_its_region_is_missed() -> None:
+    tracker = ObjectTracker()
+    tracker.update([det("cup", 0, 0), det("milk", 300, 0)])
+    # neither region found: the cup's pixels did not change, so it is there, unseen; the
+    # milk's did, so it was taken away; lifted, the cup is gone whatever its pixels say
+    after = tracker.update([], still={"cup#1"})
+    assert actions(after) == {"cup#1": ActionKind.UNCHANGED, "milk#1": ActionKind.REMOVE}
+    cup = [s for s in after if s.id == "cup#1"][0]
+    assert (cup.x_mm, cup.y_mm) == (0, 0)
+    gone = tracker.update([], still={"cup#1"}, lifted={"cup#1"})
+    assert actions(gone) == {"cup#1": ActionKind.REMOVE}
 
 def test_same_label_instances_keep_ids_by_position() -> None:
     tracker = ObjectTracker()

@@ -223,8 +223,9 @@ class ObjectTracker:
             lifted: ids of objects the motion stage saw lifted off the counter during the
                 movement that just ended (counter visible where they stood).
             still: ids of objects whose pixels did not change since the previous state:
-                matched, they are UNCHANGED where they were, whatever a neighbour did to
-                their region.
+                matched (only to a region over their old box), they are UNCHANGED where
+                they were, whatever a neighbour did to their region; unmatched (no region
+                of theirs found this time), they stay, UNCHANGED where they were.
             hidden: ids of objects not lifted whose last place the state's regions now
                 cover (another object stands in front of them): unmatched, they stay,
                 UNCHANGED where they were, rather than REMOVE.
@@ -291,7 +292,7 @@ class ObjectTracker:
         for i, track in enumerate(old):
             if i in matched_old:
                 continue
-            if track.id in hidden and track.id not in lifted:
+            if (track.id in hidden or track.id in still) and track.id not in lifted:
                 tracks.append(track)
                 states.append(self._state(track, ActionKind.UNCHANGED))
                 sources.append(None)

@@ -52,7 +52,6 @@ def test_an_object_carried_across_the_counter_is_moved_not_replaced() -> None:
     }
 
 
-
 def test_an_object_whose_pixels_did_not_change_is_only_a_region_over_its_old_box() -> None:
     # a spoon whose pixels did not change, its region not found this time: the spoon put
     # down 180 mm away is another one, not this one moved or kept at its old place, and
@@ -81,6 +80,7 @@ def test_an_object_whose_pixels_did_not_change_stays_when_its_region_is_missed()
     assert (cup.x_mm, cup.y_mm) == (0, 0)
     gone = tracker.update([], still={"cup#1"}, lifted={"cup#1"})
     assert actions(gone) == {"cup#1": ActionKind.REMOVE}
+
 
 def test_same_label_instances_keep_ids_by_position() -> None:
     tracker = ObjectTracker()

@@ -36,6 +36,7 @@ import os
 import subprocess
 import sys
 from concurrent.futures import ThreadPoolExecutor
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -66,14 +67,19 @@ def seeds_of(text: str) -> list[int]:
     return seeds
 
 
+def run_kitchenact(code: Path, args: Sequence[str | Path], **options: Any
+                   ) -> subprocess.CompletedProcess[str]:
+    """``kitchenact ARGS`` with ``code``'s package, from there; raises on failure."""
+    return subprocess.run([PY, "-m", "kitchenact_cli", *map(str, args)], cwd=code, check=True,
+                          text=True, env={**os.environ, "PYTHONPATH": str(code)}, **options)
+
+
 def kitchenact(code: Path, log: Path, *args: str | Path) -> None:
-    """One command, from ``code``, its output appended to ``log``; raises on failure."""
+    """One command, its output appended to ``log``."""
     with log.open("a") as out:
         out.write("$ kitchenact " + " ".join(map(str, args)) + "\n")
         out.flush()
-        subprocess.run([PY, "-m", "kitchenact_cli", *map(str, args)], cwd=code,
-                       stdout=out, stderr=subprocess.STDOUT, check=True,
-                       env={**os.environ, "PYTHONPATH": str(code)})
+        run_kitchenact(code, args, stdout=out, stderr=subprocess.STDOUT)
 
 
 def flow(look: str, seed: int, world: Path, out: Path, code: Path) -> Path:
@@ -119,10 +125,8 @@ def pooled(name: str, folders: list[tuple[int, Path, Path]], out: Path, code: Pa
             if len(yaml.safe_load(truth.read_text())["activities"]) == 1:
                 isolated.add(key)
     models = folders[0][1].parent / "models" / "objects.yaml"
-    done = subprocess.run([PY, "-m", "kitchenact_cli", "evaluate", pool / "results",
-                           pool / "truth", "--models", models, "--json"], cwd=code,
-                          capture_output=True, text=True, check=True,
-                          env={**os.environ, "PYTHONPATH": str(code)})
+    done = run_kitchenact(code, ["evaluate", pool / "results", pool / "truth", "--models",
+                                 models, "--json"], capture_output=True)
     report = json.loads(done.stdout)
     total, recognition = report["total"], report["total"]["recognition"]
     episodes = {"isolated": [0, 0], "continuous": [0, 0]}

@@ -354,10 +354,10 @@ class ObjectTracker:
             same_place |= relabelled & (px < self.config.same_place_px)
         # same label first (an unknown region within reach); otherwise only an object in
         # the same place
-        anywhere = np.array([t.name != UNKNOWN and t.id not in still for t in old])[:, None]
+        unmoved = np.array([t.id in still for t in old])[:, None]
+        anywhere = np.array([t.name != UNKNOWN for t in old])[:, None] & ~unmoved
         # an object whose pixels did not change is where it was: only a region over its
         # old box is it
-        unmoved = np.array([t.id in still for t in old])[:, None]
         over_box = np.array([[box_gap(t.detection.bbox, d.bbox) == 0 for d in new]
                              for t in old])
         near = (distance < self.config.max_match_mm) & (~unmoved | over_box)

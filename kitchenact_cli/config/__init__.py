@@ -248,6 +248,15 @@ class RecognitionConfig:
         "nearest object is not nearer than this x the second nearest; 1: off", 0.0, 1.0,
     )
     lightness_bins: int = setting(8, "bins of the relative lightness histogram (colour+)", 1, 64)
+    # OpenCV's mp4 writer leaves 1.5-3 levels per channel; 6 is twice that
+    level_offset_max: float = setting(
+        6.0, "largest per-channel offset (grey levels) between the session's empty counter and "
+        "the enrollment's that is taken off before recognition; beyond it, none is", 0.0, 255.0,
+    )
+    level_grid_columns: int = setting(
+        16, "enroll: columns of the grid of the empty counter's cell means the model file "
+        "keeps for the levels (rows in the image's proportion)", 1, 256,
+    )
     core_share: float = setting(
         0.5, "share of a region's pixels, farthest from its border, forming its core", 0.05, 0.95
     )

@@ -36,6 +36,7 @@ from kitchenact_cli.state.lift import LiftDetector
 from kitchenact_cli.state.memory import StateMemory
 from kitchenact_cli.state.stage import StateResult, analyse_state, check_steps
 from kitchenact_cli.state.steps import StateTools
+from kitchenact_cli.vision.levels import changes_levels, counter_grid, level_offsets
 from kitchenact_cli.vision.motion import MotionDetector, ReducedFrame
 from kitchenact_cli.vision.recognise import HistogramRecogniser
 from kitchenact_cli.vision.segment import Segmenter
@@ -133,6 +134,29 @@ class SessionAnalyser:
         # frame without depth waits (while the scene stays still) for the next depth image
         self._depth_seen = False
         self._held: Frame | None = None
+        self._levels_note: tuple[int, str] | None = None  # what finish says of the levels
+        if not self._pending_first:
+            self._match_levels()
+
+    def _match_levels(self) -> None:
+        """The offsets that bring the session's levels to the enrollment's, from the empty
+        counter seen by both (:mod:`kitchenact_cli.vision.levels`)."""
+        enrolled = self.resources.recogniser.models.counter
+        reference = self.segmenter.reference
+        if enrolled is None or reference is None:
+            return
+        limit = self.resources.config.recognition.level_offset_max
+        offsets = level_offsets(counter_grid(reference, enrolled.shape[:2]), enrolled, limit)
+        if offsets is None:
+            self._levels_note = (
+                logging.WARNING, f"its empty counter differs from the enrollment's background.* "
+                f"by more than {limit:g} grey levels (recognition.level_offset_max): colours are "
+                "compared as they are; enroll again in this light if objects go unknown")
+            return
+        if changes_levels(offsets):
+            self._levels_note = (logging.INFO, "colours brought to the enrollment's levels: "
+                                 + " ".join(f"{v:+.1f}" for v in offsets) + " (B G R)")
+        self.tools = replace(self.tools, levels=offsets)
 
     @property
     def segmenter(self) -> Segmenter:
@@ -168,6 +192,7 @@ class SessionAnalyser:
                 analyse = analyse and self.segmenter.ready
             if self.segmenter.ready:
                 self._pending_first = False
+                self._match_levels()
         if update.moving and self.memory.regions and frame.index % 2 == 0:
             clock = time.perf_counter()
             reference = self.segmenter.reference
@@ -228,7 +253,10 @@ class SessionAnalyser:
         return {object_id: r.mask for object_id, r in self.memory.regions.items()}
 
     def finish(self, session: str) -> tuple[Episode, ...]:
-        """Close the last episode; say how many still scenes were dismissed, by step."""
+        """Close the last episode; say how its levels were matched and how many still
+        scenes were dismissed, by step."""
+        if self._levels_note is not None:
+            log.log(self._levels_note[0], "%s: %s", session, self._levels_note[1])
         if self.dismissed:
             log.info("%s: %d still scenes analysed, %d dismissed as no static state (%s; "
                      "docs/steps.md says what each step looks for, -v lists them)", session,

@@ -28,6 +28,7 @@ from kitchenact_cli.vision.geometry import (
     region_from_mask,
     without_rim_in_box,
 )
+from kitchenact_cli.vision.levels import at_levels
 from kitchenact_cli.vision.position import Placing, footprints
 from kitchenact_cli.vision.recognise import UNKNOWN, HistogramRecogniser, Recognition
 from kitchenact_cli.vision.segment import Segmenter
@@ -43,6 +44,9 @@ class StateTools:
         separator: the colour splits' per-pixel scores of the models.
         calibration: the camera and the counter (positions in mm).
         heights_mm: object heights for the footprint estimate, by label.
+        levels: per channel (B, G, R), what brings the session's levels to the
+            enrollment's before the models' colours are compared (:mod:`..vision.levels`;
+            None: nothing).
     """
 
     segmenter: Segmenter
@@ -50,6 +54,7 @@ class StateTools:
     separator: splits.ColourSeparator
     calibration: CameraCalibration
     heights_mm: Mapping[str, float] = field(default_factory=dict)
+    levels: npt.NDArray[np.float32] | None = None
 
     @classmethod
     def build(cls, config: AnalysisConfig, recogniser: HistogramRecogniser,
@@ -104,6 +109,14 @@ class StateWork:
     detections: list[Detection] = field(default_factory=list)
     hidden: set[str] = field(default_factory=set)
     states: list[ObjectState] = field(default_factory=list)
+    _at_levels: npt.NDArray[np.uint8] | None = None
+
+    def enrolled_bgr(self) -> npt.NDArray[np.uint8]:
+        """The snapshot at the enrollment's levels (``tools.levels``): what the models'
+        colours are compared with."""
+        if self._at_levels is None:
+            self._at_levels = at_levels(self.frame.bgr, self.tools.levels)
+        return self._at_levels
 
     def recognise(self, regions: Sequence[Region], alone: Sequence[bool] | None = None,
                   refused: frozenset[str] | None = None) -> list[Recognition]:
@@ -112,7 +125,7 @@ class StateWork:
         """
         # each region's box of the frame and its mask there, as recognise_in_frame reads
         # them, without a full-frame mask of each region without its rim
-        bgr = self.frame.bgr
+        bgr = self.enrolled_bgr()
         crops = [(bgr[y : y + h, x : x + w], without_rim_in_box(r.mask, r.bbox), r.area_mm2)
                  for r in regions for x, y, w, h in [r.bbox]]
         return self.tools.recogniser.recognise_many(
@@ -282,7 +295,7 @@ def colour_split(work: StateWork) -> None:
     it, if its parts match better.
     """
     recogniser = work.tools.recogniser
-    splits.colour_split(work.pieces, work.frame.bgr, work.tools.separator,
+    splits.colour_split(work.pieces, work.enrolled_bgr(), work.tools.separator,
                         work.recognise_parts, recogniser.threshold,
                         work.config.state.colour_split)
 
@@ -292,7 +305,7 @@ def pair_split(work: StateWork) -> None:
     its likeliest objects whose two parts are both recognised, each nearer its views.
     """
     recogniser = work.tools.recogniser
-    splits.pair_split(work.pieces, work.frame.bgr, work.tools.separator,
+    splits.pair_split(work.pieces, work.enrolled_bgr(), work.tools.separator,
                       work.recognise_parts, recogniser.threshold, work.thresholds(),
                       work.config.state.pair_split)
 

@@ -9,6 +9,8 @@ Model file (YAML, readable, written atomically; see :func:`save_models`)::
     unknown_distance: {colour: float, colour+: float}   # defaults from enrollment
     stats: {method: {own_max, own_median, other_min}}   # leave-one-view-out distances
     calibration: path or null                           # used for area_mm2
+    counter: {grid: [rows, cols], bgr: [[b, g, r], ...]}  # optional: the empty counter's
+                                  # cell means, row by row (kitchenact_cli.vision.levels)
     objects:
       <label>:
         area_px: mean view mask area (px)
@@ -184,6 +186,8 @@ class ModelSet:
     unknown_distance: dict[str, float] = field(default_factory=dict)
     stats: dict[str, MethodStats] = field(default_factory=dict)
     calibration: str | None = None
+    #: the empty counter at enrollment, its cell means ``(rows, cols, 3)`` (None: unknown)
+    counter: npt.NDArray[np.float32] | None = None
 
     @property
     def labels(self) -> list[str]:
@@ -221,8 +225,8 @@ def check_params(found: DescriptorParams, expected: DescriptorParams, where: str
             )
 
 
-def _floats(values: npt.NDArray[np.floating]) -> list[float]:
-    return [round(float(x), 7) for x in values]
+def _floats(values: npt.NDArray[np.floating], digits: int = 7) -> list[float]:
+    return [round(float(x), digits) for x in values]
 
 
 def _view_to_yaml(view: ViewModel) -> dict[str, Any]:
@@ -285,6 +289,9 @@ def models_to_yaml(models: ModelSet) -> dict[str, Any]:
             for m, s in models.stats.items()
         },
         "calibration": models.calibration,
+        **({"counter": {"grid": list(models.counter.shape[:2]),
+                        "bgr": [_floats(cell, 1) for cell in models.counter.reshape(-1, 3)]}}
+           if models.counter is not None else {}),
         "objects": objects,
     }
 
@@ -546,7 +553,25 @@ def models_from_yaml(data: Any, where: str, expected: DescriptorParams | None = 
         unknown_distance={str(m): float(v) for m, v in unknown.items()},
         stats=stats,
         calibration=str(calibration) if calibration is not None else None,
+        counter=_counter_from_yaml(data.get("counter"), where),
     )
+
+
+def _counter_from_yaml(counter: Any, where: str) -> npt.NDArray[np.float32] | None:
+    """The ``counter:`` section's cell means ``(rows, cols, 3)``, checked (None: absent)."""
+    if counter is None:
+        return None
+    grid = counter.get("grid") if isinstance(counter, dict) else None
+    cells = counter.get("bgr") if isinstance(counter, dict) else None
+    try:
+        rows, cols = (int(n) for n in grid)  # type: ignore[union-attr]
+        means = np.array(cells, np.float32).reshape(rows, cols, 3)
+    except (TypeError, ValueError):
+        raise ModelError(f"{where}: counter must hold grid: [rows, cols] and rows x cols "
+                         "[b, g, r] cell means; re-run enroll") from None
+    if not np.all(np.isfinite(means)) or means.min() < 0 or means.max() > 255:
+        raise ModelError(f"{where}: counter holds levels outside 0-255; re-run enroll")
+    return means
 
 
 def load_models(path: Path | str, expected: DescriptorParams | None = None) -> ModelSet:

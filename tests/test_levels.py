@@ -165,3 +165,12 @@ def test_a_session_far_from_the_enrollment_is_compared_as_it_is_with_a_warning(
     config = replace(AnalysisConfig(), recognition=replace(RecognitionConfig(),
                                                            level_offset_max=0.0))
     assert _analyser(scene, (-3, -1, -2), config).tools.levels is None
+
+
+def test_a_background_given_to_run_is_the_session_s_empty_counter(scene) -> None:
+    resources = load_resources(RunOptions(calib=scene["calib"], models=enroll(scene),
+                                          recipes=scene["recipes"]))
+    empty = _shifted(cv2.imread(str(scene["enroll"] / "background.png")), (2, -3, 1))
+    analyser = SessionAnalyser(replace(resources, background=empty), FPS)
+    assert analyser.tools.levels is not None
+    np.testing.assert_allclose(analyser.tools.levels, (-2, 3, -1), atol=0.5)

@@ -174,3 +174,15 @@ def test_a_background_given_to_run_is_the_session_s_empty_counter(scene) -> None
     analyser = SessionAnalyser(replace(resources, background=empty), FPS)
     assert analyser.tools.levels is not None
     np.testing.assert_allclose(analyser.tools.levels, (-2, 3, -1), atol=0.5)
+
+
+def test_models_without_a_counter_are_used_as_before_and_run_says_so(
+        scene, tmp_path: Path, caplog) -> None:
+    old = tmp_path / "objects.yaml"
+    save_models(old, replace(load_models(enroll(scene)), counter=None))
+    with caplog.at_level(logging.INFO, logger="kitchenact"):
+        resources = load_resources(RunOptions(calib=scene["calib"], models=old,
+                                              recipes=scene["recipes"]))
+    assert "holds no empty counter" in caplog.text
+    empty = _shifted(cv2.imread(str(scene["enroll"] / "background.png")), (2, -3, 1))
+    assert SessionAnalyser(replace(resources, background=empty), FPS).tools.levels is None

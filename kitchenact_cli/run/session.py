@@ -119,6 +119,10 @@ def load_resources(options: RunOptions) -> Resources:
             "kitchenact enroll"
         )
     recogniser = HistogramRecogniser(models_path, config.recognition, config.histogram)
+    if recogniser.models.counter is None:
+        log.info("%s holds no empty counter (enrolled before kitchenact kept one): a session's "
+                 "levels are not matched to the enrollment's; enroll again to have them",
+                 models_path)
     recipes = load_recipes(options.recipes)
     for recipe, missing in unknown_objects(recipes, recogniser.labels).items():
         log.warning("recipe %s names objects no model knows: %s", recipe, ", ".join(missing))

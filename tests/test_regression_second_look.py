@@ -31,7 +31,8 @@ RENDER = ["--seed", str(SEED), "--look", "second", "--duration", "20", "--jpeg-q
 MCAP_SCENARIO = "juice"
 
 # measured on the committed sample (docs/untuned.md), minus a margin
-MP4_MIN_RECOGNISED = 0.55  # measured 0.605 (26 of 43; the apple, 13 of the 43, always the cup)
+MP4_MIN_RECOGNISED = 0.58  # measured 0.628 (27 of 43; the apple, 13 of the 43, always the cup;
+# 0.605 before the session's levels were matched to the enrollment's)
 MP4_MIN_ACTIONS = 0.95  # measured 1.000 (45 of 45)
 MP4_MAX_MEDIAN_MM = 6.0  # measured 4.5 (4.6 before heights fitted over all the views, 5.4
 # before the own shadow, 12.1 before rough heights)

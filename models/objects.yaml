@@ -10,6 +10,7 @@ stats:
   colour+: {own_max: 0.19307, own_median: 0.03533, other_min: 0.192}
 calibration: calib/camera.yaml
 counter:
+  size: [640, 480]
   grid: [12, 16]
   bgr:
   - [79.6, 83.8, 88.9]

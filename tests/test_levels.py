@@ -17,7 +17,7 @@ from kitchenact_cli.errors import ModelError
 from kitchenact_cli.records import Frame
 from kitchenact_cli.run.pipeline import SessionAnalyser
 from kitchenact_cli.run.session import RunOptions, load_resources
-from kitchenact_cli.vision.levels import at_levels, counter_grid, level_offsets
+from kitchenact_cli.vision.levels import EmptyCounter, at_levels, counter_grid, level_offsets
 from kitchenact_cli.vision.recognise import HistogramRecogniser, describe
 from kitchenact_cli.vision.recognition.descriptors import DescriptorParams
 from kitchenact_cli.vision.recognition.models import (
@@ -109,20 +109,24 @@ def test_a_dark_object_three_levels_down_is_nearer_its_view_once_levels_are_matc
 
 def test_the_model_file_keeps_the_counter_and_refuses_a_damaged_one(tmp_path: Path) -> None:
     mug = np.full((20, 20, 3), 90, np.uint8)
-    grid = counter_grid(_counter(), 16)
-    models = replace(_mug_models(mug, np.ones((20, 20), bool)), counter=grid)
+    counter = EmptyCounter.of(_counter(), 16)
+    models = replace(_mug_models(mug, np.ones((20, 20), bool)), counter=counter)
     path = tmp_path / "objects.yaml"
     save_models(path, models)
-    loaded = load_models(path)
-    assert loaded.counter is not None and loaded.counter.shape == grid.shape
-    np.testing.assert_allclose(loaded.counter, grid, atol=0.05)
+    loaded = load_models(path).counter
+    assert loaded is not None and loaded.size == counter.size == (320, 240)
+    assert loaded.means.shape == (12, 16, 3)
+    np.testing.assert_allclose(loaded.means, counter.means, atol=0.05)
     data = models_to_yaml(models)
     assert models_from_yaml({k: v for k, v in data.items() if k != "counter"}, "m").counter is None
     data["counter"]["bgr"] = data["counter"]["bgr"][:-1]
     with pytest.raises(ModelError, match="counter"):
         models_from_yaml(data, "m")
-    data["counter"] = {"grid": [1, 1], "bgr": [[300, 0, 0]]}
+    data["counter"] = {"size": [320, 240], "grid": [1, 1], "bgr": [[300, 0, 0]]}
     with pytest.raises(ModelError, match="0-255"):
+        models_from_yaml(data, "m")
+    data["counter"] = {"grid": [1, 1], "bgr": [[30, 0, 0]]}
+    with pytest.raises(ModelError, match="size"):
         models_from_yaml(data, "m")
 
 
@@ -186,3 +190,15 @@ def test_models_without_a_counter_are_used_as_before_and_run_says_so(
     assert "holds no empty counter" in caplog.text
     empty = _shifted(cv2.imread(str(scene["enroll"] / "background.png")), (2, -3, 1))
     assert SessionAnalyser(replace(resources, background=empty), FPS).tools.levels is None
+
+
+def test_a_session_of_another_size_is_not_matched(scene, caplog) -> None:
+    resources = load_resources(RunOptions(calib=scene["calib"], models=enroll(scene),
+                                          recipes=scene["recipes"]))
+    empty = _shifted(cv2.imread(str(scene["enroll"] / "background.png")), (2, -3, 1))
+    wider = cv2.resize(empty, (empty.shape[1] + 40, empty.shape[0]))
+    with caplog.at_level(logging.INFO, logger="kitchenact"):
+        analyser = SessionAnalyser(replace(resources, background=wider), FPS)
+        analyser.finish("wide")
+    assert analyser.tools.levels is None
+    assert "wide: its frames are 360x240 px" in caplog.text

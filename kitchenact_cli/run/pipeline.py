@@ -145,8 +145,16 @@ class SessionAnalyser:
         reference = self.segmenter.reference
         if enrolled is None or reference is None:
             return
+        height, width = reference.shape[:2]
+        if (width, height) != enrolled.size:
+            self._levels_note = (
+                logging.INFO, f"its frames are {width}x{height} px, the enrollment's "
+                f"background.* {enrolled.size[0]}x{enrolled.size[1]}: another view of the "
+                "counter, so its levels are not matched to the enrollment's")
+            return
         limit = self.resources.config.recognition.level_offset_max
-        offsets = level_offsets(counter_grid(reference, enrolled.shape[:2]), enrolled, limit)
+        offsets = level_offsets(counter_grid(reference, enrolled.means.shape[:2]),
+                                enrolled.means, limit)
         if offsets is None:
             self._levels_note = (
                 logging.WARNING, f"its empty counter differs from the enrollment's background.* "

@@ -62,7 +62,7 @@ from kitchenact_cli.vision.recognise import (
     describe,
     distance_matrix,
 )
-from kitchenact_cli.vision.levels import counter_grid
+from kitchenact_cli.vision.levels import EmptyCounter
 from kitchenact_cli.vision.segment import (
     exposure_gains,
     foreground_mask,
@@ -686,7 +686,7 @@ def enroll(
             height_spread_mm=None if measured is None else measured.spread_mm,
             height_rough=measured is not None and measured.rough, shadow_apart=apart,
         )
-    counter = counter_grid(background, config.recognition.level_grid_columns)
+    counter = EmptyCounter.of(background, config.recognition.level_grid_columns)
     models = ModelSet(params=params, objects=objects, calibration=calibration, counter=counter)
     models, checks = with_checks(models, config)
     return EnrollResult(models, tuple(enrolled), checks)

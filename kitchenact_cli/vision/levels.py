@@ -20,9 +20,30 @@ another counter, the camera moved): the colours are then compared as they are.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import cv2
 import numpy as np
 import numpy.typing as npt
+
+
+@dataclass(frozen=True, slots=True)
+class EmptyCounter:
+    """The empty counter as enrolled: the image's size and its cell means.
+
+    Attributes:
+        size: ``(width, height)`` px of ``background.*``; a session of another size is not
+            the same view of the counter, and its levels are not matched.
+        means: :func:`counter_grid` of it, ``(rows, cols, 3)`` float32.
+    """
+
+    size: tuple[int, int]
+    means: npt.NDArray[np.float32]
+
+    @classmethod
+    def of(cls, bgr: npt.NDArray[np.generic], columns: int) -> EmptyCounter:
+        """The empty counter of an image, ``columns`` cells across."""
+        return cls((int(bgr.shape[1]), int(bgr.shape[0])), counter_grid(bgr, columns))
 
 
 def counter_grid(bgr: npt.NDArray[np.generic], columns: int | tuple[int, int]

@@ -9,8 +9,9 @@ Model file (YAML, readable, written atomically; see :func:`save_models`)::
     unknown_distance: {colour: float, colour+: float}   # defaults from enrollment
     stats: {method: {own_max, own_median, other_min}}   # leave-one-view-out distances
     calibration: path or null                           # used for area_mm2
-    counter: {grid: [rows, cols], bgr: [[b, g, r], ...]}  # optional: the empty counter's
-                                  # cell means, row by row (kitchenact_cli.vision.levels)
+    counter: {size: [w, h], grid: [rows, cols], bgr: [[b, g, r], ...]}  # optional: the
+                                  # empty counter's size (px) and cell means, row by row
+                                  # (kitchenact_cli.vision.levels)
     objects:
       <label>:
         area_px: mean view mask area (px)
@@ -70,6 +71,7 @@ from kitchenact_cli.outputs.results import write_bytes_atomic, write_text_atomic
 from kitchenact_cli.vision.histogram import (
     DESCRIPTOR_VERSION,
 )
+from kitchenact_cli.vision.levels import EmptyCounter
 from kitchenact_cli.vision.recognition.descriptors import CUES, Descriptor, DescriptorParams
 
 FORMAT = "kitchenact-object-models"
@@ -186,8 +188,8 @@ class ModelSet:
     unknown_distance: dict[str, float] = field(default_factory=dict)
     stats: dict[str, MethodStats] = field(default_factory=dict)
     calibration: str | None = None
-    #: the empty counter at enrollment, its cell means ``(rows, cols, 3)`` (None: unknown)
-    counter: npt.NDArray[np.float32] | None = None
+    #: the empty counter at enrollment (None: not kept)
+    counter: EmptyCounter | None = None
 
     @property
     def labels(self) -> list[str]:
@@ -289,9 +291,7 @@ def models_to_yaml(models: ModelSet) -> dict[str, Any]:
             for m, s in models.stats.items()
         },
         "calibration": models.calibration,
-        **({"counter": {"grid": list(models.counter.shape[:2]),
-                        "bgr": [_floats(cell, 1) for cell in models.counter.reshape(-1, 3)]}}
-           if models.counter is not None else {}),
+        **({"counter": _counter_to_yaml(models.counter)} if models.counter is not None else {}),
         "objects": objects,
     }
 
@@ -557,21 +557,28 @@ def models_from_yaml(data: Any, where: str, expected: DescriptorParams | None = 
     )
 
 
-def _counter_from_yaml(counter: Any, where: str) -> npt.NDArray[np.float32] | None:
-    """The ``counter:`` section's cell means ``(rows, cols, 3)``, checked (None: absent)."""
+def _counter_to_yaml(counter: EmptyCounter) -> dict[str, Any]:
+    return {"size": list(counter.size), "grid": list(counter.means.shape[:2]),
+            "bgr": [_floats(cell, 1) for cell in counter.means.reshape(-1, 3)]}
+
+
+def _counter_from_yaml(counter: Any, where: str) -> EmptyCounter | None:
+    """The ``counter:`` section, checked (None: absent)."""
     if counter is None:
         return None
-    grid = counter.get("grid") if isinstance(counter, dict) else None
-    cells = counter.get("bgr") if isinstance(counter, dict) else None
+    fields = counter if isinstance(counter, dict) else {}
     try:
-        rows, cols = (int(n) for n in grid)  # type: ignore[union-attr]
-        means = np.array(cells, np.float32).reshape(rows, cols, 3)
+        width, height = (int(n) for n in fields.get("size"))  # type: ignore[union-attr]
+        rows, cols = (int(n) for n in fields.get("grid"))  # type: ignore[union-attr]
+        means = np.array(fields.get("bgr"), np.float32).reshape(rows, cols, 3)
     except (TypeError, ValueError):
-        raise ModelError(f"{where}: counter must hold grid: [rows, cols] and rows x cols "
-                         "[b, g, r] cell means; re-run enroll") from None
+        raise ModelError(f"{where}: counter must hold size: [w, h], grid: [rows, cols] and rows "
+                         "x cols [b, g, r] cell means; re-run enroll") from None
     if not np.all(np.isfinite(means)) or means.min() < 0 or means.max() > 255:
         raise ModelError(f"{where}: counter holds levels outside 0-255; re-run enroll")
-    return means
+    if width < 1 or height < 1:
+        raise ModelError(f"{where}: counter size must be positive; re-run enroll")
+    return EmptyCounter((width, height), means)
 
 
 def load_models(path: Path | str, expected: DescriptorParams | None = None) -> ModelSet:

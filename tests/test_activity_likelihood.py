@@ -276,3 +276,26 @@ def test_a_container_alone_is_the_recipe_it_is_a_utensil_of_not_a_substitute_of(
     if container == "cup":
         records, _ = run(ActivityScorer(recipes, heavier, fps=2.0), plan, 8, 6)
         assert records[4]["activity"] == "juice"
+
+
+COFFEE = Recipe("coffee", ingredients=("coffee", "milk"), utensils=("cup", "spoon"),
+                substitutes=("glass",))
+MIRRORED = (CHOCOLATE, COFFEE)  # alike but for chocolate / coffee and glass / cup swapped
+
+
+@pytest.mark.parametrize("first, second", [("coffee", "chocolate"), ("chocolate", "coffee")])
+def test_on_equal_evidence_the_recipe_that_led_keeps_the_lead(first: str, second: str) -> None:
+    """With both the cup and the glass out, coffee and chocolate milk are equally likely;
+    the one whose ingredient came first led, and keeps the lead, whatever the load order."""
+    plan = {2: state(obj("cup", "ADD"), obj("glass", "ADD"), obj("milk", "ADD"),
+                     obj("spoon", "ADD"), obj(first, "ADD")),
+            8: state(obj("cup", "UNCHANGED"), obj("glass", "UNCHANGED"),
+                     obj("milk", "UNCHANGED"), obj("spoon", "UNCHANGED"),
+                     obj(first, "UNCHANGED"), obj(second, "ADD"))}
+    for recipes in (MIRRORED, MIRRORED[::-1]):
+        records, episodes = run(ActivityScorer(recipes, CFG, fps=2.0), plan, 14, 12)
+        last = records[-1]["accumulated"]
+        assert last["coffee"] == pytest.approx(last["chocolate"])
+        assert records[5]["activity"] == first
+        assert records[-1]["activity"] == first
+        assert [e.activity for e in episodes] == [first]

@@ -23,6 +23,10 @@ log-likelihoods divided by the temperature T::
     P(j)     = (1 - pi0) / J * exp(S_j) / Z
     P(none)  = pi0 / Z                                      pi0 = activity.none_prior
 
+The activity is the most probable recipe, unless "none yet" is; on a tie the recipe that
+led in the episode keeps the lead (with a cup and a glass both out, coffee and chocolate
+milk can be exactly as likely, and the order the recipes were loaded in says nothing).
+
 An object no recipe names changes nothing. A recipe gains only from the objects it names
 and loses relatively from every object it does not: a small recipe leads while only its
 few objects are handled, and loses the lead as soon as an object of a larger one appears
@@ -133,6 +137,16 @@ def idle_choice(shares: npt.NDArray[np.float64]) -> int:
     if float(shares.max() - shares.min()) <= 1e-12:
         return -1
     return int(np.argmax(shares))
+
+
+def keep_lead(probabilities: npt.NDArray[np.float64], leader: int | None) -> int:
+    """The most probable recipe; the one that led so far keeps the lead while it is as
+    probable as the most probable (equal evidence is no reason to change, and the order
+    the recipes were loaded in says nothing)."""
+    top = int(np.argmax(probabilities))
+    if leader is not None and probabilities[leader] >= probabilities[top] - 1e-9:
+        return leader
+    return top
 
 
 def idle_prior_text(names: Sequence[str], shares: npt.NDArray[np.float64]) -> str:
@@ -522,6 +536,7 @@ class LikelihoodScorer:
         self._open: dict[str, Any] | None = None
         self._current: tuple[dict[str, float], dict[str, float], str | None] = (
             self._zeros, self._outside, None)
+        self._leader: int | None = None  # the episode's most probable recipe so far
 
     @property
     def episodes(self) -> tuple[Any, ...]:
@@ -543,7 +558,8 @@ class LikelihoodScorer:
         accumulated = {n: float(s) for n, s in zip(self.model.names, scores, strict=True)}
         confidence = {n: float(p) for n, p in zip(self.model.names, recipes, strict=True)}
         confidence[NONE] = none
-        top = int(np.argmax(recipes))
+        top = keep_lead(recipes, self._leader)
+        self._leader = None if idle else top  # nothing handled yet leads nothing
         activity = self.model.names[top] if recipes[top] > none else None
         self._current = (accumulated, confidence, activity)
 
@@ -555,6 +571,7 @@ class LikelihoodScorer:
             self._close()
         if started:
             self._evidence.episode_started()
+            self._leader = None
             self._open = {"index": episode, "start_t": t, "start_frame": frame_index}
         if event is not None:
             self._evidence.state(event, in_episode=self._open is not None)

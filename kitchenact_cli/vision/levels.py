@@ -10,9 +10,8 @@ most in dark pixels: a dark mug's colours move beyond its views'.
 The counter is seen empty twice, by the same camera from the same place: at enrollment
 (``background.*``) and at the session's start (the segmenter's reference). Both are reduced
 to a grid of cell means (``recognition.level_grid_columns``; the model file keeps the
-enrollment's); per channel, the median
-over the cells of their difference is the session's offset, which objects standing in a
-minority of the cells do not move. Only an offset is fitted: the counter's levels span too
+enrollment's); per channel, the median over the cells of their difference is the session's
+offset, which objects standing in a minority of the cells do not move. Only an offset is fitted: the counter's levels span too
 narrow a range to tell a gain from an offset, and a gain leaves the chromaticity alone. An
 offset beyond ``recognition.level_offset_max`` is not a pipeline's rounding (another light,
 another counter, the camera moved): the colours are then compared as they are.

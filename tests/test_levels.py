@@ -128,6 +128,9 @@ def test_the_model_file_keeps_the_counter_and_refuses_a_damaged_one(tmp_path: Pa
     data["counter"] = {"grid": [1, 1], "bgr": [[30, 0, 0]]}
     with pytest.raises(ModelError, match="size"):
         models_from_yaml(data, "m")
+    data["counter"] = {"size": [320, 240], "grid": [0, 16], "bgr": []}
+    with pytest.raises(ModelError, match="grid"):
+        models_from_yaml(data, "m")
 
 
 @pytest.fixture(scope="module")

@@ -570,6 +570,8 @@ def _counter_from_yaml(counter: Any, where: str) -> EmptyCounter | None:
     try:
         width, height = (int(n) for n in fields.get("size"))  # type: ignore[union-attr]
         rows, cols = (int(n) for n in fields.get("grid"))  # type: ignore[union-attr]
+        if rows < 1 or cols < 1:
+            raise ValueError("an empty grid")
         means = np.array(fields.get("bgr"), np.float32).reshape(rows, cols, 3)
     except (TypeError, ValueError):
         raise ModelError(f"{where}: counter must hold size: [w, h], grid: [rows, cols] and rows "

@@ -205,3 +205,33 @@ def test_a_session_of_another_size_is_not_matched(scene, caplog) -> None:
         analyser.finish("wide")
     assert analyser.tools.levels is None
     assert "wide: its frames are 360x240 px" in caplog.text
+
+
+def test_a_state_is_recognised_as_at_the_enrollment_s_levels(scene) -> None:
+    """The recognition of a state of a session 3 levels down, with its levels matched, is
+    that of the same state at the enrollment's levels."""
+    from kitchenact_cli.state.memory import StateMemory
+    from kitchenact_cli.state.stage import analyse_state
+    from kitchenact_cli.state.steps import StateTools
+    from tests.scene import COLOURS
+
+    resources = load_resources(RunOptions(calib=scene["calib"], models=enroll(scene),
+                                          recipes=scene["recipes"]))
+    empty = cv2.imread(str(scene["enroll"] / "background.png"))
+    image = empty.copy()
+    cv2.rectangle(image, (100, 60), (139, 89), COLOURS["red"], -1)
+    shift = (-3, -2, -3)
+
+    def distance(background, frame, levels):
+        tools = replace(StateTools.build(resources.config, resources.recogniser,
+                                         resources.calibration, background), levels=levels)
+        event = analyse_state(Frame(0, 0.0, 0, frame), StateMemory(resources.config.actions),
+                              tools, resources.config).event
+        assert event is not None and [o["label"] for o in event["objects"]] == ["red"]
+        return event["objects"][0]["distance"]
+
+    enrolled = distance(empty, image, None)
+    darker = distance(_shifted(empty, shift), _shifted(image, shift), None)
+    matched = distance(_shifted(empty, shift), _shifted(image, shift), -np.float32(shift))
+    assert matched == pytest.approx(enrolled, abs=1e-3)
+    assert abs(darker - enrolled) > abs(matched - enrolled)

@@ -39,6 +39,10 @@ def _counter() -> np.ndarray:
     return np.clip(counter(np.random.default_rng(5)), 0, 255).astype(np.uint8)
 
 
+def _grid(image: np.ndarray) -> np.ndarray:
+    return counter_grid(image, 12, 16)  # the scene's 320 x 240 in 16 columns
+
+
 def _shifted(image: np.ndarray, offsets) -> np.ndarray:
     return np.clip(image.astype(np.float32) + np.float32(offsets), 0, 255).astype(np.uint8)
 
@@ -48,7 +52,7 @@ def test_the_offset_is_found_with_objects_standing_on_a_third_of_the_counter() -
     session = _shifted(background, (-3, -2, -3))
     h, w = session.shape[:2]
     session[: h // 2, : w * 2 // 3] = (20, 200, 40)  # objects, nothing like the counter
-    offsets = level_offsets(counter_grid(session, 16), counter_grid(background, 16), LIMIT)
+    offsets = level_offsets(_grid(session), _grid(background), LIMIT)
     assert offsets is not None
     np.testing.assert_allclose(offsets, (3, 2, 3), atol=0.5)
 
@@ -56,9 +60,9 @@ def test_the_offset_is_found_with_objects_standing_on_a_third_of_the_counter() -
 def test_a_counter_lit_otherwise_is_compared_as_it_is() -> None:
     background = _counter()
     darker = (background * 0.8).astype(np.uint8)  # another light: 20-30 levels
-    assert level_offsets(counter_grid(darker, 16), counter_grid(background, 16), LIMIT) is None
+    assert level_offsets(_grid(darker), _grid(background), LIMIT) is None
     # within the limit it is taken off
-    assert level_offsets(counter_grid(darker, 16), counter_grid(background, 16), 40.0) is not None
+    assert level_offsets(_grid(darker), _grid(background), 40.0) is not None
 
 
 def test_the_offsets_are_added_with_saturation_and_nothing_is_a_no_op() -> None:
@@ -84,7 +88,7 @@ def test_opencv_mp4_writer_darkens_and_the_offset_found_undoes_it(tmp_path: Path
     assert ok
     shift = (decoded.astype(np.float32) - background).reshape(-1, 3).mean(axis=0)
     assert np.all(shift < -0.5) and np.all(shift > -LIMIT)
-    offsets = level_offsets(counter_grid(decoded, 16), counter_grid(background, 16), LIMIT)
+    offsets = level_offsets(_grid(decoded), _grid(background), LIMIT)
     assert offsets is not None
     after = (at_levels(decoded, offsets).astype(np.float32) - background).reshape(-1, 3)
     assert np.all(np.abs(after.mean(axis=0)) < 0.6)

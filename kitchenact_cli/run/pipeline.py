@@ -153,7 +153,7 @@ class SessionAnalyser:
                 "counter, so its levels are not matched to the enrollment's")
             return
         limit = self.resources.config.recognition.level_offset_max
-        offsets = level_offsets(counter_grid(reference, enrolled.means.shape[:2]),
+        offsets = level_offsets(counter_grid(reference, *enrolled.means.shape[:2]),
                                 enrolled.means, limit)
         if offsets is None:
             self._levels_note = (
@@ -164,7 +164,7 @@ class SessionAnalyser:
         if changes_levels(offsets):
             self._levels_note = (logging.INFO, "colours brought to the enrollment's levels: "
                                  + " ".join(f"{v:+.1f}" for v in offsets) + " (B G R)")
-        self.tools = replace(self.tools, levels=offsets)
+            self.tools = replace(self.tools, levels=offsets)
 
     @property
     def segmenter(self) -> Segmenter:

@@ -11,10 +11,11 @@ The counter is seen empty twice, by the same camera from the same place: at enro
 (``background.*``) and at the session's start (the segmenter's reference). Both are reduced
 to a grid of cell means (``recognition.level_grid_columns``; the model file keeps the
 enrollment's); per channel, the median over the cells of their difference is the session's
-offset, which objects standing in a minority of the cells do not move. Only an offset is fitted: the counter's levels span too
-narrow a range to tell a gain from an offset, and a gain leaves the chromaticity alone. An
-offset beyond ``recognition.level_offset_max`` is not a pipeline's rounding (another light,
-another counter, the camera moved): the colours are then compared as they are.
+offset, which objects standing in a minority of the cells do not move. Only an offset is
+fitted: the counter's levels span too narrow a range to tell a gain from an offset, and a
+gain leaves the chromaticity alone. An offset beyond ``recognition.level_offset_max`` is not
+a pipeline's rounding (another light, another counter, the camera moved): the colours are
+then compared as they are.
 """
 
 from __future__ import annotations
@@ -41,20 +42,16 @@ class EmptyCounter:
 
     @classmethod
     def of(cls, bgr: npt.NDArray[np.generic], columns: int) -> EmptyCounter:
-        """The empty counter of an image, ``columns`` cells across."""
-        return cls((int(bgr.shape[1]), int(bgr.shape[0])), counter_grid(bgr, columns))
+        """The empty counter of an image, ``columns`` cells across and rows in the image's
+        proportion."""
+        height, width = bgr.shape[:2]
+        rows = max(1, round(columns * height / width))
+        return cls((int(width), int(height)), counter_grid(bgr, rows, columns))
 
 
-def counter_grid(bgr: npt.NDArray[np.generic], columns: int | tuple[int, int]
-                 ) -> npt.NDArray[np.float32]:
-    """The image's cell means, ``(rows, cols, 3)`` float32: ``columns`` across and rows in
-    the image's proportion, or ``(rows, cols)`` (another grid's, to compare with it)."""
+def counter_grid(bgr: npt.NDArray[np.generic], rows: int, cols: int) -> npt.NDArray[np.float32]:
+    """The image's cell means on a ``rows`` x ``cols`` grid, ``(rows, cols, 3)`` float32."""
     image = np.asarray(bgr, np.float32)
-    if isinstance(columns, tuple):
-        rows, cols = columns
-    else:
-        cols = columns
-        rows = max(1, round(columns * image.shape[0] / image.shape[1]))
     return cv2.resize(image, (cols, rows), interpolation=cv2.INTER_AREA).reshape(rows, cols, 3)
 
 
@@ -62,10 +59,8 @@ def level_offsets(
     session: npt.NDArray[np.floating], enrolled: npt.NDArray[np.floating], max_offset: float
 ) -> npt.NDArray[np.float32] | None:
     """Per channel (B, G, R), what to add to the session's levels to meet the enrollment's:
-    the median over the cells of the grids' difference. ``None`` when some channel's is
-    beyond ``max_offset`` grey levels (or the grids differ in shape)."""
-    if session.shape != enrolled.shape:
-        return None
+    the median over the cells of the two grids' (of one shape) difference. ``None`` when
+    some channel's is beyond ``max_offset`` grey levels."""
     difference = (np.asarray(enrolled, np.float32) - np.asarray(session, np.float32))
     offsets = np.median(difference.reshape(-1, 3), axis=0).astype(np.float32)
     if np.abs(offsets).max() > max_offset:
